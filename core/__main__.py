@@ -1,0 +1,7 @@
+"""``python -m core`` / ``python -m plyteam.core``: the ``plyteam`` command."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())

@@ -1,0 +1,126 @@
+"""The scheduling instance: what every planner (traditional, ENHSP models, CP-SAT) needs, nothing more.
+
+An :class:`Instance` is derived from an analysis (plies, gripper options, dependency matrix) and a cell
+(speeds, dwell times) by :func:`core.durations.build_instance`, or written by hand in tests. Durations
+are per ply and gripper option because every pick happens at the table and every place ends on the
+tool: a robot's cycle for one ply is pick (at the table) → place (transport + drop) → return.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+TABLE = "table"
+
+
+@dataclass(frozen=True)
+class Option:
+    """One way of handling a ply: which robots and grippers, and how long each phase takes.
+
+    ``return_s`` and ``axis_mm`` are per robot, in the order of ``robots``. ``grips``/``drops`` are
+    JSON-ready pose dicts (see docs/plan.md) carried through to the plan for the Blender layer.
+    """
+
+    index: int
+    robots: tuple[str, ...]
+    grippers: tuple[str, ...]
+    kind: str  # "single" | "pair" | "team"
+    pick_s: float
+    place_s: float
+    return_s: tuple[float, ...]
+    axis_mm: tuple[float, ...] = ()
+    gripper_type: str = "snake"
+    grips: tuple[dict[str, Any], ...] = ()
+    drops: tuple[dict[str, Any], ...] = ()
+
+    def __post_init__(self) -> None:
+        if not self.robots or len(set(self.robots)) != len(self.robots):
+            raise ValueError(f"option {self.index}: robots must be distinct and non-empty")
+        if len(self.return_s) != len(self.robots):
+            raise ValueError(f"option {self.index}: one return duration per robot")
+        if self.axis_mm and len(self.axis_mm) != len(self.robots):
+            raise ValueError(f"option {self.index}: one axis position per robot")
+        if min(self.pick_s, self.place_s, *self.return_s) < 0:
+            raise ValueError(f"option {self.index}: negative duration")
+
+    @property
+    def is_team(self) -> bool:
+        return len(self.robots) > 1
+
+    def return_of(self, robot: str) -> float:
+        return self.return_s[self.robots.index(robot)]
+
+    def axis_of(self, robot: str) -> float | None:
+        return self.axis_mm[self.robots.index(robot)] if self.axis_mm else None
+
+    def cycle_s(self, robot: str) -> float:
+        """Time the robot is busy with this ply when nothing makes it wait."""
+        return self.pick_s + self.place_s + self.return_of(robot)
+
+
+@dataclass(frozen=True)
+class Region:
+    """Axis-aligned box (world mm) of a ply's draped shape: where robots work when dropping it."""
+
+    lo: tuple[float, float, float]
+    hi: tuple[float, float, float]
+
+    def distance(self, other: Region) -> float:
+        gaps = [max(0.0, max(a_lo, b_lo) - min(a_hi, b_hi)) for a_lo, a_hi, b_lo, b_hi in
+                zip(self.lo, self.hi, other.lo, other.hi, strict=True)]
+        return sum(g * g for g in gaps) ** 0.5
+
+
+@dataclass(frozen=True)
+class Instance:
+    """Plies in plybook order, their options, the precedence pairs, and cell facts planners use."""
+
+    name: str
+    robots: tuple[str, ...]
+    plies: tuple[str, ...]
+    options: tuple[tuple[Option, ...], ...]  # options[i] belongs to plies[i]
+    precedence: tuple[tuple[str, str], ...]  # (before, after): the dependency matrix pairs
+    table_axis_mm: tuple[float, ...] = ()  # per robot, where it stands to pick
+    regions: tuple[Region | None, ...] = ()  # per ply, or empty
+    safety_distance_mm: float = 0.0
+    axes_may_cross: bool = True
+    meta: dict[str, Any] = field(default_factory=dict, compare=False, hash=False)
+
+    def __post_init__(self) -> None:
+        if len(self.options) != len(self.plies):
+            raise ValueError("one options tuple per ply")
+        if len(set(self.plies)) != len(self.plies):
+            raise ValueError("ply ids must be unique")
+        known = set(self.plies)
+        for before, after in self.precedence:
+            if before not in known or after not in known:
+                raise ValueError(f"precedence ({before}, {after}) names an unknown ply")
+        for ply, opts in zip(self.plies, self.options, strict=True):
+            if not opts:
+                raise ValueError(f"ply {ply} has no gripper option")
+            for opt in opts:
+                missing = set(opt.robots) - set(self.robots)
+                if missing:
+                    raise ValueError(f"ply {ply} option {opt.index} uses unknown robot(s) {sorted(missing)}")
+
+    def index(self, ply: str) -> int:
+        return self.plies.index(ply)
+
+    def options_of(self, ply: str) -> tuple[Option, ...]:
+        return self.options[self.plies.index(ply)]
+
+    def option(self, ply: str, index: int) -> Option:
+        for opt in self.options_of(ply):
+            if opt.index == index:
+                return opt
+        raise KeyError(f"ply {ply} has no option {index}")
+
+    def predecessors(self, ply: str) -> tuple[str, ...]:
+        return tuple(b for b, a in self.precedence if a == ply)
+
+    def region_of(self, ply: str) -> Region | None:
+        return self.regions[self.plies.index(ply)] if self.regions else None
+
+    def table_axis_of(self, robot: str) -> float | None:
+        return self.table_axis_mm[self.robots.index(robot)] if self.table_axis_mm else None

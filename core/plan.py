@@ -1,0 +1,149 @@
+"""The ``plyteam.plan/1`` JSON: the only contract between the core and the Blender layer.
+
+:func:`plan_document` turns a checked :class:`~core.schedule.Schedule` into the document,
+:func:`write_plan` validates it against ``schemas/plan.schema.json`` and writes it atomically,
+:func:`load_plan` reads one back (schema version and structure checked, clear errors).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+from . import atomic
+from .errors import InputError, PlanningError
+from .instance import Instance
+from .schedule import Action, Schedule, check_schedule
+
+SCHEMA_ID = "plyteam.plan/1"
+SCHEMA_FILE = Path(__file__).with_name("schemas") / "plan.schema.json"
+
+
+@cache
+def schema() -> dict[str, Any]:
+    return json.loads(SCHEMA_FILE.read_text(encoding="utf-8"))
+
+
+def _rel(path: str | os.PathLike[str] | None, base: Path) -> str | None:
+    if path is None:
+        return None
+    path = Path(path).resolve()
+    try:
+        return os.path.relpath(path, base.resolve())
+    except ValueError:  # other drive
+        return str(path)
+
+
+def _action_json(instance: Instance, a: Action, table_axis: dict[str, float | None]) -> dict[str, Any]:
+    out: dict[str, Any] = {
+        "kind": a.kind, "ply": a.ply, "option": a.option, "robots": list(a.robots),
+        "grippers": list(a.grippers), "start_s": round(a.start_s, 6), "end_s": round(a.end_s, 6),
+    }
+    if a.ply is None or a.option is None:
+        return out
+    opt = instance.option(a.ply, a.option)
+    axis = {}
+    for r in a.robots:
+        at_tool = opt.axis_of(r)
+        at_table = table_axis.get(r)
+        if at_tool is None or at_table is None:
+            continue
+        frm, to = {"pick": (at_table, at_table), "place": (at_table, at_tool), "return": (at_tool, at_table)}[a.kind]
+        axis[r] = {"from_mm": round(frm, 3), "to_mm": round(to, 3)}
+    if axis:
+        out["axis"] = axis
+    if a.kind == "pick" and opt.grips:
+        out["grips"] = [dict(p) for p in opt.grips]
+    if a.kind == "place" and opt.drops:
+        out["drops"] = [dict(p) for p in opt.drops]
+    return out
+
+
+def plan_document(
+    instance: Instance,
+    schedule: Schedule,
+    *,
+    plan_path: str | os.PathLike[str],
+    plybook_path: str | os.PathLike[str] | None = None,
+    cell_path: str | os.PathLike[str] | None = None,
+    baseline_makespan_s: float | None = None,
+    extra: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The plan document; raises :class:`PlanningError` if the schedule fails the independent check."""
+    problems = check_schedule(instance, schedule)
+    if problems:
+        raise PlanningError(f"{schedule.approach} schedule failed the check: {problems[0]}"
+                            + (f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""))
+    base = Path(plan_path).resolve().parent
+    table_axis = {r: instance.table_axis_of(r) for r in instance.robots}
+    sched = schedule.sorted()
+    makespan = sched.makespan_s
+    doc: dict[str, Any] = {
+        "schema": SCHEMA_ID,
+        "name": instance.name,
+        "approach": schedule.approach,
+        "plybook": _rel(plybook_path, base),
+        "cell": _rel(cell_path, base),
+        "makespan_s": round(makespan, 6),
+        "robots": list(instance.robots),
+        "plies": list(instance.plies),
+        "precedence": [list(p) for p in instance.precedence],
+        "assignment": {ply: idx for ply, idx in sched.chosen_options().items()},
+        "actions": [_action_json(instance, a, table_axis) for a in sched.actions],
+        "planner": {k: v for k, v in schedule.planner.items()},
+    }
+    if baseline_makespan_s:
+        doc["baseline"] = {
+            "approach": "traditional",
+            "makespan_s": round(baseline_makespan_s, 6),
+            "ratio": round(makespan / baseline_makespan_s, 6),
+        }
+    if extra:
+        doc.update(extra)
+    return doc
+
+
+def validate(doc: dict[str, Any], source: str = "plan") -> None:
+    """Raise :class:`InputError` naming ``source`` if ``doc`` is not a valid ``plyteam.plan/1``."""
+    import jsonschema
+
+    if not isinstance(doc, dict):
+        raise InputError(f"{source}: not a JSON object")
+    if doc.get("schema") != SCHEMA_ID:
+        raise InputError(f"{source}: schema is {doc.get('schema')!r}, expected {SCHEMA_ID!r}")
+    try:
+        jsonschema.validate(doc, schema())
+    except jsonschema.ValidationError as exc:
+        where = "/".join(str(p) for p in exc.absolute_path) or "(top level)"
+        raise InputError(f"{source}: invalid plan at {where}: {exc.message}") from None
+
+
+def write_plan(path: str | os.PathLike[str], doc: dict[str, Any]) -> None:
+    validate(doc, str(path))
+    atomic.write_json(path, doc)
+
+
+def load_plan(path: str | os.PathLike[str]) -> dict[str, Any]:
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such plan file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: cannot read: {exc}") from None
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{path}: malformed JSON at line {exc.lineno} column {exc.colno}: {exc.msg}") from None
+    validate(doc, str(path))
+    return doc
+
+
+def resolve(doc: dict[str, Any], plan_path: str | os.PathLike[str], key: str) -> Path | None:
+    """Absolute path of the plan's ``plybook`` or ``cell`` entry (stored relative to the plan file)."""
+    value = doc.get(key)
+    if value is None:
+        return None
+    p = Path(value)
+    return p if p.is_absolute() else (Path(plan_path).resolve().parent / p).resolve()

@@ -1,0 +1,180 @@
+"""Timed schedules and the project's own independent schedule check.
+
+Every planner returns a :class:`Schedule`; :func:`check_schedule` verifies it against the
+:class:`~core.instance.Instance` without trusting the planner (precedence, robot and table exclusivity,
+one ply per robot at a time, location consistency, durations, start and end at the table).
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+from .instance import Instance
+
+KINDS = ("pick", "place", "return")
+EPS = 1e-6
+
+
+@dataclass(frozen=True)
+class Action:
+    """One robot (or team) action. ``place`` includes the transport from the table to the tool."""
+
+    kind: str
+    ply: str | None
+    robots: tuple[str, ...]
+    grippers: tuple[str, ...]
+    start_s: float
+    end_s: float
+    option: int | None = None
+
+    @property
+    def duration_s(self) -> float:
+        return self.end_s - self.start_s
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """A complete timed plan; ``planner`` holds engine facts (engine, status, wall_s, bounds, ...)."""
+
+    approach: str
+    actions: tuple[Action, ...]
+    planner: dict[str, Any] = field(default_factory=dict, compare=False, hash=False)
+
+    @property
+    def makespan_s(self) -> float:
+        return max((a.end_s for a in self.actions), default=0.0)
+
+    def sorted(self) -> Schedule:
+        order = {k: i for i, k in enumerate(KINDS)}
+        key = lambda a: (a.start_s, a.end_s, order[a.kind], a.robots)  # noqa: E731
+        return replace(self, actions=tuple(sorted(self.actions, key=key)))
+
+    def lane(self, robot: str) -> list[Action]:
+        return sorted((a for a in self.actions if robot in a.robots), key=lambda a: (a.start_s, a.end_s))
+
+    def chosen_options(self) -> dict[str, int]:
+        return {a.ply: a.option for a in self.actions if a.kind == "pick" and a.ply is not None}
+
+
+def cycle_actions(
+    instance: Instance, ply: str, option_index: int, start_s: float, place_start_s: float | None = None
+) -> tuple[Action, Action, list[Action]]:
+    """Pick, place and per-robot return actions for one ply starting at ``start_s``.
+
+    ``place_start_s`` lets a planner hold the ply (waiting for predecessors) before placing it.
+    """
+    opt = instance.option(ply, option_index)
+    pick = Action("pick", ply, opt.robots, opt.grippers, start_s, start_s + opt.pick_s, opt.index)
+    p0 = pick.end_s if place_start_s is None else max(place_start_s, pick.end_s)
+    place = Action("place", ply, opt.robots, opt.grippers, p0, p0 + opt.place_s, opt.index)
+    returns = [
+        Action("return", ply, (r,), tuple(g for g in opt.grippers if g.startswith(f"{r}.")),
+               place.end_s, place.end_s + opt.return_of(r), opt.index)
+        for r in opt.robots
+    ]
+    return pick, place, returns
+
+
+def check_schedule(instance: Instance, schedule: Schedule) -> list[str]:
+    """All violations found (empty list = valid). Independent of how the schedule was made."""
+    problems: list[str] = []
+    robots = set(instance.robots)
+    picks: dict[str, Action] = {}
+    places: dict[str, Action] = {}
+
+    for a in schedule.actions:
+        where = f"{a.kind} {a.ply or '-'} by {'+'.join(a.robots)} at {a.start_s:.2f}s"
+        if a.kind not in KINDS:
+            problems.append(f"{where}: unknown action kind")
+            continue
+        if a.end_s < a.start_s - EPS or a.start_s < -EPS:
+            problems.append(f"{where}: bad times {a.start_s}..{a.end_s}")
+        if not set(a.robots) <= robots:
+            problems.append(f"{where}: unknown robot")
+            continue
+        if a.ply is None:
+            problems.append(f"{where}: no ply")
+            continue
+        if a.ply not in instance.plies:
+            problems.append(f"{where}: unknown ply")
+            continue
+        try:
+            opt = instance.option(a.ply, a.option if a.option is not None else -1)
+        except KeyError:
+            problems.append(f"{where}: unknown gripper option {a.option}")
+            continue
+        if a.kind in ("pick", "place"):
+            if tuple(a.robots) != opt.robots or tuple(a.grippers) != opt.grippers:
+                problems.append(f"{where}: robots/grippers differ from option {opt.index}")
+            want = opt.pick_s if a.kind == "pick" else opt.place_s
+            seen = picks if a.kind == "pick" else places
+            if a.ply in seen:
+                problems.append(f"{where}: ply {a.kind}ed twice")
+            seen[a.ply] = a
+        else:
+            if len(a.robots) != 1 or a.robots[0] not in opt.robots:
+                problems.append(f"{where}: return must be by one robot of option {opt.index}")
+                continue
+            want = opt.return_of(a.robots[0])
+        if abs(a.duration_s - want) > 1e-3:
+            problems.append(f"{where}: lasts {a.duration_s:.3f}s, option {opt.index} needs {want:.3f}s")
+
+    for ply in instance.plies:
+        if ply not in picks:
+            problems.append(f"ply {ply} is never picked")
+        if ply not in places:
+            problems.append(f"ply {ply} is never placed")
+        if ply in picks and ply in places:
+            if picks[ply].option != places[ply].option:
+                problems.append(f"ply {ply}: picked with option {picks[ply].option}, placed with {places[ply].option}")
+            if places[ply].start_s < picks[ply].end_s - EPS:
+                problems.append(f"ply {ply}: placed before its pick ended")
+
+    for before, after in instance.precedence:
+        if before in places and after in places and places[after].start_s < places[before].end_s - EPS:
+            problems.append(f"precedence: {after} placed at {places[after].start_s:.2f}s before {before} "
+                            f"is down at {places[before].end_s:.2f}s")
+
+    ordered = sorted(picks.values(), key=lambda a: a.start_s)
+    for prev, nxt in zip(ordered, ordered[1:], strict=False):
+        if nxt.start_s < prev.end_s - EPS:
+            problems.append(f"table: {nxt.ply} picked at {nxt.start_s:.2f}s while {prev.ply} is still on the "
+                            f"table until {prev.end_s:.2f}s")
+
+    problems += _check_lanes(instance, schedule)
+    return problems
+
+
+def _check_lanes(instance: Instance, schedule: Schedule) -> list[str]:
+    """Per robot: no overlap, and the location/holding state machine table → hold → tool → table."""
+    problems: list[str] = []
+    lanes: dict[str, list[Action]] = defaultdict(list)
+    for a in schedule.actions:
+        for r in a.robots:
+            lanes[r].append(a)
+    for robot in instance.robots:
+        lane = sorted(lanes.get(robot, []), key=lambda a: (a.start_s, a.end_s))
+        state, holding = "table", None
+        for prev, nxt in zip(lane, lane[1:], strict=False):
+            if nxt.start_s < prev.end_s - EPS:
+                problems.append(f"{robot}: {nxt.kind} {nxt.ply} at {nxt.start_s:.2f}s overlaps "
+                                f"{prev.kind} {prev.ply} ending {prev.end_s:.2f}s")
+        for a in lane:
+            if a.kind == "pick":
+                if state != "table" or holding is not None:
+                    problems.append(f"{robot}: picks {a.ply} at {a.start_s:.2f}s while "
+                                    f"{'holding ' + holding if holding else 'not at the table'}")
+                holding = a.ply
+            elif a.kind == "place":
+                if holding != a.ply:
+                    problems.append(f"{robot}: places {a.ply} at {a.start_s:.2f}s without holding it")
+                state, holding = "tool", None
+            else:
+                if state != "tool":
+                    problems.append(f"{robot}: returns at {a.start_s:.2f}s but is already at the table")
+                state = "table"
+        if state != "table" or holding is not None:
+            problems.append(f"{robot}: does not end at the table empty-handed")
+    return problems

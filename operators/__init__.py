@@ -1,0 +1,3 @@
+"""Blender operators ``plyteam.*`` (filled by the Blender-layer issue)."""
+
+CLASSES: tuple = ()

@@ -1,0 +1,3 @@
+"""The PlyTeam N-panel in the 3D viewport (filled by the Blender-layer issue)."""
+
+CLASSES: tuple = ()
