@@ -6,8 +6,8 @@ import argparse
 import importlib
 import sys
 
-from .errors import PlyteamError
 from .commands import COMMANDS
+from .errors import PlyteamError
 
 
 def _available() -> dict[str, object]:
