@@ -1,3 +1,12 @@
-"""Blender operators ``plyteam.*`` (filled by the Blender-layer issue)."""
+"""Blender operators ``plyteam.*``: Plan, Simulate, Plan and Simulate, Render video.
 
-CLASSES: tuple = ()
+Each is a thin :class:`~.base.PlyteamOperator` over :mod:`.jobs`; the classes are registered from
+:data:`CLASSES` by ``plyteam_addon.registration``.
+"""
+
+from .plan import PLYTEAM_OT_plan
+from .plan_and_simulate import PLYTEAM_OT_plan_and_simulate
+from .render import PLYTEAM_OT_render
+from .simulate import PLYTEAM_OT_simulate
+
+CLASSES: tuple = (PLYTEAM_OT_plan, PLYTEAM_OT_simulate, PLYTEAM_OT_plan_and_simulate, PLYTEAM_OT_render)

@@ -1,3 +1,5 @@
-"""The PlyTeam N-panel in the 3D viewport (filled by the Blender-layer issue)."""
+"""The PlyTeam N-panel in the 3D viewport (parent panel first: subpanels need it registered)."""
 
-CLASSES: tuple = ()
+from .plyteam_panel import CLASSES
+
+__all__ = ["CLASSES"]

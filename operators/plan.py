@@ -1,0 +1,21 @@
+"""``plyteam.plan``: plan the plybook with the chosen approach and write the plan JSON."""
+
+from __future__ import annotations
+
+import bpy
+
+from . import jobs
+from .base import PlyteamOperator
+
+
+class PLYTEAM_OT_plan(PlyteamOperator, bpy.types.Operator):
+    """Plan the lay-up of the plybook with the chosen approach and engine, and write the plan JSON"""
+
+    bl_idname = "plyteam.plan"
+    bl_label = "Plan"
+    title = "Plan"
+
+    def run(self, settings, progress):
+        doc = jobs.run_plan(settings, progress)
+        return (f"plan {settings.last_plan_path}: makespan {doc['makespan_s']:.1f} s, "
+                f"status {settings.planner_status}"), None
