@@ -1,0 +1,153 @@
+"""Proven lower bounds on the makespan of any valid schedule of an :class:`~core.instance.Instance`.
+
+A cycle time is only defensible next to a bound no schedule can beat: ``gap = makespan / bound - 1``
+says how much better any planner could possibly do. Every bound here is a *relaxation* of the rules
+:func:`core.schedule.check_schedule` enforces (table holds one pick at a time, each robot handles one
+ply at a time from pick to the end of its return, a ply is placed only after its predecessors are
+down), so it holds for every approach. Spatial rules (``core.conflicts``) are ignored, which keeps the
+bound valid for schedules that break them too.
+
+The cheap bounds (microseconds, always computed):
+
+* **table** — picks never overlap and start at 0; after its pick a ply still needs at least its place,
+  the places of every ply that must follow it, and the slowest return (the tail ``q``). Ordering picks
+  by decreasing tail (Jackson's rule) minimises ``max(pick end + q)`` exactly, so that value is a bound.
+* **precedence** — the longest chain of the dependency DAG with minimal durations (heads + tails).
+* **robot load** — every ply costs at least its cheapest robot-seconds (team options count on every
+  robot they use); the robots share them evenly at best, and a robot that every option of a ply needs
+  carries that ply alone.
+
+With ``time_limit_s > 0`` the CP-SAT model of :mod:`core.planning.cpsat` (without spatial rules) also
+runs for that long and its proven objective bound joins the maximum.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from graphlib import CycleError, TopologicalSorter
+
+from ..errors import PlanningError
+from ..instance import Instance, Option
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """The individual relaxations (seconds) and their maximum, the bound a gap is measured against."""
+
+    table_s: float
+    precedence_s: float
+    load_s: float
+    cpsat_s: float | None = None
+
+    @property
+    def best_s(self) -> float:
+        return max(self.table_s, self.precedence_s, self.load_s, self.cpsat_s or 0.0)
+
+    def as_dict(self) -> dict[str, float | None]:
+        return {"table_s": self.table_s, "precedence_s": self.precedence_s, "load_s": self.load_s,
+                "cpsat_s": self.cpsat_s, "best_s": self.best_s}
+
+
+def topological_order(instance: Instance) -> list[str]:
+    """Plies with every predecessor first (by chain depth, then plybook order).
+
+    A cycle in the dependency matrix cannot be scheduled and is reported naming its plies.
+    """
+    preds: dict[str, set[str]] = {p: set() for p in instance.plies}
+    for before, after in instance.precedence:
+        preds[after].add(before)
+    try:
+        order = list(TopologicalSorter(preds).static_order())
+    except CycleError as exc:
+        raise PlanningError(f"instance {instance.name}: the dependency matrix has a cycle "
+                            f"through plies {' -> '.join(map(str, exc.args[1]))}") from None
+    depth: dict[str, int] = {}
+    for ply in order:
+        depth[ply] = 1 + max((depth[q] for q in preds[ply]), default=0)
+    rank = {p: i for i, p in enumerate(instance.plies)}
+    return sorted(order, key=lambda p: (depth[p], rank[p]))
+
+
+def _max_return(opt: Option) -> float:
+    return max(opt.return_s)
+
+
+def tails(instance: Instance, order: list[str] | None = None) -> dict[str, float]:
+    """Per ply: the least time from the start of its place to the makespan (its chain of successors)."""
+    order = order or topological_order(instance)
+    succ: dict[str, list[str]] = {p: [] for p in instance.plies}
+    for before, after in instance.precedence:
+        succ[before].append(after)
+    tail: dict[str, float] = {}
+    for ply in reversed(order):
+        after = max((tail[s] for s in succ[ply]), default=0.0)
+        tail[ply] = min(o.place_s + max(_max_return(o), after) for o in instance.options_of(ply))
+    return tail
+
+
+def table_bound(instance: Instance, tail: dict[str, float] | None = None) -> float:
+    """Jackson's rule on the table: picks in decreasing tail order, the latest pick end + tail."""
+    tail = tail or tails(instance)
+    pick = {p: min(o.pick_s for o in instance.options_of(p)) for p in instance.plies}
+    clock, best = 0.0, 0.0
+    for ply in sorted(instance.plies, key=lambda p: -tail[p]):
+        clock += pick[ply]
+        best = max(best, clock + tail[ply])
+    return best
+
+
+def precedence_bound(instance: Instance, order: list[str] | None = None,
+                     tail: dict[str, float] | None = None) -> float:
+    """Longest dependency chain: earliest place start of each ply plus its tail."""
+    order = order or topological_order(instance)
+    tail = tail or tails(instance, order)
+    place_end: dict[str, float] = {}
+    best = 0.0
+    for ply in order:
+        opts = instance.options_of(ply)
+        ready = max((place_end[b] for b in instance.predecessors(ply)), default=0.0)
+        start = max(min(o.pick_s for o in opts), ready)
+        place_end[ply] = start + min(o.place_s for o in opts)
+        best = max(best, start + tail[ply])
+    return best
+
+
+def load_bound(instance: Instance) -> float:
+    """Robot-seconds shared evenly, or what one robot must carry alone, whichever is larger."""
+    total = 0.0
+    forced = dict.fromkeys(instance.robots, 0.0)
+    for ply in instance.plies:
+        opts = instance.options_of(ply)
+        total += min(sum(o.cycle_s(r) for r in o.robots) for o in opts)
+        for r in instance.robots:
+            if all(r in o.robots for o in opts):
+                forced[r] += min(o.cycle_s(r) for o in opts)
+    return max(total / len(instance.robots), *forced.values())
+
+
+def compute_bounds(instance: Instance, time_limit_s: float = 0.0) -> Bounds:
+    """All relaxations; CP-SAT's proven bound too when ``time_limit_s > 0``."""
+    if not instance.plies:
+        return Bounds(0.0, 0.0, 0.0)
+    order = topological_order(instance)
+    tail = tails(instance, order)
+    cheap = Bounds(float(table_bound(instance, tail)), float(precedence_bound(instance, order, tail)),
+                   float(load_bound(instance)))
+    if time_limit_s <= 0:
+        return cheap
+    from .cpsat import relaxation_bound
+
+    return Bounds(cheap.table_s, cheap.precedence_s, cheap.load_s,
+                  relaxation_bound(instance, time_limit_s=time_limit_s, hint_bound_s=cheap.best_s))
+
+
+def lower_bound(instance: Instance, time_limit_s: float = 0.0) -> float:
+    """A makespan no valid schedule of ``instance`` can beat (seconds)."""
+    return compute_bounds(instance, time_limit_s).best_s
+
+
+def gap(makespan_s: float, bound_s: float | None) -> float | None:
+    """``makespan / bound - 1`` (0 = proven optimal); None without a positive bound."""
+    if not bound_s or bound_s <= 0:
+        return None
+    return max(0.0, makespan_s / bound_s - 1.0)
