@@ -1,0 +1,227 @@
+"""The ``simple`` and ``parallel`` approaches: numeric Unified Planning problems solved by ENHSP.
+
+The model is sequential (ENHSP plans sequentially): every step is one action of one robot or a team
+(pick at the table, place = transport + drop on the tool, return = drive back), and in ``parallel``
+also a *combined* step of both robots (pick ∥ place, place ∥ return, pick ∥ return, return ∥ return).
+A step lasts as long as its longer part; a numeric fluent ``total_time`` accumulates the step durations
+and the metric minimises it, so the plan's cost *is* the makespan of the decoded schedule.
+
+The problem is grounded here, in Python, rather than left to ENHSP: every step is an action without
+parameters whose duration is a constant (computed from the :class:`~core.instance.Instance`), which is
+what ENHSP's optimal mode (hrmax, simple numeric planning) needs, and it lets us prune combinations
+that can never be applicable (picking a ply while placing one that depends on it, ...).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from fractions import Fraction
+
+from ..errors import PlanningError
+from ..instance import Instance
+from ..schedule import Schedule
+from . import decode, enhsp_runner
+from .traditional import layup_order
+from .traditional import solve as solve_traditional
+
+#: the resolution of durations inside the model (ms): ENHSP works on exact rationals
+RESOLUTION = 1000
+
+
+@dataclass(frozen=True)
+class Part:
+    """One robot's (or one team's) share of a step: what the decoder turns into a timed Action."""
+
+    kind: str  # pick | place | return
+    ply: str
+    option: int
+    robots: tuple[str, ...]
+    duration_s: float
+
+    @property
+    def name(self) -> str:
+        return f"{self.kind}_{self.ply}_o{self.option}_{'_'.join(self.robots)}"
+
+
+@dataclass(frozen=True)
+class Model:
+    """A UP problem plus what is needed to read its plans back: action name -> the parts of the step."""
+
+    approach: str
+    problem: object  # unified_planning.model.Problem
+    steps: dict[str, tuple[Part, ...]]
+    total_time: object  # the FNode of the metric fluent
+
+    @property
+    def size(self) -> int:
+        return len(self.steps)
+
+
+def ticks(seconds: float) -> Fraction:
+    return Fraction(round(seconds * RESOLUTION), RESOLUTION)
+
+
+def ancestors(instance: Instance) -> dict[str, set[str]]:
+    """Every ply a ply (transitively) depends on."""
+    direct = {p: set(instance.predecessors(p)) for p in instance.plies}
+    out: dict[str, set[str]] = {}
+    for ply in layup_order(instance):  # predecessors first, so their sets are complete
+        out[ply] = set(direct[ply]).union(*(out[q] for q in direct[ply]))
+    return out
+
+
+def parts(instance: Instance) -> tuple[list[Part], list[Part], list[Part]]:
+    picks, places, returns = [], [], []
+    for ply, opts in zip(instance.plies, instance.options, strict=True):
+        for o in opts:
+            picks.append(Part("pick", ply, o.index, o.robots, o.pick_s))
+            places.append(Part("place", ply, o.index, o.robots, o.place_s))
+            returns += [Part("return", ply, o.index, (r,), o.return_of(r)) for r in o.robots]
+    return picks, places, returns
+
+
+def combined_steps(instance: Instance, picks: list[Part], places: list[Part],
+                   returns: list[Part]) -> list[tuple[Part, Part]]:
+    """The pairs of parts two different robots can do at the same time, minus the never-applicable ones."""
+    anc = ancestors(instance)
+    solo = lambda ps: [p for p in ps if len(p.robots) == 1]  # noqa: E731  team parts take both robots
+    s_pick, s_place = solo(picks), solo(places)
+    pairs: list[tuple[Part, Part]] = []
+    for a in s_pick:
+        # placing b while a is picked: a is not placed yet, so b must not depend on a
+        pairs += [(a, b) for b in s_place if b.robots != a.robots and b.ply != a.ply and a.ply not in anc[b.ply]]
+        pairs += [(a, b) for b in returns if b.robots != a.robots and b.ply != a.ply]
+    for a in s_place:
+        pairs += [(a, b) for b in returns if b.robots != a.robots and b.ply != a.ply]
+    pairs += [(a, b) for a in returns for b in returns if a.robots[0] < b.robots[0]]
+    return pairs
+
+
+def build_model(instance: Instance, approach: str) -> Model:
+    """The UP problem of ``approach`` (``simple`` or ``parallel``) for ``instance``, built with the UP API."""
+    from unified_planning.shortcuts import (
+        BoolType,
+        Fluent,
+        InstantaneousAction,
+        MinimizeExpressionOnFinalState,
+        Object,
+        Problem,
+        RealType,
+        UserType,
+    )
+
+    robot_t, ply_t, opt_t = UserType("robot"), UserType("ply"), UserType("option")
+    free = Fluent("free", BoolType(), r=robot_t)  # at the table, gripper empty
+    holding = Fluent("holding", BoolType(), r=robot_t, p=ply_t, o=opt_t)
+    at_tool = Fluent("at_tool", BoolType(), r=robot_t, p=ply_t, o=opt_t)  # dropped p there, must return
+    picked = Fluent("picked", BoolType(), p=ply_t)
+    placed = Fluent("placed", BoolType(), p=ply_t)
+    total = Fluent("total_time", RealType())
+
+    problem = Problem(f"plyteam_{approach}")
+    for f in (free, holding, at_tool, picked, placed):
+        problem.add_fluent(f, default_initial_value=False)
+    problem.add_fluent(total, default_initial_value=0)
+    robots = {r: Object(r, robot_t) for r in instance.robots}
+    plies = {p: Object(f"ply_{i:03d}", ply_t) for i, p in enumerate(instance.plies)}
+    n_opts = max(o.index for opts in instance.options for o in opts) + 1
+    options = [Object(f"o{i}", opt_t) for i in range(n_opts)]
+    problem.add_objects([*robots.values(), *plies.values(), *options])
+
+    def conditions(part: Part) -> list:
+        p, o = plies[part.ply], options[part.option]
+        rs = [robots[r] for r in part.robots]
+        if part.kind == "pick":
+            return [*(free(r) for r in rs), ~picked(p)]
+        if part.kind == "place":
+            return [*(holding(r, p, o) for r in rs), *(placed(plies[q]) for q in instance.predecessors(part.ply))]
+        return [at_tool(rs[0], p, o)]
+
+    def effects(part: Part) -> list:
+        p, o = plies[part.ply], options[part.option]
+        rs = [robots[r] for r in part.robots]
+        if part.kind == "pick":
+            return [*((free(r), False) for r in rs), *((holding(r, p, o), True) for r in rs), (picked(p), True)]
+        if part.kind == "place":
+            return [*((holding(r, p, o), False) for r in rs), *((at_tool(r, p, o), True) for r in rs),
+                    (placed(p), True)]
+        return [(at_tool(rs[0], p, o), False), (free(rs[0]), True)]
+
+    picks, places, returns = parts(instance)
+    step_parts: list[tuple[Part, ...]] = [(p,) for p in (*picks, *places, *returns)]
+    if approach == "parallel":
+        step_parts += combined_steps(instance, picks, places, returns)
+    elif approach != "simple":
+        raise ValueError(f"no ENHSP model for approach {approach!r}")
+
+    steps: dict[str, tuple[Part, ...]] = {}
+    for sp in step_parts:
+        name = "__".join(p.name for p in sp)
+        act = InstantaneousAction(name)
+        for part in sp:
+            for c in conditions(part):
+                act.add_precondition(c)
+            for fl, val in effects(part):
+                act.add_effect(fl, val)
+        act.add_increase_effect(total(), max(ticks(p.duration_s) for p in sp))
+        problem.add_action(act)
+        steps[name] = sp
+
+    for r in robots.values():
+        problem.set_initial_value(free(r), True)
+        problem.add_goal(free(r))
+    for p in plies.values():
+        problem.add_goal(placed(p))
+    problem.add_quality_metric(MinimizeExpressionOnFinalState(total()))
+    return Model(approach, problem, steps, total())
+
+
+def write_pddl(model: Model, out_dir) -> tuple[str, str]:
+    """Domain and problem files written by UP's PDDL writer, for trying other planners on the model."""
+    from pathlib import Path
+
+    from unified_planning.io import PDDLWriter
+
+    from .. import atomic
+
+    out = Path(out_dir)
+    writer = PDDLWriter(model.problem)
+    domain, problem = out / f"{model.approach}_domain.pddl", out / f"{model.approach}_problem.pddl"
+    atomic.write_text(domain, writer.get_domain())
+    atomic.write_text(problem, writer.get_problem())
+    return str(domain), str(problem)
+
+
+def solve(instance: Instance, *, approach: str, engine: str = "enhsp", time_limit_s: float = 60.0,
+          seed: Schedule | None = None) -> Schedule:
+    """Plan with ENHSP, validate with UP, decode; on a time-out fall back as the issue demands."""
+    t0 = time.perf_counter()
+    model = build_model(instance, approach)
+    build_s = time.perf_counter() - t0
+    run = enhsp_runner.run(model.problem, engine, time_limit_s=max(0.5, time_limit_s - build_s),
+                           what=f"{instance.name} ({approach})")
+    info = {"engine": engine, "model_actions": model.size, "model_build_s": round(build_s, 3),
+            "enhsp_s": round(run.wall_s, 3), "enhsp_params": run.params}
+    if run.plan is None:  # time limit without any plan: the baseline, labelled
+        base = solve_traditional(instance)
+        enhsp_runner.warn(f"{instance.name}: {engine} found no plan within {time_limit_s:g}s; "
+                          "returning the traditional plan instead")
+        return Schedule(base.approach, base.actions, planner={
+            **info, "status": "timeout-fallback-traditional",
+            "wall_s": round(time.perf_counter() - t0, 6), "requested_approach": approach})
+    metric = enhsp_runner.validate(model.problem, run.plan, model.total_time, f"{instance.name} ({approach})")
+    schedule_actions = decode.decode(instance, model, run.plan)
+    sched = Schedule(approach, tuple(schedule_actions))
+    if abs(sched.makespan_s - metric) > 1e-3 * (len(run.plan.actions) + 1):
+        raise PlanningError(f"{instance.name} ({approach}): decoded makespan {sched.makespan_s:.3f}s differs "
+                            f"from the plan's total_time {metric:.3f}s")
+    if run.status == "timeout" and engine == "enhsp-any":
+        enhsp_runner.warn(f"{instance.name}: time limit of {time_limit_s:g}s reached; "
+                          "returning the best plan found so far")
+    return Schedule(approach, sched.actions, planner={
+        **info, "status": run.status, "wall_s": round(time.perf_counter() - t0, 6),
+        "plan_length": len(run.plan.actions), "plans_found": run.plans_found,
+        "metric_total_time_s": round(metric, 6),
+        "validated_by": ["up-sequential-plan-validator"],
+    })

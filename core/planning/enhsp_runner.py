@@ -1,0 +1,176 @@
+"""Running ENHSP (a Java program) through Unified Planning, with every fault turned into a clear error.
+
+UP starts ``java -jar enhsp.jar`` in its own session and sends SIGTERM on a time-out but does not
+always wait for it; :func:`reap_java` kills and reaps whatever ENHSP process of ours is left, so no
+Java process outlives the command. No Java, a crash, an unreadable or an invalid plan and a proven
+unsolvable problem all raise :class:`~core.errors.PlanningError` with the cause.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import re
+import shutil
+import signal
+import sys
+import time
+from dataclasses import dataclass
+from fractions import Fraction
+from pathlib import Path
+
+from ..errors import PlanningError
+
+#: ENHSP command-line settings per engine (enhsp-opt's own settings, WA* + hrmax, are fixed by up-enhsp)
+PARAMS: dict[str, str | None] = {
+    "enhsp": "-h hadd -s gbfs",
+    "enhsp-opt": None,
+    "enhsp-any": "-h hadd -s gbfs",
+}
+
+
+@dataclass(frozen=True)
+class Run:
+    plan: object | None  # unified_planning.plans.SequentialPlan
+    status: str  # satisficing | optimal | anytime-complete | timeout
+    wall_s: float
+    params: str | None
+    plans_found: int
+    stdout: str
+
+
+def warn(message: str) -> None:
+    print(f"plyteam: {message}", file=sys.stderr)
+
+
+def java_check() -> str:
+    java = shutil.which("java")
+    if java is None:
+        raise PlanningError("no Java runtime: ENHSP needs `java` (17 or newer) on PATH; install a JRE "
+                            "(e.g. apt-get install openjdk-17-jre-headless) or choose --approach traditional")
+    return java
+
+
+def _children_running_enhsp() -> list[int]:
+    me, found = os.getpid(), []
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            stat = (d / "stat").read_text()
+            ppid = int(stat.rsplit(")", 1)[1].split()[1])
+            if ppid == me and b"enhsp" in (d / "cmdline").read_bytes():
+                found.append(int(d.name))
+        except (OSError, ValueError, IndexError):
+            continue
+    return found
+
+
+def reap_java() -> int:
+    """Kill (process group and all) and reap every ENHSP child of this process; returns how many."""
+    if not Path("/proc").is_dir():
+        return 0
+    pids = _children_running_enhsp()
+    for pid in pids:
+        with contextlib.suppress(OSError):
+            os.killpg(os.getpgid(pid), signal.SIGKILL)
+        with contextlib.suppress(OSError):
+            os.kill(pid, signal.SIGKILL)
+        with contextlib.suppress(ChildProcessError, OSError):
+            os.waitpid(pid, 0)
+    return len(pids)
+
+
+def _logs(result) -> tuple[str, str]:
+    out, err = [], []
+    for m in result.log_messages or []:
+        (err if m.level.name == "ERROR" else out).append(m.message)
+    return "".join(out), "".join(err)
+
+
+def _last_line(text: str) -> str:
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    for ln in lines:  # the Java exception line says most
+        if "Exception" in ln or "Error" in ln:
+            return ln[:300]
+    return lines[-1][:300] if lines else "no output"
+
+
+def _engine(engine: str):
+    from unified_planning.shortcuts import AnytimePlanner, OneshotPlanner, get_environment
+
+    get_environment().credits_stream = None
+    params = PARAMS[engine]
+    kwargs = {"params": {"params": params}} if params else {}
+    factory = AnytimePlanner if engine == "enhsp-any" else OneshotPlanner
+    return factory(name=engine, **kwargs)
+
+
+def run(problem, engine: str, *, time_limit_s: float, what: str) -> Run:
+    """Solve ``problem`` with ``engine`` within ``time_limit_s``; ``plan`` is None only on a time-out."""
+    from unified_planning.engines import PlanGenerationResultStatus as S
+
+    if engine not in PARAMS:
+        raise ValueError(f"unknown ENHSP engine {engine!r}")
+    java_check()
+    t0 = time.perf_counter()
+    plans_found = 0
+    try:
+        with _engine(engine) as planner:
+            if engine == "enhsp-any":
+                result, best = None, None
+                for res in planner.get_solutions(problem, timeout=time_limit_s):
+                    result = res
+                    if res.plan is not None:
+                        best, plans_found = res.plan, plans_found + 1
+                plan = best
+            else:
+                result = planner.solve(problem, timeout=time_limit_s)
+                plan = result.plan
+    except PlanningError:
+        raise
+    except Exception as exc:  # UP could not read what ENHSP wrote: garbage
+        raise PlanningError(f"{what}: ENHSP returned output UP cannot read as a plan "
+                            f"({type(exc).__name__}: {str(exc).splitlines()[0][:200] if str(exc) else ''})") from None
+    finally:
+        reap_java()
+    wall = time.perf_counter() - t0
+    out, err = _logs(result) if result is not None else ("", "")
+    status = result.status if result is not None else S.INTERNAL_ERROR
+    if status == S.TIMEOUT or (engine == "enhsp-any" and wall >= time_limit_s - 0.05):
+        label = "timeout"
+    elif status == S.INTERNAL_ERROR and plan is None:
+        raise PlanningError(f"{what}: ENHSP crashed: {_last_line(err or out)}")
+    elif status in (S.UNSOLVABLE_PROVEN, S.UNSOLVABLE_INCOMPLETELY) and plan is None:
+        raise PlanningError(f"{what}: ENHSP proved there is no plan (check the gripper options, the robots "
+                            "of the cell and the dependency matrix)")
+    elif plan is None:
+        raise PlanningError(f"{what}: ENHSP ended with status {status.name} and no plan: {_last_line(err or out)}")
+    elif engine == "enhsp-any":
+        label = "anytime-complete"
+    else:
+        label = "optimal" if status == S.SOLVED_OPTIMALLY else "satisficing"
+    if plan is not None and plans_found == 0:
+        plans_found = 1
+    return Run(plan, label, wall, PARAMS[engine] if engine != "enhsp-opt" else "-s WAStar -h hrmax",
+               plans_found, out)
+
+
+def expanded_nodes(stdout: str) -> int | None:
+    m = re.search(r"Expanded Nodes\s*:\s*(\d+)", stdout)
+    return int(m.group(1)) if m else None
+
+
+def validate(problem, plan, total_time, what: str) -> float:
+    """UP's own sequential plan validator; returns the final ``total_time`` (the plan's makespan)."""
+    from unified_planning.engines import ValidationResultStatus
+    from unified_planning.shortcuts import PlanValidator
+
+    with PlanValidator(name="sequential_plan_validator") as validator:
+        res = validator.validate(problem, plan)
+    if res.status != ValidationResultStatus.VALID:
+        why = res.reason.name.lower().replace("_", " ") if res.reason else "invalid"
+        bad = f" at {res.inapplicable_action}" if res.inapplicable_action is not None else ""
+        raise PlanningError(f"{what}: the planner's plan failed UP's plan validator ({why}{bad})")
+    value = next(iter((res.metric_evaluations or {}).values()), None)
+    return float(Fraction(value)) if value is not None else float("nan")
