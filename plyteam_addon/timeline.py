@@ -1,0 +1,166 @@
+"""Plan actions → timed robot waypoints and ply events (pure Python, seconds and metres).
+
+Each plan action is split into the motions a viewer expects: pick = approach, contact (vacuum on: the
+grip instant), dwell, lift; place = transport (carriage travels, the ply goes over the tool at a safe
+height), hover over the drop, descend while the snake grippers bend to the surface, hold (release at the
+action's end); return = retreat along the normal, travel home. The rig keyframes these waypoints; the
+cloth pins, hooks and checks use the ply events, so everything shares one notion of time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..core.errors import InputError
+from .layout import Layout, RobotLayout, contact_frame
+
+HOVER_M = 0.25  # approach / hover distance above a contact along its normal
+LIFT_M = 0.35  # lift above the table after gripping
+CLEAR_M = 0.30  # clearance above the higher of lift and hover while transporting
+RETREAT_M = 0.35
+
+# fractions of each action's duration at which its phases end
+PICK_CONTACT, PICK_DWELL = 0.4, 0.65
+PLACE_MID, PLACE_OVER, PLACE_CONTACT = 0.3, 0.6, 0.85
+RETURN_RETREAT = 0.25
+
+
+@dataclass(frozen=True, eq=False)
+class Waypoint:
+    """A robot's state at time ``t``: carriage position and, per used gripper, its contact frame.
+
+    ``contacts`` empty = the home pose. ``bend`` is the snake curvature (1/m) per gripper at ``t``.
+    """
+
+    t: float
+    carriage_m: float
+    contacts: dict[str, np.ndarray] = field(default_factory=dict)
+    bend: dict[str, float] = field(default_factory=dict)
+    label: str = ""
+
+
+@dataclass(frozen=True)
+class PlyEvents:
+    """When things happen to a ply (s): grip, lift done, transport start, bend start, contact, release."""
+
+    ply: str
+    robots: tuple[str, ...]
+    grippers: tuple[str, ...]
+    pick_start: float
+    grip: float
+    lift: float
+    place_start: float
+    over: float
+    contact: float
+    release: float
+    settle_until: float  # cloth frozen from here (next ply landing on it, or settle time elapsed)
+
+
+def _shift(frame: np.ndarray, dist: float, along: np.ndarray | None = None) -> np.ndarray:
+    m = frame.copy()
+    m[:3, 3] += (frame[:3, 2] if along is None else along) * dist
+    return m
+
+
+def _poses(action: dict[str, Any], key: str, robot: str, plan_path: str) -> dict[str, np.ndarray]:
+    poses = action.get(key) or []
+    out = {p["gripper"]: contact_frame(p) for p in poses if p["gripper"].split(".")[0] == robot}
+    if not out:
+        raise InputError(f"{plan_path}: {action['kind']} of ply {action['ply']} has no {key} for robot {robot}")
+    return out
+
+
+def _axis(action: dict[str, Any], robot: RobotLayout) -> tuple[float, float]:
+    ax = (action.get("axis") or {}).get(robot.id)
+    if ax is None:
+        return robot.table_axis_m, robot.table_axis_m
+    return float(ax["from_mm"]) * 0.001, float(ax["to_mm"]) * 0.001
+
+
+def robot_waypoints(layout: Layout, settle_s: float = 1.0) -> dict[str, list[Waypoint]]:
+    """Waypoints per robot, sorted by time, starting and ending at home by the table."""
+    plan = layout.plan
+    path = str(layout.plan_path)
+    out: dict[str, list[Waypoint]] = {}
+    up = np.array([0.0, 0.0, 1.0])
+    for robot in layout.robots:
+        wps = [Waypoint(0.0, robot.table_axis_m, label="home")]
+        held: dict[str, np.ndarray] = {}
+        lane = sorted((a for a in plan["actions"] if robot.id in a["robots"]), key=lambda a: (a["start_s"], a["end_s"]))
+        for a in lane:
+            t0, t1 = float(a["start_s"]), float(a["end_s"])
+            d = t1 - t0
+            frm, to = _axis(a, robot)
+            if a["kind"] == "pick":
+                grips = _poses(a, "grips", robot.id, path)
+                flat = dict.fromkeys(grips, 0.0)
+                wps.append(Waypoint(t0, frm, {g: _shift(f, HOVER_M) for g, f in grips.items()}, flat, "approach"))
+                wps.append(Waypoint(t0 + PICK_CONTACT * d, frm, grips, flat, "grip"))
+                wps.append(Waypoint(t0 + PICK_DWELL * d, frm, grips, flat, "vacuum"))
+                lifted = {g: _shift(f, LIFT_M, up) for g, f in grips.items()}
+                wps.append(Waypoint(t1, to, lifted, flat, "lift"))
+                held = lifted
+            elif a["kind"] == "place":
+                drops = _poses(a, "drops", robot.id, path)
+                radius = {p["gripper"]: p.get("bend_radius_mm") for p in a.get("drops") or []}
+                bent = {g: (1000.0 / radius[g] if radius.get(g) else 0.0) for g in drops}
+                flat = dict.fromkeys(drops, 0.0)
+                over = {g: _shift(f, HOVER_M) for g, f in drops.items()}
+                if not held:
+                    held = {g: _shift(f, LIFT_M, up) for g, f in drops.items()}
+                top = max(max(f[2, 3] for f in held.values()), max(f[2, 3] for f in over.values())) + CLEAR_M
+                mid = {}
+                for g, f in over.items():
+                    h = held.get(g, f)
+                    m = f.copy()
+                    m[:3, 3] = 0.5 * (h[:3, 3] + f[:3, 3])
+                    m[2, 3] = top
+                    mid[g] = m
+                wps.append(Waypoint(t0, frm, held, flat, "transport"))
+                wps.append(Waypoint(t0 + PLACE_MID * d, 0.5 * (frm + to), mid, flat, "clear"))
+                wps.append(Waypoint(t0 + PLACE_OVER * d, to, over, flat, "over"))
+                wps.append(Waypoint(t0 + PLACE_CONTACT * d, to, drops, bent, "drop"))
+                wps.append(Waypoint(t1, to, drops, bent, "release"))
+                held = {}
+            else:  # return
+                last = wps[-1]
+                contacts = last.contacts
+                retreat = {g: _shift(f, RETREAT_M) for g, f in contacts.items()}
+                flat = dict.fromkeys(contacts, 0.0)
+                if contacts:
+                    wps.append(Waypoint(t0 + RETURN_RETREAT * d, frm, retreat, flat, "retreat"))
+                wps.append(Waypoint(t1, to, label="home"))
+        wps.sort(key=lambda w: w.t)
+        out[robot.id] = wps
+    return out
+
+
+def ply_events(layout: Layout, settle_s: float = 1.0) -> dict[str, PlyEvents]:
+    """Per ply of the plan: its timing, and until when its cloth is simulated before it is frozen."""
+    plan = layout.plan
+    picks = {a["ply"]: a for a in plan["actions"] if a["kind"] == "pick"}
+    places = {a["ply"]: a for a in plan["actions"] if a["kind"] == "place"}
+    events: dict[str, PlyEvents] = {}
+    for ply in plan["plies"]:
+        if ply not in picks or ply not in places:
+            raise InputError(f"{layout.plan_path}: ply {ply} is not both picked and placed in the plan")
+        pk, pl = picks[ply], places[ply]
+        p0, p1 = float(pk["start_s"]), float(pk["end_s"])
+        q0, q1 = float(pl["start_s"]), float(pl["end_s"])
+        events[ply] = PlyEvents(
+            ply=ply, robots=tuple(pk["robots"]), grippers=tuple(pk["grippers"]),
+            pick_start=p0, grip=p0 + PICK_CONTACT * (p1 - p0), lift=p1, place_start=q0,
+            over=q0 + PLACE_OVER * (q1 - q0), contact=q0 + PLACE_CONTACT * (q1 - q0), release=q1,
+            settle_until=q1 + settle_s,
+        )
+    # freeze a ply before any later ply that lands after it starts to descend onto the tool
+    ordered = sorted(events.values(), key=lambda e: e.release)
+    for i, e in enumerate(ordered):
+        later = [o.over for o in ordered[i + 1:] if o.over > e.release]
+        if later:
+            until = min(e.settle_until, max(e.release + 0.25 * settle_s, min(later)))
+            events[e.ply] = PlyEvents(**{**e.__dict__, "settle_until": until})
+    return events
