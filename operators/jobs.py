@@ -115,12 +115,13 @@ def sim_options(settings):
 def run_simulation(settings, progress: ProgressFn, *, render: bool) -> dict[str, Any]:
     """Build and bake the scene of the plan (and render the video when ``render``); stores the checks."""
     from ..core.plan import load_plan
-    from ..plyteam_addon import pipeline
 
     plan = plan_path(settings)
     if not plan.is_file():
         raise InputError(f"{plan}: no such plan file: run Plan first or choose a plan")
     load_plan(plan)  # schema and structure errors before any scene work
+    from ..plyteam_addon import pipeline
+
     video = video_path(settings) if render else None
     report = report_path(settings, video_path(settings))
     result = pipeline.simulate(plan, out_video=video, report=report, options=sim_options(settings),
