@@ -1,0 +1,98 @@
+"""The built extension .zip validates, bundles its wheels, installs into a repository and registers.
+
+The .zip is built once per session into a temp dir; the wheels are cached in ``build/wheels`` (the first
+run downloads them with pip, later runs reuse them).
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+import tomllib
+import zipfile
+from pathlib import Path
+
+os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="plyteam-bur-"))
+
+import pytest  # noqa: E402
+
+bpy = pytest.importorskip("bpy")
+
+pytestmark = pytest.mark.bpy
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "scripts"))
+import build_extension  # noqa: E402
+
+sys.path.remove(str(ROOT / "scripts"))
+
+
+@pytest.fixture(scope="session")
+def extension_zip(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("dist")
+    staging = tmp_path_factory.mktemp("build")
+    wheels = ROOT / "build" / "wheels"  # the cache `make extension` uses too
+    wheels.mkdir(parents=True, exist_ok=True)
+    (staging / "wheels").symlink_to(wheels, target_is_directory=True)
+    return build_extension.build(out_dir=out, build_dir=staging, samples=False, quiet=True)
+
+
+def test_zip_validates_and_bundles_every_wheel_it_lists(extension_zip):
+    cli = build_extension.extension_cli()
+    run = subprocess.run([sys.executable, str(cli), "validate", str(extension_zip)],
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stdout + run.stderr
+    with zipfile.ZipFile(extension_zip) as z:
+        names = set(z.namelist())
+        manifest = tomllib.loads(z.read("blender_manifest.toml").decode())
+    listed = [w.removeprefix("./") for w in manifest["wheels"]]
+    assert listed and all(w in names for w in listed)
+    assert manifest["platforms"] == ["linux-x64"]
+    bundled = {build_extension.canonical(Path(w).name.split("-")[0]) for w in listed}
+    assert {"shapely", "trimesh", "unified-planning", "up-enhsp", "jsonschema", "ortools"} <= bundled
+    assert "numpy" not in bundled and "bpy" not in bundled  # Blender ships numpy itself
+    for w in listed:  # every binary wheel is for CPython 3.11 on manylinux x86_64
+        tags = Path(w).stem.split("-")[-3:]
+        assert tags[0] in {"py3", "py2.py3", "cp311", "cp39"} and tags[2].split(".")[0] in {
+            "any", *build_extension.PLATFORMS}, w
+    assert {"__init__.py", "operators/__init__.py", "panels/__init__.py", "plyteam_addon/registration.py",
+            "core/schemas/plan.schema.json"} <= names
+    assert not any("__pycache__" in n or n.startswith(("tests/", ".venv/")) for n in names)
+
+
+def test_wheels_are_reused_on_a_second_build(extension_zip):
+    reqs = build_extension.requirements()
+    cache = ROOT / "build" / "wheels"
+    before = {p.name: p.stat().st_mtime_ns for p in cache.glob("*.whl")}
+    again = build_extension.fetch_wheels(reqs, cache, quiet=True)
+    assert {p.name: p.stat().st_mtime_ns for p in again} == {k: before[k] for k in (p.name for p in again)}
+
+
+def test_zip_installs_as_an_extension_and_registers(extension_zip, tmp_path):
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    repos = bpy.context.preferences.extensions.repos
+    repo = repos.new(name="plyteam test", module="plyteam_test", custom_directory=str(tmp_path / "repo"),
+                     source="USER")
+    module = "bl_ext.plyteam_test.plyteam"
+    try:
+        result = bpy.ops.extensions.package_install_files(
+            filepath=str(extension_zip), repo="plyteam_test", enable_on_install=True)
+        assert result == {"FINISHED"}
+        assert (tmp_path / "repo" / "plyteam" / "blender_manifest.toml").is_file()
+        assert module in bpy.context.preferences.addons
+        assert bpy.types.VIEW3D_PT_plyteam.__module__.startswith(module)
+        assert bpy.types.PLYTEAM_OT_plan.__module__ == f"{module}.operators.plan"
+        assert bpy.context.scene.plyteam.approach == "parallel"
+        site = Path(bpy.utils.user_resource("EXTENSIONS")) / ".local" / "lib" / "python3.11" / "site-packages"
+        assert (site / "shapely").is_dir() and (site / "up_enhsp").is_dir()  # wheels were unpacked
+        bpy.ops.preferences.addon_disable(module=module)
+        assert not hasattr(bpy.types, "VIEW3D_PT_plyteam") and not hasattr(bpy.types.Scene, "plyteam")
+        index = list(repos).index(repo)
+        assert bpy.ops.extensions.package_uninstall(repo_index=index, pkg_id="plyteam") == {"FINISHED"}
+        assert not (tmp_path / "repo" / "plyteam").exists()
+    finally:
+        if module in bpy.context.preferences.addons:
+            bpy.ops.preferences.addon_disable(module=module)
+        repos.remove(repo)
