@@ -1,0 +1,418 @@
+"""Approach ``optimal``: a continuous-time interval model solved by OR-Tools CP-SAT, with a proven gap.
+
+Unlike the ENHSP step models, every robot starts its next action the moment it is free. Per ply one
+gripper option is chosen; with it come the ply's jobs, one per robot of the option, each running from
+the pick (on the table) through an optional wait holding the ply, the place (transport + drop) to the
+end of that robot's return. The rules (see docs/optimal.md):
+
+* the table holds one pick at a time (NoOverlap of the picks);
+* a robot does one job at a time (NoOverlap of its jobs); a team option occupies both robots;
+* ``place_start(after) >= place_end(before)`` for every dependency pair;
+* spatial rules of :mod:`core.conflicts` (region pairs' places never overlap; carriages never cross);
+* minimise the makespan (the last return).
+
+Time is integer milliseconds with every duration rounded *up*, so each model solution is a valid real
+schedule (real actions fit inside their slots). The solver's objective bound is a bound of that
+rounded model; at most three rounded actions per ply lie on any critical path, so the real optimum is
+at least ``bound - 3 n ms`` — the certified bound reported, next to the relaxations of
+:mod:`core.planning.bounds`. A list schedule (the same rules, greedy) gives the horizon and the warm
+start, together with the seed schedule (e.g. ENHSP's), and is returned when CP-SAT has nothing better
+within the time limit.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+
+from ..conflicts import axis_blocked_options, axis_conflicts, region_conflicts
+from ..errors import PlanningError
+from ..instance import Instance, Option
+from ..schedule import Action, Schedule, cycle_actions
+from .bounds import compute_bounds, gap, tails, topological_order
+
+TICKS_PER_S = 1000
+NUM_WORKERS = 2
+
+
+def _ticks(seconds: float) -> int:
+    return max(0, math.ceil(seconds * TICKS_PER_S - 1e-6))
+
+
+@dataclass(frozen=True)
+class Job:
+    """One ply handled with one option, in integer ticks (rounded-up durations)."""
+
+    ply: str
+    option: int
+    robots: tuple[str, ...]
+    pick: int
+    place: int
+    returns: tuple[int, ...]
+
+    @property
+    def tail(self) -> int:
+        return max(self.returns)
+
+
+@dataclass(frozen=True)
+class ModelData:
+    """What the model and the list schedule share: allowed jobs, dependency and spatial pairs."""
+
+    instance: Instance
+    jobs: dict[str, tuple[Job, ...]]
+    preds: dict[str, tuple[str, ...]]
+    region_pairs: tuple[tuple[str, str], ...]
+    axis_pairs: tuple[tuple[tuple[str, int, str], tuple[str, int, str]], ...]
+    spatial: bool
+    dropped_options: tuple[tuple[str, int], ...] = ()
+
+
+def _job(ply: str, opt: Option) -> Job:
+    return Job(ply, opt.index, opt.robots, _ticks(opt.pick_s), _ticks(opt.place_s),
+               tuple(_ticks(r) for r in opt.return_s))
+
+
+def _ancestors(instance: Instance, order: Sequence[str]) -> dict[str, set[str]]:
+    anc: dict[str, set[str]] = {p: set() for p in instance.plies}
+    for ply in order:
+        for b in instance.predecessors(ply):
+            anc[ply] |= {b} | anc[b]
+    return anc
+
+
+def model_data(instance: Instance, *, spatial: bool = True) -> ModelData:
+    """Jobs per ply (options crossing a standing robot dropped where the ply has others) and pairs."""
+    order = topological_order(instance)
+    blocked = axis_blocked_options(instance) if spatial else set()
+    jobs: dict[str, tuple[Job, ...]] = {}
+    dropped = []
+    for ply, opts in zip(instance.plies, instance.options, strict=True):
+        keep = [o for o in opts if (ply, o.index) not in blocked] or list(opts)
+        dropped += [(ply, o.index) for o in opts if o not in keep]
+        jobs[ply] = tuple(_job(ply, o) for o in keep)
+    preds = {p: instance.predecessors(p) for p in instance.plies}
+    region_pairs: list[tuple[str, str]] = []
+    axis_pairs: list[tuple[tuple[str, int, str], tuple[str, int, str]]] = []
+    if spatial:
+        anc = _ancestors(instance, order)
+        # ordered by the dependency matrix already: their places can never overlap
+        region_pairs = [(a, b) for a, b in region_conflicts(instance) if a not in anc[b] and b not in anc[a]]
+        allowed = {(p, j.option) for p, js in jobs.items() for j in js}
+        axis_pairs = [((c.a, c.option_a, c.robot_a), (c.b, c.option_b, c.robot_b)) for c in axis_conflicts(instance)
+                      if (c.a, c.option_a) in allowed and (c.b, c.option_b) in allowed]
+    return ModelData(instance, jobs, preds, tuple(region_pairs), tuple(axis_pairs), spatial, tuple(dropped))
+
+
+# ----------------------------------------------------------------------------------------------- list schedule
+
+
+@dataclass
+class _Timing:
+    """A ply's chosen job and its integer times (pick start, place start)."""
+
+    job: Job
+    pick_start: int
+    place_start: int
+
+    @property
+    def place_end(self) -> int:
+        return self.place_start + self.job.place
+
+    def release(self, robot: str) -> int:
+        return self.place_end + self.job.returns[self.job.robots.index(robot)]
+
+    @property
+    def end(self) -> int:
+        return self.place_end + self.job.tail
+
+
+def _push(start: int, length: int, busy: Iterable[tuple[int, int]]) -> int:
+    """Earliest start >= ``start`` whose interval of ``length`` avoids every ``busy`` interval."""
+    spans = sorted(busy)
+    moved = True
+    while moved:
+        moved = False
+        for s, e in spans:
+            if start < e and s < start + length:
+                start, moved = e, True
+    return start
+
+
+def _place_time(data: ModelData, done: dict[str, _Timing], job: Job, ready: int) -> int:
+    """Earliest place start >= ``ready`` that respects region and axis pairs with placed plies."""
+    start = ready
+    while True:
+        busy = []
+        for a, b in data.region_pairs:
+            other = b if a == job.ply else a if b == job.ply else None
+            if other in done:
+                busy.append((done[other].place_start, done[other].place_end))
+        for (pa, oa, ra), (pb, ob, rb) in data.axis_pairs:
+            for (p, o, _r), (q, oq, rq) in (((pa, oa, ra), (pb, ob, rb)), ((pb, ob, rb), (pa, oa, ra))):
+                if p == job.ply and o == job.option and q in done and done[q].job.option == oq:
+                    busy.append((done[q].place_start, done[q].release(rq)))
+        length = job.place + (job.tail if data.axis_pairs else 0)
+        new = _push(start, length, busy)
+        if new == start:
+            return start
+        start = new
+
+
+def list_schedule(data: ModelData, priority: dict[str, float] | None = None,
+                  options: dict[str, int] | None = None) -> dict[str, _Timing]:
+    """Greedy serial schedule: the eligible ply of highest priority next, its earliest-finishing job.
+
+    A ply is eligible once all its predecessors are picked, so the greedy never deadlocks.
+    """
+    inst = data.instance
+    priority = priority or {}
+    rank = {p: i for i, p in enumerate(inst.plies)}
+    free = dict.fromkeys(inst.robots, 0)
+    table = 0
+    done: dict[str, _Timing] = {}
+    waiting = {p: set(data.preds[p]) for p in inst.plies}
+    while len(done) < len(inst.plies):
+        eligible = [p for p in inst.plies if p not in done and not waiting[p]]
+        ply = max(eligible, key=lambda p: (priority.get(p, 0.0), -rank[p]))
+        best: _Timing | None = None
+        for job in data.jobs[ply]:
+            if options and ply in options and job.option != options[ply] and \
+                    any(j.option == options[ply] for j in data.jobs[ply]):
+                continue
+            pick = max(table, *(free[r] for r in job.robots))
+            ready = max([pick + job.pick] + [done[b].place_end for b in data.preds[ply]])
+            t = _Timing(job, pick, _place_time(data, done, job, ready))
+            if best is None or (t.end, t.place_end) < (best.end, best.place_end):
+                best = t
+        assert best is not None
+        done[ply] = best
+        table = best.pick_start + best.job.pick
+        for r in best.job.robots:
+            free[r] = best.release(r)
+        for p in waiting:
+            waiting[p].discard(ply)
+    return done
+
+
+def _makespan(timing: dict[str, _Timing]) -> int:
+    return max((t.end for t in timing.values()), default=0)
+
+
+def best_list_schedule(data: ModelData, seed: Schedule | None = None) -> tuple[dict[str, _Timing], str]:
+    """The best of a few priority rules (and of replaying the seed's pick order and options)."""
+    inst = data.instance
+    tail = tails(inst)
+    n = len(inst.plies)
+    team = {p: float(all(len(j.robots) > 1 for j in data.jobs[p])) for p in inst.plies}
+    rules: dict[str, dict[str, float]] = {
+        "plybook order": {p: -i for i, p in enumerate(inst.plies)},
+        "longest tail": dict(tail),
+        "teams first": {p: team[p] * 1e9 + tail[p] for p in inst.plies},
+        "teams last": {p: -team[p] * 1e9 + tail[p] for p in inst.plies},
+    }
+    candidates = [(list_schedule(data, prio), f"list schedule ({name})") for name, prio in rules.items()]
+    if seed is not None:
+        picks = sorted((a for a in seed.actions if a.kind == "pick" and a.ply in inst.plies), key=lambda a: a.start_s)
+        if len(picks) == n:
+            prio = {a.ply: float(n - i) for i, a in enumerate(picks)}
+            opts = {a.ply: a.option for a in picks if a.option is not None}
+            candidates.append((list_schedule(data, prio, opts), f"seed {seed.approach} replayed"))
+    return min(candidates, key=lambda c: _makespan(c[0]))
+
+
+# ------------------------------------------------------------------------------------------------- CP-SAT model
+
+
+@dataclass
+class _Vars:
+    pick_start: dict = field(default_factory=dict)
+    place_start: dict = field(default_factory=dict)
+    use: dict = field(default_factory=dict)  # (ply, option) -> BoolVar
+    makespan: object = None
+
+
+def _build(data: ModelData, horizon: int, lower: int):
+    from ortools.sat.python import cp_model
+
+    inst = data.instance
+    m = cp_model.CpModel()
+    v = _Vars()
+    jobs_of_robot: dict[str, list] = {r: [] for r in inst.robots}
+    all_jobs = []
+    picks, places = [], {}
+    ends = []
+    for ply in inst.plies:
+        jobs = data.jobs[ply]
+        ps = m.new_int_var(0, horizon, f"pick_{ply}")
+        ls = m.new_int_var(0, horizon, f"place_{ply}")
+        v.pick_start[ply], v.place_start[ply] = ps, ls
+        lits = []
+        for job in jobs:
+            lit = m.new_constant(1) if len(jobs) == 1 else m.new_bool_var(f"use_{ply}_{job.option}")
+            v.use[ply, job.option] = lit
+            lits.append(lit)
+        if len(jobs) > 1:
+            m.add_exactly_one(lits)
+        pick_d = sum(lit * j.pick for lit, j in zip(lits, jobs, strict=True)) if len(jobs) > 1 else jobs[0].pick
+        place_d = sum(lit * j.place for lit, j in zip(lits, jobs, strict=True)) if len(jobs) > 1 else jobs[0].place
+        tail_d = sum(lit * j.tail for lit, j in zip(lits, jobs, strict=True)) if len(jobs) > 1 else jobs[0].tail
+        pick_size = m.new_int_var(min(j.pick for j in jobs), max(j.pick for j in jobs), f"pickd_{ply}")
+        place_size = m.new_int_var(min(j.place for j in jobs), max(j.place for j in jobs), f"placed_{ply}")
+        m.add(pick_size == pick_d)
+        m.add(place_size == place_d)
+        pe = m.new_int_var(0, horizon, f"pick_end_{ply}")
+        le = m.new_int_var(0, horizon, f"place_end_{ply}")
+        picks.append(m.new_interval_var(ps, pick_size, pe, f"pickiv_{ply}"))
+        places[ply] = m.new_interval_var(ls, place_size, le, f"placeiv_{ply}")
+        m.add(ls >= pe)
+        ends.append(le + tail_d)
+        for lit, job in zip(lits, jobs, strict=True):
+            for r, ret in zip(job.robots, job.returns, strict=True):
+                size = m.new_int_var(job.pick + job.place + ret, horizon, f"jobd_{ply}_{job.option}_{r}")
+                iv = m.new_optional_interval_var(ps, size, le + ret, lit, f"job_{ply}_{job.option}_{r}")
+                jobs_of_robot[r].append(iv)
+                all_jobs.append(iv)
+        m.add(le + tail_d <= horizon)
+    m.add_no_overlap(picks)
+    for r in inst.robots:
+        m.add_no_overlap(jobs_of_robot[r])
+    # redundant: the robots as one pool of capacity |robots| (energy reasoning across robots)
+    if len(inst.robots) > 1:
+        m.add_cumulative(all_jobs, [1] * len(all_jobs), len(inst.robots))
+    le_of = {p: places[p].end_expr() for p in inst.plies}
+    for before, after in inst.precedence:
+        m.add(v.place_start[after] >= le_of[before])
+    for a, b in data.region_pairs:
+        m.add_no_overlap([places[a], places[b]])
+    motion: dict[tuple[str, int, str], object] = {}
+
+    def motion_iv(ply: str, option: int, robot: str):
+        key = (ply, option, robot)
+        if key not in motion:
+            job = next(j for j in data.jobs[ply] if j.option == option)
+            ret = job.returns[job.robots.index(robot)]
+            motion[key] = m.new_optional_interval_var(
+                v.place_start[ply], job.place + ret, v.place_start[ply] + job.place + ret,
+                v.use[ply, option], f"move_{ply}_{option}_{robot}")
+        return motion[key]
+
+    for ka, kb in data.axis_pairs:
+        m.add_no_overlap([motion_iv(*ka), motion_iv(*kb)])
+    v.makespan = m.new_int_var(max(0, lower), horizon, "makespan")
+    m.add_max_equality(v.makespan, ends)
+    m.minimize(v.makespan)
+    return m, v
+
+
+def _hint(m, v: _Vars, data: ModelData, timing: dict[str, _Timing]) -> None:
+    for ply, t in timing.items():
+        m.add_hint(v.pick_start[ply], t.pick_start)
+        m.add_hint(v.place_start[ply], t.place_start)
+        for job in data.jobs[ply]:
+            lit = v.use[ply, job.option]
+            if len(data.jobs[ply]) > 1:
+                m.add_hint(lit, int(job.option == t.job.option))
+    m.add_hint(v.makespan, _makespan(timing))
+
+
+def _run(data: ModelData, horizon_timing: dict[str, _Timing], lower_s: float, time_limit_s: float,
+         random_seed: int = 0):
+    """Build, hint and solve; returns (solver, status name, timing or None, bound ticks)."""
+    from ortools.sat.python import cp_model
+
+    horizon = _makespan(horizon_timing)
+    m, v = _build(data, horizon, math.floor(lower_s * TICKS_PER_S))
+    _hint(m, v, data, horizon_timing)
+    solver = cp_model.CpSolver()
+    solver.parameters.max_time_in_seconds = max(0.05, time_limit_s)
+    solver.parameters.num_workers = NUM_WORKERS
+    solver.parameters.random_seed = random_seed
+    status = solver.solve(m)
+    name = solver.status_name(status)
+    timing = None
+    if status in (cp_model.OPTIMAL, cp_model.FEASIBLE):
+        timing = {}
+        for ply in data.instance.plies:
+            jobs = data.jobs[ply]
+            job = jobs[0] if len(jobs) == 1 else next(j for j in jobs if solver.boolean_value(v.use[ply, j.option]))
+            timing[ply] = _Timing(job, solver.value(v.pick_start[ply]), solver.value(v.place_start[ply]))
+    bound = solver.best_objective_bound if status != cp_model.MODEL_INVALID else 0
+    return solver, name, timing, bound
+
+
+def _certified_s(bound_ticks: float, n_plies: int) -> float:
+    """Real-time bound from the rounded model's bound (at most 3 rounded actions per ply on a path)."""
+    return max(0.0, (math.floor(bound_ticks + 1e-9) - 3 * n_plies) / TICKS_PER_S)
+
+
+def relaxation_bound(instance: Instance, *, time_limit_s: float, hint_bound_s: float = 0.0) -> float:
+    """CP-SAT's proven bound of the model without spatial rules: valid for every approach's schedule."""
+    data = model_data(instance, spatial=False)
+    timing, _ = best_list_schedule(data)
+    _, _, _, bound = _run(data, timing, hint_bound_s, time_limit_s)
+    return max(_certified_s(bound, len(instance.plies)), 0.0)
+
+
+# ---------------------------------------------------------------------------------------------------- schedule
+
+
+def to_schedule(instance: Instance, timing: dict[str, _Timing], approach: str) -> Schedule:
+    """Real-time actions: each starts at its slot, lasts its exact duration (fits in the rounded slot)."""
+    actions: list[Action] = []
+    for ply in instance.plies:
+        t = timing[ply]
+        pick, place, returns = cycle_actions(instance, ply, t.job.option, t.pick_start / TICKS_PER_S,
+                                             t.place_start / TICKS_PER_S)
+        actions += [pick, place, *returns]
+    return Schedule(approach, tuple(actions)).sorted()
+
+
+def solve(instance: Instance, *, approach: str = "optimal", engine: str = "cp-sat", time_limit_s: float = 60.0,
+          seed: Schedule | None = None) -> Schedule:
+    """Best schedule CP-SAT finds within ``time_limit_s`` (never worse than the list schedule), with its gap."""
+    if engine != "cp-sat":
+        raise PlanningError(f"approach optimal runs with engine cp-sat, not {engine!r}")
+    t0 = time.perf_counter()
+    if not instance.plies:
+        return Schedule(approach, (), {"engine": engine, "status": "optimal", "wall_s": 0.0,
+                                       "lower_bound_s": 0.0, "gap": 0.0})
+    bounds = compute_bounds(instance)
+    data = model_data(instance, spatial=True)
+    start_timing, start_label = best_list_schedule(data, seed)
+    remaining = time_limit_s - (time.perf_counter() - t0)
+    status, timing, cp_bound_s, solver = "fallback-list-schedule", start_timing, None, None
+    if remaining > 0.05:
+        solver, name, found, bound_ticks = _run(data, start_timing, bounds.best_s, remaining)
+        cp_bound_s = _certified_s(bound_ticks, len(instance.plies))
+        if found is not None and _makespan(found) <= _makespan(start_timing):
+            timing = found
+            status = {"OPTIMAL": "optimal", "FEASIBLE": "feasible"}.get(name, name.lower())
+    schedule = to_schedule(instance, timing, approach)
+    lower = max(bounds.best_s, cp_bound_s or 0.0)
+    makespan = schedule.makespan_s
+    planner = {
+        "engine": engine,
+        "status": status,
+        "wall_s": round(time.perf_counter() - t0, 4),
+        "lower_bound_s": round(lower, 6),
+        "gap": None if gap(makespan, lower) is None else round(gap(makespan, lower), 6),
+        "bounds": {**{k: (None if x is None else round(x, 6)) for k, x in bounds.as_dict().items()},
+                   "cpsat_s": None if cp_bound_s is None else round(cp_bound_s, 6)},
+        "time_limit_s": time_limit_s,
+        "num_workers": NUM_WORKERS,
+        "time_resolution_s": 1 / TICKS_PER_S,
+        "warm_start": start_label,
+        "warm_start_makespan_s": round(_makespan(start_timing) / TICKS_PER_S, 6),
+        "spatial": {"region_pairs": len(data.region_pairs), "axis_pairs": len(data.axis_pairs),
+                    "options_avoided": [f"{p}#{o}" for p, o in data.dropped_options]},
+        "validated_by": ["plyteam-schedule-check", "plyteam-spatial-check"],
+    }
+    if solver is not None:
+        planner["solver"] = {"status": solver.status_name(), "wall_s": round(solver.wall_time, 4),
+                             "branches": solver.num_branches, "conflicts": solver.num_conflicts}
+    if seed is not None:
+        planner["seed"] = {"approach": seed.approach, "makespan_s": round(seed.makespan_s, 6)}
+    return Schedule(approach, schedule.actions, planner)
