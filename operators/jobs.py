@@ -7,6 +7,7 @@ one implementation and one set of default file names.
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -69,16 +70,40 @@ def engine(settings) -> str:
     return chosen
 
 
-def run_plan(settings, progress: ProgressFn) -> dict[str, Any]:
-    """Plan the plybook with the panel's approach; writes the plan and stores its facts on the scene."""
-    book, cell, out = plybook_path(settings), cell_path(settings), plan_path(settings)
-    chosen = engine(settings)
+@dataclass(frozen=True)
+class PlanRequest:
+    """Everything one planning run needs, read from the panel on the main thread.
+
+    :func:`execute_plan` touches no bpy data, so the UI can run it in a worker thread while Blender
+    stays responsive.
+    """
+
+    plybook: Path
+    cell: Path | None
+    approach: str
+    engine: str
+    time_limit_s: float
+    out: Path
+
+
+def plan_request(settings) -> PlanRequest:
+    return PlanRequest(plybook_path(settings), cell_path(settings), settings.approach, engine(settings),
+                       float(settings.time_limit_s), plan_path(settings))
+
+
+def execute_plan(req: PlanRequest) -> dict[str, Any]:
     from ..core.planning.run import plan_plybook
 
-    progress(0.05, f"planning {book.name} ({settings.approach}, {chosen})")
-    doc = plan_plybook(book, cell, approach=settings.approach, engine=chosen,
-                       time_limit_s=float(settings.time_limit_s), out=out)
-    store_plan(settings, doc, out)
+    return plan_plybook(req.plybook, req.cell, approach=req.approach, engine=req.engine,
+                        time_limit_s=req.time_limit_s, out=req.out)
+
+
+def run_plan(settings, progress: ProgressFn) -> dict[str, Any]:
+    """Plan the plybook with the panel's approach; writes the plan and stores its facts on the scene."""
+    req = plan_request(settings)
+    progress(0.05, f"planning {req.plybook.name} ({req.approach}, {req.engine})")
+    doc = execute_plan(req)
+    store_plan(settings, doc, req.out)
     progress(1.0, f"plan written, makespan {doc['makespan_s']:.1f} s")
     return doc
 

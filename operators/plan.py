@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import bpy
 
-from . import jobs
 from .base import PlyteamOperator
 
 
@@ -14,8 +13,9 @@ class PLYTEAM_OT_plan(PlyteamOperator, bpy.types.Operator):
     bl_idname = "plyteam.plan"
     bl_label = "Plan"
     title = "Plan"
+    plans_first = True
 
-    def run(self, settings, progress):
-        doc = jobs.run_plan(settings, progress)
+    def after_plan(self, settings, doc, progress):
+        progress(1.0, f"plan written, makespan {doc['makespan_s']:.1f} s")
         return (f"plan {settings.last_plan_path}: makespan {doc['makespan_s']:.1f} s, "
                 f"status {settings.planner_status}"), None
