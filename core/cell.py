@@ -1,0 +1,249 @@
+"""Robot-cell loading: robots on linear axes, their grippers, the gripper library, table, timing.
+
+The format is documented in docs/cell.md. The cell shares the plybook's world frame (mm, tool axis
+along +X, Z up, robot axes parallel to X, pick table at negative X).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import InputError
+from .plybook import read_json
+
+FORMAT = "plyteam.cell/1"
+CURVATURES = ("flat", "single", "double")
+
+
+@dataclass(frozen=True)
+class GripperType:
+    """A kind of end effector: footprint, what it can hold, how far it bends along its length."""
+
+    name: str
+    kind: str  # snake | needle | conformal | ...
+    vacuum: bool  # vacuum grippers cannot hold air-permeable material
+    curvature: str  # the most curved surface it can drape: flat | single | double
+    width_mm: float
+    length_mm: float
+    min_bend_radius_mm: float
+    single_max_mm: float  # plies whose rectangle's long side is at most this take ONE gripper
+    min_coverage: float  # share of the footprint that must lie on the ply
+    edge_margin_mm: float
+
+    def handles(self, curvature: str) -> bool:
+        return CURVATURES.index(curvature) <= CURVATURES.index(self.curvature)
+
+
+@dataclass(frozen=True)
+class Gripper:
+    id: str  # "R1.G1"
+    type: GripperType
+    mount: str
+
+
+@dataclass(frozen=True)
+class LinearAxis:
+    origin_mm: tuple[float, float, float]
+    direction: tuple[float, float, float]  # unit
+    min_mm: float
+    max_mm: float
+    speed_mm_s: float
+
+    def clamp(self, a: float) -> float:
+        return float(min(self.max_mm, max(self.min_mm, a)))
+
+    def position_of(self, world_x: float) -> float:
+        """Carriage position that puts the robot base abreast of ``world_x`` (clamped to the range)."""
+        d = np.asarray(self.direction)
+        o = np.asarray(self.origin_mm)
+        return self.clamp((world_x - o[0]) / d[0] if abs(d[0]) > 1e-9 else 0.0)
+
+    def point(self, a: float) -> np.ndarray:
+        return np.asarray(self.origin_mm) + a * np.asarray(self.direction)
+
+
+@dataclass(frozen=True)
+class Robot:
+    id: str
+    axis: LinearAxis
+    table_axis_mm: float
+    reach_mm: float
+    base_height_mm: float
+    arm_speed_mm_s: float
+    grippers: tuple[Gripper, ...]
+    span_min_mm: float
+    span_max_mm: float
+
+    def shoulder(self, a: float) -> np.ndarray:
+        return self.axis.point(a) + np.array([0.0, 0.0, self.base_height_mm])
+
+    def reaches(self, a: float, points: np.ndarray) -> bool:
+        return bool(np.all(np.linalg.norm(np.atleast_2d(points) - self.shoulder(a), axis=1) <= self.reach_mm))
+
+    def grippers_of(self, type_name: str) -> tuple[Gripper, ...]:
+        return tuple(g for g in self.grippers if g.type.name == type_name)
+
+
+@dataclass(frozen=True)
+class Table:
+    center_mm: tuple[float, float]
+    size_mm: tuple[float, float]  # along its own x (angle_deg from world X) and y
+    top_mm: float
+    angle_deg: float
+
+
+@dataclass(frozen=True)
+class Timing:
+    approach_s: float
+    vacuum_s: float
+    lift_s: float
+    drape_base_s: float
+    drape_s_per_m2: float
+    retract_s: float
+    team_sync_s: float
+
+
+@dataclass(frozen=True)
+class Cell:
+    name: str
+    path: Path | None
+    robots: tuple[Robot, ...]
+    gripper_types: dict[str, GripperType]
+    table: Table
+    timing: Timing
+    safety_distance_mm: float
+    axes_may_cross: bool
+    team_span_min_mm: float
+    tool_pose: dict[str, Any]
+
+    def robot(self, rid: str) -> Robot:
+        for r in self.robots:
+            if r.id == rid:
+                return r
+        raise KeyError(rid)
+
+
+def _num(d: dict[str, Any], key: str, where: str, default: float | None = None, positive: bool = False) -> float:
+    v = d.get(key, default)
+    if not isinstance(v, int | float) or isinstance(v, bool) or not np.isfinite(v) or (positive and v <= 0):
+        raise InputError(f"{where}: '{key}' must be a {'positive ' if positive else ''}number")
+    return float(v)
+
+
+def _vec(d: dict[str, Any], key: str, n: int, where: str, default: list[float] | None = None) -> tuple[float, ...]:
+    v = d.get(key, default)
+    try:
+        arr = np.asarray(v, float)
+    except (TypeError, ValueError):
+        arr = np.zeros(0)
+    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+        raise InputError(f"{where}: '{key}' must be {n} numbers")
+    return tuple(float(x) for x in arr)
+
+
+def _obj(d: Any, key: str, where: str) -> dict[str, Any]:
+    v = d.get(key) if isinstance(d, dict) else None
+    if not isinstance(v, dict):
+        raise InputError(f"{where}: '{key}' must be an object")
+    return v
+
+
+def load_cell(path: str | Path) -> Cell:
+    """Load and validate a cell file; raises InputError naming the file and the problem."""
+    path = Path(path)
+    doc = read_json(path, "cell")
+    where = f"cell {path}"
+    if not isinstance(doc, dict):
+        raise InputError(f"{where}: top level must be a JSON object")
+    return parse_cell(doc, where, path)
+
+
+def parse_cell(doc: dict[str, Any], where: str, path: Path | None = None) -> Cell:
+    fmt = doc.get("format", FORMAT)
+    if fmt != FORMAT:
+        raise InputError(f"{where}: unsupported format {fmt!r} (expected {FORMAT!r})")
+    if doc.get("units", "mm") != "mm":
+        raise InputError(f"{where}: unknown units {doc.get('units')!r} (cell files are in mm)")
+    types: dict[str, GripperType] = {}
+    for name, td in _obj(doc, "gripper_types", where).items():
+        w = f"{where}: gripper type {name}"
+        if not isinstance(td, dict):
+            raise InputError(f"{w}: must be an object")
+        curv = td.get("curvature", "single")
+        if curv not in CURVATURES:
+            raise InputError(f"{w}: 'curvature' must be one of {', '.join(CURVATURES)}")
+        vac = td.get("vacuum", True)
+        if not isinstance(vac, bool):
+            raise InputError(f"{w}: 'vacuum' must be true or false")
+        length = _num(td, "length_mm", w, positive=True)
+        types[name] = GripperType(
+            name=name, kind=str(td.get("kind", name)), vacuum=vac, curvature=curv,
+            width_mm=_num(td, "width_mm", w, positive=True), length_mm=length,
+            min_bend_radius_mm=_num(td, "min_bend_radius_mm", w, default=0.0),
+            single_max_mm=_num(td, "single_max_mm", w, default=length * 1.2, positive=True),
+            min_coverage=_num(td, "min_coverage", w, default=0.4),
+            edge_margin_mm=_num(td, "edge_margin_mm", w, default=20.0),
+        )
+    robots_doc = doc.get("robots")
+    if not isinstance(robots_doc, list) or not robots_doc:
+        raise InputError(f"{where}: 'robots' must be a non-empty list")
+    robots = []
+    for k, rd in enumerate(robots_doc):
+        if not isinstance(rd, dict) or not isinstance(rd.get("id"), str):
+            raise InputError(f"{where}: robots[{k}] must be an object with a string 'id'")
+        w = f"{where}: robot {rd['id']}"
+        ad = _obj(rd, "axis", w)
+        direction = np.asarray(_vec(ad, "direction", 3, f"{w} axis", [1.0, 0.0, 0.0]))
+        if np.linalg.norm(direction) < 1e-9:
+            raise InputError(f"{w} axis: 'direction' must not be zero")
+        direction = direction / np.linalg.norm(direction)
+        axis = LinearAxis(_vec(ad, "origin_mm", 3, f"{w} axis"), tuple(float(x) for x in direction),
+                          _num(ad, "min_mm", f"{w} axis", 0.0), _num(ad, "max_mm", f"{w} axis"),
+                          _num(ad, "speed_mm_s", f"{w} axis", positive=True))
+        if axis.max_mm < axis.min_mm:
+            raise InputError(f"{w} axis: 'max_mm' is below 'min_mm'")
+        grippers = []
+        for gd in rd.get("grippers", []):
+            if not isinstance(gd, dict) or not isinstance(gd.get("id"), str):
+                raise InputError(f"{w}: each gripper needs a string 'id'")
+            if gd.get("type") not in types:
+                raise InputError(f"{w}: gripper {gd['id']} has unknown type {gd.get('type')!r}")
+            grippers.append(Gripper(gd["id"], types[gd["type"]], str(gd.get("mount", ""))))
+        if not grippers:
+            raise InputError(f"{w}: has no grippers")
+        table_axis = _num(rd, "table_axis_mm", w)
+        robots.append(Robot(
+            id=rd["id"], axis=axis, table_axis_mm=axis.clamp(table_axis),
+            reach_mm=_num(rd, "reach_mm", w, positive=True), base_height_mm=_num(rd, "base_height_mm", w, 0.0),
+            arm_speed_mm_s=_num(rd, "arm_speed_mm_s", w, positive=True), grippers=tuple(grippers),
+            span_min_mm=_num(rd, "span_min_mm", w, 0.0), span_max_mm=_num(rd, "span_max_mm", w, 0.0),
+        ))
+    ids = [r.id for r in robots]
+    if len(set(ids)) != len(ids):
+        raise InputError(f"{where}: robot ids must be unique")
+    gids = [g.id for r in robots for g in r.grippers]
+    if len(set(gids)) != len(gids):
+        raise InputError(f"{where}: gripper ids must be unique")
+    td = _obj(doc, "table", where)
+    table = Table(_vec(td, "center_mm", 2, f"{where} table"), _vec(td, "size_mm", 2, f"{where} table"),
+                  _num(td, "top_mm", f"{where} table"), _num(td, "angle_deg", f"{where} table", 0.0))
+    tm = _obj(doc, "timing", where)
+    w = f"{where} timing"
+    timing = Timing(*(_num(tm, k, w, d) for k, d in (
+        ("approach_s", 2.0), ("vacuum_s", 1.5), ("lift_s", 1.5), ("drape_base_s", 6.0),
+        ("drape_s_per_m2", 8.0), ("retract_s", 2.0), ("team_sync_s", 1.0))))
+    crossing = doc.get("axes_may_cross", True)
+    if not isinstance(crossing, bool):
+        raise InputError(f"{where}: 'axes_may_cross' must be true or false")
+    tool_pose = doc.get("tool", {})
+    return Cell(
+        name=str(doc.get("name", path.stem if path else "cell")), path=path, robots=tuple(robots),
+        gripper_types=types, table=table, timing=timing,
+        safety_distance_mm=_num(doc, "safety_distance_mm", where, 0.0), axes_may_cross=crossing,
+        team_span_min_mm=_num(doc, "team_span_min_mm", where, 0.0),
+        tool_pose=tool_pose if isinstance(tool_pose, dict) else {},
+    )
