@@ -271,7 +271,7 @@ def _build(data: ModelData, horizon: int, lower: int):
         ends.append(le + tail_d)
         for lit, job in zip(lits, jobs, strict=True):
             for r, ret in zip(job.robots, job.returns, strict=True):
-                size = m.new_int_var(job.pick + job.place + ret, horizon, f"jobd_{ply}_{job.option}_{r}")
+                size = m.new_int_var(min(job.pick + job.place + ret, horizon), horizon, f"jobd_{ply}_{job.option}_{r}")
                 iv = m.new_optional_interval_var(ps, size, le + ret, lit, f"job_{ply}_{job.option}_{r}")
                 jobs_of_robot[r].append(iv)
                 all_jobs.append(iv)
