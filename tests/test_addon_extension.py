@@ -87,6 +87,7 @@ def test_zip_installs_as_an_extension_and_registers(extension_zip, tmp_path):
         assert bpy.context.scene.plyteam.approach == "parallel"
         site = Path(bpy.utils.user_resource("EXTENSIONS")) / ".local" / "lib" / "python3.11" / "site-packages"
         assert (site / "shapely").is_dir() and (site / "up_enhsp").is_dir()  # wheels were unpacked
+        _imports_with_only_the_bundled_wheels(tmp_path / "repo", site)
         bpy.ops.preferences.addon_disable(module=module)
         assert not hasattr(bpy.types, "VIEW3D_PT_plyteam") and not hasattr(bpy.types.Scene, "plyteam")
         index = list(repos).index(repo)
@@ -96,3 +97,28 @@ def test_zip_installs_as_an_extension_and_registers(extension_zip, tmp_path):
         if module in bpy.context.preferences.addons:
             bpy.ops.preferences.addon_disable(module=module)
         repos.remove(repo)
+
+
+def _imports_with_only_the_bundled_wheels(repo: Path, site: Path) -> None:
+    """The installed extension's core runs on Blender's numpy plus the unpacked wheels, nothing else."""
+    import numpy
+
+    only_numpy = repo.parent / "numpy-only"
+    only_numpy.mkdir()
+    (only_numpy / "numpy").symlink_to(Path(numpy.__file__).parent, target_is_directory=True)
+    libs = Path(numpy.__file__).parent.with_name("numpy.libs")
+    if libs.is_dir():
+        (only_numpy / "numpy.libs").symlink_to(libs, target_is_directory=True)
+    code = f"""
+import sys
+sys.path[:0] = [{str(only_numpy)!r}, {str(site)!r}, {str(repo)!r}]
+import shapely, trimesh, jsonschema, scipy, networkx, matplotlib, unified_planning, up_enhsp
+from ortools.sat.python import cp_model
+import plyteam.core.plan, plyteam.core.plybook, plyteam.core.planning.cpsat, plyteam.core.planning.enhsp_models
+for m in (shapely, trimesh, jsonschema, scipy, networkx, matplotlib, unified_planning, up_enhsp, cp_model):
+    assert m.__file__.startswith({str(site)!r}), m.__file__
+assert plyteam.__file__.startswith({str(repo)!r}), plyteam.__file__
+print("bundle ok")
+"""
+    run = subprocess.run([sys.executable, "-I", "-S", "-c", code], capture_output=True, text=True)
+    assert run.returncode == 0 and "bundle ok" in run.stdout, run.stderr[-2000:]
