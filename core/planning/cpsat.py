@@ -27,10 +27,10 @@ import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
-from ..conflicts import axis_blocked_options, axis_conflicts, region_conflicts
+from ..conflicts import axis_blocked_options, axis_conflicts, region_conflicts, spatial_violations
 from ..errors import PlanningError
 from ..instance import Instance, Option
-from ..schedule import Action, Schedule, cycle_actions
+from ..schedule import Action, Schedule, check_schedule, cycle_actions
 from .bounds import compute_bounds, gap, tails, topological_order
 
 TICKS_PER_S = 1000
@@ -391,6 +391,12 @@ def solve(instance: Instance, *, approach: str = "optimal", engine: str = "cp-sa
             timing = found
             status = {"OPTIMAL": "optimal", "FEASIBLE": "feasible"}.get(name, name.lower())
     schedule = to_schedule(instance, timing, approach)
+    if seed is not None and seed.makespan_s < schedule.makespan_s - 1e-6 and not check_schedule(instance, seed) \
+            and not spatial_violations(instance, seed):
+        schedule, status = Schedule(approach, seed.actions).sorted(), f"seed-kept ({status})"
+    problems = check_schedule(instance, schedule) + spatial_violations(instance, schedule)
+    if problems:  # a bug, never bad input: the model and the checks disagree
+        raise PlanningError(f"optimal schedule of {instance.name} failed the check: {problems[0]}")
     lower = max(bounds.best_s, cp_bound_s or 0.0)
     makespan = schedule.makespan_s
     planner = {
