@@ -117,3 +117,97 @@ def contact_frame(pose: dict[str, Any]) -> np.ndarray:
     m[:3, 0], m[:3, 1], m[:3, 2] = d, np.cross(n, d), n
     m[:3, 3] = np.asarray(pose["position_mm"], float) * MM
     return m
+
+
+def _table_transform(ply_id: str, grips: list[dict[str, Any]], where: str) -> dict[str, Any]:
+    """The flat pattern's pose on the table, recovered from the plan's grips (uv ↔ table position).
+
+    Two grips give the rigid transform from their two point pairs; one grip from its uv angle and world
+    direction. The plan is the contract, so no analysis file is needed to lay the cloth where it is picked.
+    """
+    if not grips:
+        raise InputError(f"{where}: the pick of ply {ply_id} carries no grips")
+    uv = np.array([g["uv_mm"] for g in grips], float)
+    xy = np.array([g["position_mm"][:2] for g in grips], float)
+    z = float(np.mean([g["position_mm"][2] for g in grips]))
+    if len(grips) >= 2 and np.linalg.norm(uv[-1] - uv[0]) > 1.0:
+        du, dx = uv[-1] - uv[0], xy[-1] - xy[0]
+        a = math.atan2(dx[1], dx[0]) - math.atan2(du[1], du[0])
+    else:
+        d = np.asarray(grips[0]["direction"], float)
+        a = math.atan2(d[1], d[0]) - math.radians(float(grips[0]["angle_deg"]))
+    r = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+    t = np.mean(xy - uv @ r.T, axis=0)
+    return {"angle_deg": math.degrees(a), "offset_mm": t.tolist(), "z_mm": z}
+
+
+def load_layout(plan_path: str | Path, max_plies: int | None = None) -> Layout:
+    """Read and cross-check the plan, its plybook and its cell; convert to metres.
+
+    ``max_plies`` keeps only the plan's first plies by pick time (quick runs); their actions only.
+    """
+    from ..core.cell import load_cell
+    from ..core.plan import load_plan, resolve
+    from ..core.plybook import load_plybook
+
+    plan_path = Path(plan_path)
+    plan = load_plan(plan_path)
+    where = str(plan_path)
+    book_path = resolve(plan, plan_path, "plybook")
+    if book_path is None:
+        raise InputError(f"{where}: the plan names no plybook")
+    book = load_plybook(book_path)
+    cell_path = resolve(plan, plan_path, "cell") or book.default_cell
+    if cell_path is None:
+        raise InputError(f"{where}: the plan names no cell file and the plybook has no default cell")
+    cell = load_cell(cell_path)
+
+    known = {p.id for p in book.plies}
+    missing = [p for p in plan["plies"] if p not in known]
+    if missing:
+        raise InputError(f"{where}: plies {', '.join(missing)} are not in the plybook {book_path}")
+    if len(book.tool.vertices) == 0 or len(book.tool.faces) == 0:
+        raise InputError(f"{book_path}: the tool has no mesh")
+    picks = sorted((a for a in plan["actions"] if a["kind"] == "pick"), key=lambda a: a["start_s"])
+    order = [a["ply"] for a in picks]
+    if max_plies is not None and max_plies < len(order):
+        keep = set(order[:max_plies])
+        plan = {**plan, "plies": [p for p in plan["plies"] if p in keep],
+                "actions": [a for a in plan["actions"] if a["ply"] in keep]}
+        order = order[:max_plies]
+        plan["makespan_s"] = max((a["end_s"] for a in plan["actions"]), default=0.0)
+
+    robots = []
+    for rid in plan["robots"]:
+        try:
+            r = cell.robot(rid)
+        except KeyError:
+            raise InputError(f"{where}: robot {rid} is not in the cell {cell_path}") from None
+        origin = np.asarray(r.axis.origin_mm, float) * MM
+        facing = np.array([0.0, -math.copysign(1.0, origin[1] or 1.0), 0.0])
+        grippers = tuple(GripperLayout(g.id, g.type.kind, g.type.width_mm * MM, g.type.length_mm * MM)
+                         for g in r.grippers)
+        robots.append(RobotLayout(
+            id=r.id, axis_origin=origin, axis_dir=np.asarray(r.axis.direction, float),
+            axis_min_m=r.axis.min_mm * MM, axis_max_m=r.axis.max_mm * MM, table_axis_m=r.table_axis_mm * MM,
+            base_height_m=r.base_height_mm * MM, facing=facing, grippers=grippers))
+
+    plies = []
+    for pid in order:
+        ply = book.ply(pid)
+        pick = next(a for a in picks if a["ply"] == pid)
+        tt = _table_transform(pid, pick.get("grips") or [], where)
+        if ply.uv is None or len(ply.uv) != len(ply.vertices):
+            raise InputError(f"{book_path}: ply {pid} has no flat pattern (uv) for every vertex")
+        flat = table_pose(ply.uv, tt)
+        plies.append(PlyLayout(
+            id=pid, target=np.asarray(ply.vertices, float) * MM, flat=flat, faces=np.asarray(ply.faces, int),
+            material=ply.material.name, thickness_m=ply.thickness_mm * MM,
+            air_permeable=bool(ply.material.air_permeable)))
+    t = cell.table
+    table = TableLayout(center=np.array([t.center_mm[0], t.center_mm[1], t.top_mm]) * MM,
+                        size=(t.size_mm[0] * MM, t.size_mm[1] * MM), top_m=t.top_mm * MM)
+    return Layout(name=plan.get("name") or book.name, plan=plan, plan_path=plan_path,
+                  tool_vertices=np.asarray(book.tool.vertices, float) * MM,
+                  tool_faces=np.asarray(book.tool.faces, int), table=table, robots=tuple(robots),
+                  plies=tuple(plies), meta={"plybook": str(book_path), "cell": str(cell_path)})

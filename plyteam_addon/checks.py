@@ -1,0 +1,199 @@
+"""Physical checks sampled while the simulation steps: deviation, sag, breakaway, collisions.
+
+- deviation: settled cloth vs the ply's draped target, vertex by vertex (RMS and max, mm), taken at the
+  frame the ply is frozen;
+- sag while carried: largest drop of free cloth below the plane of its gripper footprints;
+- breakaway: the grippers pulling the ply apart — distance between footprint centres beyond the flat
+  pattern's (inextensible fibre) by more than ``BREAKAWAY_STRETCH``; the largest edge strain is reported;
+- collisions: robot–robot (every part) and robot arm–table/tool (links A1..A6; the pads are meant to
+  touch), as BVH overlaps of the evaluated meshes, merged into frame ranges.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import bpy
+import numpy as np
+from mathutils.bvhtree import BVHTree
+
+BREAKAWAY_STRETCH = 0.03
+DEVIATION_FLAG_MM = 25.0
+
+
+def world_mesh(ob: bpy.types.Object, depsgraph) -> tuple[np.ndarray, list[tuple[int, ...]]]:
+    ev = ob.evaluated_get(depsgraph)
+    me = ev.data
+    co = np.empty(len(me.vertices) * 3)
+    me.vertices.foreach_get("co", co)
+    co = co.reshape(-1, 3)
+    m = np.array(ev.matrix_world)
+    co = co @ m[:3, :3].T + m[:3, 3]
+    return co, [tuple(p.vertices) for p in me.polygons]
+
+
+def cloth_coords(ob: bpy.types.Object, depsgraph) -> np.ndarray:
+    me = ob.evaluated_get(depsgraph).data
+    co = np.empty(len(me.vertices) * 3)
+    me.vertices.foreach_get("co", co)
+    return co.reshape(-1, 3)
+
+
+def merged_bvh(names: list[str], depsgraph, cache: dict) -> BVHTree:
+    verts, polys, off = [], [], 0
+    for n in names:
+        ob = bpy.data.objects[n]
+        if n not in cache:
+            me = ob.data
+            co = np.empty(len(me.vertices) * 3)
+            me.vertices.foreach_get("co", co)
+            cache[n] = (co.reshape(-1, 3), [tuple(p.vertices) for p in me.polygons])
+        co, ps = cache[n]
+        m = np.array(ob.matrix_world)
+        verts.append(co @ m[:3, :3].T + m[:3, 3])
+        polys += [tuple(i + off for i in p) for p in ps]
+        off += len(co)
+    return BVHTree.FromPolygons(np.vstack(verts).tolist(), polys)
+
+
+@dataclass
+class PlySamples:
+    sag_m: float = 0.0
+    stretch: float = 0.0
+    edge_strain: float = 0.0
+    deviation: tuple[float, float] | None = None  # rms, max (m)
+    deviation_frame: int | None = None
+
+
+@dataclass
+class Sampler:
+    """Collects check values frame by frame while the scene is stepped (bake and checks in one pass)."""
+
+    plies: dict[str, PlySamples] = field(default_factory=dict)
+    collisions: dict[str, list[int]] = field(default_factory=dict)
+    frames_checked: int = 0
+    mesh_cache: dict = field(default_factory=dict)
+    static: dict = field(default_factory=dict)
+
+    def sample_plies(self, info, frame: int, depsgraph) -> None:
+        for rig in info.ply_rigs:
+            s = self.plies.setdefault(rig.ply, PlySamples())
+            if not rig.grip_frame <= frame <= rig.freeze_frame:
+                continue
+            ob = bpy.data.objects[rig.object]
+            lo, hi = rig.carry_frames
+            if lo <= frame <= hi or frame == rig.freeze_frame:
+                co = cloth_coords(ob, depsgraph)
+            else:
+                continue
+            if lo <= frame <= hi:
+                pinned = np.concatenate(list(rig.footprints.values()))
+                p = co[pinned]
+                c = p.mean(axis=0)
+                if len(rig.footprints) >= 2 or len(p) >= 3:
+                    _, _, vt = np.linalg.svd(p - c)
+                    n = vt[-1] if np.linalg.matrix_rank(p - c, tol=1e-4) >= 2 else np.array([0, 0, 1.0])
+                else:
+                    n = np.array([0, 0, 1.0])
+                if n[2] < 0:
+                    n = -n
+                free = np.setdiff1d(np.arange(len(co)), pinned)
+                if len(free):
+                    s.sag_m = max(s.sag_m, float(np.max(-(co[free] - c) @ n)))
+                for (a, b), d0 in rig.flat_distance_m.items():
+                    d = float(np.linalg.norm(co[rig.footprints[a]].mean(0) - co[rig.footprints[b]].mean(0)))
+                    s.stretch = max(s.stretch, d / d0 - 1.0 if d0 > 0 else 0.0)
+                e = rig.edges
+                flat = info.layout.ply(rig.ply).flat
+                rest = np.linalg.norm(flat[e[:, 0]] - flat[e[:, 1]], axis=1)
+                cur = np.linalg.norm(co[e[:, 0]] - co[e[:, 1]], axis=1)
+                s.edge_strain = max(s.edge_strain, float(np.max(cur / np.maximum(rest, 1e-9) - 1.0)))
+            if frame == rig.freeze_frame:
+                target = info.layout.ply(rig.ply).target
+                d = np.linalg.norm(co - target, axis=1)
+                s.deviation = (float(np.sqrt(np.mean(d * d))), float(d.max()))
+                s.deviation_frame = frame
+
+    def sample_robots(self, info, frame: int, depsgraph) -> None:
+        self.frames_checked += 1
+        trees = {r.robot: merged_bvh(r.arm_parts + r.gripper_parts + r.body_parts, depsgraph, self.mesh_cache)
+                 for r in info.rigs}
+        arms = {r.robot: merged_bvh(r.arm_parts, depsgraph, self.mesh_cache) for r in info.rigs}
+        if not self.static:
+            for key in ("table", "tool"):
+                co, ps = world_mesh(bpy.data.objects[info.cell[key]], depsgraph)
+                self.static[key] = BVHTree.FromPolygons(co.tolist(), ps)
+        ids = sorted(trees)
+        for i, a in enumerate(ids):
+            for b in ids[i + 1:]:
+                if trees[a].overlap(trees[b]):
+                    self.collisions.setdefault(f"{a}-{b}", []).append(frame)
+        for rid, tree in arms.items():
+            for key, st in self.static.items():
+                if tree.overlap(st):
+                    self.collisions.setdefault(f"{rid}-{key}", []).append(frame)
+
+
+def frame_ranges(frames: list[int], gap: int) -> list[list[int]]:
+    out: list[list[int]] = []
+    for f in sorted(frames):
+        if out and f - out[-1][1] <= gap:
+            out[-1][1] = f
+        else:
+            out.append([f, f])
+    return out
+
+
+def report(info, sampler: Sampler) -> dict:
+    """The ``simulation.json`` content; ``flagged`` lists why the plan should not be trusted as is."""
+    fps, ts = info.options.fps, info.options.time_scale
+    to_s = lambda f: round((f - info.frame_start) * ts / fps, 3)  # noqa: E731
+    plies = {}
+    flags = []
+    for rig in info.ply_rigs:
+        s = sampler.plies.get(rig.ply, PlySamples())
+        dev = s.deviation
+        entry = {
+            "deviation_rms_mm": round(dev[0] * 1000, 2) if dev else None,
+            "deviation_max_mm": round(dev[1] * 1000, 2) if dev else None,
+            "settled_frame": s.deviation_frame,
+            "sag_mm": round(s.sag_m * 1000, 1),
+            "gripper_stretch": round(s.stretch, 4),
+            "max_edge_strain": round(s.edge_strain, 4),
+            "breakaway": bool(s.stretch > BREAKAWAY_STRETCH),
+            "frames": {"grip": rig.grip_frame, "release": rig.release_frame, "frozen": rig.freeze_frame},
+        }
+        plies[rig.ply] = entry
+        if entry["breakaway"]:
+            flags.append(f"breakaway: ply {rig.ply} stretched {100 * s.stretch:.1f}% between its grippers")
+        if dev and dev[1] * 1000 > DEVIATION_FLAG_MM:
+            entry["deviation_flag"] = True
+    gap = max(1, info.check_every)
+    collisions = []
+    for pair, frames in sorted(sampler.collisions.items()):
+        for a, b in frame_ranges(frames, gap):
+            collisions.append({"between": pair.split("-"), "frames": [a, b], "time_s": [to_s(a), to_s(b)]})
+            flags.append(f"collision {pair.replace('-', ' / ')} frames {a}-{b} ({to_s(a)}-{to_s(b)} s)")
+    devs = [p["deviation_rms_mm"] for p in plies.values() if p["deviation_rms_mm"] is not None]
+    return {
+        "schema": "plyteam.simulation/1",
+        "plan": str(info.layout.plan_path),
+        "frames": [info.frame_start, info.frame_end],
+        "fps": fps,
+        "time_scale": ts,
+        "frames_checked_for_collisions": sampler.frames_checked,
+        "max_ik_error_mm": {r.robot: round(r.max_ik_error_m * 1000, 2) for r in info.rigs},
+        "plies": plies,
+        "collisions": collisions,
+        "summary": {
+            "plies": len(plies),
+            "deviation_rms_mm_mean": round(float(np.mean(devs)), 2) if devs else None,
+            "deviation_max_mm": max((p["deviation_max_mm"] for p in plies.values() if p["deviation_max_mm"]),
+                                    default=None),
+            "max_sag_mm": max((p["sag_mm"] for p in plies.values()), default=0.0),
+            "breakaways": sum(p["breakaway"] for p in plies.values()),
+            "collisions": len(collisions),
+        },
+        "flagged": flags,
+        "ok": not flags,
+    }

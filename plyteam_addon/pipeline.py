@@ -1,0 +1,236 @@
+"""The simulation pipeline the operators, the batch script and ``plyteam simulate`` call.
+
+``build_scene`` → ``bake`` (steps every frame once: cloth caches fill and the checks are sampled in the
+same pass) → ``run_checks`` (the ``simulation.json`` content) → ``render`` (atomic AVI). ``simulate``
+runs all of it. ``progress`` callbacks receive ``(fraction, message)``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import bpy
+
+from ..core import atomic
+from ..core.errors import InputError, PlyteamError
+from . import cell_scene, checks, plies, rigs
+from .kinematics import ArmGeometry
+from .layout import Layout, load_layout
+from .render import configure, render_video
+from .timeline import ply_events, robot_waypoints
+
+Progress = Callable[[float, str], None]
+ROBOT_COLOURS = [(0.95, 0.45, 0.05, 1), (0.1, 0.35, 0.85, 1), (0.2, 0.7, 0.3, 1), (0.8, 0.2, 0.6, 1)]
+
+
+@dataclass(frozen=True)
+class SimOptions:
+    """How to simulate and render. ``time_scale`` = process seconds per video second (speed-up)."""
+
+    engine: str = "workbench"  # "workbench" | "cycles"
+    resolution: tuple[int, int] = (640, 360)
+    fps: int = 24
+    time_scale: float = 20.0
+    samples: int = 8
+    frame_start: int | None = None  # None = whole plan
+    frame_end: int | None = None
+    quick: bool = False  # low resolution, few plies, coarse checks: a smoke test
+    max_plies: int | None = None  # None = all
+    ply_resolution_mm: float | None = None  # None = the plybook's own meshes
+    camera_location: tuple[float, float, float] | None = None  # metres; None = automatic
+    settle_frames: int = 30  # video frames a released ply settles before it is frozen
+    check_every: int = 2  # collision checks every N frames
+
+    def effective(self) -> SimOptions:
+        """Quick runs: 320×180, at most 2 plies, coarser cloth steps."""
+        if not self.quick:
+            return self
+        from dataclasses import replace
+
+        return replace(self, resolution=(min(self.resolution[0], 320), min(self.resolution[1], 180)),
+                       max_plies=min(self.max_plies or 2, 2), settle_frames=min(self.settle_frames, 24),
+                       check_every=max(self.check_every, 2))
+
+
+@dataclass
+class SceneInfo:
+    """What was built: names of the objects per role, frame range, timing, and the layout."""
+
+    layout: Layout
+    options: SimOptions
+    scene: str
+    frame_start: int
+    frame_end: int
+    cell: dict[str, str]
+    rigs: list[rigs.Rig]
+    ply_rigs: list[plies.PlyRig]
+    check_every: int = 2
+    baked: bool = False
+    sampler: checks.Sampler | None = None
+    timings: dict[str, float] = field(default_factory=dict)
+
+    def frame_of(self, t: float) -> int:
+        return 1 + int(round(t * self.options.fps / self.options.time_scale))
+
+
+def _note(progress: Progress | None, fraction: float, message: str) -> None:
+    if progress is not None:
+        progress(max(0.0, min(1.0, fraction)), message)
+
+
+def _check_options(o: SimOptions) -> None:
+    if o.engine not in ("workbench", "cycles"):
+        raise InputError(f"engine {o.engine!r}: choose workbench or cycles")
+    if o.fps <= 0 or not o.time_scale > 0 or min(o.resolution) <= 0:
+        raise InputError("fps, time scale and resolution must be positive")
+
+
+def build_scene(plan_path: str | Path, options: SimOptions = SimOptions(), progress: Progress | None = None) -> SceneInfo:
+    """Clear the scene and build the cell, rigs with keyframes, and cloth plies from the plan."""
+    t0 = time.perf_counter()
+    opts = options.effective()
+    _check_options(opts)
+    _note(progress, 0.0, "reading plan, plybook and cell")
+    layout = load_layout(plan_path, opts.max_plies)
+    if not layout.plies:
+        raise InputError(f"{plan_path}: the plan places no plies")
+    scene = cell_scene.clear_scene()
+    info = SceneInfo(layout, opts, scene.name, 1, 1, {}, [], [], check_every=opts.check_every)
+    _note(progress, 0.1, "building the cell")
+    info.cell = cell_scene.build_cell(layout, opts.camera_location)
+    coll = bpy.data.collections[cell_scene.COLLECTION]
+
+    geom = ArmGeometry()
+    settle_s = opts.settle_frames * opts.time_scale / opts.fps
+    waypoints = robot_waypoints(layout, settle_s)
+    for k, robot in enumerate(layout.robots):
+        _note(progress, 0.2 + 0.3 * k / len(layout.robots), f"rigging robot {robot.id}")
+        rig = rigs.build_rig(robot, coll, geom, ROBOT_COLOURS[k % len(ROBOT_COLOURS)])
+        rigs.keyframe_rig(rig, robot, geom, waypoints[robot.id], info.frame_of)
+        info.rigs.append(rig)
+
+    events = ply_events(layout, settle_s)
+    grippers = {g: name for r in info.rigs for g, name in r.grippers.items()}
+    sizes = {g.id: (g.length_m, g.width_m) for r in layout.robots for g in r.grippers}
+    for i, ply in enumerate(layout.plies):
+        _note(progress, 0.5 + 0.4 * i / len(layout.plies), f"ply {ply.id}: cloth and vacuum pins")
+        info.ply_rigs.append(plies.build_ply(layout, ply, events[ply.id], info.frame_of, grippers, sizes, coll, i,
+                                             quality=3 if opts.quick else 4))
+    plies.assign_colliders(info.ply_rigs, [info.cell["table"], info.cell["tool"]])
+
+    end_t = max(float(layout.plan["makespan_s"]), max(e.settle_until for e in events.values()))
+    info.frame_start = opts.frame_start or 1
+    info.frame_end = opts.frame_end or info.frame_of(end_t) + 6
+    if info.frame_end < info.frame_start:
+        raise InputError(f"frame range {info.frame_start}..{info.frame_end} is empty")
+    scene.frame_start, scene.frame_end = info.frame_start, info.frame_end
+    scene.render.fps = opts.fps
+    for r in info.ply_rigs:
+        bpy.data.objects[r.object].modifiers["cloth"].point_cache.frame_end = min(
+            bpy.data.objects[r.object].modifiers["cloth"].point_cache.frame_end, max(info.frame_end, 2))
+    scene.frame_set(info.frame_start)
+    info.timings["build_s"] = time.perf_counter() - t0
+    _note(progress, 1.0, f"scene built: {len(info.rigs)} robots, {len(info.ply_rigs)} plies, "
+                         f"frames {info.frame_start}-{info.frame_end}")
+    return info
+
+
+def bake(info: SceneInfo, progress: Progress | None = None) -> None:
+    """Step every frame in order: the cloth caches fill, and checks are sampled on the way."""
+    t0 = time.perf_counter()
+    scene = bpy.data.scenes[info.scene]
+    sampler = checks.Sampler()
+    total = info.frame_end - info.frame_start + 1
+    for i, f in enumerate(range(info.frame_start, info.frame_end + 1)):
+        scene.frame_set(f)
+        dg = bpy.context.evaluated_depsgraph_get()
+        sampler.sample_plies(info, f, dg)
+        if (f - info.frame_start) % info.check_every == 0:
+            sampler.sample_robots(info, f, dg)
+        if progress is not None and (i % 10 == 0 or f == info.frame_end):
+            _note(progress, (i + 1) / total, f"simulated frame {f}/{info.frame_end}")
+    info.sampler = sampler
+    info.baked = True
+    info.timings["bake_s"] = time.perf_counter() - t0
+    info.timings["bake_s_per_frame"] = info.timings["bake_s"] / total
+
+
+def run_checks(info: SceneInfo) -> dict[str, Any]:
+    """The checks as a ``simulation.json`` document (bakes first if needed)."""
+    if not info.baked:
+        bake(info)
+    doc = checks.report(info, info.sampler)
+    doc["timings_s"] = {k: round(v, 3) for k, v in info.timings.items()}
+    return doc
+
+
+def render(info: SceneInfo, out_path: str | Path, progress: Progress | None = None) -> Path:
+    """Render the whole frame range to an AVI (atomic). Bakes first, so cloth frames are cached."""
+    if not info.baked:
+        bake(info)
+    t0 = time.perf_counter()
+    scene = bpy.data.scenes[info.scene]
+    o = info.options
+    info.timings["engine"] = configure(scene, o.engine, o.resolution, o.fps, o.samples)  # type: ignore[assignment]
+    path = render_video(scene, out_path, progress)
+    frames = info.frame_end - info.frame_start + 1
+    info.timings["render_s"] = time.perf_counter() - t0
+    info.timings["render_s_per_frame"] = info.timings["render_s"] / frames
+    return path
+
+
+def save_blend(info: SceneInfo, path: str | Path) -> Path:
+    """Save the baked scene as a .blend (caches baked first so the file replays without simulating)."""
+    path = Path(path)
+    scene = bpy.data.scenes[info.scene]
+    for r in info.ply_rigs:
+        bpy.data.objects[r.object].modifiers["cloth"].point_cache.use_disk_cache = False
+    with bpy.context.temp_override(scene=scene):
+        bpy.ops.ptcache.bake_all(bake=True)
+    with atomic.atomic_path(path, suffix=".blend") as tmp:
+        bpy.ops.wm.save_as_mainfile(filepath=str(tmp), copy=True, compress=True)
+    return path
+
+
+def simulate(plan_path: str | Path, *, out_video: str | Path | None = None, report: str | Path | None = None,
+             blend: str | Path | None = None, options: SimOptions = SimOptions(),
+             progress: Progress | None = None) -> dict[str, Any]:
+    """Build, simulate, check, optionally render/save; returns (and writes) the simulation report."""
+    def stage(lo: float, hi: float) -> Progress | None:
+        if progress is None:
+            return None
+        return lambda f, m: progress(lo + (hi - lo) * f, m)
+
+    info = build_scene(plan_path, options, stage(0.0, 0.1))
+    bake(info, stage(0.1, 0.45 if out_video else 0.95))
+    doc = run_checks(info)
+    if out_video is not None:
+        render(info, out_video, stage(0.45, 0.95))
+        doc["video"] = str(Path(out_video).resolve())
+        doc["timings_s"] = {k: (round(v, 3) if isinstance(v, float) else v) for k, v in info.timings.items()}
+    if blend is not None:
+        save_blend(info, blend)
+        doc["blend"] = str(Path(blend).resolve())
+    if report is not None:
+        atomic.write_json(report, _finite(doc))
+    _note(progress, 1.0, "simulation done" + (" — FLAGGED" if doc["flagged"] else ""))
+    return doc
+
+
+def _finite(x: Any) -> Any:
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_finite(v) for v in x]
+    return x
+
+
+__all__ = ["SimOptions", "SceneInfo", "build_scene", "bake", "run_checks", "render", "save_blend", "simulate",
+           "PlyteamError"]

@@ -1,0 +1,171 @@
+"""Plies as cloth held by vacuum: footprints pinned to the grippers from grip to release.
+
+Modifier stack of a ply (mesh = flat pattern on the table, world metres):
+  shape key "conform"  footprint vertices bent to the drop shape (keyed 0 → 1 while descending), so
+                       the pinned pads conform to the tool like the snake grippers do;
+  Hook per gripper     moves its footprint rigidly with the gripper's contact frame (strength keyed on
+                       at the grip frame: before it the ply just lies on the table);
+  VertexWeightMix      zeroes the pin group at the release frame (animating this one releases pins
+                       mid-simulation; animating a hook's strength does not — measured on bpy 5.0.1);
+  Cloth                pin group = footprints; simulated only from the grip to the freeze frame, after
+                       which the cache's last frame keeps the ply frozen in its settled shape;
+  Collision            so later plies land on it (their collider collection lists it once it is down).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import bpy
+import numpy as np
+from mathutils import Matrix
+
+from .cell_scene import material, mesh_object
+from .layout import Layout, PlyLayout, contact_frame
+from .timeline import PlyEvents
+
+PIN = "pin"
+COLOURS = [(0.08, 0.08, 0.09, 1), (0.16, 0.16, 0.2, 1), (0.22, 0.2, 0.17, 1), (0.12, 0.15, 0.13, 1)]
+
+
+@dataclass
+class PlyRig:
+    ply: str
+    object: str
+    footprints: dict[str, np.ndarray]  # gripper -> vertex indices
+    grip_frame: int
+    release_frame: int
+    contact_frame: int
+    freeze_frame: int
+    carry_frames: tuple[int, int]  # lift done .. over the drop (checks: sag, breakaway)
+    flat_distance_m: dict[tuple[str, str], float] = field(default_factory=dict)
+    edges: np.ndarray | None = None
+
+
+def footprint(flat: np.ndarray, frame: np.ndarray, length: float, width: float) -> np.ndarray:
+    """Vertices under a gripper's pad (its rectangle in the contact frame), at least the three nearest."""
+    local = (flat - frame[:3, 3]) @ frame[:3, :3]
+    inside = np.flatnonzero((np.abs(local[:, 0]) <= length / 2) & (np.abs(local[:, 1]) <= width / 2)
+                            & (np.abs(local[:, 2]) < 0.02))
+    if len(inside) >= 3:
+        return inside
+    return np.argsort(np.linalg.norm(local, axis=1))[:3]
+
+
+def build_ply(layout: Layout, ply: PlyLayout, ev: PlyEvents, frame_of, gripper_objects: dict[str, str],
+              gripper_sizes: dict[str, tuple[float, float]], coll: bpy.types.Collection, index: int,
+              quality: int = 4) -> PlyRig:
+    plan = layout.plan
+    pick = next(a for a in plan["actions"] if a["kind"] == "pick" and a["ply"] == ply.id)
+    place = next(a for a in plan["actions"] if a["kind"] == "place" and a["ply"] == ply.id)
+    grips = {g["gripper"]: contact_frame(g) for g in pick.get("grips") or []}
+    drops = {d["gripper"]: contact_frame(d) for d in place.get("drops") or []}
+    mat = material(f"ply_{index % len(COLOURS)}", COLOURS[index % len(COLOURS)])
+    ob = mesh_object(f"ply_{ply.id}", ply.flat, ply.faces, coll, mat)
+    me = ob.data
+    for p in me.polygons:
+        p.use_smooth = True
+
+    feet: dict[str, np.ndarray] = {}
+    pin = ob.vertex_groups.new(name=PIN)
+    for gid, g in grips.items():
+        length, width = gripper_sizes.get(gid, (0.6, 0.15))
+        idx = footprint(ply.flat, g, length, width)
+        feet[gid] = idx
+        vg = ob.vertex_groups.new(name=f"fp_{gid}")
+        vg.add(idx.tolist(), 1.0, "REPLACE")
+        pin.add(idx.tolist(), 1.0, "REPLACE")
+
+    grip_f, lift_f = frame_of(ev.grip), frame_of(ev.lift)
+    over_f, contact_f, release_f = frame_of(ev.over), frame_of(ev.contact), frame_of(ev.release)
+    freeze_f = max(release_f + 2, frame_of(ev.settle_until))
+
+    # shape key: footprints bent to the drop shape, expressed where they are at the grip
+    ob.shape_key_add(name="Basis")
+    conform = ob.shape_key_add(name="conform", from_mix=False)
+    co = ply.flat.copy()
+    for gid, idx in feet.items():
+        if gid in drops and gid in grips:
+            m = grips[gid] @ np.linalg.inv(drops[gid])
+            co[idx] = ply.target[idx] @ m[:3, :3].T + m[:3, 3]
+    conform.data.foreach_set("co", co.ravel())
+    bpy.context.preferences.edit.keyframe_new_interpolation_type = "LINEAR"
+    for f, v in ((min(over_f, contact_f - 1), 0.0), (contact_f, 1.0)):
+        conform.value = v
+        conform.keyframe_insert("value", frame=f)
+
+    bpy.context.preferences.edit.keyframe_new_interpolation_type = "CONSTANT"
+    for gid in feet:
+        if gid not in gripper_objects:
+            continue
+        hook = ob.modifiers.new(f"hook_{gid}", "HOOK")
+        hook.object = bpy.data.objects[gripper_objects[gid]]
+        hook.vertex_group = f"fp_{gid}"
+        hook.matrix_inverse = Matrix(np.linalg.inv(grips[gid]).tolist())
+        hook.falloff_type = "NONE"
+        for f, v in ((1, 0.0), (grip_f, 1.0)):
+            hook.strength = v
+            ob.keyframe_insert(f'modifiers["{hook.name}"].strength', frame=f)
+    mix = ob.modifiers.new("release", "VERTEX_WEIGHT_MIX")
+    mix.vertex_group_a = PIN
+    mix.default_weight_b = 0.0
+    mix.mix_set = "A"
+    mix.mix_mode = "SET"
+    for f, v in ((1, 0.0), (release_f, 1.0)):
+        mix.mask_constant = v
+        ob.keyframe_insert(f'modifiers["{mix.name}"].mask_constant', frame=f)
+    bpy.context.preferences.edit.keyframe_new_interpolation_type = "BEZIER"
+
+    cloth = ob.modifiers.new("cloth", "CLOTH")
+    s = cloth.settings
+    s.quality = quality
+    s.mass = 0.05
+    s.tension_stiffness = 80.0
+    s.compression_stiffness = 80.0
+    s.shear_stiffness = 20.0
+    s.bending_stiffness = 2.0
+    s.air_damping = 3.0
+    s.vertex_group_mass = PIN
+    s.pin_stiffness = 1.0
+    cs = cloth.collision_settings
+    cs.use_collision = True
+    cs.distance_min = 0.003
+    cs.use_self_collision = False
+    cs.collision_quality = 2
+    cache = cloth.point_cache
+    cache.frame_start = max(1, grip_f - 1)
+    cache.frame_end = freeze_f
+    col = ob.modifiers.new("Collision", "COLLISION")
+    ob.collision.thickness_outer = 0.001
+    ob.collision.cloth_friction = 20.0
+    del col
+
+    # hidden in the video until it is laid on the table (cloth still evaluates: only render visibility)
+    start_f = frame_of(ev.pick_start)
+    bpy.context.preferences.edit.keyframe_new_interpolation_type = "CONSTANT"
+    if start_f > 1:
+        ob.hide_render = True
+        ob.keyframe_insert("hide_render", frame=1)
+    ob.hide_render = False
+    ob.keyframe_insert("hide_render", frame=max(start_f, 2) if start_f > 1 else 1)
+    bpy.context.preferences.edit.keyframe_new_interpolation_type = "BEZIER"
+
+    rig = PlyRig(ply.id, ob.name, feet, grip_f, release_f, contact_f, freeze_f, (lift_f, over_f))
+    ids = sorted(feet)
+    for i, a in enumerate(ids):
+        for b in ids[i + 1:]:
+            rig.flat_distance_m[(a, b)] = float(np.linalg.norm(ply.flat[feet[a]].mean(0) - ply.flat[feet[b]].mean(0)))
+    rig.edges = np.array([tuple(e.vertices) for e in me.edges], int)
+    return rig
+
+
+def assign_colliders(rigs: list[PlyRig], static: list[str]) -> None:
+    """Each ply's cloth collides with the table, the tool and the plies frozen before it is gripped."""
+    for r in rigs:
+        coll = bpy.data.collections.new(f"colliders_{r.ply}")
+        for name in static:
+            coll.objects.link(bpy.data.objects[name])
+        for other in rigs:
+            if other is not r and other.freeze_frame <= r.grip_frame:
+                coll.objects.link(bpy.data.objects[other.object])
+        bpy.data.objects[r.object].modifiers["cloth"].collision_settings.collection = coll

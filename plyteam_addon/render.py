@@ -1,0 +1,105 @@
+"""Headless rendering to an AVI, written atomically; Workbench by default, Cycles as an option.
+
+Workbench needs OpenGL; without a driver Blender aborts the whole process instead of raising, so it is
+probed once in a child process and, failing that, Cycles is used with a warning.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from collections.abc import Callable
+from functools import cache
+from pathlib import Path
+
+import bpy
+
+from ..core import atomic
+from ..core.errors import PlyteamError
+
+_PROBE = """
+import bpy, sys
+bpy.ops.wm.read_factory_settings(use_empty=True)
+s = bpy.context.scene
+s.render.engine = 'BLENDER_WORKBENCH'
+s.render.resolution_x, s.render.resolution_y, s.render.resolution_percentage = 16, 16, 100
+cam = bpy.data.objects.new('c', bpy.data.cameras.new('c')); s.collection.objects.link(cam); s.camera = cam
+s.render.filepath = sys.argv[1]
+bpy.ops.render.render(write_still=True)
+"""
+
+
+@cache
+def opengl_available() -> bool:
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        try:
+            r = subprocess.run([sys.executable, "-c", _PROBE, str(Path(d) / "probe.png")],
+                               capture_output=True, timeout=120)
+        except (OSError, subprocess.TimeoutExpired):
+            return False
+        return r.returncode == 0 and (Path(d) / "probe.png").exists()
+
+
+def configure(scene: bpy.types.Scene, engine: str, resolution: tuple[int, int], fps: int, samples: int) -> str:
+    """Set engine, size, fps and AVI output; returns the engine actually used (may fall back)."""
+    warnings = []
+    if engine == "workbench" and not opengl_available():
+        warnings.append("no OpenGL for Workbench: rendering with Cycles instead")
+        engine = "cycles"
+    r = scene.render
+    if engine == "workbench":
+        r.engine = "BLENDER_WORKBENCH"
+        shading = scene.display.shading
+        shading.light = "STUDIO"
+        shading.color_type = "MATERIAL"
+        shading.show_shadows = True
+        scene.display.render_aa = "8"
+    elif engine == "cycles":
+        r.engine = "CYCLES"
+        scene.cycles.device = "CPU"
+        scene.cycles.samples = max(1, int(samples))
+        scene.cycles.use_denoising = False
+    else:
+        raise PlyteamError(f"unknown render engine {engine!r}; choose workbench or cycles")
+    r.resolution_x, r.resolution_y = int(resolution[0]), int(resolution[1])
+    r.resolution_percentage = 100
+    r.fps = int(fps)
+    r.image_settings.media_type = "VIDEO"
+    r.image_settings.file_format = "FFMPEG"
+    r.ffmpeg.format = "AVI"
+    r.ffmpeg.codec = "MPEG4"
+    r.ffmpeg.constant_rate_factor = "MEDIUM"
+    r.use_file_extension = False
+    for w in warnings:
+        print(f"plyteam: warning: {w}", file=sys.stderr)
+    return engine
+
+
+def render_video(scene: bpy.types.Scene, out_path: str | Path,
+                 progress: Callable[[float, str], None] | None = None) -> Path:
+    """Render the scene's frame range to ``out_path`` (.avi); no file appears unless it completes."""
+    out_path = Path(out_path)
+    first, last = scene.frame_start, scene.frame_end
+    total = last - first + 1
+
+    def on_frame(sc, *_args) -> None:
+        done = sc.frame_current - first + 1
+        msg = f"rendered frame {sc.frame_current} ({done}/{total})"
+        print(f"plyteam: {msg}", flush=True)
+        if progress:
+            progress(done / total, msg)
+
+    with atomic.atomic_path(out_path, suffix=".avi") as tmp:
+        scene.render.filepath = str(tmp)
+        bpy.app.handlers.render_post.append(on_frame)
+        try:
+            result = bpy.ops.render.render(animation=True, scene=scene.name)
+        finally:
+            bpy.app.handlers.render_post.remove(on_frame)
+        if "FINISHED" not in result:
+            raise PlyteamError(f"{out_path}: rendering was cancelled; no video written")
+        if not tmp.exists() or tmp.stat().st_size == 0:
+            raise PlyteamError(f"{out_path}: the renderer wrote no video")
+    return out_path

@@ -1,0 +1,239 @@
+"""Robot rigs: a six-bone armature (A1..A6) on a carriage along its linear axis, a beam on the flange
+carrying the robot's grippers, each snake gripper a chain of pad segments that bends along its length.
+
+Joint angles come from the closed-form solver in :mod:`kinematics` and are keyframed on the bones, so
+the flange is exactly at the planned pose at every waypoint; the grippers are keyframed in the flange
+frame (span and tilt adjust) so each contact face lands exactly on its planned grip/drop frame.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import bpy
+import numpy as np
+from mathutils import Matrix
+
+from .cell_scene import box, material
+from .kinematics import AXES, ArmGeometry, ik
+from .layout import RobotLayout
+from .timeline import Waypoint
+
+STACK_M = 0.45  # flange above the contact faces of the grippers
+SLOT_SPACING_M = 0.7  # lateral spacing of the gripper slots on the beam at rest
+IDLE_RAISE_M = 0.15  # an unused gripper is pulled up this much so it never touches the ply
+SEGMENTS = 7  # pad segments per snake gripper (odd: one centred)
+PAD_M = 0.05
+HOME = np.array([[0.0, 0.0, 1.0, 1.35], [0.0, 1.0, 0.0, 0.0], [-1.0, 0.0, 0.0, 1.45], [0, 0, 0, 1.0]])
+
+_AXIS_VEC = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
+
+
+@dataclass
+class Rig:
+    robot: str
+    armature: str
+    flange: str
+    grippers: dict[str, str]  # gripper id -> contact-frame empty
+    segments: dict[str, list[tuple[str, float]]]  # gripper id -> (segment object, length·sign)
+    arm_parts: list[str] = field(default_factory=list)  # link meshes (for collision checks)
+    gripper_parts: list[str] = field(default_factory=list)
+    body_parts: list[str] = field(default_factory=list)  # base and carriage
+    bone_axes: dict[str, tuple[int, float]] = field(default_factory=dict)
+    max_ik_error_m: float = 0.0
+
+
+def slot_matrix(index: int, count: int, raised: bool = False) -> np.ndarray:
+    """Gripper contact frame in the flange frame (flange X = approach): length along flange Z."""
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2] = (0, 0, 1), (0, 1, 0), (-1, 0, 0)
+    m[:3, 3] = (STACK_M - (IDLE_RAISE_M if raised else 0.0), (index - (count - 1) / 2) * SLOT_SPACING_M, 0.0)
+    return m
+
+
+def flange_and_grippers(robot: RobotLayout, wp: Waypoint, base: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """World flange pose and each gripper's pose in the flange frame for one waypoint."""
+    ids = [g.id for g in robot.grippers]
+    n = len(ids)
+    used = [g for g in ids if g in wp.contacts]
+    local = {g: slot_matrix(i, n, raised=bool(used)) for i, g in enumerate(ids)}
+    if not used:
+        return base @ HOME, local
+    if len(used) == 1:
+        g = used[0]
+        local[g] = slot_matrix(ids.index(g), n)
+        return wp.contacts[g] @ np.linalg.inv(local[g]), local
+    pts = np.array([wp.contacts[g][:3, 3] for g in used])
+    nrm = np.mean([wp.contacts[g][:3, 2] for g in used], axis=0)
+    nrm /= np.linalg.norm(nrm)
+    a = -nrm
+    b = pts[-1] - pts[0]
+    b -= a * float(b @ a)
+    b /= np.linalg.norm(b)
+    f = np.eye(4)
+    f[:3, 0], f[:3, 1], f[:3, 2] = a, b, np.cross(a, b)
+    f[:3, 3] = pts.mean(axis=0) + STACK_M * nrm
+    inv = np.linalg.inv(f)
+    for g in used:
+        local[g] = inv @ wp.contacts[g]
+    return f, local
+
+
+def _bone_parent(ob: bpy.types.Object, arm: bpy.types.Object, bone: str) -> None:
+    """Parent ``ob`` (modelled in armature space) to ``bone`` so it moves with the bone's pose delta."""
+    b = arm.data.bones[bone]
+    ob.parent, ob.parent_type, ob.parent_bone = arm, "BONE", bone
+    tail = Matrix.Translation((0.0, b.length, 0.0))
+    ob.matrix_parent_inverse = (b.matrix_local @ tail).inverted()
+
+
+def build_rig(robot: RobotLayout, coll: bpy.types.Collection, geom: ArmGeometry, colour: tuple) -> Rig:
+    j = geom.joints_zero()
+    s, e, w, fl = j["shoulder"], j["elbow"], j["wrist"], j["flange"]
+    arm_data = bpy.data.armatures.new(f"{robot.id}_rig")
+    arm = bpy.data.objects.new(f"{robot.id}_rig", arm_data)
+    coll.objects.link(arm)
+    bones = [
+        ("A1", (0, 0, 0), (0, 0, s[2])),
+        ("A2", tuple(s), tuple(e)),
+        ("A3", tuple(e), tuple(e + [0.2, 0, 0])),
+        ("A4", tuple(e + [0.2, 0, 0]), tuple(w)),
+        ("A5", tuple(w), tuple(w + [0.1, 0, 0])),
+        ("A6", tuple(w + [0.1, 0, 0]), tuple(fl)),
+    ]
+    bpy.context.view_layer.objects.active = arm
+    bpy.ops.object.mode_set(mode="EDIT")
+    prev = None
+    for name, head, tail in bones:
+        eb = arm_data.edit_bones.new(name)
+        eb.head, eb.tail = head, tail
+        if prev is not None:
+            eb.parent = prev
+        prev = eb
+    bpy.ops.object.mode_set(mode="OBJECT")
+    rig = Rig(robot.id, arm.name, "", {}, {})
+    for (name, _, _), axis in zip(bones, AXES, strict=True):
+        m = np.array(arm_data.bones[name].matrix_local.to_3x3())
+        loc = m.T @ np.array(_AXIS_VEC[axis])
+        k = int(np.argmax(np.abs(loc)))
+        rig.bone_axes[name] = (k, float(np.sign(loc[k])))
+        arm.pose.bones[name].rotation_mode = "XYZ"
+
+    body = material(f"{robot.id}_body", colour)
+    dark = material("robot_dark", (0.12, 0.12, 0.13, 1))
+    base = box(f"{robot.id}_base", (-0.45, -0.45, 0.0), (0.45, 0.45, 0.25), coll, dark)
+    carriage = box(f"{robot.id}_carriage", (-0.6, -0.55, -robot.base_height_m), (0.6, 0.55, 0.0), coll, dark)
+    for ob in (base, carriage):
+        ob.parent = arm
+        rig.body_parts.append(ob.name)
+    links = [
+        ("A1", (-0.3, -0.32, 0.25), (0.5, 0.32, s[2] + 0.15)),
+        ("A2", (s[0] - 0.16, -0.2, s[2] - 0.15), (s[0] + 0.16, 0.2, e[2] + 0.12)),
+        ("A3", (e[0] - 0.22, -0.18, e[2] - 0.16), (e[0] + 0.25, 0.18, e[2] + 0.16)),
+        ("A4", (e[0] + 0.25, -0.12, e[2] - 0.12), (w[0] - 0.1, 0.12, e[2] + 0.12)),
+        ("A5", (w[0] - 0.1, -0.1, w[2] - 0.1), (w[0] + 0.1, 0.1, w[2] + 0.1)),
+        ("A6", (w[0] + 0.1, -0.08, w[2] - 0.08), (fl[0], 0.08, fl[2] + 0.08)),
+    ]
+    for bone, lo, hi in links:
+        ob = box(f"{robot.id}_{bone}", lo, hi, coll, body)
+        _bone_parent(ob, arm, bone)
+        rig.arm_parts.append(ob.name)
+
+    flange = bpy.data.objects.new(f"{robot.id}_flange", None)
+    flange.empty_display_size = 0.1
+    coll.objects.link(flange)
+    flange.matrix_basis = Matrix.Translation(tuple(fl))
+    _bone_parent(flange, arm, "A6")
+    rig.flange = flange.name
+    half = SLOT_SPACING_M * max(1, len(robot.grippers)) / 2 + 0.2
+    beam = box(f"{robot.id}_beam", (0.0, -half, -0.05), (0.08, half, 0.05), coll, dark)
+    beam.parent = flange
+    rig.gripper_parts.append(beam.name)
+
+    pad = material("gripper_pad", (0.9, 0.45, 0.1, 1))
+    for i, g in enumerate(robot.grippers):
+        ge = bpy.data.objects.new(f"{g.id}_contact", None)
+        ge.empty_display_size = 0.05
+        coll.objects.link(ge)
+        ge.parent = flange
+        ge.rotation_mode = "QUATERNION"
+        ge.matrix_basis = Matrix(slot_matrix(i, len(robot.grippers)).tolist())
+        rig.grippers[g.id] = ge.name
+        mast = box(f"{g.id}_mast", (-0.03, -0.03, PAD_M), (0.03, 0.03, STACK_M - 0.08), coll, dark)
+        mast.parent = ge
+        rig.gripper_parts.append(mast.name)
+        seg = g.length_m / SEGMENTS
+        hw = g.width_m / 2
+        centre = box(f"{g.id}_s0", (-seg / 2, -hw, 0.0), (seg / 2, hw, PAD_M), coll, pad)
+        centre.parent = ge
+        rig.gripper_parts.append(centre.name)
+        chain: list[tuple[str, float]] = []
+        for sign in (1.0, -1.0):
+            parent, offset = centre, seg / 2
+            for k in range(1, SEGMENTS // 2 + 1):
+                lo, hi = ((0.0, -hw, 0.0), (seg, hw, PAD_M)) if sign > 0 else ((-seg, -hw, 0.0), (0.0, hw, PAD_M))
+                ob = box(f"{g.id}_s{'+' if sign > 0 else '-'}{k}", lo, hi, coll, pad)
+                ob.parent = parent
+                ob.location = (sign * offset, 0.0, 0.0)
+                chain.append((ob.name, sign * seg))
+                rig.gripper_parts.append(ob.name)
+                parent, offset = ob, seg
+        rig.segments[g.id] = chain
+    return rig
+
+
+def _set_interpolation(kind: str) -> None:
+    bpy.context.preferences.edit.keyframe_new_interpolation_type = kind
+
+
+def keyframe_rig(rig: Rig, robot: RobotLayout, geom: ArmGeometry, waypoints: list[Waypoint],
+                 frame_of: Callable[[float], int]) -> None:
+    """Keyframe carriage, joints, gripper poses and snake bending at every waypoint."""
+    arm = bpy.data.objects[rig.armature]
+    q_prev = np.array([0.0, 0.3, 0.0, 0.0, 1.2, 0.0])
+    quat_prev: dict[str, np.ndarray] = {}
+    for wp in waypoints:
+        frame = frame_of(wp.t)
+        base = robot.base_matrix(wp.carriage_m)
+        flange, local = flange_and_grippers(robot, wp, base)
+        q, err = ik(geom, np.linalg.inv(base) @ flange, q_prev)
+        rig.max_ik_error_m = max(rig.max_ik_error_m, err)
+        q_prev = q
+        _set_interpolation("LINEAR")
+        arm.matrix_world = Matrix(base.tolist())
+        arm.keyframe_insert("location", frame=frame)
+        arm.keyframe_insert("rotation_euler", frame=frame)
+        _set_interpolation("BEZIER")
+        for name, qi in zip(("A1", "A2", "A3", "A4", "A5", "A6"), q, strict=True):
+            k, sign = rig.bone_axes[name]
+            pb = arm.pose.bones[name]
+            rot = [0.0, 0.0, 0.0]
+            rot[k] = sign * float(qi)
+            pb.rotation_euler = rot
+            pb.keyframe_insert("rotation_euler", frame=frame)
+        for gid, ename in rig.grippers.items():
+            ge = bpy.data.objects[ename]
+            m = Matrix(local[gid].tolist())
+            loc, quat, _ = m.decompose()
+            qv = np.array(quat)
+            if gid in quat_prev and float(qv @ quat_prev[gid]) < 0:
+                qv = -qv
+            quat_prev[gid] = qv
+            ge.location = loc
+            ge.rotation_quaternion = tuple(qv)
+            ge.keyframe_insert("location", frame=frame)
+            ge.keyframe_insert("rotation_quaternion", frame=frame)
+            kappa = wp.bend.get(gid, 0.0) if robot_gripper_kind(robot, gid) == "snake" else 0.0
+            for sname, seg in rig.segments[gid]:
+                so = bpy.data.objects[sname]
+                so.rotation_euler = (0.0, kappa * seg, 0.0)
+                so.keyframe_insert("rotation_euler", index=1, frame=frame)
+    _set_interpolation("BEZIER")
+
+
+def robot_gripper_kind(robot: RobotLayout, gid: str) -> str:
+    for g in robot.grippers:
+        if g.id == gid:
+            return g.kind
+    return "snake"

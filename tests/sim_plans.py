@@ -1,0 +1,97 @@
+"""Small plyteam.plan/1 documents for the simulation tests, computed from a real plybook.
+
+Grips sit on the flat pattern (uv) along its long side, drops are the same uv points on the draped mesh
+(normal from the mesh, direction along the long side), the table pose centres the pattern on the table.
+Times are sequential cycles per robot. This keeps the bpy tests independent of the planners.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+from plyteam.core.cell import load_cell
+from plyteam.core.plan import validate
+from plyteam.core.plybook import load_plybook
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLE = ROOT / "samples" / "semicylinder" / "plybook.json"
+
+
+def _vertex_normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    n = np.zeros_like(v)
+    fn = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    for k in range(3):
+        np.add.at(n, f[:, k], fn)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    if n[:, 2].mean() < 0:
+        n = -n
+    return n
+
+
+def _pose(ply, uv_pt, along_uv, table_off, table_z):
+    i = int(np.argmin(np.linalg.norm(ply.uv - uv_pt, axis=1)))
+    j = int(np.argmin(np.linalg.norm(ply.uv - (ply.uv[i] + along_uv * 40.0), axis=1)))
+    n = _vertex_normals(ply.vertices, ply.faces)[i]
+    d = ply.vertices[j] - ply.vertices[i]
+    d -= n * (d @ n)
+    d /= np.linalg.norm(d)
+    uv = ply.uv[i]
+    grip = {"uv_mm": uv.tolist(), "angle_deg": float(np.degrees(np.arctan2(along_uv[1], along_uv[0]))),
+            "position_mm": [float(uv[0] + table_off[0]), float(uv[1] + table_off[1]), table_z],
+            "normal": [0.0, 0.0, 1.0], "direction": [float(along_uv[0]), float(along_uv[1]), 0.0]}
+    drop = {"uv_mm": uv.tolist(), "position_mm": ply.vertices[i].tolist(), "normal": n.tolist(),
+            "direction": d.tolist(), "bend_radius_mm": 1000.0}
+    return grip, drop
+
+
+def make_plan(out: Path, plies: list[str], robots: list[str], *, parallel: bool = False,
+              pair: bool = True, plybook: Path = SAMPLE) -> dict:
+    """Write a plan for ``plies`` (one robot each, cycling through ``robots``) and return it."""
+    book = load_plybook(plybook)
+    cell = load_cell(book.default_cell)
+    table = cell.table
+    actions = []
+    free = dict.fromkeys(robots, 0.0)
+    table_free = 0.0
+    for k, pid in enumerate(plies):
+        ply = book.ply(pid)
+        rid = robots[k % len(robots)]
+        robot = cell.robot(rid)
+        span = ply.uv.max(0) - ply.uv.min(0)
+        long = 0 if span[0] >= span[1] else 1
+        along = np.eye(2)[1 - long]  # gripper length across the long side (along the curvature)
+        c = (ply.uv.min(0) + ply.uv.max(0)) / 2
+        off = np.asarray(table.center_mm) - c
+        z = table.top_mm + 1.0
+        gids = [g.id for g in robot.grippers if g.type.kind == "snake"][: 2 if pair else 1]
+        poses = []
+        for n, gid in enumerate(gids):
+            pt = c.copy()
+            if len(gids) == 2:
+                pt[long] += (-0.3 if n == 0 else 0.3) * span[long]
+            g, d = _pose(ply, pt, along, off, z)
+            poses.append(({"gripper": gid, **g}, {"gripper": gid, **d}))
+        start = max(free[rid], table_free) if not parallel else max(free[rid], table_free)
+        pick_s, place_s, ret_s = 8.0, 14.0, 8.0
+        to = float(np.clip(ply.vertices[:, 0].mean() - robot.axis.origin_mm[0], robot.axis.min_mm, robot.axis.max_mm))
+        ta = robot.table_axis_mm
+        base = {"ply": pid, "option": 0, "robots": [rid], "grippers": gids}
+        actions.append({**base, "kind": "pick", "start_s": start, "end_s": start + pick_s,
+                        "axis": {rid: {"from_mm": ta, "to_mm": ta}}, "grips": [p[0] for p in poses]})
+        actions.append({**base, "kind": "place", "start_s": start + pick_s, "end_s": start + pick_s + place_s,
+                        "axis": {rid: {"from_mm": ta, "to_mm": to}}, "drops": [p[1] for p in poses]})
+        end = start + pick_s + place_s + ret_s
+        actions.append({**base, "kind": "return", "start_s": start + pick_s + place_s, "end_s": end,
+                        "axis": {rid: {"from_mm": to, "to_mm": ta}}})
+        free[rid] = end
+        table_free = start + pick_s if parallel else end
+    doc = {"schema": "plyteam.plan/1", "name": "test", "approach": "test", "plybook": str(plybook),
+           "cell": str(book.default_cell), "makespan_s": max(a["end_s"] for a in actions),
+           "robots": robots, "plies": plies, "precedence": [], "assignment": dict.fromkeys(plies, 0),
+           "actions": actions, "planner": {"engine": "none", "status": "test", "wall_s": 0.0}}
+    validate(doc, str(out))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(doc, indent=1))
+    return doc
