@@ -52,6 +52,7 @@ class Model:
     problem: object  # unified_planning.model.Problem
     steps: dict[str, tuple[Part, ...]]
     total_time: object  # the FNode of the metric fluent
+    combining: str = "none"  # which options the combined steps use
 
     @property
     def size(self) -> int:
@@ -81,10 +82,62 @@ def parts(instance: Instance) -> tuple[list[Part], list[Part], list[Part]]:
     return picks, places, returns
 
 
+#: above this many combined steps the parallel model combines only each ply's best option per robot
+MAX_COMBINED = 4000
+
+
+def undominated(instance: Instance) -> set[tuple[str, int]]:
+    """(ply, option) pairs not dominated by another option of the same ply and robots.
+
+    In the step model an option that is no faster in pick, place and every return than another one
+    with the same robots can always be swapped for it without lengthening any step, so dropping it
+    from the combined steps loses no plan quality.
+    """
+    keep: set[tuple[str, int]] = set()
+    for ply, opts in zip(instance.plies, instance.options, strict=True):
+        seen: list = []
+        for o in opts:
+            vec = (ticks(o.pick_s), ticks(o.place_s), *map(ticks, o.return_s))
+            if any(o2.robots == o.robots and all(a <= b for a, b in zip(v2, vec, strict=True)) for o2, v2 in seen):
+                continue
+            seen = [(o2, v2) for o2, v2 in seen
+                    if not (o2.robots == o.robots and all(a <= b for a, b in zip(vec, v2, strict=True)))]
+            seen.append((o, vec))
+        keep |= {(ply, o.index) for o, _ in seen}
+    return keep
+
+
+def best_per_robot(instance: Instance) -> set[tuple[str, int]]:
+    """Per ply and robot set, the option with the shortest cycle (ties: lowest index)."""
+    keep: set[tuple[str, int]] = set()
+    for ply, opts in zip(instance.plies, instance.options, strict=True):
+        best: dict[tuple[str, ...], object] = {}
+        for o in opts:
+            cyc = o.pick_s + o.place_s + max(o.return_s)
+            if o.robots not in best or cyc < best[o.robots][0]:
+                best[o.robots] = (cyc, o.index)
+        keep |= {(ply, idx) for _, idx in best.values()}
+    return keep
+
+
 def combined_steps(instance: Instance, picks: list[Part], places: list[Part],
-                   returns: list[Part]) -> list[tuple[Part, Part]]:
-    """The pairs of parts two different robots can do at the same time, minus the never-applicable ones."""
+                   returns: list[Part]) -> tuple[list[tuple[Part, Part]], str]:
+    """The pairs of parts two different robots can do at the same time, minus the never-applicable ones.
+
+    Dominated options are left out of the pairs (lossless); if that still leaves more than
+    :data:`MAX_COMBINED` pairs, only each ply's fastest option per robot is combined (every option stays
+    available as a single step). Returns the pairs and which of the two rules applied.
+    """
+    pairs = _pairs(instance, picks, places, returns, undominated(instance))
+    if len(pairs) <= MAX_COMBINED:
+        return pairs, "undominated options"
+    return _pairs(instance, picks, places, returns, best_per_robot(instance)), "fastest option per robot"
+
+
+def _pairs(instance: Instance, picks: list[Part], places: list[Part], returns: list[Part],
+           allowed: set[tuple[str, int]]) -> list[tuple[Part, Part]]:
     anc = ancestors(instance)
+    picks, places, returns = ([p for p in ps if (p.ply, p.option) in allowed] for ps in (picks, places, returns))
     solo = lambda ps: [p for p in ps if len(p.robots) == 1]  # noqa: E731  team parts take both robots
     s_pick, s_place = solo(picks), solo(places)
     pairs: list[tuple[Part, Part]] = []
@@ -98,6 +151,37 @@ def combined_steps(instance: Instance, picks: list[Part], places: list[Part],
     return pairs
 
 
+def _problem_class():
+    """A UP ``Problem`` that computes its kind and static fluents once.
+
+    UP recomputes both on every query (the planner factory, the PDDL writer and the validator each ask
+    several times), which is quadratic in the number of actions; the model never changes once built.
+    """
+    from unified_planning.model import Problem
+
+    class FrozenProblem(Problem):
+        _cache: dict
+
+        @property
+        def kind(self):
+            cache = self.__dict__.setdefault("_cache", {})
+            if "kind" not in cache:
+                cache["kind"] = super().kind
+            return cache["kind"]
+
+        def _get_static_and_unused_fluents(self):
+            cache = self.__dict__.setdefault("_cache", {})
+            if "static" not in cache:
+                cache["static"] = super()._get_static_and_unused_fluents()
+            static, unused = cache["static"]
+            return set(static), set(unused)
+
+        def thaw(self) -> None:
+            self.__dict__["_cache"] = {}
+
+    return FrozenProblem
+
+
 def build_model(instance: Instance, approach: str) -> Model:
     """The UP problem of ``approach`` (``simple`` or ``parallel``) for ``instance``, built with the UP API."""
     from unified_planning.shortcuts import (
@@ -106,7 +190,6 @@ def build_model(instance: Instance, approach: str) -> Model:
         InstantaneousAction,
         MinimizeExpressionOnFinalState,
         Object,
-        Problem,
         RealType,
         UserType,
     )
@@ -119,7 +202,7 @@ def build_model(instance: Instance, approach: str) -> Model:
     placed = Fluent("placed", BoolType(), p=ply_t)
     total = Fluent("total_time", RealType())
 
-    problem = Problem(f"plyteam_{approach}")
+    problem = _problem_class()(f"plyteam_{approach}")
     for f in (free, holding, at_tool, picked, placed):
         problem.add_fluent(f, default_initial_value=False)
     problem.add_fluent(total, default_initial_value=0)
@@ -150,8 +233,10 @@ def build_model(instance: Instance, approach: str) -> Model:
 
     picks, places, returns = parts(instance)
     step_parts: list[tuple[Part, ...]] = [(p,) for p in (*picks, *places, *returns)]
+    combining = "none"
     if approach == "parallel":
-        step_parts += combined_steps(instance, picks, places, returns)
+        pairs, combining = combined_steps(instance, picks, places, returns)
+        step_parts += pairs
     elif approach != "simple":
         raise ValueError(f"no ENHSP model for approach {approach!r}")
 
@@ -174,7 +259,8 @@ def build_model(instance: Instance, approach: str) -> Model:
     for p in plies.values():
         problem.add_goal(placed(p))
     problem.add_quality_metric(MinimizeExpressionOnFinalState(total()))
-    return Model(approach, problem, steps, total())
+    problem.thaw()  # anything cached while building is stale
+    return Model(approach, problem, steps, total(), combining)
 
 
 def write_pddl(model: Model, out_dir) -> tuple[str, str]:
@@ -199,10 +285,11 @@ def solve(instance: Instance, *, approach: str, engine: str = "enhsp", time_limi
     t0 = time.perf_counter()
     model = build_model(instance, approach)
     build_s = time.perf_counter() - t0
-    run = enhsp_runner.run(model.problem, engine, time_limit_s=max(0.5, time_limit_s - build_s),
-                           what=f"{instance.name} ({approach})")
-    info = {"engine": engine, "model_actions": model.size, "model_build_s": round(build_s, 3),
-            "enhsp_s": round(run.wall_s, 3), "enhsp_params": run.params}
+    run = enhsp_runner.run(model.problem, engine, approach=approach,
+                           time_limit_s=max(0.5, time_limit_s - build_s), what=f"{instance.name} ({approach})")
+    info = {"engine": engine, "model_actions": model.size, "combined_steps_use": model.combining, "model_build_s": round(build_s, 3),
+            "enhsp_s": round(run.wall_s, 3), "enhsp_params": run.params,
+            "expanded_nodes": enhsp_runner.expanded_nodes(run.stdout)}
     if run.plan is None:  # time limit without any plan: the baseline, labelled
         base = solve_traditional(instance)
         enhsp_runner.warn(f"{instance.name}: {engine} found no plan within {time_limit_s:g}s; "

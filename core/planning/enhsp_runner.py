@@ -21,12 +21,19 @@ from pathlib import Path
 
 from ..errors import PlanningError
 
-#: ENHSP command-line settings per engine (enhsp-opt's own settings, WA* + hrmax, are fixed by up-enhsp)
-PARAMS: dict[str, str | None] = {
-    "enhsp": "-h hadd -s gbfs",
-    "enhsp-opt": None,
-    "enhsp-any": "-h hadd -s gbfs",
+#: ENHSP command-line settings per engine and approach, measured on the 23-ply sample (see
+#: docs/performance.md). The sequential ``simple`` model is a plateau of equivalent orders where greedy
+#: best-first on h_add is quick; the ``parallel`` model needs the cost-aware weighted A* on h_mrp to
+#: pick good combined steps. enhsp-opt's settings (A* on the admissible h_max) are fixed by up-enhsp.
+PARAMS: dict[tuple[str, str], str | None] = {
+    ("enhsp", "simple"): "-h hadd -s gbfs",
+    ("enhsp", "parallel"): "-h hmrp -s WAStar -wh 1.5",
+    ("enhsp-any", "simple"): "-h hadd -s gbfs",
+    ("enhsp-any", "parallel"): "-h hmrp -s WAStar -wh 1.5",
+    ("enhsp-opt", "simple"): None,
+    ("enhsp-opt", "parallel"): None,
 }
+ENGINES = ("enhsp", "enhsp-opt", "enhsp-any")
 
 
 @dataclass(frozen=True)
@@ -96,27 +103,31 @@ def _last_line(text: str) -> str:
     return lines[-1][:300] if lines else "no output"
 
 
-def _engine(engine: str):
+def _engine(engine: str, params: str | None):
     from unified_planning.shortcuts import AnytimePlanner, OneshotPlanner, get_environment
 
     get_environment().credits_stream = None
-    params = PARAMS[engine]
     kwargs = {"params": {"params": params}} if params else {}
     factory = AnytimePlanner if engine == "enhsp-any" else OneshotPlanner
     return factory(name=engine, **kwargs)
 
 
-def run(problem, engine: str, *, time_limit_s: float, what: str) -> Run:
-    """Solve ``problem`` with ``engine`` within ``time_limit_s``; ``plan`` is None only on a time-out."""
+def run(problem, engine: str, *, approach: str = "parallel", time_limit_s: float, what: str,
+        params: str | None = None) -> Run:
+    """Solve ``problem`` with ``engine`` within ``time_limit_s``; ``plan`` is None only on a time-out.
+
+    ``params`` overrides the ENHSP command-line settings of :data:`PARAMS` (not for enhsp-opt).
+    """
     from unified_planning.engines import PlanGenerationResultStatus as S
 
-    if engine not in PARAMS:
+    if engine not in ENGINES:
         raise ValueError(f"unknown ENHSP engine {engine!r}")
+    params = params or PARAMS.get((engine, approach))
     java_check()
     t0 = time.perf_counter()
     plans_found = 0
     try:
-        with _engine(engine) as planner:
+        with _engine(engine, params) as planner:
             if engine == "enhsp-any":
                 result, best = None, None
                 for res in planner.get_solutions(problem, timeout=time_limit_s):
@@ -152,13 +163,13 @@ def run(problem, engine: str, *, time_limit_s: float, what: str) -> Run:
         label = "optimal" if status == S.SOLVED_OPTIMALLY else "satisficing"
     if plan is not None and plans_found == 0:
         plans_found = 1
-    return Run(plan, label, wall, PARAMS[engine] if engine != "enhsp-opt" else "-s WAStar -h hrmax",
+    return Run(plan, label, wall, params if engine != "enhsp-opt" else "-s WAStar -h hrmax",
                plans_found, out)
 
 
 def expanded_nodes(stdout: str) -> int | None:
-    m = re.search(r"Expanded Nodes\s*:\s*(\d+)", stdout)
-    return int(m.group(1)) if m else None
+    found = re.findall(r"^Expanded Nodes:(\d+)", stdout, re.M)
+    return int(found[-1]) if found else None
 
 
 def validate(problem, plan, total_time, what: str) -> float:
