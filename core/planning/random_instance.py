@@ -17,11 +17,12 @@ ROBOTS = ("R1", "R2")
 
 def random_instance(n: int, seed: int = 0, *, team_share: float = 0.3, dependency_p: float = 0.15,
                     safety_distance_mm: float = 0.0, axes_may_cross: bool = True,
-                    tool_length_mm: float = 3000.0) -> Instance:
+                    tool_length_mm: float = 3000.0,
+                    table_axis_mm: tuple[float, float] = (-600.0, -400.0)) -> Instance:
     """``n`` plies; about ``team_share`` of them need both robots."""
     rng = random.Random(seed)
     plies = tuple(f"P{i + 1:03d}" for i in range(n))
-    table = (-600.0, -400.0)
+    table = table_axis_mm
     options, regions = [], []
     for _ in plies:
         x = rng.uniform(0.0, tool_length_mm)
