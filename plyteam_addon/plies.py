@@ -21,6 +21,7 @@ import numpy as np
 from mathutils import Matrix
 
 from .cell_scene import material, mesh_object
+from .keys import set_interpolation
 from .layout import Layout, PlyLayout, contact_frame
 from .timeline import PlyEvents
 
@@ -89,12 +90,10 @@ def build_ply(layout: Layout, ply: PlyLayout, ev: PlyEvents, frame_of, gripper_o
             m = grips[gid] @ np.linalg.inv(drops[gid])
             co[idx] = ply.target[idx] @ m[:3, :3].T + m[:3, 3]
     conform.data.foreach_set("co", co.ravel())
-    bpy.context.preferences.edit.keyframe_new_interpolation_type = "LINEAR"
     for f, v in ((min(over_f, contact_f - 1), 0.0), (contact_f, 1.0)):
         conform.value = v
         conform.keyframe_insert("value", frame=f)
 
-    bpy.context.preferences.edit.keyframe_new_interpolation_type = "CONSTANT"
     for gid in feet:
         if gid not in gripper_objects:
             continue
@@ -114,7 +113,6 @@ def build_ply(layout: Layout, ply: PlyLayout, ev: PlyEvents, frame_of, gripper_o
     for f, v in ((1, 0.0), (release_f, 1.0)):
         mix.mask_constant = v
         ob.keyframe_insert(f'modifiers["{mix.name}"].mask_constant', frame=f)
-    bpy.context.preferences.edit.keyframe_new_interpolation_type = "BEZIER"
 
     cloth = ob.modifiers.new("cloth", "CLOTH")
     s = cloth.settings
@@ -142,14 +140,14 @@ def build_ply(layout: Layout, ply: PlyLayout, ev: PlyEvents, frame_of, gripper_o
 
     # hidden in the video until it is laid on the table (cloth still evaluates: only render visibility)
     start_f = frame_of(ev.pick_start)
-    bpy.context.preferences.edit.keyframe_new_interpolation_type = "CONSTANT"
     if start_f > 1:
         ob.hide_render = True
         ob.keyframe_insert("hide_render", frame=1)
     ob.hide_render = False
     ob.keyframe_insert("hide_render", frame=max(start_f, 2) if start_f > 1 else 1)
-    bpy.context.preferences.edit.keyframe_new_interpolation_type = "BEZIER"
 
+    set_interpolation(ob, "CONSTANT")
+    set_interpolation(me.shape_keys, "LINEAR")
     rig = PlyRig(ply.id, ob.name, feet, grip_f, release_f, contact_f, freeze_f, (lift_f, over_f))
     ids = sorted(feet)
     for i, a in enumerate(ids):

@@ -16,6 +16,7 @@ import numpy as np
 from mathutils import Matrix
 
 from .cell_scene import box, material
+from .keys import set_interpolation
 from .kinematics import AXES, ArmGeometry, ik
 from .layout import RobotLayout
 from .timeline import Waypoint
@@ -183,10 +184,6 @@ def build_rig(robot: RobotLayout, coll: bpy.types.Collection, geom: ArmGeometry,
     return rig
 
 
-def _set_interpolation(kind: str) -> None:
-    bpy.context.preferences.edit.keyframe_new_interpolation_type = kind
-
-
 def keyframe_rig(rig: Rig, robot: RobotLayout, geom: ArmGeometry, waypoints: list[Waypoint],
                  frame_of: Callable[[float], int]) -> None:
     """Keyframe carriage, joints, gripper poses and snake bending at every waypoint."""
@@ -200,11 +197,9 @@ def keyframe_rig(rig: Rig, robot: RobotLayout, geom: ArmGeometry, waypoints: lis
         q, err = ik(geom, np.linalg.inv(base) @ flange, q_prev)
         rig.max_ik_error_m = max(rig.max_ik_error_m, err)
         q_prev = q
-        _set_interpolation("LINEAR")
         arm.matrix_world = Matrix(base.tolist())
         arm.keyframe_insert("location", frame=frame)
         arm.keyframe_insert("rotation_euler", frame=frame)
-        _set_interpolation("BEZIER")
         for name, qi in zip(("A1", "A2", "A3", "A4", "A5", "A6"), q, strict=True):
             k, sign = rig.bone_axes[name]
             pb = arm.pose.bones[name]
@@ -229,7 +224,7 @@ def keyframe_rig(rig: Rig, robot: RobotLayout, geom: ArmGeometry, waypoints: lis
                 so = bpy.data.objects[sname]
                 so.rotation_euler = (0.0, kappa * seg, 0.0)
                 so.keyframe_insert("rotation_euler", index=1, frame=frame)
-    _set_interpolation("BEZIER")
+    set_interpolation(arm, "LINEAR", "location")
 
 
 def robot_gripper_kind(robot: RobotLayout, gid: str) -> str:
