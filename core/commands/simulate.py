@@ -1,0 +1,76 @@
+"""``plyteam simulate PLAN.json``: build, simulate, check and render the plan in Blender (bpy).
+
+The core never imports bpy: the simulation runs in a child Python (``plyteam.plyteam_addon.batch``),
+which also keeps a renderer abort from killing this command without a clear message.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+from ..errors import InputError, PlyteamError
+
+HELP = "simulate a plan in Blender: cloth plies, robot rigs, checks (simulation.json) and an AVI video"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("plan", help="plan JSON (plyteam.plan/1)")
+    p.add_argument("--out", help="video to write (.avi)")
+    p.add_argument("--report", help="simulation.json (default: next to the video)")
+    p.add_argument("--blend", help="save the baked scene as a .blend")
+    p.add_argument("--engine", choices=("workbench", "cycles"), default="workbench")
+    p.add_argument("--resolution", default="640x360", help="WxH")
+    p.add_argument("--fps", type=int, default=24)
+    p.add_argument("--time-scale", type=float, default=20.0, help="process seconds per video second")
+    p.add_argument("--samples", type=int, default=8, help="Cycles samples per pixel")
+    p.add_argument("--max-plies", type=int, help="simulate only the first N plies picked")
+    p.add_argument("--quick", action="store_true", help="low resolution, two plies: a smoke test")
+
+
+def child_command(args: argparse.Namespace) -> list[str]:
+    cmd = [sys.executable, "-m", "plyteam.plyteam_addon.batch", str(Path(args.plan).resolve()), "--json",
+           "--engine", args.engine, "--resolution", args.resolution, "--fps", str(args.fps),
+           "--time-scale", str(args.time_scale), "--samples", str(args.samples)]
+    for flag, value in (("--out", args.out), ("--report", args.report), ("--blend", args.blend),
+                        ("--max-plies", args.max_plies)):
+        if value is not None:
+            cmd += [flag, str(value)]
+    if args.quick:
+        cmd.append("--quick")
+    return cmd
+
+
+def run(args: argparse.Namespace) -> int:
+    if not Path(args.plan).is_file():
+        raise InputError(f"{args.plan}: no such plan file")
+    if args.out and Path(args.out).suffix.lower() != ".avi":
+        raise InputError(f"{args.out}: the video is written as AVI; use a .avi file name")
+    proc = subprocess.Popen(child_command(args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    report = None
+    assert proc.stdout is not None
+    for line in proc.stdout:
+        if line.startswith("{"):
+            report = json.loads(line)
+        elif "| Video append" not in line and "| Saved" not in line:
+            print(line.rstrip(), flush=True)
+    err = proc.stderr.read() if proc.stderr else ""
+    code = proc.wait()
+    if code == 2:
+        msg = next((ln.split("error: ", 1)[1] for ln in err.splitlines() if "error: " in ln), err.strip())
+        raise PlyteamError(msg)
+    if code != 0 or report is None:
+        tail = " | ".join(ln for ln in err.strip().splitlines()[-3:])
+        raise PlyteamError(f"the Blender simulation stopped (exit {code}): {tail or 'no output'}")
+    for ln in err.splitlines():
+        if "warning" in ln:
+            print(ln, file=sys.stderr)
+    if args.out:
+        print(f"video   {Path(args.out).resolve()}")
+    rep = args.report or (str(Path(args.out).with_name("simulation.json")) if args.out else None)
+    if rep:
+        print(f"report  {Path(rep).resolve()}")
+    return 1 if report.get("flagged") else 0
