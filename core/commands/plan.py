@@ -1,0 +1,60 @@
+"""``plyteam plan``: schedule a plybook with one approach and write the plan JSON."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from ..planning import APPROACHES, ENGINES
+
+HELP = "schedule a plybook (traditional / simple / parallel / optimal) and write the plan JSON"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("plybook", help="plybook manifest (JSON)")
+    p.add_argument("--cell", help="cell file (default: the cell the plybook names, or cell.json beside it)")
+    p.add_argument("--approach", choices=list(APPROACHES), default="parallel", help="default: parallel")
+    engines = sorted({e for es in ENGINES.values() for e in es})
+    p.add_argument("--engine", choices=engines,
+                   help="planner engine (default per approach: " +
+                   ", ".join(f"{a}: {e[0]}" for a, e in ENGINES.items()) + ")")
+    p.add_argument("--time-limit", type=float, default=60.0, metavar="S", help="planner time limit, s (default 60)")
+    p.add_argument("--out", default="plan.json", help="plan file to write (default: plan.json)")
+    p.add_argument("--pddl", metavar="DIR", help="also write the ENHSP model as PDDL domain/problem files")
+    p.add_argument("--gantt", metavar="PNG", help="also draw a Gantt chart (robots and table)")
+
+
+def summary_lines(doc: dict[str, Any]) -> list[str]:
+    pl = doc["planner"]
+    lines = [f"{doc['name']}: {doc['approach']} plan ({pl['engine']}, {pl['status']}), "
+             f"{len(doc['plies'])} plies, {len(doc['robots'])} robots",
+             f"makespan     {doc['makespan_s']:9.2f} s"]
+    base = doc.get("baseline")
+    if base:
+        lines.append(f"traditional  {base['makespan_s']:9.2f} s   ratio {base['ratio']:.3f} "
+                     f"({(1 - base['ratio']) * 100:+.1f} % shorter)" if base["ratio"] <= 1 else
+                     f"traditional  {base['makespan_s']:9.2f} s   ratio {base['ratio']:.3f}")
+    if pl.get("lower_bound_s") is not None:
+        g = pl.get("gap")
+        lines.append(f"lower bound  {pl['lower_bound_s']:9.2f} s   gap {g * 100:.1f} %" if g is not None
+                     else f"lower bound  {pl['lower_bound_s']:9.2f} s")
+    lines.append(f"planner time {pl['wall_s']:9.2f} s" +
+                 (f"   ({pl['model_actions']} model actions, plan length {pl.get('plan_length', '-')})"
+                  if "model_actions" in pl else ""))
+    sc = doc.get("checks", {}).get("spatial_conflicts")
+    if sc is not None:
+        lines.append("spatial      no conflicts" if sc["ok"] else
+                     f"spatial      {len(sc['violations'])} conflict(s): {sc['violations'][0]}")
+    lines.append(f"validated by {', '.join(pl.get('validated_by', []))}")
+    return lines
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..planning.run import plan_plybook
+
+    doc = plan_plybook(args.plybook, args.cell, approach=args.approach, engine=args.engine,
+                       time_limit_s=args.time_limit, out=args.out, pddl_dir=args.pddl, gantt=args.gantt)
+    for line in summary_lines(doc):
+        print(line)
+    print(f"wrote {args.out}" + (f", {args.gantt}" if args.gantt else "") + (f", PDDL in {args.pddl}" if args.pddl else ""))
+    return 0

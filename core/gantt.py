@@ -1,0 +1,52 @@
+"""Gantt chart of a plan: one lane per robot plus the pick table, bars coloured by ply.
+
+Drawn from the plan *document* (not the Schedule) so anything holding a plan JSON can draw it. Uses
+matplotlib's Agg backend (no display) and writes atomically.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+from . import atomic
+
+HATCH = {"pick": "", "place": "", "return": "//"}
+ALPHA = {"pick": 0.55, "place": 1.0, "return": 0.35}
+
+
+def write_gantt(doc: dict[str, Any], path: str | os.PathLike[str], title: str | None = None) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Patch
+
+    lanes = [*doc["robots"], "table"]
+    cmap = plt.get_cmap("tab20")
+    colour = {p: cmap(i % 20) for i, p in enumerate(doc["plies"])}
+    fig, ax = plt.subplots(figsize=(max(8.0, min(30.0, doc["makespan_s"] / 12)), 1.1 * len(lanes) + 1.4))
+    for a in doc["actions"]:
+        rows = [*a["robots"], "table"] if a["kind"] == "pick" else a["robots"]
+        for lane in rows:
+            y = lanes.index(lane)
+            ax.barh(y, a["end_s"] - a["start_s"], left=a["start_s"], height=0.6,
+                    color=colour.get(a["ply"], "grey"), alpha=ALPHA[a["kind"]], hatch=HATCH[a["kind"]],
+                    edgecolor="black", linewidth=0.4)
+            if a["kind"] == "place" and a["end_s"] - a["start_s"] > doc["makespan_s"] / 60:
+                ax.text((a["start_s"] + a["end_s"]) / 2, y, a["ply"], ha="center", va="center", fontsize=6)
+    ax.set_yticks(range(len(lanes)), lanes)
+    ax.invert_yaxis()
+    ax.set_xlabel("time [s]")
+    ax.set_xlim(0, doc["makespan_s"] * 1.01 or 1)
+    ax.grid(axis="x", linewidth=0.3)
+    base = doc.get("baseline")
+    ratio = f", {base['ratio']:.2f} × traditional" if base else ""
+    ax.set_title(title or f"{doc.get('name', '')} — {doc['approach']} ({doc['planner']['engine']}): "
+                 f"makespan {doc['makespan_s']:.1f} s{ratio}", fontsize=9)
+    ax.legend(handles=[Patch(facecolor="grey", alpha=ALPHA[k], hatch=HATCH[k], edgecolor="black", label=k)
+                       for k in ("pick", "place", "return")], loc="upper right", fontsize=7, ncol=3)
+    fig.tight_layout()
+    with atomic.atomic_path(path, suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)

@@ -1,0 +1,125 @@
+"""The plan pipeline shared by ``plyteam plan``, ``plyteam compare``, the add-on and the benchmarks.
+
+plybook → cell → analysis → instance → planner → independent check → plan document → atomic write.
+Every plan carries its baseline (the traditional makespan), a proven lower bound and the gap, and the
+spatial-conflict summary, so a cell engineer can judge it without re-running anything.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+from ..conflicts import summary as spatial_summary
+from ..errors import InputError, PlanningError
+from ..instance import Instance
+from ..plan import plan_document, write_plan
+from ..schedule import Schedule
+from . import ENGINES, solve
+from .bounds import gap, lower_bound
+
+ENHSP_APPROACHES = ("simple", "parallel")
+
+
+def load_instance(plybook_path: str | os.PathLike[str], cell_path: str | os.PathLike[str] | None = None
+                  ) -> tuple[Instance, Path, Path | None]:
+    """The scheduling instance of a plybook in a cell (default: the cell the plybook names)."""
+    from ..analysis import analyze
+    from ..cell import load_cell
+    from ..durations import build_instance
+    from ..plybook import load_plybook
+
+    plybook = load_plybook(plybook_path)
+    cell_file = Path(cell_path) if cell_path is not None else plybook.default_cell
+    if cell_file is None:
+        raise InputError(f"{plybook_path}: names no cell and has no cell.json beside it; pass --cell CELL.json")
+    cell = load_cell(cell_file)
+    try:
+        instance = build_instance(analyze(plybook, cell))
+    except ValueError as exc:  # an Instance that cannot exist, e.g. a team ply in a one-robot cell
+        raise PlanningError(f"{plybook_path} in {cell_file}: no schedule is possible: {exc}") from None
+    return instance, Path(plybook_path), cell_file
+
+
+def write_pddl(instance: Instance, approach: str, pddl_dir: str | os.PathLike[str]) -> list[str]:
+    """Domain/problem files of the ENHSP model(s) via UP's PDDL writer (both models for other approaches)."""
+    from .enhsp_models import build_model
+    from .enhsp_models import write_pddl as write
+
+    approaches = [approach] if approach in ENHSP_APPROACHES else list(ENHSP_APPROACHES)
+    return [f for a in approaches for f in write(build_model(instance, a), pddl_dir)]
+
+
+def plan_instance(
+    instance: Instance,
+    *,
+    approach: str = "parallel",
+    engine: str | None = None,
+    time_limit_s: float = 60.0,
+    out: str | os.PathLike[str] | None = None,
+    plybook_path: str | os.PathLike[str] | None = None,
+    cell_path: str | os.PathLike[str] | None = None,
+    pddl_dir: str | os.PathLike[str] | None = None,
+    gantt: str | os.PathLike[str] | None = None,
+    bound_time_s: float = 0.0,
+    baseline: Schedule | None = None,
+) -> dict[str, Any]:
+    """Plan ``instance``; returns the checked plan document (written to ``out`` if given)."""
+    if approach not in ENGINES:
+        raise InputError(f"unknown approach {approach!r}; choose one of {', '.join(ENGINES)}")
+    if engine is not None and engine not in ENGINES[approach]:
+        raise InputError(f"approach {approach} runs with {', '.join(ENGINES[approach])}, not {engine!r}")
+    base = baseline or solve("traditional", instance)
+    t0 = time.perf_counter()
+    if approach == "traditional":
+        schedule = base
+    else:
+        schedule = solve(approach, instance, engine=engine, time_limit_s=time_limit_s,
+                         seed=base if approach == "optimal" else None)
+    wall = time.perf_counter() - t0
+    bound = lower_bound(instance, time_limit_s=bound_time_s)
+
+    planner = dict(schedule.planner)
+    planner.setdefault("engine", engine or ENGINES[approach][0])
+    planner.setdefault("status", "solved")
+    planner["wall_s"] = round(max(planner.get("wall_s", 0.0), wall), 6)
+    planner["lower_bound_s"] = round(bound, 6)
+    g = gap(schedule.makespan_s, bound)
+    planner["gap"] = None if g is None else round(g, 6)
+    planner["validated_by"] = [*planner.get("validated_by", []), "plyteam-schedule-check"]
+    checks: dict[str, Any] = {"schedule": "ok"}
+    checks["spatial_conflicts"] = spatial_summary(instance, schedule)
+    schedule = Schedule(schedule.approach, schedule.actions, planner=planner)
+    plan_path = Path(out) if out is not None else Path.cwd() / "plan.json"
+    doc = plan_document(instance, schedule, plan_path=plan_path, plybook_path=plybook_path, cell_path=cell_path,
+                        baseline_makespan_s=base.makespan_s, extra={"checks": checks})
+    if schedule.approach != approach:
+        doc["requested_approach"] = approach
+    if out is not None:
+        write_plan(out, doc)
+    if pddl_dir is not None:
+        write_pddl(instance, approach, pddl_dir)
+    if gantt is not None:
+        from ..gantt import write_gantt
+
+        write_gantt(doc, gantt)
+    return doc
+
+
+def plan_plybook(
+    plybook_path: str | os.PathLike[str],
+    cell_path: str | os.PathLike[str] | None = None,
+    *,
+    approach: str = "parallel",
+    engine: str | None = None,
+    time_limit_s: float = 60,
+    out: str | os.PathLike[str] | None = None,
+    pddl_dir: str | os.PathLike[str] | None = None,
+    gantt: str | os.PathLike[str] | None = None,
+) -> dict[str, Any]:
+    """Plan a plybook (the entry point of the CLI and the Blender add-on); returns the plan document."""
+    instance, plybook, cell = load_instance(plybook_path, cell_path)
+    return plan_instance(instance, approach=approach, engine=engine, time_limit_s=time_limit_s, out=out,
+                         plybook_path=plybook, cell_path=cell, pddl_dir=pddl_dir, gantt=gantt)
