@@ -32,7 +32,7 @@ def summary_lines(doc: dict[str, Any]) -> list[str]:
     base = doc.get("baseline")
     if base:
         lines.append(f"traditional  {base['makespan_s']:9.2f} s   ratio {base['ratio']:.3f} "
-                     f"({(1 - base['ratio']) * 100:+.1f} % shorter)" if base["ratio"] <= 1 else
+                     f"({(1 - base['ratio']) * 100:.1f} % shorter)" if base["ratio"] <= 1 else
                      f"traditional  {base['makespan_s']:9.2f} s   ratio {base['ratio']:.3f}")
     if pl.get("lower_bound_s") is not None:
         g = pl.get("gap")

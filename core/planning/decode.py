@@ -21,8 +21,6 @@ def _grippers(instance: Instance, part) -> tuple[str, ...]:
 
 
 def decode(instance: Instance, model, plan) -> list[Action]:
-    from .enhsp_models import ticks
-
     t = 0.0
     actions: list[Action] = []
     for ai in plan.actions:
@@ -30,11 +28,13 @@ def decode(instance: Instance, model, plan) -> list[Action]:
         parts = model.steps.get(name)
         if parts is None:
             raise PlanningError(f"{instance.name}: the plan uses an action {name!r} that is not in the model")
+        longest = 0.0
         for part in parts:
             opt = instance.option(part.ply, part.option)
             dur = (opt.pick_s if part.kind == "pick" else opt.place_s if part.kind == "place"
                    else opt.return_of(part.robots[0]))
             actions.append(Action(part.kind, part.ply, part.robots, _grippers(instance, part),
                                   t, t + dur, part.option))
-        t += float(max(ticks(p.duration_s) for p in parts))
+            longest = max(longest, dur)
+        t += longest  # exact durations: the model's ms-rounded ones differ by < 0.5 ms per step
     return actions
