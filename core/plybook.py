@@ -64,6 +64,7 @@ class Plybook:
     tool: Tool
     plies: tuple[Ply, ...]
     default_cell: Path | None
+    stacking: str = "sequence"  # how the analysis decides which of two overlapping plies is on top
 
     def ply(self, ply_id: str) -> Ply:
         for p in self.plies:
@@ -130,7 +131,10 @@ def load_plybook(path: str | Path) -> Plybook:
     if not default_cell.exists() and cell is None:
         default_cell = None
     name = doc.get("name") or path.parent.name or path.stem
-    return Plybook(str(name), path, the_tool, tuple(plies), default_cell)
+    stacking = doc.get("stacking", "sequence")
+    if stacking not in ("sequence", "offset"):
+        raise InputError(f"{where}: 'stacking' must be 'sequence' or 'offset', not {stacking!r}")
+    return Plybook(str(name), path, the_tool, tuple(plies), default_cell, stacking)
 
 
 def _load_tool(td: dict[str, Any], base: Path, scale: float, where: str) -> Tool:

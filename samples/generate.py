@@ -14,9 +14,8 @@ import json
 from pathlib import Path
 
 import numpy as np
-from shapely.geometry import Polygon, box
-
 from plyteam.core import meshing, tool
+from shapely.geometry import Polygon, box
 
 ROOT = Path(__file__).resolve().parent
 R, LENGTH, AXIS_Z = 1000.0, 4000.0, 800.0
@@ -108,11 +107,11 @@ def semicylinder_cell(axis_max: float = 6000.0, table_size: tuple[float, float] 
             "needle": {"kind": "needle", "vacuum": False, "curvature": "single", "width_mm": 200,
                        "length_mm": 400, "min_bend_radius_mm": 600, "single_max_mm": 700, "min_coverage": 0.5},
             "conformal": {"kind": "conformal", "vacuum": True, "curvature": "double", "width_mm": 300,
-                          "length_mm": 300, "min_bend_radius_mm": 250, "single_max_mm": 500,
+                          "length_mm": 300, "min_bend_radius_mm": 250, "single_max_mm": 650,
                           "min_coverage": 0.5},
         },
-        "robots": [robot("R1", -2000.0, []),
-                   robot("R2", 2000.0, [{"id": "R2.G3", "type": "needle", "mount": "tool changer"}])],
+        "robots": [robot("R1", -2200.0, []),
+                   robot("R2", 2200.0, [{"id": "R2.G3", "type": "needle", "mount": "tool changer"}])],
         "table": {"center_mm": [-1500.0, 0.0], "size_mm": list(table_size), "top_mm": 900.0, "angle_deg": 0.0},
         "tool": {"type": "half_cylinder", "origin_mm": [0.0, 0.0, AXIS_Z], "axis": [1.0, 0.0, 0.0],
                  "comment": "mould on a stand, crown 1800 mm above the floor"},

@@ -1,0 +1,152 @@
+"""From a plybook and a cell to ply properties, gripper options and the partial order of plies.
+
+``analyze(plybook, cell)`` is the single entry point; ``Analysis.to_json()`` is analysis.json.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .cell import Cell
+from .dependencies import DependencyGraph, Surface, dependencies
+from .errors import InputError
+from .geometry import Curvature, Rect, SurfaceMap, curvature, enclosing_rect
+from .grippers import GripperOption, enumerate_options, fits_table, table_transform
+from .plybook import Material, Plybook
+
+SCHEMA = "plyteam.analysis/1"
+
+
+@dataclass(frozen=True, eq=False)
+class PlyAnalysis:
+    id: str
+    sequence: int
+    material: Material
+    thickness_mm: float
+    area_mm2: float  # flat pattern (= cut piece)
+    draped_area_mm2: float
+    perimeter_mm: float
+    rect: Rect
+    curvature: Curvature
+    bbox_mm: tuple[tuple[float, float, float], tuple[float, float, float]]
+    table_transform: dict[str, Any]
+    gripper_options: tuple[GripperOption, ...]
+
+    @property
+    def aspect_ratio(self) -> float:
+        return self.rect.length_mm / self.rect.width_mm if self.rect.width_mm > 0 else float("inf")
+
+    @property
+    def grippers_needed(self) -> int:
+        return min(len(o.grippers) for o in self.gripper_options)
+
+    def to_json(self) -> dict[str, Any]:
+        r = self.rect
+        return {
+            "id": self.id, "sequence": self.sequence,
+            "material": {"name": self.material.name, "air_permeable": self.material.air_permeable,
+                         "areal_weight_gsm": self.material.areal_weight_gsm},
+            "thickness_mm": self.thickness_mm,
+            "area_mm2": round(self.area_mm2, 2), "draped_area_mm2": round(self.draped_area_mm2, 2),
+            "perimeter_mm": round(self.perimeter_mm, 2),
+            "rect": {"length_mm": round(r.length_mm, 3), "width_mm": round(r.width_mm, 3),
+                     "angle_deg": round(r.angle_deg, 4), "center_uv_mm": [round(c, 3) for c in r.center_uv]},
+            "aspect_ratio": round(self.aspect_ratio, 4),
+            "curvature": self.curvature.kind,
+            "min_bend_radius_mm": None if self.curvature.min_bend_radius_mm is None
+            else round(self.curvature.min_bend_radius_mm, 2),
+            "gaussian_curvature_per_mm2": float(f"{self.curvature.gaussian_median:.4e}"),
+            "mean_curvature_per_mm": float(f"{self.curvature.mean_median:.4e}"),
+            "weight_g": round(self.area_mm2 * 1e-6 * self.material.areal_weight_gsm, 2),
+            "bbox_mm": {"lo": list(self.bbox_mm[0]), "hi": list(self.bbox_mm[1])},
+            "table_transform": self.table_transform,
+            "gripper_options": [o.to_json() for o in self.gripper_options],
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class Analysis:
+    name: str
+    plybook_path: Path | None
+    cell: Cell
+    plies: tuple[PlyAnalysis, ...]
+    graph: DependencyGraph
+
+    @property
+    def dependencies(self) -> tuple[tuple[str, str], ...]:
+        return self.graph.pairs
+
+    @property
+    def hull(self) -> tuple[tuple[str, str], ...]:
+        return self.graph.hull
+
+    @property
+    def immediate(self) -> tuple[tuple[str, str], ...]:
+        return self.graph.immediate
+
+    def ply(self, ply_id: str) -> PlyAnalysis:
+        for p in self.plies:
+            if p.id == ply_id:
+                return p
+        raise KeyError(ply_id)
+
+    def to_json(self) -> dict[str, Any]:
+        levels = self.graph.levels()
+        return {
+            "schema": SCHEMA,
+            "name": self.name,
+            "plybook": str(self.plybook_path) if self.plybook_path else None,
+            "cell": str(self.cell.path) if self.cell.path else None,
+            "robots": [r.id for r in self.cell.robots],
+            "table_axis_mm": {r.id: r.table_axis_mm for r in self.cell.robots},
+            "plies": [p.to_json() | {"level": levels[p.id]} for p in self.plies],
+            "dependencies": [list(p) for p in self.graph.pairs],
+            "overlaps": [{"lower": o.lower, "upper": o.upper, "area_mm2": round(o.area_mm2, 1),
+                          "offset_mm": round(o.offset_mm, 3)} for o in self.graph.overlaps],
+            "hull": [list(p) for p in self.graph.hull],
+            "reduction": [list(p) for p in self.graph.reduction],
+            "immediate": [list(p) for p in self.graph.immediate],
+        }
+
+
+def analyze(plybook: Plybook, cell: Cell) -> Analysis:
+    """Analyse every ply, enumerate its gripper options and build the dependency matrix."""
+    results = []
+    for ply in plybook.plies:
+        rect = enclosing_rect(ply.outline)
+        curv = curvature(ply.vertices, ply.faces, ply.boundary)
+        if not fits_table(rect, cell.table):
+            raise InputError(f"ply {ply.id}: flat pattern {rect.length_mm:.0f} x {rect.width_mm:.0f} mm does not "
+                             f"fit the table ({cell.table.size_mm[0]:.0f} x {cell.table.size_mm[1]:.0f} mm)")
+        smap = SurfaceMap(ply.vertices, ply.faces, ply.uv, ply.outline)
+        tt = table_transform(rect, cell.table)
+        options, why = enumerate_options(ply.id, ply.outline, rect, curv.kind, ply.material.air_permeable,
+                                         smap, cell, tt)
+        if not options:
+            reasons = "; ".join(dict.fromkeys(why)) or "the cell has no grippers"
+            raise InputError(f"ply {ply.id} ({rect.length_mm:.0f} x {rect.width_mm:.0f} mm, {curv.kind}-curved, "
+                             f"{'air-permeable ' if ply.material.air_permeable else ''}{ply.material.name}): "
+                             f"no gripper of the cell can handle it: {reasons}")
+        lo = tuple(round(float(x), 3) for x in ply.vertices.min(axis=0))
+        hi = tuple(round(float(x), 3) for x in ply.vertices.max(axis=0))
+        angle, t, z = tt
+        results.append(PlyAnalysis(
+            id=ply.id, sequence=ply.sequence, material=ply.material, thickness_mm=ply.thickness_mm,
+            area_mm2=float(ply.outline.area), draped_area_mm2=float(smap.farea.sum()),
+            perimeter_mm=float(ply.outline.length), rect=rect, curvature=curv, bbox_mm=(lo, hi),
+            table_transform={"angle_deg": round(float(angle), 6) + 0.0,
+                             "offset_mm": [round(float(x), 3) for x in t], "z_mm": float(z)},
+            gripper_options=tuple(options),
+        ))
+    surfaces = [Surface(p.id, p.sequence, p.thickness_mm, p.vertices, p.faces, p.uv, p.outline, p.boundary)
+                for p in plybook.plies]
+    graph = dependencies(surfaces, plybook.stacking)
+    return Analysis(plybook.name, plybook.path, cell, tuple(results), graph)
+
+
+def bbox_array(a: PlyAnalysis) -> np.ndarray:
+    return np.array(a.bbox_mm)

@@ -1,0 +1,280 @@
+"""Gripper options of a ply: which gripper kinds suit it, where they grip, where they drop, who reaches.
+
+Rules (docs/cell.md): air-permeable material needs a non-vacuum gripper; a doubly curved ply needs a
+gripper rated ``double``; a ply whose enclosing rectangle's long side is at most the type's
+``single_max_mm`` takes one gripper along that side, a larger ply two grippers at the rims of its long
+side, held either by one robot (if the rim distance fits its gripper span) or by two robots as a team.
+Every feasible combination becomes an option, so planners can choose.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from itertools import combinations
+from typing import Any
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString, Polygon
+
+from .cell import Cell, GripperType, Robot, Table
+from .geometry import FLAT_RADIUS_MM, Rect, SurfaceMap, circle_radius
+
+
+@dataclass(frozen=True)
+class Placement:
+    """A gripper footprint on the flat pattern: centre and length direction (uv, mm)."""
+
+    center: np.ndarray
+    direction: np.ndarray
+    coverage: float
+
+
+@dataclass(frozen=True, eq=False)
+class GripperOption:
+    index: int
+    robots: tuple[str, ...]
+    grippers: tuple[str, ...]
+    kind: str  # single | pair | team
+    gripper_type: str
+    grips: tuple[dict[str, Any], ...]
+    drops: tuple[dict[str, Any], ...]
+    axis_mm: tuple[float, ...]  # per robot: carriage position for the drop
+    span_mm: float | None  # distance between the two grippers (None for one gripper)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"index": self.index, "robots": list(self.robots), "grippers": list(self.grippers),
+                "kind": self.kind, "gripper_type": self.gripper_type, "span_mm": _r(self.span_mm),
+                "axis_mm": [_r(a) for a in self.axis_mm], "grips": list(self.grips), "drops": list(self.drops)}
+
+
+def _r(x: float | None, nd: int = 3) -> float | None:
+    return None if x is None else round(float(x), nd)
+
+
+def _vec(v: np.ndarray, nd: int = 6) -> list[float]:
+    return [round(float(x), nd) + 0.0 for x in v]
+
+
+def table_transform(rect: Rect, table: Table) -> tuple[float, np.ndarray, float]:
+    """Angle (deg), offset and height that lay the flat pattern on the table, long side along its x."""
+    angle = table.angle_deg - rect.angle_deg
+    a = np.radians(angle)
+    rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    t = np.asarray(table.center_mm) - rot @ np.asarray(rect.center_uv)
+    return angle, t, table.top_mm
+
+
+def fits_table(rect: Rect, table: Table) -> bool:
+    return rect.length_mm <= table.size_mm[0] + 1e-6 and rect.width_mm <= table.size_mm[1] + 1e-6
+
+
+def _footprint(center: np.ndarray, direction: np.ndarray, gt: GripperType) -> Polygon:
+    d = direction / np.linalg.norm(direction)
+    n = np.array([-d[1], d[0]])
+    hl, hw = gt.length_mm / 2, gt.width_mm / 2
+    corners = [center + sl * hl * d + sw * hw * n for sl, sw in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+    return Polygon(corners)
+
+
+def footprint(p: Placement, gt: GripperType) -> Polygon:
+    return _footprint(p.center, p.direction, gt)
+
+
+def _coverage(outline: Polygon, center: np.ndarray, direction: np.ndarray, gt: GripperType) -> float:
+    fp = _footprint(center, direction, gt)
+    return float(outline.intersection(fp).area / fp.area)
+
+
+def _cross_mid(outline: Polygon, point: np.ndarray, across: np.ndarray, reach: float) -> np.ndarray | None:
+    """Middle of the longest chord of the outline through ``point`` along ``across``."""
+    line = LineString([point - reach * across, point + reach * across])
+    cut = outline.intersection(line)
+    parts = [g for g in getattr(cut, "geoms", [cut]) if isinstance(g, LineString) and not g.is_empty]
+    if not parts:
+        return None
+    best = max(parts, key=lambda g: g.length)
+    c = np.asarray(best.coords)
+    return (c[0] + c[-1]) / 2
+
+
+def single_placement(outline: Polygon, rect: Rect, gt: GripperType) -> Placement:
+    c = np.asarray(rect.center_uv)
+    if not outline.buffer(-1.0).contains(shapely.Point(c)):
+        c = np.asarray(shapely.polylabel(outline, 1.0).coords[0])
+    return Placement(c, rect.axis, _coverage(outline, c, rect.axis, gt))
+
+
+def rim_placements(outline: Polygon, rect: Rect, gt: GripperType) -> tuple[Placement, Placement] | None:
+    """Two grippers across the long side, one near each end of the enclosing rectangle.
+
+    Where the ply's end is slanted or pointed, a gripper moves inwards (up to 40 % of the half length)
+    until enough of its footprint lies on the ply.
+    """
+    c, a, b = np.asarray(rect.center_uv), rect.axis, rect.cross
+    t = rect.length_mm / 2 - gt.edge_margin_mm - gt.width_mm / 2
+    if t <= 0:
+        return None
+    out = []
+    for sign in (-1.0, 1.0):  # as near the rim as the shape lets the footprint lie on the ply
+        best = None
+        for k in range(9):
+            mid = _cross_mid(outline, c + sign * t * (1.0 - 0.05 * k) * a, b, rect.length_mm + rect.width_mm)
+            if mid is None:
+                continue
+            cand = Placement(mid, b, _coverage(outline, mid, b, gt))
+            if best is None or cand.coverage > best.coverage + 1e-9:
+                best = cand
+            if cand.coverage >= gt.min_coverage:
+                best = cand
+                break
+        if best is None:
+            return None
+        out.append(best)
+    return out[0], out[1]
+
+
+def _on_ply(outline: Polygon, center: np.ndarray, d: np.ndarray, half: float) -> tuple[np.ndarray, np.ndarray]:
+    """Ends of the gripper's centre line where it lies on the ply (the part that must bend with it)."""
+    line = LineString([center - half * d, center + half * d])
+    cut = outline.intersection(line)
+    parts = [g for g in getattr(cut, "geoms", [cut]) if isinstance(g, LineString) and not g.is_empty]
+    if not parts:
+        return center - half * d, center + half * d
+    seg = max(parts, key=lambda g: g.length)
+    c = np.asarray(seg.coords)
+    a, b = c[0], c[-1]
+    return (a, b) if np.dot(b - a, d) >= 0 else (b, a)
+
+
+@dataclass(frozen=True)
+class _Pose:
+    grip: dict[str, Any]
+    drop: dict[str, Any]
+    table_xyz: np.ndarray
+    drop_xyz: np.ndarray
+    bend: float | None
+
+
+def _pose(gripper: str, p: Placement, gt: GripperType, smap: SurfaceMap,
+          tt: tuple[float, np.ndarray, float]) -> _Pose:
+    angle, t, z = tt
+    a = np.radians(angle)
+    rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    d = p.direction / np.linalg.norm(p.direction)
+    xy, dxy = rot @ p.center + t, rot @ d
+    table_xyz = np.array([xy[0], xy[1], z])
+    ends = _on_ply(smap.outline, p.center, d, gt.length_mm / 2)
+    pts, nrm = smap.point(np.array([ends[0], p.center, ends[1]]))
+    pos, n = pts[1], nrm[1]
+    tan = smap.tangent(p.center[None, :], d)[0]
+    tan = tan - np.dot(tan, n) * n
+    tan /= np.linalg.norm(tan)
+    rad = circle_radius(pts[0], pts[1], pts[2])
+    bend = None if rad > FLAT_RADIUS_MM else rad
+    grip = {"gripper": gripper, "uv_mm": _vec(p.center, 3), "angle_deg": round(float(np.degrees(np.arctan2(dxy[1], dxy[0]))), 4),
+            "position_mm": _vec(table_xyz, 3), "normal": [0.0, 0.0, 1.0], "direction": _vec([dxy[0], dxy[1], 0.0])}
+    drop = {"gripper": gripper, "uv_mm": _vec(p.center, 3), "position_mm": _vec(pos, 3), "normal": _vec(n),
+            "direction": _vec(tan), "bend_radius_mm": _r(bend, 2)}
+    return _Pose(grip, drop, table_xyz, pos, bend)
+
+
+def _reach(robot: Robot, poses: list[_Pose]) -> tuple[float | None, str | None]:
+    """Drop axis position of ``robot`` for its poses, or None and the reason it cannot."""
+    drops = np.array([p.drop_xyz for p in poses])
+    grips = np.array([p.table_xyz for p in poses])
+    if not robot.reaches(robot.table_axis_mm, grips):
+        return None, f"{robot.id} cannot reach the grip points on the table"
+    a = robot.axis.position_of(float(drops[:, 0].mean()))
+    if not robot.reaches(a, drops):
+        dist = np.linalg.norm(drops - robot.shoulder(a), axis=1).max()
+        return None, f"{robot.id} cannot reach the drop ({dist:.0f} mm > reach {robot.reach_mm:.0f} mm)"
+    return a, None
+
+
+def enumerate_options(ply_id: str, outline: Polygon, rect: Rect, curvature: str, air_permeable: bool,
+                      smap: SurfaceMap, cell: Cell, tt: tuple[float, np.ndarray, float]) -> tuple[list[GripperOption], list[str]]:
+    """All feasible options (stable order: gripper type, then single/pair per robot, then teams)."""
+    options: list[GripperOption] = []
+    why: list[str] = []
+    for gt in cell.gripper_types.values():
+        if air_permeable and gt.vacuum:
+            why.append(f"{gt.name}: vacuum gripper on air-permeable material")
+            continue
+        if not gt.handles(curvature):
+            why.append(f"{gt.name}: rated {gt.curvature}-curved, ply is {curvature}-curved")
+            continue
+        holders = [r for r in cell.robots if r.grippers_of(gt.name)]
+        if not holders:
+            continue
+        if rect.length_mm <= gt.single_max_mm:
+            pl = single_placement(outline, rect, gt)
+            if pl.coverage < gt.min_coverage:
+                why.append(f"{gt.name}: only {pl.coverage:.0%} of the gripper on the ply")
+                continue
+            for r in holders:
+                g = r.grippers_of(gt.name)[0]
+                pose = _pose(g.id, pl, gt, smap, tt)
+                if pose.bend is not None and pose.bend < gt.min_bend_radius_mm:
+                    why.append(f"{gt.name}: must bend to {pose.bend:.0f} mm < {gt.min_bend_radius_mm:.0f} mm")
+                    break
+                a, reason = _reach(r, [pose])
+                if a is None:
+                    why.append(f"{gt.name}: {reason}")
+                    continue
+                options.append(GripperOption(len(options), (r.id,), (g.id,), "single", gt.name,
+                                             (pose.grip,), (pose.drop,), (a,), None))
+            continue
+        rims = rim_placements(outline, rect, gt)
+        if rims is None:
+            why.append(f"{gt.name}: no rim positions on the ply")
+            continue
+        low = [p for p in rims if p.coverage < gt.min_coverage]
+        if low:
+            why.append(f"{gt.name}: only {min(p.coverage for p in low):.0%} of a rim gripper on the ply")
+            continue
+        span = float(np.linalg.norm(rims[1].center - rims[0].center))
+        poses_ok = True
+        for r in holders:  # two grippers of one robot
+            gs = r.grippers_of(gt.name)
+            if len(gs) < 2:
+                continue
+            if not r.span_min_mm <= span <= r.span_max_mm:
+                why.append(f"{gt.name}: rims {span:.0f} mm apart, {r.id} spans {r.span_min_mm:.0f}..{r.span_max_mm:.0f} mm")
+                continue
+            poses = [_pose(gs[k].id, rims[k], gt, smap, tt) for k in range(2)]
+            if any(p.bend is not None and p.bend < gt.min_bend_radius_mm for p in poses):
+                why.append(f"{gt.name}: must bend tighter than {gt.min_bend_radius_mm:.0f} mm")
+                poses_ok = False
+                break
+            a, reason = _reach(r, poses)
+            if a is None:
+                why.append(f"{gt.name}: {reason}")
+                continue
+            options.append(GripperOption(len(options), (r.id,), (gs[0].id, gs[1].id), "pair", gt.name,
+                                         tuple(p.grip for p in poses), tuple(p.drop for p in poses), (a,), span))
+        if not poses_ok:
+            continue
+        if span < cell.team_span_min_mm:
+            why.append(f"{gt.name}: rims {span:.0f} mm apart, a team needs {cell.team_span_min_mm:.0f} mm")
+            continue
+        for r1, r2 in combinations(holders, 2):  # one gripper of each robot
+            g1, g2 = r1.grippers_of(gt.name)[0], r2.grippers_of(gt.name)[0]
+            best = None
+            for order in ((0, 1), (1, 0)):
+                poses = [_pose(g1.id, rims[order[0]], gt, smap, tt), _pose(g2.id, rims[order[1]], gt, smap, tt)]
+                a1, why1 = _reach(r1, poses[:1])
+                a2, why2 = _reach(r2, poses[1:])
+                if a1 is None or a2 is None:
+                    why.append(f"{gt.name} team {r1.id}+{r2.id}: {why1 or why2}")
+                    continue
+                cost = float(np.linalg.norm(poses[0].drop_xyz - r1.shoulder(a1)) +
+                             np.linalg.norm(poses[1].drop_xyz - r2.shoulder(a2)))
+                if best is None or cost < best[0] - 1e-6:
+                    best = (cost, poses, a1, a2)
+            if best is not None:
+                _c, poses, a1, a2 = best
+                options.append(GripperOption(len(options), (r1.id, r2.id), (g1.id, g2.id), "team", gt.name,
+                                             tuple(p.grip for p in poses), tuple(p.drop for p in poses),
+                                             (a1, a2), span))
+    return options, why
