@@ -1,0 +1,79 @@
+"""``plyteam analyze``: ply properties, gripper options and the dependency matrix of a plybook."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from ..analysis import Analysis, analyze
+from ..atomic import write_json
+from ..cell import load_cell
+from ..errors import InputError
+from ..plybook import load_plybook
+
+HELP = "analyse a plybook: ply properties, gripper options, dependency matrix (writes analysis.json)"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("plybook", type=Path, help="plybook manifest (JSON)")
+    p.add_argument("--cell", type=Path, default=None, help="cell file (default: the plybook's own)")
+    p.add_argument("--out", type=Path, default=Path("analysis.json"), help="output JSON (default analysis.json)")
+    p.add_argument("--plots", type=Path, default=None, metavar="DIR", help="write PNG figures into DIR")
+    p.add_argument("--quiet", action="store_true", help="no table, only the summary line")
+
+
+def _options_text(pa) -> str:
+    parts = []
+    for o in pa.gripper_options:
+        who = "+".join(o.robots)
+        parts.append(f"{who} {o.kind}" + ("" if o.gripper_type == "snake" else f" ({o.gripper_type})"))
+    return ", ".join(parts)
+
+
+def table(analysis: Analysis) -> str:
+    levels = analysis.graph.levels()
+    preds: dict[str, list[str]] = {p.id: [] for p in analysis.plies}
+    for a, b in analysis.dependencies:
+        preds[b].append(a)
+    head = f"{'ply':<5} {'seq':>3} {'area m2':>8} {'rect mm':>12} {'ang':>6} {'curv':<6} {'R mm':>6} {'lvl':>3}  " \
+           f"{'material':<22} {'on top of':<18} options"
+    lines = [head, "-" * len(head)]
+    for p in analysis.plies:
+        r = p.rect
+        bend = f"{p.curvature.min_bend_radius_mm:.0f}" if p.curvature.min_bend_radius_mm else "-"
+        mat = p.material.name[:21] + ("*" if p.material.air_permeable else "")
+        below = ",".join(preds[p.id]) or "-"
+        lines.append(f"{p.id:<5} {p.sequence:>3} {p.area_mm2 * 1e-6:>8.3f} {r.length_mm:>5.0f}x{r.width_mm:<6.0f} "
+                     f"{r.angle_deg:>6.1f} {p.curvature.kind:<6} {bend:>6} {levels[p.id]:>3}  {mat:<22} "
+                     f"{below[:18]:<18} {_options_text(p)}")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    t0 = time.perf_counter()
+    book = load_plybook(args.plybook)
+    cell_path = args.cell or book.default_cell
+    if cell_path is None:
+        raise InputError(f"plybook {args.plybook}: no cell file given (--cell) and none beside the plybook")
+    cell = load_cell(cell_path)
+    t1 = time.perf_counter()
+    result = analyze(book, cell)
+    t2 = time.perf_counter()
+    doc = result.to_json()
+    doc["timing_s"] = {"load": round(t1 - t0, 4), "analysis": round(t2 - t1, 4)}
+    write_json(args.out, doc)
+    if not args.quiet:
+        print(table(result))
+        print()
+    n_team = sum(all(o.kind == "team" for o in p.gripper_options) for p in result.plies)
+    print(f"{result.name}: {len(result.plies)} plies ({n_team} need both robots), "
+          f"{len(result.dependencies)} dependencies, {len(result.graph.reduction)} in the reduction, "
+          f"depth {max(result.graph.levels().values()) + 1}; analysis {t2 - t1:.2f} s (load {t1 - t0:.2f} s)")
+    print(f"analysis written to {args.out}")
+    if args.plots:
+        from ..plots import write_all
+
+        for path in write_all(result, book, args.plots):
+            print(f"plot written to {path}")
+    return 0
