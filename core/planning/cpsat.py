@@ -68,6 +68,7 @@ class ModelData:
     axis_pairs: tuple[tuple[tuple[str, int, str], tuple[str, int, str]], ...]
     spatial: bool
     dropped_options: tuple[tuple[str, int], ...] = ()
+    place_cliques: tuple[tuple[str, ...], ...] = ()
 
 
 def _job(ply: str, opt: Option) -> Job:
@@ -103,7 +104,41 @@ def model_data(instance: Instance, *, spatial: bool = True) -> ModelData:
         allowed = {(p, j.option) for p, js in jobs.items() for j in js}
         axis_pairs = [((c.a, c.option_a, c.robot_a), (c.b, c.option_b, c.robot_b)) for c in axis_conflicts(instance)
                       if (c.a, c.option_a) in allowed and (c.b, c.option_b) in allowed]
-    return ModelData(instance, jobs, preds, tuple(region_pairs), tuple(axis_pairs), spatial, tuple(dropped))
+    cliques = _place_cliques(instance, jobs, region_pairs, _ancestors(instance, order))
+    return ModelData(instance, jobs, preds, tuple(region_pairs), tuple(axis_pairs), spatial, tuple(dropped),
+                     cliques)
+
+
+MAX_CLIQUES = 60
+
+
+def _place_cliques(instance: Instance, jobs: dict[str, tuple[Job, ...]], region_pairs: list[tuple[str, str]],
+                   anc: dict[str, set[str]]) -> tuple[tuple[str, ...], ...]:
+    """Largest groups of plies whose places pairwise can never overlap (redundant NoOverlaps).
+
+    Two places are serialised by a region conflict, by the dependency order, or because every pair of
+    their options shares a robot. Pairwise constraints already say so; one NoOverlap over a whole
+    group lets CP-SAT reason about the group's total place time (a much stronger bound).
+    """
+    import networkx as nx
+
+    g = nx.Graph()
+    g.add_nodes_from(instance.plies)
+    g.add_edges_from(region_pairs)
+    for a in instance.plies:
+        for b in instance.plies:
+            if a < b and (a in anc[b] or b in anc[a] or all(set(x.robots) & set(y.robots)
+                                                              for x in jobs[a] for y in jobs[b])):
+                g.add_edge(a, b)
+    weight = {p: min(j.place for j in jobs[p]) for p in instance.plies}
+    cliques = []
+    for k, c in enumerate(nx.find_cliques(g)):
+        if len(c) >= 3:
+            cliques.append(tuple(sorted(c, key=instance.plies.index)))
+        if k > 20 * MAX_CLIQUES:
+            break
+    cliques.sort(key=lambda c: -sum(weight[p] for p in c))
+    return tuple(cliques[:MAX_CLIQUES])
 
 
 # ----------------------------------------------------------------------------------------------- list schedule
@@ -287,6 +322,8 @@ def _build(data: ModelData, horizon: int, lower: int):
         m.add(v.place_start[after] >= le_of[before])
     for a, b in data.region_pairs:
         m.add_no_overlap([places[a], places[b]])
+    for clique in data.place_cliques:
+        m.add_no_overlap([places[p] for p in clique])
     motion: dict[tuple[str, int, str], object] = {}
 
     def motion_iv(ply: str, option: int, robot: str):
@@ -303,6 +340,12 @@ def _build(data: ModelData, horizon: int, lower: int):
         m.add_no_overlap([motion_iv(*ka), motion_iv(*kb)])
     v.makespan = m.new_int_var(max(0, lower), horizon, "makespan")
     m.add_max_equality(v.makespan, ends)
+    # redundant: each robot's own work fits before the makespan (the load relaxation, per assignment)
+    for r in inst.robots:
+        load = [v.use[p, j.option] * (j.pick + j.place + j.returns[j.robots.index(r)])
+                for p in inst.plies for j in data.jobs[p] if r in j.robots]
+        if load:
+            m.add(v.makespan >= sum(load))
     m.minimize(v.makespan)
     return m, v
 
@@ -413,6 +456,7 @@ def solve(instance: Instance, *, approach: str = "optimal", engine: str = "cp-sa
         "warm_start": start_label,
         "warm_start_makespan_s": round(_makespan(start_timing) / TICKS_PER_S, 6),
         "spatial": {"region_pairs": len(data.region_pairs), "axis_pairs": len(data.axis_pairs),
+                    "place_cliques": len(data.place_cliques),
                     "options_avoided": [f"{p}#{o}" for p, o in data.dropped_options]},
         "validated_by": ["plyteam-schedule-check", "plyteam-spatial-check"],
     }

@@ -13,11 +13,8 @@ from ..instance import Instance
 from ..schedule import Action
 
 
-def _grippers(instance: Instance, part) -> tuple[str, ...]:
-    opt = instance.option(part.ply, part.option)
-    if part.kind != "return":
-        return opt.grippers
-    return tuple(g for g in opt.grippers if g.startswith(f"{part.robots[0]}."))
+def _grippers(instance: Instance, ply: str, option: int, robot: str) -> tuple[str, ...]:
+    return tuple(g for g in instance.option(ply, option).grippers if g.startswith(f"{robot}."))
 
 
 def decode(instance: Instance, model, plan) -> list[Action]:
@@ -31,10 +28,15 @@ def decode(instance: Instance, model, plan) -> list[Action]:
         longest = 0.0
         for part in parts:
             opt = instance.option(part.ply, part.option)
-            dur = (opt.pick_s if part.kind == "pick" else opt.place_s if part.kind == "place"
-                   else opt.return_of(part.robots[0]))
-            actions.append(Action(part.kind, part.ply, part.robots, _grippers(instance, part),
-                                  t, t + dur, part.option))
+            if part.kind == "return":  # every robot returns on its own, even when the team drives back
+                for r in part.robots:
+                    dur = opt.return_of(r)
+                    actions.append(Action("return", part.ply, (r,), _grippers(instance, part.ply, part.option, r),
+                                          t, t + dur, part.option))
+                    longest = max(longest, dur)
+                continue
+            dur = opt.pick_s if part.kind == "pick" else opt.place_s
+            actions.append(Action(part.kind, part.ply, part.robots, opt.grippers, t, t + dur, part.option))
             longest = max(longest, dur)
         t += longest  # exact durations: the model's ms-rounded ones differ by < 0.5 ms per step
     return actions

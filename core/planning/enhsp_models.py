@@ -79,6 +79,8 @@ def parts(instance: Instance) -> tuple[list[Part], list[Part], list[Part]]:
             picks.append(Part("pick", ply, o.index, o.robots, o.pick_s))
             places.append(Part("place", ply, o.index, o.robots, o.place_s))
             returns += [Part("return", ply, o.index, (r,), o.return_of(r)) for r in o.robots]
+            if o.is_team:  # the team drives back together, each robot at its own pace
+                returns.append(Part("return", ply, o.index, o.robots, max(o.return_s)))
     return picks, places, returns
 
 
@@ -139,6 +141,7 @@ def _pairs(instance: Instance, picks: list[Part], places: list[Part], returns: l
     anc = ancestors(instance)
     picks, places, returns = ([p for p in ps if (p.ply, p.option) in allowed] for ps in (picks, places, returns))
     solo = lambda ps: [p for p in ps if len(p.robots) == 1]  # noqa: E731  team parts take both robots
+    returns = solo(returns)
     s_pick, s_place = solo(picks), solo(places)
     pairs: list[tuple[Part, Part]] = []
     for a in s_pick:
@@ -219,7 +222,7 @@ def build_model(instance: Instance, approach: str) -> Model:
             return [*(free(r) for r in rs), ~picked(p)]
         if part.kind == "place":
             return [*(holding(r, p, o) for r in rs), *(placed(plies[q]) for q in instance.predecessors(part.ply))]
-        return [at_tool(rs[0], p, o)]
+        return [at_tool(r, p, o) for r in rs]
 
     def effects(part: Part) -> list:
         p, o = plies[part.ply], options[part.option]
@@ -229,7 +232,7 @@ def build_model(instance: Instance, approach: str) -> Model:
         if part.kind == "place":
             return [*((holding(r, p, o), False) for r in rs), *((at_tool(r, p, o), True) for r in rs),
                     (placed(p), True)]
-        return [(at_tool(rs[0], p, o), False), (free(rs[0]), True)]
+        return [*((at_tool(r, p, o), False) for r in rs), *((free(r), True) for r in rs)]
 
     picks, places, returns = parts(instance)
     step_parts: list[tuple[Part, ...]] = [(p,) for p in (*picks, *places, *returns)]

@@ -150,7 +150,8 @@ def run(problem, engine: str, *, approach: str = "parallel", time_limit_s: float
     status = result.status if result is not None else S.INTERNAL_ERROR
     if status == S.TIMEOUT or (engine == "enhsp-any" and wall >= time_limit_s - 0.05):
         label = "timeout"
-    elif status == S.INTERNAL_ERROR and plan is None:
+    elif plan is None and (status == S.INTERNAL_ERROR or re.search(r"Exception|\bat [\w.$]+\(", err + out)):
+        # ENHSP reports some crashes (a Java exception) with exit code 0 and no plan
         raise PlanningError(f"{what}: ENHSP crashed: {_last_line(err or out)}")
     elif status in (S.UNSOLVABLE_PROVEN, S.UNSOLVABLE_INCOMPLETELY) and plan is None:
         raise PlanningError(f"{what}: ENHSP proved there is no plan (check the gripper options, the robots "
