@@ -157,7 +157,20 @@ class _Pose:
 
 
 def _pose(gripper: str, p: Placement, gt: GripperType, smap: SurfaceMap,
-          tt: tuple[float, np.ndarray, float]) -> _Pose:
+          tt: tuple[float, np.ndarray, float], cache: dict[int, _Pose] | None = None) -> _Pose:
+    """Grip and drop pose of one gripper footprint; geometry is computed once per footprint."""
+    if cache is not None and id(p) in cache:
+        base = cache[id(p)]
+        return _Pose(base.grip | {"gripper": gripper}, base.drop | {"gripper": gripper}, base.table_xyz,
+                     base.drop_xyz, base.bend)
+    pose = _pose_geometry(gripper, p, gt, smap, tt)
+    if cache is not None:
+        cache[id(p)] = pose
+    return pose
+
+
+def _pose_geometry(gripper: str, p: Placement, gt: GripperType, smap: SurfaceMap,
+                   tt: tuple[float, np.ndarray, float]) -> _Pose:
     angle, t, z = tt
     a = np.radians(angle)
     rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
@@ -198,6 +211,7 @@ def enumerate_options(ply_id: str, outline: Polygon, rect: Rect, curvature: str,
     options: list[GripperOption] = []
     why: list[str] = []
     for gt in cell.gripper_types.values():
+        cache: dict[int, _Pose] = {}
         if air_permeable and gt.vacuum:
             why.append(f"{gt.name}: vacuum gripper on air-permeable material")
             continue
@@ -214,7 +228,7 @@ def enumerate_options(ply_id: str, outline: Polygon, rect: Rect, curvature: str,
                 continue
             for r in holders:
                 g = r.grippers_of(gt.name)[0]
-                pose = _pose(g.id, pl, gt, smap, tt)
+                pose = _pose(g.id, pl, gt, smap, tt, cache)
                 if pose.bend is not None and pose.bend < gt.min_bend_radius_mm:
                     why.append(f"{gt.name}: must bend to {pose.bend:.0f} mm < {gt.min_bend_radius_mm:.0f} mm")
                     break
@@ -242,7 +256,7 @@ def enumerate_options(ply_id: str, outline: Polygon, rect: Rect, curvature: str,
             if not r.span_min_mm <= span <= r.span_max_mm:
                 why.append(f"{gt.name}: rims {span:.0f} mm apart, {r.id} spans {r.span_min_mm:.0f}..{r.span_max_mm:.0f} mm")
                 continue
-            poses = [_pose(gs[k].id, rims[k], gt, smap, tt) for k in range(2)]
+            poses = [_pose(gs[k].id, rims[k], gt, smap, tt, cache) for k in range(2)]
             if any(p.bend is not None and p.bend < gt.min_bend_radius_mm for p in poses):
                 why.append(f"{gt.name}: must bend tighter than {gt.min_bend_radius_mm:.0f} mm")
                 poses_ok = False
@@ -262,7 +276,8 @@ def enumerate_options(ply_id: str, outline: Polygon, rect: Rect, curvature: str,
             g1, g2 = r1.grippers_of(gt.name)[0], r2.grippers_of(gt.name)[0]
             best = None
             for order in ((0, 1), (1, 0)):
-                poses = [_pose(g1.id, rims[order[0]], gt, smap, tt), _pose(g2.id, rims[order[1]], gt, smap, tt)]
+                poses = [_pose(g1.id, rims[order[0]], gt, smap, tt, cache),
+                         _pose(g2.id, rims[order[1]], gt, smap, tt, cache)]
                 a1, why1 = _reach(r1, poses[:1])
                 a2, why2 = _reach(r2, poses[1:])
                 if a1 is None or a2 is None:

@@ -9,12 +9,12 @@ the plies below them, so the draped shapes carry the stacking geometrically as w
 
 from __future__ import annotations
 
-import copy
 import json
 from pathlib import Path
 
 import numpy as np
 from plyteam.core import meshing, tool
+from plyteam.core.synthetic import cell_document, stack_offsets
 from shapely.geometry import Polygon, box
 
 ROOT = Path(__file__).resolve().parent
@@ -72,55 +72,6 @@ def semicylinder_plies() -> list[tuple[str, Polygon, dict]]:
     ]
 
 
-def stack_offsets(outlines: list[Polygon], thick: list[float]) -> list[float]:
-    """Lift of each ply above the tool: the thickest stack of earlier plies under its footprint."""
-    tops: list[float] = []
-    for k, poly in enumerate(outlines):
-        below = [tops[j] for j in range(k) if outlines[j].intersection(poly).area > 1.0]
-        base = max(below, default=0.0)
-        tops.append(base + thick[k])
-    return [t - th / 2 for t, th in zip(tops, thick, strict=True)]  # mid-plane of each ply
-
-
-def semicylinder_cell(axis_max: float = 6000.0, table_size: tuple[float, float] = (3600.0, 2000.0)) -> dict:
-    snake = {"kind": "snake", "vacuum": True, "curvature": "single", "width_mm": 150, "length_mm": 600,
-             "min_bend_radius_mm": 350, "single_max_mm": 700, "min_coverage": 0.4, "edge_margin_mm": 20}
-
-    def robot(rid: str, y: float, extra: list[dict]) -> dict:
-        return {
-            "id": rid,
-            "axis": {"origin_mm": [-2000.0, y, 0.0], "direction": [1.0, 0.0, 0.0], "min_mm": 0.0,
-                     "max_mm": axis_max, "speed_mm_s": 500.0},
-            "table_axis_mm": 500.0, "reach_mm": 2900.0, "base_height_mm": 1000.0, "arm_speed_mm_s": 800.0,
-            "grippers": [{"id": f"{rid}.G1", "type": "snake", "mount": "flange left"},
-                         {"id": f"{rid}.G2", "type": "snake", "mount": "flange right"}, *extra],
-            "span_min_mm": 300.0, "span_max_mm": 1500.0,
-        }
-
-    return {
-        "format": "plyteam.cell/1", "name": "two upright robots on parallel linear axes", "units": "mm",
-        "comment": "R1 runs on the -Y side, R2 on the +Y side; both pick at the table at x = -1500. "
-                   "Each robot carries two snake grippers on an adjustable bar (spacing 300..1500 mm); R2 "
-                   "also carries a needle gripper for the air-permeable ply.",
-        "gripper_types": {
-            "snake": snake,
-            "needle": {"kind": "needle", "vacuum": False, "curvature": "single", "width_mm": 200,
-                       "length_mm": 400, "min_bend_radius_mm": 600, "single_max_mm": 700, "min_coverage": 0.5},
-            "conformal": {"kind": "conformal", "vacuum": True, "curvature": "double", "width_mm": 300,
-                          "length_mm": 300, "min_bend_radius_mm": 250, "single_max_mm": 650,
-                          "min_coverage": 0.5},
-        },
-        "robots": [robot("R1", -2200.0, []),
-                   robot("R2", 2200.0, [{"id": "R2.G3", "type": "needle", "mount": "tool changer"}])],
-        "table": {"center_mm": [-1500.0, 0.0], "size_mm": list(table_size), "top_mm": 900.0, "angle_deg": 0.0},
-        "tool": {"type": "half_cylinder", "origin_mm": [0.0, 0.0, AXIS_Z], "axis": [1.0, 0.0, 0.0],
-                 "comment": "mould on a stand, crown 1800 mm above the floor"},
-        "timing": {"approach_s": 2.5, "vacuum_s": 1.5, "lift_s": 1.5, "drape_base_s": 6.0,
-                   "drape_s_per_m2": 6.0, "retract_s": 2.5, "team_sync_s": 1.5},
-        "safety_distance_mm": 500.0, "axes_may_cross": True, "team_span_min_mm": 600.0,
-    }
-
-
 def write_semicylinder(out: Path) -> None:
     plies = semicylinder_plies()
     outlines = [p for _i, p, _m in plies]
@@ -154,7 +105,7 @@ def write_semicylinder(out: Path) -> None:
         "plies": entries,
     }
     (out / "plybook.json").write_text(json.dumps(book, indent=2) + "\n")
-    (out / "cell.json").write_text(json.dumps(semicylinder_cell(), indent=2) + "\n")
+    (out / "cell.json").write_text(json.dumps(cell_document(LENGTH), indent=2) + "\n")
 
 
 # --- dome: spherical cap (doubly curved) with a flat flange ------------------------------------------
@@ -228,7 +179,7 @@ def write_dome(out: Path) -> None:
         "tool": {"mesh": "meshes/tool.obj"},
         "plies": entries,
     }
-    cell = copy.deepcopy(semicylinder_cell())
+    cell = cell_document(LENGTH, needle=False)
     cell["name"] = "two robots with snake and conformal grippers"
     cell["comment"] = ("As the semicylinder cell, but each robot also carries two conformal (doubly curved) "
                        "pads on its tool changer; no needle gripper.")

@@ -1,0 +1,135 @@
+"""Synthetic plybooks of any size for benchmarks: a longer half cylinder with a realistic ply mix.
+
+``write_synthetic_plybook(n, out_dir, seed)`` writes ``plybook.json``, ``cell.json`` and OBJ meshes:
+about 40 % small plies (one gripper), 30 % two-gripper plies within one robot's span and 30 % plies
+too long for one robot (axial crown strips and hoop strips) that need both robots as a team. Plies are
+scattered along a mould whose length grows with n, so they overlap a few levels deep. The cell is
+the sample cell (``cell_document``) with axes as long as the mould.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import shapely
+from shapely.geometry import Polygon, box
+
+from . import meshing, tool
+
+RADIUS_MM, AXIS_Z_MM = 1000.0, 800.0
+
+
+def cell_document(tool_length_mm: float = 4000.0, needle: bool = True) -> dict:
+    """The default two-robot cell (docs/cell.md) for a half cylinder of the given length."""
+    snake = {"kind": "snake", "vacuum": True, "curvature": "single", "width_mm": 150, "length_mm": 600,
+             "min_bend_radius_mm": 350, "single_max_mm": 700, "min_coverage": 0.4, "edge_margin_mm": 20}
+
+    def robot(rid: str, y: float, extra: list[dict]) -> dict:
+        return {
+            "id": rid,
+            "axis": {"origin_mm": [-2000.0, y, 0.0], "direction": [1.0, 0.0, 0.0], "min_mm": 0.0,
+                     "max_mm": tool_length_mm + 2000.0, "speed_mm_s": 500.0},
+            "table_axis_mm": 500.0, "reach_mm": 2900.0, "base_height_mm": 1000.0, "arm_speed_mm_s": 800.0,
+            "grippers": [{"id": f"{rid}.G1", "type": "snake", "mount": "flange left"},
+                         {"id": f"{rid}.G2", "type": "snake", "mount": "flange right"}, *extra],
+            "span_min_mm": 300.0, "span_max_mm": 1500.0,
+        }
+
+    extra = [{"id": "R2.G3", "type": "needle", "mount": "tool changer"}] if needle else []
+    return {
+        "format": "plyteam.cell/1", "name": "two upright robots on parallel linear axes", "units": "mm",
+        "comment": "R1 runs on the -Y side, R2 on the +Y side; both pick at the table at x = -1500. "
+                   "Each robot carries two snake grippers on an adjustable bar (spacing 300..1500 mm); R2 "
+                   "also carries a needle gripper for air-permeable plies.",
+        "gripper_types": {
+            "snake": snake,
+            "needle": {"kind": "needle", "vacuum": False, "curvature": "single", "width_mm": 200,
+                       "length_mm": 400, "min_bend_radius_mm": 600, "single_max_mm": 700, "min_coverage": 0.5},
+            "conformal": {"kind": "conformal", "vacuum": True, "curvature": "double", "width_mm": 300,
+                          "length_mm": 300, "min_bend_radius_mm": 250, "single_max_mm": 650,
+                          "min_coverage": 0.5},
+        },
+        "robots": [robot("R1", -2200.0, []), robot("R2", 2200.0, extra)],
+        "table": {"center_mm": [-1500.0, 0.0], "size_mm": [3600.0, 2000.0], "top_mm": 900.0, "angle_deg": 0.0},
+        "tool": {"type": "half_cylinder", "origin_mm": [0.0, 0.0, AXIS_Z_MM], "axis": [1.0, 0.0, 0.0],
+                 "comment": "mould on a stand, crown 1800 mm above the floor"},
+        "timing": {"approach_s": 2.5, "vacuum_s": 1.5, "lift_s": 1.5, "drape_base_s": 6.0,
+                   "drape_s_per_m2": 6.0, "retract_s": 2.5, "team_sync_s": 1.5},
+        "safety_distance_mm": 500.0, "axes_may_cross": True, "team_span_min_mm": 600.0,
+    }
+
+
+def stack_offsets(outlines: list[Polygon], thickness: list[float]) -> list[float]:
+    """Mid-plane lift of each ply: the thickest stack of earlier plies under its footprint (STRtree)."""
+    tree = shapely.STRtree(outlines)
+    tops: list[float] = []
+    for k, poly in enumerate(outlines):
+        below = [tops[j] for j in tree.query(poly, predicate="intersects")
+                 if j < k and outlines[j].intersection(poly).area > 1.0]
+        tops.append(max(below, default=0.0) + thickness[k])
+    return [t - th / 2 for t, th in zip(tops, thickness, strict=True)]
+
+
+def _shape(rng: np.random.Generator, kind: str, length_mm: float) -> Polygon:
+    """A developed outline (x along the axis, s arc from the crown) of the given kind."""
+    if kind == "team":
+        if rng.random() < 0.5:  # axial crown strip
+            ln, w = rng.uniform(1800, 3200), rng.uniform(300, 700)
+            x0 = rng.uniform(0, length_mm - ln)
+            s0 = rng.uniform(-250, 250) - w / 2
+            return box(x0, s0, x0 + ln, s0 + w)
+        arc, w = rng.uniform(1800, 2300), rng.uniform(250, 400)  # hoop strip
+        x0 = rng.uniform(0, length_mm - w)
+        return box(x0, -arc / 2, x0 + w, arc / 2)
+    if kind == "pair":
+        ln, w = rng.uniform(800, 1400), rng.uniform(320, 700)
+        x0 = rng.uniform(0, length_mm - ln)
+        s0 = rng.uniform(-1250, 1250 - w)
+        taper = rng.uniform(0, 0.3 * w) if rng.random() < 0.4 else 0.0
+        return Polygon([(x0, s0), (x0 + ln, s0 + taper / 2), (x0 + ln, s0 + w - taper / 2), (x0, s0 + w)])
+    ln, w = rng.uniform(320, 600), rng.uniform(250, 500)
+    x0 = rng.uniform(0, length_mm - ln)
+    s0 = rng.uniform(-1250, 1250 - w)
+    if rng.random() < 0.25:  # cut corner
+        c = 0.4 * min(ln, w)
+        return Polygon([(x0, s0), (x0 + ln, s0), (x0 + ln, s0 + w), (x0 + c, s0 + w), (x0, s0 + w - c)])
+    return box(x0, s0, x0 + ln, s0 + w)
+
+
+def write_synthetic_plybook(n_plies: int, out_dir: str | Path, seed: int = 0, vertices_per_ply: int = 300) -> Path:
+    """Write an ``n_plies`` plybook (+ cell.json, meshes/) into ``out_dir``; returns the manifest path."""
+    out = Path(out_dir)
+    (out / "meshes").mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(seed)
+    length = max(4000.0, 4000.0 * n_plies / 23.0)  # the 23-ply sample's density
+    kinds = rng.choice(["single", "pair", "team"], size=n_plies, p=[0.4, 0.3, 0.3])
+    outlines = [_shape(rng, str(k), length) for k in kinds]
+    air = rng.random(n_plies) < 0.04
+    thick = [0.26] * n_plies
+    offsets = stack_offsets(outlines, thick)
+    f = tool.cylinder_mapping(RADIUS_MM, np.array([0.0, 0.0, AXIS_Z_MM]))
+    entries = []
+    for k, (poly, off) in enumerate(zip(outlines, offsets, strict=True)):
+        pid = f"S{k + 1:03d}"
+        x0, s0, _x1, _s1 = poly.bounds
+        flat = Polygon([(x - x0, s - s0) for x, s in poly.exterior.coords])
+        uv, faces = meshing.triangulate_polygon(flat, vertices_per_ply)
+        verts = tool.drape(uv, f, np.array([x0, s0]), 0.0, off)
+        meshing.write_obj(out / f"meshes/{pid}.obj", verts, faces, uv)
+        small = kinds[k] == "single" and abs((s0 + _s1) / 2) < 600
+        entries.append({"id": pid, "sequence": k + 1, "material": "dry" if (air[k] and small) else "prepreg",
+                        "thickness_mm": thick[k], "mesh": f"meshes/{pid}.obj"})
+    book = {
+        "format": "plyteam.plybook/1", "units": "mm", "name": f"synthetic-{n_plies}",
+        "description": f"synthetic plybook, {n_plies} plies, seed {seed}", "cell": "cell.json",
+        "materials": {"prepreg": {"air_permeable": False, "areal_weight_gsm": 268},
+                      "dry": {"air_permeable": True, "areal_weight_gsm": 410}},
+        "tool": {"shape": {"type": "half_cylinder", "radius_mm": RADIUS_MM, "length_mm": length,
+                           "origin_mm": [0.0, 0.0, AXIS_Z_MM]}},
+        "plies": entries,
+    }
+    (out / "plybook.json").write_text(json.dumps(book, indent=2) + "\n")
+    (out / "cell.json").write_text(json.dumps(cell_document(length), indent=2) + "\n")
+    return out / "plybook.json"
