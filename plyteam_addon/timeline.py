@@ -24,8 +24,27 @@ RETREAT_M = 0.35
 
 # fractions of each action's duration at which its phases end
 PICK_CONTACT, PICK_DWELL = 0.4, 0.65
-PLACE_MID, PLACE_OVER, PLACE_CONTACT = 0.3, 0.6, 0.85
+PLACE_OVER, PLACE_CONTACT = 0.6, 0.85
 RETURN_RETREAT = 0.25
+TRANSPORT_STEPS = 8
+
+
+def _blend(a: np.ndarray, b: np.ndarray, u: float) -> np.ndarray:
+    """Frame between ``a`` and ``b``: position linear, normal and length direction blended, re-orthonormalised."""
+    n = (1 - u) * a[:3, 2] + u * b[:3, 2]
+    n /= np.linalg.norm(n)
+    x = (1 - u) * a[:3, 0] + u * b[:3, 0]
+    x -= n * float(x @ n)
+    x /= np.linalg.norm(x)
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2] = x, np.cross(n, x), n
+    m[:3, 3] = (1 - u) * a[:3, 3] + u * b[:3, 3]
+    return m
+
+
+def _path_point(held: np.ndarray, mid: np.ndarray, over: np.ndarray, u: float) -> np.ndarray:
+    """Point ``u`` ∈ [0, 1] along held → mid (over the tool at a safe height) → over the drop."""
+    return _blend(held, mid, 2 * u) if u <= 0.5 else _blend(mid, over, 2 * u - 1)
 
 
 @dataclass(frozen=True, eq=False)
@@ -120,8 +139,12 @@ def robot_waypoints(layout: Layout, settle_s: float = 1.0) -> dict[str, list[Way
                     m[2, 3] = top
                     mid[g] = m
                 wps.append(Waypoint(t0, frm, held, flat, "transport"))
-                wps.append(Waypoint(t0 + PLACE_MID * d, 0.5 * (frm + to), mid, flat, "clear"))
-                wps.append(Waypoint(t0 + PLACE_OVER * d, to, over, flat, "over"))
+                # dense waypoints keep the Cartesian path (and a team's gripper spacing) nearly straight
+                for k in range(1, TRANSPORT_STEPS + 1):
+                    u = k / TRANSPORT_STEPS
+                    contacts = {g: _path_point(held.get(g, over[g]), mid[g], over[g], u) for g in over}
+                    wps.append(Waypoint(t0 + u * PLACE_OVER * d, frm + u * (to - frm), contacts, flat,
+                                        "over" if k == TRANSPORT_STEPS else "transport"))
                 wps.append(Waypoint(t0 + PLACE_CONTACT * d, to, drops, bent, "drop"))
                 wps.append(Waypoint(t1, to, drops, bent, "release"))
                 held = {}
