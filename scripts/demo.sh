@@ -6,7 +6,12 @@ sample=${1:-samples/semicylinder/plybook.json}
 out=${2:-out/demo}
 mkdir -p "$out"
 .venv/bin/plyteam analyze "$sample" --out "$out/analysis.json" --plots "$out/plots"
+.venv/bin/plyteam plan "$sample" --approach parallel --out "$out/plan.json" --gantt "$out/gantt.png"
+# the simulation exits 1 when it flags a collision or a breakaway: show it, keep the demo going
+.venv/bin/plyteam simulate "$out/plan.json" --out "$out/video.avi" --report "$out/simulation.json" || true
 echo
 echo "demo outputs:"
 echo "  analysis  $out/analysis.json"
 echo "  plots     $out/plots/"
+echo "  plan      $out/plan.json  (Gantt chart $out/gantt.png)"
+echo "  video     $out/video.avi  (checks $out/simulation.json)"
