@@ -63,7 +63,7 @@ class PlyteamOperator:
             return {"CANCELLED"}
         finally:
             progress.__exit__(None, None, None)
-            for area in getattr(context.screen, "areas", None) or ():
+            for area in getattr(bpy.context.screen, "areas", None) or ():  # the file may have been replaced
                 area.tag_redraw()
         if warning:
             self.report({"WARNING"}, warning)
@@ -101,10 +101,9 @@ class PlyteamOperator:
             return {"PASS_THROUGH"}
         context.window_manager.event_timer_remove(self._timer)
         PlyteamOperator._planning = False
-        settings = context.scene.plyteam
-
         def finish() -> Outcome:
             doc = call.result()
+            settings = jobs.current_settings()
             jobs.store_plan(settings, doc, req.out)
             return self.after_plan(settings, doc, self._progress)
 
@@ -116,4 +115,7 @@ def flagged_message(result: dict) -> str | None:
     from ..plyteam_addon.properties import flags
 
     found = flags(result)
-    return f"simulation flagged: {', '.join(found)} (see the report)" if found else None
+    if not found:
+        return None
+    more = f" and {len(found) - 1} more" if len(found) > 1 else ""
+    return f"simulation flagged: {found[0]}{more} (see the report)"

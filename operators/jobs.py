@@ -6,13 +6,17 @@ one implementation and one set of default file names.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import bpy
 
+from ..core import atomic
 from ..core.errors import InputError
 from ..core.planning import ENGINES
 from .progress import ProgressFn
@@ -56,10 +60,9 @@ def video_path(settings) -> Path:
     return path if path is not None else plan_path(settings).with_suffix("").with_suffix(".avi")
 
 
-def report_path(settings, video: Path | None = None) -> Path:
-    """``simulation.json`` beside the video (named after it, so two videos keep two reports)."""
-    video = video or video_path(settings)
-    return video.with_name(f"{video.stem}.simulation.json")
+def report_path(video: Path) -> Path:
+    """``simulation.json`` next to the video, as ``plyteam simulate`` writes it."""
+    return video.with_name("simulation.json")
 
 
 def engine(settings) -> str:
@@ -122,7 +125,7 @@ def store_plan(settings, doc: dict[str, Any], path: Path) -> None:
 
 
 def sim_options(settings):
-    """The pipeline's options from the panel (quick keeps the pipeline's own smoke-test defaults)."""
+    """The pipeline's options from the panel (quick applies the pipeline's own smoke-test limits)."""
     from ..plyteam_addon.pipeline import SimOptions
 
     return SimOptions(
@@ -133,26 +136,138 @@ def sim_options(settings):
         samples=int(settings.samples),
         quick=bool(settings.quick),
         max_plies=int(settings.max_plies) or None,
-        ply_resolution_mm=float(settings.ply_resolution_mm),
+        ply_resolution_mm=float(settings.ply_resolution_mm) or None,
     )
 
 
-def run_simulation(settings, progress: ProgressFn, *, render: bool) -> dict[str, Any]:
-    """Build and bake the scene of the plan (and render the video when ``render``); stores the checks."""
+#: settings copied into the fresh scene the simulation is built in (results are written afterwards)
+def snapshot(settings) -> dict[str, Any]:
+    return {p.identifier: getattr(settings, p.identifier) for p in settings.bl_rna.properties
+            if p.identifier not in ("rna_type", "name") and not p.is_readonly}
+
+
+def restore(settings, values: dict[str, Any]) -> None:
+    for key, value in values.items():
+        setattr(settings, key, value)
+
+
+def current_settings():
+    """The settings of the scene shown now: the simulation replaces the file, so never keep an old one."""
+    return bpy.context.scene.plyteam
+
+
+@contextlib.contextmanager
+def fresh_file_keeping_session(values: dict[str, Any]) -> Iterator[None]:
+    """While the pipeline builds, start from an empty file without resetting preferences.
+
+    The pipeline's ``clear_scene`` loads factory settings, which resets the preferences and so disables
+    every add-on, this one included, in the middle of its own operator. Here it loads the factory startup
+    file instead (preferences, add-ons and the user's UI layout stay) and carries the panel settings over.
+    """
+    from ..plyteam_addon import cell_scene
+
+    original = cell_scene.clear_scene
+
+    def clear_scene():
+        bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True, load_ui=False)
+        scene = bpy.context.scene
+        scene.unit_settings.system = "METRIC"
+        scene.unit_settings.scale_length = 1.0
+        restore(scene.plyteam, values)
+        return scene
+
+    cell_scene.clear_scene = clear_scene
+    try:
+        yield
+    finally:
+        cell_scene.clear_scene = original
+
+
+@dataclass
+class _Built:
+    """The last scene the add-on simulated, so Render video can reuse its bake (and the user's camera)."""
+
+    info: Any
+    scene_pointer: int
+    plan: Path
+    plan_mtime_ns: int
+    options: Any
+
+
+_last: _Built | None = None
+
+
+def _reusable(plan: Path, options) -> Any:
+    b = _last
+    if b is None or b.plan != plan or b.options != options or plan.stat().st_mtime_ns != b.plan_mtime_ns:
+        return None
+    scene = bpy.data.scenes.get(b.info.scene)
+    if scene is None or scene.as_pointer() != b.scene_pointer or not b.info.baked:
+        return None
+    if any(name not in bpy.data.objects for name in b.info.cell.values()):
+        return None
+    return b.info
+
+
+def _finite(x: Any) -> Any:
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_finite(v) for v in x]
+    return x
+
+
+@dataclass(frozen=True)
+class SimOutcome:
+    result: dict[str, Any]
+    report: Path
+    video: Path | None
+    reused_bake: bool
+
+
+def run_simulation(settings, progress: ProgressFn, *, render: bool) -> SimOutcome:
+    """Build and bake the plan's scene (or reuse the last bake), check it, render when asked.
+
+    Writes ``simulation.json`` next to the video path and stores the checks on the (new) scene.
+    """
+    global _last
     from ..core.plan import load_plan
 
     plan = plan_path(settings)
     if not plan.is_file():
         raise InputError(f"{plan}: no such plan file: run Plan first or choose a plan")
     load_plan(plan)  # schema and structure errors before any scene work
+    video = video_path(settings)
+    if render and video.suffix.lower() != ".avi":
+        raise InputError(f"{video}: the video is written as AVI; use a .avi file name")
+    report = report_path(video)
+    options = sim_options(settings)
+    values = snapshot(settings)
     from ..plyteam_addon import pipeline
 
-    video = video_path(settings) if render else None
-    report = report_path(settings, video_path(settings))
-    result = pipeline.simulate(plan, out_video=video, report=report, options=sim_options(settings),
-                               progress=progress)
-    store_checks(settings, result, report, video)
-    return result
+    def part(lo: float, hi: float) -> ProgressFn:
+        return lambda f, msg: progress(lo + (hi - lo) * f, msg)
+
+    split = 0.45 if render else 0.95
+    info = _reusable(plan, options)
+    reused = info is not None
+    if info is None:
+        _last = None
+        with fresh_file_keeping_session(values):
+            info = pipeline.build_scene(plan, options, part(0.0, 0.1))
+        pipeline.bake(info, part(0.1, split))
+        _last = _Built(info, bpy.data.scenes[info.scene].as_pointer(), plan, plan.stat().st_mtime_ns, options)
+    doc = pipeline.run_checks(info)
+    if render:
+        pipeline.render(info, video, part(split, 0.98))
+        doc["video"] = str(video)
+        doc["timings_s"] = {k: (round(v, 3) if isinstance(v, float) else v) for k, v in info.timings.items()}
+    atomic.write_json(report, _finite(doc))
+    store_checks(current_settings(), doc, report, video if render else None)
+    progress(1.0, "simulation done" + (" — FLAGGED" if doc.get("flagged") else ""))
+    return SimOutcome(doc, report, video if render else None, reused)
 
 
 def store_checks(settings, result: dict[str, Any], report: Path, video: Path | None) -> None:

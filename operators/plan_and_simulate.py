@@ -6,6 +6,7 @@ import bpy
 
 from . import jobs
 from .base import PlyteamOperator, flagged_message
+from .simulate import summary
 
 
 class PLYTEAM_OT_plan_and_simulate(PlyteamOperator, bpy.types.Operator):
@@ -18,6 +19,7 @@ class PLYTEAM_OT_plan_and_simulate(PlyteamOperator, bpy.types.Operator):
     plan_share = 0.25
 
     def after_plan(self, settings, doc, progress):
-        result = jobs.run_simulation(settings, progress.part(self.plan_share, 1.0), render=False)
-        return (f"plan makespan {doc['makespan_s']:.1f} s ({settings.planner_status}); "
-                f"report {settings.last_report_path}"), flagged_message(result)
+        status = settings.planner_status
+        outcome = jobs.run_simulation(settings, progress.part(self.plan_share, 1.0), render=False)
+        return (f"plan makespan {doc['makespan_s']:.1f} s ({status}); {summary(outcome)}",
+                flagged_message(outcome.result))

@@ -11,12 +11,17 @@ from collections.abc import Callable
 ProgressFn = Callable[[float, str], None]
 
 
+def _workspace():
+    import bpy
+
+    return getattr(bpy.context, "workspace", None)
+
+
 class Progress:
     """Context manager: ``with Progress(context, "Plan") as progress: progress(0.5, "solving")``."""
 
     def __init__(self, context, title: str) -> None:
-        self.wm = getattr(context, "window_manager", None)
-        self.workspace = getattr(context, "workspace", None)
+        self.wm = getattr(context, "window_manager", None)  # survives loading a file; workspaces may not
         self.title = title
         self.fraction = 0.0
         self.message = ""
@@ -32,8 +37,9 @@ class Progress:
         self.message = message
         if self.wm is not None:
             self.wm.progress_update(self.fraction)
-        if self.workspace is not None:
-            self.workspace.status_text_set(f"PlyTeam {self.title}: {message} ({100 * self.fraction:.0f} %)")
+        workspace = _workspace()
+        if workspace is not None:
+            workspace.status_text_set(f"PlyTeam {self.title}: {message} ({100 * self.fraction:.0f} %)")
 
     def part(self, lo: float, hi: float) -> ProgressFn:
         """A progress callback whose 0..1 lands on ``lo..hi`` of this one."""
@@ -42,5 +48,6 @@ class Progress:
     def __exit__(self, *exc) -> None:
         if self.wm is not None:
             self.wm.progress_end()
-        if self.workspace is not None:
-            self.workspace.status_text_set(None)
+        workspace = _workspace()
+        if workspace is not None:
+            workspace.status_text_set(None)

@@ -8,8 +8,10 @@ from . import jobs
 from .base import PlyteamOperator, flagged_message
 
 
-def summary(settings, result: dict) -> str:
-    return f"simulated {jobs.plan_path(settings).name}: report {settings.last_report_path}"
+def summary(outcome: jobs.SimOutcome) -> str:
+    s = outcome.result.get("summary", {})
+    return (f"simulated {s.get('plies', '?')} plies: {s.get('collisions', '?')} collisions, "
+            f"{s.get('breakaways', '?')} breakaways; report {outcome.report}")
 
 
 class PLYTEAM_OT_simulate(PlyteamOperator, bpy.types.Operator):
@@ -20,5 +22,5 @@ class PLYTEAM_OT_simulate(PlyteamOperator, bpy.types.Operator):
     title = "Simulate"
 
     def run(self, settings, progress):
-        result = jobs.run_simulation(settings, progress, render=False)
-        return summary(settings, result), flagged_message(result)
+        outcome = jobs.run_simulation(settings, progress, render=False)
+        return summary(outcome), flagged_message(outcome.result)

@@ -58,18 +58,20 @@ class PlyteamSettings(bpy.types.PropertyGroup):
     resolution_x: IntProperty(name="Width", default=640, min=16, soft_max=3840, subtype="PIXEL")
     resolution_y: IntProperty(name="Height", default=360, min=16, soft_max=2160, subtype="PIXEL")
     fps: IntProperty(name="FPS", description="Frames per second of the video", default=24, min=1, max=120)
-    time_scale: FloatProperty(name="Time scale", description="Video seconds per process second "
-                              "(0.1: ten times faster than real time)", default=0.1, min=0.001, soft_max=10.0)
-    samples: IntProperty(name="Samples", description="Cycles samples per pixel", default=16, min=1,
+    time_scale: FloatProperty(name="Time scale", description="Process seconds per video second "
+                              "(20: the video runs twenty times faster than the cell)", default=20.0,
+                              min=0.01, soft_max=200.0)
+    samples: IntProperty(name="Samples", description="Cycles samples per pixel", default=8, min=1,
                          soft_max=1024)
     quick: BoolProperty(name="Quick", description="Low resolution, few plies, short run (smoke test)",
                         default=False)
     max_plies: IntProperty(name="Max plies", description="Simulate only the first N plies of the plan "
                            "(0: all)", default=0, min=0)
     ply_resolution_mm: FloatProperty(name="Cloth resolution", description="Edge length of the cloth "
-                                     "mesh of each ply (mm)", default=20.0, min=1.0, soft_max=200.0)
-    video_path: StringProperty(name="Video", description="AVI written by Render video; empty: "
-                               "<plan>.avi next to the plan", subtype="FILE_PATH")
+                                     "mesh of each ply (mm; 0: the plybook's own meshes)", default=0.0,
+                                     min=0.0, soft_max=200.0)
+    video_path: StringProperty(name="Video", description="AVI written by Render video (simulation.json "
+                               "goes beside it); empty: <plan>.avi next to the plan", subtype="FILE_PATH")
     # results
     has_plan: BoolProperty(name="Has plan", default=False)
     makespan_s: FloatProperty(name="Makespan", default=0.0, unit="TIME_ABSOLUTE")
@@ -148,9 +150,14 @@ def check_facts(settings: PlyteamSettings, limit: int = 12) -> list[tuple[str, s
 
 
 def flags(checks: Any) -> list[str]:
-    """What makes a simulation result alarming: collisions and breakaways (empty when all is well)."""
+    """Why the simulation should not be trusted as is (collisions, breakaways); empty when all is well.
+
+    The pipeline lists them in ``flagged``; a summary with counts only is read as a fallback.
+    """
     if not isinstance(checks, dict):
         return []
+    if isinstance(checks.get("flagged"), list):
+        return [str(f) for f in checks["flagged"]]
     summary = checks.get("summary", checks)
     out = []
     for key in ("collisions", "breakaways"):
