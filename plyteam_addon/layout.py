@@ -141,10 +141,12 @@ def _table_transform(ply_id: str, grips: list[dict[str, Any]], where: str) -> di
     return {"angle_deg": math.degrees(a), "offset_mm": t.tolist(), "z_mm": z}
 
 
-def load_layout(plan_path: str | Path, max_plies: int | None = None) -> Layout:
+def load_layout(plan_path: str | Path, max_plies: int | None = None,
+                ply_resolution_mm: float | None = None) -> Layout:
     """Read and cross-check the plan, its plybook and its cell; convert to metres.
 
     ``max_plies`` keeps only the plan's first plies by pick time (quick runs); their actions only.
+    ``ply_resolution_mm`` re-meshes every ply's flat pattern at that edge length (None = as given).
     """
     from ..core.cell import load_cell
     from ..core.plan import load_plan, resolve
@@ -199,9 +201,12 @@ def load_layout(plan_path: str | Path, max_plies: int | None = None) -> Layout:
         tt = _table_transform(pid, pick.get("grips") or [], where)
         if ply.uv is None or len(ply.uv) != len(ply.vertices):
             raise InputError(f"{book_path}: ply {pid} has no flat pattern (uv) for every vertex")
-        flat = table_pose(ply.uv, tt)
+        uv, verts, faces = ply.uv, ply.vertices, ply.faces
+        if ply_resolution_mm is not None:
+            uv, verts, faces = resample_ply(uv, verts, faces, ply.outline, ply_resolution_mm)
+        flat = table_pose(uv, tt)
         plies.append(PlyLayout(
-            id=pid, target=np.asarray(ply.vertices, float) * MM, flat=flat, faces=np.asarray(ply.faces, int),
+            id=pid, target=np.asarray(verts, float) * MM, flat=flat, faces=np.asarray(faces, int),
             material=ply.material.name, thickness_m=ply.thickness_mm * MM,
             air_permeable=bool(ply.material.air_permeable)))
     t = cell.table
@@ -211,3 +216,44 @@ def load_layout(plan_path: str | Path, max_plies: int | None = None) -> Layout:
                   tool_vertices=np.asarray(book.tool.vertices, float) * MM,
                   tool_faces=np.asarray(book.tool.faces, int), table=table, robots=tuple(robots),
                   plies=tuple(plies), meta={"plybook": str(book_path), "cell": str(cell_path)})
+
+
+def barycentric_map(uv: np.ndarray, values: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """``values`` (per vertex of the uv mesh) interpolated at ``points`` (uv); nearest vertex outside it."""
+    a, b, c = uv[faces[:, 0]], uv[faces[:, 1]], uv[faces[:, 2]]
+    v0, v1 = b - a, c - a
+    det = v0[:, 0] * v1[:, 1] - v0[:, 1] * v1[:, 0]
+    det = np.where(np.abs(det) < 1e-12, 1e-12, det)
+    out = np.empty((len(points), values.shape[1]))
+    for s in range(0, len(points), 256):
+        p = points[s:s + 256]
+        d = p[:, None, :] - a[None, :, :]
+        l1 = (d[..., 0] * v1[:, 1] - d[..., 1] * v1[:, 0]) / det
+        l2 = (v0[:, 0] * d[..., 1] - v0[:, 1] * d[..., 0]) / det
+        l0 = 1 - l1 - l2
+        worst = np.minimum(np.minimum(l0, l1), l2)  # > -eps inside; pick the best triangle per point
+        t = np.argmax(worst, axis=1)
+        rows = np.arange(len(p))
+        w = np.stack([l0[rows, t], l1[rows, t], l2[rows, t]], axis=1)
+        vals = np.einsum("ij,ijk->ik", w, values[faces[t]])
+        outside = worst[rows, t] < -1e-3
+        if outside.any():
+            near = np.argmin(np.linalg.norm(p[outside][:, None] - uv[None], axis=2), axis=1)
+            vals[outside] = values[near]
+        out[s:s + 256] = vals
+    return out
+
+
+def resample_ply(uv: np.ndarray, vertices: np.ndarray, faces: np.ndarray, outline, resolution_mm: float):
+    """Re-mesh a ply's flat pattern at ``resolution_mm`` edge length and carry the drape over (mm).
+
+    Coarser meshes simulate faster (quick looks at long plans), finer ones drape more smoothly.
+    """
+    from ..core.meshing import triangulate_polygon
+
+    if not resolution_mm > 0:
+        raise InputError(f"ply resolution {resolution_mm} mm: must be positive")
+    target = max(16, int(outline.area / resolution_mm**2))
+    new_uv, new_faces = triangulate_polygon(outline, target)
+    return new_uv, barycentric_map(np.asarray(uv, float), np.asarray(vertices, float), np.asarray(faces, int),
+                                   new_uv), new_faces

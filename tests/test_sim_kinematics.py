@@ -55,3 +55,17 @@ def test_waypoints_put_the_gripper_on_the_grip_and_drop_frames(tmp_path):
     for g, u in zip(pick["grips"], book_uv, strict=True):
         i = int(np.argmin(np.linalg.norm(uv - u, axis=1)))
         assert np.allclose(flat[i] * 1000, g["position_mm"], atol=0.5)
+
+
+def test_resampled_ply_keeps_its_drape_and_outline():
+    from plyteam.core.plybook import load_plybook
+    from plyteam.plyteam_addon.layout import resample_ply
+    from sim_plans import SAMPLE
+
+    ply = load_plybook(SAMPLE).ply("P14")
+    uv, verts, faces = resample_ply(ply.uv, ply.vertices, ply.faces, ply.outline, 60.0)
+    assert 200 < len(uv) < len(ply.uv) and faces.max() < len(uv)
+    r = np.hypot(verts[:, 1], verts[:, 2] - 800.0)  # the sample mould: radius 1000 about z = 800
+    r0 = np.hypot(ply.vertices[:, 1], ply.vertices[:, 2] - 800.0)
+    assert abs(r.mean() - r0.mean()) < 1.0 and r.max() - r.min() < 2.0
+    assert abs(uv[:, 0].max() - ply.uv[:, 0].max()) < 1.0 and abs(uv[:, 1].max() - ply.uv[:, 1].max()) < 1.0
