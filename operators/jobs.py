@@ -197,6 +197,11 @@ class _Built:
 _last: _Built | None = None
 
 
+def last_simulation() -> Any:
+    """The SceneInfo of the last simulation the add-on built in this session (None before any)."""
+    return _last.info if _last is not None else None
+
+
 def _reusable(plan: Path, options) -> Any:
     b = _last
     if b is None or b.plan != plan or b.options != options or plan.stat().st_mtime_ns != b.plan_mtime_ns:

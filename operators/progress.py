@@ -1,7 +1,8 @@
 """Progress feedback of long operators: the window manager's progress indicator and the status bar.
 
-The pipeline reports ``(fraction, message)``; :class:`Progress` forwards it to whatever UI exists
-(nothing in background mode) and maps sub-steps (plan, then simulate) onto one 0..1 range.
+The pipeline reports ``(fraction, message)``; :class:`Progress` forwards it to whatever UI exists and
+maps sub-steps (plan, then simulate) onto one 0..1 range. The simulation loads a fresh file, which
+may replace the window manager and the workspaces, so both are looked up anew at every call.
 """
 
 from __future__ import annotations
@@ -11,33 +12,33 @@ from collections.abc import Callable
 ProgressFn = Callable[[float, str], None]
 
 
-def _workspace():
+def _ui():
     import bpy
 
-    return getattr(bpy.context, "workspace", None)
+    return getattr(bpy.context, "window_manager", None), getattr(bpy.context, "workspace", None)
 
 
 class Progress:
     """Context manager: ``with Progress(context, "Plan") as progress: progress(0.5, "solving")``."""
 
     def __init__(self, context, title: str) -> None:
-        self.wm = getattr(context, "window_manager", None)  # survives loading a file; workspaces may not
         self.title = title
         self.fraction = 0.0
         self.message = ""
 
     def __enter__(self) -> Progress:
-        if self.wm is not None:
-            self.wm.progress_begin(0.0, 1.0)
+        wm, _ = _ui()
+        if wm is not None:
+            wm.progress_begin(0.0, 1.0)
         self(0.0, "starting")
         return self
 
     def __call__(self, fraction: float, message: str) -> None:
         self.fraction = min(1.0, max(0.0, float(fraction)))
         self.message = message
-        if self.wm is not None:
-            self.wm.progress_update(self.fraction)
-        workspace = _workspace()
+        wm, workspace = _ui()
+        if wm is not None:
+            wm.progress_update(self.fraction)
         if workspace is not None:
             workspace.status_text_set(f"PlyTeam {self.title}: {message} ({100 * self.fraction:.0f} %)")
 
@@ -46,8 +47,8 @@ class Progress:
         return lambda f, msg: self(lo + (hi - lo) * min(1.0, max(0.0, float(f))), msg)
 
     def __exit__(self, *exc) -> None:
-        if self.wm is not None:
-            self.wm.progress_end()
-        workspace = _workspace()
+        wm, workspace = _ui()
+        if wm is not None:
+            wm.progress_end()
         if workspace is not None:
             workspace.status_text_set(None)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import tempfile
 from pathlib import Path
@@ -68,3 +69,66 @@ def test_background_call_plans_in_a_worker_thread(settings, tmp_path):
     assert failing.wait(60)
     with pytest.raises(InputError, match="none.json"):
         failing.result()
+
+
+def _quick(s) -> None:
+    s.quick, s.fps, s.resolution_x, s.resolution_y = True, 6, 160, 90
+
+
+def test_simulate_builds_checks_and_keeps_preferences_and_settings(settings, tmp_path):
+    settings.approach = "traditional"
+    assert bpy.ops.plyteam.plan() == {"FINISHED"}
+    _quick(settings)
+    bpy.context.preferences.edit.undo_steps = 7  # a factory reset would put it back to 32
+    assert bpy.ops.plyteam.simulate() == {"FINISHED"}
+    assert bpy.context.preferences.edit.undo_steps == 7
+    s = bpy.context.scene.plyteam  # the simulation replaced the file: a fresh scene, settings carried over
+    assert (s.plybook_path, s.approach, s.quick, s.fps) == (str(BOOK), "traditional", True, 6)
+    assert s.has_plan and s.has_checks and Path(s.last_report_path) == tmp_path / "simulation.json"
+    report = json.loads((tmp_path / "simulation.json").read_text())
+    assert report["schema"] == "plyteam.simulation/1" and report["summary"]["plies"] == 2  # quick: 2 plies
+    assert json.loads(s.checks_json)["summary"] == report["summary"]
+    info = jobs.last_simulation()
+    assert info.baked and info.scene == bpy.context.scene.name
+    assert all(name in bpy.data.objects for name in info.cell.values())
+    assert not (tmp_path / "video.avi").exists()
+
+
+def test_render_reuses_the_bake_and_writes_an_avi_of_the_scene_range(settings, tmp_path):
+    import av
+
+    settings.approach = "traditional"
+    _quick(settings)
+    assert bpy.ops.plyteam.plan() == {"FINISHED"}
+    assert bpy.ops.plyteam.simulate() == {"FINISHED"}
+    info = jobs.last_simulation()
+    assert bpy.ops.plyteam.render() == {"FINISHED"}
+    assert jobs.last_simulation() is info  # same plan and settings: the bake was reused
+    video = tmp_path / "video.avi"
+    with av.open(str(video)) as container:
+        frames = sum(1 for _ in container.decode(video=0))
+    assert frames == info.frame_end - info.frame_start + 1
+    s = bpy.context.scene.plyteam
+    assert Path(s.last_video_path) == video
+    assert json.loads((tmp_path / "simulation.json").read_text())["video"] == str(video)
+
+
+def test_plan_and_simulate_runs_enhsp_then_the_simulation(settings, tmp_path):
+    settings.approach = "parallel"
+    settings.time_limit_s = 30
+    _quick(settings)
+    assert bpy.ops.plyteam.plan_and_simulate() == {"FINISHED"}
+    doc = load_plan(tmp_path / "plan.json")
+    assert doc["approach"] == "parallel" and doc["planner"]["engine"].startswith("enhsp")
+    s = bpy.context.scene.plyteam
+    assert s.has_plan and s.makespan_s == pytest.approx(doc["makespan_s"]) and s.has_checks
+    assert json.loads((tmp_path / "simulation.json").read_text())["plan"] == str(tmp_path / "plan.json")
+
+
+def test_render_refuses_a_video_name_that_is_not_avi(settings, tmp_path):
+    settings.approach = "traditional"
+    assert bpy.ops.plyteam.plan() == {"FINISHED"}
+    settings.video_path = str(tmp_path / "video.mp4")
+    with pytest.raises(RuntimeError, match=r"video\.mp4: the video is written as AVI"):
+        bpy.ops.plyteam.render()
+    assert not list(tmp_path.glob("*.mp4")) and not (tmp_path / "simulation.json").exists()
