@@ -224,10 +224,12 @@ def _outline(coords: Any, scale: float, where: str) -> Polygon:
 
 
 def _check_outline(poly: Polygon, where: str) -> None:
-    if poly.is_empty or poly.area < 1e-6:
+    if poly.is_empty or poly.convex_hull.area < 1e-6:
         raise InputError(f"{where} has zero area")
     if not poly.is_valid:
         raise InputError(f"{where} is not a simple polygon ({shapely.is_valid_reason(poly)})")
+    if poly.area < 1e-6:
+        raise InputError(f"{where} has zero area")
 
 
 def _read_mesh(path: Path, where: str, need_uv: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:

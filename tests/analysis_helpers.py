@@ -1,0 +1,50 @@
+"""Hand-made plybooks for the analysis tests: plies as outline + cylinder mapping on the sample mould.
+
+Mould: half cylinder R 1000 mm, 4000 mm long, axis at z = 800 (crown z = 1800). Cell: the default
+two-robot cell (R1 rail at y = -2200, R2 at y = +2200, reach 2900, snakes 150 x 600, span 300..1500,
+R2 also a needle gripper).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+from plyteam.core import meshing
+from plyteam.core.synthetic import cell_document
+
+R, Z_AXIS = 1000.0, 800.0
+TOOL = {"shape": {"type": "half_cylinder", "radius_mm": R, "length_mm": 4000.0, "origin_mm": [0.0, 0.0, Z_AXIS]}}
+PREPREG = {"name": "prepreg", "air_permeable": False, "areal_weight_gsm": 268}
+DRY = {"name": "dry fabric", "air_permeable": True, "areal_weight_gsm": 410}
+
+
+def rect_ply(pid: str, seq: int, x: float, s: float, length: float, width: float, material: dict | None = None,
+             offset: float = 0.0, n: int = 300) -> dict:
+    """A length (along X) x width (round the arc) rectangle whose flat corner (0, 0) lies at (x, s)."""
+    return {"id": pid, "sequence": seq, "material": material or PREPREG, "thickness_mm": 0.25,
+            "outline": [[0, 0], [length, 0], [length, width], [0, width]],
+            "mapping": {"type": "cylinder", "x_mm": x, "arc_mm": s, "offset_mm": offset}, "mesh_vertices": n}
+
+
+def write_book(folder: Path, plies: list[dict], cell: dict | None = None, **extra) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    doc = {"format": "plyteam.plybook/1", "units": "mm", "name": folder.name, "tool": TOOL, "plies": plies} | extra
+    (folder / "plybook.json").write_text(json.dumps(doc))
+    (folder / "cell.json").write_text(json.dumps(cell or cell_document(4000.0)))
+    return folder / "plybook.json"
+
+
+def cylinder_point(x: np.ndarray, s: np.ndarray, offset: np.ndarray | float = 0.0) -> np.ndarray:
+    r = R + np.asarray(offset)
+    return np.column_stack([x, r * np.sin(s / R), Z_AXIS + r * np.cos(s / R)])
+
+
+def write_mesh_ply(path: Path, outline: list[tuple[float, float]], offset_of_x, n: int = 600) -> None:
+    """OBJ of a ply draped on the crown with a position-dependent lift ``offset_of_x(x)`` (mm)."""
+    from shapely.geometry import Polygon
+
+    uv, faces = meshing.triangulate_polygon(Polygon(outline), n)
+    verts = cylinder_point(uv[:, 0], uv[:, 1], offset_of_x(uv[:, 0]))
+    meshing.write_obj(path, verts, faces, uv)
