@@ -104,8 +104,17 @@ def build_cell(layout: Layout, camera_location: tuple[float, float, float] | Non
                 material("stand", (0.3, 0.3, 0.32, 1)))
     names["tool_stand"] = stand.name
 
-    center = Vector(((lo + hi) / 2).tolist())
-    span = float(np.linalg.norm(hi - lo))
+    # frame what moves: tool, table and the robots where they work (not the whole length of the rails)
+    pts = [layout.tool_vertices.min(axis=0), layout.tool_vertices.max(axis=0),
+           layout.table.center - [layout.table.size[0] / 2, layout.table.size[1] / 2, 0],
+           layout.table.center + [layout.table.size[0] / 2, layout.table.size[1] / 2, 0]]
+    for r in layout.robots:
+        pts += [r.axis_origin + r.axis_dir * r.table_axis_m + [0, 0, r.base_height_m + 1.8],
+                r.axis_origin + [0, 0, r.base_height_m]]
+    pts = np.array(pts)
+    lo_v, hi_v = pts.min(axis=0), pts.max(axis=0)
+    center = Vector(((lo_v + hi_v) / 2).tolist())
+    span = float(np.linalg.norm(hi_v - lo_v))
     sun = bpy.data.objects.new("sun", bpy.data.lights.new("sun", "SUN"))
     sun.data.energy = 3.0
     sun.rotation_euler = (0.6, 0.2, 0.8)
@@ -113,7 +122,10 @@ def build_cell(layout: Layout, camera_location: tuple[float, float, float] | Non
     cam = bpy.data.objects.new("camera", bpy.data.cameras.new("camera"))
     cam.data.lens = 24
     coll.objects.link(cam)
-    loc = Vector(camera_location) if camera_location else center + Vector((-0.55 * span, -0.75 * span, 0.55 * span))
+    view = Vector((-0.5, -0.32, 0.8)).normalized()
+    fov = 2 * np.arctan(cam.data.sensor_width / (2 * cam.data.lens))
+    dist = 0.5 * span / np.tan(fov / 2) * 1.5
+    loc = Vector(camera_location) if camera_location else center + view * dist
     cam.location = loc
     direction = center - loc
     cam.rotation_euler = direction.to_track_quat("-Z", "Y").to_euler()

@@ -70,7 +70,9 @@ def configure(scene: bpy.types.Scene, engine: str, resolution: tuple[int, int], 
     r.image_settings.file_format = "FFMPEG"
     r.ffmpeg.format = "AVI"
     r.ffmpeg.codec = "MPEG4"
-    r.ffmpeg.constant_rate_factor = "MEDIUM"
+    r.ffmpeg.constant_rate_factor = "NONE"  # MPEG-4 part 2 is bitrate-driven: keep edges readable
+    r.ffmpeg.video_bitrate = max(2000, int(resolution[0] * resolution[1] * fps / 2000))
+    r.ffmpeg.gopsize = int(fps)
     r.use_file_extension = False
     for w in warnings:
         print(f"plyteam: warning: {w}", file=sys.stderr)
