@@ -16,6 +16,9 @@ The cheap bounds (microseconds, always computed):
 * **robot load** — every ply costs at least its cheapest robot-seconds (team options count on every
   robot they use); the robots share them evenly at best, and a robot that every option of a ply needs
   carries that ply alone.
+* **assignment** (two robots) — the exact minimum over all option choices of the busier robot's work
+  (pick + place + return of its plies, team plies on both), by a dynamic programme over R1's load on a
+  10 ms grid, coarser for huge instances (each ply's load rounded down: the bound stays below).
 
 With ``time_limit_s > 0`` the CP-SAT model of :mod:`core.planning.cpsat` (without spatial rules) also
 runs for that long and its proven objective bound joins the maximum.
@@ -23,7 +26,7 @@ runs for that long and its proven objective bound joins the maximum.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from graphlib import CycleError, TopologicalSorter
 
 from ..errors import PlanningError
@@ -37,15 +40,16 @@ class Bounds:
     table_s: float
     precedence_s: float
     load_s: float
+    assignment_s: float = 0.0
     cpsat_s: float | None = None
 
     @property
     def best_s(self) -> float:
-        return max(self.table_s, self.precedence_s, self.load_s, self.cpsat_s or 0.0)
+        return max(self.table_s, self.precedence_s, self.load_s, self.assignment_s, self.cpsat_s or 0.0)
 
     def as_dict(self) -> dict[str, float | None]:
         return {"table_s": self.table_s, "precedence_s": self.precedence_s, "load_s": self.load_s,
-                "cpsat_s": self.cpsat_s, "best_s": self.best_s}
+                "assignment_s": self.assignment_s, "cpsat_s": self.cpsat_s, "best_s": self.best_s}
 
 
 def topological_order(instance: Instance) -> list[str]:
@@ -125,6 +129,39 @@ def load_bound(instance: Instance) -> float:
     return max(total / len(instance.robots), *forced.values())
 
 
+ASSIGNMENT_GRID_S = 0.01
+ASSIGNMENT_MAX_CELLS = 400_000  # the grid coarsens beyond this (each ply loses < one cell)
+
+
+def assignment_bound(instance: Instance) -> float:
+    """Two robots: min over option choices of max(load R1, load R2); 0 if not applicable.
+
+    ``best[k]`` = least R2 load reachable with R1 load ``k`` grid cells, ply by ply (numpy, vectorised).
+    """
+    import numpy as np
+
+    if len(instance.robots) != 2:
+        return 0.0
+    r1, r2 = instance.robots
+
+    def load(o: Option, r: str) -> float:
+        return o.cycle_s(r) if r in o.robots else 0.0
+
+    most = sum(max(load(o, r1) for o in opts) for opts in instance.options)
+    cell = max(ASSIGNMENT_GRID_S, most / ASSIGNMENT_MAX_CELLS)
+    per_ply = [[(int(load(o, r1) // cell), load(o, r2)) for o in opts] for opts in instance.options]
+    size = sum(max(a for a, _ in opts) for opts in per_ply) + 1
+    best = np.full(size, np.inf)
+    best[0] = 0.0
+    for opts in per_ply:
+        nxt = np.full(size, np.inf)
+        for a, b in opts:
+            np.minimum(nxt[a:], best[: size - a] + b, out=nxt[a:])
+        best = nxt
+    k = np.arange(size) * cell
+    return float(np.min(np.maximum(k, best)))
+
+
 def compute_bounds(instance: Instance, time_limit_s: float = 0.0) -> Bounds:
     """All relaxations; CP-SAT's proven bound too when ``time_limit_s > 0``."""
     if not instance.plies:
@@ -132,13 +169,12 @@ def compute_bounds(instance: Instance, time_limit_s: float = 0.0) -> Bounds:
     order = topological_order(instance)
     tail = tails(instance, order)
     cheap = Bounds(float(table_bound(instance, tail)), float(precedence_bound(instance, order, tail)),
-                   float(load_bound(instance)))
+                   float(load_bound(instance)), assignment_bound(instance))
     if time_limit_s <= 0:
         return cheap
     from .cpsat import relaxation_bound
 
-    return Bounds(cheap.table_s, cheap.precedence_s, cheap.load_s,
-                  relaxation_bound(instance, time_limit_s=time_limit_s, hint_bound_s=cheap.best_s))
+    return replace(cheap, cpsat_s=relaxation_bound(instance, time_limit_s=time_limit_s, hint_bound_s=cheap.best_s))
 
 
 def lower_bound(instance: Instance, time_limit_s: float = 0.0) -> float:

@@ -11,10 +11,10 @@ end of that robot's return. The rules (see docs/optimal.md):
 * spatial rules of :mod:`core.conflicts` (region pairs' places never overlap; carriages never cross);
 * minimise the makespan (the last return).
 
-Time is integer milliseconds with every duration rounded *up*, so each model solution is a valid real
+Time is integer ticks of 10 ms with every duration rounded *up*, so each model solution is a valid real
 schedule (real actions fit inside their slots). The solver's objective bound is a bound of that
 rounded model; at most three rounded actions per ply lie on any critical path, so the real optimum is
-at least ``bound - 3 n ms`` — the certified bound reported, next to the relaxations of
+at least ``bound`` minus their total rounding (:func:`rounding_slack_s`) — the certified bound reported, next to the relaxations of
 :mod:`core.planning.bounds`. A list schedule (the same rules, greedy) gives the horizon and the warm
 start, together with the seed schedule (e.g. ENHSP's), and is returned when CP-SAT has nothing better
 within the time limit.
@@ -33,7 +33,7 @@ from ..instance import Instance, Option
 from ..schedule import Action, Schedule, check_schedule, cycle_actions
 from .bounds import compute_bounds, gap, tails, topological_order
 
-TICKS_PER_S = 1000
+TICKS_PER_S = 100  # 10 ms: fine enough to lose < 0.2 % to rounding, coarse enough to search fast
 NUM_WORKERS = 2
 
 
@@ -69,6 +69,7 @@ class ModelData:
     spatial: bool
     dropped_options: tuple[tuple[str, int], ...] = ()
     place_cliques: tuple[tuple[str, ...], ...] = ()
+    dominated_options: tuple[tuple[str, int], ...] = ()
 
 
 def _job(ply: str, opt: Option) -> Job:
@@ -90,10 +91,13 @@ def model_data(instance: Instance, *, spatial: bool = True) -> ModelData:
     blocked = axis_blocked_options(instance) if spatial else set()
     jobs: dict[str, tuple[Job, ...]] = {}
     dropped = []
+    dominated = []
     for ply, opts in zip(instance.plies, instance.options, strict=True):
         keep = [o for o in opts if (ply, o.index) not in blocked] or list(opts)
         dropped += [(ply, o.index) for o in opts if o not in keep]
-        jobs[ply] = tuple(_job(ply, o) for o in keep)
+        best = _undominated(keep, spatial and not instance.axes_may_cross)
+        dominated += [(ply, o.index) for o in keep if o not in best]
+        jobs[ply] = tuple(_job(ply, o) for o in best)
     preds = {p: instance.predecessors(p) for p in instance.plies}
     region_pairs: list[tuple[str, str]] = []
     axis_pairs: list[tuple[tuple[str, int, str], tuple[str, int, str]]] = []
@@ -106,7 +110,22 @@ def model_data(instance: Instance, *, spatial: bool = True) -> ModelData:
                       if (c.a, c.option_a) in allowed and (c.b, c.option_b) in allowed]
     cliques = _place_cliques(instance, jobs, region_pairs, _ancestors(instance, order))
     return ModelData(instance, jobs, preds, tuple(region_pairs), tuple(axis_pairs), spatial, tuple(dropped),
-                     cliques)
+                     cliques, tuple(dominated))
+
+
+def _undominated(opts: list[Option], axes_matter: bool) -> list[Option]:
+    """Options no other option of the ply beats: same robots, no phase longer (e.g. the twin gripper
+    of the same robot). Dropping them removes symmetric choices without losing any optimum."""
+    def beats(a: Option, b: Option) -> bool:
+        return (a.robots == b.robots and a.pick_s <= b.pick_s and a.place_s <= b.place_s
+                and all(x <= y for x, y in zip(a.return_s, b.return_s, strict=True))
+                and (not axes_matter or a.axis_mm == b.axis_mm))
+
+    out: list[Option] = []
+    for k, o in enumerate(opts):
+        if not any(beats(p, o) and (not beats(o, p) or j < k) for j, p in enumerate(opts) if j != k):
+            out.append(o)
+    return out
 
 
 MAX_CLIQUES = 60
@@ -236,8 +255,10 @@ def _makespan(timing: dict[str, _Timing]) -> int:
     return max((t.end for t in timing.values()), default=0)
 
 
-def best_list_schedule(data: ModelData, seed: Schedule | None = None) -> tuple[dict[str, _Timing], str]:
-    """The best of a few priority rules (and of replaying the seed's pick order and options)."""
+def best_list_schedule(data: ModelData, seed: Schedule | None = None,
+                       budget_s: float = 0.0) -> tuple[dict[str, _Timing], str]:
+    """The best of a few priority rules (and of replaying the seed's pick order and options), then
+    improved by random priority swaps for up to ``budget_s``."""
     inst = data.instance
     tail = tails(inst)
     n = len(inst.plies)
@@ -248,14 +269,46 @@ def best_list_schedule(data: ModelData, seed: Schedule | None = None) -> tuple[d
         "teams first": {p: team[p] * 1e9 + tail[p] for p in inst.plies},
         "teams last": {p: -team[p] * 1e9 + tail[p] for p in inst.plies},
     }
-    candidates = [(list_schedule(data, prio), f"list schedule ({name})") for name, prio in rules.items()]
+    candidates = [(list_schedule(data, prio), prio, f"list schedule ({name})") for name, prio in rules.items()]
     if seed is not None:
         picks = sorted((a for a in seed.actions if a.kind == "pick" and a.ply in inst.plies), key=lambda a: a.start_s)
         if len(picks) == n:
             prio = {a.ply: float(n - i) for i, a in enumerate(picks)}
             opts = {a.ply: a.option for a in picks if a.option is not None}
-            candidates.append((list_schedule(data, prio, opts), f"seed {seed.approach} replayed"))
-    return min(candidates, key=lambda c: _makespan(c[0]))
+            candidates.append((list_schedule(data, prio, opts), prio, f"seed {seed.approach} replayed"))
+    timing, prio, label = min(candidates, key=lambda c: _makespan(c[0]))
+    if budget_s > 0:
+        better, tries = _perturb(data, timing, prio, budget_s)
+        if _makespan(better) < _makespan(timing):
+            timing, label = better, f"{label}, improved by {tries} priority swaps"
+    return timing, label
+
+
+def _perturb(data: ModelData, timing: dict[str, _Timing], prio: dict[str, float], budget_s: float,
+             max_tries: int = 1500) -> tuple[dict[str, _Timing], int]:
+    """Iterated greedy: swap two priorities at random, keep the result if it is not worse.
+
+    A fixed random seed and a try cap (the time budget only cuts it short) keep it reproducible.
+    """
+    import random
+
+    rng = random.Random(0)
+    plies = list(data.instance.plies)
+    if len(plies) < 2:
+        return timing, 0
+    best, best_prio = timing, dict(prio)
+    stop = time.perf_counter() + budget_s
+    tries = 0
+    while tries < max_tries and time.perf_counter() < stop:
+        tries += 1
+        cand = dict(best_prio)
+        for _ in range(rng.choice((1, 1, 2, 3))):
+            a, b = rng.sample(plies, 2)
+            cand[a], cand[b] = cand.get(b, 0.0), cand.get(a, 0.0)
+        t = list_schedule(data, cand)
+        if _makespan(t) <= _makespan(best):
+            best, best_prio = t, cand
+    return best, tries
 
 
 # ------------------------------------------------------------------------------------------------- CP-SAT model
@@ -361,18 +414,19 @@ def _hint(m, v: _Vars, data: ModelData, timing: dict[str, _Timing]) -> None:
     m.add_hint(v.makespan, _makespan(timing))
 
 
-def _run(data: ModelData, horizon_timing: dict[str, _Timing], lower_s: float, time_limit_s: float,
-         random_seed: int = 0):
+def _run(data: ModelData, hint: dict[str, _Timing], lower_s: float, time_limit_s: float,
+         random_seed: int = 0, lns_only: bool = False):
     """Build, hint and solve; returns (solver, status name, timing or None, bound ticks)."""
     from ortools.sat.python import cp_model
 
-    horizon = _makespan(horizon_timing)
-    m, v = _build(data, horizon, math.floor(lower_s * TICKS_PER_S))
-    _hint(m, v, data, horizon_timing)
+    horizon = _makespan(hint)
+    m, v = _build(data, horizon, math.ceil(lower_s * TICKS_PER_S - 1e-6))
+    _hint(m, v, data, hint)
     solver = cp_model.CpSolver()
     solver.parameters.max_time_in_seconds = max(0.05, time_limit_s)
     solver.parameters.num_workers = NUM_WORKERS
     solver.parameters.random_seed = random_seed
+    solver.parameters.use_lns_only = lns_only
     status = solver.solve(m)
     name = solver.status_name(status)
     timing = None
@@ -382,13 +436,38 @@ def _run(data: ModelData, horizon_timing: dict[str, _Timing], lower_s: float, ti
             jobs = data.jobs[ply]
             job = jobs[0] if len(jobs) == 1 else next(j for j in jobs if solver.boolean_value(v.use[ply, j.option]))
             timing[ply] = _Timing(job, solver.value(v.pick_start[ply]), solver.value(v.place_start[ply]))
-    bound = solver.best_objective_bound if status != cp_model.MODEL_INVALID else 0
+    bound = solver.best_objective_bound if status in (cp_model.OPTIMAL, cp_model.FEASIBLE) else 0
+    if status == cp_model.INFEASIBLE:  # the hint itself is a solution: only a bug gets here
+        raise PlanningError(f"optimal: CP-SAT calls the model of {data.instance.name} infeasible")
     return solver, name, timing, bound
 
 
-def _certified_s(bound_ticks: float, n_plies: int) -> float:
-    """Real-time bound from the rounded model's bound (at most 3 rounded actions per ply on a path)."""
-    return max(0.0, (math.floor(bound_ticks + 1e-9) - 3 * n_plies) / TICKS_PER_S)
+#: below this many plies one complete search usually proves optimality; above it, a first phase of
+#: large-neighbourhood search improves the warm start quickly and a complete phase closes the bound.
+LNS_FROM_PLIES = 12
+LNS_SHARE = 0.6
+
+
+def rounding_slack_s(data: ModelData) -> float:
+    """Most the rounded-up durations can add to any critical path: per ply its pick, place and one
+    return (a path never holds two returns of one ply), for the worst of its options."""
+    def up(ticks: int, seconds: float) -> float:
+        return max(0.0, ticks / TICKS_PER_S - seconds)
+
+    total = 0.0
+    for ply in data.instance.plies:
+        worst = 0.0
+        for job in data.jobs[ply]:
+            o = data.instance.option(ply, job.option)
+            worst = max(worst, up(job.pick, o.pick_s) + up(job.place, o.place_s)
+                        + max(up(t, r) for t, r in zip(job.returns, o.return_s, strict=True)))
+        total += worst
+    return total
+
+
+def _certified_s(bound_ticks: float, data: ModelData) -> float:
+    """Real-time bound from the rounded model's proven bound."""
+    return max(0.0, math.floor(bound_ticks + 1e-9) / TICKS_PER_S - rounding_slack_s(data) - 1e-9)
 
 
 def relaxation_bound(instance: Instance, *, time_limit_s: float, hint_bound_s: float = 0.0) -> float:
@@ -396,7 +475,7 @@ def relaxation_bound(instance: Instance, *, time_limit_s: float, hint_bound_s: f
     data = model_data(instance, spatial=False)
     timing, _ = best_list_schedule(data)
     _, _, _, bound = _run(data, timing, hint_bound_s, time_limit_s)
-    return max(_certified_s(bound, len(instance.plies)), 0.0)
+    return _certified_s(bound, data)
 
 
 # ---------------------------------------------------------------------------------------------------- schedule
@@ -424,15 +503,27 @@ def solve(instance: Instance, *, approach: str = "optimal", engine: str = "cp-sa
                                        "lower_bound_s": 0.0, "gap": 0.0})
     bounds = compute_bounds(instance)
     data = model_data(instance, spatial=True)
-    start_timing, start_label = best_list_schedule(data, seed)
-    remaining = time_limit_s - (time.perf_counter() - t0)
-    status, timing, cp_bound_s, solver = "fallback-list-schedule", start_timing, None, None
-    if remaining > 0.05:
-        solver, name, found, bound_ticks = _run(data, start_timing, bounds.best_s, remaining)
-        cp_bound_s = _certified_s(bound_ticks, len(instance.plies))
-        if found is not None and _makespan(found) <= _makespan(start_timing):
-            timing = found
-            status = {"OPTIMAL": "optimal", "FEASIBLE": "feasible"}.get(name, name.lower())
+    start_timing, start_label = best_list_schedule(data, seed, budget_s=min(1.0, 0.1 * time_limit_s))
+    status, timing, cp_bound_s, phases = "fallback-list-schedule", start_timing, None, []
+    n = len(instance.plies)
+    plan = [(LNS_SHARE, True), (1.0, False)] if n >= LNS_FROM_PLIES else [(1.0, False)]
+    for share, lns in plan:
+        remaining = time_limit_s - (time.perf_counter() - t0)
+        if remaining <= 0.05:
+            break
+        solver, name, found, bound_ticks = _run(data, timing, bounds.best_s,
+                                                remaining * share if share < 1 else remaining, lns_only=lns)
+        phases.append({"search": "lns" if lns else "complete", "status": name, "wall_s": round(solver.wall_time, 4),
+                       "branches": solver.num_branches, "conflicts": solver.num_conflicts,
+                       "objective_s": None if found is None else _makespan(found) / TICKS_PER_S})
+        if found is not None:
+            if not lns:
+                cp_bound_s = max(cp_bound_s or 0.0, _certified_s(bound_ticks, data))
+            if _makespan(found) <= _makespan(timing):
+                timing = found
+                status = {"OPTIMAL": "optimal", "FEASIBLE": "feasible"}.get(name, name.lower())
+            if name == "OPTIMAL":
+                break
     schedule = to_schedule(instance, timing, approach)
     if seed is not None and seed.makespan_s < schedule.makespan_s - 1e-6 and not check_schedule(instance, seed) \
             and not spatial_violations(instance, seed):
@@ -458,11 +549,11 @@ def solve(instance: Instance, *, approach: str = "optimal", engine: str = "cp-sa
         "spatial": {"region_pairs": len(data.region_pairs), "axis_pairs": len(data.axis_pairs),
                     "place_cliques": len(data.place_cliques),
                     "options_avoided": [f"{p}#{o}" for p, o in data.dropped_options]},
+        "options_dominated": [f"{p}#{o}" for p, o in data.dominated_options],
         "validated_by": ["plyteam-schedule-check", "plyteam-spatial-check"],
     }
-    if solver is not None:
-        planner["solver"] = {"status": solver.status_name(), "wall_s": round(solver.wall_time, 4),
-                             "branches": solver.num_branches, "conflicts": solver.num_conflicts}
+    if phases:
+        planner["solver"] = phases
     if seed is not None:
         planner["seed"] = {"approach": seed.approach, "makespan_s": round(seed.makespan_s, 6)}
     return Schedule(approach, schedule.actions, planner)
