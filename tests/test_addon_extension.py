@@ -23,6 +23,7 @@ bpy = pytest.importorskip("bpy")
 pytestmark = pytest.mark.bpy
 
 ROOT = Path(__file__).resolve().parent.parent
+BOOK = ROOT / "tests" / "data" / "addon_three_plies" / "plybook.json"
 sys.path.insert(0, str(ROOT / "scripts"))
 import build_extension  # noqa: E402
 
@@ -100,7 +101,7 @@ def test_zip_installs_as_an_extension_and_registers(extension_zip, tmp_path):
 
 
 def _imports_with_only_the_bundled_wheels(repo: Path, site: Path) -> None:
-    """The installed extension's core runs on Blender's numpy plus the unpacked wheels, nothing else."""
+    """The installed extension's core plans (UP + ENHSP) on Blender's numpy plus the unpacked wheels only."""
     import numpy
 
     only_numpy = repo.parent / "numpy-only"
@@ -118,6 +119,10 @@ import plyteam.core.plan, plyteam.core.plybook, plyteam.core.planning.cpsat, ply
 for m in (shapely, trimesh, jsonschema, scipy, networkx, matplotlib, unified_planning, up_enhsp, cp_model):
     assert m.__file__.startswith({str(site)!r}), m.__file__
 assert plyteam.__file__.startswith({str(repo)!r}), plyteam.__file__
+from plyteam.core.planning.run import plan_plybook
+doc = plan_plybook({str(BOOK)!r}, approach="parallel", engine="enhsp", time_limit_s=60,
+                   out={str(repo.parent / "plan.json")!r})
+assert doc["planner"]["engine"] == "enhsp" and len(doc["plies"]) == 3, doc["planner"]
 print("bundle ok")
 """
     run = subprocess.run([sys.executable, "-I", "-S", "-c", code], capture_output=True, text=True)
