@@ -1,0 +1,111 @@
+"""Planning benchmark: the 23-ply sample and synthetic plybooks × every approach and engine.
+
+Wall time, makespan, ratio to the traditional baseline, proven lower bound and gap of each run, through
+the same pipeline as ``plyteam plan`` (model, ENHSP/CP-SAT, UP validation, independent schedule check).
+Writes the ``planning`` section of docs/performance.md.
+
+    .venv/bin/python benchmarks/bench_planning.py [--sizes 8,16,23,40,80] [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "benchmarks"))
+
+from _report import machine, update_section  # noqa: E402
+from plyteam.core.errors import PlyteamError  # noqa: E402
+from plyteam.core.planning import ENGINES  # noqa: E402
+from plyteam.core.planning.run import load_instance, plan_instance  # noqa: E402
+from plyteam.core.synthetic import write_synthetic_plybook  # noqa: E402
+
+SAMPLE = REPO / "samples" / "semicylinder" / "plybook.json"
+
+#: time limit (s) per engine: the fast satisficing run gets room, the slow modes a fixed budget
+LIMITS = {"none": 1.0, "enhsp": 60.0, "enhsp-opt": 20.0, "enhsp-any": 20.0, "cp-sat": 30.0}
+QUICK = {"none": 1.0, "enhsp": 30.0, "enhsp-opt": 5.0, "enhsp-any": 10.0, "cp-sat": 10.0}
+
+
+def bench(label: str, plybook: Path, limits: dict[str, float]) -> list[dict]:
+    t0 = time.perf_counter()
+    instance, book, cell = load_instance(plybook)
+    print(f"{label}: {len(instance.plies)} plies, analysis {time.perf_counter() - t0:.1f}s", flush=True)
+    base = plan_instance(instance, approach="traditional")
+    rows = []
+    for approach, engines in ENGINES.items():
+        for engine in engines:
+            row = {"instance": label, "plies": len(instance.plies), "approach": approach, "engine": engine}
+            t = time.perf_counter()
+            try:
+                doc = base if approach == "traditional" else plan_instance(
+                    instance, approach=approach, engine=engine, time_limit_s=limits[engine])
+            except PlyteamError as exc:
+                row.update(status=f"failed: {str(exc)[:80]}", wall_s=time.perf_counter() - t)
+                rows.append(row)
+                print(f"  {approach:11s} {engine:9s} FAILED {exc}", flush=True)
+                continue
+            pl = doc["planner"]
+            row.update(status=pl["status"], wall_s=pl["wall_s"], makespan_s=doc["makespan_s"],
+                       ratio=doc["baseline"]["ratio"], lower_bound_s=pl.get("lower_bound_s"), gap=pl.get("gap"),
+                       actions=pl.get("model_actions"), spatial_ok=doc["checks"]["spatial_conflicts"]["ok"])
+            rows.append(row)
+            print(f"  {approach:11s} {engine:9s} {pl['status']:28s} {pl['wall_s']:7.2f}s "
+                  f"makespan {doc['makespan_s']:8.1f}  ×{doc['baseline']['ratio']:.3f}", flush=True)
+    return rows
+
+
+def fmt(v, spec: str) -> str:
+    return "" if v is None else format(v, spec)
+
+
+def markdown(rows: list[dict], limits: dict[str, float]) -> str:
+    lines = [
+        "## Planning (`benchmarks/bench_planning.py`)", "",
+        f"{machine()}. Time limits per run: " + ", ".join(f"{e} {s:g} s" for e, s in limits.items() if e != "none")
+        + ". Every plan went through UP's validator (ENHSP runs) and the independent schedule check; "
+        "`× trad.` is makespan / traditional makespan, `gap` = makespan / lower bound − 1 (bound from "
+        "`core/planning/bounds.py`). `timeout-fallback-traditional` = no plan within the limit, the baseline was "
+        "returned; `timeout` (enhsp-any) = best plan at the limit. Wall time includes model building, "
+        "the JVM start and validation.", "",
+        "| instance | plies | approach | engine | status | wall s | makespan s | × trad. | lower bound s | gap % "
+        "| model actions | spatial ok |",
+        "|---|---:|---|---|---|---:|---:|---:|---:|---:|---:|---|",
+    ]
+    for r in rows:
+        gap = None if r.get("gap") is None else r["gap"] * 100
+        lines.append(f"| {r['instance']} | {r['plies']} | {r['approach']} | {r['engine']} | {r['status']} "
+                     f"| {r['wall_s']:.2f} | {fmt(r.get('makespan_s'), '.1f')} | {fmt(r.get('ratio'), '.3f')} "
+                     f"| {fmt(r.get('lower_bound_s'), '.1f')} | {fmt(gap, '.1f')} | {fmt(r.get('actions'), 'd')} "
+                     f"| {r.get('spatial_ok', '')} |")
+    sample = [r for r in rows if r["instance"] == "sample" and r["approach"] == "parallel" and r["engine"] == "enhsp"]
+    if sample and "ratio" in sample[0]:
+        s = sample[0]
+        ok = s["wall_s"] < 10 and s["ratio"] <= 0.85
+        lines += ["", f"Target (23-ply sample, parallel, enhsp: < 10 s and ≤ 0.85 × traditional): "
+                      f"{s['wall_s']:.1f} s, {s['ratio']:.3f} × — {'met' if ok else 'NOT met'}."]
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", default="8,16,23,40,80")
+    ap.add_argument("--quick", action="store_true", help="shorter time limits")
+    args = ap.parse_args()
+    limits = QUICK if args.quick else LIMITS
+    rows = bench("sample", SAMPLE, limits)
+    update_section("planning", markdown(rows, limits))
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in (int(x) for x in args.sizes.split(",") if x):
+            book = write_synthetic_plybook(n, Path(tmp) / f"syn{n}", seed=n)
+            rows += bench(f"synthetic-{n}", book, limits)
+            update_section("planning", markdown(rows, limits))  # keep what is done if a later size dies
+    print(f"wrote the planning section of {Path('docs/performance.md')}")
+
+
+if __name__ == "__main__":
+    main()
