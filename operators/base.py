@@ -50,6 +50,10 @@ class PlyteamOperator:
     def after_plan(self, settings, doc: dict, progress) -> Outcome:
         raise NotImplementedError
 
+    def after_background_plan(self, settings, doc: dict, progress) -> Outcome:
+        """What follows a plan solved in the worker thread (inside ``modal``); default: ``after_plan``."""
+        return self.after_plan(settings, doc, progress)
+
     def _guarded(self, context, body, progress: Progress):
         """Run ``body`` and turn its outcome or failure into reports; always closes ``progress``."""
         try:
@@ -105,7 +109,7 @@ class PlyteamOperator:
             doc = call.result()
             settings = jobs.current_settings()
             jobs.store_plan(settings, doc, req.out)
-            return self.after_plan(settings, doc, self._progress)
+            return self.after_background_plan(settings, doc, self._progress)
 
         return self._guarded(context, finish, self._progress)
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+
 import bpy
 
 from . import jobs
@@ -23,3 +25,15 @@ class PLYTEAM_OT_plan_and_simulate(PlyteamOperator, bpy.types.Operator):
         outcome = jobs.run_simulation(settings, progress.part(self.plan_share, 1.0), render=False)
         return (f"plan makespan {doc['makespan_s']:.1f} s ({status}); {summary(outcome)}",
                 flagged_message(outcome.result))
+
+    def after_background_plan(self, settings, doc, progress):
+        # The simulation loads a fresh file; doing that from inside a modal handler would free the
+        # handler under our feet, so it runs as a plain Simulate once this operator has finished.
+        bpy.app.timers.register(_simulate_now, first_interval=0.1)
+        return f"plan makespan {doc['makespan_s']:.1f} s ({settings.planner_status}); simulating…", None
+
+
+def _simulate_now() -> None:
+    with contextlib.suppress(RuntimeError):  # already shown as the Simulate operator's ERROR report
+        bpy.ops.plyteam.simulate()
+    return None  # run once
