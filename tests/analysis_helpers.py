@@ -48,3 +48,23 @@ def write_mesh_ply(path: Path, outline: list[tuple[float, float]], offset_of_x, 
     uv, faces = meshing.triangulate_polygon(Polygon(outline), n)
     verts = cylinder_point(uv[:, 0], uv[:, 1], offset_of_x(uv[:, 0]))
     meshing.write_obj(path, verts, faces, uv)
+
+
+def write_woven(folder: Path) -> Path:
+    """Three plies woven into each other, X over Y, Y over Z, Z over X, told by their surface offsets.
+
+    Constant offsets always stack consistently, so each ply's lift ramps along X: X rises from 1 to 3 mm
+    towards Y, Y from 1 to 3 mm towards Z's far leg, Z falls from 3 to 1 mm away from X.
+    """
+    (folder / "meshes").mkdir(parents=True)
+
+    def ramp(lo, hi, x0, x1):
+        return lambda x: np.interp(x, [x0, x1], [lo, hi])
+
+    write_mesh_ply(folder / "meshes/X.obj", [(0, 0), (1000, 0), (1000, 300), (0, 300)], ramp(1, 3, 200, 800))
+    write_mesh_ply(folder / "meshes/Y.obj", [(800, 0), (1800, 0), (1800, 300), (800, 300)], ramp(1, 3, 1000, 1600))
+    write_mesh_ply(folder / "meshes/Z.obj", [(0, 0), (200, 0), (200, 300), (1600, 300), (1600, 0), (1800, 0),
+                                             (1800, 700), (0, 700)], ramp(3, 1, 200, 1600), n=900)
+    plies = [{"id": k, "sequence": n, "material": {"name": "prepreg"}, "thickness_mm": 0.25,
+              "mesh": f"meshes/{k}.obj"} for n, k in enumerate("XYZ", 1)]
+    return write_book(folder, plies, stacking="offset")
