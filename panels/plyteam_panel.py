@@ -11,6 +11,9 @@ import bpy
 from ..plyteam_addon.properties import check_facts, checks_flagged, planner_facts
 
 
+MAX_FLAG_LINES = 5
+
+
 class _PlyteamPanel:
     bl_space_type = "VIEW_3D"
     bl_region_type = "UI"
@@ -107,8 +110,16 @@ class VIEW3D_PT_plyteam_results(_PlyteamPanel, bpy.types.Panel):
             box.label(text="Not simulated yet: press Simulate", icon="INFO")
             return
         flagged = checks_flagged(s)
-        box.label(text="Simulation: " + (", ".join(flagged) if flagged else "no collision, no breakaway"),
-                  icon="ERROR" if flagged else "CHECKMARK")
+        if flagged:
+            box.label(text=f"Simulation flagged: {len(flagged)} problem{'s' if len(flagged) > 1 else ''}",
+                      icon="ERROR")
+            col = box.column(align=True)
+            for line in flagged[:MAX_FLAG_LINES]:
+                col.label(text=line)
+            if len(flagged) > MAX_FLAG_LINES:
+                col.label(text=f"… and {len(flagged) - MAX_FLAG_LINES} more in the report")
+        else:
+            box.label(text="Simulation: no collision, no breakaway", icon="CHECKMARK")
         _rows(box, check_facts(s))
         if s.last_report_path:
             box.label(text=f"Report: {bpy.path.basename(s.last_report_path)}", icon="TEXT")

@@ -126,3 +126,57 @@ def test_operators_report_bad_input_as_one_clear_error(addon, tmp_path):
     message = _error_of("render")
     assert "schema is 'plyteam.plan/0'" in message and "Traceback" not in message
     assert not list(tmp_path.glob("*.avi"))
+
+
+class _Layout:
+    """Records what a panel draws. bpy has no UILayout without a window, so this stands in for one to
+    check that every drawn property exists on the settings and every button names a registered operator."""
+
+    def __init__(self, log: list) -> None:
+        self.log = log
+        self.use_property_split = self.use_property_decorate = self.active = self.enabled = True
+
+    def _child(self, *args, **kwargs) -> _Layout:
+        return _Layout(self.log)
+
+    column = row = box = split = _child
+
+    def prop(self, data, name: str, **kwargs) -> None:
+        self.log.append(("prop", data, name))
+
+    def operator(self, idname: str, **kwargs) -> None:
+        self.log.append(("operator", idname))
+
+    def label(self, text: str = "", **kwargs) -> None:
+        self.log.append(("label", text))
+
+
+def _draw(panel_name: str) -> list:
+    log: list = []
+    panel = getattr(bpy.types, panel_name)
+    stand_in = type("Drawn", (), {"layout": _Layout(log)})()
+    panel.draw(stand_in, bpy.context)
+    return log
+
+
+def test_panels_draw_existing_properties_and_registered_operators(addon):
+    from pathlib import Path
+
+    from plyteam.operators.jobs import store_checks, store_plan
+
+    main = _draw("VIEW3D_PT_plyteam")
+    assert [e[1] for e in main if e[0] == "operator"] == [f"plyteam.{op}" for op in OPERATORS]
+    assert all(_operator_registered(e[1].split(".")[1]) for e in main if e[0] == "operator")
+    drawn = [e[2] for e in main + _draw("VIEW3D_PT_plyteam_render") if e[0] == "prop"]
+    assert set(drawn) <= set(addon.bl_rna.properties.keys())
+    assert {"plybook_path", "cell_path", "approach", "engine", "time_limit_s", "render_engine", "resolution_x",
+            "resolution_y", "fps", "time_scale", "samples", "video_path"} <= set(drawn)
+    assert ("label", "No plan yet: press Plan") in _draw("VIEW3D_PT_plyteam_results")
+    store_plan(addon, {"makespan_s": 70.0, "planner": {"engine": "enhsp", "status": "satisficing",
+                                                      "wall_s": 1.0}}, Path("/tmp/p.plan.json"))
+    store_checks(addon, {"summary": {"plies": 2, "collisions": 1, "breakaways": 0},
+                         "flagged": ["collision R1 / R2 frames 5-9"]}, Path("/tmp/simulation.json"), None)
+    labels = [e[1] for e in _draw("VIEW3D_PT_plyteam_results") if e[0] == "label"]
+    assert "Plan: p.plan.json" in labels and "70.0 s" in labels and "satisficing" in labels
+    assert "Simulation flagged: 1 problem" in labels and "collision R1 / R2 frames 5-9" in labels
+    assert "Report: simulation.json" in labels
