@@ -10,7 +10,6 @@ import bpy
 
 from ..plyteam_addon.properties import check_facts, checks_flagged, planner_facts
 
-
 MAX_FLAG_LINES = 5
 
 
