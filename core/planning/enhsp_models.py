@@ -17,6 +17,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from fractions import Fraction
+from functools import cache
 
 from ..errors import PlanningError
 from ..instance import Instance
@@ -182,6 +183,14 @@ def _problem_class():
         def thaw(self) -> None:
             self.__dict__["_cache"] = {}
 
+        # UP looks action names up linearly (adding actions, mangling names for PDDL): keep a set
+        def add_action(self, action) -> None:
+            super().add_action(action)
+            self.__dict__.setdefault("_action_names", set()).add(action.name)
+
+        def has_action(self, name: str) -> bool:
+            return name in self.__dict__.get("_action_names", ())
+
     return FrozenProblem
 
 
@@ -215,6 +224,7 @@ def build_model(instance: Instance, approach: str) -> Model:
     options = [Object(f"o{i}", opt_t) for i in range(n_opts)]
     problem.add_objects([*robots.values(), *plies.values(), *options])
 
+    @cache
     def conditions(part: Part) -> list:
         p, o = plies[part.ply], options[part.option]
         rs = [robots[r] for r in part.robots]
@@ -224,6 +234,7 @@ def build_model(instance: Instance, approach: str) -> Model:
             return [*(holding(r, p, o) for r in rs), *(placed(plies[q]) for q in instance.predecessors(part.ply))]
         return [at_tool(r, p, o) for r in rs]
 
+    @cache
     def effects(part: Part) -> list:
         p, o = plies[part.ply], options[part.option]
         rs = [robots[r] for r in part.robots]
