@@ -167,3 +167,22 @@ def test_json_of_the_analysis(sample):
     assert doc["dependencies"] == [list(d) for d in sample.dependencies]
     assert {tuple(x) for x in doc["hull"]} >= {tuple(x) for x in doc["dependencies"]}
     assert np.all([o["index"] == k for q in doc["plies"] for k, o in enumerate(q["gripper_options"])])
+
+
+def test_poses_satisfy_the_plan_schema(sample):
+    """Grip and drop poses are copied verbatim into plans: they must match core/schemas/plan.schema.json."""
+    import json
+
+    import jsonschema
+
+    schema = json.loads((ROOT / "core" / "schemas" / "plan.schema.json").read_text())
+    defs = schema["$defs"]
+    for kind in ("grip", "drop"):
+        validator = jsonschema.Draft202012Validator({"$defs": defs, "$ref": f"#/$defs/{kind}"})
+        for p in sample.plies:
+            for o in p.gripper_options:
+                for pose in (o.grips if kind == "grip" else o.drops):
+                    validator.validate(pose)
+                    assert abs(np.linalg.norm(pose["normal"]) - 1) < 1e-5
+                    assert abs(np.linalg.norm(pose["direction"]) - 1) < 1e-5
+                    assert abs(np.dot(pose["normal"], pose["direction"])) < 1e-5

@@ -1,0 +1,106 @@
+"""Analysis time for the 23-ply sample and synthetic plybooks; writes the `analysis` section of
+docs/performance.md.  Run: ``.venv/bin/python benchmarks/bench_analysis.py [--sizes 100 500]``.
+
+Times are the best of ``--repeat`` runs of ``analyze(plybook, cell)`` (loading reported apart), so
+interpreter start and imports are excluded; the CLI's end-to-end wall time is reported too.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from _report import machine, update_section
+from plyteam.core.analysis import analyze
+from plyteam.core.cell import load_cell
+from plyteam.core.dependencies import Surface, candidate_pairs
+from plyteam.core.plybook import load_plybook
+from plyteam.core.synthetic import write_synthetic_plybook
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLE = ROOT / "samples" / "semicylinder" / "plybook.json"
+
+
+def measure(path: Path, repeat: int) -> dict:
+    t0 = time.perf_counter()
+    book = load_plybook(path)
+    cell = load_cell(book.default_cell)
+    load_s = time.perf_counter() - t0
+    best, cpu = math.inf, math.inf
+    for _ in range(repeat):
+        w, c = time.perf_counter(), time.process_time()
+        result = analyze(book, cell)
+        best = min(best, time.perf_counter() - w)
+        cpu = min(cpu, time.process_time() - c)
+    surfaces = [Surface(p.id, p.sequence, p.thickness_mm, p.vertices, p.faces, p.uv, p.outline, p.boundary)
+                for p in book.plies]
+    n = len(book.plies)
+    return {"n": n, "load_s": load_s, "analysis_s": best, "cpu_s": cpu,
+            "vertices": sum(len(p.vertices) for p in book.plies),
+            "candidates": len(candidate_pairs(surfaces)), "all_pairs": n * (n - 1) // 2,
+            "deps": len(result.dependencies), "depth": max(result.graph.levels().values()) + 1,
+            "options": sum(len(p.gripper_options) for p in result.plies)}
+
+
+def cli_wall(path: Path) -> tuple[float, float]:
+    """Wall time of `plyteam analyze` and of a bare interpreter start with the same imports."""
+    with tempfile.TemporaryDirectory() as tmp:
+        t = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "plyteam.core", "analyze", str(path), "--out", f"{tmp}/a.json",
+                        "--quiet"], check=True, capture_output=True)
+        full = time.perf_counter() - t
+    t = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "import plyteam.core.commands.analyze, trimesh"], check=True)
+    return full, time.perf_counter() - t
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--sizes", type=int, nargs="*", default=[100, 250, 500])
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    rows = [("semicylinder sample", measure(SAMPLE, max(5, args.repeat)))]
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in args.sizes:
+            t = time.perf_counter()
+            path = write_synthetic_plybook(n, Path(tmp) / f"s{n}", seed=0)
+            print(f"wrote synthetic {n} in {time.perf_counter() - t:.1f} s", flush=True)
+            rows.append((f"synthetic {n}", measure(path, args.repeat)))
+    full, bare = cli_wall(SAMPLE)
+    lines = [
+        "## Analysis (`benchmarks/bench_analysis.py`)",
+        "",
+        f"Machine: {machine()}, load average {os.getloadavg()[0]:.1f} while measuring (other jobs share "
+        "the two cores, so wall time exceeds CPU time). Best of {args.repeat}+ runs of `analyze(plybook, cell)` after loading; "
+        "loading (OBJ parsing by trimesh, outline extraction) is shown apart. Candidate pairs are those the "
+        "STRtree of 3D bounding boxes hands to the exact overlap test, against all pairs.",
+        "",
+        "| plybook | plies | vertices | load s | analysis s | CPU s | candidate / all pairs | dependencies | depth | options |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for name, r in rows:
+        lines.append(f"| {name} | {r['n']} | {r['vertices']} | {r['load_s']:.2f} | {r['analysis_s']:.3f} | "
+                     f"{r['cpu_s']:.3f} | {r['candidates']} / {r['all_pairs']} | {r['deps']} | {r['depth']} | "
+                     f"{r['options']} |")
+    syn = [r for name, r in rows if name.startswith("synthetic")]
+    if len(syn) >= 2:
+        a, b = syn[0], syn[-1]
+        slope = math.log(b["cpu_s"] / a["cpu_s"]) / math.log(b["n"] / a["n"])
+        lines += ["", f"Growth from {a['n']} to {b['n']} plies: CPU time ∝ n^{slope:.2f} (quadratic would be n^2)."]
+    lines += ["", f"`plyteam analyze` on the sample end to end: {full:.2f} s wall, of which {bare:.2f} s is "
+                  "interpreter start and imports (`python -c 'import plyteam.core.commands.analyze, trimesh'`).",
+              "", "Targets (issue 2): 23 plies well under 1 s of analysis, 500 plies under 10 s, growth clearly "
+                  "below quadratic."]
+    md = "\n".join(lines)
+    update_section("analysis", md)
+    print(md)
+
+
+if __name__ == "__main__":
+    main()
