@@ -185,7 +185,8 @@ def _pose_geometry(gripper: str, p: Placement, gt: GripperType, smap: SurfaceMap
     tan /= np.linalg.norm(tan)
     rad = circle_radius(pts[0], pts[1], pts[2])
     bend = None if rad > FLAT_RADIUS_MM else rad
-    grip = {"gripper": gripper, "uv_mm": _vec(p.center, 3), "angle_deg": round(float(np.degrees(np.arctan2(dxy[1], dxy[0]))), 4),
+    uv_angle = float(np.degrees(np.arctan2(d[1], d[0])))  # in the flat pattern; `direction` is the world one
+    grip = {"gripper": gripper, "uv_mm": _vec(p.center, 3), "angle_deg": round(uv_angle, 4),
             "position_mm": _vec(table_xyz, 3), "normal": [0.0, 0.0, 1.0], "direction": _vec([dxy[0], dxy[1], 0.0])}
     drop = {"gripper": gripper, "uv_mm": _vec(p.center, 3), "position_mm": _vec(pos, 3), "normal": _vec(n),
             "direction": _vec(tan), "bend_radius_mm": _r(bend, 2)}

@@ -48,7 +48,7 @@ def flat_patterns(analysis: Analysis, plybook: Plybook, path: Path) -> None:
         opt = pa.gripper_options[0]
         gt = types[opt.gripper_type]
         for g in opt.grips:
-            d = np.radians(g["angle_deg"] - pa.table_transform["angle_deg"])
+            d = np.radians(g["angle_deg"])
             fp = footprint(Placement(np.asarray(g["uv_mm"]), np.array([np.cos(d), np.sin(d)]), 0.0), gt)
             fx, fy = fp.exterior.xy
             ax.fill(fx, fy, color="#e6550d", alpha=0.45, lw=0.8, ec="#a63603")

@@ -186,3 +186,18 @@ def test_poses_satisfy_the_plan_schema(sample):
                     assert abs(np.linalg.norm(pose["normal"]) - 1) < 1e-5
                     assert abs(np.linalg.norm(pose["direction"]) - 1) < 1e-5
                     assert abs(np.dot(pose["normal"], pose["direction"])) < 1e-5
+
+
+def test_grip_angle_and_direction_recover_the_table_transform(sample):
+    """angle_deg is the gripper's heading in the flat pattern; direction is its heading on the table."""
+    for p in sample.plies:
+        a = np.radians(p.table_transform["angle_deg"])
+        rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+        for o in p.gripper_options:
+            for g in o.grips:
+                heading = np.degrees(np.arctan2(g["direction"][1], g["direction"][0]))
+                assert (heading - g["angle_deg"] - p.table_transform["angle_deg"] + 180) % 360 - 180 == \
+                    pytest.approx(0, abs=1e-3)
+                xy = rot @ np.asarray(g["uv_mm"]) + p.table_transform["offset_mm"]
+                assert g["position_mm"][:2] == pytest.approx(xy, abs=1e-2)
+                assert g["position_mm"][2] == p.table_transform["z_mm"]
