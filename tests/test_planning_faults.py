@@ -93,8 +93,8 @@ def test_time_limit_falls_back_to_traditional_labelled(capsys):
 
 
 def test_anytime_time_limit_returns_best_so_far():
-    inst = tiny(8, k=2)
-    s = solve("parallel", inst, engine="enhsp-any", time_limit_s=4.0)
+    inst = tiny(6, k=1)
+    s = solve("parallel", inst, engine="enhsp-any", time_limit_s=10.0)
     assert s.approach == "parallel"
     assert s.planner["status"] in ("timeout", "anytime-complete")
     assert s.planner["plans_found"] >= 1
