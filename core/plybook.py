@@ -191,10 +191,11 @@ def _load_ply(pd: Any, k: int, base: Path, scale: float, materials: dict[str, An
         if np.all(areas <= 0) and np.any(areas < 0):  # UV wound clockwise: flip to the project's convention
             faces = faces[:, [0, 2, 1]]
             areas = -areas
-        if np.any(np.abs(areas) < 1e-12) and np.all(np.abs(areas) < 1e-12):
+        if np.all(np.abs(areas) < 1e-12):
             raise InputError(f"{where}: flat pattern (UV) of {mesh_path.name} has zero area")
         outline, loop = meshing.outline_from_mesh(uv, faces)
         _check_outline(outline, f"{where}: flat pattern of {mesh_path.name}")
+        _check_flat_pattern(uv, faces, areas, verts, outline, f"{where}: flat pattern of {mesh_path.name}")
         source = str(mesh_path)
     elif "outline" in pd:
         outline = _outline(pd["outline"], scale, where)
@@ -209,6 +210,22 @@ def _load_ply(pd: Any, k: int, base: Path, scale: float, materials: dict[str, An
     else:
         raise InputError(f"{where}: needs a 'mesh' file or an 'outline' with a 'mapping'")
     return Ply(pid, seq, material, float(thick), verts, faces, uv, outline, source, loop)
+
+
+def _check_flat_pattern(uv: np.ndarray, faces: np.ndarray, areas: np.ndarray, verts: np.ndarray,
+                        outline: Polygon, where: str) -> None:
+    """The UV must be an unfolded, non-overlapping flat pattern in mm, about as large as the draped ply."""
+    flat = float(np.abs(areas).sum())
+    if np.any(areas < -1e-9 * flat) and np.any(areas > 1e-9 * flat):
+        raise InputError(f"{where}: UV triangles are folded over (mixed winding); the UV must be the flat pattern")
+    if abs(outline.area - flat) > 1e-3 * flat + 1.0:
+        raise InputError(f"{where}: UV triangles overlap or its boundary is not one simple outline "
+                         f"(outline {outline.area:.0f} mm2, triangles {flat:.0f} mm2)")
+    e1, e2 = verts[faces[:, 1]] - verts[faces[:, 0]], verts[faces[:, 2]] - verts[faces[:, 0]]
+    draped = float(np.linalg.norm(np.cross(e1, e2), axis=1).sum() / 2)
+    if not 0.5 <= draped / flat <= 2.0:
+        raise InputError(f"{where}: UV area {flat:.4g} mm2 against {draped:.4g} mm2 draped; UVs must be the flat "
+                         "pattern in the plybook's units, not normalised texture coordinates")
 
 
 def _outline(coords: Any, scale: float, where: str) -> Polygon:

@@ -149,3 +149,14 @@ def test_bad_cell(tmp_path):
     (tmp_path / "cell.json").write_text(json.dumps(cell))
     with pytest.raises(InputError, match="robot R1: gripper R1.G1 has unknown type 'magnet'"):
         load_cell(tmp_path / "cell.json")
+
+
+def test_normalised_texture_uvs_are_rejected(tmp_path):
+    from shapely.geometry import box
+
+    uv, faces = meshing.triangulate_polygon(box(0, 0, 800, 400), 200)
+    (tmp_path / "b").mkdir()
+    meshing.write_obj(tmp_path / "b" / "A.obj", cylinder_point(uv[:, 0], uv[:, 1]), faces, uv / 800.0)
+    path = write_book(tmp_path / "b", [{"id": "A", "sequence": 1, "material": {"name": "m"}, "mesh": "A.obj"}])
+    with pytest.raises(InputError, match="ply A: flat pattern of A.obj: UV area .* not normalised texture"):
+        load_plybook(path)
