@@ -44,8 +44,12 @@ def box(name: str, lo: tuple[float, float, float], hi: tuple[float, float, float
 
 
 def clear_scene() -> bpy.types.Scene:
-    """An empty scene with metric units: every build starts from nothing (also for the tests)."""
-    bpy.ops.wm.read_factory_settings(use_empty=True)
+    """An empty scene with metric units: every build starts from nothing (also for the tests).
+
+    The factory startup file, not factory settings: preferences and enabled add-ons (this one, when an
+    operator calls the pipeline) survive.
+    """
+    bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True, load_ui=False)
     scene = bpy.context.scene
     scene.unit_settings.system = "METRIC"
     scene.unit_settings.scale_length = 1.0

@@ -158,12 +158,12 @@ def build_ply(layout: Layout, ply: PlyLayout, ev: PlyEvents, frame_of, gripper_o
 
 
 def assign_colliders(rigs: list[PlyRig], static: list[str]) -> None:
-    """Each ply's cloth collides with the table, the tool and the plies frozen before it is gripped."""
+    """Each ply's cloth collides with the table, the tool and every ply released before it lands."""
     for r in rigs:
         coll = bpy.data.collections.new(f"colliders_{r.ply}")
         for name in static:
             coll.objects.link(bpy.data.objects[name])
         for other in rigs:
-            if other is not r and other.freeze_frame <= r.grip_frame:
+            if other is not r and other.release_frame <= r.contact_frame:
                 coll.objects.link(bpy.data.objects[other.object])
         bpy.data.objects[r.object].modifiers["cloth"].collision_settings.collection = coll
