@@ -9,6 +9,7 @@ Rich results are kept as JSON strings: the panel reads them back with :func:`pla
 from __future__ import annotations
 
 import json
+from pathlib import Path
 from typing import Any
 
 import bpy
@@ -31,6 +32,9 @@ ENGINE_ITEMS = [("DEFAULT", "Default", "The approach's default engine")] + [
     for e in dict.fromkeys(e for es in ENGINES.values() for e in es)
 ]
 
+#: the 23-ply sample shipped with the add-on: the panel starts on it, so Plan and Simulate works at once
+SAMPLE_PLYBOOK = Path(__file__).resolve().parent.parent / "samples" / "semicylinder" / "plybook.json"
+
 RENDER_ENGINE_ITEMS = [
     ("workbench", "Workbench", "Fast OpenGL preview render (software GL works headless)"),
     ("cycles", "Cycles", "Path-traced render on the CPU (slow, nicer)"),
@@ -41,8 +45,9 @@ class PlyteamSettings(bpy.types.PropertyGroup):
     """Inputs of the Plan/Simulate/Render operators and the results they leave behind."""
 
     # inputs
-    plybook_path: StringProperty(name="Plybook", description="Plybook JSON (plies, tool, meshes)",
-                                 subtype="FILE_PATH")
+    plybook_path: StringProperty(name="Plybook", description="Plybook JSON (plies, tool, meshes); "
+                                 "starts on the bundled 23-ply sample", subtype="FILE_PATH",
+                                 default=str(SAMPLE_PLYBOOK) if SAMPLE_PLYBOOK.is_file() else "")
     cell_path: StringProperty(name="Cell", description="Cell JSON (robots, grippers, table); empty: the "
                               "plybook's own or the default cell", subtype="FILE_PATH")
     plan_path: StringProperty(name="Plan", description="Plan JSON written by Plan and read by Simulate; "

@@ -37,7 +37,7 @@ def extension_zip(tmp_path_factory) -> Path:
     wheels = ROOT / "build" / "wheels"  # the cache `make extension` uses too
     wheels.mkdir(parents=True, exist_ok=True)
     (staging / "wheels").symlink_to(wheels, target_is_directory=True)
-    return build_extension.build(out_dir=out, build_dir=staging, samples=False, quiet=True)
+    return build_extension.build(out_dir=out, build_dir=staging, samples=True, quiet=True)
 
 
 def test_zip_validates_and_bundles_every_wheel_it_lists(extension_zip):
@@ -59,7 +59,7 @@ def test_zip_validates_and_bundles_every_wheel_it_lists(extension_zip):
         assert tags[0] in {"py3", "py2.py3", "cp311", "cp39"} and tags[2].split(".")[0] in {
             "any", *build_extension.PLATFORMS}, w
     assert {"__init__.py", "operators/__init__.py", "panels/__init__.py", "plyteam_addon/registration.py",
-            "core/schemas/plan.schema.json"} <= names
+            "core/schemas/plan.schema.json", "samples/semicylinder/plybook.json"} <= names
     assert not any("__pycache__" in n or n.startswith(("tests/", ".venv/")) for n in names)
 
 
@@ -85,7 +85,13 @@ def test_zip_installs_as_an_extension_and_registers(extension_zip, tmp_path):
         assert module in bpy.context.preferences.addons
         assert bpy.types.VIEW3D_PT_plyteam.__module__.startswith(module)
         assert bpy.types.PLYTEAM_OT_plan.__module__ == f"{module}.operators.plan"
-        assert bpy.context.scene.plyteam.approach == "parallel"
+        s = bpy.context.scene.plyteam
+        assert s.approach == "parallel"
+        assert Path(s.plybook_path) == tmp_path / "repo" / "plyteam" / "samples" / "semicylinder" / "plybook.json"
+        assert Path(s.plybook_path).is_file()  # the bundled sample
+        s.plybook_path, s.plan_path, s.approach = str(BOOK), str(tmp_path / "plan.json"), "traditional"
+        assert bpy.ops.plyteam.plan() == {"FINISHED"}  # the installed operator, end to end
+        assert s.has_plan and (tmp_path / "plan.json").is_file()
         site = Path(bpy.utils.user_resource("EXTENSIONS")) / ".local" / "lib" / "python3.11" / "site-packages"
         assert (site / "shapely").is_dir() and (site / "up_enhsp").is_dir()  # wheels were unpacked
         _imports_with_only_the_bundled_wheels(tmp_path / "repo", site)

@@ -111,6 +111,10 @@ def _error_of(op: str) -> str:
 
 
 def test_operators_report_bad_input_as_one_clear_error(addon, tmp_path):
+    from plyteam.plyteam_addon.properties import SAMPLE_PLYBOOK
+
+    assert addon.plybook_path == str(SAMPLE_PLYBOOK) and SAMPLE_PLYBOOK.is_file()  # starts on the sample
+    addon.plybook_path = ""
     assert "no plybook chosen" in _error_of("plan")
     addon.plybook_path = str(tmp_path / "missing.json")
     assert f"{tmp_path / 'missing.json'}: no such plybook file" in _error_of("plan_and_simulate")
