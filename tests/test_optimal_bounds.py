@@ -121,8 +121,9 @@ def test_gap_is_reported_correctly_and_plan_is_valid(tmp_path):
     assert p["lower_bound_s"] >= bounds.lower_bound(inst) - 1e-6
     assert p["lower_bound_s"] == pytest.approx(max(p["bounds"]["best_s"], p["bounds"]["cpsat_s"]), abs=1e-6)
     assert p["gap"] == pytest.approx(s.makespan_s / p["lower_bound_s"] - 1, abs=1e-6)
-    if p["status"] == "optimal":
-        assert p["gap"] < 1e-3  # only the millisecond rounding separates makespan and bound
+    if p["status"] == "optimal":  # only the 10 ms rounding separates makespan and bound
+        slack = cpsat.rounding_slack_s(cpsat.model_data(inst))
+        assert s.makespan_s - p["lower_bound_s"] <= 2 * slack + 1e-6
     assert bounds.gap(110.0, 100.0) == pytest.approx(0.1)
     assert bounds.gap(100.0, 0.0) is None
     doc = plan_document(inst, s, plan_path=tmp_path / "plan.json")

@@ -7,7 +7,7 @@ import itertools
 import pytest
 from plyteam.core.conflicts import spatial_violations
 from plyteam.core.instance import Instance, Option, Region
-from plyteam.core.planning import solve
+from plyteam.core.planning import cpsat, solve
 from plyteam.core.planning.bounds import lower_bound
 from plyteam.core.schedule import check_schedule
 
@@ -160,4 +160,8 @@ def test_random_small_instances_match_enumeration():
         inst = random_instance(3, seed, safety_distance_mm=200.0)
         s = solve("optimal", inst, time_limit_s=10)
         _check(inst, s)
-        assert s.makespan_s == pytest.approx(enumerate_optimum(inst), abs=2e-3)
+        best = enumerate_optimum(inst)
+        # the model runs on 10 ms ticks with durations rounded up: optimal up to that rounding
+        slack = cpsat.rounding_slack_s(cpsat.model_data(inst))
+        assert best - 1e-6 <= s.makespan_s <= best + slack + 1e-6
+        assert s.planner["lower_bound_s"] <= best + 1e-6

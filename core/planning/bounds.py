@@ -133,15 +133,16 @@ ASSIGNMENT_GRID_S = 0.01
 ASSIGNMENT_MAX_CELLS = 400_000  # the grid coarsens beyond this (each ply loses < one cell)
 
 
-def assignment_bound(instance: Instance) -> float:
-    """Two robots: min over option choices of max(load R1, load R2); 0 if not applicable.
+def balanced_assignment(instance: Instance) -> tuple[float, dict[str, int]]:
+    """Two robots: min over option choices of max(load R1, load R2), and one choice attaining it.
 
-    ``best[k]`` = least R2 load reachable with R1 load ``k`` grid cells, ply by ply (numpy, vectorised).
+    ``best[k]`` = least R2 load reachable with R1 load ``k`` grid cells, ply by ply (numpy, vectorised);
+    the choice is traced back. Not applicable (other robot counts): ``(0.0, {})``.
     """
     import numpy as np
 
-    if len(instance.robots) != 2:
-        return 0.0
+    if len(instance.robots) != 2 or not instance.plies:
+        return 0.0, {}
     r1, r2 = instance.robots
 
     def load(o: Option, r: str) -> float:
@@ -153,13 +154,32 @@ def assignment_bound(instance: Instance) -> float:
     size = sum(max(a for a, _ in opts) for opts in per_ply) + 1
     best = np.full(size, np.inf)
     best[0] = 0.0
+    choices = []
     for opts in per_ply:
         nxt = np.full(size, np.inf)
-        for a, b in opts:
-            np.minimum(nxt[a:], best[: size - a] + b, out=nxt[a:])
+        pick = np.zeros(size, dtype=np.int16)
+        for k, (a, b) in enumerate(opts):
+            cand = best[: size - a] + b
+            better = cand < nxt[a:]
+            nxt[a:][better] = cand[better]
+            pick[a:][better] = k
+        choices.append(pick)
         best = nxt
-    k = np.arange(size) * cell
-    return float(np.min(np.maximum(k, best)))
+    value = np.maximum(np.arange(size) * cell, best)
+    at = int(np.argmin(value))
+    bound = float(value[at])
+    chosen: dict[str, int] = {}
+    for ply, opts, pick, grid in zip(reversed(instance.plies), reversed(instance.options), reversed(choices),
+                                     reversed(per_ply), strict=True):
+        k = int(pick[at])
+        chosen[ply] = opts[k].index
+        at -= grid[k][0]
+    return bound, chosen
+
+
+def assignment_bound(instance: Instance) -> float:
+    """Two robots: the least possible work of the busier robot (0 if not applicable)."""
+    return balanced_assignment(instance)[0]
 
 
 def compute_bounds(instance: Instance, time_limit_s: float = 0.0) -> Bounds:

@@ -31,7 +31,7 @@ from ..conflicts import axis_blocked_options, axis_conflicts, region_conflicts, 
 from ..errors import PlanningError
 from ..instance import Instance, Option
 from ..schedule import Action, Schedule, check_schedule, cycle_actions
-from .bounds import compute_bounds, gap, tails, topological_order
+from .bounds import balanced_assignment, compute_bounds, gap, tails, topological_order
 
 TICKS_PER_S = 100  # 10 ms: fine enough to lose < 0.2 % to rounding, coarse enough to search fast
 NUM_WORKERS = 2
@@ -276,16 +276,22 @@ def best_list_schedule(data: ModelData, seed: Schedule | None = None,
             prio = {a.ply: float(n - i) for i, a in enumerate(picks)}
             opts = {a.ply: a.option for a in picks if a.option is not None}
             candidates.append((list_schedule(data, prio, opts), prio, f"seed {seed.approach} replayed"))
+    _, balanced = balanced_assignment(inst)
+    if balanced:
+        for name in ("longest tail", "teams last"):
+            candidates.append((list_schedule(data, rules[name], balanced), rules[name],
+                               f"list schedule ({name}, balanced options)"))
     timing, prio, label = min(candidates, key=lambda c: _makespan(c[0]))
     if budget_s > 0:
-        better, tries = _perturb(data, timing, prio, budget_s)
+        fixed = balanced if "balanced" in label else None
+        better, tries = _perturb(data, timing, prio, budget_s, fixed)
         if _makespan(better) < _makespan(timing):
             timing, label = better, f"{label}, improved by {tries} priority swaps"
     return timing, label
 
 
 def _perturb(data: ModelData, timing: dict[str, _Timing], prio: dict[str, float], budget_s: float,
-             max_tries: int = 1500) -> tuple[dict[str, _Timing], int]:
+             options: dict[str, int] | None = None, max_tries: int = 1500) -> tuple[dict[str, _Timing], int]:
     """Iterated greedy: swap two priorities at random, keep the result if it is not worse.
 
     A fixed random seed and a try cap (the time budget only cuts it short) keep it reproducible.
@@ -305,7 +311,7 @@ def _perturb(data: ModelData, timing: dict[str, _Timing], prio: dict[str, float]
         for _ in range(rng.choice((1, 1, 2, 3))):
             a, b = rng.sample(plies, 2)
             cand[a], cand[b] = cand.get(b, 0.0), cand.get(a, 0.0)
-        t = list_schedule(data, cand)
+        t = list_schedule(data, cand, options)
         if _makespan(t) <= _makespan(best):
             best, best_prio = t, cand
     return best, tries
@@ -322,7 +328,7 @@ class _Vars:
     makespan: object = None
 
 
-def _build(data: ModelData, horizon: int, lower: int):
+def _build(data: ModelData, horizon: int, lower: int, compact: bool = False):
     from ortools.sat.python import cp_model
 
     inst = data.instance
@@ -399,7 +405,10 @@ def _build(data: ModelData, horizon: int, lower: int):
                 for p in inst.plies for j in data.jobs[p] if r in j.robots]
         if load:
             m.add(v.makespan >= sum(load))
-    m.minimize(v.makespan)
+    if compact:  # lexicographic: makespan first, then every ply done early (lets LNS leave plateaus)
+        m.minimize(v.makespan * (len(ends) * horizon + 1) + sum(ends))
+    else:
+        m.minimize(v.makespan)
     return m, v
 
 
@@ -415,12 +424,12 @@ def _hint(m, v: _Vars, data: ModelData, timing: dict[str, _Timing]) -> None:
 
 
 def _run(data: ModelData, hint: dict[str, _Timing], lower_s: float, time_limit_s: float,
-         random_seed: int = 0, lns_only: bool = False):
+         random_seed: int = 0, lns_only: bool = False, compact: bool = False):
     """Build, hint and solve; returns (solver, status name, timing or None, bound ticks)."""
     from ortools.sat.python import cp_model
 
     horizon = _makespan(hint)
-    m, v = _build(data, horizon, math.ceil(lower_s * TICKS_PER_S - 1e-6))
+    m, v = _build(data, horizon, math.ceil(lower_s * TICKS_PER_S - 1e-6), compact)
     _hint(m, v, data, hint)
     solver = cp_model.CpSolver()
     solver.parameters.max_time_in_seconds = max(0.05, time_limit_s)
@@ -437,6 +446,8 @@ def _run(data: ModelData, hint: dict[str, _Timing], lower_s: float, time_limit_s
             job = jobs[0] if len(jobs) == 1 else next(j for j in jobs if solver.boolean_value(v.use[ply, j.option]))
             timing[ply] = _Timing(job, solver.value(v.pick_start[ply]), solver.value(v.place_start[ply]))
     bound = solver.best_objective_bound if status in (cp_model.OPTIMAL, cp_model.FEASIBLE) else 0
+    if compact:  # bound of makespan * W + sum(ends) with 0 <= sum(ends) < W
+        bound = bound // (len(data.instance.plies) * horizon + 1)
     if status == cp_model.INFEASIBLE:  # the hint itself is a solution: only a bug gets here
         raise PlanningError(f"optimal: CP-SAT calls the model of {data.instance.name} infeasible")
     return solver, name, timing, bound
@@ -445,7 +456,22 @@ def _run(data: ModelData, hint: dict[str, _Timing], lower_s: float, time_limit_s
 #: below this many plies one complete search usually proves optimality; above it, a first phase of
 #: large-neighbourhood search improves the warm start quickly and a complete phase closes the bound.
 LNS_FROM_PLIES = 12
-LNS_SHARE = 0.6
+#: (share of the remaining time, search). "lns": large-neighbourhood search only, on a lexicographic
+#: objective (makespan, then the sum of ply end times) that keeps improving on makespan plateaus;
+#: "complete": the full portfolio on the makespan alone, which proves the bound (and optimality when it
+#: can); "lns-balanced": LNS with the options of bounds.balanced_assignment fixed (available, not default)
+PHASES: list[tuple[float, str]] = [(0.6, "lns"), (1.0, "complete")]
+
+
+def _balanced_data(data: ModelData) -> ModelData | None:
+    """The model restricted to the balanced assignment's options (None if that changes nothing)."""
+    from dataclasses import replace
+
+    _, chosen = balanced_assignment(data.instance)
+    jobs = {p: tuple(j for j in js if j.option == chosen.get(p)) or js for p, js in data.jobs.items()}
+    if all(len(jobs[p]) == len(data.jobs[p]) for p in jobs):
+        return None
+    return replace(data, jobs=jobs)
 
 
 def rounding_slack_s(data: ModelData) -> float:
@@ -506,24 +532,33 @@ def solve(instance: Instance, *, approach: str = "optimal", engine: str = "cp-sa
     start_timing, start_label = best_list_schedule(data, seed, budget_s=min(1.0, 0.1 * time_limit_s))
     status, timing, cp_bound_s, phases = "fallback-list-schedule", start_timing, None, []
     n = len(instance.plies)
-    plan = [(LNS_SHARE, True), (1.0, False)] if n >= LNS_FROM_PLIES else [(1.0, False)]
-    for share, lns in plan:
+    plan = PHASES if n >= LNS_FROM_PLIES else [(1.0, "complete")]
+    balanced = _balanced_data(data)
+    for share, search in plan:
         remaining = time_limit_s - (time.perf_counter() - t0)
         if remaining <= 0.05:
             break
-        solver, name, found, bound_ticks = _run(data, timing, bounds.best_s,
-                                                remaining * share if share < 1 else remaining, lns_only=lns)
-        phases.append({"search": "lns" if lns else "complete", "status": name, "wall_s": round(solver.wall_time, 4),
+        if search == "lns-balanced" and balanced is None:
+            continue
+        model, hint = data, timing
+        if search == "lns-balanced":  # start from the balanced options' own list schedule
+            model = balanced
+            hint, _ = best_list_schedule(balanced, budget_s=min(0.5, 0.05 * remaining))
+        solver, name, found, bound_ticks = _run(model, hint, bounds.best_s, remaining * share,
+                                                lns_only=search != "complete", compact=search != "complete")
+        phases.append({"search": search, "status": name, "wall_s": round(solver.wall_time, 4),
                        "branches": solver.num_branches, "conflicts": solver.num_conflicts,
                        "objective_s": None if found is None else _makespan(found) / TICKS_PER_S})
-        if found is not None:
-            if not lns:
-                cp_bound_s = max(cp_bound_s or 0.0, _certified_s(bound_ticks, data))
-            if _makespan(found) <= _makespan(timing):
-                timing = found
-                status = {"OPTIMAL": "optimal", "FEASIBLE": "feasible"}.get(name, name.lower())
-            if name == "OPTIMAL":
-                break
+        if found is None:
+            continue
+        if search == "complete":  # the only phase whose bound holds for the whole model
+            cp_bound_s = max(cp_bound_s or 0.0, _certified_s(bound_ticks, data))
+        if _makespan(found) <= _makespan(timing):
+            timing = found
+            status = "feasible" if search == "lns-balanced" else \
+                {"OPTIMAL": "optimal", "FEASIBLE": "feasible"}.get(name, name.lower())
+        if name == "OPTIMAL" and search != "lns-balanced":
+            break
     schedule = to_schedule(instance, timing, approach)
     if seed is not None and seed.makespan_s < schedule.makespan_s - 1e-6 and not check_schedule(instance, seed) \
             and not spatial_violations(instance, seed):
