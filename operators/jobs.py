@@ -6,10 +6,8 @@ one implementation and one set of default file names.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -156,33 +154,6 @@ def current_settings():
     return bpy.context.scene.plyteam
 
 
-@contextlib.contextmanager
-def fresh_file_keeping_session(values: dict[str, Any]) -> Iterator[None]:
-    """While the pipeline builds, start from an empty file without resetting preferences.
-
-    The pipeline's ``clear_scene`` loads factory settings, which resets the preferences and so disables
-    every add-on, this one included, in the middle of its own operator. Here it loads the factory startup
-    file instead (preferences, add-ons and the user's UI layout stay) and carries the panel settings over.
-    """
-    from ..plyteam_addon import cell_scene
-
-    original = cell_scene.clear_scene
-
-    def clear_scene():
-        bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True, load_ui=False)
-        scene = bpy.context.scene
-        scene.unit_settings.system = "METRIC"
-        scene.unit_settings.scale_length = 1.0
-        restore(scene.plyteam, values)
-        return scene
-
-    cell_scene.clear_scene = clear_scene
-    try:
-        yield
-    finally:
-        cell_scene.clear_scene = original
-
-
 @dataclass
 class _Built:
     """The last scene the add-on simulated, so Render video can reuse its bake (and the user's camera)."""
@@ -260,8 +231,10 @@ def run_simulation(settings, progress: ProgressFn, *, render: bool) -> SimOutcom
     reused = info is not None
     if info is None:
         _last = None
-        with fresh_file_keeping_session(values):
+        try:  # the build starts from a fresh file (preferences and add-ons stay): carry the panel over
             info = pipeline.build_scene(plan, options, part(0.0, 0.1))
+        finally:
+            restore(current_settings(), values)
         pipeline.bake(info, part(0.1, split))
         _last = _Built(info, bpy.data.scenes[info.scene].as_pointer(), plan, plan.stat().st_mtime_ns, options)
     doc = pipeline.run_checks(info)
