@@ -11,6 +11,7 @@ depend on each other. Which of the two lies on top comes from the plybook sequen
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import networkx as nx
 import numpy as np
@@ -120,16 +121,42 @@ def overlap(a: Surface, b: Surface, charts: dict[str, _Chart], stacking: str = "
     return Overlap(lower.id, upper.id, area, d if small_on_top else -d)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class DependencyGraph:
-    """``pairs`` = the dependency matrix (lower, upper); hull, reduction and immediate successors."""
+    """``pairs`` = the dependency matrix (lower, upper); hull, reduction and immediate successors.
+
+    The derived relations are kept as boolean matrices (row = before, column = after, plybook order)
+    and turned into id pairs only when asked for: ``immediate`` alone has ~n²/2 pairs.
+    """
 
     plies: tuple[str, ...]
     pairs: tuple[tuple[str, str], ...]
     overlaps: tuple[Overlap, ...]
-    hull: tuple[tuple[str, str], ...]
-    reduction: tuple[tuple[str, str], ...]
-    immediate: tuple[tuple[str, str], ...]
+    hull_matrix: np.ndarray
+    reduction_matrix: np.ndarray
+
+    @cached_property
+    def immediate_matrix(self) -> np.ndarray:
+        """b may directly follow a iff b is not below a and nothing must lie between them."""
+        h, r = self.hull_matrix, self.reduction_matrix
+        return ~np.eye(len(self.plies), dtype=bool) & ~h.T & (~h | r)
+
+    def _pairs(self, m: np.ndarray) -> tuple[tuple[str, str], ...]:
+        a, b = np.nonzero(m)
+        ids = self.plies
+        return tuple((ids[x], ids[y]) for x, y in zip(a.tolist(), b.tolist(), strict=True))
+
+    @cached_property
+    def hull(self) -> tuple[tuple[str, str], ...]:
+        return self._pairs(self.hull_matrix)
+
+    @cached_property
+    def reduction(self) -> tuple[tuple[str, str], ...]:
+        return self._pairs(self.reduction_matrix)
+
+    @cached_property
+    def immediate(self) -> tuple[tuple[str, str], ...]:
+        return self._pairs(self.immediate_matrix)
 
     def matrix(self) -> np.ndarray:
         idx = {p: k for k, p in enumerate(self.plies)}
@@ -180,12 +207,4 @@ def dependencies(surfaces: list[Surface], stacking: str = "sequence") -> Depende
         h[order[a], order[b]] = True
     for a, b in red_g.edges:
         r[order[a], order[b]] = True
-    # b may directly follow a iff b is not below a and nothing must lie between them
-    imm = ~np.eye(n, dtype=bool) & ~h.T & (~h | r)
-
-    def pairs_of(m: np.ndarray) -> tuple[tuple[str, str], ...]:
-        a, b = np.nonzero(m)
-        return tuple((ids[x], ids[y]) for x, y in zip(a.tolist(), b.tolist(), strict=True))
-
-    return DependencyGraph(ids, tuple((o.lower, o.upper) for o in found), tuple(found), pairs_of(h), pairs_of(r),
-                           pairs_of(imm))
+    return DependencyGraph(ids, tuple((o.lower, o.upper) for o in found), tuple(found), h, r)

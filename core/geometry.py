@@ -120,8 +120,8 @@ def curvature(vertices: np.ndarray, faces: np.ndarray, boundary_vertices: np.nda
     for k in range(3):  # edge (i, j) opposite corner k gets cot(angle at k)
         i, j = faces[:, (k + 1) % 3], faces[:, (k + 2) % 3]
         d = (vertices[j] - vertices[i]) * cot[:, k, None]
-        np.add.at(lap, i, d)
-        np.add.at(lap, j, -d)
+        for c in range(3):
+            lap[:, c] += np.bincount(i, d[:, c], minlength=nv) - np.bincount(j, d[:, c], minlength=nv)
     with np.errstate(divide="ignore", invalid="ignore"):
         gauss = (2 * np.pi - angle_sum) / va
         mean = np.linalg.norm(lap, axis=1) / (4.0 * va)
@@ -150,8 +150,9 @@ class SurfaceMap:
         self.vertices, self.faces, self.uv, self.outline = vertices, faces, uv, outline
         self.fn, self.farea = face_normals(vertices, faces, uv)
         vn = np.zeros_like(vertices)
-        for k in range(3):
-            np.add.at(vn, faces[:, k], self.fn * self.farea[:, None])
+        weighted = self.fn * self.farea[:, None]
+        for c in range(3):
+            vn[:, c] = np.bincount(faces.ravel(), np.repeat(weighted[:, c], 3), minlength=len(vertices))
         self.vn = vn / np.maximum(np.linalg.norm(vn, axis=1, keepdims=True), 1e-300)
         self.uv_cent = uv[faces].mean(axis=1)
         self.tree = cKDTree(self.uv_cent)
