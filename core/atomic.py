@@ -21,9 +21,7 @@ def atomic_path(target: str | os.PathLike[str], suffix: str | None = None) -> It
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix or target.suffix, dir=target.parent)
     os.close(fd)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; outputs get the usual permissions
+    os.chmod(tmp, 0o644)  # mkstemp makes 0600; outputs are ordinary readable files (no umask race)
     tmp_path = Path(tmp)
     try:
         yield tmp_path
