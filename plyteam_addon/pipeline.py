@@ -193,7 +193,9 @@ def save_blend(info: SceneInfo, path: str | Path) -> Path:
     with bpy.context.temp_override(scene=scene):
         bpy.ops.ptcache.bake_all(bake=True)
     with atomic.atomic_path(path, suffix=".blend") as tmp:
+        tmp.unlink()  # an existing file would make Blender keep a .blend1 backup of the placeholder
         bpy.ops.wm.save_as_mainfile(filepath=str(tmp), copy=True, compress=True)
+        tmp.chmod(0o644)
     return path
 
 

@@ -104,4 +104,5 @@ def render_video(scene: bpy.types.Scene, out_path: str | Path,
             raise PlyteamError(f"{out_path}: rendering was cancelled; no video written")
         if not tmp.exists() or tmp.stat().st_size == 0:
             raise PlyteamError(f"{out_path}: the renderer wrote no video")
+        tmp.chmod(0o644)
     return out_path

@@ -139,8 +139,8 @@ def test_plan_errors_are_clear(tmp_path, one_ply):
 def test_cli_quick_render_writes_an_avi_with_every_frame_and_a_report(tmp_path, one_ply):
     path, _ = one_ply
     out = tmp_path / "out" / "video.avi"
-    r = subprocess.run([sys.executable, "-m", "plyteam.core", "simulate", str(path), "--quick", "--out", str(out)],
-                       capture_output=True, text=True, timeout=600)
+    r = subprocess.run([sys.executable, "-m", "plyteam.core", "simulate", str(path), "--quick", "--out", str(out),
+                        "--blend", str(out.parent / "scene.blend")], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     report = json.loads((out.parent / "simulation.json").read_text())
     first, last = report["frames"]
@@ -150,7 +150,9 @@ def test_cli_quick_render_writes_an_avi_with_every_frame_and_a_report(tmp_path, 
         frames = sum(1 for _ in c.decode(video=0))
     assert frames == last - first + 1
     assert "rendered frame" in r.stdout and "checks: ok" in r.stdout
-    assert sorted(p.name for p in out.parent.iterdir()) == ["simulation.json", "video.avi"]  # no temp files
+    assert sorted(p.name for p in out.parent.iterdir()) == ["scene.blend", "simulation.json", "video.avi"]
+    head = (out.parent / "scene.blend").read_bytes()[:7]
+    assert head.startswith((b"BLENDER", b"\x28\xb5\x2f\xfd"))  # plain or zstd-compressed .blend
 
 
 def test_cli_bad_plan_is_one_line_and_exit_2(tmp_path):
