@@ -133,3 +133,9 @@ print("bundle ok")
 """
     run = subprocess.run([sys.executable, "-I", "-S", "-c", code], capture_output=True, text=True)
     assert run.returncode == 0 and "bundle ok" in run.stdout, run.stderr[-2000:]
+
+
+def test_a_pin_without_a_wheel_is_one_clear_error(tmp_path):
+    with pytest.raises(build_extension.BuildError, match=r"wheel of shapely==0\.0\.1"):
+        build_extension.fetch_wheels([("shapely", "0.0.1")], tmp_path / "wheels", quiet=True)
+    assert not list((tmp_path / "wheels").glob("*"))
