@@ -6,7 +6,8 @@ import heapq
 import json
 
 import pytest
-from plyteam.core.instance import Instance, Option
+from plyteam.core.conflicts import spatial_violations
+from plyteam.core.instance import Instance, Option, Region
 from plyteam.core.plan import validate
 from plyteam.core.planning import solve
 from plyteam.core.planning.run import plan_instance
@@ -96,13 +97,16 @@ def step_optimum(inst: Instance) -> float:
 
 
 def test_two_plies_pipeline_hand_checked():
-    # pick 2, place 5, return 3 on either robot. Traditional: 2 x (2+5+3) = 20. Parallel optimum:
+    # pick 2, place 5, return 3 on either robot. Traditional: 2 x (2+5+3) = 20. Step-model optimum:
     # R1 picks A (2) | R1 places A ∥ R2 picks B (5) | R1 returns ∥ R2 places B (5) | R2 returns (3) = 15.
+    # Left-shifted, R2 places B as soon as its pick ends (4..9) and is back at 12 - also the true optimum,
+    # since B cannot be picked before 2 and then needs 2+5+3.
     inst = make({"A": either(2, 5, 3), "B": either(2, 5, 3)})
     assert solve("traditional", inst).makespan_s == pytest.approx(20)
     par = solve("parallel", inst, engine="enhsp-opt", time_limit_s=60)
     assert par.planner["status"] == "optimal"
-    assert par.makespan_s == pytest.approx(15)
+    assert par.planner["metric_total_time_s"] == pytest.approx(15)
+    assert par.makespan_s == pytest.approx(12)
     assert check_schedule(inst, par) == []
     assert {a.robots for a in par.actions if a.kind == "pick"} == {("R1",), ("R2",)}  # both robots work
     simple = solve("simple", inst, engine="enhsp-opt", time_limit_s=60)
@@ -123,11 +127,12 @@ def test_team_ply_hand_checked():
     # T needs both robots (pick 3, place 6, returns 4 / 5); S either robot (2, 5, 3).
     # simple (no overlap; the team drives back together, 5): 3+6+5 + 2+5+3 = 24.
     # parallel: team picks T (3), places (6), R1 returns (4), R1 picks S (2),
-    # R1 places S ∥ R2 returns (5), R1 returns (3) = 23.
+    # R1 places S ∥ R2 returns (5), R1 returns (3) = 23. R1 is the critical path: left-shifting keeps 23.
     inst = make({"T": (team(0, 3, 6, 4, 5),), "S": either(2, 5, 3)})
     for approach, want in (("simple", 24), ("parallel", 23)):
         s = solve(approach, inst, engine="enhsp-opt", time_limit_s=60)
-        assert s.makespan_s == pytest.approx(want), approach
+        assert s.planner["metric_total_time_s"] == pytest.approx(want), approach
+        assert 23 - 1e-6 <= s.makespan_s <= want + 1e-6
         assert check_schedule(inst, s) == []
         picks = [a for a in s.actions if a.kind == "pick" and a.ply == "T"]
         assert picks[0].robots == ("R1", "R2")
@@ -144,7 +149,8 @@ def test_optimal_equals_independent_search(n):
     want = step_optimum(inst)
     got = solve("parallel", inst, engine="enhsp-opt", time_limit_s=120)
     assert got.planner["status"] == "optimal"
-    assert got.makespan_s == pytest.approx(want, abs=2e-3)
+    assert got.planner["metric_total_time_s"] == pytest.approx(want, abs=2e-3)
+    assert got.makespan_s <= want + 1e-6  # left-shifting never delays
     assert check_schedule(inst, got) == []
 
 
@@ -165,3 +171,17 @@ def test_precedence_respected_against_plybook_order(tmp_path):
             assert "up-sequential-plan-validator" in doc["planner"]["validated_by"]
         assert doc["baseline"]["makespan_s"] == pytest.approx(30)
         assert doc["planner"]["lower_bound_s"] <= doc["makespan_s"] + 1e-6
+
+
+def test_left_shift_keeps_region_and_precedence_rules():
+    # as the two-ply case, but A and B overlap on the tool: B's drop waits for A's (7..12), R2 back at 15
+    box = Region((0.0, 0.0, 0.0), (100.0, 100.0, 10.0))
+    plies = {"A": either(2, 5, 3), "B": either(2, 5, 3)}
+    inst = Instance("hand", ("R1", "R2"), tuple(plies), tuple(plies.values()), (), regions=(box, box))
+    par = solve("parallel", inst, engine="enhsp-opt", time_limit_s=60)
+    assert par.makespan_s == pytest.approx(15)
+    assert spatial_violations(inst, par) == [] and check_schedule(inst, par) == []
+    # with B depending on A instead, B's place waits for A to be down the same way
+    dep = make(plies, precedence=[("A", "B")])
+    par = solve("parallel", dep, engine="enhsp-opt", time_limit_s=60)
+    assert par.makespan_s == pytest.approx(15) and check_schedule(dep, par) == []

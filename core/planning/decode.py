@@ -4,9 +4,14 @@ Step *k* starts when step *k-1* ends (the time the model's ``total_time`` had ac
 of a combined step starts with the step and lasts its own duration, so the shorter part leaves its
 robot idle until the next step. That is exactly the semantics the metric priced, so the makespan of
 the schedule equals the plan's final ``total_time`` (checked by the caller).
+
+:func:`left_shift` then removes that idle time while keeping the plan's order (what a cell
+controller executing the plan event by event would do anyway).
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 from ..errors import PlanningError
 from ..instance import Instance
@@ -40,3 +45,43 @@ def decode(instance: Instance, model, plan) -> list[Action]:
             longest = max(longest, dur)
         t += longest  # exact durations: the model's ms-rounded ones differ by < 0.5 ms per step
     return actions
+
+
+_KIND_ORDER = {"pick": 0, "place": 1, "return": 2}
+
+
+def left_shift(instance: Instance, actions: list[Action]) -> list[Action]:
+    """Every action as early as the plan's own order allows: the step model's idle time removed.
+
+    Actions are taken in the order of the step plan; each starts when its robot(s) are done with their
+    previous action, a pick also when the previous pick left the table, a place also when the plies it
+    depends on are down and no other robot is still dropping a ply whose region conflicts with it
+    (``core.conflicts.regions_conflict``). Every constraint the step schedule met still holds and no
+    action starts later than before, so the makespan can only shrink.
+    """
+    from ..conflicts import regions_conflict
+
+    order = sorted(actions, key=lambda a: (a.start_s, _KIND_ORDER[a.kind], a.robots))
+    robot_free = dict.fromkeys(instance.robots, 0.0)
+    table_free = 0.0
+    placed: list[Action] = []
+    place_end: dict[str, float] = {}
+    out: list[Action] = []
+    for a in order:
+        t = max(robot_free[r] for r in a.robots)
+        if a.kind == "pick":
+            t = max(t, table_free)
+        elif a.kind == "place":
+            t = max([t, *(place_end[p] for p in instance.predecessors(a.ply))])
+            t = max([t, *(b.end_s for b in placed
+                          if not set(b.robots) & set(a.robots) and regions_conflict(instance, a.ply, b.ply))])
+        new = replace(a, start_s=t, end_s=t + a.duration_s)
+        for r in a.robots:
+            robot_free[r] = new.end_s
+        if a.kind == "pick":
+            table_free = new.end_s
+        elif a.kind == "place":
+            placed.append(new)
+            place_end[a.ply] = new.end_s
+        out.append(new)
+    return out

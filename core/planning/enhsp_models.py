@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 from functools import cache
 
+from ..conflicts import spatial_violations
 from ..errors import PlanningError
 from ..instance import Instance
 from ..schedule import Schedule
@@ -317,12 +318,19 @@ def solve(instance: Instance, *, approach: str, engine: str = "enhsp", time_limi
     if abs(sched.makespan_s - metric) > 1e-3 * (len(run.plan.actions) + 1):
         raise PlanningError(f"{instance.name} ({approach}): decoded makespan {sched.makespan_s:.3f}s differs "
                             f"from the plan's total_time {metric:.3f}s")
+    # `simple` stays one action at a time by definition; `parallel` loses the steps' idle time
+    shifted, timing = sched, "steps"
+    if approach == "parallel":
+        shifted = Schedule(approach, tuple(decode.left_shift(instance, list(sched.actions))))
+        timing = "left-shifted steps"
+        if spatial_violations(instance, shifted) and not spatial_violations(instance, sched):
+            shifted, timing = sched, "steps (left-shifting would break a spatial rule)"
     if run.status == "timeout" and engine == "enhsp-any":
         enhsp_runner.warn(f"{instance.name}: time limit of {time_limit_s:g}s reached; "
                           "returning the best plan found so far")
-    return Schedule(approach, sched.actions, planner={
+    return Schedule(approach, shifted.actions, planner={
         **info, "status": run.status, "wall_s": round(time.perf_counter() - t0, 6),
         "plan_length": len(run.plan.actions), "plans_found": run.plans_found,
-        "metric_total_time_s": round(metric, 6),
+        "metric_total_time_s": round(metric, 6), "timing": timing,
         "validated_by": ["up-sequential-plan-validator"],
     })
