@@ -30,7 +30,7 @@ class PlyteamOperator:
     title = "PlyTeam"
     plans_first = False
     plan_share = 1.0
-    _planning = False  # class-wide: one background plan at a time
+    _active: BackgroundCall | None = None  # class-wide: one background plan at a time
 
     @classmethod
     def poll(cls, context) -> bool:
@@ -78,7 +78,8 @@ class PlyteamOperator:
     def invoke(self, context, event):
         if not self.plans_first or bpy.app.background or context.window is None:
             return self.execute(context)
-        if PlyteamOperator._planning:
+        active = PlyteamOperator._active
+        if active is not None and not active.done:  # (a finished one never blocks, even if abandoned)
             self.report({"ERROR"}, f"{self.title}: a plan is already being computed; wait for it")
             return {"CANCELLED"}
         try:
@@ -88,7 +89,7 @@ class PlyteamOperator:
             return {"CANCELLED"}
         self._progress = Progress(context, self.title).__enter__()
         self._call = BackgroundCall(jobs.execute_plan, self._request)
-        PlyteamOperator._planning = True
+        PlyteamOperator._active = self._call
         wm = context.window_manager
         self._timer = wm.event_timer_add(0.25, window=context.window)
         wm.modal_handler_add(self)
@@ -104,7 +105,7 @@ class PlyteamOperator:
                            f"planning {req.plybook.name} ({req.approach}, {call.elapsed_s:.0f} s)")
             return {"PASS_THROUGH"}
         context.window_manager.event_timer_remove(self._timer)
-        PlyteamOperator._planning = False
+        PlyteamOperator._active = None
         def finish() -> Outcome:
             doc = call.result()
             settings = jobs.current_settings()
