@@ -38,8 +38,8 @@ def measure(path: Path, repeat: int) -> dict:
         result = analyze(book, cell)
         best = min(best, time.perf_counter() - w)
         cpu = min(cpu, time.process_time() - c)
-    surfaces = [Surface(p.id, p.sequence, p.thickness_mm, p.vertices, p.faces, p.uv, p.outline, p.boundary)
-                for p in book.plies]
+    surfaces = [Surface(p.id, p.sequence, p.thickness_mm, p.vertices, p.faces, p.uv, p.outline, p.boundary,
+                        p.holes) for p in book.plies]
     n = len(book.plies)
     return {"n": n, "load_s": load_s, "analysis_s": best, "cpu_s": cpu,
             "vertices": sum(len(p.vertices) for p in book.plies),

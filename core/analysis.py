@@ -118,7 +118,7 @@ def analyze(plybook: Plybook, cell: Cell) -> Analysis:
     results = []
     for ply in plybook.plies:
         rect = enclosing_rect(ply.outline)
-        curv = curvature(ply.vertices, ply.faces, ply.boundary)
+        curv = curvature(ply.vertices, ply.faces, ply.boundary_vertices)
         if not fits_table(rect, cell.table):
             raise InputError(f"ply {ply.id}: flat pattern {rect.length_mm:.0f} x {rect.width_mm:.0f} mm does not "
                              f"fit the table ({cell.table.size_mm[0]:.0f} x {cell.table.size_mm[1]:.0f} mm)")
@@ -142,8 +142,8 @@ def analyze(plybook: Plybook, cell: Cell) -> Analysis:
                              "offset_mm": [round(float(x), 3) for x in t], "z_mm": float(z)},
             gripper_options=tuple(options),
         ))
-    surfaces = [Surface(p.id, p.sequence, p.thickness_mm, p.vertices, p.faces, p.uv, p.outline, p.boundary)
-                for p in plybook.plies]
+    surfaces = [Surface(p.id, p.sequence, p.thickness_mm, p.vertices, p.faces, p.uv, p.outline, p.boundary,
+                        p.holes) for p in plybook.plies]
     graph = dependencies(surfaces, plybook.stacking)
     return Analysis(plybook.name, plybook.path, cell, tuple(results), graph)
 

@@ -39,6 +39,7 @@ class Surface:
     uv: np.ndarray
     outline: Polygon
     boundary: np.ndarray
+    holes: tuple[np.ndarray, ...] = ()
 
 
 class _Chart:
@@ -100,9 +101,9 @@ def overlap(a: Surface, b: Surface, charts: dict[str, _Chart], stacking: str = "
     """Overlap of two plies on the tool, or None if they are apart or only touch."""
     big, small = (a, b) if a.outline.area >= b.outline.area else (b, a)
     chart = _chart(charts, big)
-    ring = small.vertices[small.boundary]
-    ring_uv, dist = chart.map(ring)
-    poly = shapely.make_valid(Polygon(ring_uv))
+    ring_uv, dist = chart.map(small.vertices[small.boundary])
+    holes_uv = [chart.map(small.vertices[h])[0] for h in small.holes]
+    poly = shapely.make_valid(Polygon(ring_uv, holes_uv))
     core = big.outline.buffer(-touch_mm)
     area = float(core.intersection(poly).area) if not core.is_empty else 0.0
     if area < min_area_mm2:

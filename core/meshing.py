@@ -23,6 +23,7 @@ def triangulate_polygon(poly: Polygon, target_vertices: int = 800) -> tuple[np.n
     Returns ``(uv (N,2), faces (M,3))`` with counter-clockwise faces. The grid is regular in the
     interior (so discrete curvature is clean there) and the boundary keeps the polygon's corners.
     """
+    poly = shapely.remove_repeated_points(poly, 0.01)  # sub-0.01 mm edges would collapse in any file format
     area = poly.area
     h = float(np.clip(np.sqrt(area / max(target_vertices, 16)), 5.0, 200.0))
     rings = [poly.exterior, *poly.interiors]
@@ -100,16 +101,22 @@ def boundary_loops(faces: np.ndarray) -> list[np.ndarray]:
     return loops
 
 
-def outline_from_mesh(uv: np.ndarray, faces: np.ndarray) -> tuple[Polygon, np.ndarray]:
-    """Flat-pattern outline (outer ring + holes) and the vertex loop of its outer ring."""
+def outline_loops(uv: np.ndarray, faces: np.ndarray) -> tuple[Polygon, np.ndarray, tuple[np.ndarray, ...]]:
+    """Flat-pattern outline (outer ring + holes), the vertex loop of its outer ring and of each hole."""
     loops = boundary_loops(faces)
     if not loops:
-        return Polygon(), np.zeros(0, int)
+        return Polygon(), np.zeros(0, int), ()
     rings = [(abs(Polygon(uv[lp]).area) if len(lp) >= 3 else 0.0, lp) for lp in loops]
     rings.sort(key=lambda r: -r[0])
     outer = rings[0][1]
-    holes = [uv[lp] for _a, lp in rings[1:] if len(lp) >= 3]
-    return Polygon(uv[outer], holes), outer
+    holes = tuple(lp for _a, lp in rings[1:] if len(lp) >= 3)
+    return Polygon(uv[outer], [uv[h] for h in holes]), outer, holes
+
+
+def outline_from_mesh(uv: np.ndarray, faces: np.ndarray) -> tuple[Polygon, np.ndarray]:
+    """Flat-pattern outline (outer ring + holes) and the vertex loop of its outer ring."""
+    poly, outer, _holes = outline_loops(uv, faces)
+    return poly, outer
 
 
 def write_obj(path: str | os.PathLike[str], vertices: np.ndarray, faces: np.ndarray, uv: np.ndarray,

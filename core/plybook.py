@@ -55,6 +55,11 @@ class Ply:
     outline: Polygon
     source: str
     boundary: np.ndarray = field(default_factory=lambda: np.zeros(0, int))  # outer-ring vertex loop
+    holes: tuple[np.ndarray, ...] = ()  # vertex loops of cut-outs
+
+    @property
+    def boundary_vertices(self) -> np.ndarray:
+        return np.concatenate([self.boundary, *self.holes]) if self.holes else self.boundary
 
 
 @dataclass(frozen=True, eq=False)
@@ -193,23 +198,23 @@ def _load_ply(pd: Any, k: int, base: Path, scale: float, materials: dict[str, An
             areas = -areas
         if np.all(np.abs(areas) < 1e-12):
             raise InputError(f"{where}: flat pattern (UV) of {mesh_path.name} has zero area")
-        outline, loop = meshing.outline_from_mesh(uv, faces)
+        outline, loop, holes = meshing.outline_loops(uv, faces)
         _check_outline(outline, f"{where}: flat pattern of {mesh_path.name}")
         _check_flat_pattern(uv, faces, areas, verts, outline, f"{where}: flat pattern of {mesh_path.name}")
         source = str(mesh_path)
     elif "outline" in pd:
-        outline = _outline(pd["outline"], scale, where)
+        outline = _outline(pd["outline"], scale, where, pd.get("holes", []))
         if "mapping" not in pd:
             raise InputError(f"{where}: a ply given by 'outline' needs a 'mapping' onto the tool")
         f, start, angle, offset = tool.ply_mapping(pd["mapping"], tool_shape, where)
         n = int(pd.get("mesh_vertices", 600))
         uv, faces = meshing.triangulate_polygon(outline, n)
         verts = tool.drape(uv, f, start, angle, offset)
-        outline, loop = meshing.outline_from_mesh(uv, faces)
+        outline, loop, holes = meshing.outline_loops(uv, faces)
         source = "outline+mapping"
     else:
         raise InputError(f"{where}: needs a 'mesh' file or an 'outline' with a 'mapping'")
-    return Ply(pid, seq, material, float(thick), verts, faces, uv, outline, source, loop)
+    return Ply(pid, seq, material, float(thick), verts, faces, uv, outline, source, loop, holes)
 
 
 def _check_flat_pattern(uv: np.ndarray, faces: np.ndarray, areas: np.ndarray, verts: np.ndarray,
@@ -228,14 +233,21 @@ def _check_flat_pattern(uv: np.ndarray, faces: np.ndarray, areas: np.ndarray, ve
                          "pattern in the plybook's units, not normalised texture coordinates")
 
 
-def _outline(coords: Any, scale: float, where: str) -> Polygon:
+def _ring(coords: Any, scale: float, where: str, key: str) -> np.ndarray:
     try:
         pts = np.asarray(coords, float) * scale
     except (TypeError, ValueError):
-        raise InputError(f"{where}: 'outline' must be a list of [u, v] points") from None
+        raise InputError(f"{where}: '{key}' must be a list of [u, v] points") from None
     if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 3 or not np.all(np.isfinite(pts)):
-        raise InputError(f"{where}: 'outline' must be at least three [u, v] points")
-    poly = Polygon(pts)
+        raise InputError(f"{where}: '{key}' must be at least three [u, v] points")
+    return pts
+
+
+def _outline(coords: Any, scale: float, where: str, holes: Any = ()) -> Polygon:
+    """Outer ring plus optional holes (cut-outs), validated as one simple polygon."""
+    if not isinstance(holes, list | tuple):
+        raise InputError(f"{where}: 'holes' must be a list of point lists")
+    poly = Polygon(_ring(coords, scale, where, "outline"), [_ring(h, scale, where, "holes") for h in holes])
     _check_outline(poly, f"{where}: outline")
     return poly
 

@@ -121,3 +121,19 @@ def test_dome_flange_segments_touch_but_do_not_depend():
 def test_unknown_stacking_rule():
     with pytest.raises(InputError, match="unknown stacking rule"):
         dependencies([], stacking="gravity")
+
+
+def test_ply_inside_a_cut_out_does_not_depend_on_the_frame_around_it(tmp_path):
+    """A window doubler (800 x 800 with a 400 x 400 cut-out) and a 400 x 400 patch exactly in the hole."""
+    frame = rect_ply("W", 1, 1000, -400, 800, 800)
+    frame["holes"] = [[[200, 200], [600, 200], [600, 600], [200, 600]]]
+    patch = rect_ply("H", 2, 1200, -200, 400, 400)
+    cover = rect_ply("C", 3, 900, -500, 1000, 1000)
+    book = load_plybook(write_book(tmp_path / "b", [frame, patch, cover]))
+    w = book.ply("W")
+    assert w.outline.area == pytest.approx(800 * 800 - 400 * 400)
+    assert len(w.outline.interiors) == 1
+    g = analyze(book, load_cell(book.default_cell)).graph
+    assert set(g.pairs) == {("W", "C"), ("H", "C")}
+    area = {(o.lower, o.upper): o.area_mm2 for o in g.overlaps}
+    assert area[("W", "C")] == pytest.approx(480_000, rel=0.02)  # the frame's own area, under the cover
