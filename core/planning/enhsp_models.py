@@ -14,6 +14,7 @@ that can never be applicable (picking a ply while placing one that depends on it
 
 from __future__ import annotations
 
+import re
 import time
 from dataclasses import dataclass
 from fractions import Fraction
@@ -220,7 +221,10 @@ def build_model(instance: Instance, approach: str) -> Model:
         problem.add_fluent(f, default_initial_value=False)
     problem.add_fluent(total, default_initial_value=0)
     robots = {r: Object(r, robot_t) for r in instance.robots}
-    plies = {p: Object(f"ply_{i:03d}", ply_t) for i, p in enumerate(instance.plies)}
+    names = [f"ply_{re.sub(r'[^A-Za-z0-9]', '_', p)}" for p in instance.plies]  # readable PDDL
+    if len({n.lower() for n in names}) != len(names):
+        names = [f"ply_{i:03d}" for i in range(len(names))]
+    plies = {p: Object(n, ply_t) for p, n in zip(instance.plies, names, strict=True)}
     n_opts = max(o.index for opts in instance.options for o in opts) + 1
     options = [Object(f"o{i}", opt_t) for i in range(n_opts)]
     problem.add_objects([*robots.values(), *plies.values(), *options])
