@@ -5,7 +5,8 @@ bounding boxes (never all pairs of meshes), then the smaller ply's outline is ca
 ply's flat-pattern chart through the larger mesh (nearest face, its linear uv map) and intersected
 with the larger ply's outline shrunk by ``touch_mm``, so plies that merely touch at an edge do not
 depend on each other. Which of the two lies on top comes from the plybook sequence or, with
-``stacking="offset"``, from the measured surface offset between them.
+``stacking="offset"``, from the measured surface offset between them (the sequence still decides
+where the offset is too small to tell, below a quarter ply thickness).
 """
 
 from __future__ import annotations
@@ -117,7 +118,8 @@ def overlap(a: Surface, b: Surface, charts: dict[str, _Chart], stacking: str = "
         d = -float(np.median(back))
     if abs(d) > GAP_MM + a.thickness_mm + b.thickness_mm:
         return None
-    small_on_top = d > 0 if stacking == "offset" else small.sequence > big.sequence
+    resolvable = abs(d) >= max(0.05, 0.25 * min(a.thickness_mm, b.thickness_mm))
+    small_on_top = d > 0 if stacking == "offset" and resolvable else small.sequence > big.sequence
     lower, upper = (big, small) if small_on_top else (small, big)
     return Overlap(lower.id, upper.id, area, d if small_on_top else -d)
 

@@ -137,3 +137,8 @@ def test_ply_inside_a_cut_out_does_not_depend_on_the_frame_around_it(tmp_path):
     assert set(g.pairs) == {("W", "C"), ("H", "C")}
     area = {(o.lower, o.upper): o.area_mm2 for o in g.overlaps}
     assert area[("W", "C")] == pytest.approx(480_000, rel=0.02)  # the frame's own area, under the cover
+
+
+def test_offset_stacking_falls_back_to_the_sequence_when_plies_are_not_lifted(tmp_path):
+    plies = [rect_ply("FIRST", 1, 500, -200, 600, 400), rect_ply("SECOND", 2, 800, -200, 600, 400)]
+    assert _graph(write_book(tmp_path / "b", plies, stacking="offset")).pairs == (("FIRST", "SECOND"),)
