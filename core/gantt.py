@@ -23,8 +23,8 @@ def write_gantt(doc: dict[str, Any], path: str | os.PathLike[str], title: str | 
     from matplotlib.patches import Patch
 
     lanes = [*doc["robots"], "table"]
-    cmap = plt.get_cmap("tab20")
-    colour = {p: cmap(i % 20) for i, p in enumerate(doc["plies"])}
+    palette = [*plt.get_cmap("tab20").colors, *plt.get_cmap("tab20b").colors]  # 40 distinct colours
+    colour = {p: palette[i % len(palette)] for i, p in enumerate(doc["plies"])}
     fig, ax = plt.subplots(figsize=(max(8.0, min(30.0, doc["makespan_s"] / 12)), 1.1 * len(lanes) + 1.4))
     for a in doc["actions"]:
         rows = [*a["robots"], "table"] if a["kind"] == "pick" else a["robots"]
