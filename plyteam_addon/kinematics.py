@@ -27,6 +27,18 @@ class ArmGeometry:
     l3: float = 1.30  # forearm, elbow to wrist centre
     d6: float = 0.215  # wrist centre to flange
 
+    @classmethod
+    def for_reach(cls, reach_m: float, stack_m: float = 0.45) -> ArmGeometry:
+        """Arm whose wrist reaches contacts ``reach_m`` from the base top with a gripper stack below the flange.
+
+        The cell's reach is measured from the base top to the contact point; the wrist sits ``stack_m``
+        + the flange offset above that contact, so the links are sized to cover both. A near-equal upper
+        arm and forearm (as on a KR 210 R2700) lets the arm fold close to its shoulder for plies on the
+        near flank of the mould.
+        """
+        links = reach_m + stack_m * 0.8
+        return cls(l2=0.49 * links, l3=0.51 * links)
+
     def joints_zero(self) -> dict[str, np.ndarray]:
         """Joint positions in the zero pose (robot frame)."""
         s = np.array([self.a1, 0.0, self.d1])

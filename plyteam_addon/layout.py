@@ -39,6 +39,7 @@ class RobotLayout:
     base_height_m: float
     facing: np.ndarray  # (3,) unit, horizontal
     grippers: tuple[GripperLayout, ...]
+    reach_m: float = 2.9
 
     def base_matrix(self, carriage_m: float) -> np.ndarray:
         """World pose of the robot base (A1 at the origin, +X = facing) with the carriage at ``carriage_m``."""
@@ -192,7 +193,7 @@ def load_layout(plan_path: str | Path, max_plies: int | None = None,
         robots.append(RobotLayout(
             id=r.id, axis_origin=origin, axis_dir=np.asarray(r.axis.direction, float),
             axis_min_m=r.axis.min_mm * MM, axis_max_m=r.axis.max_mm * MM, table_axis_m=r.table_axis_mm * MM,
-            base_height_m=r.base_height_mm * MM, facing=facing, grippers=grippers))
+            base_height_m=r.base_height_mm * MM, facing=facing, grippers=grippers, reach_m=r.reach_mm * MM))
 
     plies = []
     for pid in order:

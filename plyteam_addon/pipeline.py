@@ -105,11 +105,11 @@ def build_scene(plan_path: str | Path, options: SimOptions = SimOptions(), progr
     info.cell = cell_scene.build_cell(layout, opts.camera_location)
     coll = bpy.data.collections[cell_scene.COLLECTION]
 
-    geom = ArmGeometry()
     settle_s = opts.settle_frames * opts.time_scale / opts.fps
     waypoints = robot_waypoints(layout, settle_s)
     for k, robot in enumerate(layout.robots):
         _note(progress, 0.2 + 0.3 * k / len(layout.robots), f"rigging robot {robot.id}")
+        geom = ArmGeometry.for_reach(robot.reach_m, rigs.STACK_M)
         rig = rigs.build_rig(robot, coll, geom, ROBOT_COLOURS[k % len(ROBOT_COLOURS)])
         rigs.keyframe_rig(rig, robot, geom, waypoints[robot.id], info.frame_of)
         info.rigs.append(rig)
