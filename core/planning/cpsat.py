@@ -216,9 +216,12 @@ def _place_time(data: ModelData, done: dict[str, _Timing], job: Job, ready: int)
 
 
 def list_schedule(data: ModelData, priority: dict[str, float] | None = None,
-                  options: dict[str, int] | None = None) -> dict[str, _Timing]:
-    """Greedy serial schedule: the eligible ply of highest priority next, its earliest-finishing job.
+                  options: dict[str, int] | None = None, window: int | None = None) -> dict[str, _Timing]:
+    """Greedy schedule, one ply at a time, each with its earliest-finishing allowed job.
 
+    ``window=None``: serial — the eligible ply of highest priority next. ``window=w`` (ticks): dispatch —
+    among the eligible plies whose pick could start within ``w`` of the earliest possible pick, the one
+    of highest priority (the table and the robots never wait for a ply that is not ready yet).
     A ply is eligible once all its predecessors are picked, so the greedy never deadlocks.
     """
     inst = data.instance
@@ -228,14 +231,26 @@ def list_schedule(data: ModelData, priority: dict[str, float] | None = None,
     table = 0
     done: dict[str, _Timing] = {}
     waiting = {p: set(data.preds[p]) for p in inst.plies}
+
+    def allowed(ply: str) -> list[Job]:
+        jobs = data.jobs[ply]
+        if options and ply in options and any(j.option == options[ply] for j in jobs):
+            return [j for j in jobs if j.option == options[ply]]
+        return list(jobs)
+
+    def key(p: str) -> tuple[float, int]:
+        return priority.get(p, 0.0), -rank[p]
+
     while len(done) < len(inst.plies):
         eligible = [p for p in inst.plies if p not in done and not waiting[p]]
-        ply = max(eligible, key=lambda p: (priority.get(p, 0.0), -rank[p]))
+        if window is None:
+            ply = max(eligible, key=key)
+        else:
+            start = {p: min(max(table, *(free[r] for r in j.robots)) for j in allowed(p)) for p in eligible}
+            first = min(start.values())
+            ply = max((p for p in eligible if start[p] <= first + window), key=key)
         best: _Timing | None = None
-        for job in data.jobs[ply]:
-            if options and ply in options and job.option != options[ply] and \
-                    any(j.option == options[ply] for j in data.jobs[ply]):
-                continue
+        for job in allowed(ply):
             pick = max(table, *(free[r] for r in job.robots))
             ready = max([pick + job.pick] + [done[b].place_end for b in data.preds[ply]])
             t = _Timing(job, pick, _place_time(data, done, job, ready))
@@ -269,29 +284,34 @@ def best_list_schedule(data: ModelData, seed: Schedule | None = None,
         "teams first": {p: team[p] * 1e9 + tail[p] for p in inst.plies},
         "teams last": {p: -team[p] * 1e9 + tail[p] for p in inst.plies},
     }
-    candidates = [(list_schedule(data, prio), prio, f"list schedule ({name})") for name, prio in rules.items()]
+    candidates = [(list_schedule(data, prio, window=w), prio, w, f"list schedule ({name}, {mode})")
+                  for name, prio in rules.items() for mode, w in (("serial", None), ("dispatch", 0),
+                                                                  ("dispatch 5 s", 5 * TICKS_PER_S))]
     if seed is not None:
         picks = sorted((a for a in seed.actions if a.kind == "pick" and a.ply in inst.plies), key=lambda a: a.start_s)
         if len(picks) == n:
             prio = {a.ply: float(n - i) for i, a in enumerate(picks)}
             opts = {a.ply: a.option for a in picks if a.option is not None}
-            candidates.append((list_schedule(data, prio, opts), prio, f"seed {seed.approach} replayed"))
+            candidates.append((list_schedule(data, prio, opts), prio, None, f"seed {seed.approach} replayed"))
     _, balanced = balanced_assignment(inst)
     if balanced:
         for name in ("longest tail", "teams last"):
-            candidates.append((list_schedule(data, rules[name], balanced), rules[name],
-                               f"list schedule ({name}, balanced options)"))
-    timing, prio, label = min(candidates, key=lambda c: _makespan(c[0]))
+            for w in (None, 0):
+                candidates.append((list_schedule(data, rules[name], balanced, w), rules[name], w,
+                                   f"list schedule ({name}, {'serial' if w is None else 'dispatch'}, "
+                                   "balanced options)"))
+    timing, prio, window, label = min(candidates, key=lambda c: _makespan(c[0]))
     if budget_s > 0:
         fixed = balanced if "balanced" in label else None
-        better, tries = _perturb(data, timing, prio, budget_s, fixed)
+        better, tries = _perturb(data, timing, prio, budget_s, fixed, window)
         if _makespan(better) < _makespan(timing):
             timing, label = better, f"{label}, improved by {tries} priority swaps"
     return timing, label
 
 
 def _perturb(data: ModelData, timing: dict[str, _Timing], prio: dict[str, float], budget_s: float,
-             options: dict[str, int] | None = None, max_tries: int = 1500) -> tuple[dict[str, _Timing], int]:
+             options: dict[str, int] | None = None, window: int | None = None,
+             max_tries: int = 1500) -> tuple[dict[str, _Timing], int]:
     """Iterated greedy: swap two priorities at random, keep the result if it is not worse.
 
     A fixed random seed and a try cap (the time budget only cuts it short) keep it reproducible.
@@ -311,7 +331,7 @@ def _perturb(data: ModelData, timing: dict[str, _Timing], prio: dict[str, float]
         for _ in range(rng.choice((1, 1, 2, 3))):
             a, b = rng.sample(plies, 2)
             cand[a], cand[b] = cand.get(b, 0.0), cand.get(a, 0.0)
-        t = list_schedule(data, cand, options)
+        t = list_schedule(data, cand, options, window)
         if _makespan(t) <= _makespan(best):
             best, best_prio = t, cand
     return best, tries
