@@ -10,6 +10,7 @@ Writes the ``planning`` section of docs/performance.md.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import tempfile
 import time
@@ -39,7 +40,8 @@ def bench(label: str, plybook: Path, limits: dict[str, float]) -> list[dict]:
     rows = []
     for approach, engines in ENGINES.items():
         for engine in engines:
-            row = {"instance": label, "plies": len(instance.plies), "approach": approach, "engine": engine}
+            row = {"instance": label, "plies": len(instance.plies), "approach": approach, "engine": engine,
+                   "load": os.getloadavg()[0]}
             t = time.perf_counter()
             try:
                 doc = base if approach == "traditional" else plan_instance(
@@ -71,17 +73,18 @@ def markdown(rows: list[dict], limits: dict[str, float]) -> str:
         "`× trad.` is makespan / traditional makespan, `gap` = makespan / lower bound − 1 (bound from "
         "`core/planning/bounds.py`). `timeout-fallback-traditional` = no plan within the limit, the baseline was "
         "returned; `timeout` (enhsp-any) = best plan at the limit. Wall time includes model building, "
-        "the JVM start and validation.", "",
+        "the JVM start and validation. `load` = 1-min load average when the run started (the machine is "
+        "shared: on 2 cores a load above 2 stretches every wall time).", "",
         "| instance | plies | approach | engine | status | wall s | makespan s | × trad. | lower bound s | gap % "
-        "| model actions | spatial ok |",
-        "|---|---:|---|---|---|---:|---:|---:|---:|---:|---:|---|",
+        "| model actions | spatial ok | load |",
+        "|---|---:|---|---|---|---:|---:|---:|---:|---:|---:|---|---:|",
     ]
     for r in rows:
         gap = None if r.get("gap") is None else r["gap"] * 100
         lines.append(f"| {r['instance']} | {r['plies']} | {r['approach']} | {r['engine']} | {r['status']} "
                      f"| {r['wall_s']:.2f} | {fmt(r.get('makespan_s'), '.1f')} | {fmt(r.get('ratio'), '.3f')} "
                      f"| {fmt(r.get('lower_bound_s'), '.1f')} | {fmt(gap, '.1f')} | {fmt(r.get('actions'), 'd')} "
-                     f"| {r.get('spatial_ok', '')} |")
+                     f"| {r.get('spatial_ok', '')} | {r.get('load', 0):.1f} |")
     sample = [r for r in rows if r["instance"] == "sample" and r["approach"] == "parallel" and r["engine"] == "enhsp"]
     if sample and "ratio" in sample[0]:
         s = sample[0]
