@@ -97,6 +97,23 @@ def _chart(charts: dict[str, _Chart], s: Surface) -> _Chart:
     return charts[s.id]
 
 
+def _offset(small: Surface, big: Surface, big_core: Polygon, charts: dict[str, _Chart]) -> float:
+    """Height of ``small`` above ``big`` in their overlap, free of the meshes' chord sag.
+
+    Each mesh's vertices lie on its surface while its faces cut below a convex surface, so measuring
+    one mesh's vertices against the other's faces is biased upwards by the faces' sag. Measuring both
+    ways and halving the difference cancels that bias (to the difference of the two meshes' sags).
+    """
+    up_uv, up = _chart(charts, big).map(small.vertices)
+    on_big = shapely.contains_xy(big_core, up_uv[:, 0], up_uv[:, 1])
+    down_uv, down = _chart(charts, small).map(big.vertices)
+    small_core = small.outline.buffer(-TOUCH_MM)
+    on_small = shapely.contains_xy(small_core, down_uv[:, 0], down_uv[:, 1]) if not small_core.is_empty else []
+    if not np.any(on_big) or not np.any(on_small):
+        return float(np.median(up[on_big])) if np.any(on_big) else -float(np.median(down[on_small]))
+    return 0.5 * (float(np.median(up[on_big])) - float(np.median(down[on_small])))
+
+
 def overlap(a: Surface, b: Surface, charts: dict[str, _Chart], stacking: str = "sequence",
             touch_mm: float = TOUCH_MM, min_area_mm2: float = MIN_OVERLAP_MM2) -> Overlap | None:
     """Overlap of two plies on the tool, or None if they are apart or only touch."""
@@ -118,6 +135,8 @@ def overlap(a: Surface, b: Surface, charts: dict[str, _Chart], stacking: str = "
         d = -float(np.median(back))
     if abs(d) > GAP_MM + a.thickness_mm + b.thickness_mm:
         return None
+    if stacking == "offset":
+        d = _offset(small, big, core, charts)
     resolvable = abs(d) >= max(0.05, 0.25 * min(a.thickness_mm, b.thickness_mm))
     small_on_top = d > 0 if stacking == "offset" and resolvable else small.sequence > big.sequence
     lower, upper = (big, small) if small_on_top else (small, big)

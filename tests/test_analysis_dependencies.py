@@ -140,5 +140,30 @@ def test_ply_inside_a_cut_out_does_not_depend_on_the_frame_around_it(tmp_path):
 
 
 def test_offset_stacking_falls_back_to_the_sequence_when_plies_are_not_lifted(tmp_path):
-    plies = [rect_ply("FIRST", 1, 500, -200, 600, 400), rect_ply("SECOND", 2, 800, -200, 600, 400)]
-    assert _graph(write_book(tmp_path / "b", plies, stacking="offset")).pairs == (("FIRST", "SECOND"),)
+    # both on the bare surface: the measured lift is noise around 0 and must not decide; the plybook
+    # sequence says LATE is on top (a one-way measurement would see the faces' chord sag, +0.07 mm)
+    plies = [rect_ply("LATE", 2, 500, -200, 900, 400), rect_ply("EARLY", 1, 800, -200, 600, 400)]
+    g = _graph(write_book(tmp_path / "b", plies, stacking="offset"))
+    assert g.pairs == (("EARLY", "LATE"),)
+    assert abs(g.overlaps[0].offset_mm) < 0.05
+    lifted = [rect_ply("LATE", 2, 500, -200, 900, 400), rect_ply("EARLY", 1, 800, -200, 600, 400, offset=0.13)]
+    g = _graph(write_book(tmp_path / "c", lifted, stacking="offset"))
+    assert g.pairs == (("LATE", "EARLY"),)  # half a ply thickness is measurable
+    assert g.overlaps[0].offset_mm == pytest.approx(0.13, abs=0.03)
+
+
+def test_sample_stacking_by_measured_offset_agrees_with_the_sequence(tmp_path):
+    """The sample's meshes are lifted by the plies below them: geometry and plybook order must agree."""
+    import json
+    import shutil
+
+    shutil.copytree(ROOT / "samples" / "semicylinder", tmp_path / "semi")
+    path = tmp_path / "semi" / "plybook.json"
+    doc = json.loads(path.read_text())
+    doc["stacking"] = "offset"
+    path.write_text(json.dumps(doc))
+    by_offset = _graph(path)
+    by_sequence = _graph(ROOT / "samples" / "semicylinder" / "plybook.json")
+    assert set(by_offset.pairs) == set(by_sequence.pairs)
+    lifts = [o.offset_mm for o in by_offset.overlaps]
+    assert min(lifts) > 0.2 and max(lifts) < 2.0  # one to a few ply thicknesses (0.26..0.45 mm)
