@@ -163,3 +163,20 @@ def test_cli_bad_plan_is_one_line_and_exit_2(tmp_path):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "plyteam.plan/1" in lines[0] and "Traceback" not in r.stderr
     assert not (tmp_path / "v.avi").exists()
+
+
+def test_without_opengl_workbench_falls_back_to_cycles_with_a_warning(tmp_path, one_ply):
+    path, _ = one_ply
+    out = tmp_path / "v.avi"
+    env = dict(os.environ, __EGL_VENDOR_LIBRARY_FILENAMES=str(tmp_path / "no-egl-vendor.json"))
+    r = subprocess.run([sys.executable, "-m", "plyteam.core", "simulate", str(path), "--quick", "--out", str(out),
+                        "--resolution", "64x36", "--samples", "1", "--frame-end", "4"],
+                       capture_output=True, text=True, timeout=600, env=env)
+    assert r.returncode in (0, 1), r.stderr
+    assert "no OpenGL for Workbench: rendering with Cycles instead" in r.stderr
+    report = json.loads((tmp_path / "simulation.json").read_text())
+    assert report["timings_s"]["engine"] == "cycles" and report["frames"] == [1, 4]
+    import av
+
+    with av.open(str(out)) as c:
+        assert sum(1 for _ in c.decode(video=0)) == 4

@@ -28,6 +28,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--time-scale", type=float, default=20.0, help="process seconds per video second")
     p.add_argument("--samples", type=int, default=8, help="Cycles samples per pixel")
     p.add_argument("--max-plies", type=int, help="simulate only the first N plies picked")
+    p.add_argument("--frame-start", type=int, help="first frame (default 1)")
+    p.add_argument("--frame-end", type=int, help="last frame (default: the whole plan)")
     p.add_argument("--quick", action="store_true", help="low resolution, two plies: a smoke test")
 
 
@@ -36,7 +38,8 @@ def child_command(args: argparse.Namespace) -> list[str]:
            "--engine", args.engine, "--resolution", args.resolution, "--fps", str(args.fps),
            "--time-scale", str(args.time_scale), "--samples", str(args.samples)]
     for flag, value in (("--out", args.out), ("--report", args.report), ("--blend", args.blend),
-                        ("--max-plies", args.max_plies)):
+                        ("--max-plies", args.max_plies), ("--frame-start", args.frame_start),
+                        ("--frame-end", args.frame_end)):
         if value is not None:
             cmd += [flag, str(value)]
     if args.quick:
