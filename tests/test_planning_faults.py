@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 from plyteam.core.errors import PlanningError
 from plyteam.core.instance import Instance, Option
+from plyteam.core.plan import load_plan
 from plyteam.core.planning import enhsp_runner, solve
 from plyteam.core.planning.enhsp_models import build_model
 from plyteam.core.schedule import check_schedule
@@ -141,5 +142,7 @@ def test_cli_faults_exit_2_one_line_no_file_no_java_left(tmp_path):
              env={**os.environ, marker: "1"})
     assert r.returncode == 0, r.stderr
     assert "returning the traditional plan" in r.stderr
-    assert json.loads(out.read_text())["planner"]["status"] == "timeout-fallback-traditional"
+    fallback = load_plan(out)  # schema-valid
+    assert fallback["planner"]["status"] == "timeout-fallback-traditional"
+    assert fallback["approach"] == "traditional" and fallback["requested_approach"] == "parallel"
     assert _java_with_marker(marker) == []

@@ -59,6 +59,12 @@ def test_cli_plan_writes_plan_pddl_gantt(tmp_path):
     domain = (pddl / "simple_domain.pddl").read_text()
     assert "(:requirements" in domain and "total_time" in domain
     assert "(:goal" in (pddl / "simple_problem.pddl").read_text()
+    # the files are real PDDL: UP's own reader parses them back into the same model
+    from unified_planning.io import PDDLReader
+
+    back = PDDLReader().parse_problem(str(pddl / "simple_domain.pddl"), str(pddl / "simple_problem.pddl"))
+    assert doc["planner"]["model_actions"] == len(back.actions)
+    assert len(back.goals) >= 1
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
