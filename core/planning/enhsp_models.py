@@ -302,6 +302,8 @@ def solve(instance: Instance, *, approach: str, engine: str = "enhsp", time_limi
           seed: Schedule | None = None) -> Schedule:
     """Plan with ENHSP, validate with UP, decode; on a time-out fall back as the issue demands."""
     t0 = time.perf_counter()
+    if not instance.plies:  # nothing to plan: the empty schedule, without starting Java
+        return Schedule(approach, (), planner={"engine": engine, "status": "trivial", "wall_s": 0.0})
     model = build_model(instance, approach)
     build_s = time.perf_counter() - t0
     run = enhsp_runner.run(model.problem, engine, approach=approach,
