@@ -3,10 +3,12 @@
 Modifier stack of a ply (mesh = flat pattern on the table, world metres):
   shape key "conform"  footprint vertices bent to the drop shape (keyed 0 → 1 while descending), so
                        the pinned pads conform to the tool like the snake grippers do;
-  Hook per gripper     moves its footprint rigidly with the gripper's contact frame (strength keyed on
-                       at the grip frame: before it the ply just lies on the table);
-  VertexWeightMix      zeroes the pin group at the release frame (animating this one releases pins
-                       mid-simulation; animating a hook's strength does not — measured on bpy 5.0.1);
+  Hook per gripper     moves its footprint rigidly with a carrier empty that copies the gripper's
+                       contact frame until release and then stays where the pad pressed the ply
+                       (strength keyed on at the grip frame: before it the ply just lies on the table);
+  VertexWeightMix      zeroes the pin group (animating this one releases pins mid-simulation; animating
+                       a hook's strength does not — measured on bpy 5.0.1): at the release frame for
+                       dry fabric; prepreg is tacky, so its pressed footprints stay stuck on the tool;
   Cloth                pin group = footprints; simulated only from the grip to the freeze frame, after
                        which the cache's last frame keeps the ply frozen in its settled shape;
   Collision            so later plies land on it (their collider collection lists it once it is down).
@@ -94,11 +96,23 @@ def build_ply(layout: Layout, ply: PlyLayout, ev: PlyEvents, frame_of, gripper_o
         conform.value = v
         conform.keyframe_insert("value", frame=f)
 
+    tacky = not ply.air_permeable
     for gid in feet:
         if gid not in gripper_objects:
             continue
+        # the footprint's carrier follows the gripper until release, then stays where it was pressed on
+        carrier = bpy.data.objects.new(f"carrier_{ply.id}_{gid}", None)
+        carrier.empty_display_size = 0.02
+        coll.objects.link(carrier)
+        carrier.matrix_world = Matrix((drops.get(gid, grips[gid])).tolist())
+        follow = carrier.constraints.new("COPY_TRANSFORMS")
+        follow.target = bpy.data.objects[gripper_objects[gid]]
+        for f, v in ((1, 1.0), (release_f, 0.0)):
+            follow.influence = v
+            carrier.keyframe_insert(f'constraints["{follow.name}"].influence', frame=f)
+        set_interpolation(carrier, "CONSTANT")
         hook = ob.modifiers.new(f"hook_{gid}", "HOOK")
-        hook.object = bpy.data.objects[gripper_objects[gid]]
+        hook.object = carrier
         hook.vertex_group = f"fp_{gid}"
         hook.matrix_inverse = Matrix(np.linalg.inv(grips[gid]).tolist())
         hook.falloff_type = "NONE"
@@ -110,7 +124,9 @@ def build_ply(layout: Layout, ply: PlyLayout, ev: PlyEvents, frame_of, gripper_o
     mix.default_weight_b = 0.0
     mix.mix_set = "A"
     mix.mix_mode = "SET"
-    for f, v in ((1, 0.0), (release_f, 1.0)):
+    # prepreg is tacky: its pressed footprints stay stuck to the tool after the vacuum lets go (the
+    # carriers no longer follow the grippers); dry fabric has no tack and is released completely
+    for f, v in ((1, 0.0), (release_f if not tacky else freeze_f + 1, 1.0)):
         mix.mask_constant = v
         ob.keyframe_insert(f'modifiers["{mix.name}"].mask_constant', frame=f)
 
