@@ -160,3 +160,20 @@ def test_normalised_texture_uvs_are_rejected(tmp_path):
     path = write_book(tmp_path / "b", [{"id": "A", "sequence": 1, "material": {"name": "m"}, "mesh": "A.obj"}])
     with pytest.raises(InputError, match="ply A: flat pattern of A.obj: UV area .* not normalised texture"):
         load_plybook(path)
+
+
+@pytest.mark.parametrize("suffix", ["ply", "glb"])
+def test_other_mesh_formats_carry_the_flat_pattern(tmp_path, suffix):
+    """PLY and GLB written by trimesh (float32) load to the same ply as OBJ."""
+    import trimesh
+    from shapely.geometry import box
+
+    uv, faces = meshing.triangulate_polygon(box(0, 0, 800, 400), 200)
+    verts = cylinder_point(uv[:, 0] + 500, uv[:, 1] - 200)
+    mesh = trimesh.Trimesh(verts, faces, visual=trimesh.visual.TextureVisuals(uv=uv), process=False)
+    (tmp_path / "b").mkdir()
+    mesh.export(tmp_path / "b" / f"A.{suffix}")
+    path = write_book(tmp_path / "b", [{"id": "A", "sequence": 1, "material": {"name": "m"}, "mesh": f"A.{suffix}"}])
+    ply = load_plybook(path).ply("A")
+    assert ply.outline.area == pytest.approx(320_000, rel=1e-5)
+    assert np.abs(ply.vertices - verts).max() < 1e-3
