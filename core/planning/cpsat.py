@@ -33,6 +33,7 @@ from ..instance import Instance, Option
 from ..schedule import Action, Schedule, check_schedule, cycle_actions
 from .bounds import balanced_assignment, compute_bounds, gap, tails, topological_order
 
+DETERMINISTIC_LIMIT: float | None = None
 TICKS_PER_S = 100  # 10 ms: fine enough to lose < 0.2 % to rounding, coarse enough to search fast
 NUM_WORKERS = 2
 
@@ -139,23 +140,27 @@ def _place_cliques(instance: Instance, jobs: dict[str, tuple[Job, ...]], region_
     their options shares a robot. Pairwise constraints already say so; one NoOverlap over a whole
     group lets CP-SAT reason about the group's total place time (a much stronger bound).
     """
-    import networkx as nx
-
-    g = nx.Graph()
-    g.add_nodes_from(instance.plies)
-    g.add_edges_from(region_pairs)
-    for a in instance.plies:
-        for b in instance.plies:
-            if a < b and (a in anc[b] or b in anc[a] or all(set(x.robots) & set(y.robots)
-                                                              for x in jobs[a] for y in jobs[b])):
-                g.add_edge(a, b)
+    adj: dict[str, set[str]] = {p: set() for p in instance.plies}
+    for a, b in region_pairs:
+        adj[a].add(b)
+        adj[b].add(a)
+    for i, a in enumerate(instance.plies):
+        for b in instance.plies[i + 1:]:
+            if a in anc[b] or b in anc[a] or all(set(x.robots) & set(y.robots) for x in jobs[a] for y in jobs[b]):
+                adj[a].add(b)
+                adj[b].add(a)
     weight = {p: min(j.place for j in jobs[p]) for p in instance.plies}
-    cliques = []
-    for k, c in enumerate(nx.find_cliques(g)):
-        if len(c) >= 3:
-            cliques.append(tuple(sorted(c, key=instance.plies.index)))
-        if k > 20 * MAX_CLIQUES:
-            break
+    # greedy: from every ply, grow a clique by the heaviest compatible neighbour (fast, no enumeration)
+    found: set[tuple[str, ...]] = set()
+    for seed in instance.plies:
+        clique, cands = [seed], set(adj[seed])
+        while cands:
+            nxt = max(cands, key=lambda p: (weight[p], -instance.plies.index(p)))
+            clique.append(nxt)
+            cands &= adj[nxt]
+        if len(clique) >= 3:
+            found.add(tuple(sorted(clique, key=instance.plies.index)))
+    cliques = list(found)
     cliques.sort(key=lambda c: -sum(weight[p] for p in c))
     return tuple(cliques[:MAX_CLIQUES])
 
@@ -270,8 +275,8 @@ def _makespan(timing: dict[str, _Timing]) -> int:
     return max((t.end for t in timing.values()), default=0)
 
 
-def best_list_schedule(data: ModelData, seed: Schedule | None = None,
-                       budget_s: float = 0.0) -> tuple[dict[str, _Timing], str]:
+def best_list_schedule(data: ModelData, seed: Schedule | None = None, budget_s: float = 0.0,
+                       balanced: dict[str, int] | None = None) -> tuple[dict[str, _Timing], str]:
     """The best of a few priority rules (and of replaying the seed's pick order and options), then
     improved by random priority swaps for up to ``budget_s``."""
     inst = data.instance
@@ -293,7 +298,8 @@ def best_list_schedule(data: ModelData, seed: Schedule | None = None,
             prio = {a.ply: float(n - i) for i, a in enumerate(picks)}
             opts = {a.ply: a.option for a in picks if a.option is not None}
             candidates.append((list_schedule(data, prio, opts), prio, None, f"seed {seed.approach} replayed"))
-    _, balanced = balanced_assignment(inst)
+    if balanced is None:
+        _, balanced = balanced_assignment(inst)
     if balanced:
         for name in ("longest tail", "teams last"):
             for w in (None, 0):
@@ -312,28 +318,34 @@ def best_list_schedule(data: ModelData, seed: Schedule | None = None,
 def _perturb(data: ModelData, timing: dict[str, _Timing], prio: dict[str, float], budget_s: float,
              options: dict[str, int] | None = None, window: int | None = None,
              max_tries: int = 1500) -> tuple[dict[str, _Timing], int]:
-    """Iterated greedy: swap two priorities at random, keep the result if it is not worse.
+    """Iterated greedy: swap priorities or switch one ply's option at random; keep what is not worse.
 
-    A fixed random seed and a try cap (the time budget only cuts it short) keep it reproducible.
+    Options start from the incumbent's own choices. A fixed random seed and a try cap (the time budget
+    only cuts it short) keep it reproducible on an idle machine.
     """
     import random
 
     rng = random.Random(0)
     plies = list(data.instance.plies)
+    flexible = [p for p in plies if len(data.jobs[p]) > 1]
     if len(plies) < 2:
         return timing, 0
     best, best_prio = timing, dict(prio)
+    best_opts = {p: t.job.option for p, t in timing.items()} if options is None else dict(options)
     stop = time.perf_counter() + budget_s
     tries = 0
     while tries < max_tries and time.perf_counter() < stop:
         tries += 1
-        cand = dict(best_prio)
-        for _ in range(rng.choice((1, 1, 2, 3))):
+        cand, opts = dict(best_prio), dict(best_opts)
+        if flexible and rng.random() < 0.3:
+            ply = rng.choice(flexible)
+            opts[ply] = rng.choice([j.option for j in data.jobs[ply] if j.option != opts.get(ply)])
+        for _ in range(rng.choice((0, 1, 1, 2, 3))):
             a, b = rng.sample(plies, 2)
             cand[a], cand[b] = cand.get(b, 0.0), cand.get(a, 0.0)
-        t = list_schedule(data, cand, options, window)
+        t = list_schedule(data, cand, opts, window)
         if _makespan(t) <= _makespan(best):
-            best, best_prio = t, cand
+            best, best_prio, best_opts = t, cand, {p: x.job.option for p, x in t.items()}
     return best, tries
 
 
@@ -346,9 +358,10 @@ class _Vars:
     place_start: dict = field(default_factory=dict)
     use: dict = field(default_factory=dict)  # (ply, option) -> BoolVar
     makespan: object = None
+    ends: list = field(default_factory=list)  # per ply: end of its last return
 
 
-def _build(data: ModelData, horizon: int, lower: int, compact: bool = False):
+def _build(data: ModelData, horizon: int, lower: int):
     from ortools.sat.python import cp_model
 
     inst = data.instance
@@ -425,10 +438,7 @@ def _build(data: ModelData, horizon: int, lower: int, compact: bool = False):
                 for p in inst.plies for j in data.jobs[p] if r in j.robots]
         if load:
             m.add(v.makespan >= sum(load))
-    if compact:  # lexicographic: makespan first, then every ply done early (lets LNS leave plateaus)
-        m.minimize(v.makespan * (len(ends) * horizon + 1) + sum(ends))
-    else:
-        m.minimize(v.makespan)
+    v.ends = ends
     return m, v
 
 
@@ -444,15 +454,29 @@ def _hint(m, v: _Vars, data: ModelData, timing: dict[str, _Timing]) -> None:
 
 
 def _run(data: ModelData, hint: dict[str, _Timing], lower_s: float, time_limit_s: float,
-         random_seed: int = 0, lns_only: bool = False, compact: bool = False):
-    """Build, hint and solve; returns (solver, status name, timing or None, bound ticks)."""
+         random_seed: int = 0, lns_only: bool = False, compact: bool = False, built=None):
+    """Build (or reuse ``built``), hint and solve.
+
+    Returns (solver, status name, timing or None, makespan bound in ticks, built model for reuse).
+    """
     from ortools.sat.python import cp_model
 
-    horizon = _makespan(hint)
-    m, v = _build(data, horizon, math.ceil(lower_s * TICKS_PER_S - 1e-6), compact)
+    if built is None:
+        horizon = _makespan(hint)
+        built = (*_build(data, horizon, math.ceil(lower_s * TICKS_PER_S - 1e-6)), horizon)
+    m, v, horizon = built
+    m.clear_hints()
     _hint(m, v, data, hint)
+    m.add(v.makespan <= _makespan(hint))  # the hint is a solution: only better ones are of interest
+    weight = len(v.ends) * horizon + 1
+    if compact:  # lexicographic: makespan first, then every ply done early (lets LNS leave plateaus)
+        m.minimize(v.makespan * weight + sum(v.ends))
+    else:
+        m.minimize(v.makespan)
     solver = cp_model.CpSolver()
     solver.parameters.max_time_in_seconds = max(0.05, time_limit_s)
+    if DETERMINISTIC_LIMIT is not None:  # experiments: the same work budget whatever the machine load
+        solver.parameters.max_deterministic_time = DETERMINISTIC_LIMIT * time_limit_s
     solver.parameters.num_workers = NUM_WORKERS
     solver.parameters.random_seed = random_seed
     solver.parameters.use_lns_only = lns_only
@@ -467,10 +491,10 @@ def _run(data: ModelData, hint: dict[str, _Timing], lower_s: float, time_limit_s
             timing[ply] = _Timing(job, solver.value(v.pick_start[ply]), solver.value(v.place_start[ply]))
     bound = solver.best_objective_bound if status in (cp_model.OPTIMAL, cp_model.FEASIBLE) else 0
     if compact:  # bound of makespan * W + sum(ends) with 0 <= sum(ends) < W
-        bound = bound // (len(data.instance.plies) * horizon + 1)
+        bound = bound // weight
     if status == cp_model.INFEASIBLE:  # the hint itself is a solution: only a bug gets here
         raise PlanningError(f"optimal: CP-SAT calls the model of {data.instance.name} infeasible")
-    return solver, name, timing, bound
+    return solver, name, timing, bound, built
 
 
 #: below this many plies one complete search usually proves optimality; above it, a first phase of
@@ -483,11 +507,10 @@ LNS_FROM_PLIES = 12
 PHASES: list[tuple[float, str]] = [(0.6, "lns"), (1.0, "complete")]
 
 
-def _balanced_data(data: ModelData) -> ModelData | None:
+def _balanced_data(data: ModelData, chosen: dict[str, int]) -> ModelData | None:
     """The model restricted to the balanced assignment's options (None if that changes nothing)."""
     from dataclasses import replace
 
-    _, chosen = balanced_assignment(data.instance)
     jobs = {p: tuple(j for j in js if j.option == chosen.get(p)) or js for p, js in data.jobs.items()}
     if all(len(jobs[p]) == len(data.jobs[p]) for p in jobs):
         return None
@@ -520,7 +543,7 @@ def relaxation_bound(instance: Instance, *, time_limit_s: float, hint_bound_s: f
     """CP-SAT's proven bound of the model without spatial rules: valid for every approach's schedule."""
     data = model_data(instance, spatial=False)
     timing, _ = best_list_schedule(data)
-    _, _, _, bound = _run(data, timing, hint_bound_s, time_limit_s)
+    _, _, _, bound, _ = _run(data, timing, hint_bound_s, time_limit_s)
     return _certified_s(bound, data)
 
 
@@ -548,25 +571,32 @@ def solve(instance: Instance, *, approach: str = "optimal", engine: str = "cp-sa
         return Schedule(approach, (), {"engine": engine, "status": "optimal", "wall_s": 0.0,
                                        "lower_bound_s": 0.0, "gap": 0.0})
     bounds = compute_bounds(instance)
+    _, chosen = balanced_assignment(instance)
     data = model_data(instance, spatial=True)
-    start_timing, start_label = best_list_schedule(data, seed, budget_s=min(1.0, 0.1 * time_limit_s))
+    start_timing, start_label = best_list_schedule(data, seed, budget_s=min(1.0, 0.1 * time_limit_s),
+                                                   balanced=chosen)
     status, timing, cp_bound_s, phases = "fallback-list-schedule", start_timing, None, []
     n = len(instance.plies)
     plan = PHASES if n >= LNS_FROM_PLIES else [(1.0, "complete")]
-    balanced = _balanced_data(data)
+    balanced = _balanced_data(data, chosen)
+    built = None
     for share, search in plan:
         remaining = time_limit_s - (time.perf_counter() - t0)
         if remaining <= 0.05:
             break
         if search == "lns-balanced" and balanced is None:
             continue
-        model, hint = data, timing
+        model, hint, reuse = data, timing, built
         if search == "lns-balanced":  # start from the balanced options' own list schedule
-            model = balanced
-            hint, _ = best_list_schedule(balanced, budget_s=min(0.5, 0.05 * remaining))
-        solver, name, found, bound_ticks = _run(model, hint, bounds.best_s, remaining * share,
-                                                lns_only=search != "complete", compact=search != "complete")
+            model, reuse = balanced, None
+            hint, _ = best_list_schedule(balanced, budget_s=min(0.5, 0.05 * remaining), balanced=chosen)
+        solver, name, found, bound_ticks, made = _run(model, hint, bounds.best_s, remaining * share,
+                                                      lns_only=search != "complete",
+                                                      compact=search != "complete", built=reuse)
+        if model is data:
+            built = made
         phases.append({"search": search, "status": name, "wall_s": round(solver.wall_time, 4),
+                       "deterministic_time": round(solver.response_proto.deterministic_time, 3),
                        "branches": solver.num_branches, "conflicts": solver.num_conflicts,
                        "objective_s": None if found is None else _makespan(found) / TICKS_PER_S})
         if found is None:
