@@ -14,6 +14,8 @@ from .atomic import atomic_path
 from .grippers import Placement, footprint
 from .plybook import Plybook
 
+MAX_FLAT = 60  # flat patterns shown (one page)
+
 
 def _mpl():
     import matplotlib
@@ -31,12 +33,13 @@ def _save(fig, path: Path) -> None:
 
 def flat_patterns(analysis: Analysis, plybook: Plybook, path: Path) -> None:
     plt = _mpl()
-    n = len(analysis.plies)
+    shown = analysis.plies[:MAX_FLAT]
+    n = len(shown)
     cols = min(6, n)
     rows = (n + cols - 1) // cols
     fig, axes = plt.subplots(rows, cols, figsize=(3.0 * cols, 2.6 * rows), squeeze=False)
     types = analysis.cell.gripper_types
-    for ax, pa in zip(axes.ravel(), analysis.plies, strict=False):
+    for ax, pa in zip(axes.ravel(), shown, strict=False):
         ply = plybook.ply(pa.id)
         x, y = ply.outline.exterior.xy
         ax.fill(x, y, color="#9ecae1", alpha=0.7, lw=1, ec="#08519c")
@@ -59,7 +62,8 @@ def flat_patterns(analysis: Analysis, plybook: Plybook, path: Path) -> None:
         ax.tick_params(labelsize=5)
     for ax in axes.ravel()[n:]:
         ax.axis("off")
-    fig.suptitle(f"{analysis.name}: flat patterns (mm), enclosing rectangles, grippers of option 0", fontsize=9)
+    more = f" (first {n} of {len(analysis.plies)})" if n < len(analysis.plies) else ""
+    fig.suptitle(f"{analysis.name}: flat patterns (mm), enclosing rectangles, grippers of option 0{more}", fontsize=9)
     fig.tight_layout()
     _save(fig, path)
     plt.close(fig)
@@ -82,8 +86,9 @@ def draped(analysis: Analysis, plybook: Plybook, path: Path) -> None:
         ring = ply.vertices[ply.boundary] if len(ply.boundary) else ply.vertices
         col = cmap(levels[pa.id] / top)
         ax.add_collection3d(Poly3DCollection([ring], facecolor=col, edgecolor="k", linewidths=0.4, alpha=0.55))
-        c = ring.mean(axis=0)
-        ax.text(c[0], c[1], c[2] + 20, pa.id, fontsize=6)
+        if len(analysis.plies) <= MAX_FLAT:
+            c = ring.mean(axis=0)
+            ax.text(c[0], c[1], c[2] + 20, pa.id, fontsize=6)
     lo, hi = tv.min(axis=0), tv.max(axis=0)
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
@@ -108,9 +113,13 @@ def dag(analysis: Analysis, path: Path) -> None:
     pos = {k: (x, -y) for k, (x, y) in pos.items()}
     pos = {k: (x, -levels[k]) for k, (x, _y) in pos.items()}
     teams = {p.id for p in analysis.plies if all(o.kind == "team" for o in p.gripper_options)}
-    fig, ax = plt.subplots(figsize=(max(6, 0.45 * len(g)), 1.2 + 0.9 * (max(levels.values(), default=0) + 1)))
+    depth = max(levels.values(), default=0) + 1
+    widest = max(list(levels.values()).count(v) for v in set(levels.values())) if levels else 1
+    fig, ax = plt.subplots(figsize=(min(40, max(6, 0.45 * widest)), min(30, 1.2 + 0.9 * depth)))
     colors = ["#fdae6b" if n in teams else "#9ecae1" for n in g.nodes]
-    nx.draw_networkx(g, pos, ax=ax, node_color=colors, node_size=420, font_size=7, arrowsize=10, width=0.8)
+    big = len(g) > 80
+    nx.draw_networkx(g, pos, ax=ax, node_color=colors, node_size=60 if big else 420, font_size=3 if big else 7,
+                     arrowsize=4 if big else 10, width=0.3 if big else 0.8)
     ax.set_title(f"{analysis.name}: dependency DAG (transitive reduction; orange = team only), "
                  f"{len(analysis.dependencies)} dependencies", fontsize=9)
     ax.axis("off")
