@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
+from scipy import sparse
 from scipy.spatial import cKDTree
 from shapely.geometry import Polygon
 
@@ -122,15 +123,23 @@ def curvature(vertices: np.ndarray, faces: np.ndarray, boundary_vertices: np.nda
         d = (vertices[j] - vertices[i]) * cot[:, k, None]
         for c in range(3):
             lap[:, c] += np.bincount(i, d[:, c], minlength=nv) - np.bincount(j, d[:, c], minlength=nv)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        gauss = (2 * np.pi - angle_sum) / va
-        mean = np.linalg.norm(lap, axis=1) / (4.0 * va)
     ring = vertex_rings(faces, nv, boundary_vertices)
     inner = ring >= 2
     if inner.sum() < 5:
         inner = ring >= 1
     if inner.sum() < 3:
         return Curvature("flat", None, 0.0, 0.0)
+    # integrate defect, area and mean-curvature normal over each vertex's 2-ring of interior vertices:
+    # a per-vertex estimate is noisy on irregular (CAD) meshes, a small patch's total is not
+    valid = (ring >= 1).astype(float)
+    edges = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    adj = sparse.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(nv, nv))
+    one = ((adj + adj.T + sparse.identity(nv)) > 0).astype(float).tocsr()
+    two = ((one @ one) > 0).astype(float).tocsr()
+    area_s = two @ (va * valid)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gauss = (two @ ((2 * np.pi - angle_sum) * valid)) / area_s
+        mean = np.linalg.norm(two @ (lap * valid[:, None]), axis=1) / (4.0 * area_s)
     k_g, k_h = gauss[inner], mean[inner]
     disc = np.sqrt(np.maximum(k_h**2 - k_g, 0.0))
     kmax = k_h + disc

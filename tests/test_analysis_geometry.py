@@ -100,3 +100,25 @@ def test_circle_radius():
     c = np.array([R * np.sin(0.3), 0, R * np.cos(0.3)])
     assert geometry.circle_radius(a, b, c) == pytest.approx(R)
     assert geometry.circle_radius(np.zeros(3), np.ones(3), 2 * np.ones(3)) == float("inf")
+
+
+@settings(max_examples=8, deadline=None)
+@given(seed=st.integers(0, 10_000), radius=st.floats(600, 3000))
+def test_curvature_class_on_irregular_cad_like_meshes(seed, radius):
+    """Random interior points (no regular grid): the class and the cylinder radius still come out."""
+    from scipy.spatial import Delaunay
+
+    rng = np.random.default_rng(seed)
+    border = box(0, 0, 800, 500).exterior
+    edge = np.array([border.interpolate(t).coords[0] for t in np.linspace(0, border.length, 100, endpoint=False)])
+    pts = np.unique(np.vstack([rng.uniform([5, 5], [795, 495], (600, 2)), edge]), axis=0)
+    faces = meshing._ccw(pts, Delaunay(pts).simplices)
+    boundary = meshing.outline_from_mesh(pts, faces)[1]
+    cyl = np.column_stack([pts[:, 0], radius * np.sin((pts[:, 1] - 250) / radius),
+                           radius * np.cos((pts[:, 1] - 250) / radius)])
+    c = geometry.curvature(cyl, faces, boundary)
+    assert c.kind == "single"
+    assert c.min_bend_radius_mm == pytest.approx(radius, rel=0.1)
+    sph, _n = tool.sphere_mapping(radius, np.zeros(3))(pts - [400, 250], 0.0)
+    assert geometry.curvature(sph, faces, boundary).kind == "double"
+    assert geometry.curvature(np.column_stack([pts, np.zeros(len(pts))]), faces, boundary).kind == "flat"
