@@ -135,11 +135,14 @@ def curvature(vertices: np.ndarray, faces: np.ndarray, boundary_vertices: np.nda
     edges = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
     adj = sparse.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(nv, nv))
     one = ((adj + adj.T + sparse.identity(nv)) > 0).astype(float).tocsr()
-    two = ((one @ one) > 0).astype(float).tocsr()
-    area_s = two @ (va * valid)
+
+    def patch(x: np.ndarray) -> np.ndarray:  # weighted sum over the 2-ring (weights: paths of length 2)
+        return one @ (one @ x)
+
+    area_s = patch(va * valid)
     with np.errstate(divide="ignore", invalid="ignore"):
-        gauss = (two @ ((2 * np.pi - angle_sum) * valid)) / area_s
-        mean = np.linalg.norm(two @ (lap * valid[:, None]), axis=1) / (4.0 * area_s)
+        gauss = patch((2 * np.pi - angle_sum) * valid) / area_s
+        mean = np.linalg.norm(patch(lap * valid[:, None]), axis=1) / (4.0 * area_s)
     k_g, k_h = gauss[inner], mean[inner]
     disc = np.sqrt(np.maximum(k_h**2 - k_g, 0.0))
     kmax = k_h + disc
