@@ -216,6 +216,11 @@ def parse_cell(doc: dict[str, Any], where: str, path: Path | None = None) -> Cel
         if not grippers:
             raise InputError(f"{w}: has no grippers")
         table_axis = _num(rd, "table_axis_mm", w)
+        if not axis.min_mm <= table_axis <= axis.max_mm:
+            raise InputError(f"{w}: 'table_axis_mm' {table_axis:g} lies outside its axis range "
+                             f"{axis.min_mm:g}..{axis.max_mm:g} mm")
+        if _num(rd, "span_max_mm", w, 0.0) < _num(rd, "span_min_mm", w, 0.0):
+            raise InputError(f"{w}: 'span_max_mm' is below 'span_min_mm'")
         robots.append(Robot(
             id=rd["id"], axis=axis, table_axis_mm=axis.clamp(table_axis),
             reach_mm=_num(rd, "reach_mm", w, positive=True), base_height_mm=_num(rd, "base_height_mm", w, 0.0),

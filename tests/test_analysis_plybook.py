@@ -177,3 +177,18 @@ def test_other_mesh_formats_carry_the_flat_pattern(tmp_path, suffix):
     ply = load_plybook(path).ply("A")
     assert ply.outline.area == pytest.approx(320_000, rel=1e-5)
     assert np.abs(ply.vertices - verts).max() < 1e-3
+
+
+@pytest.mark.parametrize("mutate, message", [
+    (lambda c: c["robots"][1].update(table_axis_mm=9000), "robot R2: 'table_axis_mm' 9000 lies outside"),
+    (lambda c: c["robots"][0].update(span_min_mm=2000), "robot R1: 'span_max_mm' is below 'span_min_mm'"),
+    (lambda c: c["robots"][0]["axis"].update(speed_mm_s=0), "robot R1 axis: 'speed_mm_s' must be a positive"),
+    (lambda c: c.update(units="m"), "unknown units 'm'"),
+    (lambda c: c["gripper_types"]["snake"].update(curvature="wavy"), "gripper type snake: 'curvature' must be"),
+])
+def test_cell_values_are_checked(tmp_path, mutate, message):
+    cell = json.loads((SEMI.parent / "cell.json").read_text())
+    mutate(cell)
+    (tmp_path / "cell.json").write_text(json.dumps(cell))
+    with pytest.raises(InputError, match=message):
+        load_cell(tmp_path / "cell.json")
