@@ -77,7 +77,7 @@ def main() -> None:
         "## Analysis (`benchmarks/bench_analysis.py`)",
         "",
         f"Machine: {machine()}, load average {os.getloadavg()[0]:.1f} while measuring (other jobs share "
-        "the two cores, so wall time exceeds CPU time). Best of {args.repeat}+ runs of `analyze(plybook, cell)` after loading; "
+        f"the two cores, so wall time exceeds CPU time). Best of {args.repeat}+ runs of `analyze(plybook, cell)` after loading; "
         "loading (OBJ parsing by trimesh, outline extraction) is shown apart. Candidate pairs are those the "
         "STRtree of 3D bounding boxes hands to the exact overlap test, against all pairs.",
         "",
