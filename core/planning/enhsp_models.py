@@ -129,14 +129,25 @@ def combined_steps(instance: Instance, picks: list[Part], places: list[Part],
                    returns: list[Part]) -> tuple[list[tuple[Part, Part]], str]:
     """The pairs of parts two different robots can do at the same time, minus the never-applicable ones.
 
-    Dominated options are left out of the pairs (lossless); if that still leaves more than
-    :data:`MAX_COMBINED` pairs, only each ply's fastest option per robot is combined (every option stays
-    available as a single step). Returns the pairs and which of the two rules applied.
+    Dominated options are left out of the pairs (lossless). If that still leaves more than
+    :data:`MAX_COMBINED` pairs, only each ply's fastest option per robot is combined, and if even that is
+    too many, only plies at most ``w`` apart in lay-up order are combined (the widest ``w`` that fits:
+    in a good plan the two robots work on neighbouring plies anyway). Every option stays available as a
+    single step. Returns the pairs and which rule applied.
     """
     pairs = _pairs(instance, picks, places, returns, undominated(instance))
     if len(pairs) <= MAX_COMBINED:
         return pairs, "undominated options"
-    return _pairs(instance, picks, places, returns, best_per_robot(instance)), "fastest option per robot"
+    best = best_per_robot(instance)
+    pairs = _pairs(instance, picks, places, returns, best)
+    if len(pairs) <= MAX_COMBINED:
+        return pairs, "fastest option per robot"
+    pos = {p: i for i, p in enumerate(layup_order(instance))}
+    for w in range(len(instance.plies) - 1, 0, -1):
+        near = [(a, b) for a, b in pairs if abs(pos[a.ply] - pos[b.ply]) <= w]
+        if len(near) <= MAX_COMBINED or w == 1:
+            return near, f"fastest option per robot, plies at most {w} apart in lay-up order"
+    return pairs, "fastest option per robot"  # one ply: nothing to window
 
 
 def _pairs(instance: Instance, picks: list[Part], places: list[Part], returns: list[Part],
@@ -306,7 +317,9 @@ def solve(instance: Instance, *, approach: str, engine: str = "enhsp", time_limi
         return Schedule(approach, (), planner={"engine": engine, "status": "trivial", "wall_s": 0.0})
     model = build_model(instance, approach)
     build_s = time.perf_counter() - t0
+    large = approach == "parallel" and "apart" in model.combining and engine != "enhsp-opt"
     run = enhsp_runner.run(model.problem, engine, approach=approach,
+                           params=enhsp_runner.LARGE_PARALLEL if large else None,
                            time_limit_s=max(0.5, time_limit_s - build_s), what=f"{instance.name} ({approach})")
     info = {"engine": engine, "model_actions": model.size, "combined_steps_use": model.combining, "model_build_s": round(build_s, 3),
             "enhsp_s": round(run.wall_s, 3), "enhsp_params": run.params,

@@ -21,19 +21,22 @@ from pathlib import Path
 
 from ..errors import PlanningError
 
-#: ENHSP command-line settings per engine and approach, measured on the 23-ply sample (see
-#: docs/performance.md). The sequential ``simple`` model is a plateau of equivalent orders where greedy
-#: best-first on h_add is quick; the ``parallel`` model needs the cost-aware weighted A* on h_mrp to
-#: pick good combined steps. enhsp-opt's settings (A* on the admissible h_max) are fixed by up-enhsp.
+#: ENHSP command-line settings per engine and approach, measured on the 23-ply sample and synthetic
+#: plybooks (see docs/performance.md). The sequential ``simple`` model is a plateau of equivalent orders
+#: where greedy best-first search on h_mrp is quick (h_add stalls beyond ~40 plies); the ``parallel``
+#: model needs the cost-aware weighted A* on h_mrp to pick good combined steps (w = 1.5; the windowed
+#: models of large plybooks need the greedier w = 5 to finish). enhsp-opt's settings (A* on the
+#: admissible h_max) are fixed by up-enhsp.
 PARAMS: dict[tuple[str, str], str | None] = {
-    ("enhsp", "simple"): "-h hadd -s gbfs",
+    ("enhsp", "simple"): "-h hmrp -s gbfs",
     ("enhsp", "parallel"): "-h hmrp -s WAStar -wh 1.5",
-    ("enhsp-any", "simple"): "-h hadd -s gbfs",
+    ("enhsp-any", "simple"): "-h hmrp -s gbfs",
     ("enhsp-any", "parallel"): "-h hmrp -s WAStar -wh 1.5",
     ("enhsp-opt", "simple"): None,
     ("enhsp-opt", "parallel"): None,
 }
 ENGINES = ("enhsp", "enhsp-opt", "enhsp-any")
+LARGE_PARALLEL = "-h hmrp -s WAStar -wh 5"
 
 
 @dataclass(frozen=True)
