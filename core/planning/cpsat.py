@@ -359,6 +359,8 @@ class _Vars:
     use: dict = field(default_factory=dict)  # (ply, option) -> BoolVar
     makespan: object = None
     ends: list = field(default_factory=list)  # per ply: end of its last return
+    derived: dict = field(default_factory=dict)  # ply -> (pick end, place end, pick size, place size)
+    job_size: dict = field(default_factory=dict)  # (ply, option, robot) -> size var of the job interval
 
 
 def _build(data: ModelData, horizon: int, lower: int):
@@ -395,10 +397,12 @@ def _build(data: ModelData, horizon: int, lower: int):
         picks.append(m.new_interval_var(ps, pick_size, pe, f"pickiv_{ply}"))
         places[ply] = m.new_interval_var(ls, place_size, le, f"placeiv_{ply}")
         m.add(ls >= pe)
+        v.derived[ply] = (pe, le, pick_size, place_size)
         ends.append(le + tail_d)
         for lit, job in zip(lits, jobs, strict=True):
             for r, ret in zip(job.robots, job.returns, strict=True):
                 size = m.new_int_var(min(job.pick + job.place + ret, horizon), horizon, f"jobd_{ply}_{job.option}_{r}")
+                v.job_size[ply, job.option, r] = size
                 iv = m.new_optional_interval_var(ps, size, le + ret, lit, f"job_{ply}_{job.option}_{r}")
                 jobs_of_robot[r].append(iv)
                 all_jobs.append(iv)
@@ -443,13 +447,21 @@ def _build(data: ModelData, horizon: int, lower: int):
 
 
 def _hint(m, v: _Vars, data: ModelData, timing: dict[str, _Timing]) -> None:
+    """A complete hint (every variable), so CP-SAT takes it as its first solution without repair."""
     for ply, t in timing.items():
         m.add_hint(v.pick_start[ply], t.pick_start)
         m.add_hint(v.place_start[ply], t.place_start)
+        pe, le, pick_size, place_size = v.derived[ply]
+        for var, value in ((pe, t.pick_start + t.job.pick), (le, t.place_end), (pick_size, t.job.pick),
+                           (place_size, t.job.place)):
+            m.add_hint(var, value)
         for job in data.jobs[ply]:
             lit = v.use[ply, job.option]
             if len(data.jobs[ply]) > 1:
                 m.add_hint(lit, int(job.option == t.job.option))
+            for r, ret in zip(job.robots, job.returns, strict=True):
+                size = t.place_end + ret - t.pick_start if job is t.job else job.pick + job.place + ret
+                m.add_hint(v.job_size[ply, job.option, r], size)
     m.add_hint(v.makespan, _makespan(timing))
 
 
@@ -489,7 +501,8 @@ def _run(data: ModelData, hint: dict[str, _Timing], lower_s: float, time_limit_s
             jobs = data.jobs[ply]
             job = jobs[0] if len(jobs) == 1 else next(j for j in jobs if solver.boolean_value(v.use[ply, j.option]))
             timing[ply] = _Timing(job, solver.value(v.pick_start[ply]), solver.value(v.place_start[ply]))
-    bound = solver.best_objective_bound if status in (cp_model.OPTIMAL, cp_model.FEASIBLE) else 0
+    # CP-SAT's objective bound is proven whatever the status (UNKNOWN: no better solution in time)
+    bound = solver.best_objective_bound if status != cp_model.MODEL_INVALID else 0
     if compact:  # bound of makespan * W + sum(ends) with 0 <= sum(ends) < W
         bound = bound // weight
     if status == cp_model.INFEASIBLE:  # the hint itself is a solution: only a bug gets here
@@ -599,10 +612,10 @@ def solve(instance: Instance, *, approach: str = "optimal", engine: str = "cp-sa
                        "deterministic_time": round(solver.response_proto.deterministic_time, 3),
                        "branches": solver.num_branches, "conflicts": solver.num_conflicts,
                        "objective_s": None if found is None else _makespan(found) / TICKS_PER_S})
-        if found is None:
-            continue
         if search == "complete":  # the only phase whose bound holds for the whole model
             cp_bound_s = max(cp_bound_s or 0.0, _certified_s(bound_ticks, data))
+        if found is None:
+            continue
         if _makespan(found) <= _makespan(timing):
             timing = found
             status = "feasible" if search == "lns-balanced" else \
@@ -635,7 +648,7 @@ def solve(instance: Instance, *, approach: str = "optimal", engine: str = "cp-sa
                     "place_cliques": len(data.place_cliques),
                     "options_avoided": [f"{p}#{o}" for p, o in data.dropped_options]},
         "options_dominated": [f"{p}#{o}" for p, o in data.dominated_options],
-        "validated_by": ["plyteam-schedule-check", "plyteam-spatial-check"],
+        "validated_by": ["plyteam-spatial-check"],  # check_schedule too; the pipeline lists that one
     }
     if phases:
         planner["solver"] = phases
