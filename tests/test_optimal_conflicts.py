@@ -90,3 +90,14 @@ def test_conflicts_make_the_optimum_longer_not_invalid():
     assert b.planner["spatial"]["region_pairs"] >= a.planner["spatial"]["region_pairs"]
     if a.planner["status"] == b.planner["status"] == "optimal":
         assert b.makespan_s >= a.makespan_s - 2e-3
+
+
+def test_crossing_the_model_cannot_rule_out_is_reported_not_hidden():
+    # a can only be done by R1 and passes R2's table position: the conservative axis model keeps it
+    # (no alternative) and says so; the exact check's verdict is carried in the planner facts
+    inst = Instance("ax", R, ("a", "b"), ((single(0, "R1", 1800),), (single(0, "R2", 3000),)), (),
+                    table_axis_mm=(0.0, 1000.0), axes_may_cross=False)
+    s = solve("optimal", inst, time_limit_s=5)
+    assert check_schedule(inst, s) == []
+    assert s.planner["spatial"]["options_crossing_unavoidably"] == ["a#0"]
+    assert s.planner["spatial"]["violations"] == len(conflicts.spatial_violations(inst, s))
