@@ -12,12 +12,15 @@ end of that robot's return. The rules (see docs/optimal.md):
 * minimise the makespan (the last return).
 
 Time is integer ticks of 10 ms with every duration rounded *up*, so each model solution is a valid real
-schedule (real actions fit inside their slots). The solver's objective bound is a bound of that
-rounded model; at most three rounded actions per ply lie on any critical path, so the real optimum is
-at least ``bound`` minus their total rounding (:func:`rounding_slack_s`) — the certified bound reported, next to the relaxations of
-:mod:`core.planning.bounds`. A list schedule (the same rules, greedy) gives the horizon and the warm
-start, together with the seed schedule (e.g. ENHSP's), and is returned when CP-SAT has nothing better
-within the time limit.
+schedule (real actions fit inside their slots). The solver's objective bound is a bound of that rounded
+model; at most three rounded actions per ply lie on any critical path, so the real optimum is at least
+``bound`` minus their total rounding (:func:`rounding_slack_s`): the certified bound, reported next to
+the relaxations of :mod:`core.planning.bounds`.
+
+Search: list schedules (serial and dispatch, several priority rules, the seed replayed) improved by an
+iterated greedy give the horizon and the warm start (``AddHint``); then LNS on a lexicographic objective
+and a complete search that proves the bound. The best list schedule is returned, labelled, when CP-SAT
+has nothing better within the time limit.
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ from ..instance import Instance, Option
 from ..schedule import Action, Schedule, check_schedule, cycle_actions
 from .bounds import balanced_assignment, compute_bounds, gap, tails, topological_order
 
+#: experiments only: also cap each phase at this many deterministic seconds per second of its limit
 DETERMINISTIC_LIMIT: float | None = None
 TICKS_PER_S = 100  # 10 ms: fine enough to lose < 0.2 % to rounding, coarse enough to search fast
 NUM_WORKERS = 2
