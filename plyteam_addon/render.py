@@ -55,7 +55,7 @@ def configure(scene: bpy.types.Scene, engine: str, resolution: tuple[int, int], 
         shading.light = "STUDIO"
         shading.color_type = "MATERIAL"
         shading.show_shadows = True
-        scene.display.render_aa = "8"
+        scene.display.render_aa = "FXAA"  # 2× faster than 8 samples on llvmpipe, fine at 640×360
     elif engine == "cycles":
         r.engine = "CYCLES"
         scene.cycles.device = "CPU"

@@ -22,7 +22,7 @@ from .layout import RobotLayout
 from .timeline import Waypoint
 
 STACK_M = 0.45  # flange above the contact faces of the grippers
-SLOT_SPACING_M = 0.7  # lateral spacing of the gripper slots on the beam at rest
+SLOT_SPACING_M = 0.45  # lateral spacing of the gripper slots on the beam at rest
 IDLE_RAISE_M = 0.15  # an unused gripper is pulled up this much so it never touches the ply
 SEGMENTS = 7  # pad segments per snake gripper (odd: one centred)
 PAD_M = 0.05
