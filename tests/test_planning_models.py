@@ -111,6 +111,8 @@ def test_two_plies_pipeline_hand_checked():
     assert {a.robots for a in par.actions if a.kind == "pick"} == {("R1",), ("R2",)}  # both robots work
     simple = solve("simple", inst, engine="enhsp-opt", time_limit_s=60)
     assert simple.makespan_s == pytest.approx(20)  # no overlap in the simple model
+    acts = sorted(simple.actions, key=lambda a: a.start_s)
+    assert all(b.start_s >= a.end_s - 1e-9 for a, b in zip(acts, acts[1:], strict=False))
 
 
 def test_flexible_assignment_uses_the_non_default_option():
