@@ -94,9 +94,13 @@ def fmt(v, spec: str) -> str:
 
 
 def markdown(rows: list[dict]) -> str:
+    import os
+
+    load = os.getloadavg()[0]
     lines = [
         "## Optimal approach (`benchmarks/bench_optimal.py`)", "",
-        f"{machine()}. `optimal` = CP-SAT interval model (docs/optimal.md), 2 workers, run through the full "
+        f"{machine()}, load average {load:.1f} when written (other runs sharing the cores slow CP-SAT "
+        "down: its limits are wall-clock). `optimal` = CP-SAT interval model (docs/optimal.md), 2 workers, run through the full "
         "pipeline in a fresh process (peak RSS of that process; the analysis ran in the parent). Wall time "
         "= the whole `plan_instance` call (warm start, CP-SAT, checks, plan document). `bound` = the "
         "certified lower bound (max of the relaxations and CP-SAT's proven bound), `gap` = makespan / bound "
