@@ -85,10 +85,13 @@ def plan_instance(
     planner.setdefault("engine", engine or ENGINES[approach][0])
     planner.setdefault("status", "solved")
     planner["wall_s"] = round(max(planner.get("wall_s", 0.0), wall), 6)
+    # A solver may have proven a stronger bound of its own (CP-SAT); every bound here is certified,
+    # so the largest one is reported.
+    bound = max(bound, planner.get("lower_bound_s") or 0.0)
     planner["lower_bound_s"] = round(bound, 6)
     g = gap(schedule.makespan_s, bound)
     planner["gap"] = None if g is None else round(g, 6)
-    planner["validated_by"] = [*planner.get("validated_by", []), "plyteam-schedule-check"]
+    planner["validated_by"] = list(dict.fromkeys([*planner.get("validated_by", []), "plyteam-schedule-check"]))
     checks: dict[str, Any] = {"schedule": "ok"}
     checks["spatial_conflicts"] = spatial_summary(instance, schedule)
     schedule = Schedule(schedule.approach, schedule.actions, planner=planner)
