@@ -127,7 +127,9 @@ def robot_waypoints(layout: Layout, settle_s: float = 1.0) -> dict[str, list[Way
                 radius = {p["gripper"]: p.get("bend_radius_mm") for p in a.get("drops") or []}
                 bent = {g: (1000.0 / radius[g] if radius.get(g) else 0.0) for g in drops}
                 flat = dict.fromkeys(drops, 0.0)
-                over = {g: _shift(f, HOVER_M) for g, f in drops.items()}
+                # hover straight above the drop: along the normals, grippers on opposite flanks of the
+                # mould would move apart and stretch a wrap-around ply before it touches down
+                over = {g: _shift(f, HOVER_M, up) for g, f in drops.items()}
                 if not held:
                     held = {g: _shift(f, LIFT_M, up) for g, f in drops.items()}
                 top = max(max(f[2, 3] for f in held.values()), max(f[2, 3] for f in over.values())) + CLEAR_M
