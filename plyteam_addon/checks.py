@@ -39,8 +39,9 @@ def cloth_coords(ob: bpy.types.Object, depsgraph) -> np.ndarray:
     return co.reshape(-1, 3)
 
 
-def merged_bvh(names: list[str], depsgraph, cache: dict) -> BVHTree:
-    verts, polys, off = [], [], 0
+def merged_bvh(names: list[str], depsgraph, cache: dict) -> tuple[BVHTree, list[tuple[int, str]]]:
+    """One BVH over several objects' world meshes, and (first polygon index, object name) per object."""
+    verts, polys, off, starts = [], [], 0, []
     for n in names:
         ob = bpy.data.objects[n]
         if n not in cache:
@@ -49,11 +50,21 @@ def merged_bvh(names: list[str], depsgraph, cache: dict) -> BVHTree:
             me.vertices.foreach_get("co", co)
             cache[n] = (co.reshape(-1, 3), [tuple(p.vertices) for p in me.polygons])
         co, ps = cache[n]
+        starts.append((len(polys), n))
         m = np.array(ob.matrix_world)
         verts.append(co @ m[:3, :3].T + m[:3, 3])
         polys += [tuple(i + off for i in p) for p in ps]
         off += len(co)
-    return BVHTree.FromPolygons(np.vstack(verts).tolist(), polys)
+    return BVHTree.FromPolygons(np.vstack(verts).tolist(), polys), starts
+
+
+def _part(starts: list[tuple[int, str]], poly: int) -> str:
+    name = starts[0][1]
+    for first, n in starts:
+        if poly < first:
+            break
+        name = n
+    return name
 
 
 @dataclass
@@ -71,6 +82,7 @@ class Sampler:
 
     plies: dict[str, PlySamples] = field(default_factory=dict)
     collisions: dict[str, list[int]] = field(default_factory=dict)
+    parts: dict[tuple[str, int], set[str]] = field(default_factory=dict)  # (pair, frame) -> parts overlapping
     frames_checked: int = 0
     mesh_cache: dict = field(default_factory=dict)
     static: dict = field(default_factory=dict)
@@ -126,12 +138,18 @@ class Sampler:
         ids = sorted(trees)
         for i, a in enumerate(ids):
             for b in ids[i + 1:]:
-                if trees[a].overlap(trees[b]):
+                hits = trees[a][0].overlap(trees[b][0])
+                if hits:
                     self.collisions.setdefault(f"{a}-{b}", []).append(frame)
-        for rid, tree in arms.items():
+                    self.parts.setdefault((f"{a}-{b}", frame), set()).update(
+                        f"{_part(trees[a][1], p)}/{_part(trees[b][1], q)}" for p, q in hits[:50])
+        for rid, (tree, starts) in arms.items():
             for key, st in self.static.items():
-                if tree.overlap(st):
+                hits = tree.overlap(st)
+                if hits:
                     self.collisions.setdefault(f"{rid}-{key}", []).append(frame)
+                    self.parts.setdefault((f"{rid}-{key}", frame), set()).update(
+                        _part(starts, p) for p, _ in hits[:50])
 
 
 def frame_ranges(frames: list[int], gap: int) -> list[list[int]]:
@@ -172,7 +190,9 @@ def report(info, sampler: Sampler) -> dict:
     collisions = []
     for pair, frames in sorted(sampler.collisions.items()):
         for a, b in frame_ranges(frames, gap):
-            collisions.append({"between": pair.split("-"), "frames": [a, b], "time_s": [to_s(a), to_s(b)]})
+            parts = sorted(set().union(*(sampler.parts.get((pair, f), set()) for f in range(a, b + 1))))
+            collisions.append({"between": pair.split("-"), "frames": [a, b], "time_s": [to_s(a), to_s(b)],
+                               "parts_seen": parts[:12]})
             flags.append(f"collision {pair.replace('-', ' / ')} frames {a}-{b} ({to_s(a)}-{to_s(b)} s)")
     devs = [p["deviation_rms_mm"] for p in plies.values() if p["deviation_rms_mm"] is not None]
     return {

@@ -118,6 +118,7 @@ def test_a_deliberately_colliding_plan_is_reported(tmp_path):
     report = pipeline.run_checks(info)
     hits = [c for c in report["collisions"] if c["between"] == ["R1", "R2"]]
     assert hits and not report["ok"]
+    assert all(p.startswith("R1") and "/R2" in p for c in hits for p in c["parts_seen"]) and hits[0]["parts_seen"]
     assert any("collision R1 / R2" in f for f in report["flagged"])
 
 
