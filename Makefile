@@ -30,6 +30,7 @@ extension: setup
 bench: setup
 	$(PY) benchmarks/bench_analysis.py
 	$(PY) benchmarks/bench_planning.py
+	$(PY) benchmarks/bench_optimal.py
 	$(PY) benchmarks/bench_simulation.py
 
 clean:
