@@ -7,8 +7,11 @@ out=${2:-out/demo}
 mkdir -p "$out"
 .venv/bin/plyteam analyze "$sample" --out "$out/analysis.json" --plots "$out/plots"
 .venv/bin/plyteam plan "$sample" --approach parallel --out "$out/plan.json" --gantt "$out/gantt.png"
-# the simulation exits 1 when it flags a collision or a breakaway: show it, keep the demo going
-.venv/bin/plyteam simulate "$out/plan.json" --out "$out/video.avi" --report "$out/simulation.json" || true
+# the simulation exits 1 when it flags a collision or a breakaway (shown above, the outputs exist):
+# keep the demo going then; any other failure (2: an error already explained) stops it
+rc=0
+.venv/bin/plyteam simulate "$out/plan.json" --out "$out/video.avi" --report "$out/simulation.json" || rc=$?
+[ "$rc" -le 1 ] || exit "$rc"
 echo
 echo "demo outputs:"
 echo "  analysis  $out/analysis.json"
