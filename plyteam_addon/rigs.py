@@ -26,6 +26,7 @@ SLOT_SPACING_M = 0.45  # lateral spacing of the gripper slots on the beam at res
 IDLE_RAISE_M = 0.15  # an unused gripper is pulled up this much so it never touches the ply
 SEGMENTS = 7  # pad segments per snake gripper (odd: one centred)
 PAD_M = 0.05
+BEAM_MARGIN_M = 0.1  # the bar reaches this far beyond its outermost gripper
 HOME = np.array([[0.0, 0.0, 1.0, 1.35], [0.0, 1.0, 0.0, 0.0], [-1.0, 0.0, 0.0, 1.45], [0, 0, 0, 1.0]])
 
 _AXIS_VEC = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
@@ -43,6 +44,8 @@ class Rig:
     body_parts: list[str] = field(default_factory=list)  # base and carriage
     bone_axes: dict[str, tuple[int, float]] = field(default_factory=dict)
     max_ik_error_m: float = 0.0
+    beam: str = ""
+    beam_half_m: float = 1.0  # modelled half-length of the beam mesh (scaled to the grippers' spread)
 
 
 def slot_matrix(index: int, count: int, raised: bool = False) -> np.ndarray:
@@ -53,8 +56,32 @@ def slot_matrix(index: int, count: int, raised: bool = False) -> np.ndarray:
     return m
 
 
-def flange_and_grippers(robot: RobotLayout, wp: Waypoint, base: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """World flange pose and each gripper's pose in the flange frame for one waypoint."""
+_TURN = np.diag([-1.0, -1.0, 1.0, 1.0])  # half a turn about the contact normal
+
+
+def beam_side_faces_other(robot: RobotLayout, wp: Waypoint) -> bool:
+    """True if, with one gripper in use, the rest of the beam would reach towards the other robot.
+
+    The beam's centre sits a slot's offset beside the used gripper; over the shared table or the crown
+    that offset decides whether the idle grippers hang over this robot's side or the other's.
+    """
+    ids = [g.id for g in robot.grippers]
+    used = [g for g in ids if g in wp.contacts]
+    if len(used) != 1:
+        return False
+    g = used[0]
+    flange = wp.contacts[g] @ np.linalg.inv(slot_matrix(ids.index(g), len(ids)))
+    return float((flange[:3, 3] - wp.contacts[g][:3, 3]) @ robot.facing) > 1e-6
+
+
+def flange_and_grippers(robot: RobotLayout, wp: Waypoint, base: np.ndarray,
+                        turned: bool = False) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """World flange pose and each gripper's pose in the flange frame for one waypoint.
+
+    ``turned``: with one gripper in use, the flange is turned half a turn about the contact normal (the
+    gripper turns back on its mount, so its contact frame is unchanged): the idle grippers then hang on
+    this robot's side. A pad is symmetric, so its footprint is the same.
+    """
     ids = [g.id for g in robot.grippers]
     n = len(ids)
     used = [g for g in ids if g in wp.contacts]
@@ -63,8 +90,11 @@ def flange_and_grippers(robot: RobotLayout, wp: Waypoint, base: np.ndarray) -> t
         return base @ HOME, local
     if len(used) == 1:
         g = used[0]
-        local[g] = slot_matrix(ids.index(g), n)
-        return wp.contacts[g] @ np.linalg.inv(local[g]), local
+        slot = slot_matrix(ids.index(g), n)
+        if turned:
+            slot = slot @ _TURN
+        local[g] = slot
+        return wp.contacts[g] @ np.linalg.inv(slot), local
     pts = np.array([wp.contacts[g][:3, 3] for g in used])
     nrm = np.mean([wp.contacts[g][:3, 2] for g in used], axis=0)
     nrm /= np.linalg.norm(nrm)
@@ -147,10 +177,13 @@ def build_rig(robot: RobotLayout, coll: bpy.types.Collection, geom: ArmGeometry,
     flange.matrix_basis = Matrix.Translation(tuple(fl))
     _bone_parent(flange, arm, "A6")
     rig.flange = flange.name
-    half = SLOT_SPACING_M * max(1, len(robot.grippers)) / 2 + 0.2
+    # an adjustable bar: its length is keyed to the grippers' spread (see keyframe_rig), so an idle
+    # robot's bar does not reach across into the other robot's side
+    half = rig.beam_half_m
     beam = box(f"{robot.id}_beam", (0.0, -half, -0.05), (0.08, half, 0.05), coll, dark)
     beam.parent = flange
     rig.gripper_parts.append(beam.name)
+    rig.beam = beam.name
 
     pad = material("gripper_pad", (0.9, 0.45, 0.1, 1))
     for i, g in enumerate(robot.grippers):
@@ -188,12 +221,22 @@ def keyframe_rig(rig: Rig, robot: RobotLayout, geom: ArmGeometry, waypoints: lis
                  frame_of: Callable[[float], int]) -> None:
     """Keyframe carriage, joints, gripper poses and snake bending at every waypoint."""
     arm = bpy.data.objects[rig.armature]
+    beam = bpy.data.objects[rig.beam]
     q_prev = np.array([0.0, 0.3, 0.0, 0.0, 1.2, 0.0])
     quat_prev: dict[str, np.ndarray] = {}
+    turned, holding = False, False
     for wp in waypoints:
         frame = frame_of(wp.t)
         base = robot.base_matrix(wp.carriage_m)
-        flange, local = flange_and_grippers(robot, wp, base)
+        # decided when the grippers first reach out and kept until the arm is empty again: turning the
+        # flange mid-carry would slide the pad (A6 and the gripper mount turn about different axes)
+        if not holding and wp.contacts:
+            turned = beam_side_faces_other(robot, wp)
+        holding = bool(wp.contacts)
+        flange, local = flange_and_grippers(robot, wp, base, turned and holding)
+        spread = max(abs(float(m[1, 3])) for m in local.values()) + BEAM_MARGIN_M
+        beam.scale = (1.0, spread / rig.beam_half_m, 1.0)
+        beam.keyframe_insert("scale", index=1, frame=frame)
         q, err = ik(geom, np.linalg.inv(base) @ flange, q_prev)
         rig.max_ik_error_m = max(rig.max_ik_error_m, err)
         q_prev = q

@@ -1,9 +1,15 @@
 """Plan actions → timed robot waypoints and ply events (pure Python, seconds and metres).
 
-Each plan action is split into the motions a viewer expects: pick = approach, contact (vacuum on: the
-grip instant), dwell, lift; place = transport (carriage travels, the ply goes over the tool at a safe
-height), hover over the drop, descend while the snake grippers bend to the surface, hold (release at the
-action's end); return = retreat along the normal, travel home. The rig keyframes these waypoints; the
+Each plan action is split into the motions a viewer expects: pick = leave the parked pose, approach,
+contact (vacuum on: the grip instant), dwell, lift; place = clear the table (up and towards the tool),
+transport (carriage travels, the ply goes over the tool at a safe height), hover over the drop, descend
+while the snake grippers bend to the surface, hold (release at the action's end); return = retreat straight
+up, tuck the arm in (home pose on the spot), travel home.
+
+The pick table is shared: the plan gives it to one pick at a time, so a robot waits *parked* (home pose,
+over its own side of the table) until its pick starts, and a robot that has just lifted a ply leaves the
+table at once, before the next robot's approach reaches the table. An empty robot tucks its arm in
+before travelling so it never sweeps over the crown the other robot may be working on. The rig keyframes these waypoints; the
 cloth pins, hooks and checks use the ply events, so everything shares one notion of time.
 """
 
@@ -22,10 +28,13 @@ LIFT_M = 0.35  # lift above the table after gripping
 CLEAR_M = 0.30  # clearance above the higher of lift and hover while transporting
 RETREAT_M = 0.35
 
+CLEAR_DX_M = 1.0  # a lifted ply first moves this far towards the tool, off the shared pick table
+CLEAR_S = 1.5  # ... within this time after its place starts (capped by the transport's duration)
+
 # fractions of each action's duration at which its phases end
-PICK_CONTACT, PICK_DWELL = 0.4, 0.65
+PICK_HOVER, PICK_CONTACT, PICK_DWELL = 0.3, 0.4, 0.65
 PLACE_OVER, PLACE_CONTACT = 0.6, 0.85
-RETURN_RETREAT = 0.25
+RETURN_RETREAT, RETURN_TUCK = 0.25, 0.45
 TRANSPORT_STEPS = 8
 
 
@@ -116,7 +125,9 @@ def robot_waypoints(layout: Layout, settle_s: float = 1.0) -> dict[str, list[Way
             if a["kind"] == "pick":
                 grips = _poses(a, "grips", robot.id, path)
                 flat = dict.fromkeys(grips, 0.0)
-                wps.append(Waypoint(t0, frm, {g: _shift(f, HOVER_M) for g, f in grips.items()}, flat, "approach"))
+                wps.append(Waypoint(t0, frm, label="park"))
+                wps.append(Waypoint(t0 + PICK_HOVER * d, frm, {g: _shift(f, HOVER_M) for g, f in grips.items()},
+                                    flat, "approach"))
                 wps.append(Waypoint(t0 + PICK_CONTACT * d, frm, grips, flat, "grip"))
                 wps.append(Waypoint(t0 + PICK_DWELL * d, frm, grips, flat, "vacuum"))
                 lifted = {g: _shift(f, LIFT_M, up) for g, f in grips.items()}
@@ -133,19 +144,33 @@ def robot_waypoints(layout: Layout, settle_s: float = 1.0) -> dict[str, list[Way
                 if not held:
                     held = {g: _shift(f, LIFT_M, up) for g, f in drops.items()}
                 top = max(max(f[2, 3] for f in held.values()), max(f[2, 3] for f in over.values())) + CLEAR_M
+                # off the table first: up to the safe height and towards the drop, so the next robot's
+                # approach to the table (which starts now) finds it free
+                held = {g: held.get(g, over[g]) for g in over}
+                dx = float(np.mean([over[g][0, 3] - held[g][0, 3] for g in over]))
+                shift = np.sign(dx) * min(CLEAR_DX_M, 0.5 * abs(dx))
+                t_clear = min(CLEAR_S, 0.3 * PLACE_OVER * d)
+                u_clear = t_clear / (PLACE_OVER * d)
+                clear = {}
+                for g, h in held.items():
+                    c = h.copy()
+                    c[0, 3] += shift
+                    c[2, 3] = top
+                    clear[g] = c
                 mid = {}
                 for g, f in over.items():
-                    h = held.get(g, f)
                     m = f.copy()
-                    m[:3, 3] = 0.5 * (h[:3, 3] + f[:3, 3])
+                    m[:3, 3] = 0.5 * (clear[g][:3, 3] + f[:3, 3])
                     m[2, 3] = top
                     mid[g] = m
                 wps.append(Waypoint(t0, frm, held, flat, "transport"))
+                wps.append(Waypoint(t0 + t_clear, frm + u_clear * (to - frm), clear, flat, "clear"))
                 # dense waypoints keep the Cartesian path (and a team's gripper spacing) nearly straight
                 for k in range(1, TRANSPORT_STEPS + 1):
                     u = k / TRANSPORT_STEPS
-                    contacts = {g: _path_point(held.get(g, over[g]), mid[g], over[g], u) for g in over}
-                    wps.append(Waypoint(t0 + u * PLACE_OVER * d, frm + u * (to - frm), contacts, flat,
+                    contacts = {g: _path_point(clear[g], mid[g], over[g], u) for g in over}
+                    v = u_clear + u * (1 - u_clear)
+                    wps.append(Waypoint(t0 + v * PLACE_OVER * d, frm + v * (to - frm), contacts, flat,
                                         "over" if k == TRANSPORT_STEPS else "transport"))
                 wps.append(Waypoint(t0 + PLACE_CONTACT * d, to, drops, bent, "drop"))
                 wps.append(Waypoint(t1, to, drops, bent, "release"))
@@ -153,10 +178,15 @@ def robot_waypoints(layout: Layout, settle_s: float = 1.0) -> dict[str, list[Way
             else:  # return
                 last = wps[-1]
                 contacts = last.contacts
-                retreat = {g: _shift(f, RETREAT_M) for g, f in contacts.items()}
+                # straight up, the way it came down: along the normal, a drop low on the near flank
+                # would pull the gripper back into the robot's own base and fold the arm onto the tool
+                retreat = {g: _shift(f, RETREAT_M, up) for g, f in contacts.items()}
                 flat = dict.fromkeys(contacts, 0.0)
                 if contacts:
                     wps.append(Waypoint(t0 + RETURN_RETREAT * d, frm, retreat, flat, "retreat"))
+                    # arm tucked in (home pose) before the long travel: off the crown, on its own side
+                    u = (RETURN_TUCK - RETURN_RETREAT) / (1 - RETURN_RETREAT)
+                    wps.append(Waypoint(t0 + RETURN_TUCK * d, frm + u * (to - frm), label="tuck"))
                 wps.append(Waypoint(t1, to, label="home"))
         wps.sort(key=lambda w: w.t)
         out[robot.id] = wps
