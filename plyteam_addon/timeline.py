@@ -3,14 +3,17 @@
 Each plan action is split into the motions a viewer expects: pick = leave the parked pose, approach,
 contact (vacuum on: the grip instant), dwell, lift; place = clear the table (up and towards the tool),
 transport (carriage travels, the ply goes over the tool at a safe height), hover over the drop, descend
-while the snake grippers bend to the surface, hold (release at the action's end); return = retreat straight
-up, tuck the arm in (home pose on the spot), travel home.
+while the snake grippers bend to the surface, hold (release at the action's end); return = retreat
+straight up, tuck the arm in (home pose on the spot), travel home. A ply wrapped around the mould is
+laid crown first (:func:`wrap_roll`): flat over the crown, its middle touches, then the ends roll down
+the flanks.
 
 The pick table is shared: the plan gives it to one pick at a time, so a robot waits *parked* (home pose,
 over its own side of the table) until its pick starts, and a robot that has just lifted a ply leaves the
 table at once, before the next robot's approach reaches the table. An empty robot tucks its arm in
-before travelling so it never sweeps over the crown the other robot may be working on. The rig keyframes these waypoints; the
-cloth pins, hooks and checks use the ply events, so everything shares one notion of time.
+before travelling so it never sweeps over the crown the other robot may be working on. The rig
+keyframes these waypoints; the cloth pins, hooks and checks use the ply events, so everything shares
+one notion of time.
 """
 
 from __future__ import annotations
@@ -36,6 +39,10 @@ PICK_HOVER, PICK_CONTACT, PICK_DWELL = 0.3, 0.4, 0.65
 PLACE_OVER, PLACE_CONTACT = 0.6, 0.85
 RETURN_RETREAT, RETURN_TUCK = 0.25, 0.45
 TRANSPORT_STEPS = 8
+WRAP_MIN_DEG = 60.0  # drops this far apart around the mould are draped crown first
+ROLL_STEPS = 6
+ROLL_SLACK = 0.03  # flat over the crown the ply hangs this much slack between the grippers
+PLACE_TOUCH = 0.66  # a wrap ply's middle touches the crown here, then the ends roll down until contact
 
 
 def _blend(a: np.ndarray, b: np.ndarray, u: float) -> np.ndarray:
@@ -49,6 +56,57 @@ def _blend(a: np.ndarray, b: np.ndarray, u: float) -> np.ndarray:
     m[:3, 0], m[:3, 1], m[:3, 2] = x, np.cross(n, x), n
     m[:3, 3] = (1 - u) * a[:3, 3] + u * b[:3, 3]
     return m
+
+
+def _rot_x(beta: float) -> np.ndarray:
+    c, s = np.cos(beta), np.sin(beta)
+    return np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def wrap_roll(drops: dict[str, np.ndarray], steps: int = ROLL_STEPS) -> dict[str, list[np.ndarray]] | None:
+    """Crown-first drape of a ply wrapped around a cylinder (axis along X): gripper frames, flat → drop.
+
+    For drops whose normals are ``WRAP_MIN_DEG`` or more apart on one cylinder (normals across the axis,
+    one centre line), each gripper follows the involute of the mould's section: the ply rests on the
+    mould up to a tangency angle φ and runs straight along the tangent from there, so the gripper is at
+    the tangency point plus the remaining arc length along the tangent. φ = 0 is the ply flat over the
+    crown (its middle touches first); φ = the drop's angle is the drop itself. The remaining length is
+    shortened by ``ROLL_SLACK`` so the ply is never pulled taut. Returns ``steps + 1`` frames per gripper
+    (index 0 = flat over the crown, last = the drop frame), or None when the drops are no such wrap.
+    """
+    if len(drops) < 2:
+        return None
+    ids = list(drops)
+    n = np.array([drops[g][:3, 2] for g in ids])
+    p = np.array([drops[g][:3, 3] for g in ids])
+    if np.max(np.abs(n[:, 0])) > 0.05:
+        return None
+    cos = np.clip(n @ n.T, -1, 1)
+    if np.degrees(np.arccos(cos.min())) < WRAP_MIN_DEG:
+        return None
+    i, j = np.unravel_index(int(np.argmin(cos)), cos.shape)
+    dn = n[i, 1:] - n[j, 1:]
+    radius = float((p[i, 1:] - p[j, 1:]) @ dn / (dn @ dn))
+    centre = p[:, 1:] - radius * n[:, 1:]
+    if radius <= 0 or np.max(np.linalg.norm(centre - centre.mean(0), axis=1)) > 0.01:
+        return None
+    c = centre.mean(0)
+    out: dict[str, list[np.ndarray]] = {}
+    for g, f in drops.items():
+        r = float(np.linalg.norm(f[1:3, 3] - c))
+        alpha = float(np.arctan2(f[1, 2], f[2, 2]))  # angle of the normal from straight up, signed by y
+        frames = []
+        for k in range(steps + 1):
+            phi = alpha * k / steps
+            normal = np.array([np.sin(phi), np.cos(phi)])
+            tangent = np.sign(alpha) * np.array([np.cos(phi), -np.sin(phi)])
+            rest = r * abs(alpha - phi) * (1.0 - ROLL_SLACK)
+            m = np.eye(4)
+            m[:3, :3] = _rot_x(alpha - phi) @ f[:3, :3]
+            m[:3, 3] = (f[0, 3], *(c + r * normal + rest * tangent))
+            frames.append(m)
+        out[g] = frames
+    return out
 
 
 def _path_point(held: np.ndarray, mid: np.ndarray, over: np.ndarray, u: float) -> np.ndarray:
@@ -138,9 +196,13 @@ def robot_waypoints(layout: Layout, settle_s: float = 1.0) -> dict[str, list[Way
                 radius = {p["gripper"]: p.get("bend_radius_mm") for p in a.get("drops") or []}
                 bent = {g: (1000.0 / radius[g] if radius.get(g) else 0.0) for g in drops}
                 flat = dict.fromkeys(drops, 0.0)
+                # a ply wrapped around the mould is laid crown first: flat over the crown, then its ends
+                # roll down the flanks (all the action's drops, both robots', define the wrap)
+                roll = wrap_roll({p["gripper"]: contact_frame(p) for p in a.get("drops") or []})
+                roll = {g: roll[g] for g in drops} if roll else None
                 # hover straight above the drop: along the normals, grippers on opposite flanks of the
                 # mould would move apart and stretch a wrap-around ply before it touches down
-                over = {g: _shift(f, HOVER_M, up) for g, f in drops.items()}
+                over = {g: _shift(roll[g][0] if roll else f, HOVER_M, up) for g, f in drops.items()}
                 if not held:
                     held = {g: _shift(f, LIFT_M, up) for g, f in drops.items()}
                 top = max(max(f[2, 3] for f in held.values()), max(f[2, 3] for f in over.values())) + CLEAR_M
@@ -172,6 +234,11 @@ def robot_waypoints(layout: Layout, settle_s: float = 1.0) -> dict[str, list[Way
                     v = u_clear + u * (1 - u_clear)
                     wps.append(Waypoint(t0 + v * PLACE_OVER * d, frm + v * (to - frm), contacts, flat,
                                         "over" if k == TRANSPORT_STEPS else "transport"))
+                if roll:
+                    for k in range(ROLL_STEPS):
+                        u = k / ROLL_STEPS
+                        wps.append(Waypoint(t0 + (PLACE_TOUCH + u * (PLACE_CONTACT - PLACE_TOUCH)) * d, to,
+                                            {g: fr[k] for g, fr in roll.items()}, flat, "touch" if k == 0 else "roll"))
                 wps.append(Waypoint(t0 + PLACE_CONTACT * d, to, drops, bent, "drop"))
                 wps.append(Waypoint(t1, to, drops, bent, "release"))
                 held = {}

@@ -20,7 +20,7 @@ bpy = pytest.importorskip("bpy")
 from plyteam.plyteam_addon import pipeline  # noqa: E402
 from plyteam.plyteam_addon.layout import load_layout  # noqa: E402
 from plyteam.plyteam_addon.rigs import beam_side_faces_other, flange_and_grippers  # noqa: E402
-from plyteam.plyteam_addon.timeline import Waypoint, robot_waypoints  # noqa: E402
+from plyteam.plyteam_addon.timeline import Waypoint, robot_waypoints, wrap_roll  # noqa: E402
 from sim_plans import make_plan  # noqa: E402
 
 pytestmark = pytest.mark.bpy
@@ -56,3 +56,47 @@ def test_a_single_gripper_keeps_the_idle_grippers_on_its_own_side(tmp_path):
         # the gripper is exactly on its grip frame, and the rest of the beam is on R1's side (-Y)
         assert np.allclose(flange @ local["R1.G1"], contact)
         assert flange[1, 3] < -0.2
+
+
+def _cylinder_drop(angle_deg: float, x: float = 1.5, r: float = 1.0, z0: float = 0.8) -> np.ndarray:
+    a = np.radians(angle_deg)
+    m = np.eye(4)
+    m[:3, 2] = (0.0, np.sin(a), np.cos(a))  # normal
+    m[:3, 0] = (-1.0, 0.0, 0.0)  # pad along the mould's axis
+    m[:3, 1] = np.cross(m[:3, 2], m[:3, 0])
+    m[:3, 3] = (x, r * np.sin(a), z0 + r * np.cos(a))
+    return m
+
+
+def test_a_wrap_ply_is_laid_crown_first_without_being_pulled_taut():
+    drops = {"R1.G1": _cylinder_drop(-63.4), "R2.G1": _cylinder_drop(63.4)}
+    roll = wrap_roll(drops)
+    assert roll is not None
+    for g, frames in roll.items():
+        assert np.allclose(frames[-1], drops[g])  # ends on the drop frame
+        assert np.allclose(frames[0][:3, 2], (0, 0, 1), atol=1e-9)  # starts flat over the crown
+        assert frames[0][2, 3] == pytest.approx(1.8)
+        alpha = np.radians(63.4)
+        for f in frames:
+            # ply length from the crown to the gripper: arc on the mould + straight tangent, never more
+            # than the flat pattern's (fibre does not stretch), and the gripper stays outside the mould
+            phi = np.arctan2(abs(f[1, 2]), f[2, 2])
+            tangency = np.array([np.sign(f[1, 3]) * np.sin(phi), 0.8 + np.cos(phi)])
+            length = phi + np.linalg.norm(f[1:3, 3] - tangency)
+            assert length <= alpha + 1e-9
+            assert np.hypot(f[1, 3], f[2, 3] - 0.8) >= 1.0 - 1e-9
+    # middle first: flat over the crown the grippers are almost the flat distance apart
+    gap = np.linalg.norm(roll["R1.G1"][0][:3, 3] - roll["R2.G1"][0][:3, 3])
+    assert 0.95 * 2 * alpha < gap < 2 * alpha
+    # drops side by side on the crown are no wrap: lowered straight as before
+    assert wrap_roll({"a": _cylinder_drop(5), "b": _cylinder_drop(-5, x=2.5)}) is None
+
+
+def test_a_wrap_strip_drapes_close_to_its_target(tmp_path):
+    # P06 wraps 2.2 m around the mould; its two grips sit 76 degrees apart on the flanks. Lowered at both
+    # ends at once it settled 134 mm RMS off (measured); crown first it lies within a few centimetres.
+    make_plan(tmp_path / "plan.json", ["P06"], ["R1"])
+    info = pipeline.build_scene(tmp_path / "plan.json", pipeline.SimOptions(quick=True))
+    pipeline.bake(info)
+    p = pipeline.run_checks(info)["plies"]["P06"]
+    assert p["deviation_rms_mm"] < 60 and p["breakaway"] is False
