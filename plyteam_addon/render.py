@@ -1,7 +1,9 @@
 """Headless rendering to an AVI, written atomically; Workbench by default, Cycles as an option.
 
 Workbench needs OpenGL; without a driver Blender aborts the whole process instead of raising, so it is
-probed once in a child process and, failing that, Cycles is used with a warning.
+probed once in a child process and, failing that, Cycles is used with a warning. The child is the
+Python running us when that is the bpy module; inside a real Blender ``sys.executable`` is Blender's
+bundled Python, which has no bpy, so the child is Blender itself in background mode.
 """
 
 from __future__ import annotations
@@ -24,9 +26,23 @@ s = bpy.context.scene
 s.render.engine = 'BLENDER_WORKBENCH'
 s.render.resolution_x, s.render.resolution_y, s.render.resolution_percentage = 16, 16, 100
 cam = bpy.data.objects.new('c', bpy.data.cameras.new('c')); s.collection.objects.link(cam); s.camera = cam
-s.render.filepath = sys.argv[1]
+s.render.filepath = sys.argv[sys.argv.index('--') + 1] if '--' in sys.argv else sys.argv[1]
 bpy.ops.render.render(write_still=True)
 """
+
+
+def probe_command(png: str, binary_path: str | None = None, executable: str | None = None) -> list[str]:
+    """The child process that renders one Workbench still to ``png``.
+
+    ``binary_path`` (default ``bpy.app.binary_path``) is empty for the bpy module and Blender's own
+    executable inside Blender; there ``--python-exit-code`` makes a failing probe script exit non-zero
+    (Blender exits 0 after a Python error otherwise) and the output path follows ``--``.
+    """
+    binary = bpy.app.binary_path if binary_path is None else binary_path
+    python = sys.executable if executable is None else executable
+    if binary and Path(binary).resolve() != Path(python).resolve():
+        return [binary, "-b", "--factory-startup", "--python-exit-code", "1", "--python-expr", _PROBE, "--", png]
+    return [python, "-c", _PROBE, png]
 
 
 @cache
@@ -35,8 +51,7 @@ def opengl_available() -> bool:
 
     with tempfile.TemporaryDirectory() as d:
         try:
-            r = subprocess.run([sys.executable, "-c", _PROBE, str(Path(d) / "probe.png")],
-                               capture_output=True, timeout=120)
+            r = subprocess.run(probe_command(str(Path(d) / "probe.png")), capture_output=True, timeout=120)
         except (OSError, subprocess.TimeoutExpired):
             return False
         return r.returncode == 0 and (Path(d) / "probe.png").exists()
