@@ -7,7 +7,6 @@ one implementation and one set of default file names.
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -185,16 +184,6 @@ def _reusable(plan: Path, options) -> Any:
     return b.info
 
 
-def _finite(x: Any) -> Any:
-    if isinstance(x, float):
-        return x if math.isfinite(x) else None
-    if isinstance(x, dict):
-        return {k: _finite(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_finite(v) for v in x]
-    return x
-
-
 @dataclass(frozen=True)
 class SimOutcome:
     result: dict[str, Any]
@@ -242,7 +231,7 @@ def run_simulation(settings, progress: ProgressFn, *, render: bool) -> SimOutcom
         pipeline.render(info, video, part(split, 0.98))
         doc["video"] = str(video)
         doc["timings_s"] = {k: (round(v, 3) if isinstance(v, float) else v) for k, v in info.timings.items()}
-    atomic.write_json(report, _finite(doc))
+    atomic.write_json(report, pipeline.finite_json(doc))
     store_checks(current_settings(), doc, report, video if render else None)
     progress(1.0, "simulation done" + (" — FLAGGED" if doc.get("flagged") else ""))
     return SimOutcome(doc, report, video if render else None, reused)

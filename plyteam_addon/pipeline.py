@@ -219,20 +219,21 @@ def simulate(plan_path: str | Path, *, out_video: str | Path | None = None, repo
         save_blend(info, blend)
         doc["blend"] = str(Path(blend).resolve())
     if report is not None:
-        atomic.write_json(report, _finite(doc))
+        atomic.write_json(report, finite_json(doc))
     _note(progress, 1.0, "simulation done" + (" — FLAGGED" if doc["flagged"] else ""))
     return doc
 
 
-def _finite(x: Any) -> Any:
+def finite_json(x: Any) -> Any:
+    """``x`` with NaN/inf floats as None: JSON has no such numbers (a report must load anywhere)."""
     if isinstance(x, float):
         return x if math.isfinite(x) else None
     if isinstance(x, dict):
-        return {k: _finite(v) for k, v in x.items()}
+        return {k: finite_json(v) for k, v in x.items()}
     if isinstance(x, list | tuple):
-        return [_finite(v) for v in x]
+        return [finite_json(v) for v in x]
     return x
 
 
 __all__ = ["SimOptions", "SceneInfo", "build_scene", "bake", "run_checks", "render", "save_blend", "simulate",
-           "PlyteamError"]
+           "finite_json", "PlyteamError"]
