@@ -10,23 +10,14 @@ import argparse
 import json
 import sys
 
+from ..core.commands.simulate import add_sim_options
 from ..core.errors import PlyteamError
 
 
 def add_sim_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", help="video to write (.avi); default: no video")
-    p.add_argument("--report", help="simulation.json to write (default: next to the video, if any)")
-    p.add_argument("--blend", help="save the baked scene as this .blend")
-    p.add_argument("--engine", choices=("workbench", "cycles"), default="workbench")
-    p.add_argument("--resolution", default="640x360", help="WxH (default 640x360)")
-    p.add_argument("--fps", type=int, default=24)
-    p.add_argument("--time-scale", type=float, default=20.0, help="process seconds per video second")
-    p.add_argument("--samples", type=int, default=8, help="Cycles samples")
-    p.add_argument("--frame-start", type=int)
-    p.add_argument("--frame-end", type=int)
-    p.add_argument("--max-plies", type=int)
+    """``plyteam simulate``'s options (one definition, in the core) plus what only a direct run takes."""
+    add_sim_options(p)
     p.add_argument("--camera", help="camera location X,Y,Z in metres")
-    p.add_argument("--quick", action="store_true", help="low resolution, two plies: a smoke test")
 
 
 def parse_resolution(text: str) -> tuple[int, int]:

@@ -19,6 +19,11 @@ HELP = "simulate a plan in Blender: cloth plies, robot rigs, checks (simulation.
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("plan", help="plan JSON (plyteam.plan/1)")
+    add_sim_options(p)
+
+
+def add_sim_options(p: argparse.ArgumentParser) -> None:
+    """The simulation options, shared with the batch entry (``plyteam_addon.batch``) that runs them."""
     p.add_argument("--out", help="video to write (.avi)")
     p.add_argument("--report", help="simulation.json (default: next to the video)")
     p.add_argument("--blend", help="save the baked scene as a .blend")
