@@ -31,8 +31,13 @@ LIFT_M = 0.35  # lift above the table after gripping
 CLEAR_M = 0.30  # clearance above the higher of lift and hover while transporting
 RETREAT_M = 0.35
 
-CLEAR_DX_M = 1.0  # a lifted ply first moves this far towards the tool, off the shared pick table
-CLEAR_S = 1.5  # ... within this time after its place starts (capped by the transport's duration)
+# leaving the shared pick table: within CLEAR_S of the place's start (capped by the transport's duration)
+# the lifted ply moves CLEAR_DX_M towards the tool and rises CLEAR_RISE_M, staying below the next
+# robot's approach, which comes down from its parked pose above its own side of the table
+CLEAR_DX_M = 1.0
+CLEAR_RISE_M = 0.5
+CLEAR_S = 1.5
+LANE_M = 0.6  # a lone carrier's path bends this far towards its own side at mid-transport
 
 # fractions of each action's duration at which its phases end
 PICK_HOVER, PICK_CONTACT, PICK_DWELL = 0.3, 0.4, 0.65
@@ -206,8 +211,8 @@ def robot_waypoints(layout: Layout, settle_s: float = 1.0) -> dict[str, list[Way
                 if not held:
                     held = {g: _shift(f, LIFT_M, up) for g, f in drops.items()}
                 top = max(max(f[2, 3] for f in held.values()), max(f[2, 3] for f in over.values())) + CLEAR_M
-                # off the table first: up to the safe height and towards the drop, so the next robot's
-                # approach to the table (which starts now) finds it free
+                # off the table first: towards the drop and a little up, so the next robot's approach
+                # to the table (which starts now) finds it free
                 held = {g: held.get(g, over[g]) for g in over}
                 dx = float(np.mean([over[g][0, 3] - held[g][0, 3] for g in over]))
                 shift = np.sign(dx) * min(CLEAR_DX_M, 0.5 * abs(dx))
@@ -217,12 +222,15 @@ def robot_waypoints(layout: Layout, settle_s: float = 1.0) -> dict[str, list[Way
                 for g, h in held.items():
                     c = h.copy()
                     c[0, 3] += shift
-                    c[2, 3] = top
+                    c[2, 3] = min(top, h[2, 3] + CLEAR_RISE_M)
                     clear[g] = c
+                # a robot carrying alone passes over its own side of the mould (a lane), clear of the
+                # other robot working on the crown; a team moves as one (its grippers keep their spacing)
+                lane = -robot.facing * LANE_M if len(a["robots"]) == 1 else np.zeros(3)
                 mid = {}
                 for g, f in over.items():
                     m = f.copy()
-                    m[:3, 3] = 0.5 * (clear[g][:3, 3] + f[:3, 3])
+                    m[:3, 3] = 0.5 * (clear[g][:3, 3] + f[:3, 3]) + lane
                     m[2, 3] = top
                     mid[g] = m
                 wps.append(Waypoint(t0, frm, held, flat, "transport"))
