@@ -104,9 +104,10 @@ def render_video(scene: bpy.types.Scene, out_path: str | Path,
     def on_frame(sc, *_args) -> None:
         done = sc.frame_current - first + 1
         msg = f"rendered frame {sc.frame_current} ({done}/{total})"
-        print(f"plyteam: {msg}", flush=True)
         if progress:
             progress(done / total, msg)
+        else:  # progress printed per frame exactly once: by the caller's callback, or here
+            print(f"plyteam: {msg}", flush=True)
 
     with atomic.atomic_path(out_path, suffix=".avi") as tmp:
         scene.render.filepath = str(tmp)
