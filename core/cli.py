@@ -41,5 +41,5 @@ def main(argv: list[str] | None = None) -> int:
         print(f"plyteam {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"plyteam {args.command}: interrupted", file=sys.stderr)
-        return 130
+        print(f"plyteam {args.command}: interrupted; no output written", file=sys.stderr)
+        return 2

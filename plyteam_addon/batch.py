@@ -88,7 +88,7 @@ def run(argv: list[str]) -> int:
         return 2
     except KeyboardInterrupt:
         print("plyteam simulate: interrupted; no video written", file=sys.stderr)
-        return 130
+        return 2
     for line in summary_lines(doc):
         print(line)
     if args.json:

@@ -57,16 +57,23 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"{args.plan}: no such plan file")
     if args.out and Path(args.out).suffix.lower() != ".avi":
         raise InputError(f"{args.out}: the video is written as AVI; use a .avi file name")
-    proc = subprocess.Popen(child_command(args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # The child runs in its own session: Ctrl-C reaches only this process, which then stops the child
+    # (Blender's renderer does not stop on SIGINT) and clears its temporary outputs.
+    proc = subprocess.Popen(child_command(args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
     report = None
     assert proc.stdout is not None
-    for line in proc.stdout:
-        if line.startswith("{"):
-            report = json.loads(line)
-        elif "| Video append" not in line and "| Saved" not in line:
-            print(line.rstrip(), flush=True)
-    err = proc.stderr.read() if proc.stderr else ""
-    code = proc.wait()
+    try:
+        for line in proc.stdout:
+            if line.startswith("{"):
+                report = json.loads(line)
+            elif "| Video append" not in line and "| Saved" not in line:
+                print(line.rstrip(), flush=True)
+        err = proc.stderr.read() if proc.stderr else ""
+        code = proc.wait()
+    except BaseException:
+        _stop(proc, (args.out, args.report, args.blend))
+        raise
     if code == 2:
         msg = next((ln.split("error: ", 1)[1] for ln in err.splitlines() if "error: " in ln), err.strip())
         raise PlyteamError(msg)
@@ -82,3 +89,13 @@ def run(args: argparse.Namespace) -> int:
     if rep:
         print(f"report  {Path(rep).resolve()}")
     return 1 if report.get("flagged") else 0
+
+
+def _stop(proc: subprocess.Popen, outputs: tuple[str | None, ...]) -> None:
+    """Kill the Blender child and remove the temporary files it was writing (see core.atomic)."""
+    proc.kill()
+    proc.wait()
+    for out in filter(None, outputs):
+        target = Path(out)
+        for tmp in target.parent.glob(f".{target.name}.*"):
+            tmp.unlink(missing_ok=True)

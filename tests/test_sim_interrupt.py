@@ -1,0 +1,40 @@
+"""An interrupted `plyteam simulate`: one message, exit 2, no video, no temporary file, no Blender left."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+
+import pytest
+
+pytest.importorskip("bpy")
+
+from sim_plans import make_plan  # noqa: E402
+
+pytestmark = pytest.mark.bpy
+
+
+def test_ctrl_c_during_the_render_leaves_nothing_behind(tmp_path):
+    plan = tmp_path / "plan.json"
+    make_plan(plan, ["P07"], ["R1"])
+    out = tmp_path / "out" / "video.avi"
+    env = dict(os.environ, BLENDER_USER_RESOURCES=tempfile.mkdtemp(prefix="plyteam-bur-"))
+    proc = subprocess.Popen([sys.executable, "-m", "plyteam.core", "simulate", str(plan), "--quick", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    assert proc.stdout is not None
+    for line in proc.stdout:  # wait until Blender is writing the video
+        if "rendered frame" in line:
+            break
+    else:
+        pytest.fail(f"the render never started: {proc.stderr.read() if proc.stderr else ''}")
+    proc.send_signal(signal.SIGINT)  # what Ctrl-C sends to the command
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 2
+    assert err.strip().splitlines() == ["plyteam simulate: interrupted; no output written"]
+    leftovers = sorted(p.name for p in out.parent.iterdir()) if out.parent.exists() else []
+    assert leftovers == [], leftovers
+    ps = subprocess.run(["pgrep", "-f", f"plyteam_addon.batch {plan}"], capture_output=True, text=True)
+    assert ps.stdout.strip() == "", "the Blender child outlived the command"
