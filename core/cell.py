@@ -155,11 +155,7 @@ def _obj(d: Any, key: str, where: str) -> dict[str, Any]:
 def load_cell(path: str | Path) -> Cell:
     """Load and validate a cell file; raises InputError naming the file and the problem."""
     path = Path(path)
-    doc = read_json(path, "cell")
-    where = f"cell {path}"
-    if not isinstance(doc, dict):
-        raise InputError(f"{where}: top level must be a JSON object")
-    return parse_cell(doc, where, path)
+    return parse_cell(read_json(path, "cell"), f"cell {path}", path)
 
 
 def parse_cell(doc: dict[str, Any], where: str, path: Path | None = None) -> Cell:

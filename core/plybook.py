@@ -78,7 +78,8 @@ class Plybook:
         raise KeyError(ply_id)
 
 
-def read_json(path: Path, what: str) -> Any:
+def read_json(path: Path, what: str) -> dict[str, Any]:
+    """The JSON object in ``path``; every failure names the ``what`` (plybook, cell) and the file."""
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
@@ -86,9 +87,12 @@ def read_json(path: Path, what: str) -> Any:
     except OSError as exc:
         raise InputError(f"{what} {path}: cannot read ({exc.strerror})") from None
     try:
-        return json.loads(text)
+        doc = json.loads(text)
     except json.JSONDecodeError as exc:
         raise InputError(f"{what} {path}: malformed JSON at line {exc.lineno} column {exc.colno}: {exc.msg}") from None
+    if not isinstance(doc, dict):
+        raise InputError(f"{what} {path}: top level must be a JSON object")
+    return doc
 
 
 def load_plybook(path: str | Path) -> Plybook:
@@ -96,8 +100,6 @@ def load_plybook(path: str | Path) -> Plybook:
     path = Path(path)
     doc = read_json(path, "plybook")
     where = f"plybook {path}"
-    if not isinstance(doc, dict):
-        raise InputError(f"{where}: top level must be a JSON object")
     fmt = doc.get("format", FORMAT)
     if fmt != FORMAT:
         raise InputError(f"{where}: unsupported format {fmt!r} (expected {FORMAT!r})")
