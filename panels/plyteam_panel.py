@@ -23,6 +23,13 @@ class _PlyteamPanel:
         return context.scene is not None and hasattr(context.scene, "plyteam")
 
 
+def _form(layout, context):
+    """The scene's settings and a column laid out as a property form (labels left, fields right)."""
+    layout.use_property_split = True
+    layout.use_property_decorate = False
+    return context.scene.plyteam, layout.column()
+
+
 def _rows(layout, rows: list[tuple[str, str]]) -> None:
     col = layout.column(align=True)
     for label, value in rows:
@@ -38,11 +45,8 @@ class VIEW3D_PT_plyteam(_PlyteamPanel, bpy.types.Panel):
     bl_label = "PlyTeam"
 
     def draw(self, context) -> None:
-        s = context.scene.plyteam
         layout = self.layout
-        layout.use_property_split = True
-        layout.use_property_decorate = False
-        col = layout.column()
+        s, col = _form(layout, context)
         col.prop(s, "plybook_path")
         col.prop(s, "cell_path")
         col.prop(s, "plan_path")
@@ -67,11 +71,7 @@ class VIEW3D_PT_plyteam_render(_PlyteamPanel, bpy.types.Panel):
     bl_options = {"DEFAULT_CLOSED"}
 
     def draw(self, context) -> None:
-        s = context.scene.plyteam
-        layout = self.layout
-        layout.use_property_split = True
-        layout.use_property_decorate = False
-        col = layout.column()
+        s, col = _form(self.layout, context)
         col.prop(s, "render_engine")
         sub = col.column(align=True)
         sub.prop(s, "resolution_x", text="Resolution X")
