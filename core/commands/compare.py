@@ -44,6 +44,7 @@ def table(rows: list[dict[str, Any]]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..planning import solve
     from ..planning.run import load_instance, plan_instance
 
     approaches = [a.strip() for a in args.approaches.split(",") if a.strip()]
@@ -51,6 +52,7 @@ def run(args: argparse.Namespace) -> int:
     if unknown:
         raise PlyteamError(f"unknown approach(es) {', '.join(unknown)}; choose from {', '.join(APPROACHES)}")
     instance, plybook, cell = load_instance(args.plybook, args.cell)
+    baseline = solve("traditional", instance)  # one baseline for every run of the table
     out = Path(args.out_dir)
     rows: list[dict[str, Any]] = []
     for approach, engine in runs(approaches, args.all_engines):
@@ -58,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
         try:
             doc = plan_instance(instance, approach=approach, engine=engine, time_limit_s=args.time_limit,
                                 out=out / f"plan_{stem}.json", plybook_path=plybook, cell_path=cell,
-                                gantt=None if args.no_gantt else out / f"gantt_{stem}.png")
+                                gantt=None if args.no_gantt else out / f"gantt_{stem}.png", baseline=baseline)
         except PlyteamError as exc:
             print(f"plyteam compare: {approach} ({engine}) failed: {exc}", file=sys.stderr)
             rows.append({"approach": approach, "engine": engine, "error": str(exc)})
