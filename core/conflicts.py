@@ -15,6 +15,9 @@ workspace rule, by the ENHSP models):
   carry, including the transport from the table to the drop and back and the approach to the shared
   table, keep the safety distance. Without it the plan still carries the workspace check's findings as
   ``workspace_advisory``.
+* **Verified** (``Instance.phase_conflicts``, from ``plyteam plan --verify``) — phase pairs whose motion
+  collided in the motion check (core.planning.verify) may not overlap in time when different robots do
+  them.
 
 :func:`spatial_violations` checks a finished schedule exactly; :func:`region_conflicts`,
 :func:`axis_conflicts` and :func:`axis_blocked_options` give the planner-side pairs (conservative: axis
@@ -29,7 +32,7 @@ from itertools import combinations
 
 from .instance import Instance, Option
 from .schedule import EPS, Action, Schedule
-from .workspace import enforced, modelled, workspace_violations
+from .workspace import enforced, extra_violations, modelled, workspace_violations
 
 AXIS_TOLERANCE_MM = 1.0
 
@@ -206,7 +209,11 @@ def axis_violations(instance: Instance, schedule: Schedule) -> list[str]:
 
 def spatial_violations(instance: Instance, schedule: Schedule) -> list[str]:
     """Every spatial rule the schedule breaks, one readable line each (empty = none)."""
-    found = region_violations(instance, schedule) + axis_violations(instance, schedule)
+    found = (
+        region_violations(instance, schedule)
+        + axis_violations(instance, schedule)
+        + extra_violations(instance, schedule)
+    )
     return found + workspace_violations(instance, schedule) if enforced(instance) else found
 
 
@@ -224,6 +231,7 @@ def summary(instance: Instance, schedule: Schedule) -> dict[str, object]:
         "workspace_model": enforced(instance),
         "violations": found,
         "counts": dict(by_rule),
+        **({"verified_pairs": len(instance.phase_conflicts)} if instance.phase_conflicts else {}),
         **(
             {}
             if enforced(instance) or not modelled(instance)

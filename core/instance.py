@@ -125,6 +125,29 @@ class Region:
 
 
 @dataclass(frozen=True)
+class PhaseConflict:
+    """Phase ``phase_a`` of ply ``a`` and phase ``phase_b`` of ply ``b`` may not overlap in time when
+    different robots do them, whichever robots and gripper options the plan chooses (so a re-plan cannot
+    dodge it by swapping robots). Phases are core.workspace's: hold (pick and wait at the table),
+    transport, drape, return. Added by ``plyteam plan --verify`` where the motion check saw a collision.
+    """
+
+    a: str
+    phase_a: str
+    b: str
+    phase_b: str
+
+    def __post_init__(self) -> None:
+        if self.a == self.b:
+            raise ValueError(f"a phase conflict needs two plies, not {self.a} twice")
+
+    def key(self) -> tuple[tuple[str, str], tuple[str, str]]:
+        """Orientation-free identity: the two (ply, phase) ends, sorted."""
+        ends = sorted([(self.a, str(self.phase_a)), (self.b, str(self.phase_b))])
+        return ends[0], ends[1]
+
+
+@dataclass(frozen=True)
 class Instance:
     """Plies in plybook order, their options, the precedence pairs, and cell facts planners use."""
 
@@ -143,6 +166,9 @@ class Instance:
     #: a robot may pick a second single-gripper ply with its free gripper before placing the first
     #: (core.trips says when the geometry allows it); the check accepts such trips only when on
     two_per_trip: bool = False
+    #: extra phase pairs that may not overlap in time (``plyteam plan --verify``); every planner and the
+    #: spatial check respect them
+    phase_conflicts: tuple[PhaseConflict, ...] = ()
     meta: dict[str, Any] = field(default_factory=dict, compare=False, hash=False)
 
     def __post_init__(self) -> None:
@@ -161,6 +187,9 @@ class Instance:
                 missing = set(opt.robots) - set(self.robots)
                 if missing:
                     raise ValueError(f"ply {ply} option {opt.index} uses unknown robot(s) {sorted(missing)}")
+        for c in self.phase_conflicts:
+            if c.a not in known or c.b not in known:
+                raise ValueError(f"phase conflict {c.a}/{c.b} names an unknown ply")
 
     def index(self, ply: str) -> int:
         return self.plies.index(ply)

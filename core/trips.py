@@ -10,8 +10,8 @@ place B, return. Only what the instance already knows is used (no new cell data)
   for a hand-made instance without it the largest distance of the two grip points of its two-gripper
   options), and the two plies' reach from their grippers (``Option.payload_mm``, half the narrower
   horizontal extent, an over-estimate) must fit in it, so the carried ply hangs beside the table's ply,
-  not on it. A robot without a known span carries one ply at a time. Off with the workspace model or when
-  carriages may not cross (their rules assume one ply per trip).
+  not on it. A robot without a known span carries one ply at a time. Off with the workspace model, with
+  verified phase conflicts (``plyteam plan --verify``) or when carriages may not cross (their rules assume one ply per trip).
 * **The carried ply during the second pick** — it stays on its gripper, lifted (its own pick ended
   with the lift); the second pick lasts the option's ``pick_s`` as usual.
 * **The second place** starts at the first ply's drop instead of the table: retract from the first drop,
@@ -69,7 +69,12 @@ class TripModel:
     @property
     def enabled(self) -> bool:
         inst = self.instance
-        return inst.two_per_trip and not inst.workspace_model and inst.axes_may_cross
+        return (
+            inst.two_per_trip
+            and not inst.workspace_model
+            and inst.axes_may_cross
+            and not inst.phase_conflicts
+        )
 
     def can_share(self, a: str, oa: Option, b: str, ob: Option) -> bool:
         """May one robot hold ply ``a`` (option ``oa``) and ply ``b`` (``ob``) at once?"""

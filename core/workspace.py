@@ -166,6 +166,96 @@ def phase_conflicts(
     return out
 
 
+def extra_pairs(
+    instance: Instance, allowed: set[tuple[str, int]] | None = None
+) -> list[tuple[PhaseKey, PhaseKey]]:
+    """``Instance.phase_conflicts`` as phase-key pairs: every option of both plies (``allowed`` only),
+    every pair of different robots of them, every segment of both phases."""
+    out: list[tuple[PhaseKey, PhaseKey]] = []
+    for c in instance.phase_conflicts:
+        pa, pb = Phase(c.phase_a), Phase(c.phase_b)
+        for oa in instance.options_of(c.a):
+            if allowed is not None and (c.a, oa.index) not in allowed:
+                continue
+            for ob in instance.options_of(c.b):
+                if allowed is not None and (c.b, ob.index) not in allowed:
+                    continue
+                for ra in oa.robots:
+                    for rb in ob.robots:
+                        if ra == rb:
+                            continue
+                        out += [
+                            ((c.a, oa.index, ra, pa, i), (c.b, ob.index, rb, pb, j))
+                            for i in range(segments(pa))
+                            for j in range(segments(pb))
+                        ]
+    return out
+
+
+def planned_pairs(
+    instance: Instance, allowed: set[tuple[str, int]] | None = None
+) -> list[tuple[PhaseKey, PhaseKey]]:
+    """Every phase pair the planners keep apart: the workspace rule's (when enforced) and the extra
+    phase conflicts (always)."""
+    return (phase_conflicts(instance, allowed) if enforced(instance) else []) + extra_pairs(instance, allowed)
+
+
+@dataclass(frozen=True)
+class TimedPhase:
+    """When one robot is in one phase of one ply, read from a schedule (no geometry needed)."""
+
+    robot: str
+    ply: str
+    phase: Phase
+    start: float
+    end: float
+
+
+def timed_phases(instance: Instance, schedule: Schedule, robot: str) -> list[TimedPhase]:
+    """The robot's phases in the schedule, split as the planners split them (Job.phase): hold from the
+    pick's start to the place's, transport for ``Option.transport_s`` (the whole place if unknown),
+    drape to the return's start (waiting at the tool too), return."""
+    lane = [a for a in schedule.lane(robot) if a.ply is not None and a.option is not None]
+    places = {a.ply: a for a in lane if a.kind == "place"}
+    returns = {a.ply: a for a in lane if a.kind == "return"}
+    out: list[TimedPhase] = []
+    for a in lane:
+        opt = instance.option(a.ply, a.option)
+        if a.kind == "pick":
+            place = places.get(a.ply)
+            out.append(TimedPhase(robot, a.ply, Phase.HOLD, a.start_s, place.start_s if place else a.end_s))
+        elif a.kind == "place":
+            mid = a.end_s if opt.transport_s is None else min(a.end_s, a.start_s + opt.transport_s)
+            out.append(TimedPhase(robot, a.ply, Phase.TRANSPORT, a.start_s, mid))
+            ret = returns.get(a.ply)
+            end = max(a.end_s, ret.start_s) if ret is not None else a.end_s
+            out.append(TimedPhase(robot, a.ply, Phase.DRAPE, mid, end))
+        else:
+            out.append(TimedPhase(robot, a.ply, Phase.RETURN, a.start_s, a.end_s))
+    return out
+
+
+def extra_violations(instance: Instance, schedule: Schedule) -> list[str]:
+    """Where two robots are in phases an extra phase conflict keeps apart, at the same time."""
+    if not instance.phase_conflicts:
+        return []
+    wanted = {c.key() for c in instance.phase_conflicts}
+    out = []
+    for ra, rb in combinations(instance.robots, 2):
+        lane_b = timed_phases(instance, schedule, rb)
+        for x in timed_phases(instance, schedule, ra):
+            for y in lane_b:
+                if x.ply == y.ply or min(x.end, y.end) - max(x.start, y.start) <= EPS:
+                    continue
+                key = tuple(sorted([(x.ply, str(x.phase)), (y.ply, str(y.phase))]))
+                if key in wanted:
+                    out.append(
+                        f"verified: {ra} {x.phase} {x.ply} ({x.start:.2f}-{x.end:.2f}s) overlaps {rb} "
+                        f"{y.phase} {y.ply} ({y.start:.2f}-{y.end:.2f}s), a pair the motion check saw collide"
+                    )
+    return out
+
+
 # ------------------------------------------------------------------------------------ the independent check
 
 

@@ -18,6 +18,12 @@ def add_sim_arguments(p: argparse.ArgumentParser) -> None:
     """``plyteam simulate``'s options (one definition, in the core) plus what only a direct run takes."""
     add_sim_options(p)
     p.add_argument("--camera", help="camera location X,Y,Z in metres")
+    p.add_argument(
+        "--robots-only",
+        action="store_true",
+        help="the motion check: robots only, no cloth, no video; every frame and --substeps between",
+    )
+    p.add_argument("--substeps", type=int, default=4, help="motion check evaluations per frame")
 
 
 def parse_resolution(text: str) -> tuple[int, int]:
@@ -107,6 +113,8 @@ def run(argv: list[str]) -> int:
     add_sim_arguments(p)
     p.add_argument("--json", action="store_true", help="print the report as JSON on the last line")
     args = p.parse_args(argv)
+    if args.robots_only:
+        return run_motion(args)
     try:
         from .pipeline import simulate
 
@@ -140,6 +148,30 @@ def run(argv: list[str]) -> int:
         print(line)
     if args.json:
         print(json.dumps(doc))
+    return 0
+
+
+def run_motion(args: argparse.Namespace) -> int:
+    """``--robots-only``: the motion check (plyteam_addon.motion); the report as JSON on the last line."""
+    try:
+        if args.substeps < 1:
+            raise PlyteamError(f"--substeps {args.substeps}: must be at least 1")
+        from ..core import atomic, validation
+        from .motion import motion_check
+
+        with validation.allowed_paths(args.allow_path):
+            doc = motion_check(args.plan, options_from(args), args.substeps)
+        if args.report:
+            atomic.write_json(args.report, doc)
+    except PlyteamError as exc:
+        print(f"plyteam simulate: error: {exc}", file=sys.stderr)
+        return 2
+    n = len(doc["collisions"])
+    print(f"motion check: {doc['samples']} samples every {doc['sample_s']:g} s, {n} collision range(s)")
+    for c in doc["collisions"]:
+        a, b = c["time_s"]
+        print(f"collision {' / '.join(c['between'])} {a}-{b} s: {', '.join(c['parts_seen'][:4])}")
+    print(json.dumps(doc))
     return 0
 
 

@@ -50,6 +50,8 @@ class SimOptions:
     check_every: int = 2  # collision checks every N frames
     step_s: float = 0.02  # process seconds per cloth solver step (the calibrated step)
     workers: int | None = None  # render processes (frame ranges of one baked scene); None = the cores
+    #: the robots and the cell only, no cloth plies (the motion check, plyteam_addon.motion)
+    robots_only: bool = False
 
     def effective(self) -> SimOptions:
         """Quick runs: 320×180, at most 2 plies (the cloth keeps its calibrated resolution and step)."""
@@ -130,6 +132,9 @@ def build_scene(
         rigs.keyframe_rig(rig, robot, geom, waypoints[robot.id], info.frame_of)
         info.rigs.append(rig)
 
+    if opts.robots_only:
+        end_t = float(layout.plan["makespan_s"])
+        return _finish(info, scene, end_t, t0, progress)
     events = ply_events(layout, settle_s)
     grippers = {g: name for r in info.rigs for g, name in r.grippers.items()}
     sizes = {g.id: (g.length_m, g.width_m) for r in layout.robots for g in r.grippers}
@@ -152,6 +157,12 @@ def build_scene(
     plies.assign_colliders(info.ply_rigs, [info.cell["table"], info.cell["tool"]])
 
     end_t = max(float(layout.plan["makespan_s"]), max(e.settle_until for e in events.values()))
+    return _finish(info, scene, end_t, t0, progress)
+
+
+def _finish(info: SceneInfo, scene, end_t: float, t0: float, progress: Progress | None) -> SceneInfo:
+    """Frame range up to ``end_t`` (process seconds) and the scene's first frame."""
+    opts = info.options
     info.frame_start = opts.frame_start or 1
     info.frame_end = opts.frame_end or info.frame_of(end_t) + 6
     if info.frame_end < info.frame_start:

@@ -55,6 +55,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="plan.json", help="plan file to write (default: plan.json)")
     p.add_argument("--pddl", metavar="DIR", help="also write the ENHSP model as PDDL domain/problem files")
     p.add_argument("--gantt", metavar="PNG", help="also draw a Gantt chart (robots and table)")
+    p.add_argument(
+        "--verify",
+        action="store_true",
+        help="check the plan's robot motion in the simulation (robots only, no cloth) and re-plan with "
+        "each colliding pair of actions kept apart until nothing collides (needs bpy)",
+    )
+    p.add_argument(
+        "--verify-iterations",
+        type=int,
+        default=6,
+        metavar="N",
+        help="--verify: at most N re-plans (default 6); exit 1 if collisions remain",
+    )
 
 
 def summary_lines(doc: dict[str, Any]) -> list[str]:
@@ -100,6 +113,15 @@ def summary_lines(doc: dict[str, Any]) -> list[str]:
                 f"workspace    {adv['violations']} place(s) where the arms would meet (not planned around; "
                 f"--workspace-model does): {adv['first'][0]}"
             )
+    v = pl.get("verify")
+    if v:
+        its = v["iterations"]
+        found = sum(len(it["collisions"]) for it in its)
+        lines.append(
+            f"verify       {v['outcome']}: {len(its)} plan(s), {found} collision range(s) found, "
+            f"{len(v['phase_conflicts'])} phase pair(s) added, {v['collisions']} left; makespan "
+            f"{v['makespan_before_s']:.2f} -> {v['makespan_s']:.2f} s ({v['wall_s']:.1f} s)"
+        )
     lines.append(f"validated by {', '.join(pl.get('validated_by', []))}")
     return lines
 
@@ -112,7 +134,13 @@ def target_gap(percent: float) -> float | None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import sys
+
     from ..planning.run import plan_plybook
+    from ..planning.verify import outcome_line
+
+    if args.verify_iterations < 0:
+        raise InputError(f"--verify-iterations {args.verify_iterations}: must be 0 or more")
 
     doc = plan_plybook(
         args.plybook,
@@ -126,6 +154,8 @@ def run(args: argparse.Namespace) -> int:
         target_gap=target_gap(args.target_gap),
         workspace_model=args.workspace_model,
         two_per_trip=args.two_per_trip,
+        verify=args.verify,
+        verify_iterations=args.verify_iterations,
     )
     for line in summary_lines(doc):
         print(line)
@@ -134,4 +164,8 @@ def run(args: argparse.Namespace) -> int:
         + (f", {args.gantt}" if args.gantt else "")
         + (f", PDDL in {args.pddl}" if args.pddl else "")
     )
+    problem = outcome_line(doc)
+    if problem:
+        print(f"plyteam plan: {problem}", file=sys.stderr)
+        return 1
     return 0

@@ -65,8 +65,12 @@ def left_shift(instance: Instance, actions: list[Action]) -> list[Action]:
     Actions are taken in the order of the step plan; each starts when its robot(s) are done with their
     previous action, a pick also when the previous pick left the table, a place also when the plies it
     depends on are down and no other robot is still dropping a ply whose region conflicts with it
-    (``core.conflicts.regions_conflict``). Every constraint the step schedule met still holds and no
-    action starts later than before, so the makespan can only shrink.
+    (``core.conflicts.regions_conflict``); an action also waits until another robot has left every
+    phase an extra phase conflict (``Instance.phase_conflicts``) keeps apart from the action's own
+    phases (pick: hold; place: transport and drape; return: return). A hold lasts until its place
+    starts, so a hold still open when the action comes cannot be waited out: the caller's spatial check
+    then keeps the step schedule. Every constraint the step schedule met still holds and no action
+    starts later than before, so the makespan can only shrink.
     """
     from ..conflicts import regions_conflict
 
@@ -76,6 +80,7 @@ def left_shift(instance: Instance, actions: list[Action]) -> list[Action]:
     placed: list[Action] = []
     place_end: dict[str, float] = {}
     out: list[Action] = []
+    apart = _Apart(instance)
     for a in order:
         t = max(robot_free[r] for r in a.robots)
         if a.kind == "pick":
@@ -92,7 +97,9 @@ def left_shift(instance: Instance, actions: list[Action]) -> list[Action]:
                     ),
                 ]
             )
+        t = max([t, *(end for end in apart.waits(a))])
         new = replace(a, start_s=t, end_s=t + a.duration_s)
+        apart.done(new)
         for r in a.robots:
             robot_free[r] = new.end_s
         if a.kind == "pick":
@@ -102,3 +109,60 @@ def left_shift(instance: Instance, actions: list[Action]) -> list[Action]:
             place_end[a.ply] = new.end_s
         out.append(new)
     return out
+
+
+_PHASES = {"pick": ("hold",), "place": ("transport", "drape"), "return": ("return",)}
+
+
+class _Apart:
+    """The extra phase conflicts during a left shift: when each robot is in which phase of which ply."""
+
+    def __init__(self, instance: Instance) -> None:
+        self.instance = instance
+        self.pairs: dict[tuple[str, str], set[tuple[str, str]]] = {}
+        for c in instance.phase_conflicts:
+            self.pairs.setdefault((c.a, str(c.phase_a)), set()).add((c.b, str(c.phase_b)))
+            self.pairs.setdefault((c.b, str(c.phase_b)), set()).add((c.a, str(c.phase_a)))
+        self.spans: list[
+            tuple[tuple[str, ...], str, str, float, float]
+        ] = []  # robots, ply, phase, start, end
+        self.holds: dict[tuple[str, tuple[str, ...]], tuple[float, float]] = {}  # (ply, robots) -> pick
+
+    def waits(self, a: Action) -> list[float]:
+        """Ends of the other robots' phases the action must not overlap (an open hold: its pick's end)."""
+        if not self.pairs or a.ply is None:
+            return []
+        mine = {(a.ply, ph) for ph in _PHASES[a.kind]}
+        against = set().union(*(self.pairs.get(k, set()) for k in mine))
+        if not against:
+            return []
+        out = [
+            end
+            for robots, ply, ph, _s, end in self.spans
+            if (ply, ph) in against and not set(robots) & set(a.robots)
+        ]
+        out += [
+            pick_end
+            for (ply, robots), (_start, pick_end) in self.holds.items()
+            if (ply, "hold") in against and not set(robots) & set(a.robots)
+        ]
+        return out
+
+    def done(self, a: Action) -> None:
+        if not self.pairs or a.ply is None:
+            return
+        if a.kind == "pick":
+            self.holds[a.ply, a.robots] = (a.start_s, a.end_s)
+        elif a.kind == "place":
+            start = self.holds.pop((a.ply, a.robots), (a.start_s, a.start_s))[0]
+            self.spans.append((a.robots, a.ply, "hold", start, a.start_s))
+            opt = self.instance.option(a.ply, a.option) if a.option is not None else None
+            mid = (
+                a.end_s
+                if opt is None or opt.transport_s is None
+                else min(a.end_s, a.start_s + opt.transport_s)
+            )
+            self.spans.append((a.robots, a.ply, "transport", a.start_s, mid))
+            self.spans.append((a.robots, a.ply, "drape", mid, a.end_s))
+        else:
+            self.spans.append((a.robots, a.ply, "return", a.start_s, a.end_s))

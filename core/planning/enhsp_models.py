@@ -24,7 +24,7 @@ from ..conflicts import spatial_violations
 from ..errors import PlanningError
 from ..instance import Instance, undominated
 from ..schedule import Schedule
-from ..workspace import Phase, enforced, phase_conflicts
+from ..workspace import Phase, planned_pairs
 from . import decode, enhsp_runner
 from .kinds import Approach, Engine, Status
 from .traditional import sequential_schedule
@@ -111,10 +111,11 @@ class WorkspaceRules:
 
     @classmethod
     def of(cls, instance: Instance) -> WorkspaceRules:
-        if not enforced(instance):
+        found = planned_pairs(instance)
+        if not found:
             return cls()
         pairs = set()
-        for a, b in phase_conflicts(instance):
+        for a, b in found:
             pairs.add((a[:4], b[:4]))
             pairs.add((b[:4], a[:4]))
         return cls(frozenset(pairs), instance.robots)
@@ -443,6 +444,7 @@ def windows(instance: Instance, size: int) -> list[Instance]:
                 options=tuple(instance.options_of(p) for p in chunk),
                 precedence=tuple((a, b) for a, b in instance.precedence if a in keep and b in keep),
                 regions=tuple(instance.region_of(p) for p in chunk) if instance.regions else (),
+                phase_conflicts=tuple(c for c in instance.phase_conflicts if c.a in keep and c.b in keep),
             )
         )
     return out

@@ -74,6 +74,10 @@ def plan_instance(
     target_gap: float | None = DEFAULT_TARGET_GAP,
     workspace_model: bool = False,
     two_per_trip: bool = False,
+    verify: bool = False,
+    verify_iterations: int | None = None,
+    verify_check: Any = None,
+    plan_path: str | os.PathLike[str] | None = None,
 ) -> dict[str, Any]:
     """Plan ``instance``; returns the checked plan document (written to ``out`` if given).
 
@@ -83,7 +87,10 @@ def plan_instance(
     stops once its certified gap is that small. ``workspace_model``: planners keep the arms'
     workspaces apart (core.workspace), the check enforces it. ``two_per_trip``: a robot may carry two
     single-gripper plies where the cell allows it (core.trips); the optimal approach plans such trips,
-    the bound and the check allow them (off: one ply per trip, as before).
+    the bound and the check allow them (off: one ply per trip, as before). ``verify``: the closed loop
+    with the motion check (core.planning.verify) for at most ``verify_iterations`` re-plans;
+    ``verify_check`` replaces the Blender child (a function of the document and its path). ``plan_path``:
+    where relative paths point from when ``out`` is not given (default: ./plan.json).
     """
     if workspace_model:
         instance = replace(instance, workspace_model=True)
@@ -96,6 +103,36 @@ def plan_instance(
     approach = Approach(approach)
     base = baseline or solve(Approach.TRADITIONAL, instance)
     bound = lower_bound(instance, time_limit_s=bound_time_s) if lower_bound_s is None else lower_bound_s
+    if verify:
+        from .verify import DEFAULT_ITERATIONS, motion_child, verify_loop
+
+        where = Path(out if out is not None else plan_path or Path.cwd() / "plan.json")
+
+        def plan_once(inst: Instance) -> dict[str, Any]:
+            # the bound of the instance without the verified pairs stays valid: they only remove schedules
+            return plan_instance(
+                inst,
+                approach=approach,
+                engine=engine,
+                time_limit_s=time_limit_s,
+                plybook_path=plybook_path,
+                cell_path=cell_path,
+                baseline=base,
+                lower_bound_s=bound,
+                target_gap=target_gap,
+                two_per_trip=inst.two_per_trip,
+                plan_path=where,
+            )
+
+        doc, final = verify_loop(
+            instance,
+            plan_once,
+            where,
+            max_iterations=DEFAULT_ITERATIONS if verify_iterations is None else verify_iterations,
+            check=verify_check or motion_child,
+        )
+        _outputs(doc, final, approach, out, pddl_dir, gantt)
+        return doc
     t0 = time.perf_counter()
     if approach is Approach.TRADITIONAL:
         schedule = base
@@ -128,7 +165,7 @@ def plan_instance(
     checks: dict[str, Any] = {"schedule": "ok"}
     checks["spatial_conflicts"] = spatial_summary(instance, schedule)
     schedule = Schedule(schedule.approach, schedule.actions, planner=planner)
-    plan_path = Path(out) if out is not None else Path.cwd() / "plan.json"
+    plan_path = Path(out) if out is not None else Path(plan_path or Path.cwd() / "plan.json")
     doc = plan_document(
         instance,
         schedule,
@@ -140,6 +177,19 @@ def plan_instance(
     )
     if schedule.approach != approach:
         doc["requested_approach"] = approach
+    _outputs(doc, instance, approach, out, pddl_dir, gantt)
+    return doc
+
+
+def _outputs(
+    doc: dict[str, Any],
+    instance: Instance,
+    approach: str,
+    out: str | os.PathLike[str] | None,
+    pddl_dir: str | os.PathLike[str] | None,
+    gantt: str | os.PathLike[str] | None,
+) -> None:
+    """The plan file, the PDDL files and the Gantt chart of a finished plan, as asked."""
     if out is not None:
         write_plan(out, doc)
     if pddl_dir is not None:
@@ -148,7 +198,6 @@ def plan_instance(
         from ..gantt import write_gantt
 
         write_gantt(doc, gantt)
-    return doc
 
 
 def plan_plybook(
@@ -164,6 +213,8 @@ def plan_plybook(
     target_gap: float | None = DEFAULT_TARGET_GAP,
     workspace_model: bool = False,
     two_per_trip: bool = False,
+    verify: bool = False,
+    verify_iterations: int | None = None,
 ) -> dict[str, Any]:
     """Plan a plybook (the entry point of the CLI and the Blender add-on); returns the plan document."""
     instance, plybook, cell = load_instance(plybook_path, cell_path)
@@ -180,4 +231,6 @@ def plan_plybook(
         target_gap=target_gap,
         workspace_model=workspace_model,
         two_per_trip=two_per_trip,
+        verify=verify,
+        verify_iterations=verify_iterations,
     )

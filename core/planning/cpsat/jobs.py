@@ -16,7 +16,7 @@ from ...instance import Instance, Option, undominated
 from ...partial_order import ordered
 from ...schedule import Action, Schedule, cycle_actions
 from ...trips import trip_model, trip_pairs
-from ...workspace import Phase, PhaseKey, enforced, phase_conflicts, segments
+from ...workspace import Phase, PhaseKey, enforced, planned_pairs, segments
 
 TICKS_PER_S = 100  # 10 ms: fine enough to lose < 0.2 % to rounding, coarse enough to search fast
 MAX_CLIQUES = 60
@@ -148,8 +148,8 @@ def model_data(instance: Instance, *, spatial: bool = True) -> ModelData:
         ]
     cliques = _place_cliques(instance, jobs, region_pairs, anc)
     phase_pairs = (
-        tuple(phase_conflicts(instance, {(p, j.option) for p, js in jobs.items() for j in js}))
-        if workspace
+        tuple(planned_pairs(instance, {(p, j.option) for p, js in jobs.items() for j in js}))
+        if spatial
         else ()
     )
     trips = _trip_pairs(instance, pairs, jobs)

@@ -1,0 +1,227 @@
+"""The closed loop with the simulation: plan, check the motion, forbid what collided, plan again.
+
+``plyteam plan --verify`` (and the add-on's Plan and Simulate with Verify) runs the motion check of the
+Blender layer (``python -m plyteam.plyteam_addon.batch PLAN --robots-only``: the simulation's rigs,
+timeline and collision test, without cloth, sampled finer than the full simulation) in a child Python,
+so the core never imports bpy. Each robot–robot collision range is mapped to the phases (hold,
+transport, drape, return; core.workspace) each robot is in around that time, and every pair of phases
+of two different plies becomes an :class:`~core.instance.PhaseConflict`: never at the same time, by
+whichever robots and options (a re-plan cannot dodge it by swapping robots). Every planner respects these
+pairs (CP-SAT: NoOverlap; ENHSP: no combined step, the holding/at-tool preconditions and the left shift)
+and the spatial check verifies them. The loop stops when the motion check finds no collision or after
+``max_iterations`` re-plans; the plan's ``planner.verify`` records every iteration.
+
+Extra constraints only remove schedules, so the certified lower bound of the instance without them stays
+a valid bound of every verified plan.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from .. import children
+from ..errors import InputError, PlyteamError
+from ..instance import Instance, PhaseConflict
+from ..plan import resolve, schedule_of, validate
+from ..workspace import timed_phases
+
+DEFAULT_ITERATIONS = 6
+#: the motion check's evaluations per frame (at the full simulation's 24 fps and time scale 20: 0.21 s)
+SUBSTEPS = 4
+#: process seconds per frame of the full simulation's defaults: keyframes sit on whole frames, so a
+#: motion may show up to half a frame early or late against the plan's times
+FRAME_S = 20.0 / 24
+STATIC = ("table", "tool")
+
+Check = Callable[[dict[str, Any], Path], dict[str, Any]]
+
+
+@dataclass(frozen=True)
+class Mapped:
+    """One collision range of the motion check and the phase pairs it was mapped to."""
+
+    collision: dict[str, Any]
+    phases: tuple[tuple[str, str, str], ...]  # (robot, ply, phase) near the collision
+    pairs: tuple[PhaseConflict, ...]
+    reason: str = ""  # why no pair could be formed (empty: pairs found)
+
+
+def map_collision(
+    instance: Instance, doc: dict[str, Any], collision: dict[str, Any], slack_s: float
+) -> Mapped:
+    """The phase pairs of the two robots active within ``slack_s`` of the collision's time range."""
+    a, b = collision["between"]
+    if a in STATIC or b in STATIC:
+        return Mapped(collision, (), (), f"{a} touches the {b if b in STATIC else a}: not a timing matter")
+    schedule = schedule_of(doc)
+    t0, t1 = (float(x) for x in collision["time_s"])
+    near = {
+        r: [
+            p
+            for p in timed_phases(instance, schedule, r)
+            if p.start <= t1 + slack_s and p.end >= t0 - slack_s
+        ]
+        for r in (a, b)
+    }
+    phases = tuple((p.robot, p.ply, str(p.phase)) for r in (a, b) for p in near[r])
+    idle = [r for r in (a, b) if not near[r]]
+    if idle:
+        return Mapped(
+            collision, phases, (), f"{idle[0]} is idle at the table then: no action pair to separate"
+        )
+    pairs = {
+        PhaseConflict(x.ply, str(x.phase), y.ply, str(y.phase)).key(): PhaseConflict(
+            x.ply, str(x.phase), y.ply, str(y.phase)
+        )
+        for x in near[a]
+        for y in near[b]
+        if x.ply != y.ply
+    }
+    if not pairs:
+        return Mapped(collision, phases, (), "both robots work on the same (team) ply then")
+    return Mapped(collision, phases, tuple(pairs[k] for k in sorted(pairs)))
+
+
+def motion_child(doc: dict[str, Any], plan_path: Path) -> dict[str, Any]:
+    """Run the Blender layer's motion check on ``doc`` in a child Python; its report."""
+    body = dict(doc)
+    for key in ("plybook", "cell"):  # the copy lives in a temporary folder: absolute paths
+        p = resolve(doc, plan_path, key)
+        body[key] = None if p is None else str(p)
+    validate(body, str(plan_path))
+    with tempfile.TemporaryDirectory(prefix="plyteam-verify-") as tmp:
+        path = Path(tmp) / "plan.json"
+        path.write_text(json.dumps(body), encoding="utf-8")
+        env = dict(os.environ)
+        env.setdefault("BLENDER_USER_RESOURCES", tmp)
+        proc = subprocess.run(
+            [sys.executable, "-m", "plyteam.plyteam_addon.batch", str(path), "--robots-only"]
+            + ["--substeps", str(SUBSTEPS)],
+            capture_output=True,
+            text=True,
+            env=env,
+            preexec_fn=children.die_with_parent,
+        )
+    report = next((json.loads(ln) for ln in reversed(proc.stdout.splitlines()) if ln.startswith("{")), None)
+    if proc.returncode != 0 or report is None:
+        msg = next((ln.split("error: ", 1)[1] for ln in proc.stderr.splitlines() if "error: " in ln), None)
+        tail = msg or " | ".join(proc.stderr.strip().splitlines()[-2:]) or "no output"
+        raise PlyteamError(f"the motion check of {plan_path} stopped (exit {proc.returncode}): {tail}")
+    return report
+
+
+def _collision_json(m: Mapped) -> dict[str, Any]:
+    c = m.collision
+    out: dict[str, Any] = {
+        "between": list(c["between"]),
+        "time_s": list(c["time_s"]),
+        "parts_seen": list(c.get("parts_seen", []))[:4],
+        "phases": [list(p) for p in m.phases],
+        "pairs": [[p.a, str(p.phase_a), p.b, str(p.phase_b)] for p in m.pairs],
+    }
+    if m.reason:
+        out["unresolved"] = m.reason
+    return out
+
+
+def verify_loop(
+    instance: Instance,
+    plan: Callable[[Instance], dict[str, Any]],
+    plan_path: Path,
+    *,
+    max_iterations: int = DEFAULT_ITERATIONS,
+    check: Check = motion_child,
+) -> tuple[dict[str, Any], Instance]:
+    """Plan, check, add the colliding phase pairs, re-plan; the last plan document (with
+    ``planner.verify``) and the instance with every pair added. ``plan``: the planner for an instance;
+    ``check``: the motion check of a plan document (its relative paths resolve from ``plan_path``)."""
+    if max_iterations < 0:
+        raise InputError(f"--verify-iterations {max_iterations}: must be 0 or more")
+    if instance.two_per_trip:
+        raise InputError(
+            f"{instance.name}: --verify needs one ply per trip (the simulation does not animate two-ply trips)"
+        )
+    iterations: list[dict[str, Any]] = []
+    inst = instance
+    while True:
+        t0 = time.perf_counter()
+        doc = plan(inst)
+        plan_s = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        report = check(doc, plan_path)
+        check_s = time.perf_counter() - t1
+        slack = FRAME_S + float(report.get("sample_s", FRAME_S / SUBSTEPS))
+        mapped = [map_collision(inst, doc, c, slack) for c in report["collisions"]]
+        known = {c.key() for c in inst.phase_conflicts}
+        added: dict[tuple, PhaseConflict] = {}
+        for m in mapped:
+            for p in m.pairs:
+                if p.key() not in known:
+                    added.setdefault(p.key(), p)
+        if mapped and not added:  # the pairs already hold and it still collides: look wider once
+            for m in mapped:
+                for p in map_collision(inst, doc, m.collision, 4 * slack).pairs:
+                    if p.key() not in known:
+                        added.setdefault(p.key(), p)
+        iterations.append(
+            {
+                "iteration": len(iterations),
+                "makespan_s": doc["makespan_s"],
+                "approach": doc["approach"],
+                "plan_wall_s": round(plan_s, 3),
+                "check_wall_s": round(check_s, 3),
+                "collisions": [_collision_json(m) for m in mapped],
+                "added": [[p.a, str(p.phase_a), p.b, str(p.phase_b)] for p in added.values()],
+            }
+        )
+        if not mapped or not added or len(iterations) > max_iterations:
+            break
+        inst = replace(inst, phase_conflicts=inst.phase_conflicts + tuple(added.values()))
+    final = iterations[-1]
+    collisions = len(final["collisions"])
+    if not collisions:
+        outcome = "clean"
+    elif not final["added"]:
+        outcome = "unresolved"
+    else:
+        outcome = "iteration-cap"
+    doc["planner"]["verify"] = {
+        "check": "motion check (robots only, no cloth; plyteam_addon.motion)",
+        "sample_s": report.get("sample_s"),
+        "max_iterations": max_iterations,
+        "outcome": outcome,
+        "collisions": collisions,
+        "makespan_before_s": iterations[0]["makespan_s"],
+        "makespan_s": doc["makespan_s"],
+        "wall_s": round(sum(it["plan_wall_s"] + it["check_wall_s"] for it in iterations), 3),
+        "phase_conflicts": [[p.a, str(p.phase_a), p.b, str(p.phase_b)] for p in inst.phase_conflicts],
+        "iterations": iterations,
+    }
+    return doc, inst
+
+
+def outcome_line(doc: dict[str, Any]) -> str | None:
+    """One line when the loop did not end clean (None: clean or not verified)."""
+    v = doc.get("planner", {}).get("verify")
+    if not v or v["outcome"] == "clean":
+        return None
+    last = v["iterations"][-1]["collisions"]
+    first = last[0]
+    what = f"{' / '.join(first['between'])} at {first['time_s'][0]:.1f}-{first['time_s'][1]:.1f} s" + (
+        f" ({first['unresolved']})" if first.get("unresolved") else ""
+    )
+    if v["outcome"] == "unresolved":
+        return f"--verify: {v['collisions']} collision(s) re-planning cannot separate remain, first {what}"
+    return (
+        f"--verify: {v['collisions']} collision(s) remain after {v['max_iterations']} re-plan(s), first {what}; "
+        "raise --verify-iterations"
+    )
