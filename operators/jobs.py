@@ -85,9 +85,15 @@ class PlanRequest:
     engine: str
     time_limit_s: float
     out: Path
+    #: the closed loop with the motion check (plyteam plan --verify), and the command that starts the
+    #: check's child (read on the main thread: plyteam_addon.motion.child_prefix)
+    verify: bool = False
+    motion_prefix: tuple[str, ...] = ()
 
 
 def plan_request(settings) -> PlanRequest:
+    from ..plyteam_addon.motion import child_prefix
+
     return PlanRequest(
         plybook_path(settings),
         cell_path(settings),
@@ -95,19 +101,40 @@ def plan_request(settings) -> PlanRequest:
         engine(settings),
         float(settings.time_limit_s),
         plan_path(settings),
+        bool(settings.verify),
+        tuple(child_prefix()) if settings.verify else (),
     )
 
 
 def execute_plan(req: PlanRequest) -> dict[str, Any]:
-    from ..core.planning.run import plan_plybook
+    from ..core.planning.run import load_instance, plan_instance
 
-    return plan_plybook(
-        req.plybook,
-        req.cell,
+    if not req.verify:
+        from ..core.planning.run import plan_plybook
+
+        return plan_plybook(
+            req.plybook,
+            req.cell,
+            approach=req.approach,
+            engine=req.engine,
+            time_limit_s=req.time_limit_s,
+            out=req.out,
+        )
+    from functools import partial
+
+    from ..core.planning.verify import motion_child
+
+    instance, book, cell = load_instance(req.plybook, req.cell)
+    return plan_instance(
+        instance,
         approach=req.approach,
         engine=req.engine,
         time_limit_s=req.time_limit_s,
         out=req.out,
+        plybook_path=book,
+        cell_path=cell,
+        verify=True,
+        verify_check=partial(motion_child, prefix=list(req.motion_prefix) or None),
     )
 
 

@@ -24,7 +24,7 @@ class PLYTEAM_OT_plan_and_simulate(PlyteamOperator, bpy.types.Operator):
         status = settings.planner_status
         outcome = jobs.run_simulation(settings, progress.part(self.plan_share, 1.0), render=False)
         return (
-            f"plan makespan {doc['makespan_s']:.1f} s ({status}); {summary(outcome)}",
+            f"plan makespan {doc['makespan_s']:.1f} s ({status}{verified(doc)}); {summary(outcome)}",
             flagged_message(outcome.result),
         )
 
@@ -32,7 +32,20 @@ class PLYTEAM_OT_plan_and_simulate(PlyteamOperator, bpy.types.Operator):
         # The simulation loads a fresh file; doing that from inside a modal handler would free the
         # handler under our feet, so it runs as a plain Simulate once this operator has finished.
         bpy.app.timers.register(_simulate_now, first_interval=0.1)
-        return f"plan makespan {doc['makespan_s']:.1f} s ({settings.planner_status}); simulating…", None
+        return (
+            f"plan makespan {doc['makespan_s']:.1f} s ({settings.planner_status}{verified(doc)}); simulating…",
+            None,
+        )
+
+
+def verified(doc) -> str:
+    """The Verify loop's outcome for the report line (empty when the plan was not verified)."""
+    v = doc.get("planner", {}).get("verify")
+    if not v:
+        return ""
+    return (
+        f"; verify {v['outcome']} after {len(v['iterations'])} plan(s), {v['collisions']} collision(s) left"
+    )
 
 
 def _simulate_now() -> None:

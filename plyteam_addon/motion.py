@@ -71,3 +71,21 @@ def motion_check(
         "ok": not collisions,
         "timings_s": {"build_s": round(build_s, 3), "total_s": round(time.perf_counter() - t0, 3)},
     }
+
+
+def child_prefix() -> list[str]:
+    """The command that runs the batch entry (``plyteam_addon.batch``) from here: this Python where bpy
+    is a module; inside Blender's own executable (whose Python has no bpy module) Blender itself in the
+    background, with the add-on's package put on its path."""
+    import sys
+
+    package = Path(__file__).resolve().parent.parent
+    binary = bpy.app.binary_path
+    if not binary or Path(binary).resolve() == Path(sys.executable).resolve():
+        return [sys.executable, "-m", f"{package.name}.plyteam_addon.batch"]
+    code = (
+        f"import sys; sys.path.insert(0, {str(package.parent)!r}); "
+        f"from {package.name}.plyteam_addon.batch import run; "
+        "argv = sys.argv[sys.argv.index('--') + 1:]; sys.exit(run(argv))"
+    )
+    return [binary, "--background", "--factory-startup", "--python-expr", code, "--"]

@@ -74,6 +74,12 @@ class PlyteamSettings(bpy.types.PropertyGroup):
         soft_max=3600.0,
         unit="TIME_ABSOLUTE",
     )
+    verify: BoolProperty(
+        name="Verify motion",
+        description="Check the plan's robot motion (robots only, no cloth) and re-plan with each "
+        "colliding pair of actions kept apart until nothing collides (plyteam plan --verify)",
+        default=False,
+    )
     # simulation and rendering
     render_engine: EnumProperty(name="Render engine", items=RENDER_ENGINE_ITEMS, default="workbench")
     resolution_x: IntProperty(name="Width", default=640, min=16, soft_max=3840, subtype="PIXEL")

@@ -91,8 +91,14 @@ def map_collision(
     return Mapped(collision, phases, tuple(pairs[k] for k in sorted(pairs)))
 
 
-def motion_child(doc: dict[str, Any], plan_path: Path) -> dict[str, Any]:
-    """Run the Blender layer's motion check on ``doc`` in a child Python; its report."""
+def batch_prefix() -> list[str]:
+    """How to start the Blender layer's batch entry: this Python with bpy as a module (a Blender
+    executable gives its own prefix, plyteam_addon.motion.child_prefix)."""
+    return [sys.executable, "-m", f"{__package__.split('.')[0]}.plyteam_addon.batch"]
+
+
+def motion_child(doc: dict[str, Any], plan_path: Path, prefix: list[str] | None = None) -> dict[str, Any]:
+    """Run the Blender layer's motion check on ``doc`` in a child process; its report."""
     body = dict(doc)
     for key in ("plybook", "cell"):  # the copy lives in a temporary folder: absolute paths
         p = resolve(doc, plan_path, key)
@@ -104,8 +110,7 @@ def motion_child(doc: dict[str, Any], plan_path: Path) -> dict[str, Any]:
         env = dict(os.environ)
         env.setdefault("BLENDER_USER_RESOURCES", tmp)
         proc = subprocess.run(
-            [sys.executable, "-m", "plyteam.plyteam_addon.batch", str(path), "--robots-only"]
-            + ["--substeps", str(SUBSTEPS)],
+            [*(prefix or batch_prefix()), str(path), "--robots-only", "--substeps", str(SUBSTEPS)],
             capture_output=True,
             text=True,
             env=env,

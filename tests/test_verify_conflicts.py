@@ -1,0 +1,101 @@
+"""Phase conflicts added by ``plyteam plan --verify``: kept by CP-SAT, the ENHSP left shift and model,
+and flagged by the independent spatial check. Hand-made two-ply cases, worked out by hand."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import pytest
+from plyteam.core.conflicts import spatial_violations
+from plyteam.core.instance import Instance, Option, PhaseConflict
+from plyteam.core.planning import solve
+from plyteam.core.planning.decode import left_shift
+from plyteam.core.planning.verify import map_collision
+from plyteam.core.schedule import Schedule, check_schedule, cycle_actions
+
+
+def either(pick: float, place: float, ret: float) -> tuple[Option, Option]:
+    """The ply can be handled by R1 or by R2, same durations (no transport share known)."""
+    return (
+        Option(0, ("R1",), ("R1.G1",), "single", pick, place, (ret,)),
+        Option(1, ("R2",), ("R2.G1",), "single", pick, place, (ret,)),
+    )
+
+
+FREE = Instance("two", ("R1", "R2"), ("A", "B"), (either(2, 10, 4), either(2, 10, 4)), ())
+# the places (the whole place is transport here) of A and B may not overlap
+APART = replace(FREE, phase_conflicts=(PhaseConflict("A", "transport", "B", "transport"),))
+
+
+def hand(inst: Instance, rows: list[tuple[str, int, float, float]]) -> Schedule:
+    acts = []
+    for ply, opt, start, place_start in rows:
+        pick, place, rets = cycle_actions(inst, ply, opt, start, place_start)
+        acts += [pick, place, *rets]
+    return Schedule("hand", tuple(acts))
+
+
+# A by R1: pick 0-2, place 2-12, back 16; B by R2: pick 2-4, place 4-14, back 18 (the free optimum)
+PARALLEL = [("A", 0, 0.0, 2.0), ("B", 1, 2.0, 4.0)]
+
+
+def test_the_independent_check_flags_a_broken_phase_conflict_whoever_does_it():
+    s = hand(FREE, PARALLEL)
+    assert check_schedule(APART, s) == [] and spatial_violations(FREE, s) == []
+    found = spatial_violations(APART, s)
+    assert len(found) == 1 and found[0].startswith("verified: R1 transport A")
+    # the robots swapped (R2 does A, R1 does B): the pair is by ply, so still flagged
+    swapped = hand(FREE, [("A", 1, 0.0, 2.0), ("B", 0, 2.0, 4.0)])
+    assert len(spatial_violations(APART, swapped)) == 1
+    # B held at the table until A's place is over (12): clean
+    assert spatial_violations(APART, hand(FREE, [("A", 0, 0.0, 2.0), ("B", 1, 2.0, 12.0)])) == []
+
+
+def test_cp_sat_keeps_the_pair_apart_and_the_optimum_is_the_hand_one():
+    free = solve("optimal", FREE, time_limit_s=10)
+    assert free.makespan_s == pytest.approx(18, abs=0.02)
+    s = solve("optimal", APART, time_limit_s=10)
+    # by hand: B's place waits for A's to end (12): 12-22, back at 26; one robot alone needs 32
+    assert s.makespan_s == pytest.approx(26, abs=0.02)
+    assert check_schedule(APART, s) == [] and spatial_violations(APART, s) == []
+    # the instance without the pair bounds the one with it
+    assert free.makespan_s <= s.makespan_s
+
+
+def test_left_shift_waits_out_the_other_robots_conflicting_phase():
+    # the step order: A's cycle, B's pick, then B's place only after A's place (12)
+    steps = hand(FREE, [("A", 0, 0.0, 2.0), ("B", 1, 2.0, 12.0)]).actions
+    free = Schedule("p", tuple(left_shift(FREE, list(steps))))
+    apart = Schedule("p", tuple(left_shift(APART, list(steps))))
+    place_b = lambda s: next(a for a in s.actions if a.kind == "place" and a.ply == "B")  # noqa: E731
+    assert place_b(free).start_s == pytest.approx(4)  # nothing keeps B waiting
+    assert place_b(apart).start_s == pytest.approx(12)  # A's transport ends at 12
+    assert spatial_violations(APART, apart) == [] and check_schedule(APART, apart) == []
+
+
+@pytest.mark.java
+def test_enhsp_parallel_does_not_combine_the_pair():
+    s = solve("parallel", APART, engine="enhsp-opt", time_limit_s=60)
+    assert check_schedule(APART, s) == [] and spatial_violations(APART, s) == []
+    assert s.makespan_s == pytest.approx(26)
+
+
+def test_a_collision_maps_to_the_phases_of_both_robots_at_that_time():
+    from plyteam.core.plan import plan_document
+
+    doc = plan_document(FREE, hand(FREE, PARALLEL), plan_path="plan.json")
+    # at 8 s R1 carries A (2-12) and R2 carries B (4-14)
+    m = map_collision(FREE, doc, {"between": ["R1", "R2"], "time_s": [8.0, 8.5]}, 0.5)
+    assert [(p.a, p.phase_a, p.b, p.phase_b) for p in m.pairs] == [("A", "transport", "B", "transport")]
+    # at 3 s R2 picks B (2-4) while R1 carries A (from 2): transport/hold
+    m = map_collision(FREE, doc, {"between": ["R1", "R2"], "time_s": [3.0, 3.0]}, 0.5)
+    assert [(p.a, p.phase_a, p.b, p.phase_b) for p in m.pairs] == [("A", "transport", "B", "hold")]
+    # a wider slack (keyframes rounded to frames) reaches A's hold (0-2) and B's transport (from 4) too
+    m = map_collision(FREE, doc, {"between": ["R1", "R2"], "time_s": [3.0, 3.0]}, 1.5)
+    assert len(m.pairs) == 4
+    # R2 idle at the table after 18 s: nothing to separate
+    m = map_collision(FREE, doc, {"between": ["R1", "R2"], "time_s": [30.0, 30.0]}, 0.5)
+    assert m.pairs == () and "idle" in m.reason
+    # an arm touching the tool is not a timing matter
+    m = map_collision(FREE, doc, {"between": ["R1", "tool"], "time_s": [8.0, 8.0]}, 0.5)
+    assert m.pairs == () and "tool" in m.reason
