@@ -29,7 +29,7 @@ test: setup
 # The Blender-facing tests (marker bpy) on the LTS lane; the pure core is lane-independent.
 test-lts: setup-lts
 	@mkdir -p $(BLENDER_USER_RESOURCES)
-	$(LTS_VENV)/bin/python -m pytest -q -m bpy
+	$(LTS_VENV)/bin/python -m pytest -q -m "bpy or lpg"
 
 lint: setup
 	$(VENV)/bin/ruff check .

@@ -22,7 +22,7 @@ sys.path.insert(0, str(REPO / "benchmarks"))
 
 from _report import machine, update_section  # noqa: E402
 from plyteam.core.errors import PlyteamError  # noqa: E402
-from plyteam.core.planning import ENGINES  # noqa: E402
+from plyteam.core.planning import ENGINES, lpg_runner  # noqa: E402
 from plyteam.core.planning.run import load_instance, plan_instance  # noqa: E402
 from plyteam.core.synthetic import write_synthetic_plybook  # noqa: E402
 
@@ -30,8 +30,8 @@ SAMPLE = REPO / "samples" / "semicylinder" / "plybook.json"
 DOME = REPO / "samples" / "dome" / "plybook.json"
 
 #: time limit (s) per engine: the fast satisficing run gets room, the slow modes a fixed budget
-LIMITS = {"none": 1.0, "enhsp": 60.0, "enhsp-opt": 20.0, "enhsp-any": 20.0, "cp-sat": 30.0}
-QUICK = {"none": 1.0, "enhsp": 30.0, "enhsp-opt": 5.0, "enhsp-any": 10.0, "cp-sat": 10.0}
+LIMITS = {"none": 1.0, "enhsp": 60.0, "enhsp-opt": 20.0, "enhsp-any": 20.0, "lpg": 20.0, "cp-sat": 30.0}
+QUICK = {"none": 1.0, "enhsp": 30.0, "enhsp-opt": 5.0, "enhsp-any": 10.0, "lpg": 10.0, "cp-sat": 10.0}
 
 
 def bench(label: str, plybook: Path, limits: dict[str, float], only: set[str] | None = None) -> list[dict]:
@@ -43,6 +43,8 @@ def bench(label: str, plybook: Path, limits: dict[str, float], only: set[str] | 
     for approach, engines in ENGINES.items():
         for engine in engines:
             if only and f"{approach}/{engine}" not in only:
+                continue
+            if engine == "lpg" and not lpg_runner.available():  # up-lpg: Linux, Python <= 3.12 only
                 continue
             row = {
                 "instance": label,

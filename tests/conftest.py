@@ -32,6 +32,12 @@ def _have_bpy() -> bool:
 
 
 @cache
+def _have_lpg() -> bool:
+    from plyteam.core.planning import lpg_runner
+
+    return lpg_runner.available()
+
+
 def java_major() -> int:
     """Major version of the ``java`` on PATH, 0 where there is none."""
     java = shutil.which("java")
@@ -50,6 +56,8 @@ def pytest_runtest_setup(item: pytest.Item) -> None:
         pytest.skip("needs the bpy module (Blender as a Python module)")
     if item.get_closest_marker("java") and java_major() < 17:
         pytest.skip("needs a Java 17+ runtime for ENHSP")
+    if item.get_closest_marker("lpg") and not _have_lpg():
+        pytest.skip("needs the up-lpg package (LPG-td; Linux, Python <= 3.12: the LTS lane)")
 
 
 @pytest.fixture

@@ -25,7 +25,7 @@ from ..errors import PlanningError
 from ..instance import Instance, undominated
 from ..schedule import Schedule
 from ..workspace import Phase, enforced, phase_conflicts
-from . import decode, enhsp_runner
+from . import decode, enhsp_runner, lpg_runner
 from .kinds import Approach, Engine, Status
 from .traditional import sequential_schedule
 from .traditional import solve as solve_traditional
@@ -396,15 +396,17 @@ def _steps(instance: Instance, approach: str, engine: str, time_limit_s: float) 
     t0 = time.perf_counter()
     model = build_model(instance, approach)
     build_s = time.perf_counter() - t0
-    large = model.window is not None and engine != Engine.ENHSP_OPT
-    run = enhsp_runner.run(
-        model.problem,
-        engine,
-        approach=approach,
-        params=enhsp_runner.LARGE_PARALLEL if large else None,
-        time_limit_s=max(0.5, time_limit_s - build_s),
-        what=f"{instance.name} ({approach})",
-    )
+    what = f"{instance.name} ({approach})"
+    left = max(0.5, time_limit_s - build_s)
+    if engine == Engine.LPG:
+        run = lpg_runner.run(model.problem, time_limit_s=left, what=what)
+    else:
+        large = model.window is not None and engine != Engine.ENHSP_OPT
+        params = enhsp_runner.LARGE_PARALLEL if large else None
+        run = enhsp_runner.run(
+            model.problem, engine, approach=approach, params=params, time_limit_s=left, what=what
+        )
+    # the keys keep their ENHSP names for every PDDL engine (plans and benchmarks read them)
     info = {
         "engine": engine,
         "model_actions": model.size,

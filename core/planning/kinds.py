@@ -21,6 +21,7 @@ class Engine(StrEnum):
     ENHSP = "enhsp"
     ENHSP_OPT = "enhsp-opt"
     ENHSP_ANY = "enhsp-any"
+    LPG = "lpg"  # LPG-td from up-lpg (Linux, Python <= 3.12): core/planning/lpg_runner.py
     CP_SAT = "cp-sat"
 
 
@@ -44,8 +45,8 @@ class Status(StrEnum):
 #: engines an approach accepts; the first is the default
 ENGINES: dict[Approach, tuple[Engine, ...]] = {
     Approach.TRADITIONAL: (Engine.NONE,),
-    Approach.SIMPLE: (Engine.ENHSP, Engine.ENHSP_OPT, Engine.ENHSP_ANY),
-    Approach.PARALLEL: (Engine.ENHSP, Engine.ENHSP_OPT, Engine.ENHSP_ANY),
+    Approach.SIMPLE: (Engine.ENHSP, Engine.ENHSP_OPT, Engine.ENHSP_ANY, Engine.LPG),
+    Approach.PARALLEL: (Engine.ENHSP, Engine.ENHSP_OPT, Engine.ENHSP_ANY, Engine.LPG),
     Approach.OPTIMAL: (Engine.CP_SAT,),
 }
 
