@@ -64,12 +64,13 @@ def validation() -> list[str]:
             0.5 * mechanics.G * 1.5**2,
             calibration.free_fall(1.5, frames=frames, slack=True),
         )
-    add(
-        "free fall 1.5 s",
-        "production cloth (c = 55 mm), 36 frames",
-        0.5 * mechanics.G * 1.5**2,
-        calibration.free_fall(1.5, frames=36),
-    )
+    for step_ms in (20.0, 5.0, 2.0, 0.8):  # the calibrated step, then finer (--cloth-step-ms)
+        add(
+            "free fall 1.5 s",
+            f"production cloth (c = 50 mm), 36 frames, {step_ms:g} ms steps",
+            0.5 * mechanics.G * 1.5**2,
+            calibration.free_fall(1.5, frames=36, step_s=step_ms / 1000),
+        )
     rows.append("")
     rows.append(
         "A two-pad sag near 0 means the strip arched up instead of sagging: the other equilibrium of a "

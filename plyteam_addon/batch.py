@@ -53,6 +53,7 @@ def options_from(args: argparse.Namespace):
         camera_location=cam,
         ply_resolution_mm=args.ply_resolution_mm,
         settle_s=args.settle_s,
+        step_s=args.cloth_step_ms / 1000.0,
         workers=args.workers,
     )
 

@@ -57,16 +57,20 @@ def _run(scene, ob, params: cloth.ClothParams, frames: int, pin: bool = True) ->
     return co.reshape(-1, 3)
 
 
-def free_fall(t_s: float, frames: int = 12, gsm: float = 300.0, slack: bool = False) -> float:
+def free_fall(
+    t_s: float, frames: int = 12, gsm: float = 300.0, slack: bool = False, step_s: float = cloth.STEP_S
+) -> float:
     """Drop (m) of an unpinned 0.2 m square after ``t_s`` process seconds stepped in ``frames`` frames.
 
     In vacuum. ``slack``: without bending and with soft springs, which isolates the time mapping from
-    the lag Blender's implicit solver shows on a stiff ply at 20 ms steps (measured in the benchmark).
+    the lag Blender's implicit solver shows on a stiff ply at 20 ms steps (its conjugate-gradient solve
+    converges last in the rigid-body mode, the one with the smallest eigenvalue; measured in the
+    benchmark). ``step_s``: the solver step (a stiff ply falls right at <= 1 ms).
     """
     v, f = strip(0.2, 0.2, 0.02)
     v[:, 2] += 100.0
     scene, ob = _object(v, f, np.zeros(len(v), bool))
-    p = cloth.cloth_params(v, f, gsm, 50.0, 0.1, t_s / frames, air_drag=0.0)
+    p = cloth.cloth_params(v, f, gsm, 50.0, 0.1, t_s / frames, step_s=step_s, air_drag=0.0)
     if slack:
         p = replace(p, bending=0.0, stretch=p.stretch * 1e-3, shear=0.0, damping=0.0)
     co = _run(scene, ob, p, frames, pin=False)

@@ -146,6 +146,8 @@ def test_video_over_the_frame_limit_is_refused(tmp_path, good_plan, capsys):
         ("--time-scale", "-1"),
         ("--samples", "0"),
         ("--max-frames", "0"),
+        ("--cloth-step-ms", "0"),
+        ("--cloth-step-ms", "nan"),
         ("--frame-end", "-5"),
     ],
 )

@@ -49,6 +49,13 @@ def test_cloth_runs_in_process_time_whatever_the_frame_rate_free_fall_is_half_g_
         assert drop == pytest.approx(0.5 * mechanics.G * 1.5**2, rel=0.05)
 
 
+def test_a_stiff_ply_falls_half_g_t_squared_with_fine_solver_steps():
+    # the production cloth (bending length 50 mm, stiff springs): at the calibrated 20 ms step Blender's
+    # implicit solver lags far behind free fall (docs/simulation.md), at 0.8 ms steps it does not
+    ref = 0.5 * mechanics.G * 1.5**2
+    assert calibration.free_fall(1.5, frames=36, step_s=0.0008) == pytest.approx(ref, rel=0.05)
+
+
 def test_mass_comes_from_areal_weight_and_area_and_bending_from_the_bending_length():
     v, f = calibration.strip(0.5, 0.2, 0.02)
     a = cloth.cloth_params(v, f, 300.0, 50.0, 0.1, 0.5)

@@ -56,6 +56,13 @@ def add_sim_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--settle-s", type=float, default=4.0, help="process seconds a released ply settles")
     p.add_argument(
+        "--cloth-step-ms",
+        type=float,
+        default=20.0,
+        help="longest process time per cloth solver step (default 20, the calibrated step: statics "
+        "within 1 %%; free fall of a stiff ply needs <= 2.5, at 8x the bake time, docs/simulation.md)",
+    )
+    p.add_argument(
         "--workers",
         type=int,
         metavar="N",
@@ -98,6 +105,8 @@ def child_command(args: argparse.Namespace) -> list[str]:
         str(args.ply_resolution_mm),
         "--settle-s",
         str(args.settle_s),
+        "--cloth-step-ms",
+        str(args.cloth_step_ms),
     ]
     for flag, value in (
         ("--out", args.out),
@@ -142,6 +151,8 @@ def check_options(args: argparse.Namespace) -> None:
         raise bad("--ply-resolution-mm", "a number in 2..500", args.ply_resolution_mm)
     if not (math.isfinite(args.settle_s) and 0.0 <= args.settle_s <= 600.0):
         raise bad("--settle-s", "a number in 0..600", args.settle_s)
+    if not (math.isfinite(args.cloth_step_ms) and 0.5 <= args.cloth_step_ms <= 100.0):
+        raise bad("--cloth-step-ms", "a number in 0.5..100", args.cloth_step_ms)
     if not 1 <= args.samples <= 4096:
         raise bad("--samples", "an integer in 1..4096", args.samples)
     if not 1 <= args.max_frames <= 10_000_000:
