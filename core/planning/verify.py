@@ -6,7 +6,9 @@ timeline and collision test, without cloth, sampled finer than the full simulati
 so the core never imports bpy. Each robot–robot collision range is mapped to the phases (hold,
 transport, drape, return; core.workspace) each robot is in around that time, and every pair of phases
 of two different plies becomes an :class:`~core.instance.PhaseConflict`: never at the same time, by
-whichever robots and options (a re-plan cannot dodge it by swapping robots). Every planner respects these
+whichever robots and options (a re-plan cannot dodge it by swapping robots). A phase that collided with
+the same kind of phase of two different plies is kept apart from that kind of phase of every ply
+(:func:`generalize`). Every planner respects these
 pairs (CP-SAT: NoOverlap; ENHSP: no combined step, the holding/at-tool preconditions and the left shift)
 and the spatial check verifies them. The loop stops when the motion check finds no collision or after
 ``max_iterations`` re-plans; the plan's ``planner.verify`` records every iteration.
@@ -41,6 +43,9 @@ SUBSTEPS = 4
 #: motion may show up to half a frame early or late against the plan's times
 FRAME_S = 20.0 / 24
 STATIC = ("table", "tool")
+#: a (ply, phase) that collided with this many different plies' phases of one kind is kept apart from
+#: that kind of phase of every ply (see :func:`generalize`)
+GENERALIZE_AFTER = 2
 
 Check = Callable[[dict[str, Any], Path], dict[str, Any]]
 
@@ -95,6 +100,26 @@ def batch_prefix() -> list[str]:
     """How to start the Blender layer's batch entry: this Python with bpy as a module (a Blender
     executable gives its own prefix, plyteam_addon.motion.child_prefix)."""
     return [sys.executable, "-m", f"{__package__.split('.')[0]}.plyteam_addon.batch"]
+
+
+def generalize(instance: Instance, pairs: list[PhaseConflict]) -> list[PhaseConflict]:
+    """Pairs implied by recurring offenders: where one ply's phase (say, R1 holding a wide ply at the
+    shared table) collided with the same kind of phase of :data:`GENERALIZE_AFTER` different plies, the
+    phase is kept apart from that kind of phase of every other ply. Without it the loop learns one ply
+    pair per re-plan while the planner moves the other robot's next such phase into the same place."""
+    seen: dict[tuple[str, str], dict[str, set[str]]] = {}
+    for p in pairs:
+        for (x, px), (y, py) in (
+            ((p.a, str(p.phase_a)), (p.b, str(p.phase_b))),
+            ((p.b, str(p.phase_b)), (p.a, str(p.phase_a))),
+        ):
+            seen.setdefault((x, px), {}).setdefault(py, set()).add(y)
+    out = []
+    for (ply, phase), kinds in sorted(seen.items()):
+        for kind, others in sorted(kinds.items()):
+            if len(others) >= GENERALIZE_AFTER:
+                out += [PhaseConflict(ply, phase, q, kind) for q in instance.plies if q != ply]
+    return out
 
 
 def motion_child(doc: dict[str, Any], plan_path: Path, prefix: list[str] | None = None) -> dict[str, Any]:
@@ -177,6 +202,11 @@ def verify_loop(
                 for p in map_collision(inst, doc, m.collision, 4 * slack).pairs:
                     if p.key() not in known:
                         added.setdefault(p.key(), p)
+        implied: dict[tuple, PhaseConflict] = {}
+        if added:
+            for p in generalize(inst, [*inst.phase_conflicts, *added.values()]):
+                if p.key() not in known and p.key() not in added:
+                    implied.setdefault(p.key(), p)
         iterations.append(
             {
                 "iteration": len(iterations),
@@ -186,11 +216,14 @@ def verify_loop(
                 "check_wall_s": round(check_s, 3),
                 "collisions": [_collision_json(m) for m in mapped],
                 "added": [[p.a, str(p.phase_a), p.b, str(p.phase_b)] for p in added.values()],
+                "generalized": [[p.a, str(p.phase_a), p.b, str(p.phase_b)] for p in implied.values()],
             }
         )
         if not mapped or not added or len(iterations) > max_iterations:
             break
-        inst = replace(inst, phase_conflicts=inst.phase_conflicts + tuple(added.values()))
+        inst = replace(
+            inst, phase_conflicts=inst.phase_conflicts + tuple(added.values()) + tuple(implied.values())
+        )
     final = iterations[-1]
     collisions = len(final["collisions"])
     if not collisions:

@@ -1,0 +1,164 @@
+"""Benchmark of ``plyteam plan --verify`` (the closed loop with the motion check); writes the ``verify``
+section of docs/performance.md.
+
+For the sample, the dome and (where ``plyteam generate`` exists) generated 40-ply plybooks on a flat
+plate, a half cone and a quarter cylinder, the parallel and the optimal approach: plans made, collision
+ranges the motion check found, phase pairs added, collisions left, makespan before/after, × traditional,
+the gap to the certified bound, and the wall time of the whole command (planning + motion checks).
+Each run is the real command in a child process. Results accumulate in ``build/bench_verify.json``, so
+runs can be split (``--only dome``) and the table always shows the latest of each.
+
+    .venv/bin/python benchmarks/bench_verify.py [--only sample,dome,plate,half-cone,quarter-cylinder]
+        [--approaches parallel,optimal] [--plies 40] [--time-limit 60]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "benchmarks"))
+
+from _report import machine, update_section  # noqa: E402
+
+PLYTEAM = [sys.executable, "-m", "plyteam.core"]
+RESULTS = REPO / "build" / "bench_verify.json"
+SAMPLES = {"sample": REPO / "samples/semicylinder/plybook.json", "dome": REPO / "samples/dome/plybook.json"}
+TOOLS = ("plate", "half-cone", "quarter-cylinder")
+
+
+def generated(tool: str, plies: int, where: Path) -> Path | None:
+    """A generated plybook (``plyteam generate --tool``), None where the command does not exist."""
+    out = where / f"{tool}-{plies}"
+    if (out / "plybook.json").exists():
+        return out / "plybook.json"
+    r = subprocess.run(
+        [*PLYTEAM, "generate", "--tool", tool, "--plies", str(plies), str(out)],
+        capture_output=True,
+        text=True,
+    )
+    if r.returncode != 0:
+        print(f"skip {tool}: {r.stderr.strip().splitlines()[-1] if r.stderr.strip() else r.returncode}")
+        return None
+    book = out / "plybook.json"
+    return book if book.exists() else next(out.rglob("plybook.json"), None)
+
+
+def run(name: str, book: Path, approach: str, limit: float, where: Path) -> dict:
+    out = where / f"{name}.{approach}.plan.json"
+    load = os.getloadavg()[0]
+    t0 = time.perf_counter()
+    r = subprocess.run(
+        [
+            *PLYTEAM,
+            "plan",
+            str(book),
+            "--approach",
+            approach,
+            "--time-limit",
+            str(limit),
+            "--verify",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    wall = time.perf_counter() - t0
+    row = {
+        "instance": name,
+        "approach": approach,
+        "exit": r.returncode,
+        "wall_s": round(wall, 1),
+        "load": load,
+    }
+    if not out.exists():
+        row["error"] = (r.stderr.strip().splitlines() or ["no plan"])[-1]
+        return row
+    doc = json.loads(out.read_text())
+    v = doc["planner"]["verify"]
+    its = v["iterations"]
+    row.update(
+        plies=len(doc["plies"]),
+        outcome=v["outcome"],
+        plans=len(its),
+        found=sum(len(it["collisions"]) for it in its),
+        pairs=len(v["phase_conflicts"]),
+        left=v["collisions"],
+        before_s=v["makespan_before_s"],
+        after_s=v["makespan_s"],
+        ratio=doc["baseline"]["ratio"],
+        gap=doc["planner"]["gap"],
+        check_s=round(sum(it["check_wall_s"] for it in its), 1),
+        plan_s=round(sum(it["plan_wall_s"] for it in its), 1),
+    )
+    return row
+
+
+def table(rows: list[dict]) -> str:
+    head = (
+        "| instance | plies | approach | outcome | plans | collision ranges found | phase pairs | left | "
+        "makespan before s | after s | × trad. | gap % | planning s | motion checks s | wall s | load |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    )
+    lines = [head]
+    for r in rows:
+        if "error" in r:
+            lines.append(f"| {r['instance']} | - | {r['approach']} | error: {r['error']} |" + " |" * 12)
+            continue
+        gap = "-" if r["gap"] is None else f"{100 * r['gap']:.1f}"
+        lines.append(
+            f"| {r['instance']} | {r['plies']} | {r['approach']} | {r['outcome']} | {r['plans']} | {r['found']} | "
+            f"{r['pairs']} | {r['left']} | {r['before_s']:.1f} | {r['after_s']:.1f} | {r['ratio']:.3f} | {gap} | "
+            f"{r['plan_s']:.0f} | {r['check_s']:.0f} | {r['wall_s']:.0f} | {r['load']:.1f} |"
+        )
+    return "\n".join(lines)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--only", default=",".join([*SAMPLES, *TOOLS]))
+    p.add_argument("--approaches", default="parallel,optimal")
+    p.add_argument("--plies", type=int, default=40)
+    p.add_argument("--time-limit", type=float, default=60.0)
+    a = p.parse_args()
+    os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="plyteam-bur-"))
+    results = json.loads(RESULTS.read_text()) if RESULTS.exists() else {}
+    where = REPO / "build" / "bench_verify"
+    where.mkdir(parents=True, exist_ok=True)
+    for name in a.only.split(","):
+        book = SAMPLES.get(name) or (generated(name, a.plies, where) if name in TOOLS else None)
+        if book is None:
+            continue
+        for approach in a.approaches.split(","):
+            row = run(name, book, approach, a.time_limit, where)
+            print(json.dumps(row), flush=True)
+            results[f"{name}/{approach}"] = row
+            RESULTS.write_text(json.dumps(results, indent=1))
+    order = [*SAMPLES, *TOOLS]
+    rows = sorted(results.values(), key=lambda r: (order.index(r["instance"]), r["approach"]))
+    update_section(
+        "verify",
+        "## Verify: the closed loop with the motion check (`benchmarks/bench_verify.py`)\n\n"
+        f"{machine()}. `plyteam plan BOOK --approach A --verify` (time limit {a.time_limit:g} s per plan, "
+        "at most 6 re-plans): each plan's robot motion is checked in the simulation without cloth "
+        "(`python -m plyteam.plyteam_addon.batch PLAN --robots-only`: the full simulation's rigs, timeline "
+        "and collision test, sampled every 0.21 s of process time, 4× finer than the full simulation's "
+        "collision test), every colliding pair of phases is kept apart and the plybook re-planned. "
+        "`plans` = plans made (1 + re-plans), `collision ranges found` = over all plans, `phase pairs` = "
+        "kept apart in the last plan (learnt + generalised), `left` = collision ranges in the last plan's "
+        "motion check, `gap` = last makespan / certified lower bound of the instance without the pairs − 1 "
+        "(still a valid bound: the pairs only remove schedules). Wall time = the whole command on a "
+        "shared 2-core machine (`load` = 1-min load average at the start).\n\n" + table(rows),
+    )
+
+
+if __name__ == "__main__":
+    main()
