@@ -4,6 +4,7 @@ and flagged by the independent spatial check. Hand-made two-ply cases, worked ou
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
 import pytest
 from plyteam.core.conflicts import spatial_violations
@@ -99,3 +100,42 @@ def test_a_collision_maps_to_the_phases_of_both_robots_at_that_time():
     # an arm touching the tool is not a timing matter
     m = map_collision(FREE, doc, {"between": ["R1", "tool"], "time_s": [8.0, 8.0]}, 0.5)
     assert m.pairs == () and "tool" in m.reason
+
+
+def test_a_recurring_offender_is_kept_apart_from_that_phase_of_every_ply():
+    from plyteam.core.planning.verify import generalize
+
+    inst = Instance("four", ("R1", "R2"), ("A", "B", "C", "D"), tuple(either(2, 10, 4) for _ in range(4)), ())
+    once = [PhaseConflict("A", "hold", "B", "transport")]
+    assert generalize(inst, once) == []  # one pair says nothing about the other plies
+    twice = [*once, PhaseConflict("C", "transport", "A", "hold")]
+    implied = {(p.a, p.phase_a, p.b, p.phase_b) for p in generalize(inst, twice)}
+    assert implied == {("A", "hold", q, "transport") for q in "BCD"}
+
+
+def test_verify_refuses_bad_settings_in_one_line(tmp_path):
+    import subprocess
+    import sys
+
+    book = Path(__file__).resolve().parent.parent / "samples" / "semicylinder" / "plybook.json"
+    for extra, says in (
+        (["--verify-iterations", "-1"], "--verify-iterations -1: must be 0 or more"),
+        (["--two-per-trip", "--approach", "traditional"], "--verify needs one ply per trip"),
+    ):
+        r = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "plyteam.core",
+                "plan",
+                str(book),
+                "--verify",
+                "--out",
+                str(tmp_path / "p.json"),
+            ]
+            + extra,
+            capture_output=True,
+            text=True,
+        )
+        assert r.returncode == 2 and says in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+        assert not (tmp_path / "p.json").exists()
