@@ -106,10 +106,15 @@ def test_a_recurring_offender_is_kept_apart_from_that_phase_of_every_ply():
     from plyteam.core.planning.verify import generalize
 
     inst = Instance("four", ("R1", "R2"), ("A", "B", "C", "D"), tuple(either(2, 10, 4) for _ in range(4)), ())
-    once = [PhaseConflict("A", "hold", "B", "transport")]
-    assert generalize(inst, once) == []  # one pair says nothing about the other plies
-    twice = [*once, PhaseConflict("C", "transport", "A", "hold")]
-    implied = {(p.a, p.phase_a, p.b, p.phase_b) for p in generalize(inst, twice)}
+    first = [PhaseConflict("A", "hold", "B", "transport")]
+    assert generalize(inst, [first]) == []  # one pair says nothing about the other plies
+    # the same plan's collisions with two plies: not yet a pattern of the re-plans
+    assert generalize(inst, [[*first, PhaseConflict("C", "transport", "A", "hold")]]) == []
+    # the next plan moved another ply's transport into A's hold: A's hold is kept from every transport
+    implied = {
+        (p.a, p.phase_a, p.b, p.phase_b)
+        for p in generalize(inst, [first, [PhaseConflict("C", "transport", "A", "hold")]])
+    }
     assert implied == {("A", "hold", q, "transport") for q in "BCD"}
 
 

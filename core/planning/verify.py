@@ -7,8 +7,8 @@ so the core never imports bpy. Each robot–robot collision range is mapped to t
 transport, drape, return; core.workspace) each robot is in around that time, and every pair of phases
 of two different plies becomes an :class:`~core.instance.PhaseConflict`: never at the same time, by
 whichever robots and options (a re-plan cannot dodge it by swapping robots). A phase that collided with
-the same kind of phase of two different plies is kept apart from that kind of phase of every ply
-(:func:`generalize`). Every planner respects these
+the same kind of phase of different plies in two plans is kept apart from that kind of phase of every
+ply (:func:`generalize`). Every planner respects these
 pairs (CP-SAT: NoOverlap; ENHSP: no combined step, the holding/at-tool preconditions and the left shift)
 and the spatial check verifies them. The loop stops when the motion check finds no collision or after
 ``max_iterations`` re-plans; the plan's ``planner.verify`` records every iteration.
@@ -96,30 +96,31 @@ def map_collision(
     return Mapped(collision, phases, tuple(pairs[k] for k in sorted(pairs)))
 
 
+def generalize(instance: Instance, learnt: list[list[PhaseConflict]]) -> list[PhaseConflict]:
+    """Pairs implied by recurring offenders. ``learnt``: the pairs each plan's collisions gave, in order.
+    Where one ply's phase (say, R1 holding a wide ply at the shared table) collided with the same kind
+    of phase of a different ply in :data:`GENERALIZE_AFTER` different plans, the planner is moving the
+    other robot's next such phase into the same place each time: the phase is then kept apart from that
+    kind of phase of every other ply, instead of one ply pair per re-plan."""
+    seen: dict[tuple[str, str], dict[str, dict[int, set[str]]]] = {}
+    for k, pairs in enumerate(learnt):
+        for p in pairs:
+            ends = ((p.a, str(p.phase_a)), (p.b, str(p.phase_b)))
+            for (x, px), (y, py) in (ends, ends[::-1]):
+                seen.setdefault((x, px), {}).setdefault(py, {}).setdefault(k, set()).add(y)
+    out = []
+    for (ply, phase), kinds in sorted(seen.items()):
+        for kind, by_plan in sorted(kinds.items()):
+            others = set().union(*by_plan.values())
+            if len(by_plan) >= GENERALIZE_AFTER and len(others) >= GENERALIZE_AFTER:
+                out += [PhaseConflict(ply, phase, q, kind) for q in instance.plies if q != ply]
+    return out
+
+
 def batch_prefix() -> list[str]:
     """How to start the Blender layer's batch entry: this Python with bpy as a module (a Blender
     executable gives its own prefix, plyteam_addon.motion.child_prefix)."""
     return [sys.executable, "-m", f"{__package__.split('.')[0]}.plyteam_addon.batch"]
-
-
-def generalize(instance: Instance, pairs: list[PhaseConflict]) -> list[PhaseConflict]:
-    """Pairs implied by recurring offenders: where one ply's phase (say, R1 holding a wide ply at the
-    shared table) collided with the same kind of phase of :data:`GENERALIZE_AFTER` different plies, the
-    phase is kept apart from that kind of phase of every other ply. Without it the loop learns one ply
-    pair per re-plan while the planner moves the other robot's next such phase into the same place."""
-    seen: dict[tuple[str, str], dict[str, set[str]]] = {}
-    for p in pairs:
-        for (x, px), (y, py) in (
-            ((p.a, str(p.phase_a)), (p.b, str(p.phase_b))),
-            ((p.b, str(p.phase_b)), (p.a, str(p.phase_a))),
-        ):
-            seen.setdefault((x, px), {}).setdefault(py, set()).add(y)
-    out = []
-    for (ply, phase), kinds in sorted(seen.items()):
-        for kind, others in sorted(kinds.items()):
-            if len(others) >= GENERALIZE_AFTER:
-                out += [PhaseConflict(ply, phase, q, kind) for q in instance.plies if q != ply]
-    return out
 
 
 def motion_child(doc: dict[str, Any], plan_path: Path, prefix: list[str] | None = None) -> dict[str, Any]:
@@ -181,6 +182,7 @@ def verify_loop(
             f"{instance.name}: --verify needs one ply per trip (the simulation does not animate two-ply trips)"
         )
     iterations: list[dict[str, Any]] = []
+    learnt: list[list[PhaseConflict]] = []  # the pairs each plan's collisions gave
     inst = instance
     while True:
         t0 = time.perf_counter()
@@ -204,7 +206,8 @@ def verify_loop(
                         added.setdefault(p.key(), p)
         implied: dict[tuple, PhaseConflict] = {}
         if added:
-            for p in generalize(inst, [*inst.phase_conflicts, *added.values()]):
+            learnt.append(list(added.values()))
+            for p in generalize(inst, learnt):
                 if p.key() not in known and p.key() not in added:
                     implied.setdefault(p.key(), p)
         iterations.append(
