@@ -82,7 +82,7 @@ def child_prefix() -> list[str]:
     package = Path(__file__).resolve().parent.parent
     binary = bpy.app.binary_path
     if not binary or Path(binary).resolve() == Path(sys.executable).resolve():
-        return [sys.executable, "-m", f"{package.name}.plyteam_addon.batch"]
+        return [sys.executable, "-m", f"{__package__}.batch"]
     code = (
         f"import sys; sys.path.insert(0, {str(package.parent)!r}); "
         f"from {package.name}.plyteam_addon.batch import run; "

@@ -38,6 +38,19 @@ def test_plan_operator_writes_a_valid_plan_and_shows_its_facts(settings, tmp_pat
     assert not list(tmp_path.glob(".plan.json*"))  # no temp file left behind
 
 
+def test_plan_operator_with_verify_runs_the_motion_check_loop(settings, tmp_path):
+    settings.approach = "optimal"
+    settings.time_limit_s = 5.0
+    settings.verify = True
+    req = jobs.plan_request(settings)
+    assert req.verify and req.motion_prefix[-1].endswith("plyteam_addon.batch")
+    assert bpy.ops.plyteam.plan() == {"FINISHED"}
+    v = load_plan(tmp_path / "plan.json")["planner"]["verify"]
+    assert v["outcome"] == "clean" and v["collisions"] == 0
+    assert v["iterations"][-1]["collisions"] == [] and v["iterations"][0]["check_wall_s"] > 0
+    assert "verify" in json.loads(settings.planner_json)
+
+
 def test_default_plan_path_sits_beside_the_plybook(settings):
     settings.plan_path = ""
     settings.approach = "optimal"
