@@ -144,3 +144,16 @@ def test_verify_refuses_bad_settings_in_one_line(tmp_path):
         )
         assert r.returncode == 2 and says in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
         assert not (tmp_path / "p.json").exists()
+
+
+def test_a_team_option_whose_robots_meet_is_dropped_where_the_ply_has_another():
+    from plyteam.core.plan import plan_document
+
+    both = Option(2, ("R1", "R2"), ("R1.G1", "R2.G1"), "team", 2, 10, (4, 4))
+    inst = Instance("team", ("R1", "R2"), ("T",), ((*either(2, 10, 4), both),), ())
+    doc = plan_document(inst, hand(inst, [("T", 2, 0.0, 2.0)]), plan_path="plan.json")
+    m = map_collision(inst, doc, {"between": ["R1", "R2"], "time_s": [5.0, 5.0]}, 0.5)
+    assert m.pairs == () and m.ban == ("T", 2)
+    alone = Instance("team", ("R1", "R2"), ("T",), ((both,),), ())
+    m = map_collision(alone, doc, {"between": ["R1", "R2"], "time_s": [5.0, 5.0]}, 0.5)
+    assert m.ban is None and "only option" in m.reason

@@ -8,7 +8,8 @@ transport, drape, return; core.workspace) each robot is in around that time, and
 of two different plies becomes an :class:`~core.instance.PhaseConflict`: never at the same time, by
 whichever robots and options (a re-plan cannot dodge it by swapping robots). A phase that collided with
 the same kind of phase of different plies in two plans is kept apart from that kind of phase of every
-ply (:func:`generalize`). Every planner respects these
+ply (:func:`generalize`). A team option whose two robots meet each other is dropped where the ply has
+another option. Every planner respects these
 pairs (CP-SAT: NoOverlap; ENHSP: no combined step, the holding/at-tool preconditions and the left shift)
 and the spatial check verifies them. The loop stops when the motion check finds no collision or after
 ``max_iterations`` re-plans; the plan's ``planner.verify`` records every iteration.
@@ -58,6 +59,8 @@ class Mapped:
     phases: tuple[tuple[str, str, str], ...]  # (robot, ply, phase) near the collision
     pairs: tuple[PhaseConflict, ...]
     reason: str = ""  # why no pair could be formed (empty: pairs found)
+    #: a team option whose two robots meet each other: (ply, option), to be dropped where the ply has others
+    ban: tuple[str, int] | None = None
 
 
 def map_collision(
@@ -92,7 +95,20 @@ def map_collision(
         if x.ply != y.ply
     }
     if not pairs:
-        return Mapped(collision, phases, (), "both robots work on the same (team) ply then")
+        plies_near = {x.ply for r in (a, b) for x in near[r]}
+        team = {
+            (x.ply, x.option)
+            for x in schedule.actions
+            if x.ply in plies_near and set(x.robots) >= {a, b} and x.option is not None
+        }
+        ply, option = min(team) if team else (near[a][0].ply, None)
+        if option is not None and len(instance.options_of(ply)) > 1:
+            return Mapped(
+                collision, phases, (), f"{a} and {b} meet each other handling {ply} together", (ply, option)
+            )
+        return Mapped(
+            collision, phases, (), f"{a} and {b} meet each other handling {ply} together, its only option"
+        )
     return Mapped(collision, phases, tuple(pairs[k] for k in sorted(pairs)))
 
 
@@ -183,6 +199,7 @@ def verify_loop(
         )
     iterations: list[dict[str, Any]] = []
     learnt: list[list[PhaseConflict]] = []  # the pairs each plan's collisions gave
+    banned: list[tuple[str, int]] = []  # team options whose robots met each other
     inst = instance
     while True:
         t0 = time.perf_counter()
@@ -204,6 +221,7 @@ def verify_loop(
                 for p in map_collision(inst, doc, m.collision, 4 * slack).pairs:
                     if p.key() not in known:
                         added.setdefault(p.key(), p)
+        bans = sorted({m.ban for m in mapped if m.ban is not None})
         implied: dict[tuple, PhaseConflict] = {}
         if added:
             learnt.append(list(added.values()))
@@ -220,18 +238,25 @@ def verify_loop(
                 "collisions": [_collision_json(m) for m in mapped],
                 "added": [[p.a, str(p.phase_a), p.b, str(p.phase_b)] for p in added.values()],
                 "generalized": [[p.a, str(p.phase_a), p.b, str(p.phase_b)] for p in implied.values()],
+                "banned_options": [list(b) for b in bans],
             }
         )
-        if not mapped or not added or len(iterations) > max_iterations:
+        if not mapped or not (added or bans) or len(iterations) > max_iterations:
             break
+        banned += bans
         inst = replace(
-            inst, phase_conflicts=inst.phase_conflicts + tuple(added.values()) + tuple(implied.values())
+            inst,
+            options=tuple(
+                tuple(o for o in opts if (ply, o.index) not in bans) or opts
+                for ply, opts in zip(inst.plies, inst.options, strict=True)
+            ),
+            phase_conflicts=inst.phase_conflicts + tuple(added.values()) + tuple(implied.values()),
         )
     final = iterations[-1]
     collisions = len(final["collisions"])
     if not collisions:
         outcome = "clean"
-    elif not final["added"]:
+    elif not final["added"] and not final["banned_options"]:
         outcome = "unresolved"
     else:
         outcome = "iteration-cap"
@@ -245,6 +270,7 @@ def verify_loop(
         "makespan_s": doc["makespan_s"],
         "wall_s": round(sum(it["plan_wall_s"] + it["check_wall_s"] for it in iterations), 3),
         "phase_conflicts": [[p.a, str(p.phase_a), p.b, str(p.phase_b)] for p in inst.phase_conflicts],
+        "banned_options": [list(b) for b in banned],
         "iterations": iterations,
     }
     return doc, inst
