@@ -9,7 +9,7 @@ the sample cell (``cell_document``) with axes as long as the mould.
 
 from __future__ import annotations
 
-import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +17,9 @@ import shapely
 from shapely.geometry import Polygon, box
 
 from . import meshing, tool
+from .atomic import write_json
+from .geometry import rotation_2d
+from .tool_shapes import Developable, ToolShape, surface_for
 
 RADIUS_MM, AXIS_Z_MM = 1000.0, 800.0
 
@@ -152,11 +155,16 @@ def _shape(rng: np.random.Generator, kind: str, length_mm: float) -> Polygon:
 
 
 def write_synthetic_plybook(
-    n_plies: int, out_dir: str | Path, seed: int = 0, vertices_per_ply: int = 300
+    n_plies: int,
+    out_dir: str | Path,
+    seed: int = 0,
+    vertices_per_ply: int = 300,
+    shape: ToolShape = ToolShape.HALF_CYLINDER,
 ) -> Path:
     """Write an ``n_plies`` plybook (+ cell.json, meshes/) into ``out_dir``; returns the manifest path."""
+    if shape is not ToolShape.HALF_CYLINDER:
+        return _write_developable(n_plies, Path(out_dir), seed, vertices_per_ply, shape)
     out = Path(out_dir)
-    (out / "meshes").mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(seed)
     length = max(4000.0, 4000.0 * n_plies / 23.0)  # the 23-ply sample's density
     kinds = rng.choice(["single", "pair", "team"], size=n_plies, p=[0.4, 0.3, 0.3])
@@ -203,6 +211,125 @@ def write_synthetic_plybook(
         },
         "plies": entries,
     }
-    (out / "plybook.json").write_text(json.dumps(book, indent=2) + "\n")
-    (out / "cell.json").write_text(json.dumps(cell_document(length), indent=2) + "\n")
+    write_json(out / "plybook.json", book)
+    write_json(out / "cell.json", cell_document(length))
     return out / "plybook.json"
+
+
+# --- the developable tools (plate, quarter cylinder, half cone): core/tool_shapes.py ------------------
+EDGE_MARGIN_MM = 40.0  # plies keep this far inside the mould's edges
+
+
+def _local_shape(rng: np.random.Generator, kind: str) -> Polygon:
+    """A ply outline in its own frame (l along the generator, w across), centred on the origin."""
+    if kind == "axial":
+        ln, w = rng.uniform(1800, 3200), rng.uniform(300, 700)
+        pts = [(0, 0), (ln, 0), (ln, w), (0, w)]
+    elif kind == "pair":
+        ln, w = rng.uniform(800, 1400), rng.uniform(320, 700)
+        taper = rng.uniform(0, 0.3 * w) if rng.random() < 0.4 else 0.0
+        pts = [(0, 0), (ln, taper / 2), (ln, w - taper / 2), (0, w)]
+    else:
+        ln, w = rng.uniform(320, 600), rng.uniform(250, 500)
+        c = 0.4 * min(ln, w)
+        cut = rng.random() < 0.25
+        pts = [(0, 0), (ln, 0), (ln, w), (c, w), (0, w - c)] if cut else [(0, 0), (ln, 0), (ln, w), (0, w)]
+    p = np.asarray(pts, float)
+    return Polygon(p - [ln / 2, w / 2])
+
+
+@dataclass(frozen=True)
+class _Placed:
+    outline: Polygon  # developed (mould) coordinates
+    direction: float  # of the generator at the ply's centre in the developed plane (rad)
+    off_centre_mm: float  # |b - middle of the mould's width| at the centre
+
+
+def _place(rng: np.random.Generator, kind: str, surf: Developable) -> _Placed:
+    """A ply of ``kind`` placed at random on the mould, wholly inside it (redrawn until it fits)."""
+    inside = surf.domain().buffer(-EDGE_MARGIN_MM)
+    for _attempt in range(200):
+        if kind == "hoop":
+            w = rng.uniform(250, 400)
+            a0 = rng.uniform(0, surf.length_mm - w)
+            lo, hi = surf.across(a0 + w / 2)
+            mid, usable = (lo + hi) / 2, hi - lo - 2 * EDGE_MARGIN_MM
+            arc = min(rng.uniform(1800, 2300), 0.92 * usable)  # as the half cylinder's, within the mould
+            poly, direction, off = surf.band(a0, a0 + w, mid - arc / 2, mid + arc / 2), 0.0, 0.0
+        else:
+            local = _local_shape(rng, kind)
+            x0, y0, x1, y1 = local.bounds
+            a = rng.uniform(-x0, surf.length_mm - x1)
+            lo, hi = surf.across(a)
+            mid = (lo + hi) / 2
+            if kind == "axial":
+                b = mid + rng.uniform(-250, 250)
+            else:
+                b = rng.uniform(
+                    lo - y0 + EDGE_MARGIN_MM, max(lo - y0 + EDGE_MARGIN_MM, hi - y1 - EDGE_MARGIN_MM)
+                )
+            centre, direction = surf.chart(a, b)
+            rot = rotation_2d(direction)
+            poly = Polygon(np.asarray(local.exterior.coords) @ rot.T + centre)
+            off = abs(b - mid)
+        if poly.within(inside):
+            return _Placed(poly, direction, off)
+    raise ValueError(f"no room for a {kind} ply on a {surf.length_mm:.0f} mm mould")
+
+
+def _write_developable(n_plies: int, out: Path, seed: int, vertices_per_ply: int, shape: ToolShape) -> Path:
+    surf = surface_for(shape, n_plies)
+    rng = np.random.default_rng(seed)
+    kinds = rng.choice(["single", "pair", "team"], size=n_plies, p=[0.4, 0.3, 0.3])
+    kinds = [str(k) if k != "team" else ("axial" if rng.random() < 0.5 else "hoop") for k in kinds]
+    placed = [_place(rng, k, surf) for k in kinds]
+    air = rng.random(n_plies) < 0.04
+    thick = [0.26] * n_plies
+    offsets = stack_offsets([p.outline for p in placed], thick)
+    tv, tf = surf.mesh()
+    meshing.write_obj(out / "meshes/tool.obj", tv, tf, np.zeros((len(tv), 2)), f"{shape.value} mould")
+    entries = []
+    for k, (pl, off) in enumerate(zip(placed, offsets, strict=True)):
+        pid = f"S{k + 1:03d}"
+        centre = np.asarray(pl.outline.centroid.coords[0])
+        rot = rotation_2d(pl.direction)
+        local = (np.asarray(pl.outline.exterior.coords) - centre) @ rot  # into the ply's own frame
+        lo = local.min(axis=0)
+        uv, faces = meshing.triangulate_polygon(Polygon(local - lo), vertices_per_ply)
+        verts, _n = surf.drape(centre + (uv + lo) @ rot.T, off, centre)
+        meshing.write_obj(out / f"meshes/{pid}.obj", verts, faces, uv)
+        small = kinds[k] == "single" and pl.off_centre_mm < 600
+        entries.append(
+            {
+                "id": pid,
+                "sequence": k + 1,
+                "material": "dry" if (air[k] and small) else "prepreg",
+                "thickness_mm": thick[k],
+                "mesh": f"meshes/{pid}.obj",
+            }
+        )
+    book = {
+        "format": "plyteam.plybook/1",
+        "units": "mm",
+        "name": f"synthetic-{shape.value}-{n_plies}",
+        "description": f"synthetic plybook on a {shape.value}, {n_plies} plies, seed {seed}",
+        "cell": "cell.json",
+        "materials": {
+            "prepreg": {"class": "ud", "air_permeable": False, "areal_weight_gsm": 268},
+            "dry": {"class": "ncf", "air_permeable": True, "areal_weight_gsm": 410},
+        },
+        "tool": {"mesh": "meshes/tool.obj"},
+        "generator": {"tool": shape.value, "seed": seed, "surface": surf.to_json()},
+        "plies": entries,
+    }
+    write_json(out / "plybook.json", book)
+    write_json(out / "cell.json", cell_for(shape, surf))
+    return out / "plybook.json"
+
+
+def cell_for(shape: ToolShape, surf: Developable) -> dict:
+    """The default cell with axes as long as the mould: its rails at y +-2200 mm and 2900 mm reach cover
+    every tool here (each ply has an option, checked by the analysis in tests/test_synthetic_tools.py)."""
+    cell = cell_document(surf.length_mm)
+    cell["name"] = f"two upright robots on parallel linear axes along a {shape.value} mould"
+    return cell
