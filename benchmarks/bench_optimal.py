@@ -12,7 +12,11 @@ Every optimal run goes through the whole pipeline (``plan_instance``: CP-SAT, th
 check, the spatial check, the plan document) in a fresh child process, whose peak RSS is the memory
 figure. ENHSP runs in the parent (its JVM is a child process of its own).
 
+* generated books on the other tool shapes (quarter cylinder, plate, half cone; 40/80/120 plies, as the
+  synthetic ones, compared with the parallel/enhsp plan only): the ``optimal-tools`` section.
+
     .venv/bin/python benchmarks/bench_optimal.py [--sizes 40,80,120] [--sample-limit 60] [--limit 30]
+    .venv/bin/python benchmarks/bench_optimal.py --tools-only [--tools plate] [--tool-sizes 40]
 """
 
 from __future__ import annotations
@@ -33,10 +37,13 @@ from plyteam.core.errors import PlyteamError  # noqa: E402
 from plyteam.core.planning import Status  # noqa: E402
 from plyteam.core.planning.run import load_instance, plan_instance  # noqa: E402
 from plyteam.core.synthetic import write_synthetic_plybook  # noqa: E402
+from plyteam.core.tool_shapes import ToolShape  # noqa: E402
 
 SAMPLE = REPO / "samples" / "semicylinder" / "plybook.json"
 DOME = REPO / "samples" / "dome" / "plybook.json"
 ENHSP_RUNS = (("parallel", "enhsp"), ("parallel", "enhsp-any"))
+TOOL_ENHSP_RUNS = (("parallel", "enhsp"),)  # on the other tool shapes, to keep the run bounded
+OTHER_TOOLS = ",".join(s.value for s in ToolShape if s is not ToolShape.HALF_CYLINDER)
 
 
 def _optimal_child(
@@ -93,9 +100,9 @@ def run_optimal(instance, limit: float, target: float, workspace: bool, two_per_
     return result
 
 
-def best_enhsp(instance, limit: float) -> tuple[float | None, str]:
+def best_enhsp(instance, limit: float, runs=ENHSP_RUNS) -> tuple[float | None, str]:
     best, label = None, "no plan"
-    for approach, engine in ENHSP_RUNS:
+    for approach, engine in runs:
         try:
             doc = plan_instance(instance, approach=approach, engine=engine, time_limit_s=limit)
         except PlyteamError as exc:
@@ -120,6 +127,7 @@ def bench(
     target: float = 0.02,
     workspace: bool = False,
     two_per_trip: bool = True,
+    enhsp_runs=ENHSP_RUNS,
 ) -> dict:
     instance, _, _ = load_instance(plybook)
     print(
@@ -142,7 +150,9 @@ def bench(
         flush=True,
     )
     row["enhsp_s"], row["enhsp_run"] = (
-        (None, "not run") if workspace or enhsp_limit is None else best_enhsp(instance, enhsp_limit)
+        (None, "not run")
+        if workspace or enhsp_limit is None
+        else best_enhsp(instance, enhsp_limit, enhsp_runs)
     )
     return row
 
@@ -218,7 +228,7 @@ def markdown(rows: list[dict]) -> str:
                 f"{r['makespan_s']:.1f} s vs ENHSP best {fmt(r['enhsp_s'], '.1f')} s "
                 f"({r['enhsp_run']}) — {'met' if ok else 'NOT met'}."
             )
-        elif r["instance"] == "synthetic-120":
+        elif r["plies"] == 120:
             ok = r["wall_s"] <= 30 + 5 and r["gap"] <= 0.03 and r["peak_mb"] < 2048
             lines.append(
                 f"- {r['instance']}: gap {100 * r['gap']:.2f} % (<= 3 %), wall {r['wall_s']:.1f} s "
@@ -247,7 +257,15 @@ def main() -> None:
         "--workspace-limit", type=float, default=30.0, help="CP-SAT limit with the workspace model"
     )
     ap.add_argument("--enhsp-limit", type=float, default=30.0)
+    ap.add_argument(
+        "--tools", default=OTHER_TOOLS, help=f"tool shapes of the optimal-tools section ({OTHER_TOOLS})"
+    )
+    ap.add_argument("--tool-sizes", default="40,80,120", help="plies of the generated books on those tools")
+    ap.add_argument("--tools-only", action="store_true", help="only the optimal-tools section")
     args = ap.parse_args()
+    if args.tools_only:
+        bench_tools(args)
+        return
     rows = []
     for label, book in (("sample", SAMPLE), ("dome", DOME)):
         rows.append(bench(label, book, args.sample_limit, 20.0))
@@ -265,6 +283,40 @@ def main() -> None:
             rows.append(bench(f"synthetic-{n}", book, args.limit, args.enhsp_limit, target=0.03))
             update_section("optimal", markdown(rows))
     print("wrote the optimal section of docs/performance.md")
+    bench_tools(args)
+
+
+def bench_tools(args: argparse.Namespace) -> None:
+    """Generated books on the other tool shapes (``plyteam generate``, seed = plies), as the synthetic ones."""
+    rows: list[dict] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in (t for t in args.tools.split(",") if t):
+            for n in (int(x) for x in args.tool_sizes.split(",") if x):
+                book = write_synthetic_plybook(n, Path(tmp) / f"{name}{n}", seed=n, shape=ToolShape(name))
+                rows.append(
+                    bench(
+                        f"{name}-{n}",
+                        book,
+                        args.limit,
+                        args.enhsp_limit,
+                        target=0.03,
+                        enhsp_runs=TOOL_ENHSP_RUNS,
+                    )
+                )
+                text = markdown(rows).replace(
+                    "## Optimal approach (",
+                    "## Optimal approach on other tool shapes (`plyteam generate`; ",
+                    1,
+                )
+                update_section(
+                    "optimal-tools",
+                    text.replace(
+                        "ENHSP best = the shorter of",
+                        "ENHSP best = (here only the satisficing plan; elsewhere) the shorter of",
+                        1,
+                    ),
+                )
+    print("wrote the optimal-tools section of docs/performance.md")
 
 
 if __name__ == "__main__":

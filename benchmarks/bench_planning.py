@@ -2,9 +2,12 @@
 
 Wall time, makespan, ratio to the traditional baseline, proven lower bound and gap of each run, through
 the same pipeline as ``plyteam plan`` (model, ENHSP/CP-SAT, UP validation, independent schedule check).
-Writes the ``planning`` section of docs/performance.md.
+Writes the ``planning`` section of docs/performance.md; the generated books on the other tool shapes
+(quarter cylinder, plate, half cone at 40/80/120 plies; traditional, parallel/enhsp and optimal/cp-sat
+only, to keep the run bounded) go to the ``planning-tools`` section.
 
     .venv/bin/python benchmarks/bench_planning.py [--sizes 40,80,120] [--quick]
+    .venv/bin/python benchmarks/bench_planning.py --tools-only [--tools plate] [--tool-sizes 40]
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from plyteam.core.errors import PlyteamError  # noqa: E402
 from plyteam.core.planning import ENGINES  # noqa: E402
 from plyteam.core.planning.run import load_instance, plan_instance  # noqa: E402
 from plyteam.core.synthetic import write_synthetic_plybook  # noqa: E402
+from plyteam.core.tool_shapes import ToolShape  # noqa: E402
 
 SAMPLE = REPO / "samples" / "semicylinder" / "plybook.json"
 DOME = REPO / "samples" / "dome" / "plybook.json"
@@ -32,6 +36,9 @@ DOME = REPO / "samples" / "dome" / "plybook.json"
 #: time limit (s) per engine: the fast satisficing run gets room, the slow modes a fixed budget
 LIMITS = {"none": 1.0, "enhsp": 60.0, "enhsp-opt": 20.0, "enhsp-any": 20.0, "cp-sat": 30.0}
 QUICK = {"none": 1.0, "enhsp": 30.0, "enhsp-opt": 5.0, "enhsp-any": 10.0, "cp-sat": 10.0}
+#: the runs made on the other tool shapes
+TOOL_RUNS = {"traditional/none", "parallel/enhsp", "optimal/cp-sat"}
+OTHER_TOOLS = ",".join(s.value for s in ToolShape if s is not ToolShape.HALF_CYLINDER)
 
 
 def bench(label: str, plybook: Path, limits: dict[str, float], only: set[str] | None = None) -> list[dict]:
@@ -119,6 +126,7 @@ def markdown(rows: list[dict], limits: dict[str, float]) -> str:
             f"| {fmt(r.get('windows'), 'd')} | {fmt(r.get('java_mb'), '.0f')} "
             f"| {r.get('spatial_ok', '')} | {r.get('load', 0):.1f} |"
         )
+    table_end = len(lines)  # the target lines below go after one blank line
     sample = [
         r
         for r in rows
@@ -128,18 +136,18 @@ def markdown(rows: list[dict], limits: dict[str, float]) -> str:
         s = sample[0]
         ok = s["wall_s"] < 10 and s["ratio"] <= 0.85
         lines += [
-            "",
             f"Target (23-ply sample, parallel, enhsp: < 10 s and ≤ 0.85 × traditional): "
             f"{s['wall_s']:.1f} s, {s['ratio']:.3f} × — {'met' if ok else 'NOT met'}.",
         ]
     big = [r for r in rows if r["plies"] == 120 and r["approach"] == "parallel" and r["engine"] == "enhsp"]
-    if big and "ratio" in big[0]:
-        b = big[0]
+    for b in (b for b in big if "ratio" in b):
         ok = b["wall_s"] <= 60 and b["ratio"] <= 0.85 and b["java_mb"] < 1024
         lines += [
-            f"Target (120 plies, parallel, enhsp: ≤ 0.85 × traditional in ≤ 60 s, < 1 GB): {b['wall_s']:.1f} s, "
+            f"Target ({b['instance']}, parallel, enhsp: ≤ 0.85 × traditional in ≤ 60 s, < 1 GB): {b['wall_s']:.1f} s, "
             f"{b['ratio']:.3f} ×, Java peak so far {b['java_mb']:.0f} MB — {'met' if ok else 'NOT met'}."
         ]
+    if len(lines) > table_end:
+        lines.insert(table_end, "")
     return "\n".join(lines)
 
 
@@ -153,8 +161,16 @@ def main() -> None:
         "process, so the JVM peak is that run's; written to the section `planning-<runs>`, "
         "synthetic sizes only",
     )
+    ap.add_argument(
+        "--tools", default=OTHER_TOOLS, help=f"tool shapes of the planning-tools section ({OTHER_TOOLS})"
+    )
+    ap.add_argument("--tool-sizes", default="40,80,120", help="plies of the generated books on those tools")
+    ap.add_argument("--tools-only", action="store_true", help="only the planning-tools section")
     args = ap.parse_args()
     limits = QUICK if args.quick else LIMITS
+    if args.tools_only:
+        bench_tools(args, limits)
+        return
     if args.only:
         only = set(args.only.split(","))
         rows = []
@@ -177,6 +193,25 @@ def main() -> None:
             rows += bench(f"synthetic-{n}", book, limits)
             update_section("planning", markdown(rows, limits))  # keep what is done if a later size dies
     print(f"wrote the planning section of {Path('docs/performance.md')}")
+    bench_tools(args, limits)
+
+
+def bench_tools(args: argparse.Namespace, limits: dict[str, float]) -> None:
+    """Generated books on the other tool shapes (``plyteam generate``, seed = plies), TOOL_RUNS only."""
+    rows: list[dict] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in (t for t in args.tools.split(",") if t):
+            shape = ToolShape(name)
+            for n in (int(x) for x in args.tool_sizes.split(",") if x):
+                book = write_synthetic_plybook(n, Path(tmp) / f"{name}{n}", seed=n, shape=shape)
+                rows += bench(f"{name}-{n}", book, limits, TOOL_RUNS)
+                update_section(
+                    "planning-tools",
+                    markdown(rows, limits).replace(
+                        "## Planning (", "## Planning on other tool shapes (`plyteam generate`; ", 1
+                    ),
+                )
+    print(f"wrote the planning-tools section of {Path('docs/performance.md')}")
 
 
 if __name__ == "__main__":
