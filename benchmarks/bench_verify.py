@@ -150,7 +150,7 @@ def main() -> None:
         f"{machine()}. `plyteam plan BOOK --approach A --verify` (time limit {a.time_limit:g} s per plan, "
         "at most 6 re-plans): each plan's robot motion is checked in the simulation without cloth "
         "(`python -m plyteam.plyteam_addon.batch PLAN --robots-only`: the full simulation's rigs, timeline "
-        "and collision test, sampled every 0.21 s of process time, 4× finer than the full simulation's "
+        "and collision test, sampled every 0.21 s of process time, 8× finer than the full simulation's "
         "collision test), every colliding pair of phases is kept apart and the plybook re-planned. "
         "`plans` = plans made (1 + re-plans), `collision ranges found` = over all plans, `phase pairs` = "
         "kept apart in the last plan (learnt + generalised), `left` = collision ranges in the last plan's "
