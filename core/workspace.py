@@ -235,8 +235,14 @@ def timed_phases(instance: Instance, schedule: Schedule, robot: str) -> list[Tim
     return out
 
 
+#: the planners' 10 ms rounding (CP-SAT ticks): a real phase may start up to one tick before the model's
+#: segment (the transport's real end, hence the drape's start, lies inside its rounded-up slot)
+ROUNDING_S = 0.0101
+
+
 def extra_violations(instance: Instance, schedule: Schedule) -> list[str]:
-    """Where two robots are in phases an extra phase conflict keeps apart, at the same time."""
+    """Where two robots are in phases an extra phase conflict keeps apart, at the same time (overlaps
+    within the planners' rounding, :data:`ROUNDING_S`, are not counted)."""
     if not instance.phase_conflicts:
         return []
     wanted = {c.key() for c in instance.phase_conflicts}
@@ -245,7 +251,7 @@ def extra_violations(instance: Instance, schedule: Schedule) -> list[str]:
         lane_b = timed_phases(instance, schedule, rb)
         for x in timed_phases(instance, schedule, ra):
             for y in lane_b:
-                if x.ply == y.ply or min(x.end, y.end) - max(x.start, y.start) <= EPS:
+                if x.ply == y.ply or min(x.end, y.end) - max(x.start, y.start) <= ROUNDING_S:
                     continue
                 key = tuple(sorted([(x.ply, str(x.phase)), (y.ply, str(y.phase))]))
                 if key in wanted:
