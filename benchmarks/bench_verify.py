@@ -75,6 +75,7 @@ def run(name: str, book: Path, approach: str, limit: float, where: Path) -> dict
     row = {
         "instance": name,
         "approach": approach,
+        "time_limit_s": limit,
         "exit": r.returncode,
         "wall_s": round(wall, 1),
         "load": load,
@@ -92,6 +93,7 @@ def run(name: str, book: Path, approach: str, limit: float, where: Path) -> dict
         found=sum(len(it["collisions"]) for it in its),
         pairs=len(v["phase_conflicts"]),
         left=v["collisions"],
+        static_left=sum(1 for c in its[-1]["collisions"] if {"table", "tool"} & set(c["between"])),
         before_s=v["makespan_before_s"],
         after_s=v["makespan_s"],
         ratio=doc["baseline"]["ratio"],
@@ -104,19 +106,23 @@ def run(name: str, book: Path, approach: str, limit: float, where: Path) -> dict
 
 def table(rows: list[dict]) -> str:
     head = (
-        "| instance | plies | approach | outcome | plans | collision ranges found | phase pairs | left | "
-        "makespan before s | after s | × trad. | gap % | planning s | motion checks s | wall s | load |\n"
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "| instance | plies | approach | limit s | outcome | plans | collision ranges found | phase pairs | "
+        "left (arm–tool) | makespan before s | after s | × trad. | gap % | planning s | motion checks s | "
+        "wall s | load |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     )
     lines = [head]
     for r in rows:
         if "error" in r:
-            lines.append(f"| {r['instance']} | - | {r['approach']} | error: {r['error']} |" + " |" * 12)
+            lines.append(
+                f"| {r['instance']} | - | {r['approach']} | {r['time_limit_s']:g} | error: {r['error']} |"
+                + " |" * 12
+            )
             continue
         gap = "-" if r["gap"] is None else f"{100 * r['gap']:.1f}"
         lines.append(
-            f"| {r['instance']} | {r['plies']} | {r['approach']} | {r['outcome']} | {r['plans']} | {r['found']} | "
-            f"{r['pairs']} | {r['left']} | {r['before_s']:.1f} | {r['after_s']:.1f} | {r['ratio']:.3f} | {gap} | "
+            f"| {r['instance']} | {r['plies']} | {r['approach']} | {r['time_limit_s']:g} | {r['outcome']} | "
+            f"{r['plans']} | {r['found']} | {r['pairs']} | {r['left']} ({r['static_left']}) | {r['before_s']:.1f} | {r['after_s']:.1f} | {r['ratio']:.3f} | {gap} | "
             f"{r['plan_s']:.0f} | {r['check_s']:.0f} | {r['wall_s']:.0f} | {r['load']:.1f} |"
         )
     return "\n".join(lines)
@@ -128,12 +134,13 @@ def main() -> None:
     p.add_argument("--approaches", default="parallel,optimal")
     p.add_argument("--plies", type=int, default=40)
     p.add_argument("--time-limit", type=float, default=60.0)
+    p.add_argument("--table-only", action="store_true", help="rewrite the section from the stored results")
     a = p.parse_args()
     os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="plyteam-bur-"))
     results = json.loads(RESULTS.read_text()) if RESULTS.exists() else {}
     where = REPO / "build" / "bench_verify"
     where.mkdir(parents=True, exist_ok=True)
-    for name in a.only.split(","):
+    for name in [] if a.table_only else a.only.split(","):
         book = SAMPLES.get(name) or (generated(name, a.plies, where) if name in TOOLS else None)
         if book is None:
             continue
@@ -147,14 +154,15 @@ def main() -> None:
     update_section(
         "verify",
         "## Verify: the closed loop with the motion check (`benchmarks/bench_verify.py`)\n\n"
-        f"{machine()}. `plyteam plan BOOK --approach A --verify` (time limit {a.time_limit:g} s per plan, "
-        "at most 6 re-plans): each plan's robot motion is checked in the simulation without cloth "
+        f"{machine()}. `plyteam plan BOOK --approach A --time-limit S --verify` (at most 6 re-plans; "
+        "generated books: `plyteam generate --tool T --plies 40`, seed 0): each plan's robot motion is checked in the simulation without cloth "
         "(`python -m plyteam.plyteam_addon.batch PLAN --robots-only`: the full simulation's rigs, timeline "
         "and collision test, sampled every 0.21 s of process time, 8× finer than the full simulation's "
         "collision test), every colliding pair of phases is kept apart and the plybook re-planned. "
         "`plans` = plans made (1 + re-plans), `collision ranges found` = over all plans, `phase pairs` = "
         "kept apart in the last plan (learnt + generalised), `left` = collision ranges in the last plan's "
-        "motion check, `gap` = last makespan / certified lower bound of the instance without the pairs − 1 "
+        "motion check (in brackets those of an arm against the tool or table, which no timing can "
+        "separate), `gap` = last makespan / certified lower bound of the instance without the pairs − 1 "
         "(still a valid bound: the pairs only remove schedules). Wall time = the whole command on a "
         "shared 2-core machine (`load` = 1-min load average at the start).\n\n" + table(rows),
     )
