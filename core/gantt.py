@@ -2,7 +2,9 @@
 
 Below each robot's bars a thin strip per gripper shows what it carries (from the end of the pick to
 the end of the place): in a two-ply trip the two strips overlap — the first ply is carried during the
-second pick — and the second place is labelled ``A→B`` (it starts at A's drop).
+second pick — the second place is labelled ``A→B`` however short it is (it starts at A's drop), and a
+dashed frame around the robot's lane spans the whole trip, from the first pick to the second place,
+titled with both plies (``A+B``).
 
 Drawn from the plan *document* (not the Schedule) so anything holding a plan JSON can draw it. Uses
 matplotlib's Agg backend (no display) and writes atomically.
@@ -25,13 +27,23 @@ def write_gantt(doc: dict[str, Any], path: str | os.PathLike[str], title: str | 
     matplotlib.use("Agg")
     matplotlib.rcParams["text.parse_math"] = False  # ids and names are text, never math ("$\\frac{$")
     import matplotlib.pyplot as plt
-    from matplotlib.patches import Patch
+    from matplotlib.patches import Patch, Rectangle
 
     lanes = [*doc["robots"], "table"]
     palette = [*plt.get_cmap("tab20").colors, *plt.get_cmap("tab20b").colors]  # 40 distinct colours
     colour = {p: palette[i % len(palette)] for i, p in enumerate(doc["plies"])}
     fig, ax = plt.subplots(figsize=(max(8.0, min(30.0, doc["makespan_s"] / 12)), 1.1 * len(lanes) + 1.4))
     _carry(ax, doc, lanes, colour)
+    for robot, first, second, t0, t1 in trips(doc):
+        if robot not in lanes:
+            continue
+        y = lanes.index(robot)
+        ax.add_patch(
+            Rectangle(
+                (t0, y - 0.36), t1 - t0, 0.9, fill=False, linestyle="--", linewidth=0.8, edgecolor="black"
+            )
+        )
+        ax.text((t0 + t1) / 2, y - 0.38, f"{first}+{second}", ha="center", va="bottom", fontsize=6)
     for a in doc["actions"]:
         rows = [*a["robots"], "table"] if a["kind"] == "pick" else a["robots"]
         for lane in rows:
@@ -47,7 +59,8 @@ def write_gantt(doc: dict[str, Any], path: str | os.PathLike[str], title: str | 
                 edgecolor="black",
                 linewidth=0.4,
             )
-            if a["kind"] == "place" and a["end_s"] - a["start_s"] > doc["makespan_s"] / 60:
+            wide = a["end_s"] - a["start_s"] > doc["makespan_s"] / 60
+            if a["kind"] == "place" and (wide or a.get("from_ply")):
                 label = f"{a['from_ply']}→{a['ply']}" if a.get("from_ply") else a["ply"]
                 ax.text((a["start_s"] + a["end_s"]) / 2, y, label, ha="center", va="center", fontsize=6)
     ax.set_yticks(range(len(lanes)), lanes)
@@ -70,6 +83,11 @@ def write_gantt(doc: dict[str, Any], path: str | os.PathLike[str], title: str | 
                 for k in ("pick", "place", "return")
             ),
             Patch(facecolor="grey", edgecolor="none", label="carried (per gripper)"),
+            *(
+                [Patch(fill=False, linestyle="--", edgecolor="black", label="two-ply trip")]
+                if any(a.get("from_ply") for a in doc["actions"])
+                else []
+            ),
         ],
         loc="upper right",
         fontsize=7,
@@ -92,6 +110,20 @@ def carried(doc: dict[str, Any]) -> list[tuple[str, str, str, float, float]]:
         for g in a["grippers"]:
             out.append((g.split(".")[0], g, a["ply"], p["end_s"], a["end_s"]))
     return out
+
+
+def trips(doc: dict[str, Any]) -> list[tuple[str, str, str, float, float]]:
+    """(robot, first ply, second ply, from, to) of each two-ply trip: from the earlier of the two picks
+    to the end of the place that starts at the first ply's drop."""
+    picks = {a["ply"]: a for a in doc["actions"] if a["kind"] == "pick"}
+    out = []
+    for a in doc["actions"]:
+        first = a.get("from_ply") if a["kind"] == "place" else None
+        if first is None or first not in picks or a["ply"] not in picks:
+            continue
+        t0 = min(picks[first]["start_s"], picks[a["ply"]]["start_s"])
+        out.append((a["robots"][0], first, a["ply"], t0, a["end_s"]))
+    return sorted(out, key=lambda t: t[3])
 
 
 def _carry(ax: Any, doc: dict[str, Any], lanes: list[str], colour: dict[str, Any]) -> None:

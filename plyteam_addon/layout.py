@@ -41,6 +41,7 @@ class RobotLayout:
     facing: np.ndarray  # (3,) unit, horizontal
     grippers: tuple[GripperLayout, ...]
     reach_m: float = 2.9
+    span_max_m: float | None = None  # how far apart the adjustable bar can hold two grippers (None: fixed)
 
     def base_matrix(self, carriage_m: float) -> np.ndarray:
         """World pose of the robot base (A1 at the origin, +X = facing) with the carriage at ``carriage_m``."""
@@ -192,7 +193,12 @@ def load_layout(
         plan = {
             **plan,
             "plies": [p for p in plan["plies"] if p in keep],
-            "actions": [a for a in plan["actions"] if a["ply"] in keep],
+            # a place "from the drop" of a ply left out starts at the table instead (two plies per trip)
+            "actions": [
+                {k: v for k, v in a.items() if k != "from_ply" or v in keep}
+                for a in plan["actions"]
+                if a["ply"] in keep
+            ],
         }
         order = order[:max_plies]
         plan["makespan_s"] = max((a["end_s"] for a in plan["actions"]), default=0.0)
@@ -220,6 +226,7 @@ def load_layout(
                 facing=facing,
                 grippers=grippers,
                 reach_m=r.reach_mm * MM,
+                span_max_m=r.span_max_mm * MM if r.span_max_mm else None,
             )
         )
 

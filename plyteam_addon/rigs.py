@@ -15,6 +15,7 @@ import bpy
 import numpy as np
 from mathutils import Matrix
 
+from .carry import SLOT_SPACING_M
 from .cell_scene import box, material
 from .keys import set_interpolation
 from .kinematics import AXES, ArmGeometry, ik
@@ -22,7 +23,6 @@ from .layout import RobotLayout
 from .timeline import Waypoint
 
 STACK_M = 0.45  # flange above the contact faces of the grippers
-SLOT_SPACING_M = 0.45  # lateral spacing of the gripper slots on the beam at rest
 IDLE_RAISE_M = 0.15  # an unused gripper is pulled up this much so it never touches the ply
 SEGMENTS = 7  # pad segments per snake gripper (odd: one centred)
 PAD_M = 0.05
@@ -96,6 +96,8 @@ def flange_and_grippers(
             slot = slot @ _TURN
         local[g] = slot
         return wp.contacts[g] @ np.linalg.inv(slot), local
+    if wp.passive and len(used) == 2:
+        return _tilted_bar(wp, used, local)
     pts = np.array([wp.contacts[g][:3, 3] for g in used])
     nrm = np.mean([wp.contacts[g][:3, 2] for g in used], axis=0)
     nrm /= np.linalg.norm(nrm)
@@ -106,6 +108,30 @@ def flange_and_grippers(
     f = np.eye(4)
     f[:3, 0], f[:3, 1], f[:3, 2] = a, b, np.cross(a, b)
     f[:3, 3] = pts.mean(axis=0) + STACK_M * nrm
+    inv = np.linalg.inv(f)
+    for g in used:
+        local[g] = inv @ wp.contacts[g]
+    return f, local
+
+
+def _tilted_bar(
+    wp: Waypoint, used: list[str], local: dict[str, np.ndarray]
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Flange of a bar through two grippers of which one only rides along (two plies per trip).
+
+    The bar runs through both pads (in slot order), tilted as the carried one is lifted; the approach
+    axis is the working pad's normal square to the bar, so both pads hang the stack's height below it and
+    each turns on its mount to its own frame (the working pad on its grip/drop, the carried one level).
+    """
+    act = next(g for g in used if g not in wp.passive)
+    lo, hi = wp.contacts[used[0]][:3, 3], wp.contacts[used[-1]][:3, 3]
+    b = hi - lo
+    b /= np.linalg.norm(b)
+    nrm = wp.contacts[act][:3, 2] - b * float(wp.contacts[act][:3, 2] @ b)
+    nrm /= np.linalg.norm(nrm)
+    f = np.eye(4)
+    f[:3, 0], f[:3, 1], f[:3, 2] = -nrm, b, np.cross(-nrm, b)
+    f[:3, 3] = 0.5 * (lo + hi) + STACK_M * nrm
     inv = np.linalg.inv(f)
     for g in used:
         local[g] = inv @ wp.contacts[g]

@@ -18,12 +18,13 @@ one notion of time.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from ..core.errors import InputError
+from . import carry
 from .layout import Layout, RobotLayout, contact_frame
 
 HOVER_M = 0.25  # approach / hover distance above a contact along its normal
@@ -196,6 +197,7 @@ class Waypoint:
     """A robot's state at time ``t``: carriage position and, per used gripper, its contact frame.
 
     ``contacts`` empty = the home pose. ``bend`` is the snake curvature (1/m) per gripper at ``t``.
+    ``passive``: grippers of ``contacts`` that ride along beside the working one (see :mod:`carry`).
     """
 
     t: float
@@ -203,6 +205,9 @@ class Waypoint:
     contacts: dict[str, np.ndarray] = field(default_factory=dict)
     bend: dict[str, float] = field(default_factory=dict)
     label: str = ""
+    # grippers that only ride along (a carried ply, or an emptied gripper) while another one works: the
+    # rig tilts its bar so they hang beside and above the working one (two plies per trip)
+    passive: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -254,7 +259,8 @@ def robot_waypoints(layout: Layout, settle_s: float = 1.0) -> dict[str, list[Way
     ph = action_phases(layout)
     for robot in layout.robots:
         wps = [Waypoint(0.0, robot.table_axis_m, label="home")]
-        held: dict[str, np.ndarray] = {}
+        held: dict[str, np.ndarray] = {}  # per gripper: the pad frame of the ply it holds
+        holds: dict[str, str] = {}  # per gripper: which ply it holds (two plies per trip: two grippers)
         lane = sorted(
             (a for a in plan["actions"] if robot.id in a["robots"]), key=lambda a: (a["start_s"], a["end_s"])
         )
@@ -263,6 +269,22 @@ def robot_waypoints(layout: Layout, settle_s: float = 1.0) -> dict[str, list[Way
             d = t1 - t0
             frm, to = _axis(a, robot)
             p = ph.get(a.get("ply"), DEFAULT_PHASES)
+            own = [g for g in a["grippers"] if g.split(".")[0] == robot.id]
+            # grippers of this robot holding another ply than this action's: a two-ply trip
+            carried = {g: f for g, f in held.items() if g not in own}
+            if a["kind"] == "pick" and carried:
+                second = _second_pick(layout, robot, a, p, carried, holds)
+                wps += second
+                held = dict(second[-1].contacts)
+                holds.update(dict.fromkeys(own, a["ply"]))
+                continue
+            if a["kind"] == "place" and a.get("from_ply"):
+                wps += _place_from_drop(layout, robot, a, p, wps[-1])
+                held, holds = {}, {}
+                continue
+            n0 = len(wps)
+            if a["kind"] == "place" and carried:  # the first place of a trip: the other ply rides along
+                held = {g: f for g, f in held.items() if g not in carried}
             if a["kind"] == "pick":
                 grips = _poses(a, "grips", robot.id, path)
                 flat = dict.fromkeys(grips, 0.0)
@@ -357,14 +379,203 @@ def robot_waypoints(layout: Layout, settle_s: float = 1.0) -> dict[str, list[Way
                 retreat = {g: _shift(f, RETREAT_M, up) for g, f in contacts.items()}
                 flat = dict.fromkeys(contacts, 0.0)
                 if contacts:
-                    wps.append(Waypoint(t0 + p.return_retreat * d, frm, retreat, flat, "retreat"))
+                    wps.append(
+                        Waypoint(t0 + p.return_retreat * d, frm, retreat, flat, "retreat", last.passive)
+                    )
                     # arm tucked in (home pose) before the long travel: off the crown, on its own side
                     u = (p.return_tuck - p.return_retreat) / (1 - p.return_retreat)
                     wps.append(Waypoint(t0 + p.return_tuck * d, frm + u * (to - frm), label="tuck"))
                 wps.append(Waypoint(t1, to, label="home"))
+            if a["kind"] == "pick":
+                holds.update(dict.fromkeys(own, a["ply"]))
+            elif a["kind"] == "place":
+                for g in own:
+                    holds.pop(g, None)
+                if carried:
+                    wps[n0:] = _carry_along(layout, robot, a, wps[n0:], carried, holds)
+                    held = {g: wps[-1].contacts[g] for g in carried}
         wps.sort(key=lambda w: w.t)
         out[robot.id] = wps
     return out
+
+
+def _hang(layout: Layout, robot: RobotLayout, ply: str, gripper: str) -> tuple[float, float]:
+    """(how far ply ``ply`` hangs below its pad on ``gripper``, how far it reaches out sideways), m."""
+    pad = next(g for g in robot.grippers if g.id == gripper)
+    half = 0.5 * float(np.hypot(pad.length_m, pad.width_m))
+    pick = next(a for a in layout.plan["actions"] if a["kind"] == "pick" and a["ply"] == ply)
+    grip = next((g for g in pick.get("grips") or [] if g["gripper"] == gripper), None)
+    if grip is None:
+        return 0.0, half
+    hang = carry.hang_m(layout.ply(ply).flat, contact_frame(grip), pad.length_m, pad.width_m)
+    return hang, half + hang
+
+
+def _beside(active: np.ndarray, rotation: np.ndarray, offset: np.ndarray) -> np.ndarray:
+    """The passive gripper's pad frame: ``offset`` from the working pad, its own ``rotation``."""
+    m = np.eye(4)
+    m[:3, :3] = rotation
+    m[:3, 3] = active[:3, 3] + offset
+    return m
+
+
+def _one_each(where: str, robot: RobotLayout, ply: str, working: dict, riding: dict) -> tuple[str, str]:
+    if len(working) != 1 or len(riding) != 1:
+        raise InputError(
+            f"{where}: robot {robot.id} handles ply {ply} while holding another on "
+            f"{', '.join(riding) or 'no gripper'}: two plies per trip are simulated with one gripper each"
+        )
+    return next(iter(working)), next(iter(riding))
+
+
+def _second_pick(
+    layout: Layout, robot: RobotLayout, a: dict, p: Phases, carried: dict[str, np.ndarray], holds: dict
+) -> list[Waypoint]:
+    """Pick a second ply while the first stays on its gripper (two plies per trip).
+
+    The bar turns so the carried ply is on the robot's own side of the working gripper and tilts it up
+    (:mod:`carry`) before the working gripper comes down: the carried ply hangs beside and above the
+    table's ply. The working gripper's approach, grip, vacuum and lift are those of a first pick.
+    """
+    grips = _poses(a, "grips", robot.id, str(layout.plan_path))
+    g_act, g_pas = _one_each(str(layout.plan_path), robot, a["ply"], grips, carried)
+    grip, frame = grips[g_act], carried[g_pas]
+    hang, _ = _hang(layout, robot, holds[g_pas], g_pas)
+    slot = carry.slot_distance([g.id for g in robot.grippers], g_act, g_pas)
+    length = carry.table_length(slot, hang, robot.span_max_m)
+    offset = carry.beam_offset(length, carry.own_side_yaw(robot.facing), carry.tilt_for(hang, length))
+
+    def pair(f: np.ndarray) -> dict[str, np.ndarray]:
+        return {g_act: f, g_pas: _beside(f, frame[:3, :3], offset)}
+
+    t0, t1 = float(a["start_s"]), float(a["end_s"])
+    d = t1 - t0
+    frm, to = _axis(a, robot)
+    flat = {g_act: 0.0, g_pas: 0.0}
+    lifted = _shift(grip, LIFT_M, np.array([0.0, 0.0, 1.0]))
+    ride = (g_pas,)
+    return [
+        Waypoint(t0, frm, {g_pas: frame}, {g_pas: 0.0}, "carry"),
+        Waypoint(t0 + 0.5 * p.pick_hover * d, frm, pair(lifted), flat, "turn", ride),
+        Waypoint(t0 + p.pick_hover * d, frm, pair(_shift(grip, HOVER_M)), flat, "approach", ride),
+        Waypoint(t0 + p.pick_contact * d, frm, pair(grip), flat, "grip", ride),
+        Waypoint(t0 + p.pick_dwell * d, frm, pair(grip), flat, "vacuum", ride),
+        Waypoint(t1, to, pair(lifted), flat, "lift", ride),
+    ]
+
+
+def _carry_along(
+    layout: Layout,
+    robot: RobotLayout,
+    a: dict,
+    wps: list[Waypoint],
+    carried: dict[str, np.ndarray],
+    holds: dict,
+) -> list[Waypoint]:
+    """The first place of a trip (``wps``: its waypoints as for one ply) with the other ply riding along.
+
+    From where the second pick left it, the carried gripper turns during the transport to the yaw and
+    tilt that keep its ply clear of the tool beside the drop (:func:`carry.drop_offset`), and stays there
+    while the working gripper drapes and releases.
+    """
+    where = str(layout.plan_path)
+    working = {g: f for g, f in wps[0].contacts.items() if g not in carried}
+    g_act, g_pas = _one_each(where, robot, a["ply"], working, carried)
+    frame = carried[g_pas]
+    start = carry.offset_angles(frame[:3, 3] - wps[0].contacts[g_act][:3, 3])
+    drop = next(w for w in wps if w.label == "drop").contacts[g_act]
+    hang, reach = _hang(layout, robot, holds[g_pas], g_pas)
+    slot = carry.slot_distance([g.id for g in robot.grippers], g_act, g_pas)
+    end = carry.drop_offset(
+        drop[:3, 3],
+        drop[:3, 2],
+        hang,
+        reach,
+        slot,
+        robot.facing,
+        robot.axis_dir,
+        layout.tool_vertices,
+        robot.span_max_m,
+    )
+    t_start = wps[0].t
+    t_over = next(w.t for w in wps if w.label == "over")
+    out = []
+    for w in wps:
+        u = float(np.clip((w.t - t_start) / (t_over - t_start), 0.0, 1.0)) if t_over > t_start else 1.0
+        m = _beside(w.contacts[g_act], frame[:3, :3], carry.lerp_offset(start, end, u))
+        out.append(
+            replace(w, contacts={**w.contacts, g_pas: m}, bend={**w.bend, g_pas: 0.0}, passive=(g_pas,))
+        )
+    return out
+
+
+HOP_M = 0.1  # from one drop to the next the working gripper passes this far above the higher of the two
+
+
+def _place_from_drop(
+    layout: Layout, robot: RobotLayout, a: dict, p: Phases, last: Waypoint
+) -> list[Waypoint]:
+    """The second place of a trip: from the first ply's drop (``last``: its release) to this ply's drop.
+
+    Both grippers retreat straight up off the mould within half the retract; then the carrying gripper
+    becomes the working one and moves over its drop (the carriage travels the drop-to-drop distance)
+    while the emptied gripper rides along beside it (:func:`carry.drop_offset`), hovers, descends,
+    bends to the drop and releases at the action's end — the planned drop-to-drop place.
+    """
+    where = str(layout.plan_path)
+    drops = _poses(a, "drops", robot.id, where)
+    others = {g: f for g, f in last.contacts.items() if g not in drops}
+    g_act, g_emp = _one_each(where, robot, a["ply"], drops, others)
+    if g_act not in last.contacts:
+        raise InputError(f"{where}: robot {robot.id} places ply {a['ply']} from a drop without holding it")
+    drop = drops[g_act]
+    radius = next((q.get("bend_radius_mm") for q in a.get("drops") or [] if q["gripper"] == g_act), None)
+    t0, t1 = float(a["start_s"]), float(a["end_s"])
+    d = t1 - t0
+    frm, to = _axis(a, robot)
+    up = np.array([0.0, 0.0, 1.0])
+    retract = layout.timing.retract_s if layout.timing is not None else 0.25 * d
+    r = min(0.5 * retract / d, 0.5 * p.place_over) if d > 0 else 0.0
+    flat = dict.fromkeys(last.contacts, 0.0)
+    retreat = {g: _shift(f, RETREAT_M, up) for g, f in last.contacts.items()}
+    wps = [Waypoint(t0 + r * d, frm, retreat, flat, "retreat", last.passive)]
+    s0, e0 = retreat[g_act], retreat[g_emp]
+    start = carry.offset_angles(e0[:3, 3] - s0[:3, 3])
+    _, reach = _hang(layout, robot, a["ply"], g_emp)  # an empty pad: nothing hangs from it
+    slot = carry.slot_distance([g.id for g in robot.grippers], g_act, g_emp)
+    end = carry.drop_offset(
+        drop[:3, 3],
+        drop[:3, 2],
+        0.0,
+        reach,
+        slot,
+        robot.facing,
+        robot.axis_dir,
+        layout.tool_vertices,
+        robot.span_max_m,
+    )
+    over = _shift(drop, HOVER_M, up)
+    mid = _blend(s0, over, 0.5)
+    mid[2, 3] = max(s0[2, 3], over[2, 3]) + HOP_M
+    for k in range(1, TRANSPORT_STEPS + 1):
+        u = k / TRANSPORT_STEPS
+        cs = _path_point(s0, mid, over, u)
+        em = _beside(cs, _blend(e0, over, u)[:3, :3], carry.lerp_offset(start, end, u))
+        wps.append(
+            Waypoint(
+                t0 + (r + u * (p.place_over - r)) * d,
+                frm + u * (to - frm),
+                {g_act: cs, g_emp: em},
+                flat,
+                "over" if k == TRANSPORT_STEPS else "transport",
+                (g_emp,),
+            )
+        )
+    at_drop = {g_act: drop, g_emp: _beside(drop, drop[:3, :3], carry.beam_offset(*end))}
+    bent = {g_act: 1000.0 / radius if radius else 0.0, g_emp: 0.0}
+    wps.append(Waypoint(t0 + p.place_contact * d, to, at_drop, bent, "drop", (g_emp,)))
+    wps.append(Waypoint(t1, to, at_drop, bent, "release", (g_emp,)))
+    return wps
 
 
 def ply_events(layout: Layout, settle_s: float = 1.0) -> dict[str, PlyEvents]:

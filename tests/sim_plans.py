@@ -163,3 +163,61 @@ def make_plan(
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(doc, indent=1))
     return doc
+
+
+def trip_plan(source: dict, out: Path) -> tuple[str, str]:
+    """Write the first two-ply trip of a planned ``source`` document as a plan of its own and return its
+    plies (first placed, second placed): only that trip's actions, moved to start at 0 s. ``source`` was
+    written in ``out``'s folder (its plybook and cell paths are relative to it)."""
+    second = min((a for a in source["actions"] if a.get("from_ply")), key=lambda a: a["start_s"])
+    trip = (second["from_ply"], second["ply"])
+    actions = [a for a in source["actions"] if a["ply"] in trip]
+    t0 = min(a["start_s"] for a in actions)
+    actions = [{**a, "start_s": a["start_s"] - t0, "end_s": a["end_s"] - t0} for a in actions]
+    doc = {
+        **source,
+        "makespan_s": max(a["end_s"] for a in actions),
+        "plies": [p for p in source["plies"] if p in trip],
+        "precedence": [e for e in source["precedence"] if e[0] in trip and e[1] in trip],
+        "assignment": {p: o for p, o in source["assignment"].items() if p in trip},
+        "actions": actions,
+    }
+    doc.pop("checks", None)
+    doc.pop("baseline", None)
+    validate(doc, str(out))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(doc, indent=1))
+    return trip
+
+
+def hand_trip(out: Path, picked: tuple[str, str], first_placed: str, robot: str = "R2") -> dict:
+    """A hand-made two-ply trip on ``robot``: pick ``picked[0]`` (gripper G1), pick ``picked[1]`` (G2)
+    while the first stays held, place ``first_placed``, place the other from its drop, one return."""
+    single = make_plan(out, list(picked), [robot], pair=False)
+    act = {(a["kind"], a["ply"]): a for a in single["actions"]}
+    a, b = picked
+    s = b if first_placed == a else a
+    g2 = f"{robot}.G2"
+    for kind in ("pick", "place"):  # the second ply on the robot's other gripper
+        x = act[(kind, b)]
+        x["grippers"] = [g2]
+        for pose in x.get("grips") or x.get("drops"):
+            pose["gripper"] = g2
+    ta = act[("pick", a)]["axis"][robot]["from_mm"]
+    axis = {p: act[("place", p)]["axis"][robot]["to_mm"] for p in picked}
+    times = [("pick", a, 0.0, 5.5), ("pick", b, 5.5, 11.0), ("place", first_placed, 11.0, 26.0)]
+    times.append(("place", s, 26.0, 36.0))
+    actions = []
+    for kind, ply, t0, t1 in times:
+        x = {**act[(kind, ply)], "start_s": t0, "end_s": t1}
+        if kind == "place" and ply == s:
+            x["from_ply"] = first_placed
+            x["axis"] = {robot: {"from_mm": axis[first_placed], "to_mm": axis[s]}}
+        actions.append(x)
+    ret = {**act[("return", s)], "start_s": 36.0, "end_s": 46.0}
+    ret["axis"] = {robot: {"from_mm": axis[s], "to_mm": ta}}
+    actions.append(ret)
+    doc = {**single, "schema": "plyteam.plan/2", "actions": actions, "makespan_s": 46.0}
+    validate(doc, str(out))
+    out.write_text(json.dumps(doc, indent=1))
+    return doc

@@ -254,12 +254,16 @@ def test_a_sample_plan_with_trips_passes_the_plan_verification(tmp_path, capsys)
     doc = plan_plybook(book, approach="optimal", time_limit_s=3, out=out, target_gap=None, two_per_trip=True)
     assert any(a.get("from_ply") for a in doc["actions"])  # the warm start's greedy already pairs plies
     verify(load_plan(out), out)  # what plyteam simulate runs first: the schedule check accepts the trips
-    # ... but the Blender layer animates one ply per trip: simulate refuses, one line, before Blender starts
-    from plyteam.core.cli import main
+    # ... and so does simulate's own pre-check (the Blender layer animates two plies per trip:
+    # tests/test_sim_trips.py)
+    from argparse import ArgumentParser
 
-    assert main(["simulate", str(out), "--quick", "--out", str(tmp_path / "v.avi")]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "two plies per trip" in err[0] and not (tmp_path / "v.avi").exists()
+    from plyteam.core.commands.simulate import add_arguments, verify_plan
+
+    parser = ArgumentParser()
+    add_arguments(parser)
+    args = parser.parse_args([str(out), "--quick"])
+    assert any(a.get("from_ply") for a in verify_plan(args)["actions"])
     off = plan_plybook(book, approach="optimal", time_limit_s=3, out=out, two_per_trip=False)
     assert not any(a.get("from_ply") for a in off["actions"])
     assert off["planner"]["lower_bound_s"] > doc["planner"]["lower_bound_s"]

@@ -173,13 +173,6 @@ def verify_plan(args: argparse.Namespace) -> dict:
     doc = load_plan(args.plan)
     with validation.allowed_paths(args.allow_path):
         verify(doc, args.plan)
-    trip = next((a for a in doc["actions"] if a.get("from_ply")), None)
-    if trip is not None:  # timeline.py animates one ply per trip: a second carried ply would move wrongly
-        raise InputError(
-            f"{args.plan}: robot {trip['robots'][0]} carries {trip['ply']} together with "
-            f"{trip['from_ply']} (two plies per trip), which the simulation does not animate yet; "
-            "plan without --two-per-trip to simulate"
-        )
     frames = frames_of(doc, args)
     if frames > args.max_frames:
         raise InputError(

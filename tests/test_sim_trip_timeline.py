@@ -1,0 +1,153 @@
+"""Two plies per trip in the timeline (no bpy): what each gripper holds, where the carried ply rides.
+
+A hand-made trip (tests/sim_plans.py ``hand_trip``): R2 picks P07 on G1, picks P08 on G2 while P07
+stays held, places one, places the other from the first one's drop, returns once — in both orders.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from plyteam.core.errors import InputError
+from plyteam.core.gantt import trips, write_gantt
+from plyteam.plyteam_addon import carry
+from plyteam.plyteam_addon.layout import contact_frame, load_layout
+from plyteam.plyteam_addon.timeline import ply_events, robot_waypoints
+from sim_plans import hand_trip
+
+
+def test_a_ply_hangs_at_most_as_far_as_its_pattern_reaches_beyond_the_pad():
+    # a 0.4 x 0.3 m rectangle under a 0.6 x 0.15 m pad on its centre line: only the long edges hang,
+    # (0.3 - 0.15) / 2 below the pad; with the pad at one short edge, the far corner is the farthest
+    xs, ys = np.meshgrid(np.linspace(-0.2, 0.2, 21), np.linspace(-0.15, 0.15, 16))
+    flat = np.column_stack([xs.ravel(), ys.ravel(), np.zeros(xs.size)])
+    pad = np.eye(4)
+    assert carry.hang_m(flat, pad, 0.6, 0.15) == pytest.approx(0.075)
+    pad[:3, 3] = (0.0, -0.15, 0.0)
+    assert carry.hang_m(flat, pad, 0.1, 0.1) == pytest.approx(np.hypot(0.15, 0.25))
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    """Per order of the two places: the plan, its layout and R2's waypoints (built once)."""
+    out = {}
+    for first in ("P07", "P08"):
+        path = tmp_path_factory.mktemp(first) / "trip.json"
+        doc = hand_trip(path, ("P07", "P08"), first)
+        layout = load_layout(path)
+        out[first] = (doc, layout, robot_waypoints(layout)["R2"])
+    return out
+
+
+def _hang(layout, doc, ply):
+    pick = next(a for a in doc["actions"] if a["kind"] == "pick" and a["ply"] == ply)
+    pad = next(g for g in layout.robot("R2").grippers if g.id == pick["grippers"][0])
+    return carry.hang_m(layout.ply(ply).flat, contact_frame(pick["grips"][0]), pad.length_m, pad.width_m)
+
+
+@pytest.mark.parametrize("first_placed", ["P07", "P08"])
+def test_the_first_ply_rides_beside_and_above_while_the_second_is_picked(built, first_placed):
+    doc, layout, wps = built[first_placed]
+    robot = layout.robot("R2")
+    hang = _hang(layout, doc, "P07")
+    lift = next(w for w in wps if w.label == "lift" and w.t == 5.5)  # P07 lifted on G1
+    second = [w for w in wps if 5.5 < w.t < 11.0 or (w.t == 11.0 and w.label == "lift")]
+    assert [w.label for w in second] == ["turn", "approach", "grip", "vacuum", "lift"]
+    for w in second:
+        a, b = w.contacts["R2.G1"], w.contacts["R2.G2"]
+        assert w.passive == ("R2.G1",)
+        assert np.allclose(a[:3, :3], lift.contacts["R2.G1"][:3, :3])  # P07 neither twists nor tilts
+        assert np.linalg.norm(a[:3, 3] - b[:3, 3]) == pytest.approx(carry.SLOT_SPACING_M)  # one rigid bar
+        assert float((a[:3, 3] - b[:3, 3]) @ -robot.facing) > 0  # on the robot's own side of the pick
+        # P07's lowest possible point clears the level of P08's pad (on the table at the grip) and the table
+        assert a[2, 3] - hang - b[2, 3] >= carry.CARRY_CLEAR_M - 1e-9
+        assert a[2, 3] - hang - layout.table.top_m >= carry.CARRY_CLEAR_M - 1e-9
+    grip = next(w for w in second if w.label == "grip")
+    pick = next(x for x in doc["actions"] if x["kind"] == "pick" and x["ply"] == "P08")
+    assert np.allclose(grip.contacts["R2.G2"], contact_frame(pick["grips"][0]))
+
+
+@pytest.mark.parametrize("first_placed", ["P07", "P08"])
+def test_each_gripper_releases_its_own_ply_on_its_drop_and_the_other_clears_the_tool(built, first_placed):
+    doc, layout, wps = built[first_placed]
+    places = {a["ply"]: a for a in doc["actions"] if a["kind"] == "place"}
+    second_placed = next(p for p in places if p != first_placed)
+    releases = [w for w in wps if w.label == "release"]
+    assert [w.t for w in releases] == [26.0, 36.0]
+    tool = layout.tool_vertices
+    for w, ply in zip(releases, (first_placed, second_placed), strict=True):
+        g = places[ply]["grippers"][0]
+        other = next(x for x in w.contacts if x != g)
+        assert np.allclose(w.contacts[g], contact_frame(places[ply]["drops"][0]))
+        assert w.passive == (other,)
+        # what rides along (the other ply at the first drop, nothing at the second) hangs clear of the
+        # tool: its lowest possible point above every tool vertex within its reach
+        p = w.contacts[other][:3, 3]
+        hang = _hang(layout, doc, second_placed) if ply == first_placed else 0.0
+        near = np.hypot(*(tool[:, :2] - p[:2]).T) < 0.5 * np.hypot(0.6, 0.15) + hang
+        assert not near.any() or p[2] - hang - tool[near, 2].max() >= carry.CARRY_CLEAR_M - 1e-9
+    # both grippers hold from their grips to their own releases, every waypoint in between
+    grip_t = {a["ply"]: a for a in doc["actions"] if a["kind"] == "pick"}
+    for ply, g in (("P07", "R2.G1"), ("P08", "R2.G2")):
+        t0 = next(w.t for w in wps if w.label == "grip" and g in w.contacts)
+        t1 = places[ply]["end_s"]
+        assert t0 < grip_t[ply]["end_s"]
+        assert all(g in w.contacts for w in wps if t0 <= w.t <= t1)
+
+
+def test_the_second_place_goes_from_the_first_drop_to_its_own_in_the_planned_time(built):
+    doc, layout, wps = built["P08"]
+    place = next(a for a in doc["actions"] if a.get("from_ply"))
+    assert (place["from_ply"], place["ply"]) == ("P08", "P07")
+    move = [w for w in wps if 26.0 < w.t <= 36.0]
+    assert move[0].label == "retreat" and move[-1].label == "release"
+    axis = place["axis"]["R2"]
+    assert move[0].carriage_m == pytest.approx(axis["from_mm"] / 1000)  # still at P08's drop
+    assert move[-1].carriage_m == pytest.approx(axis["to_mm"] / 1000)
+    ev = ply_events(layout)["P07"]
+    assert next(w.t for w in move if w.label == "drop") == pytest.approx(ev.contact)
+    assert next(w.t for w in move if w.label == "over") == pytest.approx(ev.over)
+    # the first retreat lifts both pads straight up off the mould: nothing slides on it
+    release = next(w for w in wps if w.label == "release" and w.t == 26.0)
+    for g, f in move[0].contacts.items():
+        assert np.allclose(f[:3, 3] - release.contacts[g][:3, 3], (0, 0, 0.35))
+    # one return after the trip, from the second drop
+    ret = [w for w in wps if w.t > 36.0]
+    assert [w.label for w in ret] == ["retreat", "tuck", "home"]
+
+
+def test_a_quick_run_that_leaves_out_the_first_drop_places_from_the_table(tmp_path):
+    hand_trip(tmp_path / "trip.json", ("P07", "P08"), "P08")
+    layout = load_layout(tmp_path / "trip.json", max_plies=1)  # P07 only: its place was from P08's drop
+    acts = layout.plan["actions"]
+    assert [(a["kind"], a.get("from_ply")) for a in acts] == [
+        ("pick", None),
+        ("place", None),
+        ("return", None),
+    ]
+    wps = robot_waypoints(layout)["R2"]
+    assert not any(w.passive for w in wps)
+    assert [w.label for w in wps if w.t >= 26.0][:3] == ["transport", "clear", "transport"]
+
+
+def test_a_second_pick_with_two_grippers_is_refused_in_one_line(tmp_path):
+    doc = hand_trip(tmp_path / "trip.json", ("P07", "P08"), "P07")
+    pick = next(a for a in doc["actions"] if a["kind"] == "pick" and a["ply"] == "P08")
+    pick["grippers"].append("R2.G3")
+    pick["grips"].append({**pick["grips"][0], "gripper": "R2.G3"})
+    (tmp_path / "trip.json").write_text(json.dumps(doc))
+    with pytest.raises(InputError, match="two plies per trip are simulated with one gripper each") as e:
+        robot_waypoints(load_layout(tmp_path / "trip.json"))
+    assert "\n" not in str(e.value) and "P08" in str(e.value)
+
+
+def test_the_gantt_frames_each_trip_with_both_plies(tmp_path):
+    doc = hand_trip(tmp_path / "trip.json", ("P07", "P08"), "P08")
+    assert trips(doc) == [("R2", "P08", "P07", 0.0, 36.0)]
+    doc = {**doc, "approach": "test", "planner": {"engine": "none"}}
+    write_gantt(doc, tmp_path / "g.png")
+    assert (tmp_path / "g.png").stat().st_size > 1000
+    one = {**doc, "actions": [{k: v for k, v in a.items() if k != "from_ply"} for a in doc["actions"]]}
+    assert trips(one) == []
