@@ -96,6 +96,14 @@ def summary_lines(doc: dict) -> list[str]:
         f"breakaways {s['breakaways']}, collisions {s['collisions']}, "
         f"plies failing {s.get('plies_failed', 0)}"
     ]
+    for t in doc.get("trips", []):  # two plies per trip: the carried ply while the other is picked
+        over = t["carried_above_picked_mm"]
+        lines.append(
+            f"trip: {t['carried']} carried while {t['picked']} is picked, lowest point "
+            f"{t['carried_above_table_mm']} mm above the table"
+            + (f", {over} mm above {t['picked']}" if over is not None else f", never over {t['picked']}")
+            + f", footprint {t['carried_pin_offset_mm']} mm off its pad"
+        )
     lines += [f"FLAGGED: {f}" for f in doc["flagged"]]
     if not doc["flagged"]:
         lines.append("checks: ok")

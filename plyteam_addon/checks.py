@@ -7,11 +7,15 @@
   pattern's (inextensible fibre) by more than the cell's ``breakaway_stretch``; the largest edge strain
   is reported;
 - collisions: robot–robot (every part) and robot arm–table/tool (links A1..A6; the pads are meant to
-  touch), as BVH overlaps of the evaluated meshes, merged into frame ranges.
+  touch), as BVH overlaps of the evaluated meshes, merged into frame ranges;
+- two plies per trip: while a robot picks the second ply, the carried one's lowest point above the table
+  top and above the ply being picked (wherever it is over it), and how far its pinned footprint is from
+  where its pad holds it.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import bpy
@@ -19,6 +23,7 @@ import numpy as np
 from mathutils.bvhtree import BVHTree
 
 from ..core.cell import Acceptance
+from .layout import contact_frame
 
 
 def world_mesh(ob: bpy.types.Object, depsgraph) -> tuple[np.ndarray, list[tuple[int, ...]]]:
@@ -78,6 +83,35 @@ class PlySamples:
 
 
 @dataclass
+class TripSamples:
+    """The carried ply of a two-ply trip while the robot picks the other one (m)."""
+
+    carried: str
+    picked: str
+    gripper: str
+    frames: tuple[int, int]
+    above_table_m: float = math.inf
+    above_picked_m: float = math.inf
+    pin_m: float = 0.0
+    samples: int = 0
+
+
+def trips_of(info) -> list[TripSamples]:
+    """The two-ply trips of the simulated plan: the ply picked first is carried during the second pick."""
+    acts = info.layout.plan["actions"]
+    picks = {a["ply"]: a for a in acts if a["kind"] == "pick"}
+    out = []
+    for a in acts:
+        first = a.get("from_ply") if a["kind"] == "place" else None
+        if first is None or first not in picks or a["ply"] not in picks:
+            continue
+        carried, picked = sorted((first, a["ply"]), key=lambda p: picks[p]["start_s"])
+        window = (info.frame_of(picks[picked]["start_s"]), info.frame_of(picks[picked]["end_s"]))
+        out.append(TripSamples(carried, picked, picks[carried]["grippers"][0], window))
+    return out
+
+
+@dataclass
 class Sampler:
     """Collects check values frame by frame while the scene is stepped (bake and checks in one pass)."""
 
@@ -87,6 +121,35 @@ class Sampler:
     frames_checked: int = 0
     mesh_cache: dict = field(default_factory=dict)
     static: dict = field(default_factory=dict)
+    trips: list[TripSamples] | None = None
+
+    def sample_trips(self, info, frame: int, depsgraph) -> None:
+        if self.trips is None:
+            self.trips = trips_of(info)
+        rigs = {r.ply: r for r in info.ply_rigs}
+        pads = {g: n for r in info.rigs for g, n in r.grippers.items()}
+        for t in self.trips:
+            if not t.frames[0] <= frame <= t.frames[1] or t.carried not in rigs or t.picked not in rigs:
+                continue
+            a = cloth_coords(bpy.data.objects[rigs[t.carried].object], depsgraph)
+            b = cloth_coords(bpy.data.objects[rigs[t.picked].object], depsgraph)
+            t.above_table_m = min(t.above_table_m, float(a[:, 2].min() - info.layout.table.top_m))
+            near = np.linalg.norm(a[:, None, :2] - b[None, :, :2], axis=2) < 0.03
+            over = near.any(axis=1)
+            if over.any():
+                top = np.where(near[over], b[None, :, 2], -np.inf).max(axis=1)
+                t.above_picked_m = min(t.above_picked_m, float((a[over, 2] - top).min()))
+            feet = rigs[t.carried].footprints.get(t.gripper)
+            pick = next(
+                x for x in info.layout.plan["actions"] if x["kind"] == "pick" and x["ply"] == t.carried
+            )
+            if feet is not None and t.gripper in pads:
+                grip = contact_frame(pick["grips"][0])
+                flat = info.layout.ply(t.carried).flat[feet]
+                pad = np.array(bpy.data.objects[pads[t.gripper]].evaluated_get(depsgraph).matrix_world)
+                want = (flat - grip[:3, 3]) @ grip[:3, :3] @ pad[:3, :3].T + pad[:3, 3]
+                t.pin_m = max(t.pin_m, float(np.linalg.norm(a[feet] - want, axis=1).max()))
+            t.samples += 1
 
     def sample_plies(self, info, frame: int, depsgraph) -> None:
         for rig in info.ply_rigs:
@@ -127,6 +190,7 @@ class Sampler:
                 s.deviation = (float(np.sqrt(np.mean(d * d))), float(d.max()))
                 s.deviation_frame = frame
                 s.final = co.copy()
+        self.sample_trips(info, frame, depsgraph)
 
     def sample_robots(self, info, frame: int, depsgraph) -> None:
         self.frames_checked += 1
@@ -205,6 +269,10 @@ def _material(ply, rig) -> dict:
     return out
 
 
+def _mm(v: float) -> float | None:
+    return round(v * 1000, 1) if math.isfinite(v) else None  # None: never over it
+
+
 def frame_ranges(frames: list[int], gap: int) -> list[list[int]]:
     out: list[list[int]] = []
     for f in sorted(frames):
@@ -255,6 +323,20 @@ def report(info, sampler: Sampler) -> dict:
                 }
             )
             flags.append(f"collision {pair.replace('-', ' / ')} frames {a}-{b} ({to_s(a)}-{to_s(b)} s)")
+    trips = []
+    for t in sampler.trips or []:
+        entry = {
+            "carried": t.carried,
+            "picked": t.picked,
+            "frames": list(t.frames),
+            "carried_above_table_mm": _mm(t.above_table_m),
+            "carried_above_picked_mm": _mm(t.above_picked_m),
+            "carried_pin_offset_mm": round(t.pin_m * 1000, 2),
+        }
+        trips.append(entry)
+        for what, v in (("the table", t.above_table_m), (f"ply {t.picked}", t.above_picked_m)):
+            if v <= 0:
+                flags.append(f"ply {t.carried}: carried into {what} while ply {t.picked} is picked")
     devs = [p["deviation_rms_mm"] for p in plies.values() if p["deviation_rms_mm"] is not None]
     return {
         "schema": "plyteam.simulation/1",
@@ -271,6 +353,7 @@ def report(info, sampler: Sampler) -> dict:
         },
         "plies": plies,
         "collisions": collisions,
+        "trips": trips,
         "summary": {
             "plies": len(plies),
             "deviation_rms_mm_mean": round(float(np.mean(devs)), 2) if devs else None,

@@ -95,6 +95,12 @@ def test_the_carried_ply_stays_on_its_pad_and_clear_of_the_table_and_the_other_p
     assert m["pin_mm"] < 3.0  # the vacuum holds A's footprint on its pad while the other pad picks B
     assert m["above_table_mm"] > 0.0  # A's lowest point never reaches the table top
     assert m["above_b_mm"] > 0.0  # nor B, wherever A is over it
+    # the simulation's own report measures the same (sampled during the bake) and flags nothing
+    [entry] = trip["report"]["trips"]
+    assert (entry["carried"], entry["picked"]) == (trip["a"], trip["b"])
+    assert entry["carried_above_table_mm"] == pytest.approx(m["above_table_mm"], abs=0.1)
+    assert entry["carried_above_picked_mm"] == pytest.approx(m["above_b_mm"], abs=0.1)
+    assert not [f for f in trip["report"]["flagged"] if "carried into" in f]
 
 
 def test_each_ply_is_released_with_its_pad_on_its_drop(trip):
