@@ -165,11 +165,11 @@ def make_plan(
     return doc
 
 
-def trip_plan(source: dict, out: Path) -> tuple[str, str]:
-    """Write the first two-ply trip of a planned ``source`` document as a plan of its own and return its
-    plies (first placed, second placed): only that trip's actions, moved to start at 0 s. ``source`` was
-    written in ``out``'s folder (its plybook and cell paths are relative to it)."""
-    second = min((a for a in source["actions"] if a.get("from_ply")), key=lambda a: a["start_s"])
+def trip_plan(source: dict, out: Path, index: int = 0) -> tuple[str, str]:
+    """Write two-ply trip ``index`` (in time order) of a planned ``source`` document as a plan of its own
+    and return its plies (first placed, second placed): only that trip's actions, moved to start at 0 s.
+    ``source`` was written in ``out``'s folder (its plybook and cell paths are relative to it)."""
+    second = sorted((a for a in source["actions"] if a.get("from_ply")), key=lambda a: a["start_s"])[index]
     trip = (second["from_ply"], second["ply"])
     actions = [a for a in source["actions"] if a["ply"] in trip]
     t0 = min(a["start_s"] for a in actions)
