@@ -3,7 +3,8 @@
 1. the sample planned as ``plyteam plan --approach optimal --two-per-trip`` (default limits);
 2. each of its two-ply trips simulated on its own (the trip's actions moved to 0 s, cloth at the
    calibrated 20 mm / 20 ms, no video): the carried ply's lowest point above the table and above the ply
-   being picked and its footprint's offset from its pad (the report's ``trips``), each ply's deviation
+   being picked, its footprint's offset from its pad, the nearest approach to the tool of the ply that
+   rides along while the other is draped (the report's ``trips``), each ply's deviation
    from its own target, sag and verdict, collisions, IK error;
 3. the whole plan's robot motion, every frame, without cloth (robot–robot, arm–table, arm–tool).
 
@@ -64,9 +65,9 @@ def main() -> None:
     n = sum(1 for a in doc["actions"] if a.get("from_ply"))
     rows = [
         "| trip (placed first → second) | robot, grippers | carried / picked | carried above table mm | "
-        "above picked mm | footprint off pad mm | ply: RMS / max deviation mm, sag mm, verdict | "
-        "collisions | IK error mm | bake s |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "above picked mm | footprint off pad mm | riding ply to tool mm | ply: RMS / max deviation mm, "
+        "sag mm, verdict | collisions | IK error mm | bake s |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for k in range(n):
         first, second = trip_plan(doc, tmp / f"trip{k}.json", k)
@@ -85,7 +86,8 @@ def main() -> None:
         rows.append(
             f"| {first} → {second} | {place['robots'][0]}, {' '.join(grippers)} | {t['carried']} / "
             f"{t['picked']} | {t['carried_above_table_mm']} | {t['carried_above_picked_mm'] or 'never over it'}"
-            f" | {t['carried_pin_offset_mm']} | {plies} | {len(rep['collisions'])} | "
+            f" | {t['carried_pin_offset_mm']} | {t['riding']}: {t['riding_to_tool_mm']} | {plies} | "
+            f"{len(rep['collisions'])} | "
             f"{max(rep['max_ik_error_mm'].values())} | {bake_s:.0f} |"
         )
         print(rows[-1], flush=True)

@@ -102,7 +102,8 @@ def summary_lines(doc: dict) -> list[str]:
             f"trip: {t['carried']} carried while {t['picked']} is picked, lowest point "
             f"{t['carried_above_table_mm']} mm above the table"
             + (f", {over} mm above {t['picked']}" if over is not None else f", never over {t['picked']}")
-            + f", footprint {t['carried_pin_offset_mm']} mm off its pad"
+            + f", footprint {t['carried_pin_offset_mm']} mm off its pad; {t['riding']} riding along "
+            f"{t['riding_to_tool_mm']} mm from the tool at its nearest"
         )
     lines += [f"FLAGGED: {f}" for f in doc["flagged"]]
     if not doc["flagged"]:

@@ -10,7 +10,8 @@
   touch), as BVH overlaps of the evaluated meshes, merged into frame ranges;
 - two plies per trip: while a robot picks the second ply, the carried one's lowest point above the table
   top and above the ply being picked (wherever it is over it), and how far its pinned footprint is from
-  where its pad holds it.
+  where its pad holds it; while it drapes the first, the nearest approach of the ply riding along to the
+  tool (touching = within the cloth's collision distance of the tool's collision shell).
 """
 
 from __future__ import annotations
@@ -90,9 +91,12 @@ class TripSamples:
     picked: str
     gripper: str
     frames: tuple[int, int]
+    riding: str = ""  # the ply that rides along while the other one is draped (the second placed)
+    ride_frames: tuple[int, int] = (0, -1)
     above_table_m: float = math.inf
     above_picked_m: float = math.inf
     pin_m: float = 0.0
+    riding_to_tool_m: float = math.inf
     samples: int = 0
 
 
@@ -107,7 +111,9 @@ def trips_of(info) -> list[TripSamples]:
             continue
         carried, picked = sorted((first, a["ply"]), key=lambda p: picks[p]["start_s"])
         window = (info.frame_of(picks[picked]["start_s"]), info.frame_of(picks[picked]["end_s"]))
-        out.append(TripSamples(carried, picked, picks[carried]["grippers"][0], window))
+        place = next(x for x in acts if x["kind"] == "place" and x["ply"] == first)
+        ride = (info.frame_of(place["start_s"]), info.frame_of(place["end_s"]))
+        out.append(TripSamples(carried, picked, picks[carried]["grippers"][0], window, a["ply"], ride))
     return out
 
 
@@ -122,6 +128,16 @@ class Sampler:
     mesh_cache: dict = field(default_factory=dict)
     static: dict = field(default_factory=dict)
     trips: list[TripSamples] | None = None
+    nearest: dict = field(default_factory=dict)  # BVH trees for nearest-distance queries (not colliders)
+
+    def _to_tool(self, info, rig, depsgraph) -> float:
+        """Nearest distance of a ply's cloth to the tool's surface (m)."""
+        if "tool" not in self.nearest:
+            co, ps = world_mesh(bpy.data.objects[info.cell["tool"]], depsgraph)
+            self.nearest["tool"] = BVHTree.FromPolygons(co.tolist(), ps)
+        tree = self.nearest["tool"]
+        co = cloth_coords(bpy.data.objects[rig.object], depsgraph)
+        return min(hit[3] for hit in map(tree.find_nearest, co.tolist()) if hit[0] is not None)
 
     def sample_trips(self, info, frame: int, depsgraph) -> None:
         if self.trips is None:
@@ -129,6 +145,8 @@ class Sampler:
         rigs = {r.ply: r for r in info.ply_rigs}
         pads = {g: n for r in info.rigs for g, n in r.grippers.items()}
         for t in self.trips:
+            if t.ride_frames[0] <= frame <= t.ride_frames[1] and t.riding in rigs:
+                t.riding_to_tool_m = min(t.riding_to_tool_m, self._to_tool(info, rigs[t.riding], depsgraph))
             if not t.frames[0] <= frame <= t.frames[1] or t.carried not in rigs or t.picked not in rigs:
                 continue
             a = cloth_coords(bpy.data.objects[rigs[t.carried].object], depsgraph)
@@ -332,11 +350,25 @@ def report(info, sampler: Sampler) -> dict:
             "carried_above_table_mm": _mm(t.above_table_m),
             "carried_above_picked_mm": _mm(t.above_picked_m),
             "carried_pin_offset_mm": round(t.pin_m * 1000, 2),
+            "riding": t.riding,
+            "riding_to_tool_mm": _mm(t.riding_to_tool_m),
         }
         trips.append(entry)
         for what, v in (("the table", t.above_table_m), (f"ply {t.picked}", t.above_picked_m)):
             if v <= 0:
                 flags.append(f"ply {t.carried}: carried into {what} while ply {t.picked} is picked")
+        # resting on the tool, a cloth stays its collision distance off the tool's collision shell
+        rig = next((r for r in info.ply_rigs if r.ply == t.riding), None)
+        touch_m = (
+            bpy.data.objects[rig.object].modifiers["cloth"].collision_settings.distance_min
+            + bpy.data.objects[info.cell["tool"]].collision.thickness_outer
+            + 0.001
+            if rig is not None
+            else 0.0
+        )
+        if t.riding_to_tool_m <= touch_m:
+            draped = t.picked if t.riding == t.carried else t.carried
+            flags.append(f"ply {t.riding}: touches the tool while riding along as ply {draped} is draped")
     devs = [p["deviation_rms_mm"] for p in plies.values() if p["deviation_rms_mm"] is not None]
     return {
         "schema": "plyteam.simulation/1",

@@ -85,7 +85,7 @@ def trip(tmp_path_factory):
         json.dumps({"trip": [first, second], "carried": a_ply, "measured": m, "pad_at_release_mm": release})
     )
     print(json.dumps({p: report["plies"][p] for p in (first, second)}, default=str))
-    print(json.dumps(report["collisions"]), report["max_ik_error_mm"])
+    print(json.dumps(report["collisions"]), report["max_ik_error_mm"], json.dumps(report["trips"]))
     return {"report": report, "m": m, "release": release, "plies": (first, second), "b": b_ply, "a": a_ply}
 
 
@@ -101,6 +101,14 @@ def test_the_carried_ply_stays_on_its_pad_and_clear_of_the_table_and_the_other_p
     assert entry["carried_above_table_mm"] == pytest.approx(m["above_table_mm"], abs=0.1)
     assert entry["carried_above_picked_mm"] == pytest.approx(m["above_b_mm"], abs=0.1)
     assert not [f for f in trip["report"]["flagged"] if "carried into" in f]
+
+
+def test_the_ply_riding_along_stays_off_the_tool_while_the_other_is_draped(trip):
+    [entry] = trip["report"]["trips"]
+    assert entry["riding"] == trip["plies"][1]
+    # resting on the tool a cloth is 3 mm (collision distance) off its 2 mm shell: well above that
+    assert entry["riding_to_tool_mm"] > 10.0
+    assert not [f for f in trip["report"]["flagged"] if "riding along" in f]
 
 
 def test_each_ply_is_released_with_its_pad_on_its_drop(trip):
