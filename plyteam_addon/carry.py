@@ -1,15 +1,19 @@
 """Where a robot's second gripper holds a carried ply while the first one picks or drapes another.
 
 Two plies per trip (docs/optimal.md): the robot holds ply A on one gripper, picks ply B at the table
-with another, drapes A, then B. The grippers sit on one bar, a slot distance apart, so the gripper that
-only carries (the *passive* one) is placed by turning and tilting the bar about the working gripper's
-contact: it is ``L·(cos θ·h + sin θ·z)`` from it, ``L`` the slot distance, ``h`` a horizontal direction
-(yaw), ``θ`` the bar's tilt. The tilt lifts the carried ply so its lowest point clears what is under the
-working gripper by ``CARRY_CLEAR_M``: a ply hangs from its pad at most as far as its flat pattern
+with another, drapes A, then B. The grippers sit on one bar, so the gripper that only carries (the
+*passive* one) is placed relative to the working one, whose pad is exactly on its grip or drop frame:
+``length`` along the bar, which runs square to the working pad's normal ``n`` in the direction of a
+horizontal ``yaw`` (the bar turns about the working gripper), and ``rise`` along ``n``: the passive pad
+is pulled up its mast by that much (a stroke of at most ``STROKE_MAX_M``; idle grippers are pulled up
+the same way, ``rigs.IDLE_RAISE_M``). The flange's axis stays the working pad's normal, so nothing leans
+over the other robot's side. The rise lifts the carried ply so its lowest point clears what is under
+the working gripper by ``CARRY_CLEAR_M``: a ply hangs from its pad at most as far as its flat pattern
 reaches beyond the pad (carbon fibre does not stretch), :func:`hang_m`. At the table the bar points to
 the robot's own side (the planner's rule ``TripModel.can_share`` has the carried ply hang beside the
-table's ply); at a drop the first yaw (own side first, then along the rail) whose carried ply clears the
-tool mesh is taken, the tilt raised step by step if none does. Pure numpy, metres.
+table's ply); at a drop the first yaw (own side first, then 45° off it, along the rail, then towards
+the other side) whose passive gripper and ply clear the tool's mesh is taken, the rise raised and an
+adjustable bar lengthened (up to the cell's ``span_max_mm``) step by step if none does. Pure numpy, m.
 """
 
 from __future__ import annotations
@@ -19,11 +23,12 @@ import math
 import numpy as np
 
 SLOT_SPACING_M = 0.45  # lateral spacing of the gripper slots on the bar at rest (the rig's, rigs.py)
-SPAN_STEP_M = 0.15  # an adjustable bar is lengthened in these steps where the slot distance does not clear
 CARRY_CLEAR_M = 0.05  # a carried ply's lowest point stays this far above the table, the other ply, the tool
-TILT_MIN_DEG = 10.0  # the bar is tilted at least this much while one gripper only carries
-TILT_MAX_DEG = 60.0  # and at most this much (the arm's wrist, the carried pad turning on its mount)
-TILT_STEP_DEG = 5.0
+STROKE_MAX_M = 0.3  # how far a gripper's pad can be pulled up its mast towards the bar (0.45 m above it)
+RISE_STEP_M = 0.05
+SPAN_STEP_M = 0.15  # an adjustable bar is lengthened in these steps where the slot distance does not clear
+
+State = tuple[float, float, float]  # (length along the bar, yaw of the bar, rise of the passive pad), m/rad
 
 
 def slot_distance(gripper_ids: list[str], a: str, b: str) -> float:
@@ -40,41 +45,53 @@ def hang_m(flat: np.ndarray, grip: np.ndarray, length_m: float, width_m: float) 
     return float(np.max(np.hypot(dx, dy))) if len(flat) else 0.0
 
 
-def tilt_for(hang: float, length: float) -> float:
-    """The bar's tilt (rad) that lifts a ply hanging ``hang`` below its pad clear of the working pad's level."""
-    need = (hang + CARRY_CLEAR_M) / length if length > 0 else 1.0
-    lo, hi = math.radians(TILT_MIN_DEG), math.radians(TILT_MAX_DEG)
-    return float(np.clip(math.asin(min(1.0, need)), lo, hi))
+def rise_for(hang: float) -> float:
+    """How far the carrying pad is pulled up so a ply hanging ``hang`` below it clears the working pad's
+    level by ``CARRY_CLEAR_M`` (at most the stroke: beyond it the report's trip check flags the touch)."""
+    return min(STROKE_MAX_M, hang + CARRY_CLEAR_M)
 
 
-def beam_offset(length: float, yaw: float, tilt: float) -> np.ndarray:
-    """The passive gripper's position relative to the working one (world, m)."""
-    c = math.cos(tilt)
-    return length * np.array([c * math.cos(yaw), c * math.sin(yaw), math.sin(tilt)])
+def offset(state: State, normal: np.ndarray) -> np.ndarray | None:
+    """The passive pad's position relative to the working one whose pad normal is ``normal`` (None: the
+    yaw is along the normal, no bar direction square to it)."""
+    length, yaw, rise = state
+    n = normal / np.linalg.norm(normal)
+    h = np.array([math.cos(yaw), math.sin(yaw), 0.0])
+    b = h - n * float(h @ n)
+    if np.linalg.norm(b) < 1e-6:
+        return None
+    return length * b / np.linalg.norm(b) + rise * n
 
 
-def offset_angles(offset: np.ndarray) -> tuple[float, float, float]:
-    """(length, yaw, tilt) of a relative position: the inverse of :func:`beam_offset`."""
-    length = float(np.linalg.norm(offset))
-    yaw = math.atan2(offset[1], offset[0])
-    tilt = math.asin(float(np.clip(offset[2] / length, -1, 1))) if length > 0 else 0.0
-    return length, yaw, tilt
+def state_of(rel: np.ndarray, normal: np.ndarray) -> State:
+    """The state of a passive pad at ``rel`` from a working pad of ``normal`` (inverse of :func:`offset`
+    where the bar's direction is horizontal, e.g. a level working pad)."""
+    n = normal / np.linalg.norm(normal)
+    rise = float(rel @ n)
+    b = rel - rise * n
+    return float(np.linalg.norm(b)), math.atan2(b[1], b[0]), rise
 
 
-def lerp_offset(a: tuple[float, float, float], b: tuple[float, float, float], u: float) -> np.ndarray:
-    """The relative position a fraction ``u`` of the way from (length, yaw, tilt) ``a`` to ``b``: the
-    bar's length and tilt change linearly, it turns the short way round."""
+def lerp(a: State, b: State, u: float) -> State:
+    """The state a fraction ``u`` of the way from ``a`` to ``b``: the bar turns the short way round."""
     dyaw = (b[1] - a[1] + math.pi) % (2 * math.pi) - math.pi
-    return beam_offset(a[0] + u * (b[0] - a[0]), a[1] + u * dyaw, a[2] + u * (b[2] - a[2]))
+    return a[0] + u * (b[0] - a[0]), a[1] + u * dyaw, a[2] + u * (b[2] - a[2])
 
 
-def clearance(point: np.ndarray, hang: float, radius: float, obstacles: np.ndarray) -> float:
-    """Height of a hanging ply's lowest point (``hang`` below ``point``) above the highest obstacle vertex
-    within ``radius`` horizontally (inf if none is below it)."""
-    near = np.hypot(obstacles[:, 0] - point[0], obstacles[:, 1] - point[1]) <= radius
+def clearance(point: np.ndarray, hang: float, pad: float, obstacles: np.ndarray) -> float:
+    """Least height of a ply hanging from a pad at ``point`` above the obstacle vertices (inf: none near).
+
+    The ply reaches at most ``hang`` beyond the pad (taken as a disc of radius ``pad``): at a horizontal
+    distance ``δ`` beyond the disc it is at most ``sqrt(hang² − δ²)`` below the pad (fibre does not
+    stretch), so every vertex within ``pad + hang`` is compared with that lowest reach.
+    """
+    rho = np.hypot(obstacles[:, 0] - point[0], obstacles[:, 1] - point[1])
+    near = rho <= pad + hang
     if not near.any():
         return math.inf
-    return float(point[2] - hang - obstacles[near, 2].max())
+    delta = np.maximum(rho[near] - pad, 0.0)
+    reach = np.sqrt(np.maximum(hang * hang - delta * delta, 0.0))
+    return float(np.min(point[2] - reach - obstacles[near, 2]))
 
 
 def own_side_yaw(facing: np.ndarray) -> float:
@@ -82,32 +99,23 @@ def own_side_yaw(facing: np.ndarray) -> float:
     return math.atan2(-facing[1], -facing[0])
 
 
-def table_length(slot: float, hang: float, span_max: float | None) -> float:
-    """The bar's length between the two grippers at the table: the slot distance, lengthened (up to the
-    cell's ``span_max``) only where even the steepest tilt would not lift the carried ply clear."""
-    need = (hang + CARRY_CLEAR_M) / math.sin(math.radians(TILT_MAX_DEG))
-    return max(slot, min(need, span_max)) if span_max else slot
-
-
-def drop_offset(
+def drop_state(
     anchor: np.ndarray,
     normal: np.ndarray,
     hang: float,
-    radius: float,
+    pad: float,
     length: float,
     facing: np.ndarray,
     rail: np.ndarray,
     obstacles: np.ndarray,
     span_max: float | None = None,
-) -> tuple[float, float, float]:
-    """(length, yaw, tilt) of the passive gripper while the working one is at ``anchor`` (a drop).
+) -> State:
+    """Where the passive gripper rides while the working one is at ``anchor`` (a drop of ``normal``).
 
-    Yaws are tried own side first, then 45° either way of it, along the rail either way, and last the
-    directions towards the other robot's side (135° either way, then straight across); the tilt
-    from :func:`tilt_for` up to ``TILT_MAX_DEG``; a bar closer than ``90° − TILT_MAX_DEG`` to the working
-    pad's ``normal`` is skipped (that pad would turn on its mount by more than the tilt limit). The first
-    that clears ``obstacles`` by ``CARRY_CLEAR_M`` is taken, else the one clearing most. Where none
-    does at ``length``, an adjustable bar is lengthened in ``SPAN_STEP_M`` steps up to ``span_max``.
+    Yaws own side first, then 45° either way of it, along the rail either way, and last towards the
+    other robot's side (135° either way, then straight across); rises from :func:`rise_for` up to the
+    stroke; then an adjustable bar ``SPAN_STEP_M`` longer, up to ``span_max``. The first whose passive
+    pad and ply clear ``obstacles`` by ``CARRY_CLEAR_M`` is taken, else the one clearing most.
     """
     own = own_side_yaw(facing)
     along = math.atan2(rail[1], rail[0])
@@ -116,20 +124,18 @@ def drop_offset(
     lengths = [length]
     while span_max is not None and lengths[-1] + SPAN_STEP_M <= span_max + 1e-9:
         lengths.append(lengths[-1] + SPAN_STEP_M)
-    best: tuple[float, float, float, float] | None = None
+    best: tuple[float, State] | None = None
     for n in lengths:
-        tilt = tilt_for(hang, n)
-        while tilt <= math.radians(TILT_MAX_DEG) + 1e-9:
+        rise = rise_for(hang)
+        while rise <= STROKE_MAX_M + 1e-9:
             for yaw in yaws:
-                off = beam_offset(n, yaw, tilt)
-                if abs(float(off @ normal)) > n * math.sin(math.radians(TILT_MAX_DEG)) + 1e-9:
+                off = offset((n, yaw, rise), normal)
+                if off is None:
                     continue
-                c = clearance(anchor + off, hang, radius, obstacles)
+                c = clearance(anchor + off, hang, pad, obstacles)
                 if c >= CARRY_CLEAR_M:
-                    return n, yaw, tilt
+                    return n, yaw, rise
                 if best is None or c > best[0]:
-                    best = (c, n, yaw, tilt)
-            tilt += math.radians(TILT_STEP_DEG)
-    if best is None:  # every yaw too close to the normal: square to it, towards the robot's own side
-        return length, own_side_yaw(facing), tilt_for(hang, length)
-    return best[1], best[2], best[3]
+                    best = (c, (n, yaw, rise))
+            rise += RISE_STEP_M
+    return best[1] if best is not None else (length, own, rise_for(hang))

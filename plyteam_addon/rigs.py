@@ -97,7 +97,7 @@ def flange_and_grippers(
         local[g] = slot
         return wp.contacts[g] @ np.linalg.inv(slot), local
     if wp.passive and len(used) == 2:
-        return _tilted_bar(wp, used, local)
+        return _carrying_bar(wp, used, local)
     pts = np.array([wp.contacts[g][:3, 3] for g in used])
     nrm = np.mean([wp.contacts[g][:3, 2] for g in used], axis=0)
     nrm /= np.linalg.norm(nrm)
@@ -114,24 +114,26 @@ def flange_and_grippers(
     return f, local
 
 
-def _tilted_bar(
+def _carrying_bar(
     wp: Waypoint, used: list[str], local: dict[str, np.ndarray]
 ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Flange of a bar through two grippers of which one only rides along (two plies per trip).
 
-    The bar runs through both pads (in slot order), tilted as the carried one is lifted; the approach
-    axis is the working pad's normal square to the bar, so both pads hang the stack's height below it and
-    each turns on its mount to its own frame (the working pad on its grip/drop, the carried one level).
+    The flange's axis is the working pad's normal, the bar runs square to it towards the other pad (in
+    slot order), the working pad hangs the stack's height below the bar and the riding one as much less
+    as it is raised along that normal (pulled up its mast, :mod:`carry`); each pad turns on its mount to
+    its own frame (the working one on its grip/drop, the riding one level).
     """
     act = next(g for g in used if g not in wp.passive)
-    lo, hi = wp.contacts[used[0]][:3, 3], wp.contacts[used[-1]][:3, 3]
-    b = hi - lo
+    pas = next(g for g in used if g != act)
+    n = wp.contacts[act][:3, 2] / np.linalg.norm(wp.contacts[act][:3, 2])
+    rel = wp.contacts[pas][:3, 3] - wp.contacts[act][:3, 3]
+    b = rel - n * float(rel @ n)
     b /= np.linalg.norm(b)
-    nrm = wp.contacts[act][:3, 2] - b * float(wp.contacts[act][:3, 2] @ b)
-    nrm /= np.linalg.norm(nrm)
     f = np.eye(4)
-    f[:3, 0], f[:3, 1], f[:3, 2] = -nrm, b, np.cross(-nrm, b)
-    f[:3, 3] = 0.5 * (lo + hi) + STACK_M * nrm
+    y = b if used.index(act) < used.index(pas) else -b
+    f[:3, 0], f[:3, 1], f[:3, 2] = -n, y, np.cross(-n, y)
+    f[:3, 3] = wp.contacts[act][:3, 3] + STACK_M * n + 0.5 * float(rel @ b) * b
     inv = np.linalg.inv(f)
     for g in used:
         local[g] = inv @ wp.contacts[g]

@@ -206,7 +206,7 @@ class Waypoint:
     bend: dict[str, float] = field(default_factory=dict)
     label: str = ""
     # grippers that only ride along (a carried ply, or an emptied gripper) while another one works: the
-    # rig tilts its bar so they hang beside and above the working one (two plies per trip)
+    # rig's bar follows the working pad and they hang beside it, pulled up their masts (two per trip)
     passive: tuple[str, ...] = ()
 
 
@@ -399,24 +399,45 @@ def robot_waypoints(layout: Layout, settle_s: float = 1.0) -> dict[str, list[Way
     return out
 
 
-def _hang(layout: Layout, robot: RobotLayout, ply: str, gripper: str) -> tuple[float, float]:
-    """(how far ply ``ply`` hangs below its pad on ``gripper``, how far it reaches out sideways), m."""
+def _hang(layout: Layout, robot: RobotLayout, ply: str | None, gripper: str) -> tuple[float, float]:
+    """(how far ply ``ply`` hangs below its pad on ``gripper``, the pad's half diagonal), m; an empty
+    gripper (``ply`` None) has nothing hanging from it."""
     pad = next(g for g in robot.grippers if g.id == gripper)
     half = 0.5 * float(np.hypot(pad.length_m, pad.width_m))
-    pick = next(a for a in layout.plan["actions"] if a["kind"] == "pick" and a["ply"] == ply)
-    grip = next((g for g in pick.get("grips") or [] if g["gripper"] == gripper), None)
+    pick = next((a for a in layout.plan["actions"] if a["kind"] == "pick" and a["ply"] == ply), None)
+    grip = next((g for g in (pick or {}).get("grips") or [] if g["gripper"] == gripper), None)
     if grip is None:
         return 0.0, half
-    hang = carry.hang_m(layout.ply(ply).flat, contact_frame(grip), pad.length_m, pad.width_m)
-    return hang, half + hang
+    return carry.hang_m(layout.ply(ply).flat, contact_frame(grip), pad.length_m, pad.width_m), half
 
 
-def _beside(active: np.ndarray, rotation: np.ndarray, offset: np.ndarray) -> np.ndarray:
-    """The passive gripper's pad frame: ``offset`` from the working pad, its own ``rotation``."""
+UP = np.array([0.0, 0.0, 1.0])
+
+
+def _beside(active: np.ndarray, rotation: np.ndarray, state: carry.State) -> np.ndarray:
+    """The passive gripper's pad frame beside the working pad ``active`` (:mod:`carry`), its own
+    ``rotation`` (the pad turns on its mount: a carried ply neither twists nor tilts)."""
+    off = carry.offset(state, active[:3, 2])
     m = np.eye(4)
     m[:3, :3] = rotation
-    m[:3, 3] = active[:3, 3] + offset
+    m[:3, 3] = active[:3, 3] + (off if off is not None else carry.offset(state, UP))
     return m
+
+
+def _drop_state(layout: Layout, robot: RobotLayout, drop: np.ndarray, ply, g_act: str, g_pas: str):
+    """Where the passive gripper (holding ``ply``, or None) rides while the working one is at ``drop``."""
+    hang, pad = _hang(layout, robot, ply, g_pas)
+    return carry.drop_state(
+        drop[:3, 3],
+        drop[:3, 2],
+        hang,
+        pad,
+        carry.slot_distance([g.id for g in robot.grippers], g_act, g_pas),
+        robot.facing,
+        robot.axis_dir,
+        layout.tool_vertices,
+        robot.span_max_m,
+    )
 
 
 def _one_each(where: str, robot: RobotLayout, ply: str, working: dict, riding: dict) -> tuple[str, str]:
@@ -433,26 +454,26 @@ def _second_pick(
 ) -> list[Waypoint]:
     """Pick a second ply while the first stays on its gripper (two plies per trip).
 
-    The bar turns so the carried ply is on the robot's own side of the working gripper and tilts it up
-    (:mod:`carry`) before the working gripper comes down: the carried ply hangs beside and above the
-    table's ply. The working gripper's approach, grip, vacuum and lift are those of a first pick.
+    The bar turns so the carried ply is on the robot's own side of the working gripper and the carrying
+    pad is pulled up its mast (:mod:`carry`) before the working gripper comes down: the carried ply
+    hangs beside and above the table's ply. The working gripper's approach, grip, vacuum and lift are
+    those of a first pick.
     """
     grips = _poses(a, "grips", robot.id, str(layout.plan_path))
     g_act, g_pas = _one_each(str(layout.plan_path), robot, a["ply"], grips, carried)
     grip, frame = grips[g_act], carried[g_pas]
     hang, _ = _hang(layout, robot, holds[g_pas], g_pas)
     slot = carry.slot_distance([g.id for g in robot.grippers], g_act, g_pas)
-    length = carry.table_length(slot, hang, robot.span_max_m)
-    offset = carry.beam_offset(length, carry.own_side_yaw(robot.facing), carry.tilt_for(hang, length))
+    state = (slot, carry.own_side_yaw(robot.facing), carry.rise_for(hang))
 
     def pair(f: np.ndarray) -> dict[str, np.ndarray]:
-        return {g_act: f, g_pas: _beside(f, frame[:3, :3], offset)}
+        return {g_act: f, g_pas: _beside(f, frame[:3, :3], state)}
 
     t0, t1 = float(a["start_s"]), float(a["end_s"])
     d = t1 - t0
     frm, to = _axis(a, robot)
     flat = {g_act: 0.0, g_pas: 0.0}
-    lifted = _shift(grip, LIFT_M, np.array([0.0, 0.0, 1.0]))
+    lifted = _shift(grip, LIFT_M, UP)
     ride = (g_pas,)
     return [
         Waypoint(t0, frm, {g_pas: frame}, {g_pas: 0.0}, "carry"),
@@ -474,35 +495,23 @@ def _carry_along(
 ) -> list[Waypoint]:
     """The first place of a trip (``wps``: its waypoints as for one ply) with the other ply riding along.
 
-    From where the second pick left it, the carried gripper turns during the transport to the yaw and
-    tilt that keep its ply clear of the tool beside the drop (:func:`carry.drop_offset`), and stays there
-    while the working gripper drapes and releases.
+    From where the second pick left it (both pads level: the state is read off their positions), the
+    carried gripper turns and rises during the transport to where its ply clears the tool beside the
+    drop (:func:`carry.drop_state`), and stays there while the working gripper drapes and releases.
     """
     where = str(layout.plan_path)
     working = {g: f for g, f in wps[0].contacts.items() if g not in carried}
     g_act, g_pas = _one_each(where, robot, a["ply"], working, carried)
     frame = carried[g_pas]
-    start = carry.offset_angles(frame[:3, 3] - wps[0].contacts[g_act][:3, 3])
+    start = carry.state_of(frame[:3, 3] - wps[0].contacts[g_act][:3, 3], wps[0].contacts[g_act][:3, 2])
     drop = next(w for w in wps if w.label == "drop").contacts[g_act]
-    hang, reach = _hang(layout, robot, holds[g_pas], g_pas)
-    slot = carry.slot_distance([g.id for g in robot.grippers], g_act, g_pas)
-    end = carry.drop_offset(
-        drop[:3, 3],
-        drop[:3, 2],
-        hang,
-        reach,
-        slot,
-        robot.facing,
-        robot.axis_dir,
-        layout.tool_vertices,
-        robot.span_max_m,
-    )
+    end = _drop_state(layout, robot, drop, holds[g_pas], g_act, g_pas)
     t_start = wps[0].t
     t_over = next(w.t for w in wps if w.label == "over")
     out = []
     for w in wps:
         u = float(np.clip((w.t - t_start) / (t_over - t_start), 0.0, 1.0)) if t_over > t_start else 1.0
-        m = _beside(w.contacts[g_act], frame[:3, :3], carry.lerp_offset(start, end, u))
+        m = _beside(w.contacts[g_act], frame[:3, :3], carry.lerp(start, end, u))
         out.append(
             replace(w, contacts={**w.contacts, g_pas: m}, bend={**w.bend, g_pas: 0.0}, passive=(g_pas,))
         )
@@ -519,7 +528,7 @@ def _place_from_drop(
 
     Both grippers retreat straight up off the mould within half the retract; then the carrying gripper
     becomes the working one and moves over its drop (the carriage travels the drop-to-drop distance)
-    while the emptied gripper rides along beside it (:func:`carry.drop_offset`), hovers, descends,
+    while the emptied gripper rides along beside it (:func:`carry.drop_state`), hovers, descends,
     bends to the drop and releases at the action's end — the planned drop-to-drop place.
     """
     where = str(layout.plan_path)
@@ -533,34 +542,21 @@ def _place_from_drop(
     t0, t1 = float(a["start_s"]), float(a["end_s"])
     d = t1 - t0
     frm, to = _axis(a, robot)
-    up = np.array([0.0, 0.0, 1.0])
     retract = layout.timing.retract_s if layout.timing is not None else 0.25 * d
     r = min(0.5 * retract / d, 0.5 * p.place_over) if d > 0 else 0.0
     flat = dict.fromkeys(last.contacts, 0.0)
-    retreat = {g: _shift(f, RETREAT_M, up) for g, f in last.contacts.items()}
+    retreat = {g: _shift(f, RETREAT_M, UP) for g, f in last.contacts.items()}
     wps = [Waypoint(t0 + r * d, frm, retreat, flat, "retreat", last.passive)]
     s0, e0 = retreat[g_act], retreat[g_emp]
-    start = carry.offset_angles(e0[:3, 3] - s0[:3, 3])
-    _, reach = _hang(layout, robot, a["ply"], g_emp)  # an empty pad: nothing hangs from it
-    slot = carry.slot_distance([g.id for g in robot.grippers], g_act, g_emp)
-    end = carry.drop_offset(
-        drop[:3, 3],
-        drop[:3, 2],
-        0.0,
-        reach,
-        slot,
-        robot.facing,
-        robot.axis_dir,
-        layout.tool_vertices,
-        robot.span_max_m,
-    )
-    over = _shift(drop, HOVER_M, up)
+    start = carry.state_of(e0[:3, 3] - s0[:3, 3], s0[:3, 2])  # the carried pad is level
+    end = _drop_state(layout, robot, drop, None, g_act, g_emp)  # an empty pad: nothing hangs from it
+    over = _shift(drop, HOVER_M, UP)
     mid = _blend(s0, over, 0.5)
     mid[2, 3] = max(s0[2, 3], over[2, 3]) + HOP_M
     for k in range(1, TRANSPORT_STEPS + 1):
         u = k / TRANSPORT_STEPS
         cs = _path_point(s0, mid, over, u)
-        em = _beside(cs, _blend(e0, over, u)[:3, :3], carry.lerp_offset(start, end, u))
+        em = _beside(cs, _blend(e0, over, u)[:3, :3], carry.lerp(start, end, u))
         wps.append(
             Waypoint(
                 t0 + (r + u * (p.place_over - r)) * d,
@@ -571,7 +567,7 @@ def _place_from_drop(
                 (g_emp,),
             )
         )
-    at_drop = {g_act: drop, g_emp: _beside(drop, drop[:3, :3], carry.beam_offset(*end))}
+    at_drop = {g_act: drop, g_emp: _beside(drop, drop[:3, :3], end)}
     bent = {g_act: 1000.0 / radius if radius else 0.0, g_emp: 0.0}
     wps.append(Waypoint(t0 + p.place_contact * d, to, at_drop, bent, "drop", (g_emp,)))
     wps.append(Waypoint(t1, to, at_drop, bent, "release", (g_emp,)))

@@ -59,7 +59,10 @@ def test_the_first_ply_rides_beside_and_above_while_the_second_is_picked(built, 
         a, b = w.contacts["R2.G1"], w.contacts["R2.G2"]
         assert w.passive == ("R2.G1",)
         assert np.allclose(a[:3, :3], lift.contacts["R2.G1"][:3, :3])  # P07 neither twists nor tilts
-        assert np.linalg.norm(a[:3, 3] - b[:3, 3]) == pytest.approx(carry.SLOT_SPACING_M)  # one rigid bar
+        # one bar, square to the working pad (level at the table): the slot distance apart horizontally,
+        # the carrying pad pulled up its mast within the stroke
+        assert np.linalg.norm(a[:2, 3] - b[:2, 3]) == pytest.approx(carry.SLOT_SPACING_M)
+        assert 0 < a[2, 3] - b[2, 3] <= carry.STROKE_MAX_M
         assert float((a[:3, 3] - b[:3, 3]) @ -robot.facing) > 0  # on the robot's own side of the pick
         # P07's lowest possible point clears the level of P08's pad (on the table at the grip) and the table
         assert a[2, 3] - hang - b[2, 3] >= carry.CARRY_CLEAR_M - 1e-9
@@ -83,11 +86,16 @@ def test_each_gripper_releases_its_own_ply_on_its_drop_and_the_other_clears_the_
         assert np.allclose(w.contacts[g], contact_frame(places[ply]["drops"][0]))
         assert w.passive == (other,)
         # what rides along (the other ply at the first drop, nothing at the second) hangs clear of the
-        # tool: its lowest possible point above every tool vertex within its reach
+        # tool: no tool vertex within the ply's reach of the pad (a sphere of the hang around the pad's
+        # disc, the fibre does not stretch) — checked here by brute force over sampled reach points
         p = w.contacts[other][:3, 3]
         hang = _hang(layout, doc, second_placed) if ply == first_placed else 0.0
-        near = np.hypot(*(tool[:, :2] - p[:2]).T) < 0.5 * np.hypot(0.6, 0.15) + hang
-        assert not near.any() or p[2] - hang - tool[near, 2].max() >= carry.CARRY_CLEAR_M - 1e-9
+        disc = 0.5 * np.hypot(0.6, 0.15)
+        for v in tool[np.hypot(*(tool[:, :2] - p[:2]).T) < disc + hang]:
+            rho = np.hypot(*(v[:2] - p[:2]))
+            # the lowest the ply can reach at this horizontal distance
+            low = p[2] - (np.sqrt(max(hang**2 - max(rho - disc, 0.0) ** 2, 0.0)) if hang else 0.0)
+            assert low - v[2] >= carry.CARRY_CLEAR_M - 1e-9, (ply, v, p)
     # both grippers hold from their grips to their own releases, every waypoint in between
     grip_t = {a["ply"]: a for a in doc["actions"] if a["kind"] == "pick"}
     for ply, g in (("P07", "R2.G1"), ("P08", "R2.G2")):

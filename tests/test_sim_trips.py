@@ -129,17 +129,18 @@ def test_the_second_pick_brings_no_robot_into_the_table(trip):
     assert hits == []
 
 
-def test_the_tilted_bar_puts_both_pads_on_their_frames_a_stack_below_it(tmp_path):
+def test_the_bar_follows_the_working_pad_and_the_carrying_pad_is_pulled_up_its_mast(tmp_path):
     make_plan(tmp_path / "plan.json", ["P07"], ["R2"], pair=False)
     robot = load_layout(tmp_path / "plan.json").robot("R2")
     pick = np.eye(4)
     pick[:3, 3] = (-1.7, 0.0, 0.9)
     held = np.eye(4)
-    held[:3, 3] = pick[:3, 3] + 0.9 * np.array([0.0, np.cos(0.3), np.sin(0.3)])  # the bar tilted 0.3 rad
+    held[:3, 3] = pick[:3, 3] + (0.0, 0.9, 0.2)  # two slots along the bar, pulled up 0.2 m
     wp = Waypoint(0.0, 0.5, {"R2.G1": pick, "R2.G3": held}, {}, passive=("R2.G3",))
     flange, local = flange_and_grippers(robot, wp, robot.base_matrix(0.5))
     for g, want in wp.contacts.items():
         assert np.allclose(flange @ local[g], want)  # each pad exactly on its frame
-        assert local[g][0, 3] == pytest.approx(STACK_M)  # a stack below the bar, along the approach
+    assert np.allclose(flange[:3, 0], (0, 0, -1))  # the approach axis is the working pad's: no lean
+    assert local["R2.G1"][0, 3] == pytest.approx(STACK_M)  # the working pad a stack below the bar
+    assert local["R2.G3"][0, 3] == pytest.approx(STACK_M - 0.2)  # the carrying one 0.2 m up its mast
     assert local["R2.G3"][1, 3] - local["R2.G1"][1, 3] == pytest.approx(0.9)  # in slot order along the bar
-    assert np.arccos(-flange[2, 0]) == pytest.approx(0.3)  # the approach axis tilts with the bar
