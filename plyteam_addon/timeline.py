@@ -440,6 +440,32 @@ def _drop_state(layout: Layout, robot: RobotLayout, drop: np.ndarray, ply, g_act
     )
 
 
+DESCENT_STEPS = 4  # straight moves near the mould are keyed in this many steps (joint interpolation arcs)
+
+
+def _straight(a: Waypoint, b: Waypoint, label: str, steps: int = DESCENT_STEPS) -> list[Waypoint]:
+    """Waypoints strictly between ``a`` and ``b`` along the straight line between their pad frames.
+
+    The rig keys joint angles, and joints interpolated between two keys move the pads on an arc (a
+    0.25 m descent onto the crown swung a pad 46 mm sideways, measured, dragging the ply it lays): keys
+    every ``1/steps`` of a move near the mould keep the pads on the line.
+    """
+    out = []
+    for k in range(1, steps):
+        u = k / steps
+        out.append(
+            Waypoint(
+                a.t + u * (b.t - a.t),
+                a.carriage_m + u * (b.carriage_m - a.carriage_m),
+                {g: _blend(a.contacts[g], b.contacts[g], u) for g in b.contacts},
+                {g: (1 - u) * a.bend.get(g, 0.0) + u * b.bend.get(g, 0.0) for g in b.contacts},
+                label,
+                b.passive,
+            )
+        )
+    return out
+
+
 def _one_each(where: str, robot: RobotLayout, ply: str, working: dict, riding: dict) -> tuple[str, str]:
     if len(working) != 1 or len(riding) != 1:
         raise InputError(
@@ -515,7 +541,8 @@ def _carry_along(
         out.append(
             replace(w, contacts={**w.contacts, g_pas: m}, bend={**w.bend, g_pas: 0.0}, passive=(g_pas,))
         )
-    return out
+    k = next(i for i, w in enumerate(out) if w.label == "over")  # the descent onto the drop
+    return [*out[: k + 1], *_straight(out[k], out[k + 1], "descend"), *out[k + 1 :]]
 
 
 HOP_M = 0.1  # from one drop to the next the working gripper passes this far above the higher of the two
@@ -547,6 +574,7 @@ def _place_from_drop(
     flat = dict.fromkeys(last.contacts, 0.0)
     retreat = {g: _shift(f, RETREAT_M, UP) for g, f in last.contacts.items()}
     wps = [Waypoint(t0 + r * d, frm, retreat, flat, "retreat", last.passive)]
+    wps = [*_straight(replace(last, t=max(last.t, t0)), wps[0], "retreat"), *wps]
     s0, e0 = retreat[g_act], retreat[g_emp]
     start = carry.state_of(e0[:3, 3] - s0[:3, 3], s0[:3, 2])  # the carried pad is level
     end = _drop_state(layout, robot, drop, None, g_act, g_emp)  # an empty pad: nothing hangs from it
@@ -570,6 +598,7 @@ def _place_from_drop(
     at_drop = {g_act: drop, g_emp: _beside(drop, drop[:3, :3], end)}
     bent = {g_act: 1000.0 / radius if radius else 0.0, g_emp: 0.0}
     wps.append(Waypoint(t0 + p.place_contact * d, to, at_drop, bent, "drop", (g_emp,)))
+    wps[-1:-1] = _straight(wps[-2], wps[-1], "descend")
     wps.append(Waypoint(t1, to, at_drop, bent, "release", (g_emp,)))
     return wps
 

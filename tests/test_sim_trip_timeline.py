@@ -117,10 +117,25 @@ def test_the_second_place_goes_from_the_first_drop_to_its_own_in_the_planned_tim
     ev = ply_events(layout)["P07"]
     assert next(w.t for w in move if w.label == "drop") == pytest.approx(ev.contact)
     assert next(w.t for w in move if w.label == "over") == pytest.approx(ev.over)
-    # the first retreat lifts both pads straight up off the mould: nothing slides on it
+    # the first retreat lifts both pads straight up off the mould (keyed in steps: nothing slides on it)
     release = next(w for w in wps if w.label == "release" and w.t == 26.0)
-    for g, f in move[0].contacts.items():
-        assert np.allclose(f[:3, 3] - release.contacts[g][:3, 3], (0, 0, 0.35))
+    retreat = [w for w in move if w.label == "retreat"]
+    assert len(retreat) > 1 and move[len(retreat)].label == "transport"
+    for g in release.contacts:
+        up = np.array([w.contacts[g][:3, 3] - release.contacts[g][:3, 3] for w in retreat])
+        assert np.allclose(up[:, :2], 0) and np.all(np.diff(up[:, 2]) > 0)
+        assert up[-1, 2] == pytest.approx(0.35)
+    # the descents onto both drops are keyed on straight lines (joints interpolated between two keys arc)
+    drops = [i for i, w in enumerate(wps) if w.label == "drop"]
+    assert len(drops) == 2
+    for i in drops:
+        over, steps, drop = wps[i - 4], wps[i - 3 : i], wps[i]
+        assert over.label == "over" and [w.label for w in steps] == ["descend"] * 3
+        g = next(x for x in drop.contacts if x not in drop.passive)
+        a, b = over.contacts[g][:3, 3], drop.contacts[g][:3, 3]
+        for w in steps:
+            q = w.contacts[g][:3, 3] - a
+            assert np.linalg.norm(np.cross(q, b - a)) < 1e-9 and over.t < w.t < drop.t
     # one return after the trip, from the second drop
     ret = [w for w in wps if w.t > 36.0]
     assert [w.label for w in ret] == ["retreat", "tuck", "home"]
