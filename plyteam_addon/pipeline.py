@@ -122,7 +122,7 @@ def build_scene(
     coll = bpy.data.collections[cell_scene.COLLECTION]
 
     settle_s = opts.settle_s
-    waypoints = robot_waypoints(layout, settle_s)
+    waypoints = robot_waypoints(layout, settle_s, opts.time_scale / opts.fps)
     for k, robot in enumerate(layout.robots):
         _note(progress, 0.2 + 0.3 * k / len(layout.robots), f"rigging robot {robot.id}")
         geom = ArmGeometry.for_reach(robot.reach_m, rigs.STACK_M)

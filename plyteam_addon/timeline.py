@@ -250,8 +250,14 @@ def _axis(action: dict[str, Any], robot: RobotLayout) -> tuple[float, float]:
     return float(ax["from_mm"]) * 0.001, float(ax["to_mm"]) * 0.001
 
 
-def robot_waypoints(layout: Layout, settle_s: float = 1.0) -> dict[str, list[Waypoint]]:
-    """Waypoints per robot, sorted by time, starting and ending at home by the table."""
+def robot_waypoints(
+    layout: Layout, settle_s: float = 1.0, frame_s: float | None = None
+) -> dict[str, list[Waypoint]]:
+    """Waypoints per robot, sorted by time, starting and ending at home by the table.
+
+    ``frame_s``: process seconds per video frame; the rig keys whole frames, so the straight steps of a
+    two-ply trip's moves near the mould (:func:`_straight`) are kept that far apart (None: no limit).
+    """
     plan = layout.plan
     path = str(layout.plan_path)
     out: dict[str, list[Waypoint]] = {}
@@ -279,7 +285,7 @@ def robot_waypoints(layout: Layout, settle_s: float = 1.0) -> dict[str, list[Way
                 holds.update(dict.fromkeys(own, a["ply"]))
                 continue
             if a["kind"] == "place" and a.get("from_ply"):
-                wps += _place_from_drop(layout, robot, a, p, wps[-1])
+                wps += _place_from_drop(layout, robot, a, p, wps[-1], frame_s)
                 held, holds = {}, {}
                 continue
             n0 = len(wps)
@@ -392,7 +398,7 @@ def robot_waypoints(layout: Layout, settle_s: float = 1.0) -> dict[str, list[Way
                 for g in own:
                     holds.pop(g, None)
                 if carried:
-                    wps[n0:] = _carry_along(layout, robot, a, wps[n0:], carried, holds)
+                    wps[n0:] = _carry_along(layout, robot, a, wps[n0:], carried, holds, frame_s)
                     held = {g: wps[-1].contacts[g] for g in carried}
         wps.sort(key=lambda w: w.t)
         out[robot.id] = wps
@@ -443,13 +449,17 @@ def _drop_state(layout: Layout, robot: RobotLayout, drop: np.ndarray, ply, g_act
 DESCENT_STEPS = 4  # straight moves near the mould are keyed in this many steps (joint interpolation arcs)
 
 
-def _straight(a: Waypoint, b: Waypoint, label: str, steps: int = DESCENT_STEPS) -> list[Waypoint]:
+def _straight(a: Waypoint, b: Waypoint, label: str, frame_s: float | None) -> list[Waypoint]:
     """Waypoints strictly between ``a`` and ``b`` along the straight line between their pad frames.
 
     The rig keys joint angles, and joints interpolated between two keys move the pads on an arc (a
-    0.25 m descent onto the crown swung a pad 46 mm sideways, measured, dragging the ply it lays): keys
-    every ``1/steps`` of a move near the mould keep the pads on the line.
+    0.25 m descent onto the crown swung a pad 46 mm sideways, measured, dragging the ply it lays): up to
+    ``DESCENT_STEPS`` keys along a move near the mould keep the pads on the line. The rig keys whole
+    frames, so the steps stay 1.5 frames apart (closer, a step would take the frame of ``a`` or ``b``).
     """
+    steps = DESCENT_STEPS
+    if frame_s is not None and frame_s > 0:
+        steps = min(steps, int((b.t - a.t) / (1.5 * frame_s)))
     out = []
     for k in range(1, steps):
         u = k / steps
@@ -518,6 +528,7 @@ def _carry_along(
     wps: list[Waypoint],
     carried: dict[str, np.ndarray],
     holds: dict,
+    frame_s: float | None = None,
 ) -> list[Waypoint]:
     """The first place of a trip (``wps``: its waypoints as for one ply) with the other ply riding along.
 
@@ -542,14 +553,14 @@ def _carry_along(
             replace(w, contacts={**w.contacts, g_pas: m}, bend={**w.bend, g_pas: 0.0}, passive=(g_pas,))
         )
     k = next(i for i, w in enumerate(out) if w.label == "over")  # the descent onto the drop
-    return [*out[: k + 1], *_straight(out[k], out[k + 1], "descend"), *out[k + 1 :]]
+    return [*out[: k + 1], *_straight(out[k], out[k + 1], "descend", frame_s), *out[k + 1 :]]
 
 
 HOP_M = 0.1  # from one drop to the next the working gripper passes this far above the higher of the two
 
 
 def _place_from_drop(
-    layout: Layout, robot: RobotLayout, a: dict, p: Phases, last: Waypoint
+    layout: Layout, robot: RobotLayout, a: dict, p: Phases, last: Waypoint, frame_s: float | None = None
 ) -> list[Waypoint]:
     """The second place of a trip: from the first ply's drop (``last``: its release) to this ply's drop.
 
@@ -574,7 +585,7 @@ def _place_from_drop(
     flat = dict.fromkeys(last.contacts, 0.0)
     retreat = {g: _shift(f, RETREAT_M, UP) for g, f in last.contacts.items()}
     wps = [Waypoint(t0 + r * d, frm, retreat, flat, "retreat", last.passive)]
-    wps = [*_straight(replace(last, t=max(last.t, t0)), wps[0], "retreat"), *wps]
+    wps = [*_straight(replace(last, t=max(last.t, t0)), wps[0], "leave", frame_s), *wps]
     s0, e0 = retreat[g_act], retreat[g_emp]
     start = carry.state_of(e0[:3, 3] - s0[:3, 3], s0[:3, 2])  # the carried pad is level
     end = _drop_state(layout, robot, drop, None, g_act, g_emp)  # an empty pad: nothing hangs from it
@@ -598,7 +609,7 @@ def _place_from_drop(
     at_drop = {g_act: drop, g_emp: _beside(drop, drop[:3, :3], end)}
     bent = {g_act: 1000.0 / radius if radius else 0.0, g_emp: 0.0}
     wps.append(Waypoint(t0 + p.place_contact * d, to, at_drop, bent, "drop", (g_emp,)))
-    wps[-1:-1] = _straight(wps[-2], wps[-1], "descend")
+    wps[-1:-1] = _straight(wps[-2], wps[-1], "descend", frame_s)
     wps.append(Waypoint(t1, to, at_drop, bent, "release", (g_emp,)))
     return wps
 

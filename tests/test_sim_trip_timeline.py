@@ -110,7 +110,7 @@ def test_the_second_place_goes_from_the_first_drop_to_its_own_in_the_planned_tim
     place = next(a for a in doc["actions"] if a.get("from_ply"))
     assert (place["from_ply"], place["ply"]) == ("P08", "P07")
     move = [w for w in wps if 26.0 < w.t <= 36.0]
-    assert move[0].label == "retreat" and move[-1].label == "release"
+    assert move[0].label == "leave" and move[-1].label == "release"
     axis = place["axis"]["R2"]
     assert move[0].carriage_m == pytest.approx(axis["from_mm"] / 1000)  # still at P08's drop
     assert move[-1].carriage_m == pytest.approx(axis["to_mm"] / 1000)
@@ -119,8 +119,9 @@ def test_the_second_place_goes_from_the_first_drop_to_its_own_in_the_planned_tim
     assert next(w.t for w in move if w.label == "over") == pytest.approx(ev.over)
     # the first retreat lifts both pads straight up off the mould (keyed in steps: nothing slides on it)
     release = next(w for w in wps if w.label == "release" and w.t == 26.0)
-    retreat = [w for w in move if w.label == "retreat"]
-    assert len(retreat) > 1 and move[len(retreat)].label == "transport"
+    retreat = [w for w in move if w.label in ("leave", "retreat")]
+    assert [w.label for w in retreat] == ["leave"] * (len(retreat) - 1) + ["retreat"] and len(retreat) > 1
+    assert move[len(retreat)].label == "transport"
     for g in release.contacts:
         up = np.array([w.contacts[g][:3, 3] - release.contacts[g][:3, 3] for w in retreat])
         assert np.allclose(up[:, :2], 0) and np.all(np.diff(up[:, 2]) > 0)
@@ -174,3 +175,18 @@ def test_the_gantt_frames_each_trip_with_both_plies(tmp_path):
     assert (tmp_path / "g.png").stat().st_size > 1000
     one = {**doc, "actions": [{k: v for k, v in a.items() if k != "from_ply"} for a in doc["actions"]]}
     assert trips(one) == []
+
+
+@pytest.mark.parametrize("frame_s", [20 / 24, 40 / 24, 80 / 24])
+def test_the_straight_steps_never_take_the_frame_of_a_drop_or_release(built, frame_s):
+    # the rig keys whole frames: a step rounded onto the release frame would lift the pad off the drop
+    doc, layout, _ = built["P08"]
+    wps = robot_waypoints(layout, frame_s=frame_s)["R2"]
+    frame = {id(w): 1 + round(w.t / frame_s) for w in wps}
+    anchors = {frame[id(w)] for w in wps if w.label in ("over", "drop", "release")}
+    steps = [w for w in wps if w.label in ("descend", "leave")]
+    assert all(frame[id(w)] not in anchors for w in steps)
+    assert len({frame[id(w)] for w in steps}) == len(steps)
+    # fewer steps as frames get longer: the 4.3 s descents get 2 each at the default, none from 40/24 s
+    descents = sum(w.label == "descend" for w in wps)
+    assert descents == {20 / 24: 4, 40 / 24: 0, 80 / 24: 0}[frame_s]
