@@ -28,3 +28,16 @@ def set_interpolation(owner: bpy.types.ID, kind: str, prefix: str = "") -> int:
             fc.update()
             n += 1
     return n
+
+
+def set_interpolation_at(owner: bpy.types.ID, kind: str, frames: set[int], prefix: str = "") -> int:
+    """Set ``kind`` on the keys at ``frames`` (each key's mode shapes the segment that follows it)."""
+    n = 0
+    for fc in fcurves(owner):
+        if fc.data_path.startswith(prefix):
+            for kp in fc.keyframe_points:
+                if round(kp.co[0]) in frames:
+                    kp.interpolation = kind
+                    n += 1
+            fc.update()
+    return n

@@ -17,7 +17,7 @@ from mathutils import Matrix
 
 from .carry import SLOT_SPACING_M
 from .cell_scene import box, material
-from .keys import set_interpolation
+from .keys import set_interpolation, set_interpolation_at
 from .kinematics import AXES, ArmGeometry, ik
 from .layout import RobotLayout
 from .timeline import Waypoint
@@ -304,6 +304,14 @@ def keyframe_rig(
                 so.rotation_euler = (0.0, kappa * seg, 0.0)
                 so.keyframe_insert("rotation_euler", index=1, frame=frame)
     set_interpolation(arm, "LINEAR", "location")
+    # a robot carrying two plies moves joints and pads linearly from key to key: eased keys move each
+    # joint on its own schedule and swing the pads off their line (21 mm on a 0.25 m descent onto the
+    # crown, 0.6 mm linear; measured on the sample's first trip)
+    trip = {frame_of(w.t) for w in waypoints if w.passive}
+    if trip:
+        set_interpolation_at(arm, "LINEAR", trip, "pose.bones")
+        for ename in rig.grippers.values():
+            set_interpolation_at(bpy.data.objects[ename], "LINEAR", trip)
 
 
 def robot_gripper_kind(robot: RobotLayout, gid: str) -> str:

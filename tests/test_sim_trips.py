@@ -21,7 +21,7 @@ from plyteam.core.planning.run import plan_plybook  # noqa: E402
 from plyteam.plyteam_addon import pipeline  # noqa: E402
 from plyteam.plyteam_addon.layout import contact_frame, load_layout  # noqa: E402
 from plyteam.plyteam_addon.rigs import STACK_M, flange_and_grippers  # noqa: E402
-from plyteam.plyteam_addon.timeline import Waypoint  # noqa: E402
+from plyteam.plyteam_addon.timeline import Waypoint, ply_events  # noqa: E402
 from sim_plans import SAMPLE, make_plan, trip_plan  # noqa: E402
 
 pytestmark = pytest.mark.bpy
@@ -81,12 +81,34 @@ def trip(tmp_path_factory):
         g = place["grippers"][0]
         drop = contact_frame(place["drops"][0])
         release[ply] = 1000 * float(np.linalg.norm(_world(grippers[g], dg)[:3, 3] - drop[:3, 3]))
+    # each pad's descent onto its drop (from hovering over it to the contact, the plan's timing): how far
+    # the pad strays from the straight line while the ply's middle touches the mould
+    events = ply_events(info.layout, info.options.settle_s)
+    descent = {}
+    for ply in (first, second):
+        g = act[("place", ply)]["grippers"][0]
+        path = []
+        for f in range(info.frame_of(events[ply].over), info.frame_of(events[ply].contact) + 1):
+            scene.frame_set(f)
+            path.append(_world(grippers[g], bpy.context.evaluated_depsgraph_get())[:3, 3])
+        a, b = path[0], path[-1]
+        off = [np.linalg.norm(np.cross(q - a, b - a)) / np.linalg.norm(b - a) for q in path]
+        descent[ply] = 1000 * float(max(off))
     print(
         json.dumps({"trip": [first, second], "carried": a_ply, "measured": m, "pad_at_release_mm": release})
     )
+    print("descent off its line mm", descent)
     print(json.dumps({p: report["plies"][p] for p in (first, second)}, default=str))
     print(json.dumps(report["collisions"]), report["max_ik_error_mm"], json.dumps(report["trips"]))
-    return {"report": report, "m": m, "release": release, "plies": (first, second), "b": b_ply, "a": a_ply}
+    return {
+        "report": report,
+        "m": m,
+        "release": release,
+        "descent": descent,
+        "plies": (first, second),
+        "b": b_ply,
+        "a": a_ply,
+    }
 
 
 def test_the_carried_ply_stays_on_its_pad_and_clear_of_the_table_and_the_other_ply(trip):
@@ -115,6 +137,12 @@ def test_each_ply_is_released_with_its_pad_on_its_drop(trip):
     for ply, dist in trip["release"].items():
         assert dist < 2.0, (ply, dist)
     assert max(trip["report"]["max_ik_error_mm"].values()) < 1.0
+
+
+def test_each_pad_descends_onto_its_drop_on_a_straight_line(trip):
+    # half the cell's 10 mm placement tolerance: a pad swinging more drags the ply it is laying
+    for ply, off in trip["descent"].items():
+        assert off < 5.0, (ply, off)
 
 
 def test_both_plies_settle_on_the_mould_against_their_own_targets(trip):
