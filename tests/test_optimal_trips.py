@@ -40,7 +40,7 @@ from plyteam.core.gantt import carried
 from plyteam.core.instance import Instance, Option, Rail
 from plyteam.core.plan import load_plan, plan_document
 from plyteam.core.planning import cpsat
-from plyteam.core.planning.bounds import lower_bound
+from plyteam.core.planning.bounds import lower_bound, trip_cover
 from plyteam.core.schedule import Action, Schedule, check_schedule
 from plyteam.core.trips import trip_model
 
@@ -331,3 +331,104 @@ def test_bounds_hold_and_the_model_finds_the_optimum_on_random_one_robot_instanc
         assert best - 1e-6 <= s.makespan_s <= best + 0.01 * 3 * len(inst.plies)  # 10 ms rounding per phase
         assert cpsat.lower_bound(inst, time_limit_s=1) <= best + 1e-9
     assert with_trips >= 6  # the trips matter in most of these instances
+
+
+def test_the_trip_cover_is_exact_on_the_hand_made_case():
+    # units: A 14, B 9, C 16, {A,C} 22, {A,B} 19 (B on G3), {B,C} 21: the best partition is {A,C} + B
+    cover = trip_cover(instance())
+    assert cover.bound_s == pytest.approx(31.0, abs=2e-3) and cover.bound_s <= 31.0
+    assert cover.trips == (("A", "C"),) and cover.optimal
+    assert trip_cover(instance(two_per_trip=False)) is None  # one ply per trip: the assignment DP is exact
+    assert lower_bound(instance()) == pytest.approx(31.0, abs=2e-3)
+
+
+def test_the_trip_cover_is_the_one_robot_optimum_and_never_above_it():
+    """One robot never waits, so its optimum is the cheapest partition into units whenever the dependency
+    order lets the units be sequenced (always without dependencies): the cover must equal the
+    enumerated optimum there, and stay below it with dependencies."""
+    import random
+
+    rng = random.Random(11)
+    tight = 0
+    for k in range(14):
+        inst = _random_instance(rng)
+        if k % 2:
+            inst = replace(inst, precedence=())
+        best = _enumerate(inst)
+        cover = trip_cover(inst)
+        if cover is None:  # no pair may share a trip: one ply per trip, the DP bound applies
+            assert lower_bound(inst) <= best + 1e-9
+            continue
+        assert cover.bound_s <= best + 1e-9
+        assert lower_bound(inst) <= best + 1e-9
+        if not inst.precedence:
+            assert cover.bound_s == pytest.approx(best, abs=2e-3)
+            tight += 1
+    assert tight >= 5
+
+
+def _opt2(index: int, robot: str, gripper: str, ply: str, transport: float, drape: float, ret: float):
+    return replace(_opt(index, gripper, ply, transport, drape, ret), robots=(robot,))
+
+
+def _two_robot_instance(rng) -> Instance:
+    """Two robots (rails either side of the tool), 4-6 plies, single options on either robot's G1/G2,
+    some team plies, random dependencies."""
+    plies = tuple(f"P{k}" for k in range(rng.randint(4, 6)))
+    options = []
+    for p in plies:
+        AXIS[p] = float(rng.randint(0, 3000))
+        transport, drape = AXIS[p] / 500 + rng.uniform(0, 2), rng.uniform(1, 5)
+        ret = AXIS[p] / 500 + 1 + rng.uniform(0, 2)
+        if rng.random() < 0.2:
+            team = replace(
+                _opt(0, "R1.G1", p, transport, drape, ret),
+                robots=("R1", "R2"),
+                grippers=("R1.G1", "R2.G1"),
+                kind="team",
+                return_s=(ret, ret + 1),
+                axis_mm=(AXIS[p], AXIS[p]),
+            )
+            options.append((team,))
+            continue
+        choices = rng.sample([("R1", "R1.G1"), ("R1", "R1.G2"), ("R2", "R2.G1"), ("R2", "R2.G2")], 2)
+        options.append(tuple(_opt2(k, r, g, p, transport, drape, ret) for k, (r, g) in enumerate(choices)))
+    prec = tuple((a, b) for i, a in enumerate(plies) for b in plies[i + 1 :] if rng.random() < 0.25)
+    rail2 = replace(RAIL, origin_mm=(0.0, 1000.0, 0.0))
+    return Instance(
+        "random2",
+        ("R1", "R2"),
+        plies,
+        tuple(options),
+        prec,
+        table_axis_mm=(0.0, 0.0),
+        rails=(RAIL, rail2),
+        two_per_trip=True,
+    )
+
+
+def test_bounds_stay_below_every_valid_two_robot_schedule():
+    """The extended bound (cover, assignment, load, table, chain) never exceeds a schedule the independent
+    check accepts: CP-SAT's and list schedules under random priorities, with and without trips."""
+    import random
+
+    from plyteam.core.planning.bounds import compute_bounds
+
+    rng = random.Random(5)
+    covered = 0
+    for _ in range(6):
+        inst = _two_robot_instance(rng)
+        lb = compute_bounds(inst)
+        covered += lb.cover_s is not None
+        data = cpsat.model_data(inst, spatial=False)
+        schedules = [cpsat.solve(inst, time_limit_s=2)]
+        for _ in range(5):
+            prio = {p: rng.random() for p in inst.plies}
+            for trips in (False, True):
+                t = cpsat.list_schedule(data, prio, trips=trips)
+                schedules.append(cpsat.to_schedule(inst, t, "list"))
+        for s in schedules:
+            assert check_schedule(inst, s) == []
+            assert lb.best_s <= s.makespan_s + 1e-9
+        assert cpsat.lower_bound(inst, time_limit_s=1) <= schedules[0].makespan_s + 1e-9
+    assert covered >= 4

@@ -32,14 +32,22 @@ partner + its return)``, and the robot work ``min(pick + place + return, half th
 trip with a partner)`` — a trip's robot time ``pick_a + pick_b + first place + second place + one return``
 split evenly between its two plies, so any mix of single and double trips costs each robot at least
 the sum of these shares.
+
+The half shares let every ply pair with its best partner at once. **trip cover** (:func:`trip_cover`)
+removes that slack: a robot's trips never overlap (holding is part of the trip), so its busy time is
+the sum over its *units* — a ply alone (``pick + place + return``) or a trip of two (``pick_a + pick_b
++ first place + drop-to-drop place + one return``) — and every ply is in exactly one unit. The least
+over all such partitions (and option choices) of the busier robot's sum is a mixed-integer programme
+(a set partition by singles and pairs, with the robots' loads); HiGHS (scipy) solves it or stops at
+its time limit with a proven dual bound. Either figure, less a float tolerance, bounds the makespan.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from ..instance import Instance, Option
-from ..trips import trip_model, trip_pairs
+from ..trips import TripModel, trip_model, trip_pairs
 
 #: (ply, option index) -> (least place, least time after the place, least robot work of the ply)
 Relief = dict[tuple[str, int], tuple[float, float, float]]
@@ -89,10 +97,19 @@ class Bounds:
     load_s: float
     assignment_s: float = 0.0
     cpsat_s: float | None = None
+    #: the trip cover (two plies per trip only; None: one ply per trip, the assignment is exact then)
+    cover_s: float | None = None
 
     @property
     def best_s(self) -> float:
-        return max(self.table_s, self.precedence_s, self.load_s, self.assignment_s, self.cpsat_s or 0.0)
+        return max(
+            self.table_s,
+            self.precedence_s,
+            self.load_s,
+            self.assignment_s,
+            self.cpsat_s or 0.0,
+            self.cover_s or 0.0,
+        )
 
     def as_dict(self) -> dict[str, float | None]:
         return {
@@ -101,6 +118,7 @@ class Bounds:
             "load_s": self.load_s,
             "assignment_s": self.assignment_s,
             "cpsat_s": self.cpsat_s,
+            "cover_s": self.cover_s,
             "best_s": self.best_s,
         }
 
@@ -234,18 +252,124 @@ def assignment_bound(instance: Instance) -> float:
     return balanced_assignment(instance)[0]
 
 
+#: HiGHS time limit of the trip cover (its dual bound holds whenever it stops)
+COVER_TIME_S = 2.0
+#: HiGHS works in floating point with feasibility tolerances ~1e-7 per row: the bound is lowered by
+#: this share of the total robot time (plus 1 ms) so a tolerance never lifts it above the true value
+COVER_TOLERANCE = 1e-6
+
+
+@dataclass(frozen=True)
+class TripCover:
+    """The trip cover bound and a partition attaining the MILP's best solution (a warm-start hint):
+    the option per ply and the trips as (first placed, second placed)."""
+
+    bound_s: float
+    options: dict[str, int] = field(default_factory=dict)
+    trips: tuple[tuple[str, str], ...] = ()
+    optimal: bool = False
+
+
+_COVER_CACHE: list[tuple[Instance, TripCover]] = []
+
+
+def _unit_cost(model: TripModel, a: str, oa: Option, b: str, ob: Option) -> tuple[float, bool]:
+    """Least robot time of a trip of ``a`` and ``b`` (pick both, place both, one return) and whether
+    ``a`` is placed first in it."""
+    ab = oa.place_s + model.second_place_s(a, oa, b, ob) + ob.return_s[0]
+    ba = ob.place_s + model.second_place_s(b, ob, a, oa) + oa.return_s[0]
+    return oa.pick_s + ob.pick_s + min(ab, ba), ab <= ba
+
+
+def trip_cover(instance: Instance, time_limit_s: float = COVER_TIME_S) -> TripCover | None:
+    """Least busier-robot time over every partition of the plies into single plies and two-ply trips
+    (None: trips are off or no pair may share one, :func:`balanced_assignment` covers that case).
+
+    Rows: each ply in exactly one unit; ``L >= Σ cost of robot r's units`` per robot. Columns: one per
+    (ply, option) alone — a team option loads every robot it uses — and one per pair the trip rules
+    accept (every one, not only the CP-SAT model's candidates). Minimise ``L``.
+    """
+    for inst, cover in _COVER_CACHE:
+        if inst is instance:
+            return cover
+    model = trip_model(instance)
+    pairs = trip_pairs(instance, model) if instance.plies else []
+    if not pairs:
+        return None
+    import numpy as np
+    from scipy.optimize import Bounds as VarBounds
+    from scipy.optimize import LinearConstraint, milp
+    from scipy.sparse import coo_matrix
+
+    robots = list(instance.robots)
+    row = {p: i for i, p in enumerate(instance.plies)}
+    units: list[tuple[tuple[tuple[str, int], ...], dict[str, float]]] = []
+    for ply, opts in zip(instance.plies, instance.options, strict=True):
+        units += [(((ply, o.index),), {r: o.cycle_s(r) for r in o.robots}) for o in opts]
+    for a, ia, b, ib in pairs:
+        oa, ob = instance.option(a, ia), instance.option(b, ib)
+        cost, a_first = _unit_cost(model, a, oa, b, ob)
+        order = ((a, ia), (b, ib)) if a_first else ((b, ib), (a, ia))
+        units.append((order, {oa.robots[0]: cost}))
+    n, m = len(units), len(row)
+    rows, cols, vals = [], [], []
+    for j, (members, cost) in enumerate(units):
+        for ply, _ in members:
+            rows.append(row[ply])
+            cols.append(j)
+            vals.append(1.0)
+        for r, c in cost.items():
+            rows.append(m + robots.index(r))
+            cols.append(j)
+            vals.append(c)
+    for k in range(len(robots)):
+        rows.append(m + k)
+        cols.append(n)
+        vals.append(-1.0)
+    a_mat = coo_matrix((vals, (rows, cols)), shape=(m + len(robots), n + 1)).tocsr()
+    lo = np.concatenate([np.ones(m), np.full(len(robots), -np.inf)])
+    hi = np.concatenate([np.ones(m), np.zeros(len(robots))])
+    objective = np.zeros(n + 1)
+    objective[n] = 1.0
+    res = milp(
+        objective,
+        constraints=LinearConstraint(a_mat, lo, hi),
+        integrality=np.concatenate([np.ones(n), [0]]),
+        bounds=VarBounds(np.zeros(n + 1), np.concatenate([np.ones(n), [np.inf]])),
+        options={"time_limit": max(0.05, time_limit_s), "mip_rel_gap": 1e-7},
+    )
+    dual = getattr(res, "mip_dual_bound", None)
+    if dual is None or not np.isfinite(dual):
+        dual = res.fun if res.status == 0 and res.fun is not None else 0.0
+    total = sum(max(c.values()) for _, c in units[: sum(len(o) for o in instance.options)])
+    bound = max(0.0, float(dual) - COVER_TOLERANCE * total - 1e-3)
+    options: dict[str, int] = {}
+    trips: list[tuple[str, str]] = []
+    if res.x is not None:
+        for j in np.flatnonzero(res.x[:n] > 0.5):
+            members = units[j][0]
+            options.update(dict(members))
+            if len(members) == 2:
+                trips.append((members[0][0], members[1][0]))
+    cover = TripCover(bound, options, tuple(trips), res.status == 0)
+    _COVER_CACHE[:] = [*_COVER_CACHE[-7:], (instance, cover)]
+    return cover
+
+
 def compute_bounds(instance: Instance) -> Bounds:
-    """All cheap relaxations (microseconds to milliseconds)."""
+    """All cheap relaxations (microseconds to milliseconds; the trip cover up to COVER_TIME_S)."""
     if not instance.plies:
         return Bounds(0.0, 0.0, 0.0)
     order = instance.layup_order()
     relief = trip_relief(instance)
     tail = tails(instance, order, relief)
+    cover = trip_cover(instance)
     return Bounds(
         float(table_bound(instance, tail)),
         float(precedence_bound(instance, order, tail, relief)),
         float(load_bound(instance, relief)),
         balanced_assignment(instance, relief)[0],
+        cover_s=None if cover is None else cover.bound_s,
     )
 
 

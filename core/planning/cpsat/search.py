@@ -17,7 +17,7 @@ from ...conflicts import spatial_violations
 from ...errors import PlanningError
 from ...instance import Instance
 from ...schedule import Schedule, check_schedule
-from ..bounds import balanced_assignment, compute_bounds, gap
+from ..bounds import balanced_assignment, compute_bounds, gap, trip_cover
 from ..kinds import Engine, Status
 from .certify import certified_s
 from .jobs import TICKS_PER_S, makespan, model_data, to_schedule
@@ -77,7 +77,12 @@ def solve(
     _, chosen = balanced_assignment(instance)
     data = model_data(instance, spatial=True)
     start_timing, start_label = best_list_schedule(
-        data, seed, budget_s=min(1.0, 0.1 * time_limit_s), balanced=chosen, good_enough=target
+        data,
+        seed,
+        budget_s=min(1.0, 0.1 * time_limit_s),
+        balanced=chosen,
+        good_enough=target,
+        cover=trip_cover(instance),
     )
     status, timing, cp_bound_s = Status.FALLBACK_LIST_SCHEDULE, start_timing, None
     phases: list[PhaseResult] = []

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 from ...schedule import Schedule
 from ...workspace import Phase, PhaseKey, segments
-from ..bounds import balanced_assignment, tails
+from ..bounds import TripCover, balanced_assignment, tails
 from .jobs import TICKS_PER_S, Job, ModelData, Timing, Timings, makespan
 
 
@@ -106,9 +106,11 @@ def _best_trip(
     job: Job,
     table: int,
     free: dict[str, int],
+    partner: str | None = None,
 ) -> tuple[Timing, Timing] | None:
-    """The trip of ``ply`` (with ``job``) and an eligible partner that frees the robot soonest per ply of
-    work, if it beats handling ``ply`` alone and the partner next (None: no such trip)."""
+    """The trip of ``ply`` (with ``job``) and an eligible partner (only ``partner`` if given) that frees
+    the robot soonest per ply of work, if it beats handling ``ply`` alone and the partner next (None: no
+    such trip)."""
     if data.phase_pairs or data.axis_pairs:  # trips are off with these rules (core.trips)
         return None
     best, best_key = None, None
@@ -120,7 +122,12 @@ def _best_trip(
             if ply not in (f, s) or (f if ply == s else s) in done:
                 continue
             other = f if ply == s else s
-            if (ply, job.option) != ((f, of) if ply == f else (s, os_)) or waiting[other] - {ply}:
+            if partner is not None and other != partner:
+                continue
+            # a planned partner comes from the trip cover, whose option may be the twin gripper of
+            # the one the model kept for this pair (same durations): the pair's own options apply
+            mine = (f, of) if ply == f else (s, os_)
+            if (partner is None and (ply, job.option) != mine) or waiting[other] - {ply}:
                 continue
             jf = next(j for j in data.jobs[f] if j.option == of)
             js = next(j for j in data.jobs[s] if j.option == os_)
@@ -153,8 +160,12 @@ def list_schedule(
     options: dict[str, int] | None = None,
     window: int | None = None,
     trips: bool = False,
+    planned: dict[str, str] | None = None,
 ) -> Timings:
     """Greedy schedule, one ply at a time, each with its earliest-finishing allowed job.
+
+    ``trips``: a ply may take a ready partner along (the greedy pairing); ``planned``: ply -> the
+    partner to try first (the trip cover's pairs, core.planning.bounds.trip_cover).
 
     ``window=None``: serial — the eligible ply of highest priority next. ``window=w`` (ticks): dispatch —
     among the eligible plies whose pick could start within ``w`` of the earliest possible pick, the one
@@ -181,6 +192,10 @@ def list_schedule(
 
     while len(done) < len(inst.plies):
         eligible = [p for p in inst.plies if p not in done and not waiting[p]]
+        if planned:  # a planned trip waits until both of its plies are ready (unless nothing else is)
+            eligible = [
+                p for p in eligible if p not in planned or planned[p] in done or not waiting[planned[p]] - {p}
+            ] or eligible
         if window is None:
             ply = max(eligible, key=key)
         else:
@@ -195,7 +210,11 @@ def list_schedule(
             if best is None or (t.end, t.place_end) < (best.end, best.place_end):
                 best = t
         assert best is not None
-        pair = _best_trip(data, done, waiting, ply, best.job, table, free) if trips and data.trips else None
+        pair = None
+        if planned and ply in planned and data.trips:
+            pair = _best_trip(data, done, waiting, ply, best.job, table, free, planned[ply])
+        if pair is None and trips and data.trips:
+            pair = _best_trip(data, done, waiting, ply, best.job, table, free)
         if pair is not None:
             for t in pair:
                 done[t.job.ply] = t
@@ -221,6 +240,7 @@ class _Candidate:
     options: dict[str, int] | None  # options the rule fixed (None: free)
     label: str
     trips: bool = False  # greedy two-ply trips
+    planned: dict[str, str] | None = None  # the trip cover's pairs, tried first
 
 
 def best_list_schedule(
@@ -229,9 +249,11 @@ def best_list_schedule(
     budget_s: float = 0.0,
     balanced: dict[str, int] | None = None,
     good_enough: int = 0,
+    cover: TripCover | None = None,
 ) -> tuple[Timings, str]:
-    """The best of a few priority rules (and of replaying the seed's pick order and options), then
-    improved by random priority swaps for up to ``budget_s`` or until the makespan is ``good_enough``."""
+    """The best of a few priority rules (and of replaying the seed's pick order and options, and of the
+    trip cover's options and pairs), then improved by random priority swaps for up to ``budget_s`` or
+    until the makespan is ``good_enough``."""
     inst = data.instance
     tail = tails(inst)
     n = len(inst.plies)
@@ -283,15 +305,48 @@ def best_list_schedule(
                         f"list schedule ({name}, {'serial' if w is None else 'dispatch'}, balanced options)",
                     )
                 )
-    best = min(candidates, key=lambda c: makespan(c.timing))
-    timing, label = best.timing, best.label
-    if budget_s > 0 and makespan(timing) > good_enough:
+    if cover is not None and cover.trips and data.trips:
+        planned = {f: s for f, s in cover.trips} | {s: f for f, s in cover.trips}
+        for name in ("longest tail", "teams last", "plybook order"):
+            for mode, w in modes:
+                candidates.append(
+                    _Candidate(
+                        list_schedule(data, rules[name], cover.options, w, True, planned),
+                        rules[name],
+                        w,
+                        cover.options,
+                        f"list schedule ({name}, {mode}, trip cover's options and pairs)",
+                        True,
+                        planned,
+                    )
+                )
+    # the best candidate of each family (with and without the trip cover's pairs) is improved, the
+    # budget split between them: the two search different neighbourhoods (planned pairs or greedy ones)
+    families = [[c for c in candidates if (c.planned is not None) == f] for f in (False, True)]
+    starts = sorted((min(f, key=lambda c: makespan(c.timing)) for f in families if f), key=_length)
+    timing, label = starts[0].timing, starts[0].label
+    for start in starts:
+        if budget_s <= 0 or makespan(timing) <= good_enough:
+            break
         better, tries = _perturb(
-            data, timing, best.priority, budget_s, best.options, best.window, good_enough, trips=best.trips
+            data,
+            start.timing,
+            start.priority,
+            budget_s / len(starts),
+            start.options,
+            start.window,
+            good_enough,
+            max_tries=1500 // len(starts),
+            trips=start.trips,
+            planned=start.planned,
         )
         if makespan(better) < makespan(timing):
-            timing, label = better, f"{label}, improved by {tries} priority swaps"
+            timing, label = better, f"{start.label}, improved by {tries} priority swaps"
     return timing, label
+
+
+def _length(c: _Candidate) -> int:
+    return makespan(c.timing)
 
 
 def _perturb(
@@ -304,6 +359,7 @@ def _perturb(
     good_enough: int = 0,
     max_tries: int = 1500,
     trips: bool = False,
+    planned: dict[str, str] | None = None,
 ) -> tuple[Timings, int]:
     """Iterated greedy: swap priorities or switch one ply's option at random; keep what is not worse.
 
@@ -328,7 +384,7 @@ def _perturb(
         for _ in range(rng.choice((0, 1, 1, 2, 3))):
             a, b = rng.sample(plies, 2)
             cand[a], cand[b] = cand.get(b, 0.0), cand.get(a, 0.0)
-        t = list_schedule(data, cand, opts, window, trips)
+        t = list_schedule(data, cand, opts, window, trips, planned)
         if makespan(t) <= makespan(best):
             best, best_prio, best_opts = t, cand, {p: x.job.option for p, x in t.items()}
     return best, tries
