@@ -17,6 +17,7 @@ from ...partial_order import ordered
 from ...schedule import Action, Schedule, cycle_actions
 from ...trips import trip_model, trip_pairs
 from ...workspace import Phase, PhaseKey, enforced, phase_conflicts, segments
+from ..bounds import trip_cover
 
 TICKS_PER_S = 100  # 10 ms: fine enough to lose < 0.2 % to rounding, coarse enough to search fast
 MAX_CLIQUES = 60
@@ -172,11 +173,25 @@ def model_data(instance: Instance, *, spatial: bool = True) -> ModelData:
 
 
 def _trip_candidates(instance: Instance) -> tuple[list[tuple[str, int, str, int]], bool]:
-    """Pairs that may share a trip, closest in lay-up order first, at most :data:`MAX_TRIP_PAIRS`; and
+    """Pairs that may share a trip — the trip cover's pairs first (the bound's best partition, so the
+    model can realise it), then the closest in lay-up order — at most :data:`MAX_TRIP_PAIRS`; and
     whether that is all of them."""
+    pairs = trip_pairs(instance)
+    if len(pairs) <= MAX_TRIP_PAIRS:
+        return pairs, True
     pos = {p: i for i, p in enumerate(instance.layup_order())}
-    pairs = sorted(trip_pairs(instance), key=lambda t: (abs(pos[t[0]] - pos[t[2]]), pos[t[0]], t[1], t[3]))
-    return pairs[:MAX_TRIP_PAIRS], len(pairs) <= MAX_TRIP_PAIRS
+    cover = trip_cover(instance)
+    planned = {frozenset(t) for t in cover.trips} if cover is not None else set()
+    pairs.sort(
+        key=lambda t: (
+            frozenset((t[0], t[2])) not in planned,
+            abs(pos[t[0]] - pos[t[2]]),
+            pos[t[0]],
+            t[1],
+            t[3],
+        )
+    )
+    return pairs[:MAX_TRIP_PAIRS], False
 
 
 def _trip_pairs(
