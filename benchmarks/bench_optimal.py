@@ -151,10 +151,7 @@ def fmt(v, spec: str) -> str:
     return "—" if v is None else format(v, spec)
 
 
-def markdown(rows: list[dict]) -> str:
-    import os
-
-    load = os.getloadavg()[0]
+def markdown(rows: list[dict], measured: list[str] | None = None, load: float = 0.0) -> str:
     lines = [
         "## Optimal approach (`benchmarks/bench_optimal.py`)",
         "",
@@ -175,6 +172,15 @@ def markdown(rows: list[dict]) -> str:
         "in the plan. The bound is the one of the model in force: with two plies per trip it is the "
         "extended model's (docs/optimal.md), lower than the one-ply bound.",
         "",
+        *(
+            [
+                f"Re-measured in this run (`--only`): {', '.join(measured) or 'none'}; the other rows are "
+                "kept as an earlier run wrote them (their ENHSP figures too).",
+                "",
+            ]
+            if measured is not None
+            else []
+        ),
         "| instance | plies | limit s | target % | workspace | 2/trip | trips | status | wall s | makespan s | bound s "
         "| gap % | × trad. | × ENHSP best | ENHSP best s | peak MB | spatial ok | arm meetings |",
         "|---|---:|---:|---:|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|",
@@ -208,7 +214,13 @@ def markdown(rows: list[dict]) -> str:
             lines.append(
                 f"- {r['instance']}, two plies per trip, full search: {r['makespan_s']:.1f} s (<= {goal:g} s), "
                 f"gap {100 * r['gap']:.2f} % (<= 2 %), {r['trips']} two-ply trips — "
-                f"{'met' if ok else 'NOT met'}."
+                f"{'met' if ok else 'NOT met'}"
+                + (
+                    f"; out of reach: no schedule of this cell beats the certified bound "
+                    f"{r['lower_bound_s']:.1f} s > {goal:g} s."
+                    if r["lower_bound_s"] > goal
+                    else "."
+                )
             )
         elif r["instance"] in ("sample", "dome"):
             shorter = r["enhsp_s"] is not None and r["makespan_s"] < r["enhsp_s"]
@@ -233,7 +245,58 @@ def markdown(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def _row_id(label: str, limit: float, target: float, workspace: bool, two_per_trip: bool) -> str:
+    """``sample:2/trip:target2`` (``ws`` for the workspace model): what ``--only`` matches against."""
+    return f"{label}:{'ws,' if workspace else ''}{2 if two_per_trip else 1}/trip:target{100 * target:g}"
+
+
+def _kept_rows() -> dict[tuple, dict]:
+    """The rows of the current optimal section of docs/performance.md (for ``--only``), by their key."""
+    from _report import PERF
+
+    text = PERF.read_text(encoding="utf-8") if PERF.exists() else ""
+    start, end = text.find("<!-- optimal:start -->"), text.find("<!-- optimal:end -->")
+    rows = {}
+    for line in text[start:end].splitlines() if start >= 0 else ():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) != 18 or not cells[1].isdigit():
+            continue
+
+        def num(c: str) -> float | None:
+            return None if c == "—" else float(c)
+
+        row = {
+            "instance": cells[0],
+            "plies": int(cells[1]),
+            "limit_s": float(cells[2]),
+            "target": float(cells[3]) / 100,
+            "workspace": cells[4] == "yes",
+            "two_per_trip": cells[5] == "yes",
+            "trips": int(cells[6]),
+            "status": cells[7],
+            "wall_s": float(cells[8]),
+            "makespan_s": float(cells[9]),
+            "lower_bound_s": float(cells[10]),
+            "gap": float(cells[11]) / 100,
+            "ratio": float(cells[12]),
+            "enhsp_s": num(cells[14]),
+            "enhsp_run": "an earlier run",
+            "peak_mb": float(cells[15]),
+            "spatial_ok": cells[16] == "True",
+            "workspace_meetings": None if cells[17] == "—" else int(cells[17]),
+            "kept": True,
+        }
+        rows[_row_key(row)] = row
+    return rows
+
+
+def _row_key(row: dict) -> tuple:
+    return (row["instance"], row["limit_s"], round(row["target"], 4), row["workspace"], row["two_per_trip"])
+
+
 def main() -> None:
+    import os
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", default="40,80,120")
     ap.add_argument(
@@ -247,23 +310,52 @@ def main() -> None:
         "--workspace-limit", type=float, default=30.0, help="CP-SAT limit with the workspace model"
     )
     ap.add_argument("--enhsp-limit", type=float, default=30.0)
+    ap.add_argument(
+        "--only",
+        metavar="IDS",
+        help="measure only the rows whose id (e.g. sample:2/trip:target2, synthetic-120:1/trip:target3, "
+        "dome:ws,2/trip:target2) contains one of these comma-separated strings; keep the others as written",
+    )
     args = ap.parse_args()
-    rows = []
+    only = [x for x in (args.only or "").split(",") if x]
+    kept = _kept_rows() if only else {}
+    measured: list[str] = []
+    rows: list[dict] = []
+
+    def add(label, book, limit, enhsp_limit, target=0.02, workspace=False, two_per_trip=True) -> None:
+        rid = _row_id(label, limit, target, workspace, two_per_trip)
+        key = (label, limit, round(target, 4), workspace, two_per_trip)
+        if only and not any(x in rid for x in only) and key in kept:
+            rows.append(kept[key])
+            return
+        book = book() if callable(book) else book
+        if only and enhsp_limit is not None and key in kept:  # ENHSP is not what is re-measured
+            enhsp_limit = None
+        row = bench(label, book, limit, enhsp_limit, target, workspace, two_per_trip)
+        if row["enhsp_s"] is None and key in kept:
+            row["enhsp_s"], row["enhsp_run"] = kept[key]["enhsp_s"], "an earlier run"
+        rows.append(row)
+        measured.append(rid)
+        update_section("optimal", markdown(rows, measured if only else None, os.getloadavg()[0]))
+
     for label, book in (("sample", SAMPLE), ("dome", DOME)):
-        rows.append(bench(label, book, args.sample_limit, 20.0))
-        update_section("optimal", markdown(rows))
+        add(label, book, args.sample_limit, 20.0)
         # issue 9's two-per-trip targets (sample <= 450 s, dome <= 165 s, gap <= 2 %): no early stop
-        rows.append(bench(label, book, args.sample_limit, None, target=0.0))
-        update_section("optimal", markdown(rows))
-        rows.append(bench(label, book, args.sample_limit, None, two_per_trip=False))
-        update_section("optimal", markdown(rows))
-        rows.append(bench(label, book, args.workspace_limit, 20.0, workspace=True))
-        update_section("optimal", markdown(rows))
+        add(label, book, args.sample_limit, None, target=0.0)
+        add(label, book, args.sample_limit, None, two_per_trip=False)
+        add(label, book, args.workspace_limit, 20.0, workspace=True)
     with tempfile.TemporaryDirectory() as tmp:
         for n in (int(x) for x in args.sizes.split(",") if x):
-            book = write_synthetic_plybook(n, Path(tmp) / f"syn{n}", seed=n)
-            rows.append(bench(f"synthetic-{n}", book, args.limit, args.enhsp_limit, target=0.03))
-            update_section("optimal", markdown(rows))
+            made: dict[int, Path] = {}
+
+            def book(n=n, made=made) -> Path:
+                if n not in made:
+                    made[n] = write_synthetic_plybook(n, Path(tmp) / f"syn{n}", seed=n)
+                return made[n]
+
+            add(f"synthetic-{n}", book, args.limit, args.enhsp_limit, target=0.03)
+            add(f"synthetic-{n}", book, args.limit, None, target=0.03, two_per_trip=False)
+    update_section("optimal", markdown(rows, measured if only else None, os.getloadavg()[0]))
     print("wrote the optimal section of docs/performance.md")
 
 
