@@ -432,3 +432,14 @@ def test_bounds_stay_below_every_valid_two_robot_schedule():
             assert lb.best_s <= s.makespan_s + 1e-9
         assert cpsat.lower_bound(inst, time_limit_s=1) <= schedules[0].makespan_s + 1e-9
     assert covered >= 4
+
+
+def test_the_cover_pairs_come_first_when_the_model_takes_only_some(monkeypatch):
+    from plyteam.core.planning.cpsat import jobs
+
+    monkeypatch.setattr(jobs, "MAX_TRIP_PAIRS", 1)
+    data = cpsat.model_data(instance())
+    assert [(t.a, t.b) for t in data.trips] == [("A", "C")] and not data.trips_complete
+    assert cpsat.lower_bound(instance(), time_limit_s=1) == lower_bound(instance())  # no CP-SAT bound then
+    s = cpsat.solve(instance(), time_limit_s=5)
+    assert check_schedule(instance(), s) == [] and s.makespan_s == pytest.approx(31.0, abs=1e-6)
