@@ -14,6 +14,11 @@ table at once, before the next robot's approach reaches the table. An empty robo
 before travelling so it never sweeps over the crown the other robot may be working on. The rig
 keyframes these waypoints; the cloth pins, hooks and checks use the ply events, so everything shares
 one notion of time.
+
+Two plies per trip (plan field ``from_ply``): what each gripper holds is tracked per gripper; the
+second pick (:func:`_second_pick`), the first place with the other ply riding along
+(:func:`_carry_along`) and the place from the first drop (:func:`_place_from_drop`) are their own
+functions, placing the riding gripper with :mod:`carry`.
 """
 
 from __future__ import annotations
