@@ -29,6 +29,30 @@ def test_a_ply_hangs_at_most_as_far_as_its_pattern_reaches_beyond_the_pad():
     assert carry.hang_m(flat, pad, 0.1, 0.1) == pytest.approx(np.hypot(0.15, 0.25))
 
 
+def test_a_hanging_ply_reaches_a_sphere_of_its_hang_around_the_pad():
+    # pad disc of radius 0.3 at 0.5 m, the ply hangs at most 0.2 m beyond it (inextensible)
+    pad = np.array([0.0, 0.0, 0.5])
+    below = np.array([[0.1, 0.0, 0.2]])  # under the disc: the ply reaches 0.2 down, to 0.3
+    assert carry.clearance(pad, 0.2, 0.3, below) == pytest.approx(0.1)
+    side = np.array([[0.42, 0.0, 0.2]])  # 0.12 beyond the disc: reaches sqrt(0.2² - 0.12²) = 0.16 down
+    assert carry.clearance(pad, 0.2, 0.3, side) == pytest.approx(0.5 - 0.16 - 0.2)
+    far = np.array([[0.51, 0.0, 0.45]])  # beyond the disc and the hang: nothing reaches it
+    assert carry.clearance(pad, 0.2, 0.3, far) == np.inf
+
+
+def test_the_riding_pad_sits_along_the_bar_square_to_the_working_pad_and_up_its_normal():
+    level = np.array([0.0, 0.0, 1.0])
+    off = carry.offset((0.9, np.pi / 2, 0.2), level)
+    assert np.allclose(off, (0.0, 0.9, 0.2))
+    assert carry.state_of(off, level) == pytest.approx((0.9, np.pi / 2, 0.2))
+    tilted = np.array([0.0, np.sin(0.6), np.cos(0.6)])  # a drop on a flank: the bar stays square to it
+    off = carry.offset((0.9, 0.0, 0.2), tilted)
+    assert float(off @ tilted) == pytest.approx(0.2) and np.linalg.norm(off - 0.2 * tilted) == pytest.approx(
+        0.9
+    )
+    assert carry.offset((0.9, 0.0, 0.2), np.array([1.0, 0.0, 0.0])) is None  # a bar along the normal
+
+
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
     """Per order of the two places: the plan, its layout and R2's waypoints (built once)."""
