@@ -7,11 +7,16 @@
   pattern's (inextensible fibre) by more than the cell's ``breakaway_stretch``; the largest edge strain
   is reported;
 - collisions: robot–robot (every part) and robot arm–table/tool (links A1..A6; the pads are meant to
-  touch), as BVH overlaps of the evaluated meshes, merged into frame ranges.
+  touch), as BVH overlaps of the evaluated meshes, merged into frame ranges;
+- two plies per trip: while a robot picks the second ply, the carried one's lowest point above the table
+  top and above the ply being picked (wherever it is over it), and how far its pinned footprint is from
+  where its pad holds it; while it drapes the first, the nearest approach of the ply riding along to the
+  tool (touching = within the cloth's collision distance of the tool's collision shell).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import bpy
@@ -19,6 +24,7 @@ import numpy as np
 from mathutils.bvhtree import BVHTree
 
 from ..core.cell import Acceptance
+from .layout import contact_frame
 
 
 def world_mesh(ob: bpy.types.Object, depsgraph) -> tuple[np.ndarray, list[tuple[int, ...]]]:
@@ -78,6 +84,40 @@ class PlySamples:
 
 
 @dataclass
+class TripSamples:
+    """The carried ply of a two-ply trip while the robot picks the other one (m)."""
+
+    carried: str
+    picked: str
+    gripper: str
+    frames: tuple[int, int]
+    riding: str = ""  # the ply that rides along while the other one is draped (the second placed)
+    ride_frames: tuple[int, int] = (0, -1)
+    above_table_m: float = math.inf
+    above_picked_m: float = math.inf
+    pin_m: float = 0.0
+    riding_to_tool_m: float = math.inf
+    samples: int = 0
+
+
+def trips_of(info) -> list[TripSamples]:
+    """The two-ply trips of the simulated plan: the ply picked first is carried during the second pick."""
+    acts = info.layout.plan["actions"]
+    picks = {a["ply"]: a for a in acts if a["kind"] == "pick"}
+    out = []
+    for a in acts:
+        first = a.get("from_ply") if a["kind"] == "place" else None
+        if first is None or first not in picks or a["ply"] not in picks:
+            continue
+        carried, picked = sorted((first, a["ply"]), key=lambda p: picks[p]["start_s"])
+        window = (info.frame_of(picks[picked]["start_s"]), info.frame_of(picks[picked]["end_s"]))
+        place = next(x for x in acts if x["kind"] == "place" and x["ply"] == first)
+        ride = (info.frame_of(place["start_s"]), info.frame_of(place["end_s"]))
+        out.append(TripSamples(carried, picked, picks[carried]["grippers"][0], window, a["ply"], ride))
+    return out
+
+
+@dataclass
 class Sampler:
     """Collects check values frame by frame while the scene is stepped (bake and checks in one pass)."""
 
@@ -87,6 +127,47 @@ class Sampler:
     frames_checked: int = 0
     mesh_cache: dict = field(default_factory=dict)
     static: dict = field(default_factory=dict)
+    trips: list[TripSamples] | None = None
+    nearest: dict = field(default_factory=dict)  # BVH trees for nearest-distance queries (not colliders)
+
+    def _to_tool(self, info, rig, depsgraph) -> float:
+        """Nearest distance of a ply's cloth to the tool's surface (m)."""
+        if "tool" not in self.nearest:
+            co, ps = world_mesh(bpy.data.objects[info.cell["tool"]], depsgraph)
+            self.nearest["tool"] = BVHTree.FromPolygons(co.tolist(), ps)
+        tree = self.nearest["tool"]
+        co = cloth_coords(bpy.data.objects[rig.object], depsgraph)
+        return min(hit[3] for hit in map(tree.find_nearest, co.tolist()) if hit[0] is not None)
+
+    def sample_trips(self, info, frame: int, depsgraph) -> None:
+        if self.trips is None:
+            self.trips = trips_of(info)
+        rigs = {r.ply: r for r in info.ply_rigs}
+        pads = {g: n for r in info.rigs for g, n in r.grippers.items()}
+        for t in self.trips:
+            if t.ride_frames[0] <= frame <= t.ride_frames[1] and t.riding in rigs:
+                t.riding_to_tool_m = min(t.riding_to_tool_m, self._to_tool(info, rigs[t.riding], depsgraph))
+            if not t.frames[0] <= frame <= t.frames[1] or t.carried not in rigs or t.picked not in rigs:
+                continue
+            a = cloth_coords(bpy.data.objects[rigs[t.carried].object], depsgraph)
+            b = cloth_coords(bpy.data.objects[rigs[t.picked].object], depsgraph)
+            t.above_table_m = min(t.above_table_m, float(a[:, 2].min() - info.layout.table.top_m))
+            near = np.linalg.norm(a[:, None, :2] - b[None, :, :2], axis=2) < 0.03
+            over = near.any(axis=1)
+            if over.any():
+                top = np.where(near[over], b[None, :, 2], -np.inf).max(axis=1)
+                t.above_picked_m = min(t.above_picked_m, float((a[over, 2] - top).min()))
+            feet = rigs[t.carried].footprints.get(t.gripper)
+            pick = next(
+                x for x in info.layout.plan["actions"] if x["kind"] == "pick" and x["ply"] == t.carried
+            )
+            if feet is not None and t.gripper in pads:
+                grip = contact_frame(pick["grips"][0])
+                flat = info.layout.ply(t.carried).flat[feet]
+                pad = np.array(bpy.data.objects[pads[t.gripper]].evaluated_get(depsgraph).matrix_world)
+                want = (flat - grip[:3, 3]) @ grip[:3, :3] @ pad[:3, :3].T + pad[:3, 3]
+                t.pin_m = max(t.pin_m, float(np.linalg.norm(a[feet] - want, axis=1).max()))
+            t.samples += 1
 
     def sample_plies(self, info, frame: int, depsgraph) -> None:
         for rig in info.ply_rigs:
@@ -127,6 +208,7 @@ class Sampler:
                 s.deviation = (float(np.sqrt(np.mean(d * d))), float(d.max()))
                 s.deviation_frame = frame
                 s.final = co.copy()
+        self.sample_trips(info, frame, depsgraph)
 
     def sample_robots(self, info, frame: int, depsgraph) -> None:
         self.frames_checked += 1
@@ -205,6 +287,10 @@ def _material(ply, rig) -> dict:
     return out
 
 
+def _mm(v: float) -> float | None:
+    return round(v * 1000, 1) if math.isfinite(v) else None  # None: never over it
+
+
 def frame_ranges(frames: list[int], gap: int) -> list[list[int]]:
     out: list[list[int]] = []
     for f in sorted(frames):
@@ -255,6 +341,34 @@ def report(info, sampler: Sampler) -> dict:
                 }
             )
             flags.append(f"collision {pair.replace('-', ' / ')} frames {a}-{b} ({to_s(a)}-{to_s(b)} s)")
+    trips = []
+    for t in sampler.trips or []:
+        entry = {
+            "carried": t.carried,
+            "picked": t.picked,
+            "frames": list(t.frames),
+            "carried_above_table_mm": _mm(t.above_table_m),
+            "carried_above_picked_mm": _mm(t.above_picked_m),
+            "carried_pin_offset_mm": round(t.pin_m * 1000, 2),
+            "riding": t.riding,
+            "riding_to_tool_mm": _mm(t.riding_to_tool_m),
+        }
+        trips.append(entry)
+        for what, v in (("the table", t.above_table_m), (f"ply {t.picked}", t.above_picked_m)):
+            if v <= 0:
+                flags.append(f"ply {t.carried}: carried into {what} while ply {t.picked} is picked")
+        # resting on the tool, a cloth stays its collision distance off the tool's collision shell
+        rig = next((r for r in info.ply_rigs if r.ply == t.riding), None)
+        touch_m = (
+            bpy.data.objects[rig.object].modifiers["cloth"].collision_settings.distance_min
+            + bpy.data.objects[info.cell["tool"]].collision.thickness_outer
+            + 0.001
+            if rig is not None
+            else 0.0
+        )
+        if t.riding_to_tool_m <= touch_m:
+            draped = t.picked if t.riding == t.carried else t.carried
+            flags.append(f"ply {t.riding}: touches the tool while riding along as ply {draped} is draped")
     devs = [p["deviation_rms_mm"] for p in plies.values() if p["deviation_rms_mm"] is not None]
     return {
         "schema": "plyteam.simulation/1",
@@ -271,6 +385,7 @@ def report(info, sampler: Sampler) -> dict:
         },
         "plies": plies,
         "collisions": collisions,
+        "trips": trips,
         "summary": {
             "plies": len(plies),
             "deviation_rms_mm_mean": round(float(np.mean(devs)), 2) if devs else None,

@@ -195,7 +195,8 @@ def verify_loop(
         raise InputError(f"--verify-iterations {max_iterations}: must be 0 or more")
     if instance.two_per_trip:
         raise InputError(
-            f"{instance.name}: --verify needs one ply per trip (the simulation does not animate two-ply trips)"
+            f"{instance.name}: --verify plans one ply per trip (its phase pairs and two-ply trips are not "
+            "modelled together); leave out --two-per-trip"
         )
     iterations: list[dict[str, Any]] = []
     learnt: list[list[PhaseConflict]] = []  # the pairs each plan's collisions gave
