@@ -99,7 +99,8 @@ def undominated_options(instance: Instance) -> set[tuple[str, int]]:
 
 @dataclass(frozen=True)
 class WorkspaceRules:
-    """The workspace rule (core.workspace) in step-model terms; empty when it is not enforced.
+    """The workspace rule (core.workspace) and the verified phase pairs (``Instance.phase_conflicts``)
+    in step-model terms; empty when neither applies.
 
     A step's part occupies phases (pick: hold; place: transport and drape; return: return). Two parts
     of a combined step must not clash; a part may not run while another robot holds a ply (its hold
