@@ -3,7 +3,8 @@
 Each builds a fresh scene with one strip meshed like a ply (``core.meshing.triangulate_polygon``), with
 its cloth set up by :mod:`cloth` exactly as the lay-up simulation does, steps it to rest and measures:
 free fall (drop after ``t`` s), cantilever tip drop, and the mid-span sag of a strip held flat by two
-pads closer than its length. The references are in ``core.mechanics``.
+pads closer than its length; and a strip laid on a cylinder mould (contact height and wrap, against
+the analytic cylinder). The references are in ``core.mechanics``.
 """
 
 from __future__ import annotations
@@ -15,8 +16,8 @@ import numpy as np
 from shapely.geometry import box as rect
 
 from ..core.meshing import triangulate_polygon
-from . import cloth
-from .cell_scene import clear_scene
+from . import cloth, contact
+from .cell_scene import clear_scene, outward_faces
 
 PIN = "pin"
 SETTLE_DRAG = 10.0  # 1/s: static experiments settle in a few seconds (statics do not depend on drag)
@@ -130,3 +131,53 @@ def held_loop_sag(
     p = cloth.cloth_params(v, f, gsm, c_mm, 0.2, settle_s / frames, step_s=cloth.STEP_S, air_drag=SETTLE_DRAG)
     co = _run(scene, ob, p, frames)
     return float(-co[span, 2].min())
+
+
+def cylinder(radius: float, half_angle: float, x: tuple[float, float], segments: int):
+    """A mould: the upper part of a cylinder of ``radius`` (axis X at z = 0), faces outward (bpy object)."""
+    phi = np.linspace(-half_angle, half_angle, segments + 1)
+    ring = np.column_stack([radius * np.sin(phi), radius * np.cos(phi)])
+    verts = np.vstack([np.column_stack([np.full(len(ring), xi), ring]) for xi in x])
+    n = len(ring)
+    faces = [f for i in range(segments) for f in ((i, i + 1, n + i + 1), (i, n + i + 1, n + i))]
+    me = bpy.data.meshes.new("mould")
+    me.from_pydata(verts.tolist(), [], outward_faces(verts, np.array(faces)).tolist())
+    ob = bpy.data.objects.new("mould", me)
+    bpy.context.scene.collection.objects.link(ob)
+    return ob
+
+
+def laid_on_cylinder(
+    radius: float = 0.4,
+    length: float = 0.6,
+    width: float = 0.1,
+    c_mm: float = 55.0,
+    thickness: float = 0.25e-3,
+    gsm: float = 300.0,
+    settle_s: float = 4.0,
+    frames: int = 40,
+) -> tuple[np.ndarray, np.ndarray]:
+    """A strip let go just above the crown of a cylinder mould, across it, settles onto it.
+
+    The mould is a collider as the lay-up's tool is (``contact.add_contact_surface``, tack friction);
+    the strip's cloth is set up as a ply's. Returns (flat vertices, settled vertices), m: the flat
+    strip runs along Y centred on the crown (z = radius + 5 mm), its width along the axis (X).
+    """
+    v, f = strip(length, width, 0.02, -length / 2)
+    v = np.column_stack([-v[:, 1], v[:, 0], np.full(len(v), radius + 0.005)])  # a turn about Z
+    scene, ob = _object(v, f, np.zeros(len(v), bool))
+    mould = cylinder(radius, min(np.pi / 2, length / radius), (-width, width), 256)
+    contact.add_contact_surface(mould, contact.TOOL_OUTER_M, 0.0)
+    p = cloth.cloth_params(v, f, gsm, c_mm, 0.5, settle_s / frames, step_s=cloth.STEP_S, air_drag=SETTLE_DRAG)
+    mod = ob.modifiers.new("cloth", "CLOTH")
+    cloth.apply(mod.settings, p)
+    cs = mod.collision_settings
+    cs.use_collision, cs.distance_min, cs.collision_quality = True, contact.cloth_distance(thickness), 2
+    mod.point_cache.frame_start, mod.point_cache.frame_end = 1, frames + 1
+    scene.frame_start, scene.frame_end = 1, frames + 1
+    for fr in range(1, frames + 2):
+        scene.frame_set(fr)
+    me = ob.evaluated_get(bpy.context.evaluated_depsgraph_get()).data
+    co = np.empty(len(me.vertices) * 3)
+    me.vertices.foreach_get("co", co)
+    return v, co.reshape(-1, 3)

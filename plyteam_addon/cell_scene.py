@@ -10,6 +10,7 @@ import bpy
 import numpy as np
 from mathutils import Vector
 
+from . import contact
 from .layout import Layout
 
 COLLECTION = "PlyTeam"
@@ -132,9 +133,7 @@ def build_cell(layout: Layout, camera_location: tuple[float, float, float] | Non
     tool = mesh_object("tool", layout.tool_vertices, faces, coll, material("tool", (0.62, 0.5, 0.32, 1)))
     for p in tool.data.polygons:
         p.use_smooth = True
-    tool.modifiers.new("Collision", "COLLISION")
-    tool.collision.thickness_outer = 0.002
-    tool.collision.cloth_friction = 20.0
+    contact.add_contact_surface(tool, contact.TOOL_OUTER_M, 0.0)  # plies rest on it at half their thickness
     names["tool"] = tool.name
     tv = layout.tool_vertices
     stand = box(

@@ -149,7 +149,7 @@ def build_scene(
                 opts.step_s,
             )
         )
-    plies.assign_colliders(info.ply_rigs, [info.cell["table"], info.cell["tool"]])
+    plies.assign_colliders(info.ply_rigs, [info.cell["table"], info.cell["tool"]], (info.cell["tool"],))
 
     end_t = max(float(layout.plan["makespan_s"]), max(e.settle_until for e in events.values()))
     info.frame_start = opts.frame_start or 1

@@ -11,7 +11,9 @@ Modifier stack of a ply (mesh = flat pattern on the table, world metres):
                        dry fabric; prepreg is tacky, so its pressed footprints stay stuck on the tool;
   Cloth                pin group = footprints; simulated only from the grip to the freeze frame, after
                        which the cache's last frame keeps the ply frozen in its settled shape;
-  Collision            so later plies land on it (their collider collection lists it once it is down).
+  Displace/Collision   so later plies land on it (their collider collection lists it once it is down),
+                       on a contact surface sunk so they rest one ply thickness above it, with the
+                       touch/tack friction schedule (``contact.py``).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import numpy as np
 from mathutils import Matrix
 
 from . import cloth as cloth_model
+from . import contact
 from .cell_scene import material, mesh_object
 from .keys import set_interpolation
 from .layout import Layout, PlyLayout, contact_frame
@@ -180,16 +183,20 @@ def build_ply(
     s.pin_stiffness = 1.0
     cs = cloth.collision_settings
     cs.use_collision = True
-    cs.distance_min = 0.003
+    cs.distance_min = contact.cloth_distance(ply.thickness_m)
     cs.use_self_collision = False
     cs.collision_quality = 2
     cache = cloth.point_cache
     cache.frame_start = max(1, grip_f - 1)
     cache.frame_end = freeze_f
-    col = ob.modifiers.new("Collision", "COLLISION")
-    ob.collision.thickness_outer = 0.001
-    ob.collision.cloth_friction = 20.0
-    del col
+    # laid, the ply is what the next plies land on: its contact surface at its physical thickness
+    n = np.cross(
+        ply.flat[ply.faces[:, 1]] - ply.flat[ply.faces[:, 0]],
+        ply.flat[ply.faces[:, 2]] - ply.flat[ply.faces[:, 0]],
+    )
+    contact.add_contact_surface(
+        ob, contact.PLY_OUTER_M, ply.thickness_m, outward=1.0 if n[:, 2].sum() >= 0 else -1.0
+    )
 
     # hidden in the video until it is laid on the table (cloth still evaluates: only render visibility)
     start_f = frame_of(ev.pick_start)
@@ -214,8 +221,21 @@ def build_ply(
     return rig
 
 
-def assign_colliders(rigs: list[PlyRig], static: list[str]) -> None:
-    """Each ply's cloth collides with the table, the tool and every ply released before it lands."""
+def landing_window(rig: PlyRig) -> tuple[int, int]:
+    """Frames in which the ply lands: from hovering over its drop until its vacuum lets go."""
+    return rig.carry_frames[1], rig.release_frame
+
+
+def assign_colliders(rigs: list[PlyRig], static: list[str], landing: tuple[str, ...] = ()) -> None:
+    """Each ply's cloth collides with the table, the tool and every ply released before it lands.
+
+    ``landing`` (the tool) and every ply are what plies land on: light-contact friction while a ply
+    lands, tack otherwise (``contact.schedule_touch``).
+    """
+    contact.schedule_touch(
+        [bpy.data.objects[n] for n in landing] + [bpy.data.objects[r.object] for r in rigs],
+        [landing_window(r) for r in rigs],
+    )
     for r in rigs:
         coll = bpy.data.collections.new(f"colliders_{r.ply}")
         for name in static:

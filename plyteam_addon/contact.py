@@ -1,0 +1,114 @@
+"""Contact of a ply with what it lands on: at which height it rests, and how it slides (bpy).
+
+Blender's cloth keeps a *contact distance* from every collider (its ``distance_min`` plus the
+collider's ``thickness_outer``, millimetres, so that a vertex moving several millimetres per solver
+step does not pass through); a ply resting on the tool therefore lies that far above it, and every ply
+of a stack a few millimetres above the one below, instead of its physical thickness (0.25 mm). Here
+each collider's contact surface is sunk below its visible surface by the difference (a Displace along
+the normals before its Collision modifier, undone after it, so what is rendered and measured is the
+surface itself): a ply then rests at its physical mid-surface, half its thickness above what is under it.
+
+Touch, then tack: prepreg sticks where it is *pressed* (tack needs contact pressure and dwell time),
+not where a hanging corner brushes the mould while the snakes come down; and a laid ply does not creep
+afterwards (static friction, tack). Blender's cloth friction is one coefficient per collider, applied
+to every contact impulse, so a mould as sticky as a laid ply is holds a hanging flap where it first
+touched and the descending ply folds over it (measured on the sample's P14: 70 mm RMS off with friction
+20, 24 mm with 5, 0.8 mm with 1), while a mould as slippery as a touching ply needs lets a released dry
+ply creep (P13: 15 mm in 4 s with friction 1). So the friction of what plies land on (the tool, laid
+plies) follows the landings (:func:`schedule_touch`): ``TOUCH_FRICTION`` while a ply is landing — from
+its hover over the drop until its vacuum lets go, the footprints pressed on, the free cloth coming
+down and sliding into place under its weight — and ``TACK_FRICTION`` otherwise, so what has landed
+stays. Nothing here knows a ply's target: the windows are the robot's motion (the plan's times).
+"""
+
+from __future__ import annotations
+
+import bpy
+
+from .keys import set_interpolation
+
+CLOTH_DISTANCE_M = 0.003  # cloth contact distance (distance_min) before the ply's own half thickness
+TOOL_OUTER_M = 0.002  # thickness_outer of the tool and the table
+PLY_OUTER_M = 0.001  # thickness_outer of a laid ply (a collider for the plies above it)
+# Blender's cloth friction ≈ a Coulomb coefficient × 100 on each contact impulse
+TOUCH_FRICTION = 1.0  # a landing ply brushing the mould or the stack (light contact, no tack yet)
+TACK_FRICTION = 20.0  # what has landed stays (the value every collider had before: μ ≈ 0.2)
+
+
+def cloth_distance(thickness_m: float) -> float:
+    """The cloth's contact distance: the solver's margin plus the ply's own half thickness."""
+    return CLOTH_DISTANCE_M + 0.5 * thickness_m
+
+
+def inset(outer_m: float, thickness_m: float) -> float:
+    """How far a collider's contact surface lies below its visible one.
+
+    A ply rests ``cloth_distance(t_ply) + outer − inset`` above the visible surface; with this inset
+    that is ``t_collider / 2 + t_ply / 2``: mid-surface on mid-surface (the tool: ``t_collider = 0``).
+    """
+    return max(0.0, CLOTH_DISTANCE_M + outer_m - 0.5 * thickness_m)
+
+
+def _displace(ob: bpy.types.Object, name: str, strength: float) -> None:
+    d = ob.modifiers.new(name, "DISPLACE")
+    d.direction = "NORMAL"
+    d.mid_level = 0.0
+    d.strength = strength
+
+
+def add_contact_surface(
+    ob: bpy.types.Object,
+    outer_m: float,
+    thickness_m: float,
+    friction: float = TACK_FRICTION,
+    outward: float = 1.0,
+) -> None:
+    """Collision at the end of ``ob``'s modifier stack, on a surface sunk by :func:`inset`.
+
+    ``outward`` = +1 when the mesh's normals point away from the side the plies land on, −1 if not.
+    """
+    depth = inset(outer_m, thickness_m) * outward
+    if depth:
+        _displace(ob, "contact_sink", -depth)
+    ob.modifiers.new("Collision", "COLLISION")
+    if depth:
+        _displace(ob, "contact_lift", depth)
+    ob.collision.thickness_outer = outer_m
+    ob.collision.cloth_friction = friction
+
+
+def merge(windows: list[tuple[int, int]]) -> list[tuple[int, int]]:
+    """Overlapping or touching frame windows joined (sorted)."""
+    out: list[tuple[int, int]] = []
+    for a, b in sorted(windows):
+        if out and a <= out[-1][1]:
+            out[-1] = (out[-1][0], max(out[-1][1], b))
+        else:
+            out.append((a, b))
+    return out
+
+
+def schedule_touch(objects: list[bpy.types.Object], windows: list[tuple[int, int]]) -> None:
+    """``TOUCH_FRICTION`` on these colliders inside the landing windows (frames), ``TACK_FRICTION`` outside."""
+    spans = merge(windows)
+    for ob in objects:
+        c = ob.collision
+        keys = [(1, TACK_FRICTION)] + [k for a, b in spans for k in ((a, TOUCH_FRICTION), (b, TACK_FRICTION))]
+        for f, v in keys:
+            c.cloth_friction = v
+            c.keyframe_insert("cloth_friction", frame=f)
+        set_interpolation(ob, "CONSTANT", "collision")
+
+
+__all__ = [
+    "CLOTH_DISTANCE_M",
+    "PLY_OUTER_M",
+    "TOOL_OUTER_M",
+    "TACK_FRICTION",
+    "TOUCH_FRICTION",
+    "add_contact_surface",
+    "cloth_distance",
+    "inset",
+    "merge",
+    "schedule_touch",
+]
