@@ -15,14 +15,14 @@ import bpy
 import numpy as np
 from mathutils import Matrix
 
+from .carry import SLOT_SPACING_M
 from .cell_scene import box, material
-from .keys import set_interpolation
+from .keys import set_interpolation, set_interpolation_at
 from .kinematics import AXES, ArmGeometry, ik
 from .layout import RobotLayout
 from .timeline import Waypoint
 
 STACK_M = 0.45  # flange above the contact faces of the grippers
-SLOT_SPACING_M = 0.45  # lateral spacing of the gripper slots on the beam at rest
 IDLE_RAISE_M = 0.15  # an unused gripper is pulled up this much so it never touches the ply
 SEGMENTS = 7  # pad segments per snake gripper (odd: one centred)
 PAD_M = 0.05
@@ -96,6 +96,8 @@ def flange_and_grippers(
             slot = slot @ _TURN
         local[g] = slot
         return wp.contacts[g] @ np.linalg.inv(slot), local
+    if wp.passive and len(used) == 2:
+        return _carrying_bar(wp, used, local)
     pts = np.array([wp.contacts[g][:3, 3] for g in used])
     nrm = np.mean([wp.contacts[g][:3, 2] for g in used], axis=0)
     nrm /= np.linalg.norm(nrm)
@@ -106,6 +108,32 @@ def flange_and_grippers(
     f = np.eye(4)
     f[:3, 0], f[:3, 1], f[:3, 2] = a, b, np.cross(a, b)
     f[:3, 3] = pts.mean(axis=0) + STACK_M * nrm
+    inv = np.linalg.inv(f)
+    for g in used:
+        local[g] = inv @ wp.contacts[g]
+    return f, local
+
+
+def _carrying_bar(
+    wp: Waypoint, used: list[str], local: dict[str, np.ndarray]
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Flange of a bar through two grippers of which one only rides along (two plies per trip).
+
+    The flange's axis is the working pad's normal, the bar runs square to it towards the other pad (in
+    slot order), the working pad hangs the stack's height below the bar and the riding one as much less
+    as it is raised along that normal (pulled up its mast, :mod:`carry`); each pad turns on its mount to
+    its own frame (the working one on its grip/drop, the riding one level).
+    """
+    act = next(g for g in used if g not in wp.passive)
+    pas = next(g for g in used if g != act)
+    n = wp.contacts[act][:3, 2] / np.linalg.norm(wp.contacts[act][:3, 2])
+    rel = wp.contacts[pas][:3, 3] - wp.contacts[act][:3, 3]
+    b = rel - n * float(rel @ n)
+    b /= np.linalg.norm(b)
+    f = np.eye(4)
+    y = b if used.index(act) < used.index(pas) else -b
+    f[:3, 0], f[:3, 1], f[:3, 2] = -n, y, np.cross(-n, y)
+    f[:3, 3] = wp.contacts[act][:3, 3] + STACK_M * n + 0.5 * float(rel @ b) * b
     inv = np.linalg.inv(f)
     for g in used:
         local[g] = inv @ wp.contacts[g]
@@ -276,6 +304,14 @@ def keyframe_rig(
                 so.rotation_euler = (0.0, kappa * seg, 0.0)
                 so.keyframe_insert("rotation_euler", index=1, frame=frame)
     set_interpolation(arm, "LINEAR", "location")
+    # a robot carrying two plies moves joints and pads linearly from key to key: eased keys move each
+    # joint on its own schedule and swing the pads off their line (21 mm on a 0.25 m descent onto the
+    # crown, 0.6 mm linear; measured on the sample's first trip)
+    trip = {frame_of(w.t) for w in waypoints if w.passive}
+    if trip:
+        set_interpolation_at(arm, "LINEAR", trip, "pose.bones")
+        for ename in rig.grippers.values():
+            set_interpolation_at(bpy.data.objects[ename], "LINEAR", trip)
 
 
 def robot_gripper_kind(robot: RobotLayout, gid: str) -> str:
