@@ -1,6 +1,7 @@
 """Physical checks sampled while the simulation steps: deviation, sag, breakaway, collisions.
 
-- deviation: settled cloth vs the ply's draped target, vertex by vertex (RMS and max, mm), taken at the
+- deviation: settled cloth vs the ply's draped target, vertex by vertex (RMS and max, mm; RMS split
+  along the target's normals and within its surface, to say why a ply is off), taken at the
   frame the ply is frozen;
 - sag while carried: largest drop of free cloth below the plane of its gripper footprints;
 - breakaway: the grippers pulling the ply apart — distance between footprint centres beyond the flat
@@ -80,6 +81,7 @@ class PlySamples:
     edge_strain: float = 0.0
     deviation: tuple[float, float] | None = None  # rms, max (m)
     deviation_frame: int | None = None
+    deviation_split: tuple[float, float] | None = None  # normal, in-plane RMS (m): why it is off
     final: np.ndarray | None = None  # (N,3) m, the settled cloth at the freeze frame (for the heat-map)
 
 
@@ -206,6 +208,7 @@ class Sampler:
                 target = info.layout.ply(rig.ply).target
                 d = np.linalg.norm(co - target, axis=1)
                 s.deviation = (float(np.sqrt(np.mean(d * d))), float(d.max()))
+                s.deviation_split = split_deviation(co, target, info.layout.ply(rig.ply).faces)
                 s.deviation_frame = frame
                 s.final = co.copy()
         self.sample_trips(info, frame, depsgraph)
@@ -240,6 +243,33 @@ class Sampler:
                     )
 
 
+def split_deviation(co: np.ndarray, target: np.ndarray, faces: np.ndarray) -> tuple[float, float]:
+    """RMS of the deviation along the target surface's normals and within it (m).
+
+    Normal = the ply stands off the surface it should lie on (wrinkles, bridges, folds); in-plane = it
+    lies on it but shifted or turned (slid, or a grip or drop pose that is not the plan's).
+    """
+    t = target[faces]
+    fn = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+    n = np.zeros_like(target)
+    for k in range(3):
+        np.add.at(n, faces[:, k], fn)
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+    dev = co - target
+    normal = np.einsum("ij,ij->i", dev, n)
+    in_plane = dev - normal[:, None] * n
+    return float(np.sqrt(np.mean(normal**2))), float(np.sqrt(np.mean(np.sum(in_plane**2, axis=1))))
+
+
+def _why_off(s: PlySamples) -> str:
+    if s.deviation_split is None:
+        return ""
+    normal, in_plane = (1000 * v for v in s.deviation_split)
+    if normal >= in_plane:
+        return f" (mostly off the surface: {normal:.0f} mm normal, {in_plane:.0f} mm in-plane: wrinkled, bridging or folded)"
+    return f" (mostly in-plane: {in_plane:.0f} mm, {normal:.0f} mm normal: slid, or grip/drop pose off)"
+
+
 def _reasons(entry: dict, s: PlySamples, acc: Acceptance) -> list[str]:
     """Why a ply is not laid as the plybook wants (empty = within the cell's acceptance limits)."""
     out = []
@@ -247,7 +277,7 @@ def _reasons(entry: dict, s: PlySamples, acc: Acceptance) -> list[str]:
     if rms is None:
         out.append("never settled on the tool (no deviation measured)")
     elif rms > acc.placement_tolerance_mm:
-        out.append(f"off target: {rms:.1f} mm RMS > tolerance {acc.placement_tolerance_mm:g} mm")
+        out.append(f"off target: {rms:.1f} mm RMS > tolerance {acc.placement_tolerance_mm:g} mm{_why_off(s)}")
     if entry["sag_mm"] > acc.max_sag_mm:
         out.append(
             f"sags {entry['sag_mm']:.0f} mm while carried > limit {acc.max_sag_mm:g} mm (grippers too close?)"
@@ -314,6 +344,8 @@ def report(info, sampler: Sampler) -> dict:
         entry = {
             "deviation_rms_mm": round(dev[0] * 1000, 2) if dev else None,
             "deviation_max_mm": round(dev[1] * 1000, 2) if dev else None,
+            "deviation_normal_rms_mm": round(s.deviation_split[0] * 1000, 2) if s.deviation_split else None,
+            "deviation_in_plane_rms_mm": round(s.deviation_split[1] * 1000, 2) if s.deviation_split else None,
             "settled_frame": s.deviation_frame,
             "sag_mm": round(s.sag_m * 1000, 1),
             "gripper_stretch": round(s.stretch, 4),

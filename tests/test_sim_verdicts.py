@@ -58,6 +58,9 @@ def test_drops_moved_by_a_known_offset_give_that_offset_back_and_fail(tmp_path):
     doc = _simulate(tmp_path / "moved.json")
     p = doc["plies"]["P08"]
     assert p["deviation_rms_mm"] == pytest.approx(offset_mm, rel=0.15)
+    # a shift along the mould's axis lies within its surface: the reason says so
+    assert p["deviation_in_plane_rms_mm"] > 5 * p["deviation_normal_rms_mm"]
+    assert any("mostly in-plane" in r for r in p["reasons"])
     assert p["verdict"] == "FAIL" and any("off target" in r for r in p["reasons"]) and doc["ok"] is False
 
 
