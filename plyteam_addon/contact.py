@@ -12,9 +12,9 @@ Touch, then tack: prepreg sticks where it is *pressed* (tack needs contact press
 not where a hanging corner brushes the mould while the snakes come down; and a laid ply does not creep
 afterwards (static friction, tack). Blender's cloth friction is one coefficient per collider, applied
 to every contact impulse, so a mould as sticky as a laid ply is holds a hanging flap where it first
-touched and the descending ply folds over it (measured on the sample's P14: 70 mm RMS off with friction
-20, 24 mm with 5, 0.8 mm with 1), while a mould as slippery as a touching ply needs lets a released dry
-ply creep (P13: 15 mm in 4 s with friction 1). So the friction of what plies land on (the tool, laid
+touched and the descending ply folds over it (the sample's P14: 70 mm RMS off with friction 20,
+0.8 mm with 1), while a mould as slippery as a touching ply needs lets a released dry ply creep (P13:
+15 mm in 4 s with friction 1; the measurements are in docs/simulation.md, *Landing*). So the friction of what plies land on (the tool, laid
 plies) follows the landings (:func:`schedule_touch`): ``TOUCH_FRICTION`` while a ply is landing — from
 its hover over the drop until its vacuum lets go, the footprints pressed on, the free cloth coming
 down and sliding into place under its weight — and ``TACK_FRICTION`` otherwise, so what has landed
