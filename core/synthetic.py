@@ -154,6 +154,35 @@ def _shape(rng: np.random.Generator, kind: str, length_mm: float) -> Polygon:
     return box(x0, s0, x0 + ln, s0 + w)
 
 
+def _ply_entry(pid: str, k: int, dry: bool, thickness_mm: float) -> dict:
+    """A ply's plybook entry (its mesh at meshes/<id>.obj); small air-permeable plies are dry NCF."""
+    return {
+        "id": pid,
+        "sequence": k + 1,
+        "material": "dry" if dry else "prepreg",
+        "thickness_mm": thickness_mm,
+        "mesh": f"meshes/{pid}.obj",
+    }
+
+
+def _book_document(name: str, description: str, tool_doc: dict, entries: list[dict], **extra: dict) -> dict:
+    """The plybook manifest of a synthetic book: its two materials, the tool, ``extra`` keys, the plies."""
+    return {
+        "format": "plyteam.plybook/1",
+        "units": "mm",
+        "name": name,
+        "description": description,
+        "cell": "cell.json",
+        "materials": {
+            "prepreg": {"class": "ud", "air_permeable": False, "areal_weight_gsm": 268},
+            "dry": {"class": "ncf", "air_permeable": True, "areal_weight_gsm": 410},
+        },
+        "tool": tool_doc,
+        **extra,
+        "plies": entries,
+    }
+
+
 def write_synthetic_plybook(
     n_plies: int,
     out_dir: str | Path,
@@ -182,35 +211,14 @@ def write_synthetic_plybook(
         verts = tool.drape(uv, f, np.array([x0, s0]), 0.0, off)
         meshing.write_obj(out / f"meshes/{pid}.obj", verts, faces, uv)
         small = kinds[k] == "single" and abs((s0 + _s1) / 2) < 600
-        entries.append(
-            {
-                "id": pid,
-                "sequence": k + 1,
-                "material": "dry" if (air[k] and small) else "prepreg",
-                "thickness_mm": thick[k],
-                "mesh": f"meshes/{pid}.obj",
-            }
-        )
-    book = {
-        "format": "plyteam.plybook/1",
-        "units": "mm",
-        "name": f"synthetic-{n_plies}",
-        "description": f"synthetic plybook, {n_plies} plies, seed {seed}",
-        "cell": "cell.json",
-        "materials": {
-            "prepreg": {"class": "ud", "air_permeable": False, "areal_weight_gsm": 268},
-            "dry": {"class": "ncf", "air_permeable": True, "areal_weight_gsm": 410},
-        },
-        "tool": {
-            "shape": {
-                "type": "half_cylinder",
-                "radius_mm": RADIUS_MM,
-                "length_mm": length,
-                "origin_mm": [0.0, 0.0, AXIS_Z_MM],
-            }
-        },
-        "plies": entries,
-    }
+        entries.append(_ply_entry(pid, k, bool(air[k] and small), thick[k]))
+    shape_doc = {"type": "half_cylinder", "radius_mm": RADIUS_MM, "length_mm": length}
+    book = _book_document(
+        f"synthetic-{n_plies}",
+        f"synthetic plybook, {n_plies} plies, seed {seed}",
+        {"shape": {**shape_doc, "origin_mm": [0.0, 0.0, AXIS_Z_MM]}},
+        entries,
+    )
     write_json(out / "plybook.json", book)
     write_json(out / "cell.json", cell_document(length))
     return out / "plybook.json"
@@ -299,29 +307,14 @@ def _write_developable(n_plies: int, out: Path, seed: int, vertices_per_ply: int
         verts, _n = surf.drape(centre + (uv + lo) @ rot.T, off, centre)
         meshing.write_obj(out / f"meshes/{pid}.obj", verts, faces, uv)
         small = kinds[k] == "single" and pl.off_centre_mm < 600
-        entries.append(
-            {
-                "id": pid,
-                "sequence": k + 1,
-                "material": "dry" if (air[k] and small) else "prepreg",
-                "thickness_mm": thick[k],
-                "mesh": f"meshes/{pid}.obj",
-            }
-        )
-    book = {
-        "format": "plyteam.plybook/1",
-        "units": "mm",
-        "name": f"synthetic-{shape.value}-{n_plies}",
-        "description": f"synthetic plybook on a {shape.value}, {n_plies} plies, seed {seed}",
-        "cell": "cell.json",
-        "materials": {
-            "prepreg": {"class": "ud", "air_permeable": False, "areal_weight_gsm": 268},
-            "dry": {"class": "ncf", "air_permeable": True, "areal_weight_gsm": 410},
-        },
-        "tool": {"mesh": "meshes/tool.obj"},
-        "generator": {"tool": shape.value, "seed": seed, "surface": surf.to_json()},
-        "plies": entries,
-    }
+        entries.append(_ply_entry(pid, k, bool(air[k] and small), thick[k]))
+    book = _book_document(
+        f"synthetic-{shape.value}-{n_plies}",
+        f"synthetic plybook on a {shape.value}, {n_plies} plies, seed {seed}",
+        {"mesh": "meshes/tool.obj"},
+        entries,
+        generator={"tool": shape.value, "seed": seed, "surface": surf.to_json()},
+    )
     write_json(out / "plybook.json", book)
     write_json(out / "cell.json", cell_for(shape, surf))
     return out / "plybook.json"
