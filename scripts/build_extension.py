@@ -126,9 +126,47 @@ def closure(roots: list[str]) -> set[str]:
     return seen
 
 
-def project_roots() -> list[str]:
+#: environment markers of each Blender platform (PEP 508 names)
+MARKERS = {
+    "linux-x64": {"sys_platform": "linux", "platform_system": "Linux", "platform_machine": "x86_64"},
+    "windows-x64": {"sys_platform": "win32", "platform_system": "Windows", "platform_machine": "AMD64"},
+    "macos-arm64": {"sys_platform": "darwin", "platform_system": "Darwin", "platform_machine": "arm64"},
+    "macos-x64": {"sys_platform": "darwin", "platform_system": "Darwin", "platform_machine": "x86_64"},
+}
+
+
+def target_environment(line: PythonLine, platform: Platform) -> dict[str, str]:
+    """The marker environment of ``line``'s CPython on ``platform`` (where the wheels will run)."""
+    version = "{}.{}".format(*line.version)
+    os_name = "nt" if platform.blender.startswith("windows") else "posix"
+    return (
+        default_environment()
+        | MARKERS[platform.blender]
+        | {
+            "python_version": version,
+            "python_full_version": f"{version}.0",
+            "implementation_name": "cpython",
+            "platform_python_implementation": "CPython",
+            "os_name": os_name,
+            "extra": "",
+        }
+    )
+
+
+def project_roots(env: dict[str, str] | None = None) -> tuple[list[str], list[str]]:
+    """The project's dependencies for a target: (those the build's own Python has too, those only the
+    target has). A dependency whose marker excludes the build's Python (e.g. up-lpg, Linux wheels up to
+    Python 3.12 only) is not installed here, so its own requirements cannot be read; it must have none
+    (checked from its wheel when it is fetched)."""
+    here = default_environment() | {"extra": ""}
     project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
-    return [Requirement(r).name for r in project["dependencies"]]
+    both, only_target = [], []
+    for text in project["dependencies"]:
+        req = Requirement(text)
+        if req.marker is not None and not req.marker.evaluate(env or here):
+            continue
+        (both if req.marker is None or req.marker.evaluate(here) else only_target).append(req.name)
+    return both, only_target
 
 
 def pins(line: PythonLine) -> dict[str, str]:
@@ -141,9 +179,11 @@ def pins(line: PythonLine) -> dict[str, str]:
     return out
 
 
-def requirements(line: PythonLine) -> list[tuple[str, str]]:
-    """(name, version) of every wheel to bundle for one Python line, sorted by name."""
-    wanted = closure(project_roots()) - BLENDER_OWN
+def requirements(line: PythonLine, platform: Platform | None = None) -> list[tuple[str, str]]:
+    """(name, version) of every wheel to bundle for one Python line on ``platform`` (default: Linux),
+    sorted by name."""
+    both, only_target = project_roots(target_environment(line, platform or PLATFORM_BY_NAME["linux-x64"]))
+    wanted = (closure(both) | {canonical(n) for n in only_target}) - BLENDER_OWN
     pinned = pins(line)
     missing = sorted(wanted - pinned.keys())
     if missing:
@@ -223,7 +263,27 @@ def fetch_wheels(
                     f"{name}=={version} is in {cache}"
                 )
         out.append(have[0])
+    _, only_target = project_roots(target_environment(line, platform))
+    for wheel in out:
+        if canonical(parse_wheel_filename(wheel.name)[0]) in {canonical(n) for n in only_target}:
+            needs = _wheel_requirements(wheel)
+            if needs:
+                raise BuildError(
+                    f"{wheel.name} needs {', '.join(needs)}, which cannot be resolved from this Python "
+                    "(the package is not installed here)"
+                )
     return out
+
+
+def _wheel_requirements(wheel: Path) -> list[str]:
+    """``Requires-Dist`` of a wheel, read from its METADATA (extras-only ones left out)."""
+    import zipfile
+
+    with zipfile.ZipFile(wheel) as z:
+        meta = next(n for n in z.namelist() if n.endswith(".dist-info/METADATA"))
+        lines = z.read(meta).decode("utf-8", "replace").splitlines()
+    reqs = [Requirement(ln.split(":", 1)[1].strip()) for ln in lines if ln.startswith("Requires-Dist:")]
+    return [r.name for r in reqs if r.marker is None or "extra" not in str(r.marker)]
 
 
 def staged_manifest(text: str, wheels: list[str], platforms: list[str]) -> str:
@@ -312,8 +372,8 @@ def build(
         raise BuildError(f"unknown platform {unknown[0]} (known: {', '.join(PLATFORM_BY_NAME)})")
     wheels: dict[str, Path] = {}
     for line in PYTHONS:
-        reqs = requirements(line)
         for name in names:
+            reqs = requirements(line, PLATFORM_BY_NAME[name])
             if not quiet:
                 print(
                     f"{name}, Python {line.version[0]}.{line.version[1]} (Blender {line.blender}): "

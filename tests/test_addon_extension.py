@@ -62,13 +62,14 @@ def test_zip_validates_and_bundles_every_wheel_it_lists(extension_zip):
     for w in listed:  # every wheel runs on linux x86_64 under one of the supported Pythons
         tags = parse_wheel_filename(Path(w).name)[3]
         assert any(tags & ok for ok in accepted.values()), w
-    for line in build_extension.PYTHONS:  # and each Python gets every package
+    for line in build_extension.PYTHONS:  # and each Python gets every package it needs there
         have = {
             build_extension.canonical(parse_wheel_filename(Path(w).name)[0])
             for w in listed
             if parse_wheel_filename(Path(w).name)[3] & accepted[line.abi]
         }
-        assert have == bundled, (line.abi, bundled - have)
+        wanted = {name for name, _ in build_extension.requirements(line, linux)}
+        assert have == wanted, (line.abi, wanted ^ have)
     assert {
         "__init__.py",
         "operators/__init__.py",

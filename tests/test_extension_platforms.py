@@ -55,3 +55,16 @@ def test_every_python_line_pins_every_bundled_package():
 def test_an_unknown_platform_is_one_clear_error(tmp_path):
     with pytest.raises(be.BuildError, match="unknown platform linux-arm64"):
         be.build(out_dir=tmp_path, build_dir=tmp_path, samples=False, platforms=["linux-arm64"], quiet=True)
+
+
+def test_a_dependency_with_a_platform_marker_goes_only_where_it_runs():
+    # up-lpg (engine lpg) is declared for Linux x86-64 and Python < 3.13: the cp311 Linux wheels only
+    where = {
+        (line.abi, p.blender)
+        for line in be.PYTHONS
+        for p in be.PLATFORMS
+        if "up-lpg" in dict(be.requirements(line, p))
+    }
+    assert where == {("cp311", "linux-x64")}
+    env = be.target_environment(PY311, be.PLATFORM_BY_NAME["windows-x64"])
+    assert (env["sys_platform"], env["python_version"], env["os_name"]) == ("win32", "3.11", "nt")
