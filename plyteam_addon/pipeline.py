@@ -154,7 +154,7 @@ def build_scene(
                 opts.step_s,
             )
         )
-    plies.assign_colliders(info.ply_rigs, [info.cell["table"], info.cell["tool"]])
+    plies.assign_colliders(info.ply_rigs, [info.cell["table"], info.cell["tool"]], (info.cell["tool"],))
 
     end_t = max(float(layout.plan["makespan_s"]), max(e.settle_until for e in events.values()))
     return _finish(info, scene, end_t, t0, progress)
