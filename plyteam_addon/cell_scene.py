@@ -1,7 +1,9 @@
 """The static cell: a clean scene, floor, pick table, tool mould (collider), lights and camera.
 
 Everything is procedural so a plan can be simulated without a hand-made .blend. The tool's faces are
-oriented outward before it becomes a collider: cloth only collides reliably with outward normals.
+turned to its working side before it becomes a collider (``core.surface.orient_outward``, the rule the
+analysis uses: outward for a closed solid, up for an open sheet): the collider is single-sided, so cloth
+on the wrong side of a face is pushed through it.
 """
 
 from __future__ import annotations
@@ -10,6 +12,7 @@ import bpy
 import numpy as np
 from mathutils import Vector
 
+from ..core.surface import orient_outward
 from .layout import Layout
 
 COLLECTION = "PlyTeam"
@@ -76,12 +79,14 @@ def clear_scene() -> bpy.types.Scene:
     return scene
 
 
-def outward_faces(verts: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Flip all faces if most point toward the mesh's centroid (a mould's outside faces away from it)."""
-    tri = verts[faces[:, :3]]
-    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    c = tri.mean(axis=1) - verts.mean(axis=0)
-    return faces[:, ::-1].copy() if float(np.sum(np.einsum("ij,ij->i", n, c))) < 0 else faces
+def outward_faces(verts: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The tool's mesh wound to its working side, as the analysis sees it (docs/plybook.md, "Tool").
+
+    Blender's collision is single-sided (``use_culling``): cloth behind a face is pushed out to the
+    side the face's normal points to. A centroid test cannot tell the sides of a flat sheet (its sum is
+    float noise, and a flipped plate let plies sink 5-30 mm into it) nor of a female mould.
+    """
+    return orient_outward(verts, faces)
 
 
 def build_cell(layout: Layout, camera_location: tuple[float, float, float] | None = None) -> dict[str, str]:
@@ -128,8 +133,8 @@ def build_cell(layout: Layout, camera_location: tuple[float, float, float] | Non
         ob.collision.cloth_friction = 20.0
     names["table"], names["table_stand"] = table.name, legs.name
 
-    faces = outward_faces(layout.tool_vertices, layout.tool_faces)
-    tool = mesh_object("tool", layout.tool_vertices, faces, coll, material("tool", (0.62, 0.5, 0.32, 1)))
+    verts, faces = outward_faces(layout.tool_vertices, layout.tool_faces)
+    tool = mesh_object("tool", verts, faces, coll, material("tool", (0.62, 0.5, 0.32, 1)))
     for p in tool.data.polygons:
         p.use_smooth = True
     tool.modifiers.new("Collision", "COLLISION")
