@@ -3,10 +3,14 @@
 1. validation (small Blender strips, ``plyteam_addon.calibration``) against the heavy elastica of
    ``core.mechanics``: cantilever tip drop for bending lengths spanning the material classes, two-pad
    mid-span sag for several pad spacings, and free fall in process time (slack and production cloth);
-2. placement and timings: the 23-ply sample (parallel plan, as ``make demo``) and the dome sample, full
-   runs at 640×360 Workbench (``--skip-full`` / ``--skip-dome`` leave them out).
+2. placement and timings: the 23-ply sample (parallel plan, as ``make demo``), the dome sample and two
+   generated plybooks (``plyteam generate``: a plate and a half cone, GENERATED_PLIES plies, seed
+   GENERATED_SEED: few plies keep each full run to minutes), full runs at 640×360 Workbench, every one
+   planned the same way (parallel approach, ENHSP, 60 s). ``--skip-full`` / ``--skip-dome`` leave runs
+   out; ``--only plate,half-cone`` runs only those rows.
 
-Writes the "simulation" section of docs/performance.md.
+Writes the "simulation" section of docs/performance.md; the rows of runs it did not make, and notes written
+under the tables by hand, are kept as the last run wrote them.
 """
 
 from __future__ import annotations
@@ -24,9 +28,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _report import machine, update_section  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-SAMPLES = {
-    "semicylinder (23 plies)": ROOT / "samples" / "semicylinder" / "plybook.json",
-    "dome (11 plies)": ROOT / "samples" / "dome" / "plybook.json",
+GENERATED_PLIES = 10  # per generated plybook: a full bake of 10 plies takes minutes, not the sample's 12
+GENERATED_SEED = 0
+#: case id (``--only``) -> (row name, the sample's plybook or the generated tool's shape name)
+CASES: dict[str, tuple[str, Path | str]] = {
+    "semicylinder": ("semicylinder (23 plies)", ROOT / "samples" / "semicylinder" / "plybook.json"),
+    "dome": ("dome (11 plies)", ROOT / "samples" / "dome" / "plybook.json"),
+    "plate": (f"generated plate ({GENERATED_PLIES} plies, seed {GENERATED_SEED})", "plate"),
+    "half-cone": (f"generated half cone ({GENERATED_PLIES} plies, seed {GENERATED_SEED})", "half-cone"),
 }
 
 
@@ -85,6 +94,18 @@ def validation() -> list[str]:
     return rows
 
 
+def plybook_of(source: Path | str, out: Path) -> Path:
+    """The sample's plybook, or a generated one written into ``out`` (``plyteam generate``)."""
+    if isinstance(source, Path):
+        return source
+    from plyteam.core.synthetic import write_synthetic_plybook
+    from plyteam.core.tool_shapes import ToolShape
+
+    return write_synthetic_plybook(
+        GENERATED_PLIES, out / "plybook", seed=GENERATED_SEED, shape=ToolShape(source)
+    )
+
+
 def placement(plybook: Path, out: Path, workers: int | None = None) -> tuple[dict, float]:
     from plyteam.core.planning.run import plan_plybook
     from plyteam.plyteam_addon import pipeline
@@ -125,6 +146,20 @@ def workload_row(name: str, doc: dict, wall: float) -> str:
     )
 
 
+def hand_notes(old: str) -> list[str]:
+    """Paragraphs written by hand under the timing table of the last section (measurements of runs this
+    script does not repeat): kept as they are."""
+    section = old.split("<!-- simulation:start -->", 1)[-1].split("<!-- simulation:end -->", 1)[0]
+    if "Where the time goes" not in section:
+        return []
+    lines = (
+        section.split("Where the time goes", 1)[1].split("\nAcceptance (cell defaults)", 1)[0].splitlines()
+    )
+    last_table = max((i for i, ln in enumerate(lines) if ln.startswith("|")), default=len(lines) - 1)
+    body = "\n".join(lines[last_table + 1 :]).strip()
+    return [body, ""] if body else []
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--out", default=str(ROOT / "out" / "bench_simulation"))
@@ -134,6 +169,10 @@ def main() -> int:
         help="validation only (the placement rows of the last full run are kept)",
     )
     ap.add_argument("--skip-dome", action="store_true")
+    ap.add_argument(
+        "--only",
+        help=f"comma-separated placement runs to make ({', '.join(CASES)}); the other rows are kept",
+    )
     ap.add_argument(
         "--skip-validation",
         action="store_true",
@@ -165,35 +204,40 @@ def main() -> int:
         "bake: checks s | µs per vertex-step | render workers | render s/frame | total s |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    if args.skip_full:  # keep the placement rows measured by the last full run
-        runs += [
-            ln
-            for ln in old.splitlines()
-            if any(ln.startswith(f"| {name} |") for name in SAMPLES) and ln.count("|") == runs[0].count("|")
-        ]
-        work += [
-            ln
-            for ln in old.splitlines()
-            if any(ln.startswith(f"| {name} |") for name in SAMPLES) and ln.count("|") == work[0].count("|")
-        ]
+    if args.only:
+        chosen = [c.strip() for c in args.only.split(",") if c.strip()]
+        unknown = [c for c in chosen if c not in CASES]
+        if unknown:
+            ap.error(f"--only {','.join(unknown)}: choose among {', '.join(CASES)}")
+    elif args.skip_full:  # keep the placement rows measured by the last full run
+        chosen = []
     else:
-        for name, book in SAMPLES.items():
-            if args.skip_dome and "dome" in name:  # keep the dome's rows of the last run that had it
-                runs += [
-                    ln
-                    for ln in old.splitlines()
-                    if ln.startswith(f"| {name} |") and ln.count("|") == runs[0].count("|")
-                ]
-                work += [
-                    ln
-                    for ln in old.splitlines()
-                    if ln.startswith(f"| {name} |") and ln.count("|") == work[0].count("|")
-                ]
-                continue
-            doc, wall = placement(book, out / book.parent.name, args.workers)
-            runs.append(placement_row(name, doc, wall))
-            work.append(workload_row(name, doc, wall))
-            print(runs[-1], work[-1], sep="\n", flush=True)
+        chosen = [c for c in CASES if not (args.skip_dome and c == "dome")]
+    for key, (name, source) in CASES.items():
+        if key not in chosen:  # keep this run's rows as the last run that made it wrote them
+            runs += [
+                ln
+                for ln in old.splitlines()
+                if ln.startswith(f"| {name} |") and ln.count("|") == runs[0].count("|")
+            ]
+            work += [
+                ln
+                for ln in old.splitlines()
+                if ln.startswith(f"| {name} |") and ln.count("|") == work[0].count("|")
+            ]
+            continue
+        doc, wall = placement(plybook_of(source, out / key), out / key, args.workers)
+        runs.append(placement_row(name, doc, wall))
+        work.append(workload_row(name, doc, wall))
+        print(runs[-1], work[-1], sep="\n", flush=True)
+    order = [name for name, _ in CASES.values()]  # the rows in the order of CASES
+    runs[2:] = sorted(
+        runs[2:], key=lambda ln: next((i for i, n in enumerate(order) if ln.startswith(f"| {n} |")), 99)
+    )
+    work[2:] = sorted(
+        work[2:], key=lambda ln: next((i for i, n in enumerate(order) if ln.startswith(f"| {n} |")), 99)
+    )
+    notes = hand_notes(old)
     import bpy
 
     md = "\n".join(
@@ -208,6 +252,10 @@ def main() -> int:
             "",
             "### Placement and timings (parallel plan, 640×360 Workbench, 24 fps, time scale 20)",
             "",
+            f"Generated rows: `plyteam generate --tool plate|half-cone --plies {GENERATED_PLIES} --seed "
+            f"{GENERATED_SEED}` (docs/plybook.md), planned like the samples (parallel approach, ENHSP, 60 s); "
+            f"{GENERATED_PLIES} plies keep a full run to minutes.",
+            "",
             *(runs if len(runs) > 2 else ["(not run: `--skip-full`)"]),
             "",
             "Where the time goes (bake = one pass over every frame: `frame_set` evaluates the scene, the cloth "
@@ -216,6 +264,7 @@ def main() -> int:
             "",
             *(work if len(work) > 2 else ["(not run)"]),
             "",
+            *notes,
             "Acceptance (cell defaults): 10 mm RMS per ply, 150 mm sag, 3 % breakaway stretch. Targets of issue 8: "
             "every ply ≤ 10 mm RMS, mean ≤ 5 mm, full 23-ply run ≤ 90 s.",
         ]
