@@ -116,6 +116,7 @@ class Acceptance:
     placement_tolerance_mm: float = 10.0  # RMS distance of the settled ply from its draped target
     max_sag_mm: float = 150.0  # free cloth below its pads while carried
     breakaway_stretch: float = 0.03  # pads pulled apart beyond the flat distance: the vacuum tears away
+    inside_tool_mm: float = 2.0  # settled cloth behind the tool's working side: it went through the mould
 
 
 @dataclass(frozen=True)

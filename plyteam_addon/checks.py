@@ -6,6 +6,8 @@
 - breakaway: the grippers pulling the ply apart — distance between footprint centres beyond the flat
   pattern's (inextensible fibre) by more than the cell's ``breakaway_stretch``; the largest edge strain
   is reported;
+- inside the tool: how deep the settled cloth lies behind the tool's working side (``inside_tool``), at
+  the freeze frame; deeper than the cell's ``inside_tool_mm`` = the ply went through the mould;
 - collisions: robot–robot (every part) and robot arm–table/tool (links A1..A6; the pads are meant to
   touch), as BVH overlaps of the evaluated meshes, merged into frame ranges.
 """
@@ -19,6 +21,7 @@ import numpy as np
 from mathutils.bvhtree import BVHTree
 
 from ..core.cell import Acceptance
+from .inside_tool import ToolSide
 
 
 def world_mesh(ob: bpy.types.Object, depsgraph) -> tuple[np.ndarray, list[tuple[int, ...]]]:
@@ -75,6 +78,7 @@ class PlySamples:
     deviation: tuple[float, float] | None = None  # rms, max (m)
     deviation_frame: int | None = None
     final: np.ndarray | None = None  # (N,3) m, the settled cloth at the freeze frame (for the heat-map)
+    inside: np.ndarray | None = None  # (N,) m, depth of each settled vertex behind the tool's working side
 
 
 @dataclass
@@ -87,6 +91,7 @@ class Sampler:
     frames_checked: int = 0
     mesh_cache: dict = field(default_factory=dict)
     static: dict = field(default_factory=dict)
+    tool_side: ToolSide | None = None
 
     def sample_plies(self, info, frame: int, depsgraph) -> None:
         for rig in info.ply_rigs:
@@ -127,6 +132,9 @@ class Sampler:
                 s.deviation = (float(np.sqrt(np.mean(d * d))), float(d.max()))
                 s.deviation_frame = frame
                 s.final = co.copy()
+                if self.tool_side is None:
+                    self.tool_side = ToolSide.of(info.layout.tool_vertices, info.layout.tool_faces)
+                s.inside = self.tool_side.depth_inside(co)
 
     def sample_robots(self, info, frame: int, depsgraph) -> None:
         self.frames_checked += 1
@@ -169,6 +177,11 @@ def _reasons(entry: dict, s: PlySamples, acc: Acceptance) -> list[str]:
     if entry["sag_mm"] > acc.max_sag_mm:
         out.append(
             f"sags {entry['sag_mm']:.0f} mm while carried > limit {acc.max_sag_mm:g} mm (grippers too close?)"
+        )
+    if entry["inside_tool_mm"] is not None and entry["inside_tool_mm"] > acc.inside_tool_mm:
+        out.append(
+            f"ends inside the tool: {entry['inside_tool_vertices']} vertices up to {entry['inside_tool_mm']:.1f} mm "
+            f"behind its surface > {acc.inside_tool_mm:g} mm (went through the mould)"
         )
     if entry["breakaway"]:
         out.append(
@@ -233,6 +246,10 @@ def report(info, sampler: Sampler) -> dict:
             "gripper_stretch": round(s.stretch, 4),
             "max_edge_strain": round(s.edge_strain, 4),
             "breakaway": bool(s.stretch > acc.breakaway_stretch),
+            "inside_tool_mm": round(float(s.inside.max()) * 1000, 2) if s.inside is not None else None,
+            "inside_tool_vertices": int(np.sum(s.inside > acc.inside_tool_mm / 1000))
+            if s.inside is not None
+            else 0,
             "frames": {"grip": rig.grip_frame, "release": rig.release_frame, "frozen": rig.freeze_frame},
         }
         entry.update(_material(info.layout.ply(rig.ply), rig))
@@ -268,6 +285,7 @@ def report(info, sampler: Sampler) -> dict:
             "placement_tolerance_mm": acc.placement_tolerance_mm,
             "max_sag_mm": acc.max_sag_mm,
             "breakaway_stretch": acc.breakaway_stretch,
+            "inside_tool_mm": acc.inside_tool_mm,
         },
         "plies": plies,
         "collisions": collisions,

@@ -55,7 +55,9 @@ def test_bad_material_fields_are_refused_where_they_enter(tmp_path, field, value
     assert not (tmp_path / "a.json").exists()
 
 
-@pytest.mark.parametrize("limit", ["placement_tolerance_mm", "max_sag_mm", "breakaway_stretch"])
+@pytest.mark.parametrize(
+    "limit", ["placement_tolerance_mm", "max_sag_mm", "breakaway_stretch", "inside_tool_mm"]
+)
 def test_a_zero_acceptance_limit_in_the_cell_is_refused(tmp_path, limit):
     folder, _, cell = _copy(tmp_path)
     cell["checks"] = {limit: 0}

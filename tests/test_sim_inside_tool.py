@@ -1,0 +1,94 @@
+"""A ply must not end inside the mould, and the report must say so when it does (bpy).
+
+One small ply of a generated plate (``plyteam generate --tool plate``), laid by a test plan. The depth
+of the settled cloth below the plate top is computed here from the plate's parameters (the analytic
+plane ``z = z_mm`` over ``0..length × ±width/2``), not from the tool mesh the simulation uses.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+
+os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="plyteam-bur-"))
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+bpy = pytest.importorskip("bpy")
+
+from plyteam.core.plybook import load_plybook  # noqa: E402
+from plyteam.core.synthetic import write_synthetic_plybook  # noqa: E402
+from plyteam.core.tool_shapes import ToolShape  # noqa: E402
+from plyteam.plyteam_addon import pipeline  # noqa: E402
+from sim_plans import make_plan  # noqa: E402
+
+pytestmark = pytest.mark.bpy
+
+CLOTH_THICKNESS_MM = 0.26  # the generated prepreg's thickness_mm
+
+
+@pytest.fixture(scope="module")
+def plate_plan(tmp_path_factory):
+    out = tmp_path_factory.mktemp("plate")
+    path = write_synthetic_plybook(4, out / "book", seed=0, shape=ToolShape.PLATE)
+    book = load_plybook(path)
+    small = min(book.plies, key=lambda p: float(np.ptp(p.uv, axis=0).prod()))
+    make_plan(out / "plan.json", [small.id], ["R1"], plybook=path)
+    surface = json.loads(path.read_text())["generator"]["surface"]
+    return out / "plan.json", small.id, surface
+
+
+def _depth_below_plate_mm(co: np.ndarray, s: dict) -> np.ndarray:
+    """Analytic: how far each point (m) lies below the plate top where it is over the plate (mm)."""
+    p = co * 1000
+    over = (p[:, 0] >= 0) & (p[:, 0] <= s["length_mm"]) & (np.abs(p[:, 1]) <= s["width_mm"] / 2)
+    return np.where(over, np.maximum(0.0, s["z_mm"] - p[:, 2]), 0.0)
+
+
+def _run(plan, flip_collider: bool):
+    info = pipeline.build_scene(plan, pipeline.SimOptions(quick=True, max_plies=1))
+    if flip_collider:  # the collider wound the wrong way: the plate-flipping bug fixed in cell_scene
+        bpy.data.objects[info.cell["tool"]].data.flip_normals()
+    pipeline.bake(info)
+    return info, pipeline.run_checks(info)
+
+
+def test_a_ply_laid_on_a_plate_stays_on_it_and_the_report_measures_it(plate_plan):
+    plan, pid, surface = plate_plan
+    info, doc = _run(plan, flip_collider=False)
+    depth = _depth_below_plate_mm(info.sampler.plies[pid].final, surface)
+    tol = doc["acceptance"]["inside_tool_mm"]
+    assert depth.max() <= CLOTH_THICKNESS_MM + tol
+    p = doc["plies"][pid]
+    assert p["inside_tool_mm"] == pytest.approx(depth.max(), abs=0.05)
+    assert not any("inside the tool" in r for r in p["reasons"])
+
+
+def test_a_ply_that_sinks_through_the_mould_is_flagged_with_that_reason(plate_plan):
+    plan, pid, surface = plate_plan
+    info, doc = _run(plan, flip_collider=True)
+    depth = _depth_below_plate_mm(info.sampler.plies[pid].final, surface)
+    tol = doc["acceptance"]["inside_tool_mm"]
+    assert depth.max() > tol  # single-sided collision pushed the cloth through the wrongly wound plate
+    p = doc["plies"][pid]
+    assert p["inside_tool_mm"] == pytest.approx(depth.max(), abs=0.05)
+    assert p["inside_tool_vertices"] == int(np.sum(depth > tol))
+    assert p["verdict"] == "FAIL" and any("ends inside the tool" in r for r in p["reasons"])
+    assert doc["ok"] is False
+
+
+@pytest.mark.parametrize("wound_down", [False, True])
+def test_the_collider_of_a_flat_plate_faces_up_however_it_is_wound(wound_down):
+    """The 40-ply plate's mesh (m, as the layout loads it) is where the old centroid test flipped."""
+    from plyteam.core.tool_shapes import surface_for
+    from plyteam.plyteam_addon.cell_scene import outward_faces
+
+    v, f = surface_for(ToolShape.PLATE, 40).mesh()
+    v = np.asarray(v, float) / 1000
+    f = f[:, ::-1] if wound_down else f
+    v2, f2 = outward_faces(v, f)
+    t = v2[f2]
+    n = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+    assert np.all(n[:, 2] > 0)
