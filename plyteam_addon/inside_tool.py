@@ -53,7 +53,7 @@ class ToolSide:
             q = foot[behind]
             t = np.clip(np.einsum("pkj,kj->pk", q[:, None] - a, ab) / np.einsum("kj,kj->k", ab, ab), 0.0, 1.0)
             gap = np.linalg.norm(q[:, None] - (a + t[..., None] * ab), axis=2).min(axis=1)
-            depth[behind[gap < 1e-6]] = 0.0
+            depth[behind[gap < 1e-5]] = 0.0  # 10 µm: the BVH works in float32
         return depth
 
 

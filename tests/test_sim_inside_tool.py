@@ -20,7 +20,7 @@ bpy = pytest.importorskip("bpy")
 
 from plyteam.core.plybook import load_plybook  # noqa: E402
 from plyteam.core.synthetic import write_synthetic_plybook  # noqa: E402
-from plyteam.core.tool_shapes import ToolShape  # noqa: E402
+from plyteam.core.tool_shapes import Plate, ToolShape  # noqa: E402
 from plyteam.plyteam_addon import pipeline  # noqa: E402
 from sim_plans import make_plan  # noqa: E402
 
@@ -92,3 +92,20 @@ def test_the_collider_of_a_flat_plate_faces_up_however_it_is_wound(wound_down):
     t = v2[f2]
     n = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
     assert np.all(n[:, 2] > 0)
+
+
+def test_depth_inside_a_sheet_and_a_solid_against_their_planes():
+    """Below a plate sheet is inside, over its rim is not; inside a closed box is the nearest face's depth."""
+    from plyteam.plyteam_addon.inside_tool import ToolSide
+
+    v, f = Plate(2000.0).mesh()
+    sheet = ToolSide.of(np.asarray(v, float) / 1000, f)
+    pts = np.array([[1.0, 0.0, 0.905], [1.0, 0.3, 0.893], [1.0, 1.41, 0.80], [2.05, 0.0, 0.88]])
+    assert sheet.depth_inside(pts) == pytest.approx([0.0, 0.007, 0.0, 0.0], abs=1e-6)
+
+    box = np.array([[x, y, z] for z in (0.0, 1.0) for y in (0.0, 1.0) for x in (0.0, 1.0)])
+    quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]]
+    tris = np.array([t for a, b, c, d in quads for t in ((a, b, c), (a, c, d))])
+    solid = ToolSide.of(box, tris[:, ::-1])  # wound inward: the working side is still the outside
+    inner = np.array([[0.5, 0.5, 0.9], [0.2, 0.5, 0.5], [0.5, 0.5, 1.2]])
+    assert solid.depth_inside(inner) == pytest.approx([0.1, 0.2, 0.0], abs=1e-6)
