@@ -265,7 +265,8 @@ def main() -> int:
             *(work if len(work) > 2 else ["(not run)"]),
             "",
             *notes,
-            "Acceptance (cell defaults): 10 mm RMS per ply, 150 mm sag, 3 % breakaway stretch. Targets of issue 8: "
+            "Acceptance (cell defaults): 10 mm RMS per ply, 150 mm sag, 3 % breakaway stretch, 2 mm inside the tool. "
+            "Targets of issue 8: "
             "every ply ≤ 10 mm RMS, mean ≤ 5 mm, full 23-ply run ≤ 90 s.",
         ]
     )
