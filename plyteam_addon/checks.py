@@ -1,6 +1,7 @@
 """Physical checks sampled while the simulation steps: deviation, sag, breakaway, collisions.
 
-- deviation: settled cloth vs the ply's draped target, vertex by vertex (RMS and max, mm), taken at the
+- deviation: settled cloth vs the ply's draped target, vertex by vertex (RMS and max, mm; RMS split
+  along the target's normals and within its surface, to say why a ply is off), taken at the
   frame the ply is frozen;
 - sag while carried: largest drop of free cloth below the plane of its gripper footprints;
 - breakaway: the grippers pulling the ply apart — distance between footprint centres beyond the flat
@@ -9,11 +10,16 @@
 - inside the tool: how deep the settled cloth lies behind the tool's working side (``inside_tool``), at
   the freeze frame; deeper than the cell's ``inside_tool_mm`` = the ply went through the mould;
 - collisions: robot–robot (every part) and robot arm–table/tool (links A1..A6; the pads are meant to
-  touch), as BVH overlaps of the evaluated meshes, merged into frame ranges.
+  touch), as BVH overlaps of the evaluated meshes, merged into frame ranges;
+- two plies per trip: while a robot picks the second ply, the carried one's lowest point above the table
+  top and above the ply being picked (wherever it is over it), and how far its pinned footprint is from
+  where its pad holds it; while it drapes the first, the nearest approach of the ply riding along to the
+  tool (touching = within the cloth's collision distance of the tool's collision shell).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import bpy
@@ -22,6 +28,7 @@ from mathutils.bvhtree import BVHTree
 
 from ..core.cell import Acceptance
 from .inside_tool import ToolSide
+from .layout import contact_frame
 
 
 def world_mesh(ob: bpy.types.Object, depsgraph) -> tuple[np.ndarray, list[tuple[int, ...]]]:
@@ -77,8 +84,43 @@ class PlySamples:
     edge_strain: float = 0.0
     deviation: tuple[float, float] | None = None  # rms, max (m)
     deviation_frame: int | None = None
+    deviation_split: tuple[float, float] | None = None  # normal, in-plane RMS (m): why it is off
     final: np.ndarray | None = None  # (N,3) m, the settled cloth at the freeze frame (for the heat-map)
     inside: np.ndarray | None = None  # (N,) m, depth of each settled vertex behind the tool's working side
+
+
+@dataclass
+class TripSamples:
+    """The carried ply of a two-ply trip while the robot picks the other one (m)."""
+
+    carried: str
+    picked: str
+    gripper: str
+    frames: tuple[int, int]
+    riding: str = ""  # the ply that rides along while the other one is draped (the second placed)
+    ride_frames: tuple[int, int] = (0, -1)
+    above_table_m: float = math.inf
+    above_picked_m: float = math.inf
+    pin_m: float = 0.0
+    riding_to_tool_m: float = math.inf
+    samples: int = 0
+
+
+def trips_of(info) -> list[TripSamples]:
+    """The two-ply trips of the simulated plan: the ply picked first is carried during the second pick."""
+    acts = info.layout.plan["actions"]
+    picks = {a["ply"]: a for a in acts if a["kind"] == "pick"}
+    out = []
+    for a in acts:
+        first = a.get("from_ply") if a["kind"] == "place" else None
+        if first is None or first not in picks or a["ply"] not in picks:
+            continue
+        carried, picked = sorted((first, a["ply"]), key=lambda p: picks[p]["start_s"])
+        window = (info.frame_of(picks[picked]["start_s"]), info.frame_of(picks[picked]["end_s"]))
+        place = next(x for x in acts if x["kind"] == "place" and x["ply"] == first)
+        ride = (info.frame_of(place["start_s"]), info.frame_of(place["end_s"]))
+        out.append(TripSamples(carried, picked, picks[carried]["grippers"][0], window, a["ply"], ride))
+    return out
 
 
 @dataclass
@@ -92,6 +134,47 @@ class Sampler:
     mesh_cache: dict = field(default_factory=dict)
     static: dict = field(default_factory=dict)
     tool_side: ToolSide | None = None
+    trips: list[TripSamples] | None = None
+    nearest: dict = field(default_factory=dict)  # BVH trees for nearest-distance queries (not colliders)
+
+    def _to_tool(self, info, rig, depsgraph) -> float:
+        """Nearest distance of a ply's cloth to the tool's surface (m)."""
+        if "tool" not in self.nearest:
+            co, ps = world_mesh(bpy.data.objects[info.cell["tool"]], depsgraph)
+            self.nearest["tool"] = BVHTree.FromPolygons(co.tolist(), ps)
+        tree = self.nearest["tool"]
+        co = cloth_coords(bpy.data.objects[rig.object], depsgraph)
+        return min(hit[3] for hit in map(tree.find_nearest, co.tolist()) if hit[0] is not None)
+
+    def sample_trips(self, info, frame: int, depsgraph) -> None:
+        if self.trips is None:
+            self.trips = trips_of(info)
+        rigs = {r.ply: r for r in info.ply_rigs}
+        pads = {g: n for r in info.rigs for g, n in r.grippers.items()}
+        for t in self.trips:
+            if t.ride_frames[0] <= frame <= t.ride_frames[1] and t.riding in rigs:
+                t.riding_to_tool_m = min(t.riding_to_tool_m, self._to_tool(info, rigs[t.riding], depsgraph))
+            if not t.frames[0] <= frame <= t.frames[1] or t.carried not in rigs or t.picked not in rigs:
+                continue
+            a = cloth_coords(bpy.data.objects[rigs[t.carried].object], depsgraph)
+            b = cloth_coords(bpy.data.objects[rigs[t.picked].object], depsgraph)
+            t.above_table_m = min(t.above_table_m, float(a[:, 2].min() - info.layout.table.top_m))
+            near = np.linalg.norm(a[:, None, :2] - b[None, :, :2], axis=2) < 0.03
+            over = near.any(axis=1)
+            if over.any():
+                top = np.where(near[over], b[None, :, 2], -np.inf).max(axis=1)
+                t.above_picked_m = min(t.above_picked_m, float((a[over, 2] - top).min()))
+            feet = rigs[t.carried].footprints.get(t.gripper)
+            pick = next(
+                x for x in info.layout.plan["actions"] if x["kind"] == "pick" and x["ply"] == t.carried
+            )
+            if feet is not None and t.gripper in pads:
+                grip = contact_frame(pick["grips"][0])
+                flat = info.layout.ply(t.carried).flat[feet]
+                pad = np.array(bpy.data.objects[pads[t.gripper]].evaluated_get(depsgraph).matrix_world)
+                want = (flat - grip[:3, 3]) @ grip[:3, :3] @ pad[:3, :3].T + pad[:3, 3]
+                t.pin_m = max(t.pin_m, float(np.linalg.norm(a[feet] - want, axis=1).max()))
+            t.samples += 1
 
     def sample_plies(self, info, frame: int, depsgraph) -> None:
         for rig in info.ply_rigs:
@@ -130,11 +213,13 @@ class Sampler:
                 target = info.layout.ply(rig.ply).target
                 d = np.linalg.norm(co - target, axis=1)
                 s.deviation = (float(np.sqrt(np.mean(d * d))), float(d.max()))
+                s.deviation_split = split_deviation(co, target, info.layout.ply(rig.ply).faces)
                 s.deviation_frame = frame
                 s.final = co.copy()
                 if self.tool_side is None:
                     self.tool_side = ToolSide.of(info.layout.tool_vertices, info.layout.tool_faces)
                 s.inside = self.tool_side.depth_inside(co)
+        self.sample_trips(info, frame, depsgraph)
 
     def sample_robots(self, info, frame: int, depsgraph) -> None:
         self.frames_checked += 1
@@ -166,6 +251,33 @@ class Sampler:
                     )
 
 
+def split_deviation(co: np.ndarray, target: np.ndarray, faces: np.ndarray) -> tuple[float, float]:
+    """RMS of the deviation along the target surface's normals and within it (m).
+
+    Normal = the ply stands off the surface it should lie on (wrinkles, bridges, folds); in-plane = it
+    lies on it but shifted or turned (slid, or a grip or drop pose that is not the plan's).
+    """
+    t = target[faces]
+    fn = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+    n = np.zeros_like(target)
+    for k in range(3):
+        np.add.at(n, faces[:, k], fn)
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+    dev = co - target
+    normal = np.einsum("ij,ij->i", dev, n)
+    in_plane = dev - normal[:, None] * n
+    return float(np.sqrt(np.mean(normal**2))), float(np.sqrt(np.mean(np.sum(in_plane**2, axis=1))))
+
+
+def _why_off(s: PlySamples) -> str:
+    if s.deviation_split is None:
+        return ""
+    normal, in_plane = (1000 * v for v in s.deviation_split)
+    if normal >= in_plane:
+        return f" (mostly off the surface: {normal:.0f} mm normal, {in_plane:.0f} mm in-plane: wrinkled, bridging or folded)"
+    return f" (mostly in-plane: {in_plane:.0f} mm, {normal:.0f} mm normal: slid, or grip/drop pose off)"
+
+
 def _reasons(entry: dict, s: PlySamples, acc: Acceptance) -> list[str]:
     """Why a ply is not laid as the plybook wants (empty = within the cell's acceptance limits)."""
     out = []
@@ -173,7 +285,7 @@ def _reasons(entry: dict, s: PlySamples, acc: Acceptance) -> list[str]:
     if rms is None:
         out.append("never settled on the tool (no deviation measured)")
     elif rms > acc.placement_tolerance_mm:
-        out.append(f"off target: {rms:.1f} mm RMS > tolerance {acc.placement_tolerance_mm:g} mm")
+        out.append(f"off target: {rms:.1f} mm RMS > tolerance {acc.placement_tolerance_mm:g} mm{_why_off(s)}")
     if entry["sag_mm"] > acc.max_sag_mm:
         out.append(
             f"sags {entry['sag_mm']:.0f} mm while carried > limit {acc.max_sag_mm:g} mm (grippers too close?)"
@@ -218,6 +330,10 @@ def _material(ply, rig) -> dict:
     return out
 
 
+def _mm(v: float) -> float | None:
+    return round(v * 1000, 1) if math.isfinite(v) else None  # None: never over it
+
+
 def frame_ranges(frames: list[int], gap: int) -> list[list[int]]:
     out: list[list[int]] = []
     for f in sorted(frames):
@@ -241,6 +357,8 @@ def report(info, sampler: Sampler) -> dict:
         entry = {
             "deviation_rms_mm": round(dev[0] * 1000, 2) if dev else None,
             "deviation_max_mm": round(dev[1] * 1000, 2) if dev else None,
+            "deviation_normal_rms_mm": round(s.deviation_split[0] * 1000, 2) if s.deviation_split else None,
+            "deviation_in_plane_rms_mm": round(s.deviation_split[1] * 1000, 2) if s.deviation_split else None,
             "settled_frame": s.deviation_frame,
             "sag_mm": round(s.sag_m * 1000, 1),
             "gripper_stretch": round(s.stretch, 4),
@@ -272,6 +390,34 @@ def report(info, sampler: Sampler) -> dict:
                 }
             )
             flags.append(f"collision {pair.replace('-', ' / ')} frames {a}-{b} ({to_s(a)}-{to_s(b)} s)")
+    trips = []
+    for t in sampler.trips or []:
+        entry = {
+            "carried": t.carried,
+            "picked": t.picked,
+            "frames": list(t.frames),
+            "carried_above_table_mm": _mm(t.above_table_m),
+            "carried_above_picked_mm": _mm(t.above_picked_m),
+            "carried_pin_offset_mm": round(t.pin_m * 1000, 2),
+            "riding": t.riding,
+            "riding_to_tool_mm": _mm(t.riding_to_tool_m),
+        }
+        trips.append(entry)
+        for what, v in (("the table", t.above_table_m), (f"ply {t.picked}", t.above_picked_m)):
+            if v <= 0:
+                flags.append(f"ply {t.carried}: carried into {what} while ply {t.picked} is picked")
+        # resting on the tool, a cloth stays its collision distance off the tool's collision shell
+        rig = next((r for r in info.ply_rigs if r.ply == t.riding), None)
+        touch_m = (
+            bpy.data.objects[rig.object].modifiers["cloth"].collision_settings.distance_min
+            + bpy.data.objects[info.cell["tool"]].collision.thickness_outer
+            + 0.001
+            if rig is not None
+            else 0.0
+        )
+        if t.riding_to_tool_m <= touch_m:
+            draped = t.picked if t.riding == t.carried else t.carried
+            flags.append(f"ply {t.riding}: touches the tool while riding along as ply {draped} is draped")
     devs = [p["deviation_rms_mm"] for p in plies.values() if p["deviation_rms_mm"] is not None]
     return {
         "schema": "plyteam.simulation/1",
@@ -289,6 +435,7 @@ def report(info, sampler: Sampler) -> dict:
         },
         "plies": plies,
         "collisions": collisions,
+        "trips": trips,
         "summary": {
             "plies": len(plies),
             "deviation_rms_mm_mean": round(float(np.mean(devs)), 2) if devs else None,

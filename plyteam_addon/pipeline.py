@@ -122,7 +122,7 @@ def build_scene(
     coll = bpy.data.collections[cell_scene.COLLECTION]
 
     settle_s = opts.settle_s
-    waypoints = robot_waypoints(layout, settle_s)
+    waypoints = robot_waypoints(layout, settle_s, opts.time_scale / opts.fps)
     for k, robot in enumerate(layout.robots):
         _note(progress, 0.2 + 0.3 * k / len(layout.robots), f"rigging robot {robot.id}")
         geom = ArmGeometry.for_reach(robot.reach_m, rigs.STACK_M)
@@ -149,7 +149,7 @@ def build_scene(
                 opts.step_s,
             )
         )
-    plies.assign_colliders(info.ply_rigs, [info.cell["table"], info.cell["tool"]])
+    plies.assign_colliders(info.ply_rigs, [info.cell["table"], info.cell["tool"]], (info.cell["tool"],))
 
     end_t = max(float(layout.plan["makespan_s"]), max(e.settle_until for e in events.values()))
     info.frame_start = opts.frame_start or 1

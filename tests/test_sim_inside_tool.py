@@ -1,6 +1,6 @@
 """A ply must not end inside the mould, and the report must say so when it does (bpy).
 
-One small ply of a generated plate (``plyteam generate --tool plate``), laid by a test plan. The depth
+The largest of four plies of a generated plate (``plyteam generate --tool plate``), laid by a test plan. The depth
 of the settled cloth below the plate top is computed here from the plate's parameters (the analytic
 plane ``z = z_mm`` over ``0..length × ±width/2``), not from the tool mesh the simulation uses.
 """
@@ -34,10 +34,10 @@ def plate_plan(tmp_path_factory):
     out = tmp_path_factory.mktemp("plate")
     path = write_synthetic_plybook(4, out / "book", seed=0, shape=ToolShape.PLATE)
     book = load_plybook(path)
-    small = min(book.plies, key=lambda p: float(np.ptp(p.uv, axis=0).prod()))
-    make_plan(out / "plan.json", [small.id], ["R1"], plybook=path)
+    big = max(book.plies, key=lambda p: float(np.ptp(p.uv, axis=0).prod()))
+    make_plan(out / "plan.json", [big.id], ["R1"], plybook=path)
     surface = json.loads(path.read_text())["generator"]["surface"]
-    return out / "plan.json", small.id, surface
+    return out / "plan.json", big.id, surface
 
 
 def _depth_below_plate_mm(co: np.ndarray, s: dict) -> np.ndarray:
@@ -47,17 +47,18 @@ def _depth_below_plate_mm(co: np.ndarray, s: dict) -> np.ndarray:
     return np.where(over, np.maximum(0.0, s["z_mm"] - p[:, 2]), 0.0)
 
 
-def _run(plan, flip_collider: bool):
+def _run(plan, drop_collider: bool):
     info = pipeline.build_scene(plan, pipeline.SimOptions(quick=True, max_plies=1))
-    if flip_collider:  # the collider wound the wrong way: the plate-flipping bug fixed in cell_scene
-        bpy.data.objects[info.cell["tool"]].data.flip_normals()
+    if drop_collider:  # a tool that does not collide (a collision set-up fault): the cloth falls through
+        tool = bpy.data.objects[info.cell["tool"]]
+        tool.modifiers.remove(tool.modifiers["Collision"])
     pipeline.bake(info)
     return info, pipeline.run_checks(info)
 
 
 def test_a_ply_laid_on_a_plate_stays_on_it_and_the_report_measures_it(plate_plan):
     plan, pid, surface = plate_plan
-    info, doc = _run(plan, flip_collider=False)
+    info, doc = _run(plan, drop_collider=False)
     depth = _depth_below_plate_mm(info.sampler.plies[pid].final, surface)
     tol = doc["acceptance"]["inside_tool_mm"]
     assert depth.max() <= CLOTH_THICKNESS_MM + tol
@@ -68,10 +69,10 @@ def test_a_ply_laid_on_a_plate_stays_on_it_and_the_report_measures_it(plate_plan
 
 def test_a_ply_that_sinks_through_the_mould_is_flagged_with_that_reason(plate_plan):
     plan, pid, surface = plate_plan
-    info, doc = _run(plan, flip_collider=True)
+    info, doc = _run(plan, drop_collider=True)
     depth = _depth_below_plate_mm(info.sampler.plies[pid].final, surface)
     tol = doc["acceptance"]["inside_tool_mm"]
-    assert depth.max() > tol  # single-sided collision pushed the cloth through the wrongly wound plate
+    assert depth.max() > tol  # the free cloth hangs through the plate from its pressed footprints
     p = doc["plies"][pid]
     assert p["inside_tool_mm"] == pytest.approx(depth.max(), abs=0.05)
     assert p["inside_tool_vertices"] == int(np.sum(depth > tol))
