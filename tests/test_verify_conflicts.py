@@ -102,6 +102,23 @@ def test_a_collision_maps_to_the_phases_of_both_robots_at_that_time():
     assert m.pairs == () and "tool" in m.reason
 
 
+def test_an_arm_touching_the_tool_drops_that_option_where_the_ply_has_another():
+    from plyteam.core.plan import plan_document
+
+    doc = plan_document(FREE, hand(FREE, PARALLEL), plan_path="plan.json")
+    # at 8 s R1 carries A with its option 0; A can also go with R2 (option 1)
+    m = map_collision(FREE, doc, {"between": ["R1", "tool"], "time_s": [8.0, 8.0]}, 0.5)
+    assert m.pairs == () and m.ban == ("A", 0)
+    m = map_collision(FREE, doc, {"between": ["table", "R2"], "time_s": [13.0, 13.0]}, 0.5)
+    assert m.ban == ("B", 1)  # R2 places B (4-14) then
+    only = Instance("one", ("R1", "R2"), ("A", "B"), (either(2, 10, 4)[:1], either(2, 10, 4)[1:]), ())
+    doc = plan_document(only, hand(only, [("A", 0, 0.0, 2.0), ("B", 1, 2.0, 4.0)]), plan_path="plan.json")
+    m = map_collision(only, doc, {"between": ["R1", "tool"], "time_s": [8.0, 8.0]}, 0.5)
+    assert m.ban is None and "only option" in m.reason
+    m = map_collision(only, doc, {"between": ["R1", "tool"], "time_s": [40.0, 40.0]}, 0.5)
+    assert m.ban is None and "handles no ply" in m.reason
+
+
 def test_a_recurring_offender_is_kept_apart_from_that_phase_of_every_ply():
     from plyteam.core.planning.verify import generalize
 

@@ -8,8 +8,9 @@ transport, drape, return; core.workspace) each robot is in around that time, and
 of two different plies becomes an :class:`~core.instance.PhaseConflict`: never at the same time, by
 whichever robots and options (a re-plan cannot dodge it by swapping robots). A phase that collided with
 the same kind of phase of different plies in two plans is kept apart from that kind of phase of every
-ply (:func:`generalize`). A team option whose two robots meet each other is dropped where the ply has
-another option. Every planner respects these
+ply (:func:`generalize`). An option whose motion collides whatever the timing (a team whose two robots
+meet each other, an arm touching the tool or the table) is dropped where the ply has another option.
+Every planner respects these
 pairs (CP-SAT: NoOverlap; ENHSP: no combined step, the holding/at-tool preconditions and the left shift)
 and the spatial check verifies them. The loop stops when the motion check finds no collision or after
 ``max_iterations`` re-plans; the plan's ``planner.verify`` records every iteration.
@@ -59,7 +60,8 @@ class Mapped:
     phases: tuple[tuple[str, str, str], ...]  # (robot, ply, phase) near the collision
     pairs: tuple[PhaseConflict, ...]
     reason: str = ""  # why no pair could be formed (empty: pairs found)
-    #: a team option whose two robots meet each other: (ply, option), to be dropped where the ply has others
+    #: an option whose motion collides whatever the timing (a team's robots meeting each other, an arm
+    #: touching the tool or table): (ply, option), to be dropped where the ply has others
     ban: tuple[str, int] | None = None
 
 
@@ -68,10 +70,12 @@ def map_collision(
 ) -> Mapped:
     """The phase pairs of the two robots active within ``slack_s`` of the collision's time range."""
     a, b = collision["between"]
-    if a in STATIC or b in STATIC:
-        return Mapped(collision, (), (), f"{a} touches the {b if b in STATIC else a}: not a timing matter")
     schedule = schedule_of(doc)
     t0, t1 = (float(x) for x in collision["time_s"])
+    if a in STATIC or b in STATIC:
+        return _static(
+            instance, schedule, collision, a if b in STATIC else b, b if b in STATIC else a, slack_s
+        )
     near = {
         r: [
             p
@@ -110,6 +114,31 @@ def map_collision(
             collision, phases, (), f"{a} and {b} meet each other handling {ply} together, its only option"
         )
     return Mapped(collision, phases, tuple(pairs[k] for k in sorted(pairs)))
+
+
+def _static(
+    instance: Instance, schedule, collision: dict[str, Any], robot: str, what: str, slack_s: float
+) -> Mapped:
+    """A robot's arm against the tool or the table: no timing separates it, but the option is the
+    robot's motion for that ply, so the option is dropped where the ply has another (the other robot,
+    or other grippers), as an infeasible one; with none, it is reported as unresolved."""
+    t0, t1 = (float(x) for x in collision["time_s"])
+    busy = sorted(
+        (x.start_s, x.ply, x.option)
+        for x in schedule.actions
+        if robot in x.robots
+        and x.ply is not None
+        and x.option is not None
+        and x.start_s <= t1 + slack_s
+        and x.end_s >= t0 - slack_s
+    )
+    why = f"{robot} touches the {what}: not a timing matter"
+    if not busy:
+        return Mapped(collision, (), (), f"{why}, and it handles no ply then")
+    _start, ply, option = busy[-1]  # the latest action that began: the motion under way
+    if len(instance.options_of(ply)) > 1:
+        return Mapped(collision, (), (), f"{why}: {robot}'s option {option} for {ply} dropped", (ply, option))
+    return Mapped(collision, (), (), f"{why}, handling {ply} with its only option")
 
 
 def generalize(instance: Instance, learnt: list[list[PhaseConflict]]) -> list[PhaseConflict]:
@@ -200,7 +229,7 @@ def verify_loop(
         )
     iterations: list[dict[str, Any]] = []
     learnt: list[list[PhaseConflict]] = []  # the pairs each plan's collisions gave
-    banned: list[tuple[str, int]] = []  # team options whose robots met each other
+    banned: list[tuple[str, int]] = []  # options whose motion collided whatever the timing
     inst = instance
     while True:
         t0 = time.perf_counter()
