@@ -60,3 +60,26 @@ def test_verify_converges_from_a_plan_whose_robots_meet(tmp_path):
     written = load_plan(out)
     assert written["planner"]["verify"]["outcome"] == "clean"
     assert motion_child(written, out)["collisions"] == []
+
+
+def test_the_last_re_plan_also_keeps_the_arms_envelopes_apart(tmp_path):
+    # one re-plan allowed: it is the last, so it takes the workspace rule as well as the learnt pairs
+    inst, book, cell = two_plies()
+    out = tmp_path / "plan.json"
+    doc = plan_instance(
+        inst,
+        approach="optimal",
+        time_limit_s=10,
+        plybook_path=book,
+        cell_path=cell,
+        out=out,
+        verify=True,
+        verify_iterations=1,
+    )
+    v = doc["planner"]["verify"]
+    assert v["workspace_rule_from_plan"] == 1 and len(v["iterations"]) == 2
+    assert v["iterations"][0]["collisions"]  # the first plan's motion collided
+    assert v["outcome"] == "clean" and not v["iterations"][-1]["collisions"]
+    spatial = doc["checks"]["spatial_conflicts"]
+    assert spatial["ok"] and spatial["workspace_model"] is True  # checked, not only advised
+    assert motion_child(load_plan(out), out)["collisions"] == []

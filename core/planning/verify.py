@@ -216,10 +216,12 @@ def verify_loop(
     *,
     max_iterations: int = DEFAULT_ITERATIONS,
     check: Check = motion_child,
+    escalate: bool = True,
 ) -> tuple[dict[str, Any], Instance]:
     """Plan, check, add the colliding phase pairs, re-plan; the last plan document (with
     ``planner.verify``) and the instance with every pair added. ``plan``: the planner for an instance;
-    ``check``: the motion check of a plan document (its relative paths resolve from ``plan_path``)."""
+    ``check``: the motion check of a plan document (its relative paths resolve from ``plan_path``).
+    ``escalate``: the last re-plan allowed, if it comes to that, also takes the workspace rule."""
     if max_iterations < 0:
         raise InputError(f"--verify-iterations {max_iterations}: must be 0 or more")
     if instance.two_per_trip:
@@ -230,6 +232,7 @@ def verify_loop(
     iterations: list[dict[str, Any]] = []
     learnt: list[list[PhaseConflict]] = []  # the pairs each plan's collisions gave
     banned: list[tuple[str, int]] = []  # options whose motion collided whatever the timing
+    escalated: int | None = None  # the plan from which on the workspace rule was on too
     inst = instance
     while True:
         t0 = time.perf_counter()
@@ -274,6 +277,11 @@ def verify_loop(
         if not mapped or not (added or bans) or len(iterations) > max_iterations:
             break
         banned += bans
+        # the last re-plan, still colliding: the learnt pairs have not caught up with where the planner
+        # moves the next phases, so it also keeps the arms' swept envelopes apart (core.workspace)
+        last = len(iterations) == max_iterations and escalate and not inst.workspace_model
+        if last:
+            escalated = len(iterations)
         inst = replace(
             inst,
             options=tuple(
@@ -281,6 +289,7 @@ def verify_loop(
                 for ply, opts in zip(inst.plies, inst.options, strict=True)
             ),
             phase_conflicts=inst.phase_conflicts + tuple(added.values()) + tuple(implied.values()),
+            workspace_model=inst.workspace_model or last,
         )
     final = iterations[-1]
     collisions = len(final["collisions"])
@@ -301,6 +310,7 @@ def verify_loop(
         "wall_s": round(sum(it["plan_wall_s"] + it["check_wall_s"] for it in iterations), 3),
         "phase_conflicts": [[p.a, str(p.phase_a), p.b, str(p.phase_b)] for p in inst.phase_conflicts],
         "banned_options": [list(b) for b in banned],
+        "workspace_rule_from_plan": escalated,
         "iterations": iterations,
     }
     return doc, inst
