@@ -45,15 +45,18 @@ def killed_by(returncode: int | None) -> str | None:
 
 
 @contextlib.contextmanager
-def tied(module: Any) -> Iterator[list[subprocess.Popen]]:
+def tied(module: Any, env: dict[str, str] | None = None) -> Iterator[list[subprocess.Popen]]:
     """Within the block, every ``module.subprocess.Popen`` child dies with us; yields the started processes.
 
     Used for Unified Planning's PDDL planner runner, which starts ENHSP's JVM without a death signal.
+    ``env``: variables added to the children's environment (UP passes none of its own).
     """
     real = module.subprocess
     started: list[subprocess.Popen] = []
 
     def popen(*args: Any, **kwargs: Any) -> subprocess.Popen:
+        if env:
+            kwargs["env"] = {**(kwargs.get("env") or os.environ), **env}
         previous = kwargs.get("preexec_fn")
 
         def pre() -> None:

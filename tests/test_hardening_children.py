@@ -239,3 +239,28 @@ def test_an_exit_without_plan_or_proof_is_not_reported_as_unsolvable(tmp_path, m
         PlanningError, match="ended without a plan and without proving there is none: something else entirely"
     ):
         solve("parallel", inst, time_limit_s=20)
+
+
+def test_the_enhsp_jvm_gets_a_heap_limit_and_the_users_options_win(monkeypatch):
+    import types
+
+    from plyteam.core.errors import PlanningError
+    from plyteam.core.planning import enhsp_runner
+
+    # what UP's runner starts inside children.tied sees the variables, and only inside it
+    shell = types.SimpleNamespace(subprocess=subprocess)
+    monkeypatch.delenv("JDK_JAVA_OPTIONS", raising=False)
+    monkeypatch.delenv("PLYTEAM_ENHSP_HEAP", raising=False)
+    with children.tied(shell, enhsp_runner.jvm_options()) as started:
+        out = shell.subprocess.Popen(
+            ["sh", "-c", "echo $JDK_JAVA_OPTIONS"], stdout=subprocess.PIPE, text=True
+        )
+        seen = out.communicate()[0].strip()
+    assert seen == f"-Xmx{enhsp_runner.HEAP}" and len(started) == 1
+    assert shell.subprocess is subprocess  # restored
+    monkeypatch.setenv("JDK_JAVA_OPTIONS", "-Xmx3g")
+    monkeypatch.setenv("PLYTEAM_ENHSP_HEAP", "1g")
+    assert enhsp_runner.jvm_options() == {"JDK_JAVA_OPTIONS": "-Xmx1g -Xmx3g"}  # the last -Xmx counts
+    monkeypatch.setenv("PLYTEAM_ENHSP_HEAP", "lots")
+    with pytest.raises(PlanningError, match="PLYTEAM_ENHSP_HEAP"):
+        enhsp_runner.jvm_options()

@@ -39,6 +39,21 @@ PARAMS: dict[tuple[Engine, Approach], str | None] = {
 }
 ENGINES = (Engine.ENHSP, Engine.ENHSP_OPT, Engine.ENHSP_ANY)
 LARGE_PARALLEL = "-h hmrp -s WAStar -wh 5"
+#: the JVM's heap limit (``PLYTEAM_ENHSP_HEAP`` overrides it). Java's default is a quarter of the RAM and
+#: the heap grows lazily towards it: ENHSP on a 30-ply window model of a 120-ply plate reached 1.38 GB
+#: resident with the default, 0.47 GB with 700 MB of heap, the same plan in the same time
+#: (docs/plan.md); the JVM says "OutOfMemoryError" (a one-line fault) if a model needs more.
+HEAP = "768m"
+
+
+def jvm_options() -> dict[str, str]:
+    """``JDK_JAVA_OPTIONS`` for the ENHSP JVM: the heap limit first, the user's own options after it
+    (the launcher takes the last -Xmx, so a user's setting wins)."""
+    heap = os.environ.get("PLYTEAM_ENHSP_HEAP", HEAP)
+    if not re.fullmatch(r"\d+[kKmMgG]?", heap):
+        raise PlanningError(f"PLYTEAM_ENHSP_HEAP={heap!r}: expected a size such as 768m or 2g")
+    user = os.environ.get("JDK_JAVA_OPTIONS", "")
+    return {"JDK_JAVA_OPTIONS": f"-Xmx{heap} {user}".strip()}
 
 
 @dataclass(frozen=True)
@@ -144,7 +159,7 @@ def run(
     plans_found = 0
     started: list = []
     try:
-        with children.tied(pddl_planner) as started, _engine(engine, params) as planner:
+        with children.tied(pddl_planner, jvm_options()) as started, _engine(engine, params) as planner:
             if engine == Engine.ENHSP_ANY:
                 result, best = None, None
                 for res in planner.get_solutions(problem, timeout=time_limit_s):
