@@ -141,7 +141,8 @@ def cylinder(radius: float, half_angle: float, x: tuple[float, float], segments:
     n = len(ring)
     faces = [f for i in range(segments) for f in ((i, i + 1, n + i + 1), (i, n + i + 1, n + i))]
     me = bpy.data.meshes.new("mould")
-    me.from_pydata(verts.tolist(), [], outward_faces(verts, np.array(faces)).tolist())
+    v_out, f_out = outward_faces(verts, np.array(faces))
+    me.from_pydata(v_out.tolist(), [], f_out.tolist())
     ob = bpy.data.objects.new("mould", me)
     bpy.context.scene.collection.objects.link(ob)
     return ob
