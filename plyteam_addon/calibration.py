@@ -48,6 +48,11 @@ def _run(scene, ob, params: cloth.ClothParams, frames: int, pin: bool = True) ->
         mod.settings.vertex_group_mass = PIN
         mod.settings.pin_stiffness = 1.0
     mod.collision_settings.use_collision = False
+    return _step(scene, ob, mod, frames)
+
+
+def _step(scene, ob, mod, frames: int) -> np.ndarray:
+    """Step the cloth ``frames`` frames from its rest state; the evaluated vertices (m) at the end."""
     mod.point_cache.frame_start, mod.point_cache.frame_end = 1, frames + 1
     scene.frame_start, scene.frame_end = 1, frames + 1
     for f in range(1, frames + 2):
@@ -174,11 +179,4 @@ def laid_on_cylinder(
     cloth.apply(mod.settings, p)
     cs = mod.collision_settings
     cs.use_collision, cs.distance_min, cs.collision_quality = True, contact.cloth_distance(thickness), 2
-    mod.point_cache.frame_start, mod.point_cache.frame_end = 1, frames + 1
-    scene.frame_start, scene.frame_end = 1, frames + 1
-    for fr in range(1, frames + 2):
-        scene.frame_set(fr)
-    me = ob.evaluated_get(bpy.context.evaluated_depsgraph_get()).data
-    co = np.empty(len(me.vertices) * 3)
-    me.vertices.foreach_get("co", co)
-    return v, co.reshape(-1, 3)
+    return v, _step(scene, ob, mod, frames)
