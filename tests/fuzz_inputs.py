@@ -253,6 +253,7 @@ OPTIONS = {
         "--frame-start",
         "--frame-end",
         "--max-frames",
+        "--cloth-step-ms",
         "--engine",
         "--report",
     ],
