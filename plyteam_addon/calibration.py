@@ -180,3 +180,86 @@ def laid_on_cylinder(
     cs = mod.collision_settings
     cs.use_collision, cs.distance_min, cs.collision_quality = True, contact.cloth_distance(thickness), 2
     return v, _step(scene, ob, mod, frames)
+
+
+def sphere_cap(radius: float, half_angle: float, segments: int = 48) -> tuple[np.ndarray, np.ndarray]:
+    """A spherical cap mould of ``radius`` (centre at the origin, crown on +Z), wound outward (m).
+
+    A grid in the two angles about X and Y (so it meshes like a scanned tool, not like a UV sphere with
+    a pole at the crown)."""
+    a = np.linspace(-half_angle, half_angle, segments + 1)
+    ax, ay = np.meshgrid(a, a, indexing="ij")
+    d = np.column_stack([np.tan(ax).ravel(), np.tan(ay).ravel(), np.ones(ax.size)])
+    verts = radius * d / np.linalg.norm(d, axis=1, keepdims=True)
+    n = segments + 1
+    faces = [
+        f
+        for i in range(segments)
+        for j in range(segments)
+        for f in (
+            (i * n + j, (i + 1) * n + j, (i + 1) * n + j + 1),
+            (i * n + j, (i + 1) * n + j + 1, i * n + j + 1),
+        )
+    ]
+    return outward_faces(verts, np.array(faces))
+
+
+def laid_on_sphere(
+    radius: float = 1.0,
+    size: float = 0.5,
+    c_mm: float = 90.0,
+    shear: float = 0.2,
+    thickness: float = 0.26e-3,
+    gsm: float = 268.0,
+    pad: float = 0.1,
+    pressed: bool = False,
+    tacky: bool = True,
+    settle_s: float = 6.0,
+    frames: int = 48,
+) -> tuple[np.ndarray, np.ndarray]:
+    """A square ply held at its centre by a pad on the crown of a spherical mould, let go onto it.
+
+    The pad's footprint (``pad`` square) is pinned on the crown, the rest starts flat, tangent to the
+    crown, and comes down under its weight (touch friction while the pad holds over the first half, as a landing
+    ply; tack after it). With
+    ``pressed`` the forming press of :mod:`press` (the mould's patch within the ply's reach of the pad)
+    sweeps from the pad outward over the first half and holds it (``tacky``, as for prepreg) or lifts off
+    a frame later. Returns (flat
+    vertices, settled vertices), m.
+    """
+    from . import press
+
+    v, f = strip(size, size, 0.02, -size / 2)
+    top = radius + 0.5 * thickness
+    v = np.column_stack([v[:, 0], v[:, 1], np.full(len(v), top)])
+    held = (np.abs(v[:, 0]) <= pad / 2) & (np.abs(v[:, 1]) <= pad / 2)
+    scene, ob = _object(v, f, held)
+    tv, tf = sphere_cap(radius, min(1.2, size / radius + 0.2))
+    me = bpy.data.meshes.new("mould")
+    me.from_pydata(tv.tolist(), [], tf.tolist())
+    mould = bpy.data.objects.new("mould", me)
+    scene.collection.objects.link(mould)
+    contact.add_contact_surface(mould, contact.TOOL_OUTER_M, 0.0)
+    sweep_end = frames // 2
+    contact.schedule_touch([mould], [(1, sweep_end)])  # touch while the pad holds, then tack
+    colliders = bpy.data.collections.new("colliders")
+    colliders.objects.link(mould)
+    if pressed:
+        drop = np.eye(4)
+        drop[2, 3] = radius
+        r = press.region(tv, tf, [drop], [(pad, pad)], press.reach(v, v[held]))
+        final = press.final_offset(np.zeros(len(r.vertices)), thickness)
+        hold = frames + 1 if tacky else sweep_end + 1  # tack holds a pressed prepreg (see press.py)
+        times = press.PressTimes(1, 2, sweep_end, hold, hold + 2, hold + 3)
+        colliders.objects.link(press.build_press("press", r, final, times, scene.collection))
+    p = cloth.cloth_params(
+        v, f, gsm, c_mm, shear, settle_s / frames, step_s=cloth.STEP_S, air_drag=SETTLE_DRAG
+    )
+    mod = ob.modifiers.new("cloth", "CLOTH")
+    cloth.apply(mod.settings, p)
+    mod.settings.vertex_group_mass = PIN
+    mod.settings.pin_stiffness = 1.0
+    cs = mod.collision_settings
+    cs.use_collision, cs.distance_min, cs.collision_quality = True, contact.cloth_distance(thickness), 2
+    cs.collection = colliders
+    return v, _step(scene, ob, mod, frames)

@@ -369,6 +369,8 @@ def report(info, sampler: Sampler) -> dict:
             if s.inside is not None
             else 0,
             "frames": {"grip": rig.grip_frame, "release": rig.release_frame, "frozen": rig.freeze_frame},
+            # formed by the conforming press (a doubly curved drop region, plyteam_addon/press.py)
+            "pressed": rig.ply in getattr(info, "presses", {}),
         }
         entry.update(_material(info.layout.ply(rig.ply), rig))
         reasons = _reasons(entry, s, acc)

@@ -19,7 +19,7 @@ import bpy
 
 from ..core import atomic
 from ..core.errors import InputError, PlyteamError
-from . import cell_scene, checks, farm, plies, rigs
+from . import cell_scene, checks, farm, plies, press, rigs
 from .kinematics import ArmGeometry
 from .layout import Layout, load_layout
 from .render import configure, render_video
@@ -52,6 +52,8 @@ class SimOptions:
     workers: int | None = None  # render processes (frame ranges of one baked scene); None = the cores
     #: the robots and the cell only, no cloth plies (the motion check, plyteam_addon.motion)
     robots_only: bool = False
+    #: form plies laid on a doubly curved region with the conforming press (plyteam_addon/press.py)
+    press: bool = True
 
     def effective(self) -> SimOptions:
         """Quick runs: 320×180, at most 2 plies (the cloth keeps its calibrated resolution and step)."""
@@ -83,6 +85,7 @@ class SceneInfo:
     baked: bool = False
     sampler: checks.Sampler | None = None
     timings: dict[str, float] = field(default_factory=dict)
+    presses: dict[str, str] = field(default_factory=dict)  # ply -> its forming press object
 
     def frame_of(self, t: float) -> int:
         return 1 + int(round(t * self.options.fps / self.options.time_scale))
@@ -155,6 +158,8 @@ def build_scene(
             )
         )
     plies.assign_colliders(info.ply_rigs, [info.cell["table"], info.cell["tool"]], (info.cell["tool"],))
+    if opts.press:
+        info.presses = press.add_presses(layout, info.ply_rigs, sizes, coll)
 
     end_t = max(float(layout.plan["makespan_s"]), max(e.settle_until for e in events.values()))
     return _finish(info, scene, end_t, t0, progress)

@@ -79,6 +79,11 @@ def snake_bend(points: np.ndarray, frame: np.ndarray, kappa: float) -> np.ndarra
     return bent @ frame[:3, :3].T + frame[:3, 3]
 
 
+def is_tacky(ply: PlyLayout) -> bool:
+    """Prepreg: what is pressed onto the tool stays there (its material's tack, else not air permeable)."""
+    return ply.drape.tacky if ply.drape is not None else not ply.air_permeable
+
+
 def build_ply(
     layout: Layout,
     ply: PlyLayout,
@@ -138,7 +143,7 @@ def build_ply(
         conform.value = v
         conform.keyframe_insert("value", frame=f)
 
-    tacky = ply.drape.tacky if ply.drape is not None else not ply.air_permeable
+    tacky = is_tacky(ply)
     for gid in feet:
         if gid not in gripper_objects:
             continue
