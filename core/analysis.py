@@ -5,7 +5,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -16,8 +16,10 @@ from .dependencies import DependencyGraph, Surface, dependencies
 from .errors import InputError
 from .feasibility import Feasibility, PlyProblem, beyond_reach, cell_layout, clashes, refine
 from .geometry import Curvature, Rect, SurfaceMap, curvature, enclosing_rect
-from .grippers import GripperOption, enumerate_options, fits_table, table_transform
+from .grippers import GripperOption, enumerate_options, fits_table, option_pads, table_transform
+from .materials import DEFAULTS, FROM_PLYBOOK
 from .plybook import Material, Plybook
+from .sag import predict_carried_sag
 
 SCHEMA = "plyteam.analysis/1"
 
@@ -37,6 +39,10 @@ class PlyAnalysis:
     table_transform: dict[str, Any]
     gripper_options: tuple[GripperOption, ...]
     max_shear_deg: float | None = None  # plies draped by plyteam (core.drape): largest cell shear
+    bending_length_mm: float | None = None  # for the sag prediction; None: the material names no class
+    bending_length_source: str = "none"  # material | class default | none
+    sag_dropped: tuple[GripperOption, ...] = ()  # predicted past max_sag_mm, the ply has better options
+    every_option_sags: bool = False  # all options predicted past max_sag_mm: kept, flagged
 
     @property
     def shear_locked(self) -> bool:
@@ -86,6 +92,12 @@ class PlyAnalysis:
             "bbox_mm": {"lo": list(self.bbox_mm[0]), "hi": list(self.bbox_mm[1])},
             "table_transform": self.table_transform,
             "gripper_options": [o.to_json() for o in self.gripper_options],
+            "sag": {
+                "bending_length_mm": self.bending_length_mm,
+                "bending_length_source": self.bending_length_source,
+                "every_option_sags": self.every_option_sags,
+                "dropped_options": [o.to_json() for o in self.sag_dropped],
+            },
         }
 
 
@@ -195,6 +207,8 @@ def analyze(plybook: Plybook, cell: Cell, keep_going: bool = False) -> Analysis:
                 PlyProblem(ply.id, summary, tuple(blocking + why) or (("cell", "the cell has no grippers"),))
             )
             continue
+        c_mm, c_src = bending_length_of(ply.material)
+        options, dropped, all_sag = screen_sag(options, ply.outline, cell, c_mm)
         lo = tuple(round(float(x), 3) for x in ply.vertices.min(axis=0))
         hi = tuple(round(float(x), 3) for x in ply.vertices.max(axis=0))
         angle, t, z = tt
@@ -217,6 +231,10 @@ def analyze(plybook: Plybook, cell: Cell, keep_going: bool = False) -> Analysis:
                 },
                 gripper_options=tuple(options),
                 max_shear_deg=None if ply.shear_deg is None else float(np.nanmax(np.abs(ply.shear_deg))),
+                bending_length_mm=c_mm,
+                bending_length_source=c_src,
+                sag_dropped=tuple(dropped),
+                every_option_sags=all_sag,
             )
         )
     feas = Feasibility(tuple(problems), tuple(cell_issues))
@@ -230,6 +248,47 @@ def analyze(plybook: Plybook, cell: Cell, keep_going: bool = False) -> Analysis:
     ]
     graph = dependencies(surfaces, plybook.stacking)
     return Analysis(plybook.name, plybook.path, cell, tuple(results), graph, feas)
+
+
+def bending_length_of(material: Material) -> tuple[float | None, str]:
+    """The bending length (mm) the sag prediction uses: the material's own, else its class default.
+
+    A material that names no class gets no prediction (planning does not require the class; guessing
+    one would drop options on a number nobody gave).
+    """
+    if material.bending_length_mm is not None:
+        return float(material.bending_length_mm), "material"
+    if material.class_given and material.drape_class in FROM_PLYBOOK:
+        return DEFAULTS[FROM_PLYBOOK[material.drape_class]].bending_length_mm, "class default"
+    return None, "none"
+
+
+def screen_sag(
+    options: list[GripperOption], outline, cell: Cell, bending_length_mm: float | None
+) -> tuple[list[GripperOption], list[GripperOption], bool]:
+    """Predict each option's carried sag (core.sag); drop those past the cell's ``max_sag_mm`` when
+    the ply has an option within it, so no planner can choose a sagging grip over a good one.
+
+    Returns (kept options, renumbered 0..n-1; dropped ones, with their first index; every option sags).
+    Options sharing footprints (a pair and a team on the same rims) share one prediction.
+    """
+    if bending_length_mm is None:
+        return options, [], False
+    cache: dict[tuple, float] = {}
+    rated = []
+    for o in options:
+        key = (o.gripper_type, tuple((tuple(g["uv_mm"]), g["angle_deg"]) for g in o.grips))
+        key += (tuple(tuple(d["position_mm"]) for d in o.drops),)
+        if key not in cache:
+            pads = option_pads(o, cell.gripper_types[o.gripper_type])
+            cache[key] = predict_carried_sag(outline, pads, bending_length_mm).sag_mm
+        rated.append(replace(o, predicted_sag_mm=cache[key]))
+    limit = cell.acceptance.max_sag_mm
+    ok = [o for o in rated if o.predicted_sag_mm <= limit]
+    if not ok:
+        return rated, [], bool(rated)
+    dropped = [o for o in rated if o.predicted_sag_mm > limit]
+    return [replace(o, index=k) for k, o in enumerate(ok)], dropped, False
 
 
 class FeasibilityError(InputError):

@@ -20,6 +20,7 @@ from shapely.ops import polylabel
 
 from .cell import Cell, GripperType, Robot, Table
 from .geometry import FLAT_RADIUS_MM, Rect, SurfaceMap, circle_radius, rotation_2d
+from .sag import Pad
 
 
 @dataclass(frozen=True)
@@ -42,6 +43,9 @@ class GripperOption:
     drops: tuple[dict[str, Any], ...]
     axis_mm: tuple[float, ...]  # per robot: carriage position for the drop
     span_mm: float | None  # distance between the two grippers (None for one gripper)
+    predicted_sag_mm: float | None = (
+        None  # carried sag (core.sag); None without the material's bending length
+    )
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -51,6 +55,7 @@ class GripperOption:
             "kind": self.kind,
             "gripper_type": self.gripper_type,
             "span_mm": _r(self.span_mm),
+            "predicted_sag_mm": _r(self.predicted_sag_mm, 1),
             "axis_mm": [_r(a) for a in self.axis_mm],
             "grips": list(self.grips),
             "drops": list(self.drops),
@@ -88,6 +93,25 @@ def _footprint(center: np.ndarray, direction: np.ndarray, gt: GripperType) -> Po
 
 def footprint(p: Placement, gt: GripperType) -> Polygon:
     return _footprint(p.center, p.direction, gt)
+
+
+def option_pads(option: GripperOption, gt: GripperType) -> list[Pad]:
+    """The option's footprints on the flat pattern with their drop points, for the sag prediction."""
+    drops = {d["gripper"]: d for d in option.drops}
+    pads = []
+    for g in option.grips:
+        c = np.asarray(g["uv_mm"], float)
+        a = np.radians(g["angle_deg"])
+        d = drops[g["gripper"]]
+        pads.append(
+            Pad(
+                _footprint(c, np.array([np.cos(a), np.sin(a)]), gt),
+                c,
+                np.asarray(d["position_mm"], float),
+                np.asarray(d["normal"], float),
+            )
+        )
+    return pads
 
 
 def _coverage(outline: Polygon, center: np.ndarray, direction: np.ndarray, gt: GripperType) -> float:

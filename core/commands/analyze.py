@@ -30,12 +30,42 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _option_text(o) -> str:
+    return f"{'+'.join(o.robots)} {o.kind}" + ("" if o.gripper_type == "snake" else f" ({o.gripper_type})")
+
+
 def _options_text(pa) -> str:
-    parts = []
-    for o in pa.gripper_options:
-        who = "+".join(o.robots)
-        parts.append(f"{who} {o.kind}" + ("" if o.gripper_type == "snake" else f" ({o.gripper_type})"))
-    return ", ".join(parts)
+    return ", ".join(_option_text(o) for o in pa.gripper_options)
+
+
+def _sag_text(pa) -> str:
+    """The least predicted carried sag of the ply's options (mm), ``!`` when even that is past the limit."""
+    sags = [o.predicted_sag_mm for o in pa.gripper_options if o.predicted_sag_mm is not None]
+    return f"{min(sags):.0f}" + ("!" if pa.every_option_sags else "") if sags else "-"
+
+
+def sag_notes(analysis: Analysis) -> list[str]:
+    """One line per ply whose options were dropped or all sag, and per material without a prediction."""
+    limit = analysis.cell.acceptance.max_sag_mm
+    lines = []
+    for p in analysis.plies:
+        if p.every_option_sags:
+            best = min(o.predicted_sag_mm for o in p.gripper_options)
+            lines.append(
+                f"warning: ply {p.id}: every option sags past the limit (predicted {best:.0f} mm > "
+                f"{limit:g} mm while carried, bending length {p.bending_length_mm:g} mm, "
+                f"{p.bending_length_source}): kept, expect the simulation to flag it"
+            )
+        if p.sag_dropped:
+            what = ", ".join(f"{_option_text(o)} {o.predicted_sag_mm:.0f} mm" for o in p.sag_dropped)
+            lines.append(
+                f"ply {p.id}: dropped {len(p.sag_dropped)} option(s) predicted to sag past {limit:g} mm: {what}"
+            )
+    for name in dict.fromkeys(p.material.name for p in analysis.plies if p.bending_length_mm is None):
+        lines.append(
+            f"note: material {name} names no class or bending length: its plies get no sag prediction"
+        )
+    return lines
 
 
 def table(analysis: Analysis) -> str:
@@ -47,7 +77,7 @@ def table(analysis: Analysis) -> str:
     head = (
         f"{'ply':<5} {'seq':>3} {'area m2':>8} {'rect mm':>12} {'ang':>6} {'curv':<6} {'R mm':>6} {'lvl':>3}  "
         + (f"{'shear':>6}  " if draped else "")
-        + f"{'material':<22} {'on top of':<18} options"
+        + f"{'material':<22} {'on top of':<18} {'sag':>4}  options"
     )
     lines = [head, "-" * len(head)]
     for p in analysis.plies:
@@ -60,7 +90,7 @@ def table(analysis: Analysis) -> str:
             f"{p.id:<5} {p.sequence:>3} {p.area_mm2 * 1e-6:>8.3f} {r.length_mm:>5.0f}x{r.width_mm:<6.0f} "
             f"{r.angle_deg:>6.1f} {p.curvature.kind:<6} {bend:>6} {levels[p.id]:>3}  "
             + (f"{shear:>6}  " if draped else "")
-            + f"{mat:<22} {below[:18]:<18} {_options_text(p)}"
+            + f"{mat:<22} {below[:18]:<18} {_sag_text(p):>4}  {_options_text(p)}"
         )
     return "\n".join(lines)
 
@@ -94,6 +124,8 @@ def run(args: argparse.Namespace) -> int:
                 f"deg locking angle of {p.material.name} ({p.material.drape_class}): it will wrinkle; split it "
                 "into darted pieces or move the seed"
             )
+    for line in sag_notes(result):
+        print(line)
     n_team = sum(all(o.kind == "team" for o in p.gripper_options) for p in result.plies)
     print(
         f"{result.name}: {len(result.plies)} plies ({n_team} need both robots), "

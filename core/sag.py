@@ -1,0 +1,156 @@
+"""Predicted sag of a ply while carried: a gripper option's verdict before anything is simulated.
+
+The simulation calls a ply failed when its free cloth hangs more than the cell's ``max_sag_mm`` below
+the plane of its pads while carried (grippers too close, docs/simulation.md). This module predicts that
+drop from the option's footprints on the flat pattern and the material's Peirce bending length ``c``
+(``core.mechanics``), so the analysis can leave out options that will sag when a ply has better ones.
+
+Model (each assumption an over- or under-estimate named in docs/analysis.md, *Predicted sag*):
+
+* The pads hold their footprints flat and level while carried (the snake pads only bend to the mould
+  as they descend). The convex hull of the footprints is the *held region*: between two pads at their
+  flat distance the cloth is inextensible and taut, so it does not sag.
+* Free cloth beyond the held region is a heavy cantilever clamped horizontally at the region's edge:
+  the ply's worst point is the outline point farthest from the region (straight-line distance on the
+  flat pattern), and it drops ``cantilever_tip_drop(d, c)``. A 1-D strip: plate stiffening and the
+  twist at corners are ignored.
+* Between two neighbouring pads whose centres come closer than their flat distance while carried
+  (the chord), the span hangs as a loop clamped level at both pad edges: ``held_loop_sag`` of the free
+  length (flat distance minus the pads' extents) at the free chord. Cloth beside that span cantilevers
+  from the sagging span, so there the two drops add.
+* The carried chord is the distance of the drop points, except for a ply wrapped round the mould
+  (drop normals ``WRAP_MIN_DEG`` or more apart): a real cell carries it flat and lays it crown first,
+  the pads ``WRAP_SLACK`` closer than the flat distance so it is never pulled taut (the simulation's
+  ``plyteam_addon.timeline`` does the same with the same numbers).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+import shapely
+from shapely.geometry import Polygon
+
+from .mechanics import cantilever_tip_drop, held_loop_sag
+
+WRAP_MIN_DEG = 60.0  # drops this far apart round the mould are carried flat and laid crown first
+WRAP_SLACK = 0.03  # ... with the pads this fraction of their flat distance closer than it
+SAMPLE_MM = 5.0  # outline points this far apart at most (the farthest point lies between vertices)
+
+
+@dataclass(frozen=True)
+class Pad:
+    """One footprint while carried: where it holds the flat pattern and where it drops (world mm)."""
+
+    footprint: Polygon  # on the flat pattern (uv mm)
+    center_uv: np.ndarray
+    drop_mm: np.ndarray
+    normal: np.ndarray
+
+
+@dataclass(frozen=True)
+class CarriedSag:
+    """The predicted drop below the pads (mm) and what it comes from."""
+
+    sag_mm: float
+    overhang_mm: float  # longest free cloth beyond the held region
+    overhang_sag_mm: float
+    span_sag_mm: float  # worst loop between two pads (0 for one pad or pads at their flat distance)
+    chord_ratio: float | None  # carried chord / flat distance of the worst span (None for one pad)
+
+
+@lru_cache(maxsize=4096)
+def _tip_drop_mm(length_mm: int, c_tenth_mm: int) -> float:
+    if length_mm <= 0:
+        return 0.0
+    try:
+        return 1e3 * cantilever_tip_drop(length_mm * 1e-3, c_tenth_mm * 1e-4)
+    except RuntimeError:  # no converged elastica: the strip hangs straight down at most
+        return float(length_mm)
+
+
+@lru_cache(maxsize=4096)
+def _loop_sag_mm(length_mm: int, chord_mm: int, c_tenth_mm: int) -> float:
+    if chord_mm >= length_mm:
+        return 0.0
+    try:
+        return 1e3 * held_loop_sag(length_mm * 1e-3, chord_mm * 1e-3, c_tenth_mm * 1e-4)
+    except (RuntimeError, ValueError):  # the two straight halves of a strip that cannot bend: an upper bound
+        return math.sqrt(max((length_mm / 2) ** 2 - (chord_mm / 2) ** 2, 0.0))
+
+
+def tip_drop_mm(overhang_mm: float, bending_length_mm: float) -> float:
+    """Tip drop (mm) of a heavy cantilever ``overhang_mm`` long (rounded to 1 mm, c to 0.1 mm)."""
+    return _tip_drop_mm(round(overhang_mm), round(bending_length_mm * 10))
+
+
+def loop_sag_mm(length_mm: float, chord_mm: float, bending_length_mm: float) -> float:
+    """Mid-span sag (mm) of a strip ``length_mm`` long held level at both ends ``chord_mm`` apart."""
+    if chord_mm <= 0:
+        return length_mm / 2
+    return _loop_sag_mm(round(length_mm), round(chord_mm), round(bending_length_mm * 10))
+
+
+def carried_chords(pads: Sequence[Pad]) -> list[float]:
+    """Carried distance of each neighbouring pair of pads (pads in order along the span)."""
+    normals = np.array([p.normal for p in pads], float)
+    cos = np.clip(normals @ normals.T, -1.0, 1.0)
+    wrap = len(pads) >= 2 and math.degrees(math.acos(float(cos.min()))) >= WRAP_MIN_DEG
+    out = []
+    for a, b in zip(pads, pads[1:], strict=False):
+        flat = float(np.linalg.norm(b.center_uv - a.center_uv))
+        chord = (1.0 - WRAP_SLACK) * flat if wrap else float(np.linalg.norm(b.drop_mm - a.drop_mm))
+        out.append(min(chord, flat))
+    return out
+
+
+def predict_carried_sag(outline: Polygon, pads: Sequence[Pad], bending_length_mm: float) -> CarriedSag:
+    """The largest drop of free cloth below the pads while carried (see the module docstring)."""
+    if not pads:
+        raise ValueError("an option holds its ply with at least one pad")
+    c = bending_length_mm
+    held = shapely.convex_hull(shapely.union_all([p.footprint for p in pads]))
+    ring = shapely.segmentize(outline.exterior, SAMPLE_MM)
+    pts = shapely.points(np.asarray(ring.coords))
+    dist = np.asarray(shapely.distance(held, pts), float)
+    overhang = float(dist.max()) if dist.size else 0.0
+    overhang_sag = tip_drop_mm(overhang, c)
+    sag, span_sag, ratio = overhang_sag, 0.0, None
+    if len(pads) >= 2:
+        axis = pads[-1].center_uv - pads[0].center_uv
+        axis = axis / np.linalg.norm(axis)
+        order = sorted(pads, key=lambda p: float(p.center_uv @ axis))
+        along = np.asarray(ring.coords) @ axis
+        for a, b, chord in zip(order, order[1:], carried_chords(order), strict=False):
+            flat = float(np.linalg.norm(b.center_uv - a.center_uv))
+            ext = [_extent(p.footprint, axis) for p in (a, b)]
+            inner = 0.5 * (ext[0] + ext[1])  # the pads' own halves along the span are held
+            loop = loop_sag_mm(flat - inner, chord - inner, c)
+            lo, hi = float(a.center_uv @ axis), float(b.center_uv @ axis)
+            beside = dist[(along > lo) & (along < hi)]
+            side = tip_drop_mm(float(beside.max()), c) if beside.size else 0.0
+            if ratio is None or loop > span_sag:
+                span_sag, ratio = loop, chord / flat
+            sag = max(sag, loop + side)
+    return CarriedSag(sag, overhang, overhang_sag, span_sag, ratio)
+
+
+def _extent(footprint: Polygon, axis: np.ndarray) -> float:
+    t = np.asarray(footprint.exterior.coords) @ axis
+    return float(t.max() - t.min())
+
+
+__all__ = [
+    "WRAP_MIN_DEG",
+    "WRAP_SLACK",
+    "Pad",
+    "CarriedSag",
+    "carried_chords",
+    "loop_sag_mm",
+    "predict_carried_sag",
+    "tip_drop_mm",
+]

@@ -1,0 +1,162 @@
+"""Predicted carried sag (core.sag) against an independently solved strip, and the analysis' screen.
+
+The reference here is not core.mechanics: a discrete elastica (N rigid links, bending energy at the
+joints, weight at the link centres) whose equilibrium is found by minimising its potential energy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from analysis_helpers import rect_ply, write_book
+from plyteam.core.analysis import analyze
+from plyteam.core.cell import load_cell
+from plyteam.core.commands.analyze import sag_notes
+from plyteam.core.durations import build_instance
+from plyteam.core.plybook import load_plybook
+from plyteam.core.sag import Pad, carried_chords, predict_carried_sag
+from scipy.optimize import minimize
+from shapely.geometry import box
+
+N = 80
+
+
+def _shape(theta: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """Joint positions of links of length h at angles theta (radians below the horizontal)."""
+    x = np.concatenate([[0.0], np.cumsum(h * np.cos(theta))])
+    y = np.concatenate([[0.0], -np.cumsum(h * np.sin(theta))])
+    return x, y
+
+
+def _energy(theta: np.ndarray, h: float, c: float, clamped_end: bool) -> float:
+    """Potential energy per unit weight: c³/2 ∫κ² ds + ∫ y ds (clamps: a level link before/after)."""
+    ends = [0.0, *theta, 0.0] if clamped_end else [0.0, *theta]
+    bend = 0.5 * c**3 * np.sum(np.diff(ends) ** 2) / h
+    y = -np.cumsum(h * np.sin(theta)) + 0.5 * h * np.sin(theta)  # link centres
+    return float(bend + h * np.sum(y))
+
+
+def discrete_cantilever_drop(length: float, c: float) -> float:
+    h = length / N
+    res = minimize(_energy, np.full(N, 0.1), args=(h, c, False), method="BFGS", options={"gtol": 1e-12})
+    return float(-_shape(res.x, h)[1][-1])
+
+
+def discrete_loop_sag(length: float, chord: float, c: float) -> float:
+    h = length / N
+    s = (np.arange(N) + 0.5) / N
+    guess = 0.5 * np.sin(2 * np.pi * s)
+    cons = [
+        {"type": "eq", "fun": lambda t: np.sum(h * np.cos(t)) - chord},
+        {"type": "eq", "fun": lambda t: np.sum(h * np.sin(t))},
+    ]
+    res = minimize(
+        _energy,
+        guess,
+        args=(h, c, True),
+        method="SLSQP",
+        constraints=cons,
+        options={"ftol": 1e-14, "maxiter": 500},
+    )
+    assert res.success, res.message
+    return float(-_shape(res.x, h)[1].min())
+
+
+def _pad(u0: float, u1: float, width: float, drop_x: float, normal=(0.0, 0.0, 1.0)) -> Pad:
+    fp = box(u0, 0.0, u1, width)
+    c = np.array([(u0 + u1) / 2, width / 2])
+    return Pad(fp, c, np.array([drop_x, 0.0, 0.0]), np.array(normal))
+
+
+def test_one_pad_at_the_end_of_a_strip_drops_as_the_heavy_cantilever_of_its_overhang():
+    # a 500 x 150 mm strip, the pad over its first 100 mm: 400 mm hang free (c = 90 mm: large deflection)
+    strip = box(0, 0, 500, 150)
+    got = predict_carried_sag(strip, [_pad(0, 100, 150, 0.0)], 90.0)
+    assert got.overhang_mm == pytest.approx(400.0, abs=0.5)
+    ref = 1e3 * discrete_cantilever_drop(0.4, 0.09)
+    assert ref > 200  # well beyond small deflection: the test checks the large-deflection elastica
+    assert got.sag_mm == pytest.approx(ref, rel=0.03)
+
+
+def test_short_stiff_overhang_matches_the_euler_bernoulli_beam():
+    # 40 mm overhang, c = 90 mm: tip drop = w L⁴ / (8 B) = L⁴ / (8 c³)
+    got = predict_carried_sag(box(0, 0, 140, 150), [_pad(0, 100, 150, 0.0)], 90.0)
+    assert got.sag_mm == pytest.approx(40.0**4 / (8 * 90.0**3), rel=0.03)
+
+
+def test_two_pads_carried_closer_than_their_flat_distance_sag_as_the_clamped_loop():
+    # 1000 x 150 mm strip, pads over both 100 mm ends, carried 5 % closer: 800 mm of cloth on a 755 mm chord
+    strip = box(0, 0, 1000, 150)
+    pads = [_pad(0, 100, 150, 0.0), _pad(900, 1000, 150, 855.0)]
+    got = predict_carried_sag(strip, pads, 55.0)
+    ref = 1e3 * discrete_loop_sag(0.8, 0.755, 0.055)
+    assert ref > 100
+    assert got.span_sag_mm == pytest.approx(ref, rel=0.03)
+    assert got.sag_mm == pytest.approx(ref, rel=0.03)
+    assert got.chord_ratio == pytest.approx(0.95, abs=1e-6)
+
+
+def test_two_pads_at_their_flat_distance_hold_an_inextensible_strip_without_sag():
+    strip = box(0, 0, 1000, 150)
+    got = predict_carried_sag(strip, [_pad(0, 100, 150, 0.0), _pad(900, 1000, 150, 900.0)], 55.0)
+    assert got.sag_mm == pytest.approx(0.0, abs=0.5)
+
+
+def test_cloth_beside_a_sagging_span_hangs_from_it():
+    # the pads cover 100 of 300 mm across: the 200 mm beside the span cantilevers from the sagging loop
+    strip = box(0, -100, 1000, 200)
+    pads = [_pad(0, 100, 100, 0.0), _pad(900, 1000, 100, 855.0)]
+    got = predict_carried_sag(strip, pads, 55.0)
+    loop = 1e3 * discrete_loop_sag(0.8, 0.755, 0.055)
+    side = 1e3 * discrete_cantilever_drop(0.1, 0.055)
+    assert got.sag_mm == pytest.approx(loop + side, rel=0.04)
+
+
+def test_a_wrap_is_carried_flat_with_the_documented_slack():
+    # drops 120° apart round a mould: carried flat, 3 % closer than the flat distance (not the drop chord)
+    pads = [
+        _pad(0, 100, 150, 0.0, (0.0, -np.sin(np.radians(60)), np.cos(np.radians(60)))),
+        _pad(1900, 2000, 150, 300.0, (0.0, np.sin(np.radians(60)), np.cos(np.radians(60)))),
+    ]
+    assert carried_chords(pads) == pytest.approx([0.97 * 1900.0])
+
+
+@pytest.fixture(scope="module")
+def square_book(tmp_path_factory):
+    # a 600 x 500 mm UD ply on the crown: one snake along its long side or R2's smaller needle gripper
+    return write_book(tmp_path_factory.mktemp("sag"), [rect_ply("S1", 1, 200.0, -250.0, 600.0, 500.0)])
+
+
+def test_options_past_the_sag_limit_are_dropped_when_the_ply_has_one_within_it(square_book):
+    book = load_plybook(square_book)
+    cell = load_cell(book.default_cell)
+    base = analyze(book, cell).ply("S1")
+    sags = sorted({round(o.predicted_sag_mm, 1) for o in base.gripper_options})
+    assert len(sags) == 2, sags  # snake and needle footprints leave different overhangs
+    limit = 0.5 * (sags[0] + sags[1])
+    strict = replace(cell, acceptance=replace(cell.acceptance, max_sag_mm=limit))
+    an = analyze(book, strict)
+    ply = an.ply("S1")
+    assert ply.gripper_options and all(o.predicted_sag_mm <= limit for o in ply.gripper_options)
+    assert ply.sag_dropped and all(o.predicted_sag_mm > limit for o in ply.sag_dropped)
+    assert len(ply.gripper_options) + len(ply.sag_dropped) == len(base.gripper_options)
+    assert [o.index for o in ply.gripper_options] == list(range(len(ply.gripper_options)))
+    assert not ply.every_option_sags
+    planned = build_instance(an).options_of("S1")  # what every planner chooses from
+    assert {o.gripper_type for o in planned} == {o.gripper_type for o in ply.gripper_options}
+    assert any(f"ply S1: dropped {len(ply.sag_dropped)} option" in line for line in sag_notes(an))
+
+
+def test_a_ply_whose_every_option_sags_keeps_them_all_and_is_flagged(square_book):
+    book = load_plybook(square_book)
+    cell = load_cell(book.default_cell)
+    tight = replace(cell, acceptance=replace(cell.acceptance, max_sag_mm=1.0))
+    an = analyze(book, tight)
+    ply = an.ply("S1")
+    assert ply.every_option_sags and not ply.sag_dropped and len(ply.gripper_options) >= 2
+    doc = an.to_json()["plies"][0]
+    assert doc["sag"]["every_option_sags"] is True
+    assert all(o["predicted_sag_mm"] > 1.0 for o in doc["gripper_options"])
+    assert any("every option sags past the limit" in line for line in sag_notes(an))
