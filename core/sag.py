@@ -63,10 +63,49 @@ class CarriedSag:
     chord_ratio: float | None  # carried chord / flat distance of the worst span (None for one pad)
 
 
+# below this slack a held span takes the clamped Euler mode's sag (2/π)√(ℓ·δ): 0..4.7 % above the
+# elastica (held_loop_sag, measured for spans 0.5..2.5 m, c 20..120 mm), without a boundary-value solve
+TAUT_SLACK = 0.05
+
+
+@lru_cache(maxsize=1)
+def cantilever_table() -> tuple[np.ndarray, np.ndarray]:
+    """Tip drop / c of the heavy cantilever against its length / c, for overhangs up to ~14 c.
+
+    The same elastica as ``core.mechanics.cantilever`` (``θ'' = (L − s) cos θ`` in units of c), shot from
+    the free end: there ``θ' = 0`` and the tip angle is the one parameter, so integrating towards the
+    clamp (RK4, all tip angles at once) until the tangent is level gives one (length, drop) pair per tip
+    angle. One vectorised sweep (~0.1 s) instead of a boundary-value solve per overhang.
+    """
+    tip = np.concatenate(
+        [-(np.pi / 2) * (1 - np.geomspace(1e-15, 0.5, 200)), -(np.pi / 2) * np.geomspace(1e-6, 0.5, 200)]
+    )
+    th, dth, y = tip.copy(), np.zeros_like(tip), np.zeros_like(tip)
+    lam, drop = np.full_like(tip, np.nan), np.full_like(tip, np.nan)
+    h, r = 0.02, 0.0
+
+    def f(r, th, dth):
+        return dth, r * np.cos(th), -np.sin(th)
+
+    while r < 30.0 and np.isnan(lam).any():
+        k1 = f(r, th, dth)
+        k2 = f(r + h / 2, th + h / 2 * k1[0], dth + h / 2 * k1[1])
+        k3 = f(r + h / 2, th + h / 2 * k2[0], dth + h / 2 * k2[1])
+        k4 = f(r + h, th + h * k3[0], dth + h * k3[1])
+        step = [h / 6 * (a + 2 * b + 2 * c + d) for a, b, c, d in zip(k1, k2, k3, k4, strict=True)]
+        th2, dth2, y2 = th + step[0], dth + step[1], y + step[2]
+        level = np.isnan(lam) & (th2 >= 0.0)  # the clamp: the tangent is level here
+        u = -th[level] / (th2[level] - th[level])
+        lam[level] = r + u * h
+        drop[level] = y[level] + u * (y2[level] - y[level])
+        th, dth, y, r = th2, dth2, y2, r + h
+    ok = ~np.isnan(lam)
+    lam, idx = np.unique(lam[ok], return_index=True)
+    return lam, drop[ok][idx]
+
+
 @lru_cache(maxsize=4096)
-def _tip_drop_mm(length_mm: int, c_tenth_mm: int) -> float:
-    if length_mm <= 0:
-        return 0.0
+def _tip_drop_long_mm(length_mm: int, c_tenth_mm: int) -> float:
     try:
         return 1e3 * cantilever_tip_drop(length_mm * 1e-3, c_tenth_mm * 1e-4)
     except RuntimeError:  # no converged elastica: the strip hangs straight down at most
@@ -77,6 +116,8 @@ def _tip_drop_mm(length_mm: int, c_tenth_mm: int) -> float:
 def _loop_sag_mm(length_mm: int, chord_mm: int, c_tenth_mm: int) -> float:
     if chord_mm >= length_mm:
         return 0.0
+    if length_mm - chord_mm < TAUT_SLACK * length_mm:  # nearly taut: the shape is set by the slack alone
+        return 2.0 / math.pi * math.sqrt(length_mm * (length_mm - chord_mm))
     try:
         return 1e3 * held_loop_sag(length_mm * 1e-3, chord_mm * 1e-3, c_tenth_mm * 1e-4)
     except (RuntimeError, ValueError):  # the two straight halves of a strip that cannot bend: an upper bound
@@ -84,8 +125,16 @@ def _loop_sag_mm(length_mm: int, chord_mm: int, c_tenth_mm: int) -> float:
 
 
 def tip_drop_mm(overhang_mm: float, bending_length_mm: float) -> float:
-    """Tip drop (mm) of a heavy cantilever ``overhang_mm`` long (rounded to 1 mm, c to 0.1 mm)."""
-    return _tip_drop_mm(round(overhang_mm), round(bending_length_mm * 10))
+    """Tip drop (mm) of a heavy cantilever ``overhang_mm`` long clamped level (bending length in mm)."""
+    if overhang_mm <= 0:
+        return 0.0
+    lam, drop = cantilever_table()
+    x = overhang_mm / bending_length_mm
+    if x <= lam[0]:  # small deflection: w L⁴ / (8 B)
+        return overhang_mm**4 / (8.0 * bending_length_mm**3)
+    if x <= lam[-1]:
+        return float(np.interp(x, lam, drop)) * bending_length_mm
+    return _tip_drop_long_mm(round(overhang_mm), round(bending_length_mm * 10))
 
 
 def loop_sag_mm(length_mm: float, chord_mm: float, bending_length_mm: float) -> float:
@@ -145,6 +194,7 @@ def _extent(footprint: Polygon, axis: np.ndarray) -> float:
 
 
 __all__ = [
+    "cantilever_table",
     "WRAP_MIN_DEG",
     "WRAP_SLACK",
     "Pad",

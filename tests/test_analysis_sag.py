@@ -30,17 +30,25 @@ def _shape(theta: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
     return x, y
 
 
-def _energy(theta: np.ndarray, h: float, c: float, clamped_end: bool) -> float:
-    """Potential energy per unit weight: c³/2 ∫κ² ds + ∫ y ds (clamps: a level link before/after)."""
-    ends = [0.0, *theta, 0.0] if clamped_end else [0.0, *theta]
-    bend = 0.5 * c**3 * np.sum(np.diff(ends) ** 2) / h
-    y = -np.cumsum(h * np.sin(theta)) + 0.5 * h * np.sin(theta)  # link centres
-    return float(bend + h * np.sum(y))
+def _energy(theta: np.ndarray, h: float, c: float, clamped_end: bool) -> tuple[float, np.ndarray]:
+    """Potential energy per unit weight and its gradient: c³/2 ∫κ² ds + ∫ y ds over the links (joint
+    k bends by the angle between links k−1 and k; a clamp is a level link before the first / after
+    the last; each link's weight acts at its centre)."""
+    n = len(theta)
+    ends = np.concatenate([[0.0], theta, [0.0]]) if clamped_end else np.concatenate([[0.0], theta])
+    d = np.diff(ends)
+    bend = 0.5 * c**3 * np.sum(d**2) / h
+    g_bend = c**3 / h * (d[:n] - (d[1:] if clamped_end else np.append(d[1:], 0.0)))
+    lever = n - np.arange(n) - 0.5  # links below a link's centre, counting it half
+    weight = -(h**2) * np.sum(np.sin(theta) * lever)
+    return float(bend + weight), g_bend - h**2 * np.cos(theta) * lever
 
 
 def discrete_cantilever_drop(length: float, c: float) -> float:
     h = length / N
-    res = minimize(_energy, np.full(N, 0.1), args=(h, c, False), method="BFGS", options={"gtol": 1e-12})
+    res = minimize(
+        _energy, np.full(N, 0.1), args=(h, c, False), jac=True, method="BFGS", options={"gtol": 1e-10}
+    )
     return float(-_shape(res.x, h)[1][-1])
 
 
@@ -49,13 +57,14 @@ def discrete_loop_sag(length: float, chord: float, c: float) -> float:
     s = (np.arange(N) + 0.5) / N
     guess = 0.5 * np.sin(2 * np.pi * s)
     cons = [
-        {"type": "eq", "fun": lambda t: np.sum(h * np.cos(t)) - chord},
-        {"type": "eq", "fun": lambda t: np.sum(h * np.sin(t))},
+        {"type": "eq", "fun": lambda t: np.sum(h * np.cos(t)) - chord, "jac": lambda t: -h * np.sin(t)},
+        {"type": "eq", "fun": lambda t: np.sum(h * np.sin(t)), "jac": lambda t: h * np.cos(t)},
     ]
     res = minimize(
         _energy,
         guess,
         args=(h, c, True),
+        jac=True,
         method="SLSQP",
         constraints=cons,
         options={"ftol": 1e-14, "maxiter": 500},
@@ -96,6 +105,15 @@ def test_two_pads_carried_closer_than_their_flat_distance_sag_as_the_clamped_loo
     assert got.span_sag_mm == pytest.approx(ref, rel=0.03)
     assert got.sag_mm == pytest.approx(ref, rel=0.03)
     assert got.chord_ratio == pytest.approx(0.95, abs=1e-6)
+
+
+def test_a_nearly_taut_span_sags_by_its_slack_a_little_above_the_elastica():
+    # 2 % slack: the clamped Euler mode (2/π)√(ℓδ) stands in for the solve, conservative by under 5 %
+    strip = box(0, 0, 1000, 150)
+    pads = [_pad(0, 100, 150, 0.0), _pad(900, 1000, 150, 884.0)]
+    got = predict_carried_sag(strip, pads, 55.0).sag_mm
+    ref = 1e3 * discrete_loop_sag(0.8, 0.784, 0.055)
+    assert ref <= got <= 1.05 * ref
 
 
 def test_two_pads_at_their_flat_distance_hold_an_inextensible_strip_without_sag():
