@@ -15,6 +15,7 @@ from plyteam.core.analysis import analyze
 from plyteam.core.cell import load_cell
 from plyteam.core.commands.analyze import sag_notes
 from plyteam.core.durations import build_instance
+from plyteam.core.mechanics import cantilever_tip_drop
 from plyteam.core.plybook import load_plybook
 from plyteam.core.sag import Pad, carried_chords, predict_carried_sag
 from scipy.optimize import minimize
@@ -87,6 +88,15 @@ def test_one_pad_at_the_end_of_a_strip_drops_as_the_heavy_cantilever_of_its_over
     ref = 1e3 * discrete_cantilever_drop(0.4, 0.09)
     assert ref > 200  # well beyond small deflection: the test checks the large-deflection elastica
     assert got.sag_mm == pytest.approx(ref, rel=0.03)
+
+
+@pytest.mark.parametrize("ratio", [1.5, 10.0, 20.0])
+def test_the_shot_cantilever_agrees_with_the_collocation_elastica(ratio):
+    # two numerical methods on one equation: RK4 shot from the free end (core.sag, up to ~14 c; beyond
+    # it core.sag falls back) against scipy's collocation (core.mechanics, validated in test_mechanics)
+    c = 50.0
+    got = predict_carried_sag(box(0, 0, 100 + ratio * c, 150), [_pad(0, 100, 150, 0.0)], c).sag_mm
+    assert got == pytest.approx(1e3 * cantilever_tip_drop(ratio * c * 1e-3, c * 1e-3), rel=0.005)
 
 
 def test_short_stiff_overhang_matches_the_euler_bernoulli_beam():
