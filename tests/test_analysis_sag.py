@@ -18,6 +18,7 @@ from plyteam.core.durations import build_instance
 from plyteam.core.mechanics import cantilever_tip_drop
 from plyteam.core.plybook import load_plybook
 from plyteam.core.sag import Pad, carried_chords, predict_carried_sag
+from plyteam.core.synthetic import cell_document
 from scipy.optimize import minimize
 from shapely.geometry import box
 
@@ -188,3 +189,16 @@ def test_a_ply_whose_every_option_sags_keeps_them_all_and_is_flagged(square_book
     assert doc["sag"]["every_option_sags"] is True
     assert all(o["predicted_sag_mm"] > 1.0 for o in doc["gripper_options"])
     assert any("every option sags past the limit" in line for line in sag_notes(an))
+
+
+def test_a_long_wrap_keeps_its_four_pad_option_when_the_two_pad_team_would_sag(tmp_path):
+    # 300 mm along the axis, 2000 mm round the arc: a wrap; one span of ~1.7 m sags, three of ~0.55 m not
+    cell = cell_document(4000.0) | {"max_grippers_per_ply": 4}
+    book = write_book(tmp_path / "wrap", [rect_ply("W1", 1, 1500.0, -1000.0, 300.0, 2000.0)], cell)
+    b = load_plybook(book)
+    ply = analyze(b, load_cell(b.default_cell)).ply("W1")
+    limit = load_cell(b.default_cell).acceptance.max_sag_mm
+    assert {o.kind for o in ply.sag_dropped} == {"team"}
+    assert all(o.predicted_sag_mm > limit for o in ply.sag_dropped)
+    assert {o.kind for o in ply.gripper_options} == {"team_pairs"}
+    assert all(o.predicted_sag_mm <= limit for o in ply.gripper_options)
