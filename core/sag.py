@@ -169,8 +169,8 @@ def predict_carried_sag(outline: Polygon, pads: Sequence[Pad], bending_length_mm
     overhang = float(dist.max()) if dist.size else 0.0
     overhang_sag = tip_drop_mm(overhang, c)
     sag, span_sag, ratio = overhang_sag, 0.0, None
-    if len(pads) >= 2:
-        axis = pads[-1].center_uv - pads[0].center_uv
+    axis = pads[-1].center_uv - pads[0].center_uv
+    if len(pads) >= 2 and np.linalg.norm(axis) > 1e-9:  # pads on one spot hold no span
         axis = axis / np.linalg.norm(axis)
         order = sorted(pads, key=lambda p: float(p.center_uv @ axis))
         along = np.asarray(ring.coords) @ axis
