@@ -50,7 +50,7 @@ PRESS_OUTER_M = 0.001  # thickness_outer of the press
 # a 0.5 mm gap left 59 vertices > 2 mm inside the mould, 2 mm 29; the normal error it leaves is within it)
 GAP_M = 0.005
 SWEEP_KEYS = 8  # profile keys of the sweep (the collider moves linearly between them)
-COLLISION_QUALITY = 4  # collision passes per solver step of a pressed ply (squeezed between two colliders)
+COLLISION_QUALITY = 4  # collision passes per solver step of a ply while pressed (2 otherwise)
 # the membrane holds what it pressed as the tack does (G1 of the dome, 2 mm gap: friction 0 → 23 vertices
 # ending > 2 mm inside the mould, 5 → 10, 20 → 17: sensitive to any setting, so not a fit; a repeat is identical)
 PRESS_FRICTION = contact.TACK_FRICTION
@@ -281,10 +281,16 @@ def add_presses(
         times = PressTimes(rig.carry_frames[1], rig.contact_frame, release, hold, hold + 2, hold + 3)
         ob = build_press(f"press_{rig.ply}", r, final, times, coll)
         bpy.data.collections[f"colliders_{rig.ply}"].objects.link(ob)
-        md = bpy.data.objects[rig.object].modifiers["cloth"]
-        md.collision_settings.collision_quality = max(
-            md.collision_settings.collision_quality, COLLISION_QUALITY
-        )
+        # more collision passes once it is pressed (squeezed between two colliders), and only then: the
+        # carry before it is simulated exactly as without the press
+        ply_ob = bpy.data.objects[rig.object]
+        cs = ply_ob.modifiers["cloth"].collision_settings
+        path = 'modifiers["cloth"].collision_settings.collision_quality'
+        base = cs.collision_quality
+        for f, q in ((1, base), (rig.contact_frame, max(base, COLLISION_QUALITY))):
+            cs.collision_quality = q
+            ply_ob.keyframe_insert(path, frame=f)
+        set_interpolation(ply_ob, "CONSTANT", 'modifiers["cloth"].collision_settings')
         out[rig.ply] = ob.name
     return out
 
