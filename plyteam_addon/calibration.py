@@ -178,5 +178,6 @@ def laid_on_cylinder(
     mod = ob.modifiers.new("cloth", "CLOTH")
     cloth.apply(mod.settings, p)
     cs = mod.collision_settings
-    cs.use_collision, cs.distance_min, cs.collision_quality = True, contact.cloth_distance(thickness), 2
+    cs.use_collision, cs.distance_min = True, contact.cloth_distance(thickness)
+    cs.collision_quality = contact.COLLISION_ITERATIONS
     return v, _step(scene, ob, mod, frames)

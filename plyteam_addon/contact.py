@@ -8,6 +8,14 @@ each collider's contact surface is sunk below its visible surface by the differe
 the normals before its Collision modifier, undone after it, so what is rendered and measured is the
 surface itself): a ply then rests at its physical mid-surface, half its thickness above what is under it.
 
+A rigid mould pushes back along its own normal. Blender's default contact impulse acts along the line
+between the closest points of a cloth triangle and a collider triangle, which flips as a triangle
+crosses the contact surface: the first free row of cloth beside a pinned footprint (a triangle with
+pinned corners the collision cannot move) was measured going through the sunk surface within one
+frame, 8-14 mm behind the mould, and was then held there (docs/simulation.md, *Landing*). So the
+impulses act along the collider's normals (``use_normal``) wherever those face the side the plies land
+on, and the cloth resolves its contacts in ``COLLISION_ITERATIONS`` passes per solver step.
+
 Touch, then tack: prepreg sticks where it is *pressed* (tack needs contact pressure and dwell time),
 not where a hanging corner brushes the mould while the snakes come down; and a laid ply does not creep
 afterwards (static friction, tack). Blender's cloth friction is one coefficient per collider, applied
@@ -33,6 +41,9 @@ PLY_OUTER_M = 0.001  # thickness_outer of a laid ply (a collider for the plies a
 # Blender's cloth friction ≈ a Coulomb coefficient × 100 on each contact impulse
 TOUCH_FRICTION = 1.0  # a landing ply brushing the mould or the stack (light contact, no tack yet)
 TACK_FRICTION = 20.0  # what has landed stays (the value every collider had before: μ ≈ 0.2)
+# contact passes per cloth solver step: 2 let the row beside a pinned footprint through the mould on 4 of
+# the sample's plies laid alone (8-14 mm deep); 3 with normal impulses leaves it <= 0.2 mm
+COLLISION_ITERATIONS = 3
 
 
 def cloth_distance(thickness_m: float) -> float:
@@ -75,6 +86,9 @@ def add_contact_surface(
         _displace(ob, "contact_lift", depth)
     ob.collision.thickness_outer = outer_m
     ob.collision.cloth_friction = friction
+    # impulses along the collider's normals where they face the landing side (a rigid surface pushes
+    # back along its normal); a mesh wound the other way keeps Blender's closest-point direction
+    ob.collision.use_normal = outward > 0
 
 
 def merge(windows: list[tuple[int, int]]) -> list[tuple[int, int]]:
@@ -102,6 +116,7 @@ def schedule_touch(objects: list[bpy.types.Object], windows: list[tuple[int, int
 
 __all__ = [
     "CLOTH_DISTANCE_M",
+    "COLLISION_ITERATIONS",
     "PLY_OUTER_M",
     "TOOL_OUTER_M",
     "TACK_FRICTION",

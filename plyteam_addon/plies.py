@@ -185,7 +185,7 @@ def build_ply(
     cs.use_collision = True
     cs.distance_min = contact.cloth_distance(ply.thickness_m)
     cs.use_self_collision = False
-    cs.collision_quality = 2
+    cs.collision_quality = contact.COLLISION_ITERATIONS
     cache = cloth.point_cache
     cache.frame_start = max(1, grip_f - 1)
     cache.frame_end = freeze_f

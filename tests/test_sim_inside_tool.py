@@ -22,7 +22,7 @@ from plyteam.core.plybook import load_plybook  # noqa: E402
 from plyteam.core.synthetic import write_synthetic_plybook  # noqa: E402
 from plyteam.core.tool_shapes import Plate, ToolShape  # noqa: E402
 from plyteam.plyteam_addon import pipeline  # noqa: E402
-from sim_plans import make_plan  # noqa: E402
+from sim_plans import SAMPLE, make_plan  # noqa: E402
 
 pytestmark = pytest.mark.bpy
 
@@ -110,3 +110,37 @@ def test_depth_inside_a_sheet_and_a_solid_against_their_planes():
     solid = ToolSide.of(box, tris[:, ::-1])  # wound inward: the working side is still the outside
     inner = np.array([[0.5, 0.5, 0.9], [0.2, 0.5, 0.5], [0.5, 0.5, 1.2]])
     assert solid.depth_inside(inner) == pytest.approx([0.1, 0.2, 0.0], abs=1e-6)
+
+
+@pytest.fixture(scope="module")
+def crown_plan(tmp_path_factory):
+    """The sample's P10 gripped as the parallel plan grips it: two pads across the crown, 95 mm from its
+    short edges (uv 95 and 805 of 900 mm), laid alone on the semicylinder."""
+    out = tmp_path_factory.mktemp("crown")
+    make_plan(out / "plan.json", ["P10"], ["R1"], spread=(450 - 95) / 900)
+    shape = json.loads(SAMPLE.read_text())["tool"]["shape"]
+    return out / "plan.json", shape
+
+
+def _depth_inside_half_cylinder_mm(co: np.ndarray, s: dict) -> np.ndarray:
+    """Analytic: how far each point (m) lies inside the half cylinder (axis along X from its origin)."""
+    p = co * 1000 - np.asarray(s["origin_mm"])
+    over = (p[:, 0] >= 0) & (p[:, 0] <= s["length_mm"]) & (p[:, 2] >= 0)
+    return np.where(over, np.maximum(0.0, s["radius_mm"] - np.hypot(p[:, 1], p[:, 2])), 0.0)
+
+
+def test_the_cloth_beside_pinned_footprints_stays_on_the_mould(crown_plan):
+    """Before the contact impulses acted along the mould's normals (``contact.py``), the first free row
+    beside each footprint of this ply went 8-10 mm into the mould in one frame while the pads held it
+    (``inside_tool`` 8.4 mm on 10 vertices, measured), and stayed there."""
+    plan, shape = crown_plan
+    info = pipeline.build_scene(plan, pipeline.SimOptions(max_plies=1, check_every=4))
+    pipeline.bake(info)
+    doc = pipeline.run_checks(info)
+    depth = _depth_inside_half_cylinder_mm(info.sampler.plies["P10"].final, shape)
+    tol = doc["acceptance"]["inside_tool_mm"]
+    # the faceted mould lies up to its sagitta (0.24 mm at 2.5° facets) inside the analytic cylinder
+    assert depth.max() <= tol + 0.25
+    p = doc["plies"]["P10"]
+    assert p["inside_tool_mm"] <= tol and not any("inside the tool" in r for r in p["reasons"])
+    assert p["deviation_rms_mm"] < 2.0  # kept on the mould, not pushed off it (measured 0.7 mm)
