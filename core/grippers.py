@@ -277,6 +277,34 @@ def _pose_geometry(
     return _Pose(grip, drop, table_xyz, pos, bend)
 
 
+#: a drop whose normal leans further than this from the vertical away from the robot faces the far
+#: side of the tool: the gripper must come in along the normal, from beyond the tool
+FAR_SIDE_DEG = 60.0
+
+
+def faces_away(robot: Robot, a: float, drop_xyz: np.ndarray, normal: np.ndarray) -> float | None:
+    """The angle (deg) from the vertical the drop's normal leans away from ``robot`` (carriage at
+    ``a``) when more than :data:`FAR_SIDE_DEG`, else None.
+
+    The gripper presses along the normal with the wrist above the pad, so such a drop puts the wrist
+    beyond the tool, lower than the crown between: the arm, coming from its own side of the tool, has
+    to reach around it and its links cross the tool (measured: the quarter cylinder's flank facing R2,
+    reached by R1, its upper arm or forearm in the tool on every such drop of the traditional plan). A
+    real arm cannot lay it: the other robot, facing that flank, can.
+    """
+    d = np.asarray(robot.axis.direction, float)
+    to_robot = robot.shoulder(a) - np.asarray(drop_xyz, float)
+    to_robot -= d * float(to_robot @ d)  # across the rail, not along it
+    to_robot[2] = 0.0
+    if np.linalg.norm(to_robot) < 1e-9:
+        return None
+    to_robot /= np.linalg.norm(to_robot)
+    n = np.asarray(normal, float) / np.linalg.norm(normal)
+    away = -float(n @ to_robot)
+    lean = float(np.degrees(np.arctan2(away, n[2])))
+    return lean if lean > FAR_SIDE_DEG else None
+
+
 def _reach(robot: Robot, poses: list[_Pose]) -> tuple[float | None, str | None]:
     """Drop axis position of ``robot`` for its poses, or None and the reason it cannot."""
     drops = np.array([p.drop_xyz for p in poses])
@@ -287,6 +315,13 @@ def _reach(robot: Robot, poses: list[_Pose]) -> tuple[float | None, str | None]:
     if not robot.reaches(a, drops):
         dist = np.linalg.norm(drops - robot.shoulder(a), axis=1).max()
         return None, f"{robot.id} cannot reach the drop ({dist:.0f} mm > reach {robot.reach_mm:.0f} mm)"
+    for p in poses:
+        lean = faces_away(robot, a, p.drop_xyz, np.asarray(p.drop["normal"], float))
+        if lean is not None:
+            return None, (
+                f"{robot.id} cannot lay it: the drop faces the far side of the tool (normal {lean:.0f}° "
+                f"from vertical away from {robot.id}, more than {FAR_SIDE_DEG:.0f}°)"
+            )
     return a, None
 
 

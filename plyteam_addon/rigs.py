@@ -59,19 +59,69 @@ def slot_matrix(index: int, count: int, raised: bool = False) -> np.ndarray:
 _TURN = np.diag([-1.0, -1.0, 1.0, 1.0])  # half a turn about the contact normal
 
 
+#: a wrist centre below the shoulder within this angle of the vertical folds the arm, elbow forward
+UNDER_SHOULDER_DEG = 45.0
+
+
+def _bar_offset(robot: RobotLayout, wp: Waypoint) -> np.ndarray | None:
+    """World vector from the used pad to the flange's foot on the bar (one gripper in use), else None."""
+    ids = [g.id for g in robot.grippers]
+    used = [g for g in ids if g in wp.contacts]
+    if len(used) != 1:
+        return None
+    g = used[0]
+    contact = wp.contacts[g]
+    flange = contact @ np.linalg.inv(slot_matrix(ids.index(g), len(ids)))
+    return flange[:3, 3] - (contact[:3, 3] + STACK_M * contact[:3, 2])
+
+
 def beam_side_faces_other(robot: RobotLayout, wp: Waypoint) -> bool:
     """True if, with one gripper in use, the rest of the beam would reach towards the other robot.
 
     The beam's centre sits a slot's offset beside the used gripper; over the shared table or the crown
     that offset decides whether the idle grippers hang over this robot's side or the other's.
     """
-    ids = [g.id for g in robot.grippers]
-    used = [g for g in ids if g in wp.contacts]
-    if len(used) != 1:
-        return False
-    g = used[0]
-    flange = wp.contacts[g] @ np.linalg.inv(slot_matrix(ids.index(g), len(ids)))
-    return float((flange[:3, 3] - wp.contacts[g][:3, 3]) @ robot.facing) > 1e-6
+    offset = _bar_offset(robot, wp)
+    return offset is not None and float(offset @ robot.facing) > 1e-6
+
+
+def _under_shoulder(robot: RobotLayout, geom: ArmGeometry, wp: Waypoint, turned: bool) -> bool:
+    """True if the wrist centre at ``wp`` sits under the shoulder, within UNDER_SHOULDER_DEG of the
+    vertical: a six-axis arm folded that far has its elbow swing out level with the shoulder."""
+    base = robot.base_matrix(wp.carriage_m)
+    flange, _ = flange_and_grippers(robot, wp, base, turned)
+    wrist = flange[:3, 3] - geom.d6 * flange[:3, 0]
+    shoulder = base[:3, 3] + geom.a1 * base[:3, 0] + geom.d1 * base[:3, 2]
+    below = float(shoulder[2] - wrist[2])
+    level = float(np.linalg.norm((wrist - shoulder)[:2]))
+    return below > 0 and level < below * np.tan(np.radians(UNDER_SHOULDER_DEG))
+
+
+def turn_beam(robot: RobotLayout, geom: ArmGeometry, span: list[Waypoint]) -> list[bool]:
+    """Per waypoint of a span in which the grippers hold something: whether the flange is turned half
+    a turn (see flange_and_grippers).
+
+    At the table the rest of the bar keeps away from the other robot (:func:`beam_side_faces_other`,
+    decided at the span's first waypoint). On a steep flank facing the robot, though, a bar running
+    down from the pad puts the flange (and the wrist) a slot's offset lower, under the shoulder: the
+    arm folds with its elbow forward, through the mould (measured: the half cone's low flank plies, the
+    upper arm 17 mm into the tool; turned, 0.97 m clear). Where the drop puts the wrist under the
+    shoulder one way and not the other, the other is taken from the drop on: the wrist turns during the
+    transport, once the ply is off the table (after ``clear``), in the air, not while the pad touches
+    anything. A robot carrying alone only: a team's bars would meet each other turned.
+    """
+    if not span:
+        return []
+    first = beam_side_faces_other(robot, span[0])
+    out = [first] * len(span)
+    clear = next((k for k, wp in enumerate(span) if wp.label == "clear"), None)
+    drop = next((wp for wp in span if wp.label == "drop"), None)
+    # a team's pads are beside each other's: turned up the flank, the bars would meet over the crown
+    if drop is None or clear is None or drop.team or _bar_offset(robot, drop) is None:
+        return out
+    if _under_shoulder(robot, geom, drop, first) and not _under_shoulder(robot, geom, drop, not first):
+        out[clear + 1 :] = [not first] * (len(span) - clear - 1)
+    return out
 
 
 def flange_and_grippers(
@@ -260,15 +310,18 @@ def keyframe_rig(
     beam = bpy.data.objects[rig.beam]
     q_prev = np.array([0.0, 0.3, 0.0, 0.0, 1.2, 0.0])
     quat_prev: dict[str, np.ndarray] = {}
-    turned, holding = False, False
-    for wp in waypoints:
+    holding = False
+    turns: dict[int, bool] = {}
+    for i, wp in enumerate(waypoints):
         frame = frame_of(wp.t)
         base = robot.base_matrix(wp.carriage_m)
         # decided when the grippers first reach out and kept until the arm is empty again: turning the
         # flange mid-carry would slide the pad (A6 and the gripper mount turn about different axes)
         if not holding and wp.contacts:
-            turned = beam_side_faces_other(robot, wp)
+            end = next((k for k in range(i, len(waypoints)) if not waypoints[k].contacts), len(waypoints))
+            turns = dict(zip(range(i, end), turn_beam(robot, geom, waypoints[i:end]), strict=True))
         holding = bool(wp.contacts)
+        turned = turns.get(i, False)
         flange, local = flange_and_grippers(robot, wp, base, turned and holding)
         spread = max(abs(float(m[1, 3])) for m in local.values()) + BEAM_MARGIN_M
         beam.scale = (1.0, spread / rig.beam_half_m, 1.0)

@@ -213,6 +213,8 @@ class Waypoint:
     # grippers that only ride along (a carried ply, or an emptied gripper) while another one works: the
     # rig's bar follows the working pad and they hang beside it, pulled up their masts (two per trip)
     passive: tuple[str, ...] = ()
+    #: another robot holds the same ply (a team's drop): its pads are beside this robot's
+    team: bool = False
 
 
 @dataclass(frozen=True)
@@ -379,7 +381,8 @@ def robot_waypoints(
                                 "touch" if k == 0 else "roll",
                             )
                         )
-                wps.append(Waypoint(t0 + p.place_contact * d, to, drops, bent, "drop"))
+                team = len(a["robots"]) > 1
+                wps.append(Waypoint(t0 + p.place_contact * d, to, drops, bent, "drop", team=team))
                 wps.append(Waypoint(t1, to, drops, bent, "release"))
                 held = {}
             else:  # return

@@ -13,8 +13,9 @@ import pytest  # noqa: E402
 bpy = pytest.importorskip("bpy")
 
 from plyteam.plyteam_addon import pipeline  # noqa: E402
+from plyteam.plyteam_addon.kinematics import ArmGeometry  # noqa: E402
 from plyteam.plyteam_addon.layout import load_layout  # noqa: E402
-from plyteam.plyteam_addon.rigs import beam_side_faces_other, flange_and_grippers  # noqa: E402
+from plyteam.plyteam_addon.rigs import STACK_M, beam_side_faces_other, flange_and_grippers, turn_beam  # noqa: E402
 from plyteam.plyteam_addon.timeline import Waypoint, robot_waypoints, wrap_roll  # noqa: E402
 from sim_plans import make_plan  # noqa: E402
 
@@ -97,3 +98,47 @@ def test_a_wrap_strip_drapes_close_to_its_target(tmp_path):
     pipeline.bake(info)
     p = pipeline.run_checks(info)["plies"]["P06"]
     assert p["deviation_rms_mm"] < 70 and p["breakaway"] is False
+
+
+def test_a_lone_pad_low_on_the_near_flank_turns_its_bar_up_the_slope_in_the_air(tmp_path):
+    make_plan(tmp_path / "plan.json", ["P07"], ["R1"], pair=False)
+    robot = load_layout(tmp_path / "plan.json").robot("R1")
+    geom = ArmGeometry.for_reach(robot.reach_m, STACK_M)
+    c = robot.table_axis_m
+    base = robot.base_matrix(c)
+    f, up = robot.facing, np.array([0.0, 0.0, 1.0])
+    # a flank 65° steep facing R1, 1.16 m out from its base, 0.13 m above it (the half cone's S036)
+    drop = np.eye(4)
+    drop[:3, 2] = -0.906 * f + 0.423 * up
+    drop[:3, 2] /= np.linalg.norm(drop[:3, 2])
+    drop[:3, 0] = robot.axis_dir
+    drop[:3, 1] = np.cross(drop[:3, 2], drop[:3, 0])
+    drop[:3, 3] = base[:3, 3] + 1.155 * f + 0.131 * up
+    table = np.eye(4)
+    table[:3, 0], table[:3, 1] = drop[:3, 0], np.cross(up, drop[:3, 0])
+    table[:3, 3] = (-1.5, 0.0, 0.9)
+    g = "R1.G1"
+    span = [
+        Waypoint(0.0, c, {g: table}, {g: 0.0}, "grip"),
+        Waypoint(1.0, c, {g: table}, {g: 0.0}, "clear"),
+        Waypoint(2.0, c, {g: drop}, {g: 0.0}, "transport"),
+        Waypoint(3.0, c, {g: drop}, {g: 0.0}, "drop"),
+    ]
+    first = beam_side_faces_other(robot, span[0])
+    turns = turn_beam(robot, geom, span)
+    # at the table as before; in the air after leaving it, and at the drop, the other way
+    assert turns == [first, first, not first, not first]
+
+    def shoulder_to_wrist(turned: bool) -> np.ndarray:
+        flange, _ = flange_and_grippers(robot, span[-1], base, turned)
+        wrist = flange[:3, 3] - geom.d6 * flange[:3, 0]
+        return wrist - (base[:3, 3] + geom.a1 * f + geom.d1 * up)
+
+    folded, turned = shoulder_to_wrist(first), shoulder_to_wrist(not first)
+    # as first decided, the wrist sits under the shoulder (the folded arm); turned, it is not
+    assert -folded[2] > np.linalg.norm(folded[:2])
+    assert -turned[2] < np.linalg.norm(turned[:2])
+    assert turned[2] > folded[2] + 0.4
+    # a team's drop keeps the bar: turned up the flank it would meet the other robot's over the crown
+    team = [*span[:-1], Waypoint(3.0, c, {g: drop}, {g: 0.0}, "drop", team=True)]
+    assert turn_beam(robot, geom, team) == [first] * 4
