@@ -88,7 +88,13 @@ def run(name: str, book: Path, approach: str, limit: float, where: Path) -> dict
     its = v["iterations"]
     row.update(
         plies=len(doc["plies"]),
-        outcome=v["outcome"],
+        outcome=v["outcome"]
+        + (
+            f", one ply at a time from plan {v['sequential_from_plan']}"
+            if v.get("sequential_from_plan")
+            else ""
+        ),
+        workspace_from=v.get("workspace_rule_from_plan"),
         plans=len(its),
         found=sum(len(it["collisions"]) for it in its),
         pairs=len(v["phase_conflicts"]),
@@ -158,7 +164,7 @@ def main() -> None:
         "generated books: `plyteam generate --tool T --plies 40`, seed 0): each plan's robot motion is checked in the simulation without cloth "
         "(`python -m plyteam.plyteam_addon.batch PLAN --robots-only`: the full simulation's rigs, timeline "
         "and collision test, sampled every 0.21 s of process time, 8× finer than the full simulation's "
-        "collision test), every colliding pair of phases is kept apart and the plybook re-planned. "
+        "collision test), every colliding pair of phases is kept apart and the plybook re-planned; two plies that met in two plans are kept apart whole, the last re-plan but one takes the workspace rule and the last one plans the plies one at a time (the traditional plan, `one ply at a time from plan N`; its motion checked like every other). "
         "`plans` = plans made (1 + re-plans), `collision ranges found` = over all plans, `phase pairs` = "
         "kept apart in the last plan (learnt + generalised), `left` = collision ranges in the last plan's "
         "motion check (in brackets those of an arm against the tool or table, which no timing can "

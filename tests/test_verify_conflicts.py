@@ -174,3 +174,59 @@ def test_a_team_option_whose_robots_meet_is_dropped_where_the_ply_has_another():
     alone = Instance("team", ("R1", "R2"), ("T",), ((both,),), ())
     m = map_collision(alone, doc, {"between": ["R1", "R2"], "time_s": [5.0, 5.0]}, 0.5)
     assert m.ban is None and "only option" in m.reason
+
+
+def _meets_when_both_work(doc: dict, _path: Path) -> dict:
+    """A stand-in motion check for a cell whose robots meet whenever both move at once (two plies'
+    actions by different robots overlapping in time): one collision range at the middle of every such
+    overlap, as the real check reports them. Only a plan of one ply at a time is clean."""
+    acts = [a for a in doc["actions"] if a.get("ply")]
+    hits = []
+    for i, x in enumerate(acts):
+        for y in acts[i + 1 :]:
+            lo, hi = max(x["start_s"], y["start_s"]), min(x["end_s"], y["end_s"])
+            if x["ply"] != y["ply"] and set(x["robots"]).isdisjoint(y["robots"]) and hi - lo > 1e-6:
+                mid = round((lo + hi) / 2, 3)
+                hits.append({"between": sorted([x["robots"][0], y["robots"][0]]), "time_s": [mid, mid]})
+    return {"collisions": hits, "sample_s": 0.2}
+
+
+def test_the_loop_ends_clean_one_ply_at_a_time_where_the_learnt_pairs_never_catch_up(tmp_path):
+    from plyteam.core.plan import plan_document
+    from plyteam.core.planning.verify import verify_loop
+
+    six = Instance("six", ("R1", "R2"), tuple("ABCDEF"), tuple(either(2, 10, 4) for _ in range(6)), ())
+
+    def optimal(inst: Instance) -> dict:
+        return plan_document(inst, solve("optimal", inst, time_limit_s=5), plan_path="plan.json")
+
+    def traditional(inst: Instance) -> dict:
+        return plan_document(inst, solve("traditional", inst), plan_path="plan.json")
+
+    run = dict(max_iterations=2, check=_meets_when_both_work)
+    # without the fallback (the loop as it was): two re-plans of learnt pairs still collide
+    doc, _ = verify_loop(six, optimal, tmp_path / "plan.json", **run)
+    v = doc["planner"]["verify"]
+    assert v["outcome"] == "iteration-cap" and v["collisions"] > 0 and v["sequential_from_plan"] is None
+    # with it: the first re-plan learns and takes the workspace rule, the last one runs the plies one at
+    # a time, its check is clean, and the cost is the traditional makespan (6 cycles of 16 s)
+    doc, _ = verify_loop(six, optimal, tmp_path / "plan.json", sequential=traditional, **run)
+    v = doc["planner"]["verify"]
+    assert v["outcome"] == "clean" and v["collisions"] == 0
+    assert v["workspace_rule_from_plan"] == 1 and v["sequential_from_plan"] == 2
+    assert [bool(it.get("sequential")) for it in v["iterations"]] == [False, False, True]
+    assert _meets_when_both_work(doc, tmp_path)["collisions"] == []
+    assert doc["makespan_s"] == pytest.approx(6 * 16, abs=0.02)
+    assert doc["requested_approach"] == "optimal"
+
+
+def test_two_plies_that_met_in_two_plans_are_kept_apart_whole():
+    from plyteam.core.planning.verify import ply_pairs
+
+    once = [PhaseConflict("A", "hold", "B", "transport")]
+    assert ply_pairs([once]) == []
+    again = [PhaseConflict("B", "drape", "A", "return")]  # other phases of the same two plies
+    whole = {(p.a, p.phase_a, p.b, p.phase_b) for p in ply_pairs([once, again])}
+    phases = ("hold", "transport", "drape", "return")
+    assert whole == {("A", x, "B", y) for x in phases for y in phases}
+    assert ply_pairs([once, [PhaseConflict("A", "hold", "C", "transport")]]) == []  # another ply

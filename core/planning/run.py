@@ -124,12 +124,27 @@ def plan_instance(
                 plan_path=where,
             )
 
+        def one_at_a_time(inst: Instance) -> dict[str, Any]:
+            # the fallback: the traditional plan of what is left (banned options dropped), robots never
+            # working at once; motion-checked like any other plan
+            return plan_instance(
+                inst,
+                approach=Approach.TRADITIONAL,
+                time_limit_s=time_limit_s,
+                plybook_path=plybook_path,
+                cell_path=cell_path,
+                baseline=base,
+                lower_bound_s=bound,
+                plan_path=where,
+            )
+
         doc, final = verify_loop(
             instance,
             plan_once,
             where,
             max_iterations=DEFAULT_ITERATIONS if verify_iterations is None else verify_iterations,
             check=verify_check or motion_child,
+            sequential=one_at_a_time,
         )
         _outputs(doc, final, approach, out, pddl_dir, gantt)
         return doc

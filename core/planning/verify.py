@@ -12,8 +12,11 @@ ply (:func:`generalize`). An option whose motion collides whatever the timing (a
 meet each other, an arm touching the tool or the table) is dropped where the ply has another option.
 Every planner respects these
 pairs (CP-SAT: NoOverlap; ENHSP: no combined step, the holding/at-tool preconditions and the left shift)
-and the spatial check verifies them. The loop stops when the motion check finds no collision or after
-``max_iterations`` re-plans; the plan's ``planner.verify`` records every iteration.
+and the spatial check verifies them. While it still collides the re-plans escalate (:func:`verify_loop`):
+two plies that met in two plans are kept apart whole, the last re-plan but one takes the workspace rule,
+the last plans the plies one at a time (the traditional plan: the robots never work at once). The loop
+stops when the motion check finds no collision or after ``max_iterations`` re-plans; the plan's
+``planner.verify`` records every iteration.
 
 Extra constraints only remove schedules, so the certified lower bound of the instance without them stays
 a valid bound of every verified plan.
@@ -36,7 +39,7 @@ from .. import children
 from ..errors import InputError, PlyteamError
 from ..instance import Instance, PhaseConflict
 from ..plan import resolve, schedule_of, validate
-from ..workspace import timed_phases
+from ..workspace import Phase, timed_phases
 
 DEFAULT_ITERATIONS = 6
 #: the motion check's evaluations per frame (at the full simulation's 24 fps and time scale 20: 0.21 s)
@@ -48,6 +51,9 @@ STATIC = ("table", "tool")
 #: a (ply, phase) that collided with this many different plies' phases of one kind is kept apart from
 #: that kind of phase of every ply (see :func:`generalize`)
 GENERALIZE_AFTER = 2
+#: two plies whose robots collided in this many plans are kept apart whole: every phase of one from
+#: every phase of the other (see :func:`ply_pairs`)
+PLY_PAIR_AFTER = 2
 
 Check = Callable[[dict[str, Any], Path], dict[str, Any]]
 
@@ -162,6 +168,24 @@ def generalize(instance: Instance, learnt: list[list[PhaseConflict]]) -> list[Ph
     return out
 
 
+def ply_pairs(learnt: list[list[PhaseConflict]]) -> list[PhaseConflict]:
+    """Whole ply pairs implied by repeat collisions. Where the robots handling plies ``a`` and ``b``
+    collided in :data:`PLY_PAIR_AFTER` different plans, keeping the phases that met apart only moved
+    the meeting to their next phases: every phase of ``a`` is then kept from every phase of ``b``
+    (the two plies are never handled at once by different robots)."""
+    plans: dict[tuple[str, str], set[int]] = {}
+    for k, pairs in enumerate(learnt):
+        for p in pairs:
+            plans.setdefault((min(p.a, p.b), max(p.a, p.b)), set()).add(k)
+    return [
+        PhaseConflict(a, x, b, y)
+        for (a, b), seen in sorted(plans.items())
+        if len(seen) >= PLY_PAIR_AFTER
+        for x in Phase
+        for y in Phase
+    ]
+
+
 def batch_prefix() -> list[str]:
     """How to start the Blender layer's batch entry: this Python with bpy as a module (a Blender
     executable gives its own prefix, plyteam_addon.motion.child_prefix)."""
@@ -217,11 +241,19 @@ def verify_loop(
     max_iterations: int = DEFAULT_ITERATIONS,
     check: Check = motion_child,
     escalate: bool = True,
+    sequential: Callable[[Instance], dict[str, Any]] | None = None,
 ) -> tuple[dict[str, Any], Instance]:
     """Plan, check, add the colliding phase pairs, re-plan; the last plan document (with
     ``planner.verify``) and the instance with every pair added. ``plan``: the planner for an instance;
     ``check``: the motion check of a plan document (its relative paths resolve from ``plan_path``).
-    ``escalate``: the last re-plan allowed, if it comes to that, also takes the workspace rule."""
+
+    While it still collides the re-plans escalate, so the loop ends clean within ``max_iterations``
+    whenever the cell can run the plies one at a time without a collision: learnt phase pairs (and
+    whole ply pairs that collided twice, :func:`ply_pairs`); with ``escalate``, from the last re-plan
+    but one (the last if it is the only one) the workspace rule too (core.workspace); and, given
+    ``sequential`` (a planner of plies one after another, the traditional plan: the two robots never
+    work at once) and at least two re-plans, the last re-plan is that plan, checked like any other.
+    """
     if max_iterations < 0:
         raise InputError(f"--verify-iterations {max_iterations}: must be 0 or more")
     if instance.two_per_trip:
@@ -231,12 +263,17 @@ def verify_loop(
         )
     iterations: list[dict[str, Any]] = []
     learnt: list[list[PhaseConflict]] = []  # the pairs each plan's collisions gave
+    met: list[list[PhaseConflict]] = []  # every pair each plan's collisions mapped to, known or not
     banned: list[tuple[str, int]] = []  # options whose motion collided whatever the timing
     escalated: int | None = None  # the plan from which on the workspace rule was on too
+    serial: int | None = None  # the plan that ran the plies one at a time
+    workspace_from = max(1, max_iterations - 1) if sequential is not None else max_iterations
     inst = instance
     while True:
+        k = len(iterations)
         t0 = time.perf_counter()
-        doc = plan(inst)
+        one_at_a_time = serial is not None and k >= serial
+        doc = (sequential if one_at_a_time and sequential is not None else plan)(inst)
         plan_s = time.perf_counter() - t0
         t1 = time.perf_counter()
         report = check(doc, plan_path)
@@ -254,6 +291,7 @@ def verify_loop(
                 for p in map_collision(inst, doc, m.collision, 4 * slack).pairs:
                     if p.key() not in known:
                         added.setdefault(p.key(), p)
+        met.append([p for m in mapped for p in m.pairs])
         bans = sorted({m.ban for m in mapped if m.ban is not None})
         implied: dict[tuple, PhaseConflict] = {}
         if added:
@@ -261,11 +299,15 @@ def verify_loop(
             for p in generalize(inst, learnt):
                 if p.key() not in known and p.key() not in added:
                     implied.setdefault(p.key(), p)
+        for p in ply_pairs(met):
+            if p.key() not in known and p.key() not in added:
+                implied.setdefault(p.key(), p)
         iterations.append(
             {
-                "iteration": len(iterations),
+                "iteration": k,
                 "makespan_s": doc["makespan_s"],
                 "approach": doc["approach"],
+                **({"sequential": True} if one_at_a_time else {}),
                 "plan_wall_s": round(plan_s, 3),
                 "check_wall_s": round(check_s, 3),
                 "collisions": [_collision_json(m) for m in mapped],
@@ -274,14 +316,27 @@ def verify_loop(
                 "banned_options": [list(b) for b in bans],
             }
         )
-        if not mapped or not (added or bans) or len(iterations) > max_iterations:
-            break
+        nxt = k + 1  # the next plan's index = the re-plans made with it
+        # still colliding, with nothing new to learn: the escalation steps left can still separate it
+        ladder = nxt <= max_iterations and (
+            (escalate and not inst.workspace_model and nxt >= workspace_from)
+            or (sequential is not None and serial is None and max_iterations >= 2)
+        )
+        if (
+            not mapped
+            or nxt > max_iterations
+            or not (bans or (not one_at_a_time and (added or implied or ladder)))
+        ):
+            break  # clean, the cap, or nothing left to try (one ply at a time, only a new ban helps)
         banned += bans
-        # the last re-plan, still colliding: the learnt pairs have not caught up with where the planner
-        # moves the next phases, so it also keeps the arms' swept envelopes apart (core.workspace)
-        last = len(iterations) == max_iterations and escalate and not inst.workspace_model
+        # the learnt pairs have not caught up with where the planner moves the next phases: it also keeps
+        # the arms' swept envelopes apart (core.workspace), and at the last re-plan works one ply at a time
+        last = escalate and not inst.workspace_model and nxt >= workspace_from
         if last:
-            escalated = len(iterations)
+            escalated = nxt
+        fallback = serial is None and sequential is not None and max_iterations >= 2
+        if fallback and (nxt == max_iterations or not (added or bans or implied or last)):
+            serial = nxt  # the last re-plan, or nothing left to learn: plies one at a time
         inst = replace(
             inst,
             options=tuple(
@@ -295,10 +350,14 @@ def verify_loop(
     collisions = len(final["collisions"])
     if not collisions:
         outcome = "clean"
-    elif not final["added"] and not final["banned_options"]:
-        outcome = "unresolved"
+    elif final["banned_options"] or (
+        not final.get("sequential") and (final["added"] or final["generalized"])
+    ):
+        outcome = "iteration-cap"  # what this plan's check taught was not tried
     else:
-        outcome = "iteration-cap"
+        outcome = "unresolved"  # no timing separates it: one ply at a time collides too
+    if final.get("sequential") and doc["approach"] != iterations[0]["approach"]:
+        doc["requested_approach"] = iterations[0]["approach"]
     doc["planner"]["verify"] = {
         "check": "motion check (robots only, no cloth; plyteam_addon.motion)",
         "sample_s": report.get("sample_s"),
@@ -311,6 +370,7 @@ def verify_loop(
         "phase_conflicts": [[p.a, str(p.phase_a), p.b, str(p.phase_b)] for p in inst.phase_conflicts],
         "banned_options": [list(b) for b in banned],
         "workspace_rule_from_plan": escalated,
+        "sequential_from_plan": serial,
         "iterations": iterations,
     }
     return doc, inst
