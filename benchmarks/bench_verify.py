@@ -6,7 +6,9 @@ plate, a half cone and a quarter cylinder, the parallel and the optimal approach
 ranges the motion check found, phase pairs added, collisions left, makespan before/after, × traditional,
 the gap to the certified bound, and the wall time of the whole command (planning + motion checks).
 Each run is the real command in a child process. Results accumulate in ``build/bench_verify.json``, so
-runs can be split (``--only dome``) and the table always shows the latest of each.
+runs can be split (``--only dome``, ``--plies 120``) and the table always shows the latest of each
+(instance, plies, approach); ``--from-table`` rebuilds that file from the section in docs/performance.md
+(a fresh clone has no build/).
 
     .venv/bin/python benchmarks/bench_verify.py [--only sample,dome,plate,half-cone,quarter-cylinder]
         [--approaches parallel,optimal] [--plies 40] [--time-limit 60]
@@ -134,6 +136,41 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def rows_in_doc() -> dict[str, dict]:
+    """The rows of the verify section now in docs/performance.md, as stored results (the inverse of
+    :func:`table` for the rows without an error)."""
+    text = (REPO / "docs" / "performance.md").read_text()
+    body = text.split("<!-- verify:start -->", 1)[1].split("<!-- verify:end -->", 1)[0]
+    out: dict[str, dict] = {}
+    for line in body.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) != 17 or not cells[1].isdigit():
+            continue
+        left, static = cells[8].rstrip(")").split(" (")
+        row = {
+            "instance": cells[0],
+            "plies": int(cells[1]),
+            "approach": cells[2],
+            "time_limit_s": float(cells[3]),
+            "outcome": cells[4],
+            "plans": int(cells[5]),
+            "found": int(cells[6]),
+            "pairs": int(cells[7]),
+            "left": int(left),
+            "static_left": int(static),
+            "before_s": float(cells[9]),
+            "after_s": float(cells[10]),
+            "ratio": float(cells[11]),
+            "gap": None if cells[12] == "-" else float(cells[12]) / 100,
+            "plan_s": float(cells[13]),
+            "check_s": float(cells[14]),
+            "wall_s": float(cells[15]),
+            "load": float(cells[16]),
+        }
+        out[f"{row['instance']}/{row['plies']}/{row['approach']}"] = row
+    return out
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--only", default=",".join([*SAMPLES, *TOOLS]))
@@ -141,9 +178,12 @@ def main() -> None:
     p.add_argument("--plies", type=int, default=40)
     p.add_argument("--time-limit", type=float, default=60.0)
     p.add_argument("--table-only", action="store_true", help="rewrite the section from the stored results")
+    p.add_argument("--from-table", action="store_true", help="start from the rows now in docs/performance.md")
     a = p.parse_args()
     os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="plyteam-bur-"))
     results = json.loads(RESULTS.read_text()) if RESULTS.exists() else {}
+    if a.from_table:
+        results = {**rows_in_doc(), **results}
     where = REPO / "build" / "bench_verify"
     where.mkdir(parents=True, exist_ok=True)
     for name in [] if a.table_only else a.only.split(","):
@@ -153,15 +193,17 @@ def main() -> None:
         for approach in a.approaches.split(","):
             row = run(name, book, approach, a.time_limit, where)
             print(json.dumps(row), flush=True)
-            results[f"{name}/{approach}"] = row
+            results[f"{name}/{row.get('plies', a.plies)}/{approach}"] = row
             RESULTS.write_text(json.dumps(results, indent=1))
     order = [*SAMPLES, *TOOLS]
-    rows = sorted(results.values(), key=lambda r: (order.index(r["instance"]), r["approach"]))
+    rows = sorted(
+        results.values(), key=lambda r: (order.index(r["instance"]), r.get("plies", 0), r["approach"])
+    )
     update_section(
         "verify",
         "## Verify: the closed loop with the motion check (`benchmarks/bench_verify.py`)\n\n"
         f"{machine()}. `plyteam plan BOOK --approach A --time-limit S --verify` (at most 6 re-plans; "
-        "generated books: `plyteam generate --tool T --plies 40`, seed 0): each plan's robot motion is checked in the simulation without cloth "
+        "generated books: `plyteam generate --tool T --plies N`, seed 0): each plan's robot motion is checked in the simulation without cloth "
         "(`python -m plyteam.plyteam_addon.batch PLAN --robots-only`: the full simulation's rigs, timeline "
         "and collision test, sampled every 0.21 s of process time, 8× finer than the full simulation's "
         "collision test), every colliding pair of phases is kept apart and the plybook re-planned; two plies that met in two plans are kept apart whole, the last re-plan but one takes the workspace rule and the last one plans the plies one at a time (the traditional plan, `one ply at a time from plan N`; its motion checked like every other). "
