@@ -261,6 +261,7 @@ def laid_on_sphere(
     mod.settings.vertex_group_mass = PIN
     mod.settings.pin_stiffness = 1.0
     cs = mod.collision_settings
-    cs.use_collision, cs.distance_min, cs.collision_quality = True, contact.cloth_distance(thickness), 2
+    cs.use_collision, cs.distance_min = True, contact.cloth_distance(thickness)
+    cs.collision_quality = contact.COLLISION_ITERATIONS
     cs.collection = colliders
     return v, _step(scene, ob, mod, frames)
