@@ -9,7 +9,7 @@ the analytic cylinder). The references are in ``core.mechanics``.
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import bpy
 import numpy as np
@@ -78,7 +78,9 @@ def free_fall(
     scene, ob = _object(v, f, np.zeros(len(v), bool))
     p = cloth.cloth_params(v, f, gsm, 50.0, 0.1, t_s / frames, step_s=step_s, air_drag=0.0)
     if slack:
-        p = replace(p, bending=0.0, stretch=p.stretch * 1e-3, shear=0.0, damping=0.0)
+        p = replace(
+            p, bending=0.0, stretch=p.stretch * 1e-3, compression=p.compression * 1e-3, shear=0.0, damping=0.0
+        )
     co = _run(scene, ob, p, frames, pin=False)
     return float(100.0 - co[:, 2].mean())
 
@@ -102,7 +104,15 @@ def cantilever_drop(
     return float(-co[tip, 2].mean())
 
 
-def held_loop_sag(
+@dataclass(frozen=True)
+class HeldSpan:
+    """A strip held by two pads after settling: mid-span sag (m) and its largest edge strain."""
+
+    sag_m: float
+    max_strain: float
+
+
+def held_span(
     length: float,
     chord: float,
     c_mm: float,
@@ -111,12 +121,13 @@ def held_loop_sag(
     width: float = 0.05,
     settle_s: float = 8.0,
     frames: int = 40,
-) -> float:
-    """Mid-span sag (m) of a strip of free length ``length`` whose two 40 mm pads close in to ``chord``.
+) -> HeldSpan:
+    """A strip of free length ``length`` whose two 40 mm pads close in to ``chord``, settled.
 
     The strip lies flat, pinned under both pads; the pads then move towards each other (a shape key on
     the pinned vertices, as the lay-up's grippers move their footprints) over the first third of the
-    run, the span buckles down under its weight and settles.
+    run, the span buckles down under its weight and settles. At ``chord == length`` the pads stay at
+    the flat distance: an inextensible strip cannot sag, so the sag measures the cloth's stretch.
     """
     pad = 0.04
     v, f = strip(length + 2 * pad, width, resolution, -pad)
@@ -135,7 +146,19 @@ def held_loop_sag(
         key.keyframe_insert("value", frame=fr)
     p = cloth.cloth_params(v, f, gsm, c_mm, 0.2, settle_s / frames, step_s=cloth.STEP_S, air_drag=SETTLE_DRAG)
     co = _run(scene, ob, p, frames)
-    return float(-co[span, 2].min())
+    return HeldSpan(float(-co[span, 2].min()), max_edge_strain(v, f, co))
+
+
+def held_loop_sag(length: float, chord: float, c_mm: float, **kw) -> float:
+    """Mid-span sag (m) of a strip of free length ``length`` whose two pads close in to ``chord``."""
+    return held_span(length, chord, c_mm, **kw).sag_m
+
+
+def max_edge_strain(rest: np.ndarray, faces: np.ndarray, co: np.ndarray) -> float:
+    """Largest relative elongation of a mesh edge from ``rest`` to ``co``."""
+    e = np.vstack([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    r = np.linalg.norm(rest[e[:, 0]] - rest[e[:, 1]], axis=1)
+    return float(np.max(np.linalg.norm(co[e[:, 0]] - co[e[:, 1]], axis=1) / r - 1.0))
 
 
 def cylinder(radius: float, half_angle: float, x: tuple[float, float], segments: int):

@@ -11,8 +11,14 @@ with constants *measured* against physics (tests/test_sim_mechanics.py and bench
 - bending: the hinge springs' stiffness is ``bending / mean edge``, so a mesh of spacing ``h`` has a
   rigidity per width ∝ bending / h and a bending length ``c³ = K_BEND · bending · h / m_vertex``;
   ``K_BEND`` is fitted once to the heavy-elastica cantilever (core/mechanics.py);
-- stretch: carbon fibre is practically inextensible: tension and compression as stiff as the solver
-  takes stably; shear from the material's relative shear stiffness.
+- stretch: carbon fibre is practically inextensible in tension: tension springs 10× stiffer than
+  compression (a taut 1 m span held at its flat distance stretches 0.02 % and sags 8 mm, 18 mm with
+  both at the compression value). Compression stays soft: a thin ply buckles rather than shortens,
+  and stiff compression springs lock the irregular triangle mesh against bending (measured: tension
+  and compression both ×10 make a c = 30 mm cantilever 43 % too stiff). The stiff tension needs the
+  5 ms solver step: at 10–20 ms the cantilever wanders 10–25 % with the settle time (the implicit
+  solver's conjugate gradients stop short on the stiffer system); shear from the material's relative
+  shear stiffness.
 """
 
 from __future__ import annotations
@@ -26,12 +32,12 @@ CLOTH_S_PER_FRAME = 0.0318  # cloth seconds per frame at cloth time_scale 1 (fre
 MASS_SCALE = 1000.0  # Blender mass = kg × this (grams): every force below scales with it, so the physics
 # is unchanged, while Blender's solver keeps its tolerances (vertex masses of 0.02 g misbehave)
 K_BEND = 1.0e-5  # c³ = K_BEND · bending · h / m_vertex (m³, m_vertex scaled), fitted to the cantilever
-STRETCH = 84.0  # tension/compression = STRETCH · m_vertex / h: ≈ 1.5 % strain under 1 m of hanging ply;
-# stiffer locks the triangle mesh against bending (measured: a b = 0 strip no longer hangs straight)
-SHEAR_MAX = 0.1  # shear stiffness of relative shear 1, as a fraction of the tension stiffness
+STRETCH = 840.0  # tension = STRETCH · m_vertex / h: a taut 1 m span held flat stretches ≈ 0.02 %
+COMPRESSION = 84.0  # compression = COMPRESSION · m_vertex / h: stiffer locks the mesh against bending
+SHEAR_MAX = 0.1  # shear stiffness of relative shear 1, as a fraction of the compression stiffness
 DAMPING = 5.0 / 0.3  # spring damping per (scaled) kg of vertex mass: Blender's default ratio, 5 for 0.3
 AIR_DRAG = 0.5  # 1/s: linear air drag rate on a ply moving through still air
-STEP_S = 0.02  # longest process time per solver step (cantilever statics within 1 % of 2 ms steps)
+STEP_S = 0.005  # longest process time per solver step: the stiff tension springs' statics need it
 
 
 @dataclass(frozen=True)
@@ -42,6 +48,7 @@ class ClothParams:
     bending: float
     shear: float
     stretch: float
+    compression: float
     damping: float
     air: float
     time_scale: float
@@ -79,11 +86,13 @@ def cloth_params(
     ts = process_s_per_frame / CLOTH_S_PER_FRAME
     quality = max(2, math.ceil(process_s_per_frame / step_s))
     stretch = STRETCH * m_v / h
+    compression = COMPRESSION * m_v / h
     return ClothParams(
         m_phys,
         bending,
-        SHEAR_MAX * shear * stretch,
+        SHEAR_MAX * shear * compression,
         stretch,
+        compression,
         DAMPING * m_v,
         air_drag * m_v,
         ts,
@@ -100,7 +109,8 @@ def apply(settings, p: ClothParams) -> None:
     settings.mass = p.mass_per_vertex_kg * MASS_SCALE
     settings.bending_model = "ANGULAR"
     settings.bending_stiffness = p.bending
-    settings.tension_stiffness = settings.compression_stiffness = p.stretch
+    settings.tension_stiffness = p.stretch
+    settings.compression_stiffness = p.compression
     settings.shear_stiffness = p.shear
     # damping forces do not scale with mass in Blender: per-kg damping keeps light plies from falling
     # as through syrup (with the default 5 a 0.4 g vertex falls at 0.6 m/s terminal speed)

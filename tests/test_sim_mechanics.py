@@ -41,6 +41,15 @@ def test_pads_at_the_flat_distance_hold_the_strip_practically_flat():
     assert calibration.held_loop_sag(0.3, 0.3, 55.0) < 0.01
 
 
+def test_a_metre_span_held_at_its_flat_distance_neither_stretches_nor_sags():
+    # the inextensible elastica cannot sag between pads at the flat distance; the cloth may stretch
+    # at most 0.05 % under its own weight and sag at most 1 % of the span (docs/simulation.md); with
+    # tension as soft as compression (the former calibration) it stretched 0.10 % and sagged 18 mm
+    held = calibration.held_span(1.0, 1.0, 55.0, settle_s=12.0, frames=48)
+    assert held.max_strain < 0.0005
+    assert held.sag_m < 0.01
+
+
 def test_cloth_runs_in_process_time_whatever_the_frame_rate_free_fall_is_half_g_t_squared():
     # one frame = time_scale/fps process seconds: the same 1.5 s of fall in 12 or 36 frames; a slack
     # cloth (the stiff production ply lags in Blender's implicit solver, see docs/simulation.md)

@@ -58,9 +58,9 @@ def add_sim_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--cloth-step-ms",
         type=float,
-        default=20.0,
-        help="longest process time per cloth solver step (default 20, the calibrated step: statics "
-        "within 1 %%; free fall of a stiff ply needs <= 2.5, at 8x the bake time, docs/simulation.md)",
+        default=5.0,
+        help="longest process time per cloth solver step (default 5, the calibrated step the stiff "
+        "fibre springs need; free fall of a stiff ply needs <= 2.5, docs/simulation.md)",
     )
     p.add_argument(
         "--workers",
