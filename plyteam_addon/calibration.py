@@ -93,12 +93,13 @@ def cantilever_drop(
     width: float = 0.05,
     settle_s: float = 6.0,
     frames: int = 30,
+    step_s: float = cloth.STEP_S,
 ) -> float:
     """Tip drop (m) of a strip clamped flat over 40 mm and free over ``length`` beyond the clamp."""
     clamp = 0.04
     v, f = strip(length + clamp, width, resolution, -clamp)
     scene, ob = _object(v, f, v[:, 0] <= 1e-6)
-    p = cloth.cloth_params(v, f, gsm, c_mm, 0.2, settle_s / frames, step_s=cloth.STEP_S, air_drag=SETTLE_DRAG)
+    p = cloth.cloth_params(v, f, gsm, c_mm, 0.2, settle_s / frames, step_s=step_s, air_drag=SETTLE_DRAG)
     co = _run(scene, ob, p, frames)
     tip = v[:, 0] >= v[:, 0].max() - 1e-6
     return float(-co[tip, 2].mean())
@@ -121,6 +122,7 @@ def held_span(
     width: float = 0.05,
     settle_s: float = 8.0,
     frames: int = 40,
+    step_s: float = cloth.STEP_S,
 ) -> HeldSpan:
     """A strip of free length ``length`` whose two 40 mm pads close in to ``chord``, settled.
 
@@ -144,7 +146,7 @@ def held_span(
     for fr, val in ((1, 0.0), (1 + frames // 3, 1.0)):
         key.value = val
         key.keyframe_insert("value", frame=fr)
-    p = cloth.cloth_params(v, f, gsm, c_mm, 0.2, settle_s / frames, step_s=cloth.STEP_S, air_drag=SETTLE_DRAG)
+    p = cloth.cloth_params(v, f, gsm, c_mm, 0.2, settle_s / frames, step_s=step_s, air_drag=SETTLE_DRAG)
     co = _run(scene, ob, p, frames)
     return HeldSpan(float(-co[span, 2].min()), max_edge_strain(v, f, co))
 

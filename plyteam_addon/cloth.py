@@ -11,14 +11,15 @@ with constants *measured* against physics (tests/test_sim_mechanics.py and bench
 - bending: the hinge springs' stiffness is ``bending / mean edge``, so a mesh of spacing ``h`` has a
   rigidity per width ∝ bending / h and a bending length ``c³ = K_BEND · bending · h / m_vertex``;
   ``K_BEND`` is fitted once to the heavy-elastica cantilever (core/mechanics.py);
-- stretch: carbon fibre is practically inextensible in tension: tension springs 10× stiffer than
-  compression (a taut 1 m span held at its flat distance stretches 0.02 % and sags 8 mm, 18 mm with
-  both at the compression value). Compression stays soft: a thin ply buckles rather than shortens,
-  and stiff compression springs lock the irregular triangle mesh against bending (measured: tension
-  and compression both ×10 make a c = 30 mm cantilever 43 % too stiff). The stiff tension needs the
-  5 ms solver step: at 10–20 ms the cantilever wanders 10–25 % with the settle time (the implicit
-  solver's conjugate gradients stop short on the stiffer system); shear from the material's relative
-  shear stiffness.
+- stretch: carbon fibre is practically inextensible in tension. At solver steps of 5 ms or less the
+  tension springs are 10× stiffer than compression (a taut 1 m span held at its flat distance
+  stretches 0.02 % and sags 8 mm; at the default 20 ms, tension = compression: 0.10 % and 18 mm).
+  Compression stays soft: a thin ply buckles rather than shortens, and stiff compression springs lock
+  the irregular triangle mesh against bending (tension and compression both ×10: a c = 30 mm
+  cantilever 43 % too stiff). The stiff tension needs the 5 ms step: at 10–20 ms the cantilever
+  wanders 10–25 % with the settle time (the implicit solver's conjugate gradients stop short on the
+  stiffer system), and 4× the steps cost 4× the bake; shear from the material's relative shear
+  stiffness.
 """
 
 from __future__ import annotations
@@ -32,12 +33,14 @@ CLOTH_S_PER_FRAME = 0.0318  # cloth seconds per frame at cloth time_scale 1 (fre
 MASS_SCALE = 1000.0  # Blender mass = kg × this (grams): every force below scales with it, so the physics
 # is unchanged, while Blender's solver keeps its tolerances (vertex masses of 0.02 g misbehave)
 K_BEND = 1.0e-5  # c³ = K_BEND · bending · h / m_vertex (m³, m_vertex scaled), fitted to the cantilever
-STRETCH = 840.0  # tension = STRETCH · m_vertex / h: a taut 1 m span held flat stretches ≈ 0.02 %
 COMPRESSION = 84.0  # compression = COMPRESSION · m_vertex / h: stiffer locks the mesh against bending
+STRETCH = 84.0  # tension = STRETCH · m_vertex / h at the 20 ms step: a taut 1 m span stretches 0.10 %
+STRETCH_FIBRE = 840.0  # tension at steps <= FIBRE_STEP_S: the same span stretches 0.02 %
+FIBRE_STEP_S = 0.005  # the fibre-stiff tension's statics need this step (wander 10-25 % at 10-20 ms)
 SHEAR_MAX = 0.1  # shear stiffness of relative shear 1, as a fraction of the compression stiffness
 DAMPING = 5.0 / 0.3  # spring damping per (scaled) kg of vertex mass: Blender's default ratio, 5 for 0.3
 AIR_DRAG = 0.5  # 1/s: linear air drag rate on a ply moving through still air
-STEP_S = 0.005  # longest process time per solver step: the stiff tension springs' statics need it
+STEP_S = 0.02  # default longest process time per solver step (cantilever statics within 1 % of 2 ms)
 
 
 @dataclass(frozen=True)
@@ -85,7 +88,7 @@ def cloth_params(
     bending = c**3 * m_v / (K_BEND * h)
     ts = process_s_per_frame / CLOTH_S_PER_FRAME
     quality = max(2, math.ceil(process_s_per_frame / step_s))
-    stretch = STRETCH * m_v / h
+    stretch = (STRETCH_FIBRE if step_s <= FIBRE_STEP_S + 1e-12 else STRETCH) * m_v / h
     compression = COMPRESSION * m_v / h
     return ClothParams(
         m_phys,

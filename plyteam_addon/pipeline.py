@@ -48,7 +48,7 @@ class SimOptions:
     camera_location: tuple[float, float, float] | None = None  # metres; None = automatic
     settle_s: float = 4.0  # process seconds a released ply settles before it is frozen
     check_every: int = 2  # collision checks every N frames
-    step_s: float = 0.005  # process seconds per cloth solver step (the calibrated step, cloth.STEP_S)
+    step_s: float = 0.02  # process seconds per cloth solver step (the calibrated step)
     workers: int | None = None  # render processes (frame ranges of one baked scene); None = the cores
     #: the robots and the cell only, no cloth plies (the motion check, plyteam_addon.motion)
     robots_only: bool = False

@@ -23,17 +23,22 @@ from plyteam.plyteam_addon import calibration, cloth  # noqa: E402
 pytestmark = pytest.mark.bpy
 
 
+STEPS = [cloth.STEP_S, cloth.FIBRE_STEP_S]  # the default step, and the fibre-stiff tension's
+
+
+@pytest.mark.parametrize("step_s", STEPS)
 @pytest.mark.parametrize("c_mm", [30.0, 55.0, 90.0])  # dry NCF, woven prepreg, UD prepreg defaults
-def test_cantilever_tip_drop_matches_the_heavy_elastica_within_10_percent(c_mm):
+def test_cantilever_tip_drop_matches_the_heavy_elastica_within_10_percent(c_mm, step_s):
     length = 2 * c_mm / 1000  # ASTM D1388 / Peirce overhang: the sensitive range of the test
     want = mechanics.cantilever_tip_drop(length, c_mm / 1000)
-    assert calibration.cantilever_drop(length, c_mm) == pytest.approx(want, rel=0.10)
+    assert calibration.cantilever_drop(length, c_mm, step_s=step_s) == pytest.approx(want, rel=0.10)
 
 
+@pytest.mark.parametrize("step_s", STEPS)
 @pytest.mark.parametrize("chord", [0.25, 0.2, 0.15])
-def test_two_pad_mid_span_sag_matches_the_clamped_heavy_elastica_within_10_percent(chord):
+def test_two_pad_mid_span_sag_matches_the_clamped_heavy_elastica_within_10_percent(chord, step_s):
     want = mechanics.held_loop_sag(0.3, chord, 0.055)
-    assert calibration.held_loop_sag(0.3, chord, 55.0) == pytest.approx(want, rel=0.10)
+    assert calibration.held_loop_sag(0.3, chord, 55.0, step_s=step_s) == pytest.approx(want, rel=0.10)
 
 
 def test_pads_at_the_flat_distance_hold_the_strip_practically_flat():
@@ -44,8 +49,9 @@ def test_pads_at_the_flat_distance_hold_the_strip_practically_flat():
 def test_a_metre_span_held_at_its_flat_distance_neither_stretches_nor_sags():
     # the inextensible elastica cannot sag between pads at the flat distance; the cloth may stretch
     # at most 0.05 % under its own weight and sag at most 1 % of the span (docs/simulation.md); with
-    # tension as soft as compression (the former calibration) it stretched 0.10 % and sagged 18 mm
-    held = calibration.held_span(1.0, 1.0, 55.0, settle_s=12.0, frames=48)
+    # tension as soft as compression (the default 20 ms step's calibration) it stretches 0.10 % and
+    # sags 18 mm: fibre-stiff tension needs the 5 ms step
+    held = calibration.held_span(1.0, 1.0, 55.0, settle_s=12.0, frames=48, step_s=cloth.FIBRE_STEP_S)
     assert held.max_strain < 0.0005
     assert held.sag_m < 0.01
 

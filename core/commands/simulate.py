@@ -58,9 +58,10 @@ def add_sim_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--cloth-step-ms",
         type=float,
-        default=5.0,
-        help="longest process time per cloth solver step (default 5, the calibrated step the stiff "
-        "fibre springs need; free fall of a stiff ply needs <= 2.5, docs/simulation.md)",
+        default=20.0,
+        help="longest process time per cloth solver step (default 20, calibrated: statics within 1 %%; "
+        "<= 5 gives fibre-stiff tension at 4x the bake time; free fall of a stiff ply needs <= 2.5; "
+        "docs/simulation.md)",
     )
     p.add_argument(
         "--workers",
