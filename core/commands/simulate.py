@@ -59,8 +59,9 @@ def add_sim_options(p: argparse.ArgumentParser) -> None:
         "--cloth-step-ms",
         type=float,
         default=20.0,
-        help="longest process time per cloth solver step (default 20, the calibrated step: statics "
-        "within 1 %%; free fall of a stiff ply needs <= 2.5, at 8x the bake time, docs/simulation.md)",
+        help="longest process time per cloth solver step (default 20, calibrated: statics within 1 %%; "
+        "<= 5 gives fibre-stiff tension at 4x the bake time; free fall of a stiff ply needs <= 2.5; "
+        "docs/simulation.md)",
     )
     p.add_argument(
         "--workers",
