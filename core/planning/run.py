@@ -150,7 +150,9 @@ def plan_instance(
         return doc
     t0 = time.perf_counter()
     if approach is Approach.TRADITIONAL:
-        schedule = base
+        # a given baseline is the caller's instance's (e.g. verify's before it dropped options): plan
+        # this instance's own
+        schedule = base if baseline is None else solve(approach, instance)
     elif approach is Approach.OPTIMAL:
         schedule = solve(
             approach,
