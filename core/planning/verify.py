@@ -79,9 +79,8 @@ def map_collision(
     schedule = schedule_of(doc)
     t0, t1 = (float(x) for x in collision["time_s"])
     if a in STATIC or b in STATIC:
-        return _static(
-            instance, schedule, collision, a if b in STATIC else b, b if b in STATIC else a, slack_s
-        )
+        robot, what = (a, b) if b in STATIC else (b, a)
+        return _static(instance, schedule, collision, (t0, t1), robot, what, slack_s)
     near = {
         r: [
             p
@@ -123,12 +122,19 @@ def map_collision(
 
 
 def _static(
-    instance: Instance, schedule, collision: dict[str, Any], robot: str, what: str, slack_s: float
+    instance: Instance,
+    schedule,
+    collision: dict[str, Any],
+    window: tuple[float, float],
+    robot: str,
+    what: str,
+    slack_s: float,
 ) -> Mapped:
     """A robot's arm against the tool or the table: no timing separates it, but the option is the
     robot's motion for that ply, so the option is dropped where the ply has another (the other robot,
-    or other grippers), as an infeasible one; with none, it is reported as unresolved."""
-    t0, t1 = (float(x) for x in collision["time_s"])
+    or other grippers), as an infeasible one; with none, it is reported as unresolved. ``window``: the
+    collision's time range (s)."""
+    t0, t1 = window
     busy = sorted(
         (x.start_s, x.ply, x.option)
         for x in schedule.actions
@@ -317,11 +323,12 @@ def verify_loop(
             }
         )
         nxt = k + 1  # the next plan's index = the re-plans made with it
+        # the learnt pairs have not caught up with where the planner moves the next phases: it also keeps
+        # the arms' swept envelopes apart (core.workspace), and at the last re-plan works one ply at a time
+        last = escalate and not inst.workspace_model and nxt >= workspace_from
+        fallback = serial is None and sequential is not None and max_iterations >= 2
         # still colliding, with nothing new to learn: the escalation steps left can still separate it
-        ladder = nxt <= max_iterations and (
-            (escalate and not inst.workspace_model and nxt >= workspace_from)
-            or (sequential is not None and serial is None and max_iterations >= 2)
-        )
+        ladder = nxt <= max_iterations and (last or fallback)
         if (
             not mapped
             or nxt > max_iterations
@@ -329,12 +336,8 @@ def verify_loop(
         ):
             break  # clean, the cap, or nothing left to try (one ply at a time, only a new ban helps)
         banned += bans
-        # the learnt pairs have not caught up with where the planner moves the next phases: it also keeps
-        # the arms' swept envelopes apart (core.workspace), and at the last re-plan works one ply at a time
-        last = escalate and not inst.workspace_model and nxt >= workspace_from
         if last:
             escalated = nxt
-        fallback = serial is None and sequential is not None and max_iterations >= 2
         if fallback and (nxt == max_iterations or not (added or bans or implied or last)):
             serial = nxt  # the last re-plan, or nothing left to learn: plies one at a time
         inst = replace(
