@@ -93,3 +93,13 @@ class TriSurface:
         j = np.argmin(dist, axis=1)
         rows = np.arange(n)
         return q[rows, j], cand[rows, j], dist[rows, j]
+
+
+def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Area-weighted unit vertex normals of a mesh, on the side its winding faces."""
+    t = vertices[faces]
+    fn = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+    vn = np.zeros_like(vertices, dtype=float)
+    for k in range(3):
+        np.add.at(vn, faces[:, k], fn)
+    return vn / np.maximum(np.linalg.norm(vn, axis=1, keepdims=True), 1e-12)

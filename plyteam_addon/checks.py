@@ -27,6 +27,7 @@ import numpy as np
 from mathutils.bvhtree import BVHTree
 
 from ..core.cell import Acceptance
+from ..core.surface import vertex_normals
 from .inside_tool import ToolSide
 from .layout import contact_frame
 
@@ -257,12 +258,7 @@ def split_deviation(co: np.ndarray, target: np.ndarray, faces: np.ndarray) -> tu
     Normal = the ply stands off the surface it should lie on (wrinkles, bridges, folds); in-plane = it
     lies on it but shifted or turned (slid, or a grip or drop pose that is not the plan's).
     """
-    t = target[faces]
-    fn = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
-    n = np.zeros_like(target)
-    for k in range(3):
-        np.add.at(n, faces[:, k], fn)
-    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+    n = vertex_normals(target, faces)
     dev = co - target
     normal = np.einsum("ij,ij->i", dev, n)
     in_plane = dev - normal[:, None] * n

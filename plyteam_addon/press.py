@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import bpy
 import numpy as np
 
+from ..core.surface import vertex_normals
 from . import contact, plies
 from .cell_scene import material
 from .keys import set_interpolation
@@ -70,16 +71,6 @@ class PressRegion:
     centre: np.ndarray  # (3,) m, mean of the drops
     reach_m: float
     defect_rad: float  # the tool's total Gaussian curvature over the region (angle defect)
-
-
-def vertex_normals(verts: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Area-weighted vertex normals of a mesh wound to its working side."""
-    t = verts[faces]
-    fn = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
-    vn = np.zeros_like(verts)
-    for k in range(3):
-        np.add.at(vn, faces[:, k], fn)
-    return vn / np.maximum(np.linalg.norm(vn, axis=1, keepdims=True), 1e-12)
 
 
 def angle_defect(verts: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -308,5 +299,4 @@ __all__ = [
     "reach",
     "region",
     "stack_under",
-    "vertex_normals",
 ]
