@@ -13,11 +13,13 @@ only, to keep the run bounded) go to the ``planning-tools`` section.
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import os
 import resource
 import sys
 import tempfile
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -41,12 +43,32 @@ TOOL_RUNS = {"traditional/none", "parallel/enhsp", "optimal/cp-sat"}
 OTHER_TOOLS = ",".join(s.value for s in ToolShape if s is not ToolShape.HALF_CYLINDER)
 
 
+def _plan_isolated(
+    plybook: str, approach: str, engine: str, limit_s: float
+) -> tuple[dict | str, float, float]:
+    """One planning run in a fresh process: (plan or error, its own peak MB, its children's peak MB).
+
+    getrusage's children figure is a running maximum over every child ever waited for, so only a
+    process of its own gives the JVM peak of one run (and the Python side's peak of that run).
+    """
+    instance, _, _ = load_instance(Path(plybook))
+    try:
+        doc: dict | str = plan_instance(instance, approach=approach, engine=engine, time_limit_s=limit_s)
+    except PlyteamError as exc:
+        doc = str(exc)
+    mb = [
+        resource.getrusage(who).ru_maxrss / 1024 for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)
+    ]
+    return doc, mb[0], mb[1]
+
+
 def bench(label: str, plybook: Path, limits: dict[str, float], only: set[str] | None = None) -> list[dict]:
     t0 = time.perf_counter()
     instance, book, cell = load_instance(plybook)
     print(f"{label}: {len(instance.plies)} plies, analysis {time.perf_counter() - t0:.1f}s", flush=True)
     base = plan_instance(instance, approach="traditional")
     rows = []
+    spawn = multiprocessing.get_context("spawn")
     for approach, engines in ENGINES.items():
         for engine in engines:
             if only and f"{approach}/{engine}" not in only:
@@ -61,18 +83,17 @@ def bench(label: str, plybook: Path, limits: dict[str, float], only: set[str] | 
                 "load": os.getloadavg()[0],
             }
             t = time.perf_counter()
-            try:
-                doc = (
-                    base
-                    if approach == "traditional"
-                    else plan_instance(
-                        instance, approach=approach, engine=engine, time_limit_s=limits[engine]
-                    )
-                )
-            except PlyteamError as exc:
-                row.update(status=f"failed: {str(exc)[:80]}", wall_s=time.perf_counter() - t)
+            if approach == "traditional":
+                doc, py_mb, java_mb = base, None, None
+            else:
+                with ProcessPoolExecutor(max_workers=1, mp_context=spawn) as pool:
+                    doc, py_mb, java_mb = pool.submit(
+                        _plan_isolated, str(plybook), approach, engine, limits[engine]
+                    ).result()
+            if isinstance(doc, str):
+                row.update(status=f"failed: {doc[:80]}", wall_s=time.perf_counter() - t)
                 rows.append(row)
-                print(f"  {approach:11s} {engine:9s} FAILED {exc}", flush=True)
+                print(f"  {approach:11s} {engine:9s} FAILED {doc}", flush=True)
                 continue
             pl = doc["planner"]
             row.update(
@@ -85,12 +106,14 @@ def bench(label: str, plybook: Path, limits: dict[str, float], only: set[str] | 
                 actions=pl.get("model_actions"),
                 spatial_ok=doc["checks"]["spatial_conflicts"]["ok"],
                 windows=len(pl.get("windows", [])) or None,
-                java_mb=resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024,
+                py_mb=py_mb,
+                java_mb=java_mb,
             )
             rows.append(row)
             print(
                 f"  {approach:11s} {engine:9s} {pl['status']:28s} {pl['wall_s']:7.2f}s "
-                f"makespan {doc['makespan_s']:8.1f}  ×{doc['baseline']['ratio']:.3f}",
+                f"makespan {doc['makespan_s']:8.1f}  ×{doc['baseline']['ratio']:.3f}"
+                + (f"  peak {py_mb:.0f} + {java_mb:.0f} MB" if py_mb is not None else ""),
                 flush=True,
             )
     return rows
@@ -112,12 +135,14 @@ def markdown(rows: list[dict], limits: dict[str, float]) -> str:
         "returned; `timeout` (enhsp-any) = best plan at the limit. Wall time includes model building, "
         "the JVM start and validation. `load` = 1-min load average when the run started (the machine is "
         "shared: on 2 cores a load above 2 stretches every wall time). `windows` = how many windows of plies the "
-        "parallel approach planned in turn (docs/plan.md); `Java peak MB so far` = the largest resident size of "
-        "any child process (ENHSP's JVM) up to that run (getrusage: a running maximum, not per run).",
+        "parallel approach planned in turn (docs/plan.md). Each run is planned in a fresh process: `Python MB` = "
+        "its peak resident size (analysis, model, validation), `Java MB` = the peak of its largest child (ENHSP's "
+        "JVM, heap capped at 768 MB; a run of several windows starts one JVM a window, one at a time); the two "
+        "are alive together, so their sum bounds the run's memory.",
         "",
         "| instance | plies | approach | engine | status | wall s | makespan s | × trad. | lower bound s | gap % "
-        "| model actions | windows | Java peak MB so far | spatial ok | load |",
-        "|---|---:|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|",
+        "| model actions | windows | Python MB | Java MB | spatial ok | load |",
+        "|---|---:|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|",
     ]
     for r in rows:
         gap = None if r.get("gap") is None else r["gap"] * 100
@@ -125,7 +150,7 @@ def markdown(rows: list[dict], limits: dict[str, float]) -> str:
             f"| {r['instance']} | {r['plies']} | {r['approach']} | {r['engine']} | {r['status']} "
             f"| {r['wall_s']:.2f} | {fmt(r.get('makespan_s'), '.1f')} | {fmt(r.get('ratio'), '.3f')} "
             f"| {fmt(r.get('lower_bound_s'), '.1f')} | {fmt(gap, '.1f')} | {fmt(r.get('actions'), 'd')} "
-            f"| {fmt(r.get('windows'), 'd')} | {fmt(r.get('java_mb'), '.0f')} "
+            f"| {fmt(r.get('windows'), 'd')} | {fmt(r.get('py_mb'), '.0f')} | {fmt(r.get('java_mb'), '.0f')} "
             f"| {r.get('spatial_ok', '')} | {r.get('load', 0):.1f} |"
         )
     table_end = len(lines)  # the target lines below go after one blank line
@@ -143,10 +168,12 @@ def markdown(rows: list[dict], limits: dict[str, float]) -> str:
         ]
     big = [r for r in rows if r["plies"] == 120 and r["approach"] == "parallel" and r["engine"] == "enhsp"]
     for b in (b for b in big if "ratio" in b):
-        ok = b["wall_s"] <= 60 and b["ratio"] <= 0.85 and b["java_mb"] < 1024
+        mb = b["py_mb"] + b["java_mb"]
+        ok = b["wall_s"] <= 60 and b["ratio"] <= 0.85 and mb < 1024
         lines += [
             f"Target ({b['instance']}, parallel, enhsp: ≤ 0.85 × traditional in ≤ 60 s, < 1 GB): {b['wall_s']:.1f} s, "
-            f"{b['ratio']:.3f} ×, Java peak so far {b['java_mb']:.0f} MB — {'met' if ok else 'NOT met'}."
+            f"{b['ratio']:.3f} ×, {b['py_mb']:.0f} MB Python + {b['java_mb']:.0f} MB JVM = {mb:.0f} MB "
+            f"— {'met' if ok else 'NOT met'}."
         ]
     if len(lines) > table_end:
         lines.insert(table_end, "")
