@@ -18,6 +18,7 @@ import shapely
 from shapely.geometry import LineString, Polygon
 from shapely.ops import polylabel
 
+from . import arm
 from .cell import Cell, GripperType, Robot, Table
 from .geometry import FLAT_RADIUS_MM, Rect, SurfaceMap, circle_radius, rotation_2d
 from .sag import Pad
@@ -346,7 +347,31 @@ def _reach(robot: Robot, poses: list[_Pose]) -> tuple[float | None, str | None]:
                 f"{robot.id} cannot lay it: the drop faces the far side of the tool (normal {lean:.0f}° "
                 f"from vertical away from {robot.id}, more than {FAR_SIDE_DEG:.0f}°)"
             )
-    return a, None
+    return _beside_pedestal(robot, a, drops, np.array([p.drop["normal"] for p in poses], float))
+
+
+def _beside_pedestal(
+    robot: Robot, a: float, drops: np.ndarray, normals: np.ndarray
+) -> tuple[float | None, str | None]:
+    """The carriage position ``a`` (abreast of the drop), or one short of or beyond it along the rail
+    where the wrist is not under the shoulder (:mod:`arm`), or None and the reason.
+
+    Abreast of a drop low on a steep near flank the wrist sits over the robot's own pedestal: the arm
+    folds over its base with its plane pointing into the mould (measured: the 120-ply half cone's 11
+    such plies, an arm in the tool on each). Stopped short along the rail, the arm reaches the same
+    pads from the side, its plane along the rail beside the flank.
+    """
+    wrist = arm.wrist_centre(drops, normals)
+    if not arm.under_shoulder(robot, a, wrist):
+        return a, None
+    for b in arm.carriage_beside(robot, a, wrist):
+        if robot.reaches(b, drops):
+            return b, None
+    return None, (
+        f"{robot.id} cannot lay it: its wrist would sit over its own pedestal, under the shoulder "
+        f"(drop close to its rail on a steep flank), and no carriage position along the rail within reach "
+        f"moves it out"
+    )
 
 
 def enumerate_options(

@@ -16,16 +16,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core import arm
+
 
 @dataclass(frozen=True)
 class ArmGeometry:
     """Link lengths (m) of the arm; defaults give ≈2.9 m reach like a KR 210 R2900."""
 
-    a1: float = 0.35  # shoulder offset forward of A1
-    d1: float = 0.675  # shoulder height above the base
+    a1: float = arm.SHOULDER_FORWARD_MM / 1000  # shoulder offset forward of A1
+    d1: float = arm.SHOULDER_UP_MM / 1000  # shoulder height above the base
     l2: float = 1.15  # upper arm
     l3: float = 1.30  # forearm, elbow to wrist centre
-    d6: float = 0.215  # wrist centre to flange
+    d6: float = arm.FLANGE_TO_WRIST_MM / 1000  # wrist centre to flange
 
     @classmethod
     def for_reach(cls, reach_m: float, stack_m: float = 0.45) -> ArmGeometry:

@@ -15,6 +15,7 @@ import bpy
 import numpy as np
 from mathutils import Matrix
 
+from ..core import arm
 from .carry import SLOT_SPACING_M
 from .cell_scene import box, material
 from .keys import set_interpolation, set_interpolation_at
@@ -22,7 +23,7 @@ from .kinematics import AXES, ArmGeometry, ik
 from .layout import RobotLayout
 from .timeline import Waypoint
 
-STACK_M = 0.45  # flange above the contact faces of the grippers
+STACK_M = arm.STACK_MM / 1000  # flange above the contact faces of the grippers (core.arm)
 IDLE_RAISE_M = 0.15  # an unused gripper is pulled up this much so it never touches the ply
 SEGMENTS = 7  # pad segments per snake gripper (odd: one centred)
 PAD_M = 0.05
@@ -60,7 +61,7 @@ _TURN = np.diag([-1.0, -1.0, 1.0, 1.0])  # half a turn about the contact normal
 
 
 #: a wrist centre below the shoulder within this angle of the vertical folds the arm, elbow forward
-UNDER_SHOULDER_DEG = 45.0
+UNDER_SHOULDER_DEG = arm.UNDER_SHOULDER_DEG
 
 
 def _bar_offset(robot: RobotLayout, wp: Waypoint) -> np.ndarray | None:
