@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from plyteam.core import arm
 from plyteam.core.cell import load_cell
 from plyteam.core.grippers import FAR_SIDE_DEG, faces_away
 
@@ -38,3 +39,36 @@ def test_a_flank_leaning_away_past_the_limit_is_refused(r1):
     assert faces_away(r1, a, drop, _normal(70.0, -side)) is None
     assert faces_away(r1, a, drop, _normal(0.0, side)) is None
     assert faces_away(r1, a, drop, _normal(FAR_SIDE_DEG - 1.0, side)) is None
+
+
+def test_a_drop_whose_wrist_sits_over_the_pedestal_is_reached_from_along_the_rail_or_refused(r1):
+    """A pad on a steep flank facing R1, 0.6 m across from its rail and 0.45 m under its base top: the
+    wrist, 0.665 m out along the normal, sits over R1's pedestal, under its shoulder (worked out below)."""
+    from dataclasses import replace
+
+    from plyteam.core.grippers import _beside_pedestal
+
+    a = 4000.0
+    base = r1.shoulder(a)  # the base top
+    towards = np.array([0.0, -np.sign(r1.axis.origin_mm[1]), 0.0])  # across the rail, to the tool
+    n = -np.sin(np.radians(75.0)) * towards + np.array([0.0, 0.0, np.cos(np.radians(75.0))])
+    drop = base + 600.0 * towards + np.array([0.0, 0.0, -450.0])
+    wrist = arm.wrist_centre(drop[None], n[None])
+    # by hand: 600 - 665 sin 75° = -42 mm across (behind A1), -450 + 665 cos 75° = -278 mm high
+    assert float((wrist - base) @ towards) == pytest.approx(600 - 665 * np.sin(np.radians(75)), abs=0.1)
+    assert wrist[2] - base[2] == pytest.approx(-450 + 665 * np.cos(np.radians(75)), abs=0.1)
+    assert arm.under_shoulder(r1, a, wrist)
+    b, why = _beside_pedestal(r1, a, drop[None], n[None])
+    assert why is None and b is not None
+    # short of the drop towards the table, far enough that the wrist is 45°+ off the shoulder's vertical:
+    # run along the rail = sqrt(need² - across²), need = 350 + (675 + 278) + 250 mm
+    need = 350 + (675 - (wrist[2] - base[2])) + arm.BESIDE_MARGIN_MM
+    assert a - b == pytest.approx(np.sqrt(need**2 - 42.3**2), abs=1.0)
+    assert not arm.under_shoulder(r1, b, wrist)
+    # a carriage that cannot move along its rail cannot lay it: refused with a reason a user can read
+    fixed = replace(r1, axis=replace(r1.axis, min_mm=a, max_mm=a))
+    b, why = _beside_pedestal(fixed, a, drop[None], n[None])
+    assert b is None and "pedestal" in why and r1.id in why
+    # a crown drop far out is left where it is
+    crown = base + 1500.0 * towards + np.array([0.0, 0.0, 300.0])
+    assert _beside_pedestal(r1, a, crown[None], np.array([[0.0, 0.0, 1.0]])) == (a, None)
