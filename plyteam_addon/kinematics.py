@@ -30,7 +30,7 @@ class ArmGeometry:
     d6: float = arm.FLANGE_TO_WRIST_MM / 1000  # wrist centre to flange
 
     @classmethod
-    def for_reach(cls, reach_m: float, stack_m: float = 0.45) -> ArmGeometry:
+    def for_reach(cls, reach_m: float, stack_m: float = arm.STACK_MM / 1000) -> ArmGeometry:
         """Arm whose wrist reaches contacts ``reach_m`` from the base top with a gripper stack below the flange.
 
         The cell's reach is measured from the base top to the contact point; the wrist sits ``stack_m``
