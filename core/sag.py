@@ -8,8 +8,10 @@ drop from the option's footprints on the flat pattern and the material's Peirce 
 Model (each assumption an over- or under-estimate named in docs/analysis.md, *Predicted sag*):
 
 * The pads hold their footprints flat and level while carried (the snake pads only bend to the mould
-  as they descend). The convex hull of the footprints is the *held region*: between two pads at their
-  flat distance the cloth is inextensible and taut, so it does not sag.
+  as they descend). A pad holds only the cloth under it: its footprint clipped to the outline (a pad
+  reaching past a tapering edge clamps nothing there). The convex hull of the held footprints is the
+  *held region*: between two pads at their flat distance the cloth is inextensible and taut, so it
+  does not sag.
 * Free cloth beyond the held region is a heavy cantilever clamped horizontally at the region's edge:
   the ply's worst point is the outline point farthest from the region (straight-line distance on the
   flat pattern), and it drops ``cantilever_tip_drop(d, c)``. A 1-D strip: plate stiffening and the
@@ -162,7 +164,8 @@ def predict_carried_sag(outline: Polygon, pads: Sequence[Pad], bending_length_mm
     if not pads:
         raise ValueError("an option holds its ply with at least one pad")
     c = bending_length_mm
-    held = shapely.convex_hull(shapely.union_all([p.footprint for p in pads]))
+    fps = {id(p): held_footprint(outline, p.footprint) for p in pads}
+    held = shapely.convex_hull(shapely.union_all(list(fps.values())))
     ring = shapely.segmentize(outline.exterior, SAMPLE_MM)
     pts = shapely.points(np.asarray(ring.coords))
     dist = np.asarray(shapely.distance(held, pts), float)
@@ -176,7 +179,7 @@ def predict_carried_sag(outline: Polygon, pads: Sequence[Pad], bending_length_mm
         along = np.asarray(ring.coords) @ axis
         for a, b, chord in zip(order, order[1:], carried_chords(order), strict=False):
             flat = float(np.linalg.norm(b.center_uv - a.center_uv))
-            ext = [_extent(p.footprint, axis) for p in (a, b)]
+            ext = [_extent(fps[id(p)], axis) for p in (a, b)]
             inner = 0.5 * (ext[0] + ext[1])  # the pads' own halves along the span are held
             loop = loop_sag_mm(flat - inner, chord - inner, c)
             lo, hi = float(a.center_uv @ axis), float(b.center_uv @ axis)
@@ -188,6 +191,31 @@ def predict_carried_sag(outline: Polygon, pads: Sequence[Pad], bending_length_mm
     return CarriedSag(sag, overhang, overhang_sag, span_sag, ratio)
 
 
+def held_footprint(outline: Polygon, footprint: Polygon) -> Polygon:
+    """The cloth a pad holds: its footprint on the ply (a pad reaching past the outline holds nothing
+    there, so the clamp of the cloth beyond it is the outline's edge under the pad, not the pad's end)."""
+    on = shapely.intersection(footprint, outline)
+    return footprint if on.is_empty or on.area <= 0 else on
+
+
+SUSTAIN_S = 2.5  # process seconds a carried sag must last to count (the simulation's sag_mm)
+
+
+def sustained_sag(series: Sequence[float], window: int) -> float:
+    """The largest drop that lasts: the maximum over the carry of the median of ``window`` consecutive
+    per-frame drops (all of them when the carry is shorter).
+
+    The simulation's verdict asks whether the pads hold the ply's shape (statics): a drop that lasts half
+    the window counts in full, while a one- or two-frame swing of the cloth about its static shape (the
+    20 ms cloth's lightly damped modes, kicked by the keyed motion, docs/simulation.md) does not.
+    """
+    x = np.asarray(series, float)
+    if x.size == 0:
+        return 0.0
+    w = max(1, min(int(window), x.size))
+    return float(max(np.median(x[i : i + w]) for i in range(x.size - w + 1)))
+
+
 def _extent(footprint: Polygon, axis: np.ndarray) -> float:
     t = np.asarray(footprint.exterior.coords) @ axis
     return float(t.max() - t.min())
@@ -195,6 +223,7 @@ def _extent(footprint: Polygon, axis: np.ndarray) -> float:
 
 __all__ = [
     "cantilever_table",
+    "held_footprint",
     "WRAP_MIN_DEG",
     "WRAP_SLACK",
     "Pad",
@@ -202,5 +231,7 @@ __all__ = [
     "carried_chords",
     "loop_sag_mm",
     "predict_carried_sag",
+    "SUSTAIN_S",
+    "sustained_sag",
     "tip_drop_mm",
 ]

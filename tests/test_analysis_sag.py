@@ -17,10 +17,10 @@ from plyteam.core.commands.analyze import sag_notes
 from plyteam.core.durations import build_instance
 from plyteam.core.mechanics import cantilever_tip_drop
 from plyteam.core.plybook import load_plybook
-from plyteam.core.sag import Pad, carried_chords, predict_carried_sag
+from plyteam.core.sag import Pad, carried_chords, predict_carried_sag, sustained_sag
 from plyteam.core.synthetic import cell_document
 from scipy.optimize import minimize
-from shapely.geometry import box
+from shapely.geometry import Polygon, box
 
 N = 80
 
@@ -89,6 +89,28 @@ def test_one_pad_at_the_end_of_a_strip_drops_as_the_heavy_cantilever_of_its_over
     ref = 1e3 * discrete_cantilever_drop(0.4, 0.09)
     assert ref > 200  # well beyond small deflection: the test checks the large-deflection elastica
     assert got.sag_mm == pytest.approx(ref, rel=0.03)
+
+
+def test_a_pad_reaching_past_a_tapering_ply_holds_only_the_cloth_under_it():
+    # a triangle 500 mm deep, 600 mm at its base; one 600 x 150 mm pad across its middle (x 175..325)
+    # reaches past both slanted edges: the base corners cantilever from where the pad meets those
+    # edges (175, 105) and (175, 495), 204 mm away, not from the pad's own ends 175 mm away
+    tri = Polygon([(0, 0), (500, 300), (0, 600)])
+    pad = Pad(box(175, 0, 325, 600), np.array([250.0, 300.0]), np.zeros(3), np.array([0.0, 0.0, 1.0]))
+    got = predict_carried_sag(tri, [pad], 90.0)
+    assert got.overhang_mm == pytest.approx(np.hypot(175.0, 105.0), abs=1.0)
+    assert got.sag_mm == pytest.approx(1e3 * discrete_cantilever_drop(np.hypot(0.175, 0.105), 0.09), rel=0.03)
+
+
+def test_the_sustained_sag_is_the_static_drop_under_a_swing_and_keeps_a_drop_that_lasts():
+    # the simulation's sag_mm: a 150 mm static drop with a 3-frame swing of +-80 mm around it reads
+    # 150 (the single-frame peak is 219); a drop of 300 mm lasting 2 of a 3-frame window counts in full
+    swing = [150.0 + 80.0 * np.sin(2 * np.pi * k / 3) for k in range(12)]
+    assert max(swing) > 215
+    assert sustained_sag(swing, 3) == pytest.approx(150.0, abs=1e-9)
+    assert sustained_sag([20, 30, 25, 800, 30, 20], 3) == 30  # one frame of swing
+    assert sustained_sag([20, 30, 300, 300, 30, 20], 3) == 300  # two frames: it lasts
+    assert sustained_sag([40, 90], 3) == 65 and sustained_sag([], 3) == 0.0
 
 
 @pytest.mark.parametrize("ratio", [1.5, 10.0, 20.0])
