@@ -3,7 +3,9 @@
 - deviation: settled cloth vs the ply's draped target, vertex by vertex (RMS and max, mm; RMS split
   along the target's normals and within its surface, to say why a ply is off), taken at the
   frame the ply is frozen;
-- sag while carried: largest drop of free cloth below the plane of its gripper footprints;
+- sag while carried: drop of free cloth below the plane of its gripper footprints, per carry frame;
+  ``sag_mm`` is the largest drop that lasts ``core.sag.SUSTAIN_S`` of process time (moving median), the
+  single-frame peak is ``sag_peak_mm``;
 - breakaway: the grippers pulling the ply apart — distance between footprint centres beyond the flat
   pattern's (inextensible fibre) by more than the cell's ``breakaway_stretch``; the largest edge strain
   is reported;
@@ -27,6 +29,7 @@ import numpy as np
 from mathutils.bvhtree import BVHTree
 
 from ..core.cell import Acceptance
+from ..core.sag import SUSTAIN_S, sustained_sag
 from ..core.surface import vertex_normals
 from .inside_tool import ToolSide
 from .layout import contact_frame
@@ -80,7 +83,8 @@ def _part(starts: list[tuple[int, str]], poly: int) -> str:
 
 @dataclass
 class PlySamples:
-    sag_m: float = 0.0
+    sag_m: float = 0.0  # the single-frame peak
+    sag_frames: list[float] = field(default_factory=list)  # drop per carry frame (m), for the sustained sag
     stretch: float = 0.0
     edge_strain: float = 0.0
     deviation: tuple[float, float] | None = None  # rms, max (m)
@@ -201,7 +205,8 @@ class Sampler:
                     n = -n
                 free = np.setdiff1d(np.arange(len(co)), pinned)
                 if len(free):
-                    s.sag_m = max(s.sag_m, float(np.max(-(co[free] - c) @ n)))
+                    s.sag_frames.append(float(np.max(-(co[free] - c) @ n)))
+                    s.sag_m = max(s.sag_m, s.sag_frames[-1])
                 for (a, b), d0 in rig.flat_distance_m.items():
                     d = float(np.linalg.norm(co[rig.footprints[a]].mean(0) - co[rig.footprints[b]].mean(0)))
                     s.stretch = max(s.stretch, d / d0 - 1.0 if d0 > 0 else 0.0)
@@ -356,7 +361,8 @@ def report(info, sampler: Sampler) -> dict:
             "deviation_normal_rms_mm": round(s.deviation_split[0] * 1000, 2) if s.deviation_split else None,
             "deviation_in_plane_rms_mm": round(s.deviation_split[1] * 1000, 2) if s.deviation_split else None,
             "settled_frame": s.deviation_frame,
-            "sag_mm": round(s.sag_m * 1000, 1),
+            "sag_mm": round(sustained_sag(s.sag_frames, math.ceil(SUSTAIN_S * fps / ts - 1e-9)) * 1000, 1),
+            "sag_peak_mm": round(s.sag_m * 1000, 1),
             "gripper_stretch": round(s.stretch, 4),
             "max_edge_strain": round(s.edge_strain, 4),
             "breakaway": bool(s.stretch > acc.breakaway_stretch),
