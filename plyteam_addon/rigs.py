@@ -20,7 +20,7 @@ from .cell_scene import box, material
 from .keys import set_interpolation, set_interpolation_at
 from .kinematics import AXES, ArmGeometry, ik
 from .layout import RobotLayout
-from .timeline import Waypoint
+from .timeline import Waypoint, _blend
 
 STACK_M = 0.45  # flange above the contact faces of the grippers
 IDLE_RAISE_M = 0.15  # an unused gripper is pulled up this much so it never touches the ply
@@ -298,6 +298,34 @@ def build_rig(robot: RobotLayout, coll: bpy.types.Collection, geom: ArmGeometry,
     return rig
 
 
+CARRY_LABELS = ("transport", "clear")  # waypoints whose following segment carries a ply to its hover
+
+
+def carry_keys(waypoints: list[Waypoint], frame_of: Callable[[float], int]) -> list[tuple[int, Waypoint]]:
+    """(frame, waypoint) to key: the waypoints, plus one at every whole frame inside a carry segment.
+
+    The cloth sees the pads at whole frames (its pins move linearly between them): keyed there on the
+    straight line between the segment's two poses (by frame, as the rig keys), the IK puts them on it
+    exactly, so a team's two arms hold their pads' distance; between sparser keys joints move each pad
+    on its own arc (the sample's P01: 0.26 % apart mid clear move, 0.37 % with eased keys).
+    """
+    out = [(frame_of(w.t), w) for w in waypoints]
+    dense: list[tuple[int, Waypoint]] = []
+    for (f0, a), (f1, b) in zip(out, out[1:], strict=False):
+        dense.append((f0, a))
+        if a.label not in CARRY_LABELS or set(a.contacts) != set(b.contacts) or a.passive or b.passive:
+            continue
+        for f in range(f0 + 1, f1):
+            u = (f - f0) / (f1 - f0)
+            contacts = {g: _blend(a.contacts[g], b.contacts[g], u) for g in b.contacts}
+            bend = {g: (1 - u) * a.bend.get(g, 0.0) + u * b.bend.get(g, 0.0) for g in b.contacts}
+            t = a.t + u * (b.t - a.t)
+            dense.append(
+                (f, Waypoint(t, a.carriage_m + u * (b.carriage_m - a.carriage_m), contacts, bend, a.label))
+            )
+    return [*dense, out[-1]] if out else []
+
+
 def keyframe_rig(
     rig: Rig,
     robot: RobotLayout,
@@ -312,8 +340,9 @@ def keyframe_rig(
     quat_prev: dict[str, np.ndarray] = {}
     holding = False
     turns: dict[int, bool] = {}
-    for i, wp in enumerate(waypoints):
-        frame = frame_of(wp.t)
+    keyed = carry_keys(waypoints, frame_of)
+    waypoints = [w for _, w in keyed]
+    for i, (frame, wp) in enumerate(keyed):
         base = robot.base_matrix(wp.carriage_m)
         # decided when the grippers first reach out and kept until the arm is empty again: turning the
         # flange mid-carry would slide the pad (A6 and the gripper mount turn about different axes)
@@ -360,7 +389,11 @@ def keyframe_rig(
     # a robot carrying two plies moves joints and pads linearly from key to key: eased keys move each
     # joint on its own schedule and swing the pads off their line (21 mm on a 0.25 m descent onto the
     # crown, 0.6 mm linear; measured on the sample's first trip)
-    trip = {frame_of(w.t) for w in waypoints if w.passive}
+    # so does a robot carrying a ply from the table to its hover (the clear move and the dense transport
+    # keys): eased keys overshoot after the fast clear move, and a team's two arms overshoot differently
+    # (the sample's P01: its team pads 11 mm, +0.37 %, further apart than flat one frame after the clear;
+    # the cloth snapped taut, 8 mm sag, and fell back to 163 mm the next frame)
+    trip = {f for f, w in keyed if w.passive or w.label in CARRY_LABELS}
     if trip:
         set_interpolation_at(arm, "LINEAR", trip, "pose.bones")
         for ename in rig.grippers.values():

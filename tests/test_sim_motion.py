@@ -142,3 +142,47 @@ def test_a_lone_pad_low_on_the_near_flank_turns_its_bar_up_the_slope_in_the_air(
     # a team's drop keeps the bar: turned up the flank it would meet the other robot's over the crown
     team = [*span[:-1], Waypoint(3.0, c, {g: drop}, {g: 0.0}, "drop", team=True)]
     assert turn_beam(robot, geom, team) == [first] * 4
+
+
+def test_a_team_carries_its_ply_with_its_pads_at_the_flat_distance(tmp_path):
+    # a team ply of the sample (P01: 3200 mm long, R1 + R2 pads at its ends): an inextensible ply between two arms is
+    # taut, so their pads must keep the grips' distance on the flat pattern (the plan's uv, 3010 mm)
+    # in every frame the cloth sees; eased keys had them 11 mm (+0.37 %) apart after the clear move
+    import subprocess
+    import sys
+
+    from plyteam.plyteam_addon.timeline import ply_events
+    from sim_plans import SAMPLE
+
+    plan = tmp_path / "plan.json"
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "plyteam.core",
+            "plan",
+            str(SAMPLE),
+            "--approach",
+            "parallel",
+            "--out",
+            str(plan),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stderr
+    info = pipeline.build_scene(plan, pipeline.SimOptions(robots_only=True))
+    pick = next(a for a in info.layout.plan["actions"] if a["kind"] == "pick" and len(a["robots"]) == 2)
+    uv = {g["gripper"]: np.asarray(g["uv_mm"], float) / 1000 for g in pick["grips"]}
+    a, b = sorted(uv)
+    flat = float(np.linalg.norm(uv[a] - uv[b]))
+    ev = ply_events(info.layout)[pick["ply"]]
+    pads = {g: bpy.data.objects[n] for r in info.rigs for g, n in r.grippers.items() if g in uv}
+    scene = bpy.data.scenes[info.scene]
+    strain = []
+    for f in range(info.frame_of(ev.lift), info.frame_of(ev.over) + 1):
+        scene.frame_set(f)
+        p = {g: np.array(o.matrix_world)[:3, 3] for g, o in pads.items()}
+        strain.append(float(np.linalg.norm(p[a] - p[b])) / flat - 1.0)
+    assert len(strain) >= 5 and max(abs(s) for s in strain) < 0.0005, strain
