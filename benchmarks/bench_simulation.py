@@ -43,7 +43,10 @@ def validation() -> list[str]:
     from plyteam.core import mechanics
     from plyteam.plyteam_addon import calibration, cloth
 
-    rows = ["| test | case | reference (elastica / ½gt²) mm | Blender mm | error |", "|---|---|---|---|---|"]
+    rows = [
+        "| test | case | reference (elastica / catenary / ½gt²) mm | Blender mm | error |",
+        "|---|---|---|---|---|",
+    ]
 
     def add(test: str, case: str, want: float, got: float) -> None:
         rows.append(
@@ -66,6 +69,20 @@ def validation() -> list[str]:
                 mechanics.held_loop_sag(0.3, chord, c / 1000),
                 calibration.held_loop_sag(0.3, chord, c),
             )
+    # a team's long course held at its flat distance (the sample's P01: 3 m): taut UD T700/M21
+    # (E·t ≈ 130 GPa × 0.26 mm) hangs as the elastic catenary δ = (3 w L⁴ / (64 E t))^⅓ (bending only
+    # lowers it); the 20 ms cloth is far softer in tension than the fibres (docs/simulation.md, Limits)
+    span, gsm = 3.0, 268.0
+    catenary = (3 * gsm * 1e-3 * mechanics.G * span**4 / (64 * 130e9 * 0.26e-3)) ** (1 / 3)
+    for step_ms in (20.0, 5.0):
+        add(
+            "taut span sag",
+            f"3 m between two pads at the flat distance, c = 90 mm, 268 g/m², {step_ms:g} ms steps",
+            catenary,
+            calibration.held_span(
+                span, span, 90.0, gsm=gsm, settle_s=12.0, frames=48, step_s=step_ms / 1000
+            ).sag_m,
+        )
     for frames in (12, 36):
         add(
             "free fall 1.5 s",

@@ -56,23 +56,6 @@ def test_a_metre_span_held_at_its_flat_distance_neither_stretches_nor_sags():
     assert held.sag_m < 0.01
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known limit (docs/simulation.md, Limits): the 20 ms cloth is ~10^3 softer in tension than "
-    "carbon fibre; a 3 m span held at its flat distance sags 64 mm (32 mm at 5 ms)",
-)
-def test_a_3m_team_span_held_at_its_flat_distance_sags_as_little_as_taut_fibres():
-    # two pads 3 m apart at the flat distance, as a team carries a long course (the sample's P01: 3010 mm).
-    # Taut UD T700/M21 (E·t ≈ 130 GPa × 0.26 mm) hangs as the elastic catenary δ = (3 w L⁴ / (64 E t))^⅓
-    # ≈ 7 mm (bending only lowers it); the bound is the 1 m test's 1 % of the span
-    span, gsm = 3.0, 268.0
-    w = gsm * 1e-3 * mechanics.G
-    catenary = (3 * w * span**4 / (64 * 130e9 * 0.26e-3)) ** (1 / 3)
-    assert catenary < 0.01
-    held = calibration.held_span(span, span, 90.0, gsm=gsm, settle_s=12.0, frames=48)
-    assert held.sag_m < 0.01 * span
-
-
 def test_cloth_runs_in_process_time_whatever_the_frame_rate_free_fall_is_half_g_t_squared():
     # one frame = time_scale/fps process seconds: the same 1.5 s of fall in 12 or 36 frames; a slack
     # cloth (the stiff production ply lags in Blender's implicit solver, see docs/simulation.md)
