@@ -197,6 +197,47 @@ def _path_point(held: np.ndarray, mid: np.ndarray, over: np.ndarray, u: float) -
     return _blend(held, mid, 2 * u) if u <= 0.5 else _blend(mid, over, 2 * u - 1)
 
 
+def _rot_z(phi: float) -> np.ndarray:
+    c, s = np.cos(phi), np.sin(phi)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def carried_path(
+    held: dict[str, np.ndarray], mid: dict[str, np.ndarray], over: dict[str, np.ndarray], u: float
+) -> dict[str, np.ndarray]:
+    """The grippers of one arm carrying a ply, ``u`` ∈ [0, 1] along held → mid → over, moved as one body.
+
+    Their centre follows held → mid → over; the set turns about the vertical by the yaw that takes its
+    held layout to its drop layout, and only what that turn leaves (the drop's tilt, the chord of a
+    curved mould) is blended. Blending each gripper on its own path instead cuts the corner of a turn:
+    two grippers a distance d apart, turned by θ, pass d·cos(θ/2) apart at the middle — the dome's G2
+    (turned 84°) was carried with its pads 230 mm closer than it was gripped, and folded.
+    """
+    if len(over) < 2:
+        return {g: _path_point(held[g], mid[g], over[g], u) for g in over}
+    ids = list(over)
+    p0 = np.array([held[g][:3, 3] for g in ids])
+    p1 = np.array([over[g][:3, 3] for g in ids])
+    c0, c1 = p0.mean(axis=0), p1.mean(axis=0)
+    cm = np.mean([mid[g][:3, 3] for g in ids], axis=0)
+    a, b = p0 - c0, p1 - c1
+    cross = float(np.sum(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]))
+    dot = float(np.sum(a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]))
+    phi = float(np.arctan2(cross, dot)) if abs(cross) + abs(dot) > 1e-12 else 0.0
+    back, turn = _rot_z(-phi), _rot_z(u * phi)
+    centre = c0 + 2 * u * (cm - c0) if u <= 0.5 else cm + (2 * u - 1) * (c1 - cm)
+    out = {}
+    for k, g in enumerate(ids):
+        start, end = np.eye(4), np.eye(4)
+        start[:3, :3], start[:3, 3] = held[g][:3, :3], a[k]
+        end[:3, :3], end[:3, 3] = back @ over[g][:3, :3], back @ b[k]
+        m = _blend(start, end, u)
+        m[:3, :3] = turn @ m[:3, :3]
+        m[:3, 3] = centre + turn @ m[:3, 3]
+        out[g] = m
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class Waypoint:
     """A robot's state at time ``t``: carriage position and, per used gripper, its contact frame.
@@ -355,10 +396,11 @@ def robot_waypoints(
                     mid[g] = m
                 wps.append(Waypoint(t0, frm, held, flat, "transport"))
                 wps.append(Waypoint(t0 + t_clear, frm + u_clear * (to - frm), clear, flat, "clear"))
-                # dense waypoints keep the Cartesian path (and a team's gripper spacing) nearly straight
+                # dense waypoints keep the Cartesian path (and a team's gripper spacing) nearly straight;
+                # one arm's grippers move as one body (their spacing kept through a turn)
                 for k in range(1, TRANSPORT_STEPS + 1):
                     u = k / TRANSPORT_STEPS
-                    contacts = {g: _path_point(clear[g], mid[g], over[g], u) for g in over}
+                    contacts = carried_path(clear, mid, over, u)
                     v = u_clear + u * (1 - u_clear)
                     wps.append(
                         Waypoint(
