@@ -25,6 +25,7 @@ class GripperLayout:
     kind: str  # "snake" | "needle" | ...
     width_m: float
     length_m: float
+    curvature: str = "single"  # the most curved surface its pad takes: flat | single | double
 
 
 @dataclass(frozen=True, eq=False)
@@ -212,7 +213,8 @@ def load_layout(
         origin = np.asarray(r.axis.origin_mm, float) * MM
         facing = np.array([0.0, -math.copysign(1.0, origin[1] or 1.0), 0.0])
         grippers = tuple(
-            GripperLayout(g.id, g.type.kind, g.type.width_mm * MM, g.type.length_mm * MM) for g in r.grippers
+            GripperLayout(g.id, g.type.kind, g.type.width_mm * MM, g.type.length_mm * MM, g.type.curvature)
+            for g in r.grippers
         )
         robots.append(
             RobotLayout(

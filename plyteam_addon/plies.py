@@ -79,6 +79,24 @@ def snake_bend(points: np.ndarray, frame: np.ndarray, kappa: float) -> np.ndarra
     return bent @ frame[:3, :3].T + frame[:3, 3]
 
 
+def dome_bend(points: np.ndarray, frame: np.ndarray, kappa: float) -> np.ndarray:
+    """``points`` (world, on the pad's contact face) as a doubly curved (conformal) pad of curvature
+    ``kappa`` (1/m) takes them: a spherical cap of radius 1/κ touching the pad's centre, each point at its
+    flat distance from the centre along the cap (the pad's membrane does not stretch), curling away
+    from the normal. A snake bends along its length only (:func:`snake_bend`); a conformal pad on a
+    doubly curved mould bends both ways, else its footprint's sides stand off it (300 mm pad on the
+    dome's R 1.5 m: 7.5 mm at the sides, the footprints 3 mm RMS off their target)."""
+    if abs(kappa) < 1e-9:
+        return points.copy()
+    local = (points - frame[:3, 3]) @ frame[:3, :3]
+    rho = np.hypot(local[:, 0], local[:, 1])
+    scale = np.where(rho > 1e-12, np.sin(kappa * rho) / (kappa * np.maximum(rho, 1e-12)), 1.0)
+    bent = np.column_stack(
+        [local[:, 0] * scale, local[:, 1] * scale, local[:, 2] - (1 - np.cos(kappa * rho)) / kappa]
+    )
+    return bent @ frame[:3, :3].T + frame[:3, 3]
+
+
 def is_tacky(ply: PlyLayout) -> bool:
     """Prepreg: what is pressed onto the tool stays there (its material's tack, else not air permeable)."""
     return ply.drape.tacky if ply.drape is not None else not ply.air_permeable
@@ -130,14 +148,17 @@ def build_ply(
     over_f, contact_f, release_f = frame_of(ev.over), frame_of(ev.contact), frame_of(ev.release)
     freeze_f = max(release_f + 2, frame_of(ev.settle_until))
 
-    # shape key: each footprint bent as its snake gripper bends at the drop (the plan's bend radius),
+    # shape key: each footprint bent as its gripper bends at the drop (the plan's bend radius; a snake
+    # along its length, a conformal pad both ways),
     # expressed where it is at the grip; what the pads do, never where the ply should end up
     ob.shape_key_add(name="Basis")
     conform = ob.shape_key_add(name="conform", from_mix=False)
     co = ply.flat.copy()
+    double = {g.id for r in layout.robots for g in r.grippers if g.curvature == "double"}
     for gid, idx in feet.items():
         if gid in grips:
-            co[idx] = snake_bend(ply.flat[idx], grips[gid], bends.get(gid, 0.0))
+            bend = dome_bend if gid in double else snake_bend
+            co[idx] = bend(ply.flat[idx], grips[gid], bends.get(gid, 0.0))
     conform.data.foreach_set("co", co.ravel())
     for f, v in ((min(over_f, contact_f - 1), 0.0), (contact_f, 1.0)):
         conform.value = v

@@ -51,7 +51,7 @@ PRESS_OUTER_M = 0.001  # thickness_outer of the press
 # a 0.5 mm gap left 59 vertices > 2 mm inside the mould, 2 mm 29; the normal error it leaves is within it)
 GAP_M = 0.005
 SWEEP_KEYS = 8  # profile keys of the sweep (the collider moves linearly between them)
-COLLISION_QUALITY = 4  # collision passes per solver step of a ply while pressed (2 otherwise)
+COLLISION_QUALITY = 8  # collision passes per solver step of a ply while pressed (2 otherwise)
 # the membrane holds what it pressed as the tack does (G1 of the dome, 2 mm gap: friction 0 → 23 vertices
 # ending > 2 mm inside the mould, 5 → 10, 20 → 17: sensitive to any setting, so not a fit; a repeat is identical)
 PRESS_FRICTION = contact.TACK_FRICTION

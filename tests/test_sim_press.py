@@ -78,3 +78,22 @@ def test_only_a_doubly_curved_region_is_pressed():
     assert np.allclose(np.linalg.norm(down, axis=1) - R, final, atol=1e-9)
     start = press.profile(sphere, final, 0.0)
     assert np.min(np.linalg.norm(start, axis=1) - R) >= press.START_M - 1e-9
+
+
+def test_a_conformal_pad_takes_the_sphere_both_ways():
+    """A doubly curved pad's footprint bent to curvature 1/R lies on the sphere of radius R touching
+    the pad's centre, each point at its flat distance from the centre along the sphere (a great-circle
+    arc); a snake's bend (along its length only) leaves the pad's sides standing off by w²/8R."""
+    from plyteam.plyteam_addon import plies
+
+    frame = np.eye(4)
+    frame[2, 3] = R
+    u, v = np.meshgrid(np.linspace(-0.15, 0.15, 13), np.linspace(-0.15, 0.15, 13))
+    flat = np.column_stack([u.ravel(), v.ravel(), np.full(u.size, R)])
+    bent = plies.dome_bend(flat, frame, 1.0 / R)
+    assert np.allclose(np.linalg.norm(bent, axis=1), R, atol=1e-9)
+    arc = R * np.arccos(np.clip(bent[:, 2] / R, -1.0, 1.0))
+    assert np.allclose(arc, np.hypot(flat[:, 0], flat[:, 1]), atol=1e-9)
+    snake = plies.snake_bend(flat, frame, 1.0 / R)
+    off = np.linalg.norm(snake, axis=1) - R
+    assert off.max() == pytest.approx(0.15**2 / (2 * R), rel=0.02)  # 7.5 mm at the sides, 300 mm pad
