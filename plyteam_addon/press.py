@@ -51,7 +51,11 @@ PRESS_OUTER_M = 0.001  # thickness_outer of the press
 # a 0.5 mm gap left 59 vertices > 2 mm inside the mould, 2 mm 29; the normal error it leaves is within it)
 GAP_M = 0.005
 SWEEP_KEYS = 8  # profile keys of the sweep (the collider moves linearly between them)
-COLLISION_QUALITY = 8  # collision passes per solver step of a ply while pressed (2 otherwise)
+# collision passes per solver step of a ply while pressed (contact.COLLISION_ITERATIONS otherwise). The
+# dome's first 4 plies with 4: 1-8 vertices on each of 4 plies ended 2.0-3.5 mm behind the mould, at the
+# junction of dome and flange and 11 mm under the pressed press (pulled in by the cloth's own tension,
+# not pushed); with 8 (and the conformal pads' spherical bend, plies.dome_bend) none past 1.75 mm
+COLLISION_QUALITY = 8
 # the membrane holds what it pressed as the tack does (G1 of the dome, 2 mm gap: friction 0 → 23 vertices
 # ending > 2 mm inside the mould, 5 → 10, 20 → 17: sensitive to any setting, so not a fit; a repeat is identical)
 PRESS_FRICTION = contact.TACK_FRICTION
