@@ -13,11 +13,13 @@ from dataclasses import dataclass, replace
 
 import bpy
 import numpy as np
+from mathutils import Matrix
 from shapely.geometry import box as rect
 
 from ..core.meshing import triangulate_polygon
 from . import cloth, contact
 from .cell_scene import clear_scene, outward_faces
+from .keys import set_interpolation
 
 PIN = "pin"
 SETTLE_DRAG = 10.0  # 1/s: static experiments settle in a few seconds (statics do not depend on drag)
@@ -204,7 +206,7 @@ def laid_on_cylinder(
     cloth.apply(mod.settings, p)
     cs = mod.collision_settings
     cs.use_collision, cs.distance_min = True, contact.cloth_distance(thickness)
-    cs.collision_quality = contact.COLLISION_ITERATIONS
+    cs.collision_quality = contact.LANDING_COLLISION_ITERATIONS  # a landing (contact.py)
     return v, _step(scene, ob, mod, frames)
 
 
@@ -287,6 +289,153 @@ def laid_on_sphere(
     mod.settings.pin_stiffness = 1.0
     cs = mod.collision_settings
     cs.use_collision, cs.distance_min = True, contact.cloth_distance(thickness)
-    cs.collision_quality = contact.COLLISION_ITERATIONS
+    cs.collision_quality = contact.LANDING_COLLISION_ITERATIONS  # a landing (contact.py)
     cs.collection = colliders
     return v, _step(scene, ob, mod, frames)
+
+
+@dataclass(frozen=True)
+class WrapOnStack:
+    """A ply wrapped over a laid ply on a cylinder mould and held by its two end pads, settled (m)."""
+
+    radius: float
+    lower: np.ndarray  # the laid ply (frozen cloth), settled
+    upper: np.ndarray  # the wrapped ply, settled
+    upper_pinned: np.ndarray  # (N,) bool: its footprints
+
+
+def _cylinder_pose(alpha: float, r: float, s: float) -> np.ndarray:
+    """Pose (4×4) of the pad whose centre is at arc length ``s`` from the middle of a flat ply tangent to
+    the crown at radius ``r``, once the ply lies on the circle up to angle ``alpha`` and runs straight
+    along the tangent from there (the involute the lay-up's wrap follows; ``alpha`` signed)."""
+    c, si = np.cos(alpha), np.sin(alpha)
+    rot = np.array([[1.0, 0, 0], [0, c, si], [0, -si, c]])  # about X, +Z towards +Y by alpha
+    m = np.eye(4)
+    m[:3, :3] = rot
+    m[:3, 3] = rot @ np.array([0.0, s - r * alpha, r])
+    return m
+
+
+def wrapped_over_stack(
+    radius: float = 0.5,
+    wrap: float = 1.05,
+    width: float = 0.2,
+    pad: float = 0.1,
+    lower_arc: float = 0.44,
+    lower_width: float = 0.4,
+    c_mm: float = 55.0,
+    gsm: float = 370.0,
+    thickness: float = 0.37e-3,
+    lower_thickness: float = 0.26e-3,
+    pad_height: float | None = None,
+    frames: tuple[int, int, int, int] = (30, 8, 16, 16),
+    frame_s: float = 0.1,
+    with_lower: bool = True,
+) -> WrapOnStack:
+    """A small lay-up on an analytic cylinder: one ply laid on the crown, a second wrapped over it.
+
+    The first ply (``lower_arc`` round the crown, ``lower_width`` along the axis) is let go just above
+    the crown and settles, then is frozen and becomes a collider, as a laid ply is in the lay-up
+    (``contact.add_contact_surface``). The second (``wrap`` long round the mould, ``width`` along the
+    axis) starts flat over the crown, held by a pad over its last ``pad`` at each end; the pads come
+    down to the stack's planned height (``pad_height`` above the mould: the lower ply's thickness + half
+    this ply's, as the plan's drops lie on the real stack) and then follow the involute down the flanks
+    until the ply lies round the mould, and hold it there (prepreg: tack). Frames: settle of the first,
+    descent, wrap, settle; ``frame_s`` process seconds each (the lay-up's 20 ms solver steps).
+    """
+    settle, descend, wrap_f, hold = frames
+    scene = clear_scene()
+    mould = cylinder(radius, min(np.pi / 2, 0.5 * wrap / radius + 0.3), (-lower_width, lower_width), 256)
+    contact.add_contact_surface(mould, contact.TOOL_OUTER_M, 0.0)
+    end = settle + descend + wrap_f + hold + 1
+
+    # the laid ply: let go just above the crown, settled, frozen (its cache ends), then a collider
+    v, f = strip(lower_arc, lower_width, 0.02, -lower_arc / 2)
+    lo = np.column_stack([-v[:, 1], v[:, 0], np.full(len(v), radius + 0.005)])
+    me = bpy.data.meshes.new("lower")
+    me.from_pydata(lo.tolist(), [], f.tolist())
+    lower = bpy.data.objects.new("lower", me)
+    scene.collection.objects.link(lower)
+    p = cloth.cloth_params(lo, f, 268.0, c_mm, 0.5, frame_s, step_s=cloth.STEP_S, air_drag=SETTLE_DRAG)
+    mod = lower.modifiers.new("cloth", "CLOTH")
+    cloth.apply(mod.settings, p)
+    cs = mod.collision_settings
+    cs.use_collision, cs.distance_min = True, contact.cloth_distance(lower_thickness)
+    cs.collision_quality = contact.LANDING_COLLISION_ITERATIONS  # a landing (contact.py)
+    below = bpy.data.collections.new("below_lower")
+    below.objects.link(mould)
+    cs.collection = below
+    mod.point_cache.frame_start, mod.point_cache.frame_end = 1, settle
+    contact.add_contact_surface(lower, contact.PLY_OUTER_M, lower_thickness)
+
+    # the wrapped ply: flat over the crown, its end footprints hooked to the pads' poses
+    v, f = strip(wrap, width, 0.02, -wrap / 2)
+    s = v[:, 0]
+    up = np.column_stack([-v[:, 1], s, np.full(len(v), radius + 0.02)])
+    held = np.abs(s) >= 0.5 * wrap - pad
+    me = bpy.data.meshes.new("upper")
+    me.from_pydata(up.tolist(), [], f.tolist())
+    upper = bpy.data.objects.new("upper", me)
+    scene.collection.objects.link(upper)
+    vg = upper.vertex_groups.new(name=PIN)
+    vg.add(np.flatnonzero(held).tolist(), 1.0, "REPLACE")
+    r_pad = radius + (pad_height if pad_height is not None else lower_thickness + 0.5 * thickness)
+    s_pad = 0.5 * wrap - 0.5 * pad
+    a_end = s_pad / r_pad
+    start = settle + 1
+    for side in (1.0, -1.0):
+        name = f"pad_{'p' if side > 0 else 'n'}"
+        empty = bpy.data.objects.new(name, None)
+        scene.collection.objects.link(empty)
+        g = upper.vertex_groups.new(name=name)
+        g.add(np.flatnonzero(held & (np.sign(s) == side)).tolist(), 1.0, "REPLACE")
+        base = np.eye(4)
+        base[:3, 3] = (0.0, side * s_pad, radius + 0.02)
+        keys = [(1, base), (start, base)]
+        low = base.copy()
+        low[2, 3] = r_pad
+        keys.append((start + descend, low))
+        for k in range(1, 13):
+            a = a_end * k / 12
+            pose = _cylinder_pose(side * a, r_pad, side * s_pad)
+            keys.append((start + descend + round(wrap_f * k / 12), pose))
+        for fr, m in keys:
+            empty.matrix_world = Matrix(m.tolist())
+            empty.keyframe_insert("location", frame=fr)
+            empty.keyframe_insert("rotation_euler", frame=fr)
+        set_interpolation(empty, "LINEAR")
+        empty.matrix_world = Matrix(base.tolist())
+        hook = upper.modifiers.new(f"hook_{name}", "HOOK")
+        hook.object = empty
+        hook.vertex_group = name
+        hook.matrix_inverse = Matrix(np.linalg.inv(base).tolist())
+        hook.falloff_type = "NONE"
+    p = cloth.cloth_params(up, f, gsm, c_mm, 0.05, frame_s, step_s=cloth.STEP_S, air_drag=SETTLE_DRAG)
+    mod = upper.modifiers.new("cloth", "CLOTH")
+    cloth.apply(mod.settings, p)
+    mod.settings.vertex_group_mass = PIN
+    mod.settings.pin_stiffness = 1.0
+    cs = mod.collision_settings
+    cs.use_collision, cs.distance_min = True, contact.cloth_distance(thickness)
+    cs.collision_quality = contact.LANDING_COLLISION_ITERATIONS  # a landing (contact.py)
+    colliders = bpy.data.collections.new("below_upper")
+    colliders.objects.link(mould)
+    if with_lower:
+        colliders.objects.link(lower)
+    cs.collection = colliders
+    mod.point_cache.frame_start, mod.point_cache.frame_end = settle, end
+    # touch while the pads bring it down and round, tack once they hold it
+    contact.schedule_touch([mould, lower], [(start, start + descend + wrap_f)])
+
+    scene.frame_start, scene.frame_end = 1, end
+    for fr in range(1, end + 1):
+        scene.frame_set(fr)
+    dg = bpy.context.evaluated_depsgraph_get()
+
+    def coords(ob):
+        m = ob.evaluated_get(dg).data
+        co = np.empty(len(m.vertices) * 3)
+        m.vertices.foreach_get("co", co)
+        return co.reshape(-1, 3)
+
+    return WrapOnStack(radius, coords(lower), coords(upper), held)

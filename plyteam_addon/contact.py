@@ -44,6 +44,11 @@ TACK_FRICTION = 20.0  # what has landed stays (the value every collider had befo
 # contact passes per cloth solver step: 2 let the row beside a pinned footprint through the mould on 4 of
 # the sample's plies laid alone (8-14 mm deep); 3 with normal impulses leaves it <= 0.2 mm
 COLLISION_ITERATIONS = 3
+# ... and from the hover over the drop on, while the ply lands and lies held on the mould or the stack: a
+# wrap held by its pads over laid plies is pulled taut over them and its free edges were pressed 3-7 mm
+# through the plies below into the mould with 3 passes (each pass adds one contact impulse per step; the
+# analytic stack of tests/test_sim_contact.py: 2.0 / 1.4 / 0.8 / 0.3 / 0.2 mm deep with 3 / 4 / 5 / 6 / 8)
+LANDING_COLLISION_ITERATIONS = 6
 
 
 def cloth_distance(thickness_m: float) -> float:
@@ -91,6 +96,18 @@ def add_contact_surface(
     ob.collision.use_normal = outward > 0
 
 
+def schedule_passes(ob: bpy.types.Object, landing_frame: int) -> None:
+    """``ob``'s cloth resolves contacts in ``COLLISION_ITERATIONS`` passes per step until ``landing_frame``
+    (over its drop) and ``LANDING_COLLISION_ITERATIONS`` from then on: the carry is simulated as before,
+    the contact a held ply lies on is stiff enough to carry the pull of its pads (docs/simulation.md)."""
+    cs = ob.modifiers["cloth"].collision_settings
+    path = 'modifiers["cloth"].collision_settings.collision_quality'
+    for f, q in ((1, COLLISION_ITERATIONS), (max(2, landing_frame), LANDING_COLLISION_ITERATIONS)):
+        cs.collision_quality = q
+        ob.keyframe_insert(path, frame=f)
+    set_interpolation(ob, "CONSTANT", 'modifiers["cloth"].collision_settings')
+
+
 def merge(windows: list[tuple[int, int]]) -> list[tuple[int, int]]:
     """Overlapping or touching frame windows joined (sorted)."""
     out: list[tuple[int, int]] = []
@@ -117,6 +134,7 @@ def schedule_touch(objects: list[bpy.types.Object], windows: list[tuple[int, int
 __all__ = [
     "CLOTH_DISTANCE_M",
     "COLLISION_ITERATIONS",
+    "LANDING_COLLISION_ITERATIONS",
     "PLY_OUTER_M",
     "TOOL_OUTER_M",
     "TACK_FRICTION",
@@ -125,5 +143,6 @@ __all__ = [
     "cloth_distance",
     "inset",
     "merge",
+    "schedule_passes",
     "schedule_touch",
 ]

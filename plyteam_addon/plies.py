@@ -191,6 +191,7 @@ def build_ply(
     cs.distance_min = contact.cloth_distance(ply.thickness_m)
     cs.use_self_collision = False
     cs.collision_quality = contact.COLLISION_ITERATIONS
+    contact.schedule_passes(ob, over_f)  # stiffer contact from the hover over the drop on
     cache = cloth.point_cache
     cache.frame_start = max(1, grip_f - 1)
     cache.frame_end = freeze_f

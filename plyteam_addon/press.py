@@ -277,8 +277,9 @@ def add_presses(
         ply_ob = bpy.data.objects[rig.object]
         cs = ply_ob.modifiers["cloth"].collision_settings
         path = 'modifiers["cloth"].collision_settings.collision_quality'
-        base = cs.collision_quality
-        for f, q in ((1, base), (rig.contact_frame, max(base, COLLISION_QUALITY))):
+        base = contact.COLLISION_ITERATIONS  # the carry's (the landing's passes are keyed from the hover)
+        pressed = max(contact.LANDING_COLLISION_ITERATIONS, COLLISION_QUALITY)
+        for f, q in ((1, base), (rig.contact_frame, pressed)):
             cs.collision_quality = q
             ply_ob.keyframe_insert(path, frame=f)
         set_interpolation(ply_ob, "CONSTANT", 'modifiers["cloth"].collision_settings')

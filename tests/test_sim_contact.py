@@ -65,3 +65,31 @@ def test_colliders_are_slippery_only_while_a_ply_lands():
         40: contact.TACK_FRICTION,
     }
     assert contact.TOUCH_FRICTION < contact.TACK_FRICTION
+
+
+def _depth_inside_mm(co: np.ndarray, radius: float) -> np.ndarray:
+    """Analytic: how far each point (m) lies inside the cylinder of ``radius`` about the X axis (mm)."""
+    return np.maximum(0.0, radius - np.hypot(co[:, 1], co[:, 2])) * 1000
+
+
+def test_a_wrap_held_over_a_laid_ply_is_pulled_taut_over_it_not_through_it():
+    """A ply wrapped ±60° round an R 0.5 m mould over a ply laid on its crown, held by a pad at each end
+    at the planned stack height (the wrap of the sample's P06 over P01, scaled down). The laid ply rests
+    a little higher and less even than its nominal thickness (the cloth's contact, as in the lay-up), so
+    the wrap is pulled taut over it. With 3 contact passes per step from the landing on (before
+    ``contact.LANDING_COLLISION_ITERATIONS``) its free long edges went through the laid ply into the
+    mould, 2.0 mm deep (28 vertices more than 0.5 mm), measured against the analytic cylinder; laid
+    without the ply under it the same wrap stays out (0.1 mm)."""
+    w = calibration.wrapped_over_stack(lower_arc=0.7)
+    depth = _depth_inside_mm(w.upper, w.radius)
+    # the mould's 256 facets lie within 0.01 mm of the cylinder; the cloth rests t/2 above it
+    assert depth.max() < 1.0 and np.sum(depth > 0.5) == 0
+    assert _depth_inside_mm(w.lower, w.radius).max() < 0.5  # the laid ply itself stays on the mould
+    # it lies on the laid ply where that is under it (not pressed into it): mid-surface above the laid
+    # ply's wherever the wrap crosses the crown, on average by at least half the two thicknesses
+    r_up = np.hypot(w.upper[:, 1], w.upper[:, 2])
+    r_lo = np.hypot(w.lower[:, 1], w.lower[:, 2])
+    on = np.abs(np.arctan2(w.upper[:, 1], w.upper[:, 2])) < 0.25  # within the laid ply's ±0.35 rad
+    assert np.median(r_up[on]) - np.median(r_lo) > 0.5 * (0.37e-3 + 0.26e-3) - 0.1e-3
+    # and the pads' pull does not lift it off the mould elsewhere: it lies on it within 3 mm
+    assert np.median(r_up[~w.upper_pinned] - w.radius) < 3e-3
