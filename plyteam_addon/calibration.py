@@ -342,6 +342,7 @@ def wrapped_over_stack(
     this ply's, as the plan's drops lie on the real stack) and then follow the involute down the flanks
     until the ply lies round the mould, and hold it there (prepreg: tack). Frames: settle of the first,
     descent, wrap, settle; ``frame_s`` process seconds each (the lay-up's 20 ms solver steps).
+    ``with_lower=False``: the same wrap with nothing under it (the laid ply is no collider), a reference.
     """
     settle, descend, wrap_f, hold = frames
     scene = clear_scene()

@@ -14,7 +14,12 @@ crosses the contact surface: the first free row of cloth beside a pinned footpri
 pinned corners the collision cannot move) was measured going through the sunk surface within one
 frame, 8-14 mm behind the mould, and was then held there (docs/simulation.md, *Landing*). So the
 impulses act along the collider's normals (``use_normal``) wherever those face the side the plies land
-on, and the cloth resolves its contacts in ``COLLISION_ITERATIONS`` passes per solver step.
+on, and the cloth resolves its contacts in ``COLLISION_ITERATIONS`` passes per solver step; from the
+hover over its drop on, in ``LANDING_COLLISION_ITERATIONS`` (:func:`schedule_passes`): a wrap whose pads
+hold it over plies laid before it is pulled taut over them (they lie a little higher than their
+nominal thickness, its pads on the plan's drops), and Blender's contact, an impulse per pass against
+the penetration of its contact zone, let the taut ply's free edges be pressed through the plies below
+into the mould (the sample's P06, P21; docs/simulation.md, *Landing*).
 
 Touch, then tack: prepreg sticks where it is *pressed* (tack needs contact pressure and dwell time),
 not where a hanging corner brushes the mould while the snakes come down; and a laid ply does not creep
