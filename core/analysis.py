@@ -13,6 +13,7 @@ import numpy as np
 
 from .cell import Cell
 from .dependencies import DependencyGraph, Surface, dependencies
+from .drape_fit import TargetFit, ToolFit, target_fit
 from .errors import InputError
 from .feasibility import Feasibility, PlyProblem, beyond_reach, cell_layout, clashes, refine
 from .geometry import Curvature, Rect, SurfaceMap, curvature, enclosing_rect
@@ -20,6 +21,7 @@ from .grippers import GripperOption, enumerate_options, fits_table, option_pads,
 from .materials import DEFAULTS, FROM_PLYBOOK
 from .plybook import Material, Plybook
 from .sag import predict_carried_sag
+from .surface import orient_outward
 
 SCHEMA = "plyteam.analysis/1"
 
@@ -43,6 +45,7 @@ class PlyAnalysis:
     bending_length_source: str = "none"  # material | class default | none
     sag_dropped: tuple[GripperOption, ...] = ()  # predicted past max_sag_mm, the ply has better options
     every_option_sags: bool = False  # all options predicted past max_sag_mm: kept, flagged
+    target_fit: TargetFit | None = None  # draped shape vs the tool's working side (core.drape_fit)
 
     @property
     def shear_locked(self) -> bool:
@@ -98,6 +101,7 @@ class PlyAnalysis:
                 "every_option_sags": self.every_option_sags,
                 "dropped_options": [o.to_json() for o in self.sag_dropped],
             },
+            "target_behind_tool": None if self.target_fit is None else self.target_fit.to_json(),
         }
 
 
@@ -168,6 +172,7 @@ def analyze(plybook: Plybook, cell: Cell, keep_going: bool = False) -> Analysis:
     cell_issues = cell_layout(cell) + clashes(
         "the tool", refine(plybook.tool.vertices, plybook.tool.faces), cell
     )
+    tool_fit = ToolFit.of(*orient_outward(plybook.tool.vertices, plybook.tool.faces))
     for ply in plybook.plies:
         rect = enclosing_rect(ply.outline)
         curv = curvature(ply.vertices, ply.faces, ply.boundary_vertices)
@@ -235,6 +240,7 @@ def analyze(plybook: Plybook, cell: Cell, keep_going: bool = False) -> Analysis:
                 bending_length_source=c_src,
                 sag_dropped=tuple(dropped),
                 every_option_sags=all_sag,
+                target_fit=target_fit(tool_fit, ply.vertices, cell.acceptance.inside_tool_mm),
             )
         )
     feas = Feasibility(tuple(problems), tuple(cell_issues))

@@ -61,6 +61,14 @@ def sag_notes(analysis: Analysis) -> list[str]:
             lines.append(
                 f"ply {p.id}: dropped {len(p.sag_dropped)} option(s) predicted to sag past {limit:g} mm: {what}"
             )
+    for p in analysis.plies:
+        fit = p.target_fit
+        if fit is not None and not fit.fits:
+            lines.append(
+                f"warning: ply {p.id}: {fit.behind} of {fit.vertices} vertices of its draped shape lie more than "
+                f"{fit.limit_mm:g} mm behind the tool's working side (up to {fit.max_mm:.1f} mm): no lay-up can "
+                "reach them, so its simulated deviation includes them (re-drape it on this tool)"
+            )
     for name in dict.fromkeys(p.material.name for p in analysis.plies if p.bending_length_mm is None):
         lines.append(
             f"note: material {name} names no class or bending length: its plies get no sag prediction"

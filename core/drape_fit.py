@@ -1,0 +1,83 @@
+"""Does a ply's draped shape fit the tool? Target points behind the mould's working side.
+
+The simulation measures each laid ply against its draped shape from the plybook, and a laid ply can
+only lie on the working side of the mould. Where the drape export itself lies behind that side (a
+drape made on another revision of the tool, or across a junction the tool rounds off), no lay-up can
+reach it: the deviation there is the data's, not the process's. The analysis says so before anything
+is simulated, with the simulation's own limit (the cell's ``inside_tool_mm``: a laid ply deeper than
+that fails as "inside the tool", so a target deeper than that cannot pass).
+
+Over an open edge of the tool (a sheet mould's rim) nothing is behind it: a ply hanging over the rim is
+below the surface's plane without being in the tool (the rule of ``plyteam_addon.inside_tool``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .surface import TriSurface
+
+#: a nearest point within this of an open boundary edge lies on the rim (mm)
+RIM_MM = 1e-3
+
+
+@dataclass(frozen=True)
+class ToolFit:
+    """The working side of a tool, with its open rims, for signed depths of target points (mm)."""
+
+    surface: TriSurface
+    rim: np.ndarray  # (K, 2, 3) boundary edges of the oriented mesh (used by one face)
+
+    @classmethod
+    def of(cls, vertices: np.ndarray, faces: np.ndarray) -> ToolFit:
+        """``vertices``/``faces`` wound to the working side (``core.surface.orient_outward``)."""
+        f = np.asarray(faces, int)
+        e = np.sort(np.vstack([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+        uniq, count = np.unique(e, axis=0, return_counts=True)
+        rim = np.asarray(vertices, float)[uniq[count == 1]].reshape(-1, 2, 3)
+        return cls(TriSurface(vertices, faces, edge_mm=25.0), rim)
+
+    def depth_behind(self, points: np.ndarray) -> np.ndarray:
+        """How far each point lies behind the working side (mm; 0 outside it or over an open rim)."""
+        foot, _face, height = self.surface.project(points)
+        depth = np.maximum(0.0, -height)
+        behind = np.flatnonzero(depth > 0)
+        if len(behind) and len(self.rim):
+            a, ab = self.rim[:, 0], self.rim[:, 1] - self.rim[:, 0]
+            for i in behind:  # few points are behind; a (points × rim edges) array could be large
+                t = np.clip(np.einsum("kj,kj->k", foot[i] - a, ab) / np.einsum("kj,kj->k", ab, ab), 0.0, 1.0)
+                if np.linalg.norm(foot[i] - (a + t[:, None] * ab), axis=1).min() < RIM_MM:
+                    depth[i] = 0.0
+        return depth
+
+
+@dataclass(frozen=True)
+class TargetFit:
+    """Target vertices deeper behind the tool than the limit, of all, and the deepest (mm)."""
+
+    behind: int
+    vertices: int
+    max_mm: float
+    limit_mm: float
+
+    @property
+    def fits(self) -> bool:
+        return self.behind == 0
+
+    def to_json(self) -> dict:
+        return {
+            "vertices_behind": self.behind,
+            "vertices": self.vertices,
+            "max_behind_mm": round(self.max_mm, 2),
+            "limit_mm": self.limit_mm,
+        }
+
+
+def target_fit(tool: ToolFit, vertices: np.ndarray, limit_mm: float) -> TargetFit:
+    depth = tool.depth_behind(vertices)
+    return TargetFit(int(np.sum(depth > limit_mm)), len(vertices), float(depth.max(initial=0.0)), limit_mm)
+
+
+__all__ = ["RIM_MM", "TargetFit", "ToolFit", "target_fit"]
