@@ -21,7 +21,6 @@ from .grippers import GripperOption, enumerate_options, fits_table, option_pads,
 from .materials import DEFAULTS, FROM_PLYBOOK
 from .plybook import Material, Plybook
 from .sag import predict_carried_sag
-from .surface import orient_outward
 
 SCHEMA = "plyteam.analysis/1"
 
@@ -172,7 +171,7 @@ def analyze(plybook: Plybook, cell: Cell, keep_going: bool = False) -> Analysis:
     cell_issues = cell_layout(cell) + clashes(
         "the tool", refine(plybook.tool.vertices, plybook.tool.faces), cell
     )
-    tool_fit = ToolFit.of(*orient_outward(plybook.tool.vertices, plybook.tool.faces))
+    tool_fit = ToolFit.of(plybook.tool.vertices, plybook.tool.faces, plybook.surface)
     for ply in plybook.plies:
         rect = enclosing_rect(ply.outline)
         curv = curvature(ply.vertices, ply.faces, ply.boundary_vertices)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .surface import TriSurface
+from .surface import TriSurface, orient_outward
 
 #: a nearest point within this of an open boundary edge lies on the rim (mm)
 RIM_MM = 1e-3
@@ -31,13 +31,14 @@ class ToolFit:
     rim: np.ndarray  # (K, 2, 3) boundary edges of the oriented mesh (used by one face)
 
     @classmethod
-    def of(cls, vertices: np.ndarray, faces: np.ndarray) -> ToolFit:
-        """``vertices``/``faces`` wound to the working side (``core.surface.orient_outward``)."""
-        f = np.asarray(faces, int)
+    def of(cls, vertices: np.ndarray, faces: np.ndarray, surface: TriSurface | None = None) -> ToolFit:
+        """The tool mesh as loaded; ``surface``: its working side refined already (the plybook loader's),
+        else built here (orienting is cheap, refining a large tool to 25 mm edges is not)."""
+        v, f = orient_outward(vertices, faces)
         e = np.sort(np.vstack([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
         uniq, count = np.unique(e, axis=0, return_counts=True)
-        rim = np.asarray(vertices, float)[uniq[count == 1]].reshape(-1, 2, 3)
-        return cls(TriSurface(vertices, faces, edge_mm=25.0), rim)
+        rim = v[uniq[count == 1]].reshape(-1, 2, 3)
+        return cls(TriSurface(v, f, edge_mm=25.0) if surface is None else surface, rim)
 
     def depth_behind(self, points: np.ndarray) -> np.ndarray:
         """How far each point lies behind the working side (mm; 0 outside it or over an open rim)."""

@@ -90,6 +90,8 @@ class Plybook:
     plies: tuple[Ply, ...]
     default_cell: Path | None
     stacking: str = "sequence"  # how the analysis decides which of two overlapping plies is on top
+    #: the tool's working side refined for draping (``core.surface.TriSurface``), built once by the loader
+    surface: Any = field(default=None, compare=False, repr=False)
 
     def ply(self, ply_id: str) -> Ply:
         for p in self.plies:
@@ -188,7 +190,7 @@ def load_plybook(path: str | Path) -> Plybook:
         validation.text(doc, "name", where, None, 200) if doc.get("name") else (path.parent.name or path.stem)
     )
     stacking = validation.choice(doc, "stacking", ("sequence", "offset"), where, "sequence")
-    return Plybook(str(name), path, the_tool, tuple(plies), default_cell, stacking)
+    return Plybook(str(name), path, the_tool, tuple(plies), default_cell, stacking, drape_surface())
 
 
 def _load_tool(td: dict[str, Any], base: Path, scale: float, where: str, frame: Frame = IDENTITY) -> Tool:
