@@ -22,8 +22,22 @@ def test_ctrl_c_during_the_render_leaves_nothing_behind(tmp_path):
     make_plan(plan, ["P07"], ["R1"])
     out = tmp_path / "out" / "video.avi"
     env = dict(os.environ, BLENDER_USER_RESOURCES=tempfile.mkdtemp(prefix="plyteam-bur-"))
+    # 4 process seconds a video second: five times the default's frames, so the render still has most of
+    # its frames ahead when the signal comes (with the default's 36 frames a loaded machine delivered the
+    # "rendered frame" line after the whole render had finished, and the command exited 0)
     proc = subprocess.Popen(
-        [sys.executable, "-m", "plyteam.core", "simulate", str(plan), "--quick", "--out", str(out)],
+        [
+            sys.executable,
+            "-m",
+            "plyteam.core",
+            "simulate",
+            str(plan),
+            "--quick",
+            "--time-scale",
+            "4",
+            "--out",
+            str(out),
+        ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
