@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+from pathlib import Path
 
 import pytest
 
@@ -42,6 +43,10 @@ def test_ctrl_c_during_the_render_leaves_nothing_behind(tmp_path):
         stderr=subprocess.PIPE,
         text=True,
         env=env,
+        # as from a terminal: Ctrl-C's disposition is the default (a process started in the background by
+        # a non-interactive shell, or a test run under such a parent, inherits SIGINT ignored, and then the
+        # command rightly cannot be interrupted)
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     assert proc.stdout is not None
     for line in proc.stdout:  # wait until Blender is writing the video
@@ -51,7 +56,8 @@ def test_ctrl_c_during_the_render_leaves_nothing_behind(tmp_path):
         pytest.fail(f"the render never started: {proc.stderr.read() if proc.stderr else ''}")
     proc.send_signal(signal.SIGINT)  # what Ctrl-C sends to the command
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 2
+    ignored = next(ln for ln in Path("/proc/self/status").read_text().splitlines() if ln.startswith("SigIgn"))
+    assert proc.returncode == 2, f"the command was not interrupted (this test process: {ignored})"
     assert err.strip().splitlines() == ["plyteam simulate: interrupted; no output written"]
     leftovers = sorted(p.name for p in out.parent.iterdir()) if out.parent.exists() else []
     assert leftovers == [], leftovers
