@@ -23,6 +23,29 @@ from .surface import TriSurface, orient_outward
 RIM_MM = 1e-3
 
 
+def rim_edges(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """The open boundary edges of a mesh (used by one face), (K, 2, 3): where nothing is behind it."""
+    f = np.asarray(faces, int)
+    e = np.sort(np.vstack([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+    uniq, count = np.unique(e, axis=0, return_counts=True)
+    return np.asarray(vertices, float)[uniq[count == 1]].reshape(-1, 2, 3)
+
+
+def on_rim(points: np.ndarray, rim: np.ndarray, tol: float) -> np.ndarray:
+    """Which ``points`` (nearest points on the mesh) lie within ``tol`` of an open boundary edge."""
+    out = np.zeros(len(points), bool)
+    if not len(rim):
+        return out
+    a, ab = rim[:, 0], rim[:, 1] - rim[:, 0]
+    ab2 = np.einsum("kj,kj->k", ab, ab)
+    for i, q in enumerate(
+        np.asarray(points, float)
+    ):  # few points; a (points × rim edges) array could be large
+        t = np.clip(np.einsum("kj,kj->k", q - a, ab) / ab2, 0.0, 1.0)
+        out[i] = np.linalg.norm(q - (a + t[:, None] * ab), axis=1).min() < tol
+    return out
+
+
 @dataclass(frozen=True)
 class ToolFit:
     """The working side of a tool, with its open rims, for signed depths of target points (mm)."""
@@ -35,22 +58,14 @@ class ToolFit:
         """The tool mesh as loaded; ``surface``: its working side refined already (the plybook loader's),
         else built here (orienting is cheap, refining a large tool to 25 mm edges is not)."""
         v, f = orient_outward(vertices, faces)
-        e = np.sort(np.vstack([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
-        uniq, count = np.unique(e, axis=0, return_counts=True)
-        rim = v[uniq[count == 1]].reshape(-1, 2, 3)
-        return cls(TriSurface(v, f, edge_mm=25.0) if surface is None else surface, rim)
+        return cls(TriSurface(v, f, edge_mm=25.0) if surface is None else surface, rim_edges(v, f))
 
     def depth_behind(self, points: np.ndarray) -> np.ndarray:
         """How far each point lies behind the working side (mm; 0 outside it or over an open rim)."""
         foot, _face, height = self.surface.project(points)
         depth = np.maximum(0.0, -height)
         behind = np.flatnonzero(depth > 0)
-        if len(behind) and len(self.rim):
-            a, ab = self.rim[:, 0], self.rim[:, 1] - self.rim[:, 0]
-            for i in behind:  # few points are behind; a (points × rim edges) array could be large
-                t = np.clip(np.einsum("kj,kj->k", foot[i] - a, ab) / np.einsum("kj,kj->k", ab, ab), 0.0, 1.0)
-                if np.linalg.norm(foot[i] - (a + t[:, None] * ab), axis=1).min() < RIM_MM:
-                    depth[i] = 0.0
+        depth[behind[on_rim(foot[behind], self.rim, RIM_MM)]] = 0.0
         return depth
 
 
@@ -81,4 +96,4 @@ def target_fit(tool: ToolFit, vertices: np.ndarray, limit_mm: float) -> TargetFi
     return TargetFit(int(np.sum(depth > limit_mm)), len(vertices), float(depth.max(initial=0.0)), limit_mm)
 
 
-__all__ = ["RIM_MM", "TargetFit", "ToolFit", "target_fit"]
+__all__ = ["RIM_MM", "TargetFit", "ToolFit", "on_rim", "rim_edges", "target_fit"]

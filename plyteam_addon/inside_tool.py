@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from mathutils.bvhtree import BVHTree
 
+from ..core.drape_fit import on_rim, rim_edges
 from ..core.surface import orient_outward
 
 
@@ -31,10 +32,7 @@ class ToolSide:
     @classmethod
     def of(cls, vertices: np.ndarray, faces: np.ndarray) -> ToolSide:
         v, f = orient_outward(vertices, faces)
-        e = np.sort(np.vstack([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
-        uniq, count = np.unique(e, axis=0, return_counts=True)
-        rim = v[uniq[count == 1]]
-        return cls(BVHTree.FromPolygons(v.tolist(), f.tolist()), rim.reshape(-1, 2, 3))
+        return cls(BVHTree.FromPolygons(v.tolist(), f.tolist()), rim_edges(v, f))
 
     def depth_inside(self, points: np.ndarray) -> np.ndarray:
         """How far each point lies behind the working side (m, 0 where it is outside or over a rim)."""
@@ -47,13 +45,7 @@ class ToolSide:
             foot[i] = loc
             depth[i] = max(0.0, -float(np.dot(np.subtract(p, loc), normal)))
         behind = np.flatnonzero(depth > 0)
-        if len(behind) and len(self.rim):
-            a, b = self.rim[:, 0], self.rim[:, 1]
-            ab = b - a
-            q = foot[behind]
-            t = np.clip(np.einsum("pkj,kj->pk", q[:, None] - a, ab) / np.einsum("kj,kj->k", ab, ab), 0.0, 1.0)
-            gap = np.linalg.norm(q[:, None] - (a + t[..., None] * ab), axis=2).min(axis=1)
-            depth[behind[gap < 1e-5]] = 0.0  # 10 µm: the BVH works in float32
+        depth[behind[on_rim(foot[behind], self.rim, 1e-5)]] = 0.0  # 10 µm: the BVH works in float32
         return depth
 
 
