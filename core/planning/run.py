@@ -9,20 +9,21 @@ from __future__ import annotations
 
 import os
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 from ..conflicts import summary as spatial_summary
 from ..errors import InputError, PlanningError
 from ..instance import Instance
-from ..plan import plan_document, write_plan
+from ..plan import plan_document, schedule_of, write_plan
 from ..schedule import Schedule
 from . import ENGINES, solve
 from .bounds import gap
 from .cpsat.certify import lower_bound
 from .cpsat.search import DEFAULT_TARGET_GAP
 from .kinds import ENHSP_APPROACHES, Approach, Status
+from .repair import repair
 
 
 def load_instance(
@@ -138,6 +139,17 @@ def plan_instance(
                 plan_path=where,
             )
 
+        def repaired(inst: Instance, doc: dict[str, Any]) -> dict[str, Any]:
+            # the collided plan with what met delayed (core.planning.repair; Unrepairable: re-plan)
+            t0 = time.perf_counter()
+            fixed = repair(inst, schedule_of(doc))
+            planner = {**fixed.planner, "repaired_from_makespan_s": doc["makespan_s"]}
+            fixed = Schedule(fixed.approach, fixed.actions, planner=planner)
+            wall = time.perf_counter() - t0
+            return _document(
+                inst, fixed, approach, wall, _Facts(engine, base, bound, plybook_path, cell_path, where)
+            )
+
         doc, final = verify_loop(
             instance,
             plan_once,
@@ -145,6 +157,7 @@ def plan_instance(
             max_iterations=DEFAULT_ITERATIONS if verify_iterations is None else verify_iterations,
             check=verify_check or motion_child,
             sequential=one_at_a_time,
+            repair=repaired,
         )
         _outputs(doc, final, approach, out, pddl_dir, gantt)
         return doc
@@ -166,15 +179,38 @@ def plan_instance(
     else:
         schedule = solve(approach, instance, engine=engine, time_limit_s=time_limit_s)
     wall = time.perf_counter() - t0
+    where = Path(out) if out is not None else Path(plan_path or Path.cwd() / "plan.json")
+    facts = _Facts(engine, base, bound, plybook_path, cell_path, where)
+    doc = _document(instance, schedule, approach, wall, facts)
+    _outputs(doc, instance, approach, out, pddl_dir, gantt)
+    return doc
 
+
+@dataclass(frozen=True)
+class _Facts:
+    """What every plan document of one request shares: engine, baseline, bound and file paths."""
+
+    engine: str | None
+    base: Schedule
+    bound: float
+    plybook_path: str | os.PathLike[str] | None
+    cell_path: str | os.PathLike[str] | None
+    plan_path: Path
+
+
+def _document(
+    instance: Instance, schedule: Schedule, approach: str, wall: float, facts: _Facts
+) -> dict[str, Any]:
+    """The checked plan document of a finished schedule: planner facts, one bound and gap, the
+    independent schedule and spatial checks."""
     planner = dict(schedule.planner)
-    planner.setdefault("engine", engine or ENGINES[approach][0])
+    planner.setdefault("engine", facts.engine or ENGINES[approach][0])
     planner.setdefault("status", Status.SOLVED)
     planner["wall_s"] = round(max(planner.get("wall_s", 0.0), wall), 6)
     # one approach-independent figure: a solver's own model bound (CP-SAT's, with its spatial rules)
     # stays in planner.bounds, it is not valid for every approach's schedule
-    planner["lower_bound_s"] = round(bound, 6)
-    g = gap(schedule.makespan_s, bound)
+    planner["lower_bound_s"] = round(facts.bound, 6)
+    g = gap(schedule.makespan_s, facts.bound)
     planner["gap"] = None if g is None else round(g, 6)
     planner["validated_by"] = list(
         dict.fromkeys([*planner.get("validated_by", []), "plyteam-schedule-check"])
@@ -182,19 +218,17 @@ def plan_instance(
     checks: dict[str, Any] = {"schedule": "ok"}
     checks["spatial_conflicts"] = spatial_summary(instance, schedule)
     schedule = Schedule(schedule.approach, schedule.actions, planner=planner)
-    plan_path = Path(out) if out is not None else Path(plan_path or Path.cwd() / "plan.json")
     doc = plan_document(
         instance,
         schedule,
-        plan_path=plan_path,
-        plybook_path=plybook_path,
-        cell_path=cell_path,
-        baseline_makespan_s=base.makespan_s,
+        plan_path=facts.plan_path,
+        plybook_path=facts.plybook_path,
+        cell_path=facts.cell_path,
+        baseline_makespan_s=facts.base.makespan_s,
         extra={"checks": checks},
     )
     if schedule.approach != approach:
         doc["requested_approach"] = approach
-    _outputs(doc, instance, approach, out, pddl_dir, gantt)
     return doc
 
 

@@ -40,6 +40,7 @@ from ..errors import InputError, PlyteamError
 from ..instance import Instance, PhaseConflict
 from ..plan import resolve, schedule_of, validate
 from ..workspace import Phase, timed_phases
+from .repair import Unrepairable
 
 DEFAULT_ITERATIONS = 6
 #: the motion check's evaluations per frame (at the full simulation's 24 fps and time scale 20: 0.21 s)
@@ -248,6 +249,7 @@ def verify_loop(
     check: Check = motion_child,
     escalate: bool = True,
     sequential: Callable[[Instance], dict[str, Any]] | None = None,
+    repair: Callable[[Instance, dict[str, Any]], dict[str, Any]] | None = None,
 ) -> tuple[dict[str, Any], Instance]:
     """Plan, check, add the colliding phase pairs, re-plan; the last plan document (with
     ``planner.verify``) and the instance with every pair added. ``plan``: the planner for an instance;
@@ -259,6 +261,13 @@ def verify_loop(
     but one (the last if it is the only one) the workspace rule too (core.workspace); and, given
     ``sequential`` (a planner of plies one after another, the traditional plan: the two robots never
     work at once) and at least two re-plans, the last re-plan is that plan, checked like any other.
+
+    Given ``repair`` (the instance with the new pairs and a plan document -> the same plan with just
+    what collided delayed, raising :class:`~core.planning.repair.Unrepairable` where it cannot;
+    core.planning.repair), a plan that collided is first repaired
+    rather than re-planned: its options and order stay, so the next check meets the same motions and
+    the gain of the first plan is kept. The ladder above takes over where the repair cannot order the
+    pairs, where an option has to go, and for the last re-plan.
     """
     if max_iterations < 0:
         raise InputError(f"--verify-iterations {max_iterations}: must be 0 or more")
@@ -275,12 +284,18 @@ def verify_loop(
     serial: int | None = None  # the plan that ran the plies one at a time
     workspace_from = max(1, max_iterations - 1) if sequential is not None else max_iterations
     inst = instance
+    repaired: dict[str, Any] | None = None  # the next plan, when it is the last one repaired
+    repair_s = 0.0
     while True:
         k = len(iterations)
         t0 = time.perf_counter()
         one_at_a_time = serial is not None and k >= serial
-        doc = (sequential if one_at_a_time and sequential is not None else plan)(inst)
-        plan_s = time.perf_counter() - t0
+        if repaired is not None:
+            doc, repaired = repaired, None
+            plan_s, by_repair = repair_s, True
+        else:
+            doc = (sequential if one_at_a_time and sequential is not None else plan)(inst)
+            plan_s, by_repair = time.perf_counter() - t0, False
         t1 = time.perf_counter()
         report = check(doc, plan_path)
         check_s = time.perf_counter() - t1
@@ -314,6 +329,7 @@ def verify_loop(
                 "makespan_s": doc["makespan_s"],
                 "approach": doc["approach"],
                 **({"sequential": True} if one_at_a_time else {}),
+                **({"repaired": True} if by_repair else {}),
                 "plan_wall_s": round(plan_s, 3),
                 "check_wall_s": round(check_s, 3),
                 "collisions": [_collision_json(m) for m in mapped],
@@ -335,6 +351,19 @@ def verify_loop(
             or not (bans or (not one_at_a_time and (added or implied or ladder)))
         ):
             break  # clean, the cap, or nothing left to try (one ply at a time, only a new ban helps)
+        last_slot = sequential is not None and nxt >= max_iterations  # kept for the one-at-a-time plan
+        if repair is not None and added and not bans and not one_at_a_time and not last_slot:
+            t2 = time.perf_counter()
+            kept = replace(inst, phase_conflicts=inst.phase_conflicts + tuple(added.values()))
+            try:
+                repaired = repair(kept, doc)
+            except Unrepairable as e:
+                iterations[-1]["repair_failed"] = str(e)
+            repair_s = time.perf_counter() - t2
+            if repaired is not None:  # the same plan, what met delayed: no re-plan, no escalation
+                iterations[-1]["generalized"] = []
+                inst = kept
+                continue
         banned += bans
         if last:
             escalated = nxt

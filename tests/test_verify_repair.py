@@ -1,0 +1,120 @@
+"""The repair step of ``plyteam plan --verify`` (core.planning.repair): a plan whose motion collided keeps
+its options and order and only delays what met. Hand-made cases, worked out by hand."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+from plyteam.core.conflicts import spatial_violations
+from plyteam.core.instance import Instance, Option, PhaseConflict, Region
+from plyteam.core.planning.repair import MARGIN_S, Unrepairable, repair
+from plyteam.core.schedule import Schedule, check_schedule, cycle_actions
+
+
+def either(pick: float, place: float, ret: float) -> tuple[Option, Option]:
+    return (
+        Option(0, ("R1",), ("R1.G1",), "single", pick, place, (ret,)),
+        Option(1, ("R2",), ("R2.G1",), "single", pick, place, (ret,)),
+    )
+
+
+FREE = Instance("two", ("R1", "R2"), ("A", "B"), (either(2, 10, 4), either(2, 10, 4)), ())
+
+
+def hand(inst: Instance, rows: list[tuple[str, int, float, float]]) -> Schedule:
+    acts = []
+    for ply, opt, start, place_start in rows:
+        pick, place, rets = cycle_actions(inst, ply, opt, start, place_start)
+        acts += [pick, place, *rets]
+    return Schedule("hand", tuple(acts))
+
+
+def at(s: Schedule, kind: str, ply: str) -> float:
+    return next(a.start_s for a in s.actions if a.kind == kind and a.ply == ply)
+
+
+def test_the_robot_that_came_second_waits_out_the_pair_and_nothing_else_moves():
+    # A by R1: pick 0-2, place 2-12; B by R2: pick 2-4, place 4-14: the two places collided
+    s = hand(FREE, [("A", 0, 0.0, 2.0), ("B", 1, 2.0, 4.0)])
+    apart = replace(FREE, phase_conflicts=(PhaseConflict("A", "transport", "B", "transport"),))
+    assert spatial_violations(apart, s)
+    fixed = repair(apart, s)
+    # B keeps its pick (2-4) and holds B at the table until A's place is over, plus one frame
+    assert at(fixed, "pick", "A") == 0 and at(fixed, "place", "A") == 2 and at(fixed, "pick", "B") == 2
+    assert at(fixed, "place", "B") == pytest.approx(12 + MARGIN_S)
+    assert fixed.makespan_s == pytest.approx(12 + MARGIN_S + 10 + 4)
+    assert check_schedule(apart, fixed) == [] and spatial_violations(apart, fixed) == []
+    assert {a.option for a in fixed.actions} == {a.option for a in s.actions}
+
+
+def test_an_order_that_closes_a_cycle_is_turned_round():
+    # A and B share a region, so their places may not overlap. R1 picked A first (0-2); R2 picked B
+    # (2-4) and placed it first (4-14) while R1 held A at the table until 14: the two holds met there.
+    # Picks keep their order, so B's hold can only follow A's: B waits for A's place to start, which
+    # in the plan waited for B's place (a cycle). The region order is turned round: A is placed first.
+    box = Region((0.0, 0.0, 0.0), (100.0, 100.0, 10.0))
+    shared = replace(FREE, regions=(box, box))
+    s = hand(shared, [("A", 0, 0.0, 14.0), ("B", 1, 2.0, 4.0)])
+    assert check_schedule(shared, s) == [] and spatial_violations(shared, s) == []
+    holds = replace(shared, phase_conflicts=(PhaseConflict("A", "hold", "B", "hold"),))
+    fixed = repair(holds, s)
+    # by hand: A picks 0-2 and places 14-24 (never earlier than in the plan); B's pick waits for A's
+    # hold to end (14) plus a frame, B's place for A's place to end (24), back at 38
+    assert at(fixed, "place", "A") == 14
+    assert at(fixed, "pick", "B") == pytest.approx(14 + MARGIN_S)
+    assert at(fixed, "place", "B") == 24
+    assert fixed.makespan_s == pytest.approx(38)
+    assert check_schedule(holds, fixed) == [] and spatial_violations(holds, fixed) == []
+
+
+def test_a_pair_no_delay_can_order_is_unrepairable():
+    # B by R2 picked first (0-2) and held until A (by R1: picked 2-4, placed 4-14) is down, since B
+    # lies on A; B placed 14-24. Found: A's transport meets B's hold. A's transport after B's hold
+    # would need B placed before A; B's hold after A's transport would need B picked after A. Neither.
+    inst = replace(FREE, precedence=(("A", "B"),))
+    s = hand(inst, [("B", 1, 0.0, 14.0), ("A", 0, 2.0, 2.0)])
+    assert check_schedule(inst, s) == []
+    met = replace(inst, phase_conflicts=(PhaseConflict("A", "transport", "B", "hold"),))
+    with pytest.raises(Unrepairable, match="neither order"):
+        repair(met, s)
+
+
+def _meets_when_both_carry(doc: dict, _path: Path) -> dict:
+    """A stand-in motion check: the robots meet whenever both carry or drape at once (two places of
+    different robots overlapping), one collision range at the middle of each overlap."""
+    places = [a for a in doc["actions"] if a["kind"] == "place"]
+    hits = []
+    for i, x in enumerate(places):
+        for y in places[i + 1 :]:
+            lo, hi = max(x["start_s"], y["start_s"]), min(x["end_s"], y["end_s"])
+            if set(x["robots"]).isdisjoint(y["robots"]) and hi - lo > 1e-6:
+                mid = round((lo + hi) / 2, 3)
+                hits.append({"between": sorted([x["robots"][0], y["robots"][0]]), "time_s": [mid, mid]})
+    return {"collisions": hits, "sample_s": 0.2}
+
+
+def test_the_loop_repairs_instead_of_re_planning_and_keeps_the_gain(tmp_path):
+    from plyteam.core.planning import solve
+    from plyteam.core.planning.run import plan_instance
+
+    six = Instance("six", ("R1", "R2"), tuple("ABCDEF"), tuple(either(2, 10, 4) for _ in range(6)), ())
+    traditional = solve("traditional", six).makespan_s  # 6 cycles of 16 s, one robot at a time
+    assert traditional == pytest.approx(96)
+    doc = plan_instance(
+        six,
+        approach="optimal",
+        time_limit_s=5,
+        verify=True,
+        verify_iterations=4,
+        verify_check=_meets_when_both_carry,
+        plan_path=tmp_path / "plan.json",
+    )
+    v = doc["planner"]["verify"]
+    assert v["outcome"] == "clean" and v["collisions"] == 0
+    assert v["iterations"][1].get("repaired") is True and v["sequential_from_plan"] is None
+    assert _meets_when_both_carry(doc, tmp_path)["collisions"] == []
+    # places one after the other (6 x 10 s plus a frame between each), picks and returns beside them
+    assert doc["makespan_s"] < 0.9 * traditional
+    assert doc["makespan_s"] >= 6 * 10 + 5 * MARGIN_S - 1e-6
