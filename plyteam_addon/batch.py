@@ -111,6 +111,12 @@ def summary_lines(doc: dict) -> list[str]:
             + f", footprint {t['carried_pin_offset_mm']} mm off its pad; {t['riding']} riding along "
             f"{t['riding_to_tool_mm']} mm from the tool at its nearest"
         )
+    for c in doc.get("self_contacts", []):  # reported, not yet in the verdict (docs/simulation.md)
+        t0, t1 = c["time_s"]
+        lines.append(
+            f"warning: {c['robot']} reaches into its own turret/base at {t0}-{t1} s "
+            f"({', '.join(c['parts_seen'][:3])}): not in the verdict yet"
+        )
     lines += [f"FLAGGED: {f}" for f in doc["flagged"]]
     if not doc["flagged"]:
         lines.append("checks: ok")
@@ -181,6 +187,11 @@ def run_motion(args: argparse.Namespace) -> int:
     for c in doc["collisions"]:
         a, b = c["time_s"]
         print(f"collision {' / '.join(c['between'])} {a}-{b} s: {', '.join(c['parts_seen'][:4])}")
+    for c in doc["self_contacts"]:
+        a, b = c["time_s"]
+        print(
+            f"warning: {c['robot']} reaches into its own turret/base {a}-{b} s: {', '.join(c['parts_seen'][:4])}"
+        )
     print(json.dumps(doc))
     return 0
 

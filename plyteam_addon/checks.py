@@ -12,7 +12,9 @@
 - inside the tool: how deep the settled cloth lies behind the tool's working side (``inside_tool``), at
   the freeze frame; deeper than the cell's ``inside_tool_mm`` = the ply went through the mould;
 - collisions: robot–robot (every part) and robot arm–table/tool (links A1..A6; the pads are meant to
-  touch), as BVH overlaps of the evaluated meshes, merged into frame ranges;
+  touch), as BVH overlaps of the evaluated meshes, merged into frame ranges; a robot against itself
+  (forearm, wrist and gripper bar against its own turret, base and carriage) is reported apart as
+  ``self_contacts`` and does not yet enter the verdict (docs/simulation.md, Limits);
 - two plies per trip: while a robot picks the second ply, the carried one's lowest point above the table
   top and above the ply being picked (wherever it is over it), and how far its pinned footprint is from
   where its pad holds it; while it drapes the first, the nearest approach of the ply riding along to the
@@ -134,6 +136,9 @@ class Sampler:
 
     plies: dict[str, PlySamples] = field(default_factory=dict)
     collisions: dict[str, list[int]] = field(default_factory=dict)
+    #: robot -> samples where its forearm, wrist or gripper bar overlaps its own turret, base or carriage
+    #: (reported, not yet part of the verdict: see docs/simulation.md, Limits)
+    self_contacts: dict[str, list[int]] = field(default_factory=dict)
     parts: dict[tuple[str, int], set[str]] = field(default_factory=dict)  # (pair, frame) -> parts overlapping
     frames_checked: int = 0
     mesh_cache: dict = field(default_factory=dict)
@@ -247,6 +252,15 @@ class Sampler:
                     self.parts.setdefault((f"{a}-{b}", frame), set()).update(
                         f"{_part(trees[a][1], p)}/{_part(trees[b][1], q)}" for p, q in hits[:50]
                     )
+        for r in info.rigs:  # the wrist and the gripper bar against the robot's own turret, base, carriage
+            near, near_starts = merged_bvh(self_proximal(r), depsgraph, self.mesh_cache)
+            far, far_starts = merged_bvh(self_distal(r), depsgraph, self.mesh_cache)
+            hits = far.overlap(near)
+            if hits:
+                self.self_contacts.setdefault(r.robot, []).append(frame)
+                self.parts.setdefault((f"{r.robot}-{SELF}", frame), set()).update(
+                    f"{_part(far_starts, p)}/{_part(near_starts, q)}" for p, q in hits[:50]
+                )
         for rid, (tree, starts) in arms.items():
             for key, st in self.static.items():
                 hits = tree.overlap(st)
@@ -255,6 +269,32 @@ class Sampler:
                     self.parts.setdefault((f"{rid}-{key}", frame), set()).update(
                         _part(starts, p) for p, _ in hits[:50]
                     )
+
+
+#: the second name of a robot's collision with itself (``R1-self``)
+SELF = "self"
+
+
+def self_proximal(rig) -> list[str]:
+    """The robot's parts near its base: base, carriage and the A1 turret."""
+    return rig.body_parts + rig.arm_parts[:1]
+
+
+def self_distal(rig) -> list[str]:
+    """The parts that can fold back onto the base: forearm (A4), wrist (A5, A6) and the gripper bar
+    with its masts and pads. The links between (A2, A3) join both and touch them at their joints."""
+    return rig.arm_parts[3:] + rig.gripper_parts
+
+
+def self_contact_ranges(sampler: Sampler, to_s, gap: int) -> list[dict]:
+    """The self contacts as time ranges per robot, with the parts seen (``to_s``: sample -> process s)."""
+    out = []
+    for robot, samples in sorted(sampler.self_contacts.items()):
+        for a, b in frame_ranges(samples, gap):
+            key = f"{robot}-{SELF}"
+            parts = sorted(set().union(*(sampler.parts.get((key, f), set()) for f in range(a, b + 1))))
+            out.append({"robot": robot, "time_s": [to_s(a), to_s(b)], "parts_seen": parts[:12]})
+    return out
 
 
 def split_deviation(co: np.ndarray, target: np.ndarray, faces: np.ndarray) -> tuple[float, float]:
@@ -439,6 +479,7 @@ def report(info, sampler: Sampler) -> dict:
         },
         "plies": plies,
         "collisions": collisions,
+        "self_contacts": self_contact_ranges(sampler, to_s, gap),
         "trips": trips,
         "summary": {
             "plies": len(plies),

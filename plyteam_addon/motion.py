@@ -68,6 +68,7 @@ def motion_check(
         "sample_s": round(spf / substeps, 6),
         "samples": len(times),
         "collisions": collisions,
+        "self_contacts": checks.self_contact_ranges(sampler, lambda k: round(times[k], 3), 1),
         "ok": not collisions,
         "timings_s": {"build_s": round(build_s, 3), "total_s": round(time.perf_counter() - t0, 3)},
     }

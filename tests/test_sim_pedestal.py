@@ -78,6 +78,12 @@ def _layout(carriage_mm: float) -> Layout:
 
 def _arm_in_tool(carriage_mm: float) -> list[float]:
     """Process times (s) at which the rig's arm links overlap the mould, sampled as the motion check."""
+    sampler, times = _sampled(carriage_mm)
+    return [times[s] for s in sampler.collisions.get("R2-tool", [])]
+
+
+def _sampled(carriage_mm: float) -> tuple[checks.Sampler, list[float]]:
+    """The motion check's sampler after the whole motion, and the process time (s) of each sample."""
     layout = _layout(carriage_mm)
     scene = cell_scene.clear_scene()
     names = cell_scene.build_cell(layout)
@@ -95,7 +101,7 @@ def _arm_in_tool(carriage_mm: float) -> list[float]:
             scene.frame_set(frame, subframe=k / substeps)
             times.append((frame - 1 + k / substeps) * scale / fps)
             sampler.sample_robots(info, len(times) - 1, bpy.context.evaluated_depsgraph_get())
-    return [times[s] for s in sampler.collisions.get("R2-tool", [])]
+    return sampler, times
 
 
 def test_the_carriage_stops_short_of_a_low_near_flank_drop_and_the_arm_clears_the_mould():
@@ -113,3 +119,19 @@ def test_the_carriage_stops_short_of_a_low_near_flank_drop_and_the_arm_clears_th
     old, new = _arm_in_tool(abreast), _arm_in_tool(beside[0])
     assert old, "abreast of the drop the folded arm should cross the mould"
     assert new == [], f"reached from the side, the arm still met the mould at {new[:5]} s"
+
+
+def test_the_arm_folded_over_its_pedestal_is_reported_reaching_into_its_own_carriage():
+    """Abreast of the drop the pads come down beside the robot's own carriage: the self check sees the
+    pads and their mast inside the carriage's box (reported as self contacts, not yet a verdict)."""
+    abreast = CORE.axis.position_of(float(DROPS_MM[:, 0].mean()))
+    sampler, times = _sampled(abreast)
+    hits = sampler.self_contacts.get("R2", [])
+    assert len(hits) >= 20, hits
+    parts = set().union(*(sampler.parts[("R2-self", k)] for k in hits))
+    assert any(p.startswith("R2.G") and p.endswith("/R2_carriage") for p in parts), sorted(parts)[:8]
+    # none at the table (the pick, 0-5.5 s); the pads are in the carriage while they press the drop
+    at = [times[k] for k in hits]
+    assert min(at) > 5.5 and any(25.0 <= t <= 38.5 for t in at)
+    ranges = checks.self_contact_ranges(sampler, lambda k: round(times[k], 3), 1)
+    assert ranges and {r["robot"] for r in ranges} == {"R2"}

@@ -69,16 +69,28 @@ def test_an_order_that_closes_a_cycle_is_turned_round():
     assert check_schedule(holds, fixed) == [] and spatial_violations(holds, fixed) == []
 
 
-def test_a_pair_no_delay_can_order_is_unrepairable():
+def test_a_robot_that_picked_too_early_is_moved_behind_at_the_table():
     # B by R2 picked first (0-2) and held until A (by R1: picked 2-4, placed 4-14) is down, since B
     # lies on A; B placed 14-24. Found: A's transport meets B's hold. A's transport after B's hold
-    # would need B placed before A; B's hold after A's transport would need B picked after A. Neither.
+    # would need B placed before A, which precedence forbids; so B's hold follows A's transport: R2
+    # picks B only once A's place is over (the table order turned round).
     inst = replace(FREE, precedence=(("A", "B"),))
     s = hand(inst, [("B", 1, 0.0, 14.0), ("A", 0, 2.0, 2.0)])
     assert check_schedule(inst, s) == []
     met = replace(inst, phase_conflicts=(PhaseConflict("A", "transport", "B", "hold"),))
-    with pytest.raises(Unrepairable, match="neither order"):
-        repair(met, s)
+    fixed = repair(met, s)
+    # by hand: A keeps 2-4 / 4-14 / back at 18; B picked at 14 + a frame, placed 2 s later, back 14 s on
+    assert at(fixed, "pick", "A") == 2 and at(fixed, "place", "A") == 4
+    assert at(fixed, "pick", "B") == pytest.approx(14 + MARGIN_S)
+    assert at(fixed, "place", "B") == pytest.approx(16 + MARGIN_S)
+    assert fixed.makespan_s == pytest.approx(30 + MARGIN_S)
+    assert check_schedule(met, fixed) == [] and spatial_violations(met, fixed) == []
+
+
+def test_two_ply_trips_are_not_repaired():
+    s = hand(FREE, [("A", 0, 0.0, 2.0), ("B", 1, 2.0, 4.0)])
+    with pytest.raises(Unrepairable, match="two-ply trips"):
+        repair(replace(FREE, two_per_trip=True), s)
 
 
 def _meets_when_both_carry(doc: dict, _path: Path) -> dict:

@@ -3,8 +3,8 @@
 A re-plan with the pairs the motion check found is free to move every other ply, and at 80 plies and
 more it keeps moving the next phases into the same places, so the closed loop used to end at one ply
 at a time. A cell operator would rather keep the plan and hold back the robot that came second. That
-is what :func:`repair` does: the same options, the same order of each robot's actions and of the picks
-at the table, every precedence, shared region and axis rule kept the way the plan had them, and each
+is what :func:`repair` does: the same options, the same order of each robot's actions, the picks at
+the table, every precedence, shared region and axis rule kept the way the plan had them, and each
 pair of phases that collided (``Instance.phase_conflicts``) run one after the other, in the order they
 started, a motion-check frame (:data:`MARGIN_S`) apart. Actions are only delayed, never moved earlier,
 so what the plan separated stays separated.
@@ -117,8 +117,8 @@ class Unrepairable(Exception):
 def repair(instance: Instance, schedule: Schedule) -> Schedule:
     """``schedule`` with its actions delayed until every rule of ``instance`` holds.
 
-    Kept from ``schedule``: the options, each robot's order of actions, the order of the picks, and the
-    order of every two phases, places or moves a rule keeps apart (precedence, shared regions, axis
+    Kept from ``schedule``: the options, each robot's order of actions, and the order of every two
+    picks, phases, places or moves a rule keeps apart (precedence, shared regions, axis
     spans, the workspace rule when enforced, the verified phase pairs); where two such phases overlap
     in ``schedule`` (what the motion check just found), the one that started first goes first.
     Raises :class:`Unrepairable` with the reason where delays cannot do it.
@@ -140,18 +140,25 @@ def repair(instance: Instance, schedule: Schedule) -> Schedule:
     firm = [
         (u, v, actions[u].duration_s) for lane in lanes.values() for u, v in zip(lane, lane[1:], strict=False)
     ]
-    picks = [i for i, a in enumerate(actions) if a.kind == "pick"]
-    firm += [(u, v, actions[u].duration_s) for u, v in zip(picks, picks[1:], strict=False)]
     place = {a.ply: i for i, a in enumerate(actions) if a.kind == "place"}
     for before, later in instance.precedence:
         if before in place and later in place:
             firm.append((place[before], place[later], actions[place[before]].duration_s))
     for u, v, w in firm:
         if not g.add(u, v, w):
-            raise Unrepairable("the plan's own lanes, table and precedence do not fit together")
+            raise Unrepairable("the plan's own lanes and precedence do not fit together")
 
     # the rules kept apart in the plan's order (pairs of spans: each (start node, offset, end node, offset))
     pairs: list[tuple[_Span, _Span, float]] = []
+    # the table holds one ply at a time: picks one after another, in the plan's order unless a pair
+    # that met needs a robot's pick moved behind the other's (two holds at the table, the one picked
+    # first waiting for a ply the other lays)
+    picks = [
+        _Span(i, 0.0, i, a.duration_s, "", f"the pick of {a.ply}")
+        for i, a in enumerate(actions)
+        if a.kind == "pick"
+    ]
+    pairs += [(x, y, 0.0) for x, y in combinations(picks, 2)]
     spans = _phases(instance, actions)
     for c in instance.phase_conflicts:
         for x in spans.get((c.a, str(c.phase_a)), []):
