@@ -31,6 +31,10 @@ FLANGE_TO_WRIST_MM = 215.0  # wrist centre to flange, along the approach
 STACK_MM = 450.0  # flange to the grippers' contact faces
 WRIST_ABOVE_PAD_MM = STACK_MM + FLANGE_TO_WRIST_MM
 
+#: the gripper bar's slot spacing: one gripper in use hangs this many slots' offsets beside the flange
+#: (the rig's, plyteam_addon.carry / rigs)
+SLOT_SPACING_MM = 450.0
+
 #: a wrist centre below the shoulder within this angle of the vertical folds the arm, elbow forward
 UNDER_SHOULDER_DEG = 45.0
 #: how far beyond that cone :func:`carriage_beside` puts the wrist (a single pad's flange sits half a
@@ -44,6 +48,27 @@ def wrist_centre(drops_xyz: np.ndarray, normals: np.ndarray) -> np.ndarray:
     n = np.mean(np.atleast_2d(normals), axis=0)
     n = n / np.linalg.norm(n)
     return np.mean(np.atleast_2d(drops_xyz), axis=0) + WRIST_ABOVE_PAD_MM * n
+
+
+def slot_offset_mm(index: int, count: int) -> float:
+    """Offset (mm) along the bar of slot ``index`` of ``count`` from the bar's middle, the flange."""
+    return (index - (count - 1) / 2) * SLOT_SPACING_MM
+
+
+def single_wrists(
+    drop_xyz: np.ndarray, normal: np.ndarray, direction: np.ndarray, offset_mm: float
+) -> list[np.ndarray]:
+    """Wrist centres (mm) for one gripper at its drop, its slot ``offset_mm`` along the bar: the bar
+    as mounted, then turned half a turn about the pad's normal (the rig turns it where that keeps the
+    wrist out of the arm's way; a team's bars are never turned). The pad's frame: X = ``direction``,
+    Z = ``normal``; the bar runs along its Y, and the flange sits the slot's offset from the pad along
+    it, the stack out along the normal."""
+    n = np.asarray(normal, float) / np.linalg.norm(normal)
+    d = np.asarray(direction, float)
+    d = d - n * float(d @ n)
+    y = np.cross(n, d / np.linalg.norm(d))
+    centre = np.asarray(drop_xyz, float) + WRIST_ABOVE_PAD_MM * n
+    return [centre - offset_mm * y, centre + offset_mm * y]
 
 
 def _level_below(robot: Robot, a: float, wrist: np.ndarray) -> tuple[float, float, float]:

@@ -330,7 +330,7 @@ def faces_away(robot: Robot, a: float, drop_xyz: np.ndarray, normal: np.ndarray)
     return lean if lean > FAR_SIDE_DEG else None
 
 
-def _reach(robot: Robot, poses: list[_Pose]) -> tuple[float | None, str | None]:
+def _reach(robot: Robot, poses: list[_Pose], team: bool = False) -> tuple[float | None, str | None]:
     """Drop axis position of ``robot`` for its poses, or None and the reason it cannot."""
     drops = np.array([p.drop_xyz for p in poses])
     grips = np.array([p.table_xyz for p in poses])
@@ -347,23 +347,40 @@ def _reach(robot: Robot, poses: list[_Pose]) -> tuple[float | None, str | None]:
                 f"{robot.id} cannot lay it: the drop faces the far side of the tool (normal {lean:.0f}° "
                 f"from vertical away from {robot.id}, more than {FAR_SIDE_DEG:.0f}°)"
             )
-    return _beside_pedestal(robot, a, drops, np.array([p.drop["normal"] for p in poses], float))
+    return _beside_pedestal(robot, a, drops, _wrists(robot, poses, team))
+
+
+def _wrists(robot: Robot, poses: list[_Pose], team: bool) -> list[np.ndarray]:
+    """Where the rig can put the wrist for these drops: between two pads, the bar's middle; one pad
+    alone, a slot's offset along the bar either way (turned or not, :func:`arm.single_wrists`), one way
+    only for a team (its bars are never turned)."""
+    normals = np.array([p.drop["normal"] for p in poses], float)
+    if len(poses) != 1:
+        return [arm.wrist_centre(np.array([p.drop_xyz for p in poses]), normals)]
+    ids = [g.id for g in robot.grippers]
+    g = str(poses[0].grip.get("gripper", ""))
+    offset = arm.slot_offset_mm(ids.index(g), len(ids)) if g in ids else 0.0
+    both = arm.single_wrists(
+        poses[0].drop_xyz, normals[0], np.asarray(poses[0].drop["direction"], float), offset
+    )
+    return both[:1] if team else both
 
 
 def _beside_pedestal(
-    robot: Robot, a: float, drops: np.ndarray, normals: np.ndarray
+    robot: Robot, a: float, drops: np.ndarray, wrists: list[np.ndarray]
 ) -> tuple[float | None, str | None]:
     """The carriage position ``a`` (abreast of the drop), or one short of or beyond it along the rail
-    where the wrist is not under the shoulder (:mod:`arm`), or None and the reason.
+    where the wrist is not under the shoulder (:mod:`arm`), or None and the reason. ``wrists``: where
+    the rig can put the wrist (:func:`_wrists`); one out from under the shoulder will do.
 
     Abreast of a drop low on a steep near flank the wrist sits over the robot's own pedestal: the arm
     folds over its base with its plane pointing into the mould (measured: the 120-ply half cone's 11
     such plies, an arm in the tool on each). Stopped short along the rail, the arm reaches the same
     pads from the side, its plane along the rail beside the flank.
     """
-    wrist = arm.wrist_centre(drops, normals)
-    if not arm.under_shoulder(robot, a, wrist):
+    if any(not arm.under_shoulder(robot, a, w) for w in wrists):
         return a, None
+    wrist = wrists[0]
     for b in arm.carriage_beside(robot, a, wrist):
         if robot.reaches(b, drops):
             return b, None
@@ -496,8 +513,8 @@ def enumerate_options(
                     _pose(g1.id, rims[order[0]], gt, smap, tt, cache),
                     _pose(g2.id, rims[order[1]], gt, smap, tt, cache),
                 ]
-                a1, why1 = _reach(r1, poses[:1])
-                a2, why2 = _reach(r2, poses[1:])
+                a1, why1 = _reach(r1, poses[:1], team=True)
+                a2, why2 = _reach(r2, poses[1:], team=True)
                 if a1 is None or a2 is None:
                     no(f"team {r1.id}+{r2.id}: {why1 or why2}")
                     continue
@@ -568,8 +585,8 @@ def _team_of_pairs(
             if any(p.bend is not None and p.bend < gt.min_bend_radius_mm for p in poses):
                 no(f"team of pairs: must bend tighter than {gt.min_bend_radius_mm:.0f} mm")
                 return out
-            a1, why1 = _reach(r1, poses[:2])
-            a2, why2 = _reach(r2, poses[2:])
+            a1, why1 = _reach(r1, poses[:2], team=True)
+            a2, why2 = _reach(r2, poses[2:], team=True)
             if a1 is None or a2 is None:
                 no(f"team of pairs {r1.id}+{r2.id}: {why1 or why2}")
                 continue

@@ -107,8 +107,8 @@ def turn_beam(robot: RobotLayout, geom: ArmGeometry, span: list[Waypoint]) -> li
     down from the pad puts the flange (and the wrist) a slot's offset lower, under the shoulder: the
     arm folds with its elbow forward, through the mould (measured: the half cone's low flank plies, the
     upper arm 17 mm into the tool; turned, 0.97 m clear). Where the drop puts the wrist under the
-    shoulder one way and not the other, the other is taken from the drop on: the wrist turns during the
-    transport, once the ply is off the table (after ``clear``), in the air, not while the pad touches
+    shoulder one way and not the other, or folds the elbow tighter than :data:`ELBOW_FOLD_DEG` one way
+    and less the other, the other is taken from the drop on: the wrist turns during the transport, once the ply is off the table (after ``clear``), in the air, not while the pad touches
     anything. A robot carrying alone only: a team's bars would meet each other turned.
     """
     if not span:
@@ -120,9 +120,28 @@ def turn_beam(robot: RobotLayout, geom: ArmGeometry, span: list[Waypoint]) -> li
     # a team's pads are beside each other's: turned up the flank, the bars would meet over the crown
     if drop is None or clear is None or drop.team or _bar_offset(robot, drop) is None:
         return out
-    if _under_shoulder(robot, geom, drop, first) and not _under_shoulder(robot, geom, drop, not first):
+    under = _under_shoulder(robot, geom, drop, first) and not _under_shoulder(robot, geom, drop, not first)
+    if under or _folded(robot, geom, drop, first) > _folded(robot, geom, drop, not first):
         out[clear + 1 :] = [not first] * (len(span) - clear - 1)
     return out
+
+
+#: an elbow folded tighter than this (angle between upper arm and forearm) lays the forearm along the
+#: upper arm, with the wrist and the bar's idle grippers over the robot's own turret and carriage
+#: (measured: the sample's P22 as mounted, wrist 0.33 m from the shoulder, elbow 12°: forearm, wrist and
+#: an idle mast in the turret, base and carriage for 13 s; turned, the wrist 0.97 m out)
+ELBOW_FOLD_DEG = 30.0
+
+
+def _folded(robot: RobotLayout, geom: ArmGeometry, wp: Waypoint, turned: bool) -> float:
+    """How far (deg) the elbow at ``wp`` folds past :data:`ELBOW_FOLD_DEG` (0: not that far)."""
+    base = robot.base_matrix(wp.carriage_m)
+    flange, _ = flange_and_grippers(robot, wp, base, turned)
+    wrist = flange[:3, 3] - geom.d6 * flange[:3, 0]
+    shoulder = base[:3, 3] + geom.a1 * base[:3, 0] + geom.d1 * base[:3, 2]
+    d = float(np.linalg.norm(wrist - shoulder))
+    cos = (geom.l2**2 + geom.l3**2 - d * d) / (2 * geom.l2 * geom.l3)
+    return max(0.0, ELBOW_FOLD_DEG - float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))))
 
 
 def flange_and_grippers(

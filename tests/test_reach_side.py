@@ -58,7 +58,7 @@ def test_a_drop_whose_wrist_sits_over_the_pedestal_is_reached_from_along_the_rai
     assert float((wrist - base) @ towards) == pytest.approx(600 - 665 * np.sin(np.radians(75)), abs=0.1)
     assert wrist[2] - base[2] == pytest.approx(-450 + 665 * np.cos(np.radians(75)), abs=0.1)
     assert arm.under_shoulder(r1, a, wrist)
-    b, why = _beside_pedestal(r1, a, drop[None], n[None])
+    b, why = _beside_pedestal(r1, a, drop[None], [wrist])
     assert why is None and b is not None
     # short of the drop towards the table, far enough that the wrist is 45°+ off the shoulder's vertical:
     # run along the rail = sqrt(need² - across²), need = 350 + (675 + 278) + 250 mm
@@ -67,8 +67,23 @@ def test_a_drop_whose_wrist_sits_over_the_pedestal_is_reached_from_along_the_rai
     assert not arm.under_shoulder(r1, b, wrist)
     # a carriage that cannot move along its rail cannot lay it: refused with a reason a user can read
     fixed = replace(r1, axis=replace(r1.axis, min_mm=a, max_mm=a))
-    b, why = _beside_pedestal(fixed, a, drop[None], n[None])
+    b, why = _beside_pedestal(fixed, a, drop[None], [wrist])
     assert b is None and "pedestal" in why and r1.id in why
     # a crown drop far out is left where it is
     crown = base + 1500.0 * towards + np.array([0.0, 0.0, 300.0])
-    assert _beside_pedestal(r1, a, crown[None], np.array([[0.0, 0.0, 1.0]])) == (a, None)
+    up = arm.wrist_centre(crown[None], np.array([[0.0, 0.0, 1.0]]))
+    assert _beside_pedestal(r1, a, crown[None], [up]) == (a, None)
+    # one wrist of two out from under the shoulder will do (the rig turns the bar to it)
+    assert _beside_pedestal(r1, a, drop[None], [wrist, up]) == (a, None)
+
+
+def test_one_gripper_hangs_a_slot_offset_beside_the_flange_either_way():
+    """The rig's bar: slots 0.45 m apart, the flange at the bar's middle; a pad on slot 0 of 3 puts the
+    flange 0.45 m along the bar (the pad's Y = normal x direction) from the stack above it, and the bar
+    turned half a turn puts it 0.45 m the other way."""
+    assert arm.slot_offset_mm(0, 3) == -450.0 and arm.slot_offset_mm(1, 3) == 0.0
+    assert arm.slot_offset_mm(1, 2) == 225.0
+    drop, n, d = np.array([1000.0, 0.0, 500.0]), np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0])
+    mounted, turned = arm.single_wrists(drop, n, d, arm.slot_offset_mm(0, 3))
+    # by hand: Y = z x x = +y; mounted: centre - (-450) y; turned: centre + (-450) y; 665 mm up
+    assert np.allclose(mounted, [1000.0, 450.0, 1165.0]) and np.allclose(turned, [1000.0, -450.0, 1165.0])

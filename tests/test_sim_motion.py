@@ -186,3 +186,30 @@ def test_a_team_carries_its_ply_with_its_pads_at_the_flat_distance(tmp_path):
         p = {g: np.array(o.matrix_world)[:3, 3] for g, o in pads.items()}
         strain.append(float(np.linalg.norm(p[a] - p[b])) / flat - 1.0)
     assert len(strain) >= 5 and max(abs(s) for s in strain) < 0.0005, strain
+
+
+def test_the_sample_traditional_plan_moves_no_arm_into_its_own_turret_or_carriage(tmp_path):
+    """The robots-only motion check of the sample's traditional plan: no robot reaches into its own
+    turret, base or carriage. Before, P22 (one gripper, the bar as mounted) folded R2's elbow to 12°,
+    its forearm, wrist and an idle mast through its own turret and carriage for 13 s; the bar turned
+    puts the wrist 0.97 m out (rigs.ELBOW_FOLD_DEG). And P06 (a team wrap) had R1's wrist a slot's
+    offset under its shoulder, missed by the analysis' pedestal rule until it took the slot offset."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from plyteam.core.planning.run import plan_plybook
+
+    book = Path(__file__).resolve().parents[1] / "samples" / "semicylinder" / "plybook.json"
+    plan_plybook(book, approach="traditional", out=tmp_path / "plan.json")
+    r = subprocess.run(
+        [sys.executable, "-m", "plyteam.plyteam_addon.batch", str(tmp_path / "plan.json"), "--robots-only",
+         "--substeps", "1"],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr[-2000:]
+    report = json.loads(r.stdout.strip().splitlines()[-1])
+    assert report["samples"] > 900  # the whole 766 s plan, every frame
+    assert report["self_contacts"] == [], report["self_contacts"]
+    assert report["collisions"] == [], report["collisions"]
