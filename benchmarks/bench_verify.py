@@ -98,6 +98,8 @@ def run(name: str, book: Path, approach: str, limit: float, where: Path) -> dict
         ),
         workspace_from=v.get("workspace_rule_from_plan"),
         plans=len(its),
+        repairs=sum(1 for it in its if it.get("repaired")),
+        self_contacts=its[-1].get("self_contacts"),
         found=sum(len(it["collisions"]) for it in its),
         pairs=len(v["phase_conflicts"]),
         left=v["collisions"],
@@ -115,25 +117,32 @@ def run(name: str, book: Path, approach: str, limit: float, where: Path) -> dict
 def table(rows: list[dict]) -> str:
     head = (
         "| instance | plies | approach | limit s | outcome | plans | collision ranges found | phase pairs | "
-        "left (arm–tool) | makespan before s | after s | × trad. | gap % | planning s | motion checks s | "
-        "wall s | load |\n"
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "left (arm–tool) | self contacts | makespan before s | after s | × trad. | gap % | planning s | "
+        "motion checks s | wall s | load |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     )
     lines = [head]
     for r in rows:
         if "error" in r:
             lines.append(
                 f"| {r['instance']} | - | {r['approach']} | {r['time_limit_s']:g} | error: {r['error']} |"
-                + " |" * 12
+                + " |" * 13
             )
             continue
         gap = "-" if r["gap"] is None else f"{100 * r['gap']:.1f}"
         lines.append(
             f"| {r['instance']} | {r['plies']} | {r['approach']} | {r['time_limit_s']:g} | {r['outcome']} | "
-            f"{r['plans']} | {r['found']} | {r['pairs']} | {r['left']} ({r['static_left']}) | {r['before_s']:.1f} | {r['after_s']:.1f} | {r['ratio']:.3f} | {gap} | "
+            f"{_plans(r)} | {r['found']} | {r['pairs']} | {r['left']} ({r['static_left']}) | "
+            f"{'-' if r.get('self_contacts') is None else r['self_contacts']} | "
+            f"{r['before_s']:.1f} | {r['after_s']:.1f} | {r['ratio']:.3f} | {gap} | "
             f"{r['plan_s']:.0f} | {r['check_s']:.0f} | {r['wall_s']:.0f} | {r['load']:.1f} |"
         )
     return "\n".join(lines)
+
+
+def _plans(r: dict) -> str:
+    """Plans made, with how many of them were repairs of the previous one (rows from before: plain)."""
+    return f"{r['plans']}" if r.get("repairs") is None else f"{r['plans']} ({r['repairs']} repaired)"
 
 
 def rows_in_doc() -> dict[str, dict]:
@@ -144,28 +153,33 @@ def rows_in_doc() -> dict[str, dict]:
     out: dict[str, dict] = {}
     for line in body.splitlines():
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        if len(cells) != 17 or not cells[1].isdigit():
+        if len(cells) == 17:  # a row from before the self contacts were counted
+            cells.insert(9, "-")
+        if len(cells) != 18 or not cells[1].isdigit():
             continue
         left, static = cells[8].rstrip(")").split(" (")
+        plans, _, repaired = cells[5].partition(" (")
         row = {
             "instance": cells[0],
             "plies": int(cells[1]),
             "approach": cells[2],
             "time_limit_s": float(cells[3]),
             "outcome": cells[4],
-            "plans": int(cells[5]),
+            "plans": int(plans),
+            "repairs": int(repaired.split()[0]) if repaired else None,
+            "self_contacts": None if cells[9] == "-" else int(cells[9]),
             "found": int(cells[6]),
             "pairs": int(cells[7]),
             "left": int(left),
             "static_left": int(static),
-            "before_s": float(cells[9]),
-            "after_s": float(cells[10]),
-            "ratio": float(cells[11]),
-            "gap": None if cells[12] == "-" else float(cells[12]) / 100,
-            "plan_s": float(cells[13]),
-            "check_s": float(cells[14]),
-            "wall_s": float(cells[15]),
-            "load": float(cells[16]),
+            "before_s": float(cells[10]),
+            "after_s": float(cells[11]),
+            "ratio": float(cells[12]),
+            "gap": None if cells[13] == "-" else float(cells[13]) / 100,
+            "plan_s": float(cells[14]),
+            "check_s": float(cells[15]),
+            "wall_s": float(cells[16]),
+            "load": float(cells[17]),
         }
         out[f"{row['instance']}/{row['plies']}/{row['approach']}"] = row
     return out

@@ -333,6 +333,8 @@ def verify_loop(
                 "plan_wall_s": round(plan_s, 3),
                 "check_wall_s": round(check_s, 3),
                 "collisions": [_collision_json(m) for m in mapped],
+                # a robot reaching into its own turret, base or carriage: reported, not re-planned on
+                "self_contacts": len(report.get("self_contacts", [])),
                 "added": [[p.a, str(p.phase_a), p.b, str(p.phase_b)] for p in added.values()],
                 "generalized": [[p.a, str(p.phase_a), p.b, str(p.phase_b)] for p in implied.values()],
                 "banned_options": [list(b) for b in bans],
