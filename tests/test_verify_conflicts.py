@@ -140,10 +140,7 @@ def test_verify_refuses_bad_settings_in_one_line(tmp_path):
     import sys
 
     book = Path(__file__).resolve().parent.parent / "samples" / "semicylinder" / "plybook.json"
-    for extra, says in (
-        (["--verify-iterations", "-1"], "--verify-iterations -1: must be 0 or more"),
-        (["--two-per-trip", "--approach", "traditional"], "--verify plans one ply per trip"),
-    ):
+    for extra, says in ((["--verify-iterations", "-1"], "--verify-iterations -1: must be 0 or more"),):
         r = subprocess.run(
             [
                 sys.executable,

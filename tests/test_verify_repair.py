@@ -88,9 +88,14 @@ def test_a_robot_that_picked_too_early_is_moved_behind_at_the_table():
 
 
 def test_two_ply_trips_are_not_repaired():
-    s = hand(FREE, [("A", 0, 0.0, 2.0), ("B", 1, 2.0, 4.0)])
+    from plyteam.core.planning import solve
+    from test_optimal_trips import instance as trips_instance
+
+    inst = trips_instance()
+    s = solve("optimal", inst, time_limit_s=5)
+    assert any(a.from_ply for a in s.actions)  # the optimum carries two plies a trip
     with pytest.raises(Unrepairable, match="two-ply trips"):
-        repair(replace(FREE, two_per_trip=True), s)
+        repair(inst, s)
 
 
 def _meets_when_both_carry(doc: dict, _path: Path) -> dict:
@@ -130,3 +135,37 @@ def test_the_loop_repairs_instead_of_re_planning_and_keeps_the_gain(tmp_path):
     # places one after the other (6 x 10 s plus a frame between each), picks and returns beside them
     assert doc["makespan_s"] < 0.9 * traditional
     assert doc["makespan_s"] >= 6 * 10 + 5 * MARGIN_S - 1e-6
+
+
+def test_a_two_ply_trip_plan_is_kept_when_clean_and_re_planned_one_ply_a_trip_when_it_collides(tmp_path):
+    """--verify --two-per-trip: the first plan's trips are checked like any plan; the stand-in check
+    here sees R1's arm touch the tool in every second place of a trip (one from the first ply's drop)."""
+    from plyteam.core.planning.run import plan_instance
+    from test_optimal_trips import instance as trips_instance
+
+    inst = trips_instance()
+
+    def clean(doc: dict, _path: Path) -> dict:
+        return {"collisions": [], "sample_s": 0.2}
+
+    doc = plan_instance(inst, approach="optimal", time_limit_s=5, two_per_trip=True, verify=True,
+                        verify_check=clean, plan_path=tmp_path / "plan.json")  # fmt: skip
+    v = doc["planner"]["verify"]
+    assert v["outcome"] == "clean" and len(v["iterations"]) == 1
+    assert v["iterations"][0]["trips"] >= 1 and any(a.get("from_ply") for a in doc["actions"])
+
+    def trips_collide(doc: dict, _path: Path) -> dict:
+        hits = [
+            {"between": ["R1", "tool"], "time_s": [a["start_s"] + 0.5, a["start_s"] + 0.5]}
+            for a in doc["actions"]
+            if a.get("from_ply")
+        ]
+        return {"collisions": hits, "sample_s": 0.2}
+
+    doc = plan_instance(inst, approach="optimal", time_limit_s=5, two_per_trip=True, verify=True,
+                        verify_iterations=3, verify_check=trips_collide,
+                        plan_path=tmp_path / "plan.json")  # fmt: skip
+    v = doc["planner"]["verify"]
+    assert v["outcome"] == "clean" and v["iterations"][0]["trips"] >= 1
+    assert [it["trips"] for it in v["iterations"][1:]] == [0] * (len(v["iterations"]) - 1)
+    assert not any(a.get("from_ply") for a in doc["actions"])

@@ -123,7 +123,7 @@ def repair(instance: Instance, schedule: Schedule) -> Schedule:
     in ``schedule`` (what the motion check just found), the one that started first goes first.
     Raises :class:`Unrepairable` with the reason where delays cannot do it.
     """
-    if instance.two_per_trip or any(a.from_ply is not None for a in schedule.actions):
+    if any(a.from_ply is not None for a in schedule.actions):
         raise Unrepairable("two-ply trips share a drop between places: not modelled by the repair")
     actions = sorted(schedule.actions, key=lambda a: (a.start_s, a.end_s))
     start0 = [a.start_s for a in actions]

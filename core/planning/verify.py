@@ -268,14 +268,13 @@ def verify_loop(
     rather than re-planned: its options and order stay, so the next check meets the same motions and
     the gain of the first plan is kept. The ladder above takes over where the repair cannot order the
     pairs, where an option has to go, and for the last re-plan.
+
+    With two plies per trip (``instance.two_per_trip``) the first plan may carry two plies a trip; it is
+    checked like any other and kept when clean. The phase pairs are not modelled together with trips,
+    so once it collides every re-plan carries one ply per trip (``iterations[].trips`` counts them).
     """
     if max_iterations < 0:
         raise InputError(f"--verify-iterations {max_iterations}: must be 0 or more")
-    if instance.two_per_trip:
-        raise InputError(
-            f"{instance.name}: --verify plans one ply per trip (its phase pairs and two-ply trips are not "
-            "modelled together); leave out --two-per-trip"
-        )
     iterations: list[dict[str, Any]] = []
     learnt: list[list[PhaseConflict]] = []  # the pairs each plan's collisions gave
     met: list[list[PhaseConflict]] = []  # every pair each plan's collisions mapped to, known or not
@@ -330,6 +329,7 @@ def verify_loop(
                 "approach": doc["approach"],
                 **({"sequential": True} if one_at_a_time else {}),
                 **({"repaired": True} if by_repair else {}),
+                "trips": sum(1 for a in doc["actions"] if a.get("from_ply")),
                 "plan_wall_s": round(plan_s, 3),
                 "check_wall_s": round(check_s, 3),
                 "collisions": [_collision_json(m) for m in mapped],
@@ -379,6 +379,8 @@ def verify_loop(
             ),
             phase_conflicts=inst.phase_conflicts + tuple(added.values()) + tuple(implied.values()),
             workspace_model=inst.workspace_model or last,
+            # the phase pairs are not modelled together with two-ply trips: re-plans carry one ply a trip
+            two_per_trip=False,
         )
     final = iterations[-1]
     collisions = len(final["collisions"])
