@@ -49,23 +49,23 @@ def test_the_robot_that_came_second_waits_out_the_pair_and_nothing_else_moves():
     assert {a.option for a in fixed.actions} == {a.option for a in s.actions}
 
 
-def test_an_order_that_closes_a_cycle_is_turned_round():
+def test_two_holds_that_met_at_the_table_go_the_way_that_ends_sooner():
     # A and B share a region, so their places may not overlap. R1 picked A first (0-2); R2 picked B
     # (2-4) and placed it first (4-14) while R1 held A at the table until 14: the two holds met there.
-    # Picks keep their order, so B's hold can only follow A's: B waits for A's place to start, which
-    # in the plan waited for B's place (a cycle). The region order is turned round: A is placed first.
+    # A's hold first would hold B's pick until A's place starts (14, then A's place, then B's: 38 s in
+    # all); B's hold first moves R1's pick behind it: 28 s. The repair takes the sooner.
     box = Region((0.0, 0.0, 0.0), (100.0, 100.0, 10.0))
     shared = replace(FREE, regions=(box, box))
     s = hand(shared, [("A", 0, 0.0, 14.0), ("B", 1, 2.0, 4.0)])
     assert check_schedule(shared, s) == [] and spatial_violations(shared, s) == []
     holds = replace(shared, phase_conflicts=(PhaseConflict("A", "hold", "B", "hold"),))
     fixed = repair(holds, s)
-    # by hand: A picks 0-2 and places 14-24 (never earlier than in the plan); B's pick waits for A's
-    # hold to end (14) plus a frame, B's place for A's place to end (24), back at 38
+    # by hand: B keeps 2-4 / 4-14 / back at 18; A is picked once B's hold is over (4) plus a frame,
+    # placed after B's place (shared region) 14-24, back at 28
+    assert at(fixed, "pick", "B") == 2 and at(fixed, "place", "B") == 4
+    assert at(fixed, "pick", "A") == pytest.approx(4 + MARGIN_S)
     assert at(fixed, "place", "A") == 14
-    assert at(fixed, "pick", "B") == pytest.approx(14 + MARGIN_S)
-    assert at(fixed, "place", "B") == 24
-    assert fixed.makespan_s == pytest.approx(38)
+    assert fixed.makespan_s == pytest.approx(28)
     assert check_schedule(holds, fixed) == [] and spatial_violations(holds, fixed) == []
 
 

@@ -6,7 +6,8 @@ at a time. A cell operator would rather keep the plan and hold back the robot th
 is what :func:`repair` does: the same options, the same order of each robot's actions, the picks at
 the table, every precedence, shared region and axis rule kept the way the plan had them, and each
 pair of phases that collided (``Instance.phase_conflicts``) run one after the other, in the order they
-started, a motion-check frame (:data:`MARGIN_S`) apart. Actions are only delayed, never moved earlier,
+started or, where the other order ends the plan sooner, in that one, a motion-check frame
+(:data:`MARGIN_S`) apart. Actions are only delayed, never moved earlier,
 so what the plan separated stays separated.
 
 The rules are difference constraints between action starts (``s_v >= s_u + w``), solved by longest
@@ -212,12 +213,18 @@ def repair(instance: Instance, schedule: Schedule) -> Schedule:
     # what just met, turning round what the plan had apart where that closes a cycle; the shorter wins
     best: Schedule | None = None
     why = ""
+    durations = [a.duration_s for a in actions]
     for overlaps_last in (True, False):
-        trial = g.copy()
+        trial: _Graph | None = g.copy()
         pairs.sort(key=lambda p: (overlap(p[0], p[1]) == overlaps_last, _when(p[0], start0)[0]))
         try:
             for x, y, margin in pairs:
                 first, second = order(x, y)
+                if overlap(x, y):  # what met: whichever order ends sooner (greedy), else the other
+                    trial = _shorter(trial, [(first, second, margin), (second, first, margin)], durations)
+                    if trial is not None:
+                        continue
+                    raise Unrepairable(f"{_name(actions, x)} and {_name(actions, y)} fit in neither order")
                 tries = [(first, second, margin), (first, second, 0.0), (second, first, margin)]
                 if not any(trial.add(u.end, v.start, u.b - v.a + m) for u, v, m in tries):
                     raise Unrepairable(f"{_name(actions, x)} and {_name(actions, y)} fit in neither order")
@@ -236,6 +243,19 @@ def repair(instance: Instance, schedule: Schedule) -> Schedule:
     if best is None:
         raise Unrepairable(why)
     return best
+
+
+def _shorter(g: _Graph, orders: list[tuple[_Span, _Span, float]], durations: list[float]) -> _Graph | None:
+    """``g`` with the one of ``orders`` (first, second, margin) that ends the plan soonest; None if none
+    fits. Kept as the plan had it on a tie."""
+    best: tuple[float, _Graph] | None = None
+    for u, v, m in orders:
+        trial = g.copy()
+        if trial.add(u.end, v.start, u.b - v.a + m):
+            end = max(s + d for s, d in zip(trial.s, durations, strict=True))
+            if best is None or end < best[0] - EPS:
+                best = (end, trial)
+    return None if best is None else best[1]
 
 
 def _name(actions: list[Action], span: _Span) -> str:
