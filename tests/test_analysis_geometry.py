@@ -47,7 +47,8 @@ def test_enclosing_rect_contains_the_shape_and_is_not_larger_than_the_axis_box(p
     )
     assert rect.buffer(1e-6).contains(poly)
     x0, y0, x1, y1 = poly.bounds
-    assert r.length_mm * r.width_mm <= (x1 - x0) * (y1 - y0) + 1e-6
+    box = (x1 - x0) * (y1 - y0)  # the rotation's float rounding: ~1e-9 of the area (a 6 x 179 sliver)
+    assert r.length_mm * r.width_mm <= box * (1 + 1e-9) + 1e-6
     assert r.length_mm >= r.width_mm
 
 
