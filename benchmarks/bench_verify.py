@@ -220,11 +220,15 @@ def main() -> None:
         "generated books: `plyteam generate --tool T --plies N`, seed 0): each plan's robot motion is checked in the simulation without cloth "
         "(`python -m plyteam.plyteam_addon.batch PLAN --robots-only`: the full simulation's rigs, timeline "
         "and collision test, sampled every 0.21 s of process time, 8× finer than the full simulation's "
-        "collision test), every colliding pair of phases is kept apart and the plybook re-planned; two plies that met in two plans are kept apart whole, the last re-plan but one takes the workspace rule and the last one plans the plies one at a time (the traditional plan, `one ply at a time from plan N`; its motion checked like every other). "
-        "`plans` = plans made (1 + re-plans), `collision ranges found` = over all plans, `phase pairs` = "
+        "collision test), every colliding pair of phases is kept apart: the plan that collided is repaired "
+        "(core.planning.repair: same options and order, what met delayed; `N repaired` of the plans) or, "
+        "where delays cannot order it, the plybook re-planned; two plies that met in two plans are kept apart whole, the last re-plan but one takes the workspace rule and the last one plans the plies one at a time (the traditional plan, `one ply at a time from plan N`; its motion checked like every other). "
+        "`plans` = plans made (1 + re-plans and repairs), `collision ranges found` = over all plans, `phase pairs` = "
         "kept apart in the last plan (learnt + generalised), `left` = collision ranges in the last plan's "
         "motion check (in brackets those of an arm against the tool or table, which no timing can "
-        "separate), `gap` = last makespan / certified lower bound of the instance without the pairs − 1 "
+        "separate), `self contacts` = ranges in the last plan's motion check where a robot reaches into its "
+        "own turret, base or carriage (reported, not in the verdict: docs/simulation.md; `-`: not counted "
+        "then), `gap` = last makespan / certified lower bound of the instance without the pairs − 1 "
         "(still a valid bound: the pairs only remove schedules). Wall time = the whole command on a "
         "shared 2-core machine (`load` = 1-min load average at the start).\n\n" + table(rows),
     )
