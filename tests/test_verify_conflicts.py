@@ -217,12 +217,19 @@ def test_the_loop_ends_clean_one_ply_at_a_time_where_the_learnt_pairs_never_catc
     assert doc["requested_approach"] == "optimal"
 
 
+def verified(inst: Instance, check, iterations: int, tmp_path: Path) -> dict:
+    """``plyteam plan --verify`` of ``inst`` by the optimal approach with a stand-in motion check."""
+    from plyteam.core.planning.run import plan_instance
+
+    return plan_instance(inst, approach="optimal", time_limit_s=5, verify=True, verify_iterations=iterations,
+                         verify_check=check, plan_path=tmp_path / "plan.json")  # fmt: skip
+
+
 def test_the_one_at_a_time_fallback_plans_without_the_dropped_options(tmp_path):
     """plyteam plan --verify's own fallback (core.planning.run): the traditional plan of what is left.
     The stand-in check: R1 touches the tool whenever it lays A (option 0, so that option is dropped),
     and the robots meet whenever both work; the traditional baseline of the full instance lays A with
     R1, so a fallback that reused it would lay A with the dropped option."""
-    from plyteam.core.planning.run import plan_instance
 
     six = Instance("six", ("R1", "R2"), tuple("ABCDEF"), tuple(either(2, 10, 4) for _ in range(6)), ())
     assert next(a for a in solve("traditional", six).actions if a.ply == "A").option == 0
@@ -235,15 +242,7 @@ def test_the_one_at_a_time_fallback_plans_without_the_dropped_options(tmp_path):
                 report["collisions"].append({"between": ["R1", "tool"], "time_s": [mid, mid]})
         return report
 
-    doc = plan_instance(
-        six,
-        approach="optimal",
-        time_limit_s=5,
-        verify=True,
-        verify_iterations=2,
-        verify_check=check,
-        plan_path=tmp_path / "plan.json",
-    )
+    doc = verified(six, check, 2, tmp_path)
     v = doc["planner"]["verify"]
     assert v["outcome"] == "clean" and v["sequential_from_plan"] == 2
     assert ["A", 0] in v["banned_options"]

@@ -8,27 +8,10 @@ from pathlib import Path
 
 import pytest
 from plyteam.core.conflicts import spatial_violations
-from plyteam.core.instance import Instance, Option, PhaseConflict, Region
+from plyteam.core.instance import Instance, PhaseConflict, Region
 from plyteam.core.planning.repair import MARGIN_S, Unrepairable, repair
-from plyteam.core.schedule import Schedule, check_schedule, cycle_actions
-
-
-def either(pick: float, place: float, ret: float) -> tuple[Option, Option]:
-    return (
-        Option(0, ("R1",), ("R1.G1",), "single", pick, place, (ret,)),
-        Option(1, ("R2",), ("R2.G1",), "single", pick, place, (ret,)),
-    )
-
-
-FREE = Instance("two", ("R1", "R2"), ("A", "B"), (either(2, 10, 4), either(2, 10, 4)), ())
-
-
-def hand(inst: Instance, rows: list[tuple[str, int, float, float]]) -> Schedule:
-    acts = []
-    for ply, opt, start, place_start in rows:
-        pick, place, rets = cycle_actions(inst, ply, opt, start, place_start)
-        acts += [pick, place, *rets]
-    return Schedule("hand", tuple(acts))
+from plyteam.core.schedule import Schedule, check_schedule
+from test_verify_conflicts import FREE, either, hand, verified
 
 
 def at(s: Schedule, kind: str, ply: str) -> float:
@@ -114,20 +97,11 @@ def _meets_when_both_carry(doc: dict, _path: Path) -> dict:
 
 def test_the_loop_repairs_instead_of_re_planning_and_keeps_the_gain(tmp_path):
     from plyteam.core.planning import solve
-    from plyteam.core.planning.run import plan_instance
 
     six = Instance("six", ("R1", "R2"), tuple("ABCDEF"), tuple(either(2, 10, 4) for _ in range(6)), ())
     traditional = solve("traditional", six).makespan_s  # 6 cycles of 16 s, one robot at a time
     assert traditional == pytest.approx(96)
-    doc = plan_instance(
-        six,
-        approach="optimal",
-        time_limit_s=5,
-        verify=True,
-        verify_iterations=4,
-        verify_check=_meets_when_both_carry,
-        plan_path=tmp_path / "plan.json",
-    )
+    doc = verified(six, _meets_when_both_carry, 4, tmp_path)
     v = doc["planner"]["verify"]
     assert v["outcome"] == "clean" and v["collisions"] == 0
     assert v["iterations"][1].get("repaired") is True and v["sequential_from_plan"] is None
