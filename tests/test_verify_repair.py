@@ -32,24 +32,36 @@ def test_the_robot_that_came_second_waits_out_the_pair_and_nothing_else_moves():
     assert {a.option for a in fixed.actions} == {a.option for a in s.actions}
 
 
-def test_two_holds_that_met_at_the_table_go_the_way_that_ends_sooner():
+def test_two_holds_that_met_at_the_table_no_longer_meet_once_picked_just_in_time():
     # A and B share a region, so their places may not overlap. R1 picked A first (0-2); R2 picked B
     # (2-4) and placed it first (4-14) while R1 held A at the table until 14: the two holds met there.
-    # A's hold first would hold B's pick until A's place starts (14, then A's place, then B's: 38 s in
-    # all); B's hold first moves R1's pick behind it: 28 s. The repair takes the sooner.
+    # Picked just in time, A is picked 12-14: R1 waits parked, the holds no longer meet, nothing waits.
     box = Region((0.0, 0.0, 0.0), (100.0, 100.0, 10.0))
     shared = replace(FREE, regions=(box, box))
     s = hand(shared, [("A", 0, 0.0, 14.0), ("B", 1, 2.0, 4.0)])
     assert check_schedule(shared, s) == [] and spatial_violations(shared, s) == []
     holds = replace(shared, phase_conflicts=(PhaseConflict("A", "hold", "B", "hold"),))
+    assert spatial_violations(holds, s)  # as planned, the pair is broken
     fixed = repair(holds, s)
-    # by hand: B keeps 2-4 / 4-14 / back at 18; A is picked once B's hold is over (4) plus a frame,
-    # placed after B's place (shared region) 14-24, back at 28
     assert at(fixed, "pick", "B") == 2 and at(fixed, "place", "B") == 4
-    assert at(fixed, "pick", "A") == pytest.approx(4 + MARGIN_S)
-    assert at(fixed, "place", "A") == 14
+    assert at(fixed, "pick", "A") == 12 and at(fixed, "place", "A") == 14
     assert fixed.makespan_s == pytest.approx(28)
     assert check_schedule(holds, fixed) == [] and spatial_violations(holds, fixed) == []
+
+
+def test_a_pick_moves_just_in_time_past_the_other_robots_pick():
+    from plyteam.core.planning.repair import late_picks
+
+    # R2 picks B at 0-2 but may place it only at 20; R1 picks A at 2-4 and places it at once (4-14)
+    s = hand(FREE, [("B", 1, 0.0, 20.0), ("A", 0, 2.0, 2.0)])
+    assert check_schedule(FREE, s) == []
+    late = late_picks(s)
+    # by hand: B's pick ends at its place (18-20), past A's (2-4, which ends at A's place: unmoved)
+    assert at(late, "pick", "B") == 18 and at(late, "pick", "A") == 2
+    assert [a.start_s for a in late.actions if a.kind != "pick"] == [
+        a.start_s for a in s.actions if a.kind != "pick"
+    ]
+    assert check_schedule(FREE, late) == [] and late.makespan_s == s.makespan_s
 
 
 def test_a_robot_that_picked_too_early_is_moved_behind_at_the_table():

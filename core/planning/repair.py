@@ -111,6 +111,40 @@ def _when(span: _Span, s: list[float]) -> tuple[float, float]:
     return s[span.start] + span.a, s[span.end] + span.b
 
 
+def late_picks(schedule: Schedule) -> Schedule:
+    """``schedule`` with every pick as late as its place and the table allow.
+
+    A left-shifted plan picks a ply as soon as the table and the robot are free, and the robot then
+    holds it at the shared table until it may place it (measured: the 120-ply half cone's parallel plan,
+    R2 holding S032 for 46 s while R1 picked, placed and came back for two more plies beside it; the
+    holds met). Picked just in time, the robot waits parked instead and only holds the ply until its
+    place. Latest place first, each pick moves into the latest free table time that ends by its place
+    and starts no earlier than it did (the table's other picks, moved or not yet, stay clear of it), so
+    it may pass picks of the other robot; nothing else moves. Every rule the plan kept still holds: the
+    robot was idle or holding between its pick and its place, the table holds one ply at a time, and a
+    hold only gets shorter. One ply per trip only (a second pick of a trip has to follow the first).
+    """
+    if any(a.from_ply is not None for a in schedule.actions):
+        return schedule
+    place = {(a.ply, a.robots): a for a in schedule.actions if a.kind == "place"}
+    picks = [a for a in schedule.actions if a.kind == "pick"]
+    busy = {id(a): (a.start_s, a.end_s) for a in picks}
+    latest = lambda a: place[(a.ply, a.robots)].start_s if (a.ply, a.robots) in place else a.end_s  # noqa: E731
+    for a in sorted(picks, key=latest, reverse=True):
+        others = sorted((v for k, v in busy.items() if k != id(a)), key=lambda v: -v[1])
+        end = latest(a)
+        for s0, e0 in others:  # latest first: step back past every pick that overlaps the slot
+            if s0 < end - EPS and e0 > end - a.duration_s + EPS:
+                end = s0
+        if end - a.duration_s >= a.start_s - EPS:
+            busy[id(a)] = (end - a.duration_s, end)
+    out = tuple(
+        replace(a, start_s=busy[id(a)][0], end_s=busy[id(a)][1]) if a.kind == "pick" else a
+        for a in schedule.actions
+    )
+    return replace(schedule, actions=out)
+
+
 class Unrepairable(Exception):
     """Why the plan cannot be repaired by delays alone (the loop re-plans instead)."""
 
@@ -122,11 +156,12 @@ def repair(instance: Instance, schedule: Schedule) -> Schedule:
     picks, phases, places or moves a rule keeps apart (precedence, shared regions, axis
     spans, the workspace rule when enforced, the verified phase pairs); where two such phases overlap
     in ``schedule`` (what the motion check just found), the one that started first goes first.
+    Picks are first moved as late as their places and the table allow (:func:`late_picks`).
     Raises :class:`Unrepairable` with the reason where delays cannot do it.
     """
     if any(a.from_ply is not None for a in schedule.actions):
         raise Unrepairable("two-ply trips share a drop between places: not modelled by the repair")
-    actions = sorted(schedule.actions, key=lambda a: (a.start_s, a.end_s))
+    actions = sorted(late_picks(schedule).actions, key=lambda a: (a.start_s, a.end_s))
     start0 = [a.start_s for a in actions]
     g = _Graph(start0)
     index = {(a.kind, a.ply, a.robots): i for i, a in enumerate(actions)}
