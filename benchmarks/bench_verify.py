@@ -54,7 +54,8 @@ def generated(tool: str, plies: int, where: Path) -> Path | None:
 
 
 def run(name: str, book: Path, approach: str, limit: float, where: Path) -> dict:
-    out = where / f"{name}.{approach}.plan.json"
+    out = where / f"{name}.{book.parent.name}.{approach}.plan.json"  # one file per book: no stale plan
+    out.unlink(missing_ok=True)
     load = os.getloadavg()[0]
     t0 = time.perf_counter()
     r = subprocess.run(
@@ -82,8 +83,8 @@ def run(name: str, book: Path, approach: str, limit: float, where: Path) -> dict
         "wall_s": round(wall, 1),
         "load": load,
     }
-    if not out.exists():
-        row["error"] = (r.stderr.strip().splitlines() or ["no plan"])[-1]
+    if r.returncode not in (0, 1) or not out.exists():  # 1: collisions left, the plan is still written
+        row["error"] = (r.stderr.strip().splitlines() or [f"exit {r.returncode}, no plan"])[-1]
         return row
     doc = json.loads(out.read_text())
     v = doc["planner"]["verify"]
