@@ -18,6 +18,7 @@ import os
 import resource
 import sys
 import tempfile
+import threading
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -43,23 +44,52 @@ TOOL_RUNS = {"traditional/none", "parallel/enhsp", "optimal/cp-sat"}
 OTHER_TOOLS = ",".join(s.value for s in ToolShape if s is not ToolShape.HALF_CYLINDER)
 
 
+def _tree_rss_kb(pid: int) -> int:
+    """Resident size (kB) of a process and all its descendants now (Linux /proc; 0 if gone)."""
+    total = 0
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            total += next((int(ln.split()[1]) for ln in f if ln.startswith("VmRSS:")), 0)
+        for task in os.listdir(f"/proc/{pid}/task"):
+            with open(f"/proc/{pid}/task/{task}/children") as f:
+                total += sum(_tree_rss_kb(int(c)) for c in f.read().split())
+    except (OSError, ValueError):
+        pass
+    return total
+
+
 def _plan_isolated(
     plybook: str, approach: str, engine: str, limit_s: float
-) -> tuple[dict | str, float, float]:
-    """One planning run in a fresh process: (plan or error, its own peak MB, its children's peak MB).
+) -> tuple[dict | str, float, float, float | None]:
+    """One planning run in a fresh process: (plan or error, its own peak MB, its children's peak MB,
+    the peak of the two together MB).
 
     getrusage's children figure is a running maximum over every child ever waited for, so only a
-    process of its own gives the JVM peak of one run (and the Python side's peak of that run).
+    process of its own gives the JVM peak of one run (and the Python side's peak of that run). The two
+    do not peak at once (the Python side's peak is the model before and the validation after the JVM),
+    so the run's real need is the process tree's resident size summed at one instant: sampled every
+    50 ms by a thread (None where /proc is not there).
     """
+    peak = [0]
+    done = threading.Event()
+
+    def sample() -> None:
+        while not done.wait(0.05):
+            peak[0] = max(peak[0], _tree_rss_kb(os.getpid()))
+
+    watcher = threading.Thread(target=sample, daemon=True)
+    watcher.start()
     instance, _, _ = load_instance(Path(plybook))
     try:
         doc: dict | str = plan_instance(instance, approach=approach, engine=engine, time_limit_s=limit_s)
     except PlyteamError as exc:
         doc = str(exc)
+    done.set()
+    watcher.join()
     mb = [
         resource.getrusage(who).ru_maxrss / 1024 for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)
     ]
-    return doc, mb[0], mb[1]
+    return doc, mb[0], mb[1], (peak[0] / 1024 if peak[0] else None)
 
 
 def bench(label: str, plybook: Path, limits: dict[str, float], only: set[str] | None = None) -> list[dict]:
@@ -84,10 +114,10 @@ def bench(label: str, plybook: Path, limits: dict[str, float], only: set[str] | 
             }
             t = time.perf_counter()
             if approach == "traditional":
-                doc, py_mb, java_mb = base, None, None
+                doc, py_mb, java_mb, tree_mb = base, None, None, None
             else:
                 with ProcessPoolExecutor(max_workers=1, mp_context=spawn) as pool:
-                    doc, py_mb, java_mb = pool.submit(
+                    doc, py_mb, java_mb, tree_mb = pool.submit(
                         _plan_isolated, str(plybook), approach, engine, limits[engine]
                     ).result()
             if isinstance(doc, str):
@@ -108,12 +138,14 @@ def bench(label: str, plybook: Path, limits: dict[str, float], only: set[str] | 
                 windows=len(pl.get("windows", [])) or None,
                 py_mb=py_mb,
                 java_mb=java_mb,
+                tree_mb=tree_mb,
             )
             rows.append(row)
             print(
                 f"  {approach:11s} {engine:9s} {pl['status']:28s} {pl['wall_s']:7.2f}s "
                 f"makespan {doc['makespan_s']:8.1f}  ×{doc['baseline']['ratio']:.3f}"
-                + (f"  peak {py_mb:.0f} + {java_mb:.0f} MB" if py_mb is not None else ""),
+                + (f"  peak {py_mb:.0f} + {java_mb:.0f} MB" if py_mb is not None else "")
+                + (f", together {tree_mb:.0f} MB" if tree_mb is not None else ""),
                 flush=True,
             )
     return rows
@@ -137,12 +169,14 @@ def markdown(rows: list[dict], limits: dict[str, float]) -> str:
         "shared: on 2 cores a load above 2 stretches every wall time). `windows` = how many windows of plies the "
         "parallel approach planned in turn (docs/plan.md). Each run is planned in a fresh process: `Python MB` = "
         "its peak resident size (analysis, model, validation), `Java MB` = the peak of its largest child (ENHSP's "
-        "JVM, heap capped at 768 MB; a run of several windows starts one JVM a window, one at a time); the two "
-        "are alive together, so their sum bounds the run's memory.",
+        "JVM, heap capped at 768 MB; a run of several windows starts one JVM a window, one at a time); their sum "
+        "bounds the run's memory, `together MB` is what it needs: the process tree's resident size summed at "
+        "one instant, sampled every 50 ms (the two do not peak at once: the Python side's peak is the model "
+        "before and the validation after the JVM).",
         "",
         "| instance | plies | approach | engine | status | wall s | makespan s | × trad. | lower bound s | gap % "
-        "| model actions | windows | Python MB | Java MB | spatial ok | load |",
-        "|---|---:|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|",
+        "| model actions | windows | Python MB | Java MB | together MB | spatial ok | load |",
+        "|---|---:|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|",
     ]
     for r in rows:
         gap = None if r.get("gap") is None else r["gap"] * 100
@@ -151,7 +185,7 @@ def markdown(rows: list[dict], limits: dict[str, float]) -> str:
             f"| {r['wall_s']:.2f} | {fmt(r.get('makespan_s'), '.1f')} | {fmt(r.get('ratio'), '.3f')} "
             f"| {fmt(r.get('lower_bound_s'), '.1f')} | {fmt(gap, '.1f')} | {fmt(r.get('actions'), 'd')} "
             f"| {fmt(r.get('windows'), 'd')} | {fmt(r.get('py_mb'), '.0f')} | {fmt(r.get('java_mb'), '.0f')} "
-            f"| {r.get('spatial_ok', '')} | {r.get('load', 0):.1f} |"
+            f"| {fmt(r.get('tree_mb'), '.0f')} | {r.get('spatial_ok', '')} | {r.get('load', 0):.1f} |"
         )
     table_end = len(lines)  # the target lines below go after one blank line
     sample = [
@@ -168,12 +202,17 @@ def markdown(rows: list[dict], limits: dict[str, float]) -> str:
         ]
     big = [r for r in rows if r["plies"] == 120 and r["approach"] == "parallel" and r["engine"] == "enhsp"]
     for b in (b for b in big if "ratio" in b):
-        mb = b["py_mb"] + b["java_mb"]
+        mb = b.get("tree_mb") or b["py_mb"] + b["java_mb"]
         ok = b["wall_s"] <= 60 and b["ratio"] <= 0.85 and mb < 1024
         lines += [
             f"Target ({b['instance']}, parallel, enhsp: ≤ 0.85 × traditional in ≤ 60 s, < 1 GB): {b['wall_s']:.1f} s, "
-            f"{b['ratio']:.3f} ×, {b['py_mb']:.0f} MB Python + {b['java_mb']:.0f} MB JVM = {mb:.0f} MB "
-            f"— {'met' if ok else 'NOT met'}."
+            f"{b['ratio']:.3f} ×, {mb:.0f} MB "
+            + (
+                f"together ({b['py_mb']:.0f} MB Python and {b['java_mb']:.0f} MB JVM at their peaks)"
+                if b.get("tree_mb")
+                else f"= {b['py_mb']:.0f} MB Python + {b['java_mb']:.0f} MB JVM"
+            )
+            + f" — {'met' if ok else 'NOT met'}."
         ]
     if len(lines) > table_end:
         lines.insert(table_end, "")
