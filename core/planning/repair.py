@@ -7,13 +7,13 @@ is what :func:`repair` does: the same options, the same order of each robot's ac
 the table, every precedence, shared region and axis rule kept the way the plan had them, and each
 pair of phases that collided (``Instance.phase_conflicts``) run one after the other, in the order they
 started or, where the other order ends the plan sooner, in that one, a motion-check frame
-(:data:`MARGIN_S`) apart. Actions are only delayed, never moved earlier,
-so what the plan separated stays separated.
+(:data:`MARGIN_S`) apart. Picks are first moved just in time (:func:`late_picks`). Actions are only
+delayed, never moved earlier, so what the plan separated stays separated.
 
 The rules are difference constraints between action starts (``s_v >= s_u + w``), solved by longest
 paths from the plan's own starts. A pair whose order would close a cycle (the robot that started first
 must wait for a ply the other one has to lay first) is turned round; when neither order fits, the
-repair gives up (None) and the loop re-plans instead. The result passes the same independent schedule
+repair raises :class:`Unrepairable` and the loop re-plans instead. The result passes the same independent schedule
 and spatial checks as every planner's (:func:`core.schedule.check_schedule`,
 :func:`core.conflicts.spatial_violations`).
 """

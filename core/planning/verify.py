@@ -40,14 +40,14 @@ from ..errors import InputError, PlyteamError
 from ..instance import Instance, PhaseConflict
 from ..plan import resolve, schedule_of, validate
 from ..workspace import Phase, timed_phases
-from .repair import Unrepairable
+from .repair import MARGIN_S, Unrepairable
 
 DEFAULT_ITERATIONS = 6
 #: the motion check's evaluations per frame (at the full simulation's 24 fps and time scale 20: 0.21 s)
 SUBSTEPS = 4
 #: process seconds per frame of the full simulation's defaults: keyframes sit on whole frames, so a
-#: motion may show up to half a frame early or late against the plan's times
-FRAME_S = 20.0 / 24
+#: motion may show up to half a frame early or late against the plan's times (the repair's margin)
+FRAME_S = MARGIN_S
 STATIC = ("table", "tool")
 #: a (ply, phase) that collided with this many different plies' phases of one kind is kept apart from
 #: that kind of phase of every ply (see :func:`generalize`)
