@@ -94,6 +94,15 @@ def ply_table(doc: dict) -> list[str]:
     return lines
 
 
+def self_contact_line(c: dict) -> str:
+    """One console line for a self contact (reported, not yet in the verdict: docs/simulation.md)."""
+    t0, t1 = c["time_s"]
+    return (
+        f"warning: {c['robot']} reaches into its own turret/base at {t0}-{t1} s "
+        f"({', '.join(c['parts_seen'][:3])}): not in the verdict yet"
+    )
+
+
 def summary_lines(doc: dict) -> list[str]:
     s = doc["summary"]
     lines = ply_table(doc) + [
@@ -111,12 +120,7 @@ def summary_lines(doc: dict) -> list[str]:
             + f", footprint {t['carried_pin_offset_mm']} mm off its pad; {t['riding']} riding along "
             f"{t['riding_to_tool_mm']} mm from the tool at its nearest"
         )
-    for c in doc.get("self_contacts", []):  # reported, not yet in the verdict (docs/simulation.md)
-        t0, t1 = c["time_s"]
-        lines.append(
-            f"warning: {c['robot']} reaches into its own turret/base at {t0}-{t1} s "
-            f"({', '.join(c['parts_seen'][:3])}): not in the verdict yet"
-        )
+    lines += [self_contact_line(c) for c in doc.get("self_contacts", [])]
     lines += [f"FLAGGED: {f}" for f in doc["flagged"]]
     if not doc["flagged"]:
         lines.append("checks: ok")
@@ -188,10 +192,7 @@ def run_motion(args: argparse.Namespace) -> int:
         a, b = c["time_s"]
         print(f"collision {' / '.join(c['between'])} {a}-{b} s: {', '.join(c['parts_seen'][:4])}")
     for c in doc["self_contacts"]:
-        a, b = c["time_s"]
-        print(
-            f"warning: {c['robot']} reaches into its own turret/base {a}-{b} s: {', '.join(c['parts_seen'][:4])}"
-        )
+        print(self_contact_line(c))
     print(json.dumps(doc))
     return 0
 

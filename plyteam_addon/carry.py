@@ -22,7 +22,9 @@ import math
 
 import numpy as np
 
-SLOT_SPACING_M = 0.45  # lateral spacing of the gripper slots on the bar at rest (the rig's, rigs.py)
+from ..core import arm
+
+SLOT_SPACING_M = arm.SLOT_SPACING_MM / 1000  # the gripper slots' spacing on the bar at rest (core.arm)
 CARRY_CLEAR_M = 0.05  # a carried ply's lowest point stays this far above the table, the other ply, the tool
 STROKE_MAX_M = 0.3  # how far a gripper's pad can be pulled up its mast towards the bar (0.45 m above it)
 RISE_STEP_M = 0.05

@@ -286,15 +286,23 @@ def self_distal(rig) -> list[str]:
     return rig.arm_parts[3:] + rig.gripper_parts
 
 
+def parts_seen(sampler: Sampler, pair: str, first: int, last: int) -> list[str]:
+    """The parts seen overlapping for ``pair`` (``R1-R2``, ``R1-tool``, ``R1-self``) in samples
+    ``first``..``last``, sorted, at most 12."""
+    return sorted(set().union(*(sampler.parts.get((pair, k), set()) for k in range(first, last + 1))))[:12]
+
+
 def self_contact_ranges(sampler: Sampler, to_s, gap: int) -> list[dict]:
     """The self contacts as time ranges per robot, with the parts seen (``to_s``: sample -> process s)."""
-    out = []
-    for robot, samples in sorted(sampler.self_contacts.items()):
-        for a, b in frame_ranges(samples, gap):
-            key = f"{robot}-{SELF}"
-            parts = sorted(set().union(*(sampler.parts.get((key, f), set()) for f in range(a, b + 1))))
-            out.append({"robot": robot, "time_s": [to_s(a), to_s(b)], "parts_seen": parts[:12]})
-    return out
+    return [
+        {
+            "robot": robot,
+            "time_s": [to_s(a), to_s(b)],
+            "parts_seen": parts_seen(sampler, f"{robot}-{SELF}", a, b),
+        }
+        for robot, samples in sorted(sampler.self_contacts.items())
+        for a, b in frame_ranges(samples, gap)
+    ]
 
 
 def split_deviation(co: np.ndarray, target: np.ndarray, faces: np.ndarray) -> tuple[float, float]:
@@ -424,13 +432,12 @@ def report(info, sampler: Sampler) -> dict:
     collisions = []
     for pair, frames in sorted(sampler.collisions.items()):
         for a, b in frame_ranges(frames, gap):
-            parts = sorted(set().union(*(sampler.parts.get((pair, f), set()) for f in range(a, b + 1))))
             collisions.append(
                 {
                     "between": pair.split("-"),
                     "frames": [a, b],
                     "time_s": [to_s(a), to_s(b)],
-                    "parts_seen": parts[:12],
+                    "parts_seen": parts_seen(sampler, pair, a, b),
                 }
             )
             flags.append(f"collision {pair.replace('-', ' / ')} frames {a}-{b} ({to_s(a)}-{to_s(b)} s)")

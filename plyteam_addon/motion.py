@@ -51,12 +51,11 @@ def motion_check(
     collisions = []
     for pair, samples in sorted(sampler.collisions.items()):
         for a, b in checks.frame_ranges(samples, 1):
-            parts = sorted(set().union(*(sampler.parts.get((pair, s), set()) for s in range(a, b + 1))))
             collisions.append(
                 {
                     "between": pair.split("-"),
                     "time_s": [round(times[a], 3), round(times[b], 3)],
-                    "parts_seen": parts[:12],
+                    "parts_seen": checks.parts_seen(sampler, pair, a, b),
                 }
             )
     return {

@@ -16,7 +16,6 @@ import numpy as np
 from mathutils import Matrix
 
 from ..core import arm
-from .carry import SLOT_SPACING_M
 from .cell_scene import box, material
 from .keys import set_interpolation, set_interpolation_at
 from .kinematics import AXES, ArmGeometry, ik
@@ -53,7 +52,7 @@ def slot_matrix(index: int, count: int, raised: bool = False) -> np.ndarray:
     """Gripper contact frame in the flange frame (flange X = approach): length along flange Z."""
     m = np.eye(4)
     m[:3, 0], m[:3, 1], m[:3, 2] = (0, 0, 1), (0, 1, 0), (-1, 0, 0)
-    m[:3, 3] = (STACK_M - (IDLE_RAISE_M if raised else 0.0), (index - (count - 1) / 2) * SLOT_SPACING_M, 0.0)
+    m[:3, 3] = (STACK_M - (IDLE_RAISE_M if raised else 0.0), arm.slot_offset_mm(index, count) / 1000, 0.0)
     return m
 
 
@@ -86,13 +85,20 @@ def beam_side_faces_other(robot: RobotLayout, wp: Waypoint) -> bool:
     return offset is not None and float(offset @ robot.facing) > 1e-6
 
 
-def _under_shoulder(robot: RobotLayout, geom: ArmGeometry, wp: Waypoint, turned: bool) -> bool:
-    """True if the wrist centre at ``wp`` sits under the shoulder, within UNDER_SHOULDER_DEG of the
-    vertical: a six-axis arm folded that far has its elbow swing out level with the shoulder."""
+def _wrist_and_shoulder(
+    robot: RobotLayout, geom: ArmGeometry, wp: Waypoint, turned: bool
+) -> tuple[np.ndarray, np.ndarray]:
+    """World wrist centre and shoulder (A2) at ``wp``, the bar turned or not."""
     base = robot.base_matrix(wp.carriage_m)
     flange, _ = flange_and_grippers(robot, wp, base, turned)
     wrist = flange[:3, 3] - geom.d6 * flange[:3, 0]
-    shoulder = base[:3, 3] + geom.a1 * base[:3, 0] + geom.d1 * base[:3, 2]
+    return wrist, base[:3, 3] + geom.a1 * base[:3, 0] + geom.d1 * base[:3, 2]
+
+
+def _under_shoulder(robot: RobotLayout, geom: ArmGeometry, wp: Waypoint, turned: bool) -> bool:
+    """True if the wrist centre at ``wp`` sits under the shoulder, within UNDER_SHOULDER_DEG of the
+    vertical: a six-axis arm folded that far has its elbow swing out level with the shoulder."""
+    wrist, shoulder = _wrist_and_shoulder(robot, geom, wp, turned)
     below = float(shoulder[2] - wrist[2])
     level = float(np.linalg.norm((wrist - shoulder)[:2]))
     return below > 0 and level < below * np.tan(np.radians(UNDER_SHOULDER_DEG))
@@ -135,10 +141,7 @@ ELBOW_FOLD_DEG = 30.0
 
 def _folded(robot: RobotLayout, geom: ArmGeometry, wp: Waypoint, turned: bool) -> float:
     """How far (deg) the elbow at ``wp`` folds past :data:`ELBOW_FOLD_DEG` (0: not that far)."""
-    base = robot.base_matrix(wp.carriage_m)
-    flange, _ = flange_and_grippers(robot, wp, base, turned)
-    wrist = flange[:3, 3] - geom.d6 * flange[:3, 0]
-    shoulder = base[:3, 3] + geom.a1 * base[:3, 0] + geom.d1 * base[:3, 2]
+    wrist, shoulder = _wrist_and_shoulder(robot, geom, wp, turned)
     d = float(np.linalg.norm(wrist - shoulder))
     cos = (geom.l2**2 + geom.l3**2 - d * d) / (2 * geom.l2 * geom.l3)
     return max(0.0, ELBOW_FOLD_DEG - float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))))

@@ -85,9 +85,11 @@ class _Graph:
         return True
 
 
-def _phases(instance: Instance, actions: list[Action]) -> dict[tuple[str, str], list[_Span]]:
-    """(ply, phase) -> the spans of each robot doing it, as core.workspace.timed_phases splits them."""
-    index = {(a.kind, a.ply, a.robots): i for i, a in enumerate(actions)}
+def _phases(
+    instance: Instance, actions: list[Action], index: dict[tuple, int]
+) -> dict[tuple[str, str], list[_Span]]:
+    """(ply, phase) -> the spans of each robot doing it, as core.workspace.timed_phases splits them.
+    ``index``: (kind, ply, robots) -> position in ``actions``."""
     out: dict[tuple[str, str], list[_Span]] = {}
     for i, a in enumerate(actions):
         if a.kind != "place" or a.ply is None or a.option is None:
@@ -154,8 +156,9 @@ def repair(instance: Instance, schedule: Schedule) -> Schedule:
 
     Kept from ``schedule``: the options, each robot's order of actions, and the order of every two
     picks, phases, places or moves a rule keeps apart (precedence, shared regions, axis
-    spans, the workspace rule when enforced, the verified phase pairs); where two such phases overlap
-    in ``schedule`` (what the motion check just found), the one that started first goes first.
+    spans, the workspace rule when enforced, the verified phase pairs) where that order still fits;
+    where two such phases overlap in ``schedule`` (what the motion check just found), whichever order
+    ends the plan sooner.
     Picks are first moved as late as their places and the table allow (:func:`late_picks`).
     Raises :class:`Unrepairable` with the reason where delays cannot do it.
     """
@@ -168,7 +171,7 @@ def repair(instance: Instance, schedule: Schedule) -> Schedule:
     if len(index) != len(actions):
         raise Unrepairable("a ply is handled twice by the same robots")
 
-    # what the schedule itself is made of: each robot's lane, the picks at the table, precedence
+    # what the schedule itself is made of: each robot's lane and precedence
     lanes: dict[str, list[int]] = {}
     for i, a in enumerate(actions):
         for r in a.robots:
@@ -195,7 +198,7 @@ def repair(instance: Instance, schedule: Schedule) -> Schedule:
         if a.kind == "pick"
     ]
     pairs += [(x, y, 0.0) for x, y in combinations(picks, 2)]
-    spans = _phases(instance, actions)
+    spans = _phases(instance, actions, index)
     for c in instance.phase_conflicts:
         for x in spans.get((c.a, str(c.phase_a)), []):
             for y in spans.get((c.b, str(c.phase_b)), []):
