@@ -364,13 +364,20 @@ def robot_waypoints(
                 flat = dict.fromkeys(drops, 0.0)
                 # a ply wrapped around the mould is laid crown first: flat over the crown, then its ends
                 # roll down the flanks (all the action's drops, both robots', define the wrap)
-                roll = wrap_roll({p["gripper"]: contact_frame(p) for p in a.get("drops") or []})
-                roll = {g: roll[g] for g in drops} if roll else None
+                roll_all = wrap_roll({p["gripper"]: contact_frame(p) for p in a.get("drops") or []})
+                # a team carries the ply as one body: the path below is planned over every gripper of
+                # the action, both robots', and each robot follows its own grippers' part of it
+                team = len(a["robots"]) > 1 and not carried
+                body = _team_body(plan, a, roll_all) if team else None
+                roll = {g: roll_all[g] for g in drops} if roll_all else None
                 # hover straight above the drop: along the normals, grippers on opposite flanks of the
                 # mould would move apart and stretch a wrap-around ply before it touches down
-                over = {g: _shift(roll[g][0] if roll else f, HOVER_M, up) for g, f in drops.items()}
-                if not held:
-                    held = {g: _shift(f, LIFT_M, up) for g, f in drops.items()}
+                if body is not None:
+                    held, over = body
+                else:
+                    over = {g: _shift(roll[g][0] if roll else f, HOVER_M, up) for g, f in drops.items()}
+                    if not held:
+                        held = {g: _shift(f, LIFT_M, up) for g, f in drops.items()}
                 top = max(max(f[2, 3] for f in held.values()), max(f[2, 3] for f in over.values())) + CLEAR_M
                 # off the table first: towards the drop and a little up, so the next robot's approach
                 # to the table (which starts now) finds it free
@@ -394,13 +401,15 @@ def robot_waypoints(
                     m[:3, 3] = 0.5 * (clear[g][:3, 3] + f[:3, 3]) + lane
                     m[2, 3] = top
                     mid[g] = m
-                wps.append(Waypoint(t0, frm, held, flat, "transport"))
-                wps.append(Waypoint(t0 + t_clear, frm + u_clear * (to - frm), clear, flat, "clear"))
-                # dense waypoints keep the Cartesian path (and a team's gripper spacing) nearly straight;
-                # one arm's grippers move as one body (their spacing kept through a turn)
+                mine = {g: f for g, f in held.items() if g in drops}
+                wps.append(Waypoint(t0, frm, mine, flat, "transport"))
+                mine = {g: f for g, f in clear.items() if g in drops}
+                wps.append(Waypoint(t0 + t_clear, frm + u_clear * (to - frm), mine, flat, "clear"))
+                # dense waypoints keep the Cartesian path nearly straight; the grippers of one arm, or of
+                # a team, move as one body (their spacing kept through a turn)
                 for k in range(1, TRANSPORT_STEPS + 1):
                     u = k / TRANSPORT_STEPS
-                    contacts = carried_path(clear, mid, over, u)
+                    contacts = {g: f for g, f in carried_path(clear, mid, over, u).items() if g in drops}
                     v = u_clear + u * (1 - u_clear)
                     wps.append(
                         Waypoint(
@@ -423,8 +432,9 @@ def robot_waypoints(
                                 "touch" if k == 0 else "roll",
                             )
                         )
-                team = len(a["robots"]) > 1
-                wps.append(Waypoint(t0 + p.place_contact * d, to, drops, bent, "drop", team=team))
+                wps.append(
+                    Waypoint(t0 + p.place_contact * d, to, drops, bent, "drop", team=len(a["robots"]) > 1)
+                )
                 wps.append(Waypoint(t1, to, drops, bent, "release"))
                 held = {}
             else:  # return
@@ -453,6 +463,23 @@ def robot_waypoints(
         wps.sort(key=lambda w: w.t)
         out[robot.id] = wps
     return out
+
+
+def _team_body(
+    plan: dict[str, Any], place: dict[str, Any], roll: dict[str, list[np.ndarray]] | None
+) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """Every gripper of a team's place, both robots': lifted off the table as the pick gripped it, and
+    hovering over its drop (over the crown for a wrap). Each robot plans the carry from these same
+    frames, so the team's path is one rigid body's: blended per robot, two pads turned by θ between
+    table and mould pass d·cos(θ/2) apart (the sample's wraps P06, P21, turned 90°: 30 % closer at
+    mid-transport, the ply hanging in a loop it never has in a real cell)."""
+    up = np.array([0.0, 0.0, 1.0])
+    pick = next(x for x in plan["actions"] if x["kind"] == "pick" and x.get("ply") == place["ply"])
+    grips = {g["gripper"]: contact_frame(g) for g in pick.get("grips") or []}
+    drops = {p["gripper"]: contact_frame(p) for p in place.get("drops") or []}
+    over = {g: _shift(roll[g][0] if roll else f, HOVER_M, up) for g, f in drops.items()}
+    held = {g: _shift(grips[g], LIFT_M, up) if g in grips else over[g] for g in drops}
+    return held, over
 
 
 def _hang(layout: Layout, robot: RobotLayout, ply: str | None, gripper: str) -> tuple[float, float]:

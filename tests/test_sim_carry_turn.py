@@ -87,3 +87,43 @@ def test_the_dome_plans_transports_keep_each_arms_gripper_spacing(tmp_path):
                     checked += 1
                     seg = []
     assert checked >= 8  # every gore, the cap and the flange plies carried by one arm's two pads
+
+
+def _plan(tmp_path: Path, book: str) -> Path:
+    plan = tmp_path / "plan.json"
+    subprocess.run(
+        [sys.executable, "-m", "plyteam.core", "plan", str(ROOT / book)]
+        + ["--approach", "parallel", "--out", str(plan)],
+        check=True,
+        capture_output=True,
+        cwd=tmp_path,
+    )
+    return plan
+
+
+def test_a_team_carries_its_ply_as_one_body(tmp_path):
+    """The sample's wraps (one pad of each robot, turned 90° between table and mould): the two robots'
+    pads stay between their gripped and their over-the-crown spacing at every transport waypoint, and
+    turn together. Each robot blending its own pad had them 30 % closer at mid-transport."""
+    from plyteam.plyteam_addon.layout import load_layout
+
+    layout = load_layout(_plan(tmp_path, "samples/semicylinder/plybook.json"), None, None)
+    wps = timeline.robot_waypoints(layout, 1.0)
+    turned = 0
+    for a in layout.plan["actions"]:
+        if a["kind"] != "place" or len(a["robots"]) != 2:
+            continue
+        at: dict[float, dict[str, np.ndarray]] = {}
+        for robot in a["robots"]:
+            for w in wps[robot]:
+                if a["start_s"] <= w.t <= a["end_s"] and w.label in ("clear", "transport", "over"):
+                    at.setdefault(round(w.t, 9), {}).update(w.contacts)
+        both = [c for c in at.values() if len({g.split(".")[0] for g in c}) == 2]
+        assert len(both) == len(at) >= timeline.TRANSPORT_STEPS, "the team's waypoints share their times"
+        gaps = [float(np.linalg.norm(c[max(c)][:3, 3] - c[min(c)][:3, 3])) for c in both]
+        lo, hi = min(gaps[0], gaps[-1]), max(gaps[0], gaps[-1])
+        assert lo - 1e-3 <= min(gaps) and max(gaps) <= hi + 1e-3, (a["ply"], gaps)
+        x0, x1 = (c[max(c)][:3, 3] - c[min(c)][:3, 3] for c in (both[0], both[-1]))
+        if abs(np.degrees(np.arctan2(x0[0] * x1[1] - x0[1] * x1[0], x0[:2] @ x1[:2]))) > 60:
+            turned += 1
+    assert turned >= 1  # the sample's wraps turn 90°: the case blending per robot got wrong
