@@ -165,6 +165,25 @@ def dome_tool() -> tuple[np.ndarray, np.ndarray]:
     return verts, np.array(faces)
 
 
+def flange_mapping(rim_r: float, rim_z: float) -> tool.Mapping:
+    """A flange segment's flat pattern (plane coordinates about the dome's axis) laid on the tool: flat on
+    the flange beyond the rim, and its inner strip turned up the cap (arc length in from the rim kept),
+    as a drape of it would lie, rather than carried on in the flange's plane into the mould."""
+    sph = tool.sphere_mapping(SPHERE_R, DOME_CENTER)
+
+    def f(xy: np.ndarray, offset: float) -> tuple[np.ndarray, np.ndarray]:
+        r = np.hypot(xy[:, 0], xy[:, 1])
+        p = np.column_stack([DOME_CENTER[0] + xy[:, 0], xy[:, 1], np.full(len(xy), rim_z + offset)])
+        n = np.tile([0.0, 0.0, 1.0], (len(xy), 1))
+        cap = r < rim_r
+        if cap.any():
+            arc = CAP_ARC - (rim_r - r[cap])
+            p[cap], n[cap] = sph(xy[cap] * (arc / r[cap])[:, None], offset)
+        return p, n
+
+    return f
+
+
 def sector(r0: float, r1: float, a0: float, a1: float, n: int = 24) -> Polygon:
     t = np.radians(np.linspace(a0, a1, n))
     outer = np.column_stack([r1 * np.cos(t), r1 * np.sin(t)])
@@ -176,10 +195,10 @@ def write_dome(out: Path) -> None:
     rim_r = SPHERE_R * np.sin(CAP_ARC / SPHERE_R)
     rim_z = DOME_CENTER[2] + SPHERE_R * np.cos(CAP_ARC / SPHERE_R)
     sph = tool.sphere_mapping(SPHERE_R, DOME_CENTER)
-    plane = tool.plane_mapping(np.array([DOME_CENTER[0], 0.0, rim_z]))
+    flange = flange_mapping(rim_r, rim_z)
     plies: list[tuple[str, Polygon, str]] = []
     for k, a in enumerate((0, 60, 120, 180, 240, 300)):  # flange segments, touching edge to edge
-        plies.append((f"F{k + 1}", sector(rim_r - 30, FLANGE_OUT - 20, a, a + 60), "plane"))
+        plies.append((f"F{k + 1}", sector(rim_r - 30, FLANGE_OUT - 20, a, a + 60), "flange"))
     for k, a in enumerate((45, 135, 225, 315)):  # gores on the cap, overlapping each other by 10 deg
         plies.append((f"G{k + 1}", sector(250, CAP_ARC - 10, a - 50, a + 50), "sphere"))
     t = np.radians(np.arange(0, 360, 15))
@@ -194,7 +213,7 @@ def write_dome(out: Path) -> None:
         x0, y0, _x1, _y1 = poly.bounds
         flat = Polygon([(x - x0, y - y0) for x, y in poly.exterior.coords])
         uv, faces = meshing.triangulate_polygon(flat, 700)
-        verts = tool.drape(uv, sph if kind == "sphere" else plane, np.array([x0, y0]), 0.0, off)
+        verts = tool.drape(uv, sph if kind == "sphere" else flange, np.array([x0, y0]), 0.0, off)
         meshing.write_obj(out / f"meshes/{pid}.obj", verts, faces, uv, f"plyteam dome sample ply {pid}")
         entries.append(
             {

@@ -123,10 +123,25 @@ def test_sample_dependencies_are_a_deep_dag_with_parallelism():
     assert set(g.reduction) <= set(g.pairs) <= set(g.hull)
 
 
-def test_dome_flange_segments_touch_but_do_not_depend():
+def test_dome_flange_segments_only_touch_and_the_gores_end_on_their_rim_strips():
+    """The flange segments (60° each) only touch; their inner strips turn up the cap's rim, where the
+    gores (100° each, centred on 45° + k·90°) end on top of them: each gore on the segments it spans."""
     book = load_plybook(ROOT / "samples" / "dome" / "plybook.json")
     g = analyze(book, load_cell(book.default_cell)).graph
-    assert not any(a.startswith("F") or b.startswith("F") for a, b in g.pairs)
+    assert not any(a.startswith("F") and b.startswith("F") for a, b in g.pairs)
+    spans = {f"G{k + 1}": (45 + 90 * k - 50, 45 + 90 * k + 50) for k in range(4)}
+
+    def inside(edge: float, a0: float, a1: float) -> bool:  # a segment edge strictly inside a gore's span
+        return any(a0 < edge + turn < a1 for turn in (-360, 0, 360))
+
+    # a 60° segment overlaps a 100° gore exactly when one of its edges lies inside the gore's span
+    under = {
+        (f"F{j + 1}", gore)
+        for gore, (a0, a1) in spans.items()
+        for j in range(6)
+        if inside(60 * j, a0, a1) or inside(60 * j + 60, a0, a1)
+    }
+    assert {(a, b) for a, b in g.pairs if a.startswith("F")} == under
     assert {("G1", "C1"), ("G2", "C1"), ("G3", "C1"), ("G4", "C1")} <= set(g.pairs)
 
 
