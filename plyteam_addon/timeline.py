@@ -364,20 +364,22 @@ def robot_waypoints(
                 flat = dict.fromkeys(drops, 0.0)
                 # a ply wrapped around the mould is laid crown first: flat over the crown, then its ends
                 # roll down the flanks (all the action's drops, both robots', define the wrap)
-                roll_all = wrap_roll({p["gripper"]: contact_frame(p) for p in a.get("drops") or []})
+                every = {p["gripper"]: contact_frame(p) for p in a.get("drops") or []}
+                roll_all = wrap_roll(every)
+                roll = {g: roll_all[g] for g in drops} if roll_all else None
                 # a team carries the ply as one body: the path below is planned over every gripper of
                 # the action, both robots', and each robot follows its own grippers' part of it
                 team = len(a["robots"]) > 1 and not carried
-                body = _team_body(plan, a, roll_all) if team else None
-                roll = {g: roll_all[g] for g in drops} if roll_all else None
                 # hover straight above the drop: along the normals, grippers on opposite flanks of the
                 # mould would move apart and stretch a wrap-around ply before it touches down
-                if body is not None:
-                    held, over = body
-                else:
-                    over = {g: _shift(roll[g][0] if roll else f, HOVER_M, up) for g, f in drops.items()}
-                    if not held:
-                        held = {g: _shift(f, LIFT_M, up) for g, f in drops.items()}
+                over = {
+                    g: _shift(roll_all[g][0] if roll_all else f, HOVER_M, up)
+                    for g, f in (every if team else drops).items()
+                }
+                if team:
+                    held = _team_held(plan, a, over)
+                elif not held:
+                    held = {g: _shift(f, LIFT_M, up) for g, f in drops.items()}
                 top = max(max(f[2, 3] for f in held.values()), max(f[2, 3] for f in over.values())) + CLEAR_M
                 # off the table first: towards the drop and a little up, so the next robot's approach
                 # to the table (which starts now) finds it free
@@ -465,21 +467,18 @@ def robot_waypoints(
     return out
 
 
-def _team_body(
-    plan: dict[str, Any], place: dict[str, Any], roll: dict[str, list[np.ndarray]] | None
-) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
-    """Every gripper of a team's place, both robots': lifted off the table as the pick gripped it, and
-    hovering over its drop (over the crown for a wrap). Each robot plans the carry from these same
-    frames, so the team's path is one rigid body's: blended per robot, two pads turned by θ between
+def _team_held(
+    plan: dict[str, Any], place: dict[str, Any], over: dict[str, np.ndarray]
+) -> dict[str, np.ndarray]:
+    """Every gripper of a team's place, both robots', lifted off the table as the pick gripped it (one
+    the pick did not grip starts at its hover). Each robot plans the carry from these same frames to the
+    same hovers, so the team's path is one rigid body's: blended per robot, two pads turned by θ between
     table and mould pass d·cos(θ/2) apart (the sample's wraps P06, P21, turned 90°: 30 % closer at
     mid-transport, the ply hanging in a loop it never has in a real cell)."""
     up = np.array([0.0, 0.0, 1.0])
     pick = next(x for x in plan["actions"] if x["kind"] == "pick" and x.get("ply") == place["ply"])
     grips = {g["gripper"]: contact_frame(g) for g in pick.get("grips") or []}
-    drops = {p["gripper"]: contact_frame(p) for p in place.get("drops") or []}
-    over = {g: _shift(roll[g][0] if roll else f, HOVER_M, up) for g, f in drops.items()}
-    held = {g: _shift(grips[g], LIFT_M, up) if g in grips else over[g] for g in drops}
-    return held, over
+    return {g: _shift(grips[g], LIFT_M, up) if g in grips else hover for g, hover in over.items()}
 
 
 def _hang(layout: Layout, robot: RobotLayout, ply: str | None, gripper: str) -> tuple[float, float]:
