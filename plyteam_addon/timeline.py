@@ -476,7 +476,7 @@ def _team_held(
     table and mould pass d·cos(θ/2) apart (the sample's wraps P06, P21, turned 90°: 30 % closer at
     mid-transport, the ply hanging in a loop it never has in a real cell)."""
     up = np.array([0.0, 0.0, 1.0])
-    pick = next(x for x in plan["actions"] if x["kind"] == "pick" and x.get("ply") == place["ply"])
+    pick = next((x for x in plan["actions"] if x["kind"] == "pick" and x.get("ply") == place["ply"]), {})
     grips = {g["gripper"]: contact_frame(g) for g in pick.get("grips") or []}
     return {g: _shift(grips[g], LIFT_M, up) if g in grips else hover for g, hover in over.items()}
 

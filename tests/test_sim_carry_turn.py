@@ -55,20 +55,24 @@ def test_a_turned_pair_of_grippers_keeps_its_spacing(theta_deg):
     assert gap == pytest.approx(d * np.cos(th / 2), rel=1e-6)
 
 
-def test_the_dome_plans_transports_keep_each_arms_gripper_spacing(tmp_path):
-    """Every transport of the dome's parallel plan (gores turned up to 84° between table and mould): an
-    arm's two pads stay between their gripped and their drop spacing (± 1 mm) all the way."""
-    from plyteam.plyteam_addon.layout import load_layout
-
+def _plan(tmp_path: Path, book: str) -> Path:
     plan = tmp_path / "plan.json"
     subprocess.run(
-        [sys.executable, "-m", "plyteam.core", "plan", str(ROOT / "samples/dome/plybook.json")]
+        [sys.executable, "-m", "plyteam.core", "plan", str(ROOT / book)]
         + ["--approach", "parallel", "--out", str(plan)],
         check=True,
         capture_output=True,
         cwd=tmp_path,
     )
-    layout = load_layout(plan, None, None)
+    return plan
+
+
+def test_the_dome_plans_transports_keep_each_arms_gripper_spacing(tmp_path):
+    """Every transport of the dome's parallel plan (gores turned up to 84° between table and mould): an
+    arm's two pads stay between their gripped and their drop spacing (± 1 mm) all the way."""
+    from plyteam.plyteam_addon.layout import load_layout
+
+    layout = load_layout(_plan(tmp_path, "samples/dome/plybook.json"), None, None)
     checked = 0
     for wps in timeline.robot_waypoints(layout, 1.0).values():
         seg: list[float] = []
@@ -87,18 +91,6 @@ def test_the_dome_plans_transports_keep_each_arms_gripper_spacing(tmp_path):
                     checked += 1
                     seg = []
     assert checked >= 8  # every gore, the cap and the flange plies carried by one arm's two pads
-
-
-def _plan(tmp_path: Path, book: str) -> Path:
-    plan = tmp_path / "plan.json"
-    subprocess.run(
-        [sys.executable, "-m", "plyteam.core", "plan", str(ROOT / book)]
-        + ["--approach", "parallel", "--out", str(plan)],
-        check=True,
-        capture_output=True,
-        cwd=tmp_path,
-    )
-    return plan
 
 
 def test_a_team_carries_its_ply_as_one_body(tmp_path):
