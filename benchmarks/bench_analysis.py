@@ -17,11 +17,11 @@ import time
 from pathlib import Path
 
 from _report import machine, update_section
-from plyteam.core.analysis import analyze
-from plyteam.core.cell import load_cell
-from plyteam.core.dependencies import Surface, candidate_pairs
-from plyteam.core.plybook import load_plybook
-from plyteam.core.synthetic import write_synthetic_plybook
+from plyteam.core.analysis.analyze import analyze
+from plyteam.core.analysis.dependencies import Surface, candidate_pairs
+from plyteam.core.inputs.cell import load_cell
+from plyteam.core.inputs.plybook import load_plybook
+from plyteam.core.synthetic.books import write_synthetic_plybook
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "samples" / "semicylinder" / "plybook.json"
@@ -68,7 +68,7 @@ def cli_wall(path: Path) -> tuple[float, float]:
         )
         full = time.perf_counter() - t
     t = time.perf_counter()
-    subprocess.run([sys.executable, "-c", "import plyteam.core.commands.analyze, trimesh"], check=True)
+    subprocess.run([sys.executable, "-c", "import plyteam.core.cli.commands.analyze, trimesh"], check=True)
     return full, time.perf_counter() - t
 
 
@@ -86,8 +86,8 @@ def drape_section(repeat: int) -> str:
     """Fishnet draping times (core.drape) on analytic tools and for the CAD-only sample."""
     import numpy as np
     import trimesh
-    from plyteam.core.drape import drape_outline
-    from plyteam.core.surface import TriSurface, orient_outward
+    from plyteam.core.drape.net import drape_outline
+    from plyteam.core.geometry.surface import TriSurface, orient_outward
     from shapely.geometry import box
 
     rows = []
@@ -220,7 +220,7 @@ def main() -> None:
     lines += [
         "",
         f"`plyteam analyze` on the sample end to end: {full:.2f} s wall, of which {bare:.2f} s is "
-        "interpreter start and imports (`python -c 'import plyteam.core.commands.analyze, trimesh'`).",
+        "interpreter start and imports (`python -c 'import plyteam.core.cli.commands.analyze, trimesh'`).",
         "",
         "Targets (issue 2): 23 plies well under 1 s of analysis, 500 plies under 10 s, growth clearly "
         "below quadratic.",

@@ -22,7 +22,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from _report import machine, update_section  # noqa: E402
 from analysis_helpers import cylinder_point, rect_ply, write_book  # noqa: E402
-from plyteam.core import meshing  # noqa: E402
+from plyteam.core.geometry import meshing  # noqa: E402
 
 
 def many_plies(d: Path) -> Path:

@@ -34,7 +34,7 @@ from fuzz_inputs import (  # noqa: E402
 )
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
-from plyteam.core.synthetic import cell_document  # noqa: E402
+from plyteam.core.synthetic.books import cell_document  # noqa: E402
 
 
 def fuzz(name: str, strategy, case, n: int, seed: int) -> tuple[Counter, float, list[str]]:

@@ -33,11 +33,11 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "benchmarks"))
 
 from _report import machine, update_section  # noqa: E402
-from plyteam.core.errors import PlyteamError  # noqa: E402
+from plyteam.core.base.errors import PlyteamError  # noqa: E402
+from plyteam.core.geometry.tool_shapes import ToolShape  # noqa: E402
 from plyteam.core.planning import Status  # noqa: E402
 from plyteam.core.planning.run import load_instance, plan_instance  # noqa: E402
-from plyteam.core.synthetic import write_synthetic_plybook  # noqa: E402
-from plyteam.core.tool_shapes import ToolShape  # noqa: E402
+from plyteam.core.synthetic.books import write_synthetic_plybook  # noqa: E402
 
 SAMPLE = REPO / "samples" / "semicylinder" / "plybook.json"
 DOME = REPO / "samples" / "dome" / "plybook.json"

@@ -32,7 +32,7 @@ SAMPLE = ROOT / "samples" / "semicylinder" / "plybook.json"
 def robots_only(plan: Path) -> tuple[int, list[str]]:
     """Frames checked and collision ranges of the plan's robot motion (the cloth plies removed)."""
     import bpy
-    from plyteam.plyteam_addon import checks, pipeline
+    from plyteam.plyteam_addon.sim import checks, pipeline
 
     info = pipeline.build_scene(plan, pipeline.SimOptions(check_every=1))
     for r in info.ply_rigs:
@@ -55,7 +55,7 @@ def robots_only(plan: Path) -> tuple[int, list[str]]:
 
 def main() -> None:
     from plyteam.core.planning.run import plan_plybook
-    from plyteam.plyteam_addon import pipeline
+    from plyteam.plyteam_addon.sim import pipeline
     from sim_plans import trip_plan
 
     tmp = Path(tempfile.mkdtemp(prefix="plyteam-trips-"))

@@ -1,6 +1,6 @@
 """Simulation: validation against mechanics, placement on the samples, and the timings.
 
-1. validation (small Blender strips, ``plyteam_addon.calibration``) against the heavy elastica of
+1. validation (small Blender strips, ``tests/calibration.py``) against the heavy elastica of
    ``core.mechanics``: cantilever tip drop for bending lengths spanning the material classes, two-pad
    mid-span sag for several pad spacings, and free fall in process time (slack and production cloth);
 2. placement and timings: the 23-ply sample (parallel plan, as ``make demo``), the dome sample and two
@@ -40,8 +40,11 @@ CASES: dict[str, tuple[str, Path | str]] = {
 
 
 def validation() -> list[str]:
-    from plyteam.core import mechanics
-    from plyteam.plyteam_addon import calibration, cloth
+    from plyteam.core.drape import mechanics
+
+    sys.path.insert(0, str(ROOT / "tests"))  # the calibration experiments live with the tests
+    import calibration
+    from plyteam.plyteam_addon.motion import cloth
 
     rows = [
         "| test | case | reference (elastica / catenary / ½gt²) mm | Blender mm | error |",
@@ -104,7 +107,7 @@ def validation() -> list[str]:
     )
     rows.append("")
     rows.append(
-        f"Cloth constants (`plyteam_addon/cloth.py`): {cloth.CLOTH_S_PER_FRAME} cloth s per frame at "
+        f"Cloth constants (`plyteam_addon/motion/cloth.py`): {cloth.CLOTH_S_PER_FRAME} cloth s per frame at "
         f"time_scale 1, K_BEND {cloth.K_BEND:g}, STRETCH {cloth.STRETCH:g}, step {cloth.STEP_S} s, "
         "mesh 20 mm."
     )
@@ -115,8 +118,8 @@ def plybook_of(source: Path | str, out: Path) -> Path:
     """The sample's plybook, or a generated one written into ``out`` (``plyteam generate``)."""
     if isinstance(source, Path):
         return source
-    from plyteam.core.synthetic import write_synthetic_plybook
-    from plyteam.core.tool_shapes import ToolShape
+    from plyteam.core.geometry.tool_shapes import ToolShape
+    from plyteam.core.synthetic.books import write_synthetic_plybook
 
     return write_synthetic_plybook(
         GENERATED_PLIES, out / "plybook", seed=GENERATED_SEED, shape=ToolShape(source)
@@ -125,7 +128,7 @@ def plybook_of(source: Path | str, out: Path) -> Path:
 
 def placement(plybook: Path, out: Path, workers: int | None = None) -> tuple[dict, float]:
     from plyteam.core.planning.run import plan_plybook
-    from plyteam.plyteam_addon import pipeline
+    from plyteam.plyteam_addon.sim import pipeline
 
     out.mkdir(parents=True, exist_ok=True)
     plan_plybook(plybook, None, approach="parallel", engine=None, time_limit_s=60.0, out=out / "plan.json")
@@ -263,7 +266,7 @@ def main() -> int:
             "",
             f"{machine()}.",
             "",
-            "### Validation against mechanics (heavy elastica, `core/mechanics.py`)",
+            "### Validation against mechanics (heavy elastica, `core/drape/mechanics.py`)",
             "",
             *rows,
             "",

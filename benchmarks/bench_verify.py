@@ -219,7 +219,7 @@ def main() -> None:
         "## Verify: the closed loop with the motion check (`benchmarks/bench_verify.py`)\n\n"
         f"{machine()}. `plyteam plan BOOK --approach A --time-limit S --verify` (at most 6 re-plans; "
         "generated books: `plyteam generate --tool T --plies N`, seed 0): each plan's robot motion is checked in the simulation without cloth "
-        "(`python -m plyteam.plyteam_addon.batch PLAN --robots-only`: the full simulation's rigs, timeline "
+        "(`python -m plyteam.plyteam_addon.sim.batch PLAN --robots-only`: the full simulation's rigs, timeline "
         "and collision test, sampled every 0.21 s of process time, 8× finer than the full simulation's "
         "collision test), every colliding pair of phases is kept apart: the plan that collided is repaired "
         "(core.planning.repair: same options and order, what met delayed; `N repaired` of the plans) or, "

@@ -1,5 +1,7 @@
-"""plyteam core: pure Python (never imports bpy).
+"""plyteam core: pure Python (never imports bpy), one package per pipeline stage.
 
-Plybook and cell loading, ply analysis, gripper options, dependencies, planning models, schedules and
-the ``plyteam.plan/1`` JSON. Use it from the ``plyteam`` command or from Python.
+``inputs`` (plybook, cell) → ``geometry`` and ``drape`` → ``analysis`` (options, dependencies,
+durations) → ``model`` (instance) → ``planning`` (schedules) → ``checks`` → ``model.plan`` (the plan
+JSON); ``report`` draws, ``synthetic`` generates books, ``cli`` is the ``plyteam`` command and ``base``
+the plumbing all of them share. Use it from the ``plyteam`` command or from Python.
 """

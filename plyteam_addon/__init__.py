@@ -1,1 +1,2 @@
-"""The bpy layer: builds, simulates, checks and renders a lay-up scene from a ``plyteam.plan/1`` JSON."""
+"""The Blender layer, by stage: ``motion`` (no bpy: what the scene's motion is made of), ``sim`` (the bpy
+scene: build, bake, check) and ``render`` (video and pictures), driven by a ``plyteam.plan`` document."""

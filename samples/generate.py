@@ -13,8 +13,8 @@ import json
 from pathlib import Path
 
 import numpy as np
-from plyteam.core import meshing, tool
-from plyteam.core.synthetic import cell_document, stack_offsets
+from plyteam.core.geometry import meshing, tool
+from plyteam.core.synthetic.books import cell_document, stack_offsets
 from shapely.geometry import Polygon, box
 
 ROOT = Path(__file__).resolve().parent

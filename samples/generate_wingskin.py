@@ -16,8 +16,8 @@ from pathlib import Path
 
 import ezdxf
 import numpy as np
-from plyteam.core.stepwrite import bspline_point, write_step
-from plyteam.core.synthetic import cell_document
+from plyteam.core.synthetic.books import cell_document
+from plyteam.core.synthetic.stepwrite import bspline_point, write_step
 
 ROOT = Path(__file__).resolve().parent / "wingskin"
 FABRIC = {

@@ -1,7 +1,7 @@
 """Build the Blender extension .zips, one per desktop platform: ``make extension``.
 
 1. Stage the add-on (``__init__.py``, ``blender_manifest.toml``, ``core/``, ``plyteam_addon/``,
-   ``operators/``, ``panels/``, optionally ``samples/``) into ``build/extension/``.
+   ``ui/``, optionally ``samples/``) into ``build/extension/``.
 2. Bundle the Python dependencies Blender lacks as wheels: the closure of ``[project] dependencies``
    minus numpy, which Blender ships and is built against (anything else Blender happens to ship too,
    e.g. requests, is bundled anyway: extension wheels come after Blender's own modules on
@@ -37,12 +37,10 @@ from packaging.utils import parse_wheel_filename
 ROOT = Path(__file__).resolve().parent.parent
 STAGED = (
     "__init__.py",
-    "registration.py",
     "blender_manifest.toml",
     "core",
     "plyteam_addon",
-    "operators",
-    "panels",
+    "ui",
 )
 OPTIONAL = ("samples",)
 #: what every Blender build ships and its Python modules are compiled against: never bundled

@@ -36,8 +36,8 @@ def _import_plyteam():
 
 def main() -> int:
     _import_plyteam()
-    from plyteam.core.errors import PlyteamError
-    from plyteam.plyteam_addon.batch import add_sim_arguments, default_report, options_from, summary_lines
+    from plyteam.core.base.errors import PlyteamError
+    from plyteam.plyteam_addon.sim.batch import add_sim_arguments, default_report, options_from, summary_lines
 
     p = argparse.ArgumentParser(
         prog="plan_and_simulate.py", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -73,7 +73,7 @@ def main() -> int:
                 f"plan {plan_path}: {args.approach}, makespan {doc['makespan_s']:.1f} s, "
                 f"status {doc['planner']['status']}"
             )
-        from plyteam.plyteam_addon.pipeline import simulate
+        from plyteam.plyteam_addon.sim.pipeline import simulate
 
         def progress(f: float, msg: str) -> None:
             print(f"[{100 * f:5.1f}%] {msg}", flush=True)

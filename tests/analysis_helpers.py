@@ -11,8 +11,8 @@ import json
 from pathlib import Path
 
 import numpy as np
-from plyteam.core import meshing
-from plyteam.core.synthetic import cell_document
+from plyteam.core.geometry import meshing
+from plyteam.core.synthetic.books import cell_document
 
 R, Z_AXIS = 1000.0, 800.0
 TOOL = {

@@ -21,7 +21,7 @@ from typing import Any
 
 from analysis_helpers import rect_ply, write_book
 from hypothesis import strategies as st
-from plyteam.core.cli import main
+from plyteam.core.cli.main import main
 
 OUTCOMES = ("accepted", "refused", "traceback", "multi-line", "half-output", "over-time")
 DEFECTS = OUTCOMES[2:]
@@ -189,7 +189,7 @@ def plybook_case(folder: Path, changes: list) -> tuple[str, str, float]:
 
 
 def cell_case(folder: Path, changes: list) -> tuple[str, str, float]:
-    from plyteam.core.synthetic import cell_document
+    from plyteam.core.synthetic.books import cell_document
 
     path = setup_folder(folder)
     (folder / "cell.json").write_text(dumps(mutate(cell_document(4000.0), changes)))

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from plyteam.core.instance import Option, Region
+from plyteam.core.model.instance import Option, Region
 
 R = ("R1", "R2")
 

@@ -11,9 +11,9 @@ import json
 from pathlib import Path
 
 import numpy as np
-from plyteam.core.cell import load_cell
-from plyteam.core.plan import validate
-from plyteam.core.plybook import load_plybook
+from plyteam.core.inputs.cell import load_cell
+from plyteam.core.inputs.plybook import load_plybook
+from plyteam.core.model.plan import validate
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "samples" / "semicylinder" / "plybook.json"

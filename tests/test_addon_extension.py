@@ -72,10 +72,10 @@ def test_zip_validates_and_bundles_every_wheel_it_lists(extension_zip):
         assert have == wanted, (line.abi, wanted ^ have)
     assert {
         "__init__.py",
-        "operators/__init__.py",
-        "panels/__init__.py",
-        "registration.py",
-        "core/schemas/plan.schema.json",
+        "ui/operators/__init__.py",
+        "ui/panels/__init__.py",
+        "ui/registration.py",
+        "core/model/schemas/plan.schema.json",
         "samples/semicylinder/plybook.json",
     } <= names
     assert not any("__pycache__" in n or n.startswith(("tests/", ".venv/")) for n in names)
@@ -107,7 +107,7 @@ def test_zip_installs_as_an_extension_and_registers(extension_zip, tmp_path):
         assert (tmp_path / "repo" / "plyteam" / "blender_manifest.toml").is_file()
         assert module in bpy.context.preferences.addons
         assert bpy.types.VIEW3D_PT_plyteam.__module__.startswith(module)
-        assert bpy.types.PLYTEAM_OT_plan.__module__ == f"{module}.operators.plan"
+        assert bpy.types.PLYTEAM_OT_plan.__module__ == f"{module}.ui.operators.plan"
         s = bpy.context.scene.plyteam
         assert s.approach == "parallel"
         assert (
@@ -153,7 +153,7 @@ import sys
 sys.path[:0] = [{str(only_numpy)!r}, {str(site)!r}, {str(repo)!r}]
 import shapely, trimesh, jsonschema, scipy, networkx, matplotlib, unified_planning, up_enhsp
 from ortools.sat.python import cp_model
-import plyteam.core.plan, plyteam.core.plybook, plyteam.core.planning.cpsat, plyteam.core.planning.enhsp_models
+import plyteam.core.model.plan, plyteam.core.inputs.plybook, plyteam.core.planning.cpsat, plyteam.core.planning.enhsp_models
 for m in (shapely, trimesh, jsonschema, scipy, networkx, matplotlib, unified_planning, up_enhsp, cp_model):
     assert m.__file__.startswith({str(site)!r}), m.__file__
 assert plyteam.__file__.startswith({str(repo)!r}), plyteam.__file__

@@ -9,10 +9,10 @@ import pytest  # noqa: E402
 
 bpy = pytest.importorskip("bpy")
 
-from plyteam.core.errors import InputError  # noqa: E402
-from plyteam.core.plan import load_plan  # noqa: E402
-from plyteam.operators import jobs  # noqa: E402
-from plyteam.operators.background import BackgroundCall  # noqa: E402
+from plyteam.core.base.errors import InputError  # noqa: E402
+from plyteam.core.model.plan import load_plan  # noqa: E402
+from plyteam.ui.operators import jobs  # noqa: E402
+from plyteam.ui.operators.background import BackgroundCall  # noqa: E402
 
 pytestmark = pytest.mark.bpy
 
@@ -43,7 +43,7 @@ def test_plan_operator_with_verify_runs_the_motion_check_loop(settings, tmp_path
     settings.time_limit_s = 5.0
     settings.verify = True
     req = jobs.plan_request(settings)
-    assert req.verify and req.motion_prefix[-1].endswith("plyteam_addon.batch")
+    assert req.verify and req.motion_prefix[-1].endswith("plyteam_addon.sim.batch")
     assert bpy.ops.plyteam.plan() == {"FINISHED"}
     v = load_plan(tmp_path / "plan.json")["planner"]["verify"]
     assert v["outcome"] == "clean" and v["collisions"] == 0

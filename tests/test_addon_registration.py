@@ -11,7 +11,7 @@ import pytest  # noqa: E402
 bpy = pytest.importorskip("bpy")
 
 import plyteam  # noqa: E402
-from plyteam import registration  # noqa: E402
+from plyteam.ui import registration  # noqa: E402
 
 pytestmark = pytest.mark.bpy
 
@@ -80,10 +80,10 @@ def test_settings_survive_save_and_reload(addon, tmp_path):
 
 
 def test_panel_facts_show_plan_and_checks(addon):
-    from plyteam.plyteam_addon.properties import check_facts, checks_flagged, planner_facts
+    from plyteam.ui.properties import check_facts, checks_flagged, planner_facts
 
     assert planner_facts(addon) == [] and check_facts(addon) == []
-    from plyteam.operators.jobs import store_checks, store_plan
+    from plyteam.ui.operators.jobs import store_checks, store_plan
 
     doc = {
         "makespan_s": 812.5,
@@ -120,7 +120,7 @@ def _error_of(op: str) -> str:
 
 
 def test_operators_report_bad_input_as_one_clear_error(addon, tmp_path):
-    from plyteam.plyteam_addon.properties import SAMPLE_PLYBOOK
+    from plyteam.ui.properties import SAMPLE_PLYBOOK
 
     assert addon.plybook_path == str(SAMPLE_PLYBOOK) and SAMPLE_PLYBOOK.is_file()  # starts on the sample
     addon.plybook_path = ""
@@ -175,7 +175,7 @@ def _draw(panel_name: str) -> list:
 def test_panels_draw_existing_properties_and_registered_operators(addon):
     from pathlib import Path
 
-    from plyteam.operators.jobs import store_checks, store_plan
+    from plyteam.ui.operators.jobs import store_checks, store_plan
 
     main = _draw("VIEW3D_PT_plyteam")
     assert [e[1] for e in main if e[0] == "operator"] == [f"plyteam.{op}" for op in OPERATORS]
@@ -218,7 +218,7 @@ def test_panels_draw_existing_properties_and_registered_operators(addon):
 
 
 def test_without_java_the_add_on_says_so_and_cp_sat_still_plans(addon, tmp_path, monkeypatch):
-    from plyteam.plyteam_addon.properties import java_note
+    from plyteam.ui.properties import java_note
 
     monkeypatch.setenv("PATH", str(tmp_path))  # no java anywhere on PATH
     book = Path(__file__).resolve().parent / "data" / "addon_three_plies" / "plybook.json"

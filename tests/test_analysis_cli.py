@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 from analysis_helpers import rect_ply, write_book, write_woven
-from plyteam.core.cli import main
+from plyteam.core.cli.main import main
 
 ROOT = Path(__file__).resolve().parents[1]
 SEMI = ROOT / "samples" / "semicylinder" / "plybook.json"

@@ -7,11 +7,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from analysis_helpers import rect_ply, write_book, write_woven
-from plyteam.core.analysis import analyze
-from plyteam.core.cell import load_cell
-from plyteam.core.dependencies import Surface, candidate_pairs, dependencies
-from plyteam.core.errors import InputError
-from plyteam.core.plybook import load_plybook
+from plyteam.core.analysis.analyze import analyze
+from plyteam.core.analysis.dependencies import Surface, candidate_pairs, dependencies
+from plyteam.core.base.errors import InputError
+from plyteam.core.inputs.cell import load_cell
+from plyteam.core.inputs.plybook import load_plybook
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from plyteam.core.drape_fit import ToolFit, target_fit
-from plyteam.core.surface import orient_outward
+from plyteam.core.drape.fit import ToolFit, target_fit
+from plyteam.core.geometry.surface import orient_outward
 
 R = 1000.0  # mm
 

@@ -7,7 +7,8 @@ import pytest
 from analysis_helpers import Z_AXIS, R, cylinder_point
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-from plyteam.core import geometry, meshing, tool
+from plyteam.core.geometry import measures as geometry
+from plyteam.core.geometry import meshing, tool
 from shapely import affinity
 from shapely.geometry import Polygon, box
 

@@ -1,4 +1,5 @@
-"""core/ is pure Python: no module under it imports bpy, and importing all of them loads no bpy."""
+"""core/ and plyteam_addon/motion/ are pure Python: no module under them imports bpy, and importing all
+of them loads no bpy."""
 
 from __future__ import annotations
 
@@ -7,12 +8,19 @@ import subprocess
 import sys
 from pathlib import Path
 
-CORE = Path(__file__).resolve().parents[1] / "core"
+ROOT = Path(__file__).resolve().parents[1]
+CORE = ROOT / "core"
+#: the pure packages: the core, and the motion the Blender layer is built from (layout, timeline, kinematics)
+PURE = (CORE, ROOT / "plyteam_addon" / "motion")
+
+
+def _pure_files() -> list[Path]:
+    return sorted(p for d in PURE for p in d.rglob("*.py"))
 
 
 def test_no_core_module_imports_bpy():
     offenders = []
-    for path in sorted(CORE.rglob("*.py")):
+    for path in _pure_files():
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
             names = []
             if isinstance(node, ast.Import):
@@ -28,15 +36,15 @@ def test_no_core_module_imports_bpy():
             ):
                 names = [str(node.args[0].value)]
             if any(n == "bpy" or n.startswith(("bpy.", "bmesh", "mathutils")) for n in names):
-                offenders.append(f"{path.relative_to(CORE.parent)}:{node.lineno}")
+                offenders.append(f"{path.relative_to(ROOT)}:{node.lineno}")
     assert offenders == []
-    assert len(list(CORE.rglob("*.py"))) > 10  # the scan saw the package
+    assert all(len(list(d.rglob("*.py"))) > 4 for d in PURE)  # the scan saw the packages
 
 
 def test_importing_every_core_module_loads_no_bpy():
     mods = sorted(
-        "plyteam." + ".".join(p.relative_to(CORE.parent).with_suffix("").parts)
-        for p in CORE.rglob("*.py")
+        "plyteam." + ".".join(p.relative_to(ROOT).with_suffix("").parts).removesuffix(".__init__")
+        for p in _pure_files()
         if p.name != "__main__.py"
     )
     code = (

@@ -7,13 +7,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 from analysis_helpers import DRY, rect_ply, write_book
-from plyteam.core.analysis import analyze
-from plyteam.core.cell import load_cell
-from plyteam.core.durations import build_instance
-from plyteam.core.errors import InputError
+from plyteam.core.analysis.analyze import analyze
+from plyteam.core.analysis.durations import build_instance
+from plyteam.core.base.errors import InputError
+from plyteam.core.checks.schedule_check import check_schedule
+from plyteam.core.inputs.cell import load_cell
+from plyteam.core.inputs.plybook import load_plybook
 from plyteam.core.planning import solve
-from plyteam.core.plybook import load_plybook
-from plyteam.core.schedule import check_schedule
 
 ROOT = Path(__file__).resolve().parents[1]
 SEMI = ROOT / "samples" / "semicylinder" / "plybook.json"
@@ -197,12 +197,12 @@ def test_json_of_the_analysis(sample):
 
 
 def test_poses_satisfy_the_plan_schema(sample):
-    """Grip and drop poses are copied verbatim into plans: they must match core/schemas/plan.schema.json."""
+    """Grip and drop poses are copied verbatim into plans: they must match core/model/schemas/plan.schema.json."""
     import json
 
     import jsonschema
 
-    schema = json.loads((ROOT / "core" / "schemas" / "plan.schema.json").read_text())
+    schema = json.loads((ROOT / "core" / "model" / "schemas" / "plan.schema.json").read_text())
     defs = schema["$defs"]
     for kind in ("grip", "drop"):
         validator = jsonschema.Draft202012Validator({"$defs": defs, "$ref": f"#/$defs/{kind}"})

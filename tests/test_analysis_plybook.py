@@ -10,10 +10,10 @@ import pytest
 from analysis_helpers import R, cylinder_point, rect_ply, write_book
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from plyteam.core import meshing
-from plyteam.core.cell import load_cell
-from plyteam.core.errors import InputError
-from plyteam.core.plybook import load_plybook
+from plyteam.core.base.errors import InputError
+from plyteam.core.geometry import meshing
+from plyteam.core.inputs.cell import load_cell
+from plyteam.core.inputs.plybook import load_plybook
 
 ROOT = Path(__file__).resolve().parents[1]
 SEMI = ROOT / "samples" / "semicylinder" / "plybook.json"

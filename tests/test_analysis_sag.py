@@ -11,14 +11,14 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from analysis_helpers import rect_ply, write_book
-from plyteam.core.analysis import analyze
-from plyteam.core.cell import load_cell
-from plyteam.core.commands.analyze import sag_notes
-from plyteam.core.durations import build_instance
-from plyteam.core.mechanics import cantilever_tip_drop
-from plyteam.core.plybook import load_plybook
-from plyteam.core.sag import Pad, carried_chords, predict_carried_sag, sustained_sag
-from plyteam.core.synthetic import cell_document
+from plyteam.core.analysis.analyze import analyze
+from plyteam.core.analysis.durations import build_instance
+from plyteam.core.cli.commands.analyze import sag_notes
+from plyteam.core.drape.mechanics import cantilever_tip_drop
+from plyteam.core.drape.sag import Pad, carried_chords, predict_carried_sag, sustained_sag
+from plyteam.core.inputs.cell import load_cell
+from plyteam.core.inputs.plybook import load_plybook
+from plyteam.core.synthetic.books import cell_document
 from scipy.optimize import minimize
 from shapely.geometry import Polygon, box
 

@@ -1,7 +1,8 @@
 """The layering the architecture promises, read from the source (every import, in functions too).
 
-Imports only go down: ``registration`` -> ``operators``/``panels`` -> ``plyteam_addon`` -> ``core``,
-and no module reaches itself again through others (a cycle hidden by an import inside a function is
+Imports only go down the stages: ``ui`` (registration, properties, operators, panels) ->
+``plyteam_addon.sim`` (the bpy scene) -> ``plyteam_addon.render`` -> ``plyteam_addon.motion`` (no bpy)
+-> ``core``; within the core, ``core.base`` is below everything. No module reaches itself again through others (a cycle hidden by an import inside a function is
 still a cycle: the two modules cannot be understood, tested or loaded apart).
 """
 
@@ -13,7 +14,15 @@ from pathlib import Path
 import networkx as nx
 
 ROOT = Path(__file__).resolve().parent.parent
-LAYERS = {"core": 0, "plyteam_addon": 1, "operators": 2, "panels": 2, "registration": 3}
+#: package prefix -> layer; the longest prefix wins
+LAYERS = {
+    "plyteam.core.base": 0,
+    "plyteam.core": 1,
+    "plyteam.plyteam_addon.motion": 2,
+    "plyteam.plyteam_addon.render": 3,
+    "plyteam.plyteam_addon.sim": 4,
+    "plyteam.ui": 5,
+}
 SKIP = {".venv", ".venv-lts", "tests", "benchmarks", "scripts", "samples", "build", "dist", "wheels"}
 
 
@@ -56,15 +65,34 @@ def import_graph() -> nx.DiGraph:
 
 
 def _layer(module: str) -> int | None:
-    parts = module.split(".")
-    return LAYERS.get(parts[1]) if len(parts) > 1 else None
+    hits = [p for p in LAYERS if module == p or module.startswith(p + ".")]
+    return LAYERS[max(hits, key=len)] if hits else None
 
 
 def test_the_graph_sees_the_known_edges():
     g = import_graph()  # the checks below would pass on an empty graph: prove it is read
-    assert g.has_edge("plyteam.registration", "plyteam.operators")
-    assert g.has_edge("plyteam.core.commands.plan", "plyteam.core.planning.run")
+    assert g.has_edge("plyteam.ui.registration", "plyteam.ui.operators")
+    assert g.has_edge("plyteam.core.cli.commands.plan", "plyteam.core.planning.run")
+    assert g.has_edge("plyteam.plyteam_addon.sim.pipeline", "plyteam.plyteam_addon.render.video")
     assert g.number_of_edges() > 100
+
+
+def test_every_module_is_in_a_layer():
+    assert [
+        m for m in import_graph() if m not in ("plyteam", "plyteam.plyteam_addon") and _layer(m) is None
+    ] == []
+
+
+def test_no_module_is_left_at_the_top_of_a_stage_package():
+    """The stages are packages: nothing beside ``core/__init__.py``/``__main__.py`` sits flat in core/."""
+    flat = sorted(
+        p.name for p in (ROOT / "core").glob("*.py") if p.name not in ("__init__.py", "__main__.py")
+    )
+    assert flat == []
+    for pkg in ("plyteam_addon", "ui"):
+        assert sorted(p.name for p in (ROOT / pkg).glob("*.py") if p.name != "__init__.py") == (
+            [] if pkg == "plyteam_addon" else ["properties.py", "registration.py"]
+        )
 
 
 def test_imports_only_go_down_the_layers():

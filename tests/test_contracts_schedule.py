@@ -7,10 +7,11 @@ from dataclasses import replace
 
 import instance_helpers as helpers
 import pytest
-from plyteam.core import plan as planmod
-from plyteam.core.errors import InputError, PlanningError
-from plyteam.core.instance import Instance, Option, Region
-from plyteam.core.schedule import Schedule, check_schedule, cycle_actions
+from plyteam.core.base.errors import InputError, PlanningError
+from plyteam.core.checks.schedule_check import check_schedule
+from plyteam.core.model import plan as planmod
+from plyteam.core.model.instance import Instance, Option, Region
+from plyteam.core.model.schedule import Schedule, cycle_actions
 
 GRIP = {
     "gripper": "R1.G1",
@@ -172,7 +173,7 @@ def test_load_plan_errors_name_the_file(tmp_path):
 
 
 def test_atomic_write_leaves_no_partial_file(tmp_path):
-    from plyteam.core import atomic
+    from plyteam.core.base import atomic
 
     target = tmp_path / "out.json"
     with pytest.raises(ValueError), atomic.atomic_path(target) as tmp:

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import pytest
-from plyteam.core.conflicts import spatial_violations
+from plyteam.core.checks.conflicts import spatial_violations
+from plyteam.core.checks.schedule_check import check_schedule
 from plyteam.core.planning import solve
 from plyteam.core.planning.enhsp_models import windows
 from plyteam.core.planning.random_instance import random_instance
-from plyteam.core.schedule import check_schedule
 
 
 def test_windows_cover_the_plies_in_a_topological_order():

@@ -13,8 +13,8 @@ import uuid
 from pathlib import Path
 
 import pytest
-from plyteam.core import children
-from plyteam.core.instance import Instance, Option
+from plyteam.core.base import children
+from plyteam.core.model.instance import Instance, Option
 from plyteam.core.planning.run import write_pddl
 
 REPO = Path(__file__).resolve().parents[1]
@@ -105,7 +105,7 @@ def test_a_child_with_the_death_signal_dies_when_its_parent_is_killed(tmp_path):
     pidfile = tmp_path / "sleep.pid"
     code = (
         "import subprocess, sys, time\n"
-        "from plyteam.core.children import die_with_parent\n"
+        "from plyteam.core.base.children import die_with_parent\n"
         "p = subprocess.Popen(['sleep', '60'], preexec_fn=die_with_parent, start_new_session=True)\n"
         f"open({str(pidfile)!r}, 'w').write(str(p.pid))\n"
         "time.sleep(60)\n"
@@ -150,7 +150,7 @@ def _batch_children(marker: str) -> list[int]:
         if d.name.isdigit():
             try:
                 ours = marker.encode() in (d / "environ").read_bytes()
-                ours = ours and b"plyteam_addon.batch" in (d / "cmdline").read_bytes()
+                ours = ours and b"plyteam_addon.sim.batch" in (d / "cmdline").read_bytes()
                 if ours and (d / "stat").read_text().rsplit(")", 1)[1].split()[0] != "Z":
                     found.append(int(d.name))
             except OSError:
@@ -220,7 +220,7 @@ def test_blender_child_killed_from_outside_is_reported_as_killed(tmp_path):
 def test_an_exit_without_plan_or_proof_is_not_reported_as_unsolvable(tmp_path, monkeypatch):
     """A 'java' that prints nothing useful and exits 0: UP calls that a proof; plyteam does not."""
     from instance_helpers import single
-    from plyteam.core.errors import PlanningError
+    from plyteam.core.base.errors import PlanningError
     from plyteam.core.planning import solve
 
     bin_dir = tmp_path / "bin"
@@ -244,7 +244,7 @@ def test_an_exit_without_plan_or_proof_is_not_reported_as_unsolvable(tmp_path, m
 def test_the_enhsp_jvm_gets_a_heap_limit_and_the_users_options_win(monkeypatch):
     import types
 
-    from plyteam.core.errors import PlanningError
+    from plyteam.core.base.errors import PlanningError
     from plyteam.core.planning import enhsp_runner
 
     # what UP's runner starts inside children.tied sees the variables, and only inside it

@@ -21,7 +21,7 @@ from fuzz_inputs import (
 )
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from plyteam.core.synthetic import cell_document
+from plyteam.core.synthetic.books import cell_document
 
 FAST = settings(
     max_examples=60,

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 from analysis_helpers import rect_ply, write_book
-from plyteam.core.cli import main
+from plyteam.core.cli.main import main
 
 
 def run_cli(argv: list[str], capsys) -> tuple[int, str, str]:
@@ -343,7 +343,7 @@ def test_too_many_plies_or_vertices_are_refused_before_meshing(tmp_path, capsys)
 def test_an_outline_denser_than_the_mesh_is_simplified_to_its_resolution(tmp_path, capsys):
     """A 10,000-point circle meshes like a coarse one: bounded work, the area within the sagitta tolerance."""
     import numpy as np
-    from plyteam.core.plybook import load_plybook
+    from plyteam.core.inputs.plybook import load_plybook
 
     t = np.linspace(0, 2 * np.pi, 10_000, endpoint=False)
     ply = rect_ply("C", 1, 800, -300, 1, 1)
@@ -357,7 +357,7 @@ def test_enclosing_rect_of_a_dense_hull_matches_the_rotating_calipers_reference(
     """The chunked calipers equal GEOS' minimum rotated rectangle on an 8,000-point hull (area and sides)."""
     import numpy as np
     import shapely
-    from plyteam.core.geometry import enclosing_rect
+    from plyteam.core.geometry.measures import enclosing_rect
     from shapely.geometry import Polygon
 
     t = np.linspace(0, 2 * np.pi, 8_000, endpoint=False)
@@ -379,8 +379,8 @@ def test_tool_mesh_with_a_nan_vertex_is_refused(tmp_path, capsys):
 
 def test_mesh_file_over_the_vertex_limit_is_refused(tmp_path, capsys):
     import numpy as np
-    from plyteam.core import meshing
-    from plyteam.core.plybook import MAX_MESH_VERTICES
+    from plyteam.core.geometry import meshing
+    from plyteam.core.inputs.plybook import MAX_MESH_VERTICES
 
     path = book(tmp_path)
     nx, ny = 1000, MAX_MESH_VERTICES // 1000 + 1  # a grid of triangles using every vertex

@@ -13,9 +13,9 @@ from pathlib import Path
 
 import pytest
 from analysis_helpers import rect_ply, write_book
-from plyteam.core import atomic
-from plyteam.core.cli import main, quiet_warnings
-from plyteam.core.errors import OutputError
+from plyteam.core.base import atomic
+from plyteam.core.base.errors import OutputError
+from plyteam.core.cli.main import main, quiet_warnings
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -8,9 +8,9 @@ import json
 from pathlib import Path
 
 import pytest
-from plyteam.core.cli import main
-from plyteam.core.plan import load_plan
-from plyteam.core.plan_check import verify
+from plyteam.core.checks.plan_check import verify
+from plyteam.core.cli.main import main
+from plyteam.core.model.plan import load_plan
 
 REPO = Path(__file__).resolve().parents[1]
 SAMPLE = REPO / "samples" / "semicylinder" / "plybook.json"

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from plyteam.core import mechanics as m
+from plyteam.core.drape import mechanics as m
 
 
 def test_stiff_cantilever_matches_the_small_deflection_beam():

@@ -7,13 +7,14 @@ import random
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from plyteam.core.conflicts import spatial_violations
-from plyteam.core.errors import PlanningError
-from plyteam.core.instance import Instance, Option
-from plyteam.core.plan import plan_document, validate
+from plyteam.core.base.errors import PlanningError
+from plyteam.core.checks.conflicts import spatial_violations
+from plyteam.core.checks.schedule_check import check_schedule
+from plyteam.core.model.instance import Instance, Option
+from plyteam.core.model.plan import plan_document, validate
+from plyteam.core.model.schedule import Schedule, cycle_actions
 from plyteam.core.planning import bounds, cpsat, solve
 from plyteam.core.planning.random_instance import random_instance
-from plyteam.core.schedule import Schedule, check_schedule, cycle_actions
 
 ROBOTS = ("R1", "R2")
 # strictly positive: the schedule check orders a lane by start time, so zero-length actions are ambiguous

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import pytest
 from instance_helpers import R, box, single
-from plyteam.core import conflicts
-from plyteam.core.instance import Instance
+from plyteam.core.checks import conflicts
+from plyteam.core.checks.schedule_check import check_schedule
+from plyteam.core.model.instance import Instance
+from plyteam.core.model.schedule import Schedule, cycle_actions
 from plyteam.core.planning import solve
 from plyteam.core.planning.random_instance import random_instance
-from plyteam.core.schedule import Schedule, check_schedule, cycle_actions
 
 
 def schedule(inst, rows):

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import pytest
+from plyteam.core.checks.schedule_check import check_schedule
 from plyteam.core.planning import solve
 from plyteam.core.planning.bounds import lower_bound
 from plyteam.core.planning.random_instance import random_instance
 from plyteam.core.planning.run import plan_instance
-from plyteam.core.schedule import check_schedule
 
 
 def test_a_reached_target_gap_ends_the_search_before_cp_sat():

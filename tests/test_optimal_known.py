@@ -6,11 +6,11 @@ import itertools
 
 import pytest
 from instance_helpers import R, box, single, team
-from plyteam.core.conflicts import spatial_violations
-from plyteam.core.instance import Instance
+from plyteam.core.checks.conflicts import spatial_violations
+from plyteam.core.checks.schedule_check import check_schedule
+from plyteam.core.model.instance import Instance
 from plyteam.core.planning import cpsat, solve
 from plyteam.core.planning.bounds import lower_bound
-from plyteam.core.schedule import check_schedule
 
 
 def enumerate_optimum(inst: Instance) -> float:
@@ -19,7 +19,7 @@ def enumerate_optimum(inst: Instance) -> float:
     For a fixed orientation of all resources, the earliest-start times (longest paths) give the best
     schedule with that orientation, so the minimum over orientations is the optimum.
     """
-    from plyteam.core.conflicts import region_conflicts
+    from plyteam.core.checks.conflicts import region_conflicts
 
     plies = inst.plies
     pairs = region_conflicts(inst)

@@ -7,11 +7,11 @@ import shutil
 from pathlib import Path
 
 import pytest
-from plyteam.core.conflicts import spatial_violations
-from plyteam.core.plan import load_plan
+from plyteam.core.checks.conflicts import spatial_violations
+from plyteam.core.checks.schedule_check import check_schedule
+from plyteam.core.model.plan import load_plan
 from plyteam.core.planning import solve
 from plyteam.core.planning.random_instance import random_instance
-from plyteam.core.schedule import check_schedule
 
 SAMPLE = Path(__file__).resolve().parents[1] / "samples" / "semicylinder" / "plybook.json"
 

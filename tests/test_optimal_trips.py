@@ -35,14 +35,15 @@ import json
 from dataclasses import replace
 
 import pytest
-from plyteam.core.errors import InputError
-from plyteam.core.gantt import carried
-from plyteam.core.instance import Instance, Option, Rail
-from plyteam.core.plan import load_plan, plan_document
+from plyteam.core.analysis.trips import trip_model
+from plyteam.core.base.errors import InputError
+from plyteam.core.checks.schedule_check import check_schedule
+from plyteam.core.model.instance import Instance, Option, Rail
+from plyteam.core.model.plan import load_plan, plan_document
+from plyteam.core.model.schedule import Action, Schedule
 from plyteam.core.planning import cpsat
 from plyteam.core.planning.bounds import lower_bound, trip_cover
-from plyteam.core.schedule import Action, Schedule, check_schedule
-from plyteam.core.trips import trip_model
+from plyteam.core.report.gantt import carried
 
 RAIL = Rail((0.0, -1000.0, 0.0), (1.0, 0.0, 0.0), 1000.0, 500.0, 1000.0, 1.0, 1000.0)
 AXIS = {"A": 2000.0, "B": 1000.0, "C": 2500.0}
@@ -246,7 +247,7 @@ def test_plan_v2_records_the_trip_and_v1_plans_still_load(tmp_path):
 def test_a_sample_plan_with_trips_passes_the_plan_verification(tmp_path, capsys):
     from pathlib import Path
 
-    from plyteam.core.plan_check import verify
+    from plyteam.core.checks.plan_check import verify
     from plyteam.core.planning.run import plan_plybook
 
     book = Path(__file__).resolve().parents[1] / "samples" / "semicylinder" / "plybook.json"
@@ -258,7 +259,7 @@ def test_a_sample_plan_with_trips_passes_the_plan_verification(tmp_path, capsys)
     # tests/test_sim_trips.py)
     from argparse import ArgumentParser
 
-    from plyteam.core.commands.simulate import add_arguments, verify_plan
+    from plyteam.core.cli.commands.simulate import add_arguments, verify_plan
 
     parser = ArgumentParser()
     add_arguments(parser)

@@ -12,12 +12,12 @@ import uuid
 from pathlib import Path
 
 import pytest
-from plyteam.core.errors import PlanningError
-from plyteam.core.instance import Instance, Option
-from plyteam.core.plan import load_plan
+from plyteam.core.base.errors import PlanningError
+from plyteam.core.checks.schedule_check import check_schedule
+from plyteam.core.model.instance import Instance, Option
+from plyteam.core.model.plan import load_plan
 from plyteam.core.planning import enhsp_runner, solve
 from plyteam.core.planning.enhsp_models import build_model
-from plyteam.core.schedule import check_schedule
 
 pytestmark = pytest.mark.java
 REPO = Path(__file__).resolve().parents[1]

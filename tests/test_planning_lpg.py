@@ -12,11 +12,11 @@ from pathlib import Path
 
 import pytest
 from instance_helpers import single
-from plyteam.core.errors import PlanningError
-from plyteam.core.instance import Instance
+from plyteam.core.base.errors import PlanningError
+from plyteam.core.checks.schedule_check import check_schedule
+from plyteam.core.model.instance import Instance
 from plyteam.core.planning import enhsp_models, lpg_runner, solve
 from plyteam.core.planning.run import load_instance, plan_instance
-from plyteam.core.schedule import check_schedule
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "samples" / "semicylinder" / "plybook.json"

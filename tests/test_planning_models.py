@@ -7,12 +7,12 @@ import json
 
 import pytest
 from instance_helpers import single, team
-from plyteam.core.conflicts import spatial_violations
-from plyteam.core.instance import Instance, Option, Region
-from plyteam.core.plan import validate
+from plyteam.core.checks.conflicts import spatial_violations
+from plyteam.core.checks.schedule_check import check_schedule
+from plyteam.core.model.instance import Instance, Option, Region
+from plyteam.core.model.plan import validate
 from plyteam.core.planning import solve
 from plyteam.core.planning.run import plan_instance
-from plyteam.core.schedule import check_schedule
 
 pytestmark = pytest.mark.java
 

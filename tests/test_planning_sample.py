@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from plyteam.core.plan import load_plan
+from plyteam.core.model.plan import load_plan
 from plyteam.core.planning.run import load_instance, plan_instance
 
 pytestmark = pytest.mark.java

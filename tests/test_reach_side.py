@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from plyteam.core import arm
-from plyteam.core.cell import load_cell
-from plyteam.core.grippers import FAR_SIDE_DEG, faces_away
+from plyteam.core.analysis import arm
+from plyteam.core.analysis.grippers import FAR_SIDE_DEG, faces_away
+from plyteam.core.inputs.cell import load_cell
 
 CELL = Path(__file__).resolve().parents[1] / "samples" / "semicylinder" / "cell.json"
 
@@ -46,7 +46,7 @@ def test_a_drop_whose_wrist_sits_over_the_pedestal_is_reached_from_along_the_rai
     wrist, 0.665 m out along the normal, sits over R1's pedestal, under its shoulder (worked out below)."""
     from dataclasses import replace
 
-    from plyteam.core.grippers import _beside_pedestal
+    from plyteam.core.analysis.grippers import _beside_pedestal
 
     a = 4000.0
     base = r1.shoulder(a)  # the base top

@@ -16,11 +16,11 @@ import json
 import ezdxf
 import numpy as np
 import pytest
-from plyteam.core.cad import read_brep, read_dxf_outline
-from plyteam.core.cli import main
-from plyteam.core.errors import InputError
-from plyteam.core.stepwrite import write_step
-from plyteam.core.synthetic import cell_document
+from plyteam.core.base.errors import InputError
+from plyteam.core.cli.main import main
+from plyteam.core.inputs.cad import read_brep, read_dxf_outline
+from plyteam.core.synthetic.books import cell_document
+from plyteam.core.synthetic.stepwrite import write_step
 
 NET = np.array(
     [
@@ -229,7 +229,7 @@ def test_drape_command_writes_a_plybook_mesh(tmp_path, capsys):
         == 0
     )
     assert "max shear 0.0" in capsys.readouterr().out
-    from plyteam.core.plybook import _read_mesh
+    from plyteam.core.inputs.plybook import _read_mesh
 
     v, f, uv = _read_mesh(out, "x", need_uv=True)
     t = (v[:, 1] + 450) / 900
@@ -249,7 +249,7 @@ def test_ply_given_by_its_boundary_curve_on_the_tool(tmp_path):
     corners = [[600, -150, 860], [1000, -150, 860], [1000, 150, 860], [600, 150, 860]]
     doc["plies"][0]["drape"] = {"seed_mm": [800, 0, 867.5], "direction": [1, 0, 0], "boundary_mm": corners}
     path.write_text(json.dumps(doc))
-    from plyteam.core.plybook import load_plybook
+    from plyteam.core.inputs.plybook import load_plybook
 
     ply = load_plybook(path).plies[0]
     assert ply.outline.area == pytest.approx(400 * 300.5, rel=0.005)

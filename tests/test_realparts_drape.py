@@ -15,9 +15,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import trimesh
-from plyteam.core.drape import drape_outline
-from plyteam.core.errors import InputError
-from plyteam.core.surface import TriSurface
+from plyteam.core.base.errors import InputError
+from plyteam.core.drape.net import drape_outline
+from plyteam.core.geometry.surface import TriSurface
 from shapely.geometry import Polygon, box
 
 R = 1000.0
@@ -106,7 +106,7 @@ def test_boundary_larger_than_the_tool(cylinder):
 def test_l_shaped_outline_keeps_its_flat_pattern(cylinder):
     poly = Polygon([[0, 0], [500, 0], [500, 150], [150, 150], [150, 500], [0, 500]])
     d = drape_outline(cylinder, poly, np.array([600.0, 0, R]), np.array([1.0, 0, 0]), 10.0)
-    from plyteam.core.meshing import outline_loops
+    from plyteam.core.geometry.meshing import outline_loops
 
     out, _l, _h = outline_loops(d.uv, d.faces)
     assert out.area == pytest.approx(poly.area, rel=1e-6)
@@ -116,12 +116,12 @@ def test_boundary_curve_on_the_tool_gives_the_flat_pattern(cylinder):
     """The corners of the developed rectangle x 300..900, arc -200..200 on the cylinder (the edges
     between them follow the surface): unrolled about the seed at its centre, the flat pattern is the
     600 x 400 rectangle centred on (0, 0)."""
-    from plyteam.core.drape import drape_boundary
+    from plyteam.core.drape.net import drape_boundary
 
     corners = np.array([[300, -200], [900, -200], [900, 200], [300, 200]], float)
     pts = np.column_stack([corners[:, 0], R * np.sin(corners[:, 1] / R), R * np.cos(corners[:, 1] / R)])
     d = drape_boundary(cylinder, pts, np.array([600.0, 0, R]), np.array([1.0, 0, 0]), 10.0)
-    from plyteam.core.meshing import outline_loops
+    from plyteam.core.geometry.meshing import outline_loops
 
     out, _l, _h = outline_loops(d.uv, d.faces)
     assert out.area == pytest.approx(600 * 400, rel=0.003)
@@ -130,7 +130,7 @@ def test_boundary_curve_on_the_tool_gives_the_flat_pattern(cylinder):
 
 
 def test_boundary_point_off_the_tool(cylinder):
-    from plyteam.core.drape import drape_boundary
+    from plyteam.core.drape.net import drape_boundary
 
     pts = np.array([[300, 0, R], [900, 0, R], [900, 100, R + 30], [300, 100, R]], float)
     with pytest.raises(InputError, match="boundary point 2 is .* mm off the tool surface"):
@@ -142,9 +142,9 @@ def test_analyze_flags_a_ply_sheared_beyond_its_locking_angle(tmp_path, capsys):
     in its corner cells: beyond a 2 deg locking angle (flagged), within the 40 deg woven default."""
     import json
 
-    from plyteam.core.cli import main
-    from plyteam.core.meshing import write_obj
-    from plyteam.core.synthetic import cell_document
+    from plyteam.core.cli.main import main
+    from plyteam.core.geometry.meshing import write_obj
+    from plyteam.core.synthetic.books import cell_document
 
     m = trimesh.creation.icosphere(subdivisions=5, radius=R)
     faces = m.faces[m.triangles_center[:, 2] > 0]

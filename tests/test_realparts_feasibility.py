@@ -11,13 +11,13 @@ import json
 
 import pytest
 from analysis_helpers import DRY, rect_ply, write_book
-from plyteam.core.analysis import FeasibilityError, analyze
-from plyteam.core.cell import load_cell, parse_cell
-from plyteam.core.cli import main
-from plyteam.core.geometry import enclosing_rect
-from plyteam.core.grippers import single_placement
-from plyteam.core.plybook import load_plybook
-from plyteam.core.synthetic import cell_document
+from plyteam.core.analysis.analyze import FeasibilityError, analyze
+from plyteam.core.analysis.grippers import single_placement
+from plyteam.core.cli.main import main
+from plyteam.core.geometry.measures import enclosing_rect
+from plyteam.core.inputs.cell import load_cell, parse_cell
+from plyteam.core.inputs.plybook import load_plybook
+from plyteam.core.synthetic.books import cell_document
 from shapely.geometry import Polygon
 
 L_SHAPE = [[0, 0], [500, 0], [500, 150], [150, 150], [150, 500], [0, 500]]
@@ -168,9 +168,9 @@ def test_long_ply_held_by_four_grippers_when_the_cell_allows(tmp_path):
     x = 963.3 (axis 2963.3), R2's at x = 2836.7 (axis 4836.7). Every planner must schedule it."""
     import dataclasses
 
-    from plyteam.core.durations import build_instance
+    from plyteam.core.analysis.durations import build_instance
+    from plyteam.core.checks.schedule_check import check_schedule
     from plyteam.core.planning import solve
-    from plyteam.core.schedule import check_schedule
 
     cell = cell_document() | {"max_grippers_per_ply": 4}
     book = load_plybook(write_book(tmp_path / "b", [rect_ply("T", 1, 400, -200, 3000, 400)], cell=cell))

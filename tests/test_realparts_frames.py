@@ -12,14 +12,14 @@ import json
 import numpy as np
 import pytest
 from analysis_helpers import PREPREG, cylinder_point
-from plyteam.core import meshing, tool
-from plyteam.core.analysis import analyze
-from plyteam.core.cell import load_cell
-from plyteam.core.cli import main
-from plyteam.core.errors import InputError
-from plyteam.core.frames import parse_transform
-from plyteam.core.plybook import load_plybook
-from plyteam.core.synthetic import cell_document
+from plyteam.core.analysis.analyze import analyze
+from plyteam.core.base.errors import InputError
+from plyteam.core.cli.main import main
+from plyteam.core.geometry import meshing, tool
+from plyteam.core.inputs.cell import load_cell
+from plyteam.core.inputs.frames import parse_transform
+from plyteam.core.inputs.plybook import load_plybook
+from plyteam.core.synthetic.books import cell_document
 from shapely.geometry import Polygon
 
 R = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])

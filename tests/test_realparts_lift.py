@@ -10,10 +10,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from analysis_helpers import Z_AXIS, R, rect_ply, write_book
-from plyteam.core.analysis import analyze
-from plyteam.core.cell import load_cell
-from plyteam.core.errors import InputError
-from plyteam.core.plybook import load_plybook
+from plyteam.core.analysis.analyze import analyze
+from plyteam.core.base.errors import InputError
+from plyteam.core.inputs.cell import load_cell
+from plyteam.core.inputs.plybook import load_plybook
 
 
 def _plies(offsets=(0.0, 0.0, 0.0)):

@@ -12,10 +12,10 @@ import json
 import numpy as np
 import pytest
 from analysis_helpers import PREPREG, TOOL, cylinder_point
-from plyteam.core import meshing
-from plyteam.core.cli import main
-from plyteam.core.errors import InputError
-from plyteam.core.plybook import load_plybook
+from plyteam.core.base.errors import InputError
+from plyteam.core.cli.main import main
+from plyteam.core.geometry import meshing
+from plyteam.core.inputs.plybook import load_plybook
 from shapely.geometry import Polygon
 
 
@@ -65,8 +65,8 @@ def test_flip_uv_must_be_boolean(tmp_path):
 
 
 def test_tool_normals_face_up_on_an_open_mesh_wound_inwards():
-    from plyteam.core.surface import orient_outward
-    from plyteam.core.tool import tool_mesh
+    from plyteam.core.geometry.surface import orient_outward
+    from plyteam.core.geometry.tool import tool_mesh
 
     v, f = tool_mesh(TOOL["shape"], "t")
     v2, f2 = orient_outward(v, f[:, ::-1])  # wound into the mould

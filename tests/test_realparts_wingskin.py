@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from plyteam.core.cli import main
+from plyteam.core.cli.main import main
 
 BOOK = Path(__file__).resolve().parents[1] / "samples" / "wingskin" / "plybook.json"
 

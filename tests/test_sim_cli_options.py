@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from plyteam.core.commands import simulate
-from plyteam.plyteam_addon import batch
+from plyteam.core.cli.commands import simulate
+from plyteam.plyteam_addon.sim import batch
 
 
 def test_every_simulate_option_reaches_the_batch_child_unchanged(tmp_path):
@@ -41,7 +41,7 @@ def test_every_simulate_option_reaches_the_batch_child_unchanged(tmp_path):
         ]
     )
     cmd = simulate.child_command(args)
-    assert cmd[1:3] == ["-m", "plyteam.plyteam_addon.batch"]
+    assert cmd[1:3] == ["-m", "plyteam.plyteam_addon.sim.batch"]
     child = argparse.ArgumentParser()
     child.add_argument("plan")
     batch.add_sim_arguments(child)

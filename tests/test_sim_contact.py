@@ -3,7 +3,7 @@
 Reference: the analytic cylinder. A strip let go just above the crown of a cylinder mould of radius R
 settles onto it; an inextensible strip wrapped from its middle puts the point at arc length s from its
 centre at angle s / R' on the cylinder of radius R' = R + t/2 (its mid-surface half its thickness t
-above the mould). Before the contact surfaces were sunk (``plyteam_addon/contact.py``), the cloth's
+above the mould). Before the contact surfaces were sunk (``plyteam_addon/sim/contact.py``), the cloth's
 solver margin put every ply 5 mm above the mould and a stack 4 mm per ply above the one below.
 """
 
@@ -19,8 +19,9 @@ import pytest  # noqa: E402
 
 bpy = pytest.importorskip("bpy")
 
-from plyteam.plyteam_addon import calibration, contact  # noqa: E402
-from plyteam.plyteam_addon.cell_scene import clear_scene  # noqa: E402
+import calibration  # noqa: E402
+from plyteam.plyteam_addon.sim import contact  # noqa: E402
+from plyteam.plyteam_addon.sim.cell_scene import clear_scene  # noqa: E402
 
 pytestmark = pytest.mark.bpy
 

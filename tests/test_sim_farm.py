@@ -1,4 +1,4 @@
-"""Parallel rendering (``plyteam_addon.farm``): frame ranges of one saved scene rendered by worker
+"""Parallel rendering (``plyteam_addon.render.farm``): frame ranges of one saved scene rendered by worker
 processes and joined by remuxing, every frame once and in order."""
 
 from __future__ import annotations
@@ -12,9 +12,9 @@ import pytest
 bpy = pytest.importorskip("bpy")
 av = pytest.importorskip("av")
 
-from plyteam.core.errors import PlyteamError  # noqa: E402
-from plyteam.plyteam_addon import farm  # noqa: E402
-from plyteam.plyteam_addon.render import configure  # noqa: E402
+from plyteam.core.base.errors import PlyteamError  # noqa: E402
+from plyteam.plyteam_addon.render import farm  # noqa: E402
+from plyteam.plyteam_addon.render.video import configure  # noqa: E402
 
 pytestmark = pytest.mark.bpy
 FRAMES = 30
@@ -92,7 +92,7 @@ def test_a_range_renders_from_the_command_line_as_a_farm_node_would(tmp_path):
         [
             sys.executable,
             "-m",
-            "plyteam.plyteam_addon.farm",
+            "plyteam.plyteam_addon.render.farm",
             str(tmp_path / "scene.blend"),
             "11",
             "20",
@@ -109,7 +109,7 @@ def test_a_range_renders_from_the_command_line_as_a_farm_node_would(tmp_path):
         [
             sys.executable,
             "-m",
-            "plyteam.plyteam_addon.farm",
+            "plyteam.plyteam_addon.render.farm",
             str(tmp_path / "none.blend"),
             "1",
             "2",

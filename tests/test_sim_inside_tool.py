@@ -18,10 +18,10 @@ import pytest  # noqa: E402
 
 bpy = pytest.importorskip("bpy")
 
-from plyteam.core.plybook import load_plybook  # noqa: E402
-from plyteam.core.synthetic import write_synthetic_plybook  # noqa: E402
-from plyteam.core.tool_shapes import Plate, ToolShape  # noqa: E402
-from plyteam.plyteam_addon import pipeline  # noqa: E402
+from plyteam.core.geometry.tool_shapes import Plate, ToolShape  # noqa: E402
+from plyteam.core.inputs.plybook import load_plybook  # noqa: E402
+from plyteam.core.synthetic.books import write_synthetic_plybook  # noqa: E402
+from plyteam.plyteam_addon.sim import pipeline  # noqa: E402
 from sim_plans import SAMPLE, make_plan  # noqa: E402
 
 pytestmark = pytest.mark.bpy
@@ -83,8 +83,8 @@ def test_a_ply_that_sinks_through_the_mould_is_flagged_with_that_reason(plate_pl
 @pytest.mark.parametrize("wound_down", [False, True])
 def test_the_collider_of_a_flat_plate_faces_up_however_it_is_wound(wound_down):
     """The 40-ply plate's mesh (m, as the layout loads it) is where the old centroid test flipped."""
-    from plyteam.core.tool_shapes import surface_for
-    from plyteam.plyteam_addon.cell_scene import outward_faces
+    from plyteam.core.geometry.tool_shapes import surface_for
+    from plyteam.plyteam_addon.sim.cell_scene import outward_faces
 
     v, f = surface_for(ToolShape.PLATE, 40).mesh()
     v = np.asarray(v, float) / 1000
@@ -97,7 +97,7 @@ def test_the_collider_of_a_flat_plate_faces_up_however_it_is_wound(wound_down):
 
 def test_depth_inside_a_sheet_and_a_solid_against_their_planes():
     """Below a plate sheet is inside, over its rim is not; inside a closed box is the nearest face's depth."""
-    from plyteam.plyteam_addon.inside_tool import ToolSide
+    from plyteam.plyteam_addon.sim.inside_tool import ToolSide
 
     v, f = Plate(2000.0).mesh()
     sheet = ToolSide.of(np.asarray(v, float) / 1000, f)

@@ -61,5 +61,5 @@ def test_ctrl_c_during_the_render_leaves_nothing_behind(tmp_path):
     assert err.strip().splitlines() == ["plyteam simulate: interrupted; no output written"]
     leftovers = sorted(p.name for p in out.parent.iterdir()) if out.parent.exists() else []
     assert leftovers == [], leftovers
-    ps = subprocess.run(["pgrep", "-f", f"plyteam_addon.batch {plan}"], capture_output=True, text=True)
+    ps = subprocess.run(["pgrep", "-f", f"plyteam_addon.sim.batch {plan}"], capture_output=True, text=True)
     assert ps.stdout.strip() == "", "the Blender child outlived the command"

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from plyteam.plyteam_addon.kinematics import ArmGeometry, fk, ik
+from plyteam.plyteam_addon.motion.kinematics import ArmGeometry, fk, ik
 
 
 def test_ik_inverts_fk_over_the_workspace():
@@ -28,8 +28,8 @@ def test_ik_reports_how_far_an_unreachable_target_is():
 
 
 def test_waypoints_put_the_gripper_on_the_grip_and_drop_frames(tmp_path):
-    from plyteam.plyteam_addon.layout import contact_frame, load_layout
-    from plyteam.plyteam_addon.timeline import ply_events, robot_waypoints
+    from plyteam.plyteam_addon.motion.layout import contact_frame, load_layout
+    from plyteam.plyteam_addon.motion.timeline import ply_events, robot_waypoints
     from sim_plans import make_plan
 
     doc = make_plan(tmp_path / "plan.json", ["P07"], ["R1"])
@@ -49,7 +49,7 @@ def test_waypoints_put_the_gripper_on_the_grip_and_drop_frames(tmp_path):
     # the flat pattern on the table puts each grip's uv point exactly under its gripper
     flat = layout.ply("P07").flat
     book_uv = np.array([g["uv_mm"] for g in pick["grips"]])
-    from plyteam.core.plybook import load_plybook
+    from plyteam.core.inputs.plybook import load_plybook
 
     uv = load_plybook(layout.meta["plybook"]).ply("P07").uv
     for g, u in zip(pick["grips"], book_uv, strict=True):
@@ -58,8 +58,8 @@ def test_waypoints_put_the_gripper_on_the_grip_and_drop_frames(tmp_path):
 
 
 def test_resampled_ply_keeps_its_drape_and_outline():
-    from plyteam.core.plybook import load_plybook
-    from plyteam.plyteam_addon.layout import resample_ply
+    from plyteam.core.inputs.plybook import load_plybook
+    from plyteam.plyteam_addon.motion.layout import resample_ply
     from sim_plans import SAMPLE
 
     ply = load_plybook(SAMPLE).ply("P14")

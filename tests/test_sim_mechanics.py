@@ -17,8 +17,9 @@ import pytest  # noqa: E402
 
 bpy = pytest.importorskip("bpy")
 
-from plyteam.core import mechanics  # noqa: E402
-from plyteam.plyteam_addon import calibration, cloth  # noqa: E402
+import calibration  # noqa: E402
+from plyteam.core.drape import mechanics  # noqa: E402
+from plyteam.plyteam_addon.motion import cloth  # noqa: E402
 
 pytestmark = pytest.mark.bpy
 

@@ -12,11 +12,11 @@ import pytest  # noqa: E402
 
 bpy = pytest.importorskip("bpy")
 
-from plyteam.plyteam_addon import pipeline  # noqa: E402
-from plyteam.plyteam_addon.kinematics import ArmGeometry  # noqa: E402
-from plyteam.plyteam_addon.layout import load_layout  # noqa: E402
-from plyteam.plyteam_addon.rigs import STACK_M, beam_side_faces_other, flange_and_grippers, turn_beam  # noqa: E402
-from plyteam.plyteam_addon.timeline import Waypoint, robot_waypoints, wrap_roll  # noqa: E402
+from plyteam.plyteam_addon.motion.kinematics import ArmGeometry  # noqa: E402
+from plyteam.plyteam_addon.motion.layout import load_layout  # noqa: E402
+from plyteam.plyteam_addon.motion.timeline import Waypoint, robot_waypoints, wrap_roll  # noqa: E402
+from plyteam.plyteam_addon.sim import pipeline  # noqa: E402
+from plyteam.plyteam_addon.sim.rigs import STACK_M, beam_side_faces_other, flange_and_grippers, turn_beam  # noqa: E402
 from sim_plans import make_plan  # noqa: E402
 
 pytestmark = pytest.mark.bpy
@@ -151,7 +151,7 @@ def test_a_team_carries_its_ply_with_its_pads_at_the_flat_distance(tmp_path):
     import subprocess
     import sys
 
-    from plyteam.plyteam_addon.timeline import ply_events
+    from plyteam.plyteam_addon.motion.timeline import ply_events
     from sim_plans import SAMPLE
 
     plan = tmp_path / "plan.json"
@@ -204,7 +204,7 @@ def test_the_sample_traditional_plan_moves_no_arm_into_its_own_turret_or_carriag
     book = Path(__file__).resolve().parents[1] / "samples" / "semicylinder" / "plybook.json"
     plan_plybook(book, approach="traditional", out=tmp_path / "plan.json")
     r = subprocess.run(
-        [sys.executable, "-m", "plyteam.plyteam_addon.batch", str(tmp_path / "plan.json"), "--robots-only",
+        [sys.executable, "-m", "plyteam.plyteam_addon.sim.batch", str(tmp_path / "plan.json"), "--robots-only",
          "--substeps", "1"],
         capture_output=True, text=True, timeout=600,
     )  # fmt: skip

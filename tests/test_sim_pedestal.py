@@ -19,12 +19,12 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from plyteam.core import arm  # noqa: E402
-from plyteam.core.cell import LinearAxis, Robot  # noqa: E402
-from plyteam.plyteam_addon import cell_scene, checks, rigs  # noqa: E402
-from plyteam.plyteam_addon.kinematics import ArmGeometry  # noqa: E402
-from plyteam.plyteam_addon.layout import GripperLayout, Layout, RobotLayout, TableLayout  # noqa: E402
-from plyteam.plyteam_addon.timeline import robot_waypoints  # noqa: E402
+from plyteam.core.analysis import arm  # noqa: E402
+from plyteam.core.inputs.cell import LinearAxis, Robot  # noqa: E402
+from plyteam.plyteam_addon.motion.kinematics import ArmGeometry  # noqa: E402
+from plyteam.plyteam_addon.motion.layout import GripperLayout, Layout, RobotLayout, TableLayout  # noqa: E402
+from plyteam.plyteam_addon.motion.timeline import robot_waypoints  # noqa: E402
+from plyteam.plyteam_addon.sim import cell_scene, checks, rigs  # noqa: E402
 
 pytestmark = pytest.mark.bpy
 

@@ -20,7 +20,8 @@ import pytest  # noqa: E402
 
 bpy = pytest.importorskip("bpy")
 
-from plyteam.plyteam_addon import calibration, press  # noqa: E402
+import calibration  # noqa: E402
+from plyteam.plyteam_addon.sim import press  # noqa: E402
 
 pytestmark = pytest.mark.bpy
 
@@ -84,7 +85,7 @@ def test_a_conformal_pad_takes_the_sphere_both_ways():
     """A doubly curved pad's footprint bent to curvature 1/R lies on the sphere of radius R touching
     the pad's centre, each point at its flat distance from the centre along the sphere (a great-circle
     arc); a snake's bend (along its length only) leaves the pad's sides standing off by w²/8R."""
-    from plyteam.plyteam_addon import plies
+    from plyteam.plyteam_addon.sim import plies
 
     frame = np.eye(4)
     frame[2, 3] = R

@@ -10,7 +10,7 @@ import pytest  # noqa: E402
 
 bpy = pytest.importorskip("bpy")
 
-from plyteam.plyteam_addon.render import opengl_available, probe_command  # noqa: E402
+from plyteam.plyteam_addon.render.video import opengl_available, probe_command  # noqa: E402
 
 pytestmark = pytest.mark.bpy
 

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import numpy as np
-from plyteam.plyteam_addon.cloth import mean_edge
+from plyteam.plyteam_addon.motion.cloth import mean_edge
 from sim_plans import make_plan
 
 
 def test_every_ply_is_remeshed_at_the_resolution_whatever_its_input_mesh(tmp_path):
-    from plyteam.plyteam_addon.layout import load_layout
+    from plyteam.plyteam_addon.motion.layout import load_layout
 
     make_plan(tmp_path / "plan.json", ["P01", "P07", "P13"], ["R1", "R2"])  # mesh, outline+mapping, dry NCF
     for res in (20.0, 40.0):

@@ -18,7 +18,7 @@ import pytest  # noqa: E402
 
 bpy = pytest.importorskip("bpy")
 
-from plyteam.plyteam_addon import pipeline  # noqa: E402
+from plyteam.plyteam_addon.sim import pipeline  # noqa: E402
 from sim_plans import make_plan  # noqa: E402
 
 pytestmark = pytest.mark.bpy

@@ -12,7 +12,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
-from plyteam.core.plan import load_plan
+from plyteam.core.model.plan import load_plan
 from plyteam.core.planning.run import load_instance, plan_instance
 from plyteam.core.planning.verify import motion_child, outcome_line
 

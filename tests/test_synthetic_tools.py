@@ -14,11 +14,11 @@ import sys
 
 import numpy as np
 import pytest
-from plyteam.core.analysis import analyze
-from plyteam.core.cell import load_cell
-from plyteam.core.plybook import load_plybook
-from plyteam.core.synthetic import write_synthetic_plybook
-from plyteam.core.tool_shapes import HalfCone, ToolShape
+from plyteam.core.analysis.analyze import analyze
+from plyteam.core.geometry.tool_shapes import HalfCone, ToolShape
+from plyteam.core.inputs.cell import load_cell
+from plyteam.core.inputs.plybook import load_plybook
+from plyteam.core.synthetic.books import write_synthetic_plybook
 
 SHAPES = list(ToolShape)
 NEW_SHAPES = [s for s in ToolShape if s is not ToolShape.HALF_CYLINDER]

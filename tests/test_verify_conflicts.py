@@ -7,12 +7,13 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
-from plyteam.core.conflicts import spatial_violations
-from plyteam.core.instance import Instance, Option, PhaseConflict
+from plyteam.core.checks.conflicts import spatial_violations
+from plyteam.core.checks.schedule_check import check_schedule
+from plyteam.core.model.instance import Instance, Option, PhaseConflict
+from plyteam.core.model.schedule import Schedule, cycle_actions
 from plyteam.core.planning import solve
 from plyteam.core.planning.decode import left_shift
 from plyteam.core.planning.verify import map_collision
-from plyteam.core.schedule import Schedule, check_schedule, cycle_actions
 
 
 def either(pick: float, place: float, ret: float) -> tuple[Option, Option]:
@@ -82,7 +83,7 @@ def test_enhsp_parallel_does_not_combine_the_pair():
 
 
 def test_a_collision_maps_to_the_phases_of_both_robots_at_that_time():
-    from plyteam.core.plan import plan_document
+    from plyteam.core.model.plan import plan_document
 
     doc = plan_document(FREE, hand(FREE, PARALLEL), plan_path="plan.json")
     # at 8 s R1 carries A (2-12) and R2 carries B (4-14)
@@ -103,7 +104,7 @@ def test_a_collision_maps_to_the_phases_of_both_robots_at_that_time():
 
 
 def test_an_arm_touching_the_tool_drops_that_option_where_the_ply_has_another():
-    from plyteam.core.plan import plan_document
+    from plyteam.core.model.plan import plan_document
 
     doc = plan_document(FREE, hand(FREE, PARALLEL), plan_path="plan.json")
     # at 8 s R1 carries A with its option 0; A can also go with R2 (option 1)
@@ -161,7 +162,7 @@ def test_verify_refuses_bad_settings_in_one_line(tmp_path):
 
 
 def test_a_team_option_whose_robots_meet_is_dropped_where_the_ply_has_another():
-    from plyteam.core.plan import plan_document
+    from plyteam.core.model.plan import plan_document
 
     both = Option(2, ("R1", "R2"), ("R1.G1", "R2.G1"), "team", 2, 10, (4, 4))
     inst = Instance("team", ("R1", "R2"), ("T",), ((*either(2, 10, 4), both),), ())
@@ -189,7 +190,7 @@ def _meets_when_both_work(doc: dict, _path: Path) -> dict:
 
 
 def test_the_loop_ends_clean_one_ply_at_a_time_where_the_learnt_pairs_never_catch_up(tmp_path):
-    from plyteam.core.plan import plan_document
+    from plyteam.core.model.plan import plan_document
     from plyteam.core.planning.verify import verify_loop
 
     six = Instance("six", ("R1", "R2"), tuple("ABCDEF"), tuple(either(2, 10, 4) for _ in range(6)), ())

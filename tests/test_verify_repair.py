@@ -7,10 +7,11 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
-from plyteam.core.conflicts import spatial_violations
-from plyteam.core.instance import Instance, PhaseConflict, Region
+from plyteam.core.checks.conflicts import spatial_violations
+from plyteam.core.checks.schedule_check import check_schedule
+from plyteam.core.model.instance import Instance, PhaseConflict, Region
+from plyteam.core.model.schedule import Schedule
 from plyteam.core.planning.repair import MARGIN_S, Unrepairable, repair
-from plyteam.core.schedule import Schedule, check_schedule
 from test_verify_conflicts import FREE, either, hand, verified
 
 

@@ -11,11 +11,12 @@ from __future__ import annotations
 from dataclasses import replace
 
 import pytest
-from plyteam.core.conflicts import region_violations, spatial_violations
-from plyteam.core.instance import Instance, Option, Rail, Region
+from plyteam.core.checks.conflicts import region_violations, spatial_violations
+from plyteam.core.checks.schedule_check import check_schedule
+from plyteam.core.checks.workspace import phase_conflicts, workspace_violations
+from plyteam.core.model.instance import Instance, Option, Rail, Region
+from plyteam.core.model.schedule import Schedule, cycle_actions
 from plyteam.core.planning import solve
-from plyteam.core.schedule import Schedule, check_schedule, cycle_actions
-from plyteam.core.workspace import phase_conflicts, workspace_violations
 
 RAILS = (
     Rail((-2000.0, -2200.0, 0.0), (1.0, 0.0, 0.0), 1000.0),

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import importlib
 
-from ..instance import Instance
-from ..schedule import Schedule
+from ..model.instance import Instance
+from ..model.schedule import Schedule
 from .kinds import ENGINES, Approach, Engine, Status
 
 #: approach -> module (relative to this package) that implements it

@@ -46,8 +46,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ..instance import Instance, Option
-from ..trips import TripModel, trip_model, trip_pairs
+from ..analysis.trips import TripModel, trip_model, trip_pairs
+from ..model.instance import Instance, Option
 
 #: (ply, option index) -> (least place, least time after the place, least robot work of the ply)
 Relief = dict[tuple[str, int], tuple[float, float, float]]

@@ -13,9 +13,9 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from ..errors import PlanningError
-from ..instance import Instance
-from ..schedule import Action
+from ..base.errors import PlanningError
+from ..model.instance import Instance
+from ..model.schedule import Action
 
 
 def _grippers(instance: Instance, ply: str, option: int, robot: str) -> tuple[str, ...]:
@@ -72,7 +72,7 @@ def left_shift(instance: Instance, actions: list[Action]) -> list[Action]:
     then keeps the step schedule. Every constraint the step schedule met still holds and no action
     starts later than before, so the makespan can only shrink.
     """
-    from ..conflicts import regions_conflict
+    from ..checks.conflicts import regions_conflict
 
     order = sorted(actions, key=lambda a: (a.start_s, _KIND_ORDER[a.kind], a.robots))
     robot_free = dict.fromkeys(instance.robots, 0.0)

@@ -20,11 +20,11 @@ from dataclasses import dataclass, replace
 from fractions import Fraction
 from functools import cache
 
-from ..conflicts import spatial_violations
-from ..errors import PlanningError
-from ..instance import Instance, undominated
-from ..schedule import Schedule
-from ..workspace import Phase, planned_pairs
+from ..base.errors import PlanningError
+from ..checks.conflicts import spatial_violations
+from ..checks.workspace import Phase, planned_pairs
+from ..model.instance import Instance, undominated
+from ..model.schedule import Schedule
 from . import decode, enhsp_runner, lpg_runner
 from .kinds import Approach, Engine, Status
 from .traditional import sequential_schedule
@@ -366,7 +366,7 @@ def write_pddl(model: Model, out_dir) -> tuple[str, str]:
 
     from unified_planning.io import PDDLWriter
 
-    from .. import atomic
+    from ..base import atomic
 
     out = Path(out_dir)
     writer = PDDLWriter(model.problem)

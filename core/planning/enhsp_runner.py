@@ -19,8 +19,8 @@ from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
 
-from .. import children
-from ..errors import PlanningError
+from ..base import children
+from ..base.errors import PlanningError
 from .kinds import Approach, Engine, Status
 
 #: ENHSP command-line settings per engine and approach, measured on the 23-ply sample and synthetic

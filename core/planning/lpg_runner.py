@@ -18,8 +18,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from .. import children
-from ..errors import PlanningError
+from ..base import children
+from ..base.errors import PlanningError
 from .enhsp_runner import Run
 from .kinds import Status
 

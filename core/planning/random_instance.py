@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import random
 
-from ..instance import Instance, Option, Region
+from ..model.instance import Instance, Option, Region
 
 ROBOTS = ("R1", "R2")
 

@@ -24,10 +24,11 @@ from collections import deque
 from dataclasses import dataclass, replace
 from itertools import combinations
 
-from ..conflicts import axis_conflicts, regions_conflict, spatial_violations
-from ..instance import Instance
-from ..schedule import EPS, Action, Schedule, check_schedule
-from ..workspace import ROUNDING_S, Phase, enforced, phase_conflicts
+from ..checks.conflicts import axis_conflicts, regions_conflict, spatial_violations
+from ..checks.schedule_check import check_schedule
+from ..checks.workspace import ROUNDING_S, Phase, enforced, phase_conflicts
+from ..model.instance import Instance
+from ..model.schedule import EPS, Action, Schedule
 
 #: one frame of the full simulation's defaults (20× time scale at 24 fps): keyframes sit on whole frames,
 #: so a phase may show up to half a frame late and the next one half a frame early

@@ -13,11 +13,11 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from ..conflicts import summary as spatial_summary
-from ..errors import InputError, PlanningError
-from ..instance import Instance
-from ..plan import plan_document, schedule_of, write_plan
-from ..schedule import Schedule
+from ..base.errors import InputError, PlanningError
+from ..checks.conflicts import summary as spatial_summary
+from ..model.instance import Instance
+from ..model.plan import plan_document, schedule_of, write_plan
+from ..model.schedule import Schedule
 from . import ENGINES, solve
 from .bounds import gap
 from .cpsat.certify import lower_bound
@@ -30,10 +30,10 @@ def load_instance(
     plybook_path: str | os.PathLike[str], cell_path: str | os.PathLike[str] | None = None
 ) -> tuple[Instance, Path, Path | None]:
     """The scheduling instance of a plybook in a cell (default: the cell the plybook names)."""
-    from ..analysis import analyze
-    from ..cell import load_cell
-    from ..durations import build_instance
-    from ..plybook import load_plybook
+    from ..analysis.analyze import analyze
+    from ..analysis.durations import build_instance
+    from ..inputs.cell import load_cell
+    from ..inputs.plybook import load_plybook
 
     plybook = load_plybook(plybook_path)
     cell_file = Path(cell_path) if cell_path is not None else plybook.default_cell
@@ -246,7 +246,7 @@ def _outputs(
     if pddl_dir is not None:
         write_pddl(instance, approach, pddl_dir)
     if gantt is not None:
-        from ..gantt import write_gantt
+        from ..report.gantt import write_gantt
 
         write_gantt(doc, gantt)
 

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import time
 
-from ..instance import Instance
-from ..schedule import Action, Schedule, cycle_actions
+from ..model.instance import Instance
+from ..model.schedule import Action, Schedule, cycle_actions
 from .kinds import Approach, Engine, Status
 
 

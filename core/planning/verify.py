@@ -1,7 +1,7 @@
 """The closed loop with the simulation: plan, check the motion, forbid what collided, plan again.
 
 ``plyteam plan --verify`` (and the add-on's Plan and Simulate with Verify) runs the motion check of the
-Blender layer (``python -m plyteam.plyteam_addon.batch PLAN --robots-only``: the simulation's rigs,
+Blender layer (``python -m plyteam.plyteam_addon.sim.batch PLAN --robots-only``: the simulation's rigs,
 timeline and collision test, without cloth, sampled finer than the full simulation) in a child Python,
 so the core never imports bpy. Each robot–robot collision range is mapped to the phases (hold,
 transport, drape, return; core.workspace) each robot is in around that time, and every pair of phases
@@ -35,11 +35,11 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from .. import children
-from ..errors import InputError, PlyteamError
-from ..instance import Instance, PhaseConflict
-from ..plan import resolve, schedule_of, validate
-from ..workspace import Phase, timed_phases
+from ..base import children
+from ..base.errors import InputError, PlyteamError
+from ..checks.workspace import Phase, timed_phases
+from ..model.instance import Instance, PhaseConflict
+from ..model.plan import resolve, schedule_of, validate
 from .repair import MARGIN_S, Unrepairable
 
 DEFAULT_ITERATIONS = 6
@@ -195,8 +195,8 @@ def ply_pairs(learnt: list[list[PhaseConflict]]) -> list[PhaseConflict]:
 
 def batch_prefix() -> list[str]:
     """How to start the Blender layer's batch entry: this Python with bpy as a module (a Blender
-    executable gives its own prefix, plyteam_addon.motion.child_prefix)."""
-    return [sys.executable, "-m", f"{__package__.split('.')[0]}.plyteam_addon.batch"]
+    executable gives its own prefix, plyteam_addon.sim.motion_check.child_prefix)."""
+    return [sys.executable, "-m", f"{__package__.split('.')[0]}.plyteam_addon.sim.batch"]
 
 
 def motion_child(doc: dict[str, Any], plan_path: Path, prefix: list[str] | None = None) -> dict[str, Any]:
@@ -395,7 +395,7 @@ def verify_loop(
     if final.get("sequential") and doc["approach"] != iterations[0]["approach"]:
         doc["requested_approach"] = iterations[0]["approach"]
     doc["planner"]["verify"] = {
-        "check": "motion check (robots only, no cloth; plyteam_addon.motion)",
+        "check": "motion check (robots only, no cloth; plyteam_addon.sim.motion_check)",
         "sample_s": report.get("sample_s"),
         "max_iterations": max_iterations,
         "outcome": outcome,

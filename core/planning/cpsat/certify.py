@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-from ...instance import Instance
+from ...model.instance import Instance
 from ..bounds import Bounds, compute_bounds
 from .jobs import TICKS_PER_S, ModelData, model_data
 from .phase import run

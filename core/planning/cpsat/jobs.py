@@ -11,12 +11,12 @@ import math
 from collections import defaultdict
 from dataclasses import dataclass, replace
 
-from ...conflicts import axis_blocked_options, axis_conflicts, region_conflicts
-from ...instance import Instance, Option, undominated
-from ...partial_order import ordered
-from ...schedule import Action, Schedule, cycle_actions
-from ...trips import trip_model, trip_pairs
-from ...workspace import Phase, PhaseKey, enforced, planned_pairs, segments
+from ...analysis.partial_order import ordered
+from ...analysis.trips import trip_model, trip_pairs
+from ...checks.conflicts import axis_blocked_options, axis_conflicts, region_conflicts
+from ...checks.workspace import Phase, PhaseKey, enforced, planned_pairs, segments
+from ...model.instance import Instance, Option, undominated
+from ...model.schedule import Action, Schedule, cycle_actions
 from ..bounds import trip_cover
 
 TICKS_PER_S = 100  # 10 ms: fine enough to lose < 0.2 % to rounding, coarse enough to search fast

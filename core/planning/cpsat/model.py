@@ -22,7 +22,7 @@ from typing import Any
 
 from ortools.sat.python import cp_model
 
-from ...workspace import Phase, PhaseKey
+from ...checks.workspace import Phase, PhaseKey
 from .jobs import ModelData, Timings, makespan
 
 

@@ -8,7 +8,7 @@ from enum import StrEnum
 
 from ortools.sat.python import cp_model
 
-from ...errors import PlanningError
+from ...base.errors import PlanningError
 from .jobs import TICKS_PER_S, ModelData, Timing, Timings, makespan
 from .model import Built, build, hint
 

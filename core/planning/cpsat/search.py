@@ -13,10 +13,11 @@ from __future__ import annotations
 import math
 import time
 
-from ...conflicts import spatial_violations
-from ...errors import PlanningError
-from ...instance import Instance
-from ...schedule import Schedule, check_schedule
+from ...base.errors import PlanningError
+from ...checks.conflicts import spatial_violations
+from ...checks.schedule_check import check_schedule
+from ...model.instance import Instance
+from ...model.schedule import Schedule
 from ..bounds import balanced_assignment, compute_bounds, gap, trip_cover
 from ..kinds import Engine, Status
 from .certify import certified_s

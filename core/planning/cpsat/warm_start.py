@@ -12,8 +12,8 @@ from collections import defaultdict
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from ...schedule import Schedule
-from ...workspace import Phase, PhaseKey, segments
+from ...checks.workspace import Phase, PhaseKey, segments
+from ...model.schedule import Schedule
 from ..bounds import TripCover, balanced_assignment, tails
 from .jobs import TICKS_PER_S, Job, ModelData, Timing, Timings, makespan
 

@@ -1,0 +1,1 @@
+"""Per-ply analysis: gripper options, the arm's reach, feasibility, dependencies, durations."""

@@ -1,0 +1,164 @@
+"""The feasibility report: every ply without a gripper option and every cell/tool clash, all at once.
+
+A real plybook fails for many reasons together (small plies, dry fabric, reach, a mould standing on
+a rail); stopping at the first one makes the user iterate. The analysis collects them here and the
+CLI prints one table (``report_table``) before its one-line error.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString, Polygon
+
+from ..inputs.cell import Cell, Robot, Table
+
+#: the tool mesh is refined to this edge length before the clash tests, so coarse CAD meshes count
+SAMPLE_EDGE_MM = 50.0
+
+
+@dataclass(frozen=True)
+class PlyProblem:
+    """Why one ply cannot be handled: ``(gripper type | "table" | "reach" | "cell", reason)`` pairs."""
+
+    ply_id: str
+    summary: str  # "500 x 400 mm, double-curved, prepreg"
+    reasons: tuple[tuple[str, str], ...]
+
+    def line(self) -> str:
+        by_type: dict[str, list[str]] = {}
+        for kind, why in self.reasons:
+            by_type.setdefault(kind, [])
+            if why not in by_type[kind]:
+                by_type[kind].append(why)
+        text = "; ".join(f"{k}: {', '.join(v)}" for k, v in by_type.items())
+        return f"ply {self.ply_id} ({self.summary}): no gripper of the cell can handle it: {text}"
+
+    def to_json(self) -> dict[str, object]:
+        return {
+            "id": self.ply_id,
+            "summary": self.summary,
+            "reasons": [{"gripper_type": k, "reason": r} for k, r in dict.fromkeys(self.reasons)],
+        }
+
+
+@dataclass(frozen=True)
+class Feasibility:
+    plies: tuple[PlyProblem, ...] = ()
+    cell: tuple[str, ...] = ()  # clashes of tool/table/rails, each one sentence
+
+    @property
+    def ok(self) -> bool:
+        return not self.plies and not self.cell
+
+    def one_line(self, total: int) -> str:
+        parts = []
+        if self.cell:
+            parts.append("cell/tool: " + "; ".join(self.cell))
+        if len(self.plies) == 1 and not self.cell:
+            return self.plies[0].line()
+        if self.plies:
+            parts.append(
+                f"{len(self.plies)} of {total} plies have no gripper option ("
+                + ", ".join(p.ply_id for p in self.plies)
+                + ")"
+            )
+        return "; ".join(parts)
+
+    def table(self) -> str:
+        """One row per (ply, gripper type) with the reasons, then the cell/tool clashes."""
+        lines = []
+        if self.plies:
+            wid = max(8, *(len(p.ply_id) for p in self.plies))
+            ws = max(len(p.summary) for p in self.plies)
+            head = f"{'ply':<{wid}} {'size, curvature, material':<{ws}} {'gripper':<10} why not"
+            lines += ["plies without a gripper option:", head, "-" * len(head)]
+            for p in self.plies:
+                by_type: dict[str, list[str]] = {}
+                for kind, why in p.reasons:
+                    by_type.setdefault(kind, [])
+                    if why not in by_type[kind]:
+                        by_type[kind].append(why)
+                first = True
+                for kind, whys in by_type.items():
+                    lines.append(
+                        f"{p.ply_id if first else '':<{wid}} {p.summary if first else '':<{ws}} {kind:<10} "
+                        + "; ".join(whys)
+                    )
+                    first = False
+        if self.cell:
+            lines += ["cell/tool clashes:", *(f"  {c}" for c in self.cell)]
+        return "\n".join(lines)
+
+
+def refine(vertices: np.ndarray, faces: np.ndarray, edge_mm: float = SAMPLE_EDGE_MM) -> np.ndarray:
+    """Points on the mesh no farther apart than ``edge_mm`` (vertices of a subdivided copy)."""
+    import trimesh
+
+    v, _f = trimesh.remesh.subdivide_to_size(vertices, faces, max_edge=edge_mm, max_iter=8)
+    return np.asarray(v)
+
+
+def _rail_path(robot: Robot, radius: float) -> Polygon:
+    axis = robot.axis
+    a, b = axis.point(axis.min_mm)[:2], axis.point(axis.max_mm)[:2]
+    line = LineString([a, b]) if np.linalg.norm(b - a) > 1e-6 else shapely.Point(a)
+    return line.buffer(radius)
+
+
+def _table_polygon(table: Table) -> Polygon:
+    a = np.radians(table.angle_deg)
+    d, n = np.array([np.cos(a), np.sin(a)]), np.array([-np.sin(a), np.cos(a)])
+    c, (lx, ly) = np.asarray(table.center_mm), table.size_mm
+    return Polygon([c + sx * lx / 2 * d + sy * ly / 2 * n for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
+
+
+def _x_range(points: np.ndarray) -> str:
+    return f"x {points[:, 0].min():.0f}..{points[:, 0].max():.0f} mm"
+
+
+def clashes(what: str, points: np.ndarray, cell: Cell) -> list[str]:
+    """Where ``points`` (world mm) stand in a robot's base path (rail, swept by the base up to the
+    shoulder) or inside the table block (floor to top)."""
+    out = []
+    for r in cell.robots:
+        path = _rail_path(r, r.base_radius_mm)
+        z0 = float(min(r.axis.point(r.axis.min_mm)[2], r.axis.point(r.axis.max_mm)[2]))
+        low = points[points[:, 2] < z0 + r.base_height_mm]
+        hit = low[shapely.contains_xy(path, low[:, 0], low[:, 1])] if len(low) else low
+        if len(hit):
+            out.append(
+                f"{what} stands in {r.id}'s base path (rail {r.axis.origin_mm[1]:+.0f} mm in y, base radius "
+                f"{r.base_radius_mm:.0f} mm, up to z {z0 + r.base_height_mm:.0f} mm) at {_x_range(hit)}"
+            )
+    table = _table_polygon(cell.table)
+    low = points[points[:, 2] < cell.table.top_mm]
+    hit = low[shapely.contains_xy(table, low[:, 0], low[:, 1])] if len(low) else low
+    if len(hit):
+        out.append(f"{what} intersects the table (top {cell.table.top_mm:.0f} mm) at {_x_range(hit)}")
+    return out
+
+
+def cell_layout(cell: Cell) -> list[str]:
+    """Clashes within the cell itself: the table standing in a robot's base path."""
+    table = _table_polygon(cell.table)
+    return [
+        f"the table stands in {r.id}'s base path (base radius {r.base_radius_mm:.0f} mm)"
+        for r in cell.robots
+        if table.intersects(_rail_path(r, r.base_radius_mm))
+    ]
+
+
+def beyond_reach(points: np.ndarray, cell: Cell) -> tuple[float, np.ndarray] | None:
+    """How far the worst point lies beyond every robot's reach (carriage anywhere), or None."""
+    gap = np.full(len(points), np.inf)
+    for r in cell.robots:
+        a, b = r.shoulder(r.axis.min_mm), r.shoulder(r.axis.max_mm)
+        ab = b - a
+        t = np.clip(((points - a) @ ab) / max(float(ab @ ab), 1e-12), 0.0, 1.0)
+        d = np.linalg.norm(points - (a + t[:, None] * ab), axis=1) - r.reach_mm
+        gap = np.minimum(gap, d)
+    k = int(np.argmax(gap))
+    return (float(gap[k]), points[k]) if gap[k] > 0 else None

@@ -1,0 +1,614 @@
+"""Gripper options of a ply: which gripper kinds suit it, where they grip, where they drop, who reaches.
+
+Rules (docs/cell.md): air-permeable material needs a non-vacuum gripper; a doubly curved ply needs a
+gripper rated ``double``; a ply whose enclosing rectangle's long side is at most the type's
+``single_max_mm`` takes one gripper along that side, a larger ply two grippers at the rims of its long
+side, held either by one robot (if the rim distance fits its gripper span) or by two robots as a team.
+Every feasible combination becomes an option, so planners can choose.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from itertools import combinations
+from typing import Any
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString, Polygon
+from shapely.ops import polylabel
+
+from ..drape.sag import Pad
+from ..geometry.measures import FLAT_RADIUS_MM, Rect, SurfaceMap, circle_radius, rotation_2d
+from ..inputs.cell import Cell, GripperType, Robot, Table
+from . import arm
+
+
+@dataclass(frozen=True)
+class Placement:
+    """A gripper footprint on the flat pattern: centre and length direction (uv, mm)."""
+
+    center: np.ndarray
+    direction: np.ndarray
+    coverage: float
+
+
+@dataclass(frozen=True, eq=False)
+class GripperOption:
+    index: int
+    robots: tuple[str, ...]
+    grippers: tuple[str, ...]
+    kind: str  # single | pair | team
+    gripper_type: str
+    grips: tuple[dict[str, Any], ...]
+    drops: tuple[dict[str, Any], ...]
+    axis_mm: tuple[float, ...]  # per robot: carriage position for the drop
+    span_mm: float | None  # distance between the two grippers (None for one gripper)
+    predicted_sag_mm: float | None = (
+        None  # carried sag (core.sag); None without the material's bending length
+    )
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "index": self.index,
+            "robots": list(self.robots),
+            "grippers": list(self.grippers),
+            "kind": self.kind,
+            "gripper_type": self.gripper_type,
+            "span_mm": _r(self.span_mm),
+            "predicted_sag_mm": _r(self.predicted_sag_mm, 1),
+            "axis_mm": [_r(a) for a in self.axis_mm],
+            "grips": list(self.grips),
+            "drops": list(self.drops),
+        }
+
+
+def _r(x: float | None, nd: int = 3) -> float | None:
+    return None if x is None else round(float(x), nd)
+
+
+def _vec(v: np.ndarray, nd: int = 6) -> list[float]:
+    return [round(float(x), nd) + 0.0 for x in v]
+
+
+def table_transform(rect: Rect, table: Table) -> tuple[float, np.ndarray, float]:
+    """Angle (deg), offset and height that lay the flat pattern on the table, long side along its x."""
+    angle = table.angle_deg - rect.angle_deg
+    a = np.radians(angle)
+    rot = rotation_2d(a)
+    t = np.asarray(table.center_mm) - rot @ np.asarray(rect.center_uv)
+    return angle, t, table.top_mm
+
+
+def fits_table(rect: Rect, table: Table) -> bool:
+    return rect.length_mm <= table.size_mm[0] + 1e-6 and rect.width_mm <= table.size_mm[1] + 1e-6
+
+
+def _footprint(center: np.ndarray, direction: np.ndarray, gt: GripperType) -> Polygon:
+    d = direction / np.linalg.norm(direction)
+    n = np.array([-d[1], d[0]])
+    hl, hw = gt.length_mm / 2, gt.width_mm / 2
+    corners = [center + sl * hl * d + sw * hw * n for sl, sw in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+    return Polygon(corners)
+
+
+def footprint(p: Placement, gt: GripperType) -> Polygon:
+    return _footprint(p.center, p.direction, gt)
+
+
+def option_pads(option: GripperOption, gt: GripperType) -> list[Pad]:
+    """The option's footprints on the flat pattern with their drop points, for the sag prediction."""
+    drops = {d["gripper"]: d for d in option.drops}
+    pads = []
+    for g in option.grips:
+        c = np.asarray(g["uv_mm"], float)
+        a = np.radians(g["angle_deg"])
+        d = drops[g["gripper"]]
+        pads.append(
+            Pad(
+                _footprint(c, np.array([np.cos(a), np.sin(a)]), gt),
+                c,
+                np.asarray(d["position_mm"], float),
+                np.asarray(d["normal"], float),
+            )
+        )
+    return pads
+
+
+def _coverage(outline: Polygon, center: np.ndarray, direction: np.ndarray, gt: GripperType) -> float:
+    fp = _footprint(center, direction, gt)
+    return float(outline.intersection(fp).area / fp.area)
+
+
+def _cross_mid(outline: Polygon, point: np.ndarray, across: np.ndarray, reach: float) -> np.ndarray | None:
+    """Middle of the longest chord of the outline through ``point`` along ``across``."""
+    line = LineString([point - reach * across, point + reach * across])
+    cut = outline.intersection(line)
+    parts = [g for g in getattr(cut, "geoms", [cut]) if isinstance(g, LineString) and not g.is_empty]
+    if not parts:
+        return None
+    best = max(parts, key=lambda g: g.length)
+    c = np.asarray(best.coords)
+    return (c[0] + c[-1]) / 2
+
+
+def single_placement(outline: Polygon, rect: Rect, gt: GripperType) -> Placement:
+    """One gripper along the rectangle's long side: at its centre when that lies on the ply and covers
+    enough of the footprint, else where the footprint covers the ply best (L, U, C shapes, holes)."""
+    c = np.asarray(rect.center_uv)
+    if outline.buffer(-1.0).contains(shapely.Point(c)):
+        cov = _coverage(outline, c, rect.axis, gt)
+        if cov >= gt.min_coverage:
+            return Placement(c, rect.axis, cov)
+    return best_coverage_placement(outline, rect, gt)
+
+
+def best_coverage_placement(outline: Polygon, rect: Rect, gt: GripperType) -> Placement:
+    """Footprint centre (length along the long side) with the largest share on the ply.
+
+    A coarse grid over the enclosing rectangle, refined twice around the best cell; ties go to the point
+    nearest the ply's centroid, so the piece hangs as evenly as the shape allows. The pole of
+    inaccessibility (``shapely.ops.polylabel``) is always a candidate.
+    """
+
+    a, b = rect.axis, rect.cross
+    ctr = np.asarray(rect.center_uv)
+    cen = np.asarray(outline.centroid.coords[0])
+    cands = [np.asarray(polylabel(outline, 1.0).coords[0])]
+    half = np.array([rect.length_mm / 2, rect.width_mm / 2])
+    best, best_key = None, None
+    for _level in range(3):
+        s = np.linspace(-1.0, 1.0, 13)
+        su, sv = np.meshgrid(s * half[0], s * half[1])
+        pts = ctr + su.reshape(-1, 1) * a + sv.reshape(-1, 1) * b
+        pts = np.vstack([pts, *cands]) if cands else pts
+        cands = []
+        fps = [_footprint(p, a, gt) for p in pts]
+        cov = shapely.area(shapely.intersection(outline, fps)) / (gt.length_mm * gt.width_mm)
+        for p, cv in zip(pts, cov, strict=True):
+            key = (round(float(cv), 4), -float(np.linalg.norm(p - cen)))
+            if best_key is None or key > best_key:
+                best, best_key = p, key
+        ctr, half = best, half / 6.0
+    return Placement(best, a, _coverage(outline, best, a, gt))
+
+
+def rim_placements(outline: Polygon, rect: Rect, gt: GripperType) -> tuple[Placement, Placement] | None:
+    """Two grippers across the long side, one near each end of the enclosing rectangle.
+
+    Where the ply's end is slanted or pointed, a gripper moves inwards (up to 40 % of the half length)
+    until enough of its footprint lies on the ply.
+    """
+    c, a, b = np.asarray(rect.center_uv), rect.axis, rect.cross
+    t = rect.length_mm / 2 - gt.edge_margin_mm - gt.width_mm / 2
+    if t <= 0:
+        return None
+    out = []
+    for sign in (-1.0, 1.0):  # as near the rim as the shape lets the footprint lie on the ply
+        best = None
+        for k in range(9):
+            mid = _cross_mid(outline, c + sign * t * (1.0 - 0.05 * k) * a, b, rect.length_mm + rect.width_mm)
+            if mid is None:
+                continue
+            cand = Placement(mid, b, _coverage(outline, mid, b, gt))
+            if best is None or cand.coverage > best.coverage + 1e-9:
+                best = cand
+            if cand.coverage >= gt.min_coverage:
+                best = cand
+                break
+        if best is None:
+            return None
+        out.append(best)
+    return out[0], out[1]
+
+
+def spread_placements(outline: Polygon, rect: Rect, gt: GripperType, n: int = 4) -> list[Placement] | None:
+    """``n`` grippers across the long side, evenly spread from rim to rim (each on the chord's middle)."""
+    c, a, b = np.asarray(rect.center_uv), rect.axis, rect.cross
+    t = rect.length_mm / 2 - gt.edge_margin_mm - gt.width_mm / 2
+    if t <= 0:
+        return None
+    out = []
+    for s in np.linspace(-t, t, n):
+        mid = _cross_mid(outline, c + s * a, b, rect.length_mm + rect.width_mm)
+        if mid is None:
+            return None
+        out.append(Placement(mid, b, _coverage(outline, mid, b, gt)))
+    return out
+
+
+def _on_ply(
+    outline: Polygon, center: np.ndarray, d: np.ndarray, half: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Ends of the gripper's centre line where it lies on the ply (the part that must bend with it)."""
+    line = LineString([center - half * d, center + half * d])
+    cut = outline.intersection(line)
+    parts = [g for g in getattr(cut, "geoms", [cut]) if isinstance(g, LineString) and not g.is_empty]
+    if not parts:
+        return center - half * d, center + half * d
+    seg = max(parts, key=lambda g: g.length)
+    c = np.asarray(seg.coords)
+    a, b = c[0], c[-1]
+    return (a, b) if np.dot(b - a, d) >= 0 else (b, a)
+
+
+@dataclass(frozen=True)
+class _Pose:
+    grip: dict[str, Any]
+    drop: dict[str, Any]
+    table_xyz: np.ndarray
+    drop_xyz: np.ndarray
+    bend: float | None
+
+
+def _pose(
+    gripper: str,
+    p: Placement,
+    gt: GripperType,
+    smap: SurfaceMap,
+    tt: tuple[float, np.ndarray, float],
+    cache: dict[int, _Pose] | None = None,
+) -> _Pose:
+    """Grip and drop pose of one gripper footprint; geometry is computed once per footprint."""
+    if cache is not None and id(p) in cache:
+        base = cache[id(p)]
+        return _Pose(
+            base.grip | {"gripper": gripper},
+            base.drop | {"gripper": gripper},
+            base.table_xyz,
+            base.drop_xyz,
+            base.bend,
+        )
+    pose = _pose_geometry(gripper, p, gt, smap, tt)
+    if cache is not None:
+        cache[id(p)] = pose
+    return pose
+
+
+def _pose_geometry(
+    gripper: str, p: Placement, gt: GripperType, smap: SurfaceMap, tt: tuple[float, np.ndarray, float]
+) -> _Pose:
+    angle, t, z = tt
+    a = np.radians(angle)
+    rot = rotation_2d(a)
+    d = p.direction / np.linalg.norm(p.direction)
+    xy, dxy = rot @ p.center + t, rot @ d
+    table_xyz = np.array([xy[0], xy[1], z])
+    ends = _on_ply(smap.outline, p.center, d, gt.length_mm / 2)
+    pts, nrm = smap.point(np.array([ends[0], p.center, ends[1]]))
+    pos, n = pts[1], nrm[1]
+    tan = smap.tangent(p.center[None, :], d)[0]
+    tan = tan - np.dot(tan, n) * n
+    tan /= np.linalg.norm(tan)
+    rad = circle_radius(pts[0], pts[1], pts[2])
+    bend = None if rad > FLAT_RADIUS_MM else rad
+    uv_angle = float(np.degrees(np.arctan2(d[1], d[0])))  # in the flat pattern; `direction` is the world one
+    grip = {
+        "gripper": gripper,
+        "uv_mm": _vec(p.center, 3),
+        "angle_deg": round(uv_angle, 4),
+        "position_mm": _vec(table_xyz, 3),
+        "normal": [0.0, 0.0, 1.0],
+        "direction": _vec([dxy[0], dxy[1], 0.0]),
+    }
+    drop = {
+        "gripper": gripper,
+        "uv_mm": _vec(p.center, 3),
+        "position_mm": _vec(pos, 3),
+        "normal": _vec(n),
+        "direction": _vec(tan),
+        "bend_radius_mm": _r(bend, 2),
+    }
+    return _Pose(grip, drop, table_xyz, pos, bend)
+
+
+#: a drop whose normal leans further than this from the vertical away from the robot faces the far
+#: side of the tool: the gripper must come in along the normal, from beyond the tool
+FAR_SIDE_DEG = 60.0
+
+
+def faces_away(robot: Robot, a: float, drop_xyz: np.ndarray, normal: np.ndarray) -> float | None:
+    """The angle (deg) from the vertical the drop's normal leans away from ``robot`` (carriage at
+    ``a``) when more than :data:`FAR_SIDE_DEG`, else None.
+
+    The gripper presses along the normal with the wrist above the pad, so such a drop puts the wrist
+    beyond the tool, lower than the crown between: the arm, coming from its own side of the tool, has
+    to reach around it and its links cross the tool (measured: the quarter cylinder's flank facing R2,
+    reached by R1, its upper arm or forearm in the tool on every such drop of the traditional plan). A
+    real arm cannot lay it: the other robot, facing that flank, can.
+    """
+    d = np.asarray(robot.axis.direction, float)
+    to_robot = robot.shoulder(a) - np.asarray(drop_xyz, float)
+    to_robot -= d * float(to_robot @ d)  # across the rail, not along it
+    to_robot[2] = 0.0
+    if np.linalg.norm(to_robot) < 1e-9:
+        return None
+    to_robot /= np.linalg.norm(to_robot)
+    n = np.asarray(normal, float) / np.linalg.norm(normal)
+    away = -float(n @ to_robot)
+    lean = float(np.degrees(np.arctan2(away, n[2])))
+    return lean if lean > FAR_SIDE_DEG else None
+
+
+def _reach(robot: Robot, poses: list[_Pose], team: bool = False) -> tuple[float | None, str | None]:
+    """Drop axis position of ``robot`` for its poses, or None and the reason it cannot."""
+    drops = np.array([p.drop_xyz for p in poses])
+    grips = np.array([p.table_xyz for p in poses])
+    if not robot.reaches(robot.table_axis_mm, grips):
+        return None, f"{robot.id} cannot reach the grip points on the table"
+    a = robot.axis.position_of(float(drops[:, 0].mean()))
+    if not robot.reaches(a, drops):
+        dist = np.linalg.norm(drops - robot.shoulder(a), axis=1).max()
+        return None, f"{robot.id} cannot reach the drop ({dist:.0f} mm > reach {robot.reach_mm:.0f} mm)"
+    for p in poses:
+        lean = faces_away(robot, a, p.drop_xyz, np.asarray(p.drop["normal"], float))
+        if lean is not None:
+            return None, (
+                f"{robot.id} cannot lay it: the drop faces the far side of the tool (normal {lean:.0f}° "
+                f"from vertical away from {robot.id}, more than {FAR_SIDE_DEG:.0f}°)"
+            )
+    return _beside_pedestal(robot, a, drops, _wrists(robot, poses, team))
+
+
+def _wrists(robot: Robot, poses: list[_Pose], team: bool) -> list[np.ndarray]:
+    """Where the rig can put the wrist for these drops: between two pads, the bar's middle; one pad
+    alone, a slot's offset along the bar either way (turned or not, :func:`arm.single_wrists`), one way
+    only for a team (its bars are never turned)."""
+    normals = np.array([p.drop["normal"] for p in poses], float)
+    if len(poses) != 1:
+        return [arm.wrist_centre(np.array([p.drop_xyz for p in poses]), normals)]
+    ids = [g.id for g in robot.grippers]
+    g = str(poses[0].grip.get("gripper", ""))
+    offset = arm.slot_offset_mm(ids.index(g), len(ids)) if g in ids else 0.0
+    both = arm.single_wrists(
+        poses[0].drop_xyz, normals[0], np.asarray(poses[0].drop["direction"], float), offset
+    )
+    return both[:1] if team else both
+
+
+def _beside_pedestal(
+    robot: Robot, a: float, drops: np.ndarray, wrists: list[np.ndarray]
+) -> tuple[float | None, str | None]:
+    """The carriage position ``a`` (abreast of the drop), or one short of or beyond it along the rail
+    where the wrist is not under the shoulder (:mod:`arm`), or None and the reason. ``wrists``: where
+    the rig can put the wrist (:func:`_wrists`); one out from under the shoulder will do.
+
+    Abreast of a drop low on a steep near flank the wrist sits over the robot's own pedestal: the arm
+    folds over its base with its plane pointing into the mould (measured: the 120-ply half cone's 11
+    such plies, an arm in the tool on each). Stopped short along the rail, the arm reaches the same
+    pads from the side, its plane along the rail beside the flank.
+    """
+    if any(not arm.under_shoulder(robot, a, w) for w in wrists):
+        return a, None
+    wrist = wrists[0]
+    for b in arm.carriage_beside(robot, a, wrist):
+        if robot.reaches(b, drops):
+            return b, None
+    return None, (
+        f"{robot.id} cannot lay it: its wrist would sit over its own pedestal, under the shoulder "
+        f"(drop close to its rail on a steep flank), and no carriage position along the rail within reach "
+        f"moves it out"
+    )
+
+
+def enumerate_options(
+    ply_id: str,
+    outline: Polygon,
+    rect: Rect,
+    curvature: str,
+    air_permeable: bool,
+    smap: SurfaceMap,
+    cell: Cell,
+    tt: tuple[float, np.ndarray, float],
+) -> tuple[list[GripperOption], list[tuple[str, str]]]:
+    """All feasible options (stable order: gripper type, then single/pair per robot, then teams).
+
+    ``why`` holds ``(gripper type, reason)`` for every way that did not work, for the types some robot
+    carries only, so that a ply without options can be explained type by type.
+    """
+    options: list[GripperOption] = []
+    why: list[tuple[str, str]] = []
+    for gt in cell.gripper_types.values():
+        cache: dict[int, _Pose] = {}
+        holders = [r for r in cell.robots if r.grippers_of(gt.name)]
+        if not holders:
+            continue
+
+        def no(reason: str, name: str = gt.name) -> None:
+            why.append((name, reason))
+
+        if air_permeable and gt.vacuum:
+            no("vacuum gripper on air-permeable material")
+            continue
+        if not gt.handles(curvature):
+            no(f"rated {gt.curvature}-curved, ply is {curvature}-curved")
+            continue
+        if rect.length_mm <= gt.single_max_mm:
+            pl = single_placement(outline, rect, gt)
+            if pl.coverage < gt.min_coverage:
+                no(f"only {pl.coverage:.0%} of the gripper on the ply (needs {gt.min_coverage:.0%})")
+                continue
+            for r in holders:
+                g = r.grippers_of(gt.name)[0]
+                pose = _pose(g.id, pl, gt, smap, tt, cache)
+                if pose.bend is not None and pose.bend < gt.min_bend_radius_mm:
+                    no(f"must bend to {pose.bend:.0f} mm < {gt.min_bend_radius_mm:.0f} mm")
+                    break
+                a, reason = _reach(r, [pose])
+                if a is None:
+                    no(str(reason))
+                    continue
+                options.append(
+                    GripperOption(
+                        len(options),
+                        (r.id,),
+                        (g.id,),
+                        "single",
+                        gt.name,
+                        (pose.grip,),
+                        (pose.drop,),
+                        (a,),
+                        None,
+                    )
+                )
+            continue
+        rims = rim_placements(outline, rect, gt)
+        if rims is None:
+            no("no rim positions on the ply")
+            continue
+        low = [p for p in rims if p.coverage < gt.min_coverage]
+        if low:
+            no(
+                f"only {min(p.coverage for p in low):.0%} of a rim gripper on the ply (needs {gt.min_coverage:.0%})"
+            )
+            continue
+        span = float(np.linalg.norm(rims[1].center - rims[0].center))
+        poses_ok = True
+        for r in holders:  # two grippers of one robot
+            gs = r.grippers_of(gt.name)
+            if len(gs) < 2:
+                no(
+                    f"{r.id} carries one {gt.name}, the ply ({rect.length_mm:.0f} mm > {gt.single_max_mm:.0f} mm) "
+                    "needs two"
+                )
+                continue
+            if not r.span_min_mm <= span <= r.span_max_mm:
+                no(f"rims {span:.0f} mm apart, {r.id} spans {r.span_min_mm:.0f}..{r.span_max_mm:.0f} mm")
+                continue
+            poses = [_pose(gs[k].id, rims[k], gt, smap, tt, cache) for k in range(2)]
+            if any(p.bend is not None and p.bend < gt.min_bend_radius_mm for p in poses):
+                no(f"must bend tighter than {gt.min_bend_radius_mm:.0f} mm")
+                poses_ok = False
+                break
+            a, reason = _reach(r, poses)
+            if a is None:
+                no(str(reason))
+                continue
+            options.append(
+                GripperOption(
+                    len(options),
+                    (r.id,),
+                    (gs[0].id, gs[1].id),
+                    "pair",
+                    gt.name,
+                    tuple(p.grip for p in poses),
+                    tuple(p.drop for p in poses),
+                    (a,),
+                    span,
+                )
+            )
+        if not poses_ok:
+            continue
+        if len(holders) < 2:
+            no(f"no team: only {holders[0].id} carries a {gt.name}")
+            continue
+        if span < cell.team_span_min_mm:
+            no(f"rims {span:.0f} mm apart, a team needs {cell.team_span_min_mm:.0f} mm")
+            continue
+        for r1, r2 in combinations(holders, 2):  # one gripper of each robot
+            g1, g2 = r1.grippers_of(gt.name)[0], r2.grippers_of(gt.name)[0]
+            best = None
+            for order in ((0, 1), (1, 0)):
+                poses = [
+                    _pose(g1.id, rims[order[0]], gt, smap, tt, cache),
+                    _pose(g2.id, rims[order[1]], gt, smap, tt, cache),
+                ]
+                a1, why1 = _reach(r1, poses[:1], team=True)
+                a2, why2 = _reach(r2, poses[1:], team=True)
+                if a1 is None or a2 is None:
+                    no(f"team {r1.id}+{r2.id}: {why1 or why2}")
+                    continue
+                cost = float(
+                    np.linalg.norm(poses[0].drop_xyz - r1.shoulder(a1))
+                    + np.linalg.norm(poses[1].drop_xyz - r2.shoulder(a2))
+                )
+                if best is None or cost < best[0] - 1e-6:
+                    best = (cost, poses, a1, a2)
+            if best is not None:
+                _c, poses, a1, a2 = best
+                options.append(
+                    GripperOption(
+                        len(options),
+                        (r1.id, r2.id),
+                        (g1.id, g2.id),
+                        "team",
+                        gt.name,
+                        tuple(p.grip for p in poses),
+                        tuple(p.drop for p in poses),
+                        (a1, a2),
+                        span,
+                    )
+                )
+        if cell.max_grippers_per_ply >= 4:
+            options += _team_of_pairs(outline, rect, gt, holders, smap, tt, cell, len(options), no)
+    return options, why
+
+
+def _team_of_pairs(
+    outline: Polygon,
+    rect: Rect,
+    gt: GripperType,
+    holders: list[Robot],
+    smap: SurfaceMap,
+    tt: tuple[float, np.ndarray, float],
+    cell: Cell,
+    start: int,
+    no,
+) -> list[GripperOption]:
+    """Long plies held by two grippers of each of two robots, spread evenly along the long side
+    (kind ``team_pairs``: each robot's two grippers one spacing apart, the robots at either end)."""
+    spots = spread_placements(outline, rect, gt, 4)
+    if spots is None:
+        no("team of pairs: no room for four grippers along the ply")
+        return []
+    if min(p.coverage for p in spots) < gt.min_coverage:
+        no(f"team of pairs: only {min(p.coverage for p in spots):.0%} of a gripper on the ply")
+        return []
+    spacing = float(np.linalg.norm(spots[1].center - spots[0].center))
+    out: list[GripperOption] = []
+    if 2 * spacing < cell.team_span_min_mm:  # the two robots' pairs, centre to centre
+        no(f"team of pairs: pairs {2 * spacing:.0f} mm apart, a team needs {cell.team_span_min_mm:.0f} mm")
+        return out
+    for r1, r2 in combinations(holders, 2):
+        g1, g2 = r1.grippers_of(gt.name)[:2], r2.grippers_of(gt.name)[:2]
+        if len(g1) < 2 or len(g2) < 2:
+            no(f"team of pairs {r1.id}+{r2.id}: each robot needs two {gt.name}s")
+            continue
+        if not all(r.span_min_mm <= spacing <= r.span_max_mm for r in (r1, r2)):
+            no(f"team of pairs {r1.id}+{r2.id}: grippers {spacing:.0f} mm apart, outside a robot's span")
+            continue
+        best = None
+        for first, second in ((spots[:2], spots[2:]), (spots[2:], spots[:2])):
+            poses = [_pose(g1[k].id, first[k], gt, smap, tt) for k in range(2)] + [
+                _pose(g2[k].id, second[k], gt, smap, tt) for k in range(2)
+            ]
+            if any(p.bend is not None and p.bend < gt.min_bend_radius_mm for p in poses):
+                no(f"team of pairs: must bend tighter than {gt.min_bend_radius_mm:.0f} mm")
+                return out
+            a1, why1 = _reach(r1, poses[:2], team=True)
+            a2, why2 = _reach(r2, poses[2:], team=True)
+            if a1 is None or a2 is None:
+                no(f"team of pairs {r1.id}+{r2.id}: {why1 or why2}")
+                continue
+            cost = sum(
+                float(np.linalg.norm(p.drop_xyz - r.shoulder(a)))
+                for p, r, a in zip(poses, (r1, r1, r2, r2), (a1, a1, a2, a2), strict=True)
+            )
+            if best is None or cost < best[0] - 1e-6:
+                best = (cost, poses, a1, a2)
+        if best is not None:
+            _c, poses, a1, a2 = best
+            out.append(
+                GripperOption(
+                    start + len(out),
+                    (r1.id, r2.id),
+                    tuple(p.grip["gripper"] for p in poses),
+                    "team_pairs",
+                    gt.name,
+                    tuple(p.grip for p in poses),
+                    tuple(p.drop for p in poses),
+                    (a1, a2),
+                    spacing,
+                )
+            )
+    return out

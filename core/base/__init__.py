@@ -1,0 +1,1 @@
+"""Shared plumbing of every stage: errors, atomic output, child processes, input validation."""

@@ -1,0 +1,1 @@
+"""Independent checks of a schedule and a plan: rules, spatial conflicts, workspaces."""

@@ -1,0 +1,70 @@
+"""A plan checked against its plybook and cell before a scene is built from it.
+
+Apart from :mod:`core.plan` (the document: schema, write, load) because it needs the planning
+layer's :func:`~core.planning.run.load_instance`, which itself writes plans: keeping the check here
+keeps the imports one-way (``plan_check`` -> ``planning.run`` -> ``plan``).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import replace
+from typing import Any
+
+from ..base.errors import InputError, PlanningError
+from ..model.instance import Instance
+from ..model.plan import intrinsic_problems, resolve, schedule_of
+from ..planning.run import load_instance
+from .schedule_check import check_schedule
+
+
+def verify(doc: dict[str, Any], plan_path: str | os.PathLike[str]) -> Instance:
+    """Check a schema-valid plan on its own and against the instance of its plybook and cell.
+
+    A plan is a file like any other: before a scene is built from it, it must keep the rules of
+    :func:`intrinsic_problems`, use only plies, robots and gripper options of its plybook in its cell,
+    and, when it covers the whole plybook (every plan ``plyteam plan`` writes), pass the project's
+    independent schedule check. Raises :class:`InputError` naming the plan and the first broken rule.
+    """
+    where = f"plan {plan_path}"
+    problems = intrinsic_problems(doc)
+    if problems:
+        raise InputError(
+            f"{where}: {problems[0]}" + (f" (and {len(problems) - 1} more)" if len(problems) > 1 else "")
+        )
+    book, cell = resolve(doc, plan_path, "plybook"), resolve(doc, plan_path, "cell")
+    if book is None:
+        raise InputError(f"{where}: names no plybook, so it cannot be checked or simulated")
+    try:
+        instance, _b, _c = load_instance(book, cell)
+    except PlanningError as exc:
+        raise InputError(f"{where}: {exc}") from None
+    # a plan may carry two plies per trip wherever the cell allows it (its planner decided to)
+    instance = replace(instance, two_per_trip=True)
+    extra_r = [r for r in doc["robots"] if r not in instance.robots]
+    extra_p = [p for p in doc["plies"] if p not in instance.plies]
+    if extra_r or extra_p:
+        what = f"robot {extra_r[0]}" if extra_r else f"ply {extra_p[0]}"
+        raise InputError(f"{where}: {what} is not in {book.name} and its cell")
+    for k, a in enumerate(doc["actions"]):
+        n = len(instance.options_of(a["ply"]))
+        if a.get("option") is not None and a["option"] >= n:
+            raise InputError(
+                f"{where}: actions[{k}] uses option {a['option']} of ply {a['ply']}, which has "
+                f"{n} gripper option(s)"
+            )
+    if set(doc["plies"]) == set(instance.plies) and list(doc["robots"]) == list(instance.robots):
+        if {tuple(p) for p in doc["precedence"]} != {tuple(p) for p in instance.precedence}:
+            raise InputError(f"{where}: its precedence differs from the analysis of {book.name}")
+        schedule = schedule_of(doc)
+        problems = check_schedule(instance, schedule)
+        chosen = schedule.chosen_options()
+        wrong = [p for p, k in (doc.get("assignment") or {}).items() if chosen.get(p) != k]
+        if wrong and not problems:
+            problems.append(f"assignment of {wrong[0]} is not the option its pick uses")
+        if problems:
+            raise InputError(
+                f"{where}: fails the schedule check: {problems[0]}"
+                + (f" (and {len(problems) - 1} more)" if len(problems) > 1 else "")
+            )
+    return instance

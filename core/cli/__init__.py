@@ -1,0 +1,1 @@
+"""The ``plyteam`` command: one module per subcommand."""

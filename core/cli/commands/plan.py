@@ -1,0 +1,171 @@
+"""``plyteam plan``: schedule a plybook with one approach and write the plan JSON."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from ...base.errors import InputError
+from ...planning import APPROACHES, ENGINES
+
+HELP = "schedule a plybook (traditional / simple / parallel / optimal) and write the plan JSON"
+
+
+def add_model_options(p: argparse.ArgumentParser) -> None:
+    """What the planners model (workspaces, trips) and when the search may stop: ``plan`` and ``compare``."""
+    p.add_argument(
+        "--workspace-model",
+        action="store_true",
+        help="plan around the arms' workspaces (transport, drape, return, the shared table): "
+        "safer, longer plans; without it the plan still reports where the arms would meet",
+    )
+    p.add_argument(
+        "--two-per-trip",
+        action="store_true",
+        help="optimal: a robot may pick a second single-gripper ply with its free gripper before "
+        "placing the first, where the cell allows it (shorter plans; `plyteam simulate` does "
+        "not animate such trips yet; default: one ply per trip)",
+    )
+    p.add_argument(
+        "--target-gap",
+        type=float,
+        default=2.0,
+        metavar="PCT",
+        help="optimal: stop once the certified gap is at most PCT %% (default 2; 0: run to the "
+        "time limit unless optimality is proven)",
+    )
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("plybook", help="plybook manifest (JSON)")
+    p.add_argument("--cell", help="cell file (default: the cell the plybook names, or cell.json beside it)")
+    p.add_argument("--approach", choices=list(APPROACHES), default="parallel", help="default: parallel")
+    engines = sorted({e for es in ENGINES.values() for e in es})
+    p.add_argument(
+        "--engine",
+        choices=engines,
+        help="planner engine (default per approach: "
+        + ", ".join(f"{a}: {e[0]}" for a, e in ENGINES.items())
+        + ")",
+    )
+    p.add_argument(
+        "--time-limit", type=float, default=60.0, metavar="S", help="planner time limit, s (default 60)"
+    )
+    add_model_options(p)
+    p.add_argument("--out", default="plan.json", help="plan file to write (default: plan.json)")
+    p.add_argument("--pddl", metavar="DIR", help="also write the ENHSP model as PDDL domain/problem files")
+    p.add_argument("--gantt", metavar="PNG", help="also draw a Gantt chart (robots and table)")
+    p.add_argument(
+        "--verify",
+        action="store_true",
+        help="check the plan's robot motion in the simulation (robots only, no cloth) and re-plan with "
+        "each colliding pair of actions kept apart until nothing collides (needs bpy)",
+    )
+    p.add_argument(
+        "--verify-iterations",
+        type=int,
+        default=6,
+        metavar="N",
+        help="--verify: at most N re-plans (default 6); exit 1 if collisions remain",
+    )
+
+
+def summary_lines(doc: dict[str, Any]) -> list[str]:
+    pl = doc["planner"]
+    lines = [
+        f"{doc['name']}: {doc['approach']} plan ({pl['engine']}, {pl['status']}), "
+        f"{len(doc['plies'])} plies, {len(doc['robots'])} robots",
+        f"makespan     {doc['makespan_s']:9.2f} s",
+    ]
+    base = doc.get("baseline")
+    if base:
+        lines.append(
+            f"traditional  {base['makespan_s']:9.2f} s   ratio {base['ratio']:.3f} "
+            f"({(1 - base['ratio']) * 100:.1f} % shorter)"
+            if base["ratio"] <= 1
+            else f"traditional  {base['makespan_s']:9.2f} s   ratio {base['ratio']:.3f}"
+        )
+    if pl.get("lower_bound_s") is not None:
+        g = pl.get("gap")
+        lines.append(
+            f"lower bound  {pl['lower_bound_s']:9.2f} s   gap {g * 100:.1f} %"
+            if g is not None
+            else f"lower bound  {pl['lower_bound_s']:9.2f} s"
+        )
+    lines.append(
+        f"planner time {pl['wall_s']:9.2f} s"
+        + (
+            f"   ({pl['model_actions']} model actions, plan length {pl.get('plan_length', '-')})"
+            if "model_actions" in pl
+            else ""
+        )
+    )
+    sc = doc.get("checks", {}).get("spatial_conflicts")
+    if sc is not None:
+        lines.append(
+            "spatial      no conflicts"
+            if sc["ok"]
+            else f"spatial      {len(sc['violations'])} conflict(s): {sc['violations'][0]}"
+        )
+        adv = sc.get("workspace_advisory")
+        if adv and adv["violations"]:
+            lines.append(
+                f"workspace    {adv['violations']} place(s) where the arms would meet (not planned around; "
+                f"--workspace-model does): {adv['first'][0]}"
+            )
+    v = pl.get("verify")
+    if v:
+        its = v["iterations"]
+        found = sum(len(it["collisions"]) for it in its)
+        lines.append(
+            f"verify       {v['outcome']}: {len(its)} plan(s), {found} collision range(s) found, "
+            f"{len(v['phase_conflicts'])} phase pair(s) added, {v['collisions']} left; makespan "
+            f"{v['makespan_before_s']:.2f} -> {v['makespan_s']:.2f} s ({v['wall_s']:.1f} s)"
+        )
+    lines.append(f"validated by {', '.join(pl.get('validated_by', []))}")
+    return lines
+
+
+def target_gap(percent: float) -> float | None:
+    """The ``--target-gap`` percentage as a fraction (None: no early stop)."""
+    if not 0 <= percent < 100 or percent != percent:
+        raise InputError(f"--target-gap {percent:g}: give a percentage in [0, 100)")
+    return percent / 100 or None
+
+
+def run(args: argparse.Namespace) -> int:
+    import sys
+
+    from ...planning.run import plan_plybook
+    from ...planning.verify import outcome_line
+
+    if args.verify_iterations < 0:
+        raise InputError(f"--verify-iterations {args.verify_iterations}: must be 0 or more")
+
+    doc = plan_plybook(
+        args.plybook,
+        args.cell,
+        approach=args.approach,
+        engine=args.engine,
+        time_limit_s=args.time_limit,
+        out=args.out,
+        pddl_dir=args.pddl,
+        gantt=args.gantt,
+        target_gap=target_gap(args.target_gap),
+        workspace_model=args.workspace_model,
+        two_per_trip=args.two_per_trip,
+        verify=args.verify,
+        verify_iterations=args.verify_iterations,
+    )
+    for line in summary_lines(doc):
+        print(line)
+    print(
+        f"wrote {args.out}"
+        + (f", {args.gantt}" if args.gantt else "")
+        + (f", PDDL in {args.pddl}" if args.pddl else "")
+    )
+    problem = outcome_line(doc)
+    if problem:
+        print(f"plyteam plan: {problem}", file=sys.stderr)
+        return 1
+    return 0

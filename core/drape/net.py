@@ -1,0 +1,398 @@
+"""Kinematic draping: the pin-jointed net (fishnet) of a woven ply laid on the tool surface.
+
+A composites engineer has the tool surface, a seed point, a fibre direction and the ply's flat
+outline; the draped shape follows from the fabric's kinematics. The fabric is a net of inextensible
+warp and weft segments of length ``step`` pinned at their crossings, free to shear:
+1. two generators start at the seed, along the fibre direction and across it, as straight as the
+   surface lets them (each node the point at distance ``step`` from the last, on the surface, in the
+   plane of the last segment and the surface normal, i.e. a discrete geodesic);
+2. every other node closes a cell: it is the point on the surface at distance ``step`` from both its
+   warp and its weft neighbour (on the side away from the cell's third node), computed front by front
+   (all nodes with the same |i| + |j| at once);
+3. the shear angle of a cell is 90 degrees minus the angle between its warp and weft edges.
+The ply's mesh is its flat outline triangulated (UV = flat pattern, mm) and carried onto the net by
+bilinear interpolation in the cell, then onto the surface.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from shapely.geometry import Polygon
+
+from ..base.errors import InputError
+from ..geometry import meshing
+from ..geometry.surface import TriSurface
+
+#: a node counts as on the tool when its closest surface point is this near (mm)
+ON_SURFACE_MM = 0.05
+#: locking angles (deg) per material class: conservative picture-frame values (docs/plybook.md)
+LOCKING_ANGLE_DEG = {"woven": 40.0, "satin": 45.0, "ncf": 30.0, "ud": 5.0}
+
+
+@dataclass(frozen=True, eq=False)
+class Net:
+    """Nodes ``xyz[i, j]`` at flat ``origin_uv + R(angle)·(i·step, j·step)``; NaN where off the tool."""
+
+    xyz: np.ndarray  # (ni, nj, 3)
+    i0: int  # index of the seed row/column in the arrays
+    j0: int
+    step: float
+    origin_uv: np.ndarray
+    warp_uv: np.ndarray  # unit direction of the warp (i) in the flat pattern
+
+    @property
+    def weft_uv(self) -> np.ndarray:
+        return np.array([-self.warp_uv[1], self.warp_uv[0]])
+
+    def cell_shear_deg(self) -> np.ndarray:
+        """(ni-1, nj-1) shear angles of the cells (NaN where a corner is off the tool)."""
+        a = self.xyz[1:, :-1] - self.xyz[:-1, :-1]
+        b = self.xyz[:-1, 1:] - self.xyz[:-1, :-1]
+        c = self.xyz[1:, 1:] - self.xyz[:-1, 1:]  # opposite sides, averaged for a centred estimate
+        d = self.xyz[1:, 1:] - self.xyz[1:, :-1]
+        e1, e2 = a + c, b + d
+        cos = np.einsum("ijk,ijk->ij", e1, e2) / (np.linalg.norm(e1, axis=2) * np.linalg.norm(e2, axis=2))
+        return 90.0 - np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+    def grid_uv(self, uv: np.ndarray) -> np.ndarray:
+        """Flat pattern points in net coordinates (fractional i, j from the array origin)."""
+        d = np.asarray(uv, float) - self.origin_uv
+        return np.column_stack(
+            [d @ self.warp_uv / self.step + self.i0, d @ self.weft_uv / self.step + self.j0]
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class Drape:
+    vertices: np.ndarray
+    faces: np.ndarray
+    uv: np.ndarray
+    shear_deg: np.ndarray  # per face
+    net: Net
+    max_shear_deg: float
+    max_height_mm: float  # largest distance of a net node from the surface
+
+
+def _on_plane(
+    base: np.ndarray, a_vec: np.ndarray, b_vec: np.ndarray, q: np.ndarray, n: np.ndarray, theta: np.ndarray
+) -> np.ndarray:
+    """Angle of ``base + cos·a_vec + sin·b_vec`` on the plane through ``q`` with normal ``n``, nearest ``theta``."""
+    c = np.einsum("ij,ij->i", base - q, n)
+    a, b = np.einsum("ij,ij->i", a_vec, n), np.einsum("ij,ij->i", b_vec, n)
+    amp = np.maximum(np.hypot(a, b), 1e-12)
+    phi = np.arctan2(b, a)
+    delta = np.arccos(np.clip(-c / amp, -1.0, 1.0))
+    roots = np.stack([phi + delta, phi - delta])
+    d = (roots - theta + np.pi) % (2 * np.pi) - np.pi
+    k = np.argmin(np.abs(d), axis=0)
+    return theta + d[k, np.arange(len(theta))]
+
+
+def _solve_on_surface(
+    surface: TriSurface, base: np.ndarray, a_vec: np.ndarray, b_vec: np.ndarray, iters: int = 6
+) -> tuple[np.ndarray, np.ndarray]:
+    """Points ``base + cos(t)·a_vec + sin(t)·b_vec`` on the surface, ``t`` near 0.
+
+    Each iteration intersects the circle with the plane of the face under the current point, exactly;
+    it settles once the face no longer changes (two or three iterations on a smooth tool).
+    """
+    theta = np.zeros(len(base))
+    x = base + a_vec
+    for _ in range(iters):
+        q, face, ht = surface.project(x)
+        if np.all(np.abs(ht) < 1e-6):
+            break
+        theta = _on_plane(base, a_vec, b_vec, q, surface.normals[face], theta)
+        x = base + np.cos(theta)[:, None] * a_vec + np.sin(theta)[:, None] * b_vec
+    else:
+        q, _f, _h = surface.project(x)
+    return x, np.linalg.norm(x - q, axis=1) < ON_SURFACE_MM
+
+
+def _circle_point(
+    surface: TriSurface,
+    a: np.ndarray,
+    b: np.ndarray,
+    away: np.ndarray,
+    h: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Points on the surface at distance ``h`` from both ``a`` and ``b`` (away from ``away``)."""
+    m = (a + b) / 2
+    w = b - a
+    c = np.linalg.norm(w, axis=1)
+    ok = c < 2 * h * 0.999
+    w = w / np.maximum(c, 1e-12)[:, None]
+    r = np.sqrt(np.maximum(h * h - c * c / 4, 0.0))
+    n = np.cross(a - away, b - away)  # normal of the cell (either sign: only spans the circle plane)
+    n /= np.maximum(np.linalg.norm(n, axis=1), 1e-12)[:, None]
+    u2 = n - np.einsum("ij,ij->i", n, w)[:, None] * w
+    u2 /= np.maximum(np.linalg.norm(u2, axis=1), 1e-12)[:, None]
+    u1 = np.cross(w, u2)
+    u1 *= np.sign(np.einsum("ij,ij->i", u1, m - away) + 1e-12)[:, None]
+    x, on = _solve_on_surface(surface, m, r[:, None] * u1, r[:, None] * u2)
+    return x, ok & on
+
+
+def _geodesic_steps(
+    surface: TriSurface,
+    start: np.ndarray,
+    dirs: np.ndarray,
+    h: float,
+    n: int,
+) -> np.ndarray:
+    """``n`` nodes along each direction from ``start`` (rows of ``dirs``), each ``h`` from the last,
+    in the plane of the last segment and the surface normal (a discrete geodesic)."""
+    k = len(dirs)
+    out = np.full((k, n + 1, 3), np.nan)
+    out[:, 0] = start
+    prev = np.repeat(start[None], k, axis=0)
+    t = dirs.copy()
+    alive = np.ones(k, bool)
+    _q, face, _ht = surface.project(prev)
+    nrm = surface.normals[face]
+    for s in range(1, n + 1):
+        t = t - np.einsum("ij,ij->i", t, nrm)[:, None] * nrm
+        t /= np.maximum(np.linalg.norm(t, axis=1), 1e-12)[:, None]
+        x, on = _solve_on_surface(surface, prev, h * t, h * nrm)
+        alive &= on
+        out[alive, s] = x[alive]
+        _q, face, _ht = surface.project(x)
+        nrm = surface.normals[face]
+        t = (x - prev) / h
+        prev = x
+    return out
+
+
+def build_net(
+    surface: TriSurface,
+    seed: np.ndarray,
+    direction: np.ndarray,
+    step: float,
+    i_range: tuple[int, int],
+    j_range: tuple[int, int],
+    origin_uv: np.ndarray,
+    warp_uv: np.ndarray,
+) -> Net:
+    """The fishnet over node indices ``i_range`` x ``j_range`` (inclusive, the seed at 0, 0)."""
+    q, face, _ht = surface.project(seed[None])
+    seed = q[0]
+    n = surface.normals[face[0]]
+    d = np.asarray(direction, float)
+    d = d - (d @ n) * n
+    if np.linalg.norm(d) < 1e-9:
+        raise InputError("drape: the fibre direction is normal to the tool at the seed point")
+    d /= np.linalg.norm(d)
+    e = np.cross(n, d)  # weft: +90 degrees from the warp seen from outside
+    (ia, ib), (ja, jb) = i_range, j_range
+    ni, nj = ib - ia + 1, jb - ja + 1
+    i0, j0 = -ia, -ja
+    xyz = np.full((ni, nj, 3), np.nan)
+    lens = [ib, -ia, jb, -ja]
+    gens = _geodesic_steps(surface, seed, np.array([d, -d, e, -e]), step, max(max(lens), 1))
+    xyz[i0:, j0] = gens[0, : ib + 1]
+    xyz[i0::-1, j0] = gens[1, : -ia + 1]
+    xyz[i0, j0:] = gens[2, : jb + 1]
+    xyz[i0, j0::-1] = gens[3, : -ja + 1]
+    ii, jj = np.meshgrid(np.arange(ni) - i0, np.arange(nj) - j0, indexing="ij")
+    front = np.abs(ii) + np.abs(jj)
+    for k in range(2, int(front.max()) + 1):
+        sel = (front == k) & (ii != 0) & (jj != 0)
+        if not sel.any():
+            continue
+        a_i, a_j = np.nonzero(sel)
+        si, sj = np.sign(ii[sel]), np.sign(jj[sel])
+        pa = xyz[a_i - si, a_j]  # warp neighbour (one step back along i)
+        pb = xyz[a_i, a_j - sj]
+        pc = xyz[a_i - si, a_j - sj]
+        known = (
+            np.all(np.isfinite(pa), axis=1)
+            & np.all(np.isfinite(pb), axis=1)
+            & np.all(np.isfinite(pc), axis=1)
+        )
+        if not known.any():
+            continue
+        x, ok = _circle_point(surface, pa[known], pb[known], pc[known], step)
+        idx = np.flatnonzero(known)[ok]
+        xyz[a_i[idx], a_j[idx]] = x[ok]
+    return Net(xyz, i0, j0, float(step), np.asarray(origin_uv, float), np.asarray(warp_uv, float))
+
+
+def _seed_on_tool(surface: TriSurface, seed: np.ndarray, step: float, where: str) -> np.ndarray:
+    if not step > 0:
+        raise InputError(f"{where}: 'step_mm' must be a positive number")
+    seed = np.asarray(seed, float)
+    q, _face, _ht = surface.project(seed[None])
+    if np.linalg.norm(q[0] - seed) > max(1.0, 0.05 * step):
+        raise InputError(
+            f"{where}: seed point ({seed[0]:.1f}, {seed[1]:.1f}, {seed[2]:.1f}) mm is "
+            f"{np.linalg.norm(q[0] - seed):.1f} mm off the tool surface"
+        )
+    return seed
+
+
+def _check_size(i_range: tuple[int, int], j_range: tuple[int, int], step: float, where: str) -> None:
+    if (i_range[1] - i_range[0] + 1) * (j_range[1] - j_range[0] + 1) > 4_000_000:
+        raise InputError(
+            f"{where}: {step:g} mm step makes a net of more than 4 million nodes; use a larger step"
+        )
+
+
+def drape_outline(
+    surface: TriSurface,
+    outline: Polygon,
+    seed: np.ndarray,
+    direction: np.ndarray,
+    step: float,
+    seed_uv: np.ndarray | None = None,
+    warp_angle_deg: float = 0.0,
+    target_vertices: int = 1500,
+    where: str = "drape",
+) -> Drape:
+    """Drape the flat ``outline`` (mm) from ``seed`` (its point ``seed_uv``, default the centroid) with
+    the warp along ``direction`` on the tool and at ``warp_angle_deg`` from +u in the flat pattern."""
+    seed = _seed_on_tool(surface, seed, step, where)
+    if seed_uv is None:
+        seed_uv = (
+            np.asarray(outline.representative_point().coords[0])
+            if not outline.contains(outline.centroid)
+            else np.asarray(outline.centroid.coords[0])
+        )
+    a = np.radians(warp_angle_deg)
+    warp_uv = np.array([np.cos(a), np.sin(a)])
+    corners = np.asarray(outline.exterior.coords)
+    rel = corners - seed_uv
+    iu, jv = rel @ warp_uv / step, rel @ np.array([-warp_uv[1], warp_uv[0]]) / step
+    i_range = (int(np.floor(iu.min())) - 1, int(np.ceil(iu.max())) + 1)
+    j_range = (int(np.floor(jv.min())) - 1, int(np.ceil(jv.max())) + 1)
+    _check_size(i_range, j_range, step, where)
+    net = build_net(surface, seed, direction, step, i_range, j_range, np.asarray(seed_uv, float), warp_uv)
+    return _mesh_on_net(surface, outline, net, target_vertices, where)
+
+
+def drape_boundary(
+    surface: TriSurface,
+    boundary: np.ndarray,
+    seed: np.ndarray,
+    direction: np.ndarray,
+    step: float,
+    seed_uv: np.ndarray | None = None,
+    warp_angle_deg: float = 0.0,
+    target_vertices: int = 1500,
+    where: str = "drape",
+) -> Drape:
+    """Drape a ply given by its boundary curve on the tool (closed polyline, world mm): the net is laid
+    over the region it encloses and the curve is carried back into the net, which gives the flat
+    pattern (the seed at ``seed_uv``, default (0, 0))."""
+    seed = _seed_on_tool(surface, seed, step, where)
+    pts = np.asarray(boundary, float)
+    seg = np.roll(pts, -1, axis=0) - pts
+    n = np.maximum(1, np.ceil(np.linalg.norm(seg, axis=1) / (step / 2)).astype(int))
+    dense = np.vstack([pts[k] + np.arange(n[k])[:, None] / n[k] * seg[k] for k in range(len(pts))])
+    on, _f, _h = surface.project(dense)
+    off = np.linalg.norm(on - dense, axis=1)
+    given = np.concatenate([[0], np.cumsum(n)[:-1]])
+    if off[given].max() > max(2.0, 0.1 * step):
+        k = int(np.argmax(off[given]))
+        raise InputError(f"{where}: boundary point {k} is {off[given][k]:.1f} mm off the tool surface")
+    seed_uv = np.zeros(2) if seed_uv is None else np.asarray(seed_uv, float)
+    a = np.radians(warp_angle_deg)
+    warp_uv = np.array([np.cos(a), np.sin(a)])
+    reach = int(np.ceil(1.3 * np.linalg.norm(on - seed, axis=1).max() / step)) + 2
+    _check_size((-reach, reach), (-reach, reach), step, where)
+    net = build_net(surface, seed, direction, step, (-reach, reach), (-reach, reach), seed_uv, warp_uv)
+    g = _invert(net, on)
+    if not np.all(np.isfinite(g)):
+        raise InputError(
+            f"{where}: the net cannot reach all of the boundary from the seed (it leaves the tool "
+            "or locks on the way); is the boundary larger than the tool?"
+        )
+    uv = net.origin_uv + net.step * ((g[:, :1] - net.i0) * net.warp_uv + (g[:, 1:] - net.j0) * net.weft_uv)
+    outline = shapely.make_valid(Polygon(uv)) if not Polygon(uv).is_valid else Polygon(uv)
+    if not isinstance(outline, Polygon) or outline.area <= 0:
+        raise InputError(f"{where}: the boundary curve does not enclose one simple region of the tool")
+    return _mesh_on_net(surface, outline, net, target_vertices, where)
+
+
+def _invert(net: Net, pts: np.ndarray, iters: int = 8) -> np.ndarray:
+    """Fractional net coordinates (i, j) of points on the tool, through the bilinear cells (NaN if none)."""
+    from scipy.spatial import cKDTree
+
+    x = net.xyz
+    c00, c10, c01, c11 = x[:-1, :-1], x[1:, :-1], x[:-1, 1:], x[1:, 1:]
+    centres = (c00 + c10 + c01 + c11) / 4
+    ok = np.all(np.isfinite(centres), axis=2)
+    ci, cj = np.nonzero(ok)
+    tree = cKDTree(centres[ok])
+    k = min(6, len(ci))
+    _d, cand = tree.query(pts, k=k)
+    cand = cand.reshape(len(pts), k)
+    best = np.full((len(pts), 2), np.nan)
+    best_r = np.full(len(pts), np.inf)
+    for m in range(k):
+        ii, jj = ci[cand[:, m]], cj[cand[:, m]]
+        p00, p10, p01, p11 = c00[ii, jj], c10[ii, jj], c01[ii, jj], c11[ii, jj]
+        ab = np.full((len(pts), 2), 0.5)
+        for _ in range(iters):
+            a, b = ab[:, :1], ab[:, 1:]
+            f = (1 - a) * (1 - b) * p00 + a * (1 - b) * p10 + (1 - a) * b * p01 + a * b * p11 - pts
+            da = (1 - b) * (p10 - p00) + b * (p11 - p01)
+            db = (1 - a) * (p01 - p00) + a * (p11 - p10)
+            jac = np.stack([da, db], axis=2)  # (n, 3, 2)
+            jt = np.transpose(jac, (0, 2, 1))
+            ab = ab - np.linalg.solve(jt @ jac + 1e-12 * np.eye(2), (jt @ f[:, :, None]))[:, :, 0]
+        a, b = ab[:, :1], ab[:, 1:]
+        res = np.linalg.norm(
+            (1 - a) * (1 - b) * p00 + a * (1 - b) * p10 + (1 - a) * b * p01 + a * b * p11 - pts, axis=1
+        )
+        inside = np.all((ab > -0.02) & (ab < 1.02), axis=1)
+        better = inside & (res < best_r)
+        best[better] = np.column_stack([ii + ab[:, 0], jj + ab[:, 1]])[better]
+        best_r[better] = res[better]
+    return best
+
+
+def _mesh_on_net(surface: TriSurface, outline: Polygon, net: Net, target_vertices: int, where: str) -> Drape:
+    """The flat outline triangulated (UV, mm) and carried onto the net (bilinear in its cell), then the tool."""
+    uv, faces = meshing.triangulate_polygon(outline, target_vertices)
+    g = net.grid_uv(uv)
+    ci = np.clip(np.floor(g[:, 0]).astype(int), 0, net.xyz.shape[0] - 2)
+    cj = np.clip(np.floor(g[:, 1]).astype(int), 0, net.xyz.shape[1] - 2)
+    fu, fv = (g[:, 0] - ci)[:, None], (g[:, 1] - cj)[:, None]
+    x = net.xyz
+    p = (
+        (1 - fu) * (1 - fv) * x[ci, cj]
+        + fu * (1 - fv) * x[ci + 1, cj]
+        + (1 - fu) * fv * x[ci, cj + 1]
+        + fu * fv * x[ci + 1, cj + 1]
+    )
+    missing = ~np.all(np.isfinite(p), axis=1)
+    if missing.any():
+        k = int(np.flatnonzero(missing)[0])
+        raise InputError(
+            f"{where}: the ply does not fit on the tool: the net leaves the tool surface (or locks) "
+            f"before flat point ({uv[k, 0]:.0f}, {uv[k, 1]:.0f}) mm; is the boundary larger than "
+            "the tool, or the seed too near its edge?"
+        )
+    verts, _f, _h = surface.project(p)
+    cell_shear = net.cell_shear_deg()
+    cen = net.grid_uv(uv[faces].mean(axis=1))
+    fi = np.clip(np.floor(cen[:, 0]).astype(int), 0, cell_shear.shape[0] - 1)
+    fj = np.clip(np.floor(cen[:, 1]).astype(int), 0, cell_shear.shape[1] - 1)
+    shear = cell_shear[fi, fj]
+    nodes = x[np.all(np.isfinite(x), axis=2)][::7]  # a sample: the closure already put every node on the tool
+    _q, _f2, hts = surface.project(nodes)
+    inside = _cells_in(outline, net)
+    max_shear = float(np.nanmax(np.abs(cell_shear[inside]))) if inside.any() else 0.0
+    return Drape(verts, faces, uv, shear, net, max_shear, float(np.abs(hts).max()))
+
+
+def _cells_in(outline: Polygon, net: Net) -> np.ndarray:
+    """Cells of the net that overlap the ply (their centre within half a diagonal of it)."""
+    ni, nj = net.xyz.shape[0] - 1, net.xyz.shape[1] - 1
+    ci, cj = np.meshgrid(np.arange(ni) + 0.5 - net.i0, np.arange(nj) + 0.5 - net.j0, indexing="ij")
+    uv = net.origin_uv + net.step * (ci.reshape(-1, 1) * net.warp_uv + cj.reshape(-1, 1) * net.weft_uv)
+    grown = outline.buffer(0.5 * net.step)
+    return shapely.contains_xy(grown, uv[:, 0], uv[:, 1]).reshape(ni, nj)

@@ -1,0 +1,1 @@
+"""Surfaces and shapes: the tool, its working side, meshing, rectangles and curvature."""

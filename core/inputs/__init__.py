@@ -1,0 +1,1 @@
+"""Reading what the user gives: plybook, cell, outlines, frames, CAD files, materials."""

@@ -1,0 +1,333 @@
+"""Robot-cell loading: robots on linear axes, their grippers, the gripper library, table, timing.
+
+The format is documented in docs/cell.md. The cell shares the plybook's world frame (mm, tool axis
+along +X, Z up, robot axes parallel to X, pick table at negative X).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..base import validation
+from ..base.errors import InputError
+from .plybook import read_json
+
+FORMAT = "plyteam.cell/1"
+CURVATURES = ("flat", "single", "double")
+
+
+@dataclass(frozen=True)
+class GripperType:
+    """A kind of end effector: footprint, what it can hold, how far it bends along its length."""
+
+    name: str
+    kind: str  # snake | needle | conformal | ...
+    vacuum: bool  # vacuum grippers cannot hold air-permeable material
+    curvature: str  # the most curved surface it can drape: flat | single | double
+    width_mm: float
+    length_mm: float
+    min_bend_radius_mm: float
+    single_max_mm: float  # plies whose rectangle's long side is at most this take ONE gripper
+    min_coverage: float  # share of the footprint that must lie on the ply
+    edge_margin_mm: float
+
+    def handles(self, curvature: str) -> bool:
+        return CURVATURES.index(curvature) <= CURVATURES.index(self.curvature)
+
+
+@dataclass(frozen=True)
+class Gripper:
+    id: str  # "R1.G1"
+    type: GripperType
+    mount: str
+
+
+@dataclass(frozen=True)
+class LinearAxis:
+    origin_mm: tuple[float, float, float]
+    direction: tuple[float, float, float]  # unit
+    min_mm: float
+    max_mm: float
+    speed_mm_s: float
+
+    def clamp(self, a: float) -> float:
+        return float(min(self.max_mm, max(self.min_mm, a)))
+
+    def position_of(self, world_x: float) -> float:
+        """Carriage position that puts the robot base abreast of ``world_x`` (clamped to the range)."""
+        d = np.asarray(self.direction)
+        o = np.asarray(self.origin_mm)
+        return self.clamp((world_x - o[0]) / d[0] if abs(d[0]) > 1e-9 else 0.0)
+
+    def point(self, a: float) -> np.ndarray:
+        return np.asarray(self.origin_mm) + a * np.asarray(self.direction)
+
+
+@dataclass(frozen=True)
+class Robot:
+    id: str
+    axis: LinearAxis
+    table_axis_mm: float
+    reach_mm: float
+    base_height_mm: float
+    arm_speed_mm_s: float
+    grippers: tuple[Gripper, ...]
+    span_min_mm: float
+    span_max_mm: float
+    base_radius_mm: float = 300.0  # the base (carriage + column) sweeps this far around its rail
+
+    def shoulder(self, a: float) -> np.ndarray:
+        return self.axis.point(a) + np.array([0.0, 0.0, self.base_height_mm])
+
+    def reaches(self, a: float, points: np.ndarray) -> bool:
+        return bool(np.all(np.linalg.norm(np.atleast_2d(points) - self.shoulder(a), axis=1) <= self.reach_mm))
+
+    def grippers_of(self, type_name: str) -> tuple[Gripper, ...]:
+        return tuple(g for g in self.grippers if g.type.name == type_name)
+
+
+@dataclass(frozen=True)
+class Table:
+    center_mm: tuple[float, float]
+    size_mm: tuple[float, float]  # along its own x (angle_deg from world X) and y
+    top_mm: float
+    angle_deg: float
+
+
+@dataclass(frozen=True)
+class Timing:
+    approach_s: float
+    vacuum_s: float
+    lift_s: float
+    drape_base_s: float
+    drape_s_per_m2: float
+    retract_s: float
+    team_sync_s: float
+
+
+@dataclass(frozen=True)
+class Acceptance:
+    """When the simulation calls a laid ply wrong (docs/cell.md, "checks"): the process engineer's limits."""
+
+    placement_tolerance_mm: float = 10.0  # RMS distance of the settled ply from its draped target
+    max_sag_mm: float = 150.0  # free cloth below its pads while carried
+    breakaway_stretch: float = 0.03  # pads pulled apart beyond the flat distance: the vacuum tears away
+    inside_tool_mm: float = 2.0  # settled cloth behind the tool's working side: it went through the mould
+
+
+@dataclass(frozen=True)
+class Cell:
+    name: str
+    path: Path | None
+    robots: tuple[Robot, ...]
+    gripper_types: dict[str, GripperType]
+    table: Table
+    timing: Timing
+    safety_distance_mm: float
+    axes_may_cross: bool
+    team_span_min_mm: float
+    acceptance: Acceptance = Acceptance()
+    max_grippers_per_ply: int = 2  # 4: long plies also get options with two grippers of each robot
+
+    def robot(self, rid: str) -> Robot:
+        for r in self.robots:
+            if r.id == rid:
+                return r
+        raise KeyError(rid)
+
+
+L = validation.MAX_LENGTH_MM
+MAX_ROBOTS = 16
+MAX_GRIPPERS = 16  # per robot
+MAX_GRIPPER_TYPES = 64
+MAX_STEP_S = 3600.0  # one timing step of the cell
+
+
+def _num(
+    d: dict[str, Any],
+    key: str,
+    where: str,
+    default: Any = validation._MISSING,
+    positive: bool = False,
+    lo: float = -L,
+    hi: float = L,
+    unit: str = "mm",
+) -> float:
+    if positive:
+        lo = max(lo, 0.0)
+    return validation.number(d, key, where, default, lo=lo, hi=hi, lo_open=positive and lo == 0.0, unit=unit)
+
+
+def _vec(
+    d: dict[str, Any], key: str, n: int, where: str, default: Any = validation._MISSING
+) -> tuple[float, ...]:
+    return validation.vector(d, key, n, where, default)
+
+
+def _obj(d: Any, key: str, where: str) -> dict[str, Any]:
+    return validation.obj(d, key, where)
+
+
+def load_cell(path: str | Path) -> Cell:
+    """Load and validate a cell file; raises InputError naming the file and the problem."""
+    path = Path(path)
+    return parse_cell(read_json(path, "cell"), f"cell {path}", path)
+
+
+def parse_cell(doc: dict[str, Any], where: str, path: Path | None = None) -> Cell:
+    fmt = doc.get("format", FORMAT)
+    if fmt != FORMAT:
+        raise InputError(f"{where}: unsupported format {validation._show(fmt)} (expected {FORMAT!r})")
+    if doc.get("units", "mm") != "mm":
+        raise InputError(
+            f"{where}: unknown units {validation._show(doc.get('units'))} (cell files are in mm)"
+        )
+    types: dict[str, GripperType] = {}
+    types_doc = _obj(doc, "gripper_types", where)
+    if len(types_doc) > MAX_GRIPPER_TYPES:
+        raise InputError(f"{where}: more than {MAX_GRIPPER_TYPES} gripper types")
+    for name, td in types_doc.items():
+        validation.ident(name, f"{where}: gripper_types", "a gripper type name")
+        w = f"{where}: gripper type {name}"
+        if not isinstance(td, dict):
+            raise InputError(f"{w}: must be an object")
+        curv = validation.choice(td, "curvature", CURVATURES, w, "single")
+        vac = validation.boolean(td, "vacuum", w, True)
+        length = _num(td, "length_mm", w, lo=1.0, hi=10_000.0)  # sizes >= 1 mm: no zero footprint
+        types[name] = GripperType(
+            name=name,
+            kind=validation.ident(td.get("kind", name), w, "'kind'"),
+            vacuum=vac,
+            curvature=curv,
+            width_mm=_num(td, "width_mm", w, lo=1.0, hi=10_000.0),
+            length_mm=length,
+            min_bend_radius_mm=_num(td, "min_bend_radius_mm", w, default=0.0, lo=0.0),
+            single_max_mm=_num(td, "single_max_mm", w, default=length * 1.2, lo=1.0),
+            min_coverage=_num(td, "min_coverage", w, default=0.4, lo=0.0, hi=1.0, unit=""),
+            edge_margin_mm=_num(td, "edge_margin_mm", w, default=20.0, lo=0.0, hi=10_000.0),
+        )
+    robots_doc = validation.array(doc, "robots", where, min_len=1, max_len=MAX_ROBOTS)
+    robots = []
+    for k, rd in enumerate(robots_doc):
+        if not isinstance(rd, dict):
+            raise InputError(f"{where}: robots[{k}] must be an object with a string 'id'")
+        validation.ident(rd.get("id"), f"{where}: robots[{k}]", "'id'")
+        w = f"{where}: robot {rd['id']}"
+        ad = _obj(rd, "axis", w)
+        direction = np.asarray(_vec(ad, "direction", 3, f"{w} axis", [1.0, 0.0, 0.0]))
+        if np.linalg.norm(direction) < 1e-9:
+            raise InputError(f"{w} axis: 'direction' must not be zero")
+        direction = direction / np.linalg.norm(direction)
+        axis = LinearAxis(
+            _vec(ad, "origin_mm", 3, f"{w} axis"),
+            tuple(float(x) for x in direction),
+            _num(ad, "min_mm", f"{w} axis", 0.0),
+            _num(ad, "max_mm", f"{w} axis"),
+            _num(ad, "speed_mm_s", f"{w} axis", lo=1.0, hi=L, unit="mm/s"),
+        )
+        if axis.max_mm < axis.min_mm:
+            raise InputError(f"{w} axis: 'max_mm' is below 'min_mm'")
+        grippers = []
+        for gd in validation.array(rd, "grippers", w, [], max_len=MAX_GRIPPERS):
+            if not isinstance(gd, dict):
+                raise InputError(f"{w}: each gripper must be an object with a string 'id'")
+            gid = validation.ident(gd.get("id"), f"{w}: gripper", "'id'")
+            gtype = gd.get("type")
+            if not isinstance(gtype, str) or gtype not in types:
+                raise InputError(f"{w}: gripper {gid} has unknown type {validation._show(gtype)}")
+            grippers.append(
+                Gripper(gid, types[gtype], validation.text(gd, "mount", f"{w}: gripper {gid}", "", 200))
+            )
+        if not grippers:
+            raise InputError(f"{w}: has no grippers")
+        table_axis = _num(rd, "table_axis_mm", w)
+        if not axis.min_mm <= table_axis <= axis.max_mm:
+            raise InputError(
+                f"{w}: 'table_axis_mm' {table_axis:g} lies outside its axis range "
+                f"{axis.min_mm:g}..{axis.max_mm:g} mm"
+            )
+        if _num(rd, "span_max_mm", w, 0.0) < _num(rd, "span_min_mm", w, 0.0):
+            raise InputError(f"{w}: 'span_max_mm' is below 'span_min_mm'")
+        robots.append(
+            Robot(
+                id=rd["id"],
+                axis=axis,
+                table_axis_mm=axis.clamp(table_axis),
+                reach_mm=_num(rd, "reach_mm", w, lo=1.0),
+                base_height_mm=_num(rd, "base_height_mm", w, 0.0),
+                arm_speed_mm_s=_num(rd, "arm_speed_mm_s", w, lo=1.0, hi=L, unit="mm/s"),
+                grippers=tuple(grippers),
+                span_min_mm=_num(rd, "span_min_mm", w, 0.0, lo=0.0),
+                span_max_mm=_num(rd, "span_max_mm", w, 0.0, lo=0.0),
+                base_radius_mm=_num(rd, "base_radius_mm", w, 300.0, positive=True, hi=10_000.0),
+            )
+        )
+    ids = [r.id for r in robots]
+    if len(set(ids)) != len(ids):
+        raise InputError(f"{where}: robot ids must be unique")
+    gids = [g.id for r in robots for g in r.grippers]
+    if len(set(gids)) != len(gids):
+        raise InputError(f"{where}: gripper ids must be unique")
+    td = _obj(doc, "table", where)
+    size = _vec(td, "size_mm", 2, f"{where} table")
+    if min(size) <= 0:
+        raise InputError(f"{where} table: 'size_mm' must be two positive lengths, not {list(size)}")
+    table = Table(
+        _vec(td, "center_mm", 2, f"{where} table"),
+        size,
+        _num(td, "top_mm", f"{where} table"),
+        _num(td, "angle_deg", f"{where} table", 0.0, lo=-360.0, hi=360.0, unit="deg"),
+    )
+    tm = _obj(doc, "timing", where)
+    w = f"{where} timing"
+    timing = Timing(
+        *(
+            _num(tm, k, w, d, lo=0.0, hi=MAX_STEP_S, unit="s" if k.endswith("_s") else "s/m2")
+            for k, d in (
+                ("approach_s", 2.0),
+                ("vacuum_s", 1.5),
+                ("lift_s", 1.5),
+                ("drape_base_s", 6.0),
+                ("drape_s_per_m2", 8.0),
+                ("retract_s", 2.0),
+                ("team_sync_s", 1.0),
+            )
+        )
+    )
+    crossing = validation.boolean(doc, "axes_may_cross", where, True)
+    return Cell(
+        name=validation.text(doc, "name", where, path.stem if path else "cell", 200),
+        path=path,
+        robots=tuple(robots),
+        gripper_types=types,
+        table=table,
+        timing=timing,
+        safety_distance_mm=_num(doc, "safety_distance_mm", where, 0.0, lo=0.0, hi=10_000.0),
+        axes_may_cross=crossing,
+        team_span_min_mm=_num(doc, "team_span_min_mm", where, 0.0, lo=0.0),
+        max_grippers_per_ply=validation.integer(doc, "max_grippers_per_ply", where, 2, lo=1, hi=4),
+        acceptance=_acceptance(doc, where),
+    )
+
+
+def _acceptance(doc: dict[str, Any], where: str) -> Acceptance:
+    """The optional ``checks`` object: every limit positive (a zero tolerance would flag every ply)."""
+    cd = _obj(doc, "checks", where) if "checks" in doc else {}
+    unknown = sorted(set(cd) - set(Acceptance.__dataclass_fields__))
+    if unknown:
+        raise InputError(f"{where} checks: unknown key {unknown[0]!r}")
+    d = Acceptance()
+    # lengths at least 1 mm like every physical size; the stretch is a share (0 < s <= 1)
+    ranges = {"breakaway_stretch": {"lo": 0.0, "hi": 1.0, "lo_open": True, "unit": ""}}
+    return Acceptance(
+        *(
+            validation.number(
+                cd, k, f"{where} checks", getattr(d, k), **ranges.get(k, {"lo": 1.0, "hi": L, "unit": "mm"})
+            )
+            for k in Acceptance.__dataclass_fields__
+        )
+    )

@@ -1,0 +1,1 @@
+"""What planners exchange: the instance, schedules, and the plan document."""

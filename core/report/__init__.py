@@ -1,0 +1,1 @@
+"""Pictures for people: plots of the plybook and analysis, Gantt charts."""

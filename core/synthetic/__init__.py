@@ -1,0 +1,1 @@
+"""Generated plybooks and tools for tests, benchmarks and ``plyteam generate``."""

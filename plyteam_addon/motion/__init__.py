@@ -1,0 +1,1 @@
+"""What the scene's motion is made of, without bpy: layout, timeline, kinematics, cloth."""

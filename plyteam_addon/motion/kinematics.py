@@ -1,0 +1,123 @@
+"""Closed-form kinematics of a KUKA-like six-axis robot with a spherical wrist (metres, radians).
+
+Blender's iterative IK constraint misses targets by decimetres on a locked 6R chain, so the rig is driven
+by this exact solver: the armature's bones get the joint angles as keyframes and the gripper is then
+exactly where the plan puts it. Robot frame: base at the origin, Z up, the arm reaching along +X at zero.
+
+Zero pose: A1 about Z; shoulder at (A1, 0, D1), upper arm straight up (length L2), forearm horizontal
+forward (length L3) to the wrist centre, flange D6 further along +X. Axes at zero: A1 z, A2 y, A3 y,
+A4 x, A5 y, A6 x. The flange frame's X axis is the approach (tool) axis.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...core.analysis import arm
+
+
+@dataclass(frozen=True)
+class ArmGeometry:
+    """Link lengths (m) of the arm; defaults give ≈2.9 m reach like a KR 210 R2900."""
+
+    a1: float = arm.SHOULDER_FORWARD_MM / 1000  # shoulder offset forward of A1
+    d1: float = arm.SHOULDER_UP_MM / 1000  # shoulder height above the base
+    l2: float = 1.15  # upper arm
+    l3: float = 1.30  # forearm, elbow to wrist centre
+    d6: float = arm.FLANGE_TO_WRIST_MM / 1000  # wrist centre to flange
+
+    @classmethod
+    def for_reach(cls, reach_m: float, stack_m: float = arm.STACK_MM / 1000) -> ArmGeometry:
+        """Arm whose wrist reaches contacts ``reach_m`` from the base top with a gripper stack below the flange.
+
+        The cell's reach is measured from the base top to the contact point; the wrist sits ``stack_m``
+        + the flange offset above that contact, so the links are sized to cover both. A near-equal upper
+        arm and forearm (as on a KR 210 R2700) lets the arm fold close to its shoulder for plies on the
+        near flank of the mould.
+        """
+        links = reach_m + stack_m * 0.8
+        return cls(l2=0.49 * links, l3=0.51 * links)
+
+    def joints_zero(self) -> dict[str, np.ndarray]:
+        """Joint positions in the zero pose (robot frame)."""
+        s = np.array([self.a1, 0.0, self.d1])
+        e = s + [0.0, 0.0, self.l2]
+        w = e + [self.l3, 0.0, 0.0]
+        return {"base": np.zeros(3), "shoulder": s, "elbow": e, "wrist": w, "flange": w + [self.d6, 0.0, 0.0]}
+
+
+AXES = ("z", "y", "y", "x", "y", "x")
+
+
+def rot(axis: str, q: float) -> np.ndarray:
+    c, s = math.cos(q), math.sin(q)
+    if axis == "x":
+        return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+    if axis == "y":
+        return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def fk(geom: ArmGeometry, q: np.ndarray | list[float]) -> np.ndarray:
+    """4×4 flange pose in the robot frame for joint angles ``q``."""
+    j = geom.joints_zero()
+    pivots = (j["base"], j["shoulder"], j["elbow"], j["elbow"], j["wrist"], j["wrist"])
+    m = np.eye(4)
+    for axis, qi, p in zip(AXES, q, pivots, strict=True):
+        t = np.eye(4)
+        r = rot(axis, qi)
+        t[:3, :3] = r
+        t[:3, 3] = p - r @ p
+        m = m @ t
+    flange = np.eye(4)
+    flange[:3, 3] = j["flange"]
+    return m @ flange
+
+
+def _wrap_near(a: float, ref: float) -> float:
+    return a + 2 * math.pi * round((ref - a) / (2 * math.pi))
+
+
+def ik(geom: ArmGeometry, pose: np.ndarray, previous: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+    """Joint angles reaching the flange ``pose`` (4×4, robot frame) and the residual position error (m).
+
+    Elbow-up, wrist branch and angle wrapping nearest ``previous`` so interpolated keyframes do not spin.
+    Out of reach, the arm stretches toward the target and the error says by how much it falls short.
+    """
+    prev = np.zeros(6) if previous is None else np.asarray(previous, float)
+    r_t, p = pose[:3, :3], pose[:3, 3]
+    w = p - geom.d6 * r_t[:, 0]
+    q1 = math.atan2(w[1], w[0]) if math.hypot(w[0], w[1]) > 1e-9 else prev[0]
+    q1 = _wrap_near(q1, prev[0])
+    r = math.hypot(w[0], w[1]) - geom.a1
+    s = w[2] - geom.d1
+    d2 = r * r + s * s
+    sin3 = (geom.l2**2 + geom.l3**2 - d2) / (2 * geom.l2 * geom.l3)
+    q3 = math.asin(max(-1.0, min(1.0, sin3)))
+    a = geom.l2 - geom.l3 * math.sin(q3)
+    b = geom.l3 * math.cos(q3)
+    q2 = math.atan2(a * r - b * s, a * s + b * r)
+    r03 = rot("z", q1) @ rot("y", q2 + q3)
+    rw = r03.T @ r_t  # = Rx(q4) Ry(q5) Rx(q6)
+    q5 = math.acos(max(-1.0, min(1.0, rw[0, 0])))
+    if abs(math.sin(q5)) < 1e-6:
+        q4 = prev[3]
+        q46 = math.atan2(rw[2, 1], rw[1, 1])
+        q6 = q46 - q4 if rw[0, 0] > 0 else q4 - q46
+        cands = [(q4, q5, q6)]
+    else:
+        q4 = math.atan2(rw[1, 0], -rw[2, 0])
+        q6 = math.atan2(rw[0, 1], rw[0, 2])
+        cands = [(q4, q5, q6), (q4 + math.pi, -q5, q6 + math.pi)]
+    best = None
+    for c4, c5, c6 in cands:
+        c = np.array([q1, q2, q3, _wrap_near(c4, prev[3]), c5, _wrap_near(c6, prev[5])])
+        cost = float(np.sum((c[3:] - prev[3:]) ** 2))
+        if best is None or cost < best[0]:
+            best = (cost, c)
+    q = best[1]
+    err = float(np.linalg.norm(fk(geom, q)[:3, 3] - p))
+    return q, err

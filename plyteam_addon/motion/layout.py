@@ -1,0 +1,321 @@
+"""What the scene is built from, in metres: plan + plybook + cell, read once and checked (no bpy).
+
+The core speaks millimetres; Blender speaks metres. Everything is converted here so the scene modules
+never mix units, and every inconsistency between the three files is reported before a scene is touched.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ...core.base.errors import InputError
+from ...core.geometry.measures import rotation_2d
+
+MM = 0.001
+
+
+@dataclass(frozen=True)
+class GripperLayout:
+    id: str  # "R1.G1"
+    kind: str  # "snake" | "needle" | ...
+    width_m: float
+    length_m: float
+    curvature: str = "single"  # the most curved surface its pad takes: flat | single | double
+
+
+@dataclass(frozen=True, eq=False)
+class RobotLayout:
+    """A robot on its linear axis; ``facing`` is the unit XY direction its arm reaches at A1 = 0."""
+
+    id: str
+    axis_origin: np.ndarray  # (3,) m, carriage position 0
+    axis_dir: np.ndarray  # (3,) unit
+    axis_min_m: float
+    axis_max_m: float
+    table_axis_m: float
+    base_height_m: float
+    facing: np.ndarray  # (3,) unit, horizontal
+    grippers: tuple[GripperLayout, ...]
+    reach_m: float = 2.9
+    span_max_m: float | None = None  # how far apart the adjustable bar can hold two grippers (None: fixed)
+
+    def base_matrix(self, carriage_m: float) -> np.ndarray:
+        """World pose of the robot base (A1 at the origin, +X = facing) with the carriage at ``carriage_m``."""
+        m = np.eye(4)
+        x = self.facing / np.linalg.norm(self.facing)
+        z = np.array([0.0, 0.0, 1.0])
+        m[:3, 0], m[:3, 1], m[:3, 2] = x, np.cross(z, x), z
+        m[:3, 3] = self.axis_origin + self.axis_dir * carriage_m + z * self.base_height_m
+        return m
+
+
+@dataclass(frozen=True, eq=False)
+class PlyLayout:
+    """A ply: its draped target mesh (world m), the same vertices flat on the table, and its material."""
+
+    id: str
+    target: np.ndarray  # (N,3) m, draped on the tool
+    flat: np.ndarray  # (N,3) m, lying on the table (where the cloth starts)
+    faces: np.ndarray  # (M,3) int
+    material: str
+    thickness_m: float
+    air_permeable: bool = False
+    uv: np.ndarray | None = None  # (N,2) m, the flat pattern (the cloth mesh's UV map)
+    drape: Any = (
+        None  # core.materials.Drape: areal weight, bending length, shear, tack (class defaults noted)
+    )
+
+    @property
+    def area_m2(self) -> float:
+        t = self.flat[self.faces]
+        return float(0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1).sum())
+
+
+@dataclass(frozen=True, eq=False)
+class TableLayout:
+    center: np.ndarray  # (3,) m, centre of the top surface
+    size: tuple[float, float]  # m, along X and Y
+    top_m: float
+
+
+@dataclass(frozen=True, eq=False)
+class Layout:
+    name: str
+    plan: dict[str, Any]
+    plan_path: Path
+    tool_vertices: np.ndarray  # (N,3) m
+    tool_faces: np.ndarray
+    table: TableLayout
+    robots: tuple[RobotLayout, ...]
+    plies: tuple[PlyLayout, ...]  # in plan order of placing (only the plies of the plan)
+    meta: dict[str, Any] = field(default_factory=dict)
+    acceptance: Any = None  # core.cell.Acceptance: placement tolerance, sag limit, breakaway stretch
+    timing: Any = None  # core.cell.Timing: the phase durations the plan's actions were built from
+
+    def robot(self, rid: str) -> RobotLayout:
+        for r in self.robots:
+            if r.id == rid:
+                return r
+        raise InputError(f"{self.plan_path}: robot {rid} is not in the cell")
+
+    def ply(self, pid: str) -> PlyLayout:
+        for p in self.plies:
+            if p.id == pid:
+                return p
+        raise KeyError(pid)
+
+
+def table_pose(vertices_uv_mm: np.ndarray, transform: dict[str, Any]) -> np.ndarray:
+    """Flat pattern on the table: world_xy = R(angle)·uv + offset, z = z_mm (analysis' table_transform)."""
+    a = math.radians(float(transform["angle_deg"]))
+    r = rotation_2d(a)
+    xy = np.asarray(vertices_uv_mm, float) @ r.T + np.asarray(transform["offset_mm"], float)
+    z = np.full((len(xy), 1), float(transform["z_mm"]))
+    return np.hstack([xy, z]) * MM
+
+
+def contact_frame(pose: dict[str, Any]) -> np.ndarray:
+    """4×4 world frame (m) of a gripper's contact face from a grip/drop dict: X = length, Z = normal."""
+    n = np.asarray(pose["normal"], float)
+    n /= np.linalg.norm(n)
+    d = np.asarray(pose["direction"], float)
+    d = d - n * float(d @ n)
+    if np.linalg.norm(d) < 1e-9:
+        raise InputError(f"gripper {pose.get('gripper')}: direction is parallel to the normal")
+    d /= np.linalg.norm(d)
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2] = d, np.cross(n, d), n
+    m[:3, 3] = np.asarray(pose["position_mm"], float) * MM
+    return m
+
+
+def _table_transform(ply_id: str, grips: list[dict[str, Any]], where: str) -> dict[str, Any]:
+    """The flat pattern's pose on the table, recovered from the plan's grips (uv ↔ table position).
+
+    Two grips give the rigid transform from their two point pairs; one grip from its uv angle and world
+    direction. The plan is the contract, so no analysis file is needed to lay the cloth where it is picked.
+    """
+    if not grips:
+        raise InputError(f"{where}: the pick of ply {ply_id} carries no grips")
+    uv = np.array([g["uv_mm"] for g in grips], float)
+    xy = np.array([g["position_mm"][:2] for g in grips], float)
+    z = float(np.mean([g["position_mm"][2] for g in grips]))
+    if len(grips) >= 2 and np.linalg.norm(uv[-1] - uv[0]) > 1.0:
+        du, dx = uv[-1] - uv[0], xy[-1] - xy[0]
+        a = math.atan2(dx[1], dx[0]) - math.atan2(du[1], du[0])
+    else:
+        d = np.asarray(grips[0]["direction"], float)
+        a = math.atan2(d[1], d[0]) - math.radians(float(grips[0]["angle_deg"]))
+    r = rotation_2d(a)
+    t = np.mean(xy - uv @ r.T, axis=0)
+    return {"angle_deg": math.degrees(a), "offset_mm": t.tolist(), "z_mm": z}
+
+
+def load_layout(
+    plan_path: str | Path, max_plies: int | None = None, ply_resolution_mm: float | None = None
+) -> Layout:
+    """Read and cross-check the plan, its plybook and its cell; convert to metres.
+
+    ``max_plies`` keeps only the plan's first plies by pick time (quick runs); their actions only.
+    ``ply_resolution_mm`` re-meshes every ply's flat pattern at that edge length (None = as given).
+    """
+    from ...core.inputs.cell import load_cell
+    from ...core.inputs.materials import drape_of
+    from ...core.inputs.plybook import load_plybook
+    from ...core.model.plan import load_plan, resolve
+
+    plan_path = Path(plan_path)
+    plan = load_plan(plan_path)
+    where = str(plan_path)
+    book_path = resolve(plan, plan_path, "plybook")
+    if book_path is None:
+        raise InputError(f"{where}: the plan names no plybook")
+    book = load_plybook(book_path)
+    cell_path = resolve(plan, plan_path, "cell") or book.default_cell
+    if cell_path is None:
+        raise InputError(f"{where}: the plan names no cell file and the plybook has no default cell")
+    cell = load_cell(cell_path)
+
+    known = {p.id for p in book.plies}
+    missing = [p for p in plan["plies"] if p not in known]
+    if missing:
+        raise InputError(f"{where}: plies {', '.join(missing)} are not in the plybook {book_path}")
+    if len(book.tool.vertices) == 0 or len(book.tool.faces) == 0:
+        raise InputError(f"{book_path}: the tool has no mesh")
+    picks = sorted((a for a in plan["actions"] if a["kind"] == "pick"), key=lambda a: a["start_s"])
+    order = [a["ply"] for a in picks]
+    if max_plies is not None and max_plies < len(order):
+        keep = set(order[:max_plies])
+        plan = {
+            **plan,
+            "plies": [p for p in plan["plies"] if p in keep],
+            # a place "from the drop" of a ply left out starts at the table instead (two plies per trip)
+            "actions": [
+                {k: v for k, v in a.items() if k != "from_ply" or v in keep}
+                for a in plan["actions"]
+                if a["ply"] in keep
+            ],
+        }
+        order = order[:max_plies]
+        plan["makespan_s"] = max((a["end_s"] for a in plan["actions"]), default=0.0)
+
+    robots = []
+    for rid in plan["robots"]:
+        try:
+            r = cell.robot(rid)
+        except KeyError:
+            raise InputError(f"{where}: robot {rid} is not in the cell {cell_path}") from None
+        origin = np.asarray(r.axis.origin_mm, float) * MM
+        facing = np.array([0.0, -math.copysign(1.0, origin[1] or 1.0), 0.0])
+        grippers = tuple(
+            GripperLayout(g.id, g.type.kind, g.type.width_mm * MM, g.type.length_mm * MM, g.type.curvature)
+            for g in r.grippers
+        )
+        robots.append(
+            RobotLayout(
+                id=r.id,
+                axis_origin=origin,
+                axis_dir=np.asarray(r.axis.direction, float),
+                axis_min_m=r.axis.min_mm * MM,
+                axis_max_m=r.axis.max_mm * MM,
+                table_axis_m=r.table_axis_mm * MM,
+                base_height_m=r.base_height_mm * MM,
+                facing=facing,
+                grippers=grippers,
+                reach_m=r.reach_mm * MM,
+                span_max_m=r.span_max_mm * MM if r.span_max_mm else None,
+            )
+        )
+
+    plies = []
+    for pid in order:
+        ply = book.ply(pid)
+        pick = next(a for a in picks if a["ply"] == pid)
+        tt = _table_transform(pid, pick.get("grips") or [], where)
+        if ply.uv is None or len(ply.uv) != len(ply.vertices):
+            raise InputError(f"{book_path}: ply {pid} has no flat pattern (uv) for every vertex")
+        uv, verts, faces = ply.uv, ply.vertices, ply.faces
+        if ply_resolution_mm is not None:
+            uv, verts, faces = resample_ply(uv, verts, faces, ply.outline, ply_resolution_mm)
+        flat = table_pose(uv, tt)
+        plies.append(
+            PlyLayout(
+                id=pid,
+                target=np.asarray(verts, float) * MM,
+                flat=flat,
+                faces=np.asarray(faces, int),
+                uv=np.asarray(uv, float) * MM,
+                material=ply.material.name,
+                thickness_m=ply.thickness_mm * MM,
+                air_permeable=bool(ply.material.air_permeable),
+                drape=drape_of(ply.material, f"{book_path}: ply {pid}"),
+            )
+        )
+    t = cell.table
+    table = TableLayout(
+        center=np.array([t.center_mm[0], t.center_mm[1], t.top_mm]) * MM,
+        size=(t.size_mm[0] * MM, t.size_mm[1] * MM),
+        top_m=t.top_mm * MM,
+    )
+    return Layout(
+        name=plan.get("name") or book.name,
+        plan=plan,
+        plan_path=plan_path,
+        tool_vertices=np.asarray(book.tool.vertices, float) * MM,
+        tool_faces=np.asarray(book.tool.faces, int),
+        table=table,
+        robots=tuple(robots),
+        plies=tuple(plies),
+        meta={"plybook": str(book_path), "cell": str(cell_path)},
+        acceptance=cell.acceptance,
+        timing=cell.timing,
+    )
+
+
+def barycentric_map(uv: np.ndarray, values: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """``values`` (per vertex of the uv mesh) interpolated at ``points`` (uv); nearest vertex outside it."""
+    a, b, c = uv[faces[:, 0]], uv[faces[:, 1]], uv[faces[:, 2]]
+    v0, v1 = b - a, c - a
+    det = v0[:, 0] * v1[:, 1] - v0[:, 1] * v1[:, 0]
+    det = np.where(np.abs(det) < 1e-12, 1e-12, det)
+    out = np.empty((len(points), values.shape[1]))
+    for s in range(0, len(points), 256):
+        p = points[s : s + 256]
+        d = p[:, None, :] - a[None, :, :]
+        l1 = (d[..., 0] * v1[:, 1] - d[..., 1] * v1[:, 0]) / det
+        l2 = (v0[:, 0] * d[..., 1] - v0[:, 1] * d[..., 0]) / det
+        l0 = 1 - l1 - l2
+        worst = np.minimum(np.minimum(l0, l1), l2)  # > -eps inside; pick the best triangle per point
+        t = np.argmax(worst, axis=1)
+        rows = np.arange(len(p))
+        w = np.stack([l0[rows, t], l1[rows, t], l2[rows, t]], axis=1)
+        vals = np.einsum("ij,ijk->ik", w, values[faces[t]])
+        outside = worst[rows, t] < -1e-3
+        if outside.any():
+            near = np.argmin(np.linalg.norm(p[outside][:, None] - uv[None], axis=2), axis=1)
+            vals[outside] = values[near]
+        out[s : s + 256] = vals
+    return out
+
+
+def resample_ply(uv: np.ndarray, vertices: np.ndarray, faces: np.ndarray, outline, resolution_mm: float):
+    """Re-mesh a ply's flat pattern at ``resolution_mm`` edge length and carry the drape over (mm).
+
+    Coarser meshes simulate faster (quick looks at long plans), finer ones drape more smoothly.
+    """
+    from ...core.geometry.meshing import triangulate_polygon
+
+    if not resolution_mm > 0:
+        raise InputError(f"ply resolution {resolution_mm} mm: must be positive")
+    target = max(16, int(outline.area / resolution_mm**2))
+    new_uv, new_faces = triangulate_polygon(outline, target)
+    return (
+        new_uv,
+        barycentric_map(np.asarray(uv, float), np.asarray(vertices, float), np.asarray(faces, int), new_uv),
+        new_faces,
+    )

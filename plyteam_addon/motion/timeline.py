@@ -1,0 +1,726 @@
+"""Plan actions → timed robot waypoints and ply events (pure Python, seconds and metres).
+
+Each plan action is split into the motions a viewer expects: pick = leave the parked pose, approach,
+contact (vacuum on: the grip instant), dwell, lift; place = clear the table (up and towards the tool),
+transport (carriage travels, the ply goes over the tool at a safe height), hover over the drop, descend
+while the snake grippers bend to the surface, hold (release at the action's end); return = retreat
+straight up, tuck the arm in (home pose on the spot), travel home. A ply wrapped around the mould is
+laid crown first (:func:`wrap_roll`): flat over the crown, its middle touches, then the ends roll down
+the flanks.
+
+The pick table is shared: the plan gives it to one pick at a time, so a robot waits *parked* (home pose,
+over its own side of the table) until its pick starts, and a robot that has just lifted a ply leaves the
+table at once, before the next robot's approach reaches the table. An empty robot tucks its arm in
+before travelling so it never sweeps over the crown the other robot may be working on. The rig
+keyframes these waypoints; the cloth pins, hooks and checks use the ply events, so everything shares
+one notion of time.
+
+Two plies per trip (plan field ``from_ply``): what each gripper holds is tracked per gripper; the
+second pick (:func:`_second_pick`), the first place with the other ply riding along
+(:func:`_carry_along`) and the place from the first drop (:func:`_place_from_drop`) are their own
+functions, placing the riding gripper with :mod:`carry`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from ...core.base.errors import InputError
+from . import carry
+from .layout import Layout, RobotLayout, contact_frame
+
+HOVER_M = 0.25  # approach / hover distance above a contact along its normal
+LIFT_M = 0.35  # lift above the table after gripping
+CLEAR_M = 0.30  # clearance above the higher of lift and hover while transporting
+RETREAT_M = 0.35
+
+# leaving the shared pick table: within CLEAR_S of the place's start (capped by the transport's duration)
+# the lifted ply moves CLEAR_DX_M towards the tool and rises CLEAR_RISE_M, staying below the next
+# robot's approach, which comes down from its parked pose above its own side of the table
+CLEAR_DX_M = 1.0
+CLEAR_RISE_M = 0.5
+CLEAR_S = 1.5
+LANE_M = 0.6  # a lone carrier's path bends this far towards its own side at mid-transport
+
+TRANSPORT_STEPS = 8
+WRAP_MIN_DEG = 60.0  # drops this far apart around the mould are draped crown first
+ROLL_STEPS = 6
+ROLL_SLACK = 0.03  # flat over the crown the ply hangs this much slack between the grippers
+TOUCH = 0.24  # a wrap ply's middle touches the crown this far into its descent, then the ends roll down
+
+
+@dataclass(frozen=True)
+class Phases:
+    """Fractions of an action's duration at which its phases end, from the cell's timing.
+
+    The planner built each action from the cell's ``timing`` (core/analysis/durations.py): pick = approach +
+    vacuum + lift, place = transport + drape, return = axis travel + retract. The same numbers split
+    the action here, scaled to the action's planned duration, so the motion is the one that was timed.
+    """
+
+    pick_hover: float
+    pick_contact: float
+    pick_dwell: float
+    place_over: float
+    place_touch: float
+    place_contact: float
+    return_retreat: float
+    return_tuck: float
+
+
+def phases(timing, pick_s: float, place_s: float, return_s: float, area_m2: float, team: bool) -> Phases:
+    """The phase fractions of one ply's pick/place and of the return after it (``timing``: core Timing).
+
+    The hover is reached after three quarters of the approach (the last quarter descends onto the
+    grip); the snakes descend and bend during the first 5/8 of the drape and hold for the rest.
+    """
+    pick_total = timing.approach_s + timing.vacuum_s + timing.lift_s
+    contact = timing.approach_s / pick_total
+    dwell = (timing.approach_s + timing.vacuum_s) / pick_total
+    drape = timing.drape_base_s + timing.drape_s_per_m2 * area_m2 + (timing.team_sync_s if team else 0.0)
+    over = float(np.clip(1.0 - drape / place_s, 0.3, 0.8)) if place_s > 0 else 0.6
+    down = over + 0.625 * (1.0 - over)
+    retreat = float(np.clip(0.5 * timing.retract_s / return_s, 0.1, 0.4)) if return_s > 0 else 0.25
+    return Phases(
+        0.75 * contact,
+        contact,
+        dwell,
+        over,
+        over + TOUCH * (down - over),
+        down,
+        retreat,
+        min(0.9, 2 * retreat),
+    )
+
+
+DEFAULT_PHASES = Phases(0.3, 0.4, 0.65, 0.6, 0.66, 0.85, 0.25, 0.45)  # a layout without cell timing
+
+
+def action_phases(layout: Layout) -> dict[str, Phases]:
+    """Per ply of the plan: the phases of its pick and place (and of the return that follows them)."""
+    plan = layout.plan
+    out: dict[str, Phases] = {}
+    for ply in plan["plies"]:
+        acts = {
+            a["kind"]: a for a in plan["actions"] if a.get("ply") == ply and a["kind"] in ("pick", "place")
+        }
+        if layout.timing is None or len(acts) < 2:
+            out[ply] = DEFAULT_PHASES
+            continue
+        pk, pl = acts["pick"], acts["place"]
+        ret = [a for a in plan["actions"] if a["kind"] == "return" and a.get("ply") == ply]
+        ret_s = float(ret[0]["end_s"] - ret[0]["start_s"]) if ret else 0.0
+        try:
+            area = layout.ply(ply).area_m2
+        except KeyError:
+            area = 0.0
+        out[ply] = phases(
+            layout.timing,
+            float(pk["end_s"] - pk["start_s"]),
+            float(pl["end_s"] - pl["start_s"]),
+            ret_s,
+            area,
+            len(pl["robots"]) > 1,
+        )
+    return out
+
+
+def _blend(a: np.ndarray, b: np.ndarray, u: float) -> np.ndarray:
+    """Frame between ``a`` and ``b``: position linear, normal and length direction blended, re-orthonormalised."""
+    n = (1 - u) * a[:3, 2] + u * b[:3, 2]
+    n /= np.linalg.norm(n)
+    x = (1 - u) * a[:3, 0] + u * b[:3, 0]
+    x -= n * float(x @ n)
+    x /= np.linalg.norm(x)
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2] = x, np.cross(n, x), n
+    m[:3, 3] = (1 - u) * a[:3, 3] + u * b[:3, 3]
+    return m
+
+
+def _rot_x(beta: float) -> np.ndarray:
+    c, s = np.cos(beta), np.sin(beta)
+    return np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def wrap_roll(drops: dict[str, np.ndarray], steps: int = ROLL_STEPS) -> dict[str, list[np.ndarray]] | None:
+    """Crown-first drape of a ply wrapped around a cylinder (axis along X): gripper frames, flat → drop.
+
+    For drops whose normals are ``WRAP_MIN_DEG`` or more apart on one cylinder (normals across the axis,
+    one centre line), each gripper follows the involute of the mould's section: the ply rests on the
+    mould up to a tangency angle φ and runs straight along the tangent from there, so the gripper is at
+    the tangency point plus the remaining arc length along the tangent. φ = 0 is the ply flat over the
+    crown (its middle touches first); φ = the drop's angle is the drop itself. The remaining length is
+    shortened by ``ROLL_SLACK`` so the ply is never pulled taut. Returns ``steps + 1`` frames per gripper
+    (index 0 = flat over the crown, last = the drop frame), or None when the drops are no such wrap.
+    """
+    if len(drops) < 2:
+        return None
+    ids = list(drops)
+    n = np.array([drops[g][:3, 2] for g in ids])
+    p = np.array([drops[g][:3, 3] for g in ids])
+    if np.max(np.abs(n[:, 0])) > 0.05:
+        return None
+    cos = np.clip(n @ n.T, -1, 1)
+    if np.degrees(np.arccos(cos.min())) < WRAP_MIN_DEG:
+        return None
+    i, j = np.unravel_index(int(np.argmin(cos)), cos.shape)
+    dn = n[i, 1:] - n[j, 1:]
+    radius = float((p[i, 1:] - p[j, 1:]) @ dn / (dn @ dn))
+    centre = p[:, 1:] - radius * n[:, 1:]
+    if radius <= 0 or np.max(np.linalg.norm(centre - centre.mean(0), axis=1)) > 0.01:
+        return None
+    c = centre.mean(0)
+    out: dict[str, list[np.ndarray]] = {}
+    for g, f in drops.items():
+        r = float(np.linalg.norm(f[1:3, 3] - c))
+        alpha = float(np.arctan2(f[1, 2], f[2, 2]))  # angle of the normal from straight up, signed by y
+        frames = []
+        for k in range(steps + 1):
+            phi = alpha * k / steps
+            normal = np.array([np.sin(phi), np.cos(phi)])
+            tangent = np.sign(alpha) * np.array([np.cos(phi), -np.sin(phi)])
+            rest = r * abs(alpha - phi) * (1.0 - ROLL_SLACK)
+            m = np.eye(4)
+            m[:3, :3] = _rot_x(alpha - phi) @ f[:3, :3]
+            m[:3, 3] = (f[0, 3], *(c + r * normal + rest * tangent))
+            frames.append(m)
+        out[g] = frames
+    return out
+
+
+def _path_point(held: np.ndarray, mid: np.ndarray, over: np.ndarray, u: float) -> np.ndarray:
+    """Point ``u`` ∈ [0, 1] along held → mid (over the tool at a safe height) → over the drop."""
+    return _blend(held, mid, 2 * u) if u <= 0.5 else _blend(mid, over, 2 * u - 1)
+
+
+def _rot_z(phi: float) -> np.ndarray:
+    c, s = np.cos(phi), np.sin(phi)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def carried_path(
+    held: dict[str, np.ndarray], mid: dict[str, np.ndarray], over: dict[str, np.ndarray], u: float
+) -> dict[str, np.ndarray]:
+    """The grippers of one arm carrying a ply, ``u`` ∈ [0, 1] along held → mid → over, moved as one body.
+
+    Their centre follows held → mid → over; the set turns about the vertical by the yaw that takes its
+    held layout to its drop layout, and only what that turn leaves (the drop's tilt, the chord of a
+    curved mould) is blended. Blending each gripper on its own path instead cuts the corner of a turn:
+    two grippers a distance d apart, turned by θ, pass d·cos(θ/2) apart at the middle — the dome's G2
+    (turned 84°) was carried with its pads 230 mm closer than it was gripped, and folded.
+    """
+    if len(over) < 2:
+        return {g: _path_point(held[g], mid[g], over[g], u) for g in over}
+    ids = list(over)
+    p0 = np.array([held[g][:3, 3] for g in ids])
+    p1 = np.array([over[g][:3, 3] for g in ids])
+    c0, c1 = p0.mean(axis=0), p1.mean(axis=0)
+    cm = np.mean([mid[g][:3, 3] for g in ids], axis=0)
+    a, b = p0 - c0, p1 - c1
+    cross = float(np.sum(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]))
+    dot = float(np.sum(a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]))
+    phi = float(np.arctan2(cross, dot)) if abs(cross) + abs(dot) > 1e-12 else 0.0
+    back, turn = _rot_z(-phi), _rot_z(u * phi)
+    centre = c0 + 2 * u * (cm - c0) if u <= 0.5 else cm + (2 * u - 1) * (c1 - cm)
+    out = {}
+    for k, g in enumerate(ids):
+        start, end = np.eye(4), np.eye(4)
+        start[:3, :3], start[:3, 3] = held[g][:3, :3], a[k]
+        end[:3, :3], end[:3, 3] = back @ over[g][:3, :3], back @ b[k]
+        m = _blend(start, end, u)
+        m[:3, :3] = turn @ m[:3, :3]
+        m[:3, 3] = centre + turn @ m[:3, 3]
+        out[g] = m
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class Waypoint:
+    """A robot's state at time ``t``: carriage position and, per used gripper, its contact frame.
+
+    ``contacts`` empty = the home pose. ``bend`` is the snake curvature (1/m) per gripper at ``t``.
+    ``passive``: grippers of ``contacts`` that ride along beside the working one (see :mod:`carry`).
+    """
+
+    t: float
+    carriage_m: float
+    contacts: dict[str, np.ndarray] = field(default_factory=dict)
+    bend: dict[str, float] = field(default_factory=dict)
+    label: str = ""
+    # grippers that only ride along (a carried ply, or an emptied gripper) while another one works: the
+    # rig's bar follows the working pad and they hang beside it, pulled up their masts (two per trip)
+    passive: tuple[str, ...] = ()
+    #: another robot holds the same ply (a team's drop): its pads are beside this robot's
+    team: bool = False
+
+
+@dataclass(frozen=True)
+class PlyEvents:
+    """When things happen to a ply (s): grip, lift done, transport start, bend start, contact, release."""
+
+    ply: str
+    robots: tuple[str, ...]
+    grippers: tuple[str, ...]
+    pick_start: float
+    grip: float
+    lift: float
+    place_start: float
+    over: float
+    contact: float
+    release: float
+    settle_until: float  # cloth frozen from here (next ply landing on it, or settle time elapsed)
+
+
+def _shift(frame: np.ndarray, dist: float, along: np.ndarray | None = None) -> np.ndarray:
+    m = frame.copy()
+    m[:3, 3] += (frame[:3, 2] if along is None else along) * dist
+    return m
+
+
+def _poses(action: dict[str, Any], key: str, robot: str, plan_path: str) -> dict[str, np.ndarray]:
+    poses = action.get(key) or []
+    out = {p["gripper"]: contact_frame(p) for p in poses if p["gripper"].split(".")[0] == robot}
+    if not out:
+        raise InputError(
+            f"{plan_path}: {action['kind']} of ply {action['ply']} has no {key} for robot {robot}"
+        )
+    return out
+
+
+def _axis(action: dict[str, Any], robot: RobotLayout) -> tuple[float, float]:
+    ax = (action.get("axis") or {}).get(robot.id)
+    if ax is None:
+        return robot.table_axis_m, robot.table_axis_m
+    return float(ax["from_mm"]) * 0.001, float(ax["to_mm"]) * 0.001
+
+
+def robot_waypoints(
+    layout: Layout, settle_s: float = 1.0, frame_s: float | None = None
+) -> dict[str, list[Waypoint]]:
+    """Waypoints per robot, sorted by time, starting and ending at home by the table.
+
+    ``frame_s``: process seconds per video frame; the rig keys whole frames, so the straight steps of a
+    two-ply trip's moves near the mould (:func:`_straight`) are kept that far apart (None: no limit).
+    """
+    plan = layout.plan
+    path = str(layout.plan_path)
+    out: dict[str, list[Waypoint]] = {}
+    up = np.array([0.0, 0.0, 1.0])
+    ph = action_phases(layout)
+    for robot in layout.robots:
+        wps = [Waypoint(0.0, robot.table_axis_m, label="home")]
+        held: dict[str, np.ndarray] = {}  # per gripper: the pad frame of the ply it holds
+        holds: dict[str, str] = {}  # per gripper: which ply it holds (two plies per trip: two grippers)
+        lane = sorted(
+            (a for a in plan["actions"] if robot.id in a["robots"]), key=lambda a: (a["start_s"], a["end_s"])
+        )
+        for a in lane:
+            t0, t1 = float(a["start_s"]), float(a["end_s"])
+            d = t1 - t0
+            frm, to = _axis(a, robot)
+            p = ph.get(a.get("ply"), DEFAULT_PHASES)
+            own = [g for g in a["grippers"] if g.split(".")[0] == robot.id]
+            # grippers of this robot holding another ply than this action's: a two-ply trip
+            carried = {g: f for g, f in held.items() if g not in own}
+            if a["kind"] == "pick" and carried:
+                second = _second_pick(layout, robot, a, p, carried, holds)
+                wps += second
+                held = dict(second[-1].contacts)
+                holds.update(dict.fromkeys(own, a["ply"]))
+                continue
+            if a["kind"] == "place" and a.get("from_ply"):
+                wps += _place_from_drop(layout, robot, a, p, wps[-1], frame_s)
+                held, holds = {}, {}
+                continue
+            n0 = len(wps)
+            if a["kind"] == "place" and carried:  # the first place of a trip: the other ply rides along
+                held = {g: f for g, f in held.items() if g not in carried}
+            if a["kind"] == "pick":
+                grips = _poses(a, "grips", robot.id, path)
+                flat = dict.fromkeys(grips, 0.0)
+                wps.append(Waypoint(t0, frm, label="park"))
+                wps.append(
+                    Waypoint(
+                        t0 + p.pick_hover * d,
+                        frm,
+                        {g: _shift(f, HOVER_M) for g, f in grips.items()},
+                        flat,
+                        "approach",
+                    )
+                )
+                wps.append(Waypoint(t0 + p.pick_contact * d, frm, grips, flat, "grip"))
+                wps.append(Waypoint(t0 + p.pick_dwell * d, frm, grips, flat, "vacuum"))
+                lifted = {g: _shift(f, LIFT_M, up) for g, f in grips.items()}
+                wps.append(Waypoint(t1, to, lifted, flat, "lift"))
+                held = lifted
+            elif a["kind"] == "place":
+                drops = _poses(a, "drops", robot.id, path)
+                radius = {p["gripper"]: p.get("bend_radius_mm") for p in a.get("drops") or []}
+                bent = {g: (1000.0 / radius[g] if radius.get(g) else 0.0) for g in drops}
+                flat = dict.fromkeys(drops, 0.0)
+                # a ply wrapped around the mould is laid crown first: flat over the crown, then its ends
+                # roll down the flanks (all the action's drops, both robots', define the wrap)
+                every = {p["gripper"]: contact_frame(p) for p in a.get("drops") or []}
+                roll_all = wrap_roll(every)
+                roll = {g: roll_all[g] for g in drops} if roll_all else None
+                # a team carries the ply as one body: the path below is planned over every gripper of
+                # the action, both robots', and each robot follows its own grippers' part of it
+                team = len(a["robots"]) > 1 and not carried
+                # hover straight above the drop: along the normals, grippers on opposite flanks of the
+                # mould would move apart and stretch a wrap-around ply before it touches down
+                over = {
+                    g: _shift(roll_all[g][0] if roll_all else f, HOVER_M, up)
+                    for g, f in (every if team else drops).items()
+                }
+                if team:
+                    held = _team_held(plan, a, over)
+                elif not held:
+                    held = {g: _shift(f, LIFT_M, up) for g, f in drops.items()}
+                top = max(max(f[2, 3] for f in held.values()), max(f[2, 3] for f in over.values())) + CLEAR_M
+                # off the table first: towards the drop and a little up, so the next robot's approach
+                # to the table (which starts now) finds it free
+                held = {g: held.get(g, over[g]) for g in over}
+                dx = float(np.mean([over[g][0, 3] - held[g][0, 3] for g in over]))
+                shift = np.sign(dx) * min(CLEAR_DX_M, 0.5 * abs(dx))
+                t_clear = min(CLEAR_S, 0.3 * p.place_over * d)
+                u_clear = t_clear / (p.place_over * d)
+                clear = {}
+                for g, h in held.items():
+                    c = h.copy()
+                    c[0, 3] += shift
+                    c[2, 3] = min(top, h[2, 3] + CLEAR_RISE_M)
+                    clear[g] = c
+                # a robot carrying alone passes over its own side of the mould (a lane), clear of the
+                # other robot working on the crown; a team moves as one (its grippers keep their spacing)
+                lane = -robot.facing * LANE_M if len(a["robots"]) == 1 else np.zeros(3)
+                mid = {}
+                for g, f in over.items():
+                    m = f.copy()
+                    m[:3, 3] = 0.5 * (clear[g][:3, 3] + f[:3, 3]) + lane
+                    m[2, 3] = top
+                    mid[g] = m
+                mine = {g: f for g, f in held.items() if g in drops}
+                wps.append(Waypoint(t0, frm, mine, flat, "transport"))
+                mine = {g: f for g, f in clear.items() if g in drops}
+                wps.append(Waypoint(t0 + t_clear, frm + u_clear * (to - frm), mine, flat, "clear"))
+                # dense waypoints keep the Cartesian path nearly straight; the grippers of one arm, or of
+                # a team, move as one body (their spacing kept through a turn)
+                for k in range(1, TRANSPORT_STEPS + 1):
+                    u = k / TRANSPORT_STEPS
+                    contacts = {g: f for g, f in carried_path(clear, mid, over, u).items() if g in drops}
+                    v = u_clear + u * (1 - u_clear)
+                    wps.append(
+                        Waypoint(
+                            t0 + v * p.place_over * d,
+                            frm + v * (to - frm),
+                            contacts,
+                            flat,
+                            "over" if k == TRANSPORT_STEPS else "transport",
+                        )
+                    )
+                if roll:
+                    for k in range(ROLL_STEPS):
+                        u = k / ROLL_STEPS
+                        wps.append(
+                            Waypoint(
+                                t0 + (p.place_touch + u * (p.place_contact - p.place_touch)) * d,
+                                to,
+                                {g: fr[k] for g, fr in roll.items()},
+                                flat,
+                                "touch" if k == 0 else "roll",
+                            )
+                        )
+                wps.append(
+                    Waypoint(t0 + p.place_contact * d, to, drops, bent, "drop", team=len(a["robots"]) > 1)
+                )
+                wps.append(Waypoint(t1, to, drops, bent, "release"))
+                held = {}
+            else:  # return
+                last = wps[-1]
+                contacts = last.contacts
+                # straight up, the way it came down: along the normal, a drop low on the near flank
+                # would pull the gripper back into the robot's own base and fold the arm onto the tool
+                retreat = {g: _shift(f, RETREAT_M, up) for g, f in contacts.items()}
+                flat = dict.fromkeys(contacts, 0.0)
+                if contacts:
+                    wps.append(
+                        Waypoint(t0 + p.return_retreat * d, frm, retreat, flat, "retreat", last.passive)
+                    )
+                    # arm tucked in (home pose) before the long travel: off the crown, on its own side
+                    u = (p.return_tuck - p.return_retreat) / (1 - p.return_retreat)
+                    wps.append(Waypoint(t0 + p.return_tuck * d, frm + u * (to - frm), label="tuck"))
+                wps.append(Waypoint(t1, to, label="home"))
+            if a["kind"] == "pick":
+                holds.update(dict.fromkeys(own, a["ply"]))
+            elif a["kind"] == "place":
+                for g in own:
+                    holds.pop(g, None)
+                if carried:
+                    wps[n0:] = _carry_along(layout, robot, a, wps[n0:], carried, holds, frame_s)
+                    held = {g: wps[-1].contacts[g] for g in carried}
+        wps.sort(key=lambda w: w.t)
+        out[robot.id] = wps
+    return out
+
+
+def _team_held(
+    plan: dict[str, Any], place: dict[str, Any], over: dict[str, np.ndarray]
+) -> dict[str, np.ndarray]:
+    """Every gripper of a team's place, both robots', lifted off the table as the pick gripped it (one
+    the pick did not grip starts at its hover). Each robot plans the carry from these same frames to the
+    same hovers, so the team's path is one rigid body's: blended per robot, two pads turned by θ between
+    table and mould pass d·cos(θ/2) apart (the sample's wraps P06, P21, turned 90°: 30 % closer at
+    mid-transport, the ply hanging in a loop it never has in a real cell)."""
+    up = np.array([0.0, 0.0, 1.0])
+    pick = next((x for x in plan["actions"] if x["kind"] == "pick" and x.get("ply") == place["ply"]), {})
+    grips = {g["gripper"]: contact_frame(g) for g in pick.get("grips") or []}
+    return {g: _shift(grips[g], LIFT_M, up) if g in grips else hover for g, hover in over.items()}
+
+
+def _hang(layout: Layout, robot: RobotLayout, ply: str | None, gripper: str) -> tuple[float, float]:
+    """(how far ply ``ply`` hangs below its pad on ``gripper``, the pad's half diagonal), m; an empty
+    gripper (``ply`` None) has nothing hanging from it."""
+    pad = next(g for g in robot.grippers if g.id == gripper)
+    half = 0.5 * float(np.hypot(pad.length_m, pad.width_m))
+    pick = next((a for a in layout.plan["actions"] if a["kind"] == "pick" and a["ply"] == ply), None)
+    grip = next((g for g in (pick or {}).get("grips") or [] if g["gripper"] == gripper), None)
+    if grip is None:
+        return 0.0, half
+    return carry.hang_m(layout.ply(ply).flat, contact_frame(grip), pad.length_m, pad.width_m), half
+
+
+UP = np.array([0.0, 0.0, 1.0])
+
+
+def _beside(active: np.ndarray, rotation: np.ndarray, state: carry.State) -> np.ndarray:
+    """The passive gripper's pad frame beside the working pad ``active`` (:mod:`carry`), its own
+    ``rotation`` (the pad turns on its mount: a carried ply neither twists nor tilts)."""
+    off = carry.offset(state, active[:3, 2])
+    m = np.eye(4)
+    m[:3, :3] = rotation
+    m[:3, 3] = active[:3, 3] + (off if off is not None else carry.offset(state, UP))
+    return m
+
+
+def _drop_state(layout: Layout, robot: RobotLayout, drop: np.ndarray, ply, g_act: str, g_pas: str):
+    """Where the passive gripper (holding ``ply``, or None) rides while the working one is at ``drop``."""
+    hang, pad = _hang(layout, robot, ply, g_pas)
+    return carry.drop_state(
+        drop[:3, 3],
+        drop[:3, 2],
+        hang,
+        pad,
+        carry.slot_distance([g.id for g in robot.grippers], g_act, g_pas),
+        robot.facing,
+        robot.axis_dir,
+        layout.tool_vertices,
+        robot.span_max_m,
+    )
+
+
+DESCENT_STEPS = 4  # straight moves near the mould are keyed in this many steps (joint interpolation arcs)
+
+
+def _straight(a: Waypoint, b: Waypoint, label: str, frame_s: float | None) -> list[Waypoint]:
+    """Waypoints strictly between ``a`` and ``b`` along the straight line between their pad frames.
+
+    The rig keys joint angles, and joints interpolated between two keys move the pads on an arc (a
+    0.25 m descent onto the crown swung a pad 46 mm sideways, measured, dragging the ply it lays): up to
+    ``DESCENT_STEPS`` keys along a move near the mould keep the pads on the line. The rig keys whole
+    frames, so the steps stay 1.5 frames apart (closer, a step would take the frame of ``a`` or ``b``).
+    """
+    steps = DESCENT_STEPS
+    if frame_s is not None and frame_s > 0:
+        steps = min(steps, int((b.t - a.t) / (1.5 * frame_s)))
+    out = []
+    for k in range(1, steps):
+        u = k / steps
+        out.append(
+            Waypoint(
+                a.t + u * (b.t - a.t),
+                a.carriage_m + u * (b.carriage_m - a.carriage_m),
+                {g: _blend(a.contacts[g], b.contacts[g], u) for g in b.contacts},
+                {g: (1 - u) * a.bend.get(g, 0.0) + u * b.bend.get(g, 0.0) for g in b.contacts},
+                label,
+                b.passive,
+            )
+        )
+    return out
+
+
+def _one_each(where: str, robot: RobotLayout, ply: str, working: dict, riding: dict) -> tuple[str, str]:
+    if len(working) != 1 or len(riding) != 1:
+        raise InputError(
+            f"{where}: robot {robot.id} handles ply {ply} while holding another on "
+            f"{', '.join(riding) or 'no gripper'}: two plies per trip are simulated with one gripper each"
+        )
+    return next(iter(working)), next(iter(riding))
+
+
+def _second_pick(
+    layout: Layout, robot: RobotLayout, a: dict, p: Phases, carried: dict[str, np.ndarray], holds: dict
+) -> list[Waypoint]:
+    """Pick a second ply while the first stays on its gripper (two plies per trip).
+
+    The bar turns so the carried ply is on the robot's own side of the working gripper and the carrying
+    pad is pulled up its mast (:mod:`carry`) before the working gripper comes down: the carried ply
+    hangs beside and above the table's ply. The working gripper's approach, grip, vacuum and lift are
+    those of a first pick.
+    """
+    grips = _poses(a, "grips", robot.id, str(layout.plan_path))
+    g_act, g_pas = _one_each(str(layout.plan_path), robot, a["ply"], grips, carried)
+    grip, frame = grips[g_act], carried[g_pas]
+    hang, _ = _hang(layout, robot, holds[g_pas], g_pas)
+    slot = carry.slot_distance([g.id for g in robot.grippers], g_act, g_pas)
+    state = (slot, carry.own_side_yaw(robot.facing), carry.rise_for(hang))
+
+    def pair(f: np.ndarray) -> dict[str, np.ndarray]:
+        return {g_act: f, g_pas: _beside(f, frame[:3, :3], state)}
+
+    t0, t1 = float(a["start_s"]), float(a["end_s"])
+    d = t1 - t0
+    frm, to = _axis(a, robot)
+    flat = {g_act: 0.0, g_pas: 0.0}
+    lifted = _shift(grip, LIFT_M, UP)
+    ride = (g_pas,)
+    return [
+        Waypoint(t0, frm, {g_pas: frame}, {g_pas: 0.0}, "carry"),
+        Waypoint(t0 + 0.5 * p.pick_hover * d, frm, pair(lifted), flat, "turn", ride),
+        Waypoint(t0 + p.pick_hover * d, frm, pair(_shift(grip, HOVER_M)), flat, "approach", ride),
+        Waypoint(t0 + p.pick_contact * d, frm, pair(grip), flat, "grip", ride),
+        Waypoint(t0 + p.pick_dwell * d, frm, pair(grip), flat, "vacuum", ride),
+        Waypoint(t1, to, pair(lifted), flat, "lift", ride),
+    ]
+
+
+def _carry_along(
+    layout: Layout,
+    robot: RobotLayout,
+    a: dict,
+    wps: list[Waypoint],
+    carried: dict[str, np.ndarray],
+    holds: dict,
+    frame_s: float | None = None,
+) -> list[Waypoint]:
+    """The first place of a trip (``wps``: its waypoints as for one ply) with the other ply riding along.
+
+    From where the second pick left it (both pads level: the state is read off their positions), the
+    carried gripper turns and rises during the transport to where its ply clears the tool beside the
+    drop (:func:`carry.drop_state`), and stays there while the working gripper drapes and releases.
+    """
+    where = str(layout.plan_path)
+    working = {g: f for g, f in wps[0].contacts.items() if g not in carried}
+    g_act, g_pas = _one_each(where, robot, a["ply"], working, carried)
+    frame = carried[g_pas]
+    start = carry.state_of(frame[:3, 3] - wps[0].contacts[g_act][:3, 3], wps[0].contacts[g_act][:3, 2])
+    drop = next(w for w in wps if w.label == "drop").contacts[g_act]
+    end = _drop_state(layout, robot, drop, holds[g_pas], g_act, g_pas)
+    t_start = wps[0].t
+    t_over = next(w.t for w in wps if w.label == "over")
+    out = []
+    for w in wps:
+        u = float(np.clip((w.t - t_start) / (t_over - t_start), 0.0, 1.0)) if t_over > t_start else 1.0
+        m = _beside(w.contacts[g_act], frame[:3, :3], carry.lerp(start, end, u))
+        out.append(
+            replace(w, contacts={**w.contacts, g_pas: m}, bend={**w.bend, g_pas: 0.0}, passive=(g_pas,))
+        )
+    k = next(i for i, w in enumerate(out) if w.label == "over")  # the descent onto the drop
+    return [*out[: k + 1], *_straight(out[k], out[k + 1], "descend", frame_s), *out[k + 1 :]]
+
+
+HOP_M = 0.1  # from one drop to the next the working gripper passes this far above the higher of the two
+
+
+def _place_from_drop(
+    layout: Layout, robot: RobotLayout, a: dict, p: Phases, last: Waypoint, frame_s: float | None = None
+) -> list[Waypoint]:
+    """The second place of a trip: from the first ply's drop (``last``: its release) to this ply's drop.
+
+    Both grippers retreat straight up off the mould within half the retract; then the carrying gripper
+    becomes the working one and moves over its drop (the carriage travels the drop-to-drop distance)
+    while the emptied gripper rides along beside it (:func:`carry.drop_state`), hovers, descends,
+    bends to the drop and releases at the action's end — the planned drop-to-drop place.
+    """
+    where = str(layout.plan_path)
+    drops = _poses(a, "drops", robot.id, where)
+    others = {g: f for g, f in last.contacts.items() if g not in drops}
+    g_act, g_emp = _one_each(where, robot, a["ply"], drops, others)
+    if g_act not in last.contacts:
+        raise InputError(f"{where}: robot {robot.id} places ply {a['ply']} from a drop without holding it")
+    drop = drops[g_act]
+    radius = next((q.get("bend_radius_mm") for q in a.get("drops") or [] if q["gripper"] == g_act), None)
+    t0, t1 = float(a["start_s"]), float(a["end_s"])
+    d = t1 - t0
+    frm, to = _axis(a, robot)
+    retract = layout.timing.retract_s if layout.timing is not None else 0.25 * d
+    r = min(0.5 * retract / d, 0.5 * p.place_over) if d > 0 else 0.0
+    flat = dict.fromkeys(last.contacts, 0.0)
+    retreat = {g: _shift(f, RETREAT_M, UP) for g, f in last.contacts.items()}
+    wps = [Waypoint(t0 + r * d, frm, retreat, flat, "retreat", last.passive)]
+    wps = [*_straight(replace(last, t=max(last.t, t0)), wps[0], "leave", frame_s), *wps]
+    s0, e0 = retreat[g_act], retreat[g_emp]
+    start = carry.state_of(e0[:3, 3] - s0[:3, 3], s0[:3, 2])  # the carried pad is level
+    end = _drop_state(layout, robot, drop, None, g_act, g_emp)  # an empty pad: nothing hangs from it
+    over = _shift(drop, HOVER_M, UP)
+    mid = _blend(s0, over, 0.5)
+    mid[2, 3] = max(s0[2, 3], over[2, 3]) + HOP_M
+    for k in range(1, TRANSPORT_STEPS + 1):
+        u = k / TRANSPORT_STEPS
+        cs = _path_point(s0, mid, over, u)
+        em = _beside(cs, _blend(e0, over, u)[:3, :3], carry.lerp(start, end, u))
+        wps.append(
+            Waypoint(
+                t0 + (r + u * (p.place_over - r)) * d,
+                frm + u * (to - frm),
+                {g_act: cs, g_emp: em},
+                flat,
+                "over" if k == TRANSPORT_STEPS else "transport",
+                (g_emp,),
+            )
+        )
+    at_drop = {g_act: drop, g_emp: _beside(drop, drop[:3, :3], end)}
+    bent = {g_act: 1000.0 / radius if radius else 0.0, g_emp: 0.0}
+    wps.append(Waypoint(t0 + p.place_contact * d, to, at_drop, bent, "drop", (g_emp,)))
+    wps[-1:-1] = _straight(wps[-2], wps[-1], "descend", frame_s)
+    wps.append(Waypoint(t1, to, at_drop, bent, "release", (g_emp,)))
+    return wps
+
+
+def ply_events(layout: Layout, settle_s: float = 1.0) -> dict[str, PlyEvents]:
+    """Per ply of the plan: its timing, and until when its cloth is simulated before it is frozen."""
+    plan = layout.plan
+    picks = {a["ply"]: a for a in plan["actions"] if a["kind"] == "pick"}
+    places = {a["ply"]: a for a in plan["actions"] if a["kind"] == "place"}
+    events: dict[str, PlyEvents] = {}
+    ph = action_phases(layout)
+    for ply in plan["plies"]:
+        if ply not in picks or ply not in places:
+            raise InputError(f"{layout.plan_path}: ply {ply} is not both picked and placed in the plan")
+        pk, pl = picks[ply], places[ply]
+        p0, p1 = float(pk["start_s"]), float(pk["end_s"])
+        q0, q1 = float(pl["start_s"]), float(pl["end_s"])
+        events[ply] = PlyEvents(
+            ply=ply,
+            robots=tuple(pk["robots"]),
+            grippers=tuple(pk["grippers"]),
+            pick_start=p0,
+            grip=p0 + ph[ply].pick_contact * (p1 - p0),
+            lift=p1,
+            place_start=q0,
+            over=q0 + ph[ply].place_over * (q1 - q0),
+            contact=q0 + ph[ply].place_contact * (q1 - q0),
+            release=q1,
+            settle_until=q1 + settle_s,
+        )
+    # freeze a ply before any later ply that lands after it starts to descend onto the tool
+    ordered = sorted(events.values(), key=lambda e: e.release)
+    for i, e in enumerate(ordered):
+        later = [o.over for o in ordered[i + 1 :] if o.over > e.release]
+        if later:
+            until = min(e.settle_until, max(e.release + 0.25 * settle_s, min(later)))
+            events[e.ply] = PlyEvents(**{**e.__dict__, "settle_until": until})
+    return events

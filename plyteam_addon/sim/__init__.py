@@ -1,0 +1,1 @@
+"""The bpy scene: build, bake, check (pipeline, rigs, plies, contact, checks, batch)."""

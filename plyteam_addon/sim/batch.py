@@ -1,0 +1,201 @@
+"""Headless simulation entry: ``python -m plyteam.plyteam_addon.sim.batch PLAN.json [options]``.
+
+``plyteam simulate`` runs this in a child process so the core never imports bpy, and so a renderer
+abort (no OpenGL) cannot take the command down without a clear message. Also usable directly.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from ...core.base.errors import PlyteamError
+from ...core.cli.commands.simulate import add_sim_options
+
+
+def add_sim_arguments(p: argparse.ArgumentParser) -> None:
+    """``plyteam simulate``'s options (one definition, in the core) plus what only a direct run takes."""
+    add_sim_options(p)
+    p.add_argument("--camera", help="camera location X,Y,Z in metres")
+    p.add_argument(
+        "--robots-only",
+        action="store_true",
+        help="the motion check: robots only, no cloth, no video; every frame and --substeps between",
+    )
+    p.add_argument("--substeps", type=int, default=4, help="motion check evaluations per frame")
+
+
+def parse_resolution(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise PlyteamError(f"--resolution {text!r}: expected WxH, e.g. 640x360") from None
+    if w <= 0 or h <= 0:
+        raise PlyteamError(f"--resolution {text!r}: width and height must be positive")
+    return w, h
+
+
+def options_from(args: argparse.Namespace):
+    from .pipeline import SimOptions
+
+    cam = None
+    if args.camera:
+        try:
+            cam = tuple(float(v) for v in args.camera.split(","))
+            assert len(cam) == 3
+        except (ValueError, AssertionError):
+            raise PlyteamError(f"--camera {args.camera!r}: expected X,Y,Z") from None
+    return SimOptions(
+        engine=args.engine,
+        resolution=parse_resolution(args.resolution),
+        fps=args.fps,
+        time_scale=args.time_scale,
+        samples=args.samples,
+        frame_start=args.frame_start,
+        frame_end=args.frame_end,
+        quick=args.quick,
+        max_plies=args.max_plies,
+        camera_location=cam,
+        ply_resolution_mm=args.ply_resolution_mm,
+        settle_s=args.settle_s,
+        step_s=args.cloth_step_ms / 1000.0,
+        workers=args.workers,
+    )
+
+
+def default_report(args: argparse.Namespace) -> str | None:
+    if args.report:
+        return args.report
+    if args.out:
+        from pathlib import Path
+
+        return str(Path(args.out).with_name("simulation.json"))
+    return None
+
+
+def ply_table(doc: dict) -> list[str]:
+    """The per-ply verdicts as a console table (what the add-on's operators report too)."""
+    acc = doc.get("acceptance", {})
+    head = (
+        f"{'ply':<6} {'RMS mm':>7} {'max mm':>7} {'sag mm':>7} {'stretch':>8}  verdict  reason "
+        f"(tolerance {acc.get('placement_tolerance_mm', '?')} mm RMS, sag limit {acc.get('max_sag_mm', '?')} mm)"
+    )
+    lines = [head]
+    for pid, p in doc["plies"].items():
+        rms, mx = p["deviation_rms_mm"], p["deviation_max_mm"]
+        note = "; ".join(p.get("reasons", []))
+        if p.get("class_defaults_used"):
+            note = (note + "; " if note else "") + f"class defaults: {', '.join(p['class_defaults_used'])}"
+        lines.append(
+            f"{pid:<6} {'-' if rms is None else f'{rms:.1f}':>7} {'-' if mx is None else f'{mx:.1f}':>7} "
+            f"{p['sag_mm']:>7.1f} {100 * p['gripper_stretch']:>7.2f}%  {p.get('verdict', '?'):<7}  {note}"
+        )
+    return lines
+
+
+def self_contact_line(c: dict) -> str:
+    """One console line for a self contact (reported, not yet in the verdict: docs/simulation.md)."""
+    t0, t1 = c["time_s"]
+    return (
+        f"warning: {c['robot']} reaches into its own turret/base at {t0}-{t1} s "
+        f"({', '.join(c['parts_seen'][:3])}): not in the verdict yet"
+    )
+
+
+def summary_lines(doc: dict) -> list[str]:
+    s = doc["summary"]
+    lines = ply_table(doc) + [
+        f"plies simulated: {s['plies']}, mean deviation RMS {s['deviation_rms_mm_mean']} mm, "
+        f"max {s['deviation_max_mm']} mm, max sag {s['max_sag_mm']} mm, "
+        f"breakaways {s['breakaways']}, collisions {s['collisions']}, "
+        f"plies failing {s.get('plies_failed', 0)}"
+    ]
+    for t in doc.get("trips", []):  # two plies per trip: the carried ply while the other is picked
+        over = t["carried_above_picked_mm"]
+        lines.append(
+            f"trip: {t['carried']} carried while {t['picked']} is picked, lowest point "
+            f"{t['carried_above_table_mm']} mm above the table"
+            + (f", {over} mm above {t['picked']}" if over is not None else f", never over {t['picked']}")
+            + f", footprint {t['carried_pin_offset_mm']} mm off its pad; {t['riding']} riding along "
+            f"{t['riding_to_tool_mm']} mm from the tool at its nearest"
+        )
+    lines += [self_contact_line(c) for c in doc.get("self_contacts", [])]
+    lines += [f"FLAGGED: {f}" for f in doc["flagged"]]
+    if not doc["flagged"]:
+        lines.append("checks: ok")
+    return lines
+
+
+def run(argv: list[str]) -> int:
+    p = argparse.ArgumentParser(prog="plyteam-simulate", description=__doc__)
+    p.add_argument("plan")
+    add_sim_arguments(p)
+    p.add_argument("--json", action="store_true", help="print the report as JSON on the last line")
+    args = p.parse_args(argv)
+    if args.robots_only:
+        return run_motion(args)
+    try:
+        from .pipeline import simulate
+
+        opts = options_from(args)
+
+        def progress(f: float, msg: str) -> None:
+            print(f"[{100 * f:5.1f}%] {msg}", flush=True)
+
+        from ...core.base import atomic, validation
+
+        with (
+            validation.allowed_paths(args.allow_path),
+            atomic.transaction(),
+        ):  # video, report, .blend: all or none
+            doc = simulate(
+                args.plan,
+                out_video=args.out,
+                report=default_report(args),
+                blend=args.blend,
+                options=opts,
+                progress=progress,
+                heatmap=args.heatmap,
+            )
+    except PlyteamError as exc:
+        print(f"plyteam simulate: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("plyteam simulate: interrupted; no video written", file=sys.stderr)
+        return 2
+    for line in summary_lines(doc):
+        print(line)
+    if args.json:
+        print(json.dumps(doc))
+    return 0
+
+
+def run_motion(args: argparse.Namespace) -> int:
+    """``--robots-only``: the motion check (plyteam_addon.sim.motion_check); the report as JSON on the last line."""
+    try:
+        if args.substeps < 1:
+            raise PlyteamError(f"--substeps {args.substeps}: must be at least 1")
+        from ...core.base import atomic, validation
+        from .motion_check import motion_check
+
+        with validation.allowed_paths(args.allow_path):
+            doc = motion_check(args.plan, options_from(args), args.substeps)
+        if args.report:
+            atomic.write_json(args.report, doc)
+    except PlyteamError as exc:
+        print(f"plyteam simulate: error: {exc}", file=sys.stderr)
+        return 2
+    n = len(doc["collisions"])
+    print(f"motion check: {doc['samples']} samples every {doc['sample_s']:g} s, {n} collision range(s)")
+    for c in doc["collisions"]:
+        a, b = c["time_s"]
+        print(f"collision {' / '.join(c['between'])} {a}-{b} s: {', '.join(c['parts_seen'][:4])}")
+    for c in doc["self_contacts"]:
+        print(self_contact_line(c))
+    print(json.dumps(doc))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(run(sys.argv[1:]))

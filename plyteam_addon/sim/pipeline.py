@@ -1,0 +1,382 @@
+"""The simulation pipeline the operators, the batch script and ``plyteam simulate`` call.
+
+``build_scene`` → ``bake`` (steps every frame once: cloth caches fill and the checks are sampled in the
+same pass) → ``run_checks`` (the ``simulation.json`` content) → ``render`` (atomic AVI). ``simulate``
+runs all of it. ``progress`` callbacks receive ``(fraction, message)``.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import bpy
+
+from ...core.base import atomic
+from ...core.base.errors import InputError, PlyteamError
+from ..motion.kinematics import ArmGeometry
+from ..motion.layout import Layout, load_layout
+from ..motion.timeline import ply_events, robot_waypoints
+from ..render import farm
+from ..render.video import configure, render_video
+from . import cell_scene, checks, plies, press, rigs
+
+Progress = Callable[[float, str], None]
+ROBOT_COLOURS = [(0.95, 0.45, 0.05, 1), (0.1, 0.35, 0.85, 1), (0.2, 0.7, 0.3, 1), (0.8, 0.2, 0.6, 1)]
+
+
+@dataclass(frozen=True)
+class SimOptions:
+    """How to simulate and render. ``time_scale`` = process seconds per video second (speed-up)."""
+
+    engine: str = "workbench"  # "workbench" | "cycles"
+    resolution: tuple[int, int] = (640, 360)
+    fps: int = 24
+    time_scale: float = 20.0
+    samples: int = 8
+    frame_start: int | None = None  # None = whole plan
+    frame_end: int | None = None
+    quick: bool = False  # low resolution, few plies, coarse checks: a smoke test
+    max_plies: int | None = None  # None = all
+    # every ply's flat pattern is remeshed at this edge length (the cloth is calibrated at 20 mm, see
+    # docs/simulation.md); None = the plybook's own meshes
+    ply_resolution_mm: float | None = 20.0
+    camera_location: tuple[float, float, float] | None = None  # metres; None = automatic
+    settle_s: float = 4.0  # process seconds a released ply settles before it is frozen
+    check_every: int = 2  # collision checks every N frames
+    step_s: float = 0.02  # process seconds per cloth solver step (the calibrated step)
+    workers: int | None = None  # render processes (frame ranges of one baked scene); None = the cores
+    #: the robots and the cell only, no cloth plies (the motion check, plyteam_addon.sim.motion_check)
+    robots_only: bool = False
+    #: form plies laid on a doubly curved region with the conforming press (plyteam_addon/sim/press.py)
+    press: bool = True
+
+    def effective(self) -> SimOptions:
+        """Quick runs: 320×180, at most 2 plies (the cloth keeps its calibrated resolution and step)."""
+        if not self.quick:
+            return self
+        from dataclasses import replace
+
+        return replace(
+            self,
+            resolution=(min(self.resolution[0], 320), min(self.resolution[1], 180)),
+            max_plies=min(self.max_plies or 2, 2),
+            check_every=max(self.check_every, 2),
+        )
+
+
+@dataclass
+class SceneInfo:
+    """What was built: names of the objects per role, frame range, timing, and the layout."""
+
+    layout: Layout
+    options: SimOptions
+    scene: str
+    frame_start: int
+    frame_end: int
+    cell: dict[str, str]
+    rigs: list[rigs.Rig]
+    ply_rigs: list[plies.PlyRig]
+    check_every: int = 2
+    baked: bool = False
+    sampler: checks.Sampler | None = None
+    timings: dict[str, float] = field(default_factory=dict)
+    presses: dict[str, str] = field(default_factory=dict)  # ply -> its forming press object
+
+    def frame_of(self, t: float) -> int:
+        return 1 + int(round(t * self.options.fps / self.options.time_scale))
+
+
+def _note(progress: Progress | None, fraction: float, message: str) -> None:
+    if progress is not None:
+        progress(max(0.0, min(1.0, fraction)), message)
+
+
+def _check_options(o: SimOptions) -> None:
+    if o.engine not in ("workbench", "cycles"):
+        raise InputError(f"engine {o.engine!r}: choose workbench or cycles")
+    if o.fps <= 0 or not o.time_scale > 0 or min(o.resolution) <= 0:
+        raise InputError("fps, time scale and resolution must be positive")
+    if o.ply_resolution_mm is not None and not o.ply_resolution_mm > 0:
+        raise InputError(f"ply resolution {o.ply_resolution_mm} mm: must be positive")
+    if not o.step_s > 0 or not o.settle_s >= 0:
+        raise InputError("the cloth step must be positive and the settle time non-negative")
+    if o.workers is not None and o.workers < 1:
+        raise InputError(f"workers {o.workers}: must be at least 1")
+
+
+def build_scene(
+    plan_path: str | Path, options: SimOptions = SimOptions(), progress: Progress | None = None
+) -> SceneInfo:
+    """Clear the scene and build the cell, rigs with keyframes, and cloth plies from the plan."""
+    t0 = time.perf_counter()
+    opts = options.effective()
+    _check_options(opts)
+    _note(progress, 0.0, "reading plan, plybook and cell")
+    layout = load_layout(plan_path, opts.max_plies, opts.ply_resolution_mm)
+    if not layout.plies:
+        raise InputError(f"{plan_path}: the plan places no plies")
+    scene = cell_scene.clear_scene()
+    info = SceneInfo(layout, opts, scene.name, 1, 1, {}, [], [], check_every=opts.check_every)
+    _note(progress, 0.1, "building the cell")
+    info.cell = cell_scene.build_cell(layout, opts.camera_location)
+    coll = bpy.data.collections[cell_scene.COLLECTION]
+
+    settle_s = opts.settle_s
+    waypoints = robot_waypoints(layout, settle_s, opts.time_scale / opts.fps)
+    for k, robot in enumerate(layout.robots):
+        _note(progress, 0.2 + 0.3 * k / len(layout.robots), f"rigging robot {robot.id}")
+        geom = ArmGeometry.for_reach(robot.reach_m, rigs.STACK_M)
+        rig = rigs.build_rig(robot, coll, geom, ROBOT_COLOURS[k % len(ROBOT_COLOURS)])
+        rigs.keyframe_rig(rig, robot, geom, waypoints[robot.id], info.frame_of)
+        info.rigs.append(rig)
+
+    if opts.robots_only:
+        end_t = float(layout.plan["makespan_s"])
+        return _finish(info, scene, end_t, t0, progress)
+    events = ply_events(layout, settle_s)
+    grippers = {g: name for r in info.rigs for g, name in r.grippers.items()}
+    sizes = {g.id: (g.length_m, g.width_m) for r in layout.robots for g in r.grippers}
+    for i, ply in enumerate(layout.plies):
+        _note(progress, 0.5 + 0.4 * i / len(layout.plies), f"ply {ply.id}: cloth and vacuum pins")
+        info.ply_rigs.append(
+            plies.build_ply(
+                layout,
+                ply,
+                events[ply.id],
+                info.frame_of,
+                grippers,
+                sizes,
+                coll,
+                i,
+                opts.time_scale / opts.fps,
+                opts.step_s,
+            )
+        )
+    plies.assign_colliders(info.ply_rigs, [info.cell["table"], info.cell["tool"]], (info.cell["tool"],))
+    if opts.press:
+        info.presses = press.add_presses(layout, info.ply_rigs, sizes, coll)
+
+    end_t = max(float(layout.plan["makespan_s"]), max(e.settle_until for e in events.values()))
+    return _finish(info, scene, end_t, t0, progress)
+
+
+def _finish(info: SceneInfo, scene, end_t: float, t0: float, progress: Progress | None) -> SceneInfo:
+    """Frame range up to ``end_t`` (process seconds) and the scene's first frame."""
+    opts = info.options
+    info.frame_start = opts.frame_start or 1
+    info.frame_end = opts.frame_end or info.frame_of(end_t) + 6
+    if info.frame_end < info.frame_start:
+        raise InputError(f"frame range {info.frame_start}..{info.frame_end} is empty")
+    scene.frame_start, scene.frame_end = info.frame_start, info.frame_end
+    scene.render.fps = opts.fps
+    for r in info.ply_rigs:
+        bpy.data.objects[r.object].modifiers["cloth"].point_cache.frame_end = min(
+            bpy.data.objects[r.object].modifiers["cloth"].point_cache.frame_end, max(info.frame_end, 2)
+        )
+    scene.frame_set(info.frame_start)
+    info.timings["build_s"] = time.perf_counter() - t0
+    _note(
+        progress,
+        1.0,
+        f"scene built: {len(info.rigs)} robots, {len(info.ply_rigs)} plies, "
+        f"frames {info.frame_start}-{info.frame_end}",
+    )
+    return info
+
+
+def bake(info: SceneInfo, progress: Progress | None = None) -> None:
+    """Step every frame in order: the cloth caches fill, and checks are sampled on the way."""
+    t0 = time.perf_counter()
+    scene = bpy.data.scenes[info.scene]
+    sampler = checks.Sampler()
+    total = info.frame_end - info.frame_start + 1
+    solve = 0.0
+    for i, f in enumerate(range(info.frame_start, info.frame_end + 1)):
+        ts = time.perf_counter()
+        scene.frame_set(f)
+        dg = bpy.context.evaluated_depsgraph_get()
+        solve += time.perf_counter() - ts
+        sampler.sample_plies(info, f, dg)
+        if (f - info.frame_start) % info.check_every == 0:
+            sampler.sample_robots(info, f, dg)
+        if progress is not None and (i % 10 == 0 or f == info.frame_end):
+            _note(progress, (i + 1) / total, f"simulated frame {f}/{info.frame_end}")
+    info.sampler = sampler
+    info.baked = True
+    info.timings["bake_s"] = time.perf_counter() - t0
+    info.timings["bake_s_per_frame"] = info.timings["bake_s"] / total
+    info.timings["bake_scene_eval_s"] = solve  # frame changes: cloth solver, rigs, modifiers
+    info.timings["bake_checks_s"] = info.timings["bake_s"] - solve  # sampling plies and robots
+    info.timings.update(cloth_workload(info))
+
+
+def cloth_workload(info: SceneInfo) -> dict[str, float]:
+    """What the cloth solver had to do: frames a ply's cloth was simulated (its cache range within the
+    scene range, summed over plies) and solver vertex-steps (× steps per frame × vertices)."""
+    frames = vertex_steps = 0.0
+    for r in info.ply_rigs:
+        md = bpy.data.objects[r.object].modifiers["cloth"]
+        cache = md.point_cache
+        n = max(0, min(cache.frame_end, info.frame_end) - max(cache.frame_start, info.frame_start))
+        frames += n
+        vertex_steps += n * md.settings.quality * len(bpy.data.objects[r.object].data.vertices)
+    return {"cloth_frames": frames, "cloth_vertex_steps_M": vertex_steps / 1e6}
+
+
+def run_checks(info: SceneInfo) -> dict[str, Any]:
+    """The checks as a ``simulation.json`` document (bakes first if needed)."""
+    if not info.baked:
+        bake(info)
+    doc = checks.report(info, info.sampler)
+    doc["timings_s"] = {k: round(v, 3) for k, v in info.timings.items()}
+    return doc
+
+
+def render(info: SceneInfo, out_path: str | Path, progress: Progress | None = None) -> Path:
+    """Render the whole frame range to an AVI (atomic). Bakes first, so cloth frames are cached."""
+    if not info.baked:
+        bake(info)
+    t0 = time.perf_counter()
+    scene = bpy.data.scenes[info.scene]
+    o = info.options
+    frames = info.frame_end - info.frame_start + 1
+    info.timings["engine"] = configure(scene, o.engine, o.resolution, o.fps, o.samples)  # type: ignore[assignment]
+    workers = render_workers(o)
+    if workers > 1 and frames >= 2 * workers:
+
+        def save(path: Path) -> Path:  # a scratch file of the farm's temporary folder: no atomic rename
+            mark_baked(info)
+            bpy.ops.wm.save_as_mainfile(filepath=str(path), copy=True, compress=False)
+            return path
+
+        path = farm.render_parallel(save, info.frame_start, info.frame_end, out_path, workers, progress)
+    else:
+        workers = 1
+        path = render_video(scene, out_path, progress)
+    info.timings["render_workers"] = workers  # type: ignore[assignment]
+    info.timings["render_s"] = time.perf_counter() - t0
+    info.timings["render_s_per_frame"] = info.timings["render_s"] / frames
+    return path
+
+
+def render_workers(o: SimOptions) -> int:
+    """Render processes to use: the option, or the cores; 1 inside Blender's own executable, whose
+    Python cannot import the bpy module the workers run on."""
+    binary = bpy.app.binary_path
+    if binary and Path(binary).resolve() != Path(sys.executable).resolve():
+        return 1
+    return o.workers if o.workers is not None else farm.default_workers()
+
+
+def mark_baked(info: SceneInfo) -> None:
+    """Mark every cloth cache baked from the frames the bake pass computed (nothing is re-simulated):
+    a baked memory cache is saved in the .blend and replayed by whoever opens it."""
+    for r in info.ply_rigs:
+        cache = bpy.data.objects[r.object].modifiers["cloth"].point_cache
+        if not cache.is_baked:
+            with bpy.context.temp_override(point_cache=cache):
+                bpy.ops.ptcache.bake_from_cache()
+
+
+def save_blend(info: SceneInfo, path: str | Path) -> Path:
+    """Save the baked scene as a .blend (caches baked first so the file replays without simulating)."""
+    path = Path(path)
+    scene = bpy.data.scenes[info.scene]
+    if info.baked:
+        mark_baked(info)
+    else:
+        for r in info.ply_rigs:
+            bpy.data.objects[r.object].modifiers["cloth"].point_cache.use_disk_cache = False
+        with bpy.context.temp_override(scene=scene):
+            bpy.ops.ptcache.bake_all(bake=True)
+    with atomic.atomic_path(path, suffix=".blend") as tmp:
+        tmp.unlink()  # an existing file would make Blender keep a .blend1 backup of the placeholder
+        bpy.ops.wm.save_as_mainfile(filepath=str(tmp), copy=True, compress=True)
+        tmp.chmod(0o644)
+    return path
+
+
+def simulate(
+    plan_path: str | Path,
+    *,
+    out_video: str | Path | None = None,
+    report: str | Path | None = None,
+    blend: str | Path | None = None,
+    options: SimOptions = SimOptions(),
+    progress: Progress | None = None,
+    info: SceneInfo | None = None,
+    built: Callable[[SceneInfo | None], None] | None = None,
+    heatmap: str | Path | None = None,
+) -> dict[str, Any]:
+    """Build, simulate, check, optionally render/save; returns (and writes) the simulation report.
+
+    The one implementation behind ``plyteam simulate``, the batch script and the add-on's operators.
+    ``info``: a scene already built and baked from the same plan and options (the add-on's Render video
+    reuses its last bake). ``built`` is called right after the build (with None if it failed): the
+    build replaces the open file, so the add-on puts its panel settings back there.
+    """
+
+    def stage(lo: float, hi: float) -> Progress | None:
+        if progress is None:
+            return None
+        return lambda f, m: progress(lo + (hi - lo) * f, m)
+
+    split = 0.45 if out_video else 0.95
+    if info is None or not info.baked:
+        try:
+            info = build_scene(plan_path, options, stage(0.0, 0.1))
+        except BaseException:
+            if built is not None:
+                built(None)
+            raise
+        if built is not None:
+            built(info)
+        bake(info, stage(0.1, split))
+    doc = run_checks(info)
+    if out_video is not None:
+        render(info, out_video, stage(split, 0.98))
+        doc["video"] = str(Path(out_video).resolve())
+        doc["timings_s"] = {k: (round(v, 3) if isinstance(v, float) else v) for k, v in info.timings.items()}
+    if heatmap is not None:
+        from ..render.heatmap import write_heatmap
+
+        doc["heatmap"] = str(write_heatmap(info, doc, heatmap).resolve())
+    if blend is not None:
+        save_blend(info, blend)
+        doc["blend"] = str(Path(blend).resolve())
+    if report is not None:
+        atomic.write_json(report, finite_json(doc))
+    _note(progress, 1.0, "simulation done" + (" — FLAGGED" if doc["flagged"] else ""))
+    return doc
+
+
+def finite_json(x: Any) -> Any:
+    """``x`` with NaN/inf floats as None: JSON has no such numbers (a report must load anywhere)."""
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: finite_json(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [finite_json(v) for v in x]
+    return x
+
+
+__all__ = [
+    "SimOptions",
+    "SceneInfo",
+    "build_scene",
+    "bake",
+    "run_checks",
+    "render",
+    "save_blend",
+    "mark_baked",
+    "simulate",
+    "finite_json",
+    "PlyteamError",
+]

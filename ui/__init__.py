@@ -1,0 +1,1 @@
+"""Blender's user interface: registration, the scene settings, operators and panels."""

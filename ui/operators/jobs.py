@@ -1,0 +1,290 @@
+"""What the operators do, apart from Blender's operator protocol: resolve paths, run, store results.
+
+Kept as plain functions of the scene settings so Plan, Simulate, Plan and Simulate and Render share
+one implementation and one set of default file names.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import bpy
+
+from ...core.base.errors import InputError
+from ...core.planning import ENGINES
+from .progress import ProgressFn
+
+
+def _abs(path: str) -> Path | None:
+    """A panel path (``//`` means next to the .blend) as an absolute path, or None when empty."""
+    path = path.strip()
+    return Path(bpy.path.abspath(path)).resolve() if path else None
+
+
+def plybook_path(settings) -> Path:
+    path = _abs(settings.plybook_path)
+    if path is None:
+        raise InputError("no plybook chosen: set Plybook in the PlyTeam panel")
+    if not path.is_file():
+        raise InputError(f"{path}: no such plybook file")
+    return path
+
+
+def cell_path(settings) -> Path | None:
+    path = _abs(settings.cell_path)
+    if path is not None and not path.is_file():
+        raise InputError(f"{path}: no such cell file")
+    return path
+
+
+def plan_path(settings) -> Path:
+    """The plan file Plan writes and Simulate reads: the panel's, else ``<plybook>.<approach>.plan.json``."""
+    path = _abs(settings.plan_path)
+    if path is not None:
+        return path
+    book = _abs(settings.plybook_path)
+    if book is None:
+        raise InputError("no plan chosen: set Plan (or Plybook, to plan first) in the PlyTeam panel")
+    return book.with_name(f"{book.stem}.{settings.approach}.plan.json")
+
+
+def video_path(settings) -> Path:
+    path = _abs(settings.video_path)
+    return path if path is not None else plan_path(settings).with_suffix("").with_suffix(".avi")
+
+
+def report_path(video: Path) -> Path:
+    """``simulation.json`` next to the video, as ``plyteam simulate`` writes it."""
+    return video.with_name("simulation.json")
+
+
+def engine(settings) -> str:
+    chosen = ENGINES[settings.approach][0] if settings.engine == "DEFAULT" else settings.engine
+    if chosen not in ENGINES[settings.approach]:
+        raise InputError(
+            f"approach {settings.approach} runs with {', '.join(ENGINES[settings.approach])}, "
+            f"not {chosen}: pick another engine"
+        )
+    return chosen
+
+
+@dataclass(frozen=True)
+class PlanRequest:
+    """Everything one planning run needs, read from the panel on the main thread.
+
+    :func:`execute_plan` touches no bpy data, so the UI can run it in a worker thread while Blender
+    stays responsive.
+    """
+
+    plybook: Path
+    cell: Path | None
+    approach: str
+    engine: str
+    time_limit_s: float
+    out: Path
+    #: the closed loop with the motion check (plyteam plan --verify), and the command that starts the
+    #: check's child (read on the main thread: plyteam_addon.sim.motion_check.child_prefix)
+    verify: bool = False
+    motion_prefix: tuple[str, ...] = ()
+
+
+def plan_request(settings) -> PlanRequest:
+    from ...plyteam_addon.sim.motion_check import child_prefix
+
+    return PlanRequest(
+        plybook_path(settings),
+        cell_path(settings),
+        settings.approach,
+        engine(settings),
+        float(settings.time_limit_s),
+        plan_path(settings),
+        bool(settings.verify),
+        tuple(child_prefix()) if settings.verify else (),
+    )
+
+
+def execute_plan(req: PlanRequest) -> dict[str, Any]:
+    from ...core.planning.run import load_instance, plan_instance
+
+    if not req.verify:
+        from ...core.planning.run import plan_plybook
+
+        return plan_plybook(
+            req.plybook,
+            req.cell,
+            approach=req.approach,
+            engine=req.engine,
+            time_limit_s=req.time_limit_s,
+            out=req.out,
+        )
+    from functools import partial
+
+    from ...core.planning.verify import motion_child
+
+    instance, book, cell = load_instance(req.plybook, req.cell)
+    return plan_instance(
+        instance,
+        approach=req.approach,
+        engine=req.engine,
+        time_limit_s=req.time_limit_s,
+        out=req.out,
+        plybook_path=book,
+        cell_path=cell,
+        verify=True,
+        verify_check=partial(motion_child, prefix=list(req.motion_prefix) or None),
+    )
+
+
+def run_plan(settings, progress: ProgressFn) -> dict[str, Any]:
+    """Plan the plybook with the panel's approach; writes the plan and stores its facts on the scene."""
+    req = plan_request(settings)
+    progress(0.05, f"planning {req.plybook.name} ({req.approach}, {req.engine})")
+    doc = execute_plan(req)
+    store_plan(settings, doc, req.out)
+    progress(1.0, f"plan written, makespan {doc['makespan_s']:.1f} s")
+    return doc
+
+
+def store_plan(settings, doc: dict[str, Any], path: Path) -> None:
+    planner = dict(doc.get("planner", {}))
+    if doc.get("baseline"):
+        planner["baseline_ratio"] = doc["baseline"].get("ratio")
+    settings.has_plan = True
+    settings.makespan_s = float(doc["makespan_s"])
+    settings.planner_status = str(planner.get("status", ""))
+    settings.planner_json = json.dumps(planner, default=str)
+    settings.last_plan_path = str(path)
+    settings.has_checks = False
+    settings.checks_json = ""
+
+
+def sim_options(settings):
+    """The pipeline's options from the panel (quick applies the pipeline's own smoke-test limits)."""
+    from ...plyteam_addon.sim.pipeline import SimOptions
+
+    return SimOptions(
+        engine=settings.render_engine,
+        resolution=(int(settings.resolution_x), int(settings.resolution_y)),
+        fps=int(settings.fps),
+        time_scale=float(settings.time_scale),
+        samples=int(settings.samples),
+        quick=bool(settings.quick),
+        max_plies=int(settings.max_plies) or None,
+        ply_resolution_mm=float(settings.ply_resolution_mm) or SimOptions.ply_resolution_mm,
+    )
+
+
+#: settings copied into the fresh scene the simulation is built in (results are written afterwards)
+def snapshot(settings) -> dict[str, Any]:
+    return {
+        p.identifier: getattr(settings, p.identifier)
+        for p in settings.bl_rna.properties
+        if p.identifier not in ("rna_type", "name") and not p.is_readonly
+    }
+
+
+def restore(settings, values: dict[str, Any]) -> None:
+    for key, value in values.items():
+        setattr(settings, key, value)
+
+
+def current_settings():
+    """The settings of the scene shown now: the simulation replaces the file, so never keep an old one."""
+    return bpy.context.scene.plyteam
+
+
+@dataclass
+class _Built:
+    """The last scene the add-on simulated, so Render video can reuse its bake (and the user's camera)."""
+
+    info: Any
+    scene_pointer: int
+    plan: Path
+    plan_mtime_ns: int
+    options: Any
+
+
+_last: _Built | None = None
+
+
+def last_simulation() -> Any:
+    """The SceneInfo of the last simulation the add-on built in this session (None before any)."""
+    return _last.info if _last is not None else None
+
+
+def _reusable(plan: Path, options) -> Any:
+    b = _last
+    if b is None or b.plan != plan or b.options != options or plan.stat().st_mtime_ns != b.plan_mtime_ns:
+        return None
+    scene = bpy.data.scenes.get(b.info.scene)
+    if scene is None or scene.as_pointer() != b.scene_pointer or not b.info.baked:
+        return None
+    if any(name not in bpy.data.objects for name in b.info.cell.values()):
+        return None
+    return b.info
+
+
+@dataclass(frozen=True)
+class SimOutcome:
+    result: dict[str, Any]
+    report: Path
+    video: Path | None
+    reused_bake: bool
+
+
+def run_simulation(settings, progress: ProgressFn, *, render: bool) -> SimOutcome:
+    """Build and bake the plan's scene (or reuse the last bake), check it, render when asked.
+
+    Writes ``simulation.json`` next to the video path and stores the checks on the (new) scene.
+    """
+    global _last
+    from ...core.model.plan import load_plan
+
+    plan = plan_path(settings)
+    if not plan.is_file():
+        raise InputError(f"{plan}: no such plan file: run Plan first or choose a plan")
+    load_plan(plan)  # schema and structure errors before any scene work
+    video = video_path(settings)
+    if render and video.suffix.lower() != ".avi":
+        raise InputError(f"{video}: the video is written as AVI; use a .avi file name")
+    report = report_path(video)
+    options = sim_options(settings)
+    values = snapshot(settings)
+    from ...plyteam_addon.sim import pipeline
+
+    info = _reusable(plan, options)
+    reused = info is not None
+    if not reused:
+        _last = None
+
+    fresh: list = []
+
+    def built(new) -> None:  # the build starts from a fresh file (preferences and add-ons stay)
+        restore(current_settings(), values)
+        fresh.append(new)
+
+    doc = pipeline.simulate(
+        plan,
+        out_video=video if render else None,
+        report=report,
+        options=options,
+        progress=progress,
+        info=info,
+        built=built,
+    )
+    if fresh and fresh[0] is not None:
+        info = fresh[0]
+        _last = _Built(info, bpy.data.scenes[info.scene].as_pointer(), plan, plan.stat().st_mtime_ns, options)
+    store_checks(current_settings(), doc, report, video if render else None)
+    return SimOutcome(doc, report, video if render else None, reused)
+
+
+def store_checks(settings, result: dict[str, Any], report: Path, video: Path | None) -> None:
+    settings.has_checks = True
+    settings.checks_json = json.dumps(result, default=str)
+    settings.last_report_path = str(report)
+    if video is not None:
+        settings.last_video_path = str(video)

@@ -1,0 +1,34 @@
+"""``plyteam.simulate``: build and bake the scene of the plan and run the physical checks."""
+
+from __future__ import annotations
+
+import bpy
+
+from . import jobs
+from .base import PlyteamOperator, flagged_message
+
+
+def summary(outcome: jobs.SimOutcome) -> str:
+    """One line for the status bar; the per-ply table goes to the console, as ``plyteam simulate`` prints it."""
+    from ...plyteam_addon.sim.batch import ply_table
+
+    s = outcome.result.get("summary", {})
+    if outcome.result.get("plies"):
+        print("\n".join(ply_table(outcome.result)))
+    return (
+        f"simulated {s.get('plies', '?')} plies: {s.get('plies_failed', '?')} off tolerance, mean "
+        f"{s.get('deviation_rms_mm_mean', '?')} mm RMS, {s.get('collisions', '?')} collisions, "
+        f"{s.get('breakaways', '?')} breakaways; report {outcome.report}"
+    )
+
+
+class PLYTEAM_OT_simulate(PlyteamOperator, bpy.types.Operator):
+    """Build the robot cell from the plan, bake the cloth plies and check collisions, sag and breakaway"""
+
+    bl_idname = "plyteam.simulate"
+    bl_label = "Simulate"
+    title = "Simulate"
+
+    def run(self, settings, progress):
+        outcome = jobs.run_simulation(settings, progress, render=False)
+        return summary(outcome), flagged_message(outcome.result)

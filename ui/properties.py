@@ -1,0 +1,237 @@
+"""The add-on's settings and last results, stored on the scene as ``scene.plyteam``.
+
+Settings live in the .blend so a saved file remembers its inputs; results (makespan, planner status,
+simulation checks) are stored too, so the panel can show them after a reload without re-running anything.
+Rich results are kept as JSON strings: the panel reads them back with :func:`planner_facts` and
+:func:`check_facts`, which are plain functions and testable without a UI.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+from typing import Any
+
+import bpy
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
+
+from ..core.planning import APPROACHES, ENGINES
+
+_APPROACH_HELP = {
+    "traditional": "One robot after the other, one ply at a time (the baseline)",
+    "simple": "ENHSP: one team action at a time",
+    "parallel": "ENHSP: both robots work in parallel where the geometry allows",
+    "optimal": "CP-SAT: certified optimal (or best found with a gap) within the time limit",
+}
+
+APPROACH_ITEMS = [(a, a.capitalize(), _APPROACH_HELP.get(a, a)) for a in APPROACHES]
+
+#: "DEFAULT" means the approach's first engine; the others are checked against the approach when run.
+ENGINE_ITEMS = [("DEFAULT", "Default", "The approach's default engine")] + [
+    (e, e, f"Used by: {', '.join(a for a, es in ENGINES.items() if e in es)}")
+    for e in dict.fromkeys(e for es in ENGINES.values() for e in es)
+]
+
+#: the 23-ply sample shipped with the add-on: the panel starts on it, so Plan and Simulate works at once
+SAMPLE_PLYBOOK = Path(__file__).resolve().parents[1] / "samples" / "semicylinder" / "plybook.json"
+
+RENDER_ENGINE_ITEMS = [
+    ("workbench", "Workbench", "Fast OpenGL preview render (software GL works headless)"),
+    ("cycles", "Cycles", "Path-traced render on the CPU (slow, nicer)"),
+]
+
+
+class PlyteamSettings(bpy.types.PropertyGroup):
+    """Inputs of the Plan/Simulate/Render operators and the results they leave behind."""
+
+    # inputs
+    plybook_path: StringProperty(
+        name="Plybook",
+        description="Plybook JSON (plies, tool, meshes); starts on the bundled 23-ply sample",
+        subtype="FILE_PATH",
+        default=str(SAMPLE_PLYBOOK) if SAMPLE_PLYBOOK.is_file() else "",
+    )
+    cell_path: StringProperty(
+        name="Cell",
+        description="Cell JSON (robots, grippers, table); empty: the plybook's own or the default cell",
+        subtype="FILE_PATH",
+    )
+    plan_path: StringProperty(
+        name="Plan",
+        description="Plan JSON written by Plan and read by Simulate; "
+        "empty: <plybook>.<approach>.plan.json next to the plybook",
+        subtype="FILE_PATH",
+    )
+    # planning
+    approach: EnumProperty(name="Approach", items=APPROACH_ITEMS, default="parallel")
+    engine: EnumProperty(name="Engine", items=ENGINE_ITEMS, default="DEFAULT")
+    time_limit_s: FloatProperty(
+        name="Time limit",
+        description="Planner time limit",
+        default=60.0,
+        min=1.0,
+        soft_max=3600.0,
+        unit="TIME_ABSOLUTE",
+    )
+    verify: BoolProperty(
+        name="Verify motion",
+        description="Check the plan's robot motion (robots only, no cloth) and re-plan with each "
+        "colliding pair of actions kept apart until nothing collides (plyteam plan --verify)",
+        default=False,
+    )
+    # simulation and rendering
+    render_engine: EnumProperty(name="Render engine", items=RENDER_ENGINE_ITEMS, default="workbench")
+    resolution_x: IntProperty(name="Width", default=640, min=16, soft_max=3840, subtype="PIXEL")
+    resolution_y: IntProperty(name="Height", default=360, min=16, soft_max=2160, subtype="PIXEL")
+    fps: IntProperty(name="FPS", description="Frames per second of the video", default=24, min=1, max=120)
+    time_scale: FloatProperty(
+        name="Time scale",
+        description="Process seconds per video second (20: the video runs twenty times faster than the cell)",
+        default=20.0,
+        min=0.01,
+        soft_max=200.0,
+    )
+    samples: IntProperty(
+        name="Samples", description="Cycles samples per pixel", default=8, min=1, soft_max=1024
+    )
+    quick: BoolProperty(
+        name="Quick", description="Low resolution, few plies, short run (smoke test)", default=False
+    )
+    max_plies: IntProperty(
+        name="Max plies", description="Simulate only the first N plies of the plan (0: all)", default=0, min=0
+    )
+    ply_resolution_mm: FloatProperty(
+        name="Cloth resolution",
+        description="Edge length of the cloth mesh of each ply (mm; the cloth is calibrated at 20)",
+        default=20.0,
+        min=0.0,
+        soft_max=200.0,
+    )
+    video_path: StringProperty(
+        name="Video",
+        description="AVI written by Render video (simulation.json "
+        "goes beside it); empty: <plan>.avi next to the plan",
+        subtype="FILE_PATH",
+    )
+    # results
+    has_plan: BoolProperty(name="Has plan", default=False)
+    makespan_s: FloatProperty(name="Makespan", default=0.0, unit="TIME_ABSOLUTE")
+    planner_status: StringProperty(name="Planner status")
+    planner_json: StringProperty(name="Planner facts (JSON)")
+    last_plan_path: StringProperty(name="Last plan", subtype="FILE_PATH")
+    has_checks: BoolProperty(name="Has checks", default=False)
+    checks_json: StringProperty(name="Simulation checks (JSON)")
+    last_report_path: StringProperty(name="Last report", subtype="FILE_PATH")
+    last_video_path: StringProperty(name="Last video", subtype="FILE_PATH")
+
+
+def java_note(approach: str, which=shutil.which) -> str | None:
+    """Why ``approach`` cannot plan here (its engine ENHSP is a Java program and no ``java`` is on PATH)."""
+    if not any(e.startswith("enhsp") for e in ENGINES.get(approach, ())) or which("java"):
+        return None
+    return "ENHSP needs Java 17+ (none on PATH): install a JRE, or plan with optimal or traditional"
+
+
+def _loads(text: str) -> Any:
+    try:
+        return json.loads(text) if text else {}
+    except json.JSONDecodeError:
+        return {}
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, list | tuple):
+        return ", ".join(_fmt(v) for v in value) if value else "none"
+    return str(value)
+
+
+def planner_facts(settings: PlyteamSettings) -> list[tuple[str, str]]:
+    """(label, value) rows the panel shows for the last plan: makespan, status, gap/bound when present."""
+    if not settings.has_plan:
+        return []
+    planner = _loads(settings.planner_json)
+    rows = [("Makespan", f"{settings.makespan_s:.1f} s"), ("Status", settings.planner_status or "?")]
+    for key, label, unit in (
+        ("engine", "Engine", ""),
+        ("lower_bound_s", "Lower bound", " s"),
+        ("gap", "Gap", ""),
+        ("wall_s", "Planning time", " s"),
+    ):
+        value = planner.get(key)
+        if value is None:
+            continue
+        if key == "gap":
+            rows.append((label, f"{100.0 * float(value):.1f} %"))
+        elif isinstance(value, int | float):
+            rows.append((label, f"{value:.1f}{unit}"))
+        else:
+            rows.append((label, str(value)))
+    baseline = planner.get("baseline_ratio")
+    if baseline is not None:
+        rows.append(("vs traditional", f"{100.0 * float(baseline):.0f} %"))
+    return rows
+
+
+def _flatten(prefix: str, value: Any, out: list[tuple[str, str]]) -> None:
+    if isinstance(value, dict):
+        for k, v in value.items():
+            _flatten(f"{prefix}{k}" if not prefix else f"{prefix} {k}", v, out)
+    else:
+        out.append((prefix.replace("_", " "), _fmt(value)))
+
+
+def check_facts(settings: PlyteamSettings, limit: int = 12) -> list[tuple[str, str]]:
+    """(label, value) rows of the simulation's summary checks; per-ply detail stays in the report file."""
+    if not settings.has_checks:
+        return []
+    checks = _loads(settings.checks_json)
+    summary = checks.get("summary", checks) if isinstance(checks, dict) else {}
+    rows: list[tuple[str, str]] = []
+    for key, value in summary.items():
+        if isinstance(value, list) and value and isinstance(value[0], dict):
+            rows.append((key.replace("_", " "), f"{len(value)}"))
+        elif isinstance(value, dict) and len(value) > 6:
+            continue
+        else:
+            _flatten(key, value, rows)
+    return rows[:limit]
+
+
+def flags(checks: Any) -> list[str]:
+    """Why the simulation should not be trusted as is (collisions, breakaways); empty when all is well.
+
+    The pipeline lists them in ``flagged``; a summary with counts only is read as a fallback.
+    """
+    if not isinstance(checks, dict):
+        return []
+    if isinstance(checks.get("flagged"), list):
+        return [str(f) for f in checks["flagged"]]
+    summary = checks.get("summary", checks)
+    out = []
+    for key in ("collisions", "breakaways"):
+        value = summary.get(key)
+        count = len(value) if isinstance(value, list | tuple | dict) else int(value or 0)
+        if count:
+            out.append(f"{count} {key[:-1] if count == 1 else key}")
+    return out
+
+
+def checks_flagged(settings: PlyteamSettings) -> list[str]:
+    """The flags of the last simulation stored on the scene (the panel shows them as an alert)."""
+    return flags(_loads(settings.checks_json)) if settings.has_checks else []
+
+
+CLASSES: tuple = (PlyteamSettings,)
+
+
+def attach() -> None:
+    bpy.types.Scene.plyteam = bpy.props.PointerProperty(type=PlyteamSettings)
+
+
+def detach() -> None:
+    del bpy.types.Scene.plyteam
