@@ -32,9 +32,10 @@ SAMPLE = ROOT / "samples" / "semicylinder" / "plybook.json"
 def robots_only(plan: Path) -> tuple[int, list[str]]:
     """Frames checked and collision ranges of the plan's robot motion (the cloth plies removed)."""
     import bpy
+    from plyteam.core.model.sim_options import SimOptions
     from plyteam.plyteam_addon.sim import checks, pipeline
 
-    info = pipeline.build_scene(plan, pipeline.SimOptions(check_every=1))
+    info = pipeline.build_scene(plan, SimOptions(check_every=1))
     for r in info.ply_rigs:
         ob = bpy.data.objects[r.object]
         for m in list(ob.modifiers):
@@ -54,6 +55,7 @@ def robots_only(plan: Path) -> tuple[int, list[str]]:
 
 
 def main() -> None:
+    from plyteam.core.model.sim_options import SimOptions
     from plyteam.core.planning.run import plan_plybook
     from plyteam.plyteam_addon.sim import pipeline
     from sim_plans import trip_plan
@@ -72,7 +74,7 @@ def main() -> None:
     for k in range(n):
         first, second = trip_plan(doc, tmp / f"trip{k}.json", k)
         t1 = time.perf_counter()
-        info = pipeline.build_scene(tmp / f"trip{k}.json", pipeline.SimOptions(check_every=1))
+        info = pipeline.build_scene(tmp / f"trip{k}.json", SimOptions(check_every=1))
         pipeline.bake(info)
         rep = pipeline.run_checks(info)
         bake_s = time.perf_counter() - t1

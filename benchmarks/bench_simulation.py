@@ -127,6 +127,7 @@ def plybook_of(source: Path | str, out: Path) -> Path:
 
 
 def placement(plybook: Path, out: Path, workers: int | None = None) -> tuple[dict, float]:
+    from plyteam.core.model.sim_options import SimOptions
     from plyteam.core.planning.run import plan_plybook
     from plyteam.plyteam_addon.sim import pipeline
 
@@ -137,7 +138,7 @@ def placement(plybook: Path, out: Path, workers: int | None = None) -> tuple[dic
         out / "plan.json",
         out_video=out / "video.avi",
         report=out / "simulation.json",
-        options=pipeline.SimOptions(engine="workbench", resolution=(640, 360), workers=workers),
+        options=SimOptions(engine="workbench", resolution=(640, 360), workers=workers),
     )
     return doc, time.perf_counter() - t0
 

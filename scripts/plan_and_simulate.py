@@ -57,10 +57,11 @@ def main() -> int:
         else:
             if not args.plybook:
                 p.error("give a PLYBOOK.json or --plan PLAN.json")
+            from plyteam.core.model.plan import default_plan_name
             from plyteam.core.planning.run import plan_plybook
 
             base = Path(args.out).parent if args.out else Path(args.plybook).parent
-            plan_path = Path(args.plan_out or base / f"plan_{args.approach}.json")
+            plan_path = Path(args.plan_out or base / default_plan_name(args.plybook, args.approach))
             doc = plan_plybook(
                 args.plybook,
                 args.cell,

@@ -20,6 +20,7 @@ bpy = pytest.importorskip("bpy")
 
 from plyteam.core.geometry.tool_shapes import Plate, ToolShape  # noqa: E402
 from plyteam.core.inputs.plybook import load_plybook  # noqa: E402
+from plyteam.core.model.sim_options import SimOptions  # noqa: E402
 from plyteam.core.synthetic.books import write_synthetic_plybook  # noqa: E402
 from plyteam.plyteam_addon.sim import pipeline  # noqa: E402
 from sim_plans import SAMPLE, make_plan  # noqa: E402
@@ -48,7 +49,7 @@ def _depth_below_plate_mm(co: np.ndarray, s: dict) -> np.ndarray:
 
 
 def _run(plan, drop_collider: bool):
-    info = pipeline.build_scene(plan, pipeline.SimOptions(quick=True, max_plies=1))
+    info = pipeline.build_scene(plan, SimOptions(quick=True, max_plies=1))
     if drop_collider:  # a tool that does not collide (a collision set-up fault): the cloth falls through
         tool = bpy.data.objects[info.cell["tool"]]
         tool.modifiers.remove(tool.modifiers["Collision"])
@@ -134,7 +135,7 @@ def test_the_cloth_beside_pinned_footprints_stays_on_the_mould(crown_plan):
     beside each footprint of this ply went 8-10 mm into the mould in one frame while the pads held it
     (``inside_tool`` 8.4 mm on 10 vertices, measured), and stayed there."""
     plan, shape = crown_plan
-    info = pipeline.build_scene(plan, pipeline.SimOptions(max_plies=1, check_every=4))
+    info = pipeline.build_scene(plan, SimOptions(max_plies=1, check_every=4))
     pipeline.bake(info)
     doc = pipeline.run_checks(info)
     depth = _depth_inside_half_cylinder_mm(info.sampler.plies["P10"].final, shape)

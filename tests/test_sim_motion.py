@@ -12,6 +12,7 @@ import pytest  # noqa: E402
 
 bpy = pytest.importorskip("bpy")
 
+from plyteam.core.model.sim_options import SimOptions  # noqa: E402
 from plyteam.plyteam_addon.motion.kinematics import ArmGeometry  # noqa: E402
 from plyteam.plyteam_addon.motion.layout import load_layout  # noqa: E402
 from plyteam.plyteam_addon.motion.timeline import Waypoint, robot_waypoints, wrap_roll  # noqa: E402
@@ -31,7 +32,7 @@ def test_table_handover_of_a_parallel_plan_has_no_robot_collision(tmp_path):
     wps = robot_waypoints(layout)["R2"]
     park = [w for w in wps if w.t <= picks["R2"]["start_s"]]
     assert park and all(not w.contacts for w in park)
-    info = pipeline.build_scene(tmp_path / "plan.json", pipeline.SimOptions(quick=True, check_every=1))
+    info = pipeline.build_scene(tmp_path / "plan.json", SimOptions(quick=True, check_every=1))
     pipeline.bake(info)
     report = pipeline.run_checks(info)
     assert report["collisions"] == [], report["collisions"]
@@ -94,7 +95,7 @@ def test_a_wrap_strip_drapes_close_to_its_target(tmp_path):
     # (56 mm with the old sample table that reached 300 mm under the mould's end, 64 mm with the table
     # clear of it at x -3400..0, picked 200 mm farther away: issue 10's table/tool clash check).
     make_plan(tmp_path / "plan.json", ["P06"], ["R1"])
-    info = pipeline.build_scene(tmp_path / "plan.json", pipeline.SimOptions(quick=True))
+    info = pipeline.build_scene(tmp_path / "plan.json", SimOptions(quick=True))
     pipeline.bake(info)
     p = pipeline.run_checks(info)["plies"]["P06"]
     assert p["deviation_rms_mm"] < 70 and p["breakaway"] is False
@@ -172,7 +173,7 @@ def test_a_team_carries_its_ply_with_its_pads_at_the_flat_distance(tmp_path):
         timeout=300,
     )
     assert r.returncode == 0, r.stderr
-    info = pipeline.build_scene(plan, pipeline.SimOptions(robots_only=True))
+    info = pipeline.build_scene(plan, SimOptions(robots_only=True))
     pick = next(a for a in info.layout.plan["actions"] if a["kind"] == "pick" and len(a["robots"]) == 2)
     uv = {g["gripper"]: np.asarray(g["uv_mm"], float) / 1000 for g in pick["grips"]}
     a, b = sorted(uv)

@@ -17,13 +17,14 @@ import pytest  # noqa: E402
 bpy = pytest.importorskip("bpy")
 
 from plyteam.core.base.errors import InputError  # noqa: E402
+from plyteam.core.model.sim_options import SimOptions  # noqa: E402
 from plyteam.plyteam_addon.motion.layout import contact_frame  # noqa: E402
 from plyteam.plyteam_addon.sim import pipeline  # noqa: E402
 from plyteam.plyteam_addon.sim.checks import cloth_coords  # noqa: E402
 from sim_plans import make_plan  # noqa: E402
 
 pytestmark = pytest.mark.bpy
-QUICK = pipeline.SimOptions(quick=True)
+QUICK = SimOptions(quick=True)
 
 
 def _matrix(name: str) -> np.ndarray:

@@ -17,6 +17,7 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
+from plyteam.core.model.sim_options import SimOptions  # noqa: E402
 from plyteam.core.planning.run import plan_plybook  # noqa: E402
 from plyteam.plyteam_addon.motion.layout import contact_frame, load_layout  # noqa: E402
 from plyteam.plyteam_addon.motion.timeline import Waypoint, ply_events  # noqa: E402
@@ -38,7 +39,7 @@ def trip(tmp_path_factory):
         SAMPLE, approach="optimal", time_limit_s=3, out=tmp / "full.json", target_gap=None, two_per_trip=True
     )
     first, second = trip_plan(source, tmp / "trip.json")
-    info = pipeline.build_scene(tmp / "trip.json", pipeline.SimOptions(quick=True, check_every=1))
+    info = pipeline.build_scene(tmp / "trip.json", SimOptions(quick=True, check_every=1))
     pipeline.bake(info)
     report = pipeline.run_checks(info)
     plan = info.layout.plan

@@ -18,6 +18,7 @@ import pytest  # noqa: E402
 
 bpy = pytest.importorskip("bpy")
 
+from plyteam.core.model.sim_options import SimOptions  # noqa: E402
 from plyteam.plyteam_addon.sim import pipeline  # noqa: E402
 from sim_plans import make_plan  # noqa: E402
 
@@ -25,7 +26,7 @@ pytestmark = pytest.mark.bpy
 
 
 def _simulate(path) -> dict:
-    info = pipeline.build_scene(path, pipeline.SimOptions(quick=True))
+    info = pipeline.build_scene(path, SimOptions(quick=True))
     pipeline.bake(info)
     return pipeline.run_checks(info)
 
@@ -37,7 +38,7 @@ def _places(doc: dict, ply: str) -> dict:
 def test_a_ply_laid_as_planned_is_within_tolerance_and_ok_and_pictured(tmp_path):
     make_plan(tmp_path / "plan.json", ["P08"], ["R1"])
     doc = pipeline.simulate(
-        tmp_path / "plan.json", options=pipeline.SimOptions(quick=True), heatmap=tmp_path / "heat.png"
+        tmp_path / "plan.json", options=SimOptions(quick=True), heatmap=tmp_path / "heat.png"
     )
     assert (tmp_path / "heat.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and doc["heatmap"]
     p = doc["plies"]["P08"]

@@ -16,6 +16,8 @@ from typing import Any
 import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 
+from ..core.model import sim_options
+from ..core.model.sim_options import RenderEngine
 from ..core.planning import APPROACHES, ENGINES
 
 _APPROACH_HELP = {
@@ -37,9 +39,16 @@ ENGINE_ITEMS = [("DEFAULT", "Default", "The approach's default engine")] + [
 SAMPLE_PLYBOOK = Path(__file__).resolve().parents[1] / "samples" / "semicylinder" / "plybook.json"
 
 RENDER_ENGINE_ITEMS = [
-    ("workbench", "Workbench", "Fast OpenGL preview render (software GL works headless)"),
-    ("cycles", "Cycles", "Path-traced render on the CPU (slow, nicer)"),
+    (RenderEngine.WORKBENCH.value, "Workbench", "Fast OpenGL preview render (software GL works headless)"),
+    (RenderEngine.CYCLES.value, "Cycles", "Path-traced render on the CPU (slow, nicer)"),
 ]
+SIM = sim_options.default
+RES = tuple(int(v) for v in sim_options.bounds("resolution"))
+
+
+def _int_bounds(name: str) -> dict[str, int]:
+    lo, hi = sim_options.bounds(name)
+    return {"min": int(lo), "max": int(hi)}
 
 
 class PlyteamSettings(bpy.types.PropertyGroup):
@@ -80,23 +89,34 @@ class PlyteamSettings(bpy.types.PropertyGroup):
         "colliding pair of actions kept apart until nothing collides (plyteam plan --verify)",
         default=False,
     )
-    # simulation and rendering
-    render_engine: EnumProperty(name="Render engine", items=RENDER_ENGINE_ITEMS, default="workbench")
-    resolution_x: IntProperty(name="Width", default=640, min=16, soft_max=3840, subtype="PIXEL")
-    resolution_y: IntProperty(name="Height", default=360, min=16, soft_max=2160, subtype="PIXEL")
-    fps: IntProperty(name="FPS", description="Frames per second of the video", default=24, min=1, max=120)
+    # simulation and rendering: defaults and bounds from the one definition (core.model.sim_options)
+    render_engine: EnumProperty(name="Render engine", items=RENDER_ENGINE_ITEMS, default=str(SIM("engine")))
+    resolution_x: IntProperty(
+        name="Width", default=SIM("resolution")[0], min=RES[0], max=RES[1], soft_max=3840, subtype="PIXEL"
+    )
+    resolution_y: IntProperty(
+        name="Height", default=SIM("resolution")[1], min=RES[0], max=RES[1], soft_max=2160, subtype="PIXEL"
+    )
+    fps: IntProperty(
+        name="FPS", description="Frames per second of the video", default=SIM("fps"), **_int_bounds("fps")
+    )
     time_scale: FloatProperty(
         name="Time scale",
         description="Process seconds per video second (20: the video runs twenty times faster than the cell)",
-        default=20.0,
-        min=0.01,
+        default=SIM("time_scale"),
+        min=sim_options.bounds("time_scale")[0],
+        max=sim_options.bounds("time_scale")[1],
         soft_max=200.0,
     )
     samples: IntProperty(
-        name="Samples", description="Cycles samples per pixel", default=8, min=1, soft_max=1024
+        name="Samples",
+        description="Cycles samples per pixel",
+        default=SIM("samples"),
+        soft_max=1024,
+        **_int_bounds("samples"),
     )
     quick: BoolProperty(
-        name="Quick", description="Low resolution, few plies, short run (smoke test)", default=False
+        name="Quick", description="Low resolution, few plies, short run (smoke test)", default=SIM("quick")
     )
     max_plies: IntProperty(
         name="Max plies", description="Simulate only the first N plies of the plan (0: all)", default=0, min=0
@@ -104,8 +124,9 @@ class PlyteamSettings(bpy.types.PropertyGroup):
     ply_resolution_mm: FloatProperty(
         name="Cloth resolution",
         description="Edge length of the cloth mesh of each ply (mm; the cloth is calibrated at 20)",
-        default=20.0,
+        default=SIM("ply_resolution_mm"),
         min=0.0,
+        max=sim_options.bounds("ply_resolution_mm")[1],
         soft_max=200.0,
     )
     video_path: StringProperty(

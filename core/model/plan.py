@@ -29,6 +29,12 @@ SCHEMA_FILE = Path(__file__).with_name("schemas") / "plan.schema.json"
 
 
 @cache
+def default_plan_name(plybook: str | os.PathLike[str], approach: str) -> str:
+    """``<plybook>.<approach>.plan.json``: the plan file name of every entry point that is not told one
+    (``plyteam plan`` in the working folder, the add-on and the batch script beside their inputs)."""
+    return f"{Path(plybook).stem}.{approach}.plan.json"
+
+
 def schema() -> dict[str, Any]:
     return json.loads(SCHEMA_FILE.read_text(encoding="utf-8"))
 

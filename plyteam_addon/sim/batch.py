@@ -12,56 +12,18 @@ import sys
 
 from ...core.base.errors import PlyteamError
 from ...core.cli.commands.simulate import add_sim_options
+from ...core.model import sim_options
+from ...core.model.sim_options import SimOptions
 
 
 def add_sim_arguments(p: argparse.ArgumentParser) -> None:
     """``plyteam simulate``'s options (one definition, in the core) plus what only a direct run takes."""
-    add_sim_options(p)
-    p.add_argument("--camera", help="camera location X,Y,Z in metres")
-    p.add_argument(
-        "--robots-only",
-        action="store_true",
-        help="the motion check: robots only, no cloth, no video; every frame and --substeps between",
-    )
+    add_sim_options(p, batch=True)
     p.add_argument("--substeps", type=int, default=4, help="motion check evaluations per frame")
 
 
-def parse_resolution(text: str) -> tuple[int, int]:
-    try:
-        w, h = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise PlyteamError(f"--resolution {text!r}: expected WxH, e.g. 640x360") from None
-    if w <= 0 or h <= 0:
-        raise PlyteamError(f"--resolution {text!r}: width and height must be positive")
-    return w, h
-
-
-def options_from(args: argparse.Namespace):
-    from .pipeline import SimOptions
-
-    cam = None
-    if args.camera:
-        try:
-            cam = tuple(float(v) for v in args.camera.split(","))
-            assert len(cam) == 3
-        except (ValueError, AssertionError):
-            raise PlyteamError(f"--camera {args.camera!r}: expected X,Y,Z") from None
-    return SimOptions(
-        engine=args.engine,
-        resolution=parse_resolution(args.resolution),
-        fps=args.fps,
-        time_scale=args.time_scale,
-        samples=args.samples,
-        frame_start=args.frame_start,
-        frame_end=args.frame_end,
-        quick=args.quick,
-        max_plies=args.max_plies,
-        camera_location=cam,
-        ply_resolution_mm=args.ply_resolution_mm,
-        settle_s=args.settle_s,
-        step_s=args.cloth_step_ms / 1000.0,
-        workers=args.workers,
-    )
+def options_from(args: argparse.Namespace) -> SimOptions:
+    return sim_options.from_args(args)
 
 
 def default_report(args: argparse.Namespace) -> str | None:

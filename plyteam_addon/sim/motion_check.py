@@ -19,8 +19,9 @@ from typing import Any
 
 import bpy
 
+from ...core.model.sim_options import SimOptions
 from . import checks
-from .pipeline import SimOptions, build_scene
+from .pipeline import build_scene
 
 SCHEMA = "plyteam.motion/1"
 DEFAULT_SUBSTEPS = 4

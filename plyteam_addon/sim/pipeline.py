@@ -19,6 +19,8 @@ import bpy
 
 from ...core.base import atomic
 from ...core.base.errors import InputError, PlyteamError
+from ...core.model import sim_options
+from ...core.model.sim_options import SimOptions
 from ..motion.kinematics import ArmGeometry
 from ..motion.layout import Layout, load_layout
 from ..motion.timeline import ply_events, robot_waypoints
@@ -28,46 +30,6 @@ from . import cell_scene, checks, plies, press, rigs
 
 Progress = Callable[[float, str], None]
 ROBOT_COLOURS = [(0.95, 0.45, 0.05, 1), (0.1, 0.35, 0.85, 1), (0.2, 0.7, 0.3, 1), (0.8, 0.2, 0.6, 1)]
-
-
-@dataclass(frozen=True)
-class SimOptions:
-    """How to simulate and render. ``time_scale`` = process seconds per video second (speed-up)."""
-
-    engine: str = "workbench"  # "workbench" | "cycles"
-    resolution: tuple[int, int] = (640, 360)
-    fps: int = 24
-    time_scale: float = 20.0
-    samples: int = 8
-    frame_start: int | None = None  # None = whole plan
-    frame_end: int | None = None
-    quick: bool = False  # low resolution, few plies, coarse checks: a smoke test
-    max_plies: int | None = None  # None = all
-    # every ply's flat pattern is remeshed at this edge length (the cloth is calibrated at 20 mm, see
-    # docs/simulation.md); None = the plybook's own meshes
-    ply_resolution_mm: float | None = 20.0
-    camera_location: tuple[float, float, float] | None = None  # metres; None = automatic
-    settle_s: float = 4.0  # process seconds a released ply settles before it is frozen
-    check_every: int = 2  # collision checks every N frames
-    step_s: float = 0.02  # process seconds per cloth solver step (the calibrated step)
-    workers: int | None = None  # render processes (frame ranges of one baked scene); None = the cores
-    #: the robots and the cell only, no cloth plies (the motion check, plyteam_addon.sim.motion_check)
-    robots_only: bool = False
-    #: form plies laid on a doubly curved region with the conforming press (plyteam_addon/sim/press.py)
-    press: bool = True
-
-    def effective(self) -> SimOptions:
-        """Quick runs: 320×180, at most 2 plies (the cloth keeps its calibrated resolution and step)."""
-        if not self.quick:
-            return self
-        from dataclasses import replace
-
-        return replace(
-            self,
-            resolution=(min(self.resolution[0], 320), min(self.resolution[1], 180)),
-            max_plies=min(self.max_plies or 2, 2),
-            check_every=max(self.check_every, 2),
-        )
 
 
 @dataclass
@@ -97,26 +59,13 @@ def _note(progress: Progress | None, fraction: float, message: str) -> None:
         progress(max(0.0, min(1.0, fraction)), message)
 
 
-def _check_options(o: SimOptions) -> None:
-    if o.engine not in ("workbench", "cycles"):
-        raise InputError(f"engine {o.engine!r}: choose workbench or cycles")
-    if o.fps <= 0 or not o.time_scale > 0 or min(o.resolution) <= 0:
-        raise InputError("fps, time scale and resolution must be positive")
-    if o.ply_resolution_mm is not None and not o.ply_resolution_mm > 0:
-        raise InputError(f"ply resolution {o.ply_resolution_mm} mm: must be positive")
-    if not o.step_s > 0 or not o.settle_s >= 0:
-        raise InputError("the cloth step must be positive and the settle time non-negative")
-    if o.workers is not None and o.workers < 1:
-        raise InputError(f"workers {o.workers}: must be at least 1")
-
-
 def build_scene(
-    plan_path: str | Path, options: SimOptions = SimOptions(), progress: Progress | None = None
+    plan_path: str | Path, options: SimOptions | None = None, progress: Progress | None = None
 ) -> SceneInfo:
     """Clear the scene and build the cell, rigs with keyframes, and cloth plies from the plan."""
     t0 = time.perf_counter()
-    opts = options.effective()
-    _check_options(opts)
+    opts = (options or SimOptions()).effective()
+    sim_options.check(opts)
     _note(progress, 0.0, "reading plan, plybook and cell")
     layout = load_layout(plan_path, opts.max_plies, opts.ply_resolution_mm)
     if not layout.plies:
@@ -308,7 +257,7 @@ def simulate(
     out_video: str | Path | None = None,
     report: str | Path | None = None,
     blend: str | Path | None = None,
-    options: SimOptions = SimOptions(),
+    options: SimOptions | None = None,
     progress: Progress | None = None,
     info: SceneInfo | None = None,
     built: Callable[[SceneInfo | None], None] | None = None,
@@ -368,7 +317,6 @@ def finite_json(x: Any) -> Any:
 
 
 __all__ = [
-    "SimOptions",
     "SceneInfo",
     "build_scene",
     "bake",

@@ -14,6 +14,7 @@ from typing import Any
 import bpy
 
 from ...core.base.errors import InputError
+from ...core.model.plan import default_plan_name
 from ...core.planning import ENGINES
 from .progress import ProgressFn
 
@@ -48,7 +49,7 @@ def plan_path(settings) -> Path:
     book = _abs(settings.plybook_path)
     if book is None:
         raise InputError("no plan chosen: set Plan (or Plybook, to plan first) in the PlyTeam panel")
-    return book.with_name(f"{book.stem}.{settings.approach}.plan.json")
+    return book.with_name(default_plan_name(book, settings.approach))
 
 
 def video_path(settings) -> Path:
@@ -163,17 +164,17 @@ def store_plan(settings, doc: dict[str, Any], path: Path) -> None:
 
 def sim_options(settings):
     """The pipeline's options from the panel (quick applies the pipeline's own smoke-test limits)."""
-    from ...plyteam_addon.sim.pipeline import SimOptions
+    from ...core.model.sim_options import RenderEngine, SimOptions, default
 
     return SimOptions(
-        engine=settings.render_engine,
+        engine=RenderEngine(settings.render_engine),
         resolution=(int(settings.resolution_x), int(settings.resolution_y)),
         fps=int(settings.fps),
         time_scale=float(settings.time_scale),
         samples=int(settings.samples),
         quick=bool(settings.quick),
         max_plies=int(settings.max_plies) or None,
-        ply_resolution_mm=float(settings.ply_resolution_mm) or SimOptions.ply_resolution_mm,
+        ply_resolution_mm=float(settings.ply_resolution_mm) or default("ply_resolution_mm"),
     )
 
 

@@ -52,7 +52,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--time-limit", type=float, default=60.0, metavar="S", help="planner time limit, s (default 60)"
     )
     add_model_options(p)
-    p.add_argument("--out", default="plan.json", help="plan file to write (default: plan.json)")
+    p.add_argument("--out", help="plan file to write (default: PLYBOOK.APPROACH.plan.json here)")
     p.add_argument("--pddl", metavar="DIR", help="also write the ENHSP model as PDDL domain/problem files")
     p.add_argument("--gantt", metavar="PNG", help="also draw a Gantt chart (robots and table)")
     p.add_argument(
@@ -141,6 +141,10 @@ def run(args: argparse.Namespace) -> int:
 
     if args.verify_iterations < 0:
         raise InputError(f"--verify-iterations {args.verify_iterations}: must be 0 or more")
+    if args.out is None:
+        from ...model.plan import default_plan_name
+
+        args.out = default_plan_name(args.plybook, args.approach)
 
     doc = plan_plybook(
         args.plybook,

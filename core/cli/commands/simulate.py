@@ -18,6 +18,7 @@ from pathlib import Path
 
 from ...base import children, validation
 from ...base.errors import InputError, PlyteamError
+from ...model import sim_options
 
 #: Default ceiling of video frames (about 1 h 40 min of Workbench rendering at 0.3 s/frame); a plan
 #: whose video would be longer is refused unless ``--max-frames`` raises it.
@@ -27,48 +28,20 @@ HELP = "simulate a plan in Blender: cloth plies, robot rigs, checks (simulation.
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("plan", help="plan JSON (plyteam.plan/1)")
+    p.add_argument("plan", help="plan JSON (plyteam.plan/2; /1 is read too)")
     add_sim_options(p)
 
 
-def add_sim_options(p: argparse.ArgumentParser) -> None:
-    """The simulation options, shared with the batch entry (``plyteam_addon.sim.batch``) that runs them."""
+def add_sim_options(p: argparse.ArgumentParser, batch: bool = False) -> None:
+    """The simulation options (one definition: :mod:`core.model.sim_options`) and the outputs, shared
+    with the batch entry (``plyteam_addon.sim.batch``, ``batch=True``) that runs them."""
     p.add_argument("--out", help="video to write (.avi)")
     p.add_argument("--report", help="simulation.json (default: next to the video)")
     p.add_argument("--blend", help="save the baked scene as a .blend")
     p.add_argument(
         "--heatmap", help="PNG of the settled lay-up coloured by deviation (top and side view, per-ply bars)"
     )
-    p.add_argument("--engine", choices=("workbench", "cycles"), default="workbench")
-    p.add_argument("--resolution", default="640x360", help="WxH")
-    p.add_argument("--fps", type=int, default=24)
-    p.add_argument("--time-scale", type=float, default=20.0, help="process seconds per video second")
-    p.add_argument("--samples", type=int, default=8, help="Cycles samples per pixel")
-    p.add_argument("--max-plies", type=int, help="simulate only the first N plies picked")
-    p.add_argument("--frame-start", type=int, help="first frame (default 1)")
-    p.add_argument("--frame-end", type=int, help="last frame (default: the whole plan)")
-    p.add_argument("--quick", action="store_true", help="low resolution, two plies: a smoke test")
-    p.add_argument(
-        "--ply-resolution-mm",
-        type=float,
-        default=20.0,
-        help="remesh every ply's flat pattern at this edge length (the cloth is calibrated at 20)",
-    )
-    p.add_argument("--settle-s", type=float, default=4.0, help="process seconds a released ply settles")
-    p.add_argument(
-        "--cloth-step-ms",
-        type=float,
-        default=20.0,
-        help="longest process time per cloth solver step (default 20, calibrated: statics within 1 %%; "
-        "<= 5 gives fibre-stiff tension at 4x the bake time; free fall of a stiff ply needs <= 2.5; "
-        "docs/simulation.md)",
-    )
-    p.add_argument(
-        "--workers",
-        type=int,
-        metavar="N",
-        help="render frame ranges in N parallel processes from one baked scene (default: the cores)",
-    )
+    sim_options.add_arguments(p, batch=batch)
     p.add_argument(
         "--max-frames",
         type=int,
@@ -86,87 +59,23 @@ def add_sim_options(p: argparse.ArgumentParser) -> None:
 
 
 def child_command(args: argparse.Namespace) -> list[str]:
-    cmd = [
-        sys.executable,
-        "-m",
-        "plyteam.plyteam_addon.sim.batch",
-        str(Path(args.plan).resolve()),
-        "--json",
-        "--engine",
-        args.engine,
-        "--resolution",
-        args.resolution,
-        "--fps",
-        str(args.fps),
-        "--time-scale",
-        str(args.time_scale),
-        "--samples",
-        str(args.samples),
-        "--ply-resolution-mm",
-        str(args.ply_resolution_mm),
-        "--settle-s",
-        str(args.settle_s),
-        "--cloth-step-ms",
-        str(args.cloth_step_ms),
-    ]
-    for flag, value in (
-        ("--out", args.out),
-        ("--report", args.report),
-        ("--blend", args.blend),
-        ("--heatmap", args.heatmap),
-        ("--max-plies", args.max_plies),
-        ("--frame-start", args.frame_start),
-        ("--frame-end", args.frame_end),
-        ("--workers", args.workers),
-    ):
+    """The batch child's command line: the plan, the outputs and every simulation option as given."""
+    cmd = [sys.executable, "-m", "plyteam.plyteam_addon.sim.batch", str(Path(args.plan).resolve()), "--json"]
+    for flag, value in (("--out", args.out), ("--report", args.report), ("--blend", args.blend)):
         if value is not None:
             cmd += [flag, str(value)]
+    if args.heatmap is not None:
+        cmd += ["--heatmap", str(args.heatmap)]
     for d in args.allow_path:
         cmd += ["--allow-path", str(Path(d).resolve())]
-    if args.quick:
-        cmd.append("--quick")
-    return cmd
+    return cmd + sim_options.child_argv(args)
 
 
 def check_options(args: argparse.Namespace) -> None:
     """Option values in their ranges (argparse takes 'nan' and negative numbers as given)."""
-
-    def bad(flag: str, rng: str, v: object) -> InputError:
-        return InputError(f"{flag} {v}: must be {rng}")
-
-    w, _x, h = str(args.resolution).partition("x")
-    if not (
-        w.isascii()
-        and w.isdigit()
-        and h.isascii()
-        and h.isdigit()
-        and 16 <= int(w) <= 8192
-        and 16 <= int(h) <= 8192
-    ):
-        raise bad("--resolution", "WxH with each side in 16..8192 pixels", repr(args.resolution))
-    if not 1 <= args.fps <= 240:
-        raise bad("--fps", "an integer in 1..240", args.fps)
-    if not (math.isfinite(args.time_scale) and 0.01 <= args.time_scale <= 10_000):
-        raise bad("--time-scale", "a number in 0.01..10000", args.time_scale)
-    if not (math.isfinite(args.ply_resolution_mm) and 2.0 <= args.ply_resolution_mm <= 500.0):
-        raise bad("--ply-resolution-mm", "a number in 2..500", args.ply_resolution_mm)
-    if not (math.isfinite(args.settle_s) and 0.0 <= args.settle_s <= 600.0):
-        raise bad("--settle-s", "a number in 0..600", args.settle_s)
-    if not (math.isfinite(args.cloth_step_ms) and 0.5 <= args.cloth_step_ms <= 100.0):
-        raise bad("--cloth-step-ms", "a number in 0.5..100", args.cloth_step_ms)
-    if not 1 <= args.samples <= 4096:
-        raise bad("--samples", "an integer in 1..4096", args.samples)
+    sim_options.check_args(args)
     if not 1 <= args.max_frames <= 10_000_000:
-        raise bad("--max-frames", "an integer in 1..10000000", args.max_frames)
-    if args.workers is not None and not 1 <= args.workers <= 256:
-        raise bad("--workers", "an integer in 1..256", args.workers)
-    for flag, v in (
-        ("--max-plies", args.max_plies),
-        ("--frame-start", args.frame_start),
-        ("--frame-end", args.frame_end),
-    ):
-        if v is not None and not 1 <= v <= 10_000_000:
-            raise bad(flag, "an integer in 1..10000000", v)
+        raise InputError(f"--max-frames {args.max_frames}: must be an integer in 1..10000000")
 
 
 def frames_of(doc: dict, args: argparse.Namespace) -> int:
