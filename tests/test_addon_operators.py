@@ -9,7 +9,7 @@ import pytest  # noqa: E402
 
 bpy = pytest.importorskip("bpy")
 
-from plyteam.core.base.errors import InputError  # noqa: E402
+from plyteam.core.base.errors import InputError, PlyteamError  # noqa: E402
 from plyteam.core.model.plan import load_plan  # noqa: E402
 from plyteam.ui.operators import jobs  # noqa: E402
 from plyteam.ui.operators.background import BackgroundCall  # noqa: E402
@@ -136,3 +136,55 @@ def test_render_refuses_a_video_name_that_is_not_avi(settings, tmp_path):
     with pytest.raises(RuntimeError, match=r"video\.mp4: the video is written as AVI"):
         bpy.ops.plyteam.render()
     assert not list(tmp_path.glob("*.mp4")) and not (tmp_path / "simulation.json").exists()
+
+
+def test_from_the_ui_the_simulation_runs_in_the_child_and_is_loaded_only_when_asked(settings, tmp_path):
+    """The UI path (``invoke`` with a window): the batch child simulates, the open file stays as it is,
+    and Load simulated scene appends the child's baked scene."""
+    settings.approach = "traditional"
+    assert bpy.ops.plyteam.plan() == {"FINISHED"}
+    _quick(settings)
+    settings.max_plies = 1
+    scenes_before = {s.name for s in bpy.data.scenes}
+    objects_before = {o.name for o in bpy.data.objects}
+    req = jobs.sim_request(settings, render=False)
+    child = jobs.start_simulation(req)
+    fractions = []
+    while not child.wait(0.5):
+        fractions.append(child.progress[0])
+    doc = child.result()
+    assert doc["summary"]["plies"] == 1 and json.loads(req.report.read_text())["summary"] == doc["summary"]
+    assert max(fractions, default=child.progress[0]) > 0.0  # progress lines were read while it ran
+    outcome = jobs.finish_simulation(bpy.context.scene.plyteam, req, doc)
+    s = bpy.context.scene.plyteam
+    assert outcome.report == tmp_path / "simulation.json" and s.has_checks
+    assert Path(s.last_blend_path) == req.blend and req.blend.is_file()
+    # nothing of the user's file was replaced or added while simulating
+    assert {x.name for x in bpy.data.scenes} == scenes_before
+    assert {o.name for o in bpy.data.objects} == objects_before
+    assert bpy.ops.plyteam.load_simulated() == {"FINISHED"}
+    added = {x.name for x in bpy.data.scenes} - scenes_before
+    assert added == {f"PlyTeam {req.blend.stem}"}
+    loaded = {o.name.split(".")[0] for o in bpy.data.scenes[added.pop()].objects}
+    assert {"floor", "table"} <= loaded  # the cell came with the scene
+
+
+def test_cancel_stops_the_simulation_child_and_all_it_started(settings, tmp_path):
+    import os
+
+    settings.approach = "traditional"
+    assert bpy.ops.plyteam.plan() == {"FINISHED"}
+    _quick(settings)
+    child = jobs.start_simulation(jobs.sim_request(settings, render=True))
+    for _ in range(240):  # until the child has started Blender and reports progress
+        if child.progress[0] > 0.0 or child.done:
+            break
+        child.wait(0.25)
+    assert not child.done
+    child.cancel()
+    assert child.done
+    with pytest.raises(ProcessLookupError):
+        os.killpg(child.pid, 0)  # no process of the child's group is left
+    with pytest.raises(PlyteamError, match="cancelled"):
+        child.result()
+    assert not (tmp_path / "video.avi").exists() and not (tmp_path / "simulation.json").exists()

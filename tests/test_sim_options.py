@@ -101,3 +101,18 @@ def test_the_panel_takes_its_defaults_and_bounds_from_the_definition():
     assert kw["resolution_x"]["default"] == d.resolution[0] and kw["resolution_x"]["min"] == 16
     assert kw["quick"]["default"] is d.quick
     assert props["render_engine"].keywords["default"] == RenderEngine.WORKBENCH.value
+
+
+def test_options_held_as_a_dataclass_start_the_same_child():
+    given = SimOptions(
+        engine=RenderEngine.CYCLES,
+        resolution=(320, 200),
+        fps=12,
+        max_plies=2,
+        quick=True,
+        step_s=0.005,
+        camera_location=(1.0, -2.5, 3.0),
+        robots_only=True,
+    )
+    child = _cli(batch=True).parse_args(["p.json", *sim_options.argv_of(given)])
+    assert sim_options.from_args(child) == given

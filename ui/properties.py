@@ -145,6 +145,7 @@ class PlyteamSettings(bpy.types.PropertyGroup):
     checks_json: StringProperty(name="Simulation checks (JSON)")
     last_report_path: StringProperty(name="Last report", subtype="FILE_PATH")
     last_video_path: StringProperty(name="Last video", subtype="FILE_PATH")
+    last_blend_path: StringProperty(name="Last simulated scene", subtype="FILE_PATH")
 
 
 def java_note(approach: str, which=shutil.which) -> str | None:

@@ -290,3 +290,22 @@ def child_argv(args: argparse.Namespace) -> list[str]:
         elif v is not None:
             argv += [o.flag, str(v)]
     return argv
+
+
+def argv_of(options: SimOptions) -> list[str]:
+    """A :class:`SimOptions` as the batch child's command line (flags in their own units), so a caller
+    holding options, not parsed arguments (the add-on), starts the same child ``plyteam simulate`` does."""
+    argv: list[str] = []
+    for o in OPTIONS:
+        v = getattr(options, o.field)
+        if o.kind is bool:
+            argv += [o.flag] if v else []
+        elif v is None:
+            continue
+        elif o.parse is not None:
+            argv += [o.flag, o.show(v)]
+        elif o.choices:
+            argv += [o.flag, str(v)]
+        else:
+            argv += [o.flag, repr(v * o.scale if o.scale != 1.0 else v)]
+    return argv

@@ -1,8 +1,11 @@
 """The common protocol of the ``plyteam.*`` operators: progress, and errors as reports, never tracebacks.
 
-Operators that plan first (Plan, Plan and Simulate) run the planner in a worker thread when invoked from
-the UI, so Blender stays responsive during a long solve; from scripts and in background mode
-(``execute``) they run in line.
+Invoked from the UI, nothing long runs on Blender's main thread: the planner runs in a worker thread
+(Plan, Plan and Simulate) and the simulation in the batch child (Simulate, Render video, Plan and
+Simulate; :mod:`.child`), both polled from a modal timer with progress in the status bar; Esc cancels
+the simulation child. The user's file is never replaced: the baked scene is saved beside the report and
+appended only when asked (Load simulated scene). From scripts and in background mode (``execute``)
+they run in line, in this Blender.
 """
 
 from __future__ import annotations
@@ -31,6 +34,8 @@ class PlyteamOperator:
     title = "PlyTeam"
     plans_first = False
     plan_share = 1.0
+    #: from the UI, simulate in the batch child (``None``: no simulation; else whether it renders)
+    child_renders: bool | None = None
     _active: BackgroundCall | None = None  # class-wide: one background plan at a time
 
     @classmethod
@@ -50,10 +55,6 @@ class PlyteamOperator:
 
     def after_plan(self, settings, doc: dict, progress) -> Outcome:
         raise NotImplementedError
-
-    def after_background_plan(self, settings, doc: dict, progress) -> Outcome:
-        """What follows a plan solved in the worker thread (inside ``modal``); default: ``after_plan``."""
-        return self.after_plan(settings, doc, progress)
 
     def _guarded(self, context, body, progress: Progress):
         """Run ``body`` and turn its outcome or failure into reports; always closes ``progress``."""
@@ -77,30 +78,65 @@ class PlyteamOperator:
         self.report({"INFO"}, message)
         return {"FINISHED"}
 
-    # -- from the UI: plan in a worker thread, poll it from a timer ------------------------------
+    # -- from the UI: plan in a worker thread, simulate in the batch child, poll both from a timer --
     def invoke(self, context, event):
-        if not self.plans_first or bpy.app.background or context.window is None:
+        ui = not bpy.app.background and context.window is not None
+        if not ui or not (self.plans_first or self.child_renders is not None):
             return self.execute(context)
         active = PlyteamOperator._active
         if active is not None and not active.done:  # (a finished one never blocks, even if abandoned)
-            self.report({"ERROR"}, f"{self.title}: a plan is already being computed; wait for it")
+            self.report({"ERROR"}, f"{self.title}: a plan or simulation is already running; wait for it")
             return {"CANCELLED"}
+        self._call = self._child = None
+        self._progress = Progress(context, self.title).__enter__()
         try:
-            self._request = jobs.plan_request(context.scene.plyteam)
+            if self.plans_first:
+                self._request = jobs.plan_request(context.scene.plyteam)
+                self._call = BackgroundCall(jobs.execute_plan, self._request)
+                PlyteamOperator._active = self._call
+            else:
+                self._start_child(context.scene.plyteam, 0.0)
         except PlyteamError as exc:
+            self._progress.__exit__(None, None, None)
             self.report({"ERROR"}, f"{self.title}: {exc}")
             return {"CANCELLED"}
-        self._progress = Progress(context, self.title).__enter__()
-        self._call = BackgroundCall(jobs.execute_plan, self._request)
-        PlyteamOperator._active = self._call
         wm = context.window_manager
         self._timer = wm.event_timer_add(0.25, window=context.window)
         wm.modal_handler_add(self)
         return {"RUNNING_MODAL"}
 
+    def _start_child(self, settings, share0: float) -> None:
+        self._sim = jobs.sim_request(settings, render=bool(self.child_renders))
+        self._child = jobs.start_simulation(self._sim)
+        self._share0 = share0
+        PlyteamOperator._active = self._child
+
+    def _end_modal(self, context) -> None:
+        context.window_manager.event_timer_remove(self._timer)
+        PlyteamOperator._active = None
+
     def modal(self, context, event):
-        if event.type != "TIMER":
+        if event.type == "ESC" and self._child is not None:
+            self._child.cancel()
+        elif event.type != "TIMER":
             return {"PASS_THROUGH"}
+        if self._call is not None:
+            return self._poll_plan(context)
+        child = self._child
+        if not child.done:
+            f, msg = child.progress
+            self._progress(self._share0 + (1.0 - self._share0) * f, f"{msg} (Esc cancels)")
+            return {"PASS_THROUGH"}
+        self._end_modal(context)
+
+        def finish() -> Outcome:
+            doc = child.result()
+            outcome = jobs.finish_simulation(jobs.current_settings(), self._sim, doc)
+            return self.after_child(outcome)
+
+        return self._guarded(context, finish, self._progress)
+
+    def _poll_plan(self, context):
         req, call = self._request, self._call
         if not call.done:
             share = min(0.95, call.elapsed_s / max(req.time_limit_s, 1.0))
@@ -109,16 +145,35 @@ class PlyteamOperator:
                 f"planning {req.plybook.name} ({req.approach}, {call.elapsed_s:.0f} s)",
             )
             return {"PASS_THROUGH"}
-        context.window_manager.event_timer_remove(self._timer)
-        PlyteamOperator._active = None
+        self._call = None
+        settings = jobs.current_settings()
 
-        def finish() -> Outcome:
+        def planned() -> dict:
             doc = call.result()
-            settings = jobs.current_settings()
             jobs.store_plan(settings, doc, req.out)
-            return self.after_background_plan(settings, doc, self._progress)
+            return doc
 
-        return self._guarded(context, finish, self._progress)
+        if self.child_renders is None:  # Plan: done
+            self._end_modal(context)
+            return self._guarded(
+                context, lambda: self.after_plan(settings, planned(), self._progress), self._progress
+            )
+        try:  # Plan and Simulate: simulate the new plan in the child
+            self._plan_doc = planned()
+            self._start_child(settings, self.plan_share)
+        except PlyteamError as exc:
+            self._end_modal(context)
+            failure = exc
+            return self._guarded(context, lambda: _raise(failure), self._progress)
+        return {"PASS_THROUGH"}
+
+    def after_child(self, outcome) -> Outcome:
+        """The report line of a simulation run in the child (Simulate, Render video)."""
+        raise NotImplementedError
+
+
+def _raise(exc: BaseException) -> Outcome:
+    raise exc
 
 
 def flagged_message(result: dict) -> str | None:

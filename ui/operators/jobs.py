@@ -283,6 +283,71 @@ def run_simulation(settings, progress: ProgressFn, *, render: bool) -> SimOutcom
     return SimOutcome(doc, report, video if render else None, reused)
 
 
+@dataclass(frozen=True)
+class SimRequest:
+    """One simulation run in the batch child, read from the panel on the main thread."""
+
+    plan: Path
+    report: Path
+    blend: Path  # the baked scene, for Load simulated scene
+    video: Path | None
+    options: Any
+    prefix: tuple[str, ...]
+
+
+def sim_request(settings, *, render: bool) -> SimRequest:
+    """The child's inputs and outputs from the panel (checked here, before any process starts)."""
+    from ...core.model import sim_options as so
+    from ...core.model.plan import load_plan
+    from ...plyteam_addon.sim.motion_check import child_prefix
+
+    plan = plan_path(settings)
+    if not plan.is_file():
+        raise InputError(f"{plan}: no such plan file: run Plan first or choose a plan")
+    load_plan(plan)  # schema and structure errors before the child starts
+    video = video_path(settings)
+    if render and video.suffix.lower() != ".avi":
+        raise InputError(f"{video}: the video is written as AVI; use a .avi file name")
+    options = sim_options(settings)
+    so.check(options)
+    report = report_path(video)
+    blend = report.with_name(f"{plan.stem}.simulated.blend")
+    return SimRequest(plan, report, blend, video if render else None, options, tuple(child_prefix()))
+
+
+def start_simulation(req: SimRequest):
+    """The batch child of ``req``, running (``plyteam simulate`` runs the same entry)."""
+    from ...core.model.sim_options import argv_of
+    from .child import SimChild, command
+
+    return SimChild(
+        command(list(req.prefix), req.plan, req.report, req.blend, req.video, argv_of(req.options))
+    )
+
+
+def finish_simulation(settings, req: SimRequest, doc: dict[str, Any]) -> SimOutcome:
+    """Store what the child found on the user's scene (its file and scenes are left as they are)."""
+    store_checks(settings, doc, req.report, req.video)
+    settings.last_blend_path = str(req.blend) if req.blend.is_file() else ""
+    return SimOutcome(doc, req.report, req.video, False)
+
+
+def load_simulated(settings) -> str:
+    """Append the last child's baked scene to the open file and show it; returns the scene's name."""
+    path = _abs(settings.last_blend_path)
+    if path is None or not path.is_file():
+        raise InputError("no simulated scene to load: run Simulate first")
+    with bpy.data.libraries.load(str(path), link=False) as (src, dst):
+        if not src.scenes:
+            raise InputError(f"{path}: holds no scene")
+        dst.scenes = [src.scenes[0]]
+    scene = dst.scenes[0]
+    scene.name = f"PlyTeam {path.stem}"
+    if bpy.context.window is not None:
+        bpy.context.window.scene = scene
+    return scene.name
+
+
 def store_checks(settings, result: dict[str, Any], report: Path, video: Path | None) -> None:
     settings.has_checks = True
     settings.checks_json = json.dumps(result, default=str)

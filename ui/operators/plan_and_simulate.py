@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
-
 import bpy
 
 from . import jobs
@@ -28,13 +26,14 @@ class PLYTEAM_OT_plan_and_simulate(PlyteamOperator, bpy.types.Operator):
             flagged_message(outcome.result),
         )
 
-    def after_background_plan(self, settings, doc, progress):
-        # The simulation loads a fresh file; doing that from inside a modal handler would free the
-        # handler under our feet, so it runs as a plain Simulate once this operator has finished.
-        bpy.app.timers.register(_simulate_now, first_interval=0.1)
+    child_renders = False  # from the UI the simulation runs in the batch child
+
+    def after_child(self, outcome):
+        doc = self._plan_doc
         return (
-            f"plan makespan {doc['makespan_s']:.1f} s ({settings.planner_status}{verified(doc)}); simulating…",
-            None,
+            f"plan makespan {doc['makespan_s']:.1f} s ({doc['planner'].get('status')}{verified(doc)}); "
+            f"{summary(outcome)}",
+            flagged_message(outcome.result),
         )
 
 
@@ -46,9 +45,3 @@ def verified(doc) -> str:
     return (
         f"; verify {v['outcome']} after {len(v['iterations'])} plan(s), {v['collisions']} collision(s) left"
     )
-
-
-def _simulate_now() -> None:
-    with contextlib.suppress(RuntimeError):  # already shown as the Simulate operator's ERROR report
-        bpy.ops.plyteam.simulate()
-    return None  # run once

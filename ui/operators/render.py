@@ -1,7 +1,8 @@
 """``plyteam.render``: render the lay-up video (AVI) of the plan, with its simulation report.
 
-Right after Simulate (same plan, same settings) the baked scene is reused, camera edits included;
-otherwise the plan is simulated first.
+Run in line (scripts, background mode), right after Simulate (same plan, same settings) the baked scene
+is reused, camera edits included; otherwise, and from the UI (in the batch child), the plan is
+simulated first.
 """
 
 from __future__ import annotations
@@ -20,6 +21,10 @@ class PLYTEAM_OT_render(PlyteamOperator, bpy.types.Operator):
     bl_label = "Render video"
     title = "Render video"
 
+    child_renders = True  # from the UI: simulated and rendered in the batch child
+
     def run(self, settings, progress):
-        outcome = jobs.run_simulation(settings, progress, render=True)
+        return self.after_child(jobs.run_simulation(settings, progress, render=True))
+
+    def after_child(self, outcome):
         return f"video {outcome.video}; {summary(outcome)}", flagged_message(outcome.result)

@@ -29,6 +29,26 @@ class PLYTEAM_OT_simulate(PlyteamOperator, bpy.types.Operator):
     bl_label = "Simulate"
     title = "Simulate"
 
+    child_renders = False  # from the UI: in the batch child, the open file untouched
+
     def run(self, settings, progress):
-        outcome = jobs.run_simulation(settings, progress, render=False)
+        return self.after_child(jobs.run_simulation(settings, progress, render=False))
+
+    def after_child(self, outcome):
         return summary(outcome), flagged_message(outcome.result)
+
+
+class PLYTEAM_OT_load_simulated(PlyteamOperator, bpy.types.Operator):
+    """Append the scene the last Simulate baked (saved beside its report) to this file and show it"""
+
+    bl_idname = "plyteam.load_simulated"
+    bl_label = "Load simulated scene"
+    title = "Load simulated scene"
+
+    @classmethod
+    def poll(cls, context) -> bool:
+        return super().poll(context) and bool(context.scene.plyteam.last_blend_path)
+
+    def run(self, settings, progress):
+        name = jobs.load_simulated(settings)
+        return f"scene {name!r} appended from {settings.last_blend_path}", None

@@ -64,6 +64,7 @@ class VIEW3D_PT_plyteam(_PlyteamPanel, bpy.types.Panel):
         row.operator("plyteam.simulate", icon="PHYSICS")
         col.operator("plyteam.plan_and_simulate", icon="PLAY")
         col.operator("plyteam.render", icon="RENDER_ANIMATION")
+        col.operator("plyteam.load_simulated", icon="SCENE_DATA")
 
 
 class VIEW3D_PT_plyteam_render(_PlyteamPanel, bpy.types.Panel):

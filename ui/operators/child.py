@@ -1,0 +1,128 @@
+"""The simulation as a child process the UI polls: Blender stays responsive and the open file untouched.
+
+From the UI, Simulate, Render video and Plan and Simulate run the same batch entry ``plyteam simulate``
+runs (``plyteam_addon.sim.batch``; inside Blender's own executable, Blender in the background), with
+the baked scene saved as a ``.blend`` beside the report. A reader thread collects the child's
+``[ 12.3%] message`` progress lines and the JSON report on its last line; the operator's timer reads
+them on the main thread. Cancel ends the child's whole process group, so no Blender outlives it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import re
+import signal
+import subprocess
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from ...core.base import children
+from ...core.base.errors import PlyteamError
+
+_PROGRESS = re.compile(r"^\[\s*([0-9.]+)%\]\s*(.*)$")
+
+
+class SimChild:
+    """``command`` started at once in its own session; poll :attr:`progress`, :attr:`done`, :meth:`result`."""
+
+    def __init__(self, command: list[str]) -> None:
+        self.command = command
+        self.started = time.monotonic()
+        self.progress: tuple[float, str] = (0.0, "starting Blender")
+        self.lines: list[str] = []
+        self._report: dict[str, Any] | None = None
+        self._stderr = ""
+        self._cancelled = False
+        self._proc = subprocess.Popen(
+            command,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            start_new_session=True,
+            preexec_fn=children.die_with_parent,
+        )
+        self._err_thread = threading.Thread(target=self._read_err, daemon=True, name="plyteam-sim-err")
+        self._out_thread = threading.Thread(target=self._read_out, daemon=True, name="plyteam-sim-out")
+        self._err_thread.start()
+        self._out_thread.start()
+
+    def _read_out(self) -> None:
+        assert self._proc.stdout is not None
+        for line in self._proc.stdout:
+            line = line.rstrip("\n")
+            m = _PROGRESS.match(line)
+            if m:
+                self.progress = (float(m.group(1)) / 100.0, m.group(2))
+            elif line.startswith("{"):
+                try:
+                    self._report = json.loads(line)
+                except ValueError:
+                    self.lines.append(line)
+            elif "| Video append" not in line and "| Saved" not in line:
+                self.lines.append(line)
+
+    def _read_err(self) -> None:
+        assert self._proc.stderr is not None
+        self._stderr = self._proc.stderr.read()
+
+    @property
+    def pid(self) -> int:
+        return self._proc.pid
+
+    @property
+    def done(self) -> bool:
+        return self._proc.poll() is not None and not self._out_thread.is_alive()
+
+    @property
+    def elapsed_s(self) -> float:
+        return time.monotonic() - self.started
+
+    def wait(self, timeout: float | None = None) -> bool:
+        try:
+            self._proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            return False
+        self._out_thread.join(5)
+        self._err_thread.join(5)
+        return self.done
+
+    def cancel(self) -> None:
+        """End the child and everything it started (its render workers): the whole process group."""
+        self._cancelled = True
+        if self._proc.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(self._proc.pid, signal.SIGKILL)
+        self.wait(10)
+
+    def result(self) -> dict[str, Any]:
+        """The simulation report, or the child's own one-line error as a :class:`PlyteamError`."""
+        if not self.done:
+            raise RuntimeError("simulation child still running")
+        self._err_thread.join(5)
+        code = self._proc.returncode
+        if self._cancelled:
+            raise PlyteamError("cancelled: the simulation child was stopped, nothing written")
+        if code == 2:
+            msg = next(
+                (ln.split("error: ", 1)[1] for ln in self._stderr.splitlines() if "error: " in ln),
+                self._stderr.strip() or "bad input",
+            )
+            raise PlyteamError(msg)
+        if code != 0 or self._report is None:
+            tail = " | ".join(self._stderr.strip().splitlines()[-3:])
+            raise PlyteamError(f"the Blender simulation stopped (exit {code}): {tail or 'no output'}")
+        return self._report
+
+
+def command(
+    prefix: list[str], plan: Path, report: Path, blend: Path, video: Path | None, argv: list[str]
+) -> list[str]:
+    """The batch child's command line: the plan, its outputs and the simulation options."""
+    cmd = [*prefix, str(plan), "--json", "--report", str(report), "--blend", str(blend)]
+    if video is not None:
+        cmd += ["--out", str(video)]
+    return cmd + argv
