@@ -1,0 +1,309 @@
+"""Forward and closed-form inverse kinematics of the spherical-wrist 6R arm, with joint limits (mm, deg).
+
+Axes in the zero pose, KUKA's (docs/robots.md): A1 about -Z (positive turns the arm clockwise seen from
+above), A2 and A3 about +Y (positive lowers the link), A4 about -X (along the forearm), A5 about +Y, A6
+about -X. So KUKA's home (0, -90, 90, 0, 90, 0) has the upper arm upright, the forearm forward and the
+flange facing down.
+
+The inverse splits at the wrist centre (Pieper): A1 aims the arm plane at it (shoulder front, or back
+over the robot's top), A2/A3 are the two-link planar solution (elbow up or down), A4–A6 the ZYZ-like
+Euler decomposition of the wrist (A5 > 0, or the flipped A5 < 0): up to eight configurations, each
+checked against the ranges. A4 and A6 (±350°) have two representations of most angles; the one nearest
+the previous joint vector is taken, so a motion never jumps by a turn.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..base.errors import PlyteamError
+from .model import JOINTS, ArmModel
+
+_TOL_DEG = 1e-6
+_SINGULAR = 1e-9
+
+
+class Shoulder(enum.Enum):
+    FRONT = "front"  # the wrist centre in front of A1 (the arm reaches forward)
+    BACK = "back"  # over the top: A1 turned half a turn, the arm reaching backwards
+
+
+class Elbow(enum.Enum):
+    UP = "up"  # A3 above the line A2 -> wrist centre (A3 bent down: A3 > atan(a3/d4))
+    DOWN = "down"
+
+
+class Wrist(enum.Enum):
+    NOFLIP = "noflip"  # A5 >= 0
+    FLIP = "flip"  # A5 < 0
+
+
+@dataclass(frozen=True)
+class Config:
+    shoulder: Shoulder
+    elbow: Elbow
+    wrist: Wrist
+
+    def __str__(self) -> str:
+        return f"{self.shoulder.value}/{self.elbow.value}/{self.wrist.value}"
+
+
+@dataclass(frozen=True)
+class Solution:
+    q: np.ndarray  # A1..A6, deg
+    config: Config
+
+
+class PoseRefused(PlyteamError):
+    """No configuration within the ranges reaches the pose: the joint, the value it would need, its limit.
+
+    ``unit`` is "deg" for a joint range; "mm" when the wrist centre is out of the arm's reach (``joint`` is
+    then A3, the elbow that cannot stretch or fold that far, ``value`` the distance from A2).
+    """
+
+    def __init__(self, message: str, joint: str, value: float, limit: float, unit: str = "deg"):
+        super().__init__(message)
+        self.joint, self.value, self.limit, self.unit = joint, value, limit, unit
+
+
+def _rx(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def _ry(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def _rz(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def points(model: ArmModel, q_deg) -> dict[str, np.ndarray]:
+    """Axis points (mm, base frame) for joints ``q_deg``: A2 (shoulder), A3 (elbow), the wrist centre and
+    the flange, with the flange's rotation (its X out of the flange) under ``"R"``."""
+    g = model.geometry
+    q = np.radians(np.asarray(q_deg, float))
+    r1 = _rz(-q[0])
+    shoulder = r1 @ np.array([g.a1, 0.0, g.d1])
+    r2 = r1 @ _ry(q[1])
+    elbow = shoulder + r2 @ np.array([g.a2, 0.0, 0.0])
+    r3 = r2 @ _ry(q[2])
+    wrist = elbow + r3 @ np.array([g.d4, 0.0, g.a3])
+    r6 = r3 @ _rx(-q[3]) @ _ry(q[4]) @ _rx(-q[5])
+    return {"shoulder": shoulder, "elbow": elbow, "wrist": wrist, "flange": wrist + g.d6 * r6[:, 0], "R": r6}
+
+
+def fk(model: ArmModel, q_deg) -> np.ndarray:
+    """4×4 flange pose (mm) in the robot's base frame for joints ``q_deg`` (A1..A6, deg)."""
+    p = points(model, q_deg)
+    m = np.eye(4)
+    m[:3, :3] = p["R"]
+    m[:3, 3] = p["flange"]
+    return m
+
+
+def _beta(model: ArmModel) -> float:
+    """Angle (rad) of the wrist centre above the forearm's A3 line: the A3->A4 offset."""
+    return math.atan2(model.geometry.a3, model.geometry.d4)
+
+
+def config_of(model: ArmModel, q_deg) -> Config:
+    """The configuration a joint vector is in (the same three choices :func:`solutions` makes)."""
+    q = np.asarray(q_deg, float)
+    w = points(model, q)["wrist"]
+    forward = float(_rz(-math.radians(q[0]))[:, 0] @ w)  # wrist along the arm's forward direction
+    return Config(
+        Shoulder.FRONT if forward >= 0 else Shoulder.BACK,
+        Elbow.UP if math.radians(q[2]) - _beta(model) >= 0 else Elbow.DOWN,
+        Wrist.NOFLIP if q[4] >= 0 else Wrist.FLIP,
+    )
+
+
+@dataclass(frozen=True)
+class _Miss:
+    config: Config | None
+    joint: str
+    value: float
+    limit: float
+    unit: str
+
+    @property
+    def excess(self) -> float:
+        return abs(self.value - self.limit)
+
+
+def _wrap180(a: float) -> float:
+    return (a + 180.0) % 360.0 - 180.0
+
+
+def _in_range(model: ArmModel, k: int, value: float) -> list[float] | _Miss:
+    """The representations ``value + n·360`` of joint ``k`` inside its range, or the nearest miss."""
+    j = model.joints[k]
+    base = _wrap180(value)
+    reps = [base + n * 360.0 for n in (-2, -1, 0, 1, 2)]
+    inside = sorted((r for r in reps if j.holds(r, _TOL_DEG)), key=abs)
+    if inside:
+        return [min(max(r, j.min_deg), j.max_deg) for r in inside]
+    best = min(reps, key=lambda r: min(abs(r - j.min_deg), abs(r - j.max_deg)))
+    limit = j.min_deg if abs(best - j.min_deg) < abs(best - j.max_deg) else j.max_deg
+    return _Miss(None, j.name, best, limit, "deg")
+
+
+def _raw(model: ArmModel, pose: np.ndarray, q1_hint: float, q4_hint: float):
+    """Every configuration's joint angles (deg), ignoring ranges, or a reach miss; one per configuration."""
+    g = model.geometry
+    rot, p = np.asarray(pose, float)[:3, :3], np.asarray(pose, float)[:3, 3]
+    w = p - g.d6 * rot[:, 0]
+    rho = math.hypot(w[0], w[1])
+    phi = math.atan2(w[1], w[0]) if rho > _SINGULAR else -math.radians(q1_hint)
+    big_l, beta = g.forearm, _beta(model)
+    out = []
+    for shoulder, q1, x in (
+        (Shoulder.FRONT, -phi, rho - g.a1),
+        (Shoulder.BACK, -(phi + math.pi), -rho - g.a1),
+    ):
+        z = w[2] - g.d1
+        d = math.hypot(x, z)
+        c = (d * d - g.a2**2 - big_l**2) / (2 * g.a2 * big_l)
+        if c > 1 + 1e-12 or c < -1 - 1e-12:
+            limit = g.a2 + big_l if c > 1 else abs(g.a2 - big_l)
+            for elbow in Elbow:
+                out.append(_Miss(Config(shoulder, elbow, Wrist.NOFLIP), "A3", d, limit, "mm"))
+            continue
+        c = max(-1.0, min(1.0, c))
+        for elbow, delta in ((Elbow.UP, math.acos(c)), (Elbow.DOWN, -math.acos(c))):
+            q3 = beta + delta
+            q2 = math.atan2(-z, x) - math.atan2(big_l * math.sin(delta), g.a2 + big_l * math.cos(delta))
+            m = (_rz(-q1) @ _ry(q2 + q3)).T @ rot  # = Rx(-A4) Ry(A5) Rx(-A6)
+            b = math.acos(max(-1.0, min(1.0, m[0, 0])))
+            if math.sin(b) < 1e-9:  # A5 = 0: only A4 + A6 is fixed; keep A4 where it was
+                a = -math.radians(q4_hint)
+                cc = math.atan2(m[2, 1], m[1, 1]) - a
+                wrists = [(Wrist.NOFLIP, a, 0.0, cc)]
+            else:
+                a, cc = math.atan2(m[1, 0], -m[2, 0]), math.atan2(m[0, 1], m[0, 2])
+                wrists = [(Wrist.NOFLIP, a, b, cc), (Wrist.FLIP, a + math.pi, -b, cc + math.pi)]
+            for wrist, a4, b5, c6 in wrists:
+                q = np.degrees([q1, q2, q3, -a4, b5, -c6])
+                out.append((Config(shoulder, elbow, wrist), q))
+    return out
+
+
+def _limited(model: ArmModel, config: Config, q: np.ndarray) -> list[np.ndarray] | _Miss:
+    """``q`` with every joint inside its range (A1 in each representation its range holds, the others in
+    the one nearest zero), or the first joint that cannot be."""
+    reps = []
+    for k in range(6):
+        r = _in_range(model, k, float(q[k]))
+        if isinstance(r, _Miss):
+            return _Miss(config, r.joint, r.value, r.limit, r.unit)
+        reps.append(r)
+    return [np.array([a1, *[r[0] for r in reps[1:]]]) for a1 in reps[0]]
+
+
+def solutions(model: ArmModel, pose: np.ndarray) -> list[Solution]:
+    """Every configuration within the ranges that puts the flange at ``pose`` (4×4, mm, base frame).
+
+    A4 and A6 are given in (-180°, 180°]; A1 in each representation its range holds (±185° holds both
+    179° and -181°). Empty when none reaches: :func:`solve` then says why.
+    """
+    out = []
+    for item in _raw(model, pose, 0.0, 0.0):
+        if isinstance(item, _Miss):
+            continue
+        config, q = item
+        lim = _limited(model, config, q)
+        if not isinstance(lim, _Miss):
+            out.extend(Solution(v, config) for v in lim)
+    return out
+
+
+def _nearest_turn(model: ArmModel, k: int, value: float, ref: float) -> float | None:
+    """``value`` + n·360 nearest ``ref`` within joint ``k``'s range (None if no turn of it fits)."""
+    j = model.joints[k]
+    n0 = round((ref - value) / 360.0)
+    cands = [value + n * 360.0 for n in range(n0 - 2, n0 + 3)]
+    inside = [c for c in cands if j.holds(c, _TOL_DEG)]
+    return min(inside, key=lambda c: abs(c - ref)) if inside else None
+
+
+def travel_s(model: ArmModel, q0, q1) -> float:
+    """The slowest axis's time at full speed (s): the cost that ranks configurations, like a PTP's."""
+    speeds = np.array([j.speed_deg_s for j in model.joints])
+    return float(np.max(np.abs(np.asarray(q1, float) - np.asarray(q0, float)) / speeds))
+
+
+def solve(model: ArmModel, pose: np.ndarray, previous=None, keep_config: bool = False) -> Solution:
+    """The joint vector reaching ``pose`` nearest ``previous`` (by the slowest axis's travel time).
+
+    A4 and A6 are unwrapped towards ``previous`` within their ±350° (never a jump of a turn); where that
+    runs out of range, another configuration that needs less travel wins. ``keep_config``: only the
+    configuration ``previous`` is in (a path that must not flip). Raises :class:`PoseRefused` naming the
+    joint, the value it would need and the limit, for the configuration that misses by least (a range
+    before the reach: a pose out of reach in every configuration names the reach).
+    """
+    prev = np.zeros(6) if previous is None else np.asarray(previous, float)
+    want = config_of(model, prev) if keep_config and previous is not None else None
+    misses: list[_Miss] = []
+    best: tuple[float, float, Solution] | None = None
+    for item in _raw(model, pose, float(prev[0]), float(prev[3])):
+        if isinstance(item, _Miss):
+            if want is None or item.config in (want, Config(want.shoulder, want.elbow, Wrist.NOFLIP)):
+                misses.append(item)
+            continue
+        config, q = item
+        if want is not None and config != want:
+            continue
+        lim = _limited(model, config, q)
+        if isinstance(lim, _Miss):
+            misses.append(lim)
+            continue
+        for cand in lim:
+            v = cand.copy()
+            for k in (0, 3, 5):
+                t = _nearest_turn(model, k, float(v[k]), float(prev[k]))
+                if t is not None:
+                    v[k] = t
+            if keep_config and previous is not None:
+                long_way = [k for k in (3, 5) if abs(v[k] - prev[k]) > 180.0 + _TOL_DEG]
+                if long_way:  # this configuration only by unwinding the long way round: its range ran out
+                    k = long_way[0]
+                    other = float(v[k]) + (360.0 if v[k] < prev[k] else -360.0)
+                    misses.append(_Miss(config, JOINTS[k], other, _limit_towards(model, k, other), "deg"))
+                    continue
+            cost = (travel_s(model, prev, v), float(np.sum((v - prev) ** 2)))
+            if best is None or cost < best[:2]:
+                best = (*cost, Solution(v, config))
+    if best is not None:
+        return best[2]
+    raise _refusal(misses, pose)
+
+
+def _limit_towards(model: ArmModel, k: int, value: float) -> float:
+    j = model.joints[k]
+    return j.max_deg if value > j.max_deg else j.min_deg
+
+
+def _refusal(misses: list[_Miss], pose: np.ndarray) -> PoseRefused:
+    at = ", ".join(f"{v:.0f}" for v in np.asarray(pose)[:3, 3])
+    ranges = [m for m in misses if m.unit == "deg"]
+    m = min(ranges or misses, key=lambda m: m.excess)
+    where = f" ({m.config})" if m.config is not None else ""
+    if m.unit == "mm":
+        what = "stretch" if m.value > m.limit else "fold"
+        text = (
+            f"pose at ({at}) mm is out of reach: its wrist centre lies {m.value:.0f} mm from A2, the arm "
+            f"cannot {what} beyond {m.limit:.0f} mm{where}"
+        )
+    else:
+        text = (
+            f"pose at ({at}) mm needs {m.joint} = {m.value:.1f} deg, beyond its limit {m.limit:g} deg{where}"
+        )
+    return PoseRefused(text, m.joint, m.value, m.limit, m.unit)
