@@ -14,6 +14,8 @@ import numpy as np
 
 from ..base import validation
 from ..base.errors import InputError
+from ..robot.catalogue import DEFAULT_TRACK_ACCEL_MM_S2, model_named
+from ..robot.model import ArmModel, Track
 from .plybook import read_json
 
 FORMAT = "plyteam.cell/1"
@@ -53,6 +55,7 @@ class LinearAxis:
     min_mm: float
     max_mm: float
     speed_mm_s: float
+    accel_mm_s2: float = DEFAULT_TRACK_ACCEL_MM_S2  # E1's; KUKA publishes none (docs/robots.md)
 
     def clamp(self, a: float) -> float:
         return float(min(self.max_mm, max(self.min_mm, a)))
@@ -79,6 +82,13 @@ class Robot:
     span_min_mm: float
     span_max_mm: float
     base_radius_mm: float = 300.0  # the base (carriage + column) sweeps this far around its rail
+    model: ArmModel | None = None  # the real arm (core.robot); None: a cell without "model" (as before)
+
+    @property
+    def track(self) -> Track:
+        """The linear axis as the robot model's E1 (range, speed, acceleration)."""
+        a = self.axis
+        return Track(a.min_mm, a.max_mm, a.speed_mm_s, a.accel_mm_s2)
 
     def shoulder(self, a: float) -> np.ndarray:
         return self.axis.point(a) + np.array([0.0, 0.0, self.base_height_mm])
@@ -228,6 +238,7 @@ def parse_cell(doc: dict[str, Any], where: str, path: Path | None = None) -> Cel
             _num(ad, "min_mm", f"{w} axis", 0.0),
             _num(ad, "max_mm", f"{w} axis"),
             _num(ad, "speed_mm_s", f"{w} axis", lo=1.0, hi=L, unit="mm/s"),
+            _num(ad, "accel_mm_s2", f"{w} axis", DEFAULT_TRACK_ACCEL_MM_S2, lo=1.0, hi=L, unit="mm/s2"),
         )
         if axis.max_mm < axis.min_mm:
             raise InputError(f"{w} axis: 'max_mm' is below 'min_mm'")
@@ -264,6 +275,7 @@ def parse_cell(doc: dict[str, Any], where: str, path: Path | None = None) -> Cel
                 span_min_mm=_num(rd, "span_min_mm", w, 0.0, lo=0.0),
                 span_max_mm=_num(rd, "span_max_mm", w, 0.0, lo=0.0),
                 base_radius_mm=_num(rd, "base_radius_mm", w, 300.0, positive=True, hi=10_000.0),
+                model=_robot_model(rd["model"], w, path) if "model" in rd else None,
             )
         )
     ids = [r.id for r in robots]
@@ -312,6 +324,33 @@ def parse_cell(doc: dict[str, Any], where: str, path: Path | None = None) -> Cel
         max_grippers_per_ply=validation.integer(doc, "max_grippers_per_ply", where, 2, lo=1, hi=4),
         acceptance=_acceptance(doc, where),
     )
+
+
+def _robot_model(md: Any, where: str, path: Path | None) -> ArmModel:
+    """A robot's ``model``: a catalogue name, or ``{"urdf": FILE, "joints": [A1..A6 names]}`` with optional
+    ``accelerations_deg_s2`` (six), ``flange`` (a link) and ``name``; the file relative to the cell's folder."""
+    if isinstance(md, str):
+        return model_named(md, where)
+    if not isinstance(md, dict) or "urdf" not in md:
+        raise InputError(
+            f"{where}: 'model' must be a model name or an object with 'urdf' and 'joints', not {validation._show(md)}"
+        )
+    unknown = sorted(set(md) - {"urdf", "joints", "accelerations_deg_s2", "flange", "name"})
+    if unknown:
+        raise InputError(f"{where}: model: unknown key {unknown[0]!r}")
+    from ..robot.urdf import load_urdf  # reads yourdfpy, which only URDF cells need
+
+    w = f"{where}: model"
+    file = validation.confined(path.parent if path else Path.cwd(), md["urdf"], w, "urdf")
+    joints = validation.array(md, "joints", w, min_len=6, max_len=6)
+    accels = None
+    if "accelerations_deg_s2" in md:
+        accels = list(_vec(md, "accelerations_deg_s2", 6, w))
+        if min(accels) <= 0:
+            raise InputError(f"{w}: 'accelerations_deg_s2' must all be positive")
+    flange = validation.text(md, "flange", w, "", 200) or None
+    name = validation.text(md, "name", w, "", 200) or None
+    return load_urdf(file, joints, where, accelerations_deg_s2=accels, flange=flange, name=name).model
 
 
 def _acceptance(doc: dict[str, Any], where: str) -> Acceptance:
