@@ -290,7 +290,8 @@ def _place_cliques(
             cands &= adj[nxt]
         if len(clique) >= 3:
             found.add(tuple(sorted(clique, key=rank.__getitem__)))
-    cliques = sorted(found, key=lambda c: -sum(weight[p] for p in c))
+    # heaviest first, ties in plybook order: the model must not depend on the set's (hash) order
+    cliques = sorted(found, key=lambda c: (-sum(weight[p] for p in c), [rank[p] for p in c]))
     return tuple(cliques[:MAX_CLIQUES])
 
 

@@ -61,28 +61,61 @@ def _chosen(lits: list, jobs: tuple, attr: str):
 
 def build(data: ModelData, horizon: int, lower: int) -> Built:
     """The model over ``[0, horizon]`` ticks with ``makespan >= lower`` (a proven bound, in ticks)."""
-    inst = data.instance
-    m = cp_model.CpModel()
-    v = Vars()
-    jobs_of_robot: dict[str, list] = {r: [] for r in inst.robots}
-    all_jobs = []
-    picks, places = [], {}
-    ends = []
-    # trip literals first: a ply's place length and its jobs' presence depend on them
-    second_of: dict[str, list] = {p: [] for p in inst.plies}  # ply -> [(lit, its option, place ticks)]
-    first_of: dict[str, list] = {p: [] for p in inst.plies}
-    in_trip: dict[tuple[str, int], list] = {}
-    for k, t in enumerate(data.trips):
-        for a_first in (True, False):
-            lit = m.new_bool_var(f"trip_{k}_{int(a_first)}")
-            v.trip[k, a_first] = (lit, None, None)
-            (fst, ofs), (snd, osd) = ((t.a, t.option_a), (t.b, t.option_b))[:: 1 if a_first else -1]
-            second_of[snd].append((lit, osd, t.second_ab if a_first else t.second_ba))
-            first_of[fst].append(lit)
-            in_trip.setdefault((t.a, t.option_a), []).append(lit)
-            in_trip.setdefault((t.b, t.option_b), []).append(lit)
-    for ply in inst.plies:
-        jobs = data.jobs[ply]
+    b = _Builder(data, horizon, cp_model.CpModel(), Vars())
+    b.trip_literals()  # first: a ply's place length and its jobs' presence depend on them
+    for ply in data.instance.plies:
+        b.ply(ply)
+    b.trip_intervals()
+    b.resources()
+    b.order_and_space()
+    b.objective(lower)
+    return Built(b.m, b.v, horizon)
+
+
+@dataclass
+class _Builder:
+    """One model being built, concern by concern (the order of the calls is the order of the model's
+    variables and constraints, which CP-SAT's search follows)."""
+
+    data: ModelData
+    horizon: int
+    m: Any  # cp_model.CpModel
+    v: Vars
+    jobs_of_robot: dict[str, list] = field(default_factory=dict)
+    all_jobs: list = field(default_factory=list)
+    picks: list = field(default_factory=list)
+    places: dict = field(default_factory=dict)
+    #: ply -> [(literal, its option, place ticks)] of the trips it is carried second in / first in
+    second_of: dict[str, list] = field(default_factory=dict)
+    first_of: dict[str, list] = field(default_factory=dict)
+    in_trip: dict[tuple[str, int], list] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        inst = self.data.instance
+        self.jobs_of_robot = {r: [] for r in inst.robots}
+        self.second_of = {p: [] for p in inst.plies}
+        self.first_of = {p: [] for p in inst.plies}
+
+    def _ordered(self, k: int, a_first: bool) -> tuple[tuple[str, int], tuple[str, int]]:
+        t = self.data.trips[k]
+        return ((t.a, t.option_a), (t.b, t.option_b))[:: 1 if a_first else -1]
+
+    def trip_literals(self) -> None:
+        """Per candidate pair and order one Boolean: the pair shares a trip, in that order."""
+        for k, t in enumerate(self.data.trips):
+            for a_first in (True, False):
+                lit = self.m.new_bool_var(f"trip_{k}_{int(a_first)}")
+                self.v.trip[k, a_first] = (lit, None, None)
+                (fst, _ofs), (snd, osd) = self._ordered(k, a_first)
+                self.second_of[snd].append((lit, osd, t.second_ab if a_first else t.second_ba))
+                self.first_of[fst].append(lit)
+                self.in_trip.setdefault((t.a, t.option_a), []).append(lit)
+                self.in_trip.setdefault((t.b, t.option_b), []).append(lit)
+
+    def ply(self, ply: str) -> None:
+        """A ply's option choice, pick and place intervals, and its robots' optional jobs."""
+        m, v, horizon = self.m, self.v, self.horizon
+        jobs = self.data.jobs[ply]
         ps = m.new_int_var(0, horizon, f"pick_{ply}")
         ls = m.new_int_var(0, horizon, f"place_{ply}")
         v.pick_start[ply], v.place_start[ply] = ps, ls
@@ -95,7 +128,7 @@ def build(data: ModelData, horizon: int, lower: int) -> Built:
             m.add_exactly_one(lits)
 
         pick_size = m.new_int_var(min(j.pick for j in jobs), max(j.pick for j in jobs), f"pickd_{ply}")
-        seconds = second_of[ply]
+        seconds = self.second_of[ply]
         lo = min([j.place for j in jobs] + [d for _, _, d in seconds])
         hi = max([j.place for j in jobs] + [d for _, _, d in seconds])
         place_size = m.new_int_var(lo, hi, f"placed_{ply}")
@@ -104,21 +137,21 @@ def build(data: ModelData, horizon: int, lower: int) -> Built:
         m.add(
             place_size == _chosen(lits, jobs, "place") + sum(lit * (d - place_of[o]) for lit, o, d in seconds)
         )
-        if len(seconds) + len(first_of[ply]) > 1:  # a ply is in one trip at most
-            m.add_at_most_one([lit for lit, _, _ in seconds] + first_of[ply])
+        if len(seconds) + len(self.first_of[ply]) > 1:  # a ply is in one trip at most
+            m.add_at_most_one([lit for lit, _, _ in seconds] + self.first_of[ply])
         first = m.new_bool_var(f"first_{ply}")
-        m.add(first == sum(first_of[ply]))
+        m.add(first == sum(self.first_of[ply]))
         v.first[ply] = first
         tail_d = _chosen(lits, jobs, "tail")
         pe = m.new_int_var(0, horizon, f"pick_end_{ply}")
         le = m.new_int_var(0, horizon, f"place_end_{ply}")
-        picks.append(m.new_interval_var(ps, pick_size, pe, f"pickiv_{ply}"))
-        places[ply] = m.new_interval_var(ls, place_size, le, f"placeiv_{ply}")
+        self.picks.append(m.new_interval_var(ps, pick_size, pe, f"pickiv_{ply}"))
+        self.places[ply] = m.new_interval_var(ls, place_size, le, f"placeiv_{ply}")
         m.add(ls >= pe)
         v.derived[ply] = (pe, le, pick_size, place_size)
-        ends.append(le + tail_d)
+        v.ends.append(le + tail_d)
         for lit, job in zip(lits, jobs, strict=True):
-            trips = in_trip.get((ply, job.option), [])
+            trips = self.in_trip.get((ply, job.option), [])
             if trips:  # the job of a ply carried with another is the pair's trip interval instead
                 solo = m.new_bool_var(f"solo_{ply}_{job.option}")
                 m.add(solo + sum(trips) == lit)
@@ -131,49 +164,68 @@ def build(data: ModelData, horizon: int, lower: int) -> Built:
                 )
                 v.job_size[ply, job.option, r] = size
                 iv = m.new_optional_interval_var(ps, size, le + ret, solo, f"job_{ply}_{job.option}_{r}")
-                jobs_of_robot[r].append(iv)
-                all_jobs.append(iv)
+                self.jobs_of_robot[r].append(iv)
+                self.all_jobs.append(iv)
         m.add(le + tail_d <= horizon).only_enforce_if(first.Not())
-    for k, t in enumerate(data.trips):
-        for a_first in (True, False):
-            lit = v.trip[k, a_first][0]
-            (fst, ofs), (snd, osd) = ((t.a, t.option_a), (t.b, t.option_b))[:: 1 if a_first else -1]
-            m.add_implication(lit, v.use[fst, ofs])
-            m.add_implication(lit, v.use[snd, osd])
-            le_f = v.derived[fst][1]
-            pe_s, le_s = v.derived[snd][0], v.derived[snd][1]
-            # both picks before either place; the second place from the end of the first
-            m.add(v.place_start[fst] >= pe_s).only_enforce_if(lit)
-            m.add(v.place_start[snd] >= le_f).only_enforce_if(lit)
-            ret = next(j for j in data.jobs[snd] if j.option == osd).returns[0]
-            start = m.new_int_var(0, horizon, f"trips_{k}_{int(a_first)}")
-            size = m.new_int_var(0, horizon, f"tripd_{k}_{int(a_first)}")
-            m.add(start <= v.pick_start[fst]).only_enforce_if(lit)
-            m.add(start <= v.pick_start[snd]).only_enforce_if(lit)
-            iv = m.new_optional_interval_var(start, size, le_s + ret, lit, f"trip_{k}_{int(a_first)}")
-            v.trip[k, a_first] = (lit, start, size)
-            jobs_of_robot[t.robot].append(iv)
-            all_jobs.append(iv)
-    m.add_no_overlap(picks)
-    for r in inst.robots:
-        m.add_no_overlap(jobs_of_robot[r])
-    # redundant: the robots as one pool of capacity |robots| (energy reasoning across robots)
-    if len(inst.robots) > 1:
-        m.add_cumulative(all_jobs, [1] * len(all_jobs), len(inst.robots))
-    for before, after in inst.precedence:
-        m.add(v.place_start[after] >= places[before].end_expr())
-    for a, b in data.region_pairs:
-        m.add_no_overlap([places[a], places[b]])
-    for clique in data.place_cliques:
-        m.add_no_overlap([places[p] for p in clique])
-    motion: dict[tuple[str, int, str], Any] = {}
 
-    def motion_iv(ply: str, option: int, robot: str):
+    def trip_intervals(self) -> None:
+        """A trip holds both picks before both places, the second place from the end of the first, and
+        occupies its robot as one interval from the first pick to the second's return."""
+        m, v, horizon = self.m, self.v, self.horizon
+        for k, t in enumerate(self.data.trips):
+            for a_first in (True, False):
+                lit = v.trip[k, a_first][0]
+                (fst, ofs), (snd, osd) = self._ordered(k, a_first)
+                m.add_implication(lit, v.use[fst, ofs])
+                m.add_implication(lit, v.use[snd, osd])
+                le_f = v.derived[fst][1]
+                pe_s, le_s = v.derived[snd][0], v.derived[snd][1]
+                m.add(v.place_start[fst] >= pe_s).only_enforce_if(lit)
+                m.add(v.place_start[snd] >= le_f).only_enforce_if(lit)
+                ret = next(j for j in self.data.jobs[snd] if j.option == osd).returns[0]
+                start = m.new_int_var(0, horizon, f"trips_{k}_{int(a_first)}")
+                size = m.new_int_var(0, horizon, f"tripd_{k}_{int(a_first)}")
+                m.add(start <= v.pick_start[fst]).only_enforce_if(lit)
+                m.add(start <= v.pick_start[snd]).only_enforce_if(lit)
+                iv = m.new_optional_interval_var(start, size, le_s + ret, lit, f"trip_{k}_{int(a_first)}")
+                v.trip[k, a_first] = (lit, start, size)
+                self.jobs_of_robot[t.robot].append(iv)
+                self.all_jobs.append(iv)
+
+    def resources(self) -> None:
+        """The table holds one pick at a time; a robot does one job at a time."""
+        m = self.m
+        m.add_no_overlap(self.picks)
+        for r in self.data.instance.robots:
+            m.add_no_overlap(self.jobs_of_robot[r])
+        # redundant: the robots as one pool of capacity |robots| (energy reasoning across robots)
+        if len(self.data.instance.robots) > 1:
+            m.add_cumulative(self.all_jobs, [1] * len(self.all_jobs), len(self.data.instance.robots))
+
+    def order_and_space(self) -> None:
+        """Dependencies, region pairs and cliques, axis crossings and the phase pairs kept apart."""
+        m, v, data = self.m, self.v, self.data
+        for before, after in data.instance.precedence:
+            m.add(v.place_start[after] >= self.places[before].end_expr())
+        for a, b in data.region_pairs:
+            m.add_no_overlap([self.places[a], self.places[b]])
+        for clique in data.place_cliques:
+            m.add_no_overlap([self.places[p] for p in clique])
+        motion: dict[tuple[str, int, str], Any] = {}
+        for ka, kb in data.axis_pairs:
+            m.add_no_overlap([self._motion_iv(motion, *ka), self._motion_iv(motion, *kb)])
+        phase_ivs: dict[PhaseKey, Any] = {}
+        for group in data.phase_groups:
+            m.add_no_overlap([self._phase_iv(phase_ivs, k) for k in group])
+
+    def _motion_iv(self, motion: dict, ply: str, option: int, robot: str):
+        """A robot's carriage motion of one option: from its place start to the end of its return."""
         key = (ply, option, robot)
         if key not in motion:
-            job = next(j for j in data.jobs[ply] if j.option == option)
+            v = self.v
+            job = next(j for j in self.data.jobs[ply] if j.option == option)
             ret = job.returns[job.robots.index(robot)]
-            motion[key] = m.new_optional_interval_var(
+            motion[key] = self.m.new_optional_interval_var(
                 v.place_start[ply],
                 job.place + ret,
                 v.place_start[ply] + job.place + ret,
@@ -182,19 +234,16 @@ def build(data: ModelData, horizon: int, lower: int) -> Built:
             )
         return motion[key]
 
-    for ka, kb in data.axis_pairs:
-        m.add_no_overlap([motion_iv(*ka), motion_iv(*kb)])
-    phase_ivs: dict[PhaseKey, Any] = {}
-
-    def phase_iv(key: PhaseKey):
+    def _phase_iv(self, phase_ivs: dict, key: PhaseKey):
         """The optional interval of one phase (present iff the option is chosen), see Job.phase."""
         if key not in phase_ivs:
+            m, v = self.m, self.v
             ply, option, robot, phase, k = key
-            job = next(j for j in data.jobs[ply] if j.option == option)
+            job = next(j for j in self.data.jobs[ply] if j.option == option)
             lit, ps, ls = v.use[ply, option], v.pick_start[ply], v.place_start[ply]
             name = f"{phase}_{ply}_{option}_{robot}"
             if phase is Phase.HOLD:
-                size = m.new_int_var(job.pick, horizon, f"size_{name}")
+                size = m.new_int_var(job.pick, self.horizon, f"size_{name}")
                 v.hold_size[key] = size
                 phase_ivs[key] = m.new_optional_interval_var(ps, size, ls, lit, name)
             else:
@@ -202,34 +251,34 @@ def build(data: ModelData, horizon: int, lower: int) -> Built:
                 phase_ivs[key] = m.new_optional_fixed_size_interval_var(ls + a, b - a, lit, name)
         return phase_ivs[key]
 
-    for group in data.phase_groups:
-        m.add_no_overlap([phase_iv(k) for k in group])
-    v.makespan = m.new_int_var(max(0, lower), horizon, "makespan")
-    if data.trips:  # the first ply of a trip has no return of its own: its end does not count
-        for ply, end in zip(inst.plies, ends, strict=True):
-            m.add(v.makespan >= end).only_enforce_if(v.first[ply].Not())
-    else:
-        m.add_max_equality(v.makespan, ends)
-    # redundant: each robot's own work fits before the makespan (the load relaxation, per assignment);
-    # a trip saves the first ply's return and the second's place from the table, adds the drop-to-drop place
-    for r in inst.robots:
-        load = [
-            v.use[p, j.option] * (j.pick + j.place + j.returns[j.robots.index(r)])
-            for p in inst.plies
-            for j in data.jobs[p]
-            if r in j.robots
-        ]
-        for k, t in enumerate(data.trips):
-            if t.robot != r:
-                continue
-            ja = next(j for j in data.jobs[t.a] if j.option == t.option_a)
-            jb = next(j for j in data.jobs[t.b] if j.option == t.option_b)
-            load.append(v.trip[k, True][0] * (t.second_ab - ja.returns[0] - jb.place))
-            load.append(v.trip[k, False][0] * (t.second_ba - jb.returns[0] - ja.place))
-        if load:
-            m.add(v.makespan >= sum(load))
-    v.ends = ends
-    return Built(m, v, horizon)
+    def objective(self, lower: int) -> None:
+        """The makespan (the last return; a trip's first ply has none) and each robot's load under it."""
+        m, v, data, inst = self.m, self.v, self.data, self.data.instance
+        v.makespan = m.new_int_var(max(0, lower), self.horizon, "makespan")
+        if data.trips:  # the first ply of a trip has no return of its own: its end does not count
+            for ply, end in zip(inst.plies, v.ends, strict=True):
+                m.add(v.makespan >= end).only_enforce_if(v.first[ply].Not())
+        else:
+            m.add_max_equality(v.makespan, v.ends)
+        # redundant: each robot's own work fits before the makespan (the load relaxation, per
+        # assignment); a trip saves the first ply's return and the second's place from the table, adds
+        # the drop-to-drop place
+        for r in inst.robots:
+            load = [
+                v.use[p, j.option] * (j.pick + j.place + j.returns[j.robots.index(r)])
+                for p in inst.plies
+                for j in data.jobs[p]
+                if r in j.robots
+            ]
+            for k, t in enumerate(data.trips):
+                if t.robot != r:
+                    continue
+                ja = next(j for j in data.jobs[t.a] if j.option == t.option_a)
+                jb = next(j for j in data.jobs[t.b] if j.option == t.option_b)
+                load.append(v.trip[k, True][0] * (t.second_ab - ja.returns[0] - jb.place))
+                load.append(v.trip[k, False][0] * (t.second_ba - jb.returns[0] - ja.place))
+            if load:
+                m.add(v.makespan >= sum(load))
 
 
 def hint(built: Built, data: ModelData, timing: Timings) -> None:
