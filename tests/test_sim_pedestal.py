@@ -79,7 +79,7 @@ def _layout(carriage_mm: float) -> Layout:
 def _arm_in_tool(carriage_mm: float) -> list[float]:
     """Process times (s) at which the rig's arm links overlap the mould, sampled as the motion check."""
     sampler, times = _sampled(carriage_mm)
-    return [times[s] for s in sampler.collisions.get("R2-tool", [])]
+    return [times[s] for s in sampler.collisions.get(("R2", "tool"), [])]
 
 
 def _sampled(carriage_mm: float) -> tuple[checks.Sampler, list[float]]:

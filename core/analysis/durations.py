@@ -20,7 +20,7 @@ def _robot_moves(cell: Cell, opt: GripperOption) -> list[tuple[float, float]]:
     out = []
     for rid, a in zip(opt.robots, opt.axis_mm, strict=True):
         robot = cell.robot(rid)
-        mine = [k for k, g in enumerate(opt.grippers) if g.startswith(f"{rid}.")]
+        mine = [k for k, g in enumerate(opt.grippers) if cell.robot_of_gripper(g).id == rid]
         grip = np.mean([opt.grips[k]["position_mm"] for k in mine], axis=0)
         drop = np.mean([opt.drops[k]["position_mm"] for k in mine], axis=0)
         axis_s = abs(a - robot.table_axis_mm) / robot.axis.speed_mm_s
@@ -82,6 +82,7 @@ def build_instance(analysis: Analysis) -> Instance:
                     drops=o.drops,
                     transport_s=round(min(place, transport_s(cell, o)), 6),
                     payload_mm=payload_mm(ply),
+                    gripper_robots=tuple(cell.robot_of_gripper(g).id for g in o.grippers),
                 )
             )
         options.append(tuple(opts))

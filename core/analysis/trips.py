@@ -122,8 +122,7 @@ def _motion(instance: Instance, robot: str) -> RobotMotion:
             if robot not in o.robots:
                 continue
             retract = min(retract, o.return_of(robot))
-            mine_g = [g for g in o.grips if str(g.get("gripper", "")).startswith(f"{robot}.")]
-            mine_d = [d for d in o.drops if str(d.get("gripper", "")).startswith(f"{robot}.")]
+            mine_g, mine_d = o.poses_of(robot, o.grips), o.poses_of(robot, o.drops)
             if len(o.robots) == 1 and len(mine_g) == 2:
                 gap = _norm(_sub(tuple(mine_g[0]["position_mm"]), tuple(mine_g[1]["position_mm"])))
                 span = gap if span is None else max(span, gap)

@@ -13,11 +13,12 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
+import difflib
 import json
 import math
 import os
 import stat
-from collections.abc import Iterator, Sequence
+from collections.abc import Collection, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -352,3 +353,30 @@ def text(
             f"{'missing' if v is _MISSING else _show(v)}"
         )
     return v
+
+
+# ------------------------------------------------------------------------------------------ strict keys
+
+#: Free text for people that any document object may carry; plyteam never reads it.
+NOTE_KEYS = frozenset({"comment", "description"})
+
+
+def nearest(word: str, known: Collection[str]) -> str | None:
+    """The known key closest to ``word`` (case ignored: ``FORMAT`` -> ``format``), or None if none is close."""
+    lower = {k.lower(): k for k in known}
+    hit = difflib.get_close_matches(word.lower(), list(lower), n=1, cutoff=0.6)
+    return lower[hit[0]] if hit else None
+
+
+def known_keys(d: Mapping[str, Any], known: Collection[str], where: str) -> None:
+    """Refuse a key of ``d`` that no reader of this place knows (a misspelling would silently keep the default).
+
+    The one check every loader calls for every object it reads; the message names the place and the
+    nearest known key, so ``"axes_may_cros"`` answers ``did you mean 'axes_may_cross'?``.
+    """
+    for key in d:
+        if key in known or key in NOTE_KEYS:
+            continue
+        near = nearest(str(key), known) if isinstance(key, str) else None
+        hint = f"did you mean {near!r}?" if near else f"known: {', '.join(sorted(known))}"
+        raise InputError(f"{where}: unknown key {_show(key)} ({hint})")

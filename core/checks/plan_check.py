@@ -14,17 +14,21 @@ from typing import Any
 from ..base.errors import InputError, PlanningError
 from ..model.instance import Instance
 from ..model.plan import intrinsic_problems, resolve, schedule_of
-from ..planning.run import load_instance
+from ..planning.run import load_inputs
+from .plan_poses import pose_problems
 from .schedule_check import check_schedule
 
 
-def verify(doc: dict[str, Any], plan_path: str | os.PathLike[str]) -> Instance:
+def verify(doc: dict[str, Any], plan_path: str | os.PathLike[str], *, cloth: bool = False) -> Instance:
     """Check a schema-valid plan on its own and against the instance of its plybook and cell.
 
     A plan is a file like any other: before a scene is built from it, it must keep the rules of
     :func:`intrinsic_problems`, use only plies, robots and gripper options of its plybook in its cell,
     and, when it covers the whole plybook (every plan ``plyteam plan`` writes), pass the project's
-    independent schedule check. Raises :class:`InputError` naming the plan and the first broken rule.
+    independent schedule check. Every pose and axis position the simulation reads must lie in its
+    physical range (:func:`~core.checks.plan_poses.pose_problems`); with ``cloth`` (a simulation of the
+    plies, not the robots-only motion check) every planned ply's material must give its cloth
+    (its ``class``). Raises :class:`InputError` naming the plan and the first broken rule.
     """
     where = f"plan {plan_path}"
     problems = intrinsic_problems(doc)
@@ -36,7 +40,7 @@ def verify(doc: dict[str, Any], plan_path: str | os.PathLike[str]) -> Instance:
     if book is None:
         raise InputError(f"{where}: names no plybook, so it cannot be checked or simulated")
     try:
-        instance, _b, _c = load_instance(book, cell)
+        instance, plybook, the_cell = load_inputs(book, cell)
     except PlanningError as exc:
         raise InputError(f"{where}: {exc}") from None
     # a plan may carry two plies per trip wherever the cell allows it (its planner decided to)
@@ -46,6 +50,16 @@ def verify(doc: dict[str, Any], plan_path: str | os.PathLike[str]) -> Instance:
     if extra_r or extra_p:
         what = f"robot {extra_r[0]}" if extra_r else f"ply {extra_p[0]}"
         raise InputError(f"{where}: {what} is not in {book.name} and its cell")
+    problems = pose_problems(doc, plybook, the_cell)
+    if problems:
+        raise InputError(
+            f"{where}: {problems[0]}" + (f" (and {len(problems) - 1} more)" if len(problems) > 1 else "")
+        )
+    if cloth:
+        from ..inputs.materials import drape_of
+
+        for pid in doc["plies"]:
+            drape_of(plybook.ply(pid).material, f"{book}: ply {pid}")
     for k, a in enumerate(doc["actions"]):
         n = len(instance.options_of(a["ply"]))
         if a.get("option") is not None and a["option"] >= n:

@@ -113,6 +113,21 @@ def _from_option(instance: Instance, schedule: Schedule, ply: str):
     return None
 
 
+def _own_grippers(instance: Instance, a: Action, robot: str) -> tuple[str, ...]:
+    """The action's grippers on ``robot``, as its option says (a gripper's id does not name its robot)."""
+    try:
+        own = (
+            set(instance.option(a.ply, a.option).grippers_of(robot))
+            if a.ply and a.option is not None
+            else None
+        )
+    except (KeyError, IndexError, ValueError):
+        own = None
+    if own is None:  # no option to ask: a one-robot action owns its grippers
+        return tuple(a.grippers) if a.robots == (robot,) else ()
+    return tuple(g for g in a.grippers if g in own)
+
+
 def _check_lanes(instance: Instance, schedule: Schedule, trips: TripModel) -> list[str]:
     """Per robot: its actions never overlap, and the location/holding state machine: picks only at the
     table with free grippers (a second ply only where the two may share a trip), a place of a held ply
@@ -133,7 +148,7 @@ def _check_lanes(instance: Instance, schedule: Schedule, trips: TripModel) -> li
         at: str | None = None  # None: at the table; else the ply at whose drop the robot is
         holding: dict[str, tuple[str, ...]] = {}  # ply -> this robot's grippers holding it
         for a in lane:
-            mine = tuple(g for g in a.grippers if g.startswith(f"{robot}."))
+            mine = _own_grippers(instance, a, robot)
             when = f"{robot}: {a.kind} {a.ply} at {a.start_s:.2f}s"
             if a.kind == "pick":
                 if at is not None:

@@ -55,7 +55,7 @@ def segments(phase: Phase) -> int:
 
 def _points(option: Option, robot: str, which: str) -> np.ndarray:
     poses = option.grips if which == "grips" else option.drops
-    pts = [p["position_mm"] for p in poses if str(p.get("gripper", "")).startswith(f"{robot}.")]
+    pts = [p["position_mm"] for p in option.poses_of(robot, poses)]
     return np.asarray(pts, dtype=float).reshape(-1, 3)
 
 

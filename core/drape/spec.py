@@ -30,7 +30,6 @@ KEYS = {
     "seed_uv",
     "warp_angle_deg",
     "step_mm",
-    "comment",
 }
 
 
@@ -70,9 +69,7 @@ def drape_ply(
 ) -> Drape:
     if not isinstance(d, dict):
         raise InputError(f"{where}: 'drape' must be an object")
-    unknown = set(d) - KEYS
-    if unknown:
-        raise InputError(f"{where}: drape has unknown key(s) {', '.join(sorted(unknown))}")
+    validation.known_keys(d, KEYS, f"{where}: drape")
     seed = frame.points(_three(d, "seed_mm", where)[None])[0]
     direction = frame.vectors(_three(d, "direction", where)[None])[0]
     if np.linalg.norm(direction) < 1e-9:

@@ -17,6 +17,13 @@ from ..base import validation
 from ..base.errors import InputError
 from .measures import rotation_2d
 
+#: the keys of a ply's ``mapping`` per type (docs/plybook.md); any other is refused with the nearest named
+MAPPING_KEYS = {
+    "cylinder": frozenset({"type", "angle_deg", "offset_mm", "radius_mm", "origin_mm", "x_mm", "arc_mm"}),
+    "sphere": frozenset({"type", "angle_deg", "offset_mm", "radius_mm", "center_mm", "p_mm", "q_mm"}),
+    "plane": frozenset({"type", "angle_deg", "offset_mm", "origin_mm", "x_mm", "y_mm"}),
+}
+
 Mapping = Callable[[np.ndarray, float], tuple[np.ndarray, np.ndarray]]
 
 
@@ -108,6 +115,8 @@ def ply_mapping(
         raise InputError(f"{where}: 'mapping' must be an object")
     kind = mapping.get("type")
     where = f"{where}: mapping"
+    if isinstance(kind, str) and kind in MAPPING_KEYS:
+        validation.known_keys(mapping, MAPPING_KEYS[kind], where)
     angle = _num(mapping, "angle_deg", where, -360.0, 360.0, "deg")
     radial = _num(mapping, "offset_mm", where, -1000.0, 1000.0)
     if kind == "cylinder":

@@ -18,6 +18,9 @@ from .plybook import read_json
 
 FORMAT = "plyteam.cell/1"
 CURVATURES = ("flat", "single", "double")
+#: names the collision checks give the cell's fixed objects and a robot's contact with itself
+#: (core/planning/verify.py STATIC, plyteam_addon/sim/checks.py SELF): no robot may be called so
+RESERVED_ROBOT_IDS = ("table", "tool", "self")
 
 
 @dataclass(frozen=True)
@@ -139,12 +142,68 @@ class Cell:
                 return r
         raise KeyError(rid)
 
+    def robot_of_gripper(self, gid: str) -> Robot:
+        """The robot carrying gripper ``gid`` (ids are unique across the cell; the id's text means nothing)."""
+        for r in self.robots:
+            if any(g.id == gid for g in r.grippers):
+                return r
+        raise KeyError(gid)
+
 
 L = validation.MAX_LENGTH_MM
 MAX_ROBOTS = 16
 MAX_GRIPPERS = 16  # per robot
 MAX_GRIPPER_TYPES = 64
 MAX_STEP_S = 3600.0  # one timing step of the cell
+#: the keys each object of a cell file may carry (docs/cell.md); any other is refused with the nearest named
+CELL_KEYS = frozenset(
+    {
+        "format",
+        "units",
+        "name",
+        "gripper_types",
+        "robots",
+        "table",
+        "timing",
+        "safety_distance_mm",
+        "axes_may_cross",
+        "team_span_min_mm",
+        "max_grippers_per_ply",
+        "checks",
+    }
+)
+GRIPPER_TYPE_KEYS = frozenset(
+    {
+        "kind",
+        "vacuum",
+        "curvature",
+        "width_mm",
+        "length_mm",
+        "min_bend_radius_mm",
+        "single_max_mm",
+        "min_coverage",
+        "edge_margin_mm",
+    }
+)
+ROBOT_KEYS = frozenset(
+    {
+        "id",
+        "axis",
+        "grippers",
+        "table_axis_mm",
+        "reach_mm",
+        "base_height_mm",
+        "arm_speed_mm_s",
+        "span_min_mm",
+        "span_max_mm",
+        "base_radius_mm",
+    }
+)
+AXIS_KEYS = frozenset({"origin_mm", "direction", "min_mm", "max_mm", "speed_mm_s"})
+GRIPPER_KEYS = frozenset({"id", "type", "mount"})
+TABLE_KEYS = frozenset({"center_mm", "size_mm", "top_mm", "angle_deg"})
+TIMING_KEYS = frozenset(Timing.__dataclass_fields__)
+ACCEPTANCE_KEYS = frozenset(Acceptance.__dataclass_fields__)
 
 
 def _num(
@@ -179,6 +238,7 @@ def load_cell(path: str | Path) -> Cell:
 
 
 def parse_cell(doc: dict[str, Any], where: str, path: Path | None = None) -> Cell:
+    validation.known_keys(doc, CELL_KEYS, where)
     fmt = doc.get("format", FORMAT)
     if fmt != FORMAT:
         raise InputError(f"{where}: unsupported format {validation._show(fmt)} (expected {FORMAT!r})")
@@ -195,6 +255,7 @@ def parse_cell(doc: dict[str, Any], where: str, path: Path | None = None) -> Cel
         w = f"{where}: gripper type {name}"
         if not isinstance(td, dict):
             raise InputError(f"{w}: must be an object")
+        validation.known_keys(td, GRIPPER_TYPE_KEYS, w)
         curv = validation.choice(td, "curvature", CURVATURES, w, "single")
         vac = validation.boolean(td, "vacuum", w, True)
         length = _num(td, "length_mm", w, lo=1.0, hi=10_000.0)  # sizes >= 1 mm: no zero footprint
@@ -216,8 +277,15 @@ def parse_cell(doc: dict[str, Any], where: str, path: Path | None = None) -> Cel
         if not isinstance(rd, dict):
             raise InputError(f"{where}: robots[{k}] must be an object with a string 'id'")
         validation.ident(rd.get("id"), f"{where}: robots[{k}]", "'id'")
+        if rd["id"].lower() in RESERVED_ROBOT_IDS:
+            raise InputError(
+                f"{where}: robots[{k}]: id {rd['id']!r} is reserved for the collision checks "
+                f"({', '.join(RESERVED_ROBOT_IDS)}); name the robot otherwise"
+            )
         w = f"{where}: robot {rd['id']}"
+        validation.known_keys(rd, ROBOT_KEYS, w)
         ad = _obj(rd, "axis", w)
+        validation.known_keys(ad, AXIS_KEYS, f"{w} axis")
         direction = np.asarray(_vec(ad, "direction", 3, f"{w} axis", [1.0, 0.0, 0.0]))
         if np.linalg.norm(direction) < 1e-9:
             raise InputError(f"{w} axis: 'direction' must not be zero")
@@ -236,6 +304,7 @@ def parse_cell(doc: dict[str, Any], where: str, path: Path | None = None) -> Cel
             if not isinstance(gd, dict):
                 raise InputError(f"{w}: each gripper must be an object with a string 'id'")
             gid = validation.ident(gd.get("id"), f"{w}: gripper", "'id'")
+            validation.known_keys(gd, GRIPPER_KEYS, f"{w}: gripper {gid}")
             gtype = gd.get("type")
             if not isinstance(gtype, str) or gtype not in types:
                 raise InputError(f"{w}: gripper {gid} has unknown type {validation._show(gtype)}")
@@ -267,12 +336,20 @@ def parse_cell(doc: dict[str, Any], where: str, path: Path | None = None) -> Cel
             )
         )
     ids = [r.id for r in robots]
-    if len(set(ids)) != len(ids):
-        raise InputError(f"{where}: robot ids must be unique")
-    gids = [g.id for r in robots for g in r.grippers]
-    if len(set(gids)) != len(gids):
-        raise InputError(f"{where}: gripper ids must be unique")
+    twice = sorted({i for i in ids if ids.count(i) > 1})
+    if twice:
+        raise InputError(f"{where}: robot id {twice[0]!r} is used twice (robot ids must be unique)")
+    owners: dict[str, str] = {}
+    for r in robots:  # a gripper is named by its id alone in plans, so ids are unique across the cell
+        for g in r.grippers:
+            if g.id in owners:
+                raise InputError(
+                    f"{where}: gripper id {g.id!r} is on robot {owners[g.id]} and on robot {r.id} "
+                    "(gripper ids must be unique across the cell)"
+                )
+            owners[g.id] = r.id
     td = _obj(doc, "table", where)
+    validation.known_keys(td, TABLE_KEYS, f"{where} table")
     size = _vec(td, "size_mm", 2, f"{where} table")
     if min(size) <= 0:
         raise InputError(f"{where} table: 'size_mm' must be two positive lengths, not {list(size)}")
@@ -284,6 +361,7 @@ def parse_cell(doc: dict[str, Any], where: str, path: Path | None = None) -> Cel
     )
     tm = _obj(doc, "timing", where)
     w = f"{where} timing"
+    validation.known_keys(tm, TIMING_KEYS, w)
     timing = Timing(
         *(
             _num(tm, k, w, d, lo=0.0, hi=MAX_STEP_S, unit="s" if k.endswith("_s") else "s/m2")
@@ -317,9 +395,7 @@ def parse_cell(doc: dict[str, Any], where: str, path: Path | None = None) -> Cel
 def _acceptance(doc: dict[str, Any], where: str) -> Acceptance:
     """The optional ``checks`` object: every limit positive (a zero tolerance would flag every ply)."""
     cd = _obj(doc, "checks", where) if "checks" in doc else {}
-    unknown = sorted(set(cd) - set(Acceptance.__dataclass_fields__))
-    if unknown:
-        raise InputError(f"{where} checks: unknown key {unknown[0]!r}")
+    validation.known_keys(cd, ACCEPTANCE_KEYS, f"{where} checks")
     d = Acceptance()
     # lengths at least 1 mm like every physical size; the stretch is a share (0 < s <= 1)
     ranges = {"breakaway_stretch": {"lo": 0.0, "hi": 1.0, "lo_open": True, "unit": ""}}

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from ..base import validation
 from ..base.errors import InputError
 
 AXES = {
@@ -37,6 +38,7 @@ class Frame:
         return np.asarray(v, float) @ self.rotation.T
 
 
+TRANSFORM_KEYS = frozenset({"tool_axis", "up", "rotation", "euler_xyz_deg", "translation_mm"})
 IDENTITY = Frame(np.eye(3), np.zeros(3))
 
 
@@ -61,9 +63,7 @@ def parse_transform(doc: Any, where: str) -> Frame:
             f"{where}: transform takes one of 'tool_axis'+'up', 'rotation', 'euler_xyz_deg', "
             f"not {' and '.join(forms)}"
         )
-    unknown = set(doc) - {"tool_axis", "up", "rotation", "euler_xyz_deg", "translation_mm", "comment"}
-    if unknown:
-        raise InputError(f"{where}: transform has unknown key(s) {', '.join(sorted(unknown))}")
+    validation.known_keys(doc, TRANSFORM_KEYS, f"{where}: transform")
     rot = np.eye(3)
     if "tool_axis" in doc or "up" in doc:
         ex, ez = _axis(doc, "tool_axis", where), _axis(doc, "up", where)

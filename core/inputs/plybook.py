@@ -35,6 +35,52 @@ MAX_FILE_VERTICES = 200_000
 MESH_VERTICES = (16, 20_000)  # 'mesh_vertices' of an outline ply
 MAX_THICKNESS_MM = 50.0
 MAX_GSM = 10_000.0
+#: the keys each object of a plybook may carry (docs/plybook.md); any other is refused with the nearest named.
+#: ``generator`` records how a synthetic book was made (core/synthetic); plyteam does not read it.
+PLYBOOK_KEYS = frozenset(
+    {
+        "format",
+        "units",
+        "name",
+        "materials",
+        "tool",
+        "transform",
+        "plies",
+        "lift",
+        "cell",
+        "stacking",
+        "generator",
+    }
+)
+TOOL_KEYS = frozenset({"mesh", "shape"})
+SHAPE_KEYS = frozenset({"type", "radius_mm", "length_mm", "origin_mm"})
+MATERIAL_KEYS = frozenset(
+    {
+        "name",
+        "air_permeable",
+        "areal_weight_gsm",
+        "class",
+        "locking_angle_deg",
+        "bending_length_mm",
+        "flexural_rigidity_Nm",
+        "shear",
+    }
+)
+PLY_KEYS = frozenset(
+    {
+        "id",
+        "sequence",
+        "material",
+        "thickness_mm",
+        "mesh",
+        "flip_uv",
+        "outline",
+        "holes",
+        "mapping",
+        "mesh_vertices",
+        "drape",
+    }
+)
 
 
 @dataclass(frozen=True)
@@ -111,6 +157,7 @@ def load_plybook(path: str | Path) -> Plybook:
     path = Path(path)
     doc = read_json(path, "plybook")
     where = f"plybook {path}"
+    validation.known_keys(doc, PLYBOOK_KEYS, where)
     fmt = doc.get("format", FORMAT)
     if fmt != FORMAT:
         raise InputError(f"{where}: unsupported format {validation._show(fmt)} (expected {FORMAT!r})")
@@ -126,10 +173,12 @@ def load_plybook(path: str | Path) -> Plybook:
         validation.ident(mname, f"{where}: materials", "a material name")
         if not isinstance(mdoc, dict):
             raise InputError(f"{where}: material {mname}: must be an object, not {validation._show(mdoc)}")
+        _material(mname, materials, where)  # every entry is checked, also one no ply uses
 
     tool_doc = doc.get("tool")
     if not isinstance(tool_doc, dict):
         raise InputError(f"{where}: 'tool' must be an object with 'mesh' and/or 'shape'")
+    validation.known_keys(tool_doc, TOOL_KEYS, f"{where}: tool")
     frame = parse_transform(doc.get("transform"), where)
     the_tool = _load_tool(tool_doc, base, scale, where, frame)
 
@@ -198,6 +247,8 @@ def _load_tool(td: dict[str, Any], base: Path, scale: float, where: str, frame: 
     shape = td.get("shape")
     if shape is not None and not isinstance(shape, dict):
         raise InputError(f"{where}: tool 'shape' must be an object")
+    if shape is not None:
+        validation.known_keys(shape, SHAPE_KEYS, f"{where}: tool shape")
     if "mesh" in td:
         mesh_path = confined(base, td["mesh"], f"{where}: tool", "mesh")
         from .cad import BREP_SUFFIXES, read_brep
@@ -229,6 +280,7 @@ def _material(md: Any, materials: dict[str, Any], where: str) -> Material:
     if not isinstance(md, dict) or not isinstance(md.get("name"), str):
         raise InputError(f"{where}: 'material' must be a name or an object with 'name'")
     name = validation.ident(md["name"], f"{where}: material", "'name'")
+    validation.known_keys(md, MATERIAL_KEYS, f"{where}: material {name}")
     air = validation.boolean(md, "air_permeable", f"{where}: material {name}", False)
     gsm = validation.number(
         md, "areal_weight_gsm", f"{where}: material {name}", 0.0, lo=0.0, hi=MAX_GSM, unit="g/m2"
@@ -297,6 +349,7 @@ def _load_ply(
         raise InputError(f"{book}: plies[{k}] must be an object")
     pid = validation.ident(pd.get("id"), f"{book}: plies[{k}]", "'id'")
     where = f"{book}: ply {pid}"
+    validation.known_keys(pd, PLY_KEYS, where)
     seq = validation.integer(pd, "sequence", where, k + 1, lo=0, hi=1_000_000)
     material = _material(pd.get("material"), materials, where)
     thick = validation.number(pd, "thickness_mm", where, 0.25, lo=0.0, hi=MAX_THICKNESS_MM, unit="mm")

@@ -40,6 +40,10 @@ class Option:
     transport_s: float | None = None
     #: how far the held ply reaches out from the gripper points, horizontally (for the workspace model)
     payload_mm: float = 0.0
+    #: the robot of each gripper, in the order of ``grippers`` (from the cell: a gripper's id says nothing
+    #: about its robot). Left empty by hand-built instances: a one-robot option owns all its grippers, a
+    #: team lists as many per robot, robot by robot in the order of ``robots`` (core.analysis.grippers).
+    gripper_robots: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if not self.robots or len(set(self.robots)) != len(self.robots):
@@ -50,6 +54,22 @@ class Option:
             raise ValueError(f"option {self.index}: one axis position per robot")
         if min(self.pick_s, self.place_s, *self.return_s) < 0:
             raise ValueError(f"option {self.index}: negative duration")
+        if not self.gripper_robots and len(self.robots) == 1:
+            object.__setattr__(self, "gripper_robots", self.robots * len(self.grippers))
+        elif not self.gripper_robots and len(self.grippers) % len(self.robots) == 0:
+            each = len(self.grippers) // len(self.robots)
+            object.__setattr__(self, "gripper_robots", tuple(r for r in self.robots for _ in range(each)))
+        if len(self.gripper_robots) != len(self.grippers) or not set(self.gripper_robots) <= set(self.robots):
+            raise ValueError(f"option {self.index}: one robot of the option per gripper ('gripper_robots')")
+
+    def grippers_of(self, robot: str) -> tuple[str, ...]:
+        """The option's grippers on ``robot``, in option order."""
+        return tuple(g for g, r in zip(self.grippers, self.gripper_robots, strict=True) if r == robot)
+
+    def poses_of(self, robot: str, poses: tuple[dict[str, Any], ...]) -> list[dict[str, Any]]:
+        """The grip or drop poses (``grips``/``drops``) of ``robot``'s grippers."""
+        mine = set(self.grippers_of(robot))
+        return [p for p in poses if p.get("gripper") in mine]
 
     @property
     def is_team(self) -> bool:

@@ -70,7 +70,7 @@ def cycle_actions(
             "return",
             ply,
             (r,),
-            tuple(g for g in opt.grippers if g.startswith(f"{r}.")),
+            opt.grippers_of(r),
             place.end_s,
             place.end_s + opt.return_of(r),
             opt.index,

@@ -19,7 +19,7 @@ from ..model.schedule import Action
 
 
 def _grippers(instance: Instance, ply: str, option: int, robot: str) -> tuple[str, ...]:
-    return tuple(g for g in instance.option(ply, option).grippers if g.startswith(f"{robot}."))
+    return instance.option(ply, option).grippers_of(robot)
 
 
 def decode(instance: Instance, model, plan) -> list[Action]:

@@ -50,6 +50,7 @@ def random_instance(
                     round(base + max(travel(r) for r in ROBOTS) + 4.0, 3),
                     tuple(round(travel(r) + rng.uniform(2.0, 4.0), 3) for r in ROBOTS),
                     (x - size / 4, x + size / 4),
+                    gripper_robots=ROBOTS,
                 )
             )
         else:
@@ -91,6 +92,7 @@ def random_instance(
                         round(base + max(travel(r) for r in ROBOTS) - 2.0, 3),
                         tuple(round(travel(r) + 2.0, 3) for r in ROBOTS),
                         (x - 50.0, x + 50.0),
+                        gripper_robots=ROBOTS,
                     )
                 )
         options.append(tuple(opts))

@@ -30,6 +30,14 @@ def load_instance(
     plybook_path: str | os.PathLike[str], cell_path: str | os.PathLike[str] | None = None
 ) -> tuple[Instance, Path, Path | None]:
     """The scheduling instance of a plybook in a cell (default: the cell the plybook names)."""
+    instance, _book, cell = load_inputs(plybook_path, cell_path)
+    return instance, Path(plybook_path), cell.path
+
+
+def load_inputs(
+    plybook_path: str | os.PathLike[str], cell_path: str | os.PathLike[str] | None = None
+) -> tuple[Instance, Any, Any]:
+    """The instance with the loaded ``Plybook`` and ``Cell`` it came from (for checks that need both)."""
     from ..analysis.analyze import analyze
     from ..analysis.durations import build_instance
     from ..inputs.cell import load_cell
@@ -46,7 +54,7 @@ def load_instance(
         instance = build_instance(analyze(plybook, cell))
     except ValueError as exc:  # an Instance that cannot exist, e.g. a team ply in a one-robot cell
         raise PlanningError(f"{plybook_path} in {cell_file}: no schedule is possible: {exc}") from None
-    return instance, Path(plybook_path), cell_file
+    return instance, plybook, cell
 
 
 def write_pddl(instance: Instance, approach: str, pddl_dir: str | os.PathLike[str]) -> list[str]:

@@ -48,6 +48,8 @@ SUBSTEPS = 4
 #: process seconds per frame of the full simulation's defaults: keyframes sit on whole frames, so a
 #: motion may show up to half a frame early or late against the plan's times (the repair's margin)
 FRAME_S = MARGIN_S
+#: the fixed objects the motion check names in a collision's ``between`` (no robot may be called so:
+#: core.inputs.cell.RESERVED_ROBOT_IDS)
 STATIC = ("table", "tool")
 #: a (ply, phase) that collided with this many different plies' phases of one kind is kept apart from
 #: that kind of phase of every ply (see :func:`generalize`)

@@ -99,6 +99,14 @@ def write_gantt(doc: dict[str, Any], path: str | os.PathLike[str], title: str | 
     plt.close(fig)
 
 
+def _gripper_robots(a: dict[str, Any]) -> list[tuple[str, str]]:
+    """(gripper, robot) of a plan action: a team lists its grippers robot by robot, as many each, in the
+    order of its robots (core.analysis.grippers), so no robot is parsed out of a gripper id."""
+    robots, grippers = list(a["robots"]), list(a["grippers"])
+    each = max(1, len(grippers) // len(robots))
+    return [(g, robots[min(k // each, len(robots) - 1)]) for k, g in enumerate(grippers)]
+
+
 def carried(doc: dict[str, Any]) -> list[tuple[str, str, str, float, float]]:
     """(robot, gripper, ply, from, to): each gripper holding a ply from its pick's end to its place's end."""
     picks = {a["ply"]: a for a in doc["actions"] if a["kind"] == "pick"}
@@ -107,8 +115,8 @@ def carried(doc: dict[str, Any]) -> list[tuple[str, str, str, float, float]]:
         p = picks.get(a["ply"]) if a["kind"] == "place" else None
         if p is None:
             continue
-        for g in a["grippers"]:
-            out.append((g.split(".")[0], g, a["ply"], p["end_s"], a["end_s"]))
+        for g, robot in _gripper_robots(a):
+            out.append((robot, g, a["ply"], p["end_s"], a["end_s"]))
     return out
 
 

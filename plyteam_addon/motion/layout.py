@@ -44,6 +44,11 @@ class RobotLayout:
     reach_m: float = 2.9
     span_max_m: float | None = None  # how far apart the adjustable bar can hold two grippers (None: fixed)
 
+    @property
+    def gripper_ids(self) -> frozenset[str]:
+        """The ids of this robot's grippers: which of a plan action's grippers are its own."""
+        return frozenset(g.id for g in self.grippers)
+
     def base_matrix(self, carriage_m: float) -> np.ndarray:
         """World pose of the robot base (A1 at the origin, +X = facing) with the carriage at ``carriage_m``."""
         m = np.eye(4)
@@ -157,12 +162,18 @@ def _table_transform(ply_id: str, grips: list[dict[str, Any]], where: str) -> di
 
 
 def load_layout(
-    plan_path: str | Path, max_plies: int | None = None, ply_resolution_mm: float | None = None
+    plan_path: str | Path,
+    max_plies: int | None = None,
+    ply_resolution_mm: float | None = None,
+    *,
+    cloth: bool = True,
 ) -> Layout:
     """Read and cross-check the plan, its plybook and its cell; convert to metres.
 
     ``max_plies`` keeps only the plan's first plies by pick time (quick runs); their actions only.
     ``ply_resolution_mm`` re-meshes every ply's flat pattern at that edge length (None = as given).
+    ``cloth=False`` (the robots-only motion check) leaves each ply's ``drape`` None: the rigs need no
+    material class, so a plybook without one can still be planned with ``--verify``.
     """
     from ...core.inputs.cell import load_cell
     from ...core.inputs.materials import drape_of
@@ -253,7 +264,7 @@ def load_layout(
                 material=ply.material.name,
                 thickness_m=ply.thickness_mm * MM,
                 air_permeable=bool(ply.material.air_permeable),
-                drape=drape_of(ply.material, f"{book_path}: ply {pid}"),
+                drape=drape_of(ply.material, f"{book_path}: ply {pid}") if cloth else None,
             )
         )
     t = cell.table

@@ -281,12 +281,14 @@ def _shift(frame: np.ndarray, dist: float, along: np.ndarray | None = None) -> n
     return m
 
 
-def _poses(action: dict[str, Any], key: str, robot: str, plan_path: str) -> dict[str, np.ndarray]:
+def _poses(action: dict[str, Any], key: str, robot: RobotLayout, plan_path: str) -> dict[str, np.ndarray]:
+    """The action's grip or drop frames of ``robot``'s grippers (the cell says which are its own)."""
     poses = action.get(key) or []
-    out = {p["gripper"]: contact_frame(p) for p in poses if p["gripper"].split(".")[0] == robot}
+    mine = robot.gripper_ids
+    out = {p["gripper"]: contact_frame(p) for p in poses if p["gripper"] in mine}
     if not out:
         raise InputError(
-            f"{plan_path}: {action['kind']} of ply {action['ply']} has no {key} for robot {robot}"
+            f"{plan_path}: {action['kind']} of ply {action['ply']} has no {key} for robot {robot.id}"
         )
     return out
 
@@ -323,7 +325,7 @@ def robot_waypoints(
             d = t1 - t0
             frm, to = _axis(a, robot)
             p = ph.get(a.get("ply"), DEFAULT_PHASES)
-            own = [g for g in a["grippers"] if g.split(".")[0] == robot.id]
+            own = [g for g in a["grippers"] if g in robot.gripper_ids]
             # grippers of this robot holding another ply than this action's: a two-ply trip
             carried = {g: f for g, f in held.items() if g not in own}
             if a["kind"] == "pick" and carried:
@@ -340,7 +342,7 @@ def robot_waypoints(
             if a["kind"] == "place" and carried:  # the first place of a trip: the other ply rides along
                 held = {g: f for g, f in held.items() if g not in carried}
             if a["kind"] == "pick":
-                grips = _poses(a, "grips", robot.id, path)
+                grips = _poses(a, "grips", robot, path)
                 flat = dict.fromkeys(grips, 0.0)
                 wps.append(Waypoint(t0, frm, label="park"))
                 wps.append(
@@ -358,7 +360,7 @@ def robot_waypoints(
                 wps.append(Waypoint(t1, to, lifted, flat, "lift"))
                 held = lifted
             elif a["kind"] == "place":
-                drops = _poses(a, "drops", robot.id, path)
+                drops = _poses(a, "drops", robot, path)
                 radius = {p["gripper"]: p.get("bend_radius_mm") for p in a.get("drops") or []}
                 bent = {g: (1000.0 / radius[g] if radius.get(g) else 0.0) for g in drops}
                 flat = dict.fromkeys(drops, 0.0)
@@ -571,7 +573,7 @@ def _second_pick(
     hangs beside and above the table's ply. The working gripper's approach, grip, vacuum and lift are
     those of a first pick.
     """
-    grips = _poses(a, "grips", robot.id, str(layout.plan_path))
+    grips = _poses(a, "grips", robot, str(layout.plan_path))
     g_act, g_pas = _one_each(str(layout.plan_path), robot, a["ply"], grips, carried)
     grip, frame = grips[g_act], carried[g_pas]
     hang, _ = _hang(layout, robot, holds[g_pas], g_pas)
@@ -646,7 +648,7 @@ def _place_from_drop(
     bends to the drop and releases at the action's end — the planned drop-to-drop place.
     """
     where = str(layout.plan_path)
-    drops = _poses(a, "drops", robot.id, where)
+    drops = _poses(a, "drops", robot, where)
     others = {g: f for g, f in last.contacts.items() if g not in drops}
     g_act, g_emp = _one_each(where, robot, a["ply"], drops, others)
     if g_act not in last.contacts:

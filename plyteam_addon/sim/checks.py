@@ -130,16 +130,24 @@ def trips_of(info) -> list[TripSamples]:
     return out
 
 
+#: two names that collided: robot ids, or a robot id and "table" / "tool" / "self"
+Pair = tuple[str, str]
+
+
 @dataclass
 class Sampler:
     """Collects check values frame by frame while the scene is stepped (bake and checks in one pass)."""
 
     plies: dict[str, PlySamples] = field(default_factory=dict)
-    collisions: dict[str, list[int]] = field(default_factory=dict)
+    #: (robot, robot | "table" | "tool") -> samples where the two overlap; a tuple, never a "a-b" string,
+    #: so hyphenated robot ids (``KR-210``) stay whole
+    collisions: dict[Pair, list[int]] = field(default_factory=dict)
     #: robot -> samples where its forearm, wrist or gripper bar overlaps its own turret, base or carriage
     #: (reported, not yet part of the verdict: see docs/simulation.md, Limits)
     self_contacts: dict[str, list[int]] = field(default_factory=dict)
-    parts: dict[tuple[str, int], set[str]] = field(default_factory=dict)  # (pair, frame) -> parts overlapping
+    parts: dict[tuple[Pair, int], set[str]] = field(
+        default_factory=dict
+    )  # (pair, frame) -> parts overlapping
     frames_checked: int = 0
     mesh_cache: dict = field(default_factory=dict)
     static: dict = field(default_factory=dict)
@@ -248,8 +256,8 @@ class Sampler:
             for b in ids[i + 1 :]:
                 hits = trees[a][0].overlap(trees[b][0])
                 if hits:
-                    self.collisions.setdefault(f"{a}-{b}", []).append(frame)
-                    self.parts.setdefault((f"{a}-{b}", frame), set()).update(
+                    self.collisions.setdefault((a, b), []).append(frame)
+                    self.parts.setdefault(((a, b), frame), set()).update(
                         f"{_part(trees[a][1], p)}/{_part(trees[b][1], q)}" for p, q in hits[:50]
                     )
         for r in info.rigs:  # the wrist and the gripper bar against the robot's own turret, base, carriage
@@ -258,20 +266,20 @@ class Sampler:
             hits = far.overlap(near)
             if hits:
                 self.self_contacts.setdefault(r.robot, []).append(frame)
-                self.parts.setdefault((f"{r.robot}-{SELF}", frame), set()).update(
+                self.parts.setdefault(((r.robot, SELF), frame), set()).update(
                     f"{_part(far_starts, p)}/{_part(near_starts, q)}" for p, q in hits[:50]
                 )
         for rid, (tree, starts) in arms.items():
             for key, st in self.static.items():
                 hits = tree.overlap(st)
                 if hits:
-                    self.collisions.setdefault(f"{rid}-{key}", []).append(frame)
-                    self.parts.setdefault((f"{rid}-{key}", frame), set()).update(
+                    self.collisions.setdefault((rid, key), []).append(frame)
+                    self.parts.setdefault(((rid, key), frame), set()).update(
                         _part(starts, p) for p, _ in hits[:50]
                     )
 
 
-#: the second name of a robot's collision with itself (``R1-self``)
+#: the second name of a robot's collision with itself (``("R1", "self")``)
 SELF = "self"
 
 
@@ -286,8 +294,8 @@ def self_distal(rig) -> list[str]:
     return rig.arm_parts[3:] + rig.gripper_parts
 
 
-def parts_seen(sampler: Sampler, pair: str, first: int, last: int) -> list[str]:
-    """The parts seen overlapping for ``pair`` (``R1-R2``, ``R1-tool``, ``R1-self``) in samples
+def parts_seen(sampler: Sampler, pair: Pair, first: int, last: int) -> list[str]:
+    """The parts seen overlapping for ``pair`` (``("R1", "R2")``, ``("R1", "tool")``, ``("R1", "self")``) in samples
     ``first``..``last``, sorted, at most 12."""
     return sorted(set().union(*(sampler.parts.get((pair, k), set()) for k in range(first, last + 1))))[:12]
 
@@ -298,7 +306,7 @@ def self_contact_ranges(sampler: Sampler, to_s, gap: int) -> list[dict]:
         {
             "robot": robot,
             "time_s": [to_s(a), to_s(b)],
-            "parts_seen": parts_seen(sampler, f"{robot}-{SELF}", a, b),
+            "parts_seen": parts_seen(sampler, (robot, SELF), a, b),
         }
         for robot, samples in sorted(sampler.self_contacts.items())
         for a, b in frame_ranges(samples, gap)
@@ -434,13 +442,13 @@ def report(info, sampler: Sampler) -> dict:
         for a, b in frame_ranges(frames, gap):
             collisions.append(
                 {
-                    "between": pair.split("-"),
+                    "between": list(pair),
                     "frames": [a, b],
                     "time_s": [to_s(a), to_s(b)],
                     "parts_seen": parts_seen(sampler, pair, a, b),
                 }
             )
-            flags.append(f"collision {pair.replace('-', ' / ')} frames {a}-{b} ({to_s(a)}-{to_s(b)} s)")
+            flags.append(f"collision {' / '.join(pair)} frames {a}-{b} ({to_s(a)}-{to_s(b)} s)")
     trips = []
     for t in sampler.trips or []:
         entry = {

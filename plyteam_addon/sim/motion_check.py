@@ -53,7 +53,7 @@ def motion_check(
         for a, b in checks.frame_ranges(samples, 1):
             collisions.append(
                 {
-                    "between": pair.split("-"),
+                    "between": list(pair),
                     "time_s": [round(times[a], 3), round(times[b], 3)],
                     "parts_seen": checks.parts_seen(sampler, pair, a, b),
                 }

@@ -118,7 +118,7 @@ def build_scene(
     opts = options.effective()
     _check_options(opts)
     _note(progress, 0.0, "reading plan, plybook and cell")
-    layout = load_layout(plan_path, opts.max_plies, opts.ply_resolution_mm)
+    layout = load_layout(plan_path, opts.max_plies, opts.ply_resolution_mm, cloth=not opts.robots_only)
     if not layout.plies:
         raise InputError(f"{plan_path}: the plan places no plies")
     scene = cell_scene.clear_scene()

@@ -184,7 +184,7 @@ def verify_plan(args: argparse.Namespace) -> dict:
 
     doc = load_plan(args.plan)
     with validation.allowed_paths(args.allow_path):
-        verify(doc, args.plan)
+        verify(doc, args.plan, cloth=True)
     frames = frames_of(doc, args)
     if frames > args.max_frames:
         raise InputError(

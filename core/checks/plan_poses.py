@@ -1,0 +1,122 @@
+"""Every plan field the simulation reads, in its physical range, before Blender starts.
+
+The Blender layer (``plyteam_addon/motion/layout.py`` and ``timeline.py``) builds rigs and cloth from
+each action's ``axis`` (carriage from/to), a pick's ``grips`` (``gripper``, ``uv_mm``, ``angle_deg``,
+``position_mm``, ``normal``, ``direction``) and a place's ``drops`` (the same and ``bend_radius_mm``).
+The JSON Schema only says they are numbers; here each is held against what the plybook and the cell
+allow, so a plan edited by hand or by another tool is refused with one line instead of being simulated
+as valid (a grip far off its ply) or crashing the child (a position of 1e12 mm).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from shapely.geometry import Point
+
+from ..geometry.measures import FLAT_RADIUS_MM
+from ..inputs.cell import Cell
+from ..inputs.plybook import Plybook
+
+#: a normal or direction is a unit vector; plans round them to 6 decimals
+UNIT_TOLERANCE = 1e-3
+#: slack on a carriage position against its axis range (plans round to 0.001 mm)
+AXIS_TOLERANCE_MM = 1.0
+POSES = {"pick": "grips", "place": "drops"}
+
+
+def _unit(v: list[float]) -> bool:
+    return abs(math.hypot(*v) - 1.0) <= UNIT_TOLERANCE
+
+
+def _reach_gap_mm(cell: Cell, gripper: str, p: np.ndarray) -> float:
+    """How far ``p`` lies beyond the reach of the gripper's robot from any carriage position (<= 0: reached)."""
+    r = cell.robot_of_gripper(gripper)
+    a0, a1 = r.shoulder(r.axis.min_mm), r.shoulder(r.axis.max_mm)
+    seg = a1 - a0
+    t = 0.0 if not seg.any() else float(np.clip(np.dot(p - a0, seg) / np.dot(seg, seg), 0.0, 1.0))
+    gtype = next(g.type for g in r.grippers if g.id == gripper)
+    return float(np.linalg.norm(p - (a0 + t * seg))) - r.reach_mm - gtype.length_mm
+
+
+def _pose_problems(pose: dict[str, Any], k: int, a: dict[str, Any], book: Plybook, cell: Cell) -> list[str]:
+    key = POSES[a["kind"]]
+    where = f"{key}[{k}]"
+    g = pose["gripper"]
+    if g not in a["grippers"]:
+        return [f"{where}: gripper {g} is not one of the action's grippers"]
+    try:
+        robot = cell.robot_of_gripper(g)
+    except KeyError:
+        return [f"{where}: gripper {g} is not in the cell"]
+    if robot.id not in a["robots"]:
+        return [f"{where}: gripper {g} is on robot {robot.id}, which is not one of the action's robots"]
+    out = []
+    for field in ("normal", "direction"):
+        if not _unit(pose[field]):
+            out.append(f"{where}: '{field}' {pose[field]} is not a unit vector")
+    p = np.asarray(pose["position_mm"], float)
+    gap = _reach_gap_mm(cell, g, p)
+    if gap > 0:
+        out.append(
+            f"{where}: 'position_mm' {[round(x, 1) for x in p.tolist()]} lies {gap:.0f} mm beyond the reach "
+            f"of robot {robot.id} (its arm and a pad length from every carriage position)"
+        )
+    if "uv_mm" in pose:
+        gtype = next(x.type for x in robot.grippers if x.id == g)
+        outline = book.ply(a["ply"]).outline
+        gap = outline.distance(Point(pose["uv_mm"][:2]))
+        if gap > gtype.length_mm:
+            out.append(
+                f"{where}: 'uv_mm' {pose['uv_mm']} lies {gap:.0f} mm outside the flat pattern of ply "
+                f"{a['ply']} (more than a pad length, {gtype.length_mm:g} mm)"
+            )
+    if "angle_deg" in pose and not -360.0 <= pose["angle_deg"] <= 360.0:
+        out.append(f"{where}: 'angle_deg' {pose['angle_deg']} is outside -360..360 deg")
+    bend = pose.get("bend_radius_mm")
+    if bend is not None and not 0.0 < bend <= FLAT_RADIUS_MM:
+        out.append(f"{where}: 'bend_radius_mm' {bend} is outside 0..{FLAT_RADIUS_MM:g} mm (null: flat)")
+    return out
+
+
+def _axis_problems(a: dict[str, Any], cell: Cell) -> list[str]:
+    out = []
+    for rid, ax in (a.get("axis") or {}).items():
+        if rid not in a["robots"]:
+            out.append(f"axis: robot {rid} is not one of the action's robots")
+            continue
+        axis = cell.robot(rid).axis
+        for end in ("from_mm", "to_mm"):
+            v = ax[end]
+            if not axis.min_mm - AXIS_TOLERANCE_MM <= v <= axis.max_mm + AXIS_TOLERANCE_MM:
+                out.append(
+                    f"axis {rid} '{end}' {v:g} is outside its linear axis {axis.min_mm:g}..{axis.max_mm:g} mm"
+                )
+    return out
+
+
+def pose_problems(doc: dict[str, Any], book: Plybook, cell: Cell) -> list[str]:
+    """What the simulation would read out of range: per action its axis, grips and drops (first per action).
+
+    ``doc`` is schema-valid and passed :func:`core.model.plan.intrinsic_problems` (its plies are the
+    plybook's and its robots the cell's): a pick has one grip and a place one drop per gripper.
+    """
+    problems = []
+    for k, a in enumerate(doc["actions"]):
+        where = f"actions[{k}] ({a['kind']} {a['ply']})"
+        found = _axis_problems(a, cell)
+        key = POSES.get(a["kind"])
+        if key is not None:
+            poses = a.get(key) or []
+            named = [p["gripper"] for p in poses]
+            if sorted(named) != sorted(a["grippers"]) or not poses:
+                found.append(
+                    f"'{key}' name gripper(s) {', '.join(named) or 'none'}, not one each of the "
+                    f"action's grippers {', '.join(a['grippers']) or '(none)'}"
+                )
+            for j, pose in enumerate(poses):
+                found += _pose_problems(pose, j, a, book, cell)
+        problems += [f"{where}: {f}" for f in found[:1]]
+    return problems
