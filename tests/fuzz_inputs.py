@@ -78,12 +78,16 @@ def replace_at(doc: Any, path: tuple, value: Any) -> Any:
         node = node[k]
     if value is _DELETE and isinstance(node, dict):
         del node[path[-1]]
+    elif value is _MISSPELL and isinstance(node, dict) and isinstance(path[-1], str):
+        # a misspelled key (core.base.validation.known_keys): the value stays, its name changes
+        node[path[-1].upper() if path[-1] != path[-1].upper() else path[-1] + "_"] = node.pop(path[-1])
     else:
         node[path[-1]] = None if value is _DELETE else value
     return doc
 
 
 _DELETE = object()
+_MISSPELL = object()
 
 
 class Scale(float):
@@ -93,7 +97,7 @@ class Scale(float):
 def mutations(base: Any) -> st.SearchStrategy:
     where = st.sampled_from(paths_of(base))
     scale = st.sampled_from([0.0, -1.0, 1e-3, 0.1, 0.5, 0.9, 1.1, 2.0, 10.0, 1e3, 1e6]).map(Scale)
-    one = st.tuples(where, st.one_of(HOSTILE, st.just(_DELETE), scale, scale))
+    one = st.tuples(where, st.one_of(HOSTILE, st.just(_DELETE), st.just(_MISSPELL), scale, scale))
     return st.lists(one, min_size=1, max_size=3)
 
 
@@ -131,7 +135,8 @@ def base_plybook() -> dict:
         "units": "mm",
         "name": "fuzz",
         "cell": "cell.json",
-        "materials": {"dry": {"air_permeable": True, "areal_weight_gsm": 410}},
+        # with its class, so a plan of it passes the simulation's cloth check and reaches the pose checks
+        "materials": {"dry": {"class": "ncf", "air_permeable": True, "areal_weight_gsm": 410}},
         "tool": {
             "shape": {
                 "type": "half_cylinder",

@@ -78,3 +78,36 @@ def test_fuzzed_options(tmp_path, command, data):
         st.lists(st.tuples(st.sampled_from(OPTIONS[command]), OPTION_VALUES), min_size=1, max_size=3)
     )
     _ok(options_case(tmp_path / "b", command, flags))
+
+
+def _key_paths(doc, prefix=()):
+    """Every path to a key of an object in ``doc`` (names in a name -> object map included)."""
+    if isinstance(doc, dict):
+        for k, v in doc.items():
+            yield (*prefix, k)
+            yield from _key_paths(v, (*prefix, k))
+    elif isinstance(doc, list):
+        for i, v in enumerate(doc[:2]):
+            yield from _key_paths(v, (*prefix, i))
+
+
+MAPS = ("gripper_types", "materials")  # their keys are names other places refer to, not fields
+
+
+@pytest.mark.parametrize("which", ["cell", "plybook"])
+def test_every_misspelled_key_is_refused(tmp_path, which):
+    """Each key of the base cell and plybook upper-cased in turn (the fuzzer's misspelling): refused in one
+    line, naming the unknown key and the key meant (a renamed gripper type or material is a new name: refused
+    only where a gripper or ply refers to the old one)."""
+    from fuzz_inputs import _MISSPELL
+
+    base = cell_document(4000.0) if which == "cell" else base_plybook()
+    case = cell_case if which == "cell" else plybook_case
+    paths = list(_key_paths(base))
+    assert len(paths) > 20
+    for k, path in enumerate(paths):
+        outcome, err, _wall = case(tmp_path / f"b{k}", [(path, _MISSPELL)])
+        if len(path) >= 2 and path[-2] in MAPS:  # a renamed name: fine unless something refers to it
+            assert outcome in ("refused", "accepted"), (path, outcome, err)
+            continue
+        assert outcome == "refused" and f"did you mean '{path[-1]}'?" in err, (path, outcome, err)

@@ -44,6 +44,17 @@ def _cycle(doc: dict) -> None:
     doc["precedence"].append([b, a])
 
 
+def _pose(doc: dict, kind: str) -> dict:
+    """The first grip (pick) or drop (place) of the plan's first action of ``kind``."""
+    return _first(doc, kind)["grips" if kind == "pick" else "drops"][0]
+
+
+def _axis_beyond(doc: dict) -> None:
+    place = _first(doc, "place")
+    robot = next(iter(place["axis"]))
+    place["axis"][robot]["to_mm"] = 7000.0  # the sample cell's axes run 0..6000 mm
+
+
 MUTATIONS = {
     "ends before it starts": (
         lambda d: _first(d, "place").update(end_s=_first(d, "place")["start_s"] - 1),
@@ -75,6 +86,34 @@ MUTATIONS = {
         "is never picked",
     ),
     "negative option": (lambda d: _first(d, "pick").update(option=-1), "invalid plan at actions/"),
+    # every field the simulation reads (plyteam_addon/motion/layout.py, timeline.py), in its range
+    "grip uv 1e9": (lambda d: _pose(d, "pick").update(uv_mm=[1e9, 1e9]), "grips/0/uv_mm"),
+    "grip uv off its ply": (
+        lambda d: _pose(d, "pick").update(uv_mm=[9000.0, 9000.0]),
+        "outside the flat pattern",
+    ),
+    "grip position 1e12": (lambda d: _pose(d, "pick").update(position_mm=[1e12, 0.0, 0.0]), "position_mm"),
+    "drop out of reach": (
+        lambda d: _pose(d, "place").update(position_mm=[30000.0, 0.0, 900.0]),
+        "beyond the reach of robot",
+    ),
+    "pick with grips []": (lambda d: _first(d, "pick").update(grips=[]), "grips: [] should be non-empty"),
+    "pick without grips": (lambda d: _first(d, "pick").pop("grips"), "'grips' name gripper(s) none"),
+    "grip of another gripper": (
+        lambda d: _pose(d, "pick").update(gripper="R9.G9"),
+        "'grips' name gripper(s)",
+    ),
+    "drop normal of length 2": (
+        lambda d: _pose(d, "place").update(normal=[0.0, 0.0, 2.0]),
+        "not a unit vector",
+    ),
+    "grip direction zero": (
+        lambda d: _pose(d, "pick").update(direction=[0.0, 0.0, 0.0]),
+        "not a unit vector",
+    ),
+    "grip angle 1000": (lambda d: _pose(d, "pick").update(angle_deg=1000.0), "angle_deg"),
+    "drop bend radius -5": (lambda d: _pose(d, "place").update(bend_radius_mm=-5.0), "bend_radius_mm"),
+    "carriage beyond its axis": (_axis_beyond, "outside its linear axis"),
     "times as strings": (lambda d: _first(d, "pick").update(start_s="0"), "invalid plan at actions/"),
 }
 
@@ -104,7 +143,13 @@ def test_the_planners_plan_passes_the_check(good_plan):
 
 
 @pytest.mark.parametrize("case", list(MUTATIONS))
-def test_mutated_plan_is_refused_before_blender_starts(tmp_path, good_plan, capsys, case):
+def test_mutated_plan_is_refused_before_blender_starts(tmp_path, good_plan, capsys, monkeypatch, case):
+    import subprocess
+
+    def no_child(*args, **kwargs):
+        raise AssertionError(f"the Blender child was started: {args[0] if args else kwargs}")
+
+    monkeypatch.setattr(subprocess, "Popen", no_child)
     path, doc = good_plan
     doc = copy.deepcopy(doc)
     doc["plybook"] = str(SAMPLE)

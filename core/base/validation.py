@@ -368,6 +368,12 @@ def nearest(word: str, known: Collection[str]) -> str | None:
     return lower[hit[0]] if hit else None
 
 
+def label(d: Mapping[str, Any], key: str, fallback: str) -> str:
+    """How to name an object in a message before its id is checked: its id if it looks like one."""
+    v = d.get(key)
+    return v if isinstance(v, str) and v and len(v) <= MAX_ID_CHARS and v.isprintable() else fallback
+
+
 def known_keys(d: Mapping[str, Any], known: Collection[str], where: str) -> None:
     """Refuse a key of ``d`` that no reader of this place knows (a misspelling would silently keep the default).
 
@@ -377,6 +383,6 @@ def known_keys(d: Mapping[str, Any], known: Collection[str], where: str) -> None
     for key in d:
         if key in known or key in NOTE_KEYS:
             continue
-        near = nearest(str(key), known) if isinstance(key, str) else None
+        near = nearest(key, {*known, *NOTE_KEYS}) if isinstance(key, str) else None
         hint = f"did you mean {near!r}?" if near else f"known: {', '.join(sorted(known))}"
         raise InputError(f"{where}: unknown key {_show(key)} ({hint})")

@@ -115,8 +115,8 @@ def ply_mapping(
         raise InputError(f"{where}: 'mapping' must be an object")
     kind = mapping.get("type")
     where = f"{where}: mapping"
-    if isinstance(kind, str) and kind in MAPPING_KEYS:
-        validation.known_keys(mapping, MAPPING_KEYS[kind], where)
+    known = MAPPING_KEYS.get(kind) if isinstance(kind, str) else None
+    validation.known_keys(mapping, known or frozenset().union(*MAPPING_KEYS.values()), where)
     angle = _num(mapping, "angle_deg", where, -360.0, 360.0, "deg")
     radial = _num(mapping, "offset_mm", where, -1000.0, 1000.0)
     if kind == "cylinder":

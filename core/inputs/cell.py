@@ -276,6 +276,7 @@ def parse_cell(doc: dict[str, Any], where: str, path: Path | None = None) -> Cel
     for k, rd in enumerate(robots_doc):
         if not isinstance(rd, dict):
             raise InputError(f"{where}: robots[{k}] must be an object with a string 'id'")
+        validation.known_keys(rd, ROBOT_KEYS, f"{where}: robot {validation.label(rd, 'id', f'robots[{k}]')}")
         validation.ident(rd.get("id"), f"{where}: robots[{k}]", "'id'")
         if rd["id"].lower() in RESERVED_ROBOT_IDS:
             raise InputError(
@@ -283,7 +284,6 @@ def parse_cell(doc: dict[str, Any], where: str, path: Path | None = None) -> Cel
                 f"({', '.join(RESERVED_ROBOT_IDS)}); name the robot otherwise"
             )
         w = f"{where}: robot {rd['id']}"
-        validation.known_keys(rd, ROBOT_KEYS, w)
         ad = _obj(rd, "axis", w)
         validation.known_keys(ad, AXIS_KEYS, f"{w} axis")
         direction = np.asarray(_vec(ad, "direction", 3, f"{w} axis", [1.0, 0.0, 0.0]))
@@ -303,8 +303,8 @@ def parse_cell(doc: dict[str, Any], where: str, path: Path | None = None) -> Cel
         for gd in validation.array(rd, "grippers", w, [], max_len=MAX_GRIPPERS):
             if not isinstance(gd, dict):
                 raise InputError(f"{w}: each gripper must be an object with a string 'id'")
+            validation.known_keys(gd, GRIPPER_KEYS, f"{w}: gripper {validation.label(gd, 'id', '(no id)')}")
             gid = validation.ident(gd.get("id"), f"{w}: gripper", "'id'")
-            validation.known_keys(gd, GRIPPER_KEYS, f"{w}: gripper {gid}")
             gtype = gd.get("type")
             if not isinstance(gtype, str) or gtype not in types:
                 raise InputError(f"{w}: gripper {gid} has unknown type {validation._show(gtype)}")

@@ -277,10 +277,13 @@ def _material(md: Any, materials: dict[str, Any], where: str) -> Material:
         if md not in materials:
             raise InputError(f"{where}: material {md!r} is not in the plybook's 'materials'")
         md = {"name": md, **materials[md]}
+    if isinstance(md, dict):
+        validation.known_keys(
+            md, MATERIAL_KEYS, f"{where}: material {validation.label(md, 'name', '(no name)')}"
+        )
     if not isinstance(md, dict) or not isinstance(md.get("name"), str):
         raise InputError(f"{where}: 'material' must be a name or an object with 'name'")
     name = validation.ident(md["name"], f"{where}: material", "'name'")
-    validation.known_keys(md, MATERIAL_KEYS, f"{where}: material {name}")
     air = validation.boolean(md, "air_permeable", f"{where}: material {name}", False)
     gsm = validation.number(
         md, "areal_weight_gsm", f"{where}: material {name}", 0.0, lo=0.0, hi=MAX_GSM, unit="g/m2"
@@ -347,9 +350,9 @@ def _load_ply(
 ) -> Ply:
     if not isinstance(pd, dict):
         raise InputError(f"{book}: plies[{k}] must be an object")
+    validation.known_keys(pd, PLY_KEYS, f"{book}: ply {validation.label(pd, 'id', f'plies[{k}]')}")
     pid = validation.ident(pd.get("id"), f"{book}: plies[{k}]", "'id'")
     where = f"{book}: ply {pid}"
-    validation.known_keys(pd, PLY_KEYS, where)
     seq = validation.integer(pd, "sequence", where, k + 1, lo=0, hi=1_000_000)
     material = _material(pd.get("material"), materials, where)
     thick = validation.number(pd, "thickness_mm", where, 0.25, lo=0.0, hi=MAX_THICKNESS_MM, unit="mm")
