@@ -11,6 +11,7 @@ import numpy as np
 
 from ..inputs.cell import Cell
 from ..model.instance import Instance, Option, Rail, Region
+from . import arm_model
 from .analyze import Analysis, PlyAnalysis
 from .grippers import GripperOption
 
@@ -35,11 +36,34 @@ def drape_s(cell: Cell, ply: PlyAnalysis, team: bool) -> float:
     return t.drape_base_s + t.drape_s_per_m2 * ply.area_mm2 * 1e-6 * factor + (t.team_sync_s if team else 0.0)
 
 
+def model_motions(cell: Cell, opt: GripperOption) -> list[arm_model.Motion] | None:
+    """Per robot of the option, its model's PTP times (``arm_model.motion``); None unless every robot
+    of the option names a model."""
+    robots = [cell.robot(rid) for rid in opt.robots]
+    if any(r.model is None for r in robots):
+        return None
+    team = len(opt.robots) > 1
+    return [
+        arm_model.motion(r, a, list(opt.grips), list(opt.drops), team)
+        for r, a in zip(robots, opt.axis_mm, strict=True)
+    ]
+
+
 def option_durations(
     cell: Cell, ply: PlyAnalysis, opt: GripperOption
 ) -> tuple[float, float, tuple[float, ...]]:
-    """(pick_s, place_s, return_s per robot) of one gripper option."""
+    """(pick_s, place_s, return_s per robot) of one gripper option.
+
+    With robot models (docs/robots.md, "Timing of an option"): pick = the slowest robot's PTPs home ->
+    approach -> grip, the vacuum, grip -> lift; place = its PTPs lift -> over the drop (E1 from the
+    table to the drop) -> drop, then the drape; return = its own PTPs drop -> retreat -> home (E1 back).
+    """
     t = cell.timing
+    motions = model_motions(cell, opt)
+    if motions is not None:
+        pick = max(m.approach_s for m in motions) + t.vacuum_s + max(m.lift_s for m in motions)
+        place = max(m.transport_s for m in motions) + drape_s(cell, ply, len(opt.robots) > 1)
+        return round(pick, 6), round(place, 6), tuple(round(m.back_s, 6) for m in motions)
     moves = _robot_moves(cell, opt)
     pick = t.approach_s + t.vacuum_s + t.lift_s
     place = transport_s(cell, opt) + drape_s(cell, ply, len(opt.robots) > 1)
@@ -49,6 +73,9 @@ def option_durations(
 
 def transport_s(cell: Cell, opt: GripperOption) -> float:
     """The transport share of the place: the slowest robot's carriage travel or arm move."""
+    motions = model_motions(cell, opt)
+    if motions is not None:
+        return max(m.transport_s for m in motions)
     return max(max(axis_s, arm_s) for axis_s, arm_s in _robot_moves(cell, opt))
 
 

@@ -21,7 +21,7 @@ from shapely.ops import polylabel
 from ..drape.sag import Pad
 from ..geometry.measures import FLAT_RADIUS_MM, Rect, SurfaceMap, circle_radius, rotation_2d
 from ..inputs.cell import Cell, GripperType, Robot, Table
-from . import arm
+from . import arm, arm_model
 
 
 @dataclass(frozen=True)
@@ -347,7 +347,11 @@ def _reach(robot: Robot, poses: list[_Pose], team: bool = False) -> tuple[float 
                 f"{robot.id} cannot lay it: the drop faces the far side of the tool (normal {lean:.0f}° "
                 f"from vertical away from {robot.id}, more than {FAR_SIDE_DEG:.0f}°)"
             )
-    return _beside_pedestal(robot, a, drops, _wrists(robot, poses, team))
+    a, why = _beside_pedestal(robot, a, drops, _wrists(robot, poses, team))
+    if a is not None and robot.model is not None:  # the real arm: a configuration within its ranges
+        why = arm_model.refusal(robot, a, [p.grip for p in poses], [p.drop for p in poses], team)
+        return (None, why) if why else (a, None)
+    return a, why
 
 
 def _wrists(robot: Robot, poses: list[_Pose], team: bool) -> list[np.ndarray]:

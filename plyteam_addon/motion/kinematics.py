@@ -4,9 +4,16 @@ Blender's iterative IK constraint misses targets by decimetres on a locked 6R ch
 by this exact solver: the armature's bones get the joint angles as keyframes and the gripper is then
 exactly where the plan puts it. Robot frame: base at the origin, Z up, the arm reaching along +X at zero.
 
-Zero pose: A1 about Z; shoulder at (A1, 0, D1), upper arm straight up (length L2), forearm horizontal
-forward (length L3) to the wrist centre, flange D6 further along +X. Axes at zero: A1 z, A2 y, A3 y,
-A4 x, A5 y, A6 x. The flange frame's X axis is the approach (tool) axis.
+Zero pose (the rig's): A1 about Z; shoulder at (A1, 0, D1), upper arm straight up (length L2), the A4
+axis A3 above the elbow, forearm horizontal forward (length L3) to the wrist centre, flange D6 further
+along +X. Axes at zero: A1 z, A2 y, A3 y, A4 x, A5 y, A6 x (right-handed, positive counter-clockwise).
+The flange frame's X axis is the approach (tool) axis.
+
+A robot that names a real model (``core.robot``) gets that model's links (:meth:`ArmGeometry.of_model`)
+and its IK (all configurations within the joint ranges, continuous with the previous waypoint). The rig's
+angles and KUKA's are one mapping apart (docs/robots.md, "The rig"): ``rig = SIGN·KUKA + OFFSET``, the
+rig's zero pose being KUKA's (0, -90, 90, 0, 0, 0). A robot without a model keeps the arm sized from
+the cell's reach (:meth:`ArmGeometry.for_reach`) and the unlimited solver below.
 """
 
 from __future__ import annotations
@@ -17,6 +24,23 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...core.analysis import arm
+from ...core.robot.kinematics import PoseRefused, solve
+from ...core.robot.model import ArmModel
+
+#: rig angle = SIGN · KUKA angle + OFFSET (rad): A1, A4, A6 turn the other way (KUKA's axes point down
+#: or backwards), A2/A3 are measured from the rig's upright upper arm and level forearm
+SIGN = np.array([-1.0, 1.0, 1.0, -1.0, 1.0, -1.0])
+OFFSET = np.radians([0.0, 90.0, -90.0, 0.0, 0.0, 0.0])
+
+
+def rig_of_kuka(q_deg) -> np.ndarray:
+    """Rig joint angles (rad) of a KUKA joint vector A1..A6 (deg)."""
+    return SIGN * np.radians(np.asarray(q_deg, float)[:6]) + OFFSET
+
+
+def kuka_of_rig(q_rad) -> np.ndarray:
+    """KUKA joint vector A1..A6 (deg) of rig joint angles (rad)."""
+    return np.degrees((np.asarray(q_rad, float) - OFFSET) * SIGN)
 
 
 @dataclass(frozen=True)
@@ -28,6 +52,19 @@ class ArmGeometry:
     l2: float = 1.15  # upper arm
     l3: float = 1.30  # forearm, elbow to wrist centre
     d6: float = arm.FLANGE_TO_WRIST_MM / 1000  # wrist centre to flange
+    a3: float = 0.0  # the A4 axis above the elbow in the zero pose (a KUKA's A3 -> A4 offset)
+    model: ArmModel | None = None  # the real arm whose links these are (its IK drives the rig)
+
+    @classmethod
+    def of_model(cls, model: ArmModel) -> ArmGeometry:
+        """The links of a real arm (``core.robot``), in metres."""
+        g = model.geometry
+        return cls(g.a1 / 1000, g.d1 / 1000, g.a2 / 1000, g.d4 / 1000, g.d6 / 1000, g.a3 / 1000, model)
+
+    @property
+    def forearm(self) -> float:
+        """Elbow to wrist centre in a straight line (m)."""
+        return math.hypot(self.l3, self.a3)
 
     @classmethod
     def for_reach(cls, reach_m: float, stack_m: float = arm.STACK_MM / 1000) -> ArmGeometry:
@@ -45,8 +82,16 @@ class ArmGeometry:
         """Joint positions in the zero pose (robot frame)."""
         s = np.array([self.a1, 0.0, self.d1])
         e = s + [0.0, 0.0, self.l2]
-        w = e + [self.l3, 0.0, 0.0]
-        return {"base": np.zeros(3), "shoulder": s, "elbow": e, "wrist": w, "flange": w + [self.d6, 0.0, 0.0]}
+        a4 = e + [0.0, 0.0, self.a3]
+        w = a4 + [self.l3, 0.0, 0.0]
+        return {
+            "base": np.zeros(3),
+            "shoulder": s,
+            "elbow": e,
+            "a4": a4,
+            "wrist": w,
+            "flange": w + [self.d6, 0.0, 0.0],
+        }
 
 
 AXES = ("z", "y", "y", "x", "y", "x")
@@ -64,7 +109,7 @@ def rot(axis: str, q: float) -> np.ndarray:
 def fk(geom: ArmGeometry, q: np.ndarray | list[float]) -> np.ndarray:
     """4×4 flange pose in the robot frame for joint angles ``q``."""
     j = geom.joints_zero()
-    pivots = (j["base"], j["shoulder"], j["elbow"], j["elbow"], j["wrist"], j["wrist"])
+    pivots = (j["base"], j["shoulder"], j["elbow"], j["a4"], j["wrist"], j["wrist"])
     m = np.eye(4)
     for axis, qi, p in zip(AXES, q, pivots, strict=True):
         t = np.eye(4)
@@ -86,7 +131,11 @@ def ik(geom: ArmGeometry, pose: np.ndarray, previous: np.ndarray | None = None) 
 
     Elbow-up, wrist branch and angle wrapping nearest ``previous`` so interpolated keyframes do not spin.
     Out of reach, the arm stretches toward the target and the error says by how much it falls short.
+    With a real model, :func:`ik_model`.
     """
+    if geom.model is not None:
+        q, err, _refused = ik_model(geom, pose, previous)
+        return q, err
     prev = np.zeros(6) if previous is None else np.asarray(previous, float)
     r_t, p = pose[:3, :3], pose[:3, 3]
     w = p - geom.d6 * r_t[:, 0]
@@ -121,3 +170,29 @@ def ik(geom: ArmGeometry, pose: np.ndarray, previous: np.ndarray | None = None) 
     q = best[1]
     err = float(np.linalg.norm(fk(geom, q)[:3, 3] - p))
     return q, err
+
+
+def ik_model(
+    geom: ArmGeometry, pose: np.ndarray, previous: np.ndarray | None = None
+) -> tuple[np.ndarray, float, PoseRefused | None]:
+    """The real arm's joint angles (rig, rad) reaching ``pose`` (m, robot frame), the position error (m),
+    and why not when no configuration within the ranges reaches it.
+
+    The configuration of ``previous`` where it reaches the pose (A4/A6 unwound towards ``previous``,
+    never the long way round), else among every configuration within the ranges the one the slowest
+    axis reaches soonest from ``previous`` (``core.robot.kinematics.solve``). A pose no configuration
+    reaches keeps the previous joints; the error then says how far the flange stays from the pose.
+    """
+    assert geom.model is not None
+    prev = np.array([0.0, 0.3, 0.0, 0.0, 1.2, 0.0]) if previous is None else np.asarray(previous, float)
+    target = np.array(pose, float)
+    target[:3, 3] *= 1000.0
+    refused = None
+    try:  # the previous waypoint's configuration first: a change of shoulder, elbow or wrist swings the arm
+        q = rig_of_kuka(solve(geom.model, target, kuka_of_rig(prev), keep_config=previous is not None).q)
+    except PoseRefused:
+        try:
+            q = rig_of_kuka(solve(geom.model, target, kuka_of_rig(prev)).q)
+        except PoseRefused as e:
+            q, refused = prev, e
+    return q, float(np.linalg.norm(fk(geom, q)[:3, 3] - pose[:3, 3])), refused

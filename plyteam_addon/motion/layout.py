@@ -13,8 +13,10 @@ from typing import Any
 
 import numpy as np
 
+from ...core.analysis import arm_model
 from ...core.base.errors import InputError
 from ...core.geometry.measures import rotation_2d
+from ...core.robot.model import ArmModel
 
 MM = 0.001
 
@@ -43,6 +45,7 @@ class RobotLayout:
     grippers: tuple[GripperLayout, ...]
     reach_m: float = 2.9
     span_max_m: float | None = None  # how far apart the adjustable bar can hold two grippers (None: fixed)
+    model: ArmModel | None = None  # the real arm the cell names (core.robot); None: sized from reach_m
 
     def base_matrix(self, carriage_m: float) -> np.ndarray:
         """World pose of the robot base (A1 at the origin, +X = facing) with the carriage at ``carriage_m``."""
@@ -211,7 +214,7 @@ def load_layout(
         except KeyError:
             raise InputError(f"{where}: robot {rid} is not in the cell {cell_path}") from None
         origin = np.asarray(r.axis.origin_mm, float) * MM
-        facing = np.array([0.0, -math.copysign(1.0, origin[1] or 1.0), 0.0])
+        facing = arm_model.facing(r)
         grippers = tuple(
             GripperLayout(g.id, g.type.kind, g.type.width_mm * MM, g.type.length_mm * MM, g.type.curvature)
             for g in r.grippers
@@ -229,6 +232,7 @@ def load_layout(
                 grippers=grippers,
                 reach_m=r.reach_mm * MM,
                 span_max_m=r.span_max_mm * MM if r.span_max_mm else None,
+                model=r.model,
             )
         )
 

@@ -80,7 +80,11 @@ def build_scene(
     waypoints = robot_waypoints(layout, settle_s, opts.time_scale / opts.fps)
     for k, robot in enumerate(layout.robots):
         _note(progress, 0.2 + 0.3 * k / len(layout.robots), f"rigging robot {robot.id}")
-        geom = ArmGeometry.for_reach(robot.reach_m, rigs.STACK_M)
+        geom = (
+            ArmGeometry.of_model(robot.model)
+            if robot.model is not None
+            else ArmGeometry.for_reach(robot.reach_m, rigs.STACK_M)
+        )
         rig = rigs.build_rig(robot, coll, geom, ROBOT_COLOURS[k % len(ROBOT_COLOURS)])
         rigs.keyframe_rig(rig, robot, geom, waypoints[robot.id], info.frame_of)
         info.rigs.append(rig)

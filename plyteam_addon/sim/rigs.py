@@ -16,7 +16,7 @@ import numpy as np
 from mathutils import Matrix
 
 from ...core.analysis import arm
-from ..motion.kinematics import AXES, ArmGeometry, ik
+from ..motion.kinematics import AXES, ArmGeometry, ik, ik_model
 from ..motion.layout import RobotLayout
 from ..motion.timeline import Waypoint, _blend
 from .cell_scene import box, material
@@ -123,12 +123,38 @@ def turn_beam(robot: RobotLayout, geom: ArmGeometry, span: list[Waypoint]) -> li
     out = [first] * len(span)
     clear = next((k for k, wp in enumerate(span) if wp.label == "clear"), None)
     drop = next((wp for wp in span if wp.label == "drop"), None)
+    if geom.model is not None:
+        return _turns_of_model(robot, geom, span, first, clear, drop)
     # a team's pads are beside each other's: turned up the flank, the bars would meet over the crown
     if drop is None or clear is None or drop.team or _bar_offset(robot, drop) is None:
         return out
     under = _under_shoulder(robot, geom, drop, first) and not _under_shoulder(robot, geom, drop, not first)
     if under or _folded(robot, geom, drop, first) > _folded(robot, geom, drop, not first):
         out[clear + 1 :] = [not first] * (len(span) - clear - 1)
+    return out
+
+
+def _model_reaches(robot: RobotLayout, geom: ArmGeometry, wp: Waypoint, turned: bool) -> bool:
+    base = robot.base_matrix(wp.carriage_m)
+    flange, _ = flange_and_grippers(robot, wp, base, turned)
+    return ik_model(geom, np.linalg.inv(base) @ flange, None)[2] is None
+
+
+def _turns_of_model(
+    robot: RobotLayout, geom: ArmGeometry, span: list[Waypoint], first: bool, clear, drop
+) -> list[bool]:
+    """With a real arm: turned where the model reaches the pad only turned (at the grip, then at the
+    drop, turning in the air after ``clear``), as the analysis assumed (``core.analysis.arm_model.turns``)."""
+    grip = next((wp for wp in span if wp.label == "grip"), span[0])
+    one = _bar_offset(robot, grip) is not None and not (drop is not None and drop.team)
+    at_grip = first
+    if one and not _model_reaches(robot, geom, grip, first) and _model_reaches(robot, geom, grip, not first):
+        at_grip = not first
+    out = [at_grip] * len(span)
+    if drop is None or clear is None or drop.team or _bar_offset(robot, drop) is None:
+        return out
+    if not _model_reaches(robot, geom, drop, at_grip) and _model_reaches(robot, geom, drop, not at_grip):
+        out[clear + 1 :] = [not at_grip] * (len(span) - clear - 1)
     return out
 
 
@@ -143,7 +169,7 @@ def _folded(robot: RobotLayout, geom: ArmGeometry, wp: Waypoint, turned: bool) -
     """How far (deg) the elbow at ``wp`` folds past :data:`ELBOW_FOLD_DEG` (0: not that far)."""
     wrist, shoulder = _wrist_and_shoulder(robot, geom, wp, turned)
     d = float(np.linalg.norm(wrist - shoulder))
-    cos = (geom.l2**2 + geom.l3**2 - d * d) / (2 * geom.l2 * geom.l3)
+    cos = (geom.l2**2 + geom.forearm**2 - d * d) / (2 * geom.l2 * geom.forearm)
     return max(0.0, ELBOW_FOLD_DEG - float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))))
 
 
@@ -224,14 +250,17 @@ def _bone_parent(ob: bpy.types.Object, arm: bpy.types.Object, bone: str) -> None
 def build_rig(robot: RobotLayout, coll: bpy.types.Collection, geom: ArmGeometry, colour: tuple) -> Rig:
     j = geom.joints_zero()
     s, e, w, fl = j["shoulder"], j["elbow"], j["wrist"], j["flange"]
+    # A4 turns about the forearm's axis, A3 (a real arm's A3 -> A4 offset) above the elbow: the A3 bone
+    # then runs up to it, so every bone stays along a world axis and the A4 bone's head is on its axis
+    a4 = j["a4"] if abs(geom.a3) > 1e-6 else e + [0.2, 0, 0]
     arm_data = bpy.data.armatures.new(f"{robot.id}_rig")
     arm = bpy.data.objects.new(f"{robot.id}_rig", arm_data)
     coll.objects.link(arm)
     bones = [
         ("A1", (0, 0, 0), (0, 0, s[2])),
         ("A2", tuple(s), tuple(e)),
-        ("A3", tuple(e), tuple(e + [0.2, 0, 0])),
-        ("A4", tuple(e + [0.2, 0, 0]), tuple(w)),
+        ("A3", tuple(e), tuple(a4)),
+        ("A4", tuple(a4), tuple(w)),
         ("A5", tuple(w), tuple(w + [0.1, 0, 0])),
         ("A6", tuple(w + [0.1, 0, 0]), tuple(fl)),
     ]
@@ -264,7 +293,7 @@ def build_rig(robot: RobotLayout, coll: bpy.types.Collection, geom: ArmGeometry,
         ("A1", (-0.3, -0.32, 0.25), (0.5, 0.32, s[2] + 0.15)),
         ("A2", (s[0] - 0.16, -0.2, s[2] - 0.15), (s[0] + 0.16, 0.2, e[2] + 0.12)),
         ("A3", (e[0] - 0.22, -0.18, e[2] - 0.16), (e[0] + 0.25, 0.18, e[2] + 0.16)),
-        ("A4", (e[0] + 0.25, -0.12, e[2] - 0.12), (w[0] - 0.1, 0.12, e[2] + 0.12)),
+        ("A4", (e[0] + 0.25, -0.12, w[2] - 0.12), (w[0] - 0.1, 0.12, w[2] + 0.12)),
         ("A5", (w[0] - 0.1, -0.1, w[2] - 0.1), (w[0] + 0.1, 0.1, w[2] + 0.1)),
         ("A6", (w[0] + 0.1, -0.08, w[2] - 0.08), (fl[0], 0.08, fl[2] + 0.08)),
     ]
@@ -349,22 +378,28 @@ def carry_keys(waypoints: list[Waypoint], frame_of: Callable[[float], int]) -> l
     return [*dense, out[-1]] if out else []
 
 
-def keyframe_rig(
-    rig: Rig,
-    robot: RobotLayout,
-    geom: ArmGeometry,
-    waypoints: list[Waypoint],
-    frame_of: Callable[[float], int],
-) -> None:
-    """Keyframe carriage, joints, gripper poses and snake bending at every waypoint."""
-    arm = bpy.data.objects[rig.armature]
-    beam = bpy.data.objects[rig.beam]
+@dataclass(frozen=True)
+class RigPose:
+    """One keyed waypoint: its frame, the base and the flange's grippers, the joints (rad) and the IK's
+    position error (m)."""
+
+    frame: int
+    waypoint: Waypoint
+    base: np.ndarray
+    local: dict[str, np.ndarray]
+    q: np.ndarray
+    error_m: float
+    flange: np.ndarray
+
+
+def rig_poses(robot: RobotLayout, geom: ArmGeometry, keyed: list[tuple[int, Waypoint]]) -> list[RigPose]:
+    """The rig's pose at every keyed waypoint (no bpy): the bar turned or not, the flange, the joints
+    each solved from the previous waypoint's (continuous: the same configuration, no turn of A4/A6)."""
     q_prev = np.array([0.0, 0.3, 0.0, 0.0, 1.2, 0.0])
-    quat_prev: dict[str, np.ndarray] = {}
     holding = False
     turns: dict[int, bool] = {}
-    keyed = carry_keys(waypoints, frame_of)
     waypoints = [w for _, w in keyed]
+    out = []
     for i, (frame, wp) in enumerate(keyed):
         base = robot.base_matrix(wp.carriage_m)
         # decided when the grippers first reach out and kept until the arm is empty again: turning the
@@ -375,12 +410,37 @@ def keyframe_rig(
         holding = bool(wp.contacts)
         turned = turns.get(i, False)
         flange, local = flange_and_grippers(robot, wp, base, turned and holding)
+        q, err = ik(geom, np.linalg.inv(base) @ flange, q_prev)
+        q_prev = q
+        out.append(RigPose(frame, wp, base, local, q, err, flange))
+    return out
+
+
+def keyframe_rig(
+    rig: Rig,
+    robot: RobotLayout,
+    geom: ArmGeometry,
+    waypoints: list[Waypoint],
+    frame_of: Callable[[float], int],
+) -> None:
+    """Keyframe carriage, joints, gripper poses and snake bending at every waypoint."""
+    arm = bpy.data.objects[rig.armature]
+    beam = bpy.data.objects[rig.beam]
+    quat_prev: dict[str, np.ndarray] = {}
+    keyed = carry_keys(waypoints, frame_of)
+    for pose in rig_poses(robot, geom, keyed):
+        frame, wp, base, local, q, err = (
+            pose.frame,
+            pose.waypoint,
+            pose.base,
+            pose.local,
+            pose.q,
+            pose.error_m,
+        )
         spread = max(abs(float(m[1, 3])) for m in local.values()) + BEAM_MARGIN_M
         beam.scale = (1.0, spread / rig.beam_half_m, 1.0)
         beam.keyframe_insert("scale", index=1, frame=frame)
-        q, err = ik(geom, np.linalg.inv(base) @ flange, q_prev)
         rig.max_ik_error_m = max(rig.max_ik_error_m, err)
-        q_prev = q
         arm.matrix_world = Matrix(base.tolist())
         arm.keyframe_insert("location", frame=frame)
         arm.keyframe_insert("rotation_euler", frame=frame)

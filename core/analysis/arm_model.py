@@ -1,0 +1,231 @@
+"""The real arm a cell names (``core.robot``) at the poses the timeline moves through (mm, deg, s).
+
+When a robot names a model, this is where the analysis asks it: can it grip and lay a gripper option
+(some configuration within the joint ranges reaches the flange pose), and how long its pick, place and
+return motions take (synchronised PTPs, E1 included). The rig builds the same flange poses from the
+same pads (``plyteam_addon.sim.rigs.flange_and_grippers``) and drives the same model, so the analysis,
+the planners' durations and the simulation agree on one arm.
+
+The poses, per robot of an option (docs/robots.md, "Timing of an option"): *home* (the parked and
+tucked pose: flange :data:`HOME_FLANGE_MM` in front of A1, facing down) with the carriage at the table;
+*approach* (the grip lifted :data:`HOVER_MM` along its normal), *grip*, *lift* (:data:`LIFT_MM` up),
+then with the carriage at the drop *over* (the drop :data:`HOVER_MM` up), *drop*, *retreat*
+(:data:`RETREAT_MM` up) and home again at the table.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..inputs.cell import Robot
+from ..robot import ptp
+from ..robot.kinematics import PoseRefused, Solution, solve
+from . import arm
+
+HOVER_MM = 250.0  # approach / hover distance above a contact along its normal
+LIFT_MM = 350.0  # lift above the table after gripping
+RETREAT_MM = 350.0  # straight up off a drop before tucking in
+#: the home pose's flange in the robot's base frame (in front of A1, above the base top), facing down
+HOME_FLANGE_MM = (1350.0, 0.0, 1450.0)
+#: where the joint search starts before the first pose (KUKA's angles, deg): the rig's start
+START_DEG = (0.0, -72.8, 90.0, 0.0, 68.8, 0.0)
+
+
+def facing(robot: Robot) -> np.ndarray:
+    """The horizontal direction the arm reaches at A1 = 0: across the rail, towards the cell's middle."""
+    return np.array([0.0, -math.copysign(1.0, float(robot.axis.origin_mm[1]) or 1.0), 0.0])
+
+
+def base_frame(robot: Robot, a: float) -> np.ndarray:
+    """World pose (mm) of the robot's base (KUKA ROBROOT: on A1 at the base top) with the carriage at ``a``."""
+    m = np.eye(4)
+    x, z = facing(robot), np.array([0.0, 0.0, 1.0])
+    m[:3, 0], m[:3, 1], m[:3, 2] = x, np.cross(z, x), z
+    m[:3, 3] = robot.shoulder(a)
+    return m
+
+
+def home_pose() -> np.ndarray:
+    """The home flange pose in the base frame: X (the approach) down, Z forward."""
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2] = (0.0, 0.0, -1.0), (0.0, 1.0, 0.0), (1.0, 0.0, 0.0)
+    m[:3, 3] = HOME_FLANGE_MM
+    return m
+
+
+def pad_frame(pose: dict[str, Any], lift_mm: float = 0.0, vertical: bool = False) -> np.ndarray:
+    """World frame (mm) of a gripper's contact face from a grip/drop dict (X = length, Z = normal),
+    moved ``lift_mm`` along its normal (``vertical``: straight up)."""
+    n = np.asarray(pose["normal"], float)
+    n = n / np.linalg.norm(n)
+    d = np.asarray(pose["direction"], float)
+    d = d - n * float(d @ n)
+    d = d / np.linalg.norm(d)
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2] = d, np.cross(n, d), n
+    m[:3, 3] = np.asarray(pose["position_mm"], float) + lift_mm * (
+        np.array([0.0, 0.0, 1.0]) if vertical else n
+    )
+    return m
+
+
+def _slot(index: int, count: int, turned: bool) -> np.ndarray:
+    """A gripper's contact frame in the flange frame (the rig's ``slot_matrix``, mm), turned half a turn
+    about its normal with ``turned``."""
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2] = (0, 0, 1), (0, 1, 0), (-1, 0, 0)
+    m[:3, 3] = (arm.STACK_MM, arm.slot_offset_mm(index, count), 0.0)
+    return m @ np.diag([-1.0, -1.0, 1.0, 1.0]) if turned else m
+
+
+def flange_of(robot: Robot, pads: dict[str, np.ndarray], turned: bool = False) -> np.ndarray:
+    """World flange pose (mm) holding the contact frames ``pads`` (gripper id -> 4×4), as the rig does:
+    one pad hangs from its slot on the bar; two pads put the bar through both, the flange midway, its
+    X against their mean normal."""
+    ids = [g.id for g in robot.grippers]
+    used = sorted(pads, key=ids.index)
+    if len(used) == 1:
+        g = used[0]
+        return pads[g] @ np.linalg.inv(_slot(ids.index(g), len(ids), turned))
+    pts = np.array([pads[g][:3, 3] for g in used])
+    nrm = np.mean([pads[g][:3, 2] for g in used], axis=0)
+    nrm /= np.linalg.norm(nrm)
+    b = pts[-1] - pts[0]
+    b -= -nrm * float(b @ -nrm)
+    b /= np.linalg.norm(b)
+    f = np.eye(4)
+    f[:3, 0], f[:3, 1], f[:3, 2] = -nrm, b, np.cross(-nrm, b)
+    f[:3, 3] = pts.mean(axis=0) + arm.STACK_MM * nrm
+    return f
+
+
+def joints(robot: Robot, a: float, flange_world: np.ndarray, previous=None) -> Solution:
+    """The model's joints reaching ``flange_world`` with the carriage at ``a`` (nearest ``previous``);
+    raises :class:`PoseRefused` when no configuration within the ranges does."""
+    assert robot.model is not None
+    local = np.linalg.inv(base_frame(robot, a)) @ flange_world
+    return solve(robot.model, local, START_DEG if previous is None else previous)
+
+
+def _mine(robot: Robot, poses: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    return [p for p in poses if str(p["gripper"]).split(".")[0] == robot.id]
+
+
+def _why(e: PoseRefused) -> str:
+    if e.unit == "mm":
+        return f"its wrist centre would be {e.value:.0f} mm from A2 (the arm reaches {e.limit:.0f} mm)"
+    return f"{e.joint} would need {e.value:.0f}° (limit {e.limit:g}°)"
+
+
+def refusal(
+    robot: Robot, a: float, grips: list[dict[str, Any]], drops: list[dict[str, Any]], team: bool
+) -> str | None:
+    """Why ``robot``'s model cannot grip these pads on the table or lay them with the carriage at ``a``,
+    naming the joint and its limit; None when it can. One gripper alone may hang from its slot either
+    way (the rig turns the bar where that suits the arm); a team's bars are never turned."""
+    grips, drops = _mine(robot, grips), _mine(robot, drops)
+    names = ", ".join(str(p["gripper"]) for p in drops)
+    turns = (False,) if team or len(drops) != 1 else (False, True)
+    for what, pads, at in (("grip", grips, robot.table_axis_mm), ("lay", drops, a)):
+        frames = {str(p["gripper"]): pad_frame(p) for p in pads}
+        first: PoseRefused | None = None
+        for turned in turns:
+            try:
+                joints(robot, at, flange_of(robot, frames, turned))
+                first = None
+                break
+            except PoseRefused as e:
+                first = first or e
+        if first is not None:
+            it = "it on the table" if what == "grip" else "it"
+            return f"{robot.id} cannot {what} {it} with {names}: {_why(first)}"
+    try:
+        motion(robot, a, grips, drops, team)
+    except PoseRefused as e:
+        return f"{robot.id} cannot move {names} through its {e.pose} pose: {_why(e)}"
+    return None
+
+
+#: the poses of :func:`motion`, in order
+POSES = ("home", "approach", "grip", "lift", "over", "drop", "retreat", "home")
+
+
+@dataclass(frozen=True)
+class Motion:
+    """One robot's motion times in an option (s): each a synchronised PTP between two of the poses."""
+
+    approach_s: float  # home -> approach -> grip
+    lift_s: float  # grip -> lift
+    transport_s: float  # lift (carriage at the table) -> over (carriage at the drop) -> drop
+    back_s: float  # drop -> retreat -> home (carriage back at the table)
+
+
+def motion(
+    robot: Robot, a: float, grips: list[dict[str, Any]], drops: list[dict[str, Any]], team: bool
+) -> Motion:
+    """The PTP times of ``robot``'s part of an option, its carriage at ``a`` for the drop."""
+    assert robot.model is not None
+    model, track = robot.model, robot.track
+    grips, drops = _mine(robot, grips), _mine(robot, drops)
+    at_grip, at_drop = turns(robot, a, grips, drops, team)
+
+    def frames(pads, lift, vertical=False):
+        turned = at_drop if pads is drops else at_grip
+        return flange_of(robot, {str(p["gripper"]): pad_frame(p, lift, vertical) for p in pads}, turned)
+
+    t0, t1 = robot.table_axis_mm, a
+    seq = [
+        (t0, base_frame(robot, t0) @ home_pose()),
+        (t0, frames(grips, HOVER_MM)),
+        (t0, frames(grips, 0.0)),
+        (t0, frames(grips, LIFT_MM, vertical=True)),
+        (t1, frames(drops, HOVER_MM, vertical=True)),
+        (t1, frames(drops, 0.0)),
+        (t1, frames(drops, RETREAT_MM, vertical=True)),
+        (t0, base_frame(robot, t0) @ home_pose()),
+    ]
+    q: list[np.ndarray] = []
+    for name, (at, f) in zip(POSES, seq, strict=True):
+        try:
+            sol = joints(robot, at, f, q[-1][:6] if q else None)
+        except PoseRefused as e:
+            e.pose = name
+            raise
+        q.append(np.append(sol.q, at))
+    legs = [ptp.duration(model, q[k], q[k + 1], track) for k in range(len(q) - 1)]
+    return Motion(legs[0] + legs[1], legs[2], legs[3] + legs[4], legs[5] + legs[6])
+
+
+def _reaches(robot: Robot, at: float, pads, turned: bool) -> bool:
+    try:
+        joints(robot, at, flange_of(robot, {str(p["gripper"]): pad_frame(p) for p in pads}, turned))
+        return True
+    except PoseRefused:
+        return False
+
+
+def turns(robot: Robot, a: float, grips, drops, team: bool) -> tuple[bool, bool]:
+    """(at the grip, at the drop): whether one gripper alone hangs turned half a turn on its slot.
+
+    As the rig decides (``rigs.turn_beam`` with a model): at the table the rest of the bar keeps away
+    from the other robot (the bar's middle not towards the cell's middle); it turns where the model
+    reaches the pad only turned; for the drop likewise, turning in the air after the clear move."""
+    if team or len(drops) != 1 or len(grips) != 1:
+        return False, False
+    frame = pad_frame(grips[0])
+    ids = [g.id for g in robot.grippers]
+    foot = flange_of(robot, {str(grips[0]["gripper"]): frame}, False)[:3, 3] - (
+        frame[:3, 3] + arm.STACK_MM * frame[:3, 2]
+    )
+    first = bool(float(foot @ facing(robot)) > 1e-6) and len(ids) > 0
+    at_grip = first if _reaches(robot, robot.table_axis_mm, grips, first) else not first
+    if not _reaches(robot, robot.table_axis_mm, grips, at_grip):
+        at_grip = first
+    at_drop = at_grip if _reaches(robot, a, drops, at_grip) else not at_grip
+    if not _reaches(robot, a, drops, at_drop):
+        at_drop = at_grip
+    return at_grip, at_drop
