@@ -118,7 +118,8 @@ def _mine(robot: Robot, poses: list[dict[str, Any]]) -> list[dict[str, Any]]:
 def _why(e: PoseRefused) -> str:
     if e.unit == "mm":
         return f"its wrist centre would be {e.value:.0f} mm from A2 (the arm reaches {e.limit:.0f} mm)"
-    return f"{e.joint} would need {e.value:.0f}° (limit {e.limit:g}°)"
+    need = f"{e.value:.0f}" if round(e.value) != round(e.limit) else f"{e.value:.1f}"  # 168.4 vs 168
+    return f"{e.joint} would need {need}° (limit {e.limit:g}°)"
 
 
 def refusal(

@@ -28,14 +28,16 @@ from typing import Any
 
 import numpy as np
 
+from ...core.analysis import arm_model
 from ...core.base.errors import InputError
 from . import carry
 from .layout import Layout, RobotLayout, contact_frame
 
-HOVER_M = 0.25  # approach / hover distance above a contact along its normal
-LIFT_M = 0.35  # lift above the table after gripping
+# the poses the durations of a real arm are timed between (core.analysis.arm_model): one source
+HOVER_M = arm_model.HOVER_MM / 1000  # approach / hover distance above a contact along its normal
+LIFT_M = arm_model.LIFT_MM / 1000  # lift above the table after gripping
 CLEAR_M = 0.30  # clearance above the higher of lift and hover while transporting
-RETREAT_M = 0.35
+RETREAT_M = arm_model.RETREAT_MM / 1000
 
 # leaving the shared pick table: within CLEAR_S of the place's start (capped by the transport's duration)
 # the lifted ply moves CLEAR_DX_M towards the tool and rises CLEAR_RISE_M, staying below the next

@@ -15,7 +15,7 @@ import bpy
 import numpy as np
 from mathutils import Matrix
 
-from ...core.analysis import arm
+from ...core.analysis import arm, arm_model
 from ..motion.kinematics import AXES, ArmGeometry, ik, ik_model
 from ..motion.layout import RobotLayout
 from ..motion.timeline import Waypoint, _blend
@@ -27,7 +27,8 @@ IDLE_RAISE_M = 0.15  # an unused gripper is pulled up this much so it never touc
 SEGMENTS = 7  # pad segments per snake gripper (odd: one centred)
 PAD_M = 0.05
 BEAM_MARGIN_M = 0.1  # the bar reaches this far beyond its outermost gripper
-HOME = np.array([[0.0, 0.0, 1.0, 1.35], [0.0, 1.0, 0.0, 0.0], [-1.0, 0.0, 0.0, 1.45], [0, 0, 0, 1.0]])
+HOME = arm_model.home_pose() @ np.diag([1.0, 1.0, 1.0, 1.0])  # flange in the base frame (mm -> m below)
+HOME[:3, 3] /= 1000.0
 
 _AXIS_VEC = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
 
