@@ -25,6 +25,7 @@ from shapely.geometry import Polygon
 from ..base.errors import InputError
 from ..geometry import meshing
 from ..geometry.surface import TriSurface
+from .trim import Trim, trim_to_tool
 
 #: a node counts as on the tool when its closest surface point is this near (mm)
 ON_SURFACE_MM = 0.05
@@ -42,10 +43,35 @@ class Net:
     step: float
     origin_uv: np.ndarray
     warp_uv: np.ndarray  # unit direction of the warp (i) in the flat pattern
+    #: (ni, nj) nodes on the tool; in a net built with ``virtual=True`` the others that are finite are
+    #: virtual: the net carried on past the tool's edge (or over a hole) in the plane of the last cells
+    on: np.ndarray | None = None
 
     @property
     def weft_uv(self) -> np.ndarray:
         return np.array([-self.warp_uv[1], self.warp_uv[0]])
+
+    @property
+    def on_tool(self) -> np.ndarray:
+        """(ni, nj) nodes that lie on the tool surface."""
+        return np.all(np.isfinite(self.xyz), axis=2) if self.on is None else self.on
+
+    def node_shear_deg(self) -> np.ndarray:
+        """(ni, nj) shear angle at each node: 90 degrees minus the angle between the warp and weft through
+        it (central differences, one-sided at the net's edge; NaN where neither side is known)."""
+        warp = _tangent(self.xyz, axis=0)
+        weft = _tangent(self.xyz, axis=1)
+        cos = np.einsum("ijk,ijk->ij", warp, weft) / (
+            np.linalg.norm(warp, axis=2) * np.linalg.norm(weft, axis=2)
+        )
+        return 90.0 - np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+    def uv_of(self, g: np.ndarray) -> np.ndarray:
+        """Flat pattern points (mm) of net coordinates ``g`` (fractional i, j from the array origin)."""
+        g = np.atleast_2d(g)
+        return self.origin_uv + self.step * (
+            (g[:, :1] - self.i0) * self.warp_uv + (g[:, 1:] - self.j0) * self.weft_uv
+        )
 
     def cell_shear_deg(self) -> np.ndarray:
         """(ni-1, nj-1) shear angles of the cells (NaN where a corner is off the tool)."""
@@ -65,6 +91,15 @@ class Net:
         )
 
 
+def _tangent(x: np.ndarray, axis: int) -> np.ndarray:
+    """Fibre direction through each node along ``axis``: central difference, one-sided at an end."""
+    nan = np.full_like(np.take(x, [0], axis=axis), np.nan)
+    fwd = np.concatenate([np.diff(x, axis=axis), nan], axis=axis)
+    bwd = np.concatenate([nan, np.diff(x, axis=axis)], axis=axis)
+    both = fwd + bwd
+    return np.where(np.isfinite(both), both, np.where(np.isfinite(fwd), fwd, bwd))
+
+
 @dataclass(frozen=True, eq=False)
 class Drape:
     vertices: np.ndarray
@@ -74,6 +109,13 @@ class Drape:
     net: Net
     max_shear_deg: float
     max_height_mm: float  # largest distance of a net node from the surface
+    flat: Polygon | None = None  # the flat pattern the drape implies (the trimmed outline when trimmed)
+    trim: Trim | None = None  # what was cut at the tool's edge (a drape with ``trim=True``)
+
+    def node_locked(self, locking_deg: float) -> np.ndarray:
+        """(ni, nj) nodes sheared beyond the material's locking angle (the fabric wrinkles there)."""
+        s = self.net.node_shear_deg()
+        return np.isfinite(s) & (np.abs(s) > locking_deg)
 
 
 def _on_plane(
@@ -118,8 +160,14 @@ def _circle_point(
     b: np.ndarray,
     away: np.ndarray,
     h: float,
+    virtual: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Points on the surface at distance ``h`` from both ``a`` and ``b`` (away from ``away``)."""
+    """Points on the surface at distance ``h`` from both ``a`` and ``b`` (away from ``away``).
+
+    Returns the points and which are valid (solvable and on the tool). ``virtual``: also the points
+    off the tool, each on the plane of the face nearest (past the edge) or, out of the surface's reach,
+    the rhombus completion in the plane of its three neighbours; valid then means solvable only.
+    """
     m = (a + b) / 2
     w = b - a
     c = np.linalg.norm(w, axis=1)
@@ -132,8 +180,22 @@ def _circle_point(
     u2 /= np.maximum(np.linalg.norm(u2, axis=1), 1e-12)[:, None]
     u1 = np.cross(w, u2)
     u1 *= np.sign(np.einsum("ij,ij->i", u1, m - away) + 1e-12)[:, None]
-    x, on = _solve_on_surface(surface, m, r[:, None] * u1, r[:, None] * u2)
-    return x, ok & on
+    if not virtual:
+        x, on = _solve_on_surface(surface, m, r[:, None] * u1, r[:, None] * u2)
+        return x, ok & on
+    x = m + r[:, None] * u1
+    near = ~_out_of_reach(surface, m, h)
+    if near.any():
+        x[near], _on = _solve_on_surface(surface, m[near], r[near, None] * u1[near], r[near, None] * u2[near])
+    return x, ok
+
+
+def _out_of_reach(surface: TriSurface, centre: np.ndarray, h: float) -> np.ndarray:
+    """Points whose sphere of radius ``h`` cannot touch the surface (a lower bound from the nearest
+    face centroid): their net nodes are virtual without a closest-point search, which far off the
+    tool would look at many faces."""
+    d, _k = surface.tree.query(centre, k=1)
+    return np.asarray(d).reshape(len(centre)) - surface.radius > h + 2 * ON_SURFACE_MM
 
 
 def _geodesic_steps(
@@ -142,9 +204,14 @@ def _geodesic_steps(
     dirs: np.ndarray,
     h: float,
     n: int,
+    virtual: bool = False,
 ) -> np.ndarray:
     """``n`` nodes along each direction from ``start`` (rows of ``dirs``), each ``h`` from the last,
-    in the plane of the last segment and the surface normal (a discrete geodesic)."""
+    in the plane of the last segment and the surface normal (a discrete geodesic). ``virtual``: past
+    the tool's edge they go on straight in the plane of the last face (and come back onto the tool
+    beyond a hole) instead of stopping."""
+    if virtual:
+        return _virtual_geodesic_steps(surface, start, dirs, h, n)
     k = len(dirs)
     out = np.full((k, n + 1, 3), np.nan)
     out[:, 0] = start
@@ -166,6 +233,31 @@ def _geodesic_steps(
     return out
 
 
+def _virtual_geodesic_steps(
+    surface: TriSurface, start: np.ndarray, dirs: np.ndarray, h: float, n: int
+) -> np.ndarray:
+    k = len(dirs)
+    out = np.full((k, n + 1, 3), np.nan)
+    out[:, 0] = start
+    prev = np.repeat(start[None], k, axis=0)
+    t = dirs.copy()
+    _q, face, _ht = surface.project(prev)
+    nrm = surface.normals[face]
+    for s in range(1, n + 1):
+        t = t - np.einsum("ij,ij->i", t, nrm)[:, None] * nrm
+        t /= np.maximum(np.linalg.norm(t, axis=1), 1e-12)[:, None]
+        x = prev + h * t
+        near = ~_out_of_reach(surface, prev, h)
+        if near.any():
+            x[near], _on = _solve_on_surface(surface, prev[near], h * t[near], h * nrm[near])
+            _q, face, _ht = surface.project(x[near])
+            nrm[near] = surface.normals[face]
+        out[:, s] = x
+        t = (x - prev) / h
+        prev = x
+    return out
+
+
 def build_net(
     surface: TriSurface,
     seed: np.ndarray,
@@ -175,8 +267,13 @@ def build_net(
     j_range: tuple[int, int],
     origin_uv: np.ndarray,
     warp_uv: np.ndarray,
+    virtual: bool = False,
 ) -> Net:
-    """The fishnet over node indices ``i_range`` x ``j_range`` (inclusive, the seed at 0, 0)."""
+    """The fishnet over node indices ``i_range`` x ``j_range`` (inclusive, the seed at 0, 0).
+
+    ``virtual``: the net goes on past the tool's edge and over holes in it (nodes off the tool kept,
+    flagged in ``Net.on``), so that it can be trimmed at the boundary and reaches the tool beyond a hole.
+    """
     q, face, _ht = surface.project(seed[None])
     seed = q[0]
     n = surface.normals[face[0]]
@@ -191,7 +288,7 @@ def build_net(
     i0, j0 = -ia, -ja
     xyz = np.full((ni, nj, 3), np.nan)
     lens = [ib, -ia, jb, -ja]
-    gens = _geodesic_steps(surface, seed, np.array([d, -d, e, -e]), step, max(max(lens), 1))
+    gens = _geodesic_steps(surface, seed, np.array([d, -d, e, -e]), step, max(max(lens), 1), virtual)
     xyz[i0:, j0] = gens[0, : ib + 1]
     xyz[i0::-1, j0] = gens[1, : -ia + 1]
     xyz[i0, j0:] = gens[2, : jb + 1]
@@ -214,10 +311,19 @@ def build_net(
         )
         if not known.any():
             continue
-        x, ok = _circle_point(surface, pa[known], pb[known], pc[known], step)
+        x, ok = _circle_point(surface, pa[known], pb[known], pc[known], step, virtual)
         idx = np.flatnonzero(known)[ok]
         xyz[a_i[idx], a_j[idx]] = x[ok]
-    return Net(xyz, i0, j0, float(step), np.asarray(origin_uv, float), np.asarray(warp_uv, float))
+    on = None
+    if virtual:
+        on = np.all(np.isfinite(xyz), axis=2)
+        ii, jj = np.nonzero(on)
+        far = _out_of_reach(surface, xyz[ii, jj], 0.0)
+        on[ii[far], jj[far]] = False
+        ii, jj = ii[~far], jj[~far]
+        q, _f, _h = surface.project(xyz[ii, jj])
+        on[ii, jj] = np.linalg.norm(xyz[ii, jj] - q, axis=1) < ON_SURFACE_MM
+    return Net(xyz, i0, j0, float(step), np.asarray(origin_uv, float), np.asarray(warp_uv, float), on)
 
 
 def _seed_on_tool(surface: TriSurface, seed: np.ndarray, step: float, where: str) -> np.ndarray:
@@ -250,9 +356,15 @@ def drape_outline(
     warp_angle_deg: float = 0.0,
     target_vertices: int = 1500,
     where: str = "drape",
+    trim: bool = False,
 ) -> Drape:
     """Drape the flat ``outline`` (mm) from ``seed`` (its point ``seed_uv``, default the centroid) with
-    the warp along ``direction`` on the tool and at ``warp_angle_deg`` from +u in the flat pattern."""
+    the warp along ``direction`` on the tool and at ``warp_angle_deg`` from +u in the flat pattern.
+
+    ``trim``: the part of the outline that leaves the tool (past its edge, over a hole) is cut away at
+    the tool's boundary and reported in ``Drape.trim``; the mesh and ``Drape.flat`` are the trimmed
+    ply. The seed may then lie anywhere on the tool, its boundary (a corner) included. Without it such
+    an outline is refused, as a ply that does not fit."""
     seed = _seed_on_tool(surface, seed, step, where)
     if seed_uv is None:
         seed_uv = (
@@ -268,8 +380,13 @@ def drape_outline(
     i_range = (int(np.floor(iu.min())) - 1, int(np.ceil(iu.max())) + 1)
     j_range = (int(np.floor(jv.min())) - 1, int(np.ceil(jv.max())) + 1)
     _check_size(i_range, j_range, step, where)
-    net = build_net(surface, seed, direction, step, i_range, j_range, np.asarray(seed_uv, float), warp_uv)
-    return _mesh_on_net(surface, outline, net, target_vertices, where)
+    net = build_net(
+        surface, seed, direction, step, i_range, j_range, np.asarray(seed_uv, float), warp_uv, virtual=trim
+    )
+    if not trim:
+        return _mesh_on_net(surface, outline, net, target_vertices, where)
+    trimmed, report = trim_to_tool(surface, outline, net, where)
+    return _mesh_on_net(surface, trimmed, net, target_vertices, where, report)
 
 
 def drape_boundary(
@@ -354,21 +471,36 @@ def _invert(net: Net, pts: np.ndarray, iters: int = 8) -> np.ndarray:
     return best
 
 
-def _mesh_on_net(surface: TriSurface, outline: Polygon, net: Net, target_vertices: int, where: str) -> Drape:
-    """The flat outline triangulated (UV, mm) and carried onto the net (bilinear in its cell), then the tool."""
+def _mesh_on_net(
+    surface: TriSurface,
+    outline: Polygon,
+    net: Net,
+    target_vertices: int,
+    where: str,
+    trim: Trim | None = None,
+) -> Drape:
+    """The flat outline triangulated (UV, mm) and carried onto the net (bilinear in its cell), then the tool.
+
+    ``trim``: the outline is already cut at the tool's edge; its points there lie in cells partly off
+    the tool (virtual corners), and a point on a cell side may use either cell that is whole."""
     uv, faces = meshing.triangulate_polygon(outline, target_vertices)
     g = net.grid_uv(uv)
-    ci = np.clip(np.floor(g[:, 0]).astype(int), 0, net.xyz.shape[0] - 2)
-    cj = np.clip(np.floor(g[:, 1]).astype(int), 0, net.xyz.shape[1] - 2)
-    fu, fv = (g[:, 0] - ci)[:, None], (g[:, 1] - cj)[:, None]
     x = net.xyz
-    p = (
-        (1 - fu) * (1 - fv) * x[ci, cj]
-        + fu * (1 - fv) * x[ci + 1, cj]
-        + (1 - fu) * fv * x[ci, cj + 1]
-        + fu * fv * x[ci + 1, cj + 1]
-    )
+    p = _bilinear(x, g, np.floor(g[:, 0]).astype(int), np.floor(g[:, 1]).astype(int))
     missing = ~np.all(np.isfinite(p), axis=1)
+    if trim is not None and missing.any():  # a point on the side of a whole cell: take that cell
+        for di, dj in ((-1, 0), (0, -1), (-1, -1)):
+            m = np.flatnonzero(missing)
+            gm = g[m]
+            ci = np.floor(gm[:, 0]).astype(int) + di
+            cj = np.floor(gm[:, 1]).astype(int) + dj
+            near = (gm[:, 0] - np.floor(gm[:, 0]) < 1e-6 if di else True) & (
+                gm[:, 1] - np.floor(gm[:, 1]) < 1e-6 if dj else True
+            )
+            q = _bilinear(x, gm, ci, cj)
+            fix = near & np.all(np.isfinite(q), axis=1)
+            p[m[fix]] = q[fix]
+            missing[m[fix]] = False
     if missing.any():
         k = int(np.flatnonzero(missing)[0])
         raise InputError(
@@ -382,11 +514,27 @@ def _mesh_on_net(surface: TriSurface, outline: Polygon, net: Net, target_vertice
     fi = np.clip(np.floor(cen[:, 0]).astype(int), 0, cell_shear.shape[0] - 1)
     fj = np.clip(np.floor(cen[:, 1]).astype(int), 0, cell_shear.shape[1] - 1)
     shear = cell_shear[fi, fj]
-    nodes = x[np.all(np.isfinite(x), axis=2)][::7]  # a sample: the closure already put every node on the tool
+    on = net.on_tool
+    nodes = x[on][::7]  # a sample: the closure already put every node on the tool
     _q, _f2, hts = surface.project(nodes)
     inside = _cells_in(outline, net)
+    if trim is not None:  # only the cells that touch the tool carry the ply
+        inside &= on[:-1, :-1] | on[1:, :-1] | on[:-1, 1:] | on[1:, 1:]
     max_shear = float(np.nanmax(np.abs(cell_shear[inside]))) if inside.any() else 0.0
-    return Drape(verts, faces, uv, shear, net, max_shear, float(np.abs(hts).max()))
+    return Drape(verts, faces, uv, shear, net, max_shear, float(np.abs(hts).max(initial=0.0)), outline, trim)
+
+
+def _bilinear(x: np.ndarray, g: np.ndarray, ci: np.ndarray, cj: np.ndarray) -> np.ndarray:
+    """Net coordinates ``g`` carried into the net's cells ``(ci, cj)`` (clipped to the net) bilinearly."""
+    ci = np.clip(ci, 0, x.shape[0] - 2)
+    cj = np.clip(cj, 0, x.shape[1] - 2)
+    fu, fv = (g[:, 0] - ci)[:, None], (g[:, 1] - cj)[:, None]
+    return (
+        (1 - fu) * (1 - fv) * x[ci, cj]
+        + fu * (1 - fv) * x[ci + 1, cj]
+        + (1 - fu) * fv * x[ci, cj + 1]
+        + fu * fv * x[ci + 1, cj + 1]
+    )
 
 
 def _cells_in(outline: Polygon, net: Net) -> np.ndarray:

@@ -32,6 +32,8 @@ def orient_outward(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray,
 
 class TriSurface:
     def __init__(self, vertices: np.ndarray, faces: np.ndarray, edge_mm: float | None = None) -> None:
+        self._given = (np.asarray(vertices, float), np.asarray(faces, int))  # before refining: its open
+        self._open_edges: np.ndarray | None = None  # edges are the tool's (refining adds T-junctions)
         if edge_mm is not None:
             import trimesh
 
@@ -49,6 +51,24 @@ class TriSurface:
         self.radius = (
             float(np.linalg.norm(self.tri - self.centroids[:, None], axis=2).max()) if len(self.tri) else 0.0
         )
+
+    def open_edges(self) -> np.ndarray:
+        """The surface's open boundary segments (K, 2, 3), once: edges of one face of the mesh as given,
+        its vertices merged by position (a triangle soup from STL shares no indices along its seams)."""
+        if self._open_edges is None:
+            import trimesh
+
+            v, f = self._given
+            tri = v[f]
+            tri = tri[np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1) > 1e-12]
+            _u, vid = trimesh.grouping.unique_rows(tri.reshape(-1, 3), digits=6)
+            fid = np.asarray(vid, np.int64).reshape(-1, 3)
+            e = np.sort(np.vstack([fid[:, [0, 1]], fid[:, [1, 2]], fid[:, [2, 0]]]), axis=1)
+            key = e[:, 0] * (int(fid.max(initial=0)) + 1) + e[:, 1]
+            _k, inv, count = np.unique(key, return_inverse=True, return_counts=True)
+            ends = np.vstack([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
+            self._open_edges = ends[count[inv] == 1]
+        return self._open_edges
 
     def project(self, pts: np.ndarray, k: int = 10) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Closest points on the surface, their face index and the signed height of ``pts`` over it.

@@ -1,0 +1,145 @@
+"""Trimming the drape at the tool's boundary, and seeds on it; answers worked out by hand.
+
+Flat plate 600 x 600 mm with a circular hole, radius r = 103 mm about (305, 305) (a 360-gon: its area
+is pi r^2 (1 - 1.3e-5), 0.4 mm2 less), draped at s = 10 mm from (100, 100) with the warp along +X: the
+net's nodes are the lattice (10 i, 10 j), none within 1.7 mm of the circle, so exactly the cells with a
+corner inside the circle leave the tool (counted here by brute force over the lattice: 373). The cut
+follows the zero line of the distance to the rim, linear on each cell's two triangles: the distance
+rho - r is convex, so the linear interpolant lies above it and the cut region lies inside the hole, by
+at most s^2 / (4 (r - s)) radially (interpolation error (1/2) M R_c^2, curvature M <= 1/(r - s),
+circumradius R_c = s / sqrt 2): the trimmed area is within [pi r^2 - 2 pi r s^2 / (4 (r - s)), pi r^2].
+
+Half cylinder R 1000, x 0..1200 (developable), net step 20 mm: seeded on its corner (x = 0, on the -Y rim) with the warp
+along the axis, the net of the whole developed rectangle 1200 x pi R lies on the cylinder, unsheared,
+and its draped area is the flat one.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from plyteam.core.base.errors import InputError
+from plyteam.core.drape.net import drape_outline
+from plyteam.core.geometry.meshing import outline_loops, triangulate_polygon
+from plyteam.core.geometry.surface import TriSurface
+from shapely.geometry import Point, box
+
+S = 10.0
+HOLE_C, HOLE_R = np.array([305.0, 305.0]), 103.0
+R = 1000.0
+
+
+def _area(d) -> float:
+    tri = d.vertices[d.faces]
+    return 0.5 * float(np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum())
+
+
+@pytest.fixture(scope="module")
+def holed_plate():
+    poly = box(0, 0, 600, 600).difference(Point(HOLE_C).buffer(HOLE_R, quad_segs=90))
+    uv, faces = triangulate_polygon(poly, 3000)
+    return TriSurface(np.column_stack([uv, np.zeros(len(uv))]), faces, edge_mm=25.0)
+
+
+def _lattice_cells_in_hole() -> int:
+    i, j = np.meshgrid(np.arange(0, 61), np.arange(0, 61), indexing="ij")
+    rho = np.hypot(S * i - HOLE_C[0], S * j - HOLE_C[1])
+    assert np.abs(rho - HOLE_R).min() > 1.0  # no node on the rim: each is plainly on or off the tool
+    off = rho < HOLE_R
+    return int((off[:-1, :-1] | off[1:, :-1] | off[:-1, 1:] | off[1:, 1:]).sum())
+
+
+def test_hole_in_a_plate_is_trimmed_cell_by_cell(holed_plate):
+    outline = box(50, 50, 550, 550)
+    d = drape_outline(
+        holed_plate,
+        outline,
+        np.array([100.0, 100, 0]),
+        np.array([1.0, 0, 0]),
+        S,
+        np.array([100.0, 100]),
+        trim=True,
+    )
+    assert d.trim is not None
+    assert d.trim.cells == _lattice_cells_in_hole() == 373
+    exact = np.pi * HOLE_R**2
+    bound = 2 * np.pi * HOLE_R * S**2 / (4 * (HOLE_R - S))
+    assert exact - bound <= d.trim.area_mm2 <= exact
+    assert d.flat.area == pytest.approx(outline.area - d.trim.area_mm2, abs=1e-6)
+    # one region, in the hole, and the mesh has the hole in its flat pattern and none of it on the tool
+    assert len(d.trim.regions) == 1
+    assert np.hypot(*(np.array(d.trim.regions[0].world_mm[:2]) - HOLE_C)) < HOLE_R
+    flat, _outer, holes = outline_loops(d.uv, d.faces)
+    assert len(holes) == 1
+    assert flat.area == pytest.approx(d.flat.area, rel=2e-3)
+    assert np.hypot(d.vertices[:, 0] - HOLE_C[0], d.vertices[:, 1] - HOLE_C[1]).min() > HOLE_R - 0.5
+    assert np.abs(d.vertices[:, 2]).max() < 1e-6
+    # beyond the hole the net is on the plate again, as a square lattice (a plate does not shear)
+    x = d.net.xyz
+    far = (d.net.i0 + 40, d.net.j0 + 40)  # flat (500, 500): past the hole from the seed
+    assert d.net.on_tool[far]
+    assert x[far] == pytest.approx([500.0, 500.0, 0.0], abs=1e-6)
+    assert d.max_shear_deg < 1e-6
+
+
+def test_without_trim_the_hole_is_refused(holed_plate):
+    with pytest.raises(InputError, match="the ply does not fit on the tool"):
+        drape_outline(
+            holed_plate,
+            box(50, 50, 550, 550),
+            np.array([100.0, 100, 0]),
+            np.array([1.0, 0, 0]),
+            S,
+            np.array([100.0, 100]),
+        )
+
+
+def test_outline_past_the_plate_edge_is_cut_at_the_edge(holed_plate):
+    """A 300 x 200 outline from (450, 50): its part past x = 600 (150 x 200 mm) is cut away at the
+    edge; the edge lies on cell sides (nodes at x = 600 on the plate), so the cut is exact."""
+    outline = box(450, 50, 750, 250)
+    d = drape_outline(
+        holed_plate,
+        outline,
+        np.array([500.0, 100, 0]),
+        np.array([1.0, 0, 0]),
+        S,
+        np.array([500.0, 100]),
+        trim=True,
+    )
+    assert d.trim.area_mm2 == pytest.approx(150 * 200, abs=0.5)
+    assert d.trim.cells == 15 * 20
+    assert d.flat.bounds == pytest.approx((450, 50, 600, 250), abs=1e-3)
+    assert d.vertices[:, 0].max() == pytest.approx(600.0, abs=1e-3)
+    assert _area(d) == pytest.approx(150 * 200, rel=1e-6)
+
+
+def cylinder_mesh(length=1200.0, nx=25, nt=721):
+    x, t = np.meshgrid(np.linspace(0, length, nx), np.linspace(-np.pi / 2, np.pi / 2, nt), indexing="ij")
+    v = np.column_stack([x.ravel(), R * np.sin(t.ravel()), R * np.cos(t.ravel())])
+    idx = np.arange(nx * nt).reshape(nx, nt)
+    a, b, c, d = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
+    return v, np.vstack([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+
+
+def test_seed_on_a_corner_covers_the_developable_half_cylinder():
+    cyl = TriSurface(*cylinder_mesh(), edge_mm=25.0)
+    flat = box(0, 0, 1200, np.pi * R)
+    step = 20.0
+    d = drape_outline(
+        cyl, flat, np.array([0.0, -R, 0.0]), np.array([1.0, 0, 0]), step, np.zeros(2), trim=True
+    )
+    net = d.net
+    ni, nj = 61, int(np.pi * R // step) + 1  # the nodes of the developed rectangle, the seed at (0, 0)
+    nodes = net.xyz[net.i0 : net.i0 + ni, net.j0 : net.j0 + nj]
+    assert net.on_tool[net.i0 : net.i0 + ni, net.j0 : net.j0 + nj].all()
+    assert np.abs(np.hypot(nodes[..., 1], nodes[..., 2]) - R).max() < 0.1
+    assert np.abs(net.node_shear_deg()[net.i0 : net.i0 + ni, net.j0 : net.j0 + nj]).max() < 0.05
+    assert d.max_shear_deg < 0.05
+    assert not d.node_locked(0.05)[net.i0 : net.i0 + ni, net.j0 : net.j0 + nj].any()
+    # a weft is a hoop: node j lies at the angle j s / R from the -Y rim
+    theta = np.arctan2(nodes[30, :, 2], -nodes[30, :, 1])
+    assert theta == pytest.approx(np.arange(nj) * step / R, abs=1e-4)
+    assert _area(d) == pytest.approx(flat.area, rel=1e-3)
+    assert d.trim.area_mm2 < 1e-3 * flat.area
+    assert np.abs(np.hypot(d.vertices[:, 1], d.vertices[:, 2]) - R).max() < 0.1
