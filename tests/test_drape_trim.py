@@ -143,3 +143,62 @@ def test_seed_on_a_corner_covers_the_developable_half_cylinder():
     assert _area(d) == pytest.approx(flat.area, rel=1e-3)
     assert d.trim.area_mm2 < 1e-3 * flat.area
     assert np.abs(np.hypot(d.vertices[:, 1], d.vertices[:, 2]) - R).max() < 0.1
+
+
+def _plate_obj(path, size=600.0):
+    from plyteam.core.geometry.meshing import write_obj
+
+    uv, faces = triangulate_polygon(box(0, 0, size, size), 800)
+    write_obj(path, np.column_stack([uv, np.zeros(len(uv))]), faces, np.zeros_like(uv))
+
+
+def _dxf(path, pts):
+    import ezdxf
+
+    doc = ezdxf.new()
+    doc.header["$INSUNITS"] = 4
+    doc.modelspace().add_lwpolyline(pts, close=True)
+    doc.saveas(path)
+
+
+def test_cli_trims_an_outline_past_the_edge_and_writes_the_cut_pattern(tmp_path, capsys):
+    """Plate 0..600 mm; outline 800 x 300 seeded at its point (300, 150) = plate (300, 150): the part
+    past x = 600, 200 x 300 mm = 25 % of the outline, 20 x 30 cells, is cut. Nodes on the plate: x = 0..600
+    (61) by y = 0..310 (32: the net's margin row at y = -10 is off it) = 1952."""
+    from plyteam.core.cli.main import main
+    from plyteam.core.inputs.cad import read_dxf_outline
+
+    _plate_obj(tmp_path / "plate.obj")
+    _dxf(tmp_path / "ply.dxf", [(0, 0), (800, 0), (800, 300), (0, 300)])
+    args = ["drape", str(tmp_path / "plate.obj"), str(tmp_path / "ply.dxf"), "--seed", "300", "150", "0"]
+    args += ["--direction", "1", "0", "0", "--seed-uv", "300", "150", "--out", str(tmp_path / "ply.obj")]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "the ply does not fit on the tool" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "ply.obj").exists()
+    more = ["--trim", "--pattern", str(tmp_path / "cut.dxf"), "--nodes", str(tmp_path / "nodes.csv")]
+    assert main(args + more) == 0
+    out = capsys.readouterr().out
+    assert "trimmed at the tool's boundary: 600 cells, 60000 mm2 (25.00 % of the outline)" in out
+    assert "nodes on the tool 1952, locked (shear > 40 deg) 0" in out
+    cut = read_dxf_outline(tmp_path / "cut.dxf", "test")
+    assert cut.bounds == pytest.approx((0, 0, 600, 300), abs=1e-3)
+    assert cut.area == pytest.approx(600 * 300, abs=1e-2)
+    rows = (tmp_path / "nodes.csv").read_text().splitlines()
+    assert rows[0] == "i,j,u_mm,v_mm,x_mm,y_mm,z_mm,on_tool,shear_deg,locked"
+    cols = np.array([r.split(",")[:8] for r in rows[1:]], float)
+    assert int(cols[:, 7].sum()) == 1952
+    on = cols[cols[:, 7] == 1]
+    assert (
+        np.abs(on[:, 4] - on[:, 2]).max() < 1e-3 and np.abs(on[:, 5] - on[:, 3]).max() < 1e-3
+    )  # flat = plate
+
+
+def test_plybook_drape_trim_must_be_a_boolean(tmp_path):
+    from plyteam.core.drape.spec import drape_ply
+    from plyteam.core.inputs.frames import IDENTITY
+
+    surface = TriSurface(np.array([[0, 0, 0], [600, 0, 0], [0, 600, 0.0]]), np.array([[0, 1, 2]]))
+    d = {"seed_mm": [100, 100, 0], "direction": [1, 0, 0], "outline": [[0, 0], [50, 0], [0, 50]]}
+    with pytest.raises(InputError, match=r"ply P1: drape: 'trim' must be true or false, not 'yes'"):
+        drape_ply({**d, "trim": "yes"}, surface, tmp_path, 1.0, IDENTITY, "ply P1")

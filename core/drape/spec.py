@@ -30,6 +30,7 @@ KEYS = {
     "seed_uv",
     "warp_angle_deg",
     "step_mm",
+    "trim",
     "comment",
 }
 
@@ -85,6 +86,10 @@ def drape_ply(
         )
     angle = validation.number(d, "warp_angle_deg", f"{where}: drape", 0.0, lo=-360.0, hi=360.0, unit="deg")
     if "boundary_mm" in d:
+        if "trim" in d:
+            raise InputError(
+                f"{where}: drape 'trim' cuts a flat 'outline' or 'dxf', not a 'boundary_mm' curve"
+            )
         if "outline" in d or "dxf" in d:
             raise InputError(f"{where}: drape takes one of 'outline', 'dxf' or 'boundary_mm'")
         pts = validation.array(d, "boundary_mm", f"{where}: drape", min_len=3)
@@ -100,7 +105,8 @@ def drape_ply(
             target_vertices,
             where,
         )
+    trim = validation.boolean(d, "trim", f"{where}: drape", False)
     outline = flat_outline(d, base, scale, where)
     return drape_outline(
-        surface, outline, seed, direction, float(step), seed_uv, float(angle), target_vertices, where
+        surface, outline, seed, direction, float(step), seed_uv, float(angle), target_vertices, where, trim
     )

@@ -2,7 +2,10 @@
 
 For a composites engineer who has the tool (STEP, IGES, STL, OBJ, PLY, GLB) and a ply's flat outline
 (DXF) with a seed point and fibre direction, but no draping tool: writes the OBJ a plybook ``mesh``
-ply takes (vertices on the tool, UV = flat pattern in mm) and reports the shear.
+ply takes (vertices on the tool, UV = flat pattern in mm) and reports the shear. ``--trim`` cuts an
+outline that reaches past the tool's edge (or over a hole) at the tool's boundary and reports what
+was cut; ``--pattern`` writes the flat pattern the drape implies (the cut shape) as a DXF, ``--nodes``
+the net node by node (position, shear, locking).
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ...base.errors import InputError
+from ...drape.net import LOCKING_ANGLE_DEG
 
 HELP = "drape a flat pattern (DXF) on a tool surface from a seed point and fibre direction (writes an OBJ)"
 
@@ -60,7 +64,30 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--vertices", type=int, default=1500, help="target vertex count of the ply mesh (default 1500)"
     )
+    p.add_argument(
+        "--trim",
+        action="store_true",
+        help="cut the outline at the tool's boundary where it leaves the tool (past an edge, over a hole) "
+        "instead of refusing it; the seed may then lie on the boundary (a corner)",
+    )
+    p.add_argument(
+        "--locking-angle",
+        type=float,
+        default=LOCKING_ANGLE_DEG["woven"],
+        metavar="DEG",
+        help=f"shear beyond which the fabric locks, deg (default {LOCKING_ANGLE_DEG['woven']:g}, woven)",
+    )
     p.add_argument("--out", type=Path, default=Path("draped.obj"), help="OBJ to write (default draped.obj)")
+    p.add_argument(
+        "--pattern", type=Path, default=None, metavar="DXF", help="also write the flat pattern (mm) as a DXF"
+    )
+    p.add_argument(
+        "--nodes",
+        type=Path,
+        default=None,
+        metavar="CSV",
+        help="also write the net's nodes: i, j, flat u, v, x, y, z (mm), on the tool, shear (deg), locked",
+    )
     p.add_argument("--plot", type=Path, default=None, metavar="PNG", help="also draw the shear map")
 
 
@@ -78,6 +105,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"{where}: --step must be 0.5..1000 mm, not {args.step:g}")
     if not 16 <= args.vertices <= 200_000:
         raise InputError(f"{where}: --vertices must be 16..200000, not {args.vertices}")
+    if not 0 < args.locking_angle <= 90:
+        raise InputError(f"{where}: --locking-angle must be in (0, 90] deg, not {args.locking_angle:g}")
     suffix = args.tool.suffix.lower()
     if suffix in BREP_SUFFIXES:
         validation.check_file(args.tool, f"tool {args.tool}", validation.MAX_MESH_BYTES)
@@ -103,6 +132,7 @@ def run(args: argparse.Namespace) -> int:
         args.warp_angle,
         args.vertices,
         where,
+        trim=args.trim,
     )
     t2 = time.perf_counter()
     tri = d.vertices[d.faces]
@@ -112,6 +142,11 @@ def run(args: argparse.Namespace) -> int:
         f"step {args.step:g} mm; max shear {d.max_shear_deg:.2f} deg"
     )
     meshing.write_obj(args.out, d.vertices, d.faces, d.uv, comment)
+    if args.pattern:
+        _write_pattern(args.pattern, d.flat)
+    locked = d.node_locked(args.locking_angle)
+    if args.nodes:
+        _write_nodes(args.nodes, d, locked)
     if args.plot:
         _plot(d, args.plot, f"{args.outline.name}: shear angle (deg), max {d.max_shear_deg:.1f}")
     ni, nj = d.net.xyz.shape[:2]
@@ -120,10 +155,65 @@ def run(args: argparse.Namespace) -> int:
         f"max shear {d.max_shear_deg:.2f} deg; net {ni} x {nj} at {args.step:g} mm; "
         f"drape {t2 - t1:.2f} s (load {t1 - t0:.2f} s)"
     )
+    if d.trim is not None:
+        t = d.trim
+        share = 100 * t.area_mm2 / outline.area
+        where_cut = "; ".join(
+            f"{r.area_mm2:.0f} mm2 at flat ({r.flat_uv[0]:.0f}, {r.flat_uv[1]:.0f}) mm, tool "
+            f"({r.world_mm[0]:.0f}, {r.world_mm[1]:.0f}, {r.world_mm[2]:.0f}) mm"
+            for r in t.regions[:3]
+        )
+        print(
+            f"trimmed at the tool's boundary: {t.cells} cells, {t.area_mm2:.0f} mm2 ({share:.2f} % of the "
+            f"outline)" + (f"; {where_cut}" if where_cut else "")
+        )
+    on = d.net.on_tool
+    print(
+        f"nodes on the tool {int(on.sum())}, locked (shear > {args.locking_angle:g} deg) {int((locked & on).sum())}"
+    )
     print(f"draped ply written to {args.out}")
+    if args.pattern:
+        print(f"flat pattern written to {args.pattern}")
+    if args.nodes:
+        print(f"net nodes written to {args.nodes}")
     if args.plot:
         print(f"plot written to {args.plot}")
     return 0
+
+
+def _write_pattern(path: Path, flat) -> None:
+    """The flat pattern as closed polylines (outline, then its cut-outs), in mm ($INSUNITS 4)."""
+    import ezdxf
+
+    from ...base.atomic import atomic_path
+
+    doc = ezdxf.new()
+    doc.header["$INSUNITS"] = 4
+    msp = doc.modelspace()
+    for ring in [flat.exterior, *flat.interiors]:
+        msp.add_lwpolyline([(float(u), float(v)) for u, v in np.asarray(ring.coords)[:-1]], close=True)
+    with atomic_path(path) as tmp:
+        doc.saveas(tmp)
+
+
+def _write_nodes(path: Path, d, locked: np.ndarray) -> None:
+    """Every finite node of the net: index from the seed, flat point, position, on the tool, shear."""
+    from ...base.atomic import write_text
+
+    net = d.net
+    shear = net.node_shear_deg()
+    on = net.on_tool
+    ii, jj = np.nonzero(np.all(np.isfinite(net.xyz), axis=2))
+    uv = net.uv_of(np.column_stack([ii, jj]).astype(float))
+    rows = ["i,j,u_mm,v_mm,x_mm,y_mm,z_mm,on_tool,shear_deg,locked"]
+    for k, (i, j) in enumerate(zip(ii, jj, strict=True)):
+        x = net.xyz[i, j]
+        s = "" if not np.isfinite(shear[i, j]) else f"{shear[i, j]:.3f}"
+        rows.append(
+            f"{i - net.i0},{j - net.j0},{uv[k, 0]:.3f},{uv[k, 1]:.3f},{x[0]:.3f},{x[1]:.3f},{x[2]:.3f},"
+            f"{int(on[i, j])},{s},{int(locked[i, j] and on[i, j])}"
+        )
+    write_text(path, "\n".join(rows) + "\n")
 
 
 def _plot(d, path: Path, title: str) -> None:
