@@ -246,6 +246,69 @@ AREA_PER_PLY_MM2 = 4000.0 * 2500.0 / 23.0
 CONE_MAX_RADIUS_MM = 1800.0
 
 
+class DrapedShape(enum.Enum):
+    """Moulds that are not developable (``plyteam generate --tool``): their plies are draped by the
+    kinematic net (core.drape), not mapped exactly."""
+
+    TWISTED_TROUGH = "twisted-trough"
+
+
+@dataclass(frozen=True)
+class TwistedTrough:
+    """A blade-like female mould: a circular trough (radius ``radius_mm``, ``half_arc_mm`` of arc either
+    side of its bottom line) along +X whose cross-section turns about the bottom line (y = 0,
+    z = ``bottom_z_mm``) by ``twist_deg`` over the length, evenly, from -twist/2 at x = 0.
+
+    Surface point at station ``a`` (x) and arc ``b`` across from the bottom line (+Y at x = L/2):
+    cross-section (R sin(b/R), R (1 - cos(b/R))) turned by phi(a) = twist (a/L - 1/2). Not
+    developable (a twisted cylinder has Gaussian curvature), so plies on it are draped, not unrolled.
+    """
+
+    length_mm: float = 4000.0
+    radius_mm: float = 1500.0
+    half_arc_mm: float = 900.0
+    twist_deg: float = 60.0
+    bottom_z_mm: float = 900.0
+
+    def twist_at(self, a: np.ndarray | float) -> Any:
+        return np.radians(self.twist_deg) * (np.asarray(a, float) / self.length_mm - 0.5)
+
+    def point(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """World points (N, 3) at stations ``a`` and arcs ``b`` (mm)."""
+        a, b = np.broadcast_arrays(np.asarray(a, float), np.asarray(b, float))
+        y, z = self.radius_mm * np.sin(b / self.radius_mm), self.radius_mm * (1 - np.cos(b / self.radius_mm))
+        phi = self.twist_at(a)
+        return np.stack(
+            [a, np.cos(phi) * y - np.sin(phi) * z, np.sin(phi) * y + np.cos(phi) * z + self.bottom_z_mm],
+            axis=-1,
+        )
+
+    def along(self, a: float, b: float) -> np.ndarray:
+        """Unit tangent of the line of constant arc ``b`` at station ``a`` (the course direction)."""
+        h = 1.0
+        d = self.point(np.array([a + h]), np.array([b]))[0] - self.point(np.array([a - h]), np.array([b]))[0]
+        return d / np.linalg.norm(d)
+
+    def mesh(self) -> tuple[np.ndarray, np.ndarray]:
+        """A grid of 50 mm along by 25 mm across, wound so that its normals face into the trough."""
+        nu, nv = int(self.length_mm // 50) + 1, int(2 * self.half_arc_mm // 25) + 1
+        a, b = np.meshgrid(
+            np.linspace(0, self.length_mm, nu),
+            np.linspace(-self.half_arc_mm, self.half_arc_mm, nv),
+            indexing="ij",
+        )
+        return self.point(a.ravel(), b.ravel()), _grid_faces(nu, nv)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "length_mm": self.length_mm,
+            "radius_mm": self.radius_mm,
+            "half_arc_mm": self.half_arc_mm,
+            "twist_deg": self.twist_deg,
+            "bottom_z_mm": self.bottom_z_mm,
+        }
+
+
 def surface_for(shape: ToolShape, n_plies: int) -> Developable:
     """The developable mould for ``n_plies``: as long as the sample's ply density asks (at least 4 m)."""
     area = AREA_PER_PLY_MM2 * max(n_plies, 23)

@@ -19,7 +19,7 @@ from shapely.geometry import Polygon, box
 from ..base.atomic import write_json
 from ..geometry import meshing, tool
 from ..geometry.measures import rotation_2d
-from ..geometry.tool_shapes import Developable, ToolShape, surface_for
+from ..geometry.tool_shapes import Developable, DrapedShape, ToolShape, TwistedTrough, surface_for
 
 RADIUS_MM, AXIS_Z_MM = 1000.0, 800.0
 
@@ -188,9 +188,11 @@ def write_synthetic_plybook(
     out_dir: str | Path,
     seed: int = 0,
     vertices_per_ply: int = 300,
-    shape: ToolShape = ToolShape.HALF_CYLINDER,
+    shape: ToolShape | DrapedShape = ToolShape.HALF_CYLINDER,
 ) -> Path:
     """Write an ``n_plies`` plybook (+ cell.json, meshes/) into ``out_dir``; returns the manifest path."""
+    if shape is DrapedShape.TWISTED_TROUGH:
+        return _write_twisted_trough(n_plies, Path(out_dir), seed, vertices_per_ply)
     if shape is not ToolShape.HALF_CYLINDER:
         return _write_developable(n_plies, Path(out_dir), seed, vertices_per_ply, shape)
     out = Path(out_dir)
@@ -320,9 +322,97 @@ def _write_developable(n_plies: int, out: Path, seed: int, vertices_per_ply: int
     return out / "plybook.json"
 
 
-def cell_for(shape: ToolShape, surf: Developable) -> dict:
+def cell_for(shape: ToolShape | DrapedShape, surf: Developable | TwistedTrough) -> dict:
     """The default cell with axes as long as the mould: its rails at y +-2200 mm and 2900 mm reach cover
-    every tool here (each ply has an option, checked by the analysis in tests/test_synthetic_tools.py)."""
+    every tool here (each ply has an option, checked by the analysis in tests/test_synthetic_tools.py);
+    on the twisted trough, made to fit its long courses (tests/test_twisted_trough.py)."""
+    if isinstance(surf, TwistedTrough):
+        return _cell_for_courses(surf)
     cell = cell_document(surf.length_mm)
     cell["name"] = f"two upright robots on parallel linear axes along a {shape.value} mould"
+    return cell
+
+
+# --- the twisted trough (not developable: its courses are draped by the kinematic net) -----------------
+#: lanes of the courses across the trough: arc of their centre lines from the bottom line (mm)
+TROUGH_LANES_MM = (-500.0, 0.0, 500.0)
+COURSE_WIDTH_MM, COURSE_LENGTH_MM = 500.0, 3750.0
+#: net step of the courses' drape (mm): 20 mm keeps a 3.75 m course to a few thousand nodes
+COURSE_STEP_MM = 20.0
+WOVEN = {"class": "woven", "air_permeable": False, "areal_weight_gsm": 600}
+
+
+def _write_twisted_trough(n_plies: int, out: Path, seed: int, vertices_per_ply: int) -> Path:
+    """Long courses (3.75 m x 0.5 m) in three lanes along a 4 m trough twisted by 60 degrees, layer
+    upon layer (course k in lane k mod 3), each started 50..200 mm from the root at random so that the
+    layers' ends are staggered; draped from their middle along the lane's centre line by the net."""
+    from ..drape.net import drape_outline
+    from ..geometry.surface import TriSurface, orient_outward
+
+    surf = TwistedTrough()
+    rng = np.random.default_rng(seed)
+    tv, tf = surf.mesh()
+    meshing.write_obj(out / "meshes/tool.obj", tv, tf, np.zeros((len(tv), 2)), "twisted-trough mould")
+    on_tool = TriSurface(*orient_outward(tv, tf), edge_mm=25.0)  # as the plybook loader builds it
+    outline = box(0.0, 0.0, COURSE_LENGTH_MM, COURSE_WIDTH_MM)
+    centre_uv = np.array([COURSE_LENGTH_MM / 2, COURSE_WIDTH_MM / 2])
+    entries = []
+    for k in range(n_plies):
+        pid = f"S{k + 1:03d}"
+        lane = TROUGH_LANES_MM[k % len(TROUGH_LANES_MM)]
+        a_mid = rng.uniform(50.0, 200.0) + COURSE_LENGTH_MM / 2
+        seed_xyz = surf.point(np.array([a_mid]), np.array([lane]))[0]
+        d = drape_outline(
+            on_tool,
+            outline,
+            seed_xyz,
+            surf.along(a_mid, lane),
+            COURSE_STEP_MM,
+            centre_uv,
+            0.0,
+            vertices_per_ply,
+            f"generated course {pid}",
+            trim=True,
+        )
+        if d.trim is not None and d.trim.area_mm2 > 1.0:  # the lanes keep 150 mm inside the rims
+            raise ValueError(f"course {pid} leaves the trough ({d.trim.area_mm2:.0f} mm2 trimmed)")
+        meshing.write_obj(out / f"meshes/{pid}.obj", d.vertices, d.faces, d.uv)
+        entries.append({**_ply_entry(pid, k, False, 0.3), "material": "woven prepreg"})
+    book = _book_document(
+        f"synthetic-twisted-trough-{n_plies}",
+        f"synthetic plybook on a twisted trough, {n_plies} courses, seed {seed}",
+        {"mesh": "meshes/tool.obj"},
+        entries,
+        generator={"tool": DrapedShape.TWISTED_TROUGH.value, "seed": seed, "surface": surf.to_json()},
+    )
+    book["materials"]["woven prepreg"] = WOVEN
+    write_json(out / "plybook.json", book)
+    write_json(out / "cell.json", cell_for(DrapedShape.TWISTED_TROUGH, surf))
+    return out / "plybook.json"
+
+
+#: the team grips a course this far in from each end (the analysis' rim placements: a snake's length /2)
+COURSE_GRIP_INSET_MM = 300.0
+#: the table is longer than a course by this much (a margin at each end)
+COURSE_TABLE_MARGIN_MM = 225.0
+
+
+def _cell_for_courses(surf: TwistedTrough) -> dict:
+    """The default cell made to fit courses as long as the mould: a table as long as a course plus a
+    margin (its near edge at x = 0, as the default table's), the rails extended back past the table's
+    far end, and each robot picking abreast of one end's grip points, where the team holds a course
+    (R1 at the far end, R2 at the near end): from the default carriage position the robots' 2900 mm
+    reach does not cover the ends of a 3.75 m course (1575 mm along and 2200 mm across to the rail)."""
+    cell = cell_document(surf.length_mm)
+    cell["name"] = "two upright robots on parallel linear axes along a twisted-trough mould"
+    length = COURSE_LENGTH_MM + 2 * COURSE_TABLE_MARGIN_MM
+    centre = -length / 2
+    cell["table"]["size_mm"] = [length, cell["table"]["size_mm"][1]]
+    cell["table"]["center_mm"] = [centre, 0.0]
+    back = -length - 300.0  # the rails start behind the table's far end
+    grip = COURSE_LENGTH_MM / 2 - COURSE_GRIP_INSET_MM
+    for robot, x in zip(cell["robots"], (centre - grip, centre + grip), strict=True):
+        robot["axis"]["origin_mm"][0] = back
+        robot["axis"]["max_mm"] = surf.length_mm - back
+        robot["table_axis_mm"] = x - back
     return cell

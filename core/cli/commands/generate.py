@@ -6,11 +6,15 @@ import argparse
 from pathlib import Path
 
 from ...base.errors import InputError
-from ...geometry.tool_shapes import ToolShape
+from ...geometry.tool_shapes import DrapedShape, ToolShape
 from ...inputs.plybook import MAX_PLIES
 from ...synthetic.books import write_synthetic_plybook
 
-HELP = "generate a synthetic plybook and its cell on a half cylinder, quarter cylinder, plate or half cone"
+HELP = (
+    "generate a synthetic plybook and its cell on a half cylinder, quarter cylinder, plate, half cone "
+    "or twisted trough"
+)
+SHAPES = {s.value: s for s in (*ToolShape, *DrapedShape)}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -19,9 +23,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--tool",
-        choices=[s.value for s in ToolShape],
+        choices=list(SHAPES),
         default=ToolShape.HALF_CYLINDER.value,
-        help="mould shape (default: half-cylinder)",
+        help="mould shape (default: half-cylinder); twisted-trough: 4 m female blade-like mould twisted by "
+        "60 deg, its 0.5 m courses draped by the kinematic net",
     )
     p.add_argument("--plies", type=int, required=True, metavar="N", help=f"number of plies (1..{MAX_PLIES})")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0): same seed, same plybook")
@@ -44,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
     out: Path = args.out_dir
     if out.exists() and not out.is_dir():
         raise InputError(f"{out}: exists and is not a folder")
-    shape = ToolShape(args.tool)
+    shape = SHAPES[args.tool]
     path = write_synthetic_plybook(
         args.plies, out, seed=args.seed, vertices_per_ply=args.vertices, shape=shape
     )
