@@ -202,3 +202,62 @@ def test_plybook_drape_trim_must_be_a_boolean(tmp_path):
     d = {"seed_mm": [100, 100, 0], "direction": [1, 0, 0], "outline": [[0, 0], [50, 0], [0, 50]]}
     with pytest.raises(InputError, match=r"ply P1: drape: 'trim' must be true or false, not 'yes'"):
         drape_ply({**d, "trim": "yes"}, surface, tmp_path, 1.0, IDENTITY, "ply P1")
+
+
+def test_seed_curve_along_a_helix_steers_the_warp():
+    """Helix at 30 deg to the axis of the R 1000 cylinder through (600, 0, R), given as a polyline (5 mm
+    in x); the direction given is the axis (+X), so only the curve turns the warp. On a developable
+    surface the net is the flat lattice rolled on: every warp segment at 30 deg to the axis, the warp
+    generator's nodes on the helix (arc = (x - 600) tan 30 deg)."""
+    cyl = TriSurface(*cylinder_mesh(), edge_mm=25.0)
+    x = np.arange(100.0, 1100.0 + 1e-9, 5.0)
+    arc = (x - 600.0) * np.tan(np.radians(30.0))
+    helix = np.column_stack([x, R * np.sin(arc / R), R * np.cos(arc / R)])
+    d = drape_outline(
+        cyl,
+        box(-200, -150, 200, 150),
+        np.array([600.0, 0, R]),
+        np.array([1.0, 0, 0]),
+        S,
+        np.zeros(2),
+        seed_curve=helix,
+    )
+    xyz = d.net.xyz
+    seg = np.diff(xyz, axis=0).reshape(-1, 3)
+    seg = seg[np.all(np.isfinite(seg), axis=1)]
+    to_axis = np.degrees(np.arccos(np.abs(seg[:, 0]) / np.linalg.norm(seg, axis=1)))
+    assert np.abs(to_axis - 30.0).max() < 0.5
+    gen = xyz[:, d.net.j0]
+    gen = gen[np.all(np.isfinite(gen), axis=1)]
+    assert len(gen) == xyz.shape[0]
+    on_helix = R * np.arctan2(gen[:, 1], gen[:, 2]) - (gen[:, 0] - 600.0) * np.tan(np.radians(30.0))
+    assert np.abs(on_helix).max() < 0.1
+    assert d.max_shear_deg < 0.5
+
+
+def test_seed_curve_that_is_no_geodesic_is_followed():
+    """A circular arc of radius 1000 mm on a plate (a geodesic would be straight): the warp generator's
+    nodes lie on the arc (chord sag of a 10 mm step: 0.0125 mm) and its segments turn with the arc's
+    tangent, within 0.5 deg of the tangent at the segment's midpoint."""
+    uv, faces = triangulate_polygon(box(-100, -100, 700, 700), 1500)
+    plate = TriSurface(np.column_stack([uv, np.zeros(len(uv))]), faces, edge_mm=25.0)
+    rc, centre = 1000.0, np.array([300.0, 300.0 - 1000.0])
+    t = np.linspace(-0.3, 0.3, 601)
+    arc = np.column_stack([centre[0] + rc * np.sin(t), centre[1] + rc * np.cos(t), np.zeros_like(t)])
+    d = drape_outline(
+        plate,
+        box(-150, -100, 150, 100),
+        np.array([300.0, 300, 0]),
+        np.array([1.0, 0, 0]),
+        S,
+        np.zeros(2),
+        seed_curve=arc,
+    )
+    gen = d.net.xyz[:, d.net.j0]
+    assert np.all(np.isfinite(gen))
+    assert np.abs(np.hypot(gen[:, 0] - centre[0], gen[:, 1] - centre[1]) - rc).max() < 0.02
+    mid = (gen[1:] + gen[:-1]) / 2
+    tangent = np.degrees(np.arctan2(-(mid[:, 0] - centre[0]), mid[:, 1] - centre[1]))
+    heading = np.degrees(np.arctan2(np.diff(gen[:, 1]), np.diff(gen[:, 0])))
+    assert np.abs(heading - tangent).max() < 0.5
+    assert np.ptp(heading) > 15.0  # it does turn: 300 mm of a 1000 mm radius is 17 deg

@@ -25,6 +25,7 @@ from shapely.geometry import Polygon
 from ..base.errors import InputError
 from ..geometry import meshing
 from ..geometry.surface import TriSurface
+from .steering import warp_along_curve
 from .trim import Trim, trim_to_tool
 
 #: a node counts as on the tool when its closest surface point is this near (mm)
@@ -268,11 +269,14 @@ def build_net(
     origin_uv: np.ndarray,
     warp_uv: np.ndarray,
     virtual: bool = False,
+    seed_curve: np.ndarray | None = None,
+    where: str = "drape",
 ) -> Net:
     """The fishnet over node indices ``i_range`` x ``j_range`` (inclusive, the seed at 0, 0).
 
     ``virtual``: the net goes on past the tool's edge and over holes in it (nodes off the tool kept,
     flagged in ``Net.on``), so that it can be trimmed at the boundary and reaches the tool beyond a hole.
+    ``seed_curve``: a polyline on the tool through the seed that the warp generator follows (steering).
     """
     q, face, _ht = surface.project(seed[None])
     seed = q[0]
@@ -288,7 +292,27 @@ def build_net(
     i0, j0 = -ia, -ja
     xyz = np.full((ni, nj, 3), np.nan)
     lens = [ib, -ia, jb, -ja]
-    gens = _geodesic_steps(surface, seed, np.array([d, -d, e, -e]), step, max(max(lens), 1), virtual)
+    n_gen = max(max(lens), 1)
+    if seed_curve is not None:
+        fwd, bwd, d = warp_along_curve(surface, seed_curve, seed, d, step, n_gen, where)
+        d = d - (d @ n) * n
+        d /= np.linalg.norm(d)
+        e = np.cross(n, d)
+    gens = _geodesic_steps(surface, seed, np.array([d, -d, e, -e]), step, n_gen, virtual)
+    if seed_curve is not None:  # the warp arms along the curve, geodesic on past its ends
+        for g, arm in ((0, fwd), (1, bwd)):
+            m = int(np.all(np.isfinite(arm), axis=1).sum())  # nodes on the curve, the seed included
+            gens[g, :m] = arm[:m]
+            if m <= n_gen and m >= 2:
+                rest = _geodesic_steps(
+                    surface,
+                    arm[m - 1],
+                    ((arm[m - 1] - arm[m - 2]) / step)[None],
+                    step,
+                    n_gen + 1 - m,
+                    virtual,
+                )
+                gens[g, m - 1 :] = rest[0]
     xyz[i0:, j0] = gens[0, : ib + 1]
     xyz[i0::-1, j0] = gens[1, : -ia + 1]
     xyz[i0, j0:] = gens[2, : jb + 1]
@@ -357,6 +381,7 @@ def drape_outline(
     target_vertices: int = 1500,
     where: str = "drape",
     trim: bool = False,
+    seed_curve: np.ndarray | None = None,
 ) -> Drape:
     """Drape the flat ``outline`` (mm) from ``seed`` (its point ``seed_uv``, default the centroid) with
     the warp along ``direction`` on the tool and at ``warp_angle_deg`` from +u in the flat pattern.
@@ -364,7 +389,8 @@ def drape_outline(
     ``trim``: the part of the outline that leaves the tool (past its edge, over a hole) is cut away at
     the tool's boundary and reported in ``Drape.trim``; the mesh and ``Drape.flat`` are the trimmed
     ply. The seed may then lie anywhere on the tool, its boundary (a corner) included. Without it such
-    an outline is refused, as a ply that does not fit."""
+    an outline is refused, as a ply that does not fit. ``seed_curve``: a polyline on the tool through
+    the seed (world mm) that the warp fibres follow from the seed (steering), oriented by ``direction``."""
     seed = _seed_on_tool(surface, seed, step, where)
     if seed_uv is None:
         seed_uv = (
@@ -381,7 +407,17 @@ def drape_outline(
     j_range = (int(np.floor(jv.min())) - 1, int(np.ceil(jv.max())) + 1)
     _check_size(i_range, j_range, step, where)
     net = build_net(
-        surface, seed, direction, step, i_range, j_range, np.asarray(seed_uv, float), warp_uv, virtual=trim
+        surface,
+        seed,
+        direction,
+        step,
+        i_range,
+        j_range,
+        np.asarray(seed_uv, float),
+        warp_uv,
+        virtual=trim,
+        seed_curve=seed_curve,
+        where=where,
     )
     if not trim:
         return _mesh_on_net(surface, outline, net, target_vertices, where)

@@ -31,6 +31,7 @@ KEYS = {
     "warp_angle_deg",
     "step_mm",
     "trim",
+    "seed_curve_mm",
     "comment",
 }
 
@@ -106,7 +107,23 @@ def drape_ply(
             where,
         )
     trim = validation.boolean(d, "trim", f"{where}: drape", False)
+    curve = None
+    if "seed_curve_mm" in d:
+        pts = validation.array(d, "seed_curve_mm", f"{where}: drape", min_len=2)
+        curve = frame.points(
+            np.array([validation.vector({"p": v}, "p", 3, f"{where}: drape 'seed_curve_mm'") for v in pts])
+        )
     outline = flat_outline(d, base, scale, where)
     return drape_outline(
-        surface, outline, seed, direction, float(step), seed_uv, float(angle), target_vertices, where, trim
+        surface,
+        outline,
+        seed,
+        direction,
+        float(step),
+        seed_uv,
+        float(angle),
+        target_vertices,
+        where,
+        trim,
+        curve,
     )

@@ -71,6 +71,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "instead of refusing it; the seed may then lie on the boundary (a corner)",
     )
     p.add_argument(
+        "--seed-curve",
+        type=Path,
+        default=None,
+        metavar="CSV",
+        help="fibre path on the tool that the warp follows from the seed: a text file of 'x, y, z' lines "
+        "(mm, the tool file's frame), through the seed",
+    )
+    p.add_argument(
         "--locking-angle",
         type=float,
         default=LOCKING_ANGLE_DEG["woven"],
@@ -133,6 +141,7 @@ def run(args: argparse.Namespace) -> int:
         args.vertices,
         where,
         trim=args.trim,
+        seed_curve=None if args.seed_curve is None else _read_curve(args.seed_curve),
     )
     t2 = time.perf_counter()
     tri = d.vertices[d.faces]
@@ -151,7 +160,9 @@ def run(args: argparse.Namespace) -> int:
         _plot(d, args.plot, f"{args.outline.name}: shear angle (deg), max {d.max_shear_deg:.1f}")
     ni, nj = d.net.xyz.shape[:2]
     print(
-        f"{args.outline.name}: flat {outline.area * 1e-6:.4f} m2, draped {draped * 1e-6:.4f} m2, "
+        f"{args.outline.name}: flat {outline.area * 1e-6:.4f} m2"
+        + ("" if d.trim is None else f" (trimmed {d.flat.area * 1e-6:.4f} m2)")
+        + f", draped {draped * 1e-6:.4f} m2, "
         f"max shear {d.max_shear_deg:.2f} deg; net {ni} x {nj} at {args.step:g} mm; "
         f"drape {t2 - t1:.2f} s (load {t1 - t0:.2f} s)"
     )
@@ -179,6 +190,29 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         print(f"plot written to {args.plot}")
     return 0
+
+
+def _read_curve(path: Path) -> np.ndarray:
+    """A polyline of 'x, y, z' lines (commas or spaces; '#' starts a comment)."""
+    from ...base import validation
+
+    where = f"seed curve {path}"
+    text = validation.read_bytes(path, where, validation.MAX_MESH_BYTES).decode("utf-8", "replace")
+    pts = []
+    for n, line in enumerate(text.splitlines(), 1):
+        line = line.split("#", 1)[0].replace(",", " ").split()
+        if not line:
+            continue
+        try:
+            p = [float(v) for v in line]
+        except ValueError:
+            p = []
+        if len(p) != 3 or not np.all(np.isfinite(p)):
+            raise InputError(f"{where}: line {n} is not three numbers x, y, z")
+        pts.append(p)
+    if len(pts) < 2:
+        raise InputError(f"{where}: needs at least two points")
+    return np.asarray(pts, float)
 
 
 def _write_pattern(path: Path, flat) -> None:
