@@ -261,3 +261,40 @@ def test_seed_curve_that_is_no_geodesic_is_followed():
     heading = np.degrees(np.arctan2(np.diff(gen[:, 1]), np.diff(gen[:, 0])))
     assert np.abs(heading - tangent).max() < 0.5
     assert np.ptp(heading) > 15.0  # it does turn: 300 mm of a 1000 mm radius is 17 deg
+
+
+def test_trimming_that_splits_the_ply_is_refused_in_one_line():
+    """Two plates 0..280 and 320..600 mm (a 40 mm gap): an outline across the gap would be two pieces,
+    each 270 x 200 mm from x = 10 (the seed's side) and 280 x 200 beyond; a ply is one piece."""
+    parts = []
+    for x0, x1 in ((0.0, 280.0), (320.0, 600.0)):
+        uv, faces = triangulate_polygon(box(x0, 0, x1, 600), 600)
+        parts.append((np.column_stack([uv, np.zeros(len(uv))]), faces))
+    v = np.vstack([parts[0][0], parts[1][0]])
+    f = np.vstack([parts[0][1], parts[1][1] + len(parts[0][0])])
+    plates = TriSurface(v, f, edge_mm=25.0)
+    with pytest.raises(InputError, match=r"ply X: trimming at the tool's edge splits the ply into 2 pieces "):
+        drape_outline(
+            plates,
+            box(10, 100, 590, 300),
+            np.array([100.0, 200, 0]),
+            np.array([1.0, 0, 0]),
+            S,
+            np.array([100.0, 200]),
+            where="ply X",
+            trim=True,
+        )
+
+
+def test_seed_curve_away_from_the_seed_is_refused(holed_plate):
+    line = np.array([[0.0, 200, 0], [600, 200, 0]])
+    with pytest.raises(InputError, match=r"ply X: the seed curve passes 100.0 mm from the seed point"):
+        drape_outline(
+            holed_plate,
+            box(0, 0, 100, 100),
+            np.array([100.0, 100, 0]),
+            np.array([1.0, 0, 0]),
+            S,
+            where="ply X",
+            seed_curve=line,
+        )
