@@ -298,3 +298,35 @@ def test_seed_curve_away_from_the_seed_is_refused(holed_plate):
             where="ply X",
             seed_curve=line,
         )
+
+
+def test_plybook_drape_ply_trimmed_at_the_tool_edge(tmp_path):
+    """The CLI case as a plybook ply: the 800 x 300 outline on the 600 mm plate keeps 600 x 300 mm."""
+    import json
+
+    from plyteam.core.inputs.plybook import load_plybook
+
+    _plate_obj(tmp_path / "plate.obj")
+    drape = {
+        "seed_mm": [300, 150, 0],
+        "direction": [1, 0, 0],
+        "outline": [[0, 0], [800, 0], [800, 300], [0, 300]],
+        "seed_uv": [300, 150],
+        "seed_curve_mm": [[0, 150, 0], [600, 150, 0]],
+    }
+    doc = {
+        "format": "plyteam.plybook/1",
+        "units": "mm",
+        "materials": {"fabric": {"class": "woven", "areal_weight_gsm": 300}},
+        "tool": {"mesh": "plate.obj"},
+        "plies": [{"id": "A", "sequence": 1, "material": "fabric", "thickness_mm": 0.3, "drape": drape}],
+    }
+    (tmp_path / "plybook.json").write_text(json.dumps(doc))
+    with pytest.raises(InputError, match="ply A.*the ply does not fit on the tool"):
+        load_plybook(tmp_path / "plybook.json")
+    doc["plies"][0]["drape"]["trim"] = True
+    (tmp_path / "plybook.json").write_text(json.dumps(doc))
+    (ply,) = load_plybook(tmp_path / "plybook.json").plies
+    assert ply.outline.area == pytest.approx(600 * 300, rel=1e-6)
+    assert ply.outline.bounds == pytest.approx((0, 0, 600, 300), abs=1e-3)
+    assert ply.vertices[:, 0].max() <= 600.0 + 1e-3
