@@ -30,6 +30,8 @@ KEYS = {
     "seed_uv",
     "warp_angle_deg",
     "step_mm",
+    "trim",
+    "seed_curve_mm",
 }
 
 
@@ -82,6 +84,10 @@ def drape_ply(
         )
     angle = validation.number(d, "warp_angle_deg", f"{where}: drape", 0.0, lo=-360.0, hi=360.0, unit="deg")
     if "boundary_mm" in d:
+        if "trim" in d:
+            raise InputError(
+                f"{where}: drape 'trim' cuts a flat 'outline' or 'dxf', not a 'boundary_mm' curve"
+            )
         if "outline" in d or "dxf" in d:
             raise InputError(f"{where}: drape takes one of 'outline', 'dxf' or 'boundary_mm'")
         pts = validation.array(d, "boundary_mm", f"{where}: drape", min_len=3)
@@ -97,7 +103,24 @@ def drape_ply(
             target_vertices,
             where,
         )
+    trim = validation.boolean(d, "trim", f"{where}: drape", False)
+    curve = None
+    if "seed_curve_mm" in d:
+        pts = validation.array(d, "seed_curve_mm", f"{where}: drape", min_len=2)
+        curve = frame.points(
+            np.array([validation.vector({"p": v}, "p", 3, f"{where}: drape 'seed_curve_mm'") for v in pts])
+        )
     outline = flat_outline(d, base, scale, where)
     return drape_outline(
-        surface, outline, seed, direction, float(step), seed_uv, float(angle), target_vertices, where
+        surface,
+        outline,
+        seed,
+        direction,
+        float(step),
+        seed_uv,
+        float(angle),
+        target_vertices,
+        where,
+        trim,
+        curve,
     )
