@@ -207,9 +207,11 @@ ROBOT_KEYS = frozenset(
         "span_min_mm",
         "span_max_mm",
         "base_radius_mm",
+        "model",
     }
 )
-AXIS_KEYS = frozenset({"origin_mm", "direction", "min_mm", "max_mm", "speed_mm_s"})
+AXIS_KEYS = frozenset({"origin_mm", "direction", "min_mm", "max_mm", "speed_mm_s", "accel_mm_s2"})
+MODEL_KEYS = frozenset({"urdf", "joints", "accelerations_deg_s2", "flange", "name"})
 GRIPPER_KEYS = frozenset({"id", "type", "mount"})
 TABLE_KEYS = frozenset({"center_mm", "size_mm", "top_mm", "angle_deg"})
 TIMING_KEYS = frozenset(Timing.__dataclass_fields__)
@@ -413,9 +415,7 @@ def _robot_model(md: Any, where: str, path: Path | None) -> ArmModel:
         raise InputError(
             f"{where}: 'model' must be a model name or an object with 'urdf' and 'joints', not {validation._show(md)}"
         )
-    unknown = sorted(set(md) - {"urdf", "joints", "accelerations_deg_s2", "flange", "name"})
-    if unknown:
-        raise InputError(f"{where}: model: unknown key {unknown[0]!r}")
+    validation.known_keys(md, MODEL_KEYS, f"{where}: model")
     from ..robot.urdf import load_urdf  # reads yourdfpy, which only URDF cells need
 
     w = f"{where}: model"
