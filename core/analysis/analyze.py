@@ -18,9 +18,13 @@ from ..geometry.measures import Curvature, Rect, SurfaceMap, curvature, enclosin
 from ..inputs.cell import Cell
 from ..inputs.materials import DEFAULTS, FROM_PLYBOOK
 from ..inputs.plybook import Material, Plybook
+from . import cellfit
+from .cellfit import Fix
 from .dependencies import DependencyGraph, Surface, dependencies
-from .feasibility import Feasibility, PlyProblem, beyond_reach, cell_layout, clashes, refine
+from .feasibility import Feasibility, PlyProblem, beyond_reach, cell_layout, clashes, reach_gaps, refine
 from .grippers import GripperOption, enumerate_options, fits_table, option_pads, table_transform
+from .overhang import Overhang, overhang
+from .table_turn import TableTurn, TurnSource, choose_turn
 
 SCHEMA = "plyteam.analysis/1"
 
@@ -39,12 +43,14 @@ class PlyAnalysis:
     bbox_mm: tuple[tuple[float, float, float], tuple[float, float, float]]
     table_transform: dict[str, Any]
     gripper_options: tuple[GripperOption, ...]
+    table_turn: TableTurn = TableTurn(0.0, TurnSource.LAYOUT)  # on the table end for end or not
     max_shear_deg: float | None = None  # plies draped by plyteam (core.drape): largest cell shear
     bending_length_mm: float | None = None  # for the sag prediction; None: the material names no class
     bending_length_source: str = "none"  # material | class default | none
     sag_dropped: tuple[GripperOption, ...] = ()  # predicted past max_sag_mm, the ply has better options
     every_option_sags: bool = False  # all options predicted past max_sag_mm: kept, flagged
     target_fit: TargetFit | None = None  # draped shape vs the tool's working side (core.drape_fit)
+    overhang: Overhang | None = None  # part of the target with no tool under it (core.analysis.overhang)
 
     @property
     def shear_locked(self) -> bool:
@@ -93,6 +99,7 @@ class PlyAnalysis:
             "weight_g": round(self.area_mm2 * 1e-6 * self.material.areal_weight_gsm, 2),
             "bbox_mm": {"lo": list(self.bbox_mm[0]), "hi": list(self.bbox_mm[1])},
             "table_transform": self.table_transform,
+            "table_turn": self.table_turn.to_json(),
             "gripper_options": [o.to_json() for o in self.gripper_options],
             "sag": {
                 "bending_length_mm": self.bending_length_mm,
@@ -101,6 +108,7 @@ class PlyAnalysis:
                 "dropped_options": [o.to_json() for o in self.sag_dropped],
             },
             "target_behind_tool": None if self.target_fit is None else self.target_fit.to_json(),
+            "overhang": None if self.overhang is None else self.overhang.to_json(),
         }
 
 
@@ -180,35 +188,47 @@ def analyze(plybook: Plybook, cell: Cell, keep_going: bool = False) -> Analysis:
             f"{'air-permeable ' if ply.material.air_permeable else ''}{ply.material.name}"
         )
         blocking: list[tuple[str, str]] = []
+        needed: list[Fix] = []
         if not fits_table(rect, cell.table):
+            fix = cellfit.table_size_fix(rect.length_mm, rect.width_mm, cell.table)
+            needed.append(fix)
             blocking.append(
                 (
                     "table",
                     f"flat pattern {rect.length_mm:.0f} x {rect.width_mm:.0f} mm does not fit the "
-                    f"table ({cell.table.size_mm[0]:.0f} x {cell.table.size_mm[1]:.0f} mm)",
+                    f"table ({cell.table.size_mm[0]:.0f} x {cell.table.size_mm[1]:.0f} mm; {fix.text()})",
                 )
             )
         far = beyond_reach(ply.vertices, cell)
         if far is not None:
+            fix = _anywhere_fix(cell, ply.vertices)
+            needed.append(fix)
             blocking.append(
                 (
                     "reach",
                     f"a point {far[0]:.0f} mm beyond every robot's reach at "
-                    f"({far[1][0]:.0f}, {far[1][1]:.0f}, {far[1][2]:.0f}) mm",
+                    f"({far[1][0]:.0f}, {far[1][1]:.0f}, {far[1][2]:.0f}) mm; {fix.text()}",
                 )
             )
         blocking += [("cell", c) for c in clashes(f"ply {ply.id}", ply.vertices, cell)]
         if any(k == "table" for k, _r in blocking):
-            problems.append(PlyProblem(ply.id, summary, tuple(blocking)))
+            problems.append(PlyProblem(ply.id, summary, tuple(blocking), tuple(needed)))
             continue
         smap = SurfaceMap(ply.vertices, ply.faces, ply.uv, ply.outline)
-        tt = table_transform(rect, cell.table)
-        options, why = enumerate_options(
+        turn = choose_turn(rect, ply.uv, ply.vertices, cell, ply.table_turn_deg)
+        tt = table_transform(rect, cell.table, turn.deg)
+        options, why, fixes = enumerate_options(
             ply.id, ply.outline, rect, curv.kind, ply.material.air_permeable, smap, cell, tt
         )
         if not options or blocking:
             problems.append(
-                PlyProblem(ply.id, summary, tuple(blocking + why) or (("cell", "the cell has no grippers"),))
+                PlyProblem(
+                    ply.id,
+                    summary,
+                    tuple(blocking + why) or (("cell", "the cell has no grippers"),),
+                    tuple(needed),
+                    tuple(fixes),
+                )
             )
             continue
         c_mm, c_src = bending_length_of(ply.material)
@@ -233,6 +253,7 @@ def analyze(plybook: Plybook, cell: Cell, keep_going: bool = False) -> Analysis:
                     "offset_mm": [round(float(x), 3) for x in t],
                     "z_mm": float(z),
                 },
+                table_turn=turn,
                 gripper_options=tuple(options),
                 max_shear_deg=None if ply.shear_deg is None else float(np.nanmax(np.abs(ply.shear_deg))),
                 bending_length_mm=c_mm,
@@ -240,6 +261,7 @@ def analyze(plybook: Plybook, cell: Cell, keep_going: bool = False) -> Analysis:
                 sag_dropped=tuple(dropped),
                 every_option_sags=all_sag,
                 target_fit=target_fit(tool_fit, ply.vertices, cell.acceptance.inside_tool_mm),
+                overhang=overhang(tool_fit.surface, ply.vertices, smap, ply.outline),
             )
         )
     feas = Feasibility(tuple(problems), tuple(cell_issues))
@@ -253,6 +275,13 @@ def analyze(plybook: Plybook, cell: Cell, keep_going: bool = False) -> Analysis:
     ]
     graph = dependencies(surfaces, plybook.stacking)
     return Analysis(plybook.name, plybook.path, cell, tuple(results), graph, feas)
+
+
+def _anywhere_fix(cell: Cell, vertices: np.ndarray) -> Fix:
+    """The smallest change of one robot that brings every point beyond all robots' reach within its."""
+    far = vertices[reach_gaps(vertices, cell) > 0]
+    fixes = [cellfit.anywhere_fix(cell, r, far) for r in cell.robots]
+    return min((f for f in fixes if f.changes), key=lambda f: f.size_mm)
 
 
 def bending_length_of(material: Material) -> tuple[float | None, str]:

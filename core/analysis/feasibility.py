@@ -14,6 +14,7 @@ import shapely
 from shapely.geometry import LineString, Polygon
 
 from ..inputs.cell import Cell, Robot, Table
+from .cellfit import Fix
 
 #: the tool mesh is refined to this edge length before the clash tests, so coarse CAD meshes count
 SAMPLE_EDGE_MM = 50.0
@@ -21,11 +22,23 @@ SAMPLE_EDGE_MM = 50.0
 
 @dataclass(frozen=True)
 class PlyProblem:
-    """Why one ply cannot be handled: ``(gripper type | "table" | "reach" | "cell", reason)`` pairs."""
+    """Why one ply cannot be handled: ``(gripper type | "table" | "reach" | "cell", reason)`` pairs.
+
+    ``needed``: cell changes that must all be made (the table's size, the ply-level reach);
+    ``alternatives``: changes of which any one gives the ply an option (a robot's reach refusals).
+    """
 
     ply_id: str
     summary: str  # "500 x 400 mm, double-curved, prepreg"
     reasons: tuple[tuple[str, str], ...]
+    needed: tuple[Fix, ...] = ()
+    alternatives: tuple[Fix, ...] = ()
+
+    def suggestion(self) -> tuple[Fix, ...]:
+        """The smallest cell change that fixes this ply's refusals: every needed one and the smallest
+        alternative (none when no refusal is a matter of the cell's dimensions)."""
+        best = min(self.alternatives, key=lambda f: f.size_mm) if self.alternatives else None
+        return self.needed + ((best,) if best is not None else ())
 
     def line(self) -> str:
         by_type: dict[str, list[str]] = {}
@@ -41,6 +54,7 @@ class PlyProblem:
             "id": self.ply_id,
             "summary": self.summary,
             "reasons": [{"gripper_type": k, "reason": r} for k, r in dict.fromkeys(self.reasons)],
+            "cell_changes": [c.to_json() for f in self.suggestion() for c in f.changes],
         }
 
 
@@ -153,6 +167,13 @@ def cell_layout(cell: Cell) -> list[str]:
 
 def beyond_reach(points: np.ndarray, cell: Cell) -> tuple[float, np.ndarray] | None:
     """How far the worst point lies beyond every robot's reach (carriage anywhere), or None."""
+    gap = reach_gaps(points, cell)
+    k = int(np.argmax(gap))
+    return (float(gap[k]), points[k]) if gap[k] > 0 else None
+
+
+def reach_gaps(points: np.ndarray, cell: Cell) -> np.ndarray:
+    """Per point, how far (mm) it lies beyond the nearest robot's reach, carriage anywhere (< 0: within)."""
     gap = np.full(len(points), np.inf)
     for r in cell.robots:
         a, b = r.shoulder(r.axis.min_mm), r.shoulder(r.axis.max_mm)
@@ -160,5 +181,4 @@ def beyond_reach(points: np.ndarray, cell: Cell) -> tuple[float, np.ndarray] | N
         t = np.clip(((points - a) @ ab) / max(float(ab @ ab), 1e-12), 0.0, 1.0)
         d = np.linalg.norm(points - (a + t[:, None] * ab), axis=1) - r.reach_mm
         gap = np.minimum(gap, d)
-    k = int(np.argmax(gap))
-    return (float(gap[k]), points[k]) if gap[k] > 0 else None
+    return gap

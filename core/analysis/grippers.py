@@ -21,7 +21,7 @@ from shapely.ops import polylabel
 from ..drape.sag import Pad
 from ..geometry.measures import FLAT_RADIUS_MM, Rect, SurfaceMap, circle_radius, rotation_2d
 from ..inputs.cell import Cell, GripperType, Robot, Table
-from . import arm
+from . import arm, cellfit
 
 
 @dataclass(frozen=True)
@@ -71,9 +71,10 @@ def _vec(v: np.ndarray, nd: int = 6) -> list[float]:
     return [round(float(x), nd) + 0.0 for x in v]
 
 
-def table_transform(rect: Rect, table: Table) -> tuple[float, np.ndarray, float]:
-    """Angle (deg), offset and height that lay the flat pattern on the table, long side along its x."""
-    angle = table.angle_deg - rect.angle_deg
+def table_transform(rect: Rect, table: Table, turn_deg: float = 0.0) -> tuple[float, np.ndarray, float]:
+    """Angle (deg), offset and height that lay the flat pattern on the table, long side along its x
+    (``turn_deg`` 180: end for end, :mod:`table_turn`), centred on the table."""
+    angle = table.angle_deg - rect.angle_deg + turn_deg
     a = np.radians(angle)
     rot = rotation_2d(a)
     t = np.asarray(table.center_mm) - rot @ np.asarray(rect.center_uv)
@@ -274,14 +275,10 @@ def _pose_geometry(
     d = p.direction / np.linalg.norm(p.direction)
     xy, dxy = rot @ p.center + t, rot @ d
     table_xyz = np.array([xy[0], xy[1], z])
-    ends = _on_ply(smap.outline, p.center, d, gt.length_mm / 2)
-    pts, nrm = smap.point(np.array([ends[0], p.center, ends[1]]))
-    pos, n = pts[1], nrm[1]
+    pos, n, bend = _drop_geometry(p, gt, smap)
     tan = smap.tangent(p.center[None, :], d)[0]
     tan = tan - np.dot(tan, n) * n
     tan /= np.linalg.norm(tan)
-    rad = circle_radius(pts[0], pts[1], pts[2])
-    bend = None if rad > FLAT_RADIUS_MM else rad
     uv_angle = float(np.degrees(np.arctan2(d[1], d[0])))  # in the flat pattern; `direction` is the world one
     grip = {
         "gripper": gripper,
@@ -300,6 +297,30 @@ def _pose_geometry(
         "bend_radius_mm": _r(bend, 2),
     }
     return _Pose(grip, drop, table_xyz, pos, bend)
+
+
+def _drop_geometry(
+    p: Placement, gt: GripperType, smap: SurfaceMap
+) -> tuple[np.ndarray, np.ndarray, float | None]:
+    """Drop point, normal and the radius (mm) the footprint bends to along its length (None: flat).
+
+    The radius is the circle through the ends of the footprint's centre line where it lies on the ply
+    and its centre: what the gripper's own bending must follow, whoever carries it."""
+    d = p.direction / np.linalg.norm(p.direction)
+    ends = _on_ply(smap.outline, p.center, d, gt.length_mm / 2)
+    pts, nrm = smap.point(np.array([ends[0], p.center, ends[1]]))
+    rad = circle_radius(pts[0], pts[1], pts[2])
+    return pts[1], nrm[1], None if rad > FLAT_RADIUS_MM else rad
+
+
+def bend_refusal(placements: list[Placement], gt: GripperType, smap: SurfaceMap) -> str | None:
+    """Why these footprints cannot be laid by ``gt`` (one of them must bend tighter than the gripper
+    can), or None. A property of the footprints alone, so it holds for every option kind (single,
+    pair, team, team of pairs) and is checked before anything that depends on robots or spans."""
+    bends = [b for b in (_drop_geometry(p, gt, smap)[2] for p in placements) if b is not None]
+    if bends and min(bends) < gt.min_bend_radius_mm:
+        return f"must bend to {min(bends):.0f} mm < {gt.min_bend_radius_mm:.0f} mm (the gripper's minimum)"
+    return None
 
 
 #: a drop whose normal leans further than this from the vertical away from the robot faces the far
@@ -330,24 +351,54 @@ def faces_away(robot: Robot, a: float, drop_xyz: np.ndarray, normal: np.ndarray)
     return lean if lean > FAR_SIDE_DEG else None
 
 
-def _reach(robot: Robot, poses: list[_Pose], team: bool = False) -> tuple[float | None, str | None]:
-    """Drop axis position of ``robot`` for its poses, or None and the reason it cannot."""
+@dataclass(frozen=True)
+class _Reach:
+    """Where ``robot`` lays its poses (carriage ``a``), or why not and the cell change that fixes it."""
+
+    a: float | None
+    reason: str | None = None
+    fix: cellfit.Fix | None = None
+
+
+def _reach(cell: Cell, robot: Robot, poses: list[_Pose], team: bool = False) -> _Reach:
+    """Drop axis position of ``robot`` for its poses, or None and the reason it cannot: a reach refusal
+    says by how much and which cell change fixes it (:mod:`cellfit`)."""
     drops = np.array([p.drop_xyz for p in poses])
     grips = np.array([p.table_xyz for p in poses])
     if not robot.reaches(robot.table_axis_mm, grips):
-        return None, f"{robot.id} cannot reach the grip points on the table"
-    a = robot.axis.position_of(float(drops[:, 0].mean()))
+        dist = cellfit.farthest(robot, robot.table_axis_mm, grips)
+        fix = cellfit.table_pick_fix(cell, robot, grips)
+        return _Reach(
+            None,
+            f"{robot.id} cannot reach the grip points on the table ({dist:.0f} mm > reach "
+            f"{robot.reach_mm:.0f} mm, {dist - robot.reach_mm:.0f} mm short, from table_axis_mm "
+            f"{robot.table_axis_mm:g}; {fix.text()})",
+            fix,
+        )
+    wanted = float(robot.axis.position_of(float(drops[:, 0].mean())))
+    d = np.asarray(robot.axis.direction, float)
+    if abs(d[0]) > 1e-9:  # abreast of the drops, before the range clamps it
+        wanted = (float(drops[:, 0].mean()) - robot.axis.origin_mm[0]) / d[0]
+    a = robot.axis.clamp(wanted)
     if not robot.reaches(a, drops):
-        dist = np.linalg.norm(drops - robot.shoulder(a), axis=1).max()
-        return None, f"{robot.id} cannot reach the drop ({dist:.0f} mm > reach {robot.reach_mm:.0f} mm)"
+        dist = cellfit.farthest(robot, a, drops)
+        fix = cellfit.drop_fix(cell, robot, wanted, drops)
+        return _Reach(
+            None,
+            f"{robot.id} cannot reach the drop ({dist:.0f} mm > reach {robot.reach_mm:.0f} mm, "
+            f"{dist - robot.reach_mm:.0f} mm short; {fix.text()})",
+            fix,
+        )
     for p in poses:
         lean = faces_away(robot, a, p.drop_xyz, np.asarray(p.drop["normal"], float))
         if lean is not None:
-            return None, (
+            return _Reach(
+                None,
                 f"{robot.id} cannot lay it: the drop faces the far side of the tool (normal {lean:.0f}° "
-                f"from vertical away from {robot.id}, more than {FAR_SIDE_DEG:.0f}°)"
+                f"from vertical away from {robot.id}, more than {FAR_SIDE_DEG:.0f}°)",
             )
-    return _beside_pedestal(robot, a, drops, _wrists(robot, poses, team))
+    b, why = _beside_pedestal(robot, a, drops, _wrists(robot, poses, team))
+    return _Reach(b, why)
 
 
 def _wrists(robot: Robot, poses: list[_Pose], team: bool) -> list[np.ndarray]:
@@ -391,6 +442,14 @@ def _beside_pedestal(
     )
 
 
+def _both(got1: _Reach, got2: _Reach) -> cellfit.Fix | None:
+    """A team needs both robots: the fix is both fixes, or None when one of them has none."""
+    need = [g for g in (got1, got2) if g.a is None]
+    if any(g.fix is None for g in need):
+        return None
+    return cellfit.Fix(tuple(c for g in need for c in g.fix.changes))  # type: ignore[union-attr]
+
+
 def enumerate_options(
     ply_id: str,
     outline: Polygon,
@@ -400,22 +459,26 @@ def enumerate_options(
     smap: SurfaceMap,
     cell: Cell,
     tt: tuple[float, np.ndarray, float],
-) -> tuple[list[GripperOption], list[tuple[str, str]]]:
+) -> tuple[list[GripperOption], list[tuple[str, str]], list[cellfit.Fix]]:
     """All feasible options (stable order: gripper type, then single/pair per robot, then teams).
 
     ``why`` holds ``(gripper type, reason)`` for every way that did not work, for the types some robot
-    carries only, so that a ply without options can be explained type by type.
+    carries only, so that a ply without options can be explained type by type; ``fixes`` the cell
+    changes that would make one of those ways work (reach refusals, :mod:`cellfit`).
     """
     options: list[GripperOption] = []
     why: list[tuple[str, str]] = []
+    fixes: list[cellfit.Fix] = []
     for gt in cell.gripper_types.values():
         cache: dict[int, _Pose] = {}
         holders = [r for r in cell.robots if r.grippers_of(gt.name)]
         if not holders:
             continue
 
-        def no(reason: str, name: str = gt.name) -> None:
+        def no(reason: str, fix: cellfit.Fix | None = None, name: str = gt.name) -> None:
             why.append((name, reason))
+            if fix is not None and fix.changes:
+                fixes.append(fix)
 
         if air_permeable and gt.vacuum:
             no("vacuum gripper on air-permeable material")
@@ -428,16 +491,18 @@ def enumerate_options(
             if pl.coverage < gt.min_coverage:
                 no(f"only {pl.coverage:.0%} of the gripper on the ply (needs {gt.min_coverage:.0%})")
                 continue
+            bent = bend_refusal([pl], gt, smap)
+            if bent is not None:
+                no(bent)
+                continue
             for r in holders:
                 g = r.grippers_of(gt.name)[0]
                 pose = _pose(g.id, pl, gt, smap, tt, cache)
-                if pose.bend is not None and pose.bend < gt.min_bend_radius_mm:
-                    no(f"must bend to {pose.bend:.0f} mm < {gt.min_bend_radius_mm:.0f} mm")
-                    break
-                a, reason = _reach(r, [pose])
-                if a is None:
-                    no(str(reason))
+                got = _reach(cell, r, [pose])
+                if got.a is None:
+                    no(str(got.reason), got.fix)
                     continue
+                a = got.a
                 options.append(
                     GripperOption(
                         len(options),
@@ -463,8 +528,10 @@ def enumerate_options(
             )
             continue
         span = float(np.linalg.norm(rims[1].center - rims[0].center))
-        poses_ok = True
-        for r in holders:  # two grippers of one robot
+        bent = bend_refusal(list(rims), gt, smap)  # before spans: a long course fails those first
+        if bent is not None:
+            no(bent)
+        for r in holders if bent is None else ():  # two grippers of one robot
             gs = r.grippers_of(gt.name)
             if len(gs) < 2:
                 no(
@@ -473,17 +540,19 @@ def enumerate_options(
                 )
                 continue
             if not r.span_min_mm <= span <= r.span_max_mm:
-                no(f"rims {span:.0f} mm apart, {r.id} spans {r.span_min_mm:.0f}..{r.span_max_mm:.0f} mm")
+                fix = cellfit.span_fix(cell, r, span)
+                no(
+                    f"rims {span:.0f} mm apart, {r.id} spans {r.span_min_mm:.0f}..{r.span_max_mm:.0f} mm "
+                    f"({fix.text()})",
+                    fix,
+                )
                 continue
             poses = [_pose(gs[k].id, rims[k], gt, smap, tt, cache) for k in range(2)]
-            if any(p.bend is not None and p.bend < gt.min_bend_radius_mm for p in poses):
-                no(f"must bend tighter than {gt.min_bend_radius_mm:.0f} mm")
-                poses_ok = False
-                break
-            a, reason = _reach(r, poses)
-            if a is None:
-                no(str(reason))
+            got = _reach(cell, r, poses)
+            if got.a is None:
+                no(str(got.reason), got.fix)
                 continue
+            a = got.a
             options.append(
                 GripperOption(
                     len(options),
@@ -497,15 +566,14 @@ def enumerate_options(
                     span,
                 )
             )
-        if not poses_ok:
-            continue
         if len(holders) < 2:
             no(f"no team: only {holders[0].id} carries a {gt.name}")
             continue
-        if span < cell.team_span_min_mm:
-            no(f"rims {span:.0f} mm apart, a team needs {cell.team_span_min_mm:.0f} mm")
+        if bent is None and span < cell.team_span_min_mm:
+            fix = cellfit.team_span_fix(cell, span)
+            no(f"rims {span:.0f} mm apart, a team needs {cell.team_span_min_mm:.0f} mm ({fix.text()})", fix)
             continue
-        for r1, r2 in combinations(holders, 2):  # one gripper of each robot
+        for r1, r2 in combinations(holders, 2) if bent is None else ():  # one gripper of each robot
             g1, g2 = r1.grippers_of(gt.name)[0], r2.grippers_of(gt.name)[0]
             best = None
             for order in ((0, 1), (1, 0)):
@@ -513,11 +581,13 @@ def enumerate_options(
                     _pose(g1.id, rims[order[0]], gt, smap, tt, cache),
                     _pose(g2.id, rims[order[1]], gt, smap, tt, cache),
                 ]
-                a1, why1 = _reach(r1, poses[:1], team=True)
-                a2, why2 = _reach(r2, poses[1:], team=True)
-                if a1 is None or a2 is None:
-                    no(f"team {r1.id}+{r2.id}: {why1 or why2}")
+                got1 = _reach(cell, r1, poses[:1], team=True)
+                got2 = _reach(cell, r2, poses[1:], team=True)
+                if got1.a is None or got2.a is None:
+                    bad = got1 if got1.a is None else got2
+                    no(f"team {r1.id}+{r2.id}: {bad.reason}", _both(got1, got2))
                     continue
+                a1, a2 = got1.a, got2.a
                 cost = float(
                     np.linalg.norm(poses[0].drop_xyz - r1.shoulder(a1))
                     + np.linalg.norm(poses[1].drop_xyz - r2.shoulder(a2))
@@ -541,7 +611,7 @@ def enumerate_options(
                 )
         if cell.max_grippers_per_ply >= 4:
             options += _team_of_pairs(outline, rect, gt, holders, smap, tt, cell, len(options), no)
-    return options, why
+    return options, why, fixes
 
 
 def _team_of_pairs(
@@ -564,6 +634,10 @@ def _team_of_pairs(
     if min(p.coverage for p in spots) < gt.min_coverage:
         no(f"team of pairs: only {min(p.coverage for p in spots):.0%} of a gripper on the ply")
         return []
+    bent = bend_refusal(spots, gt, smap)
+    if bent is not None:
+        no(f"team of pairs: {bent}")
+        return []
     spacing = float(np.linalg.norm(spots[1].center - spots[0].center))
     out: list[GripperOption] = []
     if 2 * spacing < cell.team_span_min_mm:  # the two robots' pairs, centre to centre
@@ -582,14 +656,13 @@ def _team_of_pairs(
             poses = [_pose(g1[k].id, first[k], gt, smap, tt) for k in range(2)] + [
                 _pose(g2[k].id, second[k], gt, smap, tt) for k in range(2)
             ]
-            if any(p.bend is not None and p.bend < gt.min_bend_radius_mm for p in poses):
-                no(f"team of pairs: must bend tighter than {gt.min_bend_radius_mm:.0f} mm")
-                return out
-            a1, why1 = _reach(r1, poses[:2], team=True)
-            a2, why2 = _reach(r2, poses[2:], team=True)
-            if a1 is None or a2 is None:
-                no(f"team of pairs {r1.id}+{r2.id}: {why1 or why2}")
+            got1 = _reach(cell, r1, poses[:2], team=True)
+            got2 = _reach(cell, r2, poses[2:], team=True)
+            if got1.a is None or got2.a is None:
+                bad = got1 if got1.a is None else got2
+                no(f"team of pairs {r1.id}+{r2.id}: {bad.reason}", _both(got1, got2))
                 continue
+            a1, a2 = got1.a, got2.a
             cost = sum(
                 float(np.linalg.norm(p.drop_xyz - r.shoulder(a)))
                 for p, r, a in zip(poses, (r1, r1, r2, r2), (a1, a1, a2, a2), strict=True)

@@ -77,6 +77,9 @@ class Ply:
     boundary: np.ndarray = field(default_factory=lambda: np.zeros(0, int))  # outer-ring vertex loop
     holes: tuple[np.ndarray, ...] = ()  # vertex loops of cut-outs
     shear_deg: np.ndarray | None = None  # per face, when plyteam draped the ply (core.drape)
+    #: how the flat pattern lies on the pick table, turned 0 or 180 degrees from the table layout;
+    #: None: the analysis chooses from the drop (core.analysis.table_turn)
+    table_turn_deg: float | None = None
 
     @property
     def boundary_vertices(self) -> np.ndarray:
@@ -300,6 +303,7 @@ def _load_ply(
     seq = validation.integer(pd, "sequence", where, k + 1, lo=0, hi=1_000_000)
     material = _material(pd.get("material"), materials, where)
     thick = validation.number(pd, "thickness_mm", where, 0.25, lo=0.0, hi=MAX_THICKNESS_MM, unit="mm")
+    turn = _table_turn(pd, where)
 
     if "mesh" in pd:
         mesh_path = confined(base, pd["mesh"], where, "mesh")
@@ -338,7 +342,19 @@ def _load_ply(
         verts, faces, uv = d.vertices, d.faces, d.uv
         outline, loop, holes = meshing.outline_loops(uv, faces)
         return Ply(
-            pid, seq, material, float(thick), verts, faces, uv, outline, "drape", loop, holes, d.shear_deg
+            pid,
+            seq,
+            material,
+            float(thick),
+            verts,
+            faces,
+            uv,
+            outline,
+            "drape",
+            loop,
+            holes,
+            d.shear_deg,
+            turn,
         )
     else:
         raise InputError(f"{where}: needs a 'mesh' file or an 'outline' with a 'mapping' (or a 'drape')")
@@ -347,7 +363,19 @@ def _load_ply(
             f"{where}: the draped ply lies beyond {10 * MAX_LENGTH_MM:g} mm or is not finite "
             "(check 'units' and the mapping)"
         )
-    return Ply(pid, seq, material, float(thick), verts, faces, uv, outline, source, loop, holes)
+    return Ply(
+        pid, seq, material, float(thick), verts, faces, uv, outline, source, loop, holes, table_turn_deg=turn
+    )
+
+
+def _table_turn(pd: dict[str, Any], where: str) -> float | None:
+    """The ply's optional ``table_turn_deg``: 0 or 180 (the flat pattern turned end for end on the table)."""
+    if "table_turn_deg" not in pd:
+        return None
+    v = validation.number(pd, "table_turn_deg", where, lo=-360.0, hi=360.0, unit="deg")
+    if v % 360.0 not in (0.0, 180.0):
+        raise InputError(f"{where}: 'table_turn_deg' must be 0 or 180, not {v:g}")
+    return float(v % 360.0)
 
 
 def _check_extent(ply: Ply, the_tool: Tool, where: str) -> None:

@@ -6,11 +6,13 @@ import argparse
 import time
 from pathlib import Path
 
+from ...analysis import cellfit
 from ...analysis.analyze import Analysis, FeasibilityError, analyze
+from ...analysis.table_turn import TurnSource
 from ...base.atomic import write_json
 from ...base.errors import InputError
 from ...inputs.cell import load_cell
-from ...inputs.plybook import load_plybook
+from ...inputs.plybook import load_plybook, read_json
 
 HELP = "analyse a plybook: ply properties, gripper options, dependency matrix (writes analysis.json)"
 
@@ -23,6 +25,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--plots", type=Path, default=None, metavar="DIR", help="write PNG figures into DIR")
     p.add_argument("--quiet", action="store_true", help="no table, only the summary line")
+    p.add_argument(
+        "--suggest-cell",
+        action="store_true",
+        help="print the smallest cell changes (cell.json keys, old -> new) that fix the reach/fit refusals; "
+        "writes no analysis",
+    )
+    p.add_argument(
+        "--out-cell",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="with --suggest-cell: write the cell with the changes made to FILE",
+    )
     p.add_argument(
         "--keep-going",
         action="store_true",
@@ -69,6 +84,19 @@ def sag_notes(analysis: Analysis) -> list[str]:
                 f"{fit.limit_mm:g} mm behind the tool's working side (up to {fit.max_mm:.1f} mm): no lay-up can "
                 "reach them, so its simulated deviation includes them (re-drape it on this tool)"
             )
+    for p in analysis.plies:
+        if p.table_turn.source is TurnSource.DROP:
+            lines.append(
+                f"note: ply {p.id} lies on the table turned 180° (its long side runs against the table's along "
+                "the rails at the drop): each robot picks the end it lays; set its 'table_turn_deg' to override"
+            )
+    for p in analysis.plies:
+        if p.overhang is not None:
+            lines.append(
+                f"warning: ply {p.id}: {p.overhang.area_mm2:.0f} mm² ({100 * p.overhang.share:.1f} % of the ply) "
+                "of its target overhangs the tool, with no mould under it: the cloth will hang off there "
+                "(trim the flat pattern at the tool's edge or support it)"
+            )
     for name in dict.fromkeys(p.material.name for p in analysis.plies if p.bending_length_mm is None):
         lines.append(
             f"note: material {name} names no class or bending length: its plies get no sag prediction"
@@ -103,6 +131,43 @@ def table(analysis: Analysis) -> str:
     return "\n".join(lines)
 
 
+def suggest_cell(book, cell, cell_path: Path, out_cell: Path | None) -> int:
+    """``--suggest-cell``: the refusals, the fix of each ply and the merged cell diff (exit 0)."""
+    try:
+        report = analyze(book, cell, keep_going=True).feasibility
+    except FeasibilityError as exc:
+        report = exc.report
+    if report.ok:
+        print(f"the cell fits every ply of {book.name}: no change")
+        return 0
+    print(report.table())
+    print()
+    fixes = []
+    for p in report.plies:
+        got = p.suggestion()
+        fixes += got
+        if got:
+            print(f"ply {p.ply_id}: " + "; ".join(f.text() for f in got))
+        else:
+            print(f"ply {p.ply_id}: no change of the cell's dimensions fixes it (see the reasons above)")
+    changes, conflicts = cellfit.merge(fixes)
+    if report.cell:
+        print("the cell/tool clashes above need the layout moved by hand: no change suggested for them")
+    print()
+    if not changes:
+        print("no cell change suggested")
+        return 0
+    print(f"suggested cell changes ({cell_path}, key: old → new):")
+    for c in changes:
+        print(f"  {c.label}: {cellfit.show(c.old)} → {cellfit.show(c.new)}")
+    for line in conflicts:
+        print(f"  conflict: {line}")
+    if out_cell is not None:
+        write_json(out_cell, cellfit.apply(read_json(cell_path, "cell"), changes))
+        print(f"suggested cell written to {out_cell} (analyse again with --cell {out_cell})")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     book = load_plybook(args.plybook)
@@ -110,6 +175,10 @@ def run(args: argparse.Namespace) -> int:
     if cell_path is None:
         raise InputError(f"plybook {args.plybook}: no cell file given (--cell) and none beside the plybook")
     cell = load_cell(cell_path)
+    if args.out_cell is not None and not args.suggest_cell:
+        raise InputError("analyze: --out-cell needs --suggest-cell")
+    if args.suggest_cell:
+        return suggest_cell(book, cell, Path(cell_path), args.out_cell)
     t1 = time.perf_counter()
     try:
         result = analyze(book, cell, keep_going=args.keep_going)
