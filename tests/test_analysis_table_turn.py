@@ -96,3 +96,34 @@ def test_plan_and_layout_lay_the_turned_course(tmp_path):
         assert float(np.linalg.norm(uv_mm[k] - corner)) < 1e-6
         assert f.flat[k, 0] * 1000.0 == pytest.approx(table_x, abs=0.5)
         assert f.target[k, 0] * 1000.0 == pytest.approx(target_x, abs=0.5)
+
+
+def test_a_flip_uv_export_is_turned(tmp_path):
+    """The issue's case: a mesh course (x 400..3400, s -200..200 on the crown) exported seen from the
+    mould side, so its UVs need ``flip_uv``: loaded, u = -x runs against X. Rectangle centre (-1900, 0), angle 0; turned, the
+    offset is (-1700, 0) - R(180)·(-1900, 0) = (-3600, 0): the drop at x = 3305 (u = -3305) is picked
+    at table x = 3305 - 3600 = -295, the one at x = 495 at -3105, in the drops' order along the rails."""
+    import numpy as np
+    from analysis_helpers import cylinder_point
+    from plyteam.core.geometry import meshing
+    from shapely.geometry import Polygon
+
+    folder = tmp_path / "flip"
+    (folder / "meshes").mkdir(parents=True)
+    xs, faces = meshing.triangulate_polygon(
+        Polygon([(400, -200), (3400, -200), (3400, 200), (400, 200)]), 2000
+    )
+    verts = cylinder_point(xs[:, 0], xs[:, 1])
+    # seen from the mould side: the export's v runs the other way round the arc; flip_uv mirrors u, so
+    # the loaded pattern is (x, s) turned 180°: u = -x
+    meshing.write_obj(folder / "meshes/C.obj", verts, faces, xs * np.array([1.0, -1.0]))
+    ply = {"id": "C", "sequence": 1, "material": {"name": "prepreg"}, "mesh": "meshes/C.obj", "flip_uv": True}
+    book = load_plybook(write_book(folder, [ply]))
+    c = analyze(book, load_cell(book.default_cell)).ply("C")
+    assert (c.table_turn.deg, c.table_turn.source.value) == (180.0, "drop")
+    assert c.table_transform["offset_mm"] == pytest.approx([-3600.0, 0.0], abs=1e-3)
+    (team,) = [o for o in c.gripper_options if o.kind == "team"]
+    xs = sorted(
+        (g["position_mm"][0], d["position_mm"][0]) for g, d in zip(team.grips, team.drops, strict=True)
+    )
+    assert xs == [pytest.approx((-3105.0, 495.0), abs=1.0), pytest.approx((-295.0, 3305.0), abs=1.0)]

@@ -233,6 +233,7 @@ def analyze(plybook: Plybook, cell: Cell, keep_going: bool = False) -> Analysis:
             continue
         c_mm, c_src = bending_length_of(ply.material)
         options, dropped, all_sag = screen_sag(options, ply.outline, cell, c_mm)
+        on_tool = tool_fit.surface.project(ply.vertices)  # once, for the target's depth and overhang
         lo = tuple(round(float(x), 3) for x in ply.vertices.min(axis=0))
         hi = tuple(round(float(x), 3) for x in ply.vertices.max(axis=0))
         angle, t, z = tt
@@ -260,8 +261,8 @@ def analyze(plybook: Plybook, cell: Cell, keep_going: bool = False) -> Analysis:
                 bending_length_source=c_src,
                 sag_dropped=tuple(dropped),
                 every_option_sags=all_sag,
-                target_fit=target_fit(tool_fit, ply.vertices, cell.acceptance.inside_tool_mm),
-                overhang=overhang(tool_fit.surface, ply.vertices, smap, ply.outline),
+                target_fit=target_fit(tool_fit, ply.vertices, cell.acceptance.inside_tool_mm, on_tool),
+                overhang=overhang(tool_fit.surface, ply.vertices, smap, ply.outline, on_tool),
             )
         )
     feas = Feasibility(tuple(problems), tuple(cell_issues))

@@ -46,15 +46,22 @@ class Overhang:
         return {"area_mm2": round(self.area_mm2, 1), "percent_of_ply": round(100.0 * self.share, 2)}
 
 
-def unsupported(tool: TriSurface, points: np.ndarray) -> np.ndarray:
-    """Which ``points`` (world mm) have no tool under them (off its edge, :data:`SIDEWAYS_MM`)."""
-    foot, _face, height = tool.project(points)
+def unsupported(tool: TriSurface, points: np.ndarray, projection: tuple | None = None) -> np.ndarray:
+    """Which ``points`` (world mm) have no tool under them (off its edge, :data:`SIDEWAYS_MM`).
+    ``projection``: ``tool.project(points)`` when the caller has it already."""
+    foot, _face, height = tool.project(points) if projection is None else projection
     dist2 = np.einsum("ij,ij->i", points - foot, points - foot)
     sideways = np.sqrt(np.maximum(dist2 - height * height, 0.0))
     return sideways > np.maximum(SIDEWAYS_MM, np.abs(height))
 
 
-def overhang(tool: TriSurface, vertices: np.ndarray, smap: SurfaceMap, outline: Polygon) -> Overhang | None:
+def overhang(
+    tool: TriSurface,
+    vertices: np.ndarray,
+    smap: SurfaceMap,
+    outline: Polygon,
+    projection: tuple | None = None,
+) -> Overhang | None:
     """The ply's overhang, or None when every vertex of its target lies on the tool.
 
     The mesh's vertices (boundary included) are tested first, so a ply on the tool costs one
@@ -62,7 +69,7 @@ def overhang(tool: TriSurface, vertices: np.ndarray, smap: SurfaceMap, outline: 
     :data:`MIN_STEP_MM` or coarser for large plies), mapped onto its target and tested point by point:
     the area is the ply's times the share of samples off the tool.
     """
-    if not unsupported(tool, np.asarray(vertices, float)).any():
+    if not unsupported(tool, np.asarray(vertices, float), projection).any():
         return None
     area = float(outline.area)
     step = max(MIN_STEP_MM, float(np.sqrt(area / MAX_SAMPLES)))

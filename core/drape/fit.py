@@ -60,9 +60,10 @@ class ToolFit:
         v, f = orient_outward(vertices, faces)
         return cls(TriSurface(v, f, edge_mm=25.0) if surface is None else surface, rim_edges(v, f))
 
-    def depth_behind(self, points: np.ndarray) -> np.ndarray:
-        """How far each point lies behind the working side (mm; 0 outside it or over an open rim)."""
-        foot, _face, height = self.surface.project(points)
+    def depth_behind(self, points: np.ndarray, projection: tuple | None = None) -> np.ndarray:
+        """How far each point lies behind the working side (mm; 0 outside it or over an open rim).
+        ``projection``: ``surface.project(points)`` when the caller has it already."""
+        foot, _face, height = self.surface.project(points) if projection is None else projection
         depth = np.maximum(0.0, -height)
         behind = np.flatnonzero(depth > 0)
         depth[behind[on_rim(foot[behind], self.rim, RIM_MM)]] = 0.0
@@ -91,8 +92,10 @@ class TargetFit:
         }
 
 
-def target_fit(tool: ToolFit, vertices: np.ndarray, limit_mm: float) -> TargetFit:
-    depth = tool.depth_behind(vertices)
+def target_fit(
+    tool: ToolFit, vertices: np.ndarray, limit_mm: float, projection: tuple | None = None
+) -> TargetFit:
+    depth = tool.depth_behind(vertices, projection)
     return TargetFit(int(np.sum(depth > limit_mm)), len(vertices), float(depth.max(initial=0.0)), limit_mm)
 
 
