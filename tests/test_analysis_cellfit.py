@@ -127,3 +127,32 @@ def test_span_refusals_suggest_the_smaller_span_change(tmp_path):
     assert main(["analyze", str(path), "--suggest-cell", "--out-cell", str(out_cell)]) == 0
     a = analyze(book, load_cell(out_cell))
     assert [o.kind for o in a.ply("A").gripper_options if o.gripper_type == "snake"] == ["team"]
+
+
+def test_a_table_too_short_grows_away_from_the_tool(tmp_path, capsys):
+    """A 3600 x 400 course on a 3400 mm table (x -3400..0, the mould from x = 0): the table grows to
+    3601 mm with its +X edge kept at 0 (centre -1700 - 201 / 2 = -1800.5), not under the mould. Analysed
+    again, R1's rim grip at u = 95 lies at table x = -1800.5 - 1800 + 95 = -3505.5, from table_axis_mm
+    500 (shoulder x -1500) sqrt(2005.5² + 2200² + 100²) = 2978.6 mm away, 79 mm short; reached from
+    positions up to -1505.5 + sqrt(2900² - 2200² - 100²) = 381.3: table_axis_mm 380. With both the
+    ply has its team."""
+    path = write_book(tmp_path / "b", [rect_ply("L", 1, 200, -200, 3600, 400)])
+    book = load_plybook(path)
+    first, second = tmp_path / "c1.json", tmp_path / "c2.json"
+    assert main(["analyze", str(path), "--suggest-cell", "--out-cell", str(first)]) == 0
+    c1 = json.loads(first.read_text())
+    assert c1["table"]["size_mm"] == [3601.0, 2000.0] and c1["table"]["center_mm"] == [-1800.5, 0.0]
+    with pytest.raises(FeasibilityError) as err:
+        analyze(book, load_cell(first))
+    assert err.value.report.cell == ()  # the grown table does not reach under the mould
+    reasons = [r for _k, r in err.value.report.plies[0].reasons]
+    assert (
+        "team R1+R2: R1 cannot reach the grip points on the table (2979 mm > reach 2900 mm, 79 mm short, "
+        "from table_axis_mm 500; robots[R1].table_axis_mm 500 → 380 fixes it)" in reasons
+    )
+    capsys.readouterr()
+    assert (
+        main(["analyze", str(path), "--cell", str(first), "--suggest-cell", "--out-cell", str(second)]) == 0
+    )
+    a = analyze(book, load_cell(second))
+    assert [o.kind for o in a.ply("L").gripper_options] == ["team"]

@@ -190,7 +190,7 @@ def analyze(plybook: Plybook, cell: Cell, keep_going: bool = False) -> Analysis:
         blocking: list[tuple[str, str]] = []
         needed: list[Fix] = []
         if not fits_table(rect, cell.table):
-            fix = cellfit.table_size_fix(rect.length_mm, rect.width_mm, cell.table)
+            fix = cellfit.table_size_fix(rect.length_mm, rect.width_mm, cell.table, plybook.tool.vertices)
             needed.append(fix)
             blocking.append(
                 (

@@ -241,11 +241,30 @@ def team_span_fix(cell: Cell, span_mm: float) -> Fix:
     )
 
 
-def table_size_fix(length_mm: float, width_mm: float, table: Table) -> Fix:
-    """A table at least as large as the flat pattern's enclosing rectangle."""
+def table_size_fix(length_mm: float, width_mm: float, table: Table, tool_xy: np.ndarray | None = None) -> Fix:
+    """A table at least as large as the flat pattern's enclosing rectangle. Grown about its centre it
+    would reach under a mould beside it, so it grows away from the tool (``tool_xy``, the tool's
+    points in plan view): along each of its axes whose edge faces the tool, the centre moves back by
+    half the growth and that edge stays where it is."""
     old = [float(x) for x in table.size_mm]
     new = [max(old[0], _up(length_mm)), max(old[1], _up(width_mm))]
-    return Fix((CellChange(("table", "size_mm"), "table.size_mm", old, new, Way.RAISE),))
+    out = [CellChange(("table", "size_mm"), "table.size_mm", old, new, Way.RAISE)]
+    if tool_xy is not None and len(tool_xy):
+        a = math.radians(table.angle_deg)
+        axes = (np.array([math.cos(a), math.sin(a)]), np.array([-math.sin(a), math.cos(a)]))
+        c = np.asarray(table.center_mm, float)
+        shift = np.zeros(2)
+        for k, ax in enumerate(axes):
+            grow = new[k] - old[k]
+            rel = (np.asarray(tool_xy, float)[:, :2] - c) @ ax
+            if grow > 0 and (rel.min() >= old[k] / 2 or rel.max() <= -old[k] / 2):  # the tool on one side
+                shift -= np.sign(rel.mean()) * grow / 2 * ax
+        if np.any(shift != 0):
+            moved = [round(float(x), 3) for x in c + shift]
+            out.append(
+                CellChange(("table", "center_mm"), "table.center_mm", [float(x) for x in c], moved, Way.SET)
+            )
+    return Fix(tuple(out))
 
 
 def merge(fixes: list[Fix]) -> tuple[list[CellChange], list[str]]:
