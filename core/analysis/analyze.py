@@ -202,12 +202,13 @@ def analyze(plybook: Plybook, cell: Cell, keep_going: bool = False) -> Analysis:
         far = beyond_reach(ply.vertices, cell)
         if far is not None:
             fix = _anywhere_fix(cell, ply.vertices)
-            needed.append(fix)
+            needed += [fix] if fix.changes else []
             blocking.append(
                 (
                     "reach",
                     f"a point {far[0]:.0f} mm beyond every robot's reach at "
-                    f"({far[1][0]:.0f}, {far[1][1]:.0f}, {far[1][2]:.0f}) mm; {fix.text()}",
+                    f"({far[1][0]:.0f}, {far[1][1]:.0f}, {far[1][2]:.0f}) mm"
+                    + (f"; {fix.text()}" if fix.changes else ""),
                 )
             )
         blocking += [("cell", c) for c in clashes(f"ply {ply.id}", ply.vertices, cell)]
@@ -282,7 +283,7 @@ def _anywhere_fix(cell: Cell, vertices: np.ndarray) -> Fix:
     """The smallest change of one robot that brings every point beyond all robots' reach within its."""
     far = vertices[reach_gaps(vertices, cell) > 0]
     fixes = [cellfit.anywhere_fix(cell, r, far) for r in cell.robots]
-    return min((f for f in fixes if f.changes), key=lambda f: f.size_mm)
+    return min((f for f in fixes if f.changes), key=lambda f: f.size_mm, default=Fix(()))
 
 
 def bending_length_of(material: Material) -> tuple[float | None, str]:

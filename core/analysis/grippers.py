@@ -375,10 +375,8 @@ def _reach(cell: Cell, robot: Robot, poses: list[_Pose], team: bool = False) -> 
             f"{robot.table_axis_mm:g}; {fix.text()})",
             fix,
         )
-    wanted = float(robot.axis.position_of(float(drops[:, 0].mean())))
-    d = np.asarray(robot.axis.direction, float)
-    if abs(d[0]) > 1e-9:  # abreast of the drops, before the range clamps it
-        wanted = (float(drops[:, 0].mean()) - robot.axis.origin_mm[0]) / d[0]
+    dx = robot.axis.direction[0]  # abreast of the drops (LinearAxis.position_of), before the range clamps it
+    wanted = (float(drops[:, 0].mean()) - robot.axis.origin_mm[0]) / dx if abs(dx) > 1e-9 else 0.0
     a = robot.axis.clamp(wanted)
     if not robot.reaches(a, drops):
         dist = cellfit.farthest(robot, a, drops)
@@ -444,10 +442,13 @@ def _beside_pedestal(
 
 def _both(got1: _Reach, got2: _Reach) -> cellfit.Fix | None:
     """A team needs both robots: the fix is both fixes, or None when one of them has none."""
-    need = [g for g in (got1, got2) if g.a is None]
-    if any(g.fix is None for g in need):
-        return None
-    return cellfit.Fix(tuple(c for g in need for c in g.fix.changes))  # type: ignore[union-attr]
+    changes: list[cellfit.CellChange] = []
+    for g in (got1, got2):
+        if g.a is None:
+            if g.fix is None:
+                return None
+            changes += g.fix.changes
+    return cellfit.Fix(tuple(changes))
 
 
 def enumerate_options(
