@@ -156,3 +156,48 @@ def test_a_table_too_short_grows_away_from_the_tool(tmp_path, capsys):
     )
     a = analyze(book, load_cell(second))
     assert [o.kind for o in a.ply("L").gripper_options] == ["team"]
+
+
+def test_merge_keeps_one_change_per_key():
+    """Two plies' fixes: the larger rail end (4470 over 3990), the lower axis start (-300 under -100),
+    the first pick position (380), the other (420) reported as a conflict."""
+    from plyteam.core.analysis.cellfit import CellChange, Fix, Way, apply, merge
+
+    def c(label, path, old, new, way):
+        return CellChange(path, label, old, new, way)
+
+    mx = ("robots", 0, "axis", "max_mm")
+    mn = ("robots", 0, "axis", "min_mm")
+    ta = ("robots", 0, "table_axis_mm")
+    fixes = [
+        Fix(
+            (
+                c("robots[R1].axis.max_mm", mx, 3969, 3990, Way.RAISE),
+                c("robots[R1].table_axis_mm", ta, 500, 380, Way.SET),
+            )
+        ),
+        Fix(
+            (
+                c("robots[R1].axis.max_mm", mx, 3969, 4470, Way.RAISE),
+                c("robots[R1].axis.min_mm", mn, 0, -100, Way.LOWER),
+            )
+        ),
+        Fix(
+            (
+                c("robots[R1].axis.min_mm", mn, 0, -300, Way.LOWER),
+                c("robots[R1].table_axis_mm", ta, 500, 420, Way.SET),
+            )
+        ),
+    ]
+    changes, conflicts = merge(fixes)
+    assert {ch.label: ch.new for ch in changes} == {
+        "robots[R1].axis.max_mm": 4470,
+        "robots[R1].table_axis_mm": 380,
+        "robots[R1].axis.min_mm": -300,
+    }
+    assert conflicts == ["robots[R1].table_axis_mm: another ply needs 420 (kept 380)"]
+    doc = {"robots": [{"id": "R1", "table_axis_mm": 500, "axis": {"min_mm": 0, "max_mm": 3969}}]}
+    assert apply(doc, changes) == {
+        "robots": [{"id": "R1", "table_axis_mm": 380, "axis": {"min_mm": -300, "max_mm": 4470}}]
+    }
+    assert doc["robots"][0]["axis"]["max_mm"] == 3969  # the original is left as it was
