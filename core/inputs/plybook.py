@@ -79,6 +79,7 @@ PLY_KEYS = frozenset(
         "mapping",
         "mesh_vertices",
         "drape",
+        "table_turn_deg",
     }
 )
 
