@@ -83,7 +83,7 @@ def _cylinder(radius: float = 1000.0, length: float = 1600.0, nx: int = 33, nt: 
 
 
 def drape_section(repeat: int) -> str:
-    """Fishnet draping times (core.drape) on analytic tools and for the CAD-only sample."""
+    """Fishnet draping times (core.drape.net) on analytic tools and for the CAD-only sample."""
     import numpy as np
     import trimesh
     from plyteam.core.drape.net import drape_outline

@@ -1,7 +1,7 @@
 """Simulation: validation against mechanics, placement on the samples, and the timings.
 
 1. validation (small Blender strips, ``tests/calibration.py``) against the heavy elastica of
-   ``core.mechanics``: cantilever tip drop for bending lengths spanning the material classes, two-pad
+   ``core.drape.mechanics``: cantilever tip drop for bending lengths spanning the material classes, two-pad
    mid-span sag for several pad spacings, and free fall in process time (slack and production cloth);
 2. placement and timings: the 23-ply sample (parallel plan, as ``make demo``), the dome sample and two
    generated plybooks (``plyteam generate``: a plate and a half cone, GENERATED_PLIES plies, seed

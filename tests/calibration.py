@@ -1,10 +1,10 @@
 """Small Blender experiments that measure the cloth against mechanics (tests and the benchmark).
 
-Each builds a fresh scene with one strip meshed like a ply (``core.meshing.triangulate_polygon``), with
-its cloth set up by :mod:`cloth` exactly as the lay-up simulation does, steps it to rest and measures:
+Each builds a fresh scene with one strip meshed like a ply (``core.geometry.meshing.triangulate_polygon``),
+with its cloth set up by :mod:`cloth` exactly as the lay-up simulation does, steps it to rest and measures:
 free fall (drop after ``t`` s), cantilever tip drop, and the mid-span sag of a strip held flat by two
 pads closer than its length; and a strip laid on a cylinder mould (contact height and wrap, against
-the analytic cylinder). The references are in ``core.mechanics``.
+the analytic cylinder). The references are in ``core.drape.mechanics``.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Small plyteam.plan/1 documents for the simulation tests, computed from a real plybook.
+"""Small plyteam.plan/2 documents (the current schema) for the simulation tests, computed from a real plybook.
 
 Grips sit on the flat pattern (uv) along its long side, drops are the same uv points on the draped mesh
 (normal from the mesh, direction along the long side), the table pose centres the pattern on the table.
@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 from plyteam.core.inputs.cell import load_cell
 from plyteam.core.inputs.plybook import load_plybook
-from plyteam.core.model.plan import validate
+from plyteam.core.model.plan import SCHEMA_ID, validate
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "samples" / "semicylinder" / "plybook.json"
@@ -146,7 +146,7 @@ def make_plan(
         free[rid] = end
         table_free = start + pick_s if parallel else end
     doc = {
-        "schema": "plyteam.plan/1",
+        "schema": SCHEMA_ID,
         "name": "test",
         "approach": "test",
         "plybook": str(plybook),

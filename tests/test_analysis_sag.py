@@ -1,6 +1,6 @@
-"""Predicted carried sag (core.sag) against an independently solved strip, and the analysis' screen.
+"""Predicted carried sag (core.drape.sag) against an independently solved strip, and the analysis' screen.
 
-The reference here is not core.mechanics: a discrete elastica (N rigid links, bending energy at the
+The reference here is not core.drape.mechanics: a discrete elastica (N rigid links, bending energy at the
 joints, weight at the link centres) whose equilibrium is found by minimising its potential energy.
 """
 
@@ -115,8 +115,9 @@ def test_the_sustained_sag_is_the_static_drop_under_a_swing_and_keeps_a_drop_tha
 
 @pytest.mark.parametrize("ratio", [1.5, 10.0, 20.0])
 def test_the_shot_cantilever_agrees_with_the_collocation_elastica(ratio):
-    # two numerical methods on one equation: RK4 shot from the free end (core.sag, up to ~14 c; beyond
-    # it core.sag falls back) against scipy's collocation (core.mechanics, validated in test_mechanics)
+    # two numerical methods on one equation: RK4 shot from the free end (core.drape.sag, up to ~14 c; beyond
+    # it core.drape.sag falls back) against scipy's collocation (core.drape.mechanics, validated in
+    # test_mechanics)
     c = 50.0
     got = predict_carried_sag(box(0, 0, 100 + ratio * c, 150), [_pad(0, 100, 150, 0.0)], c).sag_mm
     assert got == pytest.approx(1e3 * cantilever_tip_drop(ratio * c * 1e-3, c * 1e-3), rel=0.005)

@@ -178,7 +178,7 @@ def test_precedence_respected_against_plybook_order(tmp_path):
         doc = plan_instance(
             inst, approach=approach, engine=engine, time_limit_s=5 if engine == "enhsp-any" else 60, out=out
         )
-        validate(json.loads(out.read_text()), str(out))  # what was written is a valid plyteam.plan/1
+        validate(json.loads(out.read_text()), str(out))  # what was written is a valid plyteam.plan/2
         places = {a["ply"]: a for a in doc["actions"] if a["kind"] == "place"}
         assert places["B"]["start_s"] >= places["A"]["end_s"] - 1e-6
         assert doc["precedence"] == [["A", "B"]]

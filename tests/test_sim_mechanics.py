@@ -1,7 +1,7 @@
 """Blender cloth against mechanics: process time, cantilever and two-pad sag vs the heavy elastica.
 
 Small strips meshed like plies at the simulation's resolution (20 mm), cloth set up by
-``plyteam_addon.cloth`` exactly as the lay-up is; references from ``core.mechanics`` (scipy BVP).
+``plyteam_addon.motion.cloth`` exactly as the lay-up is; references from ``core.drape.mechanics`` (scipy BVP).
 """
 
 from __future__ import annotations

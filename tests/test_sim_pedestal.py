@@ -4,9 +4,9 @@ Hand-made cell: a robot on a rail along a half-cylinder mould (radius 1.6 m, lik
 end), two pads on the flank facing it, 78° from the crown, 0.53 m above the floor. With the carriage
 abreast of the drop the wrist sits over the robot's own pedestal, under the shoulder, and the arm folds
 over its base into the mould (the 120-ply half cone's S023, S030, S073, ...: upper arm and forearm in
-the tool). The analysis now stops the carriage short along the rail (core.arm); the same rig, timeline
-and collision test as the motion check, sampled four times a frame, find the old motion in the tool and
-the new one clear of it.
+the tool). The analysis now stops the carriage short along the rail (core.analysis.arm); the same rig,
+timeline and collision test as the motion check, sampled four times a frame, find the old motion in the tool
+and the new one clear of it.
 """
 
 from __future__ import annotations

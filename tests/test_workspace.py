@@ -1,4 +1,4 @@
-"""The workspace rule (core.workspace): arms and what they carry keep the safety distance over time.
+"""The workspace rule (core.checks.workspace): arms and what they carry keep the safety distance over time.
 
 Hand-made cell: R1 on the rail at y = -2200, R2 at y = +2200, both pick at x = -1500. R1 carries ply
 ``far`` from the table to x = 2000 and passes x = 0 on its way; R2 drapes ply ``near`` at x = 0,

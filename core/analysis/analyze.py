@@ -39,12 +39,12 @@ class PlyAnalysis:
     bbox_mm: tuple[tuple[float, float, float], tuple[float, float, float]]
     table_transform: dict[str, Any]
     gripper_options: tuple[GripperOption, ...]
-    max_shear_deg: float | None = None  # plies draped by plyteam (core.drape): largest cell shear
+    max_shear_deg: float | None = None  # plies draped by plyteam (core.drape.net): largest cell shear
     bending_length_mm: float | None = None  # for the sag prediction; None: the material names no class
     bending_length_source: str = "none"  # material | class default | none
     sag_dropped: tuple[GripperOption, ...] = ()  # predicted past max_sag_mm, the ply has better options
     every_option_sags: bool = False  # all options predicted past max_sag_mm: kept, flagged
-    target_fit: TargetFit | None = None  # draped shape vs the tool's working side (core.drape_fit)
+    target_fit: TargetFit | None = None  # draped shape vs the tool's working side (core.drape.fit)
 
     @property
     def shear_locked(self) -> bool:
@@ -271,7 +271,7 @@ def bending_length_of(material: Material) -> tuple[float | None, str]:
 def screen_sag(
     options: list[GripperOption], outline, cell: Cell, bending_length_mm: float | None
 ) -> tuple[list[GripperOption], list[GripperOption], bool]:
-    """Predict each option's carried sag (core.sag); drop those past the cell's ``max_sag_mm`` when
+    """Predict each option's carried sag (core.drape.sag); drop those past the cell's ``max_sag_mm`` when
     the ply has an option within it, so no planner can choose a sagging grip over a good one.
 
     Returns (kept options, renumbered 0..n-1; dropped ones, with their first index; every option sags).

@@ -1,4 +1,4 @@
-"""Action durations from the cell, and the scheduling :class:`~core.instance.Instance` of an analysis.
+"""Action durations from the cell, and the scheduling :class:`~core.model.instance.Instance` of an analysis.
 
 Formulas (docs/cell.md): pick = approach + vacuum + lift; place = the slowest robot's transport (its
 carriage travel and its arm move run together) + a drape dwell that grows with the ply's area (+ a

@@ -45,7 +45,7 @@ class GripperOption:
     axis_mm: tuple[float, ...]  # per robot: carriage position for the drop
     span_mm: float | None  # distance between the two grippers (None for one gripper)
     predicted_sag_mm: float | None = (
-        None  # carried sag (core.sag); None without the material's bending length
+        None  # carried sag (core.drape.sag); None without the material's bending length
     )
 
     def to_json(self) -> dict[str, Any]:

@@ -4,7 +4,7 @@ A failure half-way leaves no partial file behind, which is the contract of every
 :func:`transaction` (the CLI opens one per command) the renames wait until the whole command has
 succeeded, so a command's outputs (analysis and plots, plan, PDDL and Gantt chart) appear together
 or not at all, and a failure leaves the previous files untouched. File-system faults (read-only
-folder, no space, file too large) become one :class:`~core.errors.OutputError` line naming the file.
+folder, no space, file too large) become one :class:`~core.base.errors.OutputError` line naming the file.
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 Files from many sources are hostile until checked: a device or FIFO instead of a file, gigabytes of
 JSON, bytes that are not UTF-8, ``NaN`` or ``1e999`` where a length belongs, integers of thousands of
 digits, nesting deep enough to overflow the parser, ids with newlines, paths that climb out of the
-plybook's folder. Each check raises :class:`~core.errors.InputError` with ONE line naming the file,
+plybook's folder. Each check raises :class:`~core.base.errors.InputError` with ONE line naming the file,
 the field and the accepted range, so the CLI can print it and exit 2. The numeric ranges are physical
 (a robot cell is at most 100 m long, a timing at most an hour): outside them the input cannot
 describe a real cell, and inside them every later computation stays bounded.

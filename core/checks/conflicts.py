@@ -3,7 +3,7 @@
 Rules of the cell, checked for every approach's schedule and enforced by the CP-SAT model (and, for the
 workspace rule, by the ENHSP models):
 
-* **Regions** — two robots must not drop plies whose draped regions (:class:`~core.instance.Region`
+* **Regions** — two robots must not drop plies whose draped regions (:class:`~core.model.instance.Region`
   boxes) are closer than ``safety_distance_mm`` (or touch) at the same time. A robot works in a ply's
   region during that ply's ``place`` action (transport + drop), so the place actions of two such plies
   done by different robots must not overlap in time.
@@ -11,7 +11,7 @@ workspace rule, by the ENHSP models):
   (``table_axis_mm``; ties by robot order) along X at every instant. A carriage stands still while
   picking, waiting or idle, and moves linearly during ``place`` (table → drop position ``axis_mm``) and
   ``return`` (back), exactly the ``axis`` ``from_mm``/``to_mm`` of the plan JSON.
-* **Workspace** (:mod:`core.workspace`, when ``Instance.workspace_model``) — the arms with what they
+* **Workspace** (:mod:`core.checks.workspace`, when ``Instance.workspace_model``) — the arms with what they
   carry, including the transport from the table to the drop and back and the approach to the shared
   table, keep the safety distance. Without it the plan still carries the workspace check's findings as
   ``workspace_advisory``.

@@ -1,6 +1,6 @@
 """A plan checked against its plybook and cell before a scene is built from it.
 
-Apart from :mod:`core.plan` (the document: schema, write, load) because it needs the planning
+Apart from :mod:`core.model.plan` (the document: schema, write, load) because it needs the planning
 layer's :func:`~core.planning.run.load_instance`, which itself writes plans: keeping the check here
 keeps the imports one-way (``plan_check`` -> ``planning.run`` -> ``plan``).
 """

@@ -1,6 +1,6 @@
 """The ``plyteam`` command: subcommands are modules of :mod:`core.cli.commands`, imported on demand.
 
-Every command runs inside one output transaction (:func:`core.atomic.transaction`: its files appear
+Every command runs inside one output transaction (:func:`core.base.atomic.transaction`: its files appear
 together or not at all) and with the input folders ``--allow-path`` names; library warnings become one
 prefixed line each instead of multi-line noise.
 """

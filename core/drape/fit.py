@@ -8,7 +8,7 @@ is simulated, with the simulation's own limit (the cell's ``inside_tool_mm``: a 
 that fails as "inside the tool", so a target deeper than that cannot pass).
 
 Over an open edge of the tool (a sheet mould's rim) nothing is behind it: a ply hanging over the rim is
-below the surface's plane without being in the tool (the rule of ``plyteam_addon.inside_tool``).
+below the surface's plane without being in the tool (the rule of ``plyteam_addon.sim.inside_tool``).
 """
 
 from __future__ import annotations

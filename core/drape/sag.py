@@ -3,7 +3,7 @@
 The simulation calls a ply failed when its free cloth hangs more than the cell's ``max_sag_mm`` below
 the plane of its pads while carried (grippers too close, docs/simulation.md). This module predicts that
 drop from the option's footprints on the flat pattern and the material's Peirce bending length ``c``
-(``core.mechanics``), so the analysis can leave out options that will sag when a ply has better ones.
+(``core.drape.mechanics``), so the analysis can leave out options that will sag when a ply has better ones.
 
 Model (each assumption an over- or under-estimate named in docs/analysis.md, *Predicted sag*):
 
@@ -23,7 +23,7 @@ Model (each assumption an over- or under-estimate named in docs/analysis.md, *Pr
 * The carried chord is the distance of the drop points, except for a ply wrapped round the mould
   (drop normals ``WRAP_MIN_DEG`` or more apart): a real cell carries it flat and lays it crown first,
   the pads ``WRAP_SLACK`` closer than the flat distance so it is never pulled taut (the simulation's
-  ``plyteam_addon.timeline`` does the same with the same numbers).
+  ``plyteam_addon.motion.timeline`` does the same with the same numbers).
 """
 
 from __future__ import annotations
@@ -74,8 +74,8 @@ TAUT_SLACK = 0.05
 def cantilever_table() -> tuple[np.ndarray, np.ndarray]:
     """Tip drop / c of the heavy cantilever against its length / c, for overhangs up to ~14 c.
 
-    The same elastica as ``core.mechanics.cantilever`` (``θ'' = (L − s) cos θ`` in units of c), shot from
-    the free end: there ``θ' = 0`` and the tip angle is the one parameter, so integrating towards the
+    The same elastica as ``core.drape.mechanics.cantilever`` (``θ'' = (L − s) cos θ`` in units of c), shot
+    from the free end: there ``θ' = 0`` and the tip angle is the one parameter, so integrating towards the
     clamp (RK4, all tip angles at once) until the tangent is level gives one (length, drop) pair per tip
     angle. One vectorised sweep (~0.1 s) instead of a boundary-value solve per overhang.
     """

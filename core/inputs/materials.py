@@ -45,7 +45,7 @@ DEFAULTS: dict[MaterialClass, ClassDefaults] = {
 }
 
 CLASS_NAMES = tuple(c.value for c in MaterialClass)
-#: the plybook's ``class`` (fibre form, core.drape.LOCKING_ANGLE_DEG) → the simulation's material class
+#: the plybook's ``class`` (fibre form, core.drape.net.LOCKING_ANGLE_DEG) → the simulation's material class
 FROM_PLYBOOK = {
     "ud": MaterialClass.UD_PREPREG,
     "woven": MaterialClass.WOVEN_PREPREG,

@@ -42,7 +42,7 @@ class Material:
     name: str
     air_permeable: bool
     areal_weight_gsm: float
-    drape_class: str = "woven"  # sets the default locking angle (core.drape.LOCKING_ANGLE_DEG)
+    drape_class: str = "woven"  # sets the default locking angle (core.drape.net.LOCKING_ANGLE_DEG)
     locking_angle_deg: float = 40.0  # shear beyond which the fabric wrinkles
     # the cloth simulation's fields (core/inputs/materials.py): None = the class default; the simulation
     # needs the class given explicitly (class_given), planning does not
@@ -76,7 +76,7 @@ class Ply:
     source: str
     boundary: np.ndarray = field(default_factory=lambda: np.zeros(0, int))  # outer-ring vertex loop
     holes: tuple[np.ndarray, ...] = ()  # vertex loops of cut-outs
-    shear_deg: np.ndarray | None = None  # per face, when plyteam draped the ply (core.drape)
+    shear_deg: np.ndarray | None = None  # per face, when plyteam draped the ply (core.drape.net)
 
     @property
     def boundary_vertices(self) -> np.ndarray:
@@ -91,7 +91,8 @@ class Plybook:
     plies: tuple[Ply, ...]
     default_cell: Path | None
     stacking: str = "sequence"  # how the analysis decides which of two overlapping plies is on top
-    #: the tool's working side refined for draping (``core.surface.TriSurface``), built once by the loader
+    #: the tool's working side refined for draping (``core.geometry.surface.TriSurface``), built once by the
+    #: loader
     surface: Any = field(default=None, compare=False, repr=False)
 
     def ply(self, ply_id: str) -> Ply:

@@ -1,8 +1,8 @@
 """The scheduling instance: what every planner (traditional, ENHSP models, CP-SAT) needs, nothing more.
 
 An :class:`Instance` is derived from an analysis (plies, gripper options, dependency matrix) and a cell
-(speeds, dwell times) by :func:`core.durations.build_instance`, or written by hand in tests. Durations
-are per ply and gripper option because every pick happens at the table and every place ends on the
+(speeds, dwell times) by :func:`core.analysis.durations.build_instance`, or written by hand in tests.
+Durations are per ply and gripper option because every pick happens at the table and every place ends on the
 tool: a robot's cycle for one ply is pick (at the table) → place (transport + drop) → return.
 """
 
@@ -97,7 +97,7 @@ class Rail:
     direction: tuple[float, float, float]
     base_height_mm: float
     #: the cell's carriage and arm speeds and retract dwell (core/analysis/durations.py); None: unknown, the
-    #: two-per-trip move between drops is then estimated from the options (core.trips)
+    #: two-per-trip move between drops is then estimated from the options (core.analysis.trips)
     axis_speed_mm_s: float | None = None
     arm_speed_mm_s: float | None = None
     retract_s: float | None = None
@@ -128,7 +128,7 @@ class Region:
 class PhaseConflict:
     """Phase ``phase_a`` of ply ``a`` and phase ``phase_b`` of ply ``b`` may not overlap in time when
     different robots do them, whichever robots and gripper options the plan chooses (so a re-plan cannot
-    dodge it by swapping robots). Phases are core.workspace's: hold (pick and wait at the table),
+    dodge it by swapping robots). Phases are core.checks.workspace's: hold (pick and wait at the table),
     transport, drape, return. Added by ``plyteam plan --verify`` where the motion check saw a collision.
     """
 
@@ -161,10 +161,10 @@ class Instance:
     safety_distance_mm: float = 0.0
     axes_may_cross: bool = True
     rails: tuple[Rail, ...] = ()  # per robot, or empty (no workspace geometry)
-    #: planners keep the arms' workspaces apart (core.workspace); off: the region and axis rules only
+    #: planners keep the arms' workspaces apart (core.checks.workspace); off: the region and axis rules only
     workspace_model: bool = False
     #: a robot may pick a second single-gripper ply with its free gripper before placing the first
-    #: (core.trips says when the geometry allows it); the check accepts such trips only when on
+    #: (core.analysis.trips says when the geometry allows it); the check accepts such trips only when on
     two_per_trip: bool = False
     #: extra phase pairs that may not overlap in time (``plyteam plan --verify``); every planner and the
     #: spatial check respect them

@@ -3,7 +3,7 @@
 Version 2 adds two plies per trip (a place's ``from_ply``: it starts at that ply's drop); a version 1
 document is a version 2 document without such places and is still read (:data:`READABLE`).
 
-:func:`plan_document` turns a checked :class:`~core.schedule.Schedule` into the document,
+:func:`plan_document` turns a checked :class:`~core.model.schedule.Schedule` into the document,
 :func:`write_plan` validates it against ``schemas/plan.schema.json`` and writes it atomically,
 :func:`load_plan` reads one back (schema version and structure checked, clear errors).
 """

@@ -34,7 +34,8 @@ def solve(
     seed: Schedule | None = None,
     **settings: object,
 ) -> Schedule:
-    """Solve ``instance`` with ``approach``; the result is not yet checked (see core.schedule)."""
+    """Solve ``instance`` with ``approach``; the result is not yet checked (see
+    core.checks.schedule_check)."""
     if approach not in APPROACHES:
         raise ValueError(f"unknown approach {approach!r}; choose one of {', '.join(APPROACHES)}")
     approach = Approach(approach)

@@ -1,10 +1,10 @@
-"""Proven lower bounds on the makespan of any valid schedule of an :class:`~core.instance.Instance`.
+"""Proven lower bounds on the makespan of any valid schedule of an :class:`~core.model.instance.Instance`.
 
 A cycle time is only defensible next to a bound no schedule can beat: ``gap = makespan / bound - 1``
 says how much better any planner could possibly do. Every bound here is a *relaxation* of the rules
-:func:`core.schedule.check_schedule` enforces (table holds one pick at a time, each robot handles one
-ply at a time from pick to the end of its return, a ply is placed only after its predecessors are
-down), so it holds for every approach. Spatial rules (``core.conflicts``) are ignored, which keeps the
+:func:`core.checks.schedule_check.check_schedule` enforces (table holds one pick at a time, each robot handles
+one ply at a time from pick to the end of its return, a ply is placed only after its predecessors are
+down), so it holds for every approach. Spatial rules (``core.checks.conflicts``) are ignored, which keeps the
 bound valid for schedules that break them too.
 
 The cheap bounds (microseconds, always computed):
@@ -23,7 +23,7 @@ The cheap bounds (microseconds, always computed):
 CP-SAT's certified bound of the model without spatial rules joins them in
 :func:`core.planning.cpsat.certify.certified_bounds` (this module stays free of the solver).
 
-**Two plies per trip** (``Instance.two_per_trip``, core.trips) breaks "one ply per trip": the second
+**Two plies per trip** (``Instance.two_per_trip``, core.analysis.trips) breaks "one ply per trip": the second
 ply's place starts at the first's drop (it may be shorter than from the table) and the first ply has
 no return of its own. Every relaxation then uses, per ply and option, the least of each variant over
 every partner the check would accept (all of them, not only the model's candidates): the place

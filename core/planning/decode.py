@@ -1,4 +1,4 @@
-"""From the planner's sequential plan to a timed :class:`~core.schedule.Schedule`.
+"""From the planner's sequential plan to a timed :class:`~core.model.schedule.Schedule`.
 
 Step *k* starts when step *k-1* ends (the time the model's ``total_time`` had accumulated); each part
 of a combined step starts with the step and lasts its own duration, so the shorter part leaves its
@@ -65,7 +65,7 @@ def left_shift(instance: Instance, actions: list[Action]) -> list[Action]:
     Actions are taken in the order of the step plan; each starts when its robot(s) are done with their
     previous action, a pick also when the previous pick left the table, a place also when the plies it
     depends on are down and no other robot is still dropping a ply whose region conflicts with it
-    (``core.conflicts.regions_conflict``); an action also waits until another robot has left every
+    (``core.checks.conflicts.regions_conflict``); an action also waits until another robot has left every
     phase an extra phase conflict (``Instance.phase_conflicts``) keeps apart from the action's own
     phases (pick: hold; place: transport and drape; return: return). A hold lasts until its place
     starts, so a hold still open when the action comes cannot be waited out: the caller's spatial check

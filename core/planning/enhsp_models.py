@@ -7,7 +7,7 @@ A step lasts as long as its longer part; a numeric fluent ``total_time`` accumul
 and the metric minimises it, so the plan's cost *is* the makespan of the decoded schedule.
 
 The problem is grounded here, in Python, rather than left to ENHSP: every step is an action without
-parameters whose duration is a constant (computed from the :class:`~core.instance.Instance`), which is
+parameters whose duration is a constant (computed from the :class:`~core.model.instance.Instance`), which is
 what ENHSP's optimal mode (hrmax, simple numeric planning) needs, and it lets us prune combinations
 that can never be applicable (picking a ply while placing one that depends on it, ...).
 """
@@ -87,7 +87,7 @@ MAX_COMBINED = 4000
 
 def undominated_options(instance: Instance) -> set[tuple[str, int]]:
     """(ply, option) pairs not dominated by another option of the same ply and robots
-    (:func:`core.instance.undominated`): in the step model a dominated option can always be swapped
+    (:func:`core.model.instance.undominated`): in the step model a dominated option can always be swapped
     for its better twin without lengthening any step, so dropping it from the combined steps is lossless.
     """
     return {
@@ -99,7 +99,7 @@ def undominated_options(instance: Instance) -> set[tuple[str, int]]:
 
 @dataclass(frozen=True)
 class WorkspaceRules:
-    """The workspace rule (core.workspace) and the verified phase pairs (``Instance.phase_conflicts``)
+    """The workspace rule (core.checks.workspace) and the verified phase pairs (``Instance.phase_conflicts``)
     in step-model terms; empty when neither applies.
 
     A step's part occupies phases (pick: hold; place: transport and drape; return: return). Two parts

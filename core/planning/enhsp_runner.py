@@ -3,7 +3,7 @@
 UP starts ``java -jar enhsp.jar`` in its own session and sends SIGTERM on a time-out but does not
 always wait for it; :func:`reap_java` kills and reaps whatever ENHSP process of ours is left, so no
 Java process outlives the command. No Java, a crash, an unreadable or an invalid plan and a proven
-unsolvable problem all raise :class:`~core.errors.PlanningError` with the cause.
+unsolvable problem all raise :class:`~core.base.errors.PlanningError` with the cause.
 """
 
 from __future__ import annotations

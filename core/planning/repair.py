@@ -14,8 +14,8 @@ The rules are difference constraints between action starts (``s_v >= s_u + w``),
 paths from the plan's own starts. A pair whose order would close a cycle (the robot that started first
 must wait for a ply the other one has to lay first) is turned round; when neither order fits, the
 repair raises :class:`Unrepairable` and the loop re-plans instead. The result passes the same independent schedule
-and spatial checks as every planner's (:func:`core.schedule.check_schedule`,
-:func:`core.conflicts.spatial_violations`).
+and spatial checks as every planner's (:func:`core.checks.schedule_check.check_schedule`,
+:func:`core.checks.conflicts.spatial_violations`).
 """
 
 from __future__ import annotations
@@ -89,7 +89,7 @@ class _Graph:
 def _phases(
     instance: Instance, actions: list[Action], index: dict[tuple, int]
 ) -> dict[tuple[str, str], list[_Span]]:
-    """(ply, phase) -> the spans of each robot doing it, as core.workspace.timed_phases splits them.
+    """(ply, phase) -> the spans of each robot doing it, as core.checks.workspace.timed_phases splits them.
     ``index``: (kind, ply, robots) -> position in ``actions``."""
     out: dict[tuple[str, str], list[_Span]] = {}
     for i, a in enumerate(actions):

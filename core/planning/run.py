@@ -86,9 +86,9 @@ def plan_instance(
     computes it once for every row); else the relaxations (CP-SAT's too for ``bound_time_s > 0``).
     Every approach's gap is measured against this one figure. ``target_gap``: the optimal approach
     stops once its certified gap is that small. ``workspace_model``: planners keep the arms'
-    workspaces apart (core.workspace), the check enforces it. ``two_per_trip``: a robot may carry two
-    single-gripper plies where the cell allows it (core.trips); the optimal approach plans such trips,
-    the bound and the check allow them (off: one ply per trip, as before). ``verify``: the closed loop
+    workspaces apart (core.checks.workspace), the check enforces it. ``two_per_trip``: a robot may carry two
+    single-gripper plies where the cell allows it (core.analysis.trips); the optimal approach plans such
+    trips, the bound and the check allow them (off: one ply per trip, as before). ``verify``: the closed loop
     with the motion check (core.planning.verify) for at most ``verify_iterations`` re-plans;
     ``verify_check`` replaces the Blender child (a function of the document and its path). ``plan_path``:
     where relative paths point from when ``out`` is not given (default: ./plan.json).

@@ -4,8 +4,8 @@
 Blender layer (``python -m plyteam.plyteam_addon.sim.batch PLAN --robots-only``: the simulation's rigs,
 timeline and collision test, without cloth, sampled finer than the full simulation) in a child Python,
 so the core never imports bpy. Each robot–robot collision range is mapped to the phases (hold,
-transport, drape, return; core.workspace) each robot is in around that time, and every pair of phases
-of two different plies becomes an :class:`~core.instance.PhaseConflict`: never at the same time, by
+transport, drape, return; core.checks.workspace) each robot is in around that time, and every pair of phases
+of two different plies becomes an :class:`~core.model.instance.PhaseConflict`: never at the same time, by
 whichever robots and options (a re-plan cannot dodge it by swapping robots). A phase that collided with
 the same kind of phase of different plies in two plans is kept apart from that kind of phase of every
 ply (:func:`generalize`). An option whose motion collides whatever the timing (a team whose two robots
@@ -258,7 +258,7 @@ def verify_loop(
     While it still collides the re-plans escalate, so the loop ends clean within ``max_iterations``
     whenever the cell can run the plies one at a time without a collision: learnt phase pairs (and
     whole ply pairs that collided twice, :func:`ply_pairs`); with ``escalate``, from the last re-plan
-    but one (the last if it is the only one) the workspace rule too (core.workspace); and, given
+    but one (the last if it is the only one) the workspace rule too (core.checks.workspace); and, given
     ``sequential`` (a planner of plies one after another, the traditional plan: the two robots never
     work at once) and at least two re-plans, the last re-plan is that plan, checked like any other.
 
@@ -342,7 +342,8 @@ def verify_loop(
         )
         nxt = k + 1  # the next plan's index = the re-plans made with it
         # the learnt pairs have not caught up with where the planner moves the next phases: it also keeps
-        # the arms' swept envelopes apart (core.workspace), and at the last re-plan works one ply at a time
+        # the arms' swept envelopes apart (core.checks.workspace), and at the last re-plan works one ply at a
+        # time
         last = escalate and not inst.workspace_model and nxt >= workspace_from
         fallback = serial is None and sequential is not None and max_iterations >= 2
         # still colliding, with nothing new to learn: the escalation steps left can still separate it

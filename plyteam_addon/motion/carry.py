@@ -24,7 +24,7 @@ import numpy as np
 
 from ...core.analysis import arm
 
-SLOT_SPACING_M = arm.SLOT_SPACING_MM / 1000  # the gripper slots' spacing on the bar at rest (core.arm)
+SLOT_SPACING_M = arm.SLOT_SPACING_MM / 1000  # gripper slots' spacing on the bar at rest (core.analysis.arm)
 CARRY_CLEAR_M = 0.05  # a carried ply's lowest point stays this far above the table, the other ply, the tool
 STROKE_MAX_M = 0.3  # how far a gripper's pad can be pulled up its mast towards the bar (0.45 m above it)
 RISE_STEP_M = 0.05

@@ -67,7 +67,7 @@ class PlyLayout:
     air_permeable: bool = False
     uv: np.ndarray | None = None  # (N,2) m, the flat pattern (the cloth mesh's UV map)
     drape: Any = (
-        None  # core.materials.Drape: areal weight, bending length, shear, tack (class defaults noted)
+        None  # core.inputs.materials.Drape: areal weight, bending length, shear, tack (class defaults noted)
     )
 
     @property
@@ -94,8 +94,8 @@ class Layout:
     robots: tuple[RobotLayout, ...]
     plies: tuple[PlyLayout, ...]  # in plan order of placing (only the plies of the plan)
     meta: dict[str, Any] = field(default_factory=dict)
-    acceptance: Any = None  # core.cell.Acceptance: placement tolerance, sag limit, breakaway stretch
-    timing: Any = None  # core.cell.Timing: the phase durations the plan's actions were built from
+    acceptance: Any = None  # core.inputs.cell.Acceptance: placement tolerance, sag limit, breakaway stretch
+    timing: Any = None  # core.inputs.cell.Timing: the phase durations the plan's actions were built from
 
     def robot(self, rid: str) -> RobotLayout:
         for r in self.robots:

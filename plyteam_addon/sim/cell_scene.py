@@ -1,8 +1,8 @@
 """The static cell: a clean scene, floor, pick table, tool mould (collider), lights and camera.
 
 Everything is procedural so a plan can be simulated without a hand-made .blend. The tool's faces are
-turned to its working side before it becomes a collider (``core.surface.orient_outward``, the rule the
-analysis uses: outward for a closed solid, up for an open sheet): the collider is single-sided, so cloth
+turned to its working side before it becomes a collider (``core.geometry.surface.orient_outward``, the rule
+the analysis uses: outward for a closed solid, up for an open sheet): the collider is single-sided, so cloth
 on the wrong side of a face is pushed through it.
 """
 

@@ -4,7 +4,7 @@
   along the target's normals and within its surface, to say why a ply is off), taken at the
   frame the ply is frozen;
 - sag while carried: drop of free cloth below the plane of its gripper footprints, per carry frame;
-  ``sag_mm`` is the largest drop that lasts ``core.sag.SUSTAIN_S`` of process time (moving median), the
+  ``sag_mm`` is the largest drop that lasts ``core.drape.sag.SUSTAIN_S`` of process time (moving median), the
   single-frame peak is ``sag_peak_mm``;
 - breakaway: the grippers pulling the ply apart — distance between footprint centres beyond the flat
   pattern's (inextensible fibre) by more than the cell's ``breakaway_stretch``; the largest edge strain

@@ -4,7 +4,8 @@ A ply resting on the tool stays on its working side (Blender keeps the cloth its
 the collider's shell). A vertex *behind* the surface went through the mould: a collider wound the wrong
 way (a flipped plate let plies sink 30 mm into it), a step too coarse for the speed, a face too thin.
 The working side is taken from the plybook's tool mesh by the analysis' rule
-(``core.surface.orient_outward``), not from the collider object, so a wrongly wound collider is caught.
+(``core.geometry.surface.orient_outward``), not from the collider object, so a wrongly wound collider is
+caught.
 
 Over an open edge of the tool (a sheet mould's rim) nothing is inside: a ply hanging over it is below
 the surface's plane without being in the tool, so a vertex whose nearest tool point lies on an open

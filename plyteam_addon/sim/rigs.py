@@ -22,7 +22,7 @@ from ..motion.timeline import Waypoint, _blend
 from .cell_scene import box, material
 from .keys import set_interpolation, set_interpolation_at
 
-STACK_M = arm.STACK_MM / 1000  # flange above the contact faces of the grippers (core.arm)
+STACK_M = arm.STACK_MM / 1000  # flange above the contact faces of the grippers (core.analysis.arm)
 IDLE_RAISE_M = 0.15  # an unused gripper is pulled up this much so it never touches the ply
 SEGMENTS = 7  # pad segments per snake gripper (odd: one centred)
 PAD_M = 0.05

@@ -27,7 +27,7 @@ HELP = "simulate a plan in Blender: cloth plies, robot rigs, checks (simulation.
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("plan", help="plan JSON (plyteam.plan/1)")
+    p.add_argument("plan", help="plan JSON (plyteam.plan/2; version 1 is read too)")
     add_sim_options(p)
 
 
@@ -254,7 +254,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _stop(proc: subprocess.Popen, outputs: tuple[str | None, ...]) -> None:
-    """Kill the Blender child and remove the temporary files it was writing (see core.atomic)."""
+    """Kill the Blender child and remove the temporary files it was writing (see core.base.atomic)."""
     proc.kill()
     proc.wait()
     for out in filter(None, outputs):

@@ -50,7 +50,7 @@ class Job:
     def phase(self, phase: Phase, k: int, robot: str, pick_start: int, place_start: int) -> tuple[int, int]:
         """Segment ``k`` of a phase in ticks for the given pick and place starts. The segments of a robot
         never overlap; a real pose lies in the envelope of the segment holding its time or is at most one
-        10 ms rounding away from it (core.workspace.MOTION_MARGIN_MM)."""
+        10 ms rounding away from it (core.checks.workspace.MOTION_MARGIN_MM)."""
         if phase is Phase.HOLD:
             return pick_start, place_start
         n = segments(phase)
@@ -68,7 +68,7 @@ AxisKey = tuple[str, int, str]  # (ply, option, robot)
 
 @dataclass(frozen=True)
 class TripPair:
-    """Two plies one robot may carry together (core.trips), with the second place in both orders:
+    """Two plies one robot may carry together (core.analysis.trips), with the second place in both orders:
     ``second_ab`` the place of ``b`` from the drop of ``a`` (ticks, rounded up), ``second_ba`` the reverse;
     ``*_s`` the real durations."""
 
@@ -99,7 +99,8 @@ class ModelData:
     #: options that pass a standing robot but are the ply's only ones: the conservative axis model
     #: cannot rule such a crossing out, so the exact check may report it
     unavoidable_options: tuple[tuple[str, int], ...] = ()
-    #: phase pairs of different robots whose workspaces conflict (core.workspace): never at the same time
+    #: phase pairs of different robots whose workspaces conflict (core.checks.workspace): never at the same
+    #: time
     phase_pairs: tuple[tuple[PhaseKey, PhaseKey], ...] = ()
     #: the same pairs covered by groups of phases that pairwise may not overlap (one NoOverlap each)
     phase_groups: tuple[tuple[PhaseKey, ...], ...] = ()

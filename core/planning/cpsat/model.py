@@ -7,8 +7,9 @@ drop) to the end of that robot's return:
 * the table holds one pick at a time (NoOverlap of the picks);
 * a robot does one job at a time (NoOverlap of its jobs); a team option occupies both robots;
 * ``place_start(after) >= place_end(before)`` for every dependency pair;
-* spatial rules of :mod:`core.conflicts` (region pairs' places never overlap; carriages never cross);
-* two plies per trip (core.trips): per candidate pair and order one Boolean; when it holds, both picks
+* spatial rules of :mod:`core.checks.conflicts` (region pairs' places never overlap; carriages never cross);
+* two plies per trip (core.analysis.trips): per candidate pair and order one Boolean; when it holds, both
+picks
   come before both places, the second place starts at the end of the first and lasts the drop-to-drop
   place, the robot's one *trip* interval (first pick to the second's return) replaces the two jobs, and
   the first ply has no return of its own;

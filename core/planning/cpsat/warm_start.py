@@ -111,7 +111,7 @@ def _best_trip(
     """The trip of ``ply`` (with ``job``) and an eligible partner (only ``partner`` if given) that frees
     the robot soonest per ply of work, if it beats handling ``ply`` alone and the partner next (None: no
     such trip)."""
-    if data.phase_pairs or data.axis_pairs:  # trips are off with these rules (core.trips)
+    if data.phase_pairs or data.axis_pairs:  # trips are off with these rules (core.analysis.trips)
         return None
     best, best_key = None, None
     for t in data.trips:
