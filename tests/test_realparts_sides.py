@@ -11,10 +11,11 @@ import json
 
 import numpy as np
 import pytest
-from analysis_helpers import PREPREG, TOOL, cylinder_point
+from analysis_helpers import PREPREG, TOOL, Z_AXIS, R, cylinder_point
 from plyteam.core.base.errors import InputError
 from plyteam.core.cli.main import main
 from plyteam.core.geometry import meshing
+from plyteam.core.geometry.measures import face_normals
 from plyteam.core.inputs.plybook import load_plybook
 from shapely.geometry import Polygon
 
@@ -51,7 +52,21 @@ def test_flip_uv_accepts_and_restores_the_gripper_side(tmp_path):
 
 
 def test_correct_pattern_lifted_by_a_stack_passes(tmp_path):
-    assert load_plybook(_book(tmp_path / "g", lift=2.0)).plies[0].source.endswith("A.obj")
+    ply = load_plybook(_book(tmp_path / "g", lift=2.0)).plies[0]
+    assert ply.source.endswith("A.obj")
+    # kept as exported: every vertex 2 mm outside the R 1000 crown (a lone ply is neither snapped onto
+    # the tool nor lifted again), along the axis from x = 500 to 1500 mm as meshed
+    radius = np.hypot(ply.vertices[:, 1], ply.vertices[:, 2] - Z_AXIS)
+    assert radius == pytest.approx(np.full(len(radius), R + 2.0), abs=1e-3)
+    assert (ply.vertices[:, 0].min(), ply.vertices[:, 0].max()) == pytest.approx((500.0, 1500.0), abs=1e-3)
+    # and seen from the gripper's side: every face normal points away from the cylinder's axis
+    n, area = face_normals(ply.vertices, ply.faces, ply.uv)
+    centre = ply.vertices[ply.faces].mean(axis=1)
+    radial = np.column_stack([np.zeros(len(centre)), centre[:, 1], centre[:, 2] - Z_AXIS])
+    radial /= np.linalg.norm(radial, axis=1, keepdims=True)
+    assert np.einsum("ij,ij->i", n, radial).min() > 0.99
+    # its area is the flat pattern's 1000 x 400 mm, stretched by the 2 mm lift: x (1002 / 1000) on the arc
+    assert area.sum() == pytest.approx(1000 * 400 * (R + 2.0) / R, rel=5e-4)
 
 
 def test_ply_off_the_tool_is_named(tmp_path):
