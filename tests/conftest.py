@@ -3,18 +3,25 @@
 ``BLENDER_USER_RESOURCES`` is set before any test module imports bpy, so no test touches the user's
 Blender configuration. Tests marked ``bpy`` skip where the bpy module is missing, tests marked ``java``
 where no Java 17+ runtime runs (ENHSP needs one).
+
+The one-ply plan of the sample (P08 laid by R1 as planned) is simulated once per session
+(:func:`p08_simulated`): the cloth bake is the expensive part of the bpy tests, and several tests
+only read what it left behind (the report, the heatmap, the baked scene).
 """
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
 import subprocess
 import sys
 import tempfile
+from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -79,3 +86,60 @@ def addon(clean_scene):
         yield clean_scene.plyteam
     finally:
         plyteam.unregister()
+
+
+@pytest.fixture(scope="session")
+def p08_plan_file(tmp_path_factory) -> Path:
+    """The plan of P08 (a 0.15 m² doubler of the sample) laid by R1 alone, made once; read only."""
+    from sim_plans import make_plan
+
+    path = tmp_path_factory.mktemp("p08-plan") / "plan.json"
+    make_plan(path, ["P08"], ["R1"])
+    return path
+
+
+@pytest.fixture
+def p08_plan(p08_plan_file) -> tuple[Path, dict]:
+    """The shared P08 plan file and a fresh copy of its document (a test may change the copy)."""
+    return p08_plan_file, json.loads(p08_plan_file.read_text())
+
+
+@dataclass(frozen=True)
+class Simulated:
+    """What one ``pipeline.simulate`` of a plan left: the scene description (names, frames), the report
+    it returned, and the heatmap and baked .blend it wrote."""
+
+    plan: Path
+    info: Any  # plyteam_addon.sim.pipeline.SceneInfo
+    report: dict
+    heatmap: Path
+    blend: Path
+
+
+@pytest.fixture(scope="session")
+def p08_simulated(p08_plan_file, tmp_path_factory) -> Simulated:
+    """P08 simulated once per session in quick mode (build, bake, checks, heatmap, baked .blend)."""
+    pytest.importorskip("bpy")
+    from plyteam.plyteam_addon.sim import pipeline
+
+    out = tmp_path_factory.mktemp("p08-simulated")
+    built = []
+    report = pipeline.simulate(
+        p08_plan_file,
+        options=pipeline.SimOptions(quick=True),
+        heatmap=out / "heat.png",
+        blend=out / "scene.blend",
+        built=built.append,
+    )
+    return Simulated(p08_plan_file, built[0], report, out / "heat.png", out / "scene.blend")
+
+
+@pytest.fixture
+def p08_scene(p08_simulated) -> Any:
+    """The baked P08 scene opened afresh from its .blend (other tests replace the scene in between):
+    frame changes replay the baked cloth cache, nothing is re-simulated. Returns its ``SceneInfo``."""
+    import bpy
+
+    bpy.ops.wm.open_mainfile(filepath=str(p08_simulated.blend))
+    assert bpy.context.scene.name == p08_simulated.info.scene
+    return p08_simulated.info

@@ -1,7 +1,9 @@
 """The simulated cell with the bpy module: rig poses, vacuum pins, settling, collisions, video, CLI.
 
-Each test builds its own scene from scratch (``build_scene`` starts from factory settings) from a
-one- or two-ply plan of the 23-ply sample, in quick mode.
+One- or two-ply plans of the 23-ply sample, in quick mode. The tests that only look at the as-planned
+P08 plan share one simulation of it (``p08_simulated`` / ``p08_scene`` in conftest.py: its report, and
+its baked scene reopened from the .blend); the others build their own scene (``build_scene`` starts
+from factory settings).
 """
 
 from __future__ import annotations
@@ -37,16 +39,15 @@ def _pose_error(m: np.ndarray, want: np.ndarray) -> tuple[float, float]:
 
 
 @pytest.fixture
-def one_ply(tmp_path):
+def one_ply(p08_plan):
     # P08, a 0.15 m² doubler (was P07: both land within tolerance once the plan's pad directions are
     # exact, see sim_plans._pose; the pads bend as the snake does, never onto the target)
-    doc = make_plan(tmp_path / "plan.json", ["P08"], ["R1"])
-    return tmp_path / "plan.json", doc
+    return p08_plan
 
 
-def test_gripper_is_at_the_grip_pose_at_the_grip_frame_and_at_the_drop_pose_at_release(one_ply):
-    path, doc = one_ply
-    info = pipeline.build_scene(path, QUICK)
+def test_gripper_is_at_the_grip_pose_at_the_grip_frame_and_at_the_drop_pose_at_release(one_ply, p08_scene):
+    _, doc = one_ply
+    info = p08_scene
     rig, ply = info.rigs[0], info.ply_rigs[0]
     scene = bpy.context.scene
     pick, place = doc["actions"][0], doc["actions"][1]
@@ -62,9 +63,8 @@ def test_gripper_is_at_the_grip_pose_at_the_grip_frame_and_at_the_drop_pose_at_r
     assert rig.max_ik_error_m < 1e-6
 
 
-def test_pinned_footprint_follows_the_gripper_until_release_then_stays_on_the_tool(one_ply):
-    path, _ = one_ply
-    info = pipeline.build_scene(path, QUICK)
+def test_pinned_footprint_follows_the_gripper_until_release_then_stays_on_the_tool(p08_scene):
+    info = p08_scene
     rig, ply = info.rigs[0], info.ply_rigs[0]
     ob = bpy.data.objects[ply.object]
     scene = bpy.context.scene
@@ -83,11 +83,8 @@ def test_pinned_footprint_follows_the_gripper_until_release_then_stays_on_the_to
     assert after and max(after) > 0.15  # the gripper retreats; the footprint does not follow
 
 
-def test_a_dropped_ply_settles_on_the_tool_near_its_target(one_ply):
-    path, _ = one_ply
-    info = pipeline.build_scene(path, QUICK)
-    pipeline.bake(info)
-    doc = pipeline.run_checks(info)
+def test_a_dropped_ply_settles_on_the_tool_near_its_target(p08_simulated):
+    doc = p08_simulated.report
     p = doc["plies"]["P08"]
     assert p["deviation_rms_mm"] < 10 and p["deviation_max_mm"] < 40
     assert p["breakaway"] is False
@@ -196,7 +193,8 @@ def test_cli_bad_plan_is_one_line_and_exit_2(tmp_path):
     )
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and "plyteam.plan/1" in lines[0] and "Traceback" not in r.stderr
+    assert len(lines) == 1 and "Traceback" not in r.stderr
+    assert "schema is 'plyteam.plan/9', expected 'plyteam.plan/1' or 'plyteam.plan/2'" in lines[0]
     assert not (tmp_path / "v.avi").exists()
 
 
@@ -228,7 +226,12 @@ def test_without_opengl_workbench_falls_back_to_cycles_with_a_warning(tmp_path, 
     )
     assert "no OpenGL for Workbench: rendering with Cycles instead" in r.stderr
     report = json.loads((tmp_path / "simulation.json").read_text())
-    assert r.returncode == (0 if report["ok"] else 1), r.stderr  # the exit code is the report's verdict
+    # frames 1-4 are the first 2.5 process seconds (20 s per video second at 24 fps): P08 is still at the
+    # table, released only later, so it never settles on the tool and the verdict is FAIL, exit code 1
+    p = report["plies"]["P08"]
+    assert p["frames"]["release"] > 4 and p["deviation_rms_mm"] is None
+    assert p["verdict"] == "FAIL" and p["reasons"] == ["never settled on the tool (no deviation measured)"]
+    assert report["ok"] is False and r.returncode == 1, r.stderr  # the exit code is the report's verdict
     assert report["timings_s"]["engine"] == "cycles" and report["frames"] == [1, 4]
     import av
 

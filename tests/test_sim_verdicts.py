@@ -2,7 +2,8 @@
 
 One small ply of the sample per test (P08 0.15 m², P10 0.5 m²), explicit gripper positions, the
 cell's acceptance limits (``checks`` in docs/cell.md). The physics never looks at the draped target:
-moving the drops moves the ply, and the deviation says by how much.
+moving the drops moves the ply, and the deviation says by how much. P08 as planned is the session's
+shared simulation (``p08_simulated`` in conftest.py); the moved and regripped plans are simulated here.
 """
 
 from __future__ import annotations
@@ -34,12 +35,10 @@ def _places(doc: dict, ply: str) -> dict:
     return next(a for a in doc["actions"] if a["kind"] == "place" and a["ply"] == ply)
 
 
-def test_a_ply_laid_as_planned_is_within_tolerance_and_ok_and_pictured(tmp_path):
-    make_plan(tmp_path / "plan.json", ["P08"], ["R1"])
-    doc = pipeline.simulate(
-        tmp_path / "plan.json", options=pipeline.SimOptions(quick=True), heatmap=tmp_path / "heat.png"
-    )
-    assert (tmp_path / "heat.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and doc["heatmap"]
+def test_a_ply_laid_as_planned_is_within_tolerance_and_ok_and_pictured(p08_simulated):
+    doc = p08_simulated.report  # pipeline.simulate(plan, quick, heatmap=...)
+    assert p08_simulated.heatmap.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert doc["heatmap"] == str(p08_simulated.heatmap.resolve())
     p = doc["plies"]["P08"]
     assert p["deviation_rms_mm"] < doc["acceptance"]["placement_tolerance_mm"]
     assert (
@@ -49,8 +48,8 @@ def test_a_ply_laid_as_planned_is_within_tolerance_and_ok_and_pictured(tmp_path)
     )
 
 
-def test_drops_moved_by_a_known_offset_give_that_offset_back_and_fail(tmp_path):
-    plan = make_plan(tmp_path / "plan.json", ["P08"], ["R1"])
+def test_drops_moved_by_a_known_offset_give_that_offset_back_and_fail(tmp_path, p08_plan):
+    _, plan = p08_plan
     offset_mm = 100.0
     for d in _places(plan, "P08")["drops"]:
         d["position_mm"][0] += offset_mm
@@ -64,8 +63,8 @@ def test_drops_moved_by_a_known_offset_give_that_offset_back_and_fail(tmp_path):
     assert p["verdict"] == "FAIL" and any("off target" in r for r in p["reasons"]) and doc["ok"] is False
 
 
-def test_grippers_too_far_apart_tear_the_ply_away(tmp_path):
-    plan = make_plan(tmp_path / "plan.json", ["P08"], ["R1"])
+def test_grippers_too_far_apart_tear_the_ply_away(tmp_path, p08_plan):
+    _, plan = p08_plan
     drops = _places(plan, "P08")["drops"]
     a, b = (np.asarray(d["position_mm"], float) for d in drops)
     grow = 0.06 * (b - a)  # the pads 12 % further apart than the flat ply between them
