@@ -1,4 +1,4 @@
-# plyteam — quick start: `make demo`, `make test`. Both set themselves up (scripts/setup_env.sh).
+# plyteam — quick start: `make demo`, `make test`, `make test-fast`. All set themselves up (scripts/setup_env.sh).
 # Default lane: Blender 5.3 / Python 3.13 in .venv; `make test-lts`: Blender 4.5 LTS / Python 3.11 in .venv-lts.
 SHELL := /bin/bash
 VENV := .venv
@@ -9,7 +9,7 @@ SAMPLE := samples/semicylinder/plybook.json
 OUT := out/demo
 export BLENDER_USER_RESOURCES ?= $(CURDIR)/build/blender-user
 
-.PHONY: setup setup-lts demo test test-lts lint extension bench clean
+.PHONY: setup setup-lts demo test test-fast test-lts lint extension bench clean
 
 setup:
 	@bash scripts/setup_env.sh
@@ -25,6 +25,15 @@ test: setup
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
 	$(PY) -m pytest -q
+
+# The fast lane: the pure core and the quick checks, no Blender (marker bpy) and nothing marked slow
+# (about 4 s or more each); at most 3 minutes. `make test` stays the whole suite (CI runs it).
+FAST := not slow and not bpy
+test-fast: setup
+	@mkdir -p $(BLENDER_USER_RESOURCES)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+	$(PY) -m pytest -q -m "$(FAST)"
 
 # The Blender-facing tests (marker bpy) on the LTS lane; the pure core is lane-independent.
 test-lts: setup-lts

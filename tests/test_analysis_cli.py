@@ -15,6 +15,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SEMI = ROOT / "samples" / "semicylinder" / "plybook.json"
 
 
+@pytest.mark.slow
 def test_analyze_the_sample_with_plots(tmp_path, capsys):
     out = tmp_path / "analysis.json"
     assert main(["analyze", str(SEMI), "--out", str(out), "--plots", str(tmp_path / "plots")]) == 0
@@ -30,6 +31,7 @@ def test_analyze_the_sample_with_plots(tmp_path, capsys):
         assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
 
 
+@pytest.mark.slow
 def test_console_entry_point_and_exit_code(tmp_path):
     """The real process: `python -m plyteam.core analyze` with an explicit --cell."""
     out = tmp_path / "a.json"

@@ -63,6 +63,7 @@ def test_dependency_matrix_agrees_with_its_pairs(hand):
     assert {(ids[i], ids[j]) for i, j in zip(*np.nonzero(m), strict=True)} == set(hand.pairs)
 
 
+@pytest.mark.slow
 def test_cyclic_stacking_is_an_error_listing_the_cycle(tmp_path):
     """X over Y, Y over Z, Z over X, measured from their surface offsets (see write_woven)."""
     path = write_woven(tmp_path / "woven")
@@ -101,6 +102,7 @@ def test_pair_search_uses_boxes_not_all_pairs():
     assert len(pairs) <= 59
 
 
+@pytest.mark.slow
 def test_sample_dependencies_are_a_deep_dag_with_parallelism():
     book = load_plybook(ROOT / "samples" / "semicylinder" / "plybook.json")
     g = analyze(book, load_cell(book.default_cell)).graph
@@ -183,6 +185,7 @@ def test_offset_stacking_falls_back_to_the_sequence_when_plies_are_not_lifted(tm
     assert g.overlaps[0].offset_mm == pytest.approx(0.13, abs=0.03)
 
 
+@pytest.mark.slow
 def test_sample_stacking_by_measured_offset_agrees_with_the_sequence(tmp_path):
     """The sample's meshes are lifted by the plies below them: geometry and plybook order must agree."""
     import json

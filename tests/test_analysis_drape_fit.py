@@ -58,6 +58,7 @@ def test_target_fit_counts_vertices_past_the_limit():
     assert target_fit(tool, on_radius(np.full(50, R + 0.5), theta, np.full(50, 1000.0)), 2.0).fits
 
 
+@pytest.mark.slow
 def test_plyteam_analyze_warns_of_a_ply_sunk_into_the_tool(tmp_path: Path):
     # the semicylinder sample with one ply's drape moved 8 mm towards the axis (into the mould)
     book = tmp_path / "semicylinder"

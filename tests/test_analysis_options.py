@@ -143,6 +143,7 @@ def sample():
     return _analyze(SEMI)
 
 
+@pytest.mark.slow
 def test_semicylinder_sample_mix(sample):
     kinds = {p.id: {o.kind for o in p.gripper_options} for p in sample.plies}
     assert sum(k == {"team"} for k in kinds.values()) >= 3  # too long for one robot

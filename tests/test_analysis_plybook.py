@@ -77,6 +77,7 @@ def test_units_scale_geometry_but_not_mm_fields(tmp_path):
     assert np.allclose(a.vertices, b.vertices)
 
 
+@pytest.mark.slow
 @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(
     length=st.floats(150, 2500),

@@ -22,6 +22,7 @@ def test_windows_cover_the_plies_in_a_topological_order():
         seen |= set(w.plies)
 
 
+@pytest.mark.slow
 @pytest.mark.java
 def test_windowed_parallel_plan_is_valid_and_beats_the_baseline():
     inst = random_instance(10, 4, safety_distance_mm=100.0)

@@ -69,6 +69,7 @@ def _start_long_plan(tmp_path: Path, marker: str) -> subprocess.Popen:
     )
 
 
+@pytest.mark.slow
 @pytest.mark.java
 @pytest.mark.parametrize("trial", range(3))
 def test_sigkill_of_plyteam_plan_takes_the_enhsp_jvm_with_it(tmp_path, trial):
@@ -85,6 +86,7 @@ def test_sigkill_of_plyteam_plan_takes_the_enhsp_jvm_with_it(tmp_path, trial):
     assert not (tmp_path / "plan.json").exists()
 
 
+@pytest.mark.slow
 @pytest.mark.java
 def test_enhsp_killed_from_outside_is_reported_as_killed(tmp_path):
     marker = f"PLYTEAM_TEST_{uuid.uuid4().hex}"

@@ -37,12 +37,14 @@ def _ok(result: tuple[str, str, float]) -> None:
     assert outcome not in DEFECTS, f"{outcome}: {err}"
 
 
+@pytest.mark.slow
 @FAST
 @given(changes=mutations(base_plybook()))
 def test_fuzzed_plybooks(tmp_path, changes):
     _ok(plybook_case(tmp_path / "b", changes))
 
 
+@pytest.mark.slow
 @FAST
 @given(changes=mutations(cell_document(4000.0)))
 def test_fuzzed_cells(tmp_path, changes):
@@ -64,6 +66,7 @@ def _plan_mutations():
         return mutations(make_plan(Path(d) / "b"))
 
 
+@pytest.mark.slow
 @FAST
 @given(changes=_plan_mutations())
 def test_fuzzed_plans(plan, changes):
@@ -71,6 +74,7 @@ def test_fuzzed_plans(plan, changes):
     _ok(plan_case(folder, doc, changes))
 
 
+@pytest.mark.slow
 @FAST
 @given(command=st.sampled_from(sorted(OPTIONS)), data=st.data())
 def test_fuzzed_options(tmp_path, command, data):

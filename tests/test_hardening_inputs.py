@@ -377,6 +377,7 @@ def test_tool_mesh_with_a_nan_vertex_is_refused(tmp_path, capsys):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_mesh_file_over_the_vertex_limit_is_refused(tmp_path, capsys):
     import numpy as np
     from plyteam.core.geometry import meshing

@@ -99,6 +99,7 @@ def test_read_only_output_folder_is_one_line_and_keeps_the_old_file(tmp_path, re
     assert [p.name for p in readonly_dir.iterdir()] == ["analysis.json"]
 
 
+@pytest.mark.slow
 def test_file_size_limit_is_one_line_exit_2_and_no_file(tmp_path):
     """EFBIG: with RLIMIT_FSIZE below the analysis' size the kernel refuses the write (SIGXFSZ ignored)."""
     book = small_book(tmp_path)

@@ -98,11 +98,13 @@ def _refused(code: int, err: str, needle: str | None) -> str:
     return lines[0]
 
 
+@pytest.mark.slow
 def test_the_planners_plan_passes_the_check(good_plan):
     path, _doc = good_plan
     verify(load_plan(path), path)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", list(MUTATIONS))
 def test_mutated_plan_is_refused_before_blender_starts(tmp_path, good_plan, capsys, case):
     path, doc = good_plan
@@ -130,6 +132,7 @@ def test_hostile_plan_text_is_refused(tmp_path, capsys, text, needle):
     _refused(code, err, needle)
 
 
+@pytest.mark.slow
 def test_video_over_the_frame_limit_is_refused(tmp_path, good_plan, capsys):
     _path, doc = good_plan
     doc = dict(doc, plybook=str(SAMPLE), cell=str(SAMPLE.parent / "cell.json"))

@@ -84,6 +84,7 @@ def test_lower_bound_never_exceeds_a_feasible_makespan(inst, seed):
         assert lb.best_s <= schedule.makespan_s + 1e-9, (lb, schedule.makespan_s)
 
 
+@pytest.mark.slow
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(inst=instances(max_plies=5), seed=st.integers(0, 10**6))
 def test_cpsat_bound_and_schedule_are_consistent(inst, seed):
@@ -139,6 +140,7 @@ def test_cycle_in_dependencies_is_a_clear_error():
         bounds.lower_bound(inst)
 
 
+@pytest.mark.slow
 def test_gap_is_reported_correctly_and_plan_is_valid(tmp_path):
     inst = random_instance(10, 3, safety_distance_mm=100.0)
     s = solve("optimal", inst, time_limit_s=10)

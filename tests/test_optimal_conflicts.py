@@ -80,6 +80,7 @@ def test_axis_crossing_is_detected_on_exact_trajectories():
     assert conflicts.trajectory(inst, ahead, "R2")[:3] == [(0.0, 1000.0), (2.0, 1000.0), (12.0, 3000.0)]
 
 
+@pytest.mark.slow
 def test_optimal_keeps_the_carriage_order_when_crossing_is_forbidden():
     # R1 waits at the near end of the tool, R2 at the far end: drops must not interleave the wrong way
     inst = random_instance(
@@ -91,6 +92,7 @@ def test_optimal_keeps_the_carriage_order_when_crossing_is_forbidden():
     assert s.planner["spatial"]["axis_pairs"] > 0
 
 
+@pytest.mark.slow
 def test_conflicts_make_the_optimum_longer_not_invalid():
     loose = random_instance(12, 2)
     tight = random_instance(12, 2, safety_distance_mm=800.0)

@@ -244,6 +244,7 @@ def test_plan_v2_records_the_trip_and_v1_plans_still_load(tmp_path):
         load_plan(path)
 
 
+@pytest.mark.slow
 def test_a_sample_plan_with_trips_passes_the_plan_verification(tmp_path, capsys):
     from pathlib import Path
 
@@ -321,6 +322,7 @@ def _enumerate(inst: Instance) -> float:
     return best
 
 
+@pytest.mark.slow
 def test_bounds_hold_and_the_model_finds_the_optimum_on_random_one_robot_instances():
     import random
 
@@ -412,6 +414,7 @@ def _two_robot_instance(rng) -> Instance:
     )
 
 
+@pytest.mark.slow
 def test_bounds_stay_below_every_valid_two_robot_schedule():
     """The extended bound (cover, assignment, load, table, chain) never exceeds a schedule the independent
     check accepts: CP-SAT's and list schedules under random priorities, with and without trips."""

@@ -91,6 +91,7 @@ def test_enhsp_garbage_is_reported(monkeypatch, tmp_path):
         solve("parallel", tiny())
 
 
+@pytest.mark.slow
 def test_plan_failing_validation_is_rejected(monkeypatch, tmp_path):
     # the real ENHSP plans, then its first step is lost: the plan no longer replays in UP's validator
     path = fake_java(tmp_path, SP + 'REAL_JAVA "$@"; rc=$?\nsed -i "1d" "$plan"\nexit $rc\n')
@@ -109,6 +110,7 @@ def test_time_limit_falls_back_to_traditional_labelled(capsys):
     assert "returning the traditional plan" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_anytime_time_limit_returns_best_so_far():
     inst = tiny(6, k=1)
     s = solve("parallel", inst, engine="enhsp-any", time_limit_s=10.0)

@@ -56,6 +56,7 @@ def test_missing_package_is_one_clear_error(monkeypatch):
         solve("parallel", two_plies(), engine="lpg", time_limit_s=5)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(lpg_runner.available(), reason="up-lpg is installed in this lane")
 def test_cli_without_up_lpg_exits_2_with_one_line(tmp_path):
     out = tmp_path / "plan.json"

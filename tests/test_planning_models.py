@@ -101,6 +101,7 @@ def step_optimum(inst: Instance) -> float:
     raise AssertionError("no plan")
 
 
+@pytest.mark.slow
 def test_two_plies_pipeline_hand_checked():
     # pick 2, place 5, return 3 on either robot. Traditional: 2 x (2+5+3) = 20. Step-model optimum:
     # R1 picks A (2) | R1 places A ∥ R2 picks B (5) | R1 returns ∥ R2 places B (5) | R2 returns (3) = 15.
@@ -120,6 +121,7 @@ def test_two_plies_pipeline_hand_checked():
     assert all(b.start_s >= a.end_s - 1e-9 for a, b in zip(acts, acts[1:], strict=False))
 
 
+@pytest.mark.slow
 def test_flexible_assignment_uses_the_non_default_option():
     # Option 0 (what the traditional plan takes) needs 2+10+3 = 15 s, option 1 only 2+4+3 = 9 s.
     inst = make({"A": (single(0, "R1", 2, 10, 3), single(1, "R2", 2, 4, 3))})
@@ -130,6 +132,7 @@ def test_flexible_assignment_uses_the_non_default_option():
         assert s.chosen_options() == {"A": 1}
 
 
+@pytest.mark.slow
 def test_team_ply_hand_checked():
     # T needs both robots (pick 3, place 6, returns 4 / 5); S either robot (2, 5, 3).
     # simple (no overlap; the team drives back together, 5): 3+6+5 + 2+5+3 = 24.
@@ -146,6 +149,7 @@ def test_team_ply_hand_checked():
     assert step_optimum(inst) == pytest.approx(23)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n", [3, 4])
 def test_optimal_equals_independent_search(n):
     durations = [(2, 5, 3), (1.5, 6, 2.5), (3, 4, 3.5), (2.5, 5.5, 2)]
@@ -165,6 +169,7 @@ def test_optimal_equals_independent_search(n):
     assert check_schedule(inst, got) == []
 
 
+@pytest.mark.slow
 def test_precedence_respected_against_plybook_order(tmp_path):
     # B is listed first but depends on A: every approach must place A first.
     inst = make({"B": either(2, 5, 3), "A": either(2, 5, 3), "C": either(2, 5, 3)}, precedence=[("A", "B")])
@@ -189,6 +194,7 @@ def test_precedence_respected_against_plybook_order(tmp_path):
         assert doc["planner"]["lower_bound_s"] <= doc["makespan_s"] + 1e-6
 
 
+@pytest.mark.slow
 def test_left_shift_keeps_region_and_precedence_rules():
     # as the two-ply case, but A and B overlap on the tool: B's drop waits for A's (7..12), R2 back at 15
     box = Region((0.0, 0.0, 0.0), (100.0, 100.0, 10.0))

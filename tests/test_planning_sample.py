@@ -22,6 +22,7 @@ def instance():
     return load_instance(SAMPLE)[0]
 
 
+@pytest.mark.slow
 def test_sample_parallel_plan_valid_and_shorter(instance, tmp_path):
     out = tmp_path / "plan.json"
     doc = plan_instance(
@@ -60,6 +61,7 @@ def test_sample_parallel_plan_valid_and_shorter(instance, tmp_path):
         assert places[after]["start_s"] >= places[before]["end_s"] - 1e-6
 
 
+@pytest.mark.slow
 def test_cli_plan_writes_plan_pddl_gantt(tmp_path):
     out, pddl, png = tmp_path / "plan.json", tmp_path / "pddl", tmp_path / "gantt.png"
     r = subprocess.run(
@@ -98,6 +100,7 @@ def test_cli_plan_writes_plan_pddl_gantt(tmp_path):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.slow
 def test_cli_compare(tmp_path):
     r = subprocess.run(
         [

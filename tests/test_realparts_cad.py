@@ -135,6 +135,7 @@ def _book(folder, tool="tool.step", dxf_draw=None, seed=(600.0, 450.0, 67.5), ou
     return folder / "plybook.json"
 
 
+@pytest.mark.slow
 def test_draped_ply_from_step_and_dxf_analyses(tmp_path, capsys):
     path = _book(
         tmp_path / "b",
@@ -240,6 +241,7 @@ def test_drape_command_writes_a_plybook_mesh(tmp_path, capsys):
     assert np.ptp(uv, axis=0) == pytest.approx([400, 300], abs=1e-3)
 
 
+@pytest.mark.slow
 def test_ply_given_by_its_boundary_curve_on_the_tool(tmp_path):
     """Corners x 600..1000, y -150..150 on TROUGH (z = 800 + 270 t (1 - t), t = (y + 450) / 900, so
     z = 860 there): the flat pattern is 400 long and as wide as the arc across,

@@ -43,6 +43,7 @@ def hemisphere():
     return TriSurface(m.vertices, m.faces[keep])
 
 
+@pytest.mark.slow
 def test_cylinder_drape_is_isometric(cylinder):
     d = drape_outline(cylinder, box(0, 0, 600, 600), np.array([600.0, 0, R]), np.array([1.0, 1.0, 0]), 10.0)
     assert d.max_shear_deg < 0.5
@@ -103,6 +104,7 @@ def test_boundary_larger_than_the_tool(cylinder):
         drape_outline(cylinder, box(0, 0, 2000, 300), np.array([600.0, 0, R]), np.array([1.0, 0, 0]), 10.0)
 
 
+@pytest.mark.slow
 def test_l_shaped_outline_keeps_its_flat_pattern(cylinder):
     poly = Polygon([[0, 0], [500, 0], [500, 150], [150, 150], [150, 500], [0, 500]])
     d = drape_outline(cylinder, poly, np.array([600.0, 0, R]), np.array([1.0, 0, 0]), 10.0)
@@ -112,6 +114,7 @@ def test_l_shaped_outline_keeps_its_flat_pattern(cylinder):
     assert out.area == pytest.approx(poly.area, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_boundary_curve_on_the_tool_gives_the_flat_pattern(cylinder):
     """The corners of the developed rectangle x 300..900, arc -200..200 on the cylinder (the edges
     between them follow the surface): unrolled about the seed at its centre, the flat pattern is the
@@ -137,6 +140,7 @@ def test_boundary_point_off_the_tool(cylinder):
         drape_boundary(cylinder, pts, np.array([600.0, 0, R]), np.array([1.0, 0, 0]), 10.0)
 
 
+@pytest.mark.slow
 def test_analyze_flags_a_ply_sheared_beyond_its_locking_angle(tmp_path, capsys):
     """A 500 x 500 ply draped from the pole of a R 1000 dome shears about K u v = 0.245^2 rad = 3.4 deg
     in its corner cells: beyond a 2 deg locking angle (flagged), within the 40 deg woven default."""

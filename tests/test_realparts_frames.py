@@ -58,6 +58,7 @@ def _write(folder, transform, to_file):
     return folder / "plybook.json"
 
 
+@pytest.mark.slow
 def test_rotated_export_analyses_like_the_world_one(tmp_path):
     world = load_plybook(_write(tmp_path / "w", None, lambda p: p))
     moved = load_plybook(

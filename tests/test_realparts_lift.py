@@ -50,6 +50,7 @@ def test_offset_stacking_agrees_after_lifting(tmp_path):
     )  # its own accuracy
 
 
+@pytest.mark.slow
 def test_already_stacked_or_lift_none_is_kept(tmp_path):
     stacked = load_plybook(write_book(tmp_path / "s", _plies((0.125, 0.375, 0.625))))
     assert _lift(stacked.plies[1]) == pytest.approx(np.full(len(stacked.plies[1].vertices), 0.375), abs=1e-6)

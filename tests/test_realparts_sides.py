@@ -44,6 +44,7 @@ def test_mould_side_pattern_stops_with_the_fix(tmp_path, capsys):
     assert "100% of its area" in err
 
 
+@pytest.mark.slow
 def test_flip_uv_accepts_and_restores_the_gripper_side(tmp_path):
     good = load_plybook(_book(tmp_path / "g")).plies[0]
     flipped = load_plybook(_book(tmp_path / "f", mirror=True, flip_uv=True)).plies[0]

@@ -38,6 +38,7 @@ def run(tmp_path_factory):
     return json.loads((out / "analysis.json").read_text()), json.loads((out / "plan.json").read_text())
 
 
+@pytest.mark.slow
 def test_every_ply_draped_and_placeable(run):
     analysis, _plan = run
     plies = {p["id"]: p for p in analysis["plies"]}

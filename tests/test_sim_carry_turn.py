@@ -67,6 +67,7 @@ def _plan(tmp_path: Path, book: str) -> Path:
     return plan
 
 
+@pytest.mark.slow
 def test_the_dome_plans_transports_keep_each_arms_gripper_spacing(tmp_path):
     """Every transport of the dome's parallel plan (gores turned up to 84° between table and mould): an
     arm's two pads stay between their gripped and their drop spacing (± 1 mm) all the way."""
@@ -93,6 +94,7 @@ def test_the_dome_plans_transports_keep_each_arms_gripper_spacing(tmp_path):
     assert checked >= 8  # every gore, the cap and the flange plies carried by one arm's two pads
 
 
+@pytest.mark.slow
 def test_a_team_carries_its_ply_as_one_body(tmp_path):
     """The sample's wraps (one pad of each robot, turned 90° between table and mould): the two robots'
     pads stay between their gripped and their over-the-crown spacing at every transport waypoint, and

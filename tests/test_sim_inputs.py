@@ -37,6 +37,7 @@ def _one_line_exit_2(r: subprocess.CompletedProcess, *words: str) -> None:
     assert all(w in lines[0] for w in words), lines[0]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "field, value, words",
     [
@@ -55,6 +56,7 @@ def test_bad_material_fields_are_refused_where_they_enter(tmp_path, field, value
     assert not (tmp_path / "a.json").exists()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "limit", ["placement_tolerance_mm", "max_sag_mm", "breakaway_stretch", "inside_tool_mm"]
 )

@@ -27,6 +27,7 @@ def test_ik_reports_how_far_an_unreachable_target_is():
     assert err == pytest.approx(6.0 - reach, abs=0.4) and err > 1.0
 
 
+@pytest.mark.slow
 def test_waypoints_put_the_gripper_on_the_grip_and_drop_frames(tmp_path):
     from plyteam.plyteam_addon.motion.layout import contact_frame, load_layout
     from plyteam.plyteam_addon.motion.timeline import ply_events, robot_waypoints
@@ -57,6 +58,7 @@ def test_waypoints_put_the_gripper_on_the_grip_and_drop_frames(tmp_path):
         assert np.allclose(flat[i] * 1000, g["position_mm"], atol=0.5)
 
 
+@pytest.mark.slow
 def test_resampled_ply_keeps_its_drape_and_outline():
     from plyteam.core.inputs.plybook import load_plybook
     from plyteam.plyteam_addon.motion.layout import resample_ply

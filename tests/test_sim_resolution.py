@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from plyteam.plyteam_addon.motion.cloth import mean_edge
 from sim_plans import make_plan
 
 
+@pytest.mark.slow
 def test_every_ply_is_remeshed_at_the_resolution_whatever_its_input_mesh(tmp_path):
     from plyteam.plyteam_addon.motion.layout import load_layout
 

@@ -22,6 +22,7 @@ def test_pick_phases_follow_approach_vacuum_and_lift_times():
     assert phases(t, 8.0, 14.0, 8.0, 1.0, False).place_over < phases(t, 8.0, 14.0, 8.0, 0.1, False).place_over
 
 
+@pytest.mark.slow
 def test_ply_events_use_the_cells_timing(tmp_path):
     from plyteam.plyteam_addon.motion.layout import load_layout
 

@@ -71,6 +71,7 @@ def _hang(layout, doc, ply):
     return carry.hang_m(layout.ply(ply).flat, contact_frame(pick["grips"][0]), pad.length_m, pad.width_m)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("first_placed", ["P07", "P08"])
 def test_the_first_ply_rides_beside_and_above_while_the_second_is_picked(built, first_placed):
     doc, layout, wps = built[first_placed]
@@ -166,6 +167,7 @@ def test_the_second_place_goes_from_the_first_drop_to_its_own_in_the_planned_tim
     assert [w.label for w in ret] == ["retreat", "tuck", "home"]
 
 
+@pytest.mark.slow
 def test_a_quick_run_that_leaves_out_the_first_drop_places_from_the_table(tmp_path):
     hand_trip(tmp_path / "trip.json", ("P07", "P08"), "P08")
     layout = load_layout(tmp_path / "trip.json", max_plies=1)  # P07 only: its place was from P08's drop
@@ -180,6 +182,7 @@ def test_a_quick_run_that_leaves_out_the_first_drop_places_from_the_table(tmp_pa
     assert [w.label for w in wps if w.t >= 26.0][:3] == ["transport", "clear", "transport"]
 
 
+@pytest.mark.slow
 def test_a_second_pick_with_two_grippers_is_refused_in_one_line(tmp_path):
     doc = hand_trip(tmp_path / "trip.json", ("P07", "P08"), "P07")
     pick = next(a for a in doc["actions"] if a["kind"] == "pick" and a["ply"] == "P08")
@@ -191,6 +194,7 @@ def test_a_second_pick_with_two_grippers_is_refused_in_one_line(tmp_path):
     assert "\n" not in str(e.value) and "P08" in str(e.value)
 
 
+@pytest.mark.slow
 def test_the_gantt_frames_each_trip_with_both_plies(tmp_path):
     doc = hand_trip(tmp_path / "trip.json", ("P07", "P08"), "P08")
     assert trips(doc) == [("R2", "P08", "P07", 0.0, 36.0)]

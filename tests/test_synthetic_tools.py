@@ -66,6 +66,7 @@ def book30(request, tmp_path_factory):
     return shape, json.loads(path.read_text()), book, analyze(book, load_cell(book.default_cell))
 
 
+@pytest.mark.slow
 def test_every_ply_has_an_option_and_they_stack(book30):
     shape, _doc, book, result = book30
     assert len(book.plies) == 30 and result.feasibility.ok
@@ -191,6 +192,7 @@ def test_generate_then_plan_optimal_passes_its_checks(shape, tmp_path):
     assert doc["makespan_s"] < doc["baseline"]["makespan_s"]
 
 
+@pytest.mark.slow
 def test_same_seed_same_book_and_bad_arguments_are_one_line(tmp_path):
     cli = [sys.executable, "-m", "plyteam.core", "generate"]
     a = write_synthetic_plybook(12, tmp_path / "a", seed=5, shape=ToolShape.HALF_CONE)

@@ -75,6 +75,7 @@ def test_left_shift_waits_out_the_other_robots_conflicting_phase():
     assert spatial_violations(APART, apart) == [] and check_schedule(APART, apart) == []
 
 
+@pytest.mark.slow
 @pytest.mark.java
 def test_enhsp_parallel_does_not_combine_the_pair():
     s = solve("parallel", APART, engine="enhsp-opt", time_limit_s=60)
@@ -136,6 +137,7 @@ def test_a_recurring_offender_is_kept_apart_from_that_phase_of_every_ply():
     assert implied == {("A", "hold", q, "transport") for q in "BCD"}
 
 
+@pytest.mark.slow
 def test_verify_refuses_bad_settings_in_one_line(tmp_path):
     import subprocess
     import sys
@@ -189,6 +191,7 @@ def _meets_when_both_work(doc: dict, _path: Path) -> dict:
     return {"collisions": hits, "sample_s": 0.2}
 
 
+@pytest.mark.slow
 def test_the_loop_ends_clean_one_ply_at_a_time_where_the_learnt_pairs_never_catch_up(tmp_path):
     from plyteam.core.model.plan import plan_document
     from plyteam.core.planning.verify import verify_loop
@@ -226,6 +229,7 @@ def verified(inst: Instance, check, iterations: int, tmp_path: Path) -> dict:
                          verify_check=check, plan_path=tmp_path / "plan.json")  # fmt: skip
 
 
+@pytest.mark.slow
 def test_the_one_at_a_time_fallback_plans_without_the_dropped_options(tmp_path):
     """plyteam plan --verify's own fallback (core.planning.run): the traditional plan of what is left.
     The stand-in check: R1 touches the tool whenever it lays A (option 0, so that option is dropped),

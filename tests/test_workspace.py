@@ -98,6 +98,7 @@ def test_independent_check_measures_the_arms_not_the_boxes():
     assert check_schedule(inst, apart) == [] and workspace_violations(inst, apart) == []
 
 
+@pytest.mark.slow
 @pytest.mark.java
 def test_enhsp_parallel_model_respects_the_workspace_rule():
     inst = cell(workspace_model=True)
