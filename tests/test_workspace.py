@@ -1,4 +1,4 @@
-"""The workspace rule (core.workspace): arms and what they carry keep the safety distance over time.
+"""The workspace rule (core.checks.workspace): arms and what they carry keep the safety distance over time.
 
 Hand-made cell: R1 on the rail at y = -2200, R2 at y = +2200, both pick at x = -1500. R1 carries ply
 ``far`` from the table to x = 2000 and passes x = 0 on its way; R2 drapes ply ``near`` at x = 0,
@@ -98,6 +98,7 @@ def test_independent_check_measures_the_arms_not_the_boxes():
     assert check_schedule(inst, apart) == [] and workspace_violations(inst, apart) == []
 
 
+@pytest.mark.slow
 @pytest.mark.java
 def test_enhsp_parallel_model_respects_the_workspace_rule():
     inst = cell(workspace_model=True)
