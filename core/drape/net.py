@@ -26,7 +26,7 @@ from ..base.errors import InputError
 from ..geometry import meshing
 from ..geometry.surface import TriSurface
 from .steering import warp_along_curve
-from .trim import Trim, trim_to_tool
+from .trim import Trim, bilinear, trim_to_tool
 
 #: a node counts as on the tool when its closest surface point is this near (mm)
 ON_SURFACE_MM = 0.05
@@ -522,7 +522,7 @@ def _mesh_on_net(
     uv, faces = meshing.triangulate_polygon(outline, target_vertices)
     g = net.grid_uv(uv)
     x = net.xyz
-    p = _bilinear(x, g, np.floor(g[:, 0]).astype(int), np.floor(g[:, 1]).astype(int))
+    p = bilinear(x, g)
     missing = ~np.all(np.isfinite(p), axis=1)
     if trim is not None and missing.any():  # a point on the side of a whole cell: take that cell
         for di, dj in ((-1, 0), (0, -1), (-1, -1)):
@@ -533,7 +533,7 @@ def _mesh_on_net(
             near = (gm[:, 0] - np.floor(gm[:, 0]) < 1e-6 if di else True) & (
                 gm[:, 1] - np.floor(gm[:, 1]) < 1e-6 if dj else True
             )
-            q = _bilinear(x, gm, ci, cj)
+            q = bilinear(x, gm, ci, cj)
             fix = near & np.all(np.isfinite(q), axis=1)
             p[m[fix]] = q[fix]
             missing[m[fix]] = False
@@ -558,19 +558,6 @@ def _mesh_on_net(
         inside &= on[:-1, :-1] | on[1:, :-1] | on[:-1, 1:] | on[1:, 1:]
     max_shear = float(np.nanmax(np.abs(cell_shear[inside]))) if inside.any() else 0.0
     return Drape(verts, faces, uv, shear, net, max_shear, float(np.abs(hts).max(initial=0.0)), outline, trim)
-
-
-def _bilinear(x: np.ndarray, g: np.ndarray, ci: np.ndarray, cj: np.ndarray) -> np.ndarray:
-    """Net coordinates ``g`` carried into the net's cells ``(ci, cj)`` (clipped to the net) bilinearly."""
-    ci = np.clip(ci, 0, x.shape[0] - 2)
-    cj = np.clip(cj, 0, x.shape[1] - 2)
-    fu, fv = (g[:, 0] - ci)[:, None], (g[:, 1] - cj)[:, None]
-    return (
-        (1 - fu) * (1 - fv) * x[ci, cj]
-        + fu * (1 - fv) * x[ci + 1, cj]
-        + (1 - fu) * fv * x[ci, cj + 1]
-        + fu * fv * x[ci + 1, cj + 1]
-    )
 
 
 def _cells_in(outline: Polygon, net: Net) -> np.ndarray:

@@ -127,10 +127,15 @@ def _to_flat(net: Net) -> list[float]:
     return [s * w[0], s * t[0], s * w[1], s * t[1], o[0], o[1]]
 
 
-def _bilinear(net: Net, g: np.ndarray) -> np.ndarray:
-    x = net.xyz
-    ci = np.clip(np.floor(g[:, 0]).astype(int), 0, x.shape[0] - 2)
-    cj = np.clip(np.floor(g[:, 1]).astype(int), 0, x.shape[1] - 2)
+def bilinear(
+    x: np.ndarray, g: np.ndarray, ci: np.ndarray | None = None, cj: np.ndarray | None = None
+) -> np.ndarray:
+    """Net node positions ``x`` interpolated at net coordinates ``g`` in the cells ``(ci, cj)``
+    (default: the cells ``g`` falls in), clipped to the net."""
+    ci = np.floor(g[:, 0]).astype(int) if ci is None else ci
+    cj = np.floor(g[:, 1]).astype(int) if cj is None else cj
+    ci = np.clip(ci, 0, x.shape[0] - 2)
+    cj = np.clip(cj, 0, x.shape[1] - 2)
     fu, fv = (g[:, 0] - ci)[:, None], (g[:, 1] - cj)[:, None]
     return (
         (1 - fu) * (1 - fv) * x[ci, cj]
@@ -234,7 +239,7 @@ def trim_to_tool(surface: TriSurface, outline: Polygon, net: Net, where: str) ->
     regions = []
     for p in sorted(_polygons(cut), key=lambda p: -p.area)[:MAX_REGIONS]:
         g = np.asarray(p.representative_point().coords[0])[None]
-        w = _bilinear(net, g)[0]
+        w = bilinear(net.xyz, g)[0]
         u, v = net.uv_of(g)[0]
         regions.append(
             TrimRegion(

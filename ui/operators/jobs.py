@@ -236,21 +236,27 @@ class SimOutcome:
     reused_bake: bool
 
 
+def _checked_plan_and_video(settings, render: bool) -> tuple[Path, Path]:
+    """The panel's plan (there, its schema and structure sound) and video path (an AVI when rendering)."""
+    from ...core.model.plan import load_plan
+
+    plan = plan_path(settings)
+    if not plan.is_file():
+        raise InputError(f"{plan}: no such plan file: run Plan first or choose a plan")
+    load_plan(plan)
+    video = video_path(settings)
+    if render and video.suffix.lower() != ".avi":
+        raise InputError(f"{video}: the video is written as AVI; use a .avi file name")
+    return plan, video
+
+
 def run_simulation(settings, progress: ProgressFn, *, render: bool) -> SimOutcome:
     """Build and bake the plan's scene (or reuse the last bake), check it, render when asked.
 
     Writes ``simulation.json`` next to the video path and stores the checks on the (new) scene.
     """
     global _last
-    from ...core.model.plan import load_plan
-
-    plan = plan_path(settings)
-    if not plan.is_file():
-        raise InputError(f"{plan}: no such plan file: run Plan first or choose a plan")
-    load_plan(plan)  # schema and structure errors before any scene work
-    video = video_path(settings)
-    if render and video.suffix.lower() != ".avi":
-        raise InputError(f"{video}: the video is written as AVI; use a .avi file name")
+    plan, video = _checked_plan_and_video(settings, render)  # before any scene work
     report = report_path(video)
     options = sim_options(settings)
     values = snapshot(settings)
@@ -298,16 +304,9 @@ class SimRequest:
 def sim_request(settings, *, render: bool) -> SimRequest:
     """The child's inputs and outputs from the panel (checked here, before any process starts)."""
     from ...core.model import sim_options as so
-    from ...core.model.plan import load_plan
     from ...plyteam_addon.sim.motion_check import child_prefix
 
-    plan = plan_path(settings)
-    if not plan.is_file():
-        raise InputError(f"{plan}: no such plan file: run Plan first or choose a plan")
-    load_plan(plan)  # schema and structure errors before the child starts
-    video = video_path(settings)
-    if render and video.suffix.lower() != ".avi":
-        raise InputError(f"{video}: the video is written as AVI; use a .avi file name")
+    plan, video = _checked_plan_and_video(settings, render)
     options = sim_options(settings)
     so.check(options)
     report = report_path(video)
