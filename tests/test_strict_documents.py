@@ -159,7 +159,9 @@ def test_cli_refuses_a_misspelled_key_in_one_line(tmp_path, capsys):
 
 
 @pytest.mark.parametrize(
-    "folder", ["semicylinder", "dome", "wingskin"], ids=lambda f: f"sample {f} loads unchanged"
+    "folder",
+    ["semicylinder", "dome", pytest.param("wingskin", marks=pytest.mark.slow)],  # wingskin: a STEP tool, 13 s
+    ids=lambda f: f"sample {f} loads unchanged",
 )
 def test_every_sample_document_passes_the_strict_check(folder):
     book = REPO / "samples" / folder / "plybook.json"

@@ -17,6 +17,8 @@ from plyteam.core.cli.main import main
 from plyteam.core.geometry.meshing import outline_loops
 from plyteam.core.inputs.plybook import _read_mesh
 
+pytestmark = pytest.mark.slow  # generating and draping the courses: ~10 s
+
 N = 6
 
 
