@@ -223,8 +223,11 @@ def _document(
     planner["validated_by"] = list(
         dict.fromkeys([*planner.get("validated_by", []), "plyteam-schedule-check"])
     )
+    from .verify import NOT_RUN, motion_verdict
+
     checks: dict[str, Any] = {"schedule": "ok"}
     checks["spatial_conflicts"] = spatial_summary(instance, schedule)
+    checks["motion"] = motion_verdict(False, NOT_RUN, None)  # the verify loop replaces it
     schedule = Schedule(schedule.approach, schedule.actions, planner=planner)
     doc = plan_document(
         instance,

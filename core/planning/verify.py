@@ -412,7 +412,17 @@ def verify_loop(
         "sequential_from_plan": serial,
         "iterations": iterations,
     }
+    doc.setdefault("checks", {})["motion"] = motion_verdict(outcome == "clean", outcome, collisions)
     return doc, inst
+
+
+def motion_verdict(verified: bool, outcome: str, collisions: int | None) -> dict[str, Any]:
+    """What a plan says of its robots' motion: ``verified`` only when the motion check ran and ended clean."""
+    return {"verified": verified, "outcome": outcome, "collisions": collisions}
+
+
+#: a plan whose motion was not checked (planned without --verify): it says so, in its JSON and on the console
+NOT_RUN = "not run"
 
 
 def outcome_line(doc: dict[str, Any]) -> str | None:

@@ -7,6 +7,7 @@ from typing import Any
 
 from ...base.errors import InputError
 from ...planning import APPROACHES, ENGINES
+from ...planning.verify import NOT_RUN
 
 HELP = "schedule a plybook (traditional / simple / parallel / optimal) and write the plan JSON"
 
@@ -121,6 +122,14 @@ def summary_lines(doc: dict[str, Any]) -> list[str]:
             f"verify       {v['outcome']}: {len(its)} plan(s), {found} collision range(s) found, "
             f"{len(v['phase_conflicts'])} phase pair(s) added, {v['collisions']} left; makespan "
             f"{v['makespan_before_s']:.2f} -> {v['makespan_s']:.2f} s ({v['wall_s']:.1f} s)"
+        )
+    motion = doc.get("checks", {}).get("motion")
+    if motion is not None and not motion["verified"]:
+        lines.append(
+            "motion       NOT VERIFIED: the robots' motion was not checked for collisions (--verify checks it)"
+            if motion["outcome"] == NOT_RUN
+            else f"motion       NOT VERIFIED: the motion check ended {motion['outcome']}, "
+            f"{motion['collisions']} collision range(s) left"
         )
     lines.append(f"validated by {', '.join(pl.get('validated_by', []))}")
     return lines
