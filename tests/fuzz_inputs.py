@@ -81,6 +81,8 @@ def replace_at(doc: Any, path: tuple, value: Any) -> Any:
     elif value is _MISSPELL and isinstance(node, dict) and isinstance(path[-1], str):
         # a misspelled key (core.base.validation.known_keys): the value stays, its name changes
         node[path[-1].upper() if path[-1] != path[-1].upper() else path[-1] + "_"] = node.pop(path[-1])
+    elif value is _MISSPELL:  # a list element has no key to misspell: the document stays as it is
+        pass
     else:
         node[path[-1]] = None if value is _DELETE else value
     return doc
