@@ -375,7 +375,7 @@ def test_the_trip_cover_is_the_one_robot_optimum_and_never_above_it():
 
 
 def _opt2(index: int, robot: str, gripper: str, ply: str, transport: float, drape: float, ret: float):
-    return replace(_opt(index, gripper, ply, transport, drape, ret), robots=(robot,))
+    return replace(_opt(index, gripper, ply, transport, drape, ret), robots=(robot,), gripper_robots=(robot,))
 
 
 def _two_robot_instance(rng) -> Instance:
@@ -392,6 +392,7 @@ def _two_robot_instance(rng) -> Instance:
                 _opt(0, "R1.G1", p, transport, drape, ret),
                 robots=("R1", "R2"),
                 grippers=("R1.G1", "R2.G1"),
+                gripper_robots=("R1", "R2"),
                 kind="team",
                 return_s=(ret, ret + 1),
                 axis_mm=(AXIS[p], AXIS[p]),
