@@ -128,7 +128,7 @@ def test_the_arm_folded_over_its_pedestal_is_reported_reaching_into_its_own_carr
     sampler, times = _sampled(abreast)
     hits = sampler.self_contacts.get("R2", [])
     assert len(hits) >= 20, hits
-    parts = set().union(*(sampler.parts[("R2-self", k)] for k in hits))
+    parts = set().union(*(sampler.parts[(("R2", checks.SELF), k)] for k in hits))
     assert any(p.startswith("R2.G") and p.endswith("/R2_carriage") for p in parts), sorted(parts)[:8]
     # none at the table (the pick, 0-5.5 s); the pads are in the carriage while they press the drop
     at = [times[k] for k in hits]
