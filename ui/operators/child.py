@@ -22,6 +22,7 @@ from typing import Any
 
 from ...core.base import children
 from ...core.base.errors import PlyteamError
+from ...core.cli.commands.simulate import child_failure
 
 _PROGRESS = re.compile(r"^\[\s*([0-9.]+)%\]\s*(.*)$")
 
@@ -106,15 +107,10 @@ class SimChild:
         code = self._proc.returncode
         if self._cancelled:
             raise PlyteamError("cancelled: the simulation child was stopped, nothing written")
-        if code == 2:
-            msg = next(
-                (ln.split("error: ", 1)[1] for ln in self._stderr.splitlines() if "error: " in ln),
-                self._stderr.strip() or "bad input",
-            )
-            raise PlyteamError(msg)
-        if code != 0 or self._report is None:
-            tail = " | ".join(self._stderr.strip().splitlines()[-3:])
-            raise PlyteamError(f"the Blender simulation stopped (exit {code}): {tail or 'no output'}")
+        failure = child_failure(code, self._stderr, self._report)
+        if failure is not None:
+            raise failure
+        assert self._report is not None
         return self._report
 
 

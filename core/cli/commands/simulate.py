@@ -143,12 +143,9 @@ def run(args: argparse.Namespace) -> int:
             f"the Blender simulation was killed ({children.killed_by(code)}) from outside plyteam; "
             "no video written"
         )
-    if code == 2:
-        msg = next((ln.split("error: ", 1)[1] for ln in err.splitlines() if "error: " in ln), err.strip())
-        raise PlyteamError(msg)
-    if code != 0 or report is None:
-        tail = " | ".join(ln for ln in err.strip().splitlines()[-3:])
-        raise PlyteamError(f"the Blender simulation stopped (exit {code}): {tail or 'no output'}")
+    failure = child_failure(code, err, report)
+    if failure is not None:
+        raise failure
     for ln in err.splitlines():
         if "warning" in ln:
             print(ln, file=sys.stderr)
@@ -160,6 +157,18 @@ def run(args: argparse.Namespace) -> int:
     if args.heatmap:
         print(f"heatmap {Path(args.heatmap).resolve()}")
     return 1 if report.get("flagged") else 0
+
+
+def child_failure(code: int, err: str, report: dict | None) -> PlyteamError | None:
+    """How a finished batch child failed (None: it succeeded): its own one-line error on exit 2, else
+    the exit code and the tail of its stderr (``plyteam simulate`` and the add-on read it alike)."""
+    if code == 2:
+        msg = next((ln.split("error: ", 1)[1] for ln in err.splitlines() if "error: " in ln), err.strip())
+        return PlyteamError(msg or "bad input")
+    if code != 0 or report is None:
+        tail = " | ".join(ln for ln in err.strip().splitlines()[-3:])
+        return PlyteamError(f"the Blender simulation stopped (exit {code}): {tail or 'no output'}")
+    return None
 
 
 def _stop(proc: subprocess.Popen, outputs: tuple[str | None, ...]) -> None:
