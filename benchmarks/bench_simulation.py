@@ -44,7 +44,7 @@ def validation() -> list[str]:
 
     sys.path.insert(0, str(ROOT / "tests"))  # the calibration experiments live with the tests
     import calibration
-    from plyteam.plyteam_addon.motion import cloth
+    from plyteam.core.motion import cloth
 
     rows = [
         "| test | case | reference (elastica / catenary / ½gt²) mm | Blender mm | error |",
@@ -107,7 +107,7 @@ def validation() -> list[str]:
     )
     rows.append("")
     rows.append(
-        f"Cloth constants (`plyteam_addon/motion/cloth.py`): {cloth.CLOTH_S_PER_FRAME} cloth s per frame at "
+        f"Cloth constants (`core/motion/cloth.py`): {cloth.CLOTH_S_PER_FRAME} cloth s per frame at "
         f"time_scale 1, K_BEND {cloth.K_BEND:g}, STRETCH {cloth.STRETCH:g}, step {cloth.STEP_S} s, "
         "mesh 20 mm."
     )

@@ -15,7 +15,7 @@ import bpy
 import numpy as np
 from mathutils import Matrix
 from plyteam.core.geometry.meshing import triangulate_polygon
-from plyteam.plyteam_addon.motion import cloth
+from plyteam.core.motion import cloth
 from plyteam.plyteam_addon.sim import contact
 from plyteam.plyteam_addon.sim.cell_scene import clear_scene, outward_faces
 from plyteam.plyteam_addon.sim.keys import set_interpolation

@@ -1,4 +1,4 @@
-"""core/ and plyteam_addon/motion/ are pure Python: no module under them imports bpy, and importing all
+"""core/ (the robots' motion in core/motion/ too) is pure Python: no module under them imports bpy, and importing all
 of them loads no bpy."""
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 CORE = ROOT / "core"
-#: the pure packages: the core, and the motion the Blender layer is built from (layout, timeline, kinematics)
-PURE = (CORE, ROOT / "plyteam_addon" / "motion")
+#: the pure packages: the core, with the motion the Blender layer is built from (core/motion)
+PURE = (CORE,)
 
 
 def _pure_files() -> list[Path]:

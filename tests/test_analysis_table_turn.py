@@ -82,7 +82,7 @@ def test_plan_and_layout_lay_the_turned_course(tmp_path):
     """The plan carries the turned grips; the simulation's layout (pure Python) lays F's flat pattern
     from them: its vertex at target x = 3400 (uv (0, 0)) at table x = -200, at x = 400 (uv (3000, 400))
     at table x = -3200."""
-    from plyteam.plyteam_addon.motion.layout import load_layout
+    from plyteam.core.motion.layout import load_layout
 
     path = _book(tmp_path)
     plan = tmp_path / "plan.json"

@@ -1,8 +1,9 @@
 """The layering the architecture promises, read from the source (every import, in functions too).
 
 Imports only go down the stages: ``ui`` (registration, properties, operators, panels) ->
-``plyteam_addon.sim`` (the bpy scene) -> ``plyteam_addon.render`` -> ``plyteam_addon.motion`` (no bpy)
--> ``core``; within the core, ``core.base`` is below everything. No module reaches itself again through others (a cycle hidden by an import inside a function is
+``plyteam_addon.sim`` (the bpy scene) -> ``plyteam_addon.render`` -> ``core`` (no bpy; the robots' motion
+from a plan, ``core.motion``, is core: the checks, the planners' verify loop and the robot programs read
+it without Blender); within the core, ``core.base`` is below everything. No module reaches itself again through others (a cycle hidden by an import inside a function is
 still a cycle: the two modules cannot be understood, tested or loaded apart).
 """
 
@@ -18,10 +19,9 @@ ROOT = Path(__file__).resolve().parent.parent
 LAYERS = {
     "plyteam.core.base": 0,
     "plyteam.core": 1,
-    "plyteam.plyteam_addon.motion": 2,
-    "plyteam.plyteam_addon.render": 3,
-    "plyteam.plyteam_addon.sim": 4,
-    "plyteam.ui": 5,
+    "plyteam.plyteam_addon.render": 2,
+    "plyteam.plyteam_addon.sim": 3,
+    "plyteam.ui": 4,
 }
 SKIP = {".venv", ".venv-lts", "tests", "benchmarks", "scripts", "samples", "build", "dist", "wheels"}
 

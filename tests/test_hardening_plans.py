@@ -86,7 +86,7 @@ MUTATIONS = {
         "is never picked",
     ),
     "negative option": (lambda d: _first(d, "pick").update(option=-1), "invalid plan at actions/"),
-    # every field the simulation reads (plyteam_addon/motion/layout.py, timeline.py), in its range
+    # every field the simulation reads (core/motion/layout.py, timeline.py), in its range
     "grip uv 1e9": (lambda d: _pose(d, "pick").update(uv_mm=[1e9, 1e9]), "grips/0/uv_mm"),
     "grip uv off its ply": (
         lambda d: _pose(d, "pick").update(uv_mm=[9000.0, 9000.0]),

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from plyteam.plyteam_addon.motion import timeline
+from plyteam.core.motion import timeline
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -71,7 +71,7 @@ def _plan(tmp_path: Path, book: str) -> Path:
 def test_the_dome_plans_transports_keep_each_arms_gripper_spacing(tmp_path):
     """Every transport of the dome's parallel plan (gores turned up to 84° between table and mould): an
     arm's two pads stay between their gripped and their drop spacing (± 1 mm) all the way."""
-    from plyteam.plyteam_addon.motion.layout import load_layout
+    from plyteam.core.motion.layout import load_layout
 
     layout = load_layout(_plan(tmp_path, "samples/dome/plybook.json"), None, None)
     checked = 0
@@ -99,7 +99,7 @@ def test_a_team_carries_its_ply_as_one_body(tmp_path):
     """The sample's wraps (one pad of each robot, turned 90° between table and mould): the two robots'
     pads stay between their gripped and their over-the-crown spacing at every transport waypoint, and
     turn together. Each robot blending its own pad had them 30 % closer at mid-transport."""
-    from plyteam.plyteam_addon.motion.layout import load_layout
+    from plyteam.core.motion.layout import load_layout
 
     layout = load_layout(_plan(tmp_path, "samples/semicylinder/plybook.json"), None, None)
     wps = timeline.robot_waypoints(layout, 1.0)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from plyteam.plyteam_addon.motion.kinematics import ArmGeometry, fk, ik
+from plyteam.core.motion.kinematics import ArmGeometry, fk, ik
 
 
 def test_ik_inverts_fk_over_the_workspace():
@@ -29,8 +29,8 @@ def test_ik_reports_how_far_an_unreachable_target_is():
 
 @pytest.mark.slow
 def test_waypoints_put_the_gripper_on_the_grip_and_drop_frames(tmp_path):
-    from plyteam.plyteam_addon.motion.layout import contact_frame, load_layout
-    from plyteam.plyteam_addon.motion.timeline import ply_events, robot_waypoints
+    from plyteam.core.motion.layout import contact_frame, load_layout
+    from plyteam.core.motion.timeline import ply_events, robot_waypoints
     from sim_plans import make_plan
 
     doc = make_plan(tmp_path / "plan.json", ["P07"], ["R1"])
@@ -61,7 +61,7 @@ def test_waypoints_put_the_gripper_on_the_grip_and_drop_frames(tmp_path):
 @pytest.mark.slow
 def test_resampled_ply_keeps_its_drape_and_outline():
     from plyteam.core.inputs.plybook import load_plybook
-    from plyteam.plyteam_addon.motion.layout import resample_ply
+    from plyteam.core.motion.layout import resample_ply
     from sim_plans import SAMPLE
 
     ply = load_plybook(SAMPLE).ply("P14")

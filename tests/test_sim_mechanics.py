@@ -1,7 +1,7 @@
 """Blender cloth against mechanics: process time, cantilever and two-pad sag vs the heavy elastica.
 
 Small strips meshed like plies at the simulation's resolution (20 mm), cloth set up by
-``plyteam_addon.motion.cloth`` exactly as the lay-up is; references from ``core.drape.mechanics`` (scipy BVP).
+``core.motion.cloth`` exactly as the lay-up is; references from ``core.drape.mechanics`` (scipy BVP).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ bpy = pytest.importorskip("bpy")
 
 import calibration  # noqa: E402
 from plyteam.core.drape import mechanics  # noqa: E402
-from plyteam.plyteam_addon.motion import cloth  # noqa: E402
+from plyteam.core.motion import cloth  # noqa: E402
 
 pytestmark = pytest.mark.bpy
 

@@ -13,9 +13,9 @@ import pytest  # noqa: E402
 bpy = pytest.importorskip("bpy")
 
 from plyteam.core.model.sim_options import SimOptions  # noqa: E402
-from plyteam.plyteam_addon.motion.kinematics import ArmGeometry  # noqa: E402
-from plyteam.plyteam_addon.motion.layout import load_layout  # noqa: E402
-from plyteam.plyteam_addon.motion.timeline import Waypoint, robot_waypoints, wrap_roll  # noqa: E402
+from plyteam.core.motion.kinematics import ArmGeometry  # noqa: E402
+from plyteam.core.motion.layout import load_layout  # noqa: E402
+from plyteam.core.motion.timeline import Waypoint, robot_waypoints, wrap_roll  # noqa: E402
 from plyteam.plyteam_addon.sim import pipeline  # noqa: E402
 from plyteam.plyteam_addon.sim.rigs import STACK_M, beam_side_faces_other, flange_and_grippers, turn_beam  # noqa: E402
 from sim_plans import make_plan  # noqa: E402
@@ -152,7 +152,7 @@ def test_a_team_carries_its_ply_with_its_pads_at_the_flat_distance(tmp_path):
     import subprocess
     import sys
 
-    from plyteam.plyteam_addon.motion.timeline import ply_events
+    from plyteam.core.motion.timeline import ply_events
     from sim_plans import SAMPLE
 
     plan = tmp_path / "plan.json"

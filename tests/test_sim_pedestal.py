@@ -21,9 +21,9 @@ bpy = pytest.importorskip("bpy")
 
 from plyteam.core.analysis import arm  # noqa: E402
 from plyteam.core.inputs.cell import LinearAxis, Robot  # noqa: E402
-from plyteam.plyteam_addon.motion.kinematics import ArmGeometry  # noqa: E402
-from plyteam.plyteam_addon.motion.layout import GripperLayout, Layout, RobotLayout, TableLayout  # noqa: E402
-from plyteam.plyteam_addon.motion.timeline import robot_waypoints  # noqa: E402
+from plyteam.core.motion.kinematics import ArmGeometry  # noqa: E402
+from plyteam.core.motion.layout import GripperLayout, Layout, RobotLayout, TableLayout  # noqa: E402
+from plyteam.core.motion.timeline import robot_waypoints  # noqa: E402
 from plyteam.plyteam_addon.sim import cell_scene, checks, rigs  # noqa: E402
 
 pytestmark = pytest.mark.bpy

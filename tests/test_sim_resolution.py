@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from plyteam.plyteam_addon.motion.cloth import mean_edge
+from plyteam.core.motion.cloth import mean_edge
 from sim_plans import make_plan
 
 
 @pytest.mark.slow
 def test_every_ply_is_remeshed_at_the_resolution_whatever_its_input_mesh(tmp_path):
-    from plyteam.plyteam_addon.motion.layout import load_layout
+    from plyteam.core.motion.layout import load_layout
 
     make_plan(tmp_path / "plan.json", ["P01", "P07", "P13"], ["R1", "R2"])  # mesh, outline+mapping, dry NCF
     for res in (20.0, 40.0):

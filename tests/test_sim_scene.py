@@ -20,7 +20,7 @@ bpy = pytest.importorskip("bpy")
 
 from plyteam.core.base.errors import InputError  # noqa: E402
 from plyteam.core.model.sim_options import SimOptions  # noqa: E402
-from plyteam.plyteam_addon.motion.layout import contact_frame  # noqa: E402
+from plyteam.core.motion.layout import contact_frame  # noqa: E402
 from plyteam.plyteam_addon.sim import pipeline  # noqa: E402
 from plyteam.plyteam_addon.sim.checks import cloth_coords  # noqa: E402
 from sim_plans import make_plan  # noqa: E402

@@ -7,7 +7,7 @@ from dataclasses import replace
 
 import pytest
 from plyteam.core.inputs.cell import load_cell
-from plyteam.plyteam_addon.motion.timeline import phases, ply_events
+from plyteam.core.motion.timeline import phases, ply_events
 from sim_plans import make_plan
 
 
@@ -24,7 +24,7 @@ def test_pick_phases_follow_approach_vacuum_and_lift_times():
 
 @pytest.mark.slow
 def test_ply_events_use_the_cells_timing(tmp_path):
-    from plyteam.plyteam_addon.motion.layout import load_layout
+    from plyteam.core.motion.layout import load_layout
 
     make_plan(tmp_path / "plan.json", ["P08"], ["R1"])
     cell = json.loads((__import__("sim_plans").SAMPLE.parent / "cell.json").read_text())

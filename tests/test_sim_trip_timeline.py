@@ -11,10 +11,10 @@ import json
 import numpy as np
 import pytest
 from plyteam.core.base.errors import InputError
+from plyteam.core.motion import carry
+from plyteam.core.motion.layout import contact_frame, load_layout
+from plyteam.core.motion.timeline import ply_events, robot_waypoints
 from plyteam.core.report.gantt import trips, write_gantt
-from plyteam.plyteam_addon.motion import carry
-from plyteam.plyteam_addon.motion.layout import contact_frame, load_layout
-from plyteam.plyteam_addon.motion.timeline import ply_events, robot_waypoints
 from sim_plans import hand_trip
 
 

@@ -13,11 +13,11 @@ from plyteam.core.base.errors import InputError
 from plyteam.core.checks.plan_check import verify
 from plyteam.core.cli.main import main
 from plyteam.core.model.plan import load_plan, schedule_of
+from plyteam.core.motion.layout import load_layout
+from plyteam.core.motion.timeline import robot_waypoints
 from plyteam.core.planning.run import load_instance
 from plyteam.core.planning.verify import map_collision
 from plyteam.core.synthetic.books import cell_document
-from plyteam.plyteam_addon.motion.layout import load_layout
-from plyteam.plyteam_addon.motion.timeline import robot_waypoints
 
 NO_CLASS = {"name": "mystery", "air_permeable": False, "areal_weight_gsm": 300}
 IDS = {"R1": "KR-210", "R2": "KR-120"}

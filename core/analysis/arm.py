@@ -5,7 +5,7 @@ A six-axis arm with a spherical wrist (a KUKA KR 210-like arm): its shoulder (A2
 flange is :data:`FLANGE_TO_WRIST_MM` from the wrist centre and the gripper stack :data:`STACK_MM` from
 the flange to the contact face. A pad presses along its normal, so the wrist centre sits
 :data:`WRIST_ABOVE_PAD_MM` out along the drop's normal. The simulation's rig
-(``plyteam_addon.motion.kinematics`` / ``rigs``) is built from these numbers, so the analysis and the motion
+(``core.motion.kinematics`` / ``rigs``) is built from these numbers, so the analysis and the motion
 check reason about the same arm.
 
 A drop close to the rail on a steep near flank puts that wrist under the shoulder (within
@@ -32,7 +32,7 @@ STACK_MM = 450.0  # flange to the grippers' contact faces
 WRIST_ABOVE_PAD_MM = STACK_MM + FLANGE_TO_WRIST_MM
 
 #: the gripper bar's slot spacing: one gripper in use hangs this many slots' offsets beside the flange
-#: (the rig's, plyteam_addon.motion.carry / rigs)
+#: (the rig's, core.motion.carry / rigs)
 SLOT_SPACING_MM = 450.0
 
 #: a wrist centre below the shoulder within this angle of the vertical folds the arm, elbow forward

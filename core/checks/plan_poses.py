@@ -1,6 +1,6 @@
 """Every plan field the simulation reads, in its physical range, before Blender starts.
 
-The Blender layer (``plyteam_addon/motion/layout.py`` and ``timeline.py``) builds rigs and cloth from
+The Blender layer (``core/motion/layout.py`` and ``timeline.py``) builds rigs and cloth from
 each action's ``axis`` (carriage from/to), a pick's ``grips`` (``gripper``, ``uv_mm``, ``angle_deg``,
 ``position_mm``, ``normal``, ``direction``) and a place's ``drops`` (the same and ``bend_radius_mm``).
 The JSON Schema only says they are numbers; here each is held against what the plybook and the cell

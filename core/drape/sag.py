@@ -23,7 +23,7 @@ Model (each assumption an over- or under-estimate named in docs/analysis.md, *Pr
 * The carried chord is the distance of the drop points, except for a ply wrapped round the mould
   (drop normals ``WRAP_MIN_DEG`` or more apart): a real cell carries it flat and lays it crown first,
   the pads ``WRAP_SLACK`` closer than the flat distance so it is never pulled taut (the simulation's
-  ``plyteam_addon.motion.timeline`` does the same with the same numbers).
+  ``core.motion.timeline`` does the same with the same numbers).
 """
 
 from __future__ import annotations

@@ -13,7 +13,7 @@ import numpy as np
 from mathutils import Vector
 
 from ...core.geometry.surface import orient_outward
-from ..motion.layout import Layout
+from ...core.motion.layout import Layout
 from . import contact
 
 COLLECTION = "PlyTeam"

@@ -33,7 +33,7 @@ from mathutils.bvhtree import BVHTree
 from ...core.drape.sag import SUSTAIN_S, sustained_sag
 from ...core.geometry.surface import vertex_normals
 from ...core.inputs.cell import Acceptance
-from ..motion.layout import contact_frame
+from ...core.motion.layout import contact_frame
 from .inside_tool import ToolSide
 
 

@@ -21,9 +21,9 @@ from ...core.base import atomic
 from ...core.base.errors import InputError, PlyteamError
 from ...core.model import sim_options
 from ...core.model.sim_options import SimOptions
-from ..motion.kinematics import ArmGeometry
-from ..motion.layout import Layout, load_layout
-from ..motion.timeline import ply_events, robot_waypoints
+from ...core.motion.kinematics import ArmGeometry
+from ...core.motion.layout import Layout, load_layout
+from ...core.motion.timeline import ply_events, robot_waypoints
 from ..render import farm
 from ..render.video import configure, render_video
 from . import cell_scene, checks, plies, press, rigs

@@ -24,9 +24,9 @@ import bpy
 import numpy as np
 from mathutils import Matrix
 
-from ..motion import cloth as cloth_model
-from ..motion.layout import Layout, PlyLayout, contact_frame
-from ..motion.timeline import PlyEvents
+from ...core.motion import cloth as cloth_model
+from ...core.motion.layout import Layout, PlyLayout, contact_frame
+from ...core.motion.timeline import PlyEvents
 from . import contact
 from .cell_scene import material, mesh_object
 from .keys import set_interpolation

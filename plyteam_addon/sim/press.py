@@ -241,7 +241,7 @@ def add_presses(
 ) -> dict[str, str]:
     """A press for every ply whose drop region on the tool is doubly curved (:func:`needs_press`),
     linked into that ply's collider collection (``plies.assign_colliders`` made it); ply -> press name."""
-    from ..motion.layout import contact_frame
+    from ...core.motion.layout import contact_frame
     from .cell_scene import outward_faces
 
     tv, tf = outward_faces(layout.tool_vertices, layout.tool_faces)

@@ -16,9 +16,9 @@ import numpy as np
 from mathutils import Matrix
 
 from ...core.analysis import arm, arm_model
-from ..motion.kinematics import AXES, ArmGeometry, ik, ik_model
-from ..motion.layout import RobotLayout
-from ..motion.timeline import Waypoint, _blend
+from ...core.motion.kinematics import AXES, ArmGeometry, ik, ik_model
+from ...core.motion.layout import RobotLayout
+from ...core.motion.timeline import Waypoint, _blend
 from .cell_scene import box, material
 from .keys import set_interpolation, set_interpolation_at
 

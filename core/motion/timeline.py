@@ -28,8 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from ...core.analysis import arm_model
-from ...core.base.errors import InputError
+from ..analysis import arm_model
+from ..base.errors import InputError
 from . import carry
 from .layout import Layout, RobotLayout, contact_frame
 

@@ -13,10 +13,10 @@ from typing import Any
 
 import numpy as np
 
-from ...core.analysis import arm_model
-from ...core.base.errors import InputError
-from ...core.geometry.measures import rotation_2d
-from ...core.robot.model import ArmModel
+from ..analysis import arm_model
+from ..base.errors import InputError
+from ..geometry.measures import rotation_2d
+from ..robot.model import ArmModel
 
 MM = 0.001
 
@@ -178,10 +178,10 @@ def load_layout(
     ``cloth=False`` (the robots-only motion check) leaves each ply's ``drape`` None: the rigs need no
     material class, so a plybook without one can still be planned with ``--verify``.
     """
-    from ...core.inputs.cell import load_cell
-    from ...core.inputs.materials import drape_of
-    from ...core.inputs.plybook import load_plybook
-    from ...core.model.plan import load_plan, resolve
+    from ..inputs.cell import load_cell
+    from ..inputs.materials import drape_of
+    from ..inputs.plybook import load_plybook
+    from ..model.plan import load_plan, resolve
 
     plan_path = Path(plan_path)
     plan = load_plan(plan_path)
@@ -323,7 +323,7 @@ def resample_ply(uv: np.ndarray, vertices: np.ndarray, faces: np.ndarray, outlin
 
     Coarser meshes simulate faster (quick looks at long plans), finer ones drape more smoothly.
     """
-    from ...core.geometry.meshing import triangulate_polygon
+    from ..geometry.meshing import triangulate_polygon
 
     if not resolution_mm > 0:
         raise InputError(f"ply resolution {resolution_mm} mm: must be positive")

@@ -23,9 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...core.analysis import arm
-from ...core.robot.kinematics import PoseRefused, solve
-from ...core.robot.model import ArmModel
+from ..analysis import arm
+from ..robot.kinematics import PoseRefused, solve
+from ..robot.model import ArmModel
 
 #: rig angle = SIGN · KUKA angle + OFFSET (rad): A1, A4, A6 turn the other way (KUKA's axes point down
 #: or backwards), A2/A3 are measured from the rig's upright upper arm and level forearm

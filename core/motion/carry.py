@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from ...core.analysis import arm
+from ..analysis import arm
 
 SLOT_SPACING_M = arm.SLOT_SPACING_MM / 1000  # gripper slots' spacing on the bar at rest (core.analysis.arm)
 CARRY_CLEAR_M = 0.05  # a carried ply's lowest point stays this far above the table, the other ply, the tool
