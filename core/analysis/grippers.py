@@ -21,6 +21,7 @@ from shapely.ops import polylabel
 from ..drape.sag import Pad
 from ..geometry.measures import FLAT_RADIUS_MM, Rect, SurfaceMap, circle_radius, rotation_2d
 from ..inputs.cell import Cell, GripperType, Robot, Table
+from ..model.kinds import OptionKind
 from . import arm, arm_model, cellfit
 
 
@@ -38,7 +39,7 @@ class GripperOption:
     index: int
     robots: tuple[str, ...]
     grippers: tuple[str, ...]
-    kind: str  # single | pair | team
+    kind: OptionKind
     gripper_type: str
     grips: tuple[dict[str, Any], ...]
     drops: tuple[dict[str, Any], ...]
@@ -47,6 +48,9 @@ class GripperOption:
     predicted_sag_mm: float | None = (
         None  # carried sag (core.drape.sag); None without the material's bending length
     )
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "kind", OptionKind(self.kind))  # the JSON string or the member
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -512,7 +516,7 @@ def enumerate_options(
                         len(options),
                         (r.id,),
                         (g.id,),
-                        "single",
+                        OptionKind.SINGLE,
                         gt.name,
                         (pose.grip,),
                         (pose.drop,),
@@ -562,7 +566,7 @@ def enumerate_options(
                     len(options),
                     (r.id,),
                     (gs[0].id, gs[1].id),
-                    "pair",
+                    OptionKind.PAIR,
                     gt.name,
                     tuple(p.grip for p in poses),
                     tuple(p.drop for p in poses),
@@ -605,7 +609,7 @@ def enumerate_options(
                         len(options),
                         (r1.id, r2.id),
                         (g1.id, g2.id),
-                        "team",
+                        OptionKind.TEAM,
                         gt.name,
                         tuple(p.grip for p in poses),
                         tuple(p.drop for p in poses),

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from itertools import combinations
 
 from ..model.instance import Instance, Option
+from ..model.kinds import ActionKind
 from ..model.schedule import EPS, Action, Schedule
 from .workspace import enforced, extra_violations, modelled, workspace_violations
 
@@ -138,7 +139,7 @@ def _overlap(a: Action, b: Action) -> bool:
 
 
 def region_violations(instance: Instance, schedule: Schedule) -> list[str]:
-    places = [a for a in schedule.actions if a.kind == "place" and a.ply is not None]
+    places = [a for a in schedule.actions if a.kind is ActionKind.PLACE and a.ply is not None]
     out = []
     for a, b in combinations(sorted(places, key=lambda x: x.start_s), 2):
         if (
@@ -163,12 +164,12 @@ def trajectory(instance: Instance, schedule: Schedule, robot: str) -> list[tuple
         return []
     points = [(0.0, home)]
     for a in schedule.lane(robot):
-        if a.kind == "pick" or a.ply is None or a.option is None:
+        if a.kind is ActionKind.PICK or a.ply is None or a.option is None:
             continue
         tool = instance.option(a.ply, a.option).axis_of(robot)
         if tool is None:
             return []
-        frm, to = (home, tool) if a.kind == "place" else (tool, home)
+        frm, to = (home, tool) if a.kind is ActionKind.PLACE else (tool, home)
         points += [(a.start_s, frm), (a.end_s, to)]
     return points
 
@@ -184,7 +185,7 @@ def _at(points: list[tuple[float, float]], t: float) -> float:
 
 def _ply_at(schedule: Schedule, robot: str, t: float) -> str:
     for a in schedule.lane(robot):
-        if a.start_s - EPS <= t <= a.end_s + EPS and a.kind != "pick":
+        if a.start_s - EPS <= t <= a.end_s + EPS and a.kind is not ActionKind.PICK:
             return f"{a.kind} {a.ply}"
     return "at the table"
 

@@ -14,6 +14,7 @@ from collections import defaultdict
 
 from ..analysis.trips import TripModel, trip_model
 from ..model.instance import Instance
+from ..model.kinds import ActionKind
 from ..model.schedule import EPS, KINDS, Action, Schedule
 
 
@@ -46,11 +47,11 @@ def check_schedule(instance: Instance, schedule: Schedule) -> list[str]:
         except KeyError:
             problems.append(f"{where}: unknown gripper option {a.option}")
             continue
-        if a.kind in ("pick", "place"):
+        if a.kind in (ActionKind.PICK, ActionKind.PLACE):
             if tuple(a.robots) != opt.robots or tuple(a.grippers) != opt.grippers:
                 problems.append(f"{where}: robots/grippers differ from option {opt.index}")
-            want = opt.pick_s if a.kind == "pick" else opt.place_s
-            if a.kind == "place" and a.from_ply is not None:
+            want = opt.pick_s if a.kind is ActionKind.PICK else opt.place_s
+            if a.kind is ActionKind.PLACE and a.from_ply is not None:
                 first = _from_option(instance, schedule, a.from_ply)
                 if first is None or not trips.can_share(a.from_ply, first, a.ply, opt):
                     problems.append(
@@ -58,7 +59,7 @@ def check_schedule(instance: Instance, schedule: Schedule) -> list[str]:
                     )
                     continue
                 want = trips.second_place_s(a.from_ply, first, a.ply, opt)
-            seen = picks if a.kind == "pick" else places
+            seen = picks if a.kind is ActionKind.PICK else places
             if a.ply in seen:
                 problems.append(f"{where}: ply {a.kind}ed twice")
             seen[a.ply] = a
@@ -105,7 +106,7 @@ def check_schedule(instance: Instance, schedule: Schedule) -> list[str]:
 def _from_option(instance: Instance, schedule: Schedule, ply: str):
     """The option ``ply`` is placed with in ``schedule`` (None: unknown)."""
     for a in schedule.actions:
-        if a.kind == "place" and a.ply == ply and a.option is not None:
+        if a.kind is ActionKind.PLACE and a.ply == ply and a.option is not None:
             try:
                 return instance.option(ply, a.option)
             except KeyError:
@@ -150,7 +151,7 @@ def _check_lanes(instance: Instance, schedule: Schedule, trips: TripModel) -> li
         for a in lane:
             mine = _own_grippers(instance, a, robot)
             when = f"{robot}: {a.kind} {a.ply} at {a.start_s:.2f}s"
-            if a.kind == "pick":
+            if a.kind is ActionKind.PICK:
                 if at is not None:
                     problems.append(f"{when}: not at the table")
                 busy = {g for gs in holding.values() for g in gs} & set(mine)
@@ -163,7 +164,7 @@ def _check_lanes(instance: Instance, schedule: Schedule, trips: TripModel) -> li
                         f"{when}: picks while holding {next(iter(holding))}, and the two may not share a trip"
                     )
                 holding[a.ply] = mine
-            elif a.kind == "place":
+            elif a.kind is ActionKind.PLACE:
                 if a.ply not in holding:
                     problems.append(f"{when}: places {a.ply} without holding it")
                 if a.from_ply != at:

@@ -30,6 +30,7 @@ from itertools import combinations
 import numpy as np
 
 from ..model.instance import Instance, Option, Region
+from ..model.kinds import ActionKind
 from ..model.schedule import EPS, Schedule
 
 ARM_RADIUS_MM = 150.0  # wrist, gripper and link thickness around the straight links
@@ -216,15 +217,15 @@ def timed_phases(instance: Instance, schedule: Schedule, robot: str) -> list[Tim
     pick's start to the place's, transport for ``Option.transport_s`` (the whole place if unknown),
     drape to the return's start (waiting at the tool too), return."""
     lane = [a for a in schedule.lane(robot) if a.ply is not None and a.option is not None]
-    places = {a.ply: a for a in lane if a.kind == "place"}
-    returns = {a.ply: a for a in lane if a.kind == "return"}
+    places = {a.ply: a for a in lane if a.kind is ActionKind.PLACE}
+    returns = {a.ply: a for a in lane if a.kind is ActionKind.RETURN}
     out: list[TimedPhase] = []
     for a in lane:
         opt = instance.option(a.ply, a.option)
-        if a.kind == "pick":
+        if a.kind is ActionKind.PICK:
             place = places.get(a.ply)
             out.append(TimedPhase(robot, a.ply, Phase.HOLD, a.start_s, place.start_s if place else a.end_s))
-        elif a.kind == "place":
+        elif a.kind is ActionKind.PLACE:
             mid = a.end_s if opt.transport_s is None else min(a.end_s, a.start_s + opt.transport_s)
             out.append(TimedPhase(robot, a.ply, Phase.TRANSPORT, a.start_s, mid))
             ret = returns.get(a.ply)
@@ -304,18 +305,18 @@ def _spans(instance: Instance, schedule: Schedule, robot: str) -> list[_Span]:
     """The robot's phases in the schedule, read from its actions (not from any planner's model)."""
     lane = [a for a in schedule.lane(robot) if a.ply is not None and a.option is not None]
     out: list[_Span] = []
-    places = {(a.ply, a.option): a for a in lane if a.kind == "place"}
-    returns = {(a.ply, a.option): a for a in lane if a.kind == "return"}
+    places = {(a.ply, a.option): a for a in lane if a.kind is ActionKind.PLACE}
+    returns = {(a.ply, a.option): a for a in lane if a.kind is ActionKind.RETURN}
     for a in lane:
         opt = instance.option(a.ply, a.option)
         if len(opt.robots) >= len(instance.robots):
             continue  # a team of every robot: no other robot to meet
         key = (a.ply, a.option, robot)
-        if a.kind == "pick":
+        if a.kind is ActionKind.PICK:
             place = places.get((a.ply, a.option))
             end = place.start_s if place is not None else a.end_s
             out.append(_Span(a.start_s, end, links(instance, *key, Phase.HOLD), f"picks/holds {a.ply}"))
-        elif a.kind == "place":
+        elif a.kind is ActionKind.PLACE:
             mid = min(a.end_s, a.start_s + (opt.transport_s or 0.0))
             out.append(_Span(a.start_s, mid, links(instance, *key, Phase.TRANSPORT), f"carries {a.ply}"))
             ret = returns.get((a.ply, a.option))

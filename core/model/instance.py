@@ -13,6 +13,7 @@ from functools import cached_property
 from typing import Any
 
 from ..analysis.partial_order import ancestors, topological_order
+from .kinds import OptionKind
 
 TABLE = "table"
 
@@ -28,7 +29,7 @@ class Option:
     index: int
     robots: tuple[str, ...]
     grippers: tuple[str, ...]
-    kind: str  # "single" | "pair" | "team"
+    kind: OptionKind
     pick_s: float
     place_s: float
     return_s: tuple[float, ...]
@@ -46,6 +47,7 @@ class Option:
     gripper_robots: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "kind", OptionKind(self.kind))  # the JSON string or the member
         if not self.robots or len(set(self.robots)) != len(self.robots):
             raise ValueError(f"option {self.index}: robots must be distinct and non-empty")
         if len(self.return_s) != len(self.robots):

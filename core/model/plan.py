@@ -20,6 +20,7 @@ from ..base import atomic, validation
 from ..base.errors import InputError, PlanningError
 from ..checks.schedule_check import check_schedule
 from .instance import Instance
+from .kinds import ActionKind
 from .schedule import Action, Schedule
 
 SCHEMA_ID = "plyteam.plan/2"
@@ -81,14 +82,14 @@ def _action_json(
         frm, to = {"pick": (at_table, at_table), "place": (at_table, at_tool), "return": (at_tool, at_table)}[
             a.kind
         ]
-        if a.kind == "place" and a.from_ply is not None:
+        if a.kind is ActionKind.PLACE and a.from_ply is not None:
             frm = _placed_axis(instance, a.from_ply, r, placed) or frm
         axis[r] = {"from_mm": round(frm, 3), "to_mm": round(to, 3)}
     if axis:
         out["axis"] = axis
-    if a.kind == "pick" and opt.grips:
+    if a.kind is ActionKind.PICK and opt.grips:
         out["grips"] = [dict(p) for p in opt.grips]
-    if a.kind == "place" and opt.drops:
+    if a.kind is ActionKind.PLACE and opt.drops:
         out["drops"] = [dict(p) for p in opt.drops]
     return out
 
@@ -114,7 +115,11 @@ def plan_document(
     table_axis = {r: instance.table_axis_of(r) for r in instance.robots}
     sched = schedule.sorted()
     makespan = sched.makespan_s
-    placed = {a.ply: a.option for a in sched.actions if a.kind == "place" and a.ply and a.option is not None}
+    placed = {
+        a.ply: a.option
+        for a in sched.actions
+        if a.kind is ActionKind.PLACE and a.ply and a.option is not None
+    }
     doc: dict[str, Any] = {
         "schema": SCHEMA_ID,
         "name": instance.name,

@@ -6,8 +6,9 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from .instance import Instance
+from .kinds import ActionKind
 
-KINDS = ("pick", "place", "return")
+KINDS = tuple(ActionKind)
 EPS = 1e-6
 
 
@@ -15,7 +16,7 @@ EPS = 1e-6
 class Action:
     """One robot (or team) action. ``place`` includes the transport from the table to the tool."""
 
-    kind: str
+    kind: ActionKind
     ply: str | None
     robots: tuple[str, ...]
     grippers: tuple[str, ...]
@@ -24,6 +25,10 @@ class Action:
     option: int | None = None
     #: a place that starts at this ply's drop (the second place of a two-ply trip); None: from the table
     from_ply: str | None = None
+
+    def __post_init__(self) -> None:
+        # planners and tests pass the JSON strings; the member is stored (ValueError on an unknown kind)
+        object.__setattr__(self, "kind", ActionKind(self.kind))
 
     @property
     def duration_s(self) -> float:
@@ -51,7 +56,7 @@ class Schedule:
         return sorted((a for a in self.actions if robot in a.robots), key=lambda a: (a.start_s, a.end_s))
 
     def chosen_options(self) -> dict[str, int]:
-        return {a.ply: a.option for a in self.actions if a.kind == "pick" and a.ply is not None}
+        return {a.ply: a.option for a in self.actions if a.kind is ActionKind.PICK and a.ply is not None}
 
 
 def cycle_actions(
@@ -62,12 +67,12 @@ def cycle_actions(
     ``place_start_s`` lets a planner hold the ply (waiting for predecessors) before placing it.
     """
     opt = instance.option(ply, option_index)
-    pick = Action("pick", ply, opt.robots, opt.grippers, start_s, start_s + opt.pick_s, opt.index)
+    pick = Action(ActionKind.PICK, ply, opt.robots, opt.grippers, start_s, start_s + opt.pick_s, opt.index)
     p0 = pick.end_s if place_start_s is None else max(place_start_s, pick.end_s)
-    place = Action("place", ply, opt.robots, opt.grippers, p0, p0 + opt.place_s, opt.index)
+    place = Action(ActionKind.PLACE, ply, opt.robots, opt.grippers, p0, p0 + opt.place_s, opt.index)
     returns = [
         Action(
-            "return",
+            ActionKind.RETURN,
             ply,
             (r,),
             opt.grippers_of(r),

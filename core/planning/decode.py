@@ -15,6 +15,7 @@ from dataclasses import replace
 
 from ..base.errors import PlanningError
 from ..model.instance import Instance
+from ..model.kinds import ActionKind
 from ..model.schedule import Action
 
 
@@ -33,12 +34,14 @@ def decode(instance: Instance, model, plan) -> list[Action]:
         longest = 0.0
         for part in parts:
             opt = instance.option(part.ply, part.option)
-            if part.kind == "return":  # every robot returns on its own, even when the team drives back
+            if (
+                part.kind is ActionKind.RETURN
+            ):  # every robot returns on its own, even when the team drives back
                 for r in part.robots:
                     dur = opt.return_of(r)
                     actions.append(
                         Action(
-                            "return",
+                            ActionKind.RETURN,
                             part.ply,
                             (r,),
                             _grippers(instance, part.ply, part.option, r),
@@ -49,7 +52,7 @@ def decode(instance: Instance, model, plan) -> list[Action]:
                     )
                     longest = max(longest, dur)
                 continue
-            dur = opt.pick_s if part.kind == "pick" else opt.place_s
+            dur = opt.pick_s if part.kind is ActionKind.PICK else opt.place_s
             actions.append(Action(part.kind, part.ply, part.robots, opt.grippers, t, t + dur, part.option))
             longest = max(longest, dur)
         t += longest  # exact durations: the model's ms-rounded ones differ by < 0.5 ms per step
@@ -83,9 +86,9 @@ def left_shift(instance: Instance, actions: list[Action]) -> list[Action]:
     apart = _Apart(instance)
     for a in order:
         t = max(robot_free[r] for r in a.robots)
-        if a.kind == "pick":
+        if a.kind is ActionKind.PICK:
             t = max(t, table_free)
-        elif a.kind == "place":
+        elif a.kind is ActionKind.PLACE:
             t = max([t, *(place_end[p] for p in instance.predecessors(a.ply))])
             t = max(
                 [
@@ -102,9 +105,9 @@ def left_shift(instance: Instance, actions: list[Action]) -> list[Action]:
         apart.done(new)
         for r in a.robots:
             robot_free[r] = new.end_s
-        if a.kind == "pick":
+        if a.kind is ActionKind.PICK:
             table_free = new.end_s
-        elif a.kind == "place":
+        elif a.kind is ActionKind.PLACE:
             placed.append(new)
             place_end[a.ply] = new.end_s
         out.append(new)
@@ -151,9 +154,9 @@ class _Apart:
     def done(self, a: Action) -> None:
         if not self.pairs or a.ply is None:
             return
-        if a.kind == "pick":
+        if a.kind is ActionKind.PICK:
             self.holds[a.ply, a.robots] = (a.start_s, a.end_s)
-        elif a.kind == "place":
+        elif a.kind is ActionKind.PLACE:
             start = self.holds.pop((a.ply, a.robots), (a.start_s, a.start_s))[0]
             self.spans.append((a.robots, a.ply, "hold", start, a.start_s))
             opt = self.instance.option(a.ply, a.option) if a.option is not None else None

@@ -24,6 +24,7 @@ from ..base.errors import PlanningError
 from ..checks.conflicts import spatial_violations
 from ..checks.workspace import Phase, planned_pairs
 from ..model.instance import Instance, undominated
+from ..model.kinds import ActionKind
 from ..model.schedule import Schedule
 from . import decode, enhsp_runner, lpg_runner
 from .kinds import Approach, Engine, Status
@@ -38,7 +39,7 @@ RESOLUTION = 1000
 class Part:
     """One robot's (or one team's) share of a step: what the decoder turns into a timed Action."""
 
-    kind: str  # pick | place | return
+    kind: ActionKind
     ply: str
     option: int
     robots: tuple[str, ...]
@@ -73,11 +74,11 @@ def parts(instance: Instance) -> tuple[list[Part], list[Part], list[Part]]:
     picks, places, returns = [], [], []
     for ply, opts in zip(instance.plies, instance.options, strict=True):
         for o in opts:
-            picks.append(Part("pick", ply, o.index, o.robots, o.pick_s))
-            places.append(Part("place", ply, o.index, o.robots, o.place_s))
-            returns += [Part("return", ply, o.index, (r,), o.return_of(r)) for r in o.robots]
+            picks.append(Part(ActionKind.PICK, ply, o.index, o.robots, o.pick_s))
+            places.append(Part(ActionKind.PLACE, ply, o.index, o.robots, o.place_s))
+            returns += [Part(ActionKind.RETURN, ply, o.index, (r,), o.return_of(r)) for r in o.robots]
             if o.is_team:  # the team drives back together, each robot at its own pace
-                returns.append(Part("return", ply, o.index, o.robots, max(o.return_s)))
+                returns.append(Part(ActionKind.RETURN, ply, o.index, o.robots, max(o.return_s)))
     return picks, places, returns
 
 
@@ -300,9 +301,9 @@ def build_model(instance: Instance, approach: str) -> Model:
             ~(holding if state == "holding" else at_tool)(robots[r], plies[q], options[oq])
             for r, q, oq, state in rules.blockers(part)
         ]
-        if part.kind == "pick":
+        if part.kind is ActionKind.PICK:
             return [*(free(r) for r in rs), ~picked(p), *keep_clear]
-        if part.kind == "place":
+        if part.kind is ActionKind.PLACE:
             return [
                 *(holding(r, p, o) for r in rs),
                 *(placed(plies[q]) for q in instance.predecessors(part.ply)),
@@ -314,13 +315,13 @@ def build_model(instance: Instance, approach: str) -> Model:
     def effects(part: Part) -> list:
         p, o = plies[part.ply], options[part.option]
         rs = [robots[r] for r in part.robots]
-        if part.kind == "pick":
+        if part.kind is ActionKind.PICK:
             return [
                 *((free(r), False) for r in rs),
                 *((holding(r, p, o), True) for r in rs),
                 (picked(p), True),
             ]
-        if part.kind == "place":
+        if part.kind is ActionKind.PLACE:
             return [
                 *((holding(r, p, o), False) for r in rs),
                 *((at_tool(r, p, o), True) for r in rs),

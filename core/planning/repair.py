@@ -28,6 +28,7 @@ from ..checks.conflicts import axis_conflicts, regions_conflict, spatial_violati
 from ..checks.schedule_check import check_schedule
 from ..checks.workspace import ROUNDING_S, Phase, enforced, phase_conflicts
 from ..model.instance import Instance
+from ..model.kinds import ActionKind
 from ..model.schedule import EPS, Action, Schedule
 
 #: one frame of the full simulation's defaults (20× time scale at 24 fps): keyframes sit on whole frames,
@@ -93,7 +94,7 @@ def _phases(
     ``index``: (kind, ply, robots) -> position in ``actions``."""
     out: dict[tuple[str, str], list[_Span]] = {}
     for i, a in enumerate(actions):
-        if a.kind != "place" or a.ply is None or a.option is None:
+        if a.kind is not ActionKind.PLACE or a.ply is None or a.option is None:
             continue
         opt = instance.option(a.ply, a.option)
         pick = index[("pick", a.ply, a.robots)]
@@ -129,8 +130,8 @@ def late_picks(schedule: Schedule) -> Schedule:
     """
     if any(a.from_ply is not None for a in schedule.actions):
         return schedule
-    place = {(a.ply, a.robots): a for a in schedule.actions if a.kind == "place"}
-    picks = [a for a in schedule.actions if a.kind == "pick"]
+    place = {(a.ply, a.robots): a for a in schedule.actions if a.kind is ActionKind.PLACE}
+    picks = [a for a in schedule.actions if a.kind is ActionKind.PICK]
     busy = {id(a): (a.start_s, a.end_s) for a in picks}
     latest = lambda a: place[(a.ply, a.robots)].start_s if (a.ply, a.robots) in place else a.end_s  # noqa: E731
     for a in sorted(picks, key=latest, reverse=True):
@@ -142,7 +143,7 @@ def late_picks(schedule: Schedule) -> Schedule:
         if end - a.duration_s >= a.start_s - EPS:
             busy[id(a)] = (end - a.duration_s, end)
     out = tuple(
-        replace(a, start_s=busy[id(a)][0], end_s=busy[id(a)][1]) if a.kind == "pick" else a
+        replace(a, start_s=busy[id(a)][0], end_s=busy[id(a)][1]) if a.kind is ActionKind.PICK else a
         for a in schedule.actions
     )
     return replace(schedule, actions=out)
@@ -180,7 +181,7 @@ def repair(instance: Instance, schedule: Schedule) -> Schedule:
     firm = [
         (u, v, actions[u].duration_s) for lane in lanes.values() for u, v in zip(lane, lane[1:], strict=False)
     ]
-    place = {a.ply: i for i, a in enumerate(actions) if a.kind == "place"}
+    place = {a.ply: i for i, a in enumerate(actions) if a.kind is ActionKind.PLACE}
     for before, later in instance.precedence:
         if before in place and later in place:
             firm.append((place[before], place[later], actions[place[before]].duration_s))
@@ -196,7 +197,7 @@ def repair(instance: Instance, schedule: Schedule) -> Schedule:
     picks = [
         _Span(i, 0.0, i, a.duration_s, "", f"the pick of {a.ply}")
         for i, a in enumerate(actions)
-        if a.kind == "pick"
+        if a.kind is ActionKind.PICK
     ]
     pairs += [(x, y, 0.0) for x, y in combinations(picks, 2)]
     spans = _phases(instance, actions, index)
@@ -206,7 +207,7 @@ def repair(instance: Instance, schedule: Schedule) -> Schedule:
                 if x.robot != y.robot:
                     pairs.append((x, y, MARGIN_S))
     if enforced(instance):
-        chosen = {(a.ply, a.option) for a in actions if a.kind == "pick"}
+        chosen = {(a.ply, a.option) for a in actions if a.kind is ActionKind.PICK}
         for (pa, _oa, ra, pha, _k), (pb, _ob, rb, phb, _j) in phase_conflicts(instance, chosen):
             pairs += [
                 (x, y, 0.0)

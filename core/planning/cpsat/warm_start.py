@@ -13,6 +13,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 from ...checks.workspace import Phase, PhaseKey, segments
+from ...model.kinds import ActionKind
 from ...model.schedule import Schedule
 from ..bounds import TripCover, balanced_assignment, tails
 from .jobs import TICKS_PER_S, Job, ModelData, Timing, Timings, makespan
@@ -281,7 +282,8 @@ def best_list_schedule(
     ]
     if seed is not None:
         picks = sorted(
-            (a for a in seed.actions if a.kind == "pick" and a.ply in inst.plies), key=lambda a: a.start_s
+            (a for a in seed.actions if a.kind is ActionKind.PICK and a.ply in inst.plies),
+            key=lambda a: a.start_s,
         )
         if len(picks) == n:
             prio = {a.ply: float(n - i) for i, a in enumerate(picks)}

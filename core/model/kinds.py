@@ -1,0 +1,33 @@
+"""Closed sets of the documents the stages exchange (schedules, instances, plans, simulation reports).
+
+``StrEnum`` like :mod:`core.planning.kinds`: a member *is* its JSON string, so plan and report
+documents read and write exactly the strings they always had, and a misspelt kind fails where it is
+made instead of passing every ``==`` test as "something else".
+"""
+
+from __future__ import annotations
+
+from enum import StrEnum
+
+
+class ActionKind(StrEnum):
+    """What a schedule action does; a ``place`` includes the transport from the table to the tool."""
+
+    PICK = "pick"
+    PLACE = "place"
+    RETURN = "return"
+
+
+class OptionKind(StrEnum):
+    """How a ply is held: one gripper, two grippers of one robot, or grippers of several robots."""
+
+    SINGLE = "single"
+    PAIR = "pair"
+    TEAM = "team"
+
+
+class Verdict(StrEnum):
+    """A simulated ply against the cell's acceptance limits (``simulation.json``, ``plies.*.verdict``)."""
+
+    OK = "ok"
+    FAIL = "FAIL"
