@@ -9,7 +9,7 @@ Every feasible combination becomes an option, so planners can choose.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from itertools import combinations
 from typing import Any
 
@@ -458,6 +458,58 @@ def _both(got1: _Reach, got2: _Reach) -> cellfit.Fix | None:
     return cellfit.Fix(tuple(changes))
 
 
+@dataclass
+class _Found:
+    """What the enumeration collects for one ply: the options (numbered in the order found), and for
+    every way that did not work the reason (by gripper type) and the cell change that would fix it."""
+
+    options: list[GripperOption] = field(default_factory=list)
+    why: list[tuple[str, str]] = field(default_factory=list)
+    fixes: list[cellfit.Fix] = field(default_factory=list)
+
+    def refuser(self, gt: GripperType):
+        def no(reason: str, fix: cellfit.Fix | None = None, name: str = gt.name) -> None:
+            self.why.append((name, reason))
+            if fix is not None and fix.changes:
+                self.fixes.append(fix)
+
+        return no
+
+    def add(
+        self,
+        robots: tuple[str, ...],
+        grippers: tuple[str, ...],
+        kind: OptionKind,
+        gt: GripperType,
+        poses: list[_Pose],
+        axes: tuple[float, ...],
+        span: float | None,
+    ) -> None:
+        self.options.append(
+            GripperOption(
+                len(self.options),
+                robots,
+                grippers,
+                kind,
+                gt.name,
+                tuple(p.grip for p in poses),
+                tuple(p.drop for p in poses),
+                axes,
+                span,
+            )
+        )
+
+
+@dataclass(frozen=True)
+class _Ply:
+    """The ply as the enumeration sees it, and where it lies on the table (``tt``: table_transform)."""
+
+    outline: Polygon
+    rect: Rect
+    smap: SurfaceMap
+    tt: tuple[float, np.ndarray, float]
+
+
 def enumerate_options(
     ply_id: str,
     outline: Polygon,
@@ -474,152 +526,144 @@ def enumerate_options(
     carries only, so that a ply without options can be explained type by type; ``fixes`` the cell
     changes that would make one of those ways work (reach refusals, :mod:`cellfit`).
     """
-    options: list[GripperOption] = []
-    why: list[tuple[str, str]] = []
-    fixes: list[cellfit.Fix] = []
+    found = _Found()
+    ply = _Ply(outline, rect, smap, tt)
     for gt in cell.gripper_types.values():
-        cache: dict[int, _Pose] = {}
         holders = [r for r in cell.robots if r.grippers_of(gt.name)]
         if not holders:
             continue
+        no = found.refuser(gt)
+        refusal = _type_refusal(gt, curvature, air_permeable)
+        if refusal is not None:
+            no(refusal)
+        elif rect.length_mm <= gt.single_max_mm:
+            _singles(found, no, ply, gt, holders, cell, {})
+        else:
+            _held_at_the_rims(found, no, ply, gt, holders, cell)
+    return found.options, found.why, found.fixes
 
-        def no(reason: str, fix: cellfit.Fix | None = None, name: str = gt.name) -> None:
-            why.append((name, reason))
-            if fix is not None and fix.changes:
-                fixes.append(fix)
 
-        if air_permeable and gt.vacuum:
-            no("vacuum gripper on air-permeable material")
+def _type_refusal(gt: GripperType, curvature: str, air_permeable: bool) -> str | None:
+    """Why no gripper of type ``gt`` can hold the ply, whatever its placement (None: some may)."""
+    if air_permeable and gt.vacuum:
+        return "vacuum gripper on air-permeable material"
+    if not gt.handles(curvature):
+        return f"rated {gt.curvature}-curved, ply is {curvature}-curved"
+    return None
+
+
+def _singles(found: _Found, no, ply: _Ply, gt: GripperType, holders: list[Robot], cell: Cell, cache) -> None:
+    """A short ply: one gripper at its best-covered spot, by each robot that reaches it."""
+    pl = single_placement(ply.outline, ply.rect, gt)
+    if pl.coverage < gt.min_coverage:
+        no(f"only {pl.coverage:.0%} of the gripper on the ply (needs {gt.min_coverage:.0%})")
+        return
+    bent = bend_refusal([pl], gt, ply.smap)
+    if bent is not None:
+        no(bent)
+        return
+    for r in holders:
+        g = r.grippers_of(gt.name)[0]
+        pose = _pose(g.id, pl, gt, ply.smap, ply.tt, cache)
+        got = _reach(cell, r, [pose])
+        if got.a is None:
+            no(str(got.reason), got.fix)
             continue
-        if not gt.handles(curvature):
-            no(f"rated {gt.curvature}-curved, ply is {curvature}-curved")
-            continue
-        if rect.length_mm <= gt.single_max_mm:
-            pl = single_placement(outline, rect, gt)
-            if pl.coverage < gt.min_coverage:
-                no(f"only {pl.coverage:.0%} of the gripper on the ply (needs {gt.min_coverage:.0%})")
-                continue
-            bent = bend_refusal([pl], gt, smap)
-            if bent is not None:
-                no(bent)
-                continue
-            for r in holders:
-                g = r.grippers_of(gt.name)[0]
-                pose = _pose(g.id, pl, gt, smap, tt, cache)
-                got = _reach(cell, r, [pose])
-                if got.a is None:
-                    no(str(got.reason), got.fix)
-                    continue
-                a = got.a
-                options.append(
-                    GripperOption(
-                        len(options),
-                        (r.id,),
-                        (g.id,),
-                        OptionKind.SINGLE,
-                        gt.name,
-                        (pose.grip,),
-                        (pose.drop,),
-                        (a,),
-                        None,
-                    )
-                )
-            continue
-        rims = rim_placements(outline, rect, gt)
-        if rims is None:
-            no("no rim positions on the ply")
-            continue
-        low = [p for p in rims if p.coverage < gt.min_coverage]
-        if low:
+        found.add((r.id,), (g.id,), OptionKind.SINGLE, gt, [pose], (got.a,), None)
+
+
+def _held_at_the_rims(
+    found: _Found, no, ply: _Ply, gt: GripperType, holders: list[Robot], cell: Cell
+) -> None:
+    """A long ply held at its two rims: two grippers of one robot, or one of each of two robots; and,
+    when the cell allows four grippers per ply, two of each (:func:`_team_of_pairs`)."""
+    cache: dict[int, _Pose] = {}
+    rims = rim_placements(ply.outline, ply.rect, gt)
+    if rims is None:
+        no("no rim positions on the ply")
+        return
+    low = [p for p in rims if p.coverage < gt.min_coverage]
+    if low:
+        no(
+            f"only {min(p.coverage for p in low):.0%} of a rim gripper on the ply (needs {gt.min_coverage:.0%})"
+        )
+        return
+    span = float(np.linalg.norm(rims[1].center - rims[0].center))
+    bent = bend_refusal(list(rims), gt, ply.smap)  # before spans: a long course fails those first
+    if bent is not None:
+        no(bent)
+    else:
+        _pairs(found, no, ply, gt, holders, cell, rims, span, cache)
+    if len(holders) < 2:
+        no(f"no team: only {holders[0].id} carries a {gt.name}")
+        return
+    if bent is None and span < cell.team_span_min_mm:
+        fix = cellfit.team_span_fix(cell, span)
+        no(f"rims {span:.0f} mm apart, a team needs {cell.team_span_min_mm:.0f} mm ({fix.text()})", fix)
+        return
+    if bent is None:
+        _teams(found, no, ply, gt, holders, cell, rims, span, cache)
+    if cell.max_grippers_per_ply >= 4:
+        found.options += _team_of_pairs(
+            ply.outline, ply.rect, gt, holders, ply.smap, ply.tt, cell, len(found.options), no
+        )
+
+
+def _pairs(
+    found: _Found, no, ply: _Ply, gt: GripperType, holders, cell: Cell, rims, span: float, cache
+) -> None:
+    """Two grippers of one robot at the rims, for each robot that carries two and spans them."""
+    for r in holders:
+        gs = r.grippers_of(gt.name)
+        if len(gs) < 2:
             no(
-                f"only {min(p.coverage for p in low):.0%} of a rim gripper on the ply (needs {gt.min_coverage:.0%})"
+                f"{r.id} carries one {gt.name}, the ply ({ply.rect.length_mm:.0f} mm > {gt.single_max_mm:.0f} mm) "
+                "needs two"
             )
             continue
-        span = float(np.linalg.norm(rims[1].center - rims[0].center))
-        bent = bend_refusal(list(rims), gt, smap)  # before spans: a long course fails those first
-        if bent is not None:
-            no(bent)
-        for r in holders if bent is None else ():  # two grippers of one robot
-            gs = r.grippers_of(gt.name)
-            if len(gs) < 2:
-                no(
-                    f"{r.id} carries one {gt.name}, the ply ({rect.length_mm:.0f} mm > {gt.single_max_mm:.0f} mm) "
-                    "needs two"
-                )
-                continue
-            if not r.span_min_mm <= span <= r.span_max_mm:
-                fix = cellfit.span_fix(cell, r, span)
-                no(
-                    f"rims {span:.0f} mm apart, {r.id} spans {r.span_min_mm:.0f}..{r.span_max_mm:.0f} mm "
-                    f"({fix.text()})",
-                    fix,
-                )
-                continue
-            poses = [_pose(gs[k].id, rims[k], gt, smap, tt, cache) for k in range(2)]
-            got = _reach(cell, r, poses)
-            if got.a is None:
-                no(str(got.reason), got.fix)
-                continue
-            a = got.a
-            options.append(
-                GripperOption(
-                    len(options),
-                    (r.id,),
-                    (gs[0].id, gs[1].id),
-                    OptionKind.PAIR,
-                    gt.name,
-                    tuple(p.grip for p in poses),
-                    tuple(p.drop for p in poses),
-                    (a,),
-                    span,
-                )
+        if not r.span_min_mm <= span <= r.span_max_mm:
+            fix = cellfit.span_fix(cell, r, span)
+            no(
+                f"rims {span:.0f} mm apart, {r.id} spans {r.span_min_mm:.0f}..{r.span_max_mm:.0f} mm ({fix.text()})",
+                fix,
             )
-        if len(holders) < 2:
-            no(f"no team: only {holders[0].id} carries a {gt.name}")
             continue
-        if bent is None and span < cell.team_span_min_mm:
-            fix = cellfit.team_span_fix(cell, span)
-            no(f"rims {span:.0f} mm apart, a team needs {cell.team_span_min_mm:.0f} mm ({fix.text()})", fix)
+        poses = [_pose(gs[k].id, rims[k], gt, ply.smap, ply.tt, cache) for k in range(2)]
+        got = _reach(cell, r, poses)
+        if got.a is None:
+            no(str(got.reason), got.fix)
             continue
-        for r1, r2 in combinations(holders, 2) if bent is None else ():  # one gripper of each robot
-            g1, g2 = r1.grippers_of(gt.name)[0], r2.grippers_of(gt.name)[0]
-            best = None
-            for order in ((0, 1), (1, 0)):
-                poses = [
-                    _pose(g1.id, rims[order[0]], gt, smap, tt, cache),
-                    _pose(g2.id, rims[order[1]], gt, smap, tt, cache),
-                ]
-                got1 = _reach(cell, r1, poses[:1], team=True)
-                got2 = _reach(cell, r2, poses[1:], team=True)
-                if got1.a is None or got2.a is None:
-                    bad = got1 if got1.a is None else got2
-                    no(f"team {r1.id}+{r2.id}: {bad.reason}", _both(got1, got2))
-                    continue
-                a1, a2 = got1.a, got2.a
-                cost = float(
-                    np.linalg.norm(poses[0].drop_xyz - r1.shoulder(a1))
-                    + np.linalg.norm(poses[1].drop_xyz - r2.shoulder(a2))
-                )
-                if best is None or cost < best[0] - 1e-6:
-                    best = (cost, poses, a1, a2)
-            if best is not None:
-                _c, poses, a1, a2 = best
-                options.append(
-                    GripperOption(
-                        len(options),
-                        (r1.id, r2.id),
-                        (g1.id, g2.id),
-                        OptionKind.TEAM,
-                        gt.name,
-                        tuple(p.grip for p in poses),
-                        tuple(p.drop for p in poses),
-                        (a1, a2),
-                        span,
-                    )
-                )
-        if cell.max_grippers_per_ply >= 4:
-            options += _team_of_pairs(outline, rect, gt, holders, smap, tt, cell, len(options), no)
-    return options, why, fixes
+        found.add((r.id,), (gs[0].id, gs[1].id), OptionKind.PAIR, gt, poses, (got.a,), span)
+
+
+def _teams(
+    found: _Found, no, ply: _Ply, gt: GripperType, holders, cell: Cell, rims, span: float, cache
+) -> None:
+    """One gripper of each of two robots at the rims, the robots' sides chosen for the shorter reach."""
+    for r1, r2 in combinations(holders, 2):
+        g1, g2 = r1.grippers_of(gt.name)[0], r2.grippers_of(gt.name)[0]
+        best = None
+        for order in ((0, 1), (1, 0)):
+            poses = [
+                _pose(g1.id, rims[order[0]], gt, ply.smap, ply.tt, cache),
+                _pose(g2.id, rims[order[1]], gt, ply.smap, ply.tt, cache),
+            ]
+            got1 = _reach(cell, r1, poses[:1], team=True)
+            got2 = _reach(cell, r2, poses[1:], team=True)
+            if got1.a is None or got2.a is None:
+                bad = got1 if got1.a is None else got2
+                no(f"team {r1.id}+{r2.id}: {bad.reason}", _both(got1, got2))
+                continue
+            a1, a2 = got1.a, got2.a
+            cost = float(
+                np.linalg.norm(poses[0].drop_xyz - r1.shoulder(a1))
+                + np.linalg.norm(poses[1].drop_xyz - r2.shoulder(a2))
+            )
+            if best is None or cost < best[0] - 1e-6:
+                best = (cost, poses, a1, a2)
+        if best is not None:
+            _c, poses, a1, a2 = best
+            found.add((r1.id, r2.id), (g1.id, g2.id), OptionKind.TEAM, gt, poses, (a1, a2), span)
 
 
 def _team_of_pairs(
@@ -684,7 +728,7 @@ def _team_of_pairs(
                     start + len(out),
                     (r1.id, r2.id),
                     tuple(p.grip["gripper"] for p in poses),
-                    "team_pairs",
+                    OptionKind.TEAM_PAIRS,
                     gt.name,
                     tuple(p.grip for p in poses),
                     tuple(p.drop for p in poses),

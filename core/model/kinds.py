@@ -19,11 +19,13 @@ class ActionKind(StrEnum):
 
 
 class OptionKind(StrEnum):
-    """How a ply is held: one gripper, two grippers of one robot, or grippers of several robots."""
+    """How a ply is held: one gripper, two grippers of one robot, one gripper of each of two robots, or
+    two of each (a long ply, when the cell allows four grippers per ply)."""
 
     SINGLE = "single"
     PAIR = "pair"
     TEAM = "team"
+    TEAM_PAIRS = "team_pairs"
 
 
 class Verdict(StrEnum):
