@@ -111,7 +111,7 @@ class Simulated:
 
     plan: Path
     info: Any  # plyteam_addon.sim.pipeline.SceneInfo
-    report: dict
+    report: dict  # its JSON document (SimulationReport.to_json), as written
     heatmap: Path
     blend: Path
 
@@ -132,7 +132,7 @@ def p08_simulated(p08_plan_file, tmp_path_factory) -> Simulated:
         blend=out / "scene.blend",
         built=built.append,
     )
-    return Simulated(p08_plan_file, built[0], report, out / "heat.png", out / "scene.blend")
+    return Simulated(p08_plan_file, built[0], report.to_json(), out / "heat.png", out / "scene.blend")
 
 
 @pytest.fixture

@@ -153,7 +153,9 @@ def test_from_the_ui_the_simulation_runs_in_the_child_and_is_loaded_only_when_as
     while not child.wait(0.5):
         fractions.append(child.progress[0])
     doc = child.result()
-    assert doc["summary"]["plies"] == 1 and json.loads(req.report.read_text())["summary"] == doc["summary"]
+    assert (
+        doc.summary.plies == 1 and json.loads(req.report.read_text())["summary"] == doc.to_json()["summary"]
+    )
     assert max(fractions, default=child.progress[0]) > 0.0  # progress lines were read while it ran
     outcome = jobs.finish_simulation(bpy.context.scene.plyteam, req, doc)
     s = bpy.context.scene.plyteam

@@ -54,7 +54,7 @@ def _run(plan, drop_collider: bool):
         tool = bpy.data.objects[info.cell["tool"]]
         tool.modifiers.remove(tool.modifiers["Collision"])
     pipeline.bake(info)
-    return info, pipeline.run_checks(info)
+    return info, pipeline.run_checks(info).to_json()
 
 
 def test_a_ply_laid_on_a_plate_stays_on_it_and_the_report_measures_it(plate_plan):
@@ -137,7 +137,7 @@ def test_the_cloth_beside_pinned_footprints_stays_on_the_mould(crown_plan):
     plan, shape = crown_plan
     info = pipeline.build_scene(plan, SimOptions(max_plies=1, check_every=4))
     pipeline.bake(info)
-    doc = pipeline.run_checks(info)
+    doc = pipeline.run_checks(info).to_json()
     depth = _depth_inside_half_cylinder_mm(info.sampler.plies["P10"].final, shape)
     tol = doc["acceptance"]["inside_tool_mm"]
     # the faceted mould lies up to its sagitta (0.24 mm at 2.5° facets) inside the analytic cylinder

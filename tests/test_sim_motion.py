@@ -34,7 +34,7 @@ def test_table_handover_of_a_parallel_plan_has_no_robot_collision(tmp_path):
     assert park and all(not w.contacts for w in park)
     info = pipeline.build_scene(tmp_path / "plan.json", SimOptions(quick=True, check_every=1))
     pipeline.bake(info)
-    report = pipeline.run_checks(info)
+    report = pipeline.run_checks(info).to_json()
     assert report["collisions"] == [], report["collisions"]
 
 
@@ -97,7 +97,7 @@ def test_a_wrap_strip_drapes_close_to_its_target(tmp_path):
     make_plan(tmp_path / "plan.json", ["P06"], ["R1"])
     info = pipeline.build_scene(tmp_path / "plan.json", SimOptions(quick=True))
     pipeline.bake(info)
-    p = pipeline.run_checks(info)["plies"]["P06"]
+    p = pipeline.run_checks(info).to_json()["plies"]["P06"]
     assert p["deviation_rms_mm"] < 70 and p["breakaway"] is False
 
 

@@ -96,7 +96,7 @@ def test_a_deliberately_colliding_plan_is_reported(tmp_path):
     doc = make_plan(tmp_path / "ok.json", ["P07", "P10"], ["R1", "R2"])
     info = pipeline.build_scene(tmp_path / "ok.json", QUICK)
     pipeline.bake(info)
-    assert not [c for c in pipeline.run_checks(info)["collisions"] if c["between"] == ["R1", "R2"]]
+    assert not [c for c in pipeline.run_checks(info).to_json()["collisions"] if c["between"] == ["R1", "R2"]]
     # R2 drops P10 at the same time as R1 drops P07, onto the very same spot
     r1 = {a["kind"]: a for a in doc["actions"] if a["ply"] == "P07"}
     shift = r1["pick"]["start_s"] - next(a for a in doc["actions"] if a["ply"] == "P10")["start_s"]
@@ -113,7 +113,7 @@ def test_a_deliberately_colliding_plan_is_reported(tmp_path):
     (tmp_path / "bad.json").write_text(json.dumps(doc))
     info = pipeline.build_scene(tmp_path / "bad.json", QUICK)
     pipeline.bake(info)
-    report = pipeline.run_checks(info)
+    report = pipeline.run_checks(info).to_json()
     hits = [c for c in report["collisions"] if c["between"] == ["R1", "R2"]]
     assert hits and not report["ok"]
     assert (

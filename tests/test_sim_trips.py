@@ -41,7 +41,7 @@ def trip(tmp_path_factory):
     first, second = trip_plan(source, tmp / "trip.json")
     info = pipeline.build_scene(tmp / "trip.json", SimOptions(quick=True, check_every=1))
     pipeline.bake(info)
-    report = pipeline.run_checks(info)
+    report = pipeline.run_checks(info).to_json()
     plan = info.layout.plan
     act = {(a["kind"], a["ply"]): a for a in plan["actions"]}
     picks = sorted((act[("pick", p)] for p in (first, second)), key=lambda a: a["start_s"])

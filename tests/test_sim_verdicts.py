@@ -29,7 +29,7 @@ pytestmark = pytest.mark.bpy
 def _simulate(path) -> dict:
     info = pipeline.build_scene(path, SimOptions(quick=True))
     pipeline.bake(info)
-    return pipeline.run_checks(info)
+    return pipeline.run_checks(info).to_json()
 
 
 def _places(doc: dict, ply: str) -> dict:

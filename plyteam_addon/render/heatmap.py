@@ -13,9 +13,11 @@ from pathlib import Path
 import numpy as np
 
 from ...core.base.atomic import atomic_path
+from ...core.model.kinds import Verdict
+from ...core.model.report import SimulationReport
 
 
-def write_heatmap(info, doc: dict, path: str | Path) -> Path:
+def write_heatmap(info, doc: SimulationReport, path: str | Path) -> Path:
     """PNG of the settled plies of a baked ``SceneInfo`` and its report ``doc``."""
     import matplotlib
 
@@ -24,7 +26,7 @@ def write_heatmap(info, doc: dict, path: str | Path) -> Path:
     from matplotlib.collections import PolyCollection
 
     path = Path(path)
-    tol = float(doc.get("acceptance", {}).get("placement_tolerance_mm", 10.0))
+    tol = float(doc.acceptance.placement_tolerance_mm)
     settled = []
     for rig in info.ply_rigs:
         s = info.sampler.plies.get(rig.ply) if info.sampler else None
@@ -32,7 +34,7 @@ def write_heatmap(info, doc: dict, path: str | Path) -> Path:
             continue
         ply = info.layout.ply(rig.ply)
         dev = np.linalg.norm(s.final - ply.target, axis=1) * 1000
-        settled.append((rig.ply, s.final, ply.faces, dev, doc["plies"][rig.ply]))
+        settled.append((rig.ply, s.final, ply.faces, dev, doc.ply(rig.ply)))
     vmax = max(3 * tol, max((float(d.max()) for *_, d, _ in settled), default=tol))
     cmap, norm = plt.get_cmap("viridis"), matplotlib.colors.Normalize(0.0, vmax)
     fig = plt.figure(figsize=(13, 9))
@@ -49,7 +51,7 @@ def write_heatmap(info, doc: dict, path: str | Path) -> Path:
             tri = co[faces][:, :, [i, j]]
             pc = PolyCollection(tri, array=dev[faces].mean(axis=1), cmap=cmap, norm=norm, linewidths=0)
             ax.add_collection(pc)
-            if entry.get("verdict") != "ok":
+            if entry.verdict is not Verdict.OK:
                 c = co.mean(axis=0)
                 ax.annotate(pid, (c[i], c[j]), color="red", fontsize=8, ha="center", weight="bold")
         ax.set_title(title)
@@ -62,17 +64,17 @@ def write_heatmap(info, doc: dict, path: str | Path) -> Path:
     )
     bar.set_label("distance from the draped target (mm)")
     ax = fig.add_subplot(grid[1, :])
-    ids = [pid for pid in doc["plies"]]
-    rms = [doc["plies"][p]["deviation_rms_mm"] or 0.0 for p in ids]
-    colours = ["tab:red" if doc["plies"][p].get("verdict") != "ok" else "tab:green" for p in ids]
+    ids = [p.ply for p in doc.plies]
+    rms = [p.deviation_rms_mm or 0.0 for p in doc.plies]
+    colours = ["tab:red" if p.verdict is not Verdict.OK else "tab:green" for p in doc.plies]
     ax.bar(ids, rms, color=colours)
     ax.axhline(tol, color="k", linestyle="--", linewidth=1, label=f"tolerance {tol:g} mm RMS")
     ax.set_ylabel("deviation RMS (mm)")
     ax.legend(loc="upper right")
     ax.tick_params(axis="x", labelrotation=90, labelsize=7)
-    failed = [p for p in ids if doc["plies"][p].get("verdict") != "ok"]
+    failed = [p.ply for p in doc.plies if p.verdict is not Verdict.OK]
     fig.suptitle(
-        f"{info.layout.name}: {len(ids)} plies, mean {doc['summary'].get('deviation_rms_mm_mean')} mm RMS"
+        f"{info.layout.name}: {len(ids)} plies, mean {doc.summary.deviation_rms_mm_mean} mm RMS"
         + (f"; failing: {', '.join(failed)}" if failed else "; all within tolerance")
     )
     with atomic_path(path, suffix=".png") as tmp:

@@ -13,6 +13,7 @@ import sys
 from ...core.base.errors import PlyteamError
 from ...core.cli.commands.simulate import add_sim_options
 from ...core.model import sim_options
+from ...core.model.report import SelfContact, SimulationReport, write_report
 from ...core.model.sim_options import SimOptions
 
 
@@ -36,55 +37,55 @@ def default_report(args: argparse.Namespace) -> str | None:
     return None
 
 
-def ply_table(doc: dict) -> list[str]:
+def ply_table(doc: SimulationReport) -> list[str]:
     """The per-ply verdicts as a console table (what the add-on's operators report too)."""
-    acc = doc.get("acceptance", {})
+    acc = doc.acceptance
     head = (
         f"{'ply':<6} {'RMS mm':>7} {'max mm':>7} {'sag mm':>7} {'stretch':>8}  verdict  reason "
-        f"(tolerance {acc.get('placement_tolerance_mm', '?')} mm RMS, sag limit {acc.get('max_sag_mm', '?')} mm)"
+        f"(tolerance {acc.placement_tolerance_mm} mm RMS, sag limit {acc.max_sag_mm} mm)"
     )
     lines = [head]
-    for pid, p in doc["plies"].items():
-        rms, mx = p["deviation_rms_mm"], p["deviation_max_mm"]
-        note = "; ".join(p.get("reasons", []))
-        if p.get("class_defaults_used"):
-            note = (note + "; " if note else "") + f"class defaults: {', '.join(p['class_defaults_used'])}"
+    for p in doc.plies:
+        rms, mx = p.deviation_rms_mm, p.deviation_max_mm
+        note = "; ".join(p.reasons)
+        if p.drape is not None and p.drape.class_defaults_used:
+            note = (note + "; " if note else "") + f"class defaults: {', '.join(p.drape.class_defaults_used)}"
         lines.append(
-            f"{pid:<6} {'-' if rms is None else f'{rms:.1f}':>7} {'-' if mx is None else f'{mx:.1f}':>7} "
-            f"{p['sag_mm']:>7.1f} {100 * p['gripper_stretch']:>7.2f}%  {p.get('verdict', '?'):<7}  {note}"
+            f"{p.ply:<6} {'-' if rms is None else f'{rms:.1f}':>7} {'-' if mx is None else f'{mx:.1f}':>7} "
+            f"{p.sag_mm:>7.1f} {100 * p.gripper_stretch:>7.2f}%  {p.verdict:<7}  {note}"
         )
     return lines
 
 
-def self_contact_line(c: dict) -> str:
+def self_contact_line(c: SelfContact) -> str:
     """One console line for a self contact (reported, not yet in the verdict: docs/simulation.md)."""
-    t0, t1 = c["time_s"]
+    t0, t1 = c.time_s
     return (
-        f"warning: {c['robot']} reaches into its own turret/base at {t0}-{t1} s "
-        f"({', '.join(c['parts_seen'][:3])}): not in the verdict yet"
+        f"warning: {c.robot} reaches into its own turret/base at {t0}-{t1} s "
+        f"({', '.join(c.parts_seen[:3])}): not in the verdict yet"
     )
 
 
-def summary_lines(doc: dict) -> list[str]:
-    s = doc["summary"]
+def summary_lines(doc: SimulationReport) -> list[str]:
+    s = doc.summary
     lines = ply_table(doc) + [
-        f"plies simulated: {s['plies']}, mean deviation RMS {s['deviation_rms_mm_mean']} mm, "
-        f"max {s['deviation_max_mm']} mm, max sag {s['max_sag_mm']} mm, "
-        f"breakaways {s['breakaways']}, collisions {s['collisions']}, "
-        f"plies failing {s.get('plies_failed', 0)}"
+        f"plies simulated: {s.plies}, mean deviation RMS {s.deviation_rms_mm_mean} mm, "
+        f"max {s.deviation_max_mm} mm, max sag {s.max_sag_mm} mm, "
+        f"breakaways {s.breakaways}, collisions {s.collisions}, "
+        f"plies failing {s.plies_failed}"
     ]
-    for t in doc.get("trips", []):  # two plies per trip: the carried ply while the other is picked
-        over = t["carried_above_picked_mm"]
+    for t in doc.trips:  # two plies per trip: the carried ply while the other is picked
+        over = t.carried_above_picked_mm
         lines.append(
-            f"trip: {t['carried']} carried while {t['picked']} is picked, lowest point "
-            f"{t['carried_above_table_mm']} mm above the table"
-            + (f", {over} mm above {t['picked']}" if over is not None else f", never over {t['picked']}")
-            + f", footprint {t['carried_pin_offset_mm']} mm off its pad; {t['riding']} riding along "
-            f"{t['riding_to_tool_mm']} mm from the tool at its nearest"
+            f"trip: {t.carried} carried while {t.picked} is picked, lowest point "
+            f"{t.carried_above_table_mm} mm above the table"
+            + (f", {over} mm above {t.picked}" if over is not None else f", never over {t.picked}")
+            + f", footprint {t.carried_pin_offset_mm} mm off its pad; {t.riding} riding along "
+            f"{t.riding_to_tool_mm} mm from the tool at its nearest"
         )
-    lines += [self_contact_line(c) for c in doc.get("self_contacts", [])]
-    lines += [f"FLAGGED: {f}" for f in doc["flagged"]]
-    if not doc["flagged"]:
+    lines += [self_contact_line(c) for c in doc.self_contacts]
+    lines += [f"FLAGGED: {f}" for f in doc.flagged]
+    if not doc.flagged:
         lines.append("checks: ok")
     return lines
 
@@ -129,7 +130,7 @@ def run(argv: list[str]) -> int:
     for line in summary_lines(doc):
         print(line)
     if args.json:
-        print(json.dumps(doc))
+        print(json.dumps(doc.to_json()))
     return 0
 
 
@@ -138,24 +139,24 @@ def run_motion(args: argparse.Namespace) -> int:
     try:
         if args.substeps < 1:
             raise PlyteamError(f"--substeps {args.substeps}: must be at least 1")
-        from ...core.base import atomic, validation
+        from ...core.base import validation
         from .motion_check import motion_check
 
         with validation.allowed_paths(args.allow_path):
             doc = motion_check(args.plan, options_from(args), args.substeps)
         if args.report:
-            atomic.write_json(args.report, doc)
+            write_report(args.report, doc)
     except PlyteamError as exc:
         print(f"plyteam simulate: error: {exc}", file=sys.stderr)
         return 2
-    n = len(doc["collisions"])
-    print(f"motion check: {doc['samples']} samples every {doc['sample_s']:g} s, {n} collision range(s)")
-    for c in doc["collisions"]:
-        a, b = c["time_s"]
-        print(f"collision {' / '.join(c['between'])} {a}-{b} s: {', '.join(c['parts_seen'][:4])}")
-    for c in doc["self_contacts"]:
+    n = len(doc.collisions)
+    print(f"motion check: {doc.samples} samples every {doc.sample_s:g} s, {n} collision range(s)")
+    for c in doc.collisions:
+        a, b = c.time_s
+        print(f"collision {' / '.join(c.between)} {a}-{b} s: {', '.join(c.parts_seen[:4])}")
+    for c in doc.self_contacts:
         print(self_contact_line(c))
-    print(json.dumps(doc))
+    print(json.dumps(doc.to_json()))
     return 0
 
 

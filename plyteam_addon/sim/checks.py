@@ -24,7 +24,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import bpy
 import numpy as np
@@ -33,6 +33,16 @@ from mathutils.bvhtree import BVHTree
 from ...core.drape.sag import SUSTAIN_S, sustained_sag
 from ...core.geometry.surface import vertex_normals
 from ...core.inputs.cell import Acceptance
+from ...core.model.report import (
+    ClothNumbers,
+    Collision,
+    PlyFrames,
+    PlyMaterial,
+    PlyResult,
+    SelfContact,
+    SimulationReport,
+    Trip,
+)
 from ...core.motion.layout import contact_frame
 from .inside_tool import ToolSide
 
@@ -300,14 +310,10 @@ def parts_seen(sampler: Sampler, pair: Pair, first: int, last: int) -> list[str]
     return sorted(set().union(*(sampler.parts.get((pair, k), set()) for k in range(first, last + 1))))[:12]
 
 
-def self_contact_ranges(sampler: Sampler, to_s, gap: int) -> list[dict]:
+def self_contact_ranges(sampler: Sampler, to_s, gap: int) -> list[SelfContact]:
     """The self contacts as time ranges per robot, with the parts seen (``to_s``: sample -> process s)."""
     return [
-        {
-            "robot": robot,
-            "time_s": [to_s(a), to_s(b)],
-            "parts_seen": parts_seen(sampler, (robot, SELF), a, b),
-        }
+        SelfContact(robot, (to_s(a), to_s(b)), tuple(parts_seen(sampler, (robot, SELF), a, b)))
         for robot, samples in sorted(sampler.self_contacts.items())
         for a, b in frame_ranges(samples, gap)
     ]
@@ -335,56 +341,57 @@ def _why_off(s: PlySamples) -> str:
     return f" (mostly in-plane: {in_plane:.0f} mm, {normal:.0f} mm normal: slid, or grip/drop pose off)"
 
 
-def _reasons(entry: dict, s: PlySamples, acc: Acceptance) -> list[str]:
+def _reasons(p: PlyResult, s: PlySamples, acc: Acceptance) -> tuple[str, ...]:
     """Why a ply is not laid as the plybook wants (empty = within the cell's acceptance limits)."""
     out = []
-    rms = entry["deviation_rms_mm"]
+    rms = p.deviation_rms_mm
     if rms is None:
         out.append("never settled on the tool (no deviation measured)")
     elif rms > acc.placement_tolerance_mm:
         out.append(f"off target: {rms:.1f} mm RMS > tolerance {acc.placement_tolerance_mm:g} mm{_why_off(s)}")
-    if entry["sag_mm"] > acc.max_sag_mm:
+    if p.sag_mm > acc.max_sag_mm:
         out.append(
-            f"sags {entry['sag_mm']:.0f} mm while carried > limit {acc.max_sag_mm:g} mm (grippers too close?)"
+            f"sags {p.sag_mm:.0f} mm while carried > limit {acc.max_sag_mm:g} mm (grippers too close?)"
         )
-    if entry["inside_tool_mm"] is not None and entry["inside_tool_mm"] > acc.inside_tool_mm:
+    if p.inside_tool_mm is not None and p.inside_tool_mm > acc.inside_tool_mm:
         out.append(
-            f"ends inside the tool: {entry['inside_tool_vertices']} vertices up to {entry['inside_tool_mm']:.1f} mm "
+            f"ends inside the tool: {p.inside_tool_vertices} vertices up to {p.inside_tool_mm:.1f} mm "
             f"behind its surface > {acc.inside_tool_mm:g} mm (went through the mould)"
         )
-    if entry["breakaway"]:
+    if p.breakaway:
         out.append(
             f"breakaway: pads pulled {100 * s.stretch:.1f}% apart > {100 * acc.breakaway_stretch:g}% "
             "(grippers too far apart?)"
         )
-    return out
+    return tuple(out)
 
 
-def _material(ply, rig) -> dict:
+def _material(ply, rig) -> PlyMaterial | None:
     """The material numbers the ply's cloth was built from, and which came from the class default."""
     d = ply.drape
     if d is None:
-        return {}
-    out = {
-        "material": d.material,
-        "material_class": d.material_class.value,
-        "areal_weight_gsm": d.areal_weight_gsm,
-        "bending_length_mm": d.bending_length_mm,
-        "shear": d.shear,
-        "tacky": d.tacky,
-        "class_defaults_used": list(d.defaulted),
-    }
+        return None
+    cloth = None
     if rig.cloth is not None:
         c = rig.cloth
-        out["cloth"] = {
-            "vertices": int(round(ply.flat.shape[0])),
-            "mean_edge_mm": round(c.mean_edge_mm, 1),
-            "mass_per_vertex_g": round(c.mass_per_vertex_kg * 1000, 4),
-            "bending": round(c.bending, 3),
-            "steps_per_frame": c.quality,
-            "cloth_time_scale": round(c.time_scale, 3),
-        }
-    return out
+        cloth = ClothNumbers(
+            vertices=int(round(ply.flat.shape[0])),
+            mean_edge_mm=round(c.mean_edge_mm, 1),
+            mass_per_vertex_g=round(c.mass_per_vertex_kg * 1000, 4),
+            bending=round(c.bending, 3),
+            steps_per_frame=c.quality,
+            cloth_time_scale=round(c.time_scale, 3),
+        )
+    return PlyMaterial(
+        material=d.material,
+        material_class=d.material_class.value,
+        areal_weight_gsm=d.areal_weight_gsm,
+        bending_length_mm=d.bending_length_mm,
+        shear=d.shear,
+        tacky=d.tacky,
+        class_defaults_used=tuple(d.defaulted),
+        cloth=cloth,
+    )
 
 
 def _mm(v: float) -> float | None:
@@ -401,67 +408,63 @@ def frame_ranges(frames: list[int], gap: int) -> list[list[int]]:
     return out
 
 
-def report(info, sampler: Sampler) -> dict:
-    """The ``simulation.json`` content; ``flagged`` lists why the plan should not be trusted as is."""
+def _ply_result(info, rig, s: PlySamples, acc: Acceptance) -> PlyResult:
+    fps, ts = info.options.fps, info.options.time_scale
+    dev = s.deviation
+    p = PlyResult(
+        ply=rig.ply,
+        deviation_rms_mm=round(dev[0] * 1000, 2) if dev else None,
+        deviation_max_mm=round(dev[1] * 1000, 2) if dev else None,
+        deviation_normal_rms_mm=round(s.deviation_split[0] * 1000, 2) if s.deviation_split else None,
+        deviation_in_plane_rms_mm=round(s.deviation_split[1] * 1000, 2) if s.deviation_split else None,
+        settled_frame=s.deviation_frame,
+        sag_mm=round(sustained_sag(s.sag_frames, math.ceil(SUSTAIN_S * fps / ts - 1e-9)) * 1000, 1),
+        sag_peak_mm=round(s.sag_m * 1000, 1),
+        gripper_stretch=round(s.stretch, 4),
+        max_edge_strain=round(s.edge_strain, 4),
+        breakaway=bool(s.stretch > acc.breakaway_stretch),
+        inside_tool_mm=round(float(s.inside.max()) * 1000, 2) if s.inside is not None else None,
+        inside_tool_vertices=int(np.sum(s.inside > acc.inside_tool_mm / 1000)) if s.inside is not None else 0,
+        frames=PlyFrames(grip=rig.grip_frame, release=rig.release_frame, frozen=rig.freeze_frame),
+        # formed by the conforming press (a doubly curved drop region, plyteam_addon/sim/press.py)
+        pressed=rig.ply in getattr(info, "presses", {}),
+        drape=_material(info.layout.ply(rig.ply), rig),
+    )
+    return replace(p, reasons=_reasons(p, s, acc))
+
+
+def _trip(t: TripSamples) -> Trip:
+    return Trip(
+        carried=t.carried,
+        picked=t.picked,
+        frames=(t.frames[0], t.frames[1]),
+        carried_above_table_mm=_mm(t.above_table_m),
+        carried_above_picked_mm=_mm(t.above_picked_m),
+        carried_pin_offset_mm=round(t.pin_m * 1000, 2),
+        riding=t.riding,
+        riding_to_tool_mm=_mm(t.riding_to_tool_m),
+    )
+
+
+def report(info, sampler: Sampler) -> SimulationReport:
+    """The typed ``simulation.json``: the one place it is built; ``flagged`` lists why the plan should not
+    be trusted as is."""
     fps, ts = info.options.fps, info.options.time_scale
     acc = info.layout.acceptance or Acceptance()
     to_s = lambda f: round((f - info.frame_start) * ts / fps, 3)  # noqa: E731
-    plies = {}
-    flags = []
-    for rig in info.ply_rigs:
-        s = sampler.plies.get(rig.ply, PlySamples())
-        dev = s.deviation
-        entry = {
-            "deviation_rms_mm": round(dev[0] * 1000, 2) if dev else None,
-            "deviation_max_mm": round(dev[1] * 1000, 2) if dev else None,
-            "deviation_normal_rms_mm": round(s.deviation_split[0] * 1000, 2) if s.deviation_split else None,
-            "deviation_in_plane_rms_mm": round(s.deviation_split[1] * 1000, 2) if s.deviation_split else None,
-            "settled_frame": s.deviation_frame,
-            "sag_mm": round(sustained_sag(s.sag_frames, math.ceil(SUSTAIN_S * fps / ts - 1e-9)) * 1000, 1),
-            "sag_peak_mm": round(s.sag_m * 1000, 1),
-            "gripper_stretch": round(s.stretch, 4),
-            "max_edge_strain": round(s.edge_strain, 4),
-            "breakaway": bool(s.stretch > acc.breakaway_stretch),
-            "inside_tool_mm": round(float(s.inside.max()) * 1000, 2) if s.inside is not None else None,
-            "inside_tool_vertices": int(np.sum(s.inside > acc.inside_tool_mm / 1000))
-            if s.inside is not None
-            else 0,
-            "frames": {"grip": rig.grip_frame, "release": rig.release_frame, "frozen": rig.freeze_frame},
-            # formed by the conforming press (a doubly curved drop region, plyteam_addon/sim/press.py)
-            "pressed": rig.ply in getattr(info, "presses", {}),
-        }
-        entry.update(_material(info.layout.ply(rig.ply), rig))
-        reasons = _reasons(entry, s, acc)
-        entry["verdict"] = "ok" if not reasons else "FAIL"
-        entry["reasons"] = reasons
-        plies[rig.ply] = entry
-        flags += [f"ply {rig.ply}: {r}" for r in reasons]
+    plies = [_ply_result(info, rig, sampler.plies.get(rig.ply, PlySamples()), acc) for rig in info.ply_rigs]
+    flags = [f"ply {p.ply}: {r}" for p in plies for r in p.reasons]
     gap = max(1, info.check_every)
     collisions = []
     for pair, frames in sorted(sampler.collisions.items()):
         for a, b in frame_ranges(frames, gap):
             collisions.append(
-                {
-                    "between": list(pair),
-                    "frames": [a, b],
-                    "time_s": [to_s(a), to_s(b)],
-                    "parts_seen": parts_seen(sampler, pair, a, b),
-                }
+                Collision(pair, (to_s(a), to_s(b)), tuple(parts_seen(sampler, pair, a, b)), (a, b))
             )
             flags.append(f"collision {' / '.join(pair)} frames {a}-{b} ({to_s(a)}-{to_s(b)} s)")
     trips = []
     for t in sampler.trips or []:
-        entry = {
-            "carried": t.carried,
-            "picked": t.picked,
-            "frames": list(t.frames),
-            "carried_above_table_mm": _mm(t.above_table_m),
-            "carried_above_picked_mm": _mm(t.above_picked_m),
-            "carried_pin_offset_mm": round(t.pin_m * 1000, 2),
-            "riding": t.riding,
-            "riding_to_tool_mm": _mm(t.riding_to_tool_m),
-        }
-        trips.append(entry)
+        trips.append(_trip(t))
         for what, v in (("the table", t.above_table_m), (f"ply {t.picked}", t.above_picked_m)):
             if v <= 0:
                 flags.append(f"ply {t.carried}: carried into {what} while ply {t.picked} is picked")
@@ -477,36 +480,17 @@ def report(info, sampler: Sampler) -> dict:
         if t.riding_to_tool_m <= touch_m:
             draped = t.picked if t.riding == t.carried else t.carried
             flags.append(f"ply {t.riding}: touches the tool while riding along as ply {draped} is draped")
-    devs = [p["deviation_rms_mm"] for p in plies.values() if p["deviation_rms_mm"] is not None]
-    return {
-        "schema": "plyteam.simulation/1",
-        "plan": str(info.layout.plan_path),
-        "frames": [info.frame_start, info.frame_end],
-        "fps": fps,
-        "time_scale": ts,
-        "frames_checked_for_collisions": sampler.frames_checked,
-        "max_ik_error_mm": {r.robot: round(r.max_ik_error_m * 1000, 2) for r in info.rigs},
-        "acceptance": {
-            "placement_tolerance_mm": acc.placement_tolerance_mm,
-            "max_sag_mm": acc.max_sag_mm,
-            "breakaway_stretch": acc.breakaway_stretch,
-            "inside_tool_mm": acc.inside_tool_mm,
-        },
-        "plies": plies,
-        "collisions": collisions,
-        "self_contacts": self_contact_ranges(sampler, to_s, gap),
-        "trips": trips,
-        "summary": {
-            "plies": len(plies),
-            "deviation_rms_mm_mean": round(float(np.mean(devs)), 2) if devs else None,
-            "deviation_max_mm": max(
-                (p["deviation_max_mm"] for p in plies.values() if p["deviation_max_mm"]), default=None
-            ),
-            "max_sag_mm": max((p["sag_mm"] for p in plies.values()), default=0.0),
-            "breakaways": sum(p["breakaway"] for p in plies.values()),
-            "collisions": len(collisions),
-            "plies_failed": sum(p["verdict"] != "ok" for p in plies.values()),
-        },
-        "flagged": flags,
-        "ok": not flags,
-    }
+    return SimulationReport(
+        plan=str(info.layout.plan_path),
+        frames=(info.frame_start, info.frame_end),
+        fps=fps,
+        time_scale=ts,
+        frames_checked_for_collisions=sampler.frames_checked,
+        max_ik_error_mm={r.robot: round(r.max_ik_error_m * 1000, 2) for r in info.rigs},
+        acceptance=acc,
+        plies=tuple(plies),
+        collisions=tuple(collisions),
+        self_contacts=tuple(self_contact_ranges(sampler, to_s, gap)),
+        trips=tuple(trips),
+        flagged=tuple(flags),
+    )

@@ -15,21 +15,21 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import Any
 
 import bpy
 
+from ...core.model.report import MOTION, Collision, MotionReport
 from ...core.model.sim_options import SimOptions
 from . import checks
 from .pipeline import build_scene
 
-SCHEMA = "plyteam.motion/1"
+SCHEMA = MOTION
 DEFAULT_SUBSTEPS = 4
 
 
 def motion_check(
     plan_path: str | Path, options: SimOptions | None = None, substeps: int = DEFAULT_SUBSTEPS
-) -> dict[str, Any]:
+) -> MotionReport:
     """Collisions of the plan's robot motion: frame ranges, process times and the parts that met."""
     from dataclasses import replace
 
@@ -49,29 +49,24 @@ def motion_check(
             scene.frame_set(f, subframe=u)
             times.append((f - 1 + u) * spf)
             sampler.sample_robots(info, len(times) - 1, bpy.context.evaluated_depsgraph_get())
-    collisions = []
-    for pair, samples in sorted(sampler.collisions.items()):
-        for a, b in checks.frame_ranges(samples, 1):
-            collisions.append(
-                {
-                    "between": list(pair),
-                    "time_s": [round(times[a], 3), round(times[b], 3)],
-                    "parts_seen": checks.parts_seen(sampler, pair, a, b),
-                }
-            )
-    return {
-        "schema": SCHEMA,
-        "plan": str(Path(plan_path).resolve()),
-        "fps": opts.fps,
-        "time_scale": opts.time_scale,
-        "substeps": substeps,
-        "sample_s": round(spf / substeps, 6),
-        "samples": len(times),
-        "collisions": collisions,
-        "self_contacts": checks.self_contact_ranges(sampler, lambda k: round(times[k], 3), 1),
-        "ok": not collisions,
-        "timings_s": {"build_s": round(build_s, 3), "total_s": round(time.perf_counter() - t0, 3)},
-    }
+    collisions = tuple(
+        Collision(
+            pair, (round(times[a], 3), round(times[b], 3)), tuple(checks.parts_seen(sampler, pair, a, b))
+        )
+        for pair, samples in sorted(sampler.collisions.items())
+        for a, b in checks.frame_ranges(samples, 1)
+    )
+    return MotionReport(
+        plan=str(Path(plan_path).resolve()),
+        fps=opts.fps,
+        time_scale=opts.time_scale,
+        substeps=substeps,
+        sample_s=round(spf / substeps, 6),
+        samples=len(times),
+        collisions=collisions,
+        self_contacts=tuple(checks.self_contact_ranges(sampler, lambda k: round(times[k], 3), 1)),
+        timings_s={"build_s": round(build_s, 3), "total_s": round(time.perf_counter() - t0, 3)},
+    )
 
 
 def child_prefix() -> list[str]:

@@ -7,19 +7,18 @@ runs all of it. ``progress`` callbacks receive ``(fraction, message)``.
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
 
 import bpy
 
 from ...core.base import atomic
 from ...core.base.errors import InputError, PlyteamError
 from ...core.model import sim_options
+from ...core.model.report import SimulationReport, write_report
 from ...core.model.sim_options import SimOptions
 from ...core.motion.kinematics import ArmGeometry
 from ...core.motion.layout import Layout, load_layout
@@ -182,13 +181,15 @@ def cloth_workload(info: SceneInfo) -> dict[str, float]:
     return {"cloth_frames": frames, "cloth_vertex_steps_M": vertex_steps / 1e6}
 
 
-def run_checks(info: SceneInfo) -> dict[str, Any]:
-    """The checks as a ``simulation.json`` document (bakes first if needed)."""
+def run_checks(info: SceneInfo) -> SimulationReport:
+    """The checks as the typed ``simulation.json`` (bakes first if needed)."""
     if not info.baked:
         bake(info)
-    doc = checks.report(info, info.sampler)
-    doc["timings_s"] = {k: round(v, 3) for k, v in info.timings.items()}
-    return doc
+    return replace(checks.report(info, info.sampler), timings_s=_timings(info))
+
+
+def _timings(info: SceneInfo) -> dict[str, float | int | str]:
+    return {k: (round(v, 3) if isinstance(v, float) else v) for k, v in info.timings.items()}
 
 
 def render(info: SceneInfo, out_path: str | Path, progress: Progress | None = None) -> Path:
@@ -266,7 +267,7 @@ def simulate(
     info: SceneInfo | None = None,
     built: Callable[[SceneInfo | None], None] | None = None,
     heatmap: str | Path | None = None,
-) -> dict[str, Any]:
+) -> SimulationReport:
     """Build, simulate, check, optionally render/save; returns (and writes) the simulation report.
 
     The one implementation behind ``plyteam simulate``, the batch script and the add-on's operators.
@@ -294,30 +295,18 @@ def simulate(
     doc = run_checks(info)
     if out_video is not None:
         render(info, out_video, stage(split, 0.98))
-        doc["video"] = str(Path(out_video).resolve())
-        doc["timings_s"] = {k: (round(v, 3) if isinstance(v, float) else v) for k, v in info.timings.items()}
+        doc = replace(doc, video=str(Path(out_video).resolve()), timings_s=_timings(info))
     if heatmap is not None:
         from ..render.heatmap import write_heatmap
 
-        doc["heatmap"] = str(write_heatmap(info, doc, heatmap).resolve())
+        doc = replace(doc, heatmap=str(write_heatmap(info, doc, heatmap).resolve()))
     if blend is not None:
         save_blend(info, blend)
-        doc["blend"] = str(Path(blend).resolve())
+        doc = replace(doc, blend=str(Path(blend).resolve()))
     if report is not None:
-        atomic.write_json(report, finite_json(doc))
-    _note(progress, 1.0, "simulation done" + (" — FLAGGED" if doc["flagged"] else ""))
+        write_report(report, doc)
+    _note(progress, 1.0, "simulation done" + (" — FLAGGED" if doc.flagged else ""))
     return doc
-
-
-def finite_json(x: Any) -> Any:
-    """``x`` with NaN/inf floats as None: JSON has no such numbers (a report must load anywhere)."""
-    if isinstance(x, float):
-        return x if math.isfinite(x) else None
-    if isinstance(x, dict):
-        return {k: finite_json(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [finite_json(v) for v in x]
-    return x
 
 
 __all__ = [
@@ -329,6 +318,5 @@ __all__ = [
     "save_blend",
     "mark_baked",
     "simulate",
-    "finite_json",
     "PlyteamError",
 ]

@@ -15,7 +15,7 @@ import traceback
 import bpy
 
 from ...core.base.errors import PlyteamError
-from ..properties import flags
+from ...core.model.report import SimulationReport
 from . import jobs
 from .background import BackgroundCall
 from .progress import Progress
@@ -176,9 +176,9 @@ def _raise(exc: BaseException) -> Outcome:
     raise exc
 
 
-def flagged_message(result: dict) -> str | None:
+def flagged_message(result: SimulationReport) -> str | None:
     """The warning to show when the simulation found a collision or a breakaway."""
-    found = flags(result)
+    found = result.flagged
     if not found:
         return None
     more = f" and {len(found) - 1} more" if len(found) > 1 else ""

@@ -18,11 +18,11 @@ import subprocess
 import threading
 import time
 from pathlib import Path
-from typing import Any
 
 from ...core.base import children
-from ...core.base.errors import PlyteamError
+from ...core.base.errors import InputError, PlyteamError
 from ...core.cli.commands.simulate import child_failure
+from ...core.model.report import SimulationReport, simulation_from_json
 
 _PROGRESS = re.compile(r"^\[\s*([0-9.]+)%\]\s*(.*)$")
 
@@ -35,7 +35,8 @@ class SimChild:
         self.started = time.monotonic()
         self.progress: tuple[float, str] = (0.0, "starting Blender")
         self.lines: list[str] = []
-        self._report: dict[str, Any] | None = None
+        self._report: SimulationReport | None = None
+        self._bad_report: InputError | None = None
         self._stderr = ""
         self._cancelled = False
         self._proc = subprocess.Popen(
@@ -60,9 +61,11 @@ class SimChild:
                 self.progress = (float(m.group(1)) / 100.0, m.group(2))
             elif line.startswith("{"):
                 try:
-                    self._report = json.loads(line)
+                    self._report = simulation_from_json(json.loads(line), "the simulation child's report")
                 except ValueError:
                     self.lines.append(line)
+                except InputError as exc:  # read on the main thread, in result()
+                    self._bad_report = exc
             elif "| Video append" not in line and "| Saved" not in line:
                 self.lines.append(line)
 
@@ -99,7 +102,7 @@ class SimChild:
                 os.killpg(self._proc.pid, signal.SIGKILL)
         self.wait(10)
 
-    def result(self) -> dict[str, Any]:
+    def result(self) -> SimulationReport:
         """The simulation report, or the child's own one-line error as a :class:`PlyteamError`."""
         if not self.done:
             raise RuntimeError("simulation child still running")
@@ -108,6 +111,8 @@ class SimChild:
         if self._cancelled:
             raise PlyteamError("cancelled: the simulation child was stopped, nothing written")
         failure = child_failure(code, self._stderr, self._report)
+        if failure is not None and self._bad_report is not None and code == 0:
+            raise self._bad_report
         if failure is not None:
             raise failure
         assert self._report is not None

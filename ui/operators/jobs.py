@@ -15,6 +15,7 @@ import bpy
 
 from ...core.base.errors import InputError
 from ...core.model.plan import default_plan_name
+from ...core.model.report import SimulationReport
 from ...core.planning import ENGINES
 from .progress import ProgressFn
 
@@ -230,7 +231,7 @@ def _reusable(plan: Path, options) -> Any:
 
 @dataclass(frozen=True)
 class SimOutcome:
-    result: dict[str, Any]
+    result: SimulationReport
     report: Path
     video: Path | None
     reused_bake: bool
@@ -285,7 +286,7 @@ def run_simulation(settings, progress: ProgressFn, *, render: bool) -> SimOutcom
     if fresh and fresh[0] is not None:
         info = fresh[0]
         _last = _Built(info, bpy.data.scenes[info.scene].as_pointer(), plan, plan.stat().st_mtime_ns, options)
-    store_checks(current_settings(), doc, report, video if render else None)
+    store_checks(current_settings(), doc.to_json(), report, video if render else None)
     return SimOutcome(doc, report, video if render else None, reused)
 
 
@@ -324,9 +325,9 @@ def start_simulation(req: SimRequest):
     )
 
 
-def finish_simulation(settings, req: SimRequest, doc: dict[str, Any]) -> SimOutcome:
+def finish_simulation(settings, req: SimRequest, doc: SimulationReport) -> SimOutcome:
     """Store what the child found on the user's scene (its file and scenes are left as they are)."""
-    store_checks(settings, doc, req.report, req.video)
+    store_checks(settings, doc.to_json(), req.report, req.video)
     settings.last_blend_path = str(req.blend) if req.blend.is_file() else ""
     return SimOutcome(doc, req.report, req.video, False)
 
@@ -348,6 +349,7 @@ def load_simulated(settings) -> str:
 
 
 def store_checks(settings, result: dict[str, Any], report: Path, video: Path | None) -> None:
+    """Keep the report's JSON document (``SimulationReport.to_json``) on the scene for the panel."""
     settings.has_checks = True
     settings.checks_json = json.dumps(result, default=str)
     settings.last_report_path = str(report)

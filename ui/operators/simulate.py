@@ -12,13 +12,13 @@ def summary(outcome: jobs.SimOutcome) -> str:
     """One line for the status bar; the per-ply table goes to the console, as ``plyteam simulate`` prints it."""
     from ...plyteam_addon.sim.batch import ply_table
 
-    s = outcome.result.get("summary", {})
-    if outcome.result.get("plies"):
+    s = outcome.result.summary
+    if outcome.result.plies:
         print("\n".join(ply_table(outcome.result)))
     return (
-        f"simulated {s.get('plies', '?')} plies: {s.get('plies_failed', '?')} off tolerance, mean "
-        f"{s.get('deviation_rms_mm_mean', '?')} mm RMS, {s.get('collisions', '?')} collisions, "
-        f"{s.get('breakaways', '?')} breakaways; report {outcome.report}"
+        f"simulated {s.plies} plies: {s.plies_failed} off tolerance, mean "
+        f"{s.deviation_rms_mm_mean} mm RMS, {s.collisions} collisions, "
+        f"{s.breakaways} breakaways; report {outcome.report}"
     )
 
 

@@ -19,6 +19,7 @@ from pathlib import Path
 from ...base import children, validation
 from ...base.errors import InputError, PlyteamError
 from ...model import sim_options
+from ...model.report import SimulationReport, simulation_from_json
 
 #: Default ceiling of video frames (about 1 h 40 min of Workbench rendering at 0.3 s/frame); a plan
 #: whose video would be longer is refused unless ``--max-frames`` raises it.
@@ -129,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         for line in proc.stdout:
             if line.startswith("{"):
-                report = json.loads(line)
+                report = simulation_from_json(json.loads(line), "the simulation child's report")
             elif "| Video append" not in line and "| Saved" not in line:
                 print(line.rstrip(), flush=True)
         err = proc.stderr.read() if proc.stderr else ""
@@ -156,10 +157,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"report  {Path(rep).resolve()}")
     if args.heatmap:
         print(f"heatmap {Path(args.heatmap).resolve()}")
-    return 1 if report.get("flagged") else 0
+    assert report is not None  # child_failure: a child that succeeded printed its report
+    return 0 if report.ok else 1
 
 
-def child_failure(code: int, err: str, report: dict | None) -> PlyteamError | None:
+def child_failure(code: int, err: str, report: SimulationReport | None) -> PlyteamError | None:
     """How a finished batch child failed (None: it succeeded): its own one-line error on exit 2, else
     the exit code and the tail of its stderr (``plyteam simulate`` and the add-on read it alike)."""
     if code == 2:

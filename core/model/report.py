@@ -1,0 +1,419 @@
+"""The simulation's reports as typed documents: ``plyteam.simulation/1`` and ``plyteam.motion/1``.
+
+Built in one place by the Blender layer (``plyteam_addon.sim.checks.report``, ``motion_check``),
+dumped in one place (:meth:`SimulationReport.to_json`, :func:`write_report`: validated against
+``schemas/report.schema.json``, written atomically) and read back in one place (:func:`from_json`)
+by whoever reads a report: ``plyteam simulate``, the add-on's jobs and panels, the heat-map.
+
+What follows from other fields is a property, never stored twice: a ply's verdict (its reasons),
+the summary (the plies and collisions), ``ok`` (nothing flagged). The JSON keeps every key it had.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass, field, fields
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+from ..base import atomic
+from ..base.errors import InputError
+from ..inputs.cell import Acceptance
+from .kinds import Verdict
+
+SIMULATION = "plyteam.simulation/1"
+MOTION = "plyteam.motion/1"
+SCHEMA_FILE = Path(__file__).with_name("schemas") / "report.schema.json"
+
+
+@cache
+def schema() -> dict[str, Any]:
+    return json.loads(SCHEMA_FILE.read_text(encoding="utf-8"))
+
+
+def finite(x: Any) -> Any:
+    """``x`` with NaN/inf floats as None: JSON has no such numbers (a report must load anywhere)."""
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: finite(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [finite(v) for v in x]
+    return x
+
+
+@dataclass(frozen=True)
+class ClothNumbers:
+    """The solver settings a ply's cloth was built with (plyteam_addon.sim.plies)."""
+
+    vertices: int
+    mean_edge_mm: float
+    mass_per_vertex_g: float
+    bending: float
+    steps_per_frame: int
+    cloth_time_scale: float
+
+
+@dataclass(frozen=True)
+class PlyMaterial:
+    """The material numbers a ply's cloth came from, and which were the class defaults."""
+
+    material: str
+    material_class: str
+    areal_weight_gsm: float | None
+    bending_length_mm: float | None
+    shear: float | None
+    tacky: bool | None
+    class_defaults_used: tuple[str, ...] = ()
+    cloth: ClothNumbers | None = None
+
+
+@dataclass(frozen=True)
+class PlyFrames:
+    grip: int
+    release: int
+    frozen: int
+
+
+@dataclass(frozen=True)
+class PlyResult:
+    """One simulated ply: what was measured, and why it is not laid as the plybook wants."""
+
+    ply: str
+    deviation_rms_mm: float | None
+    deviation_max_mm: float | None
+    deviation_normal_rms_mm: float | None
+    deviation_in_plane_rms_mm: float | None
+    settled_frame: int | None
+    sag_mm: float
+    sag_peak_mm: float
+    gripper_stretch: float
+    max_edge_strain: float
+    breakaway: bool
+    inside_tool_mm: float | None
+    inside_tool_vertices: int
+    frames: PlyFrames
+    pressed: bool
+    drape: PlyMaterial | None = None
+    #: empty: within the cell's acceptance limits
+    reasons: tuple[str, ...] = ()
+
+    @property
+    def verdict(self) -> Verdict:
+        return Verdict.FAIL if self.reasons else Verdict.OK
+
+
+@dataclass(frozen=True)
+class Collision:
+    """Two names that overlapped (robot ids, or a robot id and ``table`` / ``tool``) over a time range."""
+
+    between: tuple[str, str]
+    time_s: tuple[float, float]
+    parts_seen: tuple[str, ...]
+    #: the simulation's frame range (None in the motion check, which samples between frames)
+    frames: tuple[int, int] | None = None
+
+
+@dataclass(frozen=True)
+class SelfContact:
+    """A robot's forearm, wrist or gripper bar in its own turret, base or carriage (not yet in the verdict)."""
+
+    robot: str
+    time_s: tuple[float, float]
+    parts_seen: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Trip:
+    """Two plies per trip: the carried ply while the other is picked, and the one riding along (mm;
+    None: never over it)."""
+
+    carried: str
+    picked: str
+    frames: tuple[int, int]
+    carried_above_table_mm: float | None
+    carried_above_picked_mm: float | None
+    carried_pin_offset_mm: float
+    riding: str
+    riding_to_tool_mm: float | None
+
+
+@dataclass(frozen=True)
+class Summary:
+    plies: int
+    deviation_rms_mm_mean: float | None
+    deviation_max_mm: float | None
+    max_sag_mm: float
+    breakaways: int
+    collisions: int
+    plies_failed: int
+
+
+Timings = dict[str, float | int | str]
+
+
+@dataclass(frozen=True)
+class SimulationReport:
+    """``simulation.json``: the plan's plies laid in the cloth simulation, checked; ``flagged`` lists why
+    the plan should not be trusted as is."""
+
+    plan: str
+    frames: tuple[int, int]
+    fps: int
+    time_scale: float
+    frames_checked_for_collisions: int
+    max_ik_error_mm: dict[str, float]
+    acceptance: Acceptance
+    plies: tuple[PlyResult, ...]
+    collisions: tuple[Collision, ...]
+    self_contacts: tuple[SelfContact, ...]
+    trips: tuple[Trip, ...]
+    flagged: tuple[str, ...]
+    timings_s: Timings = field(default_factory=dict)
+    video: str | None = None
+    heatmap: str | None = None
+    blend: str | None = None
+
+    @property
+    def ok(self) -> bool:
+        return not self.flagged
+
+    def ply(self, ply_id: str) -> PlyResult:
+        for p in self.plies:
+            if p.ply == ply_id:
+                return p
+        raise KeyError(f"the report has no ply {ply_id}")
+
+    @property
+    def summary(self) -> Summary:
+        devs = [p.deviation_rms_mm for p in self.plies if p.deviation_rms_mm is not None]
+        return Summary(
+            plies=len(self.plies),
+            deviation_rms_mm_mean=round(sum(devs) / len(devs), 2) if devs else None,
+            deviation_max_mm=max(
+                (p.deviation_max_mm for p in self.plies if p.deviation_max_mm), default=None
+            ),
+            max_sag_mm=max((p.sag_mm for p in self.plies), default=0.0),
+            breakaways=sum(p.breakaway for p in self.plies),
+            collisions=len(self.collisions),
+            plies_failed=sum(p.verdict is not Verdict.OK for p in self.plies),
+        )
+
+    def to_json(self) -> dict[str, Any]:
+        """The document, keys as they always were, NaN/inf as null."""
+        doc: dict[str, Any] = {
+            "schema": SIMULATION,
+            "plan": self.plan,
+            "frames": list(self.frames),
+            "fps": self.fps,
+            "time_scale": self.time_scale,
+            "frames_checked_for_collisions": self.frames_checked_for_collisions,
+            "max_ik_error_mm": dict(self.max_ik_error_mm),
+            "acceptance": {f.name: getattr(self.acceptance, f.name) for f in fields(Acceptance)},
+            "plies": {p.ply: _ply_json(p) for p in self.plies},
+            "collisions": [_collision_json(c) for c in self.collisions],
+            "self_contacts": [_self_contact_json(c) for c in self.self_contacts],
+            "trips": [_trip_json(t) for t in self.trips],
+            "summary": _plain(self.summary),
+            "flagged": list(self.flagged),
+            "ok": self.ok,
+        }
+        if self.timings_s:
+            doc["timings_s"] = dict(self.timings_s)
+        for key in ("video", "heatmap", "blend"):
+            if getattr(self, key) is not None:
+                doc[key] = getattr(self, key)
+        return finite(doc)
+
+
+@dataclass(frozen=True)
+class MotionReport:
+    """The motion check (``batch PLAN --robots-only``): the robots' collisions, sampled between frames."""
+
+    plan: str
+    fps: int
+    time_scale: float
+    substeps: int
+    sample_s: float
+    samples: int
+    collisions: tuple[Collision, ...]
+    self_contacts: tuple[SelfContact, ...]
+    timings_s: Timings = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return not self.collisions
+
+    def to_json(self) -> dict[str, Any]:
+        return finite(
+            {
+                "schema": MOTION,
+                "plan": self.plan,
+                "fps": self.fps,
+                "time_scale": self.time_scale,
+                "substeps": self.substeps,
+                "sample_s": self.sample_s,
+                "samples": self.samples,
+                "collisions": [_collision_json(c) for c in self.collisions],
+                "self_contacts": [_self_contact_json(c) for c in self.self_contacts],
+                "ok": self.ok,
+                "timings_s": dict(self.timings_s),
+            }
+        )
+
+
+Report = SimulationReport | MotionReport
+
+
+def _plain(obj: Any) -> dict[str, Any]:
+    return {f.name: getattr(obj, f.name) for f in fields(obj)}
+
+
+def _ply_json(p: PlyResult) -> dict[str, Any]:
+    out = _plain(p)
+    del out["ply"], out["drape"], out["reasons"]
+    out["frames"] = _plain(p.frames)
+    if p.drape is not None:
+        out.update(_plain(p.drape))
+        out["class_defaults_used"] = list(p.drape.class_defaults_used)
+        if p.drape.cloth is None:
+            del out["cloth"]
+        else:
+            out["cloth"] = _plain(p.drape.cloth)
+    out["verdict"] = p.verdict
+    out["reasons"] = list(p.reasons)
+    return out
+
+
+def _collision_json(c: Collision) -> dict[str, Any]:
+    out: dict[str, Any] = {"between": list(c.between)}
+    if c.frames is not None:
+        out["frames"] = list(c.frames)
+    out["time_s"] = list(c.time_s)
+    out["parts_seen"] = list(c.parts_seen)
+    return out
+
+
+def _self_contact_json(c: SelfContact) -> dict[str, Any]:
+    return {"robot": c.robot, "time_s": list(c.time_s), "parts_seen": list(c.parts_seen)}
+
+
+def _trip_json(t: Trip) -> dict[str, Any]:
+    out = _plain(t)
+    out["frames"] = list(t.frames)
+    return out
+
+
+def validate(doc: Any, source: str = "report") -> None:
+    """Raise :class:`InputError` naming ``source`` if ``doc`` is not a valid simulation or motion report."""
+    import jsonschema
+
+    if not isinstance(doc, dict):
+        raise InputError(f"{source}: not a JSON object")
+    if doc.get("schema") not in (SIMULATION, MOTION):
+        raise InputError(f"{source}: schema is {doc.get('schema')!r}, expected {SIMULATION!r} or {MOTION!r}")
+    try:
+        jsonschema.validate(doc, schema())
+    except jsonschema.ValidationError as exc:
+        where = "/".join(str(p) for p in exc.absolute_path) or "(top level)"
+        raise InputError(f"{source}: invalid report at {where}: {exc.message}") from None
+
+
+def _collision(d: dict[str, Any]) -> Collision:
+    frames = d.get("frames")
+    return Collision(
+        tuple(d["between"]),  # type: ignore[arg-type]
+        tuple(d["time_s"]),  # type: ignore[arg-type]
+        tuple(d["parts_seen"]),
+        None if frames is None else (frames[0], frames[1]),
+    )
+
+
+def _self_contact(d: dict[str, Any]) -> SelfContact:
+    return SelfContact(d["robot"], tuple(d["time_s"]), tuple(d["parts_seen"]))  # type: ignore[arg-type]
+
+
+_MATERIAL = {f.name for f in fields(PlyMaterial)}
+
+
+def _ply(ply_id: str, d: dict[str, Any]) -> PlyResult:
+    drape = None
+    if "material" in d:
+        m = {k: d[k] for k in _MATERIAL if k in d}
+        m["class_defaults_used"] = tuple(m.get("class_defaults_used", ()))
+        m["cloth"] = ClothNumbers(**d["cloth"]) if "cloth" in d else None
+        drape = PlyMaterial(**m)
+    own = {f.name for f in fields(PlyResult)} - {"ply", "frames", "drape", "reasons"}
+    # the verdict is not read: the schema holds it to the reasons, from which the property derives it
+    return PlyResult(
+        ply=ply_id,
+        frames=PlyFrames(**d["frames"]),
+        drape=drape,
+        reasons=tuple(d["reasons"]),
+        **{k: d[k] for k in own},
+    )
+
+
+def from_json(doc: Any, source: str = "report") -> Report:
+    """The typed report of a schema-valid document (:class:`InputError` naming ``source`` otherwise)."""
+    validate(doc, source)
+    crash = [_self_contact(c) for c in doc["self_contacts"]]
+    if doc["schema"] == MOTION:
+        return MotionReport(
+            doc["plan"],
+            doc["fps"],
+            doc["time_scale"],
+            doc["substeps"],
+            doc["sample_s"],
+            doc["samples"],
+            tuple(_collision(c) for c in doc["collisions"]),
+            tuple(crash),
+            dict(doc.get("timings_s", {})),
+        )
+    return SimulationReport(
+        plan=doc["plan"],
+        frames=(doc["frames"][0], doc["frames"][1]),
+        fps=doc["fps"],
+        time_scale=doc["time_scale"],
+        frames_checked_for_collisions=doc["frames_checked_for_collisions"],
+        max_ik_error_mm=dict(doc["max_ik_error_mm"]),
+        acceptance=Acceptance(**doc["acceptance"]),
+        plies=tuple(_ply(k, v) for k, v in doc["plies"].items()),
+        collisions=tuple(_collision(c) for c in doc["collisions"]),
+        self_contacts=tuple(crash),
+        trips=tuple(Trip(**{**t, "frames": (t["frames"][0], t["frames"][1])}) for t in doc["trips"]),
+        flagged=tuple(doc["flagged"]),
+        timings_s=dict(doc.get("timings_s", {})),
+        video=doc.get("video"),
+        heatmap=doc.get("heatmap"),
+        blend=doc.get("blend"),
+    )
+
+
+def simulation_from_json(doc: Any, source: str = "report") -> SimulationReport:
+    """The typed ``simulation.json`` (a motion-check report is refused: it has no plies)."""
+    rep = from_json(doc, source)
+    if not isinstance(rep, SimulationReport):
+        raise InputError(f"{source}: a motion-check report ({MOTION}), not a simulation report")
+    return rep
+
+
+def write_report(path: str | os.PathLike[str], report: Report) -> None:
+    """The one place a report file is written: validated first, then atomically (no half-written file)."""
+    doc = report.to_json()
+    validate(doc, str(path))
+    atomic.write_json(path, doc)
+
+
+def load_report(path: str | os.PathLike[str]) -> Report:
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: no such report file")
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(f"{path}: not a readable JSON report ({exc})") from None
+    return from_json(doc, str(path))
