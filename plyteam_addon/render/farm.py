@@ -7,7 +7,9 @@ local worker here, or a render-farm node (docs/simulation.md). Each range is an 
 key frame (MPEG-4 part 2, one GOP per second restarts at the range's first frame), so the ranges are
 joined by remuxing their packets with shifted timestamps (PyAV), without decoding or re-encoding.
 
-Run one range: ``python -m plyteam.plyteam_addon.render.farm SCENE.blend FIRST LAST OUT.avi``.
+Run one range: ``python -m plyteam.plyteam_addon.render.farm SCENE.blend FIRST LAST OUT.avi``; join parts:
+``python -m plyteam.plyteam_addon.render.farm --join OUT.avi PART.avi...`` (the render jobs of
+``plyteam simulate --jobs``).
 """
 
 from __future__ import annotations
@@ -166,6 +168,13 @@ def render_range(blend: str | Path, first: int, last: int, out: str | Path) -> P
 
 
 def main(argv: list[str]) -> int:
+    if argv[:1] == ["--join"] and len(argv) >= 3:  # the parts of the job-split simulation's render jobs
+        try:
+            join_avi([Path(p) for p in argv[2:]], argv[1])
+        except PlyteamError as exc:
+            print(f"plyteam farm: error: {exc}", file=sys.stderr)
+            return 2
+        return 0
     if len(argv) != 4:
         print(
             "usage: python -m plyteam.plyteam_addon.render.farm SCENE.blend FIRST LAST OUT.avi",

@@ -20,6 +20,15 @@ def add_sim_arguments(p: argparse.ArgumentParser) -> None:
     """``plyteam simulate``'s options (one definition, in the core) plus what only a direct run takes."""
     add_sim_options(p, batch=True)
     p.add_argument("--substeps", type=int, default=4, help="motion check evaluations per frame")
+    # the jobs of a job-split simulation (core.model.sim_jobs; plyteam simulate --jobs runs them)
+    p.add_argument("--cache-dir", help="folder of the plies' cloth caches (PLY.npz): replay them, bake none")
+    p.add_argument("--bake-ply", metavar="PLY", help="bake this ply's cloth alone into --cache-dir")
+    p.add_argument(
+        "--replay", default="", metavar="P1,P2", help="with --bake-ply: the plies under it, from their caches"
+    )
+    p.add_argument(
+        "--no-checks", action="store_true", help="with --cache-dir: render only (a frame range job)"
+    )
 
 
 def options_from(args: argparse.Namespace) -> SimOptions:
@@ -97,6 +106,8 @@ def run(argv: list[str]) -> int:
     args = p.parse_args(argv)
     if args.robots_only:
         return run_motion(args)
+    if args.bake_ply:
+        return run_bake_job(args)
     try:
         from .pipeline import simulate
 
@@ -119,6 +130,8 @@ def run(argv: list[str]) -> int:
                 options=opts,
                 progress=progress,
                 heatmap=args.heatmap,
+                cache_dir=args.cache_dir,
+                check=not args.no_checks,
             )
     except PlyteamError as exc:
         print(f"plyteam simulate: error: {exc}", file=sys.stderr)
@@ -126,10 +139,37 @@ def run(argv: list[str]) -> int:
     except KeyboardInterrupt:
         print("plyteam simulate: interrupted; no video written", file=sys.stderr)
         return 2
+    if args.no_checks:
+        if args.json:
+            print(json.dumps(doc))
+        return 0
     for line in summary_lines(doc):
         print(line)
     if args.json:
         print(json.dumps(doc))
+    return 0
+
+
+def run_bake_job(args: argparse.Namespace) -> int:
+    """``--bake-ply PLY --cache-dir DIR``: one ply's bake job; its timings as JSON on the last line."""
+    try:
+        if not args.cache_dir:
+            raise PlyteamError("--bake-ply needs --cache-dir (where the caches are read and written)")
+        from ...core.base import validation
+        from .caches import load
+        from .pipeline import bake_ply
+
+        replayed = tuple(p for p in args.replay.split(",") if p)
+        with validation.allowed_paths(args.allow_path):
+            path = bake_ply(args.plan, args.bake_ply, args.cache_dir, replayed, options_from(args))
+        timings = load(path)[3]
+    except PlyteamError as exc:
+        print(f"plyteam simulate: error: ply {args.bake_ply}: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"plyteam simulate: interrupted; ply {args.bake_ply} not baked", file=sys.stderr)
+        return 2
+    print(json.dumps({"ply": args.bake_ply, "cache": str(path), "timings_s": timings}))
     return 0
 
 

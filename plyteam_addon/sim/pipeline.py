@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import bpy
+import numpy as np
 
 from ...core.base import atomic
 from ...core.base.errors import InputError, PlyteamError
@@ -26,7 +27,7 @@ from ...core.motion.layout import Layout, load_layout
 from ...core.motion.timeline import ply_events, robot_waypoints
 from ..render import farm
 from ..render.video import configure, render_video
-from . import cell_scene, checks, plies, press, rigs
+from . import caches, cell_scene, checks, plies, press, rigs
 
 Progress = Callable[[float, str], None]
 ROBOT_COLOURS = [(0.95, 0.45, 0.05, 1), (0.1, 0.35, 0.85, 1), (0.2, 0.7, 0.3, 1), (0.8, 0.2, 0.6, 1)]
@@ -174,6 +175,8 @@ def cloth_workload(info: SceneInfo) -> dict[str, float]:
     scene range, summed over plies) and solver vertex-steps (× steps per frame × vertices)."""
     frames = vertex_steps = 0.0
     for r in info.ply_rigs:
+        if caches.is_replayed(bpy.data.objects[r.object]):
+            continue  # baked by its own job (bake_ply); its workload is in that job's timings
         md = bpy.data.objects[r.object].modifiers["cloth"]
         cache = md.point_cache
         n = max(0, min(cache.frame_end, info.frame_end) - max(cache.frame_start, info.frame_start))
@@ -231,6 +234,8 @@ def mark_baked(info: SceneInfo) -> None:
     """Mark every cloth cache baked from the frames the bake pass computed (nothing is re-simulated):
     a baked memory cache is saved in the .blend and replayed by whoever opens it."""
     for r in info.ply_rigs:
+        if caches.is_replayed(bpy.data.objects[r.object]):
+            continue  # its shapes are keyed in the file
         cache = bpy.data.objects[r.object].modifiers["cloth"].point_cache
         if not cache.is_baked:
             with bpy.context.temp_override(point_cache=cache):
@@ -255,6 +260,72 @@ def save_blend(info: SceneInfo, path: str | Path) -> Path:
     return path
 
 
+def bake_ply(
+    plan_path: str | Path,
+    ply: str,
+    cache_dir: str | Path,
+    replayed: tuple[str, ...] = (),
+    options: SimOptions | None = None,
+    progress: Progress | None = None,
+) -> Path:
+    """One bake job: the cloth of ``ply`` alone, over its window, with the plies ``replayed`` from their
+    caches in ``cache_dir`` (the plies it can touch that were laid before it); its cache is written to
+    ``cache_dir`` and returned. The scene is the monolithic one (same cell, rigs, contact schedules,
+    press) with every other ply's cloth switched off and out of this ply's colliders."""
+    t0 = time.perf_counter()
+    info = build_scene(plan_path, options, None)
+    rig = next((r for r in info.ply_rigs if r.ply == ply), None)
+    if rig is None:
+        raise InputError(f"{plan_path}: ply {ply} is not simulated in this plan (or cut by --max-plies)")
+    colliders = bpy.data.collections[f"colliders_{ply}"]
+    for r in info.ply_rigs:
+        if r is rig:
+            continue
+        ob = bpy.data.objects[r.object]
+        if r.ply in replayed:
+            _, frames, co, _ = caches.load(caches.path_of(cache_dir, r.ply))
+            caches.replay(ob, frames, co)
+        else:
+            caches.replay(ob, np.zeros(0, int), np.zeros((0, len(ob.data.vertices), 3), np.float32))
+            if ob.name in colliders.objects:
+                colliders.objects.unlink(ob)
+    ob = bpy.data.objects[rig.object]
+    caches.cloth_output(ob, False)
+    cache = ob.modifiers["cloth"].point_cache
+    first, last = cache.frame_start, min(cache.frame_end, info.frame_end)
+    scene = bpy.data.scenes[info.scene]
+    build_s = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    co = np.empty((last - first + 1, len(ob.data.vertices), 3), np.float32)
+    for k, f in enumerate(range(first, last + 1)):
+        scene.frame_set(f)
+        co[k] = checks.cloth_coords(ob, bpy.context.evaluated_depsgraph_get())
+        if progress is not None and (k % 10 == 0 or f == last):
+            _note(progress, (k + 1) / len(co), f"ply {ply}: baked frame {f}/{last}")
+    bake_s = time.perf_counter() - t1
+    md = ob.modifiers["cloth"]
+    timings = {
+        "build_s": round(build_s, 3),
+        "bake_s": round(bake_s, 3),
+        "cloth_frames": last - first,
+        "cloth_vertex_steps_M": (last - first) * md.settings.quality * len(ob.data.vertices) / 1e6,
+    }
+    return caches.save(caches.path_of(cache_dir, ply), ply, np.arange(first, last + 1), co, timings)
+
+
+def replay_all(info: SceneInfo, cache_dir: str | Path) -> dict[str, dict]:
+    """Every ply of ``info`` replayed from its cache in ``cache_dir`` (the checks and render jobs);
+    returns each bake job's timings."""
+    out = {}
+    for r in info.ply_rigs:
+        ply, frames, co, timings = caches.load(caches.path_of(cache_dir, r.ply))
+        if ply != r.ply:
+            raise InputError(f"{caches.path_of(cache_dir, r.ply)}: holds ply {ply}, not {r.ply}")
+        caches.replay(bpy.data.objects[r.object], frames, co)
+        out[r.ply] = timings
+    return out
+
+
 def simulate(
     plan_path: str | Path,
     *,
@@ -266,13 +337,17 @@ def simulate(
     info: SceneInfo | None = None,
     built: Callable[[SceneInfo | None], None] | None = None,
     heatmap: str | Path | None = None,
+    cache_dir: str | Path | None = None,
+    check: bool = True,
 ) -> dict[str, Any]:
     """Build, simulate, check, optionally render/save; returns (and writes) the simulation report.
 
     The one implementation behind ``plyteam simulate``, the batch script and the add-on's operators.
     ``info``: a scene already built and baked from the same plan and options (the add-on's Render video
     reuses its last bake). ``built`` is called right after the build (with None if it failed): the
-    build replaces the open file, so the add-on puts its panel settings back there.
+    build replaces the open file, so the add-on puts its panel settings back there. ``cache_dir``: the
+    plies' cloth comes from their bake jobs' caches (``bake_ply``), nothing is simulated; ``check=False``
+    (a render job of a frame range) skips the checks.
     """
 
     def stage(lo: float, hi: float) -> Progress | None:
@@ -290,7 +365,23 @@ def simulate(
             raise
         if built is not None:
             built(info)
-        bake(info, stage(0.1, split))
+        jobs = replay_all(info, cache_dir) if cache_dir is not None else None
+        if check:
+            bake(info, stage(0.1, split))
+        else:
+            info.baked = True  # every ply's shapes are keyed: nothing to step before rendering
+        if jobs is not None:
+            info.timings["bake_jobs_s"] = sum(j.get("bake_s", 0.0) for j in jobs.values())
+            info.timings["cloth_frames"] = sum(j.get("cloth_frames", 0) for j in jobs.values())
+            info.timings["cloth_vertex_steps_M"] = sum(
+                j.get("cloth_vertex_steps_M", 0.0) for j in jobs.values()
+            )
+    if not check:
+        doc = {"flagged": [], "timings_s": {}}
+        if out_video is not None:
+            render(info, out_video, stage(split, 0.98))
+            doc["video"] = str(Path(out_video).resolve())
+        return doc
     doc = run_checks(info)
     if out_video is not None:
         render(info, out_video, stage(split, 0.98))
@@ -329,6 +420,8 @@ __all__ = [
     "save_blend",
     "mark_baked",
     "simulate",
+    "bake_ply",
+    "replay_all",
     "finite_json",
     "PlyteamError",
 ]

@@ -30,6 +30,17 @@ HELP = "simulate a plan in Blender: cloth plies, robot rigs, checks (simulation.
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("plan", help="plan JSON (plyteam.plan/2; version 1 is read too)")
     add_sim_options(p)
+    p.add_argument(
+        "--jobs",
+        action="store_true",
+        help="one bake job per ply, the checks and render ranges as jobs on Dask distributed: a LocalCluster "
+        "of --workers processes (default: the cores) unless --scheduler is given (docs/simulation.md)",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run the jobs on this Dask scheduler (tcp://HOST:8786); implies --jobs",
+    )
 
 
 def add_sim_options(p: argparse.ArgumentParser, batch: bool = False) -> None:
@@ -114,6 +125,10 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"{args.out}: the video is written as AVI; use a .avi file name")
     check_options(args)
     verify_plan(args)
+    if getattr(args, "jobs", False) or getattr(args, "scheduler", None):
+        from .simulate_jobs import run as run_jobs
+
+        return run_jobs(args, lambda line: print(line, flush=True))
     # The child runs in its own session: Ctrl-C reaches only this process, which then stops the child
     # (Blender's renderer does not stop on SIGINT) and clears its temporary outputs.
     proc = subprocess.Popen(

@@ -1,0 +1,364 @@
+"""``plyteam simulate PLAN --jobs``: the simulation as per-ply bake jobs on Dask distributed (issue 22).
+
+The job graph (:mod:`core.model.sim_jobs`) runs on a Dask cluster: a ``LocalCluster`` of ``--workers``
+processes (default: the cores), or an existing one at ``--scheduler ADDRESS`` (``dask scheduler`` and
+``dask worker`` by hand, a farm, dask-jobqueue/kubernetes). Dask schedules, retries and moves the data;
+nothing here is a scheduler or a queue. Each job runs the Blender child (``plyteam.plyteam_addon.sim.batch``,
+the bpy module in its own Python process, its own session, killed with the worker that started it):
+
+* a bake job replays the caches of the plies under it (the upstream jobs' results: per-frame vertex
+  arrays as ``.npz`` bytes, so no shared folder is needed for them) and returns its own;
+* the checks job replays every cache, runs the checks and writes the heat-map and ``--blend``;
+* a render job replays the caches of the plies it shows and renders its frame range (an AVI part);
+  the parts are joined losslessly (``plyteam_addon.render.farm --join``).
+
+The plan, its plybook and cell, and the output paths must be readable (writable) at the same path on
+every worker (the same machine, or a shared folder). A failed job names its ply; the others' results are
+kept and the run exits 1. Ctrl-C cancels every job: a LocalCluster is closed (its workers and their
+Blender children die), on an existing cluster a Dask ``Event`` tells each running job to kill its child.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import uuid
+from pathlib import Path
+from typing import Any
+
+from ...base import atomic, children
+from ...base.errors import InputError, PlyteamError
+from ...model import sim_jobs, sim_options
+
+#: a job's retries after an error of its own (a killed worker is re-run by Dask without counting here)
+RETRIES = 1
+POLL_S = 0.5
+
+
+def _batch(plan: str, extra: list[str], argv: list[str]) -> list[str]:
+    # the workers render nothing in parallel themselves: one Blender process per job
+    return [sys.executable, "-m", "plyteam.plyteam_addon.sim.batch", plan, *argv, "--workers", "1", *extra]
+
+
+def _run_child(cmd: list[str], stop: str | None, what: str) -> str:
+    """Run a Blender child to its end (stdout returned); killed when ``stop`` (a Dask Event) is set."""
+    event = None
+    if stop is not None:
+        with contextlib.suppress(Exception):
+            from distributed import Event
+
+            event = Event(stop)
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        proc = subprocess.Popen(
+            cmd,
+            stdout=out,
+            stderr=err,
+            text=True,
+            start_new_session=True,
+            preexec_fn=children.die_with_parent,
+        )
+        try:
+            while proc.poll() is None:
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    proc.wait(POLL_S)
+                if event is not None and proc.poll() is None and event.is_set():
+                    raise PlyteamError(f"{what}: cancelled")
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+        out.seek(0)
+        err.seek(0)
+        stdout, stderr = out.read(), err.read()
+    if proc.returncode != 0:
+        msg = next((ln.split("error: ", 1)[1] for ln in stderr.splitlines() if "error: " in ln), None)
+        tail = " | ".join(stderr.strip().splitlines()[-3:])
+        why = msg or f"exit {proc.returncode}: {tail or 'no output'}"
+        raise PlyteamError(f"{what} failed: {why}")
+    return stdout
+
+
+def _write_caches(folder: Path, results: tuple[dict, ...]) -> None:
+    for r in results:
+        (folder / f"{r['ply']}.npz").write_bytes(r["npz"])
+
+
+def bake_task(plan: str, ply: str, argv: list[str], stop: str | None, *below: dict) -> dict:
+    """A bake job on a worker: the caches under it in, its own cache out (bytes and timings)."""
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="plyteam-bake-") as d:
+        _write_caches(Path(d), below)
+        replay = ",".join(r["ply"] for r in below)
+        cmd = _batch(plan, ["--bake-ply", ply, "--cache-dir", d, "--replay", replay], argv)
+        last = _run_child(cmd, stop, f"bake of ply {ply}").strip().splitlines()[-1]
+        done = json.loads(last)
+        npz = Path(done["cache"]).read_bytes()
+    return {
+        "ply": ply,
+        "npz": npz,
+        "timings": done["timings_s"],
+        "wall_s": time.perf_counter() - t0,
+        "pid": os.getpid(),
+    }
+
+
+def checks_task(plan: str, argv: list[str], outputs: list[str], stop: str | None, *bakes: dict) -> dict:
+    """The checks job: every baked ply replayed, the checks' report (and heat-map, .blend) out."""
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="plyteam-checks-") as d:
+        _write_caches(Path(d), bakes)
+        cmd = _batch(plan, ["--cache-dir", d, "--json", *outputs], argv)
+        stdout = _run_child(cmd, stop, "checks")
+    lines = stdout.splitlines()
+    doc = json.loads(next(ln for ln in reversed(lines) if ln.startswith("{")))
+    table = [ln for ln in lines if not ln.startswith(("{", "[")) and "| Saved" not in ln and "Fra:" not in ln]
+    return {"doc": doc, "lines": table, "wall_s": time.perf_counter() - t0}
+
+
+def render_task(plan: str, argv: list[str], frames: tuple[int, int], stop: str | None, *bakes: dict) -> dict:
+    """A render job: the plies it shows replayed, frames ``a..b`` rendered to an AVI part (bytes)."""
+    t0 = time.perf_counter()
+    a, b = frames
+    with tempfile.TemporaryDirectory(prefix="plyteam-render-") as d:
+        _write_caches(Path(d), bakes)
+        part = Path(d) / "part.avi"
+        extra = [
+            "--cache-dir",
+            d,
+            "--no-checks",
+            "--frame-start",
+            str(a),
+            "--frame-end",
+            str(b),
+            "--out",
+            str(part),
+        ]
+        _run_child(_batch(plan, extra, argv), stop, f"render of frames {a}-{b}")
+        data = part.read_bytes()
+    return {"frames": frames, "avi": data, "wall_s": time.perf_counter() - t0}
+
+
+def plan_graph(
+    plan: str, options: sim_options.SimOptions, render_parts: int
+) -> tuple[sim_jobs.JobGraph, dict[str, sim_jobs.PlyWindow], sim_options.SimOptions]:
+    """The job graph of a plan with these options (the plan read and checked here, before any job)."""
+    from ...motion.layout import load_layout
+    from ...motion.timeline import ply_events
+
+    opts = options.effective()
+    layout = load_layout(plan, opts.max_plies, opts.ply_resolution_mm, cloth=True)
+    if not layout.plies:
+        raise InputError(f"{plan}: the plan places no plies")
+    events = ply_events(layout, opts.settle_s)
+    end_t = max(float(layout.plan["makespan_s"]), max(e.settle_until for e in events.values()))
+    first = opts.frame_start or 1
+    last = opts.frame_end or sim_jobs.frame_of(end_t, opts.fps, opts.time_scale) + 6
+    windows = sim_jobs.windows_of(layout, opts.fps, opts.time_scale, opts.settle_s, last)
+    touches = sim_jobs.close_pairs({p.id: p.target for p in layout.plies})
+    touches |= {frozenset(p) for p in layout.plan.get("precedence", [])}
+    graph = sim_jobs.job_graph(windows, touches, (first, last), render_parts)
+    return graph, {w.ply: w for w in windows}, opts
+
+
+def _client(workers: int | None, scheduler: str | None):
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise PlyteamError("--jobs needs dask and distributed: pip install dask distributed") from None
+    if scheduler:
+        try:
+            return Client(scheduler, timeout="20s"), None
+        except (OSError, TimeoutError) as exc:
+            raise PlyteamError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+    n = workers or max(1, len(os.sched_getaffinity(0)))
+    cluster = LocalCluster(
+        n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None, memory_limit=0
+    )
+    return Client(cluster), cluster
+
+
+def run(args, out_print=print) -> int:
+    """``plyteam simulate --jobs``: the graph, the jobs on Dask, the report; the exit code."""
+    from ...model.sim_options import from_args
+
+    options = from_args(args)
+    plan = str(Path(args.plan).resolve())
+    n = args.workers if args.workers is not None else max(1, len(os.sched_getaffinity(0)))
+    graph, windows, opts = plan_graph(plan, options, n if args.out else 0)
+    steps = math.ceil((opts.time_scale / opts.fps) / opts.step_s - 1e-9)
+    render_per_frame = 0.3
+    est = {j.id: sim_jobs.estimate_s(j, windows, steps, render_per_frame) for j in graph.jobs}
+    est_path = sim_jobs.critical_path(graph, est)
+    bakes = graph.of_kind(sim_jobs.JobKind.BAKE)
+    out_print(
+        f"jobs: {len(bakes)} bakes, {len(graph.of_kind(sim_jobs.JobKind.RENDER))} render ranges, 1 checks; "
+        f"critical path (estimated) {est_path.seconds:.0f} s: {' -> '.join(est_path.jobs)}"
+    )
+    argv = sim_options.child_argv(args)
+    for d in args.allow_path:
+        argv += ["--allow-path", str(Path(d).resolve())]
+    outputs: list[str] = []
+    if args.heatmap:
+        outputs += ["--heatmap", str(Path(args.heatmap).resolve())]
+    if args.blend:
+        outputs += ["--blend", str(Path(args.blend).resolve())]
+
+    stop = f"plyteam-stop-{uuid.uuid4().hex}"
+    client, cluster = _client(args.workers, args.scheduler)
+    from distributed import Event, as_completed
+
+    event = Event(stop, client=client)
+    futures: dict[str, Any] = {}
+    t0 = time.perf_counter()
+    try:
+        for j in graph.jobs:
+            if j.kind is sim_jobs.JobKind.BAKE:
+                deps = [futures[d] for d in j.deps]
+                futures[j.id] = client.submit(
+                    bake_task,
+                    plan,
+                    j.ply,
+                    argv,
+                    stop,
+                    *deps,
+                    key=f"{j.id}-{stop[-8:]}",
+                    retries=RETRIES,
+                    pure=False,
+                )
+            elif j.kind is sim_jobs.JobKind.RENDER:
+                deps = [futures[d] for d in j.deps]
+                futures[j.id] = client.submit(
+                    render_task,
+                    plan,
+                    argv,
+                    j.frames,
+                    stop,
+                    *deps,
+                    key=f"{j.id}-{stop[-8:]}",
+                    retries=RETRIES,
+                    pure=False,
+                )
+        results: dict[str, dict] = {}
+        failed: dict[str, str] = {}
+        bake_futures = {futures[j.id]: j for j in bakes}
+        for fut in as_completed(list(bake_futures)):
+            j = bake_futures[fut]
+            if fut.status == "finished":
+                results[j.id] = fut.result()
+                r = results[j.id]
+                out_print(
+                    f"[job] bake {j.ply}: {r['timings']['bake_s']:.1f} s cloth, {r['wall_s']:.1f} s in all"
+                )
+            else:
+                exc = fut.exception()
+                failed[j.id] = str(exc) if isinstance(exc, PlyteamError) else f"{type(exc).__name__}: {exc}"
+                out_print(f"[job] FAILED {j.id}: {failed[j.id]}")
+        good = [results[j.id] for j in bakes if j.id in results]
+        checks = client.submit(
+            checks_task, plan, argv, outputs, stop, *good, key=f"checks-{stop[-8:]}", pure=False
+        )
+        doc = checks.result()["doc"]
+        for line in checks.result()["lines"]:
+            out_print(line)
+        measured = {j.id: results[j.id]["wall_s"] for j in bakes if j.id in results}
+        measured["checks"] = checks.result()["wall_s"]
+        renders = graph.of_kind(sim_jobs.JobKind.RENDER)
+        parts = []
+        for j in renders:
+            fut = futures[j.id]
+            try:
+                r = fut.result()
+            except Exception as exc:  # noqa: BLE001 - a render after a failed bake, or its own failure
+                failed.setdefault(j.id, str(exc))
+                continue
+            measured[j.id] = r["wall_s"]
+            parts.append(r)
+        wall = time.perf_counter() - t0
+    except KeyboardInterrupt:
+        event.set()
+        client.cancel(list(futures.values()), force=True)
+        raise
+    finally:
+        if sys.exc_info()[0] is not None:
+            with contextlib.suppress(Exception):
+                event.set()
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+    full = {j.id: measured.get(j.id, est[j.id]) for j in graph.jobs}
+    path = sim_jobs.critical_path(graph, full)
+    doc["jobs"] = {
+        "workers": n if not args.scheduler else None,
+        "scheduler": args.scheduler,
+        "wall_s": round(wall, 2),
+        "critical_path_s": round(path.seconds, 2),
+        "critical_path": list(path.jobs),
+        "critical_path_measured": all(j in measured for j in path.jobs),
+        "projected_s": {
+            str(w): round(sim_jobs.simulated_makespan(graph, full, w), 1) for w in (1, 2, 16, 64)
+        },
+        "durations_s": {k: round(v, 2) for k, v in measured.items()},
+        "bakes": {
+            j.ply: {"waits_for": list(graph.bake_deps(j.ply or "")), "frames": list(j.frames)}
+            | ({"timings_s": results[j.id]["timings"]} if j.id in results else {"failed": failed.get(j.id)})
+            for j in bakes
+        },
+        "failed": failed,
+    }
+    for j in bakes:
+        if j.id in failed:
+            doc.setdefault("plies", {})[j.ply] = {
+                "verdict": "failed",
+                "reasons": [f"bake job: {failed[j.id]}"],
+            }
+    if args.out and parts and not failed:
+        _join(sorted(parts, key=lambda r: r["frames"]), Path(args.out))
+        doc["video"] = str(Path(args.out).resolve())
+    report = args.report or (str(Path(args.out).with_name("simulation.json")) if args.out else None)
+    if report:
+        atomic.write_json(report, _finite(doc))
+    out_print(
+        f"critical path {path.seconds:.1f} s ({' -> '.join(path.jobs)}), wall {wall:.1f} s on "
+        f"{doc['jobs']['workers'] or args.scheduler} workers; projected "
+        + ", ".join(f"{w} workers {s} s" for w, s in doc["jobs"]["projected_s"].items())
+    )
+    for k, v in failed.items():
+        out_print(f"FAILED: {k}: {v}")
+    if failed:
+        return 1
+    return 1 if doc.get("flagged") else 0
+
+
+def _finite(x: Any) -> Any:
+    """NaN/inf as None: JSON has no such numbers (as the batch child's report)."""
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_finite(v) for v in x]
+    return x
+
+
+def _join(parts: list[dict], out: Path) -> None:
+    """The render jobs' parts joined losslessly into ``out`` (the farm's remux, in a child Python)."""
+    with tempfile.TemporaryDirectory(prefix=f".{out.name}.join-", dir=out.parent) as d:
+        files = []
+        for k, r in enumerate(parts):
+            f = Path(d) / f"part_{k:04d}.avi"
+            f.write_bytes(r["avi"])
+            files.append(str(f))
+        cmd = [sys.executable, "-m", "plyteam.plyteam_addon.render.farm", "--join", str(out), *files]
+        proc = subprocess.run(cmd, capture_output=True, text=True, preexec_fn=children.die_with_parent)
+        if proc.returncode != 0:
+            raise PlyteamError(f"joining the render parts failed: {proc.stderr.strip()[-300:]}")
+
+
+__all__ = ["bake_task", "checks_task", "plan_graph", "render_task", "run"]
