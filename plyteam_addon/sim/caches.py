@@ -8,8 +8,8 @@ cached frame holds — what the cloth modifier gives too.
 
 Replayed, a ply keeps everything that is not its cloth — the contact surface and Collision modifier the
 plies above land on, the friction schedule, its render visibility — and its cloth, hooks and release
-mix are switched off; one shape key per cached frame (value 1 at its frame only, constant) gives the
-mesh its cached shape. The plies above then collide with exactly the surface they met in the
+mix are switched off; one absolute shape key per cached frame, the key's position keyed at its frame
+(constant), gives the mesh its cached shape exactly. The plies above then collide with exactly the surface they met in the
 monolithic bake (the same modifiers on the same vertices), and the checks sample the same positions.
 """
 
@@ -76,14 +76,22 @@ def replay(ob: bpy.types.Object, frames: np.ndarray, co: np.ndarray) -> None:
             ob.shape_key_remove(kb)
     if me.shape_keys is None:
         ob.shape_key_add(name="Basis")
+    # absolute keys: at a key's own position the mesh *is* that key, to the bit (relative keys add
+    # basis + (key - basis) in float32, 0.1 µm off: enough for a sliding ply above to take another path)
+    keys = me.shape_keys
+    keys.use_relative = False
+    positions = [0.0]
     for k, f in enumerate(frames):
         kb = ob.shape_key_add(name=f"cache_{int(f):06d}", from_mix=False)
         kb.data.foreach_set("co", co[k].ravel())
-        last = k == len(frames) - 1
-        for at, v in ((int(f) - 1, 0.0), (int(f), 1.0)) + (() if last else ((int(f) + 1, 0.0),)):
-            kb.value = v
-            kb.keyframe_insert("value", frame=at)
-    for fc in _fcurves(me.shape_keys):
+        kb.interpolation = "KEY_LINEAR"
+        positions.append(kb.frame)
+    points = [(1, positions[0])]
+    points += [(int(f), positions[k + 1]) for k, f in enumerate(frames)]
+    for at, t in points:
+        keys.eval_time = t
+        keys.keyframe_insert("eval_time", frame=max(1, at))
+    for fc in _fcurves(keys):
         for p in fc.keyframe_points:
             p.interpolation = "CONSTANT"
 
