@@ -87,12 +87,12 @@ def test_a_pick_lasts_the_trapezoids_of_its_dominant_axes():
 
 
 def _rig_run(tmp_path: Path):
+    from plyteam.core.motion import rig as rigs
     from plyteam.core.motion.kinematics import ArmGeometry, kuka_of_rig
     from plyteam.core.motion.kinematics import fk as rig_fk
     from plyteam.core.motion.layout import load_layout
     from plyteam.core.motion.timeline import robot_waypoints
     from plyteam.core.planning.run import plan_plybook
-    from plyteam.plyteam_addon.sim import rigs
 
     out = tmp_path / "kr210.plan.json"
     plan_plybook(DATA / "plybook.json", approach="traditional", out=out)

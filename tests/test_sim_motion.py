@@ -15,9 +15,9 @@ bpy = pytest.importorskip("bpy")
 from plyteam.core.model.sim_options import SimOptions  # noqa: E402
 from plyteam.core.motion.kinematics import ArmGeometry  # noqa: E402
 from plyteam.core.motion.layout import load_layout  # noqa: E402
+from plyteam.core.motion.rig import STACK_M, beam_side_faces_other, flange_and_grippers, turn_beam  # noqa: E402
 from plyteam.core.motion.timeline import Waypoint, robot_waypoints, wrap_roll  # noqa: E402
 from plyteam.plyteam_addon.sim import pipeline  # noqa: E402
-from plyteam.plyteam_addon.sim.rigs import STACK_M, beam_side_faces_other, flange_and_grippers, turn_beam  # noqa: E402
 from sim_plans import make_plan  # noqa: E402
 
 pytestmark = pytest.mark.bpy

@@ -19,10 +19,10 @@ bpy = pytest.importorskip("bpy")
 
 from plyteam.core.model.sim_options import SimOptions  # noqa: E402
 from plyteam.core.motion.layout import contact_frame, load_layout  # noqa: E402
+from plyteam.core.motion.rig import STACK_M, flange_and_grippers  # noqa: E402
 from plyteam.core.motion.timeline import Waypoint, ply_events  # noqa: E402
 from plyteam.core.planning.run import plan_plybook  # noqa: E402
 from plyteam.plyteam_addon.sim import pipeline  # noqa: E402
-from plyteam.plyteam_addon.sim.rigs import STACK_M, flange_and_grippers  # noqa: E402
 from sim_plans import SAMPLE, make_plan, trip_plan  # noqa: E402
 
 pytestmark = pytest.mark.bpy

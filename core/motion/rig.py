@@ -1,0 +1,465 @@
+"""The rig's pose at every key, without bpy: the bar turned or not, the flange, the joints, the grippers
+in the flange frame, the bar's length and the snakes' bend, and the boxes the rig's meshes are made of.
+
+The Blender rig (``plyteam_addon.sim.rigs``) only writes these keys; the trajectory
+(:mod:`.trajectory`), the continuous clearance check (``core.checks.clearance``) and the robot programs
+read the same ones, so the motion checked is the motion shown. Every channel is keyed LINEAR (see
+:mod:`.trajectory`): between two keys the joints, the carriage, the grippers' positions in the flange,
+the bar's length and the bend move at constant rates, and the grippers' orientations are the normalised
+linear blend of their quaternions, as Blender evaluates them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..analysis import arm, arm_model
+from .kinematics import ArmGeometry, ik, ik_model
+from .layout import RobotLayout
+from .timeline import Waypoint, _blend
+
+STACK_M = arm.STACK_MM / 1000  # flange above the contact faces of the grippers (core.analysis.arm)
+IDLE_RAISE_M = 0.15  # an unused gripper is pulled up this much so it never touches the ply
+SEGMENTS = 7  # pad segments per snake gripper (odd: one centred)
+PAD_M = 0.05
+BEAM_MARGIN_M = 0.1  # the bar reaches this far beyond its outermost gripper
+HOME = arm_model.home_pose() @ np.diag([1.0, 1.0, 1.0, 1.0])  # flange in the base frame (mm -> m below)
+HOME[:3, 3] /= 1000.0
+
+
+def slot_matrix(index: int, count: int, raised: bool = False) -> np.ndarray:
+    """Gripper contact frame in the flange frame (flange X = approach): length along flange Z."""
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2] = (0, 0, 1), (0, 1, 0), (-1, 0, 0)
+    m[:3, 3] = (STACK_M - (IDLE_RAISE_M if raised else 0.0), arm.slot_offset_mm(index, count) / 1000, 0.0)
+    return m
+
+
+_TURN = np.diag([-1.0, -1.0, 1.0, 1.0])  # half a turn about the contact normal
+
+
+#: a wrist centre below the shoulder within this angle of the vertical folds the arm, elbow forward
+UNDER_SHOULDER_DEG = arm.UNDER_SHOULDER_DEG
+
+
+def _bar_offset(robot: RobotLayout, wp: Waypoint) -> np.ndarray | None:
+    """World vector from the used pad to the flange's foot on the bar (one gripper in use), else None."""
+    ids = [g.id for g in robot.grippers]
+    used = [g for g in ids if g in wp.contacts]
+    if len(used) != 1:
+        return None
+    g = used[0]
+    contact = wp.contacts[g]
+    flange = contact @ np.linalg.inv(slot_matrix(ids.index(g), len(ids)))
+    return flange[:3, 3] - (contact[:3, 3] + STACK_M * contact[:3, 2])
+
+
+def beam_side_faces_other(robot: RobotLayout, wp: Waypoint) -> bool:
+    """True if, with one gripper in use, the rest of the beam would reach towards the other robot.
+
+    The beam's centre sits a slot's offset beside the used gripper; over the shared table or the crown
+    that offset decides whether the idle grippers hang over this robot's side or the other's.
+    """
+    offset = _bar_offset(robot, wp)
+    return offset is not None and float(offset @ robot.facing) > 1e-6
+
+
+def _wrist_and_shoulder(
+    robot: RobotLayout, geom: ArmGeometry, wp: Waypoint, turned: bool
+) -> tuple[np.ndarray, np.ndarray]:
+    """World wrist centre and shoulder (A2) at ``wp``, the bar turned or not."""
+    base = robot.base_matrix(wp.carriage_m)
+    flange, _ = flange_and_grippers(robot, wp, base, turned)
+    wrist = flange[:3, 3] - geom.d6 * flange[:3, 0]
+    return wrist, base[:3, 3] + geom.a1 * base[:3, 0] + geom.d1 * base[:3, 2]
+
+
+def _under_shoulder(robot: RobotLayout, geom: ArmGeometry, wp: Waypoint, turned: bool) -> bool:
+    """True if the wrist centre at ``wp`` sits under the shoulder, within UNDER_SHOULDER_DEG of the
+    vertical: a six-axis arm folded that far has its elbow swing out level with the shoulder."""
+    wrist, shoulder = _wrist_and_shoulder(robot, geom, wp, turned)
+    below = float(shoulder[2] - wrist[2])
+    level = float(np.linalg.norm((wrist - shoulder)[:2]))
+    return below > 0 and level < below * np.tan(np.radians(UNDER_SHOULDER_DEG))
+
+
+def turn_beam(robot: RobotLayout, geom: ArmGeometry, span: list[Waypoint]) -> list[bool]:
+    """Per waypoint of a span in which the grippers hold something: whether the flange is turned half
+    a turn (see flange_and_grippers).
+
+    At the table the rest of the bar keeps away from the other robot (:func:`beam_side_faces_other`,
+    decided at the span's first waypoint). On a steep flank facing the robot, though, a bar running
+    down from the pad puts the flange (and the wrist) a slot's offset lower, under the shoulder: the
+    arm folds with its elbow forward, through the mould (measured: the half cone's low flank plies, the
+    upper arm 17 mm into the tool; turned, 0.97 m clear). Where the drop puts the wrist under the
+    shoulder one way and not the other, or folds the elbow tighter than :data:`ELBOW_FOLD_DEG` one way
+    and less the other, the other is taken from the drop on: the wrist turns during the transport, once the ply is off the table (after ``clear``), in the air, not while the pad touches
+    anything. A robot carrying alone only: a team's bars would meet each other turned.
+    """
+    if not span:
+        return []
+    first = beam_side_faces_other(robot, span[0])
+    out = [first] * len(span)
+    clear = next((k for k, wp in enumerate(span) if wp.label == "clear"), None)
+    drop = next((wp for wp in span if wp.label == "drop"), None)
+    if geom.model is not None:
+        return _turns_of_model(robot, geom, span, first, clear, drop)
+    # a team's pads are beside each other's: turned up the flank, the bars would meet over the crown
+    if drop is None or clear is None or drop.team or _bar_offset(robot, drop) is None:
+        return out
+    under = _under_shoulder(robot, geom, drop, first) and not _under_shoulder(robot, geom, drop, not first)
+    if under or _folded(robot, geom, drop, first) > _folded(robot, geom, drop, not first):
+        out[clear + 1 :] = [not first] * (len(span) - clear - 1)
+    return out
+
+
+def _model_reaches(robot: RobotLayout, geom: ArmGeometry, wp: Waypoint, turned: bool) -> bool:
+    base = robot.base_matrix(wp.carriage_m)
+    flange, _ = flange_and_grippers(robot, wp, base, turned)
+    return ik_model(geom, np.linalg.inv(base) @ flange, None)[2] is None
+
+
+def _turns_of_model(
+    robot: RobotLayout, geom: ArmGeometry, span: list[Waypoint], first: bool, clear, drop
+) -> list[bool]:
+    """With a real arm: turned where the model reaches the pad only turned (at the grip, then at the
+    drop, turning in the air after ``clear``), as the analysis assumed (``core.analysis.arm_model.turns``)."""
+    grip = next((wp for wp in span if wp.label == "grip"), span[0])
+    one = _bar_offset(robot, grip) is not None and not (drop is not None and drop.team)
+    at_grip = first
+    if one and not _model_reaches(robot, geom, grip, first) and _model_reaches(robot, geom, grip, not first):
+        at_grip = not first
+    out = [at_grip] * len(span)
+    if drop is None or clear is None or drop.team or _bar_offset(robot, drop) is None:
+        return out
+    if not _model_reaches(robot, geom, drop, at_grip) and _model_reaches(robot, geom, drop, not at_grip):
+        out[clear + 1 :] = [not at_grip] * (len(span) - clear - 1)
+    return out
+
+
+#: an elbow folded tighter than this (angle between upper arm and forearm) lays the forearm along the
+#: upper arm, with the wrist and the bar's idle grippers over the robot's own turret and carriage
+#: (measured: the sample's P22 as mounted, wrist 0.33 m from the shoulder, elbow 12°: forearm, wrist and
+#: an idle mast in the turret, base and carriage for 13 s; turned, the wrist 0.97 m out)
+ELBOW_FOLD_DEG = 30.0
+
+
+def _folded(robot: RobotLayout, geom: ArmGeometry, wp: Waypoint, turned: bool) -> float:
+    """How far (deg) the elbow at ``wp`` folds past :data:`ELBOW_FOLD_DEG` (0: not that far)."""
+    wrist, shoulder = _wrist_and_shoulder(robot, geom, wp, turned)
+    d = float(np.linalg.norm(wrist - shoulder))
+    cos = (geom.l2**2 + geom.forearm**2 - d * d) / (2 * geom.l2 * geom.forearm)
+    return max(0.0, ELBOW_FOLD_DEG - float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))))
+
+
+def flange_and_grippers(
+    robot: RobotLayout, wp: Waypoint, base: np.ndarray, turned: bool = False
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """World flange pose and each gripper's pose in the flange frame for one waypoint.
+
+    ``turned``: with one gripper in use, the flange is turned half a turn about the contact normal (the
+    gripper turns back on its mount, so its contact frame is unchanged): the idle grippers then hang on
+    this robot's side. A pad is symmetric, so its footprint is the same.
+    """
+    ids = [g.id for g in robot.grippers]
+    n = len(ids)
+    used = [g for g in ids if g in wp.contacts]
+    local = {g: slot_matrix(i, n, raised=bool(used)) for i, g in enumerate(ids)}
+    if not used:
+        return base @ HOME, local
+    if len(used) == 1:
+        g = used[0]
+        slot = slot_matrix(ids.index(g), n)
+        if turned:
+            slot = slot @ _TURN
+        local[g] = slot
+        return wp.contacts[g] @ np.linalg.inv(slot), local
+    if wp.passive and len(used) == 2:
+        return _carrying_bar(wp, used, local)
+    pts = np.array([wp.contacts[g][:3, 3] for g in used])
+    nrm = np.mean([wp.contacts[g][:3, 2] for g in used], axis=0)
+    nrm /= np.linalg.norm(nrm)
+    a = -nrm
+    b = pts[-1] - pts[0]
+    b -= a * float(b @ a)
+    b /= np.linalg.norm(b)
+    f = np.eye(4)
+    f[:3, 0], f[:3, 1], f[:3, 2] = a, b, np.cross(a, b)
+    f[:3, 3] = pts.mean(axis=0) + STACK_M * nrm
+    inv = np.linalg.inv(f)
+    for g in used:
+        local[g] = inv @ wp.contacts[g]
+    return f, local
+
+
+def _carrying_bar(
+    wp: Waypoint, used: list[str], local: dict[str, np.ndarray]
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Flange of a bar through two grippers of which one only rides along (two plies per trip).
+
+    The flange's axis is the working pad's normal, the bar runs square to it towards the other pad (in
+    slot order), the working pad hangs the stack's height below the bar and the riding one as much less
+    as it is raised along that normal (pulled up its mast, :mod:`carry`); each pad turns on its mount to
+    its own frame (the working one on its grip/drop, the riding one level).
+    """
+    act = next(g for g in used if g not in wp.passive)
+    pas = next(g for g in used if g != act)
+    n = wp.contacts[act][:3, 2] / np.linalg.norm(wp.contacts[act][:3, 2])
+    rel = wp.contacts[pas][:3, 3] - wp.contacts[act][:3, 3]
+    b = rel - n * float(rel @ n)
+    b /= np.linalg.norm(b)
+    f = np.eye(4)
+    y = b if used.index(act) < used.index(pas) else -b
+    f[:3, 0], f[:3, 1], f[:3, 2] = -n, y, np.cross(-n, y)
+    f[:3, 3] = wp.contacts[act][:3, 3] + STACK_M * n + 0.5 * float(rel @ b) * b
+    inv = np.linalg.inv(f)
+    for g in used:
+        local[g] = inv @ wp.contacts[g]
+    return f, local
+
+
+CARRY_LABELS = ("transport", "clear")  # waypoints whose following segment carries a ply to its hover
+
+
+def carry_keys(waypoints: list[Waypoint], frame_of: Callable[[float], int]) -> list[tuple[int, Waypoint]]:
+    """(frame, waypoint) to key: the waypoints, plus one at every whole frame inside a carry segment.
+
+    The cloth sees the pads at whole frames (its pins move linearly between them): keyed there on the
+    straight line between the segment's two poses (by frame, as the rig keys), the IK puts them on it
+    exactly, so a team's two arms hold their pads' distance; between sparser keys joints move each pad
+    on its own arc (the sample's P01: 0.26 % apart mid clear move, 0.37 % with eased keys).
+    """
+    out = [(frame_of(w.t), w) for w in waypoints]
+    dense: list[tuple[int, Waypoint]] = []
+    for (f0, a), (f1, b) in zip(out, out[1:], strict=False):
+        dense.append((f0, a))
+        if a.label not in CARRY_LABELS or set(a.contacts) != set(b.contacts) or a.passive or b.passive:
+            continue
+        for f in range(f0 + 1, f1):
+            u = (f - f0) / (f1 - f0)
+            contacts = {g: _blend(a.contacts[g], b.contacts[g], u) for g in b.contacts}
+            bend = {g: (1 - u) * a.bend.get(g, 0.0) + u * b.bend.get(g, 0.0) for g in b.contacts}
+            t = a.t + u * (b.t - a.t)
+            dense.append(
+                (f, Waypoint(t, a.carriage_m + u * (b.carriage_m - a.carriage_m), contacts, bend, a.label))
+            )
+    return [*dense, out[-1]] if out else []
+
+
+@dataclass(frozen=True)
+class RigPose:
+    """One keyed waypoint: its frame, the base and the flange's grippers, the joints (rad) and the IK's
+    position error (m)."""
+
+    frame: int
+    waypoint: Waypoint
+    base: np.ndarray
+    local: dict[str, np.ndarray]
+    q: np.ndarray
+    error_m: float
+    flange: np.ndarray
+
+
+def rig_poses(robot: RobotLayout, geom: ArmGeometry, keyed: list[tuple[int, Waypoint]]) -> list[RigPose]:
+    """The rig's pose at every keyed waypoint (no bpy): the bar turned or not, the flange, the joints
+    each solved from the previous waypoint's (continuous: the same configuration, no turn of A4/A6)."""
+    q_prev = np.array([0.0, 0.3, 0.0, 0.0, 1.2, 0.0])
+    holding = False
+    turns: dict[int, bool] = {}
+    waypoints = [w for _, w in keyed]
+    out = []
+    for i, (frame, wp) in enumerate(keyed):
+        base = robot.base_matrix(wp.carriage_m)
+        # decided when the grippers first reach out and kept until the arm is empty again: turning the
+        # flange mid-carry would slide the pad (A6 and the gripper mount turn about different axes)
+        if not holding and wp.contacts:
+            end = next((k for k in range(i, len(waypoints)) if not waypoints[k].contacts), len(waypoints))
+            turns = dict(zip(range(i, end), turn_beam(robot, geom, waypoints[i:end]), strict=True))
+        holding = bool(wp.contacts)
+        turned = turns.get(i, False)
+        flange, local = flange_and_grippers(robot, wp, base, turned and holding)
+        q, err = ik(geom, np.linalg.inv(base) @ flange, q_prev)
+        q_prev = q
+        out.append(RigPose(frame, wp, base, local, q, err, flange))
+    return out
+
+
+# --- the keys the rig writes -------------------------------------------------------------------------
+
+
+def quaternion(m: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z) of the rotation part of ``m`` (Shepperd's method: stable everywhere)."""
+    r = np.asarray(m, float)[:3, :3]
+    tr = r[0, 0] + r[1, 1] + r[2, 2]
+    if tr > 0:
+        s = 2.0 * np.sqrt(tr + 1.0)
+        q = [0.25 * s, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s]
+    elif r[0, 0] > r[1, 1] and r[0, 0] > r[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2])
+        q = [(r[2, 1] - r[1, 2]) / s, 0.25 * s, (r[0, 1] + r[1, 0]) / s, (r[0, 2] + r[2, 0]) / s]
+    elif r[1, 1] > r[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2])
+        q = [(r[0, 2] - r[2, 0]) / s, (r[0, 1] + r[1, 0]) / s, 0.25 * s, (r[1, 2] + r[2, 1]) / s]
+    else:
+        s = 2.0 * np.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1])
+        q = [(r[1, 0] - r[0, 1]) / s, (r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, 0.25 * s]
+    q = np.array(q)
+    return q / np.linalg.norm(q)
+
+
+def rotation_of(q: np.ndarray) -> np.ndarray:
+    """3×3 rotation of the quaternion (w, x, y, z), normalised first (as Blender does for an object)."""
+    w, x, y, z = np.asarray(q, float) / np.linalg.norm(q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class RigKey:
+    """Everything the rig keys at one frame: the carriage, the joints (rig radians), each gripper's
+    contact frame in the flange frame (location, quaternion w-x-y-z kept on the hemisphere of the
+    previous key's, so a blend never turns the long way), the bar's half-length and each gripper's bend."""
+
+    frame: int
+    carriage_m: float
+    base: np.ndarray
+    q: np.ndarray
+    grippers: dict[str, tuple[np.ndarray, np.ndarray]]
+    spread_m: float
+    bend: dict[str, float]
+    error_m: float
+    label: str
+
+
+def rig_keys(
+    robot: RobotLayout, geom: ArmGeometry, waypoints: list[Waypoint], frame_of: Callable[[float], int]
+) -> list[RigKey]:
+    """The keys of one robot's rig, in the order the rig writes them (a later key at the same frame
+    replaces an earlier one, as ``keyframe_insert`` does)."""
+    quat_prev: dict[str, np.ndarray] = {}
+    out = []
+    for pose in rig_poses(robot, geom, carry_keys(waypoints, frame_of)):
+        wp, local = pose.waypoint, pose.local
+        spread = max(abs(float(m[1, 3])) for m in local.values()) + BEAM_MARGIN_M
+        grippers = {}
+        for g in robot.grippers:
+            m = local[g.id]
+            qv = quaternion(m)
+            if g.id in quat_prev and float(qv @ quat_prev[g.id]) < 0:
+                qv = -qv
+            quat_prev[g.id] = qv
+            grippers[g.id] = (m[:3, 3].copy(), qv)
+        bend = {g.id: wp.bend.get(g.id, 0.0) if g.kind == "snake" else 0.0 for g in robot.grippers}
+        out.append(
+            RigKey(
+                pose.frame, wp.carriage_m, pose.base, pose.q, grippers, spread, bend, pose.error_m, wp.label
+            )
+        )
+    return out
+
+
+# --- the boxes the rig's meshes are made of ----------------------------------------------------------
+
+BEAM_HALF_M = 1.0  # modelled half-length of the bar's mesh, scaled to the grippers' spread
+#: the bar's cross-section: from the flange face 0.08 m along the approach, 0.1 m deep
+BEAM_LO = (0.0, -BEAM_HALF_M, -0.05)
+BEAM_HI = (0.08, BEAM_HALF_M, 0.05)
+MAST_HALF_M = 0.03
+
+
+@dataclass(frozen=True)
+class Box:
+    """An axis-aligned box ``lo``..``hi`` (m) in the frame of what carries it: every mesh of the rig."""
+
+    name: str
+    lo: tuple[float, float, float]
+    hi: tuple[float, float, float]
+
+
+def base_boxes(robot: RobotLayout) -> tuple[Box, Box]:
+    """The base and the carriage under it, in the robot's base frame."""
+    return (
+        Box(f"{robot.id}_base", (-0.45, -0.45, 0.0), (0.45, 0.45, 0.25)),
+        Box(f"{robot.id}_carriage", (-0.6, -0.55, -robot.base_height_m), (0.6, 0.55, 0.0)),
+    )
+
+
+def bones(geom: ArmGeometry) -> list[tuple[str, tuple, tuple]]:
+    """The armature's bones A1..A6 (name, head, tail) in the zero pose (robot frame, m)."""
+    j = geom.joints_zero()
+    s, e, w, fl = j["shoulder"], j["elbow"], j["wrist"], j["flange"]
+    # A4 turns about the forearm's axis, A3 (a real arm's A3 -> A4 offset) above the elbow: the A3 bone
+    # then runs up to it, so every bone stays along a world axis and the A4 bone's head is on its axis
+    a4 = j["a4"] if abs(geom.a3) > 1e-6 else e + [0.2, 0, 0]
+    return [
+        ("A1", (0, 0, 0), (0, 0, s[2])),
+        ("A2", tuple(s), tuple(e)),
+        ("A3", tuple(e), tuple(a4)),
+        ("A4", tuple(a4), tuple(w)),
+        ("A5", tuple(w), tuple(w + [0.1, 0, 0])),
+        ("A6", tuple(w + [0.1, 0, 0]), tuple(fl)),
+    ]
+
+
+def link_boxes(robot: RobotLayout, geom: ArmGeometry) -> list[tuple[str, Box]]:
+    """(bone, its link's box in the zero pose, robot frame) for A1..A6."""
+    j = geom.joints_zero()
+    s, e, w, fl = j["shoulder"], j["elbow"], j["wrist"], j["flange"]
+    links = [
+        ("A1", (-0.3, -0.32, 0.25), (0.5, 0.32, s[2] + 0.15)),
+        ("A2", (s[0] - 0.16, -0.2, s[2] - 0.15), (s[0] + 0.16, 0.2, e[2] + 0.12)),
+        ("A3", (e[0] - 0.22, -0.18, e[2] - 0.16), (e[0] + 0.25, 0.18, e[2] + 0.16)),
+        ("A4", (e[0] + 0.25, -0.12, w[2] - 0.12), (w[0] - 0.1, 0.12, w[2] + 0.12)),
+        ("A5", (w[0] - 0.1, -0.1, w[2] - 0.1), (w[0] + 0.1, 0.1, w[2] + 0.1)),
+        ("A6", (w[0] + 0.1, -0.08, w[2] - 0.08), (fl[0], 0.08, fl[2] + 0.08)),
+    ]
+    return [
+        (bone, Box(f"{robot.id}_{bone}", tuple(map(float, lo)), tuple(map(float, hi))))
+        for bone, lo, hi in links
+    ]
+
+
+def beam_box(robot: RobotLayout) -> Box:
+    """The bar in the flange frame, before it is scaled along Y to the keyed half-length."""
+    return Box(f"{robot.id}_beam", BEAM_LO, BEAM_HI)
+
+
+def mast_box(gid: str) -> Box:
+    """A gripper's mast in its contact frame: from the pad up towards the bar."""
+    h = MAST_HALF_M
+    return Box(f"{gid}_mast", (-h, -h, PAD_M), (h, h, STACK_M - 0.08))
+
+
+@dataclass(frozen=True)
+class PadSegment:
+    """One pad segment of a gripper: its box in its own frame, which sits ``offset`` along the parent's X
+    (the contact frame for the centre one, else the previous segment) and turns ``bend · length`` about
+    Y (``length`` signed: the chain runs both ways from the centre)."""
+
+    box: Box
+    parent: str | None
+    offset: float
+    length: float
+
+
+def pad_segments(gid: str, length_m: float, width_m: float) -> list[PadSegment]:
+    """The centre segment, then the chain towards +X and the chain towards -X."""
+    seg = length_m / SEGMENTS
+    hw = width_m / 2
+    out = [PadSegment(Box(f"{gid}_s0", (-seg / 2, -hw, 0.0), (seg / 2, hw, PAD_M)), None, 0.0, 0.0)]
+    for sign in (1.0, -1.0):
+        parent, offset = f"{gid}_s0", seg / 2
+        for k in range(1, SEGMENTS // 2 + 1):
+            lo, hi = ((0.0, -hw, 0.0), (seg, hw, PAD_M)) if sign > 0 else ((-seg, -hw, 0.0), (0.0, hw, PAD_M))
+            name = f"{gid}_s{'+' if sign > 0 else '-'}{k}"
+            out.append(PadSegment(Box(name, lo, hi), parent, sign * offset, sign * seg))
+            parent, offset = name, seg
+    return out
