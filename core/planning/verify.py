@@ -228,6 +228,19 @@ def motion_child(doc: dict[str, Any], plan_path: Path, prefix: list[str] | None 
     return report
 
 
+def clearance_check(doc: dict[str, Any], plan_path: Path) -> dict[str, Any]:
+    """The continuous clearance check in this process, no Blender child (core.checks.clearance;
+    docs/safety.md): the same report keys (``collisions``, ``self_contacts``, ``sample_s``)."""
+    from ..checks.clearance.check import clearance_check as check
+
+    return check(doc, plan_path)
+
+
+#: the checks verify_loop can run, by name; DEFAULT_CHECK is the one it runs unless told
+CHECKS: dict[str, Check] = {"motion": motion_child, "clearance": clearance_check}
+DEFAULT_CHECK = "motion"
+
+
 def _collision_json(m: Mapped) -> dict[str, Any]:
     c = m.collision
     out: dict[str, Any] = {

@@ -1,0 +1,156 @@
+"""The robots' bodies for the clearance check: the rig's boxes at an instant, and how fast any point of
+each box can move over a segment of the piecewise linear motion (the bound conservative advancement
+steps by; docs/safety.md).
+
+A point p of link i moves with the carriage and joints 1..i: |v| ≤ |ė| + Σ_j |q̇_j| · |p − P_j|, P_j a
+point on joint j's axis (its pivot). |p − P_j| ≤ Σ_{k=j}^{i−1} |P_{k+1} − P_k| + max |p − P_i| (each
+term a distance within one rigid link, the same in every pose), so the lever arms are fixed numbers per
+box. A gripper's boxes add the motion of the contact frame in the flange frame (its location's rate,
+its orientation's: the normalised blend of two quaternions φ apart on the unit sphere turns at most
+4·tan(φ/2)/T over a segment of T seconds) and of the snake's bend; the bar adds its change of length.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...motion.rig import PAD_M, SEGMENTS, base_boxes, beam_box, link_boxes, mast_box
+from ...motion.trajectory import Trajectory, boxes_of, joint_pivots
+from .geometry import Boxes
+
+ARM, GRIPPER, BODY = "arm", "gripper", "body"
+
+
+@dataclass(frozen=True, eq=False)
+class RobotBodies:
+    """One robot's boxes: names, the box in its frame, what it belongs to, and its lever arms."""
+
+    traj: Trajectory
+    names: tuple[str, ...]
+    lo: np.ndarray  # (P, 3)
+    hi: np.ndarray
+    kind: tuple[str, ...]  # ARM (links A1..A6), GRIPPER (bar, masts, pads), BODY (base, carriage)
+    #: (P, 6) bound of |p - P_j| over the box's points, 0 for joints that do not move it
+    levers: np.ndarray
+    gripper: np.ndarray  # (P,) index of the gripper a mast or pad belongs to, -1 else
+    is_pad: np.ndarray  # (P,) bool
+    is_beam: np.ndarray  # (P,) bool
+    gripper_reach: np.ndarray  # (G,) bound of |p - contact origin| over a gripper's boxes, any bend
+    pad_lever: np.ndarray  # (G,) bound of a pad point's distance from any joint of its chain
+
+    @property
+    def robot(self) -> str:
+        return self.traj.robot.id
+
+    @classmethod
+    def of(cls, traj: Trajectory) -> RobotBodies:
+        robot, geom = traj.robot, traj.geom
+        boxes = boxes_of(robot, geom)
+        names = tuple(b.name for b in boxes)
+        lo = np.array([b.lo for b in boxes], float)
+        hi = np.array([b.hi for b in boxes], float)
+        piv = joint_pivots(geom)
+        step = np.linalg.norm(np.diff(piv, axis=0), axis=1)  # |P_{k+1} - P_k|, k = 1..5
+        to_flange = float(np.linalg.norm(geom.joints_zero()["flange"] - piv[5]))
+        links = {b.name: i for i, (_, b) in enumerate(link_boxes(robot, geom))}
+        body = {b.name for b in base_boxes(robot)}
+        gids = [g.id for g in robot.grippers]
+        reach = []
+        pad_lever = []
+        for g in robot.grippers:
+            m = mast_box(g.id)
+            mast = float(np.linalg.norm(np.maximum(np.abs(m.lo), np.abs(m.hi))))
+            chain = g.length_m / 2 + g.width_m / 2 + PAD_M
+            reach.append(max(mast, chain))
+            pad_lever.append(chain)
+        kinds, levers, grip, pad, beam = [], [], [], [], []
+        for b in boxes:
+            corners = np.array(
+                [
+                    [x, y, z]
+                    for x in (b.lo[0], b.hi[0])
+                    for y in (b.lo[1], b.hi[1])
+                    for z in (b.lo[2], b.hi[2])
+                ]
+            )
+            lev = np.zeros(6)
+            g_idx = -1
+            if b.name in links:
+                i = links[b.name]
+                far = float(np.linalg.norm(corners - piv[i], axis=1).max())
+                for j in range(i + 1):
+                    lev[j] = float(step[j:i].sum()) + far
+                kinds.append(ARM)
+            elif b.name in body:
+                kinds.append(BODY)
+            else:
+                kinds.append(GRIPPER)
+                g_idx = next((k for k, gid in enumerate(gids) if b.name.startswith(f"{gid}_")), -1)
+                # the flange's reach from each pivot; the box's own reach from the flange is added per
+                # segment (it depends on the keyed bar length and gripper locations)
+                for j in range(6):
+                    lev[j] = float(step[j:].sum()) + to_flange
+            levers.append(lev)
+            grip.append(g_idx)
+            pad.append(g_idx >= 0 and b.name != mast_box(gids[g_idx]).name)
+            beam.append(b.name == beam_box(robot).name)
+        return cls(
+            traj,
+            names,
+            lo,
+            hi,
+            tuple(kinds),
+            np.array(levers),
+            np.array(grip),
+            np.array(pad),
+            np.array(beam),
+            np.array(reach),
+            np.array(pad_lever),
+        )
+
+    def boxes(self, t: float) -> Boxes:
+        """The boxes at ``t`` (world)."""
+        fr = self.traj.frames(t)
+        return Boxes.of(self.lo, self.hi, np.array([fr[n] for n in self.names]))
+
+    def speeds(self, k: int, common: bool = True) -> np.ndarray:
+        """(P,) bound of the speed (m/s) of any point of each box during segment ``k`` (times[k] ..
+        times[k+1]); ``common=False`` leaves out the carriage, which moves every box of the robot alike
+        (a robot against itself)."""
+        tr = self.traj
+        if len(tr.times) < 2:
+            return np.zeros(len(self.names))
+        dt = float(tr.times[k + 1] - tr.times[k])
+        ends = (k, k + 1)
+        qdot = np.abs(tr.q[k + 1] - tr.q[k]) / dt
+        v = self.levers @ qdot
+        # a gripper's boxes and the bar: their own reach from the flange, times the flange's turn rate
+        wsum = float(qdot.sum())  # the flange turns at most at the sum of the joint rates
+        spread = max(float(tr.spread[i]) for i in ends)
+        beam_r = math.sqrt(0.08**2 + spread**2 + 0.05**2)
+        loc_r = np.max(np.linalg.norm(tr.loc[list(ends)], axis=2), axis=0)  # (G,)
+        reach = loc_r + self.gripper_reach
+        g = self.gripper
+        v = v + np.where(self.is_beam, wsum * beam_r + abs(float(tr.spread[k + 1] - tr.spread[k])) / dt, 0.0)
+        own = g >= 0
+        if own.any():
+            dloc = np.linalg.norm(tr.loc[k + 1] - tr.loc[k], axis=1) / dt  # (G,)
+            q0, q1 = tr.quat[k], tr.quat[k + 1]
+            cos = np.clip(
+                np.sum(q0 * q1, axis=1) / (np.linalg.norm(q0, axis=1) * np.linalg.norm(q1, axis=1)), -1, 1
+            )
+            phi = np.arccos(cos)
+            omega = np.where(phi < math.pi - 1e-6, 4 * np.tan(phi / 2) / dt, np.inf)
+            dbend = np.abs(tr.bend[k + 1] - tr.bend[k]) / dt
+            lengths = np.array([gg.length_m for gg in tr.robot.grippers])
+            bend_v = dbend * (lengths / SEGMENTS) * (SEGMENTS // 2) * self.pad_lever
+            gi = np.where(own, g, 0)
+            extra = wsum * reach[gi] + dloc[gi] + omega[gi] * self.gripper_reach[gi]
+            extra = extra + np.where(self.is_pad, bend_v[gi], 0.0)
+            v = v + np.where(own, extra, 0.0)
+        if common:
+            v = v + abs(float(tr.carriage[k + 1] - tr.carriage[k])) / dt
+        return v

@@ -1,0 +1,293 @@
+"""The continuous clearance check of a plan's robot motion, in process, without Blender.
+
+Pairs, as the Blender motion check (``plyteam_addon.sim.checks.Sampler.sample_robots``) tests them, on
+the same boxes and the same motion (``core.motion.trajectory``): robot–robot (every box: links, bar,
+masts, pads, base and carriage), each robot's links A1..A6 against the table top and against the tool's
+mesh (the pads are meant to touch them), and each robot against itself (forearm A4, wrist A5/A6, bar,
+masts and pads against its base, carriage and turret A1: ``checks.self_proximal`` / ``self_distal``).
+Per pair: contact time ranges with the parts seen, and the minimum clearance, where and when, with its
+certified lower bound. With a robot model: joints outside their ranges or faster than their maximum
+speeds, and E1 outside its range, at the keys (the motion is linear between keys, so the keys hold the
+extremes and each segment's rate is constant). The report has the shape the verify loop reads
+(``collisions``, ``self_contacts``, ``sample_s``) plus ``clearance`` and ``limits``.
+"""
+
+from __future__ import annotations
+
+import json
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ...model.sim_options import SimOptions
+from ...motion.kinematics import kuka_of_rig
+from ...motion.layout import Layout, load_layout
+from ...motion.trajectory import trajectories
+from .advance import CONTACT_STEP_S, FLOOR_M, TOLERANCE_M, advance
+from .bodies import ARM, BODY, GRIPPER, RobotBodies
+from .geometry import Boxes, box_box, box_triangle, point_box
+
+SCHEMA = "plyteam.clearance/1"
+SELF = "self"
+#: parts near a robot's base (the proximal side of a self contact): base, carriage, the A1 turret
+PROXIMAL_LINKS = ("A1",)
+#: parts that can fold back onto it: forearm A4, wrist A5, A6 (with the bar, masts and pads)
+DISTAL_LINKS = ("A4", "A5", "A6")
+#: pairs computed exactly first at each instant (by least lower bound): their minimum prunes the rest
+FIRST = 12
+
+
+@dataclass(frozen=True, eq=False)
+class Side:
+    """One side of a pair: a robot's boxes (a subset) or a fixed obstacle (boxes or triangles)."""
+
+    name: str
+    bodies: RobotBodies | None = None
+    index: np.ndarray | None = None  # which of the robot's boxes
+    common: bool = True  # the carriage counts (False: a robot against itself)
+    boxes: Boxes | None = None  # a fixed box obstacle
+    triangles: np.ndarray | None = None  # a fixed mesh (T, 3, 3)
+    labels: tuple[str, ...] = ()
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray, Any, tuple[str, ...]]:
+        """Centres, radii, the primitives and their names at ``t``."""
+        if self.bodies is not None:
+            b = self.bodies.boxes(t).take(self.index)
+            return b.centre, b.radius, b, tuple(self.bodies.names[i] for i in self.index)
+        if self.boxes is not None:
+            return self.boxes.centre, self.boxes.radius, self.boxes, self.labels
+        tri = self.triangles
+        c = tri.mean(axis=1)
+        return c, np.linalg.norm(tri - c[:, None], axis=2).max(axis=1), tri, self.labels
+
+    def speed(self, t: float) -> float:
+        if self.bodies is None:
+            return 0.0
+        tr = self.bodies.traj
+        if len(tr.times) < 2 or t < tr.times[0] or t >= tr.times[-1]:
+            return 0.0
+        return float(self.bodies.speeds(tr.segment(t), self.common)[self.index].max())
+
+    def keys(self) -> np.ndarray:
+        return self.bodies.traj.times if self.bodies is not None else np.zeros(0)
+
+
+def distance(a: Side, b: Side, threshold: float):
+    """The pair's clearance function of time: exact distances only where the bounding spheres cannot
+    rule a pair out (a pair's exact distance is at most its centres' distance, and at least that less
+    both radii)."""
+    static = a.at(0.0) if a.bodies is None else None
+    static_b = b.at(0.0) if b.bodies is None else None
+
+    def exact(pa, pb, i, j) -> np.ndarray:
+        boxes_a = pa.take(i)
+        return box_triangle(boxes_a, pb[j]) if isinstance(pb, np.ndarray) else box_box(boxes_a, pb.take(j))
+
+    def d(t: float):
+        ca, ra, pa, na = static or a.at(t)
+        cb, rb, pb, nb = static_b or b.at(t)
+        # a lower bound of every pair: the other's bounding sphere against the box, exactly (both ways
+        # between two robots' boxes)
+        shape = (len(ca), len(cb))
+        lower = point_box(np.broadcast_to(cb[None], (*shape, 3)), pa) - rb[None]
+        if not isinstance(pb, np.ndarray):
+            lower = np.maximum(
+                lower, (point_box(np.broadcast_to(ca[None], (shape[1], shape[0], 3)), pb) - ra[None]).T
+            )
+        lower = lower.ravel()
+        # the few pairs likeliest closest first: their least exact distance rules out every pair whose
+        # lower bound exceeds it
+        first = np.argsort(lower)[:FIRST]
+        d0 = exact(pa, pb, *np.unravel_index(first, shape))
+        bound = max(float(d0.min()), threshold) + 1e-9
+        rest = np.setdiff1d(np.nonzero(lower <= bound)[0], first)
+        idx = np.concatenate([first, rest])
+        dist = np.concatenate([d0, exact(pa, pb, *np.unravel_index(rest, shape))])
+        i, j = np.unravel_index(idx, shape)
+        k = int(np.argmin(dist))
+        touching = tuple(
+            sorted(
+                {f"{na[i[m]]}/{nb[j[m]]}" if nb[j[m]] else na[i[m]] for m in np.nonzero(dist <= threshold)[0]}
+            )
+        )
+        return float(dist[k]), (na[i[k]], nb[j[k]]), touching
+
+    return d
+
+
+def _sides(layout: Layout, bodies: dict[str, RobotBodies]) -> list[tuple[tuple[str, str], Side, Side]]:
+    pairs = []
+    ids = sorted(bodies)
+    every = {r: Side(r, b, np.arange(len(b.names))) for r, b in bodies.items()}
+    for n, a in enumerate(ids):
+        for b in ids[n + 1 :]:
+            pairs.append(((a, b), every[a], every[b]))
+    t = layout.table
+    sx, sy = t.size
+    lo = np.array([[t.center[0] - sx / 2, t.center[1] - sy / 2, t.top_m - 0.05]])
+    hi = np.array([[t.center[0] + sx / 2, t.center[1] + sy / 2, t.top_m]])
+    table = Side("table", boxes=Boxes.of(lo, hi, np.eye(4)[None]), labels=("",))
+    tri = layout.tool_vertices[layout.tool_faces]
+    tool = Side("tool", triangles=tri, labels=("",) * len(tri))
+    for r in ids:
+        b = bodies[r]
+        arm = np.array([k for k, kind in enumerate(b.kind) if kind == ARM])
+        pairs.append(((r, "table"), Side(r, b, arm), table))
+        pairs.append(((r, "tool"), Side(r, b, arm), tool))
+        links = {n: k for k, n in enumerate(b.names)}
+        near = [k for k, kind in enumerate(b.kind) if kind == BODY] + [
+            links[f"{r}_{x}"] for x in PROXIMAL_LINKS
+        ]
+        far = [links[f"{r}_{x}"] for x in DISTAL_LINKS] + [
+            k for k, kind in enumerate(b.kind) if kind == GRIPPER
+        ]
+        pairs.append(
+            ((r, SELF), Side(r, b, np.array(far), common=False), Side(r, b, np.array(near), common=False))
+        )
+    return pairs
+
+
+def limits(layout: Layout, bodies: dict[str, RobotBodies]) -> list[dict[str, Any]]:
+    """Joint ranges and speeds (a robot with a model) and the E1 range, at the keys: the first violation
+    per robot, joint and kind."""
+    out = []
+    for rid, b in sorted(bodies.items()):
+        tr, robot = b.traj, b.traj.robot
+        seen: set[tuple[str, str]] = set()
+
+        def add(joint, kind, t, value, limit, unit, rid=rid, seen=seen):
+            if (joint, kind) not in seen:
+                seen.add((joint, kind))
+                out.append(
+                    {
+                        "robot": rid,
+                        "joint": joint,
+                        "kind": kind,
+                        "time_s": round(float(t), 3),
+                        "value": round(float(value), 3),
+                        "limit": round(float(limit), 3),
+                        "unit": unit,
+                    }
+                )
+
+        e1 = tr.carriage * 1000
+        for k, v in enumerate(e1):
+            lo, hi = robot.axis_min_m * 1000, robot.axis_max_m * 1000
+            if not lo - 1e-6 <= v <= hi + 1e-6:
+                add("E1", "range", tr.times[k], v, lo if v < lo else hi, "mm")
+        if robot.model is None:
+            continue
+        deg = np.array([kuka_of_rig(q) for q in tr.q])
+        for n, joint in enumerate(robot.model.joints):
+            for k, v in enumerate(deg[:, n]):
+                if not joint.holds(float(v), 1e-6):
+                    add(
+                        joint.name,
+                        "range",
+                        tr.times[k],
+                        v,
+                        joint.min_deg if v < joint.min_deg else joint.max_deg,
+                        "deg",
+                    )
+            rate = np.abs(np.diff(deg[:, n])) / np.diff(tr.times)
+            over = np.nonzero(rate > joint.speed_deg_s * (1 + 1e-6))[0]
+            if len(over):
+                k = int(over[0])
+                add(joint.name, "speed", tr.times[k], rate[k], joint.speed_deg_s, "deg/s")
+    return out
+
+
+def check_layout(
+    layout: Layout, options: SimOptions | None = None, threshold_m: float = 0.0
+) -> dict[str, Any]:
+    """The clearance report of a layout's motion, keyed at the simulation's frames (``options``)."""
+    t_start = time.perf_counter()
+    opts = options or SimOptions()
+    trajs = trajectories(layout, opts.fps, opts.time_scale, opts.settle_s)
+    bodies = {r: RobotBodies.of(tr) for r, tr in trajs.items()}
+    spf = opts.time_scale / opts.fps
+    end = (1 + int(round(float(layout.plan["makespan_s"]) / spf)) + 6 - 1) * spf  # the scene's last frame
+    collisions, self_contacts, clearance = [], [], []
+    evaluations = 0
+    for between, a, b in _sides(layout, bodies):
+        keys = np.concatenate([a.keys(), b.keys()])
+        res = advance(
+            distance(a, b, threshold_m),
+            lambda t, a=a, b=b: a.speed(t) + b.speed(t),
+            keys,
+            0.0,
+            end,
+            threshold_m,
+        )
+        evaluations += res.evaluations
+        m = res.minimum
+        clearance.append(
+            {
+                "between": list(between),
+                "min_mm": round(1000 * m.d, 1),
+                "lower_bound_mm": round(1000 * max(res.lower_bound, 0.0), 1),
+                "time_s": round(m.t, 3),
+                "parts": [p for p in m.parts if p],
+                "evaluations": res.evaluations,
+            }
+        )
+        for t0, t1, parts in res.contacts:
+            if between[1] == SELF:
+                self_contacts.append(
+                    {"robot": between[0], "time_s": [round(t0, 3), round(t1, 3)], "parts_seen": parts[:12]}
+                )
+            else:
+                collisions.append(
+                    {
+                        "between": list(between),
+                        "time_s": [round(t0, 3), round(t1, 3)],
+                        "parts_seen": parts[:12],
+                    }
+                )
+    lim = limits(layout, bodies)
+    return {
+        "schema": SCHEMA,
+        "plan": str(layout.plan_path),
+        "method": "conservative advancement on the rig's boxes (docs/safety.md)",
+        "fps": opts.fps,
+        "time_scale": opts.time_scale,
+        "threshold_mm": round(1000 * threshold_m, 3),
+        "floor_mm": round(1000 * FLOOR_M, 3),
+        "tolerance_mm": round(1000 * TOLERANCE_M, 3),
+        "sample_s": CONTACT_STEP_S,
+        "evaluations": evaluations,
+        "collisions": collisions,
+        "self_contacts": self_contacts,
+        "clearance": clearance,
+        "limits": lim,
+        "ok": not collisions and not self_contacts and not lim,
+        "timings_s": {"total_s": round(time.perf_counter() - t_start, 3)},
+    }
+
+
+def check_plan(
+    plan_path: str | Path, options: SimOptions | None = None, threshold_m: float = 0.0
+) -> dict[str, Any]:
+    """The clearance report of a plan file."""
+    return check_layout(load_layout(plan_path, cloth=False), options, threshold_m)
+
+
+def clearance_check(doc: dict[str, Any], plan_path: Path) -> dict[str, Any]:
+    """A ``check`` for ``core.planning.verify.verify_loop``: the plan document (its relative paths
+    resolving from ``plan_path``) checked in this process."""
+    from ...model.plan import resolve
+
+    body = dict(doc)
+    for key in ("plybook", "cell"):
+        p = resolve(doc, plan_path, key)
+        body[key] = None if p is None else str(p)
+    with tempfile.TemporaryDirectory(prefix="plyteam-clearance-") as tmp:
+        path = Path(tmp) / "plan.json"
+        path.write_text(json.dumps(body), encoding="utf-8")
+        report = check_plan(path)
+    report["plan"] = str(plan_path)
+    return report

@@ -1,0 +1,162 @@
+"""The clearance check's distances (worked out by hand) and its conservative advancement (a motion that
+tunnels through an obstacle between two samples of the Blender motion check is caught; the minimum it
+reports brackets a dense brute-force sampling)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from plyteam.core.checks.clearance.advance import advance
+from plyteam.core.checks.clearance.geometry import (
+    Boxes,
+    box_box,
+    box_triangle,
+    point_triangle,
+    segment_segment,
+)
+
+
+def _rz(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+
+
+def _ry(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def _box(centre, half=(0.5, 0.5, 0.5), rot=None) -> Boxes:
+    return Boxes(
+        np.array([centre], float), np.array([np.eye(3) if rot is None else rot]), np.array([half], float)
+    )
+
+
+def _d(a: Boxes, b: Boxes) -> float:
+    return float(box_box(a, b)[0])
+
+
+def test_box_distances_by_hand():
+    cube = _box((0, 0, 0))
+    assert _d(cube, _box((3, 0, 0))) == pytest.approx(2.0)  # face to face
+    assert _d(cube, _box((2, 2, 0))) == pytest.approx(math.sqrt(2))  # edge to edge, parallel edges
+    # a cube turned 45° about z, 2 m away: its edge (x = 2 - √2/2) against the face x = 0.5
+    assert _d(cube, _box((2, 0, 0), rot=_rz(math.pi / 4))) == pytest.approx(1.5 - math.sqrt(2) / 2)
+    # crossed edges: one cube turned about z (edge along z at x = √2/2), the other about y (edge along y
+    # at x = 2 - √2/2): the closest points are the edges' midpoints, 2 - √2 apart
+    a = _box((0, 0, 0), rot=_rz(math.pi / 4))
+    b = _box((2, 0, 0), rot=_ry(math.pi / 4))
+    assert _d(a, b) == pytest.approx(2 - math.sqrt(2))
+    # two bars crossing like a plus sign, one thinner: no corner of either lies inside the other
+    bar_x = _box((0, 0, 0), (2.0, 0.1, 0.05))
+    bar_y = _box((0, 0, 0), (0.1, 2.0, 0.2))
+    assert _d(bar_x, bar_y) == 0.0
+    # a scaled frame (the bar's keyed length): a box 0..1 scaled 3× along x reaches x = 3
+    scaled = Boxes.of(np.array([[0, -0.5, -0.5]]), np.array([[1, 0.5, 0.5]]), np.diag([3.0, 1, 1, 1])[None])
+    assert _d(scaled, _box((4.5, 0, 0))) == pytest.approx(1.0)
+
+
+def test_segment_and_triangle_distances_by_hand():
+    p = lambda *v: np.array([v], float)  # noqa: E731
+    # skew segments: x axis and a segment along y at height 1 over x = 0.5
+    assert segment_segment(p(0, 0, 0), p(1, 0, 0), p(0.5, -1, 1), p(0.5, 1, 1))[0] == pytest.approx(1.0)
+    # parallel segments offset by 0.3, overlapping in x
+    assert segment_segment(p(0, 0, 0), p(1, 0, 0), p(0.5, 0.3, 0), p(2, 0.3, 0))[0] == pytest.approx(0.3)
+    # collinear, a gap of 0.5 between their ends
+    assert segment_segment(p(0, 0, 0), p(1, 0, 0), p(1.5, 0, 0), p(2, 0, 0))[0] == pytest.approx(0.5)
+    tri = np.array([[[0, 0, 0], [1, 0, 0], [0, 1, 0]]], float)
+    pts = np.array([[[0.2, 0.2, 0.7], [2, 0, 0], [-1, -1, 0], [0.5, 0.5, 1]]], float)
+    got = point_triangle(pts, tri)[0]
+    # above the face; beyond the vertex (1, 0, 0); beyond the origin; over the hypotenuse's midpoint
+    assert got == pytest.approx([0.7, 1.0, math.sqrt(2), 1.0])
+    cube = _box((0, 0, 0))
+    assert box_triangle(cube, tri + [0, 0, 2])[0] == pytest.approx(1.5)  # a triangle flat 2 m up
+    assert box_triangle(cube, tri - [0.2, 0.2, 0])[0] == 0.0  # cutting through the cube
+    # a triangle standing beside the cube, its vertex 0.25 beyond the face x = 0.5
+    side = np.array([[[0.75, 0, 0], [2, -1, 0], [2, 1, 0]]], float)
+    assert box_triangle(cube, side)[0] == pytest.approx(0.25)
+
+
+def test_box_distance_is_the_least_over_dense_surface_samples():
+    rng = np.random.default_rng(3)
+
+    def surface(b: Boxes, n: int = 16) -> np.ndarray:
+        u = np.linspace(-1, 1, n)
+        g = np.array(np.meshgrid(u, u)).reshape(2, -1).T
+        faces = []
+        for k in range(3):
+            for s in (-1, 1):
+                f = np.insert(g, k, s, axis=1)
+                faces.append(f)
+        local = np.vstack(faces) * b.half[0]
+        return local @ b.axes[0].T + b.centre[0]
+
+    for _ in range(6):
+
+        def rnd() -> Boxes:
+            q, _r = np.linalg.qr(rng.normal(size=(3, 3)))
+            return _box(rng.uniform(-1, 1, 3), rng.uniform(0.1, 0.6, 3), q)
+
+        a, b = rnd(), rnd()
+        a = Boxes(a.centre + [1.8, 0, 0], a.axes, a.half)  # mostly apart, some touching
+        exact = _d(a, b)
+        pa, pb = surface(a), surface(b)
+        brute = min(
+            np.linalg.norm(pa[k : k + 200, None] - pb[None], axis=2).min() for k in range(0, len(pa), 200)
+        )
+        spacing = 2 * float(max(a.half.max(), b.half.max())) / 15
+        assert exact <= brute + 1e-9
+        if exact > 0:
+            assert brute <= exact + 2 * spacing
+
+
+def _moving_box(speed: float, start: float):
+    """A 0.1 m cube flying along x at ``speed`` from x = ``start``, and a 0.1 m wall at the origin."""
+    wall = _box((0, 0, 0), (0.05, 0.5, 0.5))
+
+    def distance(t: float):
+        d = _d(_box((start + speed * t, 0, 0), (0.05, 0.05, 0.05)), wall)
+        return d, ("cube", "wall"), ("cube/wall",) if d <= 0 else ()
+
+    return distance
+
+
+def test_a_motion_tunnelling_between_two_samples_of_the_blender_check_is_caught():
+    # at 5 m/s the cube touches the wall while its centre is within 0.1 m of it: 0.04 s. The Blender motion
+    # check samples every 20/24/4 = 0.2083 s and, from x = -0.6 m, sees it at -0.6 and +0.4417 m: 0.5 m
+    # before the wall, then 0.3417 m past it — never touching
+    distance = _moving_box(5.0, -0.6)
+    step = 20 / 24 / 4
+    sampled = [distance(k * step)[0] for k in range(6)]
+    assert min(sampled) == pytest.approx(0.3417, abs=1e-3)
+    res = advance(distance, lambda t: 5.0, np.array([]), 0.0, 1.0)
+    assert res.contacts, "the continuous check missed the wall"
+    t0, t1, parts = res.contacts[0]
+    # touching from x = -0.1 (t = 0.1 s) to x = +0.1 (t = 0.14 s), within one contact step
+    assert t0 == pytest.approx(0.1, abs=0.021) and t1 == pytest.approx(0.14, abs=0.021)
+    assert parts == ["cube/wall"]
+
+
+def test_a_speed_bound_too_low_is_what_soundness_rests_on():
+    # the same motion with the bound claimed 20× too low: the steps jump over the wall
+    res = advance(_moving_box(5.0, -0.6), lambda t: 0.1, np.array([]), 0.0, 1.0)
+    assert not res.contacts
+
+
+@pytest.mark.slow
+def test_minimum_clearance_brackets_a_dense_sampling():
+    # a cube passing the wall's edge 0.137 m beside it: clearance 0.137 m at its closest
+    wall = _box((0, 0, 0), (0.05, 0.5, 0.5))
+
+    def distance(t: float):
+        d = _d(_box((-1 + 2 * t, 0.687, 0.2), (0.05, 0.05, 0.05)), wall)
+        return d, ("cube", "wall"), ()
+
+    res = advance(distance, lambda t: 2.0, np.array([]), 0.0, 1.0)
+    dense = min(distance(t)[0] for t in np.linspace(0, 1, 4001))
+    assert dense == pytest.approx(0.137, abs=1e-6)
+    assert not res.contacts
+    assert dense - 1e-3 <= res.minimum.d <= dense + 1e-3
+    assert res.lower_bound <= dense + 1e-9 and res.lower_bound >= dense - 1e-3
