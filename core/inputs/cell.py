@@ -6,7 +6,7 @@ along +X, Z up, robot axes parallel to X, pick table at negative X).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +16,7 @@ from ..base import validation
 from ..base.errors import InputError
 from ..robot.catalogue import DEFAULT_TRACK_ACCEL_MM_S2, model_named
 from ..robot.model import ArmModel, Track
+from .io_map import RobotIo, check_peers, parse_io
 from .plybook import read_json
 
 FORMAT = "plyteam.cell/1"
@@ -86,6 +87,7 @@ class Robot:
     span_max_mm: float
     base_radius_mm: float = 300.0  # the base (carriage + column) sweeps this far around its rail
     model: ArmModel | None = None  # the real arm (core.robot); None: a cell without "model" (as before)
+    io: RobotIo | None = None  # the I/O map the robot programs use (core/inputs/io_map.py); None: none given
 
     @property
     def track(self) -> Track:
@@ -208,6 +210,7 @@ ROBOT_KEYS = frozenset(
         "span_max_mm",
         "base_radius_mm",
         "model",
+        "io",
     }
 )
 AXIS_KEYS = frozenset({"origin_mm", "direction", "min_mm", "max_mm", "speed_mm_s", "accel_mm_s2"})
@@ -353,6 +356,13 @@ def parse_cell(doc: dict[str, Any], where: str, path: Path | None = None) -> Cel
     twice = sorted({i for i in ids if ids.count(i) > 1})
     if twice:
         raise InputError(f"{where}: robot id {twice[0]!r} is used twice (robot ids must be unique)")
+    ios = {
+        r.id: parse_io(rd["io"], f"{where}: robot {r.id}", tuple(g.id for g in r.grippers), tuple(ids), r.id)
+        for r, rd in zip(robots, robots_doc, strict=True)
+        if "io" in rd
+    }
+    check_peers(ios, where)
+    robots = [replace(r, io=ios.get(r.id)) for r in robots]
     owners: dict[str, str] = {}
     for r in robots:  # a gripper is named by its id alone in plans, so ids are unique across the cell
         for g in r.grippers:

@@ -170,6 +170,7 @@ def load_layout(
     ply_resolution_mm: float | None = None,
     *,
     cloth: bool = True,
+    cell_path: str | Path | None = None,
 ) -> Layout:
     """Read and cross-check the plan, its plybook and its cell; convert to metres.
 
@@ -177,6 +178,7 @@ def load_layout(
     ``ply_resolution_mm`` re-meshes every ply's flat pattern at that edge length (None = as given).
     ``cloth=False`` (the robots-only motion check) leaves each ply's ``drape`` None: the rigs need no
     material class, so a plybook without one can still be planned with ``--verify``.
+    ``cell_path``: this cell instead of the plan's (the export for another cell with the same robots).
     """
     from ..inputs.cell import load_cell
     from ..inputs.materials import drape_of
@@ -190,7 +192,7 @@ def load_layout(
     if book_path is None:
         raise InputError(f"{where}: the plan names no plybook")
     book = load_plybook(book_path)
-    cell_path = resolve(plan, plan_path, "cell") or book.default_cell
+    cell_path = cell_path or resolve(plan, plan_path, "cell") or book.default_cell
     if cell_path is None:
         raise InputError(f"{where}: the plan names no cell file and the plybook has no default cell")
     cell = load_cell(cell_path)

@@ -1,3 +1,3 @@
 """Subcommands of ``plyteam``. Each module defines ``HELP``, ``add_arguments(parser)`` and ``run(args)``."""
 
-COMMANDS: tuple[str, ...] = ("analyze", "plan", "compare", "simulate", "drape", "generate")
+COMMANDS: tuple[str, ...] = ("analyze", "plan", "compare", "simulate", "drape", "generate", "export")

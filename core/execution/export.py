@@ -1,0 +1,93 @@
+"""The export as one function: plan -> programs -> files, every KRL file checked, the written programs
+read back and replayed before the command succeeds (docs/execution.md)."""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+from ..base import atomic
+from ..base.errors import InputError
+from ..inputs.cell import load_cell
+from ..model.plan import load_plan, resolve
+from . import krl, outputs, parse, program, replay
+
+
+def check_cell(plan: dict, cell, where: str) -> None:
+    """The plan must be of this cell: every robot, and every gripper on the robot the plan gives it."""
+    for rid in plan["robots"]:
+        try:
+            cell.robot(rid)
+        except KeyError:
+            raise InputError(
+                f"{where}: robot {rid} of the plan is not in the cell {cell.path} (a plan from another cell?)"
+            ) from None
+    for a in plan["actions"]:
+        for g in a["grippers"]:
+            try:
+                owner = cell.robot_of_gripper(g)
+            except KeyError:
+                raise InputError(
+                    f"{where}: gripper {g} ({a['kind']} of ply {a['ply']}) is not in the cell {cell.path} (a plan from another cell?)"
+                ) from None
+            if owner.id not in a["robots"]:
+                raise InputError(
+                    f"{where}: gripper {g} is on robot {owner.id} in the cell {cell.path}, not on {', '.join(a['robots'])} as in the plan"
+                )
+
+
+def export(
+    plan_path: Path, out: Path, fmts: tuple[str, ...], force: bool, cell_path: Path | None = None
+) -> list[str]:
+    from ..cli.commands.export import copy_folder, motion_warning
+    from ..motion.layout import load_layout
+    from ..motion.timeline import robot_waypoints
+
+    where = str(plan_path)
+    plan = load_plan(plan_path)
+    cell = load_cell(cell_path or resolve(plan, plan_path, "cell"))
+    check_cell(plan, cell, where)
+    warning = motion_warning(plan, where, force)
+    layout = load_layout(plan_path, cloth=False, cell_path=cell_path)
+    progs = program.build({r.id: r for r in cell.robots}, robot_waypoints(layout), where, warning)
+    name = str(plan.get("name") or plan_path.stem)
+    lines = []
+    texts = {}
+    for rid, p in progs.items():
+        mod = krl.module_name(rid)
+        src, dat = krl.write_src(p, name), krl.write_dat(p, name)
+        krl.checked(src, dat, p, (f"{mod}.src", f"{mod}.dat"))
+        texts[rid] = (mod, src, dat)
+    # the files are read back and replayed: what is run is what was written
+    with tempfile.TemporaryDirectory(prefix="plyteam-export-") as tmp:
+        for mod, src, dat in texts.values():
+            (Path(tmp) / f"{mod}.src").write_text(src, encoding="utf-8")
+            (Path(tmp) / f"{mod}.dat").write_text(dat, encoding="utf-8")
+        read = parse.read_programs(Path(tmp))
+        runs = replay.run(read)
+        end = replay.makespan(runs)
+        trajs = {rid: replay.trajectory(read[rid], runs[rid], end) for rid in read}
+        if "krl" in fmts:
+            for mod, src, dat in texts.values():
+                atomic.write_text(out / f"{mod}.src", src)
+                atomic.write_text(out / f"{mod}.dat", dat)
+        if "csv" in fmts:
+            for rid, (times, axes) in trajs.items():
+                vac = outputs.vacuum_states(times, runs[rid].outputs, sorted(read[rid].io.grippers))
+                atomic.write_text(
+                    out / f"{krl.module_name(rid)}.csv", outputs.csv_text(times, axes, vac, warning)
+                )
+        if "rosbag" in fmts:
+            bag = Path(tmp) / "bag"
+            outputs.write_bag(bag, {rid: (*trajs[rid], runs[rid].outputs) for rid in read}, warning)
+            copy_folder(bag, out / "rosbag")
+    plan_end = float(plan["makespan_s"])
+    lines.append(f"exported {', '.join(fmts)} for {', '.join(progs)} to {out}")
+    lines.append(
+        f"replay at 100 %: makespan {end:.2f} s (plan {plan_end:.2f} s, {100 * (end / plan_end - 1):+.1f} %), "
+        f"{sum(len(r.waits) for r in runs.values())} handshake waits, cycle {program.CYCLE_S * 1000:g} ms, "
+        f"{sum(len(t[0]) for t in trajs.values())} samples"
+    )
+    if warning:
+        lines.append(f"warning: {warning}")
+    return lines
