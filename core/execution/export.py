@@ -3,6 +3,7 @@ read back and replayed before the command succeeds (docs/execution.md)."""
 
 from __future__ import annotations
 
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -36,10 +37,27 @@ def check_cell(plan: dict, cell, where: str) -> None:
                 )
 
 
+def motion_warning(plan: dict, where: str, force: bool) -> str | None:
+    m = (plan.get("checks") or {}).get("motion") or {}
+    if m.get("verified") is True and m.get("outcome") == "clean":
+        return None
+    why = f"the plan's motion check is not clean (checks.motion: outcome {m.get('outcome', 'missing')!r})"
+    if not force:
+        raise InputError(f"{where}: {why}; plan with --verify, or export with --force")
+    return f"NOT FOR A REAL CELL: {why}; exported with --force"
+
+
+def copy_folder(src: Path, dst: Path) -> None:
+    """Every file of ``src`` into ``dst`` through the output transaction."""
+    for f in sorted(src.rglob("*")):
+        if f.is_file():
+            with atomic.atomic_path(dst / f.relative_to(src)) as tmp:
+                shutil.copyfile(f, tmp)
+
+
 def export(
     plan_path: Path, out: Path, fmts: tuple[str, ...], force: bool, cell_path: Path | None = None
 ) -> list[str]:
-    from ..cli.commands.export import copy_folder, motion_warning
     from ..motion.layout import load_layout
     from ..motion.timeline import robot_waypoints
 

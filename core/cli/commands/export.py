@@ -9,10 +9,8 @@ file is written in the command's output transaction: bad input writes nothing.
 from __future__ import annotations
 
 import argparse
-import shutil
 from pathlib import Path
 
-from ...base import atomic
 from ...base.errors import InputError
 
 HELP = "export robot programs (KUKA KRL, ROS 2 bag, CSV) of a plan, checked and replayed"
@@ -39,16 +37,6 @@ def formats(text: str) -> tuple[str, ...]:
     return out
 
 
-def motion_warning(plan: dict, where: str, force: bool) -> str | None:
-    m = (plan.get("checks") or {}).get("motion") or {}
-    if m.get("verified") is True and m.get("outcome") == "clean":
-        return None
-    why = f"the plan's motion check is not clean (checks.motion: outcome {m.get('outcome', 'missing')!r})"
-    if not force:
-        raise InputError(f"{where}: {why}; plan with --verify, or export with --force")
-    return f"NOT FOR A REAL CELL: {why}; exported with --force"
-
-
 def run(args: argparse.Namespace) -> int:
     from ...execution import export
 
@@ -59,11 +47,3 @@ def run(args: argparse.Namespace) -> int:
     for line in result:
         print(line)
     return 0
-
-
-def copy_folder(src: Path, dst: Path) -> None:
-    """Every file of ``src`` into ``dst`` through the output transaction."""
-    for f in sorted(src.rglob("*")):
-        if f.is_file():
-            with atomic.atomic_path(dst / f.relative_to(src)) as tmp:
-                shutil.copyfile(f, tmp)
