@@ -38,7 +38,9 @@ def _export(*args: str) -> subprocess.CompletedProcess:
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("export") / "programs"
-    r = _export(str(PLAN), "--out", str(out))
+    # the plan's motion is beyond the KR 210's limits (R2 swings A1 half a turn mid-transport, E1
+    # steps its speed): the export says so and needs --force (test_joint_limits_refuse_the_export)
+    r = _export(str(PLAN), "--out", str(out), "--force")
     assert r.returncode == 0, r.stderr
     return out
 
@@ -50,12 +52,12 @@ def _body(src: str) -> list[str]:
 @pytest.mark.slow
 def test_r2_waits_for_r1_to_clear_the_table_before_its_first_motion(exported):
     lines = _body((exported / "PLY_R2.src").read_text())
-    first_move = next(i for i, s in enumerate(lines) if s.startswith(("PTP XP", "LIN XP")))
+    first_move = next(i for i, s in enumerate(lines) if s.startswith("SPTP XP"))
     waits = [i for i, s in enumerate(lines) if s.startswith("WAIT FOR")]
     assert waits and waits[0] < first_move
     assert lines[waits[0]] == "WAIT FOR PEER_R1 >= 5"
     # no motion of R2 between its start and that wait: only its parked dwell
-    assert not any(s.startswith(("PTP XP", "LIN XP")) for s in lines[: waits[0]])
+    assert not any(s.startswith("SPTP XP") for s in lines[: waits[0]])
 
 
 @pytest.mark.slow
@@ -86,14 +88,14 @@ def test_every_generated_krl_file_passes_the_checker(exported):
             "without END" in str(f)
             for f in krl.check(src.replace("\nEND\n", "\n", 1).rsplit("END", 1)[0], dat, p.model, p.track)
         )
-        first_ptp = next(s for s in _body(src) if s.startswith("PTP XP"))
+        first_ptp = next(s for s in _body(src) if s.startswith("SPTP XP"))
         broken_dat = "\n".join(
-            ln for ln in dat.splitlines() if not ln.startswith(f"DECL E6AXIS {first_ptp[4:]}=")
+            ln for ln in dat.splitlines() if not ln.startswith(f"DECL E6AXIS {first_ptp[5:]}=")
         )
         assert any("declared" in str(f) for f in krl.check(src, broken_dat, p.model, p.track))
         no_speed = "\n".join(ln for ln in src.splitlines() if not ln.startswith("PLY_VEL("))
         assert any("without a speed" in str(f) for f in krl.check(no_speed, dat, p.model, p.track))
-        line = next(ln for ln in dat.splitlines() if ln.startswith(f"DECL E6AXIS {first_ptp[4:]}="))
+        line = next(ln for ln in dat.splitlines() if ln.startswith(f"DECL E6AXIS {first_ptp[5:]}="))
         a2 = line.split("A2 ")[1].split(",")[0]
         out_of_range = dat.replace(line, line.replace(f"A2 {a2},", "A2 10,"))  # A2's range is -140..-5
         assert any(
@@ -122,7 +124,8 @@ def test_the_rosbag_reads_back_with_rosbags(exported):
         stamps = np.array([p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec for p in msg.points])
         assert np.all(np.diff(stamps) > 0)
         assert np.allclose(np.diff(stamps), 0.012, atol=1e-6)
-        rows = [ln.split(",") for ln in (exported / f"PLY_{rid}.csv").read_text().splitlines()[1:]]
+        text = (exported / f"PLY_{rid}.csv").read_text().splitlines()
+        rows = [ln.split(",") for ln in text if not ln.startswith("# WARNING")][1:]  # --force: the warning
         assert len(rows) == len(msg.points)
         csv = np.array([[float(v) for v in r[1:8]] for r in rows])
         ros = np.array([p.positions for p in msg.points])

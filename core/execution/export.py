@@ -3,9 +3,12 @@ read back and replayed before the command succeeds (docs/execution.md)."""
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
 import tempfile
 from pathlib import Path
+
+import numpy as np
 
 from ..base import atomic
 from ..base.errors import InputError
@@ -58,8 +61,10 @@ def copy_folder(src: Path, dst: Path) -> None:
 def export(
     plan_path: Path, out: Path, fmts: tuple[str, ...], force: bool, cell_path: Path | None = None
 ) -> list[str]:
+    from ..model.sim_options import SimOptions
     from ..motion.layout import load_layout
     from ..motion.timeline import robot_waypoints
+    from ..motion.trajectory import Trajectory
 
     where = str(plan_path)
     plan = load_plan(plan_path)
@@ -67,7 +72,18 @@ def export(
     check_cell(plan, cell, where)
     warning = motion_warning(plan, where, force)
     layout = load_layout(plan_path, cloth=False, cell_path=cell_path)
-    progs = program.build({r.id: r for r in cell.robots}, robot_waypoints(layout), where, warning)
+    key_s = program.KEY_S
+    wps = robot_waypoints(layout, SimOptions().settle_s, key_s)
+    trajs = {r.id: Trajectory.of(r, wps[r.id], 1.0 / key_s, 1.0) for r in layout.robots}
+    progs = program.build({r.id: r for r in cell.robots}, trajs, wps, where, warning, key_s)
+    verdicts = [v for p in progs.values() for v in program.limit_verdicts(p)]
+    if verdicts:
+        first = min(verdicts, key=lambda v: v.t)
+        why = f"the plan's motion is beyond the arm's limits ({len(verdicts)} segments or points): {first}"
+        if not force:
+            raise InputError(f"{where}: {why}; re-plan it, or export with --force")
+        warning = f"{warning}; {why}" if warning else f"NOT FOR A REAL CELL: {why}; exported with --force"
+        progs = {rid: dataclasses.replace(p, warning=warning) for rid, p in progs.items()}
     name = str(plan.get("name") or plan_path.stem)
     lines = []
     texts = {}
@@ -84,28 +100,46 @@ def export(
         read = parse.read_programs(Path(tmp))
         runs = replay.run(read)
         end = replay.makespan(runs)
-        trajs = {rid: replay.trajectory(read[rid], runs[rid], end) for rid in read}
+        samples = {rid: replay.trajectory(read[rid], runs[rid], end) for rid in read}
         if "krl" in fmts:
             for mod, src, dat in texts.values():
                 atomic.write_text(out / f"{mod}.src", src)
                 atomic.write_text(out / f"{mod}.dat", dat)
         if "csv" in fmts:
-            for rid, (times, axes) in trajs.items():
+            for rid, (times, axes) in samples.items():
                 vac = outputs.vacuum_states(times, runs[rid].outputs, sorted(read[rid].io.grippers))
                 atomic.write_text(
                     out / f"{krl.module_name(rid)}.csv", outputs.csv_text(times, axes, vac, warning)
                 )
         if "rosbag" in fmts:
             bag = Path(tmp) / "bag"
-            outputs.write_bag(bag, {rid: (*trajs[rid], runs[rid].outputs) for rid in read}, warning)
+            outputs.write_bag(bag, {rid: (*samples[rid], runs[rid].outputs) for rid in read}, warning)
             copy_folder(bag, out / "rosbag")
     plan_end = float(plan["makespan_s"])
+    dev = deviation(trajs, samples)
     lines.append(f"exported {', '.join(fmts)} for {', '.join(progs)} to {out}")
     lines.append(
-        f"replay at 100 %: makespan {end:.2f} s (plan {plan_end:.2f} s, {100 * (end / plan_end - 1):+.1f} %), "
-        f"{sum(len(r.waits) for r in runs.values())} handshake waits, cycle {program.CYCLE_S * 1000:g} ms, "
-        f"{sum(len(t[0]) for t in trajs.values())} samples"
+        f"replay at 100 %: makespan {end:.2f} s (plan {plan_end:.2f} s, {100 * (end / plan_end - 1):+.2f} %), "
+        f"{sum(len(r.waits) for r in runs.values())} handshake waits, joints within {dev:.4f} deg of the "
+        f"plan's motion, cycle {program.CYCLE_S * 1000:g} ms, {sum(len(t[0]) for t in samples.values())} samples"
+    )
+    corner = max(program.corner_deviation(p) for p in progs.values())
+    lines.append(
+        f"joint limits: {len(verdicts)} segments or points beyond them; a controller rounding the "
+        f"points at full acceleration leaves them by up to {corner:.3f} deg (or mm on E1)"
     )
     if warning:
         lines.append(f"warning: {warning}")
     return lines
+
+
+def deviation(trajs: dict, samples: dict[str, tuple[np.ndarray, np.ndarray]]) -> float:
+    """The largest difference (deg, A1..A6) between the replay's samples and the plan's motion (the
+    trajectory the programs were made from) at the same instants."""
+    worst = 0.0
+    for rid, (times, axes) in samples.items():
+        tr = trajs[rid]
+        keys = program.axes_of(tr)
+        plan = np.column_stack([np.interp(times, tr.times, keys[:, j]) for j in range(6)])
+        worst = max(worst, float(np.abs(plan - axes[:, :6]).max()))
+    return worst

@@ -2,9 +2,11 @@
 (every point, the base and tool frames), and the checker every written file passes.
 
 Conventions: ``DEF``/``END`` and ``DEFDAT``/``ENDDAT``; ``$BASE = BASE_CELL`` (the cell's frame in the
-robot's $WORLD) and ``$TOOL = TOOL_BAR`` (the gripper bar's middle); PTP targets are ``E6AXIS`` (A1..A6,
-E1 the track), LIN targets ``E6POS`` in BASE_CELL; a PTP's speed is ``$VEL_AXIS[1..6]`` and
-``$VEL_EXTAX[1]`` (the local ``PLY_VEL``), a LIN's ``$VEL.CP`` and ``$VEL.ORI1``; the handshakes are the
+robot's $WORLD) and ``$TOOL = TOOL_BAR`` (the gripper bar's middle); every target is an ``E6AXIS``
+(A1..A6, E1 the track); the motion is ``SPLINE`` blocks of ``SPTP`` segments in a ``TIME_BLOCK`` (each
+segment's part its plan seconds) under ``$VEL_AXIS[1..6]`` / ``$VEL_EXTAX[1]`` 100 % (the local
+``PLY_VEL``, the ceiling the timing must stay under); outputs reached inside a block are path
+triggers; the handshakes are the
 counter on ``$OUT[progress_out]`` (``SIGNAL PROGRESS``) and ``WAIT FOR PEER_<ROBOT> >= n`` on the peer's
 counter wired to ``$IN[peer_progress_in]``. Machine data the replay needs and a controller already has
 (the model, E1's range, speed, acceleration and direction) are ``;PLYTEAM`` comment lines of the ``.dat``.
@@ -17,7 +19,7 @@ from dataclasses import dataclass
 
 from ..base.errors import InputError
 from ..robot.model import JOINTS
-from .program import TOOL, Dwell, Motion, Move, Output, Program, Publish, WaitPeer
+from .program import TOOL, Dwell, Move, Output, Program, Publish, WaitPeer
 
 #: the most lines a generated file may have (an assumption: keep a program editable on the pendant)
 LINE_BUDGET = 60_000
@@ -44,12 +46,6 @@ def _axis(axes) -> str:
     return "{" + ",".join(parts) + "}"
 
 
-def _pos(cart, e1: float) -> str:
-    parts = [f"{k} {_f(x)}" for k, x in zip("XYZABC", cart, strict=True)]
-    parts += [f"E1 {_f(e1)}"] + [f"E{k} 0" for k in range(2, 7)]
-    return "{" + ",".join(parts) + "}"
-
-
 def header(prog: Program, plan_name: str) -> list[str]:
     lines = [f";plyteam export of plan {plan_name!r}: robot {prog.robot} ({prog.model.name})"]
     if prog.warning:
@@ -57,7 +53,25 @@ def header(prog: Program, plan_name: str) -> list[str]:
     return lines
 
 
+def _trigger(s: Output | Publish) -> str:
+    if isinstance(s, Output):
+        return (
+            f"TRIGGER WHEN PATH = 0 DELAY = 0 DO $OUT[{s.number}] = {'TRUE' if s.on else 'FALSE'} "
+            f"PRIO = -1 ;{s.gripper} {'on' if s.on else 'off'}"
+        )
+    return f"TRIGGER WHEN PATH = 0 DELAY = 0 DO PROGRESS = {s.count} PRIO = -1"
+
+
+def _plain(s: Output | Publish) -> str:
+    if isinstance(s, Output):
+        return f"$OUT[{s.number}] = {'TRUE' if s.on else 'FALSE'} ;{s.gripper} {'on' if s.on else 'off'}"
+    return f"PROGRESS = {s.count}"
+
+
 def write_src(prog: Program, plan_name: str) -> str:
+    """The motion as SPLINE blocks of timed SPTP segments (``TIME_BLOCK``: each segment the plan's
+    time), a block between two handshakes or dwells; the outputs and the progress counter of a point
+    reached inside a block are path triggers at that point (``TRIGGER WHEN PATH = 0``)."""
     name = module_name(prog.robot)
     io = prog.io
     out = ["&ACCESS RVP", "&REL 1", f"DEF {name}()", *header(prog, plan_name)]
@@ -67,42 +81,43 @@ def write_src(prog: Program, plan_name: str) -> str:
     out += [
         "$BASE = BASE_CELL",
         "$TOOL = TOOL_BAR",
-        "$APO.CPTP = 0",
-        "$APO.CDIS = 0",
         "FOR I = 1 TO 6",
         "  $ACC_AXIS[I] = 100",
         "ENDFOR",
         "$ACC_EXTAX[1] = 100",
-        "$ACC.CP = 2.3",
-        "$ACC.ORI1 = 100",
         "PROGRESS = 0",
     ]
     for g, n in sorted(io.grippers.items(), key=lambda x: x[1]):
         out.append(f"$OUT[{n}] = FALSE ;{g} off")
-    out += ["PLY_VEL(10)", "PTP XHOME"]
-    vel = None
-    for s in prog.steps:
+    out += ["PLY_VEL(10)", "PTP XHOME", "PLY_VEL(100)"]
+    block: list[float] = []
+    steps = prog.steps
+    i = 0
+    while i < len(steps):
+        s = steps[i]
         if isinstance(s, Move):
-            if s.motion is Motion.PTP:
-                if vel != ("ptp", s.vel):
-                    out.append(f"PLY_VEL({_f(s.vel, 2)})")
-                    vel = ("ptp", s.vel)
-                out.append(f"PTP X{s.point}")
-            else:
-                if vel != ("lin", s.vel, s.ori):
-                    out += [f"$VEL.CP = {_f(s.vel)}", f"$VEL.ORI1 = {_f(s.ori, 3)}"]
-                    vel = ("lin", s.vel, s.ori)
-                out.append(f"LIN X{s.point}")
-        elif isinstance(s, Dwell):
-            out.append(f"WAIT SEC {_f(s.seconds, 3)}")
-        elif isinstance(s, Output):
-            out.append(
-                f"$OUT[{s.number}] = {'TRUE' if s.on else 'FALSE'} ;{s.gripper} {'on' if s.on else 'off'}"
-            )
-        elif isinstance(s, Publish):
-            out.append(f"PROGRESS = {s.count}")
+            if not block:
+                out += ["SPLINE", "  TIME_BLOCK START"]
+            j = i + 1
+            while j < len(steps) and isinstance(steps[j], Output | Publish):
+                out.append("  " + _trigger(steps[j]))
+                j += 1
+            out += [f"  SPTP X{s.point}", f"  TIME_BLOCK PART = {_f(s.seconds, 6)}"]
+            block.append(s.seconds)
+            i = j
+            continue
+        if block:
+            out += [f"  TIME_BLOCK END = {_f(sum(block), 6)}", "ENDSPLINE"]
+            block = []
+        if isinstance(s, Dwell):
+            out.append(f"WAIT SEC {_f(s.seconds, 6)}")
+        elif isinstance(s, Output | Publish):
+            out.append(_plain(s))
         elif isinstance(s, WaitPeer):
             out.append(f"WAIT FOR PEER_{module_name(s.peer)[4:]} >= {s.count}")
+        i += 1
+    if block:
+        out += [f"  TIME_BLOCK END = {_f(sum(block), 6)}", "ENDSPLINE"]
     out += [
         "END",
         "",
@@ -134,11 +149,7 @@ def write_dat(prog: Program, plan_name: str) -> str:
     out.append(f"DECL FRAME TOOL_BAR={_frame(TOOL)}")
     out.append(f"DECL E6AXIS XHOME={_axis(prog.start)}")
     for p in prog.points:
-        if p.cart is None:
-            out.append(f"DECL E6AXIS X{p.name}={_axis(p.axes)}")
-        else:
-            out.append(f"DECL E6AXIS J{p.name}={_axis(p.axes)}")  # the joints the LIN ends at
-            out.append(f"DECL E6POS X{p.name}={_pos(p.cart, p.axes[6])}")
+        out.append(f"DECL E6AXIS X{p.name}={_axis(p.axes)}")
     out.append("ENDDAT")
     return "\n".join(out) + "\n"
 
@@ -154,7 +165,7 @@ class Finding:
 
 
 _DECL = re.compile(r"^DECL (E6AXIS|E6POS|FRAME|INT|REAL) (\w+)(?:=\{(.*)\})?$")
-_MOVE = re.compile(r"^(PTP|LIN) (\w+)$")
+_MOVE = re.compile(r"^(PTP|SPTP) (\w+)$")
 
 
 def _values(body: str) -> dict[str, float]:
@@ -209,27 +220,48 @@ def check(src: str, dat: str, model, track, names: tuple[str, str] = ("src", "da
             e1 = vals.get("E1", float("nan"))
             if not track.min_mm - 1e-3 <= e1 <= track.max_mm + 1e-3:
                 found.append(Finding(fd, i, f"{name}: E1 {e1} outside {track.min_mm:g}..{track.max_mm:g} mm"))
-    speed = {"PTP": False, "LIN": False}
+    speed = False
+    spline = timed = False
     for i, raw in enumerate(src.splitlines(), 1):
         s = raw.split(";", 1)[0].strip()
         if s.startswith("PLY_VEL("):
             pct = float(s[8:-1])
-            speed["PTP"] = 0 < pct <= 100
-            if not speed["PTP"]:
+            speed = 0 < pct <= 100
+            if not speed:
                 found.append(Finding(fs, i, f"PTP speed {pct} % outside 0..100"))
-        elif s.startswith("$VEL.CP"):
-            v = float(s.split("=")[1])
-            speed["LIN"] = 0 < v <= 2.0
-            if not speed["LIN"]:
-                found.append(Finding(fs, i, f"$VEL.CP {v} m/s outside 0..2"))
+        elif s == "SPLINE":
+            if spline:
+                found.append(Finding(fs, i, "SPLINE inside an open SPLINE"))
+            spline = True
+        elif s == "ENDSPLINE":
+            if not spline or timed:
+                found.append(Finding(fs, i, "ENDSPLINE without SPLINE or with an open TIME_BLOCK"))
+            spline = False
+        elif s == "TIME_BLOCK START":
+            timed = spline
+            if not spline:
+                found.append(Finding(fs, i, "TIME_BLOCK outside a SPLINE block"))
+        elif s.startswith("TIME_BLOCK PART = ") and float(s.split("=")[1]) <= 0:
+            found.append(Finding(fs, i, "a TIME_BLOCK PART must be positive"))
+        elif s.startswith("TIME_BLOCK END"):
+            timed = False
+        elif s.startswith("WAIT") and spline:
+            found.append(Finding(fs, i, "WAIT inside a SPLINE block"))
         m = _MOVE.match(s)
         if m:
             kind, point = m.groups()
-            if not speed[kind]:
+            if not speed:
                 found.append(Finding(fs, i, f"{kind} {point} without a speed set before it"))
-            want = "E6AXIS" if kind == "PTP" else "E6POS"
-            if point not in declared or declared[point][0] != want:
-                found.append(Finding(fs, i, f"{kind} {point}: no {want} {point} declared in the .dat"))
+            if (kind == "SPTP") != spline:
+                found.append(
+                    Finding(
+                        fs, i, f"{kind} {point} {'outside' if kind == 'SPTP' else 'inside'} a SPLINE block"
+                    )
+                )
+            if point not in declared or declared[point][0] != "E6AXIS":
+                found.append(Finding(fs, i, f"{kind} {point}: no E6AXIS {point} declared in the .dat"))
+    if spline:
+        found.append(Finding(fs, len(src.splitlines()), "SPLINE without ENDSPLINE"))
     for i, raw in enumerate(src.splitlines(), 1):
         if "WAIT SEC" not in raw:
             continue

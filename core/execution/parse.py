@@ -1,7 +1,8 @@
 """Read the written KRL back into :class:`~.program.Program` s (the replay runs these, not the plan).
 
 Reads exactly what :mod:`.krl` writes (one statement a line): the points of the ``.dat``, the ``;PLYTEAM``
-machine-data lines, and the ``.src``'s speeds, moves, dwells, outputs, counter and waits. Anything
+machine-data lines, and the ``.src``'s timed spline blocks (segments, their parts, the path triggers),
+dwells, outputs, counter and waits. Anything
 else in the body is refused naming the file and line: a hand edit the replay cannot model is not
 silently skipped.
 """
@@ -15,21 +16,17 @@ from ..base.errors import InputError
 from ..inputs.io_map import RobotIo, SignalRange
 from ..robot.catalogue import model_named
 from ..robot.model import JOINTS, Track
-from .program import Dwell, Motion, Move, Output, Point, Program, Publish, WaitPeer
+from .program import Dwell, Move, Output, Point, Program, Publish, WaitPeer
 
 _DECL = re.compile(r"^DECL (E6AXIS|E6POS|FRAME) (\w+)=\{(.*)\}$")
 _SIGNAL = re.compile(r"^SIGNAL (\w+) \$(OUT|IN)\[(\d+)\] TO \$(OUT|IN)\[(\d+)\]$")
 _SETUP = {
     "$BASE = BASE_CELL",
     "$TOOL = TOOL_BAR",
-    "$APO.CPTP = 0",
-    "$APO.CDIS = 0",
     "FOR I = 1 TO 6",
     "$ACC_AXIS[I] = 100",
     "ENDFOR",
     "$ACC_EXTAX[1] = 100",
-    "$ACC.CP = 2.3",
-    "$ACC.ORI1 = 100",
     "PROGRESS = 0",
     "PTP XHOME",
 }
@@ -37,6 +34,17 @@ _SETUP = {
 
 def _vals(body: str) -> dict[str, float]:
     return {k: float(v) for k, v in (p.strip().split(" ", 1) for p in body.split(","))}
+
+
+def _action(s: str, grippers: dict[str, int], where: str) -> Output | Publish:
+    """``PROGRESS = k`` or ``$OUT[n] = TRUE|FALSE`` (a statement or a trigger's action)."""
+    if s.startswith("PROGRESS = "):
+        return Publish(int(s[11:]))
+    n = int(s[5 : s.index("]")])
+    g = next((g for g, k in grippers.items() if k == n), None)
+    if g is None:
+        raise InputError(f"{where}: $OUT[{n}] drives no gripper of the .dat's I/O map")
+    return Output(n, s.endswith("TRUE"), g)
 
 
 def read_program(src_path: Path, dat_path: Path) -> Program:
@@ -79,19 +87,14 @@ def read_program(src_path: Path, dat_path: Path) -> Program:
                 carts[name] = (tuple(v[k] for k in "XYZABC"), v["E1"])
     if robot is None or model is None or e1 is None or e1dir is None:
         raise InputError(f"{dat_path}: not a plyteam program (no robot, model or E1 machine-data lines)")
-    points = []
-    for name, q in axes.items():
-        if name == "XHOME":
-            continue
-        if name.startswith("JP"):
-            points.append(Point(name[1:], q, carts[f"X{name[1:]}"][0]))
-        elif name.startswith("XP"):
-            points.append(Point(name[1:], q))
-    steps = []
+    points = [Point(name[1:], q) for name, q in axes.items() if name.startswith("XP")]
+    steps: list = []
     progress = None
     ins: dict[str, SignalRange] = {}
-    vel = ori = None
     body = False
+    block: list[tuple[Move, list]] | None = None  # an open SPLINE: its moves with their triggers
+    triggers: list = []
+    total = None
     for i, raw in enumerate(src.splitlines(), 1):
         s = raw.split(";", 1)[0].strip()
         where = f"{src_path}:{i}"
@@ -114,32 +117,47 @@ def read_program(src_path: Path, dat_path: Path) -> Program:
         elif s in _SETUP or s.startswith("$OUT[") and s.endswith("= FALSE") and not steps:
             continue
         elif s.startswith("PLY_VEL("):
-            vel = float(s[8:-1])
-        elif s.startswith("$VEL.CP = "):
-            vel = float(s[10:])
-        elif s.startswith("$VEL.ORI1 = "):
-            ori = float(s[12:])
-        elif s.startswith("PTP X"):
-            steps.append(Move(s[5:], Motion.PTP, vel))
-        elif s.startswith("LIN X"):
-            steps.append(Move(s[5:], Motion.LIN, vel, ori))
+            if float(s[8:-1]) != 100.0 and steps:
+                raise InputError(f"{where}: the replay models timed blocks at PLY_VEL(100) only: {s!r}")
+        elif s == "SPLINE":
+            block, total = [], None
+        elif s == "TIME_BLOCK START" and block is not None:
+            continue
+        elif s.startswith("TRIGGER WHEN PATH = 0 DELAY = 0 DO ") and block is not None:
+            triggers.append(_action(s[35:].removesuffix(" PRIO = -1").strip(), grippers, where))
+        elif s.startswith("SPTP X") and block is not None:
+            block.append((Move(s[6:], 0.0), triggers))
+            triggers = []
+        elif s.startswith("TIME_BLOCK PART = ") and block:
+            mv, tr = block[-1]
+            block[-1] = (Move(mv.point, float(s[18:])), tr)
+        elif s.startswith("TIME_BLOCK END = ") and block:
+            total = float(s[17:])
+        elif s == "ENDSPLINE" and block is not None:
+            parts = sum(mv.seconds for mv, _ in block)
+            if total is None or parts <= 0 or triggers:
+                raise InputError(
+                    f"{where}: a SPLINE block without its TIME_BLOCK END or with a dangling TRIGGER"
+                )
+            for mv, tr in block:
+                steps.append(Move(mv.point, mv.seconds * total / parts))
+                steps.extend(tr)
+            block = None
+        elif block is not None:
+            raise InputError(f"{where}: statement the replay cannot model inside a SPLINE block: {s!r}")
         elif s.startswith("WAIT SEC "):
             steps.append(Dwell(float(s[9:])))
         elif s.startswith("WAIT FOR PEER_"):
             short, count = s[14:].split(" >= ")
             steps.append(WaitPeer(peers[short], int(count)))
-        elif s.startswith("PROGRESS = "):
-            steps.append(Publish(int(s[11:])))
-        elif s.startswith("$OUT["):
-            n = int(s[5 : s.index("]")])
-            g = next((g for g, k in grippers.items() if k == n), None)
-            if g is None:
-                raise InputError(f"{where}: $OUT[{n}] drives no gripper of the .dat's I/O map")
-            steps.append(Output(n, s.endswith("TRUE"), g))
+        elif s.startswith(("PROGRESS = ", "$OUT[")):
+            steps.append(_action(s, grippers, where))
         else:
             raise InputError(f"{where}: statement the replay cannot model: {s!r}")
     if progress is None:
         raise InputError(f"{src_path}: no SIGNAL PROGRESS declaration")
+    if block is not None:
+        raise InputError(f"{src_path}: SPLINE without ENDSPLINE")
     return Program(
         robot,
         model,

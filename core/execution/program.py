@@ -1,19 +1,24 @@
-"""The per-robot program as data: points, motions with speeds, gripper outputs and handshakes.
+"""The per-robot program as data: timed joint points, gripper outputs and handshakes.
 
-Built from the plan's timeline (``core.motion.timeline``): every waypoint of a robot becomes a point
-(joints A1..A6 and E1 from ``core.robot.kinematics.solve`` on the flange pose the pads need, continuous
-from the previous point). A move is LIN where the pads go straight near the table or the mould with the
-carriage still (approach → grip, lift, over → drop, retreat), PTP elsewhere; its speed is the one that
-makes the controller model (:mod:`.replay`) take the plan's time for it at 100 % override, capped by the
-model's limits. Where the pose does not change the program dwells (``WAIT SEC``: process time such as
-the vacuum build-up or the drape, never an ordering).
+Built from each robot's trajectory (``core.motion.trajectory``, the very motion the Blender rig and the
+checks evaluate): every key of the rig is a point ``P<k>`` (rig joints mapped to KUKA's A1..A6 by
+``core.motion.kinematics.kuka_of_rig``, E1 the carriage), and the move into it is a joint spline
+segment (``SPTP``) timed to the key's interval (a ``TIME_BLOCK`` part): the program follows the plan's
+timing instead of moving rest to rest. Where the pose does not change the program dwells (``WAIT
+SEC``: process time such as the vacuum build-up or the drape, never an ordering).
 
-Handshakes (:func:`handshakes`): each robot publishes on its ``progress_out`` how many of its points it
-has reached; before a move that starts at plan time t it waits until every other robot has reached all
-its points the plan had reached by t. So two motions run at the same time only where their plan
-intervals overlap, whatever the speed override: the team's common carry (both robots' points share
-their times: a rendezvous at every point), the shared table and every phase pair the plan keeps apart
-(they never overlap in the plan) keep the plan's order.
+The rig keys the timeline's waypoints and, on a carry, every key step between them; the waypoints are
+the program's *progress points*: after each the robot publishes how many it has reached.
+
+Handshakes (:func:`handshakes`): before a move that starts at plan time t a robot waits until every
+other robot has reached all its progress points the plan had reached by t. So two motions run at the
+same time only where their plan intervals overlap, whatever the speed override: the team's common
+carry (both robots' waypoints share their times: a rendezvous at every one), the shared table and every
+phase pair the plan keeps apart (they never overlap in the plan) keep the plan's order.
+
+Joint limits (:func:`limit_verdicts`): a segment whose axis speed, or a point whose velocity change,
+is beyond the model's limits cannot be run at the plan's timing; that is the plan's fault and the export
+refuses it (``--force`` writes it with the warning).
 """
 
 from __future__ import annotations
@@ -28,49 +33,41 @@ from ..analysis import arm, arm_model
 from ..base.errors import InputError
 from ..inputs.cell import Robot
 from ..inputs.io_map import RobotIo
+from ..motion.kinematics import kuka_of_rig
 from ..motion.timeline import Waypoint
-from ..robot import ptp
-from ..robot.kinematics import PoseRefused, fk, solve
-from ..robot.model import ArmModel, Track
+from ..motion.trajectory import Trajectory
+from ..robot.kinematics import fk
+from ..robot.model import JOINTS, ArmModel, Track
 
 #: KSS 8.x interpolation cycle (s): the trajectories are sampled at it
 CYCLE_S = 0.012
-#: Cartesian limits of the LIN model (assumptions, KSS defaults: $VEL.CP ≤ 2 m/s, $ACC.CP 2.3 m/s²,
-#: $VEL.ORI1 200 °/s, $ACC.ORI1 100 °/s²)
-VEL_CP_MAX = 2.0
-ACC_CP = 2.3
-VEL_ORI_MAX = 200.0
-ACC_ORI = 100.0
-MIN_VEL_PCT = 1.0
-#: the moves between these labels go straight (LIN) when the carriage stands still
-LIN_LABELS = frozenset(
-    {"grip", "vacuum", "lift", "drop", "descend", "touch", "roll", "release", "retreat", "leave"}
-)
+#: the export keys the rig's motion every KEY_S seconds (the rig's frame for the export; the video's
+#: frame, 0.83 s at 24 fps and 20x, would move each waypoint by up to 0.42 s)
+KEY_S = 0.1
 #: the tool: the bar's middle STACK_MM out along the flange's X (docs/execution.md)
 TOOL = (arm.STACK_MM, 0.0, 0.0, 0.0, 0.0, 0.0)
+AXIS_NAMES = (*JOINTS, "E1")
 
 
 class Motion(StrEnum):
-    PTP = "PTP"
-    LIN = "LIN"
+    SPTP = "SPTP"
 
 
 @dataclass(frozen=True)
 class Point:
-    """A target: axes A1..A6 (deg), E1 (mm); ``cart`` the TCP in the cell's frame ($BASE = BASE_CELL;
-    x, y, z mm, A, B, C deg, KUKA's ZYX) for a LIN target."""
+    """A target: axes A1..A6 (deg), E1 (mm)."""
 
     name: str
     axes: tuple[float, ...]
-    cart: tuple[float, ...] | None = None
 
 
 @dataclass(frozen=True)
 class Move:
+    """A timed joint spline segment into ``point`` taking ``seconds`` at 100 % override."""
+
     point: str
-    motion: Motion
-    vel: float  # PTP: % of every axis's top speed ($VEL_AXIS, $VEL_EXTAX); LIN: $VEL.CP m/s
-    ori: float = 0.0  # LIN: $VEL.ORI1 deg/s
+    seconds: float
+    motion: Motion = Motion.SPTP
 
 
 @dataclass(frozen=True)
@@ -112,21 +109,16 @@ class Program:
     steps: tuple[Step, ...]
     warning: str | None = None  # --force: the plan's motion check was not clean
 
-    def robroot(self, e1_mm: float) -> np.ndarray:
-        """ROBROOT in $WORLD with the carriage at ``e1_mm``."""
-        m = np.eye(4)
-        m[:3, 3] = e1_mm * np.asarray(self.e1_dir, float)
-        return m
-
-    def local(self, cart, e1_mm: float) -> np.ndarray:
-        """A cell-frame TCP pose as the TCP in the robot's base frame with the carriage at ``e1_mm``."""
-        return np.linalg.inv(self.robroot(e1_mm)) @ matrix_of(self.base) @ matrix_of(cart)
-
     def point(self, name: str) -> Point:
-        for p in self.points:
-            if p.name == name:
-                return p
-        raise KeyError(name)
+        return self.points[self.index[name]]
+
+    @property
+    def index(self) -> dict[str, int]:
+        got = self.__dict__.get("_index")
+        if got is None:
+            got = {p.name: i for i, p in enumerate(self.points)}
+            object.__setattr__(self, "_index", got)
+        return got
 
 
 # ---------------------------------------------------------------------------------------- frames
@@ -169,129 +161,47 @@ def tcp(model: ArmModel, axes) -> np.ndarray:
 # ---------------------------------------------------------------------------------------- points
 
 
-def _merged(wps: list[Waypoint]) -> list[tuple[Waypoint, tuple[str, ...]]]:
-    """Waypoints with strictly increasing times (the later of two at one instant kept), with the labels
-    of every waypoint merged into each: handshakes need strictly increasing point times."""
-    out: list[tuple[Waypoint, tuple[str, ...]]] = []
+def _active(w: Waypoint) -> set[str]:
+    return {g for g in w.contacts if g not in w.passive}
+
+
+def axes_of(traj: Trajectory) -> np.ndarray:
+    """(K, 7) A1..A6 (deg) and E1 (mm) at every key of the trajectory."""
+    return np.hstack([kuka_of_rig(traj.q), 1000.0 * traj.carriage[:, None]])
+
+
+def progress_keys(traj: Trajectory, wps: list[Waypoint], key_s: float) -> list[tuple[int, list[Waypoint]]]:
+    """The keys that are waypoints (as the rig keys them: at the frame of their time), each with the
+    waypoints keyed there, in time order; the first is the start."""
+    at = {int(round(t / key_s)): k for k, t in enumerate(traj.times)}
+    out: dict[int, list[Waypoint]] = {}
     for w in wps:
-        if out and w.t - out[-1][0].t < 1e-6:
-            out[-1] = (w, (*out[-1][1], w.label))
-        else:
-            out.append((w, (w.label,)))
-    return out
-
-
-def _active(w: Waypoint) -> dict[str, np.ndarray]:
-    return {g: m for g, m in w.contacts.items() if g not in w.passive}
-
-
-def _mm(m: np.ndarray) -> np.ndarray:
-    out = m.copy()
-    out[:3, 3] *= 1000.0
-    return out
-
-
-def _solve(robot: Robot, local: np.ndarray, prev: np.ndarray):
-    try:
-        return solve(robot.model, local, prev, keep_config=True).q
-    except PoseRefused:
-        return solve(robot.model, local, prev).q
-
-
-def joints_at(robot: Robot, wps: list[Waypoint], where: str) -> list[np.ndarray]:
-    """Per waypoint the axes A1..A6, E1 (deg, mm): the flange holding its active pads as the rig holds
-    them (``core.analysis.arm_model.flange_of``), turned half a turn only where it must be."""
-    prev = np.array(arm_model.START_DEG)
-    turned = False
-    out = []
-    for w in wps:
-        a = w.carriage_m * 1000.0
-        base = arm_model.base_frame(robot, a)
-        pads = {g: _mm(m) for g, m in _active(w).items()}
-        if not pads:
-            flanges = [(False, base @ arm_model.home_pose())]
-        elif len(pads) == 1:
-            flanges = [(t, arm_model.flange_of(robot, pads, t)) for t in (turned, not turned)]
-        else:
-            flanges = [(False, arm_model.flange_of(robot, pads, False))]
-        q, err = None, None
-        for t, f in flanges:
-            try:
-                q = _solve(robot, np.linalg.inv(base) @ f, prev)
-                turned = t
-                break
-            except PoseRefused as e:
-                err = err or e
-        if q is None:
-            raise InputError(
-                f"{where}: robot {robot.id} cannot reach its {w.label} point at {w.t:.2f} s: {err}"
-            )
-        prev = q
-        out.append(np.append(q, a))
-    return out
-
-
-# ---------------------------------------------------------------------------------------- speeds
-
-
-def ptp_time(model: ArmModel, track: Track, q0, q1, pct: float) -> float:
-    """The controller's synchronised PTP at ``pct`` % of every axis's speed (accelerations 100 %)."""
-    s = pct / 100.0
-    m = ArmModel(
-        model.name,
-        model.geometry,
-        tuple(type(j)(j.name, j.min_deg, j.max_deg, j.speed_deg_s * s, j.accel_deg_s2) for j in model.joints),
-    )
-    t = Track(track.min_mm, track.max_mm, track.speed_mm_s * s, track.accel_mm_s2)
-    return ptp.ptp(m, q0, q1, t).duration
-
-
-def lin_time(
-    length_mm: float, angle_deg: float, vel_m_s: float, ori_deg_s: float, scale: float = 1.0
-) -> float:
-    """LIN of ``length_mm`` turning ``angle_deg``: the slower of the path's and the orientation's
-    trapezoids (override ``scale``: speeds × scale, accelerations × scale²)."""
-    tp = ptp.axis_time(length_mm, vel_m_s * 1000.0 * scale, ACC_CP * 1000.0 * scale * scale)
-    to = ptp.axis_time(angle_deg, ori_deg_s * scale, ACC_ORI * scale * scale)
-    return max(tp, to)
-
-
-def _bisect(f, target: float, lo: float, hi: float) -> float:
-    """The largest x in lo..hi with f(x) >= target for a decreasing f (hi when even f(hi) is slower)."""
-    if f(hi) >= target:
-        return hi
-    for _ in range(50):
-        mid = 0.5 * (lo + hi)
-        if f(mid) >= target:
-            lo = mid
-        else:
-            hi = mid
-    return lo
-
-
-def rotation_angle_deg(r0: np.ndarray, r1: np.ndarray) -> float:
-    c = (np.trace(r0.T @ r1) - 1.0) / 2.0
-    return math.degrees(math.acos(max(-1.0, min(1.0, c))))
+        out.setdefault(at[int(round(w.t / key_s))], []).append(w)
+    return sorted(out.items())
 
 
 # ---------------------------------------------------------------------------------------- program
 
 
-def handshakes(times: dict[str, list[float]], robot: str, k: int) -> dict[str, int]:
-    """Before the move into point ``k`` of ``robot`` (points 1.. after the start; ``times[r][0]`` the
-    start): per other robot, how many of its points the plan had reached when this move starts."""
-    t = times[robot][k - 1]
+def handshakes(times: dict[str, list[float]], robot: str, t: float) -> dict[str, int]:
+    """Before a move of ``robot`` starting at plan time ``t``: per other robot, how many of its
+    progress points (``times[r][0]`` is the start, not counted) the plan had reached by then."""
     return {peer: sum(1 for s in ts[1:] if s <= t + 1e-6) for peer, ts in times.items() if peer != robot}
 
 
 def build(
-    robots: dict[str, Robot], waypoints: dict[str, list[Waypoint]], where: str, warning: str | None = None
+    robots: dict[str, Robot],
+    trajs: dict[str, Trajectory],
+    waypoints: dict[str, list[Waypoint]],
+    where: str,
+    warning: str | None = None,
+    key_s: float = KEY_S,
 ) -> dict[str, Program]:
-    """Every robot's :class:`Program` from its waypoints (``robots``: the cell's robots by id)."""
-    merged = {rid: _merged(wps) for rid, wps in waypoints.items()}
-    times = {rid: [w.t for w, _ in m] for rid, m in merged.items()}
+    """Every robot's :class:`Program` from its trajectory (``robots``: the cell's robots by id)."""
+    progress = {rid: progress_keys(trajs[rid], waypoints[rid], key_s) for rid in trajs}
+    times = {rid: [float(trajs[rid].times[k]) for k, _ in pk] for rid, pk in progress.items()}
     out = {}
-    for rid, m in merged.items():
+    for rid, traj in trajs.items():
         robot = robots[rid]
         if robot.model is None:
             raise InputError(
@@ -299,20 +209,21 @@ def build(
             )
         if robot.io is None:
             raise InputError(f"{where}: robot {rid} has no io map in the cell (docs/cell.md, I/O map)")
-        wps = [w for w, _ in m]
-        axes = joints_at(robot, wps, where)
-        n = len(wps) - 1
+        n = len(progress[rid]) - 1
         if n > robot.io.progress_out.max_count:
             raise InputError(
-                f"{where}: robot {rid} has {n} points but its progress_out counts to "
+                f"{where}: robot {rid} has {n} progress points but its progress_out counts to "
                 f"{robot.io.progress_out.max_count}: give it more signals"
             )
-        track = robot.track
+        axes = axes_of(traj)
+        count_at = {k: c for c, (k, _) in enumerate(progress[rid])}
+        wps_at = dict(progress[rid])
         points, steps = [], []
         waited = dict.fromkeys(robots, 0)
         on: set[str] = set()
-        for k in range(1, len(wps)):
-            for peer, c in handshakes(times, rid, k).items():
+        for k in range(1, len(traj.times)):
+            t0, t1 = float(traj.times[k - 1]), float(traj.times[k])
+            for peer, c in handshakes(times, rid, t0).items():
                 if c > waited.get(peer, 0):
                     if peer not in robot.io.peer_progress_in:
                         raise InputError(
@@ -321,35 +232,30 @@ def build(
                         )
                     steps.append(WaitPeer(peer, c))
                     waited[peer] = c
-            w0, w1 = wps[k - 1], wps[k]
-            q0, q1 = axes[k - 1], axes[k]
-            plan_s = w1.t - w0.t
-            name = f"P{k}"
-            labels = m[k][1]
-            if float(np.max(np.abs(q1 - q0))) < 1e-6:
-                steps.append(Dwell(round(plan_s, 3)))
+            if float(np.max(np.abs(axes[k] - axes[k - 1]))) < 1e-6:
+                steps.append(Dwell(round(t1 - t0, 6)))
             else:
-                straight = (
-                    any(lab in LIN_LABELS for lab in labels)
-                    and abs(q1[6] - q0[6]) < 0.5
-                    and set(_active(w0)) == set(_active(w1))
-                    and _active(w1)
-                )
-                cell_tcp = arm_model.base_frame(robot, q1[6]) @ tcp(robot.model, q1)
-                steps.extend(_move(robot, track, q0, q1, plan_s, name, points, bool(straight), cell_tcp))
-            for g in sorted(_active(w1)) if "grip" in labels else ():
-                steps.append(Output(robot.io.grippers[g], True, g))
-                on.add(g)
-            if "release" in labels:
-                for g in sorted(on & set(_active(w1))):
-                    steps.append(Output(robot.io.grippers[g], False, g))
-                    on.discard(g)
-            steps.append(Publish(k))
+                name = f"P{k}"
+                points.append(Point(name, tuple(float(v) for v in axes[k])))
+                steps.append(Move(name, round(t1 - t0, 6)))
+            if k in count_at:
+                here = wps_at[k]
+                labels = {w.label for w in here}
+                active = set().union(*(_active(w) for w in here))
+                if "grip" in labels:
+                    for g in sorted(active):
+                        steps.append(Output(robot.io.grippers[g], True, g))
+                        on.add(g)
+                if "release" in labels:
+                    for g in sorted(on & active):
+                        steps.append(Output(robot.io.grippers[g], False, g))
+                        on.discard(g)
+                steps.append(Publish(count_at[k]))
         b0 = arm_model.base_frame(robot, 0.0)
         out[rid] = Program(
             rid,
             robot.model,
-            track,
+            robot.track,
             robot.io,
             tuple(float(v) for v in axes[0]),
             frame_of(np.linalg.inv(b0)),
@@ -361,25 +267,91 @@ def build(
     return out
 
 
-def _move(
-    robot: Robot, track: Track, q0, q1, plan_s: float, name: str, points: list, straight: bool, cell_tcp
-) -> list[Step]:
-    model = robot.model
-    if straight:
-        p0, p1 = tcp(model, q0), tcp(model, q1)
-        length = float(np.linalg.norm(p1[:3, 3] - p0[:3, 3]))
-        angle = rotation_angle_deg(p0[:3, :3], p1[:3, :3])
-        k = _bisect(lambda s: lin_time(length, angle, VEL_CP_MAX * s, VEL_ORI_MAX * s), plan_s, 0.005, 1.0)
-        vel, ori = round(VEL_CP_MAX * k, 4), round(VEL_ORI_MAX * k, 3)
-        points.append(Point(name, tuple(float(v) for v in q1), frame_of(cell_tcp)))
-        steps: list[Step] = [Move(name, Motion.LIN, vel, ori)]
-        took = lin_time(length, angle, vel, ori)
-    else:
-        pct = _bisect(lambda p: ptp_time(model, track, q0, q1, p), plan_s, MIN_VEL_PCT, 100.0)
-        pct = round(pct, 2)
-        points.append(Point(name, tuple(float(v) for v in q1)))
-        steps = [Move(name, Motion.PTP, pct)]
-        took = ptp_time(model, track, q0, q1, pct)
-    if plan_s - took > 0.0015:  # slower than the slowest speed: the rest is a dwell
-        steps.append(Dwell(round(plan_s - took, 3)))
-    return steps
+# ---------------------------------------------------------------------------------------- limits
+
+
+@dataclass(frozen=True)
+class LimitVerdict:
+    """The plan's motion asks more of an axis than the model gives: ``need`` against ``limit``
+    (deg/s or mm/s for a speed, deg/s² or mm/s² for an acceleration) at plan time ``t``."""
+
+    robot: str
+    axis: str
+    t: float
+    kind: str  # "speed" | "acceleration"
+    need: float
+    limit: float
+
+    def __str__(self) -> str:
+        unit = ("mm" if self.axis == "E1" else "deg") + ("/s" if self.kind == "speed" else "/s²")
+        return (
+            f"robot {self.robot} {self.axis} at {self.t:.2f} s needs {self.kind} {self.need:.0f} {unit}, "
+            f"the model's limit is {self.limit:.0f} {unit}"
+        )
+
+
+def limits_of(prog: Program) -> tuple[np.ndarray, np.ndarray]:
+    """Per axis A1..A6, E1: top speed and acceleration (deg/s, deg/s²; mm/s, mm/s²)."""
+    speed = [j.speed_deg_s for j in prog.model.joints] + [prog.track.speed_mm_s]
+    accel = [j.accel_deg_s2 for j in prog.model.joints] + [prog.track.accel_mm_s2]
+    return np.array(speed), np.array(accel)
+
+
+def motion_runs(prog: Program) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The program's timed spline blocks: per block the plan times of its points (the moves' and
+    dwells' seconds from the start: the plan's timing, no waits) and the axes at them."""
+    runs = []
+    now = 0.0
+    q = np.asarray(prog.start, float)
+    t, qs = [now], [q]
+    for s in prog.steps:
+        if isinstance(s, Move):
+            q = np.asarray(prog.point(s.point).axes, float)
+            now += s.seconds
+            t.append(now)
+            qs.append(q)
+        elif isinstance(s, Dwell | WaitPeer):
+            if len(t) > 1:
+                runs.append((np.array(t), np.array(qs)))
+            now += s.seconds if isinstance(s, Dwell) else 0.0
+            t, qs = [now], [q]
+    if len(t) > 1:
+        runs.append((np.array(t), np.array(qs)))
+    return runs
+
+
+def limit_verdicts(prog: Program) -> list[LimitVerdict]:
+    """Every segment whose axis speed exceeds the model's, and every point whose velocity change the
+    axis cannot make within the shorter of its two segments (a block starts and ends at rest: the
+    controller stops at a WAIT); the worst axis of each, at its plan time."""
+    speed, accel = limits_of(prog)
+    out = []
+    for t, q in motion_runs(prog):
+        dt = np.diff(t)
+        v = np.diff(q, axis=0) / dt[:, None]
+        ratio = np.abs(v) / speed
+        for i in np.nonzero(ratio.max(axis=1) > 1.0 + 1e-9)[0]:
+            j = int(np.argmax(ratio[i]))
+            out.append(LimitVerdict(prog.robot, AXIS_NAMES[j], float(t[i]), "speed", abs(v[i, j]), speed[j]))
+        vv = np.vstack([np.zeros(7), v, np.zeros(7)])
+        window = np.minimum(np.concatenate([[np.inf], dt]), np.concatenate([dt, [np.inf]]))
+        need = np.abs(np.diff(vv, axis=0)) / window[:, None]
+        ar = need / accel
+        for i in np.nonzero(ar.max(axis=1) > 1.0 + 1e-9)[0]:
+            j = int(np.argmax(ar[i]))
+            out.append(
+                LimitVerdict(prog.robot, AXIS_NAMES[j], float(t[i]), "acceleration", need[i, j], accel[j])
+            )
+    return sorted(out, key=lambda v: v.t)
+
+
+def corner_deviation(prog: Program) -> float:
+    """The largest joint deviation (deg or mm) of rounding each point's velocity change at the axis's
+    full acceleration, |Δv|²/(8a): how far a controller that cannot step its speed leaves the points."""
+    _, accel = limits_of(prog)
+    worst = 0.0
+    for t, q in motion_runs(prog):
+        v = np.diff(q, axis=0) / np.diff(t)[:, None]
+        dv = np.diff(np.vstack([np.zeros(7), v, np.zeros(7)]), axis=0)
+        worst = max(worst, float((dv**2 / (8 * accel)).max()))
+    return worst
