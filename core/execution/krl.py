@@ -1,0 +1,276 @@
+"""KUKA KRL (KSS 8.x) per robot: ``<name>.src`` (the motions, outputs and handshakes) and ``<name>.dat``
+(every point, the base and tool frames), and the checker every written file passes.
+
+Conventions: ``DEF``/``END`` and ``DEFDAT``/``ENDDAT``; ``$BASE = BASE_CELL`` (the cell's frame in the
+robot's $WORLD) and ``$TOOL = TOOL_BAR`` (the gripper bar's middle); every target is an ``E6AXIS``
+(A1..A6, E1 the track); the motion is ``SPLINE`` blocks of ``SPTP`` segments in a ``TIME_BLOCK`` (each
+segment's part its plan seconds) under ``$VEL_AXIS[1..6]`` / ``$VEL_EXTAX[1]`` 100 % (the local
+``PLY_VEL``, the ceiling the timing must stay under); outputs reached inside a block are path
+triggers; the handshakes are the
+counter on ``$OUT[progress_out]`` (``SIGNAL PROGRESS``) and ``WAIT FOR PEER_<ROBOT> >= n`` on the peer's
+counter wired to ``$IN[peer_progress_in]``. Machine data the replay needs and a controller already has
+(the model, E1's range, speed, acceleration and direction) are ``;PLYTEAM`` comment lines of the ``.dat``.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+from ..base.errors import InputError
+from ..robot.model import JOINTS
+from .program import TOOL, Dwell, Move, Output, Program, Publish, WaitPeer
+
+#: the most lines a generated file may have (an assumption: keep a program editable on the pendant)
+LINE_BUDGET = 60_000
+IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]{0,23}$")  # KRL names: at most 24 characters
+
+
+def module_name(robot: str) -> str:
+    name = "PLY_" + re.sub(r"[^A-Za-z0-9_]", "_", robot).upper()
+    return name[:24]
+
+
+def _f(v: float, nd: int = 4) -> str:
+    s = f"{v:.{nd}f}".rstrip("0").rstrip(".")
+    return "0" if s in ("-0", "") else s
+
+
+def _frame(v) -> str:
+    return "{" + ",".join(f"{k} {_f(x)}" for k, x in zip("XYZABC", v, strict=True)) + "}"
+
+
+def _axis(axes) -> str:
+    parts = [f"{j} {_f(a)}" for j, a in zip(JOINTS, axes[:6], strict=True)]
+    parts += [f"E1 {_f(axes[6])}"] + [f"E{k} 0" for k in range(2, 7)]
+    return "{" + ",".join(parts) + "}"
+
+
+def header(prog: Program, plan_name: str) -> list[str]:
+    lines = [f";plyteam export of plan {plan_name!r}: robot {prog.robot} ({prog.model.name})"]
+    if prog.warning:
+        lines.append(f";WARNING: {prog.warning}")
+    return lines
+
+
+def _trigger(s: Output | Publish) -> str:
+    if isinstance(s, Output):
+        return (
+            f"TRIGGER WHEN PATH = 0 DELAY = 0 DO $OUT[{s.number}] = {'TRUE' if s.on else 'FALSE'} "
+            f"PRIO = -1 ;{s.gripper} {'on' if s.on else 'off'}"
+        )
+    return f"TRIGGER WHEN PATH = 0 DELAY = 0 DO PROGRESS = {s.count} PRIO = -1"
+
+
+def _plain(s: Output | Publish) -> str:
+    if isinstance(s, Output):
+        return f"$OUT[{s.number}] = {'TRUE' if s.on else 'FALSE'} ;{s.gripper} {'on' if s.on else 'off'}"
+    return f"PROGRESS = {s.count}"
+
+
+def write_src(prog: Program, plan_name: str) -> str:
+    """The motion as SPLINE blocks of timed SPTP segments (``TIME_BLOCK``: each segment the plan's
+    time), a block between two handshakes or dwells; the outputs and the progress counter of a point
+    reached inside a block are path triggers at that point (``TRIGGER WHEN PATH = 0``)."""
+    name = module_name(prog.robot)
+    io = prog.io
+    out = ["&ACCESS RVP", "&REL 1", f"DEF {name}()", *header(prog, plan_name)]
+    out.append(f"SIGNAL PROGRESS $OUT[{io.progress_out.first}] TO $OUT[{io.progress_out.last}]")
+    for peer, rng in sorted(io.peer_progress_in.items()):
+        out.append(f"SIGNAL PEER_{module_name(peer)[4:]} $IN[{rng.first}] TO $IN[{rng.last}]")
+    out += [
+        "$BASE = BASE_CELL",
+        "$TOOL = TOOL_BAR",
+        "FOR I = 1 TO 6",
+        "  $ACC_AXIS[I] = 100",
+        "ENDFOR",
+        "$ACC_EXTAX[1] = 100",
+        "PROGRESS = 0",
+    ]
+    for g, n in sorted(io.grippers.items(), key=lambda x: x[1]):
+        out.append(f"$OUT[{n}] = FALSE ;{g} off")
+    out += ["PLY_VEL(10)", "PTP XHOME", "PLY_VEL(100)"]
+    block: list[float] = []
+    steps = prog.steps
+    i = 0
+    while i < len(steps):
+        s = steps[i]
+        if isinstance(s, Move):
+            if not block:
+                out += ["SPLINE", "  TIME_BLOCK START"]
+            j = i + 1
+            while j < len(steps) and isinstance(steps[j], Output | Publish):
+                out.append("  " + _trigger(steps[j]))
+                j += 1
+            out += [f"  SPTP X{s.point}", f"  TIME_BLOCK PART = {_f(s.seconds, 6)}"]
+            block.append(s.seconds)
+            i = j
+            continue
+        if block:
+            out += [f"  TIME_BLOCK END = {_f(sum(block), 6)}", "ENDSPLINE"]
+            block = []
+        if isinstance(s, Dwell):
+            out.append(f"WAIT SEC {_f(s.seconds, 6)}")
+        elif isinstance(s, Output | Publish):
+            out.append(_plain(s))
+        elif isinstance(s, WaitPeer):
+            out.append(f"WAIT FOR PEER_{module_name(s.peer)[4:]} >= {s.count}")
+        i += 1
+    if block:
+        out += [f"  TIME_BLOCK END = {_f(sum(block), 6)}", "ENDSPLINE"]
+    out += [
+        "END",
+        "",
+        "DEF PLY_VEL(PCT:IN)",
+        "DECL REAL PCT",
+        "DECL INT K",
+        "FOR K = 1 TO 6",
+        "  $VEL_AXIS[K] = PCT",
+        "ENDFOR",
+        "$VEL_EXTAX[1] = PCT",
+        "END",
+    ]
+    return "\n".join(out) + "\n"
+
+
+def write_dat(prog: Program, plan_name: str) -> str:
+    name = module_name(prog.robot)
+    t = prog.track
+    out = ["&ACCESS RVP", "&REL 1", f"DEFDAT {name}", *header(prog, plan_name)]
+    out.append(f";PLYTEAM MODEL {prog.model.name}")
+    out.append(f";PLYTEAM E1 {_f(t.min_mm)} {_f(t.max_mm)} {_f(t.speed_mm_s)} {_f(t.accel_mm_s2)}")
+    out.append(";PLYTEAM E1DIR " + " ".join(_f(v, 9) for v in prog.e1_dir))
+    for peer in sorted(prog.io.peer_progress_in):
+        out.append(f";PLYTEAM PEER {module_name(peer)[4:]} {peer}")
+    for g, n in sorted(prog.io.grippers.items(), key=lambda x: x[1]):
+        out.append(f";PLYTEAM GRIPPER {n} {g}")
+    out.append("DECL INT I")
+    out.append(f"DECL FRAME BASE_CELL={_frame(prog.base)}")
+    out.append(f"DECL FRAME TOOL_BAR={_frame(TOOL)}")
+    out.append(f"DECL E6AXIS XHOME={_axis(prog.start)}")
+    for p in prog.points:
+        out.append(f"DECL E6AXIS X{p.name}={_axis(p.axes)}")
+    out.append("ENDDAT")
+    return "\n".join(out) + "\n"
+
+
+@dataclass(frozen=True)
+class Finding:
+    file: str
+    line: int
+    problem: str
+
+    def __str__(self) -> str:
+        return f"{self.file}:{self.line}: {self.problem}"
+
+
+_DECL = re.compile(r"^DECL (E6AXIS|E6POS|FRAME|INT|REAL) (\w+)(?:=\{(.*)\})?$")
+_MOVE = re.compile(r"^(PTP|SPTP) (\w+)$")
+
+
+def _values(body: str) -> dict[str, float]:
+    out = {}
+    for part in body.split(","):
+        k, v = part.strip().split(" ", 1)
+        out[k] = float(v)
+    return out
+
+
+def check(src: str, dat: str, model, track, names: tuple[str, str] = ("src", "dat")) -> list[Finding]:
+    """Every problem of a generated pair: unbalanced DEF/END (or DEFDAT/ENDDAT), a point used but not
+    declared, a motion before any speed, an axis value outside its range, a file over the line budget."""
+    fs, fd = names
+    found: list[Finding] = []
+    for text, fname, opener, closer in ((src, fs, "DEF ", "END"), (dat, fd, "DEFDAT ", "ENDDAT")):
+        lines = text.splitlines()
+        if len(lines) > LINE_BUDGET:
+            found.append(Finding(fname, len(lines), f"{len(lines)} lines, over the budget of {LINE_BUDGET}"))
+        depth = 0
+        for i, raw in enumerate(lines, 1):
+            s = raw.split(";", 1)[0].strip()
+            if s.startswith(opener):
+                if depth:
+                    found.append(Finding(fname, i, f"{opener.strip()} inside an open {opener.strip()}"))
+                depth += 1
+            elif s == closer:
+                if not depth:
+                    found.append(Finding(fname, i, f"{closer} without {opener.strip()}"))
+                depth = max(0, depth - 1)
+        if depth:
+            found.append(Finding(fname, len(lines), f"{opener.strip()} without {closer}"))
+    declared: dict[str, tuple[str, dict[str, float]]] = {}
+    for i, raw in enumerate(dat.splitlines(), 1):
+        s = raw.split(";", 1)[0].strip()
+        m = _DECL.match(s)
+        if not m:
+            continue
+        kind, name, body = m.groups()
+        if not IDENT.match(name):
+            found.append(Finding(fd, i, f"{name} is not a KRL name (at most 24 characters)"))
+        vals = _values(body) if body else {}
+        declared[name] = (kind, vals)
+        if kind in ("E6AXIS", "E6POS"):
+            for j in model.joints if kind == "E6AXIS" else ():
+                if not j.holds(vals.get(j.name, float("nan")), 1e-3):
+                    found.append(
+                        Finding(
+                            fd, i, f"{name}: {j.name} {vals.get(j.name)} outside {j.min_deg:g}..{j.max_deg:g}"
+                        )
+                    )
+            e1 = vals.get("E1", float("nan"))
+            if not track.min_mm - 1e-3 <= e1 <= track.max_mm + 1e-3:
+                found.append(Finding(fd, i, f"{name}: E1 {e1} outside {track.min_mm:g}..{track.max_mm:g} mm"))
+    speed = False
+    spline = timed = False
+    for i, raw in enumerate(src.splitlines(), 1):
+        s = raw.split(";", 1)[0].strip()
+        if s.startswith("PLY_VEL("):
+            pct = float(s[8:-1])
+            speed = 0 < pct <= 100
+            if not speed:
+                found.append(Finding(fs, i, f"PTP speed {pct} % outside 0..100"))
+        elif s == "SPLINE":
+            if spline:
+                found.append(Finding(fs, i, "SPLINE inside an open SPLINE"))
+            spline = True
+        elif s == "ENDSPLINE":
+            if not spline or timed:
+                found.append(Finding(fs, i, "ENDSPLINE without SPLINE or with an open TIME_BLOCK"))
+            spline = False
+        elif s == "TIME_BLOCK START":
+            timed = spline
+            if not spline:
+                found.append(Finding(fs, i, "TIME_BLOCK outside a SPLINE block"))
+        elif s.startswith("TIME_BLOCK PART = ") and float(s.split("=")[1]) <= 0:
+            found.append(Finding(fs, i, "a TIME_BLOCK PART must be positive"))
+        elif s.startswith("TIME_BLOCK END"):
+            timed = False
+        elif s.startswith("WAIT") and spline:
+            found.append(Finding(fs, i, "WAIT inside a SPLINE block"))
+        m = _MOVE.match(s)
+        if m:
+            kind, point = m.groups()
+            if not speed:
+                found.append(Finding(fs, i, f"{kind} {point} without a speed set before it"))
+            if (kind == "SPTP") != spline:
+                found.append(
+                    Finding(
+                        fs, i, f"{kind} {point} {'outside' if kind == 'SPTP' else 'inside'} a SPLINE block"
+                    )
+                )
+            if point not in declared or declared[point][0] != "E6AXIS":
+                found.append(Finding(fs, i, f"{kind} {point}: no E6AXIS {point} declared in the .dat"))
+    if spline:
+        found.append(Finding(fs, len(src.splitlines()), "SPLINE without ENDSPLINE"))
+    for i, raw in enumerate(src.splitlines(), 1):
+        if "WAIT SEC" not in raw:
+            continue
+        if float(raw.split("WAIT SEC", 1)[1].split(";")[0]) < 0:
+            found.append(Finding(fs, i, "negative WAIT SEC"))
+    return found
+
+
+def checked(src: str, dat: str, prog: Program, names: tuple[str, str]) -> None:
+    found = check(src, dat, prog.model, prog.track, names)
+    if found:
+        raise InputError(f"KRL check failed: {found[0]} ({len(found)} problems)")

@@ -1,0 +1,357 @@
+"""The per-robot program as data: timed joint points, gripper outputs and handshakes.
+
+Built from each robot's trajectory (``core.motion.trajectory``, the very motion the Blender rig and the
+checks evaluate): every key of the rig is a point ``P<k>`` (rig joints mapped to KUKA's A1..A6 by
+``core.motion.kinematics.kuka_of_rig``, E1 the carriage), and the move into it is a joint spline
+segment (``SPTP``) timed to the key's interval (a ``TIME_BLOCK`` part): the program follows the plan's
+timing instead of moving rest to rest. Where the pose does not change the program dwells (``WAIT
+SEC``: process time such as the vacuum build-up or the drape, never an ordering).
+
+The rig keys the timeline's waypoints and, on a carry, every key step between them; the waypoints are
+the program's *progress points*: after each the robot publishes how many it has reached.
+
+Handshakes (:func:`handshakes`): before a move that starts at plan time t a robot waits until every
+other robot has reached all its progress points the plan had reached by t. So two motions run at the
+same time only where their plan intervals overlap, whatever the speed override: the team's common
+carry (both robots' waypoints share their times: a rendezvous at every one), the shared table and every
+phase pair the plan keeps apart (they never overlap in the plan) keep the plan's order.
+
+Joint limits (:func:`limit_verdicts`): a segment whose axis speed, or a point whose velocity change,
+is beyond the model's limits cannot be run at the plan's timing; that is the plan's fault and the export
+refuses it (``--force`` writes it with the warning).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+
+from ..analysis import arm, arm_model
+from ..base.errors import InputError
+from ..inputs.cell import Robot
+from ..inputs.io_map import RobotIo
+from ..motion.kinematics import kuka_of_rig
+from ..motion.timeline import Waypoint
+from ..motion.trajectory import Trajectory
+from ..robot.kinematics import fk
+from ..robot.model import JOINTS, ArmModel, Track
+
+#: KSS 8.x interpolation cycle (s): the trajectories are sampled at it
+CYCLE_S = 0.012
+#: the export keys the rig's motion every KEY_S seconds (the rig's frame for the export; the video's
+#: frame, 0.83 s at 24 fps and 20x, would move each waypoint by up to 0.42 s)
+KEY_S = 0.1
+#: the tool: the bar's middle STACK_MM out along the flange's X (docs/execution.md)
+TOOL = (arm.STACK_MM, 0.0, 0.0, 0.0, 0.0, 0.0)
+AXIS_NAMES = (*JOINTS, "E1")
+
+
+class Motion(StrEnum):
+    SPTP = "SPTP"
+
+
+@dataclass(frozen=True)
+class Point:
+    """A target: axes A1..A6 (deg), E1 (mm)."""
+
+    name: str
+    axes: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Move:
+    """A timed joint spline segment into ``point`` taking ``seconds`` at 100 % override."""
+
+    point: str
+    seconds: float
+    motion: Motion = Motion.SPTP
+
+
+@dataclass(frozen=True)
+class Dwell:
+    seconds: float
+
+
+@dataclass(frozen=True)
+class Output:
+    number: int
+    on: bool
+    gripper: str
+
+
+@dataclass(frozen=True)
+class Publish:
+    count: int
+
+
+@dataclass(frozen=True)
+class WaitPeer:
+    peer: str
+    count: int
+
+
+Step = Move | Dwell | Output | Publish | WaitPeer
+
+
+@dataclass(frozen=True)
+class Program:
+    robot: str
+    model: ArmModel
+    track: Track
+    io: RobotIo
+    start: tuple[float, ...]  # the axes before the first move (the home point)
+    base: tuple[float, ...]  # BASE_CELL: the cell's frame in the robot's $WORLD (ROBROOT at E1 = 0)
+    e1_dir: tuple[float, float, float]  # E1's direction in $WORLD: ROBROOT at E1 = a is $WORLD + a·e1_dir
+    points: tuple[Point, ...]
+    steps: tuple[Step, ...]
+    warning: str | None = None  # --force: the plan's motion check was not clean
+
+    def point(self, name: str) -> Point:
+        return self.points[self.index[name]]
+
+    @property
+    def index(self) -> dict[str, int]:
+        got = self.__dict__.get("_index")
+        if got is None:
+            got = {p.name: i for i, p in enumerate(self.points)}
+            object.__setattr__(self, "_index", got)
+        return got
+
+
+# ---------------------------------------------------------------------------------------- frames
+
+
+def abc_of(r: np.ndarray) -> tuple[float, float, float]:
+    """KUKA's A, B, C (deg) of a rotation: R = Rz(A)·Ry(B)·Rx(C)."""
+    b = math.asin(max(-1.0, min(1.0, -r[2, 0])))
+    if abs(math.cos(b)) > 1e-9:
+        a, c = math.atan2(r[1, 0], r[0, 0]), math.atan2(r[2, 1], r[2, 2])
+    else:
+        a, c = math.atan2(-r[0, 1], r[1, 1]), 0.0
+    return math.degrees(a), math.degrees(b), math.degrees(c)
+
+
+def matrix_of(frame) -> np.ndarray:
+    """4×4 of (x, y, z, A, B, C)."""
+    x, y, z, a, b, c = (float(v) for v in frame)
+    a, b, c = math.radians(a), math.radians(b), math.radians(c)
+    ca, sa, cb, sb, cc, sc = math.cos(a), math.sin(a), math.cos(b), math.sin(b), math.cos(c), math.sin(c)
+    m = np.eye(4)
+    m[:3, :3] = (
+        np.array([[ca, -sa, 0], [sa, ca, 0], [0, 0, 1.0]])
+        @ np.array([[cb, 0, sb], [0, 1.0, 0], [-sb, 0, cb]])
+        @ np.array([[1.0, 0, 0], [0, cc, -sc], [0, sc, cc]])
+    )
+    m[:3, 3] = (x, y, z)
+    return m
+
+
+def frame_of(m: np.ndarray) -> tuple[float, ...]:
+    return (*(float(v) for v in m[:3, 3]), *abc_of(m[:3, :3]))
+
+
+def tcp(model: ArmModel, axes) -> np.ndarray:
+    """The TCP (bar middle) in the robot's base frame for joints A1..A6."""
+    return fk(model, np.asarray(axes, float)[:6]) @ matrix_of(TOOL)
+
+
+# ---------------------------------------------------------------------------------------- points
+
+
+def _active(w: Waypoint) -> set[str]:
+    return {g for g in w.contacts if g not in w.passive}
+
+
+def axes_of(traj: Trajectory) -> np.ndarray:
+    """(K, 7) A1..A6 (deg) and E1 (mm) at every key of the trajectory."""
+    return np.hstack([kuka_of_rig(traj.q), 1000.0 * traj.carriage[:, None]])
+
+
+def progress_keys(traj: Trajectory, wps: list[Waypoint], key_s: float) -> list[tuple[int, list[Waypoint]]]:
+    """The keys that are waypoints (as the rig keys them: at the frame of their time), each with the
+    waypoints keyed there, in time order; the first is the start."""
+    at = {int(round(t / key_s)): k for k, t in enumerate(traj.times)}
+    out: dict[int, list[Waypoint]] = {}
+    for w in wps:
+        out.setdefault(at[int(round(w.t / key_s))], []).append(w)
+    return sorted(out.items())
+
+
+# ---------------------------------------------------------------------------------------- program
+
+
+def handshakes(times: dict[str, list[float]], robot: str, t: float) -> dict[str, int]:
+    """Before a move of ``robot`` starting at plan time ``t``: per other robot, how many of its
+    progress points (``times[r][0]`` is the start, not counted) the plan had reached by then."""
+    return {peer: sum(1 for s in ts[1:] if s <= t + 1e-6) for peer, ts in times.items() if peer != robot}
+
+
+def build(
+    robots: dict[str, Robot],
+    trajs: dict[str, Trajectory],
+    waypoints: dict[str, list[Waypoint]],
+    where: str,
+    warning: str | None = None,
+    key_s: float = KEY_S,
+) -> dict[str, Program]:
+    """Every robot's :class:`Program` from its trajectory (``robots``: the cell's robots by id)."""
+    progress = {rid: progress_keys(trajs[rid], waypoints[rid], key_s) for rid in trajs}
+    times = {rid: [float(trajs[rid].times[k]) for k, _ in pk] for rid, pk in progress.items()}
+    out = {}
+    for rid, traj in trajs.items():
+        robot = robots[rid]
+        if robot.model is None:
+            raise InputError(
+                f"{where}: robot {rid} names no model in the cell: a robot program needs the real arm"
+            )
+        if robot.io is None:
+            raise InputError(f"{where}: robot {rid} has no io map in the cell (docs/cell.md, I/O map)")
+        n = len(progress[rid]) - 1
+        if n > robot.io.progress_out.max_count:
+            raise InputError(
+                f"{where}: robot {rid} has {n} progress points but its progress_out counts to "
+                f"{robot.io.progress_out.max_count}: give it more signals"
+            )
+        axes = axes_of(traj)
+        count_at = {k: c for c, (k, _) in enumerate(progress[rid])}
+        wps_at = dict(progress[rid])
+        points, steps = [], []
+        waited = dict.fromkeys(robots, 0)
+        on: set[str] = set()
+        for k in range(1, len(traj.times)):
+            t0, t1 = float(traj.times[k - 1]), float(traj.times[k])
+            for peer, c in handshakes(times, rid, t0).items():
+                if c > waited.get(peer, 0):
+                    if peer not in robot.io.peer_progress_in:
+                        raise InputError(
+                            f"{where}: robot {rid} must wait for robot {peer} but its io map has no "
+                            f"peer_progress_in for {peer}"
+                        )
+                    steps.append(WaitPeer(peer, c))
+                    waited[peer] = c
+            if float(np.max(np.abs(axes[k] - axes[k - 1]))) < 1e-6:
+                steps.append(Dwell(round(t1 - t0, 6)))
+            else:
+                name = f"P{k}"
+                points.append(Point(name, tuple(float(v) for v in axes[k])))
+                steps.append(Move(name, round(t1 - t0, 6)))
+            if k in count_at:
+                here = wps_at[k]
+                labels = {w.label for w in here}
+                active = set().union(*(_active(w) for w in here))
+                if "grip" in labels:
+                    for g in sorted(active):
+                        steps.append(Output(robot.io.grippers[g], True, g))
+                        on.add(g)
+                if "release" in labels:
+                    for g in sorted(on & active):
+                        steps.append(Output(robot.io.grippers[g], False, g))
+                        on.discard(g)
+                steps.append(Publish(count_at[k]))
+        b0 = arm_model.base_frame(robot, 0.0)
+        out[rid] = Program(
+            rid,
+            robot.model,
+            robot.track,
+            robot.io,
+            tuple(float(v) for v in axes[0]),
+            frame_of(np.linalg.inv(b0)),
+            tuple(float(v) for v in b0[:3, :3].T @ np.asarray(robot.axis.direction, float)),
+            tuple(points),
+            tuple(steps),
+            warning,
+        )
+    return out
+
+
+# ---------------------------------------------------------------------------------------- limits
+
+
+@dataclass(frozen=True)
+class LimitVerdict:
+    """The plan's motion asks more of an axis than the model gives: ``need`` against ``limit``
+    (deg/s or mm/s for a speed, deg/s² or mm/s² for an acceleration) at plan time ``t``."""
+
+    robot: str
+    axis: str
+    t: float
+    kind: str  # "speed" | "acceleration"
+    need: float
+    limit: float
+
+    def __str__(self) -> str:
+        unit = ("mm" if self.axis == "E1" else "deg") + ("/s" if self.kind == "speed" else "/s²")
+        return (
+            f"robot {self.robot} {self.axis} at {self.t:.2f} s needs {self.kind} {self.need:.0f} {unit}, "
+            f"the model's limit is {self.limit:.0f} {unit}"
+        )
+
+
+def limits_of(prog: Program) -> tuple[np.ndarray, np.ndarray]:
+    """Per axis A1..A6, E1: top speed and acceleration (deg/s, deg/s²; mm/s, mm/s²)."""
+    speed = [j.speed_deg_s for j in prog.model.joints] + [prog.track.speed_mm_s]
+    accel = [j.accel_deg_s2 for j in prog.model.joints] + [prog.track.accel_mm_s2]
+    return np.array(speed), np.array(accel)
+
+
+def motion_runs(prog: Program) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The program's timed spline blocks: per block the plan times of its points (the moves' and
+    dwells' seconds from the start: the plan's timing, no waits) and the axes at them."""
+    runs = []
+    now = 0.0
+    q = np.asarray(prog.start, float)
+    t, qs = [now], [q]
+    for s in prog.steps:
+        if isinstance(s, Move):
+            q = np.asarray(prog.point(s.point).axes, float)
+            now += s.seconds
+            t.append(now)
+            qs.append(q)
+        elif isinstance(s, Dwell | WaitPeer):
+            if len(t) > 1:
+                runs.append((np.array(t), np.array(qs)))
+            now += s.seconds if isinstance(s, Dwell) else 0.0
+            t, qs = [now], [q]
+    if len(t) > 1:
+        runs.append((np.array(t), np.array(qs)))
+    return runs
+
+
+def limit_verdicts(prog: Program) -> list[LimitVerdict]:
+    """Every segment whose axis speed exceeds the model's, and every point whose velocity change the
+    axis cannot make within the shorter of its two segments (a block starts and ends at rest: the
+    controller stops at a WAIT); the worst axis of each, at its plan time."""
+    speed, accel = limits_of(prog)
+    out = []
+    for t, q in motion_runs(prog):
+        dt = np.diff(t)
+        v = np.diff(q, axis=0) / dt[:, None]
+        ratio = np.abs(v) / speed
+        for i in np.nonzero(ratio.max(axis=1) > 1.0 + 1e-9)[0]:
+            j = int(np.argmax(ratio[i]))
+            out.append(LimitVerdict(prog.robot, AXIS_NAMES[j], float(t[i]), "speed", abs(v[i, j]), speed[j]))
+        vv = np.vstack([np.zeros(7), v, np.zeros(7)])
+        window = np.minimum(np.concatenate([[np.inf], dt]), np.concatenate([dt, [np.inf]]))
+        need = np.abs(np.diff(vv, axis=0)) / window[:, None]
+        ar = need / accel
+        for i in np.nonzero(ar.max(axis=1) > 1.0 + 1e-9)[0]:
+            j = int(np.argmax(ar[i]))
+            out.append(
+                LimitVerdict(prog.robot, AXIS_NAMES[j], float(t[i]), "acceleration", need[i, j], accel[j])
+            )
+    return sorted(out, key=lambda v: v.t)
+
+
+def corner_deviation(prog: Program) -> float:
+    """The largest joint deviation (deg or mm) of rounding each point's velocity change at the axis's
+    full acceleration, |Δv|²/(8a): how far a controller that cannot step its speed leaves the points."""
+    _, accel = limits_of(prog)
+    worst = 0.0
+    for t, q in motion_runs(prog):
+        v = np.diff(q, axis=0) / np.diff(t)[:, None]
+        dv = np.diff(np.vstack([np.zeros(7), v, np.zeros(7)]), axis=0)
+        worst = max(worst, float((dv**2 / (8 * accel)).max()))
+    return worst
