@@ -16,7 +16,7 @@ bilinear interpolation in the cell, then onto the surface.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import shapely
@@ -25,6 +25,7 @@ from shapely.geometry import Polygon
 from ..base.errors import InputError
 from ..geometry import meshing
 from ..geometry.surface import TriSurface
+from .energy import Relaxation, relax
 from .steering import warp_along_curve
 from .trim import Trim, bilinear, trim_to_tool
 
@@ -32,6 +33,8 @@ from .trim import Trim, bilinear, trim_to_tool
 ON_SURFACE_MM = 0.05
 #: locking angles (deg) per material class: conservative picture-frame values (docs/plybook.md)
 LOCKING_ANGLE_DEG = {"woven": 40.0, "satin": 45.0, "ncf": 30.0, "ud": 5.0}
+#: how the net is laid: geodesic generators (kinematic) or the least shear energy (core.drape.energy)
+METHODS = ("geodesic", "energy")
 
 
 @dataclass(frozen=True, eq=False)
@@ -112,6 +115,7 @@ class Drape:
     max_height_mm: float  # largest distance of a net node from the surface
     flat: Polygon | None = None  # the flat pattern the drape implies (the trimmed outline when trimmed)
     trim: Trim | None = None  # what was cut at the tool's edge (a drape with ``trim=True``)
+    relaxation: Relaxation | None = None  # the energy drape's record (``method="energy"``)
 
     def node_locked(self, locking_deg: float) -> np.ndarray:
         """(ni, nj) nodes sheared beyond the material's locking angle (the fabric wrinkles there)."""
@@ -382,6 +386,7 @@ def drape_outline(
     where: str = "drape",
     trim: bool = False,
     seed_curve: np.ndarray | None = None,
+    method: str = "geodesic",
 ) -> Drape:
     """Drape the flat ``outline`` (mm) from ``seed`` (its point ``seed_uv``, default the centroid) with
     the warp along ``direction`` on the tool and at ``warp_angle_deg`` from +u in the flat pattern.
@@ -390,8 +395,17 @@ def drape_outline(
     the tool's boundary and reported in ``Drape.trim``; the mesh and ``Drape.flat`` are the trimmed
     ply. The seed may then lie anywhere on the tool, its boundary (a corner) included. Without it such
     an outline is refused, as a ply that does not fit. ``seed_curve``: a polyline on the tool through
-    the seed (world mm) that the warp fibres follow from the seed (steering), oriented by ``direction``."""
+    the seed (world mm) that the warp fibres follow from the seed (steering), oriented by ``direction``.
+    ``method``: ``geodesic`` (generators laid as geodesics) or ``energy`` (the net of least shear energy
+    over the ply's cells, core.drape.energy, started from the geodesic one)."""
     seed = _seed_on_tool(surface, seed, step, where)
+    if method not in METHODS:
+        raise InputError(f"{where}: drape method must be one of {', '.join(METHODS)}, not {method!r}")
+    if method == "energy" and (trim or seed_curve is not None):
+        raise InputError(
+            f"{where}: the energy drape chooses the fibre paths itself; it takes neither 'trim' nor a "
+            "seed curve (use the geodesic drape for those)"
+        )
     if seed_uv is None:
         seed_uv = (
             np.asarray(outline.representative_point().coords[0])
@@ -419,6 +433,9 @@ def drape_outline(
         seed_curve=seed_curve,
         where=where,
     )
+    if method == "energy":
+        relaxed, info = relax(surface, net, outline, where)
+        return replace(_mesh_on_net(surface, outline, relaxed, target_vertices, where), relaxation=info)
     if not trim:
         return _mesh_on_net(surface, outline, net, target_vertices, where)
     trimmed, report = trim_to_tool(surface, outline, net, where)

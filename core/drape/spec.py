@@ -17,7 +17,7 @@ from ..base.errors import InputError
 from ..geometry.surface import TriSurface
 from ..inputs.frames import Frame
 from ..inputs.outline import parse_outline
-from .net import Drape, drape_boundary, drape_outline
+from .net import METHODS, Drape, drape_boundary, drape_outline
 
 KEYS = {
     "seed_mm",
@@ -32,6 +32,7 @@ KEYS = {
     "step_mm",
     "trim",
     "seed_curve_mm",
+    "method",
 }
 
 
@@ -83,6 +84,12 @@ def drape_ply(
             np.asarray(validation.vector(d, "seed_uv", 2, f"{where}: drape", unit="(plybook units)")) * scale
         )
     angle = validation.number(d, "warp_angle_deg", f"{where}: drape", 0.0, lo=-360.0, hi=360.0, unit="deg")
+    method = validation.choice(d, "method", METHODS, f"{where}: drape", "geodesic")
+    if method == "energy" and ("trim" in d or "seed_curve_mm" in d or "boundary_mm" in d):
+        raise InputError(
+            f"{where}: drape 'method' energy chooses the fibre paths itself over a flat 'outline' or 'dxf'; "
+            "it takes no 'trim', 'seed_curve_mm' or 'boundary_mm' (those drape geodesically)"
+        )
     if "boundary_mm" in d:
         if "trim" in d:
             raise InputError(
@@ -123,4 +130,5 @@ def drape_ply(
         where,
         trim,
         curve,
+        method,
     )

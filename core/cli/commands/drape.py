@@ -4,8 +4,9 @@ For a composites engineer who has the tool (STEP, IGES, STL, OBJ, PLY, GLB) and 
 (DXF) with a seed point and fibre direction, but no draping tool: writes the OBJ a plybook ``mesh``
 ply takes (vertices on the tool, UV = flat pattern in mm) and reports the shear. ``--trim`` cuts an
 outline that reaches past the tool's edge (or over a hole) at the tool's boundary and reports what
-was cut; ``--pattern`` writes the flat pattern the drape implies (the cut shape) as a DXF, ``--nodes``
-the net node by node (position, shear, locking).
+was cut; ``--method energy`` lays the net of least shear energy instead of the geodesic one
+(core.drape.energy); ``--pattern`` writes the flat pattern the drape implies (the cut shape) as a DXF,
+``--nodes`` the net node by node (position, shear, locking).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ...base.errors import InputError
-from ...drape.net import LOCKING_ANGLE_DEG
+from ...drape.net import LOCKING_ANGLE_DEG, METHODS
 
 HELP = "drape a flat pattern (DXF) on a tool surface from a seed point and fibre direction (writes an OBJ)"
 
@@ -77,6 +78,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="CSV",
         help="fibre path on the tool that the warp follows from the seed: a text file of 'x, y, z' lines "
         "(mm, the tool file's frame), through the seed",
+    )
+    p.add_argument(
+        "--method",
+        choices=METHODS,
+        default="geodesic",
+        help="geodesic (default): generators laid as geodesics from the seed; energy: the net of least "
+        "shear energy over the ply (started from the geodesic one; no --trim or --seed-curve)",
     )
     p.add_argument(
         "--locking-angle",
@@ -142,6 +150,7 @@ def run(args: argparse.Namespace) -> int:
         where,
         trim=args.trim,
         seed_curve=None if args.seed_curve is None else _read_curve(args.seed_curve),
+        method=args.method,
     )
     t2 = time.perf_counter()
     tri = d.vertices[d.faces]
@@ -166,6 +175,13 @@ def run(args: argparse.Namespace) -> int:
         f"max shear {d.max_shear_deg:.2f} deg; net {ni} x {nj} at {args.step:g} mm; "
         f"drape {t2 - t1:.2f} s (load {t1 - t0:.2f} s)"
     )
+    if d.relaxation is not None:
+        r = d.relaxation
+        print(
+            f"energy drape: shear energy {r.energy:.4g} rad2 (geodesic net {r.energy_start:.4g}) over "
+            f"{r.cells} cells, {r.nodes} nodes moved in {r.iterations} iterations; segments within "
+            f"{r.max_length_error_mm:.1e} mm of the step, nodes within {r.max_off_tool_mm:.1e} mm of the tool"
+        )
     if d.trim is not None:
         t = d.trim
         share = 100 * t.area_mm2 / outline.area
