@@ -82,6 +82,7 @@ def test_a_sheared_net_on_a_plate_relaxes_to_the_square_lattice(plate):
     assert info.max_length_error_mm < 1e-5 and info.max_off_tool_mm < 1e-6
 
 
+@pytest.mark.slow
 def test_energy_drape_of_a_cylinder_is_the_developed_net():
     R, s = 1000.0, 10.0
     cyl = TriSurface(*cylinder_mesh(), edge_mm=25.0)
@@ -310,6 +311,7 @@ def test_plybook_drape_method_is_validated(tmp_path):
     assert out.relaxation is not None and out.relaxation.energy < 1e-20 and out.max_shear_deg < 1e-6
 
 
+@pytest.mark.slow
 def test_cli_drape_method_energy_writes_nodes_with_shear_and_locking(tmp_path, capsys):
     """A 200 x 120 mm outline on a sphere R 300 from the pole, 10 mm step: woven (40 deg) locks nowhere,
     a 2 deg locking angle flags the nodes sheared beyond it (their count from the CSV's own shears)."""
