@@ -305,7 +305,7 @@ def test_plybook_drape_method_is_validated(tmp_path):
         InputError, match=r"ply P1: drape: 'method' must be one of geodesic, energy, not 'min'"
     ):
         drape_ply({**d, "method": "min"}, surface, tmp_path, 1.0, IDENTITY, "ply P1")
-    with pytest.raises(InputError, match=r"ply P1: drape 'method' energy .* takes no 'trim'"):
+    with pytest.raises(InputError, match=r"ply P1: drape .method. energy .* takes no .trim."):
         drape_ply({**d, "method": "energy", "trim": True}, surface, tmp_path, 1.0, IDENTITY, "ply P1")
     out = drape_ply({**d, "method": "energy"}, surface, tmp_path, 1.0, IDENTITY, "ply P1")
     assert out.relaxation is not None and out.relaxation.energy < 1e-20 and out.max_shear_deg < 1e-6
@@ -342,3 +342,24 @@ def test_cli_drape_method_energy_writes_nodes_with_shear_and_locking(tmp_path, c
     with pytest.raises(SystemExit) as e:  # argparse refuses an unknown method
         main([*args, "--method", "kinematic"])
     assert e.value.code == 2
+
+
+@pytest.mark.slow
+def test_energy_drape_of_a_boundary_curve_gives_the_developed_flat_pattern():
+    """The corners of the developed rectangle x 300..900, arc -200..200 on the cylinder R 1000 as a
+    boundary curve on the tool: the least-energy net is the developed lattice, so the flat pattern it
+    implies is the 600 x 400 rectangle about the seed (flat (0, 0) at its centre)."""
+    from plyteam.core.drape.net import drape_boundary
+    from plyteam.core.geometry.meshing import outline_loops
+
+    R = 1000.0
+    cyl = TriSurface(*cylinder_mesh(), edge_mm=25.0)
+    corners = np.array([[300, -200], [900, -200], [900, 200], [300, 200]], float)
+    pts = np.column_stack([corners[:, 0], R * np.sin(corners[:, 1] / R), R * np.cos(corners[:, 1] / R)])
+    d = drape_boundary(cyl, pts, np.array([600.0, 0, R]), np.array([1.0, 0, 0]), 20.0, method="energy")
+    assert d.relaxation is not None and d.relaxation.energy < 1e-5
+    assert d.flat.area == pytest.approx(600 * 400, rel=0.003)
+    assert d.flat.bounds == pytest.approx((-300, -200, 300, 200), abs=1.0)
+    out, _l, _h = outline_loops(d.uv, d.faces)
+    assert out.area == pytest.approx(600 * 400, rel=0.003)
+    assert d.max_shear_deg < 0.05

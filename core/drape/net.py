@@ -452,11 +452,15 @@ def drape_boundary(
     warp_angle_deg: float = 0.0,
     target_vertices: int = 1500,
     where: str = "drape",
+    method: str = "geodesic",
 ) -> Drape:
     """Drape a ply given by its boundary curve on the tool (closed polyline, world mm): the net is laid
     over the region it encloses and the curve is carried back into the net, which gives the flat
-    pattern (the seed at ``seed_uv``, default (0, 0))."""
+    pattern (the seed at ``seed_uv``, default (0, 0)). ``method="energy"``: the least-energy net of the
+    region the geodesic net finds (core.drape.energy), the curve then carried back into that net."""
     seed = _seed_on_tool(surface, seed, step, where)
+    if method not in METHODS:
+        raise InputError(f"{where}: drape method must be one of {', '.join(METHODS)}, not {method!r}")
     pts = np.asarray(boundary, float)
     seg = np.roll(pts, -1, axis=0) - pts
     n = np.maximum(1, np.ceil(np.linalg.norm(seg, axis=1) / (step / 2)).astype(int))
@@ -473,6 +477,16 @@ def drape_boundary(
     reach = int(np.ceil(1.3 * np.linalg.norm(on - seed, axis=1).max() / step)) + 2
     _check_size((-reach, reach), (-reach, reach), step, where)
     net = build_net(surface, seed, direction, step, (-reach, reach), (-reach, reach), seed_uv, warp_uv)
+    outline = _boundary_outline(net, on, where)
+    if method == "geodesic":
+        return _mesh_on_net(surface, outline, net, target_vertices, where)
+    relaxed, info = relax(surface, net, outline, where)
+    outline = _boundary_outline(relaxed, on, where)
+    return replace(_mesh_on_net(surface, outline, relaxed, target_vertices, where), relaxation=info)
+
+
+def _boundary_outline(net: Net, on: np.ndarray, where: str) -> Polygon:
+    """The flat pattern of a boundary curve on the tool: its points carried back into the net."""
     g = _invert(net, on)
     if not np.all(np.isfinite(g)):
         raise InputError(
@@ -483,7 +497,7 @@ def drape_boundary(
     outline = shapely.make_valid(Polygon(uv)) if not Polygon(uv).is_valid else Polygon(uv)
     if not isinstance(outline, Polygon) or outline.area <= 0:
         raise InputError(f"{where}: the boundary curve does not enclose one simple region of the tool")
-    return _mesh_on_net(surface, outline, net, target_vertices, where)
+    return outline
 
 
 def _invert(net: Net, pts: np.ndarray, iters: int = 8) -> np.ndarray:

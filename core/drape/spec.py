@@ -85,10 +85,10 @@ def drape_ply(
         )
     angle = validation.number(d, "warp_angle_deg", f"{where}: drape", 0.0, lo=-360.0, hi=360.0, unit="deg")
     method = validation.choice(d, "method", METHODS, f"{where}: drape", "geodesic")
-    if method == "energy" and ("trim" in d or "seed_curve_mm" in d or "boundary_mm" in d):
+    if method == "energy" and ("trim" in d or "seed_curve_mm" in d):
         raise InputError(
-            f"{where}: drape 'method' energy chooses the fibre paths itself over a flat 'outline' or 'dxf'; "
-            "it takes no 'trim', 'seed_curve_mm' or 'boundary_mm' (those drape geodesically)"
+            f"{where}: drape 'method' energy chooses the fibre paths itself; it takes no 'trim' or "
+            "'seed_curve_mm' (those drape geodesically)"
         )
     if "boundary_mm" in d:
         if "trim" in d:
@@ -109,6 +109,7 @@ def drape_ply(
             float(angle),
             target_vertices,
             where,
+            method,
         )
     trim = validation.boolean(d, "trim", f"{where}: drape", False)
     curve = None
