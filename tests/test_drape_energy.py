@@ -28,7 +28,7 @@ import pytest
 import trimesh
 from plyteam.core.base.errors import InputError
 from plyteam.core.drape import energy
-from plyteam.core.drape.net import build_net, drape_outline
+from plyteam.core.drape.net import build_net, drape_boundary, drape_outline
 from plyteam.core.geometry.meshing import triangulate_polygon
 from plyteam.core.geometry.surface import TriSurface
 from scipy.integrate import cumulative_trapezoid, solve_ivp
@@ -363,3 +363,34 @@ def test_energy_drape_of_a_boundary_curve_gives_the_developed_flat_pattern():
     out, _l, _h = outline_loops(d.uv, d.faces)
     assert out.area == pytest.approx(600 * 400, rel=0.003)
     assert d.max_shear_deg < 0.05
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("method", ["geodesic", "energy"])
+def test_flat_pattern_of_a_polar_cap_matches_the_fishnet_closed_form(sphere, method):
+    """The cut shape of a cap (the circle 60 degrees from the pole, as a boundary curve on the tool):
+    along a generator its flat radius is the arc in steps of the chord, u = s theta / (2 asin(s / 2R));
+    along the 45 degree meridian the net reaches the circle at u = v = t*, theta(t*) = 60 degrees, so the
+    flat pattern is a rounded square, sqrt 2 t* = 488 mm on the diagonal against 524 mm on the axes.
+    Tolerance 1.5 mm: the net's 0.02 degree polar error (0.2 mm of arc) times the flat-to-arc ratio,
+    and the boundary polyline's 1 degree chords (0.1 mm sagitta)."""
+    theta_b = np.radians(60.0)
+    az = np.radians(np.arange(0.0, 360.0, 1.0))
+    ring = HEMI_R * np.column_stack(
+        [np.sin(theta_b) * np.cos(az), np.sin(theta_b) * np.sin(az), np.full(len(az), np.cos(theta_b))]
+    )
+    d = drape_boundary(sphere, ring, np.array([0, 0, HEMI_R]), np.array([1.0, 0, 0]), HEMI_S, method=method)
+    t = np.linspace(300.0, 400.0, 2001)
+    _g, theta = _chebyshev_diagonal(t, HEMI_R)
+    t_star = float(np.interp(60.0, theta, t))
+    assert 340 < t_star < 350
+    u_axis = HEMI_S * theta_b / (2 * np.arcsin(HEMI_S / (2 * HEMI_R)))
+    from shapely.geometry import LineString
+
+    for k in range(8):  # the axes and the diagonals
+        a = np.radians(45.0 * k)
+        ray = LineString([(0, 0), (1000 * np.cos(a), 1000 * np.sin(a))])
+        hit = d.flat.exterior.intersection(ray)
+        r = float(np.hypot(hit.x, hit.y))
+        want = u_axis if k % 2 == 0 else np.sqrt(2) * t_star
+        assert r == pytest.approx(want, abs=1.5), (k, r, want)
