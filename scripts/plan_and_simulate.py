@@ -49,6 +49,15 @@ def main() -> int:
     p.add_argument("--planner-engine", help="engine of the approach (default: its first)")
     p.add_argument("--time-limit", type=float, default=60.0)
     p.add_argument("--plan-out", help="where to write the plan (default: next to the video / plybook)")
+    p.add_argument(
+        "--no-workspace-model",
+        dest="workspace_model",
+        action="store_false",
+        help="plan without the arms' workspaces (the plan is marked not verified)",
+    )
+    p.add_argument(
+        "--no-verify", dest="verify", action="store_false", help="skip the motion check (marked not verified)"
+    )
     add_sim_arguments(p)
     args = p.parse_args(_argv())
     try:
@@ -58,21 +67,32 @@ def main() -> int:
             if not args.plybook:
                 p.error("give a PLYBOOK.json or --plan PLAN.json")
             from plyteam.core.model.plan import default_plan_name
-            from plyteam.core.planning.run import plan_plybook
+            from plyteam.core.planning.request import PlanRequest
+            from plyteam.core.planning.run import plan_request
 
             base = Path(args.out).parent if args.out else Path(args.plybook).parent
             plan_path = Path(args.plan_out or base / default_plan_name(args.plybook, args.approach))
-            doc = plan_plybook(
-                args.plybook,
-                args.cell,
-                approach=args.approach,
-                engine=args.planner_engine,
-                time_limit_s=args.time_limit,
-                out=plan_path,
+            doc = plan_request(
+                PlanRequest(
+                    approach=args.approach,
+                    engine=args.planner_engine,
+                    time_limit_s=args.time_limit,
+                    workspace_model=args.workspace_model,
+                    verify=args.verify,
+                    plybook_path=args.plybook,
+                    cell_path=args.cell,
+                    out=plan_path,
+                )
             )
+            safety = doc["checks"]["safety"]
             print(
                 f"plan {plan_path}: {args.approach}, makespan {doc['makespan_s']:.1f} s, "
-                f"status {doc['planner']['status']}"
+                f"status {doc['planner']['status']}, "
+                + (
+                    "safety verified"
+                    if safety["verified"]
+                    else "NOT VERIFIED: " + "; ".join(safety["not_verified"])
+                )
             )
         from plyteam.plyteam_addon.sim.pipeline import simulate
 

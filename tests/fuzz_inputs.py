@@ -208,7 +208,9 @@ def make_plan(folder: Path) -> dict:
     """The traditional plan of the base plybook (no Java needed), written into ``folder``."""
     path = setup_folder(folder)
     out = folder / "plan.json"
-    outcome, err, _t = run(["plan", path, "--approach", "traditional", "--out", out], [])
+    outcome, err, _t = run(
+        ["plan", "--no-verify", "--no-workspace-model", path, "--approach", "traditional", "--out", out], []
+    )
     assert outcome == "accepted", err
     return json.loads(out.read_text())
 
@@ -278,6 +280,8 @@ def options_case(folder: Path, command: str, opts: list[tuple[str, str]]) -> tup
             make_plan(folder)
     else:
         argv += [path]
+    if command == "plan":  # not a safety fuzz: no Blender child per case
+        argv += ["--no-verify", "--no-workspace-model"]
     flags = dict(opts)
     if command == "plan":
         flags.setdefault("--approach", "traditional")

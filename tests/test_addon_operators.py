@@ -68,7 +68,14 @@ def test_background_call_plans_in_a_worker_thread(settings, tmp_path):
     assert doc["approach"] == "optimal" and load_plan(req.out)["makespan_s"] == doc["makespan_s"]
     failing = BackgroundCall(
         jobs.execute_plan,
-        jobs.PlanRequest(tmp_path / "none.json", None, "traditional", "none", 5.0, tmp_path / "p.json"),
+        jobs.PlanRequest(
+            approach="traditional",
+            engine="none",
+            time_limit_s=5.0,
+            verify=False,
+            plybook_path=tmp_path / "none.json",
+            out=tmp_path / "p.json",
+        ),
     )
     assert failing.wait(60)
     with pytest.raises(InputError, match="none.json"):

@@ -86,7 +86,21 @@ def test_plan_and_layout_lay_the_turned_course(tmp_path):
 
     path = _book(tmp_path)
     plan = tmp_path / "plan.json"
-    assert main(["plan", str(path), "--approach", "traditional", "--out", str(plan)]) == 0
+    assert (
+        main(
+            [
+                "plan",
+                "--no-verify",
+                "--no-workspace-model",
+                str(path),
+                "--approach",
+                "traditional",
+                "--out",
+                str(plan),
+            ]
+        )
+        == 0
+    )
     f = load_layout(plan).ply("F")
     import numpy as np
 

@@ -53,6 +53,8 @@ def _start_long_plan(tmp_path: Path, marker: str) -> subprocess.Popen:
             "-m",
             "plyteam.core",
             "plan",
+            "--no-verify",
+            "--no-workspace-model",
             str(SAMPLE),
             "--engine",
             "enhsp-opt",

@@ -143,6 +143,8 @@ def test_plan_whose_gantt_cannot_be_written_publishes_no_plan_nor_pddl(tmp_path,
     code = main(
         [
             "plan",
+            "--no-verify",
+            "--no-workspace-model",
             str(book),
             "--approach",
             "traditional",

@@ -19,7 +19,21 @@ SAMPLE = REPO / "samples" / "semicylinder" / "plybook.json"
 @pytest.fixture(scope="module")
 def good_plan(tmp_path_factory) -> tuple[Path, dict]:
     out = tmp_path_factory.mktemp("plan") / "plan.json"
-    assert main(["plan", str(SAMPLE), "--approach", "traditional", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "plan",
+                "--no-verify",
+                "--no-workspace-model",
+                str(SAMPLE),
+                "--approach",
+                "traditional",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     return out, json.loads(out.read_text())
 
 

@@ -19,7 +19,12 @@ def _plan(tmp_path: Path, **kw) -> dict:
 
 def test_a_plan_without_the_motion_check_says_not_verified(tmp_path):
     doc = _plan(tmp_path)
-    assert doc["checks"]["motion"] == {"verified": False, "outcome": "not run", "collisions": None}
+    assert doc["checks"]["motion"] == {
+        "verified": False,
+        "outcome": "not run",
+        "collisions": None,
+        "reason": "not asked for (--no-verify)",
+    }
     assert any(line.startswith("motion       NOT VERIFIED") for line in summary_lines(doc))
 
 

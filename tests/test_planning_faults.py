@@ -149,7 +149,19 @@ def test_cli_faults_exit_2_one_line_no_file_no_java_left(tmp_path):
     out = tmp_path / "plan.json"
     # no Java on PATH
     env = {**os.environ, "PATH": str(tmp_path)}
-    r = _cli(["plan", str(SAMPLE), "--approach", "parallel", "--out", str(out)], env=env)
+    r = _cli(
+        [
+            "plan",
+            "--no-verify",
+            "--no-workspace-model",
+            str(SAMPLE),
+            "--approach",
+            "parallel",
+            "--out",
+            str(out),
+        ],
+        env=env,
+    )
     assert r.returncode == 2, r.stderr
     assert r.stderr.count("\n") == 1 and "no Java runtime" in r.stderr and "Traceback" not in r.stderr
     assert not out.exists()
@@ -157,13 +169,35 @@ def test_cli_faults_exit_2_one_line_no_file_no_java_left(tmp_path):
     cell = json.loads((SAMPLE.parent / "cell.json").read_text())
     cell["robots"] = cell["robots"][:1]
     (tmp_path / "cell1.json").write_text(json.dumps(cell))
-    r = _cli(["plan", str(SAMPLE), "--cell", str(tmp_path / "cell1.json"), "--out", str(out)])
+    r = _cli(
+        [
+            "plan",
+            "--no-verify",
+            "--no-workspace-model",
+            str(SAMPLE),
+            "--cell",
+            str(tmp_path / "cell1.json"),
+            "--out",
+            str(out),
+        ]
+    )
     assert r.returncode == 2 and "Traceback" not in r.stderr and r.stderr.strip().count("\n") == 0
     assert "P01" in r.stderr and not out.exists()
     # a time-out of the optimal engine: labelled fallback, and the Java process is gone afterwards
     marker = f"PLYTEAM_TEST_{uuid.uuid4().hex}"
     r = _cli(
-        ["plan", str(SAMPLE), "--engine", "enhsp-opt", "--time-limit", "2", "--out", str(out)],
+        [
+            "plan",
+            "--no-verify",
+            "--no-workspace-model",
+            str(SAMPLE),
+            "--engine",
+            "enhsp-opt",
+            "--time-limit",
+            "2",
+            "--out",
+            str(out),
+        ],
         env={**os.environ, marker: "1"},
     )
     assert r.returncode == 0, r.stderr

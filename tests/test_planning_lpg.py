@@ -61,7 +61,19 @@ def test_missing_package_is_one_clear_error(monkeypatch):
 def test_cli_without_up_lpg_exits_2_with_one_line(tmp_path):
     out = tmp_path / "plan.json"
     r = subprocess.run(
-        [sys.executable, "-m", "plyteam.core", "plan", str(SAMPLE), "--engine", "lpg", "--out", str(out)],
+        [
+            sys.executable,
+            "-m",
+            "plyteam.core",
+            "plan",
+            "--no-verify",
+            "--no-workspace-model",
+            str(SAMPLE),
+            "--engine",
+            "lpg",
+            "--out",
+            str(out),
+        ],
         capture_output=True,
         text=True,
         timeout=120,

@@ -24,6 +24,8 @@ def run(tmp_path_factory):
         main(
             [
                 "plan",
+                "--no-verify",
+                "--no-workspace-model",
                 str(BOOK),
                 "--approach",
                 "optimal",

@@ -58,7 +58,15 @@ def test_a_turned_pair_of_grippers_keeps_its_spacing(theta_deg):
 def _plan(tmp_path: Path, book: str) -> Path:
     plan = tmp_path / "plan.json"
     subprocess.run(
-        [sys.executable, "-m", "plyteam.core", "plan", str(ROOT / book)]
+        [
+            sys.executable,
+            "-m",
+            "plyteam.core",
+            "plan",
+            "--no-verify",
+            "--no-workspace-model",
+            str(ROOT / book),
+        ]
         + ["--approach", "parallel", "--out", str(plan)],
         check=True,
         capture_output=True,

@@ -162,6 +162,8 @@ def test_a_team_carries_its_ply_with_its_pads_at_the_flat_distance(tmp_path):
             "-m",
             "plyteam.core",
             "plan",
+            "--no-verify",
+            "--no-workspace-model",
             str(SAMPLE),
             "--approach",
             "parallel",

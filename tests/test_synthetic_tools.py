@@ -173,6 +173,8 @@ def test_generate_then_plan_optimal_passes_its_checks(shape, tmp_path):
         [
             *cli,
             "plan",
+            "--no-verify",
+            "--no-workspace-model",
             str(out / "plybook.json"),
             "--approach",
             "optimal",

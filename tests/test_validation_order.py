@@ -31,7 +31,21 @@ def _plan(folder: Path, material: dict | None = None, cell: dict | None = None) 
             p["material"] = material
     book = write_book(folder, plies, cell)
     out = folder / "plan.json"
-    assert main(["plan", str(book), "--approach", "traditional", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "plan",
+                "--no-verify",
+                "--no-workspace-model",
+                str(book),
+                "--approach",
+                "traditional",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     return out
 
 

@@ -83,11 +83,18 @@ class PlyteamSettings(bpy.types.PropertyGroup):
         soft_max=3600.0,
         unit="TIME_ABSOLUTE",
     )
+    workspace_model: BoolProperty(
+        name="Workspace model",
+        description="Plan around the arms' workspaces (transport, drape, return, the shared table); "
+        "off: shorter plans whose arms may meet, marked not verified (plyteam plan --no-workspace-model)",
+        default=True,
+    )
     verify: BoolProperty(
         name="Verify motion",
         description="Check the plan's robot motion (robots only, no cloth) and re-plan with each "
-        "colliding pair of actions kept apart until nothing collides (plyteam plan --verify)",
-        default=False,
+        "colliding pair of actions kept apart until nothing collides; off: the plan is marked not "
+        "verified (plyteam plan --no-verify)",
+        default=True,
     )
     # simulation and rendering: defaults and bounds from the one definition (core.model.sim_options)
     render_engine: EnumProperty(name="Render engine", items=RENDER_ENGINE_ITEMS, default=str(SIM("engine")))

@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import time
 from dataclasses import dataclass, replace
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -21,9 +22,9 @@ from ..model.schedule import Schedule
 from . import ENGINES, solve
 from .bounds import gap
 from .cpsat.certify import lower_bound
-from .cpsat.search import DEFAULT_TARGET_GAP
 from .kinds import ENHSP_APPROACHES, Approach, Status
 from .repair import repair
+from .request import UNCHECKED, PlanRequest
 
 
 def load_instance(
@@ -69,129 +70,168 @@ def write_pddl(instance: Instance, approach: str, pddl_dir: str | os.PathLike[st
 def plan_instance(
     instance: Instance,
     *,
-    approach: str = "parallel",
-    engine: str | None = None,
-    time_limit_s: float = 60.0,
-    out: str | os.PathLike[str] | None = None,
-    plybook_path: str | os.PathLike[str] | None = None,
-    cell_path: str | os.PathLike[str] | None = None,
-    pddl_dir: str | os.PathLike[str] | None = None,
-    gantt: str | os.PathLike[str] | None = None,
-    bound_time_s: float = 0.0,
     baseline: Schedule | None = None,
     lower_bound_s: float | None = None,
-    target_gap: float | None = DEFAULT_TARGET_GAP,
-    workspace_model: bool = False,
-    two_per_trip: bool = False,
-    verify: bool = False,
-    verify_iterations: int | None = None,
     verify_check: Any = None,
-    plan_path: str | os.PathLike[str] | None = None,
+    **fields: Any,
 ) -> dict[str, Any]:
-    """Plan ``instance``; returns the checked plan document (written to ``out`` if given).
+    """The keyword form of :func:`plan` for library callers and planner tests: ``fields`` are
+    :class:`~core.planning.request.PlanRequest`'s, with both safety measures off unless asked for
+    (``workspace_model=True``, ``verify=True``); the commands and the add-on build a request, whose
+    defaults are safe."""
+    return plan(
+        instance,
+        PlanRequest(**{**UNCHECKED, **fields}),
+        baseline=baseline,
+        lower_bound_s=lower_bound_s,
+        verify_check=verify_check,
+    )
 
-    ``lower_bound_s``: the instance's certified bound, when the caller has it already (``compare``
-    computes it once for every row); else the relaxations (CP-SAT's too for ``bound_time_s > 0``).
-    Every approach's gap is measured against this one figure. ``target_gap``: the optimal approach
-    stops once its certified gap is that small. ``workspace_model``: planners keep the arms'
-    workspaces apart (core.checks.workspace), the check enforces it. ``two_per_trip``: a robot may carry two
-    single-gripper plies where the cell allows it (core.analysis.trips); the optimal approach plans such
-    trips, the bound and the check allow them (off: one ply per trip, as before). ``verify``: the closed loop
-    with the motion check (core.planning.verify) for at most ``verify_iterations`` re-plans;
-    ``verify_check`` replaces the Blender child (a function of the document and its path). ``plan_path``:
-    where relative paths point from when ``out`` is not given (default: ./plan.json).
+
+def plan(
+    instance: Instance,
+    request: PlanRequest,
+    *,
+    baseline: Schedule | None = None,
+    lower_bound_s: float | None = None,
+    verify_check: Any = None,
+) -> dict[str, Any]:
+    """Plan ``instance`` as ``request`` asks; returns the checked plan document (written to
+    ``request.out`` if given).
+
+    ``baseline``, ``lower_bound_s``: the traditional schedule and the certified bound, when the caller
+    has them already (``compare`` computes them once for every row); else computed here (the
+    relaxations, the workspace model's bound when it applies, CP-SAT's too for ``bound_time_s > 0``).
+    Every approach's gap is measured against this one figure. ``verify_check`` replaces the motion
+    check's Blender child (a function of the document and its path; core.planning.verify).
     """
-    if workspace_model:
+    req = request
+    if req.workspace_model and not instance.workspace_model:
         instance = replace(instance, workspace_model=True)
-    if instance.two_per_trip != two_per_trip:
-        instance = replace(instance, two_per_trip=two_per_trip)
-    if approach not in ENGINES:
-        raise InputError(f"unknown approach {approach!r}; choose one of {', '.join(ENGINES)}")
-    if engine is not None and engine not in ENGINES[approach]:
-        raise InputError(f"approach {approach} runs with {', '.join(ENGINES[approach])}, not {engine!r}")
-    approach = Approach(approach)
+    if instance.two_per_trip != req.two_per_trip:
+        instance = replace(instance, two_per_trip=req.two_per_trip)
+    approach = Approach(req.approach)
     base = baseline or solve(Approach.TRADITIONAL, instance)
-    bound = lower_bound(instance, time_limit_s=bound_time_s) if lower_bound_s is None else lower_bound_s
-    if verify:
-        from .verify import DEFAULT_ITERATIONS, motion_child, verify_loop
+    bound = lower_bound(instance, time_limit_s=req.bound_time_s) if lower_bound_s is None else lower_bound_s
+    where = Path(req.out if req.out is not None else req.plan_path or Path.cwd() / "plan.json")
+    facts = _Facts(req.engine, base, bound, req.plybook_path, req.cell_path, where)
+    unavailable = None if not req.verify or verify_check is not None else motion_unavailable(req)
+    if req.verify and unavailable is None:
+        from .verify import motion_child
 
-        where = Path(out if out is not None else plan_path or Path.cwd() / "plan.json")
-
-        def plan_once(inst: Instance) -> dict[str, Any]:
-            # the bound of the instance without the verified pairs stays valid: they only remove schedules
-            return plan_instance(
-                inst,
-                approach=approach,
-                engine=engine,
-                time_limit_s=time_limit_s,
-                plybook_path=plybook_path,
-                cell_path=cell_path,
-                baseline=base,
-                lower_bound_s=bound,
-                target_gap=target_gap,
-                two_per_trip=inst.two_per_trip,
-                plan_path=where,
-            )
-
-        def one_at_a_time(inst: Instance) -> dict[str, Any]:
-            # the fallback: the traditional plan of what is left (banned options dropped), robots never
-            # working at once; motion-checked like any other plan
-            return plan_instance(
-                inst,
-                approach=Approach.TRADITIONAL,
-                time_limit_s=time_limit_s,
-                plybook_path=plybook_path,
-                cell_path=cell_path,
-                baseline=base,
-                lower_bound_s=bound,
-                plan_path=where,
-            )
-
-        def repaired(inst: Instance, doc: dict[str, Any]) -> dict[str, Any]:
-            # the collided plan with what met delayed (core.planning.repair; Unrepairable: re-plan)
-            t0 = time.perf_counter()
-            fixed = repair(inst, schedule_of(doc))
-            planner = {**fixed.planner, "repaired_from_makespan_s": doc["makespan_s"]}
-            fixed = Schedule(fixed.approach, fixed.actions, planner=planner)
-            wall = time.perf_counter() - t0
-            return _document(
-                inst, fixed, approach, wall, _Facts(engine, base, bound, plybook_path, cell_path, where)
-            )
-
-        doc, final = verify_loop(
-            instance,
-            plan_once,
-            where,
-            max_iterations=DEFAULT_ITERATIONS if verify_iterations is None else verify_iterations,
-            check=verify_check or motion_child,
-            sequential=one_at_a_time,
-            repair=repaired,
-        )
-        _outputs(doc, final, approach, out, pddl_dir, gantt)
+        check = verify_check or partial(motion_child, prefix=list(req.motion_prefix) or None)
+        doc, final = _verified(instance, req, facts, check, given_baseline=baseline is not None)
+        doc["checks"]["safety"] = safety_verdict(doc, req)
+        _outputs(doc, final, approach, req)
         return doc
+    doc = _planned(instance, req, facts, given_baseline=baseline is not None)
+    from .verify import NOT_ASKED, NOT_RUN, motion_verdict
+
+    doc["checks"]["motion"] = motion_verdict(False, NOT_RUN, None, reason=unavailable or NOT_ASKED)
+    doc["checks"]["safety"] = safety_verdict(doc, req)
+    _outputs(doc, instance, approach, req)
+    return doc
+
+
+def safety_verdict(doc: dict[str, Any], req: PlanRequest) -> dict[str, Any]:
+    """Whether the plan is one a cell owner may run: the arms' workspaces planned around *and* the
+    robots' motion checked clean; else ``not_verified`` says what is missing, one line each."""
+    checks = doc["checks"]
+    workspace = bool(checks.get("spatial_conflicts", {}).get("workspace_model"))
+    motion = checks["motion"]
+    missing = []
+    if not workspace:
+        missing.append(
+            "workspace model off (--no-workspace-model)"
+            if not req.workspace_model
+            else "workspace model not applied: the cell or plybook lacks the rails, poses or transport "
+            "times it needs"
+        )
+    if not motion["verified"]:
+        missing.append(
+            f"motion check {motion['outcome']}: {motion['reason']}"
+            if motion.get("reason")
+            else f"motion check ended {motion['outcome']}, {motion['collisions']} collision range(s) left"
+        )
+    return {
+        "verified": not missing,
+        "workspace_model": workspace,
+        "motion": motion["verified"],
+        "not_verified": missing,
+    }
+
+
+def motion_unavailable(req: PlanRequest) -> str | None:
+    """Why the motion check cannot start here (None: it can): its child needs bpy, unless the caller
+    names another program to run it (the add-on: Blender itself)."""
+    import importlib.util
+
+    if req.motion_prefix:
+        return None
+    try:
+        if importlib.util.find_spec("bpy") is not None:
+            return None
+    except (ImportError, ValueError):  # a broken or blocked install: the child could not import it either
+        pass
+    return "the motion check needs bpy (the Blender module), which this Python cannot import"
+
+
+def _planned(instance: Instance, req: PlanRequest, facts: _Facts, *, given_baseline: bool) -> dict[str, Any]:
+    """One plan of ``instance`` by the request's approach: solved, checked, as a document."""
+    approach = Approach(req.approach)
     t0 = time.perf_counter()
     if approach is Approach.TRADITIONAL:
         # a given baseline is the caller's instance's (e.g. verify's before it dropped options): plan
         # this instance's own
-        schedule = base if baseline is None else solve(approach, instance)
+        schedule = solve(approach, instance) if given_baseline else facts.base
     elif approach is Approach.OPTIMAL:
         schedule = solve(
             approach,
             instance,
-            engine=engine,
-            time_limit_s=time_limit_s,
-            seed=base,
-            target_gap=target_gap,
-            lower_bound_s=bound,
+            engine=req.engine,
+            time_limit_s=req.time_limit_s,
+            seed=facts.base,
+            target_gap=req.target_gap,
+            lower_bound_s=facts.bound,
         )
     else:
-        schedule = solve(approach, instance, engine=engine, time_limit_s=time_limit_s)
-    wall = time.perf_counter() - t0
-    where = Path(out) if out is not None else Path(plan_path or Path.cwd() / "plan.json")
-    facts = _Facts(engine, base, bound, plybook_path, cell_path, where)
-    doc = _document(instance, schedule, approach, wall, facts)
-    _outputs(doc, instance, approach, out, pddl_dir, gantt)
-    return doc
+        schedule = solve(approach, instance, engine=req.engine, time_limit_s=req.time_limit_s)
+    return _document(instance, schedule, approach, time.perf_counter() - t0, facts)
+
+
+def _verified(
+    instance: Instance, req: PlanRequest, facts: _Facts, check: Any, *, given_baseline: bool
+) -> tuple[dict[str, Any], Instance]:
+    """The closed loop with the motion check (core.planning.verify): the last plan and its instance.
+    Every plan of the loop shares the first one's baseline and bound: the pairs the loop adds only
+    remove schedules, so the bound stays valid."""
+    from .verify import verify_loop
+
+    def plan_once(inst: Instance) -> dict[str, Any]:
+        return _planned(inst, replace(req, two_per_trip=inst.two_per_trip), facts, given_baseline=True)
+
+    def one_at_a_time(inst: Instance) -> dict[str, Any]:
+        # the fallback: the traditional plan of what is left (banned options dropped), robots never
+        # working at once; motion-checked like any other plan
+        return _planned(inst, replace(req, approach=Approach.TRADITIONAL), facts, given_baseline=True)
+
+    def repaired(inst: Instance, doc: dict[str, Any]) -> dict[str, Any]:
+        # the collided plan with what met delayed (core.planning.repair; Unrepairable: re-plan)
+        t0 = time.perf_counter()
+        fixed = repair(inst, schedule_of(doc))
+        planner = {**fixed.planner, "repaired_from_makespan_s": doc["makespan_s"]}
+        fixed = Schedule(fixed.approach, fixed.actions, planner=planner)
+        return _document(inst, fixed, Approach(req.approach), time.perf_counter() - t0, facts)
+
+    return verify_loop(
+        instance,
+        plan_once,
+        facts.plan_path,
+        max_iterations=req.verify_iterations,
+        check=check,
+        sequential=one_at_a_time,
+        repair=repaired,
+    )
 
 
 @dataclass(frozen=True)
@@ -243,56 +283,30 @@ def _document(
     return doc
 
 
-def _outputs(
-    doc: dict[str, Any],
-    instance: Instance,
-    approach: str,
-    out: str | os.PathLike[str] | None,
-    pddl_dir: str | os.PathLike[str] | None,
-    gantt: str | os.PathLike[str] | None,
-) -> None:
+def _outputs(doc: dict[str, Any], instance: Instance, approach: str, req: PlanRequest) -> None:
     """The plan file, the PDDL files and the Gantt chart of a finished plan, as asked."""
-    if out is not None:
-        write_plan(out, doc)
-    if pddl_dir is not None:
-        write_pddl(instance, approach, pddl_dir)
-    if gantt is not None:
+    if req.out is not None:
+        write_plan(req.out, doc)
+    if req.pddl_dir is not None:
+        write_pddl(instance, approach, req.pddl_dir)
+    if req.gantt is not None:
         from ..report.gantt import write_gantt
 
-        write_gantt(doc, gantt)
+        write_gantt(doc, req.gantt)
 
 
 def plan_plybook(
-    plybook_path: str | os.PathLike[str],
-    cell_path: str | os.PathLike[str] | None = None,
-    *,
-    approach: str = "parallel",
-    engine: str | None = None,
-    time_limit_s: float = 60,
-    out: str | os.PathLike[str] | None = None,
-    pddl_dir: str | os.PathLike[str] | None = None,
-    gantt: str | os.PathLike[str] | None = None,
-    target_gap: float | None = DEFAULT_TARGET_GAP,
-    workspace_model: bool = False,
-    two_per_trip: bool = False,
-    verify: bool = False,
-    verify_iterations: int | None = None,
+    plybook_path: str | os.PathLike[str], cell_path: str | os.PathLike[str] | None = None, **fields: Any
 ) -> dict[str, Any]:
-    """Plan a plybook (the entry point of the CLI and the Blender add-on); returns the plan document."""
-    instance, plybook, cell = load_instance(plybook_path, cell_path)
-    return plan_instance(
-        instance,
-        approach=approach,
-        engine=engine,
-        time_limit_s=time_limit_s,
-        out=out,
-        plybook_path=plybook,
-        cell_path=cell,
-        pddl_dir=pddl_dir,
-        gantt=gantt,
-        target_gap=target_gap,
-        workspace_model=workspace_model,
-        two_per_trip=two_per_trip,
-        verify=verify,
-        verify_iterations=verify_iterations,
+    """Plan a plybook, keyword form (safety off unless asked for, as :func:`plan_instance`)."""
+    return plan_request(
+        replace(PlanRequest(**UNCHECKED, **fields), plybook_path=plybook_path, cell_path=cell_path)
     )
+
+
+def plan_request(request: PlanRequest) -> dict[str, Any]:
+    """Plan the request's plybook (the entry point of the CLI, the add-on and the batch script)."""
+    if request.plybook_path is None:
+        raise InputError("no plybook to plan: give PLYBOOK.json")
+    instance, plybook, cell = load_instance(request.plybook_path, request.cell_path)
+    return plan(instance, replace(request, plybook_path=plybook, cell_path=cell))

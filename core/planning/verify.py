@@ -416,13 +416,21 @@ def verify_loop(
     return doc, inst
 
 
-def motion_verdict(verified: bool, outcome: str, collisions: int | None) -> dict[str, Any]:
-    """What a plan says of its robots' motion: ``verified`` only when the motion check ran and ended clean."""
-    return {"verified": verified, "outcome": outcome, "collisions": collisions}
+def motion_verdict(
+    verified: bool, outcome: str, collisions: int | None, *, reason: str | None = None
+) -> dict[str, Any]:
+    """What a plan says of its robots' motion: ``verified`` only when the motion check ran and ended
+    clean; ``reason``: why it did not run."""
+    out: dict[str, Any] = {"verified": verified, "outcome": outcome, "collisions": collisions}
+    if reason is not None:
+        out["reason"] = reason
+    return out
 
 
-#: a plan whose motion was not checked (planned without --verify): it says so, in its JSON and on the console
+#: a plan whose motion was not checked: it says so and why, in its JSON and on the console
 NOT_RUN = "not run"
+#: the reason of a plan made with --no-verify
+NOT_ASKED = "not asked for (--no-verify)"
 
 
 def outcome_line(doc: dict[str, Any]) -> str | None:

@@ -11,6 +11,7 @@ they run in line, in this Blender.
 from __future__ import annotations
 
 import traceback
+from pathlib import Path
 
 import bpy
 
@@ -142,7 +143,7 @@ class PlyteamOperator:
             share = min(0.95, call.elapsed_s / max(req.time_limit_s, 1.0))
             self._progress(
                 self.plan_share * share,
-                f"planning {req.plybook.name} ({req.approach}, {call.elapsed_s:.0f} s)",
+                f"planning {Path(req.plybook_path).name} ({req.approach}, {call.elapsed_s:.0f} s)",
             )
             return {"PASS_THROUGH"}
         self._call = None

@@ -16,6 +16,7 @@ import bpy
 from ...core.base.errors import InputError
 from ...core.model.plan import default_plan_name
 from ...core.planning import ENGINES
+from ...core.planning.request import PlanRequest
 from .progress import ProgressFn
 
 
@@ -72,77 +73,35 @@ def engine(settings) -> str:
     return chosen
 
 
-@dataclass(frozen=True)
-class PlanRequest:
-    """Everything one planning run needs, read from the panel on the main thread.
-
-    :func:`execute_plan` touches no bpy data, so the UI can run it in a worker thread while Blender
-    stays responsive.
-    """
-
-    plybook: Path
-    cell: Path | None
-    approach: str
-    engine: str
-    time_limit_s: float
-    out: Path
-    #: the closed loop with the motion check (plyteam plan --verify), and the command that starts the
-    #: check's child (read on the main thread: plyteam_addon.sim.motion_check.child_prefix)
-    verify: bool = False
-    motion_prefix: tuple[str, ...] = ()
-
-
 def plan_request(settings) -> PlanRequest:
+    """The panel's plan request (core.planning.request: the one the CLI and the batch script build),
+    read on the main thread so :func:`execute_plan` touches no bpy data and can run in a worker thread."""
     from ...plyteam_addon.sim.motion_check import child_prefix
 
     return PlanRequest(
-        plybook_path(settings),
-        cell_path(settings),
-        settings.approach,
-        engine(settings),
-        float(settings.time_limit_s),
-        plan_path(settings),
-        bool(settings.verify),
-        tuple(child_prefix()) if settings.verify else (),
+        approach=settings.approach,
+        engine=engine(settings),
+        time_limit_s=float(settings.time_limit_s),
+        workspace_model=bool(settings.workspace_model),
+        verify=bool(settings.verify),
+        # the check's child is this Blender (or this Python with bpy), named on the main thread
+        motion_prefix=tuple(child_prefix()) if settings.verify else (),
+        plybook_path=plybook_path(settings),
+        cell_path=cell_path(settings),
+        out=plan_path(settings),
     )
 
 
 def execute_plan(req: PlanRequest) -> dict[str, Any]:
-    from ...core.planning.run import load_instance, plan_instance
+    from ...core.planning.run import plan_request as plan
 
-    if not req.verify:
-        from ...core.planning.run import plan_plybook
-
-        return plan_plybook(
-            req.plybook,
-            req.cell,
-            approach=req.approach,
-            engine=req.engine,
-            time_limit_s=req.time_limit_s,
-            out=req.out,
-        )
-    from functools import partial
-
-    from ...core.planning.verify import motion_child
-
-    instance, book, cell = load_instance(req.plybook, req.cell)
-    return plan_instance(
-        instance,
-        approach=req.approach,
-        engine=req.engine,
-        time_limit_s=req.time_limit_s,
-        out=req.out,
-        plybook_path=book,
-        cell_path=cell,
-        verify=True,
-        verify_check=partial(motion_child, prefix=list(req.motion_prefix) or None),
-    )
+    return plan(req)
 
 
 def run_plan(settings, progress: ProgressFn) -> dict[str, Any]:
     """Plan the plybook with the panel's approach; writes the plan and stores its facts on the scene."""
     req = plan_request(settings)
-    progress(0.05, f"planning {req.plybook.name} ({req.approach}, {req.engine})")
+    progress(0.05, f"planning {Path(req.plybook_path).name} ({req.approach}, {req.engine})")
     doc = execute_plan(req)
     store_plan(settings, doc, req.out)
     progress(1.0, f"plan written, makespan {doc['makespan_s']:.1f} s")

@@ -57,6 +57,7 @@ class VIEW3D_PT_plyteam(_PlyteamPanel, bpy.types.Panel):
             col.label(text=note, icon="ERROR")
         col.prop(s, "engine")
         col.prop(s, "time_limit_s")
+        col.prop(s, "workspace_model")
         col.prop(s, "verify")
         col = layout.column(align=True)
         row = col.row(align=True)

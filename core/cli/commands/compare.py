@@ -48,17 +48,20 @@ def runs(approaches: list[str], all_engines: bool) -> list[tuple[str, str]]:
 
 
 def table(rows: list[dict[str, Any]]) -> str:
-    head = "| approach | engine | status | makespan s | × traditional | lower bound s | gap % | planner s | spatial |"
-    out = [head, "|" + "---|" * 9]
+    head = (
+        "| approach | engine | status | makespan s | × traditional | lower bound s | gap % | planner s "
+        "| spatial | safety |"
+    )
+    out = [head, "|" + "---|" * 10]
     for r in rows:
         if "error" in r:
-            out.append(f"| {r['approach']} | {r['engine']} | failed: {r['error']} | | | | | | |")
+            out.append(f"| {r['approach']} | {r['engine']} | failed: {r['error']} | | | | | | | |")
             continue
         gap = "" if r["gap"] is None else f"{r['gap'] * 100:.1f}"
         lb = "" if r["lower_bound_s"] is None else f"{r['lower_bound_s']:.1f}"
         out.append(
             f"| {r['approach']} | {r['engine']} | {r['status']} | {r['makespan_s']:.1f} | {r['ratio']:.3f} "
-            f"| {lb} | {gap} | {r['wall_s']:.2f} | {r['spatial']} |"
+            f"| {lb} | {gap} | {r['wall_s']:.2f} | {r['spatial']} | {r['safety']} |"
         )
     return "\n".join(out)
 
@@ -66,16 +69,17 @@ def table(rows: list[dict[str, Any]]) -> str:
 def run(args: argparse.Namespace) -> int:
     from ...planning import solve
     from ...planning.cpsat.certify import lower_bound
-    from ...planning.run import load_instance, plan_instance
-    from .plan import target_gap
+    from ...planning.run import load_instance, plan
+    from .plan import request_of, safety_notes
 
     approaches = [a.strip() for a in args.approaches.split(",") if a.strip()]
     unknown = [a for a in approaches if a not in APPROACHES]
     if unknown:
         raise PlyteamError(f"unknown approach(es) {', '.join(unknown)}; choose from {', '.join(APPROACHES)}")
+    safety_notes(args, "plyteam compare")
     instance, plybook, cell = load_instance(args.plybook, args.cell)
-    instance = replace(instance, two_per_trip=args.two_per_trip)
-    gap_target = target_gap(args.target_gap)
+    instance = replace(instance, two_per_trip=args.two_per_trip, workspace_model=args.workspace_model)
+    request = request_of(args)
     baseline = solve("traditional", instance)  # one baseline and one lower bound for every run of the table
     bound = lower_bound(instance, time_limit_s=max(0.0, args.bound_time))
     out = Path(args.out_dir)
@@ -83,20 +87,19 @@ def run(args: argparse.Namespace) -> int:
     for approach, engine in runs(approaches, args.all_engines):
         stem = approach if not args.all_engines else f"{approach}_{engine}"
         try:
-            doc = plan_instance(
+            doc = plan(
                 instance,
-                approach=approach,
-                engine=engine,
-                time_limit_s=args.time_limit,
-                out=out / f"plan_{stem}.json",
-                plybook_path=plybook,
-                cell_path=cell,
-                gantt=None if args.no_gantt else out / f"gantt_{stem}.png",
+                replace(
+                    request,
+                    approach=approach,
+                    engine=engine,
+                    out=out / f"plan_{stem}.json",
+                    plybook_path=plybook,
+                    cell_path=cell,
+                    gantt=None if args.no_gantt else out / f"gantt_{stem}.png",
+                ),
                 baseline=baseline,
                 lower_bound_s=bound,
-                target_gap=gap_target,
-                workspace_model=args.workspace_model,
-                two_per_trip=instance.two_per_trip,
             )
         except PlyteamError as exc:
             print(f"plyteam compare: {approach} ({engine}) failed: {exc}", file=sys.stderr)
@@ -114,6 +117,7 @@ def run(args: argparse.Namespace) -> int:
                 "gap": pl.get("gap"),
                 "wall_s": pl["wall_s"],
                 "spatial": "ok" if sc.get("ok", True) else f"{len(sc['violations'])} conflicts",
+                "safety": "verified" if doc["checks"]["safety"]["verified"] else "NOT VERIFIED",
                 "plan": f"plan_{stem}.json",
             }
         )

@@ -7,18 +7,27 @@ from typing import Any
 
 from ...base.errors import InputError
 from ...planning import APPROACHES, ENGINES
+from ...planning.request import DEFAULT_VERIFY_ITERATIONS, PlanRequest
 from ...planning.verify import NOT_RUN
 
 HELP = "schedule a plybook (traditional / simple / parallel / optimal) and write the plan JSON"
 
 
 def add_model_options(p: argparse.ArgumentParser) -> None:
-    """What the planners model (workspaces, trips) and when the search may stop: ``plan`` and ``compare``."""
+    """What the planners model (workspaces, trips), when the search may stop and the motion check:
+    ``plan`` and ``compare``. Safety is the default; ``--no-workspace-model`` and ``--no-verify`` opt out."""
+    p.add_argument(
+        "--no-workspace-model",
+        dest="workspace_model",
+        action="store_false",
+        help="do not plan around the arms' workspaces (transport, drape, return, the shared table): "
+        "shorter plans whose arms may meet; the plan says where, and that it is not verified",
+    )
     p.add_argument(
         "--workspace-model",
+        dest="old_workspace_model",
         action="store_true",
-        help="plan around the arms' workspaces (transport, drape, return, the shared table): "
-        "safer, longer plans; without it the plan still reports where the arms would meet",
+        help="(the default now; accepted for old scripts, changes nothing)",
     )
     p.add_argument(
         "--two-per-trip",
@@ -35,6 +44,48 @@ def add_model_options(p: argparse.ArgumentParser) -> None:
         help="optimal: stop once the certified gap is at most PCT %% (default 2; 0: run to the "
         "time limit unless optimality is proven)",
     )
+    p.add_argument(
+        "--no-verify",
+        dest="verify",
+        action="store_false",
+        help="do not check the plan's robot motion in the simulation (robots only, no cloth); by "
+        "default it is checked and re-planned with each colliding pair of actions kept apart until "
+        "nothing collides (needs bpy; without it the plan says the check did not run)",
+    )
+    p.add_argument(
+        "--verify",
+        dest="old_verify",
+        action="store_true",
+        help="(the default now; accepted for old scripts, changes nothing)",
+    )
+    p.add_argument(
+        "--verify-iterations",
+        type=int,
+        default=DEFAULT_VERIFY_ITERATIONS,
+        metavar="N",
+        help=f"at most N re-plans of the motion check's loop (default {DEFAULT_VERIFY_ITERATIONS}); "
+        "exit 1 if collisions remain",
+    )
+
+
+def safety_notes(args: argparse.Namespace, prog: str) -> None:
+    """The old opt-in flags: refused against their opt-out, else a note that they are the default
+    (after every refusal: bad input gets its one line and nothing else)."""
+    import sys
+
+    given = []
+    for old, new, on in (
+        ("--workspace-model", "--no-workspace-model", args.workspace_model),
+        ("--verify", "--no-verify", args.verify),
+    ):
+        if getattr(args, "old_" + old[2:].replace("-", "_")):
+            if not on:
+                raise InputError(f"{old} and {new} contradict each other: give one")
+            given.append((old, new))
+    if args.verify_iterations < 0:
+        raise InputError(f"--verify-iterations {args.verify_iterations}: must be 0 or more")
+    for old, new in given:
+        print(f"{prog}: note: {old} is the default now ({new} opts out)", file=sys.stderr)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -56,19 +107,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", help="plan file to write (default: PLYBOOK.APPROACH.plan.json here)")
     p.add_argument("--pddl", metavar="DIR", help="also write the ENHSP model as PDDL domain/problem files")
     p.add_argument("--gantt", metavar="PNG", help="also draw a Gantt chart (robots and table)")
-    p.add_argument(
-        "--verify",
-        action="store_true",
-        help="check the plan's robot motion in the simulation (robots only, no cloth) and re-plan with "
-        "each colliding pair of actions kept apart until nothing collides (needs bpy)",
-    )
-    p.add_argument(
-        "--verify-iterations",
-        type=int,
-        default=6,
-        metavar="N",
-        help="--verify: at most N re-plans (default 6); exit 1 if collisions remain",
-    )
 
 
 def summary_lines(doc: dict[str, Any]) -> list[str]:
@@ -111,8 +149,8 @@ def summary_lines(doc: dict[str, Any]) -> list[str]:
         adv = sc.get("workspace_advisory")
         if adv and adv["violations"]:
             lines.append(
-                f"workspace    {adv['violations']} place(s) where the arms would meet (not planned around; "
-                f"--workspace-model does): {adv['first'][0]}"
+                f"workspace    {adv['violations']} place(s) where the arms would meet (not planned around: "
+                f"--no-workspace-model): {adv['first'][0]}"
             )
     v = pl.get("verify")
     if v:
@@ -126,13 +164,38 @@ def summary_lines(doc: dict[str, Any]) -> list[str]:
     motion = doc.get("checks", {}).get("motion")
     if motion is not None and not motion["verified"]:
         lines.append(
-            "motion       NOT VERIFIED: the robots' motion was not checked for collisions (--verify checks it)"
+            "motion       NOT VERIFIED: the robots' motion was not checked for collisions"
+            + (f" ({motion['reason']})" if motion.get("reason") else "")
             if motion["outcome"] == NOT_RUN
             else f"motion       NOT VERIFIED: the motion check ended {motion['outcome']}, "
             f"{motion['collisions']} collision range(s) left"
         )
+    safety = doc.get("checks", {}).get("safety")
+    if safety is not None:
+        lines.append(
+            "safety       verified: workspace model respected, motion check clean"
+            if safety["verified"]
+            else "safety       NOT VERIFIED: " + "; ".join(safety["not_verified"])
+        )
     lines.append(f"validated by {', '.join(pl.get('validated_by', []))}")
     return lines
+
+
+def request_of(args: argparse.Namespace, **outputs: Any) -> PlanRequest:
+    """The plan request of ``plan``'s (or ``compare``'s) arguments."""
+    return PlanRequest(
+        approach=getattr(args, "approach", "parallel"),
+        engine=getattr(args, "engine", None),
+        time_limit_s=args.time_limit,
+        target_gap=target_gap(args.target_gap),
+        workspace_model=args.workspace_model,
+        verify=args.verify,
+        verify_iterations=args.verify_iterations,
+        two_per_trip=args.two_per_trip,
+        plybook_path=args.plybook,
+        cell_path=args.cell,
+        **outputs,
+    )
 
 
 def target_gap(percent: float) -> float | None:
@@ -145,31 +208,16 @@ def target_gap(percent: float) -> float | None:
 def run(args: argparse.Namespace) -> int:
     import sys
 
-    from ...planning.run import plan_plybook
+    from ...planning.run import plan_request
     from ...planning.verify import outcome_line
 
-    if args.verify_iterations < 0:
-        raise InputError(f"--verify-iterations {args.verify_iterations}: must be 0 or more")
+    safety_notes(args, "plyteam plan")
     if args.out is None:
         from ...model.plan import default_plan_name
 
         args.out = default_plan_name(args.plybook, args.approach)
 
-    doc = plan_plybook(
-        args.plybook,
-        args.cell,
-        approach=args.approach,
-        engine=args.engine,
-        time_limit_s=args.time_limit,
-        out=args.out,
-        pddl_dir=args.pddl,
-        gantt=args.gantt,
-        target_gap=target_gap(args.target_gap),
-        workspace_model=args.workspace_model,
-        two_per_trip=args.two_per_trip,
-        verify=args.verify,
-        verify_iterations=args.verify_iterations,
-    )
+    doc = plan_request(request_of(args, out=args.out, pddl_dir=args.pddl, gantt=args.gantt))
     for line in summary_lines(doc):
         print(line)
     print(
