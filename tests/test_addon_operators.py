@@ -24,7 +24,17 @@ def settings(addon, tmp_path):
     addon.plybook_path = str(BOOK)
     addon.plan_path = str(tmp_path / "plan.json")
     addon.video_path = str(tmp_path / "video.avi")
+    addon.verify = False  # not about safety: no motion check child per plan (the verify test sets it)
     return addon
+
+
+def test_the_panel_plans_safely_by_default(addon, tmp_path):
+    assert addon.workspace_model is True and addon.verify is True  # a fresh scene's settings
+    addon.plybook_path = str(BOOK)
+    addon.plan_path = str(tmp_path / "plan.json")
+    req = jobs.plan_request(addon)
+    assert req.workspace_model is True and req.verify is True
+    assert req.motion_prefix and req.motion_prefix[-1].endswith("plyteam_addon.sim.batch")
 
 
 def test_plan_operator_writes_a_valid_plan_and_shows_its_facts(settings, tmp_path):

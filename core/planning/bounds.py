@@ -99,6 +99,9 @@ class Bounds:
     cpsat_s: float | None = None
     #: the trip cover (two plies per trip only; None: one ply per trip, the assignment is exact then)
     cover_s: float | None = None
+    #: under the workspace model: CP-SAT's proven bound of the relaxation with the conflicting phase
+    #: pairs (core.planning.cpsat.workspace_bound; None: not computed or the model is off)
+    workspace_s: float | None = None
 
     @property
     def best_s(self) -> float:
@@ -109,6 +112,7 @@ class Bounds:
             self.assignment_s,
             self.cpsat_s or 0.0,
             self.cover_s or 0.0,
+            self.workspace_s or 0.0,
         )
 
     def as_dict(self) -> dict[str, float | None]:
@@ -119,6 +123,7 @@ class Bounds:
             "assignment_s": self.assignment_s,
             "cpsat_s": self.cpsat_s,
             "cover_s": self.cover_s,
+            "workspace_s": self.workspace_s,
             "best_s": self.best_s,
         }
 

@@ -61,11 +61,27 @@ def relaxation_bound(instance: Instance, *, time_limit_s: float, hint_bound_s: f
     return certified_s(run(data, timing, hint_bound_s, time_limit_s).bound_ticks, data)
 
 
+#: under the workspace model, books of at most this many plies get the workspace bound even without
+#: a bound time (CP-SAT proves their relaxation in seconds); larger ones only with ``time_limit_s > 0``
+WORKSPACE_AUTO_PLIES = 12
+WORKSPACE_AUTO_S = 5.0
+
+
 def certified_bounds(instance: Instance, time_limit_s: float = 0.0) -> Bounds:
-    """The cheap relaxations of :mod:`core.planning.bounds`, and CP-SAT's certified bound of the model
-    without spatial rules when ``time_limit_s > 0``: every figure holds for every approach."""
+    """The cheap relaxations of :mod:`core.planning.bounds`, CP-SAT's certified bound of the model
+    without spatial rules when ``time_limit_s > 0``, and under the workspace model the workspace bound
+    (core.planning.cpsat.workspace_bound: small books always, others when ``time_limit_s > 0``). Every
+    figure holds for every approach's schedule under the instance's rules."""
+    from .workspace_bound import applies, workspace_bound
+
     cheap = compute_bounds(instance)
-    if time_limit_s <= 0 or not instance.plies:
+    if not instance.plies:
+        return cheap
+    ws_time = time_limit_s if time_limit_s > 0 else WORKSPACE_AUTO_S
+    if applies(instance) and (time_limit_s > 0 or len(instance.plies) <= WORKSPACE_AUTO_PLIES):
+        found = workspace_bound(instance, ws_time)
+        cheap = replace(cheap, workspace_s=None if found is None else found.bound_s)
+    if time_limit_s <= 0:
         return cheap
     return replace(
         cheap, cpsat_s=relaxation_bound(instance, time_limit_s=time_limit_s, hint_bound_s=cheap.best_s)
