@@ -31,7 +31,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -278,9 +278,7 @@ def verify_loop(
     if max_iterations < 0:
         raise InputError(f"--verify-iterations {max_iterations}: must be 0 or more")
     iterations: list[dict[str, Any]] = []
-    learnt: list[list[PhaseConflict]] = []  # the pairs each plan's collisions gave
-    met: list[list[PhaseConflict]] = []  # every pair each plan's collisions mapped to, known or not
-    banned: list[tuple[str, int]] = []  # options whose motion collided whatever the timing
+    memory = _Memory()
     escalated: int | None = None  # the plan from which on the workspace rule was on too
     serial: int | None = None  # the plan that ran the plies one at a time
     workspace_from = max(1, max_iterations - 1) if sequential is not None else max_iterations
@@ -300,47 +298,17 @@ def verify_loop(
         t1 = time.perf_counter()
         report = check(doc, plan_path)
         check_s = time.perf_counter() - t1
-        slack = FRAME_S + float(report.get("sample_s", FRAME_S / SUBSTEPS))
-        mapped = [map_collision(inst, doc, c, slack) for c in report["collisions"]]
-        known = {c.key() for c in inst.phase_conflicts}
-        added: dict[tuple, PhaseConflict] = {}
-        for m in mapped:
-            for p in m.pairs:
-                if p.key() not in known:
-                    added.setdefault(p.key(), p)
-        if mapped and not added:  # the pairs already hold and it still collides: look wider once
-            for m in mapped:
-                for p in map_collision(inst, doc, m.collision, 4 * slack).pairs:
-                    if p.key() not in known:
-                        added.setdefault(p.key(), p)
-        met.append([p for m in mapped for p in m.pairs])
-        bans = sorted({m.ban for m in mapped if m.ban is not None})
-        implied: dict[tuple, PhaseConflict] = {}
-        if added:
-            learnt.append(list(added.values()))
-            for p in generalize(inst, learnt):
-                if p.key() not in known and p.key() not in added:
-                    implied.setdefault(p.key(), p)
-        for p in ply_pairs(met):
-            if p.key() not in known and p.key() not in added:
-                implied.setdefault(p.key(), p)
+        lesson = _learn(inst, doc, report, memory)
         iterations.append(
-            {
-                "iteration": k,
-                "makespan_s": doc["makespan_s"],
-                "approach": doc["approach"],
-                **({"sequential": True} if one_at_a_time else {}),
-                **({"repaired": True} if by_repair else {}),
-                "trips": sum(1 for a in doc["actions"] if a.get("from_ply")),
-                "plan_wall_s": round(plan_s, 3),
-                "check_wall_s": round(check_s, 3),
-                "collisions": [_collision_json(m) for m in mapped],
-                # a robot reaching into its own turret, base or carriage: reported, not re-planned on
-                "self_contacts": len(report.get("self_contacts", [])),
-                "added": [[p.a, str(p.phase_a), p.b, str(p.phase_b)] for p in added.values()],
-                "generalized": [[p.a, str(p.phase_a), p.b, str(p.phase_b)] for p in implied.values()],
-                "banned_options": [list(b) for b in bans],
-            }
+            _record(
+                k,
+                doc,
+                lesson,
+                len(report.get("self_contacts", [])),
+                one_at_a_time=one_at_a_time,
+                by_repair=by_repair,
+                walls=(plan_s, check_s),
+            )
         )
         nxt = k + 1  # the next plan's index = the re-plans made with it
         # the learnt pairs have not caught up with where the planner moves the next phases: it also keeps
@@ -350,16 +318,17 @@ def verify_loop(
         fallback = serial is None and sequential is not None and max_iterations >= 2
         # still colliding, with nothing new to learn: the escalation steps left can still separate it
         ladder = nxt <= max_iterations and (last or fallback)
+        news = lesson.added or lesson.implied
         if (
-            not mapped
+            not lesson.mapped
             or nxt > max_iterations
-            or not (bans or (not one_at_a_time and (added or implied or ladder)))
+            or not (lesson.bans or (not one_at_a_time and (news or ladder)))
         ):
             break  # clean, the cap, or nothing left to try (one ply at a time, only a new ban helps)
         last_slot = sequential is not None and nxt >= max_iterations  # kept for the one-at-a-time plan
-        if repair is not None and added and not bans and not one_at_a_time and not last_slot:
+        if repair is not None and lesson.added and not lesson.bans and not one_at_a_time and not last_slot:
             t2 = time.perf_counter()
-            kept = replace(inst, phase_conflicts=inst.phase_conflicts + tuple(added.values()))
+            kept = replace(inst, phase_conflicts=inst.phase_conflicts + tuple(lesson.added.values()))
             try:
                 repaired = repair(kept, doc)
             except Unrepairable as e:
@@ -369,22 +338,126 @@ def verify_loop(
                 iterations[-1]["generalized"] = []
                 inst = kept
                 continue
-        banned += bans
+        memory.banned += lesson.bans
         if last:
             escalated = nxt
-        if fallback and (nxt == max_iterations or not (added or bans or implied or last)):
+        if fallback and (
+            nxt == max_iterations or not (lesson.added or lesson.bans or lesson.implied or last)
+        ):
             serial = nxt  # the last re-plan, or nothing left to learn: plies one at a time
-        inst = replace(
-            inst,
-            options=tuple(
-                tuple(o for o in opts if (ply, o.index) not in bans) or opts
-                for ply, opts in zip(inst.plies, inst.options, strict=True)
-            ),
-            phase_conflicts=inst.phase_conflicts + tuple(added.values()) + tuple(implied.values()),
-            workspace_model=inst.workspace_model or last,
-            # the phase pairs are not modelled together with two-ply trips: re-plans carry one ply a trip
-            two_per_trip=False,
-        )
+        inst = _next_instance(inst, lesson, workspace=last)
+    return _finish(doc, inst, iterations, report, memory, max_iterations, (escalated, serial)), inst
+
+
+@dataclass
+class _Memory:
+    """What the loop remembers across plans."""
+
+    learnt: list[list[PhaseConflict]] = field(default_factory=list)  # the new pairs each plan gave
+    met: list[list[PhaseConflict]] = field(default_factory=list)  # every pair each plan's collisions hit
+    banned: list[tuple[str, int]] = field(default_factory=list)  # options colliding whatever the timing
+
+
+@dataclass(frozen=True)
+class _Lesson:
+    """What one plan's motion check taught: its collisions mapped to phases, the new pairs, the pairs
+    they imply (generalised, whole plies) and the options to drop."""
+
+    mapped: list[Mapped]
+    added: dict[tuple, PhaseConflict]
+    implied: dict[tuple, PhaseConflict]
+    bans: list[tuple[str, int]]
+
+
+def _learn(inst: Instance, doc: dict[str, Any], report: dict[str, Any], memory: _Memory) -> _Lesson:
+    """Map the report's collisions to phase pairs; remember them in ``memory`` (learnt, met)."""
+    slack = FRAME_S + float(report.get("sample_s", FRAME_S / SUBSTEPS))
+    mapped = [map_collision(inst, doc, c, slack) for c in report["collisions"]]
+    known = {c.key() for c in inst.phase_conflicts}
+    added: dict[tuple, PhaseConflict] = {}
+    for m in mapped:
+        for p in m.pairs:
+            if p.key() not in known:
+                added.setdefault(p.key(), p)
+    if mapped and not added:  # the pairs already hold and it still collides: look wider once
+        for m in mapped:
+            for p in map_collision(inst, doc, m.collision, 4 * slack).pairs:
+                if p.key() not in known:
+                    added.setdefault(p.key(), p)
+    memory.met.append([p for m in mapped for p in m.pairs])
+    bans = sorted({m.ban for m in mapped if m.ban is not None})
+    implied: dict[tuple, PhaseConflict] = {}
+    if added:
+        memory.learnt.append(list(added.values()))
+        for p in generalize(inst, memory.learnt):
+            if p.key() not in known and p.key() not in added:
+                implied.setdefault(p.key(), p)
+    for p in ply_pairs(memory.met):
+        if p.key() not in known and p.key() not in added:
+            implied.setdefault(p.key(), p)
+    return _Lesson(mapped, added, implied, bans)
+
+
+def _pairs_json(pairs) -> list[list[str]]:
+    return [[p.a, str(p.phase_a), p.b, str(p.phase_b)] for p in pairs]
+
+
+def _record(
+    k: int,
+    doc: dict[str, Any],
+    lesson: _Lesson,
+    self_contacts: int,
+    *,
+    one_at_a_time: bool,
+    by_repair: bool,
+    walls: tuple[float, float],
+) -> dict[str, Any]:
+    """The ``planner.verify.iterations`` entry of one plan."""
+    return {
+        "iteration": k,
+        "makespan_s": doc["makespan_s"],
+        "approach": doc["approach"],
+        **({"sequential": True} if one_at_a_time else {}),
+        **({"repaired": True} if by_repair else {}),
+        "trips": sum(1 for a in doc["actions"] if a.get("from_ply")),
+        "plan_wall_s": round(walls[0], 3),
+        "check_wall_s": round(walls[1], 3),
+        "collisions": [_collision_json(m) for m in lesson.mapped],
+        # a robot reaching into its own turret, base or carriage: reported, not re-planned on
+        "self_contacts": self_contacts,
+        "added": _pairs_json(lesson.added.values()),
+        "generalized": _pairs_json(lesson.implied.values()),
+        "banned_options": [list(b) for b in lesson.bans],
+    }
+
+
+def _next_instance(inst: Instance, lesson: _Lesson, *, workspace: bool) -> Instance:
+    """The instance of the next re-plan: banned options dropped (where the ply keeps another), every
+    new and implied pair added, the workspace rule on when escalating, one ply per trip."""
+    bans = set(lesson.bans)
+    return replace(
+        inst,
+        options=tuple(
+            tuple(o for o in opts if (ply, o.index) not in bans) or opts
+            for ply, opts in zip(inst.plies, inst.options, strict=True)
+        ),
+        phase_conflicts=inst.phase_conflicts + tuple(lesson.added.values()) + tuple(lesson.implied.values()),
+        workspace_model=inst.workspace_model or workspace,
+        # the phase pairs are not modelled together with two-ply trips: re-plans carry one ply a trip
+        two_per_trip=False,
+    )
+
+
+def _finish(
+    doc: dict[str, Any],
+    inst: Instance,
+    iterations: list[dict[str, Any]],
+    report: dict[str, Any],
+    memory: _Memory,
+    max_iterations: int,
+    steps: tuple[int | None, int | None],
+) -> dict[str, Any]:
+    """The last plan with its ``planner.verify`` record and its ``checks.motion`` verdict."""
     final = iterations[-1]
     collisions = len(final["collisions"])
     if not collisions:
@@ -406,14 +479,14 @@ def verify_loop(
         "makespan_before_s": iterations[0]["makespan_s"],
         "makespan_s": doc["makespan_s"],
         "wall_s": round(sum(it["plan_wall_s"] + it["check_wall_s"] for it in iterations), 3),
-        "phase_conflicts": [[p.a, str(p.phase_a), p.b, str(p.phase_b)] for p in inst.phase_conflicts],
-        "banned_options": [list(b) for b in banned],
-        "workspace_rule_from_plan": escalated,
-        "sequential_from_plan": serial,
+        "phase_conflicts": _pairs_json(inst.phase_conflicts),
+        "banned_options": [list(b) for b in memory.banned],
+        "workspace_rule_from_plan": steps[0],
+        "sequential_from_plan": steps[1],
         "iterations": iterations,
     }
     doc.setdefault("checks", {})["motion"] = motion_verdict(outcome == "clean", outcome, collisions)
-    return doc, inst
+    return doc
 
 
 def motion_verdict(
