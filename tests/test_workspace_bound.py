@@ -195,3 +195,18 @@ def test_the_workspace_bound_never_exceeds_the_brute_force_optimum(seed):
     assert got.optimal
     assert got.bound_s >= opt - 3 * len(inst.plies) / TICKS_PER_S - 1e-9, (got, opt)
     assert got.bound_s > lower_bound(inst) or opt - lower_bound(inst) < 3 * len(inst.plies) / TICKS_PER_S
+
+
+@pytest.mark.slow
+def test_a_workspace_plan_is_measured_against_the_workspace_bound():
+    from plyteam.core.planning.run import plan_instance
+
+    inst = random_cell(1, 4)
+    opt = brute_force_optimum(inst)
+    doc = plan_instance(inst, approach="optimal", time_limit_s=10, workspace_model=True)
+    pl = doc["planner"]
+    assert doc["makespan_s"] >= opt - 1e-6  # no plan beats the exhaustive optimum
+    assert opt - 3 * len(inst.plies) / TICKS_PER_S <= pl["workspace_bound_s"] <= opt + 1e-9
+    assert pl["lower_bound_s"] == pytest.approx(max(pl["workspace_bound_s"], lower_bound(inst)), abs=1e-6)
+    assert pl["lower_bound_s"] > lower_bound(inst)  # the workspace bound lifted it (35.2 -> ~46.7 s)
+    assert pl["gap"] == pytest.approx(doc["makespan_s"] / pl["lower_bound_s"] - 1, abs=1e-6)

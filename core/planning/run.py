@@ -21,7 +21,7 @@ from ..model.plan import plan_document, schedule_of, write_plan
 from ..model.schedule import Schedule
 from . import ENGINES, solve
 from .bounds import gap
-from .cpsat.certify import lower_bound
+from .cpsat.certify import certified_bounds
 from .kinds import ENHSP_APPROACHES, Approach, Status
 from .repair import repair
 from .request import UNCHECKED, PlanRequest
@@ -112,9 +112,18 @@ def plan(
         instance = replace(instance, two_per_trip=req.two_per_trip)
     approach = Approach(req.approach)
     base = baseline or solve(Approach.TRADITIONAL, instance)
-    bound = lower_bound(instance, time_limit_s=req.bound_time_s) if lower_bound_s is None else lower_bound_s
+    bounds = certified_bounds(instance, req.bound_time_s) if lower_bound_s is None else None
+    bound = bounds.best_s if bounds is not None else lower_bound_s
     where = Path(req.out if req.out is not None else req.plan_path or Path.cwd() / "plan.json")
-    facts = _Facts(req.engine, base, bound, req.plybook_path, req.cell_path, where)
+    facts = _Facts(
+        req.engine,
+        base,
+        bound,
+        req.plybook_path,
+        req.cell_path,
+        where,
+        None if bounds is None else bounds.workspace_s,
+    )
     unavailable = None if not req.verify or verify_check is not None else motion_unavailable(req)
     if req.verify and unavailable is None:
         from .verify import motion_child
@@ -244,6 +253,8 @@ class _Facts:
     plybook_path: str | os.PathLike[str] | None
     cell_path: str | os.PathLike[str] | None
     plan_path: Path
+    #: the bound under the workspace model, when it was computed (core.planning.cpsat.workspace_bound)
+    workspace_bound_s: float | None = None
 
 
 def _document(
@@ -260,6 +271,8 @@ def _document(
     planner["lower_bound_s"] = round(facts.bound, 6)
     g = gap(schedule.makespan_s, facts.bound)
     planner["gap"] = None if g is None else round(g, 6)
+    if facts.workspace_bound_s is not None:  # part of lower_bound_s (its maximum), shown on its own too
+        planner["workspace_bound_s"] = round(facts.workspace_bound_s, 6)
     planner["validated_by"] = list(
         dict.fromkeys([*planner.get("validated_by", []), "plyteam-schedule-check"])
     )
