@@ -24,7 +24,17 @@ def settings(addon, tmp_path):
     addon.plybook_path = str(BOOK)
     addon.plan_path = str(tmp_path / "plan.json")
     addon.video_path = str(tmp_path / "video.avi")
+    addon.verify = False  # not about safety: no motion check child per plan (the verify test sets it)
     return addon
+
+
+def test_the_panel_plans_safely_by_default(addon, tmp_path):
+    assert addon.workspace_model is True and addon.verify is True  # a fresh scene's settings
+    addon.plybook_path = str(BOOK)
+    addon.plan_path = str(tmp_path / "plan.json")
+    req = jobs.plan_request(addon)
+    assert req.workspace_model is True and req.verify is True
+    assert req.motion_prefix and req.motion_prefix[-1].endswith("plyteam_addon.sim.batch")
 
 
 def test_plan_operator_writes_a_valid_plan_and_shows_its_facts(settings, tmp_path):
@@ -68,7 +78,14 @@ def test_background_call_plans_in_a_worker_thread(settings, tmp_path):
     assert doc["approach"] == "optimal" and load_plan(req.out)["makespan_s"] == doc["makespan_s"]
     failing = BackgroundCall(
         jobs.execute_plan,
-        jobs.PlanRequest(tmp_path / "none.json", None, "traditional", "none", 5.0, tmp_path / "p.json"),
+        jobs.PlanRequest(
+            approach="traditional",
+            engine="none",
+            time_limit_s=5.0,
+            verify=False,
+            plybook_path=tmp_path / "none.json",
+            out=tmp_path / "p.json",
+        ),
     )
     assert failing.wait(60)
     with pytest.raises(InputError, match="none.json"):
