@@ -16,7 +16,7 @@ import numpy as np
 from ..analysis import arm_model
 from ..base.errors import InputError
 from ..geometry.measures import rotation_2d
-from ..robot.model import ArmModel
+from ..robot.model import ArmModel, Track
 
 MM = 0.001
 
@@ -46,6 +46,7 @@ class RobotLayout:
     reach_m: float = 2.9
     span_max_m: float | None = None  # how far apart the adjustable bar can hold two grippers (None: fixed)
     model: ArmModel | None = None  # the real arm the cell names (core.robot); None: sized from reach_m
+    track: Track | None = None  # its linear axis as the model's E1 (speed, acceleration) when it names one
 
     @property
     def gripper_ids(self) -> frozenset[str]:
@@ -246,6 +247,7 @@ def load_layout(
                 reach_m=r.reach_mm * MM,
                 span_max_m=r.span_max_mm * MM if r.span_max_mm else None,
                 model=r.model,
+                track=r.track if r.model is not None else None,
             )
         )
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..analysis import arm, arm_model
+from ..robot import ptp
 from .kinematics import ArmGeometry, ik, ik_model
 from .layout import RobotLayout
 from .timeline import Waypoint, _blend
@@ -224,29 +225,94 @@ def _carrying_bar(
 CARRY_LABELS = ("transport", "clear")  # waypoints whose following segment carries a ply to its hover
 
 
-def carry_keys(waypoints: list[Waypoint], frame_of: Callable[[float], int]) -> list[tuple[int, Waypoint]]:
+def carry_keys(
+    waypoints: list[Waypoint],
+    frame_of: Callable[[float], int],
+    timed: tuple[float, float] | None = None,
+) -> list[tuple[int, Waypoint]]:
     """(frame, waypoint) to key: the waypoints, plus one at every whole frame inside a carry segment.
 
     The cloth sees the pads at whole frames (its pins move linearly between them): keyed there on the
     straight line between the segment's two poses (by frame, as the rig keys), the IK puts them on it
     exactly, so a team's two arms hold their pads' distance; between sparser keys joints move each pad
     on its own arc (the sample's P01: 0.26 % apart mid clear move, 0.37 % with eased keys).
+
+    ``timed`` (seconds per frame, E1's top speed in mm/s; a real arm): a run of carry segments (the
+    clear move and the transport's through points) is one motion from rest to rest on the same path,
+    timed by a synchronised trapezoid over the whole run (:func:`core.robot.ptp.fitted` on E1; a team's
+    by :data:`core.robot.ptp.CARRY_PROFILE`, the same share for both robots at every instant), so the
+    arm does not stop at every through point; the through points are then passed at other instants.
     """
     out = [(frame_of(w.t), w) for w in waypoints]
+    carry = [
+        a.label in CARRY_LABELS and set(a.contacts) == set(b.contacts) and not a.passive and not b.passive
+        for a, b in zip(waypoints, waypoints[1:], strict=False)
+    ]
     dense: list[tuple[int, Waypoint]] = []
-    for (f0, a), (f1, b) in zip(out, out[1:], strict=False):
-        dense.append((f0, a))
-        if a.label not in CARRY_LABELS or set(a.contacts) != set(b.contacts) or a.passive or b.passive:
+    k = 0
+    while k < len(out) - 1:
+        if not carry[k]:
+            dense.append(out[k])
+            k += 1
             continue
-        for f in range(f0 + 1, f1):
-            u = (f - f0) / (f1 - f0)
-            contacts = {g: _blend(a.contacts[g], b.contacts[g], u) for g in b.contacts}
-            bend = {g: (1 - u) * a.bend.get(g, 0.0) + u * b.bend.get(g, 0.0) for g in b.contacts}
-            t = a.t + u * (b.t - a.t)
-            dense.append(
-                (f, Waypoint(t, a.carriage_m + u * (b.carriage_m - a.carriage_m), contacts, bend, a.label))
-            )
+        end = k
+        while end < len(carry) and carry[end]:
+            end += 1  # the run covers waypoints k..end
+        drop = next((w for w in waypoints[end:] if w.label == "drop"), None)
+        team = drop is not None and drop.team
+        dense.extend(_run_keys(waypoints[k : end + 1], [f for f, _ in out[k : end + 1]], timed, team))
+        k = end
     return [*dense, out[-1]] if out else []
+
+
+def _run_keys(
+    wps: list[Waypoint], frames: list[int], timed: tuple[float, float] | None, team: bool
+) -> list[tuple[int, Waypoint]]:
+    """The keys of one carry run from its first waypoint up to (not including) its last: at every
+    frame, the pose its time share reaches on the run's piecewise straight path."""
+    f0, f1 = frames[0], frames[-1]
+    if timed is None or f1 - f0 < 2:
+        ease, through = None, True
+    else:
+        frame_s, e1_speed = timed
+        shape = (
+            ptp.CARRY_PROFILE
+            if team
+            else ptp.fitted(
+                [1000.0 * (wps[-1].carriage_m - wps[0].carriage_m)], [e1_speed], (f1 - f0) * frame_s
+            )
+        )
+        ease, through = shape.s, False
+    # the run's path parameter: per segment the time E1 needs at its top speed (at least a tenth of the
+    # segment's planned time, for the clear move's lift with E1 still): E1 then follows the trapezoid
+    speed = timed[1] if timed is not None else 1.0
+    weights = [
+        (fb - fa)
+        if ease is None
+        else max(1000.0 * abs(b.carriage_m - a.carriage_m) / speed, 0.1 * (b.t - a.t))
+        for a, b, fa, fb in zip(wps, wps[1:], frames, frames[1:], strict=False)
+    ]
+    marks = np.concatenate([[0.0], np.cumsum(weights)])
+    out: list[tuple[int, Waypoint]] = [(f0, wps[0])]
+    if through:
+        out.extend((f, w) for f, w in zip(frames[1:-1], wps[1:-1], strict=True))
+    for f in range(f0 + 1, f1):
+        if through and f in frames:
+            continue
+        tau = (f - f0) / (f1 - f0)
+        g = marks[-1] * (tau if ease is None else ease(tau))  # how far along the path
+        i = min(int(np.searchsorted(marks, g, side="right")) - 1, len(wps) - 2)
+        i = max(i, 0)
+        a, b = wps[i], wps[i + 1]
+        u = 0.0 if weights[i] <= 0 else min(max((g - marks[i]) / weights[i], 0.0), 1.0)
+        contacts = {gr: _blend(a.contacts[gr], b.contacts[gr], u) for gr in b.contacts}
+        bend = {gr: (1 - u) * a.bend.get(gr, 0.0) + u * b.bend.get(gr, 0.0) for gr in b.contacts}
+        t = wps[0].t + tau * (wps[-1].t - wps[0].t)
+        out.append(
+            (f, Waypoint(t, a.carriage_m + u * (b.carriage_m - a.carriage_m), contacts, bend, a.label))
+        )
+    out.sort(key=lambda fw: fw[0])
+    return out
 
 
 @dataclass(frozen=True)
@@ -340,13 +406,29 @@ class RigKey:
 
 
 def rig_keys(
-    robot: RobotLayout, geom: ArmGeometry, waypoints: list[Waypoint], frame_of: Callable[[float], int]
+    robot: RobotLayout,
+    geom: ArmGeometry,
+    waypoints: list[Waypoint],
+    frame_of: Callable[[float], int],
+    frame_s: float | None = None,
 ) -> list[RigKey]:
     """The keys of one robot's rig, in the order the rig writes them (a later key at the same frame
-    replaces an earlier one, as ``keyframe_insert`` does)."""
+    replaces an earlier one, as ``keyframe_insert`` does).
+
+    A robot with a real arm (``geom.model``) moves from waypoint to waypoint on a synchronised PTP
+    profile within the model's joint and E1 speeds (:func:`core.robot.ptp.fitted`): keyed at every frame
+    between two waypoints, still LINEAR between those keys, so every move starts and stops at rest
+    instead of with a speed jump. A carry keeps its Cartesian line, timed by
+    :data:`core.robot.ptp.CARRY_PROFILE`. Where a waypoint's time budget is shorter than the profile
+    needs, the keys still meet the plan's times and the robot programs' verdicts name it
+    (``core.execution.program.limit_verdicts``): nothing is stretched silently.
+    """
+    model = geom.model if robot.track is not None else None
+    spf = (frame_s if frame_s is not None else frame_seconds(frame_of)) if model is not None else 0.0
+    timed = (spf, robot.track.speed_mm_s) if model is not None and robot.track is not None else None
     quat_prev: dict[str, np.ndarray] = {}
-    out = []
-    for pose in rig_poses(robot, geom, carry_keys(waypoints, frame_of)):
+    out: list[RigKey] = []
+    for pose in rig_poses(robot, geom, carry_keys(waypoints, frame_of, timed)):
         wp, local = pose.waypoint, pose.local
         spread = max(abs(float(m[1, 3])) for m in local.values()) + BEAM_MARGIN_M
         grippers = {}
@@ -363,7 +445,52 @@ def rig_keys(
                 pose.frame, wp.carriage_m, pose.base, pose.q, grippers, spread, bend, pose.error_m, wp.label
             )
         )
-    return out
+    if model is None:
+        return out
+    return profiled(robot, out, spf)
+
+
+def frame_seconds(frame_of: Callable[[float], int]) -> float:
+    """Process seconds per frame of a ``frame_of`` that rounds ``t / spf`` (to 1 ppm of a frame)."""
+    big = 1.0e6
+    return big / (frame_of(big) - frame_of(0.0))
+
+
+def profiled(robot: RobotLayout, keys: list[RigKey], frame_s: float) -> list[RigKey]:
+    """``keys`` with every gap of more than one frame filled, a key a frame, on the synchronised PTP
+    from one key to the next (A1..A6 in deg and E1 in mm against the model's speeds): every channel
+    moves by the same share ``s`` of its change, the quaternions as the blend Blender normalises."""
+    assert robot.model is not None and robot.track is not None
+    speeds = np.array([j.speed_deg_s for j in robot.model.joints] + [robot.track.speed_mm_s])
+    out: list[RigKey] = []
+    for a, b in zip(keys, keys[1:], strict=False):
+        out.append(a)
+        gap = b.frame - a.frame
+        if gap < 2:
+            continue
+        delta = np.append(np.degrees(b.q - a.q), 1000.0 * (b.carriage_m - a.carriage_m))
+        shape = ptp.fitted(delta, speeds, gap * frame_s)
+        for f in range(a.frame + 1, b.frame):
+            s = shape.s((f - a.frame) / gap)
+            c = a.carriage_m + s * (b.carriage_m - a.carriage_m)
+            grippers = {
+                g: (la + s * (b.grippers[g][0] - la), (1 - s) * qa + s * b.grippers[g][1])
+                for g, (la, qa) in a.grippers.items()
+            }
+            out.append(
+                RigKey(
+                    f,
+                    c,
+                    robot.base_matrix(c),
+                    a.q + s * (b.q - a.q),
+                    grippers,
+                    a.spread_m + s * (b.spread_m - a.spread_m),
+                    {g: v + s * (b.bend[g] - v) for g, v in a.bend.items()},
+                    max(a.error_m, b.error_m),
+                    a.label,
+                )
+            )
+    return [*out, keys[-1]] if keys else []
 
 
 # --- the boxes the rig's meshes are made of ----------------------------------------------------------

@@ -118,3 +118,46 @@ def duration(model: ArmModel, q0, q1, track: Track | None = None) -> float:
 def sample(model: ArmModel, q0, q1, t: float, track: Track | None = None) -> np.ndarray:
     """Axis positions ``t`` seconds into the PTP from ``q0`` to ``q1``."""
     return ptp(model, q0, q1, track).at(t)
+
+
+@dataclass(frozen=True)
+class Timed:
+    """A synchronised trapezoid that lasts a given time: every axis moves ``Δ·s(t/T)``, so the joint
+    path is the straight one (or the Cartesian one a carry keys) and all axes start and stop together.
+
+    ``ramp`` is the share of the duration spent accelerating (and as much decelerating), 0 < ramp <= 1/2;
+    the peak rate of ``s`` is ``1/(1 - ramp)`` per duration, its acceleration ``1/(ramp·(1 - ramp))`` per
+    duration squared.
+    """
+
+    ramp: float
+
+    def s(self, tau: float) -> float:
+        """The share of the move done at the fraction ``tau`` of its duration (0 at 0, 1 at 1)."""
+        tau = min(max(tau, 0.0), 1.0)
+        r = self.ramp
+        v = 1.0 / (1.0 - r)
+        if tau < r:
+            return 0.5 * v * tau * tau / r
+        if tau <= 1.0 - r:
+            return v * (tau - 0.5 * r)
+        return 1.0 - 0.5 * v * (1.0 - tau) ** 2 / r
+
+
+#: a carry's fixed shape (a team's two robots key the same share at the same instant): a third each
+CARRY_PROFILE = Timed(1.0 / 3.0)
+
+
+def fitted(delta, speeds, duration: float) -> Timed:
+    """The synchronised trapezoid of ``duration`` (s) for the axis moves ``delta`` with the least
+    acceleration its speed limits allow: the longest ramp whose cruise stays within every axis's speed.
+
+    Where no ramp keeps both the speeds and the accelerations (the budget is shorter than the PTP needs),
+    the triangle is returned: the verdict is the caller's (``core.execution.program.limit_verdicts``).
+    """
+    d = np.abs(np.asarray(delta, float))
+    if duration <= 0.0 or not d.any():
+        return Timed(0.5)
+    slowest = float(np.max(d / np.asarray(speeds, float)))  # the cruise needs T - ramp·T >= this
+    ramp = min(0.5, 1.0 - slowest / duration)
+    return Timed(ramp if ramp > 1e-3 else 0.5)
