@@ -115,6 +115,23 @@ class TriSurface:
         return q[rows, j], cand[rows, j], dist[rows, j]
 
 
+def bends_towards_normal(
+    surface: TriSurface, point: np.ndarray, normal: np.ndarray, direction: np.ndarray, half_length: float
+) -> bool:
+    """Whether ``surface`` curves towards ``normal`` along ``direction`` at ``point`` (concave there).
+
+    A pad pressed on the mould follows it: on a female mould (a trough seen from its working side) its
+    ends curl towards the normal, on a male one away from it. The plan gives the bend's radius only
+    (``bend_radius_mm``, unsigned); the side is the tool's: the heights of its nearest points at the
+    pad's ends over its nearest point at the centre, along ``normal`` (so a stack under the pad, a few
+    millimetres over the tool, does not tip it).
+    """
+    point, normal, direction = (np.asarray(a, float) for a in (point, normal, direction))
+    pts = np.vstack([point, point - half_length * direction, point + half_length * direction])
+    foot, _face, _h = surface.project(pts)
+    return float(np.dot(foot[1:] - foot[0], normal).mean()) > 0.0
+
+
 def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """Area-weighted unit vertex normals of a mesh, on the side its winding faces."""
     t = vertices[faces]

@@ -19,6 +19,7 @@ import bpy
 
 from ...core.base import atomic
 from ...core.base.errors import InputError, PlyteamError
+from ...core.geometry.surface import TriSurface
 from ...core.model import sim_options
 from ...core.model.sim_options import SimOptions
 from ...core.motion.kinematics import ArmGeometry
@@ -95,6 +96,7 @@ def build_scene(
     events = ply_events(layout, settle_s)
     grippers = {g: name for r in info.rigs for g, name in r.grippers.items()}
     sizes = {g.id: (g.length_m, g.width_m) for r in layout.robots for g in r.grippers}
+    tool = TriSurface(layout.tool_vertices, layout.tool_faces)  # the pads curl to its side
     for i, ply in enumerate(layout.plies):
         _note(progress, 0.5 + 0.4 * i / len(layout.plies), f"ply {ply.id}: cloth and vacuum pins")
         info.ply_rigs.append(
@@ -109,6 +111,7 @@ def build_scene(
                 i,
                 opts.time_scale / opts.fps,
                 opts.step_s,
+                tool=tool,
             )
         )
     plies.assign_colliders(info.ply_rigs, [info.cell["table"], info.cell["tool"]], (info.cell["tool"],))

@@ -24,6 +24,7 @@ import bpy
 import numpy as np
 from mathutils import Matrix
 
+from ...core.geometry.surface import TriSurface, bends_towards_normal
 from ...core.motion import cloth as cloth_model
 from ...core.motion.layout import Layout, PlyLayout, contact_frame
 from ...core.motion.timeline import PlyEvents
@@ -66,8 +67,10 @@ def footprint(flat: np.ndarray, frame: np.ndarray, length: float, width: float) 
 def snake_bend(points: np.ndarray, frame: np.ndarray, kappa: float) -> np.ndarray:
     """``points`` (world, on the pad's contact face) bent as a snake pad of curvature ``kappa`` (1/m) bends.
 
-    In the contact frame (X = pad length, Z = normal) the pad's face becomes an arc of radius 1/κ
-    whose ends curl away from the normal, like the rig's segment chain (``rigs.keyframe_rig``).
+    In the contact frame (X = pad length, Z = normal) the pad's face becomes an arc of radius 1/|κ|
+    whose ends curl away from the normal for κ > 0 (a male mould, like the rig's segment chain,
+    ``rigs.keyframe_rig``) and towards it for κ < 0 (a female one: curled away, the ends of a 600 mm
+    snake on the twisted trough's R 1.5 m were driven 53 mm into the mould, docs/simulation.md).
     """
     if abs(kappa) < 1e-9:
         return points.copy()
@@ -83,7 +86,7 @@ def dome_bend(points: np.ndarray, frame: np.ndarray, kappa: float) -> np.ndarray
     """``points`` (world, on the pad's contact face) as a doubly curved (conformal) pad of curvature
     ``kappa`` (1/m) takes them: a spherical cap of radius 1/κ touching the pad's centre, each point at its
     flat distance from the centre along the cap (the pad's membrane does not stretch), curling away
-    from the normal. A snake bends along its length only (:func:`snake_bend`); a conformal pad on a
+    from the normal (towards it for κ < 0, a female mould). A snake bends along its length only (:func:`snake_bend`); a conformal pad on a
     doubly curved mould bends both ways, else its footprint's sides stand off it (300 mm pad on the
     dome's R 1.5 m: 7.5 mm at the sides, the footprints 3 mm RMS off their target)."""
     if abs(kappa) < 1e-9:
@@ -95,6 +98,16 @@ def dome_bend(points: np.ndarray, frame: np.ndarray, kappa: float) -> np.ndarray
         [local[:, 0] * scale, local[:, 1] * scale, local[:, 2] - (1 - np.cos(kappa * rho)) / kappa]
     )
     return bent @ frame[:3, :3].T + frame[:3, 3]
+
+
+def pad_curvature(drop: dict, frame: np.ndarray, length: float, tool: TriSurface) -> float:
+    """Signed curvature (1/m) a pad bends to at ``drop``: the plan's ``bend_radius_mm``, negative where the
+    mould is concave along the pad (its ends curl towards the normal, :func:`snake_bend`)."""
+    radius = drop.get("bend_radius_mm")
+    if not radius:
+        return 0.0
+    concave = bends_towards_normal(tool, frame[:3, 3], frame[:3, 2], frame[:3, 0], length / 2)
+    return (-1.0 if concave else 1.0) * 1000.0 / float(radius)
 
 
 def is_tacky(ply: PlyLayout) -> bool:
@@ -113,14 +126,20 @@ def build_ply(
     index: int,
     process_s_per_frame: float,
     step_s: float = cloth_model.STEP_S,
+    *,
+    tool: TriSurface,
 ) -> PlyRig:
+    """The ply's cloth, its footprints hooked to the grippers. ``tool``: the mould (m), whose side the
+    pads curl to (:func:`pad_curvature`)."""
     plan = layout.plan
     pick = next(a for a in plan["actions"] if a["kind"] == "pick" and a["ply"] == ply.id)
     place = next(a for a in plan["actions"] if a["kind"] == "place" and a["ply"] == ply.id)
     grips = {g["gripper"]: contact_frame(g) for g in pick.get("grips") or []}
     drops = {d["gripper"]: contact_frame(d) for d in place.get("drops") or []}
     bends = {
-        d["gripper"]: (1000.0 / d["bend_radius_mm"] if d.get("bend_radius_mm") else 0.0)
+        d["gripper"]: pad_curvature(
+            d, drops[d["gripper"]], gripper_sizes.get(d["gripper"], (0.6, 0.15))[0], tool
+        )
         for d in place.get("drops") or []
     }
     mat = material(f"ply_{index % len(COLOURS)}", COLOURS[index % len(COLOURS)])
