@@ -146,3 +146,40 @@ def test_a_snake_on_a_male_mould_still_curls_away_from_the_normal():
     frame[:3, 0], frame[:3, 1], frame[:3, 2], frame[:3, 3] = [0, 1, 0], [-1, 0, 0], [0, 0, 1], [0, 0, 0.5]
     assert plies.pad_curvature({"bend_radius_mm": 500.0}, frame, 0.6, TriSurface(v, f)) == pytest.approx(2.0)
     assert plies.pad_curvature({"bend_radius_mm": None}, frame, 0.6, TriSurface(v, f)) == 0.0
+
+
+def test_a_flat_pad_pressed_into_a_female_mould_is_held_on_it_not_in_it(tmp_path):
+    """The pads' footprints are pinned, so no collision moves them: a flat 600 x 150 mm pad at the
+    trough's bottom has its ends sqrt(0.3² + R²) - R = 30.0 mm behind it (by hand). Held by
+    ``plies.keep_outside`` from frame 2 on, its pinned cloth lies on the mould's working side, and the
+    middle (already on the side) stays where the pad holds it."""
+    v, f = stl_tool(tmp_path, "mixed")
+    flat, _frame = _pad_on_trough()
+    pad_faces = np.array(
+        [
+            t
+            for j in range(15)
+            for i in range(60)
+            for t in (
+                (j * 61 + i, j * 61 + i + 1, (j + 1) * 61 + i + 1),
+                (j * 61 + i, (j + 1) * 61 + i + 1, (j + 1) * 61 + i),
+            )
+        ]
+    )
+    before = behind_mm(flat)
+    assert before.max() == pytest.approx(1000.0 * (np.hypot(0.3, R) - R), abs=0.05)
+    scene, ob = _object(flat + [0, 0, 0.001], pad_faces, np.ones(len(flat), bool))
+    tv, tf = outward_faces(v / 1000.0, f)
+    mould = mesh_object("tool", tv, tf, scene.collection)
+    contact.add_contact_surface(mould, contact.TOOL_OUTER_M, 0.0)
+    plies.keep_outside(ob, mould.name, 0.125e-3, 2)
+    frames = 4
+    p = cloth.cloth_params(flat, pad_faces, 300.0, 55.0, 0.5, 0.2 / frames, step_s=cloth.STEP_S)
+    mod = ob.modifiers.new("cloth", "CLOTH")
+    cloth.apply(mod.settings, p)
+    mod.settings.vertex_group_mass, mod.settings.pin_stiffness = "pin", 1.0
+    mod.collision_settings.use_collision = False
+    co = _step(scene, ob, mod, frames)
+    assert behind_mm(co).max() <= 1.0
+    middle = np.abs(flat[:, 1]) < 0.05  # 0.8 mm over the bottom at most: on the side already
+    assert np.abs(co[middle] - flat[middle] - [0, 0, 0.001]).max() < 1e-4

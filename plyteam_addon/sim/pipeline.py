@@ -112,6 +112,7 @@ def build_scene(
                 opts.time_scale / opts.fps,
                 opts.step_s,
                 tool=tool,
+                tool_object=info.cell["tool"],
             )
         )
     plies.assign_colliders(info.ply_rigs, [info.cell["table"], info.cell["tool"]], (info.cell["tool"],))

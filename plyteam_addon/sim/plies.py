@@ -110,6 +110,29 @@ def pad_curvature(drop: dict, frame: np.ndarray, length: float, tool: TriSurface
     return (-1.0 if concave else 1.0) * 1000.0 / float(radius)
 
 
+def keep_outside(ob: bpy.types.Object, tool_object: str, offset_m: float, from_frame: int) -> None:
+    """The pinned footprints stay on the mould's working side from ``from_frame`` (the hover over the
+    drop) on: a pad pressed on a solid mould takes its shape (its foam gives) instead of entering it.
+
+    A footprint is pinned, so no collision moves it: where the pad's own bend (one radius per drop,
+    along its length only) does not follow the tool — a snake straight across a twisted trough, a flat
+    pad coming down into a female mould — its vertices were held up to 9 mm behind the mould while it
+    came down and 4.6 mm at the drop (the twisted trough's S001, docs/simulation.md). A Shrinkwrap
+    (nearest surface point, *outside*: only what lies behind the tool's working-side normals
+    moves, to ``offset_m`` over it) on the pinned group, before the cloth reads its pin targets.
+    """
+    sw = ob.modifiers.new("on_tool", "SHRINKWRAP")
+    sw.target = bpy.data.objects[tool_object]
+    sw.wrap_method = "NEAREST_SURFACEPOINT"
+    sw.wrap_mode = "OUTSIDE"
+    sw.offset = offset_m
+    sw.vertex_group = PIN
+    for f, on in ((1, False), (max(2, from_frame), True)):
+        sw.show_viewport = sw.show_render = on
+        ob.keyframe_insert(f'modifiers["{sw.name}"].show_viewport', frame=f)
+        ob.keyframe_insert(f'modifiers["{sw.name}"].show_render', frame=f)
+
+
 def is_tacky(ply: PlyLayout) -> bool:
     """Prepreg: what is pressed onto the tool stays there (its material's tack, else not air permeable)."""
     return ply.drape.tacky if ply.drape is not None else not ply.air_permeable
@@ -128,9 +151,11 @@ def build_ply(
     step_s: float = cloth_model.STEP_S,
     *,
     tool: TriSurface,
+    tool_object: str,
 ) -> PlyRig:
     """The ply's cloth, its footprints hooked to the grippers. ``tool``: the mould (m), whose side the
-    pads curl to (:func:`pad_curvature`)."""
+    pads curl to (:func:`pad_curvature`); ``tool_object``: its collider, which the pads cannot enter
+    (:func:`keep_outside`)."""
     plan = layout.plan
     pick = next(a for a in plan["actions"] if a["kind"] == "pick" and a["ply"] == ply.id)
     place = next(a for a in plan["actions"] if a["kind"] == "place" and a["ply"] == ply.id)
@@ -206,6 +231,7 @@ def build_ply(
         for f, v in ((1, 0.0), (grip_f, 1.0)):
             hook.strength = v
             ob.keyframe_insert(f'modifiers["{hook.name}"].strength', frame=f)
+    keep_outside(ob, tool_object, 0.5 * ply.thickness_m, min(over_f, contact_f - 1))
     mix = ob.modifiers.new("release", "VERTEX_WEIGHT_MIX")
     mix.vertex_group_a = PIN
     mix.default_weight_b = 0.0
