@@ -23,16 +23,7 @@ from pathlib import Path
 
 from ...core.base import atomic
 from ...core.base.errors import PlyteamError
-
-
-def frame_ranges(first: int, last: int, parts: int) -> list[tuple[int, int]]:
-    """``first..last`` split into at most ``parts`` contiguous ranges of near-equal length, in order."""
-    total = last - first + 1
-    if total <= 0:
-        raise PlyteamError(f"frame range {first}..{last} is empty")
-    n = max(1, min(parts, total))
-    bounds = [first + (total * k) // n for k in range(n + 1)]
-    return [(bounds[k], bounds[k + 1] - 1) for k in range(n)]
+from ...core.model.sim_jobs import frame_ranges
 
 
 def default_workers() -> int:
