@@ -33,3 +33,12 @@ class Verdict(StrEnum):
 
     OK = "ok"
     FAIL = "FAIL"
+
+
+class MotionOutcome(StrEnum):
+    """How a plan's robot-motion check ended (``checks.motion.outcome``, ``planner.verify.outcome``)."""
+
+    NOT_RUN = "not run"
+    CLEAN = "clean"
+    ITERATION_CAP = "iteration-cap"
+    UNRESOLVED = "unresolved"
