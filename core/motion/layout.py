@@ -7,7 +7,9 @@ never mix units, and every inconsistency between the three files is reported bef
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +18,8 @@ import numpy as np
 from ..analysis import arm_model
 from ..base.errors import InputError
 from ..geometry.measures import rotation_2d
+from ..model.kinds import ActionKind
+from ..model.plan import Grip, Plan, Pose
 from ..robot.model import ArmModel
 
 MM = 0.001
@@ -94,6 +98,7 @@ class TableLayout:
 @dataclass(frozen=True, eq=False)
 class Layout:
     name: str
+    #: the plan's JSON (the Blender layer's readers index it; the motion reads :attr:`document`)
     plan: dict[str, Any]
     plan_path: Path
     tool_vertices: np.ndarray  # (N,3) m
@@ -104,6 +109,11 @@ class Layout:
     meta: dict[str, Any] = field(default_factory=dict)
     acceptance: Any = None  # core.inputs.cell.Acceptance: placement tolerance, sag limit, breakaway stretch
     timing: Any = None  # core.inputs.cell.Timing: the phase durations the plan's actions were built from
+
+    @cached_property
+    def document(self) -> Plan:
+        """The typed plan (of :attr:`plan`, read once)."""
+        return Plan.from_json(self.plan)
 
     def robot(self, rid: str) -> RobotLayout:
         for r in self.robots:
@@ -127,22 +137,32 @@ def table_pose(vertices_uv_mm: np.ndarray, transform: dict[str, Any]) -> np.ndar
     return np.hstack([xy, z]) * MM
 
 
-def contact_frame(pose: dict[str, Any]) -> np.ndarray:
-    """4×4 world frame (m) of a gripper's contact face from a grip/drop dict: X = length, Z = normal."""
-    n = np.asarray(pose["normal"], float)
+def contact_frame(pose: Pose | Mapping[str, Any]) -> np.ndarray:
+    """4×4 world frame (m) of a gripper's contact face from a grip/drop (typed, or its JSON): X = length,
+    Z = normal."""
+    if isinstance(pose, Mapping):
+        gripper, position, normal, direction = (
+            pose.get("gripper"),
+            pose["position_mm"],
+            pose["normal"],
+            pose["direction"],
+        )
+    else:
+        gripper, position, normal, direction = pose.gripper, pose.position_mm, pose.normal, pose.direction
+    n = np.asarray(normal, float)
     n /= np.linalg.norm(n)
-    d = np.asarray(pose["direction"], float)
+    d = np.asarray(direction, float)
     d = d - n * float(d @ n)
     if np.linalg.norm(d) < 1e-9:
-        raise InputError(f"gripper {pose.get('gripper')}: direction is parallel to the normal")
+        raise InputError(f"gripper {gripper}: direction is parallel to the normal")
     d /= np.linalg.norm(d)
     m = np.eye(4)
     m[:3, 0], m[:3, 1], m[:3, 2] = d, np.cross(n, d), n
-    m[:3, 3] = np.asarray(pose["position_mm"], float) * MM
+    m[:3, 3] = np.asarray(position, float) * MM
     return m
 
 
-def _table_transform(ply_id: str, grips: list[dict[str, Any]], where: str) -> dict[str, Any]:
+def _table_transform(ply_id: str, grips: Sequence[Grip], where: str) -> dict[str, Any]:
     """The flat pattern's pose on the table, recovered from the plan's grips (uv ↔ table position).
 
     Two grips give the rigid transform from their two point pairs; one grip from its uv angle and world
@@ -150,15 +170,15 @@ def _table_transform(ply_id: str, grips: list[dict[str, Any]], where: str) -> di
     """
     if not grips:
         raise InputError(f"{where}: the pick of ply {ply_id} carries no grips")
-    uv = np.array([g["uv_mm"] for g in grips], float)
-    xy = np.array([g["position_mm"][:2] for g in grips], float)
-    z = float(np.mean([g["position_mm"][2] for g in grips]))
+    uv = np.array([g.uv_mm for g in grips], float)
+    xy = np.array([g.position_mm[:2] for g in grips], float)
+    z = float(np.mean([g.position_mm[2] for g in grips]))
     if len(grips) >= 2 and np.linalg.norm(uv[-1] - uv[0]) > 1.0:
         du, dx = uv[-1] - uv[0], xy[-1] - xy[0]
         a = math.atan2(dx[1], dx[0]) - math.atan2(du[1], du[0])
     else:
-        d = np.asarray(grips[0]["direction"], float)
-        a = math.atan2(d[1], d[0]) - math.radians(float(grips[0]["angle_deg"]))
+        d = np.asarray(grips[0].direction, float)
+        a = math.atan2(d[1], d[0]) - math.radians(float(grips[0].angle_deg))
     r = rotation_2d(a)
     t = np.mean(xy - uv @ r.T, axis=0)
     return {"angle_deg": math.degrees(a), "offset_mm": t.tolist(), "z_mm": z}
@@ -181,45 +201,33 @@ def load_layout(
     from ..inputs.cell import load_cell
     from ..inputs.materials import drape_of
     from ..inputs.plybook import load_plybook
-    from ..model.plan import load_plan, resolve
+    from ..model.plan import read_plan
 
     plan_path = Path(plan_path)
-    plan = load_plan(plan_path)
+    plan = read_plan(plan_path)
     where = str(plan_path)
-    book_path = resolve(plan, plan_path, "plybook")
+    book_path = plan.resolve(plan_path, "plybook")
     if book_path is None:
         raise InputError(f"{where}: the plan names no plybook")
     book = load_plybook(book_path)
-    cell_path = resolve(plan, plan_path, "cell") or book.default_cell
+    cell_path = plan.resolve(plan_path, "cell") or book.default_cell
     if cell_path is None:
         raise InputError(f"{where}: the plan names no cell file and the plybook has no default cell")
     cell = load_cell(cell_path)
 
     known = {p.id for p in book.plies}
-    missing = [p for p in plan["plies"] if p not in known]
+    missing = [p for p in plan.plies if p not in known]
     if missing:
         raise InputError(f"{where}: plies {', '.join(missing)} are not in the plybook {book_path}")
     if len(book.tool.vertices) == 0 or len(book.tool.faces) == 0:
         raise InputError(f"{book_path}: the tool has no mesh")
-    picks = sorted((a for a in plan["actions"] if a["kind"] == "pick"), key=lambda a: a["start_s"])
-    order = [a["ply"] for a in picks]
-    if max_plies is not None and max_plies < len(order):
-        keep = set(order[:max_plies])
-        plan = {
-            **plan,
-            "plies": [p for p in plan["plies"] if p in keep],
-            # a place "from the drop" of a ply left out starts at the table instead (two plies per trip)
-            "actions": [
-                {k: v for k, v in a.items() if k != "from_ply" or v in keep}
-                for a in plan["actions"]
-                if a["ply"] in keep
-            ],
-        }
-        order = order[:max_plies]
-        plan["makespan_s"] = max((a["end_s"] for a in plan["actions"]), default=0.0)
+    if max_plies is not None:
+        plan = plan.first_plies(max_plies)
+    picks = sorted(plan.of_kind(ActionKind.PICK), key=lambda a: a.start_s)
+    order = [a.ply for a in picks]
 
     robots = []
-    for rid in plan["robots"]:
+    for rid in plan.robots:
         try:
             r = cell.robot(rid)
         except KeyError:
@@ -250,8 +258,8 @@ def load_layout(
     plies = []
     for pid in order:
         ply = book.ply(pid)
-        pick = next(a for a in picks if a["ply"] == pid)
-        tt = _table_transform(pid, pick.get("grips") or [], where)
+        pick = next(a for a in picks if a.ply == pid)
+        tt = _table_transform(pid, pick.grips, where)
         if ply.uv is None or len(ply.uv) != len(ply.vertices):
             raise InputError(f"{book_path}: ply {pid} has no flat pattern (uv) for every vertex")
         uv, verts, faces = ply.uv, ply.vertices, ply.faces
@@ -278,8 +286,8 @@ def load_layout(
         top_m=t.top_mm * MM,
     )
     return Layout(
-        name=plan.get("name") or book.name,
-        plan=plan,
+        name=plan.name or book.name,
+        plan=plan.to_json(),
         plan_path=plan_path,
         tool_vertices=np.asarray(book.tool.vertices, float) * MM,
         tool_faces=np.asarray(book.tool.faces, int),

@@ -24,12 +24,13 @@ functions, placing the riding gripper with :mod:`carry`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Any
 
 import numpy as np
 
 from ..analysis import arm_model
 from ..base.errors import InputError
+from ..model.kinds import ActionKind
+from ..model.plan import Plan, PlanAction
 from . import carry
 from .layout import Layout, RobotLayout, contact_frame
 
@@ -103,29 +104,29 @@ DEFAULT_PHASES = Phases(0.3, 0.4, 0.65, 0.6, 0.66, 0.85, 0.25, 0.45)  # a layout
 
 def action_phases(layout: Layout) -> dict[str, Phases]:
     """Per ply of the plan: the phases of its pick and place (and of the return that follows them)."""
-    plan = layout.plan
+    plan = layout.document
     out: dict[str, Phases] = {}
-    for ply in plan["plies"]:
+    for ply in plan.plies:
         acts = {
-            a["kind"]: a for a in plan["actions"] if a.get("ply") == ply and a["kind"] in ("pick", "place")
+            a.kind: a for a in plan.actions if a.ply == ply and a.kind in (ActionKind.PICK, ActionKind.PLACE)
         }
         if layout.timing is None or len(acts) < 2:
             out[ply] = DEFAULT_PHASES
             continue
-        pk, pl = acts["pick"], acts["place"]
-        ret = [a for a in plan["actions"] if a["kind"] == "return" and a.get("ply") == ply]
-        ret_s = float(ret[0]["end_s"] - ret[0]["start_s"]) if ret else 0.0
+        pk, pl = acts[ActionKind.PICK], acts[ActionKind.PLACE]
+        ret = plan.action(ActionKind.RETURN, ply)
+        ret_s = float(ret.end_s - ret.start_s) if ret else 0.0
         try:
             area = layout.ply(ply).area_m2
         except KeyError:
             area = 0.0
         out[ply] = phases(
             layout.timing,
-            float(pk["end_s"] - pk["start_s"]),
-            float(pl["end_s"] - pl["start_s"]),
+            float(pk.end_s - pk.start_s),
+            float(pl.end_s - pl.start_s),
             ret_s,
             area,
-            len(pl["robots"]) > 1,
+            len(pl.robots) > 1,
         )
     return out
 
@@ -283,23 +284,21 @@ def _shift(frame: np.ndarray, dist: float, along: np.ndarray | None = None) -> n
     return m
 
 
-def _poses(action: dict[str, Any], key: str, robot: RobotLayout, plan_path: str) -> dict[str, np.ndarray]:
-    """The action's grip or drop frames of ``robot``'s grippers (the cell says which are its own)."""
-    poses = action.get(key) or []
+def _poses(action: PlanAction, key: str, robot: RobotLayout, plan_path: str) -> dict[str, np.ndarray]:
+    """The action's grip or drop frames (``key``) of ``robot``'s grippers (the cell says which are its own)."""
+    poses = action.grips if key == "grips" else action.drops
     mine = robot.gripper_ids
-    out = {p["gripper"]: contact_frame(p) for p in poses if p["gripper"] in mine}
+    out = {p.gripper: contact_frame(p) for p in poses if p.gripper in mine}
     if not out:
-        raise InputError(
-            f"{plan_path}: {action['kind']} of ply {action['ply']} has no {key} for robot {robot.id}"
-        )
+        raise InputError(f"{plan_path}: {action.kind} of ply {action.ply} has no {key} for robot {robot.id}")
     return out
 
 
-def _axis(action: dict[str, Any], robot: RobotLayout) -> tuple[float, float]:
-    ax = (action.get("axis") or {}).get(robot.id)
+def _axis(action: PlanAction, robot: RobotLayout) -> tuple[float, float]:
+    ax = action.axis.get(robot.id)
     if ax is None:
         return robot.table_axis_m, robot.table_axis_m
-    return float(ax["from_mm"]) * 0.001, float(ax["to_mm"]) * 0.001
+    return float(ax.from_mm) * 0.001, float(ax.to_mm) * 0.001
 
 
 def robot_waypoints(
@@ -310,7 +309,7 @@ def robot_waypoints(
     ``frame_s``: process seconds per video frame; the rig keys whole frames, so the straight steps of a
     two-ply trip's moves near the mould (:func:`_straight`) are kept that far apart (None: no limit).
     """
-    plan = layout.plan
+    plan = layout.document
     path = str(layout.plan_path)
     out: dict[str, list[Waypoint]] = {}
     up = np.array([0.0, 0.0, 1.0])
@@ -319,31 +318,28 @@ def robot_waypoints(
         wps = [Waypoint(0.0, robot.table_axis_m, label="home")]
         held: dict[str, np.ndarray] = {}  # per gripper: the pad frame of the ply it holds
         holds: dict[str, str] = {}  # per gripper: which ply it holds (two plies per trip: two grippers)
-        lane = sorted(
-            (a for a in plan["actions"] if robot.id in a["robots"]), key=lambda a: (a["start_s"], a["end_s"])
-        )
-        for a in lane:
-            t0, t1 = float(a["start_s"]), float(a["end_s"])
+        for a in plan.lane(robot.id):
+            t0, t1 = float(a.start_s), float(a.end_s)
             d = t1 - t0
             frm, to = _axis(a, robot)
-            p = ph.get(a.get("ply"), DEFAULT_PHASES)
-            own = [g for g in a["grippers"] if g in robot.gripper_ids]
+            p = ph.get(a.ply, DEFAULT_PHASES)
+            own = [g for g in a.grippers if g in robot.gripper_ids]
             # grippers of this robot holding another ply than this action's: a two-ply trip
             carried = {g: f for g, f in held.items() if g not in own}
-            if a["kind"] == "pick" and carried:
+            if a.kind is ActionKind.PICK and carried:
                 second = _second_pick(layout, robot, a, p, carried, holds)
                 wps += second
                 held = dict(second[-1].contacts)
-                holds.update(dict.fromkeys(own, a["ply"]))
+                holds.update(dict.fromkeys(own, a.ply))
                 continue
-            if a["kind"] == "place" and a.get("from_ply"):
+            if a.kind is ActionKind.PLACE and a.from_ply:
                 wps += _place_from_drop(layout, robot, a, p, wps[-1], frame_s)
                 held, holds = {}, {}
                 continue
             n0 = len(wps)
-            if a["kind"] == "place" and carried:  # the first place of a trip: the other ply rides along
+            if a.kind is ActionKind.PLACE and carried:  # the first place of a trip: the other ply rides along
                 held = {g: f for g, f in held.items() if g not in carried}
-            if a["kind"] == "pick":
+            if a.kind is ActionKind.PICK:
                 grips = _poses(a, "grips", robot, path)
                 flat = dict.fromkeys(grips, 0.0)
                 wps.append(Waypoint(t0, frm, label="park"))
@@ -361,19 +357,19 @@ def robot_waypoints(
                 lifted = {g: _shift(f, LIFT_M, up) for g, f in grips.items()}
                 wps.append(Waypoint(t1, to, lifted, flat, "lift"))
                 held = lifted
-            elif a["kind"] == "place":
+            elif a.kind is ActionKind.PLACE:
                 drops = _poses(a, "drops", robot, path)
-                radius = {p["gripper"]: p.get("bend_radius_mm") for p in a.get("drops") or []}
+                radius = {q.gripper: q.bend_radius_mm for q in a.drops}
                 bent = {g: (1000.0 / radius[g] if radius.get(g) else 0.0) for g in drops}
                 flat = dict.fromkeys(drops, 0.0)
                 # a ply wrapped around the mould is laid crown first: flat over the crown, then its ends
                 # roll down the flanks (all the action's drops, both robots', define the wrap)
-                every = {p["gripper"]: contact_frame(p) for p in a.get("drops") or []}
+                every = {q.gripper: contact_frame(q) for q in a.drops}
                 roll_all = wrap_roll(every)
                 roll = {g: roll_all[g] for g in drops} if roll_all else None
                 # a team carries the ply as one body: the path below is planned over every gripper of
                 # the action, both robots', and each robot follows its own grippers' part of it
-                team = len(a["robots"]) > 1 and not carried
+                team = len(a.robots) > 1 and not carried
                 # hover straight above the drop: along the normals, grippers on opposite flanks of the
                 # mould would move apart and stretch a wrap-around ply before it touches down
                 over = {
@@ -400,7 +396,7 @@ def robot_waypoints(
                     clear[g] = c
                 # a robot carrying alone passes over its own side of the mould (a lane), clear of the
                 # other robot working on the crown; a team moves as one (its grippers keep their spacing)
-                lane = -robot.facing * LANE_M if len(a["robots"]) == 1 else np.zeros(3)
+                lane = -robot.facing * LANE_M if len(a.robots) == 1 else np.zeros(3)
                 mid = {}
                 for g, f in over.items():
                     m = f.copy()
@@ -439,7 +435,7 @@ def robot_waypoints(
                             )
                         )
                 wps.append(
-                    Waypoint(t0 + p.place_contact * d, to, drops, bent, "drop", team=len(a["robots"]) > 1)
+                    Waypoint(t0 + p.place_contact * d, to, drops, bent, "drop", team=len(a.robots) > 1)
                 )
                 wps.append(Waypoint(t1, to, drops, bent, "release"))
                 held = {}
@@ -458,9 +454,9 @@ def robot_waypoints(
                     u = (p.return_tuck - p.return_retreat) / (1 - p.return_retreat)
                     wps.append(Waypoint(t0 + p.return_tuck * d, frm + u * (to - frm), label="tuck"))
                 wps.append(Waypoint(t1, to, label="home"))
-            if a["kind"] == "pick":
-                holds.update(dict.fromkeys(own, a["ply"]))
-            elif a["kind"] == "place":
+            if a.kind is ActionKind.PICK:
+                holds.update(dict.fromkeys(own, a.ply))
+            elif a.kind is ActionKind.PLACE:
                 for g in own:
                     holds.pop(g, None)
                 if carried:
@@ -471,17 +467,15 @@ def robot_waypoints(
     return out
 
 
-def _team_held(
-    plan: dict[str, Any], place: dict[str, Any], over: dict[str, np.ndarray]
-) -> dict[str, np.ndarray]:
+def _team_held(plan: Plan, place: PlanAction, over: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Every gripper of a team's place, both robots', lifted off the table as the pick gripped it (one
     the pick did not grip starts at its hover). Each robot plans the carry from these same frames to the
     same hovers, so the team's path is one rigid body's: blended per robot, two pads turned by θ between
     table and mould pass d·cos(θ/2) apart (the sample's wraps P06, P21, turned 90°: 30 % closer at
     mid-transport, the ply hanging in a loop it never has in a real cell)."""
     up = np.array([0.0, 0.0, 1.0])
-    pick = next((x for x in plan["actions"] if x["kind"] == "pick" and x.get("ply") == place["ply"]), {})
-    grips = {g["gripper"]: contact_frame(g) for g in pick.get("grips") or []}
+    pick = plan.action(ActionKind.PICK, place.ply)
+    grips = {g.gripper: contact_frame(g) for g in (pick.grips if pick else ())}
     return {g: _shift(grips[g], LIFT_M, up) if g in grips else hover for g, hover in over.items()}
 
 
@@ -490,8 +484,8 @@ def _hang(layout: Layout, robot: RobotLayout, ply: str | None, gripper: str) -> 
     gripper (``ply`` None) has nothing hanging from it."""
     pad = next(g for g in robot.grippers if g.id == gripper)
     half = 0.5 * float(np.hypot(pad.length_m, pad.width_m))
-    pick = next((a for a in layout.plan["actions"] if a["kind"] == "pick" and a["ply"] == ply), None)
-    grip = next((g for g in (pick or {}).get("grips") or [] if g["gripper"] == gripper), None)
+    pick = layout.document.action(ActionKind.PICK, ply)
+    grip = next((g for g in (pick.grips if pick else ()) if g.gripper == gripper), None)
     if grip is None:
         return 0.0, half
     return carry.hang_m(layout.ply(ply).flat, contact_frame(grip), pad.length_m, pad.width_m), half
@@ -566,7 +560,12 @@ def _one_each(where: str, robot: RobotLayout, ply: str, working: dict, riding: d
 
 
 def _second_pick(
-    layout: Layout, robot: RobotLayout, a: dict, p: Phases, carried: dict[str, np.ndarray], holds: dict
+    layout: Layout,
+    robot: RobotLayout,
+    a: PlanAction,
+    p: Phases,
+    carried: dict[str, np.ndarray],
+    holds: dict,
 ) -> list[Waypoint]:
     """Pick a second ply while the first stays on its gripper (two plies per trip).
 
@@ -576,7 +575,7 @@ def _second_pick(
     those of a first pick.
     """
     grips = _poses(a, "grips", robot, str(layout.plan_path))
-    g_act, g_pas = _one_each(str(layout.plan_path), robot, a["ply"], grips, carried)
+    g_act, g_pas = _one_each(str(layout.plan_path), robot, a.ply, grips, carried)
     grip, frame = grips[g_act], carried[g_pas]
     hang, _ = _hang(layout, robot, holds[g_pas], g_pas)
     slot = carry.slot_distance([g.id for g in robot.grippers], g_act, g_pas)
@@ -585,7 +584,7 @@ def _second_pick(
     def pair(f: np.ndarray) -> dict[str, np.ndarray]:
         return {g_act: f, g_pas: _beside(f, frame[:3, :3], state)}
 
-    t0, t1 = float(a["start_s"]), float(a["end_s"])
+    t0, t1 = float(a.start_s), float(a.end_s)
     d = t1 - t0
     frm, to = _axis(a, robot)
     flat = {g_act: 0.0, g_pas: 0.0}
@@ -604,7 +603,7 @@ def _second_pick(
 def _carry_along(
     layout: Layout,
     robot: RobotLayout,
-    a: dict,
+    a: PlanAction,
     wps: list[Waypoint],
     carried: dict[str, np.ndarray],
     holds: dict,
@@ -618,7 +617,7 @@ def _carry_along(
     """
     where = str(layout.plan_path)
     working = {g: f for g, f in wps[0].contacts.items() if g not in carried}
-    g_act, g_pas = _one_each(where, robot, a["ply"], working, carried)
+    g_act, g_pas = _one_each(where, robot, a.ply, working, carried)
     frame = carried[g_pas]
     start = carry.state_of(frame[:3, 3] - wps[0].contacts[g_act][:3, 3], wps[0].contacts[g_act][:3, 2])
     drop = next(w for w in wps if w.label == "drop").contacts[g_act]
@@ -640,7 +639,7 @@ HOP_M = 0.1  # from one drop to the next the working gripper passes this far abo
 
 
 def _place_from_drop(
-    layout: Layout, robot: RobotLayout, a: dict, p: Phases, last: Waypoint, frame_s: float | None = None
+    layout: Layout, robot: RobotLayout, a: PlanAction, p: Phases, last: Waypoint, frame_s: float | None = None
 ) -> list[Waypoint]:
     """The second place of a trip: from the first ply's drop (``last``: its release) to this ply's drop.
 
@@ -652,12 +651,12 @@ def _place_from_drop(
     where = str(layout.plan_path)
     drops = _poses(a, "drops", robot, where)
     others = {g: f for g, f in last.contacts.items() if g not in drops}
-    g_act, g_emp = _one_each(where, robot, a["ply"], drops, others)
+    g_act, g_emp = _one_each(where, robot, a.ply, drops, others)
     if g_act not in last.contacts:
-        raise InputError(f"{where}: robot {robot.id} places ply {a['ply']} from a drop without holding it")
+        raise InputError(f"{where}: robot {robot.id} places ply {a.ply} from a drop without holding it")
     drop = drops[g_act]
-    radius = next((q.get("bend_radius_mm") for q in a.get("drops") or [] if q["gripper"] == g_act), None)
-    t0, t1 = float(a["start_s"]), float(a["end_s"])
+    radius = next((q.bend_radius_mm for q in a.drops if q.gripper == g_act), None)
+    t0, t1 = float(a.start_s), float(a.end_s)
     d = t1 - t0
     frm, to = _axis(a, robot)
     retract = layout.timing.retract_s if layout.timing is not None else 0.25 * d
@@ -696,21 +695,21 @@ def _place_from_drop(
 
 def ply_events(layout: Layout, settle_s: float = 1.0) -> dict[str, PlyEvents]:
     """Per ply of the plan: its timing, and until when its cloth is simulated before it is frozen."""
-    plan = layout.plan
-    picks = {a["ply"]: a for a in plan["actions"] if a["kind"] == "pick"}
-    places = {a["ply"]: a for a in plan["actions"] if a["kind"] == "place"}
+    plan = layout.document
+    picks = {a.ply: a for a in plan.of_kind(ActionKind.PICK)}
+    places = {a.ply: a for a in plan.of_kind(ActionKind.PLACE)}
     events: dict[str, PlyEvents] = {}
     ph = action_phases(layout)
-    for ply in plan["plies"]:
+    for ply in plan.plies:
         if ply not in picks or ply not in places:
             raise InputError(f"{layout.plan_path}: ply {ply} is not both picked and placed in the plan")
         pk, pl = picks[ply], places[ply]
-        p0, p1 = float(pk["start_s"]), float(pk["end_s"])
-        q0, q1 = float(pl["start_s"]), float(pl["end_s"])
+        p0, p1 = float(pk.start_s), float(pk.end_s)
+        q0, q1 = float(pl.start_s), float(pl.end_s)
         events[ply] = PlyEvents(
             ply=ply,
-            robots=tuple(pk["robots"]),
-            grippers=tuple(pk["grippers"]),
+            robots=pk.robots,
+            grippers=pk.grippers,
             pick_start=p0,
             grip=p0 + ph[ply].pick_contact * (p1 - p0),
             lift=p1,
