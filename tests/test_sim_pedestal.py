@@ -73,7 +73,13 @@ def _layout(carriage_mm: float) -> Layout:
     )  # fmt: skip
     table = TableLayout(np.array([-1.7, 0.0, 0.9]), (3.4, 2.0), 0.9)
     plan = {"plies": ["X"], "actions": actions, "makespan_s": 60.0}
-    plan |= {"schema": "plyteam.plan/2", "approach": "hand", "robots": ["R2"], "precedence": [], "planner": {}}
+    plan |= {
+        "schema": "plyteam.plan/2",
+        "approach": "hand",
+        "robots": ["R2"],
+        "precedence": [],
+        "planner": {},
+    }
     return Layout("pedestal", plan, Path("pedestal.json"), v, f, table, (robot,), ())
 
 
