@@ -58,6 +58,9 @@ def _pose(g: str, xyz_mm, normal) -> dict:
 def _layout(carriage_mm: float) -> Layout:
     v, f = _mould()
     grips = [_pose(f"R2.G{k + 1}", (x, 0.0, 900.0), (0, 0, 1)) for k, x in enumerate((-2050.0, -950.0))]
+    grips = [
+        {**g, "uv_mm": [g["position_mm"][0], 0.0], "angle_deg": 0.0} for g in grips
+    ]  # a grip's plan keys
     drops = [_pose(f"R2.G{k + 1}", p, NORMAL) for k, p in enumerate(DROPS_MM)]
     at = {"R2": {"from_mm": 500.0, "to_mm": carriage_mm}}
     back = {"R2": {"from_mm": carriage_mm, "to_mm": 500.0}}
