@@ -58,6 +58,9 @@ def _pose(g: str, xyz_mm, normal) -> dict:
 def _layout(carriage_mm: float) -> Layout:
     v, f = _mould()
     grips = [_pose(f"R2.G{k + 1}", (x, 0.0, 900.0), (0, 0, 1)) for k, x in enumerate((-2050.0, -950.0))]
+    grips = [
+        {**g, "uv_mm": [g["position_mm"][0], 0.0], "angle_deg": 0.0} for g in grips
+    ]  # a grip's plan keys
     drops = [_pose(f"R2.G{k + 1}", p, NORMAL) for k, p in enumerate(DROPS_MM)]
     at = {"R2": {"from_mm": 500.0, "to_mm": carriage_mm}}
     back = {"R2": {"from_mm": carriage_mm, "to_mm": 500.0}}
@@ -73,6 +76,13 @@ def _layout(carriage_mm: float) -> Layout:
     )  # fmt: skip
     table = TableLayout(np.array([-1.7, 0.0, 0.9]), (3.4, 2.0), 0.9)
     plan = {"plies": ["X"], "actions": actions, "makespan_s": 60.0}
+    plan |= {
+        "schema": "plyteam.plan/2",
+        "approach": "hand",
+        "robots": ["R2"],
+        "precedence": [],
+        "planner": {},
+    }
     return Layout("pedestal", plan, Path("pedestal.json"), v, f, table, (robot,), ())
 
 
@@ -134,4 +144,4 @@ def test_the_arm_folded_over_its_pedestal_is_reported_reaching_into_its_own_carr
     at = [times[k] for k in hits]
     assert min(at) > 5.5 and any(25.0 <= t <= 38.5 for t in at)
     ranges = checks.self_contact_ranges(sampler, lambda k: round(times[k], 3), 1)
-    assert ranges and {r["robot"] for r in ranges} == {"R2"}
+    assert ranges and {r.robot for r in ranges} == {"R2"}
