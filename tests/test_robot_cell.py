@@ -126,13 +126,6 @@ def test_the_rig_reaches_every_waypoint_within_the_joint_ranges(tmp_path):
 
 
 @pytest.mark.bpy
-@pytest.mark.xfail(
-    strict=True,
-    reason="known: R2's transport (its G1 a 450 mm slot offset from the flange) brings the flange 0.75 m "
-    "from A1, where the front configuration runs out of A2 (-140 deg): the rig flips over the top "
-    "(A1 171 deg, A3 by 250 deg) between two waypoints; the timeline's carry path is not yet planned "
-    "for the real arm",
-)
 def test_r2_never_jumps_more_than_half_a_turn(tmp_path):
     _model, q2, _e = _rig_run(tmp_path)["R2"]
     assert np.abs(np.diff(q2, axis=0)).max() <= 180.0

@@ -126,15 +126,17 @@ def _wrap_near(a: float, ref: float) -> float:
     return a + 2 * math.pi * round((ref - a) / (2 * math.pi))
 
 
-def ik(geom: ArmGeometry, pose: np.ndarray, previous: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+def ik(
+    geom: ArmGeometry, pose: np.ndarray, previous: np.ndarray | None = None, hold: bool = False
+) -> tuple[np.ndarray, float]:
     """Joint angles reaching the flange ``pose`` (4×4, robot frame) and the residual position error (m).
 
     Elbow-up, wrist branch and angle wrapping nearest ``previous`` so interpolated keyframes do not spin.
     Out of reach, the arm stretches toward the target and the error says by how much it falls short.
-    With a real model, :func:`ik_model`.
+    With a real model, :func:`ik_model` (``hold``: in ``previous``'s configuration only).
     """
     if geom.model is not None:
-        q, err, _refused = ik_model(geom, pose, previous)
+        q, err, _refused = ik_model(geom, pose, previous, hold)
         return q, err
     prev = np.zeros(6) if previous is None else np.asarray(previous, float)
     r_t, p = pose[:3, :3], pose[:3, 3]
@@ -173,7 +175,7 @@ def ik(geom: ArmGeometry, pose: np.ndarray, previous: np.ndarray | None = None) 
 
 
 def ik_model(
-    geom: ArmGeometry, pose: np.ndarray, previous: np.ndarray | None = None
+    geom: ArmGeometry, pose: np.ndarray, previous: np.ndarray | None = None, hold: bool = False
 ) -> tuple[np.ndarray, float, PoseRefused | None]:
     """The real arm's joint angles (rig, rad) reaching ``pose`` (m, robot frame), the position error (m),
     and why not when no configuration within the ranges reaches it.
@@ -182,6 +184,8 @@ def ik_model(
     never the long way round), else among every configuration within the ranges the one the slowest
     axis reaches soonest from ``previous`` (``core.robot.kinematics.solve``). A pose no configuration
     reaches keeps the previous joints; the error then says how far the flange stays from the pose.
+    ``hold`` (mid-motion, where the arm cannot stop to change configuration): the configuration of
+    ``previous`` or nothing, never a flip of A1/A3/A4/A6 by up to half a turn between two keys.
     """
     assert geom.model is not None
     prev = np.array([0.0, 0.3, 0.0, 0.0, 1.2, 0.0]) if previous is None else np.asarray(previous, float)
@@ -190,7 +194,9 @@ def ik_model(
     refused = None
     try:  # the previous waypoint's configuration first: a change of shoulder, elbow or wrist swings the arm
         q = rig_of_kuka(solve(geom.model, target, kuka_of_rig(prev), keep_config=previous is not None).q)
-    except PoseRefused:
+    except PoseRefused as e:
+        if hold and previous is not None:
+            return prev, float(np.linalg.norm(fk(geom, prev)[:3, 3] - pose[:3, 3])), e
         try:
             q = rig_of_kuka(solve(geom.model, target, kuka_of_rig(prev)).q)
         except PoseRefused as e:

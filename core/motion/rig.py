@@ -347,10 +347,18 @@ def rig_poses(robot: RobotLayout, geom: ArmGeometry, keyed: list[tuple[int, Wayp
         holding = bool(wp.contacts)
         turned = turns.get(i, False)
         flange, local = flange_and_grippers(robot, wp, base, turned and holding)
-        q, err = ik(geom, np.linalg.inv(base) @ flange, q_prev)
+        # mid-carry (the same pads held since a carry waypoint, the bar not turning) the arm is moving and
+        # cannot change configuration: a pose it reaches only in another one stays off, the error says so
+        hold = i > 0 and _mid_carry(keyed[i - 1][1], wp) and turns.get(i - 1, False) == turned
+        q, err = ik(geom, np.linalg.inv(base) @ flange, q_prev, hold)
         q_prev = q
         out.append(RigPose(frame, wp, base, local, q, err, flange))
     return out
+
+
+def _mid_carry(a: Waypoint, b: Waypoint) -> bool:
+    """True if ``b`` follows ``a`` within one carry run (as :func:`carry_keys` finds them)."""
+    return a.label in CARRY_LABELS and set(a.contacts) == set(b.contacts) and not a.passive and not b.passive
 
 
 # --- the keys the rig writes -------------------------------------------------------------------------

@@ -30,7 +30,7 @@ import numpy as np
 
 from ..analysis import arm_model
 from ..base.errors import InputError
-from . import carry
+from . import carry, reach
 from .layout import Layout, RobotLayout, contact_frame
 
 # the poses the durations of a real arm are timed between (core.analysis.arm_model): one source
@@ -46,6 +46,8 @@ CLEAR_DX_M = 1.0
 CLEAR_RISE_M = 0.5
 CLEAR_S = 1.5
 LANE_M = 0.6  # a lone carrier's path bends this far towards its own side at mid-transport
+#: shares of LANE_M tried in turn for a real arm (the first it follows in one configuration)
+LANE_SCALES = (1.0, 0.75, 0.5, 0.25, 0.0)
 
 TRANSPORT_STEPS = 8
 WRAP_MIN_DEG = 60.0  # drops this far apart around the mould are draped crown first
@@ -191,6 +193,58 @@ def wrap_roll(drops: dict[str, np.ndarray], steps: int = ROLL_STEPS) -> dict[str
             m[:3, 3] = (f[0, 3], *(c + r * normal + rest * tangent))
             frames.append(m)
         out[g] = frames
+    return out
+
+
+def _carry_path(
+    clear: dict[str, np.ndarray],
+    over: dict[str, np.ndarray],
+    drops: dict[str, np.ndarray],
+    lane: np.ndarray,
+    top: float,
+    flat: dict[str, float],
+    timing: tuple[float, float, float, float],
+    axis: tuple[float, float],
+) -> list[Waypoint]:
+    """The clear waypoint and the transport to the hover over the drop: clear -> mid (over the tool at
+    ``top``, bent by ``lane``) -> over; ``timing`` = (start, share of the place to the hover, the place's duration, time to clear)."""
+    (t0, share, d, t_clear), (frm, to) = timing, axis
+    u_clear = t_clear / (share * d)
+    mid = {}
+    for g, f in over.items():
+        m = f.copy()
+        m[:3, 3] = 0.5 * (clear[g][:3, 3] + f[:3, 3]) + lane
+        m[2, 3] = top
+        mid[g] = m
+    mine = {g: f for g, f in clear.items() if g in drops}
+    out = [Waypoint(t0 + t_clear, frm + u_clear * (to - frm), mine, flat, "clear")]
+    # dense waypoints keep the Cartesian path nearly straight; the grippers of one arm, or of a team,
+    # move as one body (their spacing kept through a turn)
+    for k in range(1, TRANSPORT_STEPS + 1):
+        u = k / TRANSPORT_STEPS
+        contacts = {g: f for g, f in carried_path(clear, mid, over, u).items() if g in drops}
+        v = u_clear + u * (1 - u_clear)
+        out.append(
+            Waypoint(
+                t0 + v * share * d,
+                frm + v * (to - frm),
+                contacts,
+                flat,
+                "over" if k == TRANSPORT_STEPS else "transport",
+            )
+        )
+    return out
+
+
+def _sampled(wps: list[Waypoint]) -> list[tuple[float, dict[str, np.ndarray]]]:
+    """(carriage, contacts) along ``wps`` at :data:`reach.SAMPLES_PER_PIECE` per piece, blended as the
+    rig's carry keys are (``core.motion.rig.carry_keys``)."""
+    out = [(wps[0].carriage_m, wps[0].contacts)]
+    for a, b in zip(wps, wps[1:], strict=False):
+        for k in range(1, reach.SAMPLES_PER_PIECE + 1):
+            u = k / reach.SAMPLES_PER_PIECE
+            c = {g: _blend(a.contacts[g], b.contacts[g], u) for g in b.contacts}
+            out.append((a.carriage_m + u * (b.carriage_m - a.carriage_m), c))
     return out
 
 
@@ -391,7 +445,6 @@ def robot_waypoints(
                 dx = float(np.mean([over[g][0, 3] - held[g][0, 3] for g in over]))
                 shift = np.sign(dx) * min(CLEAR_DX_M, 0.5 * abs(dx))
                 t_clear = min(CLEAR_S, 0.3 * p.place_over * d)
-                u_clear = t_clear / (p.place_over * d)
                 clear = {}
                 for g, h in held.items():
                     c = h.copy()
@@ -400,32 +453,22 @@ def robot_waypoints(
                     clear[g] = c
                 # a robot carrying alone passes over its own side of the mould (a lane), clear of the
                 # other robot working on the crown; a team moves as one (its grippers keep their spacing)
-                lane = -robot.facing * LANE_M if len(a["robots"]) == 1 else np.zeros(3)
-                mid = {}
-                for g, f in over.items():
-                    m = f.copy()
-                    m[:3, 3] = 0.5 * (clear[g][:3, 3] + f[:3, 3]) + lane
-                    m[2, 3] = top
-                    mid[g] = m
+                # a real arm's lane bends only as far as the arm keeps its configuration along it
+                # (reach.holds_one_configuration): the largest of LANE_SCALES that does, else none
                 mine = {g: f for g, f in held.items() if g in drops}
                 wps.append(Waypoint(t0, frm, mine, flat, "transport"))
-                mine = {g: f for g, f in clear.items() if g in drops}
-                wps.append(Waypoint(t0 + t_clear, frm + u_clear * (to - frm), mine, flat, "clear"))
-                # dense waypoints keep the Cartesian path nearly straight; the grippers of one arm, or of
-                # a team, move as one body (their spacing kept through a turn)
-                for k in range(1, TRANSPORT_STEPS + 1):
-                    u = k / TRANSPORT_STEPS
-                    contacts = {g: f for g, f in carried_path(clear, mid, over, u).items() if g in drops}
-                    v = u_clear + u * (1 - u_clear)
-                    wps.append(
-                        Waypoint(
-                            t0 + v * p.place_over * d,
-                            frm + v * (to - frm),
-                            contacts,
-                            flat,
-                            "over" if k == TRANSPORT_STEPS else "transport",
-                        )
-                    )
+                scales = LANE_SCALES if len(a["robots"]) == 1 else (0.0,)
+                for scale in scales:
+                    bend = -robot.facing * (LANE_M * scale) if len(a["robots"]) == 1 else np.zeros(3)
+                    timing = (t0, p.place_over, d, t_clear)
+                    carry_wps = _carry_path(clear, over, drops, bend, top, flat, timing, (frm, to))
+                    if (
+                        robot.model is None
+                        or scale == scales[-1]
+                        or reach.holds_one_configuration(robot, _sampled(wps[-1:] + carry_wps))
+                    ):
+                        break
+                wps += carry_wps
                 if roll:
                     for k in range(ROLL_STEPS):
                         u = k / ROLL_STEPS

@@ -1,0 +1,52 @@
+"""Whether a real arm follows a carried path in one configuration (no flip over the top mid-carry).
+
+A six-axis arm whose path needs another configuration half way (shoulder front -> back, elbow up ->
+down, wrist flip) swings A1/A3 or A4/A6 by up to half a turn between two instants of a motion it cannot
+stop in: the timeline bends its lone carrier's lane only as far as the arm keeps its configuration
+(:func:`core.motion.timeline.robot_waypoints`), and the rig never keys the flip (``core.motion.rig``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..analysis import arm_model
+from ..robot.kinematics import PoseRefused, solutions, solve
+from .layout import RobotLayout
+
+#: sampled poses per straight piece of a carried path (the rig keys every frame on it: a configuration
+#: that holds at the waypoints but runs out between them is caught at these)
+SAMPLES_PER_PIECE = 4
+
+
+def _local_mm(robot: RobotLayout, carriage_m: float, contacts: dict[str, np.ndarray], turned: bool):
+    """The flange pose (mm) in the robot's base frame holding ``contacts`` (world, m)."""
+    mm = {}
+    for g, f in contacts.items():
+        m = np.array(f, float)
+        m[:3, 3] *= 1000.0
+        mm[g] = m
+    flange = arm_model.flange_of(robot, mm, turned and len(mm) == 1)
+    base = np.array(robot.base_matrix(carriage_m), float)
+    base[:3, 3] *= 1000.0
+    return np.linalg.inv(base) @ flange
+
+
+def holds_one_configuration(robot: RobotLayout, path: list[tuple[float, dict[str, np.ndarray]]]) -> bool:
+    """True if some configuration of the robot's model, started at the path's first pose, reaches every
+    pose of ``path`` ((carriage m, contacts world m), in order) without changing, the bar turned or not
+    (as the rig may turn it, once for the whole carry)."""
+    model = robot.model
+    if model is None or not path:
+        return True
+    for turned in (False, True):
+        poses = [_local_mm(robot, c, contacts, turned) for c, contacts in path]
+        for start in solutions(model, poses[0]):
+            prev = start.q
+            try:
+                for pose in poses[1:]:
+                    prev = solve(model, pose, prev, keep_config=True).q
+            except PoseRefused:
+                continue
+            return True
+    return False
