@@ -24,7 +24,7 @@ test: setup
 	@mkdir -p $(BLENDER_USER_RESOURCES)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q --durations=25
 
 # The fast lane: the pure core and the quick checks, no Blender (marker bpy) and nothing marked slow
 # (about 4 s or more each); at most 3 minutes. `make test` stays the whole suite (CI runs it).
