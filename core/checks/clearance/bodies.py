@@ -13,15 +13,27 @@ its orientation's: the normalised blend of two quaternions φ apart on the unit 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...motion.rig import PAD_M, SEGMENTS, base_boxes, beam_box, link_boxes, mast_box
-from ...motion.trajectory import Trajectory, boxes_of, joint_pivots
+from ...motion.rig import (
+    BEAM_HALF_M,
+    PAD_M,
+    SEGMENTS,
+    base_boxes,
+    beam_box,
+    link_boxes,
+    mast_box,
+    pad_segments,
+    rotation_of,
+)
+from ...motion.trajectory import Trajectory, boxes_of, chain, joint_pivots
 from .geometry import Boxes
 
 ARM, GRIPPER, BODY = "arm", "gripper", "body"
+#: instants whose boxes a robot remembers
+CACHE = 20_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -40,6 +52,9 @@ class RobotBodies:
     is_beam: np.ndarray  # (P,) bool
     gripper_reach: np.ndarray  # (G,) bound of |p - contact origin| over a gripper's boxes, any bend
     pad_lever: np.ndarray  # (G,) bound of a pad point's distance from any joint of its chain
+    _speeds: dict[tuple[int, bool], np.ndarray] = field(default_factory=dict, repr=False)
+    _boxes: dict[float, Boxes] = field(default_factory=dict, repr=False)
+    _plan: _FramePlan | None = field(default=None, repr=False)
 
     @property
     def robot(self) -> str:
@@ -109,12 +124,26 @@ class RobotBodies:
             np.array(beam),
             np.array(reach),
             np.array(pad_lever),
+            _plan=_FramePlan.of(traj, names),
         )
 
     def boxes(self, t: float) -> Boxes:
-        """The boxes at ``t`` (world)."""
-        fr = self.traj.frames(t)
-        return Boxes.of(self.lo, self.hi, np.array([fr[n] for n in self.names]))
+        """The boxes at ``t`` (world); remembered, since every pair of this robot evaluates at its keys
+        (the cache is emptied past :data:`CACHE` instants)."""
+        hit = self._boxes.get(t)
+        if hit is None:
+            hit = Boxes.of(self.lo, self.hi, self._plan.frames(self.traj, t))
+            if len(self._boxes) >= CACHE:
+                self._boxes.clear()
+            self._boxes[t] = hit
+        return hit
+
+    def speeds_cached(self, k: int, common: bool = True) -> np.ndarray:
+        """:meth:`speeds`, computed once per segment (every pair and evaluation in it reads them)."""
+        key = (k, common)
+        if key not in self._speeds:
+            self._speeds[key] = self.speeds(k, common)
+        return self._speeds[key]
 
     def speeds(self, k: int, common: bool = True) -> np.ndarray:
         """(P,) bound of the speed (m/s) of any point of each box during segment ``k`` (times[k] ..
@@ -154,3 +183,70 @@ class RobotBodies:
         if common:
             v = v + abs(float(tr.carriage[k + 1] - tr.carriage[k])) / dt
         return v
+
+
+@dataclass(frozen=True, eq=False)
+class _FramePlan:
+    """Which frame each box is modelled in, worked out once, so that an instant's frames are a few
+    matrix products (the same as ``core.motion.trajectory.frames_of``, which builds them by name)."""
+
+    links: np.ndarray  # (6,) box index of A1..A6
+    base: np.ndarray  # box indices on the base frame
+    beam: int
+    mast: tuple[int, ...]  # per gripper
+    #: per gripper: (box index, parent box index or -1 for the contact frame, offset, length)
+    segments: tuple[tuple[tuple[int, int, float, float], ...], ...]
+    flange: np.ndarray  # (4, 4) the flange in the A6 link frame
+
+    @classmethod
+    def of(cls, traj: Trajectory, names: tuple[str, ...]) -> _FramePlan:
+        robot, geom = traj.robot, traj.geom
+        at = {n: k for k, n in enumerate(names)}
+        segs = []
+        for g in robot.grippers:
+            segs.append(
+                tuple(
+                    (at[sg.box.name], -1 if sg.parent is None else at[sg.parent], sg.offset, sg.length)
+                    for sg in pad_segments(g.id, g.length_m, g.width_m)
+                )
+            )
+        flange = np.eye(4)
+        flange[:3, 3] = geom.joints_zero()["flange"]
+        return cls(
+            np.array([at[b.name] for _, b in link_boxes(robot, geom)]),
+            np.array([at[b.name] for b in base_boxes(robot)], int),
+            at[beam_box(robot).name],
+            tuple(at[mast_box(g.id).name] for g in robot.grippers),
+            tuple(segs),
+            flange,
+        )
+
+    def frames(self, traj: Trajectory, t: float) -> np.ndarray:
+        """(P, 4, 4) every box's frame at ``t`` (world)."""
+        s = traj.state(t)
+        out = np.empty((_count(self), 4, 4))
+        base = traj.robot.base_matrix(s.carriage_m)
+        links = base @ np.array(chain(traj.geom, s.q))
+        out[self.links] = links
+        out[self.base] = base
+        flange = links[5] @ self.flange
+        out[self.beam] = flange * np.array([1.0, s.spread_m / BEAM_HALF_M, 1.0, 1.0])[None, :]
+        for i, segs in enumerate(self.segments):
+            local = np.eye(4)
+            local[:3, :3] = rotation_of(s.quat[i])
+            local[:3, 3] = s.loc[i]
+            contact = flange @ local
+            out[self.mast[i]] = contact
+            bend = float(s.bend[i])
+            for box, parent, offset, length in segs:
+                if parent < 0:
+                    out[box] = contact
+                    continue
+                c, sn = math.cos(bend * length), math.sin(bend * length)
+                m = np.array([[c, 0, sn, offset], [0, 1, 0, 0], [-sn, 0, c, 0], [0, 0, 0, 1.0]])
+                out[box] = out[parent] @ m
+        return out
+
+
+def _count(plan: _FramePlan) -> int:
+    return len(plan.links) + len(plan.base) + 1 + len(plan.mast) + sum(len(s) for s in plan.segments)

@@ -27,7 +27,7 @@ from ...model.sim_options import SimOptions
 from ...motion.kinematics import kuka_of_rig
 from ...motion.layout import Layout, load_layout
 from ...motion.trajectory import trajectories
-from .advance import CONTACT_STEP_S, FLOOR_M, TOLERANCE_M, advance
+from .advance import CONTACT_STEP_S, FLOOR_M, TOLERANCE_M, Envelope, advance_pairs
 from .bodies import ARM, BODY, GRIPPER, RobotBodies
 from .geometry import Boxes, box_box, box_triangle, point_box
 
@@ -64,22 +64,35 @@ class Side:
         c = tri.mean(axis=1)
         return c, np.linalg.norm(tri - c[:, None], axis=2).max(axis=1), tri, self.labels
 
-    def speed(self, t: float) -> float:
+    def speeds(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Per primitive, the speed bound over the segment after ``t`` and over the one before it (they
+        differ at a key); 0 for a fixed obstacle and where the motion holds."""
         if self.bodies is None:
-            return 0.0
+            n = len(self.labels)
+            return np.zeros(n), np.zeros(n)
         tr = self.bodies.traj
-        if len(tr.times) < 2 or t < tr.times[0] or t >= tr.times[-1]:
-            return 0.0
-        return float(self.bodies.speeds(tr.segment(t), self.common)[self.index].max())
+        zero = np.zeros(len(self.index))
+        if len(tr.times) < 2:
+            return zero, zero
+
+        def seg(k: int) -> np.ndarray:
+            return self.bodies.speeds_cached(k, self.common)[self.index]
+
+        after = seg(tr.segment(t)) if tr.times[0] <= t < tr.times[-1] else zero
+        if t <= tr.times[0] or t > tr.times[-1]:
+            return after, zero
+        k = int(np.searchsorted(tr.times, t, side="left"))  # times[k-1] < t <= times[k]
+        return after, seg(k - 1)
 
     def keys(self) -> np.ndarray:
         return self.bodies.traj.times if self.bodies is not None else np.zeros(0)
 
 
-def distance(a: Side, b: Side, threshold: float):
-    """The pair's clearance function of time: exact distances only where the bounding spheres cannot
-    rule a pair out (a pair's exact distance is at most its centres' distance, and at least that less
-    both radii)."""
+def probe(a: Side, b: Side, threshold: float):
+    """The pair's clearance at an instant with its envelopes (:class:`.advance.Envelope`): every
+    primitive pair gets a lower bound (the other's bounding sphere against the box, both ways between
+    two robots' boxes); exact distances where that cannot rule a pair out of the minimum, and for the
+    pairs whose lower bound would limit the step most (exact distances only lengthen the step)."""
     static = a.at(0.0) if a.bodies is None else None
     static_b = b.at(0.0) if b.bodies is None else None
 
@@ -87,36 +100,45 @@ def distance(a: Side, b: Side, threshold: float):
         boxes_a = pa.take(i)
         return box_triangle(boxes_a, pb[j]) if isinstance(pb, np.ndarray) else box_box(boxes_a, pb.take(j))
 
-    def d(t: float):
+    def steps(d: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return np.where(
+            v > 0, (d - threshold) / np.where(v > 0, v, 1.0), np.where(d > threshold, np.inf, 0.0)
+        )
+
+    def at(t: float):
         ca, ra, pa, na = static or a.at(t)
         cb, rb, pb, nb = static_b or b.at(t)
-        # a lower bound of every pair: the other's bounding sphere against the box, exactly (both ways
-        # between two robots' boxes)
+        va, va_back = a.speeds(t)
+        vb, vb_back = b.speeds(t)
+        v = (va[:, None] + vb[None, :]).ravel()
+        v_back = (va_back[:, None] + vb_back[None, :]).ravel()
         shape = (len(ca), len(cb))
         lower = point_box(np.broadcast_to(cb[None], (*shape, 3)), pa) - rb[None]
         if not isinstance(pb, np.ndarray):
             lower = np.maximum(
                 lower, (point_box(np.broadcast_to(ca[None], (shape[1], shape[0], 3)), pb) - ra[None]).T
             )
-        lower = lower.ravel()
-        # the few pairs likeliest closest first: their least exact distance rules out every pair whose
-        # lower bound exceeds it
-        first = np.argsort(lower)[:FIRST]
-        d0 = exact(pa, pb, *np.unravel_index(first, shape))
-        bound = max(float(d0.min()), threshold) + 1e-9
-        rest = np.setdiff1d(np.nonzero(lower <= bound)[0], first)
-        idx = np.concatenate([first, rest])
-        dist = np.concatenate([d0, exact(pa, pb, *np.unravel_index(rest, shape))])
-        i, j = np.unravel_index(idx, shape)
-        k = int(np.argmin(dist))
-        touching = tuple(
-            sorted(
-                {f"{na[i[m]]}/{nb[j[m]]}" if nb[j[m]] else na[i[m]] for m in np.nonzero(dist <= threshold)[0]}
-            )
-        )
-        return float(dist[k]), (na[i[k]], nb[j[k]]), touching
+        lower = np.maximum(lower.ravel(), 0.0)
+        tau = np.minimum(steps(lower, v), steps(lower, v_back))
+        first = np.unique(np.concatenate([np.argsort(lower)[:FIRST], np.argsort(tau)[:FIRST]]))
+        dist = lower.copy()
+        done = np.zeros(len(lower), bool)
+        dist[first] = exact(pa, pb, *np.unravel_index(first, shape))
+        done[first] = True
+        bound = max(float(dist[first].min()), threshold) + 1e-9
+        tau_star = float(np.minimum(steps(dist[first], v[first]), steps(dist[first], v_back[first])).min())
+        rest = np.nonzero(~done & ((lower <= bound) | (tau < tau_star)))[0]
+        if len(rest):
+            dist[rest] = exact(pa, pb, *np.unravel_index(rest, shape))
+            done[rest] = True
+        i, j = np.unravel_index(np.arange(len(dist)), shape)
+        k = int(np.argmin(np.where(done, dist, np.inf)))
+        close = np.nonzero(done & (dist <= threshold))[0]
+        touching = tuple(sorted({f"{na[i[m]]}/{nb[j[m]]}" if nb[j[m]] else na[i[m]] for m in close}))
+        ahead, behind = Envelope.of(dist, v, threshold, v_back)
+        return float(dist[k]), (na[i[k]], nb[j[k]]), touching, ahead, behind
 
-    return d
+    return at
 
 
 def _sides(layout: Layout, bodies: dict[str, RobotBodies]) -> list[tuple[tuple[str, str], Side, Side]]:
@@ -215,9 +237,8 @@ def check_layout(
     evaluations = 0
     for between, a, b in _sides(layout, bodies):
         keys = np.concatenate([a.keys(), b.keys()])
-        res = advance(
-            distance(a, b, threshold_m),
-            lambda t, a=a, b=b: a.speed(t) + b.speed(t),
+        res = advance_pairs(
+            probe(a, b, threshold_m),
             keys,
             0.0,
             end,

@@ -85,19 +85,17 @@ def segment_segment(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarr
 
 
 def boxes_overlap(a: Boxes, b: Boxes) -> np.ndarray:
-    """(N,) True where box a[i] and b[i] intersect (separating axis test, 15 axes)."""
-    axes = [a.axes[:, :, k] for k in range(3)] + [b.axes[:, :, k] for k in range(3)]
-    axes += [np.cross(a.axes[:, :, i], b.axes[:, :, j]) for i in range(3) for j in range(3)]
-    t = b.centre - a.centre
-    separated = np.zeros(len(a), bool)
-    for ax in axes:
-        norm = np.linalg.norm(ax, axis=1)
-        ok = norm > 1e-9
-        u = ax / np.where(ok, norm, 1.0)[:, None]
-        ra = np.sum(a.half * np.abs(np.einsum("nij,ni->nj", a.axes, u)), axis=1)
-        rb = np.sum(b.half * np.abs(np.einsum("nij,ni->nj", b.axes, u)), axis=1)
-        separated |= ok & (np.abs(np.einsum("ni,ni->n", t, u)) > ra + rb)
-    return ~separated
+    """(N,) True where box a[i] and b[i] intersect (separating axis test, 15 axes at once)."""
+    ea, eb = np.swapaxes(a.axes, 1, 2), np.swapaxes(b.axes, 1, 2)  # (N, 3, 3): rows are the axes
+    cross = np.cross(ea[:, :, None, :], eb[:, None, :, :]).reshape(len(a), 9, 3)
+    axes = np.concatenate([ea, eb, cross], axis=1)  # (N, 15, 3)
+    norm = np.linalg.norm(axes, axis=2)
+    ok = norm > 1e-9
+    u = axes / np.where(ok, norm, 1.0)[..., None]
+    ra = np.einsum("nj,nkj->nk", a.half, np.abs(np.einsum("nij,nki->nkj", a.axes, u)))
+    rb = np.einsum("nj,nkj->nk", b.half, np.abs(np.einsum("nij,nki->nkj", b.axes, u)))
+    t = np.abs(np.einsum("ni,nki->nk", b.centre - a.centre, u))
+    return ~np.any(ok & (t > ra + rb), axis=1)
 
 
 def box_box(a: Boxes, b: Boxes) -> np.ndarray:
