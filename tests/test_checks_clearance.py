@@ -160,3 +160,45 @@ def test_minimum_clearance_brackets_a_dense_sampling():
     assert not res.contacts
     assert dense - 1e-3 <= res.minimum.d <= dense + 1e-3
     assert res.lower_bound <= dense + 1e-9 and res.lower_bound >= dense - 1e-3
+
+
+def test_per_pair_envelope_steps_by_the_pair_that_limits_it():
+    from plyteam.core.checks.clearance.advance import Envelope, Sample, interval_lower
+
+    # pair 1: 1 m apart closing at most at 0.1 m/s; pair 2: 10 m apart at 10 m/s. One global bound
+    # (10.1 m/s from the least distance 1 m) steps 1 / 10.1 = 0.099 s; per pair the step is
+    # min(1 / 0.1, 10 / 10) = 1 s, and the envelope at 1 s is min(1 - 0.1, 10 - 10) = 0
+    ahead, behind = Envelope.of(np.array([1.0, 10.0]), np.array([0.1, 10.0]), 0.0)
+    assert ahead.reach(0.0) == pytest.approx(1.0)
+    assert ahead.at(1.0) == pytest.approx(0.0)
+    assert ahead.reach(0.5) == pytest.approx(0.95)  # (10 - 0.5) / 10
+    # two samples 1 s apart at 1 m, closing / opening at most at 1 m/s: the cones cross at 0.5 s, 0.5 m
+    a = Sample(0.0, 1.0, ("a", "b"), *Envelope.of(np.array([1.0]), np.array([1.0]), 0.0))
+    b = Sample(1.0, 1.0, ("a", "b"), *Envelope.of(np.array([1.0]), np.array([1.0]), 0.0))
+    assert interval_lower(a, b) == pytest.approx(0.5)
+    # the compact form (KEEP pairs and one line under the rest) never exceeds the full envelope
+    rng = np.random.default_rng(5)
+    d, v = rng.uniform(0.1, 3, 500), rng.uniform(0, 4, 500)
+    env, _ = Envelope.of(d, v, 0.0)
+    for tau in (0.0, 0.05, 0.3, 1.0):
+        assert env.at(tau) <= float((d - v * tau).min()) + 1e-12
+    assert env.reach(0.0) <= float((d / np.where(v > 0, v, 1e-300)).min()) + 1e-12
+
+
+def test_a_tunnelling_cube_is_caught_with_a_fast_far_pair_beside_it():
+    from plyteam.core.checks.clearance.advance import Envelope, advance_pairs
+
+    # the tunnelling cube of the test above, and a second pair 5 m apart moving at 50 m/s away: per pair
+    # the step is set by the cube, and the contact is still found between 0.1 and 0.14 s
+    cube = _moving_box(5.0, -0.6)
+
+    def probe(t: float):
+        d, parts, touching = cube(t)
+        dist, v = np.array([d, 5.0 + 50 * t]), np.array([5.0, 50.0])
+        ahead, behind = Envelope.of(dist, v, 0.0)
+        return min(d, dist[1]), parts, touching, ahead, behind
+
+    res = advance_pairs(probe, np.array([]), 0.0, 1.0)
+    assert res.contacts
+    t0, t1, _parts = res.contacts[0]
+    assert t0 == pytest.approx(0.1, abs=0.021) and t1 == pytest.approx(0.14, abs=0.021)

@@ -39,6 +39,8 @@ PROXIMAL_LINKS = ("A1",)
 DISTAL_LINKS = ("A4", "A5", "A6")
 #: pairs computed exactly first at each instant (by least lower bound): their minimum prunes the rest
 FIRST = 12
+#: a fixed mesh's triangles are grouped on a grid of this cell size (m) for the broad phase
+GROUP_M = 0.25
 
 
 @dataclass(frozen=True, eq=False)
@@ -87,6 +89,24 @@ class Side:
     def keys(self) -> np.ndarray:
         return self.bodies.traj.times if self.bodies is not None else np.zeros(0)
 
+    def groups(self) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]] | None:
+        """A fixed mesh's triangles in groups (by their centroid's cell on a :data:`GROUP_M` grid): each
+        group's ball (centre, radius holding all its vertices) and members; None for other sides."""
+        if self.triangles is None:
+            return None
+        tri = self.triangles
+        cell = np.floor(tri.mean(axis=1) / GROUP_M).astype(int)
+        _, inverse = np.unique(cell, axis=0, return_inverse=True)
+        members = [np.nonzero(inverse.ravel() == g)[0] for g in range(int(inverse.max()) + 1)]
+        centres = np.array([tri[m].reshape(-1, 3).mean(axis=0) for m in members])
+        radii = np.array(
+            [
+                np.linalg.norm(tri[m].reshape(-1, 3) - c, axis=1).max()
+                for m, c in zip(members, centres, strict=True)
+            ]
+        )
+        return centres, radii, members
+
 
 def probe(a: Side, b: Side, threshold: float):
     """The pair's clearance at an instant with its envelopes (:class:`.advance.Envelope`): every
@@ -105,11 +125,7 @@ def probe(a: Side, b: Side, threshold: float):
             v > 0, (d - threshold) / np.where(v > 0, v, 1.0), np.where(d > threshold, np.inf, 0.0)
         )
 
-    def at(t: float):
-        ca, ra, pa, na = static or a.at(t)
-        cb, rb, pb, nb = static_b or b.at(t)
-        va, va_back = a.speeds(t)
-        vb, vb_back = b.speeds(t)
+    def narrow(ca, ra, pa, na, cb, rb, pb, nb, va, va_back, vb, vb_back):
         v = (va[:, None] + vb[None, :]).ravel()
         v_back = (va_back[:, None] + vb_back[None, :]).ravel()
         shape = (len(ca), len(cb))
@@ -120,14 +136,18 @@ def probe(a: Side, b: Side, threshold: float):
             )
         lower = np.maximum(lower.ravel(), 0.0)
         tau = np.minimum(steps(lower, v), steps(lower, v_back))
-        first = np.unique(np.concatenate([np.argsort(lower)[:FIRST], np.argsort(tau)[:FIRST]]))
+        n = min(FIRST, len(lower) - 1)
+        # against triangles (small, so their balls are close bounds) the step stays with the bounds
+        boxes = not isinstance(pb, np.ndarray)
+        by_tau = np.argpartition(tau, n)[:FIRST] if boxes else np.zeros(0, int)
+        first = np.unique(np.concatenate([np.argpartition(lower, n)[:FIRST], by_tau]))
         dist = lower.copy()
         done = np.zeros(len(lower), bool)
         dist[first] = exact(pa, pb, *np.unravel_index(first, shape))
         done[first] = True
         bound = max(float(dist[first].min()), threshold) + 1e-9
         tau_star = float(np.minimum(steps(dist[first], v[first]), steps(dist[first], v_back[first])).min())
-        rest = np.nonzero(~done & ((lower <= bound) | (tau < tau_star)))[0]
+        rest = np.nonzero(~done & ((lower <= bound) | ((tau < tau_star) & boxes)))[0]
         if len(rest):
             dist[rest] = exact(pa, pb, *np.unravel_index(rest, shape))
             done[rest] = True
@@ -135,8 +155,61 @@ def probe(a: Side, b: Side, threshold: float):
         k = int(np.argmin(np.where(done, dist, np.inf)))
         close = np.nonzero(done & (dist <= threshold))[0]
         touching = tuple(sorted({f"{na[i[m]]}/{nb[j[m]]}" if nb[j[m]] else na[i[m]] for m in close}))
+        tau_done = np.minimum(steps(dist[done], v[done]), steps(dist[done], v_back[done]))
+        return dist, v, v_back, float(dist[k]), (na[i[k]], nb[j[k]]), touching, float(tau_done.min())
+
+    groups = b.groups()
+
+    def at(t: float):
+        ca, ra, pa, na = static or a.at(t)
+        cb, rb, pb, nb = static_b or b.at(t)
+        va, va_back = a.speeds(t)
+        vb, vb_back = b.speeds(t)
+        if groups is None:
+            dist, v, v_back, d, parts, touching, _ = narrow(
+                ca, ra, pa, na, cb, rb, pb, nb, va, va_back, vb, vb_back
+            )
+            ahead, behind = Envelope.of(dist, v, threshold, v_back)
+            return d, parts, touching, ahead, behind
+        # a fixed mesh: its triangles in groups, each in a ball (centre, radius); a box's distance to the
+        # ball bounds its distance to every triangle of the group, so only the groups that could hold the
+        # minimum or limit the step are opened
+        gc, gr, members = groups
+        low_g = np.maximum(point_box(np.broadcast_to(gc[None], (len(ca), len(gc), 3)), pa) - gr[None], 0.0)
+        tau_g = np.minimum(steps(low_g, va[:, None]), steps(low_g, va_back[:, None]))
+        order = np.unique(
+            np.concatenate([np.argsort(low_g.min(axis=0))[:2], np.argsort(tau_g.min(axis=0))[:2]])
+        )
+        opened = np.zeros(len(gc), bool)
+        for _round in range(2):
+            opened[order] = True
+            idx = np.concatenate([members[g] for g in np.nonzero(opened)[0]])
+            dist, v, v_back, d, parts, touching, tau_star = narrow(
+                ca,
+                ra,
+                pa,
+                na,
+                cb[idx],
+                rb[idx],
+                pb[idx],
+                tuple(nb[m] for m in idx),
+                va,
+                va_back,
+                vb[idx],
+                vb_back[idx],
+            )
+            more = ~opened & (low_g <= max(d, threshold) + 1e-9).any(axis=0)
+            if not more.any():
+                break
+            order = np.nonzero(more)[0]
+        closed = ~opened
+        if closed.any():
+            dist = np.concatenate([dist, low_g[:, closed].ravel()])
+            vg = np.broadcast_to(va[:, None], low_g.shape)[:, closed].ravel()
+            vg_back = np.broadcast_to(va_back[:, None], low_g.shape)[:, closed].ravel()
+            v, v_back = np.concatenate([v, vg]), np.concatenate([v_back, vg_back])
         ahead, behind = Envelope.of(dist, v, threshold, v_back)
-        return float(dist[k]), (na[i[k]], nb[j[k]]), touching, ahead, behind
+        return d, parts, touching, ahead, behind
 
     return at
 
