@@ -110,3 +110,32 @@ def test_the_default_plan_runs_the_motion_check(tmp_path):
     assert doc["checks"]["safety"]["motion"] is motion["verified"]
     assert ("safety       verified" in console) is doc["checks"]["safety"]["verified"]
     json.dumps(doc)
+
+
+def test_the_continuous_motion_check_verifies_without_bpy(tmp_path):
+    """``--motion-check continuous`` runs core.checks.clearance in the planning process: a machine
+    without Blender's module still gets a verified plan, and the plan names the check that ran."""
+    doc, console = _plan(tmp_path, "--motion-check", "continuous", no_bpy=True)
+    motion = doc["checks"]["motion"]
+    assert motion["outcome"] == "clean" and motion["verified"] is True, motion
+    assert doc["planner"]["verify"]["check"].startswith("conservative advancement")
+    assert doc["checks"]["safety"]["verified"] is True
+    assert "NOT VERIFIED" not in console
+
+
+def test_an_unknown_motion_check_is_refused_in_one_line(tmp_path):
+    out = tmp_path / "plan.json"
+    cmd = [
+        sys.executable,
+        "-m",
+        "plyteam.core",
+        "plan",
+        str(BOOK),
+        "--motion-check",
+        "sampled",
+        "--out",
+        str(out),
+    ]
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert proc.returncode == 2 and "--motion-check" in proc.stderr and "Traceback" not in proc.stderr
+    assert not out.exists()

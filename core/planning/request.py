@@ -36,6 +36,9 @@ class PlanRequest:
     #: the closed loop with the motion check (core.planning.verify)
     verify: bool = True
     verify_iterations: int = DEFAULT_VERIFY_ITERATIONS
+    #: which motion check the loop runs: ``blender`` (the rigs in a Blender child, sampled) or
+    #: ``continuous`` (core.checks.clearance in this process: no bpy, no gap between samples)
+    motion_check: str = "blender"
     #: how to start the motion check's child (the add-on passes Blender's own executable); empty: this
     #: Python with bpy as a module (core.planning.verify.batch_prefix)
     motion_prefix: tuple[str, ...] = ()
@@ -58,6 +61,8 @@ class PlanRequest:
             raise InputError(f"approach {self.approach} runs with {', '.join(engines)}, not {self.engine!r}")
         if self.verify_iterations < 0:
             raise InputError(f"--verify-iterations {self.verify_iterations}: must be 0 or more")
+        if self.motion_check not in ("blender", "continuous"):
+            raise InputError(f"--motion-check {self.motion_check!r}: choose blender or continuous")
 
 
 #: a request with both safety measures off: the library's keyword form (core.planning.run.plan_instance)

@@ -124,10 +124,14 @@ def plan(
         where,
         None if bounds is None else bounds.workspace_s,
     )
-    unavailable = None if not req.verify or verify_check is not None else motion_unavailable(req)
+    continuous = req.motion_check == "continuous"
+    asked = not req.verify or verify_check is not None or continuous
+    unavailable = None if asked else motion_unavailable(req)
     if req.verify and unavailable is None:
-        from .verify import motion_child
+        from .verify import clearance_check, motion_child
 
+        if verify_check is None and continuous:
+            verify_check = clearance_check
         check = verify_check or partial(motion_child, prefix=list(req.motion_prefix) or None)
         doc, final = _verified(instance, req, facts, check, given_baseline=baseline is not None)
         doc["checks"]["safety"] = safety_verdict(doc, req)

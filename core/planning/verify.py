@@ -236,9 +236,9 @@ def clearance_check(doc: dict[str, Any], plan_path: Path) -> dict[str, Any]:
     return check(doc, plan_path)
 
 
-#: the checks verify_loop can run, by name; DEFAULT_CHECK is the one it runs unless told
-CHECKS: dict[str, Check] = {"motion": motion_child, "clearance": clearance_check}
-DEFAULT_CHECK = "motion"
+#: the checks verify_loop can run, by name (``plyteam plan --motion-check``); ``blender`` is the default
+CHECKS: dict[str, Check] = {"blender": motion_child, "continuous": clearance_check}
+DEFAULT_CHECK = "blender"
 
 
 def _collision_json(m: Mapped) -> dict[str, Any]:
@@ -484,7 +484,7 @@ def _finish(
     if final.get("sequential") and doc["approach"] != iterations[0]["approach"]:
         doc["requested_approach"] = iterations[0]["approach"]
     doc["planner"]["verify"] = {
-        "check": "motion check (robots only, no cloth; plyteam_addon.sim.motion_check)",
+        "check": report.get("method") or "motion check (robots only, no cloth; plyteam_addon.sim.motion_check)",
         "sample_s": report.get("sample_s"),
         "max_iterations": max_iterations,
         "outcome": outcome,

@@ -59,6 +59,14 @@ def add_model_options(p: argparse.ArgumentParser) -> None:
         help="(the default now; accepted for old scripts, changes nothing)",
     )
     p.add_argument(
+        "--motion-check",
+        choices=("blender", "continuous"),
+        default="blender",
+        help="the motion check the loop runs: blender (the rigs in a Blender child, sampled every "
+        "0.21 s; default) or continuous (core.checks.clearance in this process: no bpy, clearance "
+        "proved between evaluations by conservative advancement; docs/safety.md)",
+    )
+    p.add_argument(
         "--verify-iterations",
         type=int,
         default=DEFAULT_VERIFY_ITERATIONS,
@@ -191,6 +199,7 @@ def request_of(args: argparse.Namespace, **outputs: Any) -> PlanRequest:
         workspace_model=args.workspace_model,
         verify=args.verify,
         verify_iterations=args.verify_iterations,
+        motion_check=getattr(args, "motion_check", "blender"),
         two_per_trip=args.two_per_trip,
         plybook_path=args.plybook,
         cell_path=args.cell,
