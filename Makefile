@@ -52,6 +52,7 @@ bench: setup
 	$(PY) benchmarks/bench_planning.py
 	$(PY) benchmarks/bench_optimal.py
 	$(PY) benchmarks/bench_simulation.py
+	$(PY) benchmarks/bench_quick.py
 
 clean:
 	rm -rf build dist out wheels

@@ -118,7 +118,7 @@ class Simulated:
 
 @pytest.fixture(scope="session")
 def p08_simulated(p08_plan_file, tmp_path_factory) -> Simulated:
-    """P08 simulated once per session in quick mode (build, bake, checks, heatmap, baked .blend)."""
+    """P08 simulated once per session in few-plies mode (the calibrated cloth) (build, bake, checks, heatmap, baked .blend)."""
     pytest.importorskip("bpy")
     from plyteam.core.model.sim_options import SimOptions
     from plyteam.plyteam_addon.sim import pipeline
@@ -127,7 +127,7 @@ def p08_simulated(p08_plan_file, tmp_path_factory) -> Simulated:
     built = []
     report = pipeline.simulate(
         p08_plan_file,
-        options=SimOptions(quick=True),
+        options=SimOptions(few_plies=True),
         heatmap=out / "heat.png",
         blend=out / "scene.blend",
         built=built.append,

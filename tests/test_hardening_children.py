@@ -172,7 +172,7 @@ def _start_simulate(tmp_path: Path, marker: str) -> subprocess.Popen:
             "plyteam.core",
             "simulate",
             str(plan),
-            "--quick",
+            "--few-plies",
             "--out",
             str(tmp_path / "v.avi"),
         ],

@@ -123,7 +123,7 @@ def _simulate(
 ) -> tuple[int, str]:
     plan = tmp_path / "plan.json"
     plan.write_text(text if text is not None else json.dumps(doc))
-    code = main(["simulate", str(plan), "--quick", "--out", str(tmp_path / "v.avi"), *extra])
+    code = main(["simulate", str(plan), "--few-plies", "--out", str(tmp_path / "v.avi"), *extra])
     err = capsys.readouterr().err
     return code, err
 

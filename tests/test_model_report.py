@@ -165,3 +165,83 @@ def test_the_motion_check_writes_a_schema_valid_report(p08_plan_file, tmp_path):
     assert rep.ok is (not rep.collisions)
     with pytest.raises(InputError, match="a motion-check report"):
         rp.simulation_from_json(written, str(out))
+
+
+def _jobs_report() -> rp.SimulationReport:
+    """A job-split run of P1, P2 over P1 and P4, whose bake failed (and P2's did not wait for it)."""
+    rep = _hand_made()
+    jobs = rp.JobsRun(
+        workers=2,
+        scheduler=None,
+        wall_s=100.0,
+        critical_path_s=80.0,
+        critical_path=("bake:P1", "bake:P2", "checks"),
+        critical_path_measured=True,
+        projected_s={"1": 130.0, "2": 85.0, "16": 80.0, "64": 80.0},
+        durations_s={"bake:P1": 40.0, "bake:P2": 30.0, "checks": 10.0},
+        bakes=(
+            rp.BakeJob("P1", (), (1, 40), {"bake_s": 35.0}),
+            rp.BakeJob("P2", ("P1",), (20, 60), {"bake_s": 25.0}),
+            rp.BakeJob("P4", (), (5, 30), None, "bake of ply P4 failed: exit -9"),
+        ),
+        failed={"bake:P4": "bake of ply P4 failed: exit -9"},
+    )
+    return rp.SimulationReport(
+        **{
+            **rep.__dict__,
+            "failed_plies": (rp.FailedPly("P4", "bake job: bake of ply P4 failed: exit -9"),),
+            "flagged": (*rep.flagged, "ply P4: bake job: bake of ply P4 failed: exit -9"),
+            "jobs": jobs,
+            "cloth_calibrated": False,
+        }
+    )
+
+
+def test_a_job_split_reports_jobs_and_failed_plies_are_typed_and_read_back_equal():
+    rep = _jobs_report()
+    doc = rep.to_json()
+    rp.validate(doc)
+    # by hand: P1..P3 measured (P2, P3 fail) and P4 failed: 4 plies, 3 failing; the mean is of P1, P2
+    assert (doc["summary"]["plies"], doc["summary"]["plies_failed"]) == (4, 3)
+    assert doc["summary"]["deviation_rms_mm_mean"] == 4.0
+    assert doc["plies"]["P4"] == {
+        "verdict": "failed",
+        "reasons": ["bake job: bake of ply P4 failed: exit -9"],
+    }
+    assert doc["jobs"]["bakes"]["P2"] == {
+        "waits_for": ["P1"],
+        "frames": [20, 60],
+        "timings_s": {"bake_s": 25.0},
+    }
+    assert doc["jobs"]["bakes"]["P4"]["failed"].endswith("exit -9") and doc["cloth_calibrated"] is False
+    back = rp.simulation_from_json(json.loads(json.dumps(doc)))
+    assert back == rep
+    assert back.failed_plies[0].verdict is Verdict.FAILED and [p.ply for p in back.plies] == [
+        "P1",
+        "P2",
+        "P3",
+    ]
+    # an older report (no jobs, no cloth_calibrated key) reads as a calibrated monolithic run
+    old = _hand_made().to_json()
+    del old["cloth_calibrated"]
+    assert rp.simulation_from_json(old) == _hand_made()
+
+
+@pytest.mark.parametrize(
+    ("change", "where"),
+    [
+        (lambda d: d["plies"]["P4"].update(reasons=[]), "plies/P4/reasons"),  # failed without its error
+        (lambda d: d["plies"]["P4"].update(sag_mm=1.0), "plies/P4"),  # a failed ply measured nothing
+        (lambda d: d["jobs"].pop("critical_path_s"), "jobs"),
+        (lambda d: d["jobs"]["bakes"]["P4"].pop("failed"), "jobs/bakes/P4"),  # neither timings nor error
+        (lambda d: d["jobs"]["projected_s"].update(many=3.0), "jobs/projected_s"),
+        (lambda d: d["jobs"]["durations_s"].update(checks=float("-1")), "jobs/durations_s/checks"),
+        (lambda d: d.update(cloth_calibrated="no"), "cloth_calibrated"),
+    ],
+)
+def test_the_schema_refuses_a_broken_jobs_section_naming_where(change, where):
+    doc = copy.deepcopy(_jobs_report().to_json())
+    change(doc)
+    with pytest.raises(InputError) as err:
+        rp.validate(doc, "sim.json")
+    assert str(err.value).startswith(f"sim.json: invalid report at {where}"), str(err.value)

@@ -48,6 +48,12 @@ def test_every_simulate_option_reaches_the_batch_child_unchanged(tmp_path):
     child.add_argument("--json", action="store_true")
     got = child.parse_args(cmd[3:])
     for key, value in vars(args).items():
+        if key in (
+            "jobs",
+            "scheduler",
+        ):  # how the parent runs the simulation (simulate_jobs), not the child's
+            assert not hasattr(got, key) and f"--{key}" not in cmd
+            continue
         assert getattr(got, key) == (str(plan.resolve()) if key == "plan" else value), key
     assert got.json and got.camera is None  # the batch entry alone also takes a camera location
     opts = batch.options_from(got)

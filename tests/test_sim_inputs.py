@@ -75,6 +75,6 @@ def test_a_material_without_class_cannot_be_simulated(tmp_path):
     del book["materials"]["UD T700/M21 prepreg"]["class"]
     (folder / "plybook.json").write_text(json.dumps(book))
     make_plan(tmp_path / "plan.json", ["C1"], ["R1"], plybook=folder / "plybook.json")
-    r = _run("simulate", str(tmp_path / "plan.json"), "--report", str(tmp_path / "sim.json"), "--quick")
+    r = _run("simulate", str(tmp_path / "plan.json"), "--report", str(tmp_path / "sim.json"), "--few-plies")
     _one_line_exit_2(r, "plybook.json", "C1", "class")
     assert not (tmp_path / "sim.json").exists()

@@ -49,7 +49,7 @@ def _depth_below_plate_mm(co: np.ndarray, s: dict) -> np.ndarray:
 
 
 def _run(plan, drop_collider: bool):
-    info = pipeline.build_scene(plan, SimOptions(quick=True, max_plies=1))
+    info = pipeline.build_scene(plan, SimOptions(few_plies=True, max_plies=1))
     if drop_collider:  # a tool that does not collide (a collision set-up fault): the cloth falls through
         tool = bpy.data.objects[info.cell["tool"]]
         tool.modifiers.remove(tool.modifiers["Collision"])

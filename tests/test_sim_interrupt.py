@@ -33,7 +33,7 @@ def test_ctrl_c_during_the_render_leaves_nothing_behind(tmp_path):
             "plyteam.core",
             "simulate",
             str(plan),
-            "--quick",
+            "--few-plies",
             "--time-scale",
             "4",
             "--out",

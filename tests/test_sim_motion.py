@@ -32,7 +32,7 @@ def test_table_handover_of_a_parallel_plan_has_no_robot_collision(tmp_path):
     wps = robot_waypoints(layout)["R2"]
     park = [w for w in wps if w.t <= picks["R2"]["start_s"]]
     assert park and all(not w.contacts for w in park)
-    info = pipeline.build_scene(tmp_path / "plan.json", SimOptions(quick=True, check_every=1))
+    info = pipeline.build_scene(tmp_path / "plan.json", SimOptions(few_plies=True, check_every=1))
     pipeline.bake(info)
     report = pipeline.run_checks(info).to_json()
     assert report["collisions"] == [], report["collisions"]
@@ -95,7 +95,7 @@ def test_a_wrap_strip_drapes_close_to_its_target(tmp_path):
     # (56 mm with the old sample table that reached 300 mm under the mould's end, 64 mm with the table
     # clear of it at x -3400..0, picked 200 mm farther away: issue 10's table/tool clash check).
     make_plan(tmp_path / "plan.json", ["P06"], ["R1"])
-    info = pipeline.build_scene(tmp_path / "plan.json", SimOptions(quick=True))
+    info = pipeline.build_scene(tmp_path / "plan.json", SimOptions(few_plies=True))
     pipeline.bake(info)
     p = pipeline.run_checks(info).to_json()["plies"]["P06"]
     assert p["deviation_rms_mm"] < 70 and p["breakaway"] is False

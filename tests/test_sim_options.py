@@ -30,6 +30,7 @@ def test_every_option_reaches_the_child_with_its_value_and_unit():
         "p.json",
         *("--engine", "cycles", "--resolution", "320x200", "--fps", "12", "--time-scale", "7.5"),
         *("--samples", "3", "--max-plies", "4", "--frame-start", "2", "--frame-end", "90", "--quick"),
+        "--few-plies",
         *("--ply-resolution-mm", "25", "--settle-s", "2.5", "--cloth-step-ms", "5", "--workers", "3"),
     ]
     args = _cli().parse_args(given)
@@ -45,6 +46,7 @@ def test_every_option_reaches_the_child_with_its_value_and_unit():
         frame_start=2,
         frame_end=90,
         quick=True,
+        few_plies=True,
         ply_resolution_mm=25.0,
         settle_s=2.5,
         step_s=0.005,  # --cloth-step-ms is milliseconds, the field seconds
@@ -116,3 +118,27 @@ def test_options_held_as_a_dataclass_start_the_same_child():
     )
     child = _cli(batch=True).parse_args(["p.json", *sim_options.argv_of(given)])
     assert sim_options.from_args(child) == given
+
+
+def test_quick_is_a_coarse_smoke_test_and_few_plies_keeps_the_calibrated_cloth():
+    """--quick (issue 22): two plies and a cloth 5x coarser in mesh and step (25 x 5 = 125x fewer
+    vertex-steps per process second), 1 s settling, 160x90 at 12 fps, 40x, no render processes; it
+    says its cloth is not calibrated. --few-plies is what --quick was: two plies, 320x180, the cloth
+    as calibrated (20 mm, 20 ms)."""
+    q = SimOptions(quick=True).effective()
+    assert (q.max_plies, q.resolution, q.fps, q.time_scale) == (2, (160, 90), 12, 40.0)
+    assert (q.ply_resolution_mm, q.step_s, q.settle_s, q.workers) == (100.0, 0.1, 1.0, 1)
+    assert not SimOptions(quick=True).cloth_calibrated and not q.cloth_calibrated
+    assert q.effective() == q  # applied twice, the same (the pipeline and the job graph both apply it)
+    f = SimOptions(few_plies=True).effective()
+    assert (f.max_plies, f.resolution, f.fps, f.time_scale) == (2, (320, 180), 24, 20.0)
+    assert (f.ply_resolution_mm, f.step_s, f.settle_s, f.workers) == (20.0, 0.02, 4.0, None)
+    assert f.cloth_calibrated and SimOptions().cloth_calibrated
+    assert not SimOptions(ply_resolution_mm=40.0).cloth_calibrated
+    assert not SimOptions(step_s=0.04).cloth_calibrated and SimOptions(step_s=0.005).cloth_calibrated
+    # a smaller request stays: one ply, 6 fps
+    small = SimOptions(quick=True, max_plies=1, fps=6).effective()
+    assert (small.max_plies, small.fps) == (1, 6)
+    args = _cli().parse_args(["p.json", "--few-plies"])
+    assert sim_options.from_args(args) == SimOptions(few_plies=True)
+    assert "--few-plies" in sim_options.child_argv(args)

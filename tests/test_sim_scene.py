@@ -1,6 +1,6 @@
 """The simulated cell with the bpy module: rig poses, vacuum pins, settling, collisions, video, CLI.
 
-One- or two-ply plans of the 23-ply sample, in quick mode. The tests that only look at the as-planned
+One- or two-ply plans of the 23-ply sample, in few-plies mode (two plies, the calibrated cloth). The tests that only look at the as-planned
 P08 plan share one simulation of it (``p08_simulated`` / ``p08_scene`` in conftest.py: its report, and
 its baked scene reopened from the .blend); the others build their own scene (``build_scene`` starts
 from factory settings).
@@ -26,7 +26,7 @@ from plyteam.plyteam_addon.sim.checks import cloth_coords  # noqa: E402
 from sim_plans import make_plan  # noqa: E402
 
 pytestmark = pytest.mark.bpy
-QUICK = SimOptions(quick=True)
+QUICK = SimOptions(few_plies=True)
 
 
 def _matrix(name: str) -> np.ndarray:
@@ -148,7 +148,7 @@ def test_cli_quick_render_writes_an_avi_with_every_frame_and_a_report(tmp_path, 
             "plyteam.core",
             "simulate",
             str(path),
-            "--quick",
+            "--few-plies",
             "--out",
             str(out),
             "--blend",
@@ -184,7 +184,7 @@ def test_cli_bad_plan_is_one_line_and_exit_2(tmp_path):
             "plyteam.core",
             "simulate",
             str(tmp_path / "p.json"),
-            "--quick",
+            "--few-plies",
             "--out",
             str(tmp_path / "v.avi"),
         ],
@@ -210,7 +210,7 @@ def test_without_opengl_workbench_falls_back_to_cycles_with_a_warning(tmp_path, 
             "plyteam.core",
             "simulate",
             str(path),
-            "--quick",
+            "--few-plies",
             "--out",
             str(out),
             "--resolution",

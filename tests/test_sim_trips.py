@@ -39,7 +39,7 @@ def trip(tmp_path_factory):
         SAMPLE, approach="optimal", time_limit_s=3, out=tmp / "full.json", target_gap=None, two_per_trip=True
     )
     first, second = trip_plan(source, tmp / "trip.json")
-    info = pipeline.build_scene(tmp / "trip.json", SimOptions(quick=True, check_every=1))
+    info = pipeline.build_scene(tmp / "trip.json", SimOptions(few_plies=True, check_every=1))
     pipeline.bake(info)
     report = pipeline.run_checks(info).to_json()
     plan = info.layout.plan

@@ -27,7 +27,7 @@ pytestmark = pytest.mark.bpy
 
 
 def _simulate(path) -> dict:
-    info = pipeline.build_scene(path, SimOptions(quick=True))
+    info = pipeline.build_scene(path, SimOptions(few_plies=True))
     pipeline.bake(info)
     return pipeline.run_checks(info).to_json()
 

@@ -50,7 +50,7 @@ def test_simulate_refuses_a_classless_material_before_blender(tmp_path, capsys, 
     plan = _plan(tmp_path, NO_CLASS)
     verify(load_plan(plan), plan)  # the plan itself is fine (the motion check's view)
     monkeypatch.setattr(subprocess, "Popen", lambda *a, **k: pytest.fail("the Blender child was started"))
-    assert main(["simulate", str(plan), "--quick", "--out", str(tmp_path / "v.avi")]) == 2
+    assert main(["simulate", str(plan), "--few-plies", "--out", str(tmp_path / "v.avi")]) == 2
     lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
     assert len(lines) == 1 and "ply A: material 'mystery' has no 'class'" in lines[0], lines
 

@@ -33,3 +33,5 @@ class Verdict(StrEnum):
 
     OK = "ok"
     FAIL = "FAIL"
+    #: its bake job failed (a job-split run, ``plyteam simulate --jobs``): nothing was measured
+    FAILED = "failed"

@@ -156,6 +156,47 @@ Timings = dict[str, float | int | str]
 
 
 @dataclass(frozen=True)
+class FailedPly:
+    """A ply whose bake job failed (``--jobs``): not measured; ``reason`` is the job's one-line error."""
+
+    ply: str
+    reason: str
+
+    @property
+    def verdict(self) -> Verdict:
+        return Verdict.FAILED
+
+
+@dataclass(frozen=True)
+class BakeJob:
+    """One ply's bake job of a job-split run: what it waited for, its frames, its timings or its error."""
+
+    ply: str
+    waits_for: tuple[str, ...]
+    frames: tuple[int, int]
+    timings_s: Timings | None = None
+    failed: str | None = None
+
+
+@dataclass(frozen=True)
+class JobsRun:
+    """How a job-split run (``plyteam simulate --jobs``, core.model.sim_jobs) went: the critical path
+    (the time with unlimited workers; measured where every job on it finished), the time projected on
+    1, 2, 16 and 64 workers from the measured jobs, each job's duration and the failed jobs' errors."""
+
+    workers: int | None
+    scheduler: str | None
+    wall_s: float
+    critical_path_s: float
+    critical_path: tuple[str, ...]
+    critical_path_measured: bool
+    projected_s: dict[str, float]
+    durations_s: dict[str, float]
+    bakes: tuple[BakeJob, ...]
+    failed: dict[str, str]
+
+
+@dataclass(frozen=True)
 class SimulationReport:
     """``simulation.json``: the plan's plies laid in the cloth simulation, checked; ``flagged`` lists why
     the plan should not be trusted as is."""
@@ -176,6 +217,11 @@ class SimulationReport:
     video: str | None = None
     heatmap: str | None = None
     blend: str | None = None
+    #: False: a coarse cloth (``--quick``), its deviations say nothing about the plan
+    cloth_calibrated: bool = True
+    #: plies whose bake job failed (``--jobs``); each is also in ``flagged``
+    failed_plies: tuple[FailedPly, ...] = ()
+    jobs: JobsRun | None = None
 
     @property
     def ok(self) -> bool:
@@ -191,7 +237,7 @@ class SimulationReport:
     def summary(self) -> Summary:
         devs = [p.deviation_rms_mm for p in self.plies if p.deviation_rms_mm is not None]
         return Summary(
-            plies=len(self.plies),
+            plies=len(self.plies) + len(self.failed_plies),
             deviation_rms_mm_mean=round(sum(devs) / len(devs), 2) if devs else None,
             deviation_max_mm=max(
                 (p.deviation_max_mm for p in self.plies if p.deviation_max_mm), default=None
@@ -199,7 +245,7 @@ class SimulationReport:
             max_sag_mm=max((p.sag_mm for p in self.plies), default=0.0),
             breakaways=sum(p.breakaway for p in self.plies),
             collisions=len(self.collisions),
-            plies_failed=sum(p.verdict is not Verdict.OK for p in self.plies),
+            plies_failed=sum(p.verdict is not Verdict.OK for p in self.plies) + len(self.failed_plies),
         )
 
     def to_json(self) -> dict[str, Any]:
@@ -213,7 +259,8 @@ class SimulationReport:
             "frames_checked_for_collisions": self.frames_checked_for_collisions,
             "max_ik_error_mm": dict(self.max_ik_error_mm),
             "acceptance": {f.name: getattr(self.acceptance, f.name) for f in fields(Acceptance)},
-            "plies": {p.ply: _ply_json(p) for p in self.plies},
+            "plies": {p.ply: _ply_json(p) for p in self.plies}
+            | {f.ply: {"verdict": f.verdict, "reasons": [f.reason]} for f in self.failed_plies},
             "collisions": [_collision_json(c) for c in self.collisions],
             "self_contacts": [_self_contact_json(c) for c in self.self_contacts],
             "trips": [_trip_json(t) for t in self.trips],
@@ -226,6 +273,9 @@ class SimulationReport:
         for key in ("video", "heatmap", "blend"):
             if getattr(self, key) is not None:
                 doc[key] = getattr(self, key)
+        doc["cloth_calibrated"] = self.cloth_calibrated
+        if self.jobs is not None:
+            doc["jobs"] = _jobs_json(self.jobs)
         return finite(doc)
 
 
@@ -299,6 +349,50 @@ def _collision_json(c: Collision) -> dict[str, Any]:
 
 def _self_contact_json(c: SelfContact) -> dict[str, Any]:
     return {"robot": c.robot, "time_s": list(c.time_s), "parts_seen": list(c.parts_seen)}
+
+
+def _jobs_json(j: JobsRun) -> dict[str, Any]:
+    out = _plain(j)
+    out["critical_path"] = list(j.critical_path)
+    out["projected_s"], out["durations_s"], out["failed"] = (
+        dict(j.projected_s),
+        dict(j.durations_s),
+        dict(j.failed),
+    )
+    out["bakes"] = {}
+    for b in j.bakes:
+        bake: dict[str, Any] = {"waits_for": list(b.waits_for), "frames": list(b.frames)}
+        if b.timings_s is not None:
+            bake["timings_s"] = dict(b.timings_s)
+        if b.failed is not None:
+            bake["failed"] = b.failed
+        out["bakes"][b.ply] = bake
+    return out
+
+
+def _jobs(d: dict[str, Any]) -> JobsRun:
+    bakes = tuple(
+        BakeJob(
+            ply,
+            tuple(b["waits_for"]),
+            (b["frames"][0], b["frames"][1]),
+            None if "timings_s" not in b else dict(b["timings_s"]),
+            b.get("failed"),
+        )
+        for ply, b in d["bakes"].items()
+    )
+    return JobsRun(
+        d["workers"],
+        d["scheduler"],
+        d["wall_s"],
+        d["critical_path_s"],
+        tuple(d["critical_path"]),
+        d["critical_path_measured"],
+        dict(d["projected_s"]),
+        dict(d["durations_s"]),
+        bakes,
+        dict(d["failed"]),
+    )
 
 
 def _trip_json(t: Trip) -> dict[str, Any]:
@@ -381,7 +475,7 @@ def from_json(doc: Any, source: str = "report") -> Report:
         frames_checked_for_collisions=doc["frames_checked_for_collisions"],
         max_ik_error_mm=dict(doc["max_ik_error_mm"]),
         acceptance=Acceptance(**doc["acceptance"]),
-        plies=tuple(_ply(k, v) for k, v in doc["plies"].items()),
+        plies=tuple(_ply(k, v) for k, v in doc["plies"].items() if v["verdict"] != Verdict.FAILED),
         collisions=tuple(_collision(c) for c in doc["collisions"]),
         self_contacts=tuple(crash),
         trips=tuple(Trip(**{**t, "frames": (t["frames"][0], t["frames"][1])}) for t in doc["trips"]),
@@ -390,6 +484,11 @@ def from_json(doc: Any, source: str = "report") -> Report:
         video=doc.get("video"),
         heatmap=doc.get("heatmap"),
         blend=doc.get("blend"),
+        cloth_calibrated=doc.get("cloth_calibrated", True),
+        failed_plies=tuple(
+            FailedPly(k, v["reasons"][0]) for k, v in doc["plies"].items() if v["verdict"] == Verdict.FAILED
+        ),
+        jobs=None if "jobs" not in doc else _jobs(doc["jobs"]),
     )
 
 

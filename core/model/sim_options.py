@@ -75,7 +75,10 @@ class SimOptions:
     samples: int = 8
     frame_start: int | None = None  # None = whole plan
     frame_end: int | None = None
-    quick: bool = False  # low resolution, few plies, coarse checks: a smoke test
+    #: a smoke test: low resolution, two plies, a coarse cloth (QUICK_*), short settling; not calibrated
+    quick: bool = False
+    #: low resolution, the first two plies, the calibrated cloth (what ``quick`` was before issue 22)
+    few_plies: bool = False
     max_plies: int | None = None  # None = all
     # every ply's flat pattern is remeshed at this edge length (the cloth is calibrated at 20 mm, see
     # docs/simulation.md); None = the plybook's own meshes
@@ -91,15 +94,54 @@ class SimOptions:
     press: bool = True
 
     def effective(self) -> SimOptions:
-        """Quick runs: 320×180, at most 2 plies (the cloth keeps its calibrated resolution and step)."""
-        if not self.quick:
+        """``few_plies``: 320×180, at most 2 plies, the calibrated cloth. ``quick``: a smoke test of the
+        whole path, not of the physics: 2 plies, a coarse cloth (remeshed at ``QUICK_PLY_RESOLUTION_MM``,
+        steps of ``QUICK_STEP_S``: 10× fewer vertex-steps than the calibrated 20 mm / 20 ms, whose
+        constants do not hold there), ``QUICK_SETTLE_S`` of settling, a small video of few frames
+        rendered in this process (measured: docs/simulation.md, *Quick path*)."""
+        if not (self.quick or self.few_plies):
             return self
-        return replace(
+        few = replace(
             self,
             resolution=(min(self.resolution[0], 320), min(self.resolution[1], 180)),
             max_plies=min(self.max_plies or 2, 2),
             check_every=max(self.check_every, 2),
         )
+        if not self.quick:
+            return few
+        return replace(
+            few,
+            resolution=(
+                min(self.resolution[0], QUICK_RESOLUTION[0]),
+                min(self.resolution[1], QUICK_RESOLUTION[1]),
+            ),
+            fps=min(self.fps, QUICK_FPS),
+            time_scale=max(self.time_scale, QUICK_TIME_SCALE),
+            ply_resolution_mm=max(self.ply_resolution_mm or 0.0, QUICK_PLY_RESOLUTION_MM),
+            step_s=max(self.step_s, QUICK_STEP_S),
+            settle_s=min(self.settle_s, QUICK_SETTLE_S),
+            workers=1,
+        )
+
+    @property
+    def cloth_calibrated(self) -> bool:
+        """Whether the cloth is the calibrated one: remeshed at 20 mm, steps of at most 20 ms."""
+        opts = self.effective()
+        return opts.ply_resolution_mm == CALIBRATED_PLY_RESOLUTION_MM and opts.step_s <= CALIBRATED_STEP_S
+
+
+#: the cloth's calibration (the defaults of ``SimOptions``; docs/simulation.md, Plies)
+CALIBRATED_PLY_RESOLUTION_MM = 20.0
+CALIBRATED_STEP_S = 0.02
+#: ``--quick``: 5× the edge (25× fewer vertices), 5× the step (stable there: a smoke run of the sample's
+#: first two plies lands them 11-28 mm RMS off, no blow-up); a video of 160×90 at 12 fps, 40× faster
+#: than the process, rendered without farm processes (each costs a Blender start and a .blend)
+QUICK_PLY_RESOLUTION_MM = 100.0
+QUICK_STEP_S = 0.1
+QUICK_SETTLE_S = 1.0
+QUICK_RESOLUTION = (160, 90)
+QUICK_FPS = 12
+QUICK_TIME_SCALE = 40.0
 
 
 _BIG = 10_000_000
@@ -121,7 +163,19 @@ OPTIONS: tuple[Option, ...] = (
     Option("max_plies", "--max-plies", "simulate only the first N plies picked", int, 1, _BIG),
     Option("frame_start", "--frame-start", "first frame (default 1)", int, 1, _BIG),
     Option("frame_end", "--frame-end", "last frame (default: the whole plan)", int, 1, _BIG),
-    Option("quick", "--quick", "low resolution, two plies: a smoke test", bool),
+    Option(
+        "quick",
+        "--quick",
+        "a smoke test: two plies, a coarse cloth that is NOT the calibrated one (100 mm, 100 ms steps, "
+        "1 s settling), a 160x90 video at 12 fps, 40x",
+        bool,
+    ),
+    Option(
+        "few_plies",
+        "--few-plies",
+        "320x180, the first two plies picked, the calibrated cloth (a short run whose physics holds)",
+        bool,
+    ),
     Option(
         "ply_resolution_mm",
         "--ply-resolution-mm",

@@ -63,6 +63,8 @@ def ply_table(doc: SimulationReport) -> list[str]:
             f"{p.ply:<6} {'-' if rms is None else f'{rms:.1f}':>7} {'-' if mx is None else f'{mx:.1f}':>7} "
             f"{p.sag_mm:>7.1f} {100 * p.gripper_stretch:>7.2f}%  {p.verdict:<7}  {note}"
         )
+    for f in doc.failed_plies:
+        lines.append(f"{f.ply:<6} {'-':>7} {'-':>7} {'-':>7} {'-':>8}  {f.verdict:<7}  {f.reason}")
     return lines
 
 
@@ -75,14 +77,28 @@ def self_contact_line(c: SelfContact) -> str:
     )
 
 
+def uncalibrated_line(doc: SimulationReport) -> list[str]:
+    """The warning a smoke test's report carries (``--quick``: a coarse cloth)."""
+    if doc.cloth_calibrated:
+        return []
+    return [
+        "quick: the cloth is NOT the calibrated one (coarse mesh and solver steps, short settling): "
+        "a smoke test of the path; its deviations and verdicts say nothing about the plan"
+    ]
+
+
 def summary_lines(doc: SimulationReport) -> list[str]:
     s = doc.summary
-    lines = ply_table(doc) + [
-        f"plies simulated: {s.plies}, mean deviation RMS {s.deviation_rms_mm_mean} mm, "
-        f"max {s.deviation_max_mm} mm, max sag {s.max_sag_mm} mm, "
-        f"breakaways {s.breakaways}, collisions {s.collisions}, "
-        f"plies failing {s.plies_failed}"
-    ]
+    lines = (
+        uncalibrated_line(doc)
+        + ply_table(doc)
+        + [
+            f"plies simulated: {s.plies}, mean deviation RMS {s.deviation_rms_mm_mean} mm, "
+            f"max {s.deviation_max_mm} mm, max sag {s.max_sag_mm} mm, "
+            f"breakaways {s.breakaways}, collisions {s.collisions}, "
+            f"plies failing {s.plies_failed}"
+        ]
+    )
     for t in doc.trips:  # two plies per trip: the carried ply while the other is picked
         over = t.carried_above_picked_mm
         lines.append(
@@ -96,7 +112,7 @@ def summary_lines(doc: SimulationReport) -> list[str]:
     lines += [f"FLAGGED: {f}" for f in doc.flagged]
     if not doc.flagged:
         lines.append("checks: ok")
-    return lines
+    return lines + uncalibrated_line(doc)
 
 
 def run(argv: list[str]) -> int:

@@ -493,4 +493,5 @@ def report(info, sampler: Sampler) -> SimulationReport:
         self_contacts=tuple(self_contact_ranges(sampler, to_s, gap)),
         trips=tuple(trips),
         flagged=tuple(flags),
+        cloth_calibrated=info.options.cloth_calibrated,
     )

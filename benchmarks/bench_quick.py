@@ -1,0 +1,109 @@
+"""The quick path (issue 22): ``plyteam simulate --quick`` on the 23-ply sample, timed end to end.
+
+A smoke test of the whole path (plan check, scene, rigs, cloth, checks, video) that must take at most
+20 s on a quiet machine. The machine is shared, so the wall time is printed with the CPU time of the
+command and all its children (``getrusage(RUSAGE_CHILDREN)``) and the load average around the run:
+on a loaded machine the CPU time is the better measure of what the run costs. The plan is the sample's
+traditional one (no planner time). Writes the "quick" section of docs/performance.md.
+
+    .venv/bin/python benchmarks/bench_quick.py [--runs 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _report import machine, update_section  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLE = ROOT / "samples" / "semicylinder" / "plybook.json"
+PLYTEAM = Path(sys.executable).with_name("plyteam")
+TARGET_S = 20.0
+
+
+def _cpu_children() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def quick_run(plan: Path, out: Path) -> dict:
+    """One ``plyteam simulate --quick --out``: wall, CPU (it and its children), load, the report's facts."""
+    load0 = os.getloadavg()[0]
+    cpu0, t0 = _cpu_children(), time.perf_counter()
+    proc = subprocess.run(
+        [str(PLYTEAM), "simulate", str(plan), "--quick", "--out", str(out / "video.avi")],
+        capture_output=True,
+        text=True,
+    )
+    wall, cpu = time.perf_counter() - t0, _cpu_children() - cpu0
+    if proc.returncode not in (0, 1):
+        raise SystemExit(f"plyteam simulate --quick failed (exit {proc.returncode}): {proc.stderr[-500:]}")
+    doc = json.loads((out / "simulation.json").read_text(encoding="utf-8"))
+    return {
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "load": (load0 + os.getloadavg()[0]) / 2,
+        "says_uncalibrated": "NOT the calibrated one" in proc.stdout,
+        "calibrated": doc["cloth_calibrated"],
+        "plies": doc["summary"]["plies"],
+        "frames": doc["frames"][1] - doc["frames"][0] + 1,
+        "vertex_steps_M": doc["timings_s"]["cloth_vertex_steps_M"],
+        "timings": doc["timings_s"],
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--runs", type=int, default=3)
+    args = ap.parse_args()
+    os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="plyteam-bur-"))
+    with tempfile.TemporaryDirectory(prefix="plyteam-quick-") as d:
+        plan = Path(d) / "plan.json"
+        subprocess.run(
+            [str(PLYTEAM), "plan", str(SAMPLE), "--approach", "traditional", "--out", str(plan)],
+            check=True,
+            capture_output=True,
+        )
+        rows = []
+        for k in range(args.runs):
+            out = Path(d) / f"run{k}"
+            out.mkdir()
+            r = quick_run(plan, out)
+            t = r["timings"]
+            rows.append(
+                f"| {k + 1} | {r['load']:.1f} | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | {t['build_s']:.1f} | "
+                f"{t['bake_s']:.1f} | {t['render_s']:.1f} | {r['plies']} | {r['frames']} | "
+                f"{r['vertex_steps_M']:.2f} | {'yes' if r['says_uncalibrated'] and not r['calibrated'] else 'NO'} |"
+            )
+            print(rows[-1], flush=True)
+    md = "\n".join(
+        [
+            "## Quick path (`benchmarks/bench_quick.py`: `plyteam simulate --quick` on the sample)",
+            "",
+            f"{machine()}. The sample's traditional plan; `--quick`: the first two plies, a coarse cloth "
+            "(100 mm mesh, 100 ms steps, 1 s settling: not the calibrated one), 160×90 at 12 fps, 40×, "
+            f"rendered in the child. Target: ≤ {TARGET_S:.0f} s on a quiet machine; CPU = the command and "
+            "all its children (user + system), the measure that does not depend on the other engineers' load.",
+            "",
+            "| run | load | wall s | CPU s | build s | bake s | render s | plies | frames | vertex-steps M | "
+            "says not calibrated |",
+            "|---|---|---|---|---|---|---|---|---|---|---|",
+            *rows,
+        ]
+    )
+    update_section("quick", md)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,40 @@
+"""``plyteam simulate --quick``: a smoke test of the whole path on a coarse cloth that says so (issue 22).
+
+The numbers are worked out from the options by hand: 12 fps at 40× is 3.33 s of process time a frame,
+in steps of at most 0.1 s: 34 solver steps a frame; the ply remeshed at 100 mm (mean edge near it, not
+the calibrated 20 mm).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+pytest.importorskip("bpy")
+
+from sim_plans import make_plan  # noqa: E402
+
+pytestmark = [pytest.mark.bpy, pytest.mark.slow]
+
+
+def test_quick_runs_the_path_on_a_coarse_cloth_and_says_it_is_not_calibrated(tmp_path):
+    plan = tmp_path / "plan.json"
+    make_plan(plan, ["P22"], ["R2"], pair=False)
+    out = tmp_path / "video.avi"
+    r = subprocess.run(
+        [sys.executable, "-m", "plyteam.core", "simulate", str(plan), "--quick", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert r.returncode in (0, 1), r.stderr[-800:]
+    assert "the cloth is NOT the calibrated one" in r.stdout
+    doc = json.loads((tmp_path / "simulation.json").read_text())
+    assert doc["cloth_calibrated"] is False and doc["fps"] == 12 and doc["time_scale"] == 40.0
+    cloth = doc["plies"]["P22"]["cloth"]
+    assert cloth["steps_per_frame"] == 34
+    assert 80.0 <= cloth["mean_edge_mm"] <= 120.0, cloth
+    assert doc["timings_s"]["render_workers"] == 1 and out.stat().st_size > 0
