@@ -30,6 +30,12 @@ def add_sim_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--no-checks", action="store_true", help="with --cache-dir: render only (a frame range job)"
     )
+    p.add_argument(
+        "--failed-plies",
+        default="",
+        metavar="P1,P2",
+        help="with --cache-dir: plies whose bake jobs failed (no cache), left out of the checks",
+    )
 
 
 def options_from(args: argparse.Namespace) -> SimOptions:
@@ -150,6 +156,7 @@ def run(argv: list[str]) -> int:
                 progress=progress,
                 heatmap=args.heatmap,
                 cache_dir=args.cache_dir,
+                failed=tuple(p for p in args.failed_plies.split(",") if p),
             )
     except PlyteamError as exc:
         print(f"plyteam simulate: error: {exc}", file=sys.stderr)

@@ -314,9 +314,26 @@ def bake_ply(
     return caches.save(caches.path_of(cache_dir, ply), ply, np.arange(first, last + 1), co, timings)
 
 
-def replay_all(info: SceneInfo, cache_dir: str | Path) -> dict[str, dict]:
-    """Every ply of ``info`` replayed from its cache in ``cache_dir`` (the checks and render jobs);
-    returns each bake job's timings."""
+def leave_out(info: SceneInfo, plies: tuple[str, ...]) -> None:
+    """Take ``plies`` out of the scene's cloth and checks (their bake jobs failed): no cloth, no
+    collider of another ply, not rendered, not in the report (the jobs runner names them)."""
+    unknown = sorted(set(plies) - {r.ply for r in info.ply_rigs})
+    if unknown:
+        raise InputError(f"{info.layout.plan_path}: no simulated ply {', '.join(unknown)} to leave out")
+    for r in [r for r in info.ply_rigs if r.ply in plies]:
+        ob = bpy.data.objects[r.object]
+        caches.replay(ob, np.zeros(0, int), np.zeros((0, len(ob.data.vertices), 3), np.float32))
+        for coll in bpy.data.collections:
+            if coll.name.startswith("colliders_") and ob.name in coll.objects:
+                coll.objects.unlink(ob)
+        ob.hide_render = ob.hide_viewport = True
+        info.ply_rigs.remove(r)
+
+
+def replay_all(info: SceneInfo, cache_dir: str | Path, failed: tuple[str, ...] = ()) -> dict[str, dict]:
+    """Every ply of ``info`` replayed from its cache in ``cache_dir`` (the checks and render jobs), the
+    ``failed`` plies (no cache: their bake jobs failed) left out; returns each bake job's timings."""
+    leave_out(info, failed)
     out = {}
     for r in info.ply_rigs:
         ply, frames, co, timings = caches.load(caches.path_of(cache_dir, r.ply))
@@ -327,12 +344,30 @@ def replay_all(info: SceneInfo, cache_dir: str | Path) -> dict[str, dict]:
     return out
 
 
-def _replay_caches(info: SceneInfo, cache_dir: str | Path) -> None:
+def _replay_caches(info: SceneInfo, cache_dir: str | Path, failed: tuple[str, ...] = ()) -> None:
     """Key every ply's cloth from its bake job's cache; the jobs' cloth work goes into the timings."""
-    jobs = replay_all(info, cache_dir)
+    jobs = replay_all(info, cache_dir, failed)
     info.timings["bake_jobs_s"] = sum(j.get("bake_s", 0.0) for j in jobs.values())
     info.timings["cloth_frames"] = sum(j.get("cloth_frames", 0) for j in jobs.values())
     info.timings["cloth_vertex_steps_M"] = sum(j.get("cloth_vertex_steps_M", 0.0) for j in jobs.values())
+
+
+def _still_on_the_table(info: SceneInfo, cache_dir: str | Path) -> None:
+    """The plies without a cache in a render job: their cloth starts after its frame range (the job
+    graph gives a range only the bakes of the plies it shows), so they lie flat as built; switched off
+    and keyed to nothing. A ply that moves within the range needs its cache (refused without one)."""
+    for r in list(info.ply_rigs):
+        if caches.path_of(cache_dir, r.ply).exists():
+            continue
+        ob = bpy.data.objects[r.object]
+        start = ob.modifiers["cloth"].point_cache.frame_start
+        if start <= info.frame_end:
+            raise InputError(
+                f"{cache_dir}: no cache of ply {r.ply}, whose cloth moves from frame {start} on, within "
+                f"frames {info.frame_start}-{info.frame_end}"
+            )
+        caches.replay(ob, np.zeros(0, int), np.zeros((0, len(ob.data.vertices), 3), np.float32))
+        info.ply_rigs.remove(r)
 
 
 def render_from_caches(
@@ -345,6 +380,7 @@ def render_from_caches(
     """A render job: the scene with every ply keyed from its bake job's cache, rendered, no checks
     (the checks job judges the same caches); the video's path."""
     info = build_scene(plan_path, options, None if progress is None else lambda f, m: progress(0.1 * f, m))
+    _still_on_the_table(info, cache_dir)
     _replay_caches(info, cache_dir)
     info.baked = True  # every ply's shapes are keyed: nothing to step before rendering
     render(info, out_video, None if progress is None else lambda f, m: progress(0.1 + 0.88 * f, m))
@@ -363,6 +399,7 @@ def simulate(
     built: Callable[[SceneInfo | None], None] | None = None,
     heatmap: str | Path | None = None,
     cache_dir: str | Path | None = None,
+    failed: tuple[str, ...] = (),
 ) -> SimulationReport:
     """Build, simulate, check, optionally render/save; returns (and writes) the simulation report.
 
@@ -370,7 +407,8 @@ def simulate(
     ``info``: a scene already built and baked from the same plan and options (the add-on's Render video
     reuses its last bake). ``built`` is called right after the build (with None if it failed): the
     build replaces the open file, so the add-on puts its panel settings back there. ``cache_dir``: the
-    plies' cloth comes from their bake jobs' caches (``bake_ply``), nothing is simulated.
+    plies' cloth comes from their bake jobs' caches (``bake_ply``), nothing is simulated; the ``failed``
+    plies (their bake jobs failed, no cache) are left out of the scene and the report.
     """
 
     def stage(lo: float, hi: float) -> Progress | None:
@@ -389,7 +427,7 @@ def simulate(
         if built is not None:
             built(info)
         if cache_dir is not None:
-            _replay_caches(info, cache_dir)
+            _replay_caches(info, cache_dir, failed)
         bake(info, stage(0.1, split))
     doc = run_checks(info)
     if out_video is not None:

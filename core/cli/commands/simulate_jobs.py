@@ -29,12 +29,14 @@ import sys
 import tempfile
 import time
 import uuid
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from ...base import atomic, children
 from ...base.errors import InputError, PlyteamError
 from ...model import sim_jobs, sim_options
+from ...model.report import BakeJob, FailedPly, JobsRun, simulation_from_json, write_report
 
 #: a job's retries after an error of its own (a killed worker is re-run by Dask without counting here)
 RETRIES = 1
@@ -108,12 +110,18 @@ def bake_task(plan: str, ply: str, argv: list[str], stop: str | None, *below: di
     }
 
 
-def checks_task(plan: str, argv: list[str], outputs: list[str], stop: str | None, *bakes: dict) -> dict:
-    """The checks job: every baked ply replayed, the checks' report (and heat-map, .blend) out."""
+def checks_task(
+    plan: str, argv: list[str], outputs: list[str], stop: str | None, failed: tuple[str, ...], *bakes: dict
+) -> dict:
+    """The checks job: every baked ply replayed (the ``failed`` ones left out), the checks' report (and
+    heat-map, .blend) out."""
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="plyteam-checks-") as d:
         _write_caches(Path(d), bakes)
-        cmd = _batch(plan, ["--cache-dir", d, "--json", *outputs], argv)
+        extra = ["--cache-dir", d, "--json", *outputs] + (
+            ["--failed-plies", ",".join(failed)] if failed else []
+        )
+        cmd = _batch(plan, extra, argv)
         stdout = _run_child(cmd, stop, "checks")
     lines = stdout.splitlines()
     doc = json.loads(next(ln for ln in reversed(lines) if ln.startswith("{")))
@@ -245,37 +253,39 @@ def run(args, out_print=print) -> int:
                     pure=False,
                 )
         results: dict[str, dict] = {}
-        failed: dict[str, str] = {}
+        errors: dict[str, BaseException] = {}
         bake_futures = {futures[j.id]: j for j in bakes}
         for fut in as_completed(list(bake_futures)):
             j = bake_futures[fut]
             if fut.status == "finished":
-                results[j.id] = fut.result()
-                r = results[j.id]
+                results[j.id] = r = fut.result()
                 out_print(
                     f"[job] bake {j.ply}: {r['timings']['bake_s']:.1f} s cloth, {r['wall_s']:.1f} s in all"
                 )
             else:
-                exc = fut.exception()
-                failed[j.id] = str(exc) if isinstance(exc, PlyteamError) else f"{type(exc).__name__}: {exc}"
-                out_print(f"[job] FAILED {j.id}: {failed[j.id]}")
+                errors[j.id] = fut.exception()
+        failed = _bake_failures(graph, errors)
+        for k, v in failed.items():
+            out_print(f"[job] FAILED {k}: {v}")
         good = [results[j.id] for j in bakes if j.id in results]
+        lost = tuple(j.ply or "" for j in bakes if j.id in failed)
         checks = client.submit(
-            checks_task, plan, argv, outputs, stop, *good, key=f"checks-{stop[-8:]}", pure=False
+            checks_task, plan, argv, outputs, stop, lost, *good, key=f"checks-{stop[-8:]}", pure=False
         )
-        doc = checks.result()["doc"]
-        for line in checks.result()["lines"]:
+        try:
+            checked = checks.result()
+        except Exception as exc:  # noqa: BLE001 - the checks job's own failure ends the run (exit 2)
+            raise PlyteamError(f"checks job: {_why(exc)}") from None
+        for line in checked["lines"]:
             out_print(line)
         measured = {j.id: results[j.id]["wall_s"] for j in bakes if j.id in results}
-        measured["checks"] = checks.result()["wall_s"]
-        renders = graph.of_kind(sim_jobs.JobKind.RENDER)
+        measured["checks"] = checked["wall_s"]
         parts = []
-        for j in renders:
-            fut = futures[j.id]
+        for j in graph.of_kind(sim_jobs.JobKind.RENDER):
             try:
-                r = fut.result()
+                r = futures[j.id].result()
             except Exception as exc:  # noqa: BLE001 - a render after a failed bake, or its own failure
-                failed.setdefault(j.id, str(exc))
+                failed.setdefault(j.id, _why(exc))
                 continue
             measured[j.id] = r["wall_s"]
             parts.append(r)
@@ -294,57 +304,72 @@ def run(args, out_print=print) -> int:
 
     full = {j.id: measured.get(j.id, est[j.id]) for j in graph.jobs}
     path = sim_jobs.critical_path(graph, full)
-    doc["jobs"] = {
-        "workers": n if not args.scheduler else None,
-        "scheduler": args.scheduler,
-        "wall_s": round(wall, 2),
-        "critical_path_s": round(path.seconds, 2),
-        "critical_path": list(path.jobs),
-        "critical_path_measured": all(j in measured for j in path.jobs),
-        "projected_s": {
-            str(w): round(sim_jobs.simulated_makespan(graph, full, w), 1) for w in (1, 2, 16, 64)
-        },
-        "durations_s": {k: round(v, 2) for k, v in measured.items()},
-        "bakes": {
-            j.ply: {"waits_for": list(graph.bake_deps(j.ply or "")), "frames": list(j.frames)}
-            | ({"timings_s": results[j.id]["timings"]} if j.id in results else {"failed": failed.get(j.id)})
+    run_ = JobsRun(
+        workers=n if not args.scheduler else None,
+        scheduler=args.scheduler,
+        wall_s=round(wall, 2),
+        critical_path_s=round(path.seconds, 2),
+        critical_path=tuple(path.jobs),
+        critical_path_measured=all(j in measured for j in path.jobs),
+        projected_s={str(w): round(sim_jobs.simulated_makespan(graph, full, w), 1) for w in (1, 2, 16, 64)},
+        durations_s={k: round(v, 2) for k, v in measured.items()},
+        bakes=tuple(
+            BakeJob(
+                j.ply or "",
+                graph.bake_deps(j.ply or ""),
+                j.frames,
+                results[j.id]["timings"] if j.id in results else None,
+                failed.get(j.id),
+            )
             for j in bakes
-        },
-        "failed": failed,
-    }
-    for j in bakes:
-        if j.id in failed:
-            doc.setdefault("plies", {})[j.ply] = {
-                "verdict": "failed",
-                "reasons": [f"bake job: {failed[j.id]}"],
-            }
-    if args.out and parts and not failed:
-        _join(sorted(parts, key=lambda r: r["frames"]), Path(args.out))
-        doc["video"] = str(Path(args.out).resolve())
+        ),
+        failed=dict(failed),
+    )
+    rep = simulation_from_json(checked["doc"], "the checks job's report")
+    lost_plies = tuple(FailedPly(j.ply or "", f"bake job: {failed[j.id]}") for j in bakes if j.id in failed)
+    rep = replace(
+        rep,
+        failed_plies=lost_plies,
+        flagged=rep.flagged + tuple(f"ply {f.ply}: {f.reason}" for f in lost_plies),
+        jobs=run_,
+    )
     report = args.report or (str(Path(args.out).with_name("simulation.json")) if args.out else None)
-    if report:
-        atomic.write_json(report, _finite(doc))
+    with atomic.transaction():  # the video and the report: both or neither
+        if args.out and parts and not failed:
+            with atomic.atomic_path(args.out, suffix=".avi") as tmp:
+                _join(sorted(parts, key=lambda r: r["frames"]), tmp)
+            rep = replace(rep, video=str(Path(args.out).resolve()))
+        if report:
+            write_report(report, rep)
     out_print(
         f"critical path {path.seconds:.1f} s ({' -> '.join(path.jobs)}), wall {wall:.1f} s on "
-        f"{doc['jobs']['workers'] or args.scheduler} workers; projected "
-        + ", ".join(f"{w} workers {s} s" for w, s in doc["jobs"]["projected_s"].items())
+        f"{run_.workers or args.scheduler} workers; projected "
+        + ", ".join(f"{w} workers {s} s" for w, s in run_.projected_s.items())
     )
     for k, v in failed.items():
         out_print(f"FAILED: {k}: {v}")
     if failed:
         return 1
-    return 1 if doc.get("flagged") else 0
+    return 0 if rep.ok else 1
 
 
-def _finite(x: Any) -> Any:
-    """NaN/inf as None: JSON has no such numbers (as the batch child's report)."""
-    if isinstance(x, float):
-        return x if math.isfinite(x) else None
-    if isinstance(x, dict):
-        return {k: _finite(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_finite(v) for v in x]
-    return x
+def _why(exc: BaseException) -> str:
+    """A job's error in one line (a child's own PlyteamError message, else the exception's type)."""
+    return str(exc) if isinstance(exc, PlyteamError) else f"{type(exc).__name__}: {exc}"
+
+
+def _bake_failures(graph: sim_jobs.JobGraph, errors: dict[str, BaseException]) -> dict[str, str]:
+    """Each failed bake's reason, in the graph's order: its own error, or, when a ply under it failed
+    (Dask passes the upstream error on), that it was not baked because of that ply."""
+    failed: dict[str, str] = {}
+    for j in graph.of_kind(sim_jobs.JobKind.BAKE):
+        if j.id not in errors:
+            continue
+        below = [graph.job(d).ply for d in j.deps if d in failed]
+        failed[j.id] = (
+            f"not baked: the bake of ply {below[0]} under it failed" if below else _why(errors[j.id])
+        )
+    return failed
 
 
 def _join(parts: list[dict], out: Path) -> None:
