@@ -35,10 +35,13 @@ test-fast: setup
 	$(VENV)/bin/ruff format --check .
 	$(PY) -m pytest -q -m "$(FAST)"
 
-# The Blender-facing tests (marker bpy) on the LTS lane; the pure core is lane-independent.
+# The Blender-facing tests (marker bpy) on the LTS lane; the pure core is lane-independent. Tests marked
+# `minutes` (the job-split vs monolithic bake comparison of tests/test_sim_jobs.py: 177 s at a load of 4-7
+# on the 2 shared cores, after it was made 4x cheaper) are left out here: the split's physics does not
+# depend on the lane's Blender more than every other bake test's; `make test` runs them.
 test-lts: setup-lts
 	@mkdir -p $(BLENDER_USER_RESOURCES)
-	$(LTS_VENV)/bin/python -m pytest -q -m "bpy or lpg"
+	$(LTS_VENV)/bin/python -m pytest -q -m "(bpy or lpg) and not minutes"
 
 lint: setup
 	$(VENV)/bin/ruff check .

@@ -5,6 +5,13 @@ baked monolithically, and as one job per ply with the plies under it replayed fr
 monolithic bake is one-way already (a ply collides with the plies released before its contact, never
 the other way round), so the split can only differ by what the replayed colliders carry: the same
 verdicts and each ply's settled shape within 1 mm RMS of the monolithic one (issue 22).
+
+The comparison needs the same cloth on both sides, not the calibrated one: the plies are remeshed at
+40 mm (4x fewer vertices than 20 mm, the solver's cost per step falls with them) and settle 1 s, so
+each bake is a quarter of the calibrated one's; it still takes minutes and is marked ``minutes``
+(the LTS lane leaves it out). The retried bake uses ``--quick``'s coarse cloth: it needs a
+deterministic bake, not a calibrated one. (The smallest other triple of the sample that stacks three
+deep, P10/P12/P17, is 1.01 m² against P02/P08/P15's 1.33 m²: not worth the change of plies.)
 """
 
 from __future__ import annotations
@@ -25,13 +32,15 @@ from sim_plans import make_plan  # noqa: E402
 pytestmark = [pytest.mark.bpy, pytest.mark.slow]
 
 PLIES = ["P02", "P08", "P15"]
-OPTS = SimOptions(settle_s=2.0)  # shorter settling than the default 4 s keeps the test's cost down
+#: the same cloth on both sides, coarser than the calibrated 20 mm, and 1 s of settling (default 4 s)
+OPTS = SimOptions(settle_s=1.0, ply_resolution_mm=40.0)
 
 
 def _rms_mm(a: np.ndarray, b: np.ndarray) -> float:
     return 1000.0 * float(np.sqrt(np.mean(np.sum((a - b) ** 2, axis=1))))
 
 
+@pytest.mark.minutes
 def test_job_split_bake_matches_the_monolithic_bake(tmp_path):
     from plyteam.core.cli.commands.simulate_jobs import plan_graph
     from plyteam.plyteam_addon.sim import pipeline
@@ -64,10 +73,11 @@ def test_job_split_bake_matches_the_monolithic_bake(tmp_path):
     print("job-split vs monolithic, settled shape RMS mm:", {p: round(v, 4) for p, v in rms.items()})
     assert all(v <= 1.0 for v in rms.values()), rms
     for p in PLIES:
-        a, b = mono_doc["plies"][p], split_doc["plies"][p]
-        assert a["verdict"] == b["verdict"], (p, a, b)
-        assert abs(a["deviation_rms_mm"] - b["deviation_rms_mm"]) <= 1.0
-    assert mono_doc["flagged"] == split_doc["flagged"]
+        a, b = mono_doc.ply(p), split_doc.ply(p)
+        assert a.verdict == b.verdict, (p, a, b)
+        assert a.deviation_rms_mm is not None and b.deviation_rms_mm is not None
+        assert abs(a.deviation_rms_mm - b.deviation_rms_mm) <= 1.0
+    assert mono_doc.flagged == split_doc.flagged
 
 
 def _cache(result: dict) -> np.ndarray:
@@ -78,15 +88,16 @@ def _cache(result: dict) -> np.ndarray:
 
 
 def test_a_killed_workers_bake_is_retried_with_the_same_result(tmp_path):
-    """A LocalCluster worker killed (SIGKILL, by its pid) while its Blender child bakes: Dask re-runs the
-    job on the restarted worker, the cache is the same, and the killed worker's Blender is gone."""
+    """A LocalCluster worker killed (SIGKILL, by its pid) while its Blender child runs the job: Dask
+    re-runs the job on the restarted worker, the cache is the same, and the killed worker's Blender is
+    gone (a coarse cloth, --quick: the re-run must be the same bake, not a calibrated one)."""
     import psutil
     from distributed import Client, LocalCluster
     from plyteam.core.cli.commands.simulate_jobs import bake_task
 
     plan = tmp_path / "plan.json"
     make_plan(plan, ["P22"], ["R2"], pair=False)  # 521 vertices: the cheapest ply of the sample
-    argv = ["--settle-s", "1.0"]
+    argv = ["--quick"]
     reference = _cache(bake_task(str(plan), "P22", argv, None))
 
     with (
@@ -103,7 +114,7 @@ def test_a_killed_workers_bake_is_retried_with_the_same_result(tmp_path):
                 blender = [k for k in kids if "plyteam_addon.sim.batch" in " ".join(k.cmdline())]
                 victim = pid
         assert blender, "the bake's Blender child never started"
-        time.sleep(2.0)  # into the bake
+        time.sleep(1.0)  # into the job
         os.kill(victim, signal.SIGKILL)
         result = fut.result(timeout=600)
         assert result["pid"] != victim  # re-run on the restarted worker
