@@ -190,3 +190,27 @@ def test_cancel_stops_the_simulation_child_and_all_it_started(settings, tmp_path
     with pytest.raises(PlyteamError, match="cancelled"):
         child.result()
     assert not (tmp_path / "video.avi").exists() and not (tmp_path / "simulation.json").exists()
+
+
+def test_with_workers_the_ui_runs_plyteam_simulate_jobs_as_its_child(settings, tmp_path):
+    """Workers > 1 in the panel: the child is ``plyteam simulate --jobs --workers 2`` (the same path as the
+    command line), its progress lines are read, its typed report (jobs section) and video come back."""
+    settings.approach = "traditional"
+    assert bpy.ops.plyteam.plan() == {"FINISHED"}
+    _quick(settings)
+    settings.workers = 2
+    req = jobs.sim_request(settings, render=True)
+    child = jobs.start_simulation(req)
+    assert child.command[1:4] == ["-m", "plyteam.core", "simulate"] and "--jobs" in child.command
+    assert child.command[-2:] == ["--workers", "2"]
+    fractions = []
+    while not child.wait(0.5):
+        fractions.append(child.progress[0])
+    doc = child.result()
+    assert doc.jobs is not None and doc.jobs.workers == 2 and doc.summary.plies == 2  # quick: 2 plies
+    assert {b.ply for b in doc.jobs.bakes} == {p.ply for p in doc.plies}
+    assert max(fractions, default=child.progress[0]) > 0.0
+    assert req.video is not None and req.video.stat().st_size > 0 and doc.video == str(req.video)
+    outcome = jobs.finish_simulation(bpy.context.scene.plyteam, req, doc)
+    assert Path(bpy.context.scene.plyteam.last_blend_path) == req.blend and req.blend.is_file()
+    assert json.loads(outcome.report.read_text())["jobs"]["workers"] == 2

@@ -118,6 +118,14 @@ class PlyteamSettings(bpy.types.PropertyGroup):
     quick: BoolProperty(
         name="Quick", description="Low resolution, few plies, short run (smoke test)", default=SIM("quick")
     )
+    workers: IntProperty(
+        name="Workers",
+        description="More than 1: one bake job per ply on that many Dask worker processes, as plyteam "
+        "simulate --jobs (docs/simulation.md); 1: one Blender process bakes every ply",
+        default=1,
+        min=1,
+        max=_int_bounds("workers")["max"],
+    )
     max_plies: IntProperty(
         name="Max plies", description="Simulate only the first N plies of the plan (0: all)", default=0, min=0
     )

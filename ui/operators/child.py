@@ -5,6 +5,12 @@ runs (``plyteam_addon.sim.batch``; inside Blender's own executable, Blender in t
 the baked scene saved as a ``.blend`` beside the report. A reader thread collects the child's
 ``[ 12.3%] message`` progress lines and the JSON report on its last line; the operator's timer reads
 them on the main thread. Cancel ends the child's whole process group, so no Blender outlives it.
+
+With Workers > 1 in the panel the child is ``plyteam simulate --jobs`` itself (:func:`jobs_command`):
+the per-ply bake jobs on a Dask LocalCluster, whose worker processes are in the child's process group
+(Cancel kills them, their Blender children die with them). It writes its typed report to the report
+file and exits 1 when the checks flag a ply (a result, not a fault), so :class:`SimChild` reads the
+report from the file it names when no JSON line came.
 """
 
 from __future__ import annotations
@@ -30,8 +36,11 @@ _PROGRESS = re.compile(r"^\[\s*([0-9.]+)%\]\s*(.*)$")
 class SimChild:
     """``command`` started at once in its own session; poll :attr:`progress`, :attr:`done`, :meth:`result`."""
 
-    def __init__(self, command: list[str]) -> None:
+    def __init__(self, command: list[str], report_file: Path | None = None) -> None:
         self.command = command
+        #: ``plyteam simulate --jobs``: the report is this file (written by this run), exit 1 = flagged
+        self.report_file = report_file
+        self._stale = _stamp(report_file)
         self.started = time.monotonic()
         self.progress: tuple[float, str] = (0.0, "starting Blender")
         self.lines: list[str] = []
@@ -110,6 +119,14 @@ class SimChild:
         code = self._proc.returncode
         if self._cancelled:
             raise PlyteamError("cancelled: the simulation child was stopped, nothing written")
+        fresh = self.report_file is not None and _stamp(self.report_file) not in (None, self._stale)
+        if fresh and code in (0, 1) and self._report is None:  # written by this run
+            assert self.report_file is not None
+            self._report = simulation_from_json(
+                json.loads(self.report_file.read_text(encoding="utf-8")), str(self.report_file)
+            )
+            if code == 1 and not self._report.ok:
+                return self._report  # flagged plies, or a failed bake job: a result
         failure = child_failure(code, self._stderr, self._report)
         if failure is not None and self._bad_report is not None and code == 0:
             raise self._bad_report
@@ -117,6 +134,51 @@ class SimChild:
             raise failure
         assert self._report is not None
         return self._report
+
+
+def _stamp(path: Path | None) -> int | None:
+    """A file's modification time (ns), None when absent: tells this run's report from an older one."""
+    try:
+        return None if path is None else path.stat().st_mtime_ns
+    except OSError:
+        return None
+
+
+def jobs_prefix() -> list[str] | None:
+    """``plyteam simulate`` from here (its ``--jobs`` runs the bakes on Dask), or None inside Blender's
+    own executable, whose Python has neither the bpy module the jobs' children run on nor dask."""
+    import sys
+
+    import bpy
+
+    binary = bpy.app.binary_path
+    if binary and Path(binary).resolve() != Path(sys.executable).resolve():
+        return None
+    root = __package__.split(".")[0] if __package__ and __package__.count(".") >= 2 else "plyteam"
+    return [sys.executable, "-m", f"{root}.core", "simulate"]
+
+
+def jobs_command(
+    prefix: list[str],
+    plan: Path,
+    report: Path,
+    blend: Path,
+    video: Path | None,
+    argv: list[str],
+    workers: int,
+) -> list[str]:
+    """``plyteam simulate PLAN --jobs --workers N`` with the outputs and the simulation options."""
+    cmd = [*prefix, str(plan), "--jobs", "--report", str(report), "--blend", str(blend)]
+    if video is not None:
+        cmd += ["--out", str(video)]
+    rest, k = [], 0
+    while k < len(argv):  # the option's own --workers is replaced by the jobs' count
+        if argv[k] == "--workers":
+            k += 2
+            continue
+        rest.append(argv[k])
+        k += 1
+    return cmd + rest + ["--workers", str(workers)]
 
 
 def command(

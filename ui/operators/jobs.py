@@ -176,6 +176,7 @@ def sim_options(settings):
         quick=bool(settings.quick),
         max_plies=int(settings.max_plies) or None,
         ply_resolution_mm=float(settings.ply_resolution_mm) or default("ply_resolution_mm"),
+        workers=int(settings.workers) if int(settings.workers) > 1 else None,
     )
 
 
@@ -300,6 +301,8 @@ class SimRequest:
     video: Path | None
     options: Any
     prefix: tuple[str, ...]
+    #: ``plyteam simulate --jobs`` (Workers > 1 in the panel, outside Blender's own executable)
+    jobs_prefix: tuple[str, ...] = ()
 
 
 def sim_request(settings, *, render: bool) -> SimRequest:
@@ -312,17 +315,25 @@ def sim_request(settings, *, render: bool) -> SimRequest:
     so.check(options)
     report = report_path(video)
     blend = report.with_name(f"{plan.stem}.simulated.blend")
-    return SimRequest(plan, report, blend, video if render else None, options, tuple(child_prefix()))
+    from .child import jobs_prefix
+
+    split = jobs_prefix() if options.workers and options.workers > 1 else None
+    return SimRequest(
+        plan, report, blend, video if render else None, options, tuple(child_prefix()), tuple(split or ())
+    )
 
 
 def start_simulation(req: SimRequest):
     """The batch child of ``req``, running (``plyteam simulate`` runs the same entry)."""
     from ...core.model.sim_options import argv_of
-    from .child import SimChild, command
+    from .child import SimChild, command, jobs_command
 
-    return SimChild(
-        command(list(req.prefix), req.plan, req.report, req.blend, req.video, argv_of(req.options))
-    )
+    argv = argv_of(req.options)
+    if req.jobs_prefix:
+        workers = int(req.options.workers)
+        cmd = jobs_command(list(req.jobs_prefix), req.plan, req.report, req.blend, req.video, argv, workers)
+        return SimChild(cmd, req.report)
+    return SimChild(command(list(req.prefix), req.plan, req.report, req.blend, req.video, argv))
 
 
 def finish_simulation(settings, req: SimRequest, doc: SimulationReport) -> SimOutcome:

@@ -89,6 +89,7 @@ class VIEW3D_PT_plyteam_render(_PlyteamPanel, bpy.types.Panel):
         col.prop(s, "ply_resolution_mm")
         col.prop(s, "max_plies")
         col.prop(s, "quick")
+        col.prop(s, "workers")
         col.prop(s, "video_path")
 
 

@@ -252,6 +252,13 @@ def run(args, out_print=print) -> int:
                     retries=RETRIES,
                     pure=False,
                 )
+        done = 0
+
+        def progress(what: str) -> None:  # the add-on's child reader shows these lines as its progress
+            nonlocal done
+            done += 1
+            out_print(f"[{100 * done / len(graph.jobs):5.1f}%] {what}")
+
         results: dict[str, dict] = {}
         errors: dict[str, BaseException] = {}
         bake_futures = {futures[j.id]: j for j in bakes}
@@ -264,6 +271,7 @@ def run(args, out_print=print) -> int:
                 )
             else:
                 errors[j.id] = fut.exception()
+            progress(f"bake {j.ply} {'done' if j.id in results else 'FAILED'}")
         failed = _bake_failures(graph, errors)
         for k, v in failed.items():
             out_print(f"[job] FAILED {k}: {v}")
@@ -276,6 +284,7 @@ def run(args, out_print=print) -> int:
             checked = checks.result()
         except Exception as exc:  # noqa: BLE001 - the checks job's own failure ends the run (exit 2)
             raise PlyteamError(f"checks job: {_why(exc)}") from None
+        progress("checks done")
         for line in checked["lines"]:
             out_print(line)
         measured = {j.id: results[j.id]["wall_s"] for j in bakes if j.id in results}
@@ -289,6 +298,7 @@ def run(args, out_print=print) -> int:
                 continue
             measured[j.id] = r["wall_s"]
             parts.append(r)
+            progress(f"render of frames {j.frames[0]}-{j.frames[1]} done")
         wall = time.perf_counter() - t0
     except KeyboardInterrupt:
         event.set()
