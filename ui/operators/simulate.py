@@ -13,10 +13,11 @@ def summary(outcome: jobs.SimOutcome) -> str:
     from ...plyteam_addon.sim.batch import ply_table
 
     s = outcome.result.summary
-    if outcome.result.plies:
+    if outcome.result.plies or outcome.result.failed_plies:
         print("\n".join(ply_table(outcome.result)))
+    quick = "" if outcome.result.cloth_calibrated else "QUICK (cloth NOT calibrated: a smoke test): "
     return (
-        f"simulated {s.plies} plies: {s.plies_failed} off tolerance, mean "
+        f"{quick}simulated {s.plies} plies: {s.plies_failed} off tolerance, mean "
         f"{s.deviation_rms_mm_mean} mm RMS, {s.collisions} collisions, "
         f"{s.breakaways} breakaways; report {outcome.report}"
     )
