@@ -83,3 +83,22 @@ def test_close_pairs_by_distance_between_draped_plies():
         frozenset(("low", "beside")),
         frozenset(("on_it", "beside")),
     }
+
+
+def test_a_failed_bake_is_named_and_the_bakes_over_it_say_which_ply_under_them_failed():
+    """A's bake fails: B and C (which wait for A) fail with A's error passed on by Dask, and D (over C)
+    with C's; each is named for the ply under it that failed, in the graph's order; A keeps its own."""
+    from plyteam.core.base.errors import PlyteamError
+    from plyteam.core.cli.commands.simulate_jobs import _bake_failures
+
+    g = job_graph(WINDOWS, TOUCHES, (1, 70))
+    own = PlyteamError("bake of ply A failed: exit -9")
+    errors = {"bake:D": own, "bake:C": own, "bake:B": own, "bake:A": own}  # the order Dask reports them
+    assert _bake_failures(g, errors) == {
+        "bake:A": "bake of ply A failed: exit -9",
+        "bake:B": "not baked: the bake of ply A under it failed",
+        "bake:C": "not baked: the bake of ply A under it failed",
+        "bake:D": "not baked: the bake of ply C under it failed",
+    }
+    # B fails on its own, A is fine: B keeps its message; a non-plyteam error names its type
+    assert _bake_failures(g, {"bake:B": ValueError("bad cache")}) == {"bake:B": "ValueError: bad cache"}
