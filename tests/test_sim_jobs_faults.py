@@ -131,3 +131,27 @@ def test_ctrl_c_ends_every_job_and_leaves_no_blender_process(tmp_path):
     _, alive = psutil.wait_procs(started, timeout=30)
     assert not alive, f"outlived the run: {[(p.pid, p.cmdline()[:4]) for p in alive if p.is_running()]}"
     assert not report.exists()
+
+
+def test_a_render_job_without_the_cache_of_a_ply_it_shows_is_refused_by_name(tmp_path):
+    """A render job replays the plies it shows; a ply whose cloth moves within its range and has no
+    cache is bad input: one line naming the ply, exit 2, no video (a ply whose cloth starts after the
+    range lies flat as built instead: the end-to-end jobs runs render such ranges)."""
+    plan = tmp_path / "plan.json"
+    make_plan(plan, ["P22"], ["R2"], pair=False)
+    caches = tmp_path / "caches"
+    caches.mkdir()
+    out = tmp_path / "part.avi"
+    env = dict(os.environ, BLENDER_USER_RESOURCES=tempfile.mkdtemp(prefix="plyteam-bur-"))
+    r = subprocess.run(
+        [sys.executable, "-m", "plyteam.plyteam_addon.sim.batch", str(plan), "--quick", "--no-checks"]
+        + ["--cache-dir", str(caches), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=600,
+    )
+    assert r.returncode == 2, (r.stdout[-500:], r.stderr[-500:])
+    errors = [ln for ln in r.stderr.splitlines() if "error:" in ln]
+    assert len(errors) == 1 and "no cache of ply P22, whose cloth moves from frame" in errors[0], r.stderr
+    assert "Traceback" not in r.stderr and not out.exists()
