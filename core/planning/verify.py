@@ -484,7 +484,8 @@ def _finish(
     if final.get("sequential") and doc["approach"] != iterations[0]["approach"]:
         doc["requested_approach"] = iterations[0]["approach"]
     doc["planner"]["verify"] = {
-        "check": report.get("method") or "motion check (robots only, no cloth; plyteam_addon.sim.motion_check)",
+        "check": report.get("method")
+        or "motion check (robots only, no cloth; plyteam_addon.sim.motion_check)",
         "sample_s": report.get("sample_s"),
         "max_iterations": max_iterations,
         "outcome": outcome,
