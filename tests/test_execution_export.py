@@ -54,10 +54,16 @@ def test_r2_waits_for_r1_to_clear_the_table_before_its_first_motion(exported):
     lines = _body((exported / "PLY_R2.src").read_text())
     first_move = next(i for i, s in enumerate(lines) if s.startswith("SPTP XP"))
     waits = [i for i, s in enumerate(lines) if s.startswith("WAIT FOR")]
-    assert waits and waits[0] < first_move
-    assert lines[waits[0]] == "WAIT FOR PEER_R1 >= 5"
+    before = [i for i in waits if i < first_move]
+    assert before
+    # R2's parked dwell is cut where R1 reaches a point (the PTP-timed rig keys R2 on every frame), each
+    # cut a wait for R1's progress so far: the counters rise, and the last one before R2 moves is R1's point 5
+    # (approach, grip, vacuum, lift, clear: R1 has lifted its ply off the table)
+    counters = [int(lines[i].rsplit(">=", 1)[1]) for i in before]
+    assert counters == sorted(counters) and counters[-1] == 5, counters
+    assert lines[before[-1]] == "WAIT FOR PEER_R1 >= 5"
     # no motion of R2 between its start and that wait: only its parked dwell
-    assert not any(s.startswith("SPTP XP") for s in lines[: waits[0]])
+    assert not any(s.startswith("SPTP XP") for s in lines[: before[-1]])
 
 
 @pytest.mark.slow

@@ -233,7 +233,10 @@ def build(
                     steps.append(WaitPeer(peer, c))
                     waited[peer] = c
             if float(np.max(np.abs(axes[k] - axes[k - 1]))) < 1e-6:
-                steps.append(Dwell(round(t1 - t0, 6)))
+                if steps and isinstance(steps[-1], Dwell):  # one WAIT SEC per standstill, not per key
+                    steps[-1] = Dwell(round(steps[-1].seconds + (t1 - t0), 6))
+                else:
+                    steps.append(Dwell(round(t1 - t0, 6)))
             else:
                 name = f"P{k}"
                 points.append(Point(name, tuple(float(v) for v in axes[k])))
