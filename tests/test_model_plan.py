@@ -138,7 +138,18 @@ def test_a_typed_plan_is_written_validated(tmp_path):
 def test_every_sample_plan_round_trips(sample, approach, tmp_path):
     out = tmp_path / f"{sample}.{approach}.plan.json"
     assert (
-        main(["plan", str(SAMPLES / sample / "plybook.json"), "--approach", approach, "--out", str(out)]) == 0
+        main(
+            [
+                "plan",
+                str(SAMPLES / sample / "plybook.json"),
+                "--approach",
+                approach,
+                "--no-verify",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
     )
     written = json.loads(out.read_text())
     plan = read_plan(out)

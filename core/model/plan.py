@@ -270,6 +270,8 @@ class MotionCheck:
     verified: bool
     outcome: MotionOutcome
     collisions: int | None
+    #: why the check did not run (``--no-verify``, no bpy); None when it ran
+    reason: str | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "outcome", MotionOutcome(self.outcome))
@@ -288,7 +290,9 @@ class Checks:
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> Checks:
         m = d.get("motion")
-        motion = None if m is None else MotionCheck(m["verified"], m["outcome"], m["collisions"])
+        motion = (
+            None if m is None else MotionCheck(m["verified"], m["outcome"], m["collisions"], m.get("reason"))
+        )
         other = {k: v for k, v in d.items() if k not in ("schedule", "spatial_conflicts", "motion")}
         return cls(d.get("schedule"), d.get("spatial_conflicts"), motion, other)
 
@@ -301,6 +305,8 @@ class Checks:
         if self.motion is not None:
             m = self.motion
             out["motion"] = {"verified": m.verified, "outcome": str(m.outcome), "collisions": m.collisions}
+            if m.reason is not None:
+                out["motion"]["reason"] = m.reason
         return out | dict(self.other)
 
 

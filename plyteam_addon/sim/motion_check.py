@@ -77,11 +77,15 @@ def child_prefix() -> list[str]:
 
     package = Path(__file__).resolve().parents[2]
     binary = bpy.app.binary_path
-    if not binary or Path(binary).resolve() == Path(sys.executable).resolve():
-        return [sys.executable, "-m", f"{__package__}.batch"]
+    # installed as an extension the package is bl_ext.<repository>.plyteam, which a child Python cannot
+    # import by that name: it imports the package's folder by its own name, from the repository folder
     code = (
         f"import sys; sys.path.insert(0, {str(package.parent)!r}); "
         f"from {package.name}.plyteam_addon.sim.batch import run; "
         "argv = sys.argv[sys.argv.index('--') + 1:]; sys.exit(run(argv))"
     )
+    if not binary or Path(binary).resolve() == Path(sys.executable).resolve():
+        if not __package__.startswith("bl_ext."):
+            return [sys.executable, "-m", f"{__package__}.batch"]
+        return [sys.executable, "-c", code, "--"]
     return [binary, "--background", "--factory-startup", "--python-expr", code, "--"]
