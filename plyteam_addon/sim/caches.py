@@ -70,6 +70,10 @@ def replay(ob: bpy.types.Object, frames: np.ndarray, co: np.ndarray) -> None:
     for md in ob.modifiers:
         if md.type in LIVE:
             md.show_viewport = md.show_render = False
+    # the footprints' Shrinkwrap (plies.keep_outside) is keyed on at the hover: switching it off would
+    # not hold, and the cache already holds its effect (the mesh as the checks saw it)
+    for md in [m for m in ob.modifiers if m.type == "SHRINKWRAP"]:
+        ob.modifiers.remove(md)
     keys = me.shape_keys
     if keys is not None:  # the pads' conform key fed the cloth; the cache already holds its effect
         for kb in list(keys.key_blocks)[1:]:
