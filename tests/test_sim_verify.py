@@ -1,9 +1,12 @@
 """``--verify``: the closed loop of the planner with the simulation's motion check (bpy in a child).
 
 The case: two plies of the sample, P09 by R1 and P04 by R2 (their only options kept). Their optimal
-plan (35.5 s) makes R1's grippers touch R2's at the shared table at about 6.7 s (the motion check of
-the real rigs and timeline sees it; the planner's own spatial rules do not). The loop must add the
-colliding phase pair, re-plan, and end with a plan whose motion check is clean.
+plan (35.5 s) makes R1's grippers touch R2's at the shared table at 6.53-6.61 s (the planner's own
+spatial rules do not see it). That contact lasts 80 ms, less than the sampled Blender check's 0.21 s
+step: since the rig's keys are linear (core/motion/rig.py) the sampled check passes over it, and the
+continuous check (core.checks.clearance, ``--motion-check continuous``) finds it, so the loop runs that
+check here. The loop must add the colliding phase pair, re-plan, and end with a plan whose motion is
+clean; the Blender check of the final plan is clean too.
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ from pathlib import Path
 import pytest
 from plyteam.core.model.plan import load_plan
 from plyteam.core.planning.run import load_instance, plan_instance
-from plyteam.core.planning.verify import motion_child, outcome_line
+from plyteam.core.planning.verify import clearance_check, motion_child, outcome_line
 
 pytestmark = pytest.mark.bpy
 pytest.importorskip("bpy")
@@ -41,6 +44,7 @@ def test_verify_converges_from_a_plan_whose_robots_meet(tmp_path):
     inst, book, cell = two_plies()
     out = tmp_path / "plan.json"
     run = dict(approach="optimal", time_limit_s=10, plybook_path=book, cell_path=cell, out=out, verify=True)
+    run["verify_check"] = clearance_check
     # no re-plan allowed: the plan's motion collides and the plan says so
     capped = plan_instance(inst, verify_iterations=0, **run)
     v = capped["planner"]["verify"]
@@ -59,7 +63,7 @@ def test_verify_converges_from_a_plan_whose_robots_meet(tmp_path):
     # what was written is a valid plan, and its motion, checked again on its own, is clean
     written = load_plan(out)
     assert written["planner"]["verify"]["outcome"] == "clean"
-    assert motion_child(written, out)["collisions"] == []
+    assert clearance_check(written, out)["collisions"] == [] == motion_child(written, out)["collisions"]
 
 
 def test_the_last_re_plan_also_keeps_the_arms_envelopes_apart(tmp_path):
@@ -75,6 +79,7 @@ def test_the_last_re_plan_also_keeps_the_arms_envelopes_apart(tmp_path):
         out=out,
         verify=True,
         verify_iterations=1,
+        verify_check=clearance_check,
     )
     v = doc["planner"]["verify"]
     assert v["workspace_rule_from_plan"] == 1 and len(v["iterations"]) == 2
@@ -82,4 +87,5 @@ def test_the_last_re_plan_also_keeps_the_arms_envelopes_apart(tmp_path):
     assert v["outcome"] == "clean" and not v["iterations"][-1]["collisions"]
     spatial = doc["checks"]["spatial_conflicts"]
     assert spatial["ok"] and spatial["workspace_model"] is True  # checked, not only advised
-    assert motion_child(load_plan(out), out)["collisions"] == []
+    written = load_plan(out)
+    assert clearance_check(written, out)["collisions"] == [] == motion_child(written, out)["collisions"]
