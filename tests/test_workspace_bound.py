@@ -25,6 +25,12 @@ RAILS = (
 )
 
 
+#: the rest of a pose the plan schema asks for (plan.schema.json $defs grip / drop): flat on the table,
+#: face up on the tool; the bound and the schedules read only the positions
+GRIP_FRAME = {"uv_mm": [0.0, 0.0], "angle_deg": 0.0, "normal": [0.0, 0.0, 1.0], "direction": [1.0, 0.0, 0.0]}
+DROP_FRAME = {"normal": [0.0, 0.0, 1.0], "direction": [1.0, 0.0, 0.0]}
+
+
 def _option(index: int, robot: str, rng: random.Random, drop_x: float, drop_y: float) -> Option:
     g = f"{robot}.G1"
     side = -1 if robot == "R1" else 1
@@ -38,8 +44,8 @@ def _option(index: int, robot: str, rng: random.Random, drop_x: float, drop_y: f
         place,
         (round(rng.uniform(2, 9), 3),),
         axis_mm=(drop_x + 2000.0,),
-        grips=({"gripper": g, "position_mm": [-1500.0, side * 150.0, 900.0]},),
-        drops=({"gripper": g, "position_mm": [drop_x, drop_y, 1800.0]},),
+        grips=({"gripper": g, "position_mm": [-1500.0, side * 150.0, 900.0], **GRIP_FRAME},),
+        drops=({"gripper": g, "position_mm": [drop_x, drop_y, 1800.0], **DROP_FRAME},),
         transport_s=round(place * rng.uniform(0.3, 0.9), 3),
         payload_mm=100.0,
     )
