@@ -20,11 +20,14 @@ setup-lts:
 demo: setup
 	@bash scripts/demo.sh $(SAMPLE) $(OUT)
 
+# Tests run on one worker per core (pytest-xdist; a file's tests stay on one worker: tests/conftest.py).
+WORKERS ?= $(shell nproc 2>/dev/null || echo 2)
+
 test: setup
 	@mkdir -p $(BLENDER_USER_RESOURCES)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
-	$(PY) -m pytest -q --durations=25
+	$(PY) -m pytest -q -n $(WORKERS) --dist loadgroup --durations=25
 
 # The fast lane: the pure core and the quick checks, no Blender (marker bpy) and nothing marked slow
 # (about 4 s or more each); at most 3 minutes. `make test` stays the whole suite (CI runs it).
@@ -41,7 +44,7 @@ test-fast: setup
 # depend on the lane's Blender more than every other bake test's; `make test` runs them.
 test-lts: setup-lts
 	@mkdir -p $(BLENDER_USER_RESOURCES)
-	$(LTS_VENV)/bin/python -m pytest -q -m "(bpy or lpg) and not minutes"
+	$(LTS_VENV)/bin/python -m pytest -q -n $(WORKERS) --dist loadgroup -m "(bpy or lpg) and not minutes"
 
 lint: setup
 	$(VENV)/bin/ruff check .

@@ -67,6 +67,14 @@ def pytest_runtest_setup(item: pytest.Item) -> None:
         pytest.skip("needs the up-lpg package (LPG-td; Linux, Python <= 3.12: the LTS lane)")
 
 
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Groups for ``pytest -n 2 --dist loadgroup`` (make test): a file's tests share one worker, so its
+    module fixtures are built once; the tests that read the P08 bake share one, so it is baked once."""
+    for item in items:
+        shared = any(name.startswith("p08_") for name in getattr(item, "fixturenames", ()))
+        item.add_marker(pytest.mark.xdist_group("p08" if shared else item.nodeid.split("::")[0]))
+
+
 @pytest.fixture
 def clean_scene():
     """An empty scene from factory settings (what a fresh ``blender -b`` starts with)."""

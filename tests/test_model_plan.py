@@ -136,7 +136,10 @@ def test_a_typed_plan_is_written_validated(tmp_path):
 @pytest.mark.parametrize("sample", ["semicylinder", "dome", "wingskin"])
 @pytest.mark.parametrize("approach", ["traditional", pytest.param("parallel", marks=pytest.mark.java)])
 def test_every_sample_plan_round_trips(sample, approach, tmp_path):
+    """Every sample, both approaches; the workspace model (its phase pairs and safety record) on one of
+    them: it is what takes the time (201 s of the parallel dome's run), not what the round trip reads."""
     out = tmp_path / f"{sample}.{approach}.plan.json"
+    workspace = [] if (sample, approach) == ("semicylinder", "parallel") else ["--no-workspace-model"]
     assert (
         main(
             [
@@ -145,6 +148,7 @@ def test_every_sample_plan_round_trips(sample, approach, tmp_path):
                 "--approach",
                 approach,
                 "--no-verify",
+                *workspace,
                 "--out",
                 str(out),
             ]
@@ -163,3 +167,4 @@ def test_every_sample_plan_round_trips(sample, approach, tmp_path):
     for a in (*picks, *places):
         assert sorted(p.gripper for p in a.poses) == sorted(a.grippers)
     assert plan.checks.motion.outcome is MotionOutcome.NOT_RUN and plan.checks.motion.verified is False
+    assert plan.checks.other["safety"]["workspace_model"] is not bool(workspace)

@@ -20,15 +20,15 @@ from ..base.errors import InputError, PlyteamError
 from .commands import COMMANDS
 
 
-def _available() -> dict[str, object]:
-    modules = {}
-    for name in COMMANDS:
-        try:
-            modules[name] = importlib.import_module(f".commands.{name}", __package__)
-        except ModuleNotFoundError as exc:
-            if exc.name != f"{__package__}.commands.{name}":
-                raise
-    return modules
+def _command_module(name: str):
+    """Import one subcommand's module (each pulls in its own heavy stack: CP-SAT, trimesh, UP ...)."""
+    return importlib.import_module(f".commands.{name}", __package__)
+
+
+def _chosen(argv: list[str]) -> str | None:
+    """The subcommand ``argv`` names: its first word that is not an option (None for ``-h`` or a typo)."""
+    word = next((a for a in argv if not a.startswith("-")), None)
+    return word if word in COMMANDS else None
 
 
 def add_allow_path(p: argparse.ArgumentParser) -> None:
@@ -55,11 +55,19 @@ def check_time_limit(args: argparse.Namespace) -> None:
         raise InputError(f"--time-limit {t}: must be a number of seconds in 0.1..86400")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The parser; only the named subcommand's module is imported (``plyteam -h`` imports none).
+
+    Importing all of them took 4 s per call, most of a short command's run.
+    """
+    chosen = _chosen(sys.argv[1:] if argv is None else argv)
     parser = OneLineParser(prog="plyteam", description="Plan and simulate robot teams laying up CFRP plies.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name, module in _available().items():
-        p = sub.add_parser(name, help=module.HELP, description=module.HELP)
+    for name, help_text in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        if name != chosen:
+            continue
+        module = _command_module(name)
         module.add_arguments(p)
         if not any("--allow-path" in a.option_strings for a in p._actions):
             add_allow_path(p)
@@ -80,7 +88,7 @@ def quiet_warnings() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    args = build_parser(argv).parse_args(argv)
     quiet_warnings()
     if hasattr(signal, "SIGXFSZ"):  # over the file-size limit: an OSError (EFBIG), not a silent kill
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)

@@ -13,8 +13,9 @@ from ...base.atomic import write_json
 from ...base.errors import InputError
 from ...inputs.cell import load_cell
 from ...inputs.plybook import load_plybook, read_json
+from . import COMMANDS
 
-HELP = "analyse a plybook: ply properties, gripper options, dependency matrix (writes analysis.json)"
+HELP = COMMANDS["analyze"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

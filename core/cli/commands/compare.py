@@ -11,9 +11,10 @@ from typing import Any
 from ...base import atomic
 from ...base.errors import PlyteamError
 from ...planning import APPROACHES, ENGINES
+from . import COMMANDS
 from .plan import add_model_options
 
-HELP = "run every approach on a plybook and compare makespans (table, plans and Gantt charts)"
+HELP = COMMANDS["compare"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -19,8 +19,9 @@ import numpy as np
 
 from ...base.errors import InputError
 from ...drape.net import LOCKING_ANGLE_DEG, METHODS
+from . import COMMANDS
 
-HELP = "drape a flat pattern (DXF) on a tool surface from a seed point and fibre direction (writes an OBJ)"
+HELP = COMMANDS["drape"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -12,8 +12,9 @@ import argparse
 from pathlib import Path
 
 from ...base.errors import InputError
+from . import COMMANDS
 
-HELP = "export robot programs (KUKA KRL, ROS 2 bag, CSV) of a plan, checked and replayed"
+HELP = COMMANDS["export"]
 FORMATS = ("krl", "rosbag", "csv")
 
 

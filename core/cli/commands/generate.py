@@ -9,11 +9,9 @@ from ...base.errors import InputError
 from ...geometry.tool_shapes import DrapedShape, ToolShape
 from ...inputs.plybook import MAX_PLIES
 from ...synthetic.books import write_synthetic_plybook
+from . import COMMANDS
 
-HELP = (
-    "generate a synthetic plybook and its cell on a half cylinder, quarter cylinder, plate, half cone "
-    "or twisted trough"
-)
+HELP = COMMANDS["generate"]
 SHAPES = {s.value: s for s in (*ToolShape, *DrapedShape)}
 
 

@@ -9,8 +9,9 @@ from ...base.errors import InputError
 from ...planning import APPROACHES, ENGINES
 from ...planning.request import DEFAULT_VERIFY_ITERATIONS, PlanRequest
 from ...planning.verify import NOT_RUN
+from . import COMMANDS
 
-HELP = "schedule a plybook (traditional / simple / parallel / optimal) and write the plan JSON"
+HELP = COMMANDS["plan"]
 
 
 def add_model_options(p: argparse.ArgumentParser) -> None:

@@ -20,12 +20,13 @@ from ...base import children, validation
 from ...base.errors import InputError, PlyteamError
 from ...model import sim_options
 from ...model.report import SimulationReport, simulation_from_json
+from . import COMMANDS
 
 #: Default ceiling of video frames (about 1 h 40 min of Workbench rendering at 0.3 s/frame); a plan
 #: whose video would be longer is refused unless ``--max-frames`` raises it.
 MAX_FRAMES = 20_000
 
-HELP = "simulate a plan in Blender: cloth plies, robot rigs, checks (simulation.json) and an AVI video"
+HELP = COMMANDS["simulate"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
