@@ -15,6 +15,11 @@ before travelling so it never sweeps over the crown the other robot may be worki
 keyframes these waypoints; the cloth pins, hooks and checks use the ply events, so everything shares
 one notion of time.
 
+:func:`robot_waypoints` walks each robot's lane (:func:`_lane_waypoints`, which tracks what each gripper
+holds from one action to the next) and hands each action to the function of its concern: :func:`_pick`,
+:func:`_place` (off the table and over the tool: :func:`_transport`; a wrap: :func:`_roll_down`),
+:func:`_return`.
+
 Two plies per trip (plan field ``from_ply``): what each gripper holds is tracked per gripper; the
 second pick (:func:`_second_pick`), the first place with the other ply riding along
 (:func:`_carry_along`) and the place from the first drop (:func:`_place_from_drop`) are their own
@@ -54,6 +59,7 @@ TRANSPORT_STEPS = 8
 WRAP_MIN_DEG = 60.0  # drops this far apart around the mould are draped crown first
 ROLL_STEPS = 6
 ROLL_SLACK = 0.03  # flat over the crown the ply hangs this much slack between the grippers
+UP = np.array([0.0, 0.0, 1.0])
 TOUCH = 0.24  # a wrap ply's middle touches the crown this far into its descent, then the ends roll down
 
 
@@ -363,150 +369,192 @@ def robot_waypoints(
     ``frame_s``: process seconds per video frame; the rig keys whole frames, so the straight steps of a
     two-ply trip's moves near the mould (:func:`_straight`) are kept that far apart (None: no limit).
     """
-    plan = layout.document
-    path = str(layout.plan_path)
-    out: dict[str, list[Waypoint]] = {}
-    up = np.array([0.0, 0.0, 1.0])
     ph = action_phases(layout)
-    for robot in layout.robots:
-        wps = [Waypoint(0.0, robot.table_axis_m, label="home")]
-        held: dict[str, np.ndarray] = {}  # per gripper: the pad frame of the ply it holds
-        holds: dict[str, str] = {}  # per gripper: which ply it holds (two plies per trip: two grippers)
-        for a in plan.lane(robot.id):
-            t0, t1 = float(a.start_s), float(a.end_s)
-            d = t1 - t0
-            frm, to = _axis(a, robot)
-            p = ph.get(a.ply, DEFAULT_PHASES)
-            own = [g for g in a.grippers if g in robot.gripper_ids]
-            # grippers of this robot holding another ply than this action's: a two-ply trip
-            carried = {g: f for g, f in held.items() if g not in own}
-            if a.kind is ActionKind.PICK and carried:
-                second = _second_pick(layout, robot, a, p, carried, holds)
-                wps += second
-                held = dict(second[-1].contacts)
-                holds.update(dict.fromkeys(own, a.ply))
-                continue
-            if a.kind is ActionKind.PLACE and a.from_ply:
-                wps += _place_from_drop(layout, robot, a, p, wps[-1], frame_s)
-                held, holds = {}, {}
-                continue
+    return {robot.id: _lane_waypoints(layout, robot, ph, frame_s) for robot in layout.robots}
+
+
+def _lane_waypoints(
+    layout: Layout, robot: RobotLayout, ph: dict[str, Phases], frame_s: float | None
+) -> list[Waypoint]:
+    """One robot's waypoints over its lane of the plan: each action by its kind, what each gripper holds
+    carried from one action to the next (two plies per trip: :func:`_second_pick`, :func:`_carry_along`,
+    :func:`_place_from_drop`)."""
+    path = str(layout.plan_path)
+    wps = [Waypoint(0.0, robot.table_axis_m, label="home")]
+    held: dict[str, np.ndarray] = {}  # per gripper: the pad frame of the ply it holds
+    holds: dict[str, str] = {}  # per gripper: which ply it holds (two plies per trip: two grippers)
+    for a in layout.document.lane(robot.id):
+        p = ph.get(a.ply, DEFAULT_PHASES)
+        own = [g for g in a.grippers if g in robot.gripper_ids]
+        # grippers of this robot holding another ply than this action's: a two-ply trip
+        carried = {g: f for g, f in held.items() if g not in own}
+        if a.kind is ActionKind.PICK:
+            if carried:
+                wps += _second_pick(layout, robot, a, p, carried, holds)
+                held = dict(wps[-1].contacts)
+            else:
+                wps += _pick(robot, a, p, path)
+                held = wps[-1].contacts
+            holds.update(dict.fromkeys(own, a.ply))
+        elif a.kind is ActionKind.PLACE and a.from_ply:
+            wps += _place_from_drop(layout, robot, a, p, wps[-1], frame_s)
+            held, holds = {}, {}
+        elif a.kind is ActionKind.PLACE:
             n0 = len(wps)
-            if a.kind is ActionKind.PLACE and carried:  # the first place of a trip: the other ply rides along
-                held = {g: f for g, f in held.items() if g not in carried}
-            if a.kind is ActionKind.PICK:
-                grips = _poses(a, "grips", robot, path)
-                flat = dict.fromkeys(grips, 0.0)
-                wps.append(Waypoint(t0, frm, label="park"))
-                wps.append(
-                    Waypoint(
-                        t0 + p.pick_hover * d,
-                        frm,
-                        {g: _shift(f, HOVER_M) for g, f in grips.items()},
-                        flat,
-                        "approach",
-                    )
-                )
-                wps.append(Waypoint(t0 + p.pick_contact * d, frm, grips, flat, "grip"))
-                wps.append(Waypoint(t0 + p.pick_dwell * d, frm, grips, flat, "vacuum"))
-                lifted = {g: _shift(f, LIFT_M, up) for g, f in grips.items()}
-                wps.append(Waypoint(t1, to, lifted, flat, "lift"))
-                held = lifted
-            elif a.kind is ActionKind.PLACE:
-                drops = _poses(a, "drops", robot, path)
-                radius = {q.gripper: q.bend_radius_mm for q in a.drops}
-                bent = {g: (1000.0 / radius[g] if radius.get(g) else 0.0) for g in drops}
-                flat = dict.fromkeys(drops, 0.0)
-                # a ply wrapped around the mould is laid crown first: flat over the crown, then its ends
-                # roll down the flanks (all the action's drops, both robots', define the wrap)
-                every = {q.gripper: contact_frame(q) for q in a.drops}
-                roll_all = wrap_roll(every)
-                roll = {g: roll_all[g] for g in drops} if roll_all else None
-                # a team carries the ply as one body: the path below is planned over every gripper of
-                # the action, both robots', and each robot follows its own grippers' part of it
-                team = len(a.robots) > 1 and not carried
-                # hover straight above the drop: along the normals, grippers on opposite flanks of the
-                # mould would move apart and stretch a wrap-around ply before it touches down
-                over = {
-                    g: _shift(roll_all[g][0] if roll_all else f, HOVER_M, up)
-                    for g, f in (every if team else drops).items()
-                }
-                if team:
-                    held = _team_held(plan, a, over)
-                elif not held:
-                    held = {g: _shift(f, LIFT_M, up) for g, f in drops.items()}
-                top = max(max(f[2, 3] for f in held.values()), max(f[2, 3] for f in over.values())) + CLEAR_M
-                # off the table first: towards the drop and a little up, so the next robot's approach
-                # to the table (which starts now) finds it free
-                held = {g: held.get(g, over[g]) for g in over}
-                dx = float(np.mean([over[g][0, 3] - held[g][0, 3] for g in over]))
-                shift = np.sign(dx) * min(CLEAR_DX_M, 0.5 * abs(dx))
-                t_clear = min(CLEAR_S, 0.3 * p.place_over * d)
-                clear = {}
-                for g, h in held.items():
-                    c = h.copy()
-                    c[0, 3] += shift
-                    c[2, 3] = min(top, h[2, 3] + CLEAR_RISE_M)
-                    clear[g] = c
-                # a robot carrying alone passes over its own side of the mould (a lane), clear of the
-                # other robot working on the crown; a team moves as one (its grippers keep their spacing)
-                # a real arm's lane bends only as far as the arm keeps its configuration along it
-                # (reach.holds_one_configuration): the largest of LANE_SCALES that does, else none
-                mine = {g: f for g, f in held.items() if g in drops}
-                wps.append(Waypoint(t0, frm, mine, flat, "transport"))
-                scales = LANE_SCALES if len(a.robots) == 1 else (0.0,)
-                for scale in scales:
-                    bend = -robot.facing * (LANE_M * scale) if len(a.robots) == 1 else np.zeros(3)
-                    timing = (t0, p.place_over, d, t_clear)
-                    carry_wps = _carry_path(clear, over, drops, bend, top, flat, timing, (frm, to))
-                    if (
-                        robot.model is None
-                        or scale == scales[-1]
-                        or reach.holds_one_configuration(robot, _sampled(wps[-1:] + carry_wps))
-                    ):
-                        break
-                wps += carry_wps
-                if roll:
-                    for k in range(ROLL_STEPS):
-                        u = k / ROLL_STEPS
-                        wps.append(
-                            Waypoint(
-                                t0 + (p.place_touch + u * (p.place_contact - p.place_touch)) * d,
-                                to,
-                                {g: fr[k] for g, fr in roll.items()},
-                                flat,
-                                "touch" if k == 0 else "roll",
-                            )
-                        )
-                wps.append(
-                    Waypoint(t0 + p.place_contact * d, to, drops, bent, "drop", team=len(a.robots) > 1)
-                )
-                wps.append(Waypoint(t1, to, drops, bent, "release"))
-                held = {}
-            else:  # return
-                last = wps[-1]
-                contacts = last.contacts
-                # straight up, the way it came down: along the normal, a drop low on the near flank
-                # would pull the gripper back into the robot's own base and fold the arm onto the tool
-                retreat = {g: _shift(f, RETREAT_M, up) for g, f in contacts.items()}
-                flat = dict.fromkeys(contacts, 0.0)
-                if contacts:
-                    wps.append(
-                        Waypoint(t0 + p.return_retreat * d, frm, retreat, flat, "retreat", last.passive)
-                    )
-                    # arm tucked in (home pose) before the long travel: off the crown, on its own side
-                    u = (p.return_tuck - p.return_retreat) / (1 - p.return_retreat)
-                    wps.append(Waypoint(t0 + p.return_tuck * d, frm + u * (to - frm), label="tuck"))
-                wps.append(Waypoint(t1, to, label="home"))
-            if a.kind is ActionKind.PICK:
-                holds.update(dict.fromkeys(own, a.ply))
-            elif a.kind is ActionKind.PLACE:
-                for g in own:
-                    holds.pop(g, None)
-                if carried:
-                    wps[n0:] = _carry_along(layout, robot, a, wps[n0:], carried, holds, frame_s)
-                    held = {g: wps[-1].contacts[g] for g in carried}
-        wps.sort(key=lambda w: w.t)
-        out[robot.id] = wps
+            # the first place of a trip: the other ply rides along
+            mine = {g: f for g, f in held.items() if g not in carried}
+            wps += _place(layout, robot, a, p, mine, bool(carried))
+            held = {}
+            for g in own:
+                holds.pop(g, None)
+            if carried:
+                wps[n0:] = _carry_along(layout, robot, a, wps[n0:], carried, holds, frame_s)
+                held = {g: wps[-1].contacts[g] for g in carried}
+        else:
+            wps += _return(robot, a, p, wps[-1])
+    wps.sort(key=lambda w: w.t)
+    return wps
+
+
+def _pick(robot: RobotLayout, a: PlanAction, p: Phases, path: str) -> list[Waypoint]:
+    """A pick from the table: parked until it starts, approach, grip, vacuum, lift straight up."""
+    t0, t1 = float(a.start_s), float(a.end_s)
+    d = t1 - t0
+    frm, to = _axis(a, robot)
+    grips = _poses(a, "grips", robot, path)
+    flat = dict.fromkeys(grips, 0.0)
+    approach = {g: _shift(f, HOVER_M) for g, f in grips.items()}
+    lifted = {g: _shift(f, LIFT_M, UP) for g, f in grips.items()}
+    return [
+        Waypoint(t0, frm, label="park"),
+        Waypoint(t0 + p.pick_hover * d, frm, approach, flat, "approach"),
+        Waypoint(t0 + p.pick_contact * d, frm, grips, flat, "grip"),
+        Waypoint(t0 + p.pick_dwell * d, frm, grips, flat, "vacuum"),
+        Waypoint(t1, to, lifted, flat, "lift"),
+    ]
+
+
+def _place(
+    layout: Layout, robot: RobotLayout, a: PlanAction, p: Phases, held: dict[str, np.ndarray], riding: bool
+) -> list[Waypoint]:
+    """A place from the table (``held``: the frames the pick lifted, this ply's only; ``riding``: another
+    ply rides along, :func:`_carry_along` adds it): transport to the hover over the drop, roll a wrap
+    down crown first, bend to the drop, hold until the release at the action's end."""
+    t0, t1 = float(a.start_s), float(a.end_s)
+    d = t1 - t0
+    to = _axis(a, robot)[1]
+    drops = _poses(a, "drops", robot, str(layout.plan_path))
+    radius = {q.gripper: q.bend_radius_mm for q in a.drops}
+    bent = {g: (1000.0 / radius[g] if radius.get(g) else 0.0) for g in drops}
+    # a ply wrapped around the mould is laid crown first: flat over the crown, then its ends
+    # roll down the flanks (all the action's drops, both robots', define the wrap)
+    every = {q.gripper: contact_frame(q) for q in a.drops}
+    roll_all = wrap_roll(every)
+    # a team carries the ply as one body: the path is planned over every gripper of the action, both
+    # robots', and each robot follows its own grippers' part of it
+    team = len(a.robots) > 1 and not riding
+    # hover straight above the drop: along the normals, grippers on opposite flanks of the
+    # mould would move apart and stretch a wrap-around ply before it touches down
+    over = {
+        g: _shift(roll_all[g][0] if roll_all else f, HOVER_M, UP)
+        for g, f in (every if team else drops).items()
+    }
+    if team:
+        held = _team_held(layout.document, a, over)
+    elif not held:
+        held = {g: _shift(f, LIFT_M, UP) for g, f in drops.items()}
+    wps = _transport(robot, a, p, held, over, drops)
+    if roll_all:
+        wps += _roll_down(t0, d, p, to, {g: roll_all[g] for g in drops})
+    wps.append(Waypoint(t0 + p.place_contact * d, to, drops, bent, "drop", team=len(a.robots) > 1))
+    wps.append(Waypoint(t1, to, drops, bent, "release"))
+    return wps
+
+
+def _transport(
+    robot: RobotLayout,
+    a: PlanAction,
+    p: Phases,
+    held: dict[str, np.ndarray],
+    over: dict[str, np.ndarray],
+    drops: dict[str, np.ndarray],
+) -> list[Waypoint]:
+    """From the lifted ply (``held``) off the shared table and over the tool to the hover (``over``).
+
+    Off the table first: towards the drop and a little up, so the next robot's approach to the table
+    (which starts now) finds it free. A robot carrying alone passes over its own side of the mould (a
+    lane), clear of the other robot working on the crown; a team moves as one (its grippers keep their
+    spacing). A real arm's lane bends only as far as the arm keeps its configuration along it
+    (:func:`reach.holds_one_configuration`): the largest of :data:`LANE_SCALES` that does, else none.
+    """
+    t0, d = float(a.start_s), float(a.end_s) - float(a.start_s)
+    frm, to = _axis(a, robot)
+    flat = dict.fromkeys(drops, 0.0)
+    top = max(max(f[2, 3] for f in held.values()), max(f[2, 3] for f in over.values())) + CLEAR_M
+    held = {g: held.get(g, over[g]) for g in over}
+    dx = float(np.mean([over[g][0, 3] - held[g][0, 3] for g in over]))
+    shift = np.sign(dx) * min(CLEAR_DX_M, 0.5 * abs(dx))
+    t_clear = min(CLEAR_S, 0.3 * p.place_over * d)
+    clear = {}
+    for g, h in held.items():
+        c = h.copy()
+        c[0, 3] += shift
+        c[2, 3] = min(top, h[2, 3] + CLEAR_RISE_M)
+        clear[g] = c
+    start = Waypoint(t0, frm, {g: f for g, f in held.items() if g in drops}, flat, "transport")
+    alone = len(a.robots) == 1
+    scales = LANE_SCALES if alone else (0.0,)
+    for scale in scales:
+        bend = -robot.facing * (LANE_M * scale) if alone else np.zeros(3)
+        timing = (t0, p.place_over, d, t_clear)
+        carry_wps = _carry_path(clear, over, drops, bend, top, flat, timing, (frm, to))
+        if (
+            robot.model is None
+            or scale == scales[-1]
+            or reach.holds_one_configuration(robot, _sampled([start, *carry_wps]))
+        ):
+            break
+    return [start, *carry_wps]
+
+
+def _roll_down(
+    t0: float, d: float, p: Phases, to: float, roll: dict[str, list[np.ndarray]]
+) -> list[Waypoint]:
+    """A wrap laid crown first (``roll``: :func:`wrap_roll`'s frames of this robot's grippers): its middle
+    touches at the place's ``place_touch``, then the ends roll down the flanks until its ``place_contact``."""
+    flat = dict.fromkeys(roll, 0.0)
+    out = []
+    for k in range(ROLL_STEPS):
+        u = k / ROLL_STEPS
+        out.append(
+            Waypoint(
+                t0 + (p.place_touch + u * (p.place_contact - p.place_touch)) * d,
+                to,
+                {g: fr[k] for g, fr in roll.items()},
+                flat,
+                "touch" if k == 0 else "roll",
+            )
+        )
+    return out
+
+
+def _return(robot: RobotLayout, a: PlanAction, p: Phases, last: Waypoint) -> list[Waypoint]:
+    """Back home from ``last`` (the release): straight up the way it came down, then the arm tucked in
+    (home pose) before the long travel, so it is off the crown and on its own side."""
+    t0, t1 = float(a.start_s), float(a.end_s)
+    d = t1 - t0
+    frm, to = _axis(a, robot)
+    contacts = last.contacts
+    # along the normal, a drop low on the near flank would pull the gripper back into the robot's own
+    # base and fold the arm onto the tool
+    retreat = {g: _shift(f, RETREAT_M, UP) for g, f in contacts.items()}
+    flat = dict.fromkeys(contacts, 0.0)
+    out = []
+    if contacts:
+        out.append(Waypoint(t0 + p.return_retreat * d, frm, retreat, flat, "retreat", last.passive))
+        u = (p.return_tuck - p.return_retreat) / (1 - p.return_retreat)
+        out.append(Waypoint(t0 + p.return_tuck * d, frm + u * (to - frm), label="tuck"))
+    out.append(Waypoint(t1, to, label="home"))
     return out
 
 
@@ -516,10 +564,9 @@ def _team_held(plan: Plan, place: PlanAction, over: dict[str, np.ndarray]) -> di
     same hovers, so the team's path is one rigid body's: blended per robot, two pads turned by θ between
     table and mould pass d·cos(θ/2) apart (the sample's wraps P06, P21, turned 90°: 30 % closer at
     mid-transport, the ply hanging in a loop it never has in a real cell)."""
-    up = np.array([0.0, 0.0, 1.0])
     pick = plan.action(ActionKind.PICK, place.ply)
     grips = {g.gripper: contact_frame(g) for g in (pick.grips if pick else ())}
-    return {g: _shift(grips[g], LIFT_M, up) if g in grips else hover for g, hover in over.items()}
+    return {g: _shift(grips[g], LIFT_M, UP) if g in grips else hover for g, hover in over.items()}
 
 
 def _hang(layout: Layout, robot: RobotLayout, ply: str | None, gripper: str) -> tuple[float, float]:
@@ -532,9 +579,6 @@ def _hang(layout: Layout, robot: RobotLayout, ply: str | None, gripper: str) -> 
     if grip is None:
         return 0.0, half
     return carry.hang_m(layout.ply(ply).flat, contact_frame(grip), pad.length_m, pad.width_m), half
-
-
-UP = np.array([0.0, 0.0, 1.0])
 
 
 def _beside(active: np.ndarray, rotation: np.ndarray, state: carry.State) -> np.ndarray:
