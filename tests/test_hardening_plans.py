@@ -5,12 +5,15 @@ from __future__ import annotations
 
 import copy
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
+from plyteam.core.base.errors import InputError
 from plyteam.core.checks.plan_check import verify
 from plyteam.core.cli.main import main
-from plyteam.core.model.plan import load_plan
+from plyteam.core.model.kinds import ActionKind
+from plyteam.core.model.plan import load_plan, read_plan
 
 REPO = Path(__file__).resolve().parents[1]
 SAMPLE = REPO / "samples" / "semicylinder" / "plybook.json"
@@ -127,6 +130,12 @@ MUTATIONS = {
     ),
     "grip angle 1000": (lambda d: _pose(d, "pick").update(angle_deg=1000.0), "angle_deg"),
     "drop bend radius -5": (lambda d: _pose(d, "place").update(bend_radius_mm=-5.0), "bend_radius_mm"),
+    # keys the schema allows on a pose but its type does not keep: still held to their range
+    "drop angle 1000": (lambda d: _pose(d, "place").update(angle_deg=1000.0), "drops[0]: 'angle_deg' 1000.0"),
+    "grip bend radius -5": (
+        lambda d: _pose(d, "pick").update(bend_radius_mm=-5.0),
+        "grips[0]: 'bend_radius_mm' -5.0",
+    ),
     "carriage beyond its axis": (_axis_beyond, "outside its linear axis"),
     "times as strings": (lambda d: _first(d, "pick").update(start_s="0"), "invalid plan at actions/"),
 }
@@ -155,6 +164,23 @@ def _refused(code: int, err: str, needle: str | None) -> str:
 def test_the_planners_plan_passes_the_check(good_plan):
     path, _doc = good_plan
     verify(load_plan(path), path)
+
+
+@pytest.mark.slow
+def test_the_typed_plan_gets_the_same_check_and_the_same_line(good_plan):
+    path, doc = good_plan
+    typed = read_plan(path)
+    assert verify(typed, path).plies == verify(load_plan(path), path).plies
+    bad = copy.deepcopy(doc)
+    _pose(bad, "place")["normal"] = [0.0, 0.0, 2.0]
+    with pytest.raises(InputError) as raw:
+        verify(bad, path)
+    place = next(a for a in typed.actions if a.kind is ActionKind.PLACE)
+    wrong = replace(place, drops=(replace(place.drops[0], normal=(0.0, 0.0, 2.0)), *place.drops[1:]))
+    with pytest.raises(InputError) as made:
+        verify(replace(typed, actions=tuple(wrong if a is place else a for a in typed.actions)), path)
+    assert str(made.value) == str(raw.value)
+    assert "drops[0]: 'normal' [0.0, 0.0, 2.0] is not a unit vector" in str(raw.value)
 
 
 @pytest.mark.slow

@@ -11,6 +11,7 @@ as valid (a grip far off its ply) or crashing the child (a position of 1e12 mm).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -19,15 +20,17 @@ from shapely.geometry import Point
 from ..geometry.measures import FLAT_RADIUS_MM
 from ..inputs.cell import Cell
 from ..inputs.plybook import Plybook
+from ..model.kinds import ActionKind
+from ..model.plan import Drop, Grip, Plan, PlanAction, Pose
 
 #: a normal or direction is a unit vector; plans round them to 6 decimals
 UNIT_TOLERANCE = 1e-3
 #: slack on a carriage position against its axis range (plans round to 0.001 mm)
 AXIS_TOLERANCE_MM = 1.0
-POSES = {"pick": "grips", "place": "drops"}
+POSES = {ActionKind.PICK: "grips", ActionKind.PLACE: "drops"}
 
 
-def _unit(v: list[float]) -> bool:
+def _unit(v: Sequence[float]) -> bool:
     return abs(math.hypot(*v) - 1.0) <= UNIT_TOLERANCE
 
 
@@ -41,55 +44,68 @@ def _reach_gap_mm(cell: Cell, gripper: str, p: np.ndarray) -> float:
     return float(np.linalg.norm(p - (a0 + t * seg))) - r.reach_mm - gtype.length_mm
 
 
-def _pose_problems(pose: dict[str, Any], k: int, a: dict[str, Any], book: Plybook, cell: Cell) -> list[str]:
-    key = POSES[a["kind"]]
+def _untyped(pose: Pose, raw: Mapping[str, Any] | None) -> tuple[Any, Any]:
+    """(angle_deg, bend_radius_mm) of a pose: the typed pose's where its type has the field (a grip's
+    angle, a drop's bend), else the raw JSON's, which the type does not keep (a drop's angle, a grip's
+    bend: the schema allows them, the simulation must not meet them out of range either)."""
+    raw = raw or {}
+    angle = pose.angle_deg if isinstance(pose, Grip) else raw.get("angle_deg")
+    bend = pose.bend_radius_mm if isinstance(pose, Drop) else raw.get("bend_radius_mm")
+    return angle, bend
+
+
+def _pose_problems(
+    pose: Pose, k: int, a: PlanAction, book: Plybook, cell: Cell, raw: Mapping[str, Any] | None
+) -> list[str]:
+    key = POSES[a.kind]
     where = f"{key}[{k}]"
-    g = pose["gripper"]
-    if g not in a["grippers"]:
+    g = pose.gripper
+    if g not in a.grippers:
         return [f"{where}: gripper {g} is not one of the action's grippers"]
     try:
         robot = cell.robot_of_gripper(g)
     except KeyError:
         return [f"{where}: gripper {g} is not in the cell"]
-    if robot.id not in a["robots"]:
+    if robot.id not in a.robots:
         return [f"{where}: gripper {g} is on robot {robot.id}, which is not one of the action's robots"]
     out = []
     for field in ("normal", "direction"):
-        if not _unit(pose[field]):
-            out.append(f"{where}: '{field}' {pose[field]} is not a unit vector")
-    p = np.asarray(pose["position_mm"], float)
+        v = getattr(pose, field)
+        if not _unit(v):
+            out.append(f"{where}: '{field}' {list(v)} is not a unit vector")
+    p = np.asarray(pose.position_mm, float)
     gap = _reach_gap_mm(cell, g, p)
     if gap > 0:
         out.append(
             f"{where}: 'position_mm' {[round(x, 1) for x in p.tolist()]} lies {gap:.0f} mm beyond the reach "
             f"of robot {robot.id} (its arm and a pad length from every carriage position)"
         )
-    if "uv_mm" in pose:
+    if pose.uv_mm is not None:
         gtype = next(x.type for x in robot.grippers if x.id == g)
-        outline = book.ply(a["ply"]).outline
-        gap = outline.distance(Point(pose["uv_mm"][:2]))
+        outline = book.ply(a.ply).outline
+        gap = outline.distance(Point(pose.uv_mm[:2]))
         if gap > gtype.length_mm:
             out.append(
-                f"{where}: 'uv_mm' {pose['uv_mm']} lies {gap:.0f} mm outside the flat pattern of ply "
-                f"{a['ply']} (more than a pad length, {gtype.length_mm:g} mm)"
+                f"{where}: 'uv_mm' {list(pose.uv_mm)} lies {gap:.0f} mm outside the flat pattern of ply "
+                f"{a.ply} (more than a pad length, {gtype.length_mm:g} mm)"
             )
-    if "angle_deg" in pose and not -360.0 <= pose["angle_deg"] <= 360.0:
-        out.append(f"{where}: 'angle_deg' {pose['angle_deg']} is outside -360..360 deg")
-    bend = pose.get("bend_radius_mm")
+    angle, bend = _untyped(pose, raw)
+    if angle is not None and not -360.0 <= angle <= 360.0:
+        out.append(f"{where}: 'angle_deg' {angle} is outside -360..360 deg")
     if bend is not None and not 0.0 < bend <= FLAT_RADIUS_MM:
         out.append(f"{where}: 'bend_radius_mm' {bend} is outside 0..{FLAT_RADIUS_MM:g} mm (null: flat)")
     return out
 
 
-def _axis_problems(a: dict[str, Any], cell: Cell) -> list[str]:
+def _axis_problems(a: PlanAction, cell: Cell) -> list[str]:
     out = []
-    for rid, ax in (a.get("axis") or {}).items():
-        if rid not in a["robots"]:
+    for rid, ax in a.axis.items():
+        if rid not in a.robots:
             out.append(f"axis: robot {rid} is not one of the action's robots")
             continue
         axis = cell.robot(rid).axis
         for end in ("from_mm", "to_mm"):
-            v = ax[end]
+            v = getattr(ax, end)
             if not axis.min_mm - AXIS_TOLERANCE_MM <= v <= axis.max_mm + AXIS_TOLERANCE_MM:
                 out.append(
                     f"axis {rid} '{end}' {v:g} is outside its linear axis {axis.min_mm:g}..{axis.max_mm:g} mm"
@@ -97,26 +113,32 @@ def _axis_problems(a: dict[str, Any], cell: Cell) -> list[str]:
     return out
 
 
-def pose_problems(doc: dict[str, Any], book: Plybook, cell: Cell) -> list[str]:
+def pose_problems(
+    plan: Plan, book: Plybook, cell: Cell, document: Mapping[str, Any] | None = None
+) -> list[str]:
     """What the simulation would read out of range: per action its axis, grips and drops (first per action).
 
-    ``doc`` is schema-valid and passed :func:`core.model.plan.intrinsic_problems` (its plies are the
-    plybook's and its robots the cell's): a pick has one grip and a place one drop per gripper.
+    ``plan`` is schema-valid and passed :func:`core.model.plan.intrinsic_problems` (its plies are the
+    plybook's and its robots the cell's): a pick has one grip and a place one drop per gripper. Its
+    values are read through the typed plan; ``document``, the JSON it was typed from (None: it was made
+    typed), is read only for the pose keys the types do not keep (:func:`_untyped`).
     """
+    raw = None if document is None else document["actions"]
     problems = []
-    for k, a in enumerate(doc["actions"]):
-        where = f"actions[{k}] ({a['kind']} {a['ply']})"
+    for k, a in enumerate(plan.actions):
+        where = f"actions[{k}] ({a.kind} {a.ply})"
         found = _axis_problems(a, cell)
-        key = POSES.get(a["kind"])
+        key = POSES.get(a.kind)
         if key is not None:
-            poses = a.get(key) or []
-            named = [p["gripper"] for p in poses]
-            if sorted(named) != sorted(a["grippers"]) or not poses:
+            poses = a.poses
+            named = [p.gripper for p in poses]
+            if sorted(named) != sorted(a.grippers) or not poses:
                 found.append(
                     f"'{key}' name gripper(s) {', '.join(named) or 'none'}, not one each of the "
-                    f"action's grippers {', '.join(a['grippers']) or '(none)'}"
+                    f"action's grippers {', '.join(a.grippers) or '(none)'}"
                 )
-            for j, pose in enumerate(poses):
-                found += _pose_problems(pose, j, a, book, cell)
+            raws = (raw[k].get(key) or []) if raw is not None else [None] * len(poses)
+            for j, (pose, r) in enumerate(zip(poses, raws, strict=True)):
+                found += _pose_problems(pose, j, a, book, cell, r)
         problems += [f"{where}: {f}" for f in found[:1]]
     return problems

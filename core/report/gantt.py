@@ -6,22 +6,33 @@ second pick — the second place is labelled ``A→B`` however short it is (it s
 dashed frame around the robot's lane spans the whole trip, from the first pick to the second place,
 titled with both plies (``A+B``).
 
-Drawn from the plan *document* (not the Schedule) so anything holding a plan JSON can draw it. Uses
-matplotlib's Agg backend (no display) and writes atomically.
+Drawn from the typed plan (:class:`~core.model.plan.Plan`, not the Schedule: it keeps each action's
+``from_ply``), or from a schema-valid plan JSON, typed here once, so anything holding a plan can draw
+it. Uses matplotlib's Agg backend (no display) and writes atomically.
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from typing import Any
 
 from ..base import atomic
+from ..model.kinds import ActionKind
+from ..model.plan import Plan, PlanAction
 
-HATCH = {"pick": "", "place": "", "return": "//"}
-ALPHA = {"pick": 0.55, "place": 1.0, "return": 0.35}
+HATCH = {ActionKind.PICK: "", ActionKind.PLACE: "", ActionKind.RETURN: "//"}
+ALPHA = {ActionKind.PICK: 0.55, ActionKind.PLACE: 1.0, ActionKind.RETURN: 0.35}
 
 
-def write_gantt(doc: dict[str, Any], path: str | os.PathLike[str], title: str | None = None) -> None:
+def _typed(doc: Plan | Mapping[str, Any]) -> Plan:
+    """The typed plan of ``doc`` (a schema-valid JSON is typed once; a :class:`Plan` is used as it is)."""
+    return doc if isinstance(doc, Plan) else Plan.from_json(doc)
+
+
+def write_gantt(
+    doc: Plan | Mapping[str, Any], path: str | os.PathLike[str], title: str | None = None
+) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -29,12 +40,13 @@ def write_gantt(doc: dict[str, Any], path: str | os.PathLike[str], title: str | 
     import matplotlib.pyplot as plt
     from matplotlib.patches import Patch, Rectangle
 
-    lanes = [*doc["robots"], "table"]
+    plan = _typed(doc)
+    lanes = [*plan.robots, "table"]
     palette = [*plt.get_cmap("tab20").colors, *plt.get_cmap("tab20b").colors]  # 40 distinct colours
-    colour = {p: palette[i % len(palette)] for i, p in enumerate(doc["plies"])}
-    fig, ax = plt.subplots(figsize=(max(8.0, min(30.0, doc["makespan_s"] / 12)), 1.1 * len(lanes) + 1.4))
-    _carry(ax, doc, lanes, colour)
-    for robot, first, second, t0, t1 in trips(doc):
+    colour = {p: palette[i % len(palette)] for i, p in enumerate(plan.plies)}
+    fig, ax = plt.subplots(figsize=(max(8.0, min(30.0, plan.makespan_s / 12)), 1.1 * len(lanes) + 1.4))
+    _carry(ax, plan, lanes, colour)
+    for robot, first, second, t0, t1 in trips(plan):
         if robot not in lanes:
             continue
         y = lanes.index(robot)
@@ -44,48 +56,48 @@ def write_gantt(doc: dict[str, Any], path: str | os.PathLike[str], title: str | 
             )
         )
         ax.text((t0 + t1) / 2, y - 0.38, f"{first}+{second}", ha="center", va="bottom", fontsize=6)
-    for a in doc["actions"]:
-        rows = [*a["robots"], "table"] if a["kind"] == "pick" else a["robots"]
+    for a in plan.actions:
+        rows = [*a.robots, "table"] if a.kind is ActionKind.PICK else a.robots
         for lane in rows:
             y = lanes.index(lane)
             ax.barh(
                 y,
-                a["end_s"] - a["start_s"],
-                left=a["start_s"],
+                a.end_s - a.start_s,
+                left=a.start_s,
                 height=0.6,
-                color=colour.get(a["ply"], "grey"),
-                alpha=ALPHA[a["kind"]],
-                hatch=HATCH[a["kind"]],
+                color=colour.get(a.ply, "grey"),
+                alpha=ALPHA[a.kind],
+                hatch=HATCH[a.kind],
                 edgecolor="black",
                 linewidth=0.4,
             )
-            wide = a["end_s"] - a["start_s"] > doc["makespan_s"] / 60
-            if a["kind"] == "place" and (wide or a.get("from_ply")):
-                label = f"{a['from_ply']}→{a['ply']}" if a.get("from_ply") else a["ply"]
-                ax.text((a["start_s"] + a["end_s"]) / 2, y, label, ha="center", va="center", fontsize=6)
+            wide = a.end_s - a.start_s > plan.makespan_s / 60
+            if a.kind is ActionKind.PLACE and (wide or a.from_ply):
+                label = f"{a.from_ply}→{a.ply}" if a.from_ply else a.ply
+                ax.text((a.start_s + a.end_s) / 2, y, label, ha="center", va="center", fontsize=6)
     ax.set_yticks(range(len(lanes)), lanes)
     ax.invert_yaxis()
     ax.set_xlabel("time [s]")
-    ax.set_xlim(0, doc["makespan_s"] * 1.01 or 1)
+    ax.set_xlim(0, plan.makespan_s * 1.01 or 1)
     ax.grid(axis="x", linewidth=0.3)
-    base = doc.get("baseline")
-    ratio = f", {base['ratio']:.2f} × traditional" if base else ""
+    base = plan.baseline
+    ratio = f", {base.ratio:.2f} × traditional" if base else ""
     ax.set_title(
         title
-        or f"{doc.get('name', '')} — {doc['approach']} ({doc['planner']['engine']}): "
-        f"makespan {doc['makespan_s']:.1f} s{ratio}",
+        or f"{plan.name or ''} — {plan.approach} ({plan.planner.engine}): "
+        f"makespan {plan.makespan_s:.1f} s{ratio}",
         fontsize=9,
     )
     ax.legend(
         handles=[
             *(
                 Patch(facecolor="grey", alpha=ALPHA[k], hatch=HATCH[k], edgecolor="black", label=k)
-                for k in ("pick", "place", "return")
+                for k in ActionKind
             ),
             Patch(facecolor="grey", edgecolor="none", label="carried (per gripper)"),
             *(
                 [Patch(fill=False, linestyle="--", edgecolor="black", label="two-ply trip")]
-                if any(a.get("from_ply") for a in doc["actions"])
+                if any(a.from_ply for a in plan.actions)
                 else []
             ),
         ],
@@ -99,49 +111,52 @@ def write_gantt(doc: dict[str, Any], path: str | os.PathLike[str], title: str | 
     plt.close(fig)
 
 
-def _gripper_robots(a: dict[str, Any]) -> list[tuple[str, str]]:
+def _gripper_robots(a: PlanAction) -> list[tuple[str, str]]:
     """(gripper, robot) of a plan action: a team lists its grippers robot by robot, as many each, in the
     order of its robots (core.analysis.grippers), so no robot is parsed out of a gripper id."""
-    robots, grippers = list(a["robots"]), list(a["grippers"])
+    robots, grippers = list(a.robots), list(a.grippers)
     each = max(1, len(grippers) // len(robots))
     return [(g, robots[min(k // each, len(robots) - 1)]) for k, g in enumerate(grippers)]
 
 
-def carried(doc: dict[str, Any]) -> list[tuple[str, str, str, float, float]]:
+def carried(doc: Plan | Mapping[str, Any]) -> list[tuple[str, str, str, float, float]]:
     """(robot, gripper, ply, from, to): each gripper holding a ply from its pick's end to its place's end."""
-    picks = {a["ply"]: a for a in doc["actions"] if a["kind"] == "pick"}
+    plan = _typed(doc)
+    picks = {a.ply: a for a in plan.of_kind(ActionKind.PICK)}
     out = []
-    for a in doc["actions"]:
-        p = picks.get(a["ply"]) if a["kind"] == "place" else None
+    for a in plan.of_kind(ActionKind.PLACE):
+        p = picks.get(a.ply)
         if p is None:
             continue
         for g, robot in _gripper_robots(a):
-            out.append((robot, g, a["ply"], p["end_s"], a["end_s"]))
+            out.append((robot, g, a.ply, p.end_s, a.end_s))
     return out
 
 
-def trips(doc: dict[str, Any]) -> list[tuple[str, str, str, float, float]]:
+def trips(doc: Plan | Mapping[str, Any]) -> list[tuple[str, str, str, float, float]]:
     """(robot, first ply, second ply, from, to) of each two-ply trip: from the earlier of the two picks
     to the end of the place that starts at the first ply's drop."""
-    picks = {a["ply"]: a for a in doc["actions"] if a["kind"] == "pick"}
+    plan = _typed(doc)
+    picks = {a.ply: a for a in plan.of_kind(ActionKind.PICK)}
     out = []
-    for a in doc["actions"]:
-        first = a.get("from_ply") if a["kind"] == "place" else None
-        if first is None or first not in picks or a["ply"] not in picks:
+    for a in plan.of_kind(ActionKind.PLACE):
+        first = a.from_ply
+        if first is None or first not in picks or a.ply not in picks:
             continue
-        t0 = min(picks[first]["start_s"], picks[a["ply"]]["start_s"])
-        out.append((a["robots"][0], first, a["ply"], t0, a["end_s"]))
+        t0 = min(picks[first].start_s, picks[a.ply].start_s)
+        out.append((a.robots[0], first, a.ply, t0, a.end_s))
     return sorted(out, key=lambda t: t[3])
 
 
-def _carry(ax: Any, doc: dict[str, Any], lanes: list[str], colour: dict[str, Any]) -> None:
+def _carry(ax: Any, plan: Plan, lanes: list[str], colour: dict[str, Any]) -> None:
     """Thin strips under each robot lane, one row per gripper in use, coloured by the ply held."""
+    held = carried(plan)
     rows: dict[str, list[str]] = {}
-    for robot, g, *_ in carried(doc):
+    for robot, g, *_ in held:
         rows.setdefault(robot, [])
         if g not in rows[robot]:
             rows[robot].append(g)
-    for robot, g, ply, t0, t1 in carried(doc):
+    for robot, g, ply, t0, t1 in held:
         if robot not in lanes:
             continue
         k = sorted(rows[robot]).index(g)
