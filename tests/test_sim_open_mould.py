@@ -123,7 +123,7 @@ def test_a_snake_pressed_into_a_female_mould_curls_towards_it(tmp_path, winding)
     v, f = stl_tool(tmp_path, winding)
     tool = TriSurface(v / 1000.0, f)  # the side comes from the tool's shape, not its winding
     flat, frame = _pad_on_trough()
-    kappa = plies.pad_curvature({"bend_radius_mm": R * 1000.0}, frame, 0.6, tool)
+    kappa = plies.pad_curvature(R * 1000.0, frame, 0.6, tool)
     assert kappa == pytest.approx(-1.0 / R)
     bent = plies.snake_bend(flat, frame, kappa)
     assert behind_mm(bent).max() < 1e-6
@@ -144,8 +144,8 @@ def test_a_snake_on_a_male_mould_still_curls_away_from_the_normal():
     f = np.array([t for i in range(n - 1) for t in ((i, i + 1, n + i + 1), (i, n + i + 1, n + i))])
     frame = np.eye(4)
     frame[:3, 0], frame[:3, 1], frame[:3, 2], frame[:3, 3] = [0, 1, 0], [-1, 0, 0], [0, 0, 1], [0, 0, 0.5]
-    assert plies.pad_curvature({"bend_radius_mm": 500.0}, frame, 0.6, TriSurface(v, f)) == pytest.approx(2.0)
-    assert plies.pad_curvature({"bend_radius_mm": None}, frame, 0.6, TriSurface(v, f)) == 0.0
+    assert plies.pad_curvature(500.0, frame, 0.6, TriSurface(v, f)) == pytest.approx(2.0)
+    assert plies.pad_curvature(None, frame, 0.6, TriSurface(v, f)) == 0.0
 
 
 def test_a_flat_pad_pressed_into_a_female_mould_is_held_on_it_not_in_it(tmp_path):

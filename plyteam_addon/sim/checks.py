@@ -33,6 +33,7 @@ from mathutils.bvhtree import BVHTree
 from ...core.drape.sag import SUSTAIN_S, sustained_sag
 from ...core.geometry.surface import vertex_normals
 from ...core.inputs.cell import Acceptance
+from ...core.model.kinds import ActionKind
 from ...core.model.report import (
     ClothNumbers,
     Collision,
@@ -125,18 +126,18 @@ class TripSamples:
 
 def trips_of(info) -> list[TripSamples]:
     """The two-ply trips of the simulated plan: the ply picked first is carried during the second pick."""
-    acts = info.layout.plan["actions"]
-    picks = {a["ply"]: a for a in acts if a["kind"] == "pick"}
+    plan = info.layout.document
+    picks = {a.ply: a for a in plan.of_kind(ActionKind.PICK)}
     out = []
-    for a in acts:
-        first = a.get("from_ply") if a["kind"] == "place" else None
-        if first is None or first not in picks or a["ply"] not in picks:
+    for a in plan.of_kind(ActionKind.PLACE):
+        first = a.from_ply
+        if first is None or first not in picks or a.ply not in picks:
             continue
-        carried, picked = sorted((first, a["ply"]), key=lambda p: picks[p]["start_s"])
-        window = (info.frame_of(picks[picked]["start_s"]), info.frame_of(picks[picked]["end_s"]))
-        place = next(x for x in acts if x["kind"] == "place" and x["ply"] == first)
-        ride = (info.frame_of(place["start_s"]), info.frame_of(place["end_s"]))
-        out.append(TripSamples(carried, picked, picks[carried]["grippers"][0], window, a["ply"], ride))
+        carried, picked = sorted((first, a.ply), key=lambda p: picks[p].start_s)
+        window = (info.frame_of(picks[picked].start_s), info.frame_of(picks[picked].end_s))
+        place = plan.action(ActionKind.PLACE, first)
+        ride = (info.frame_of(place.start_s), info.frame_of(place.end_s))
+        out.append(TripSamples(carried, picked, picks[carried].grippers[0], window, a.ply, ride))
     return out
 
 
@@ -193,11 +194,9 @@ class Sampler:
                 top = np.where(near[over], b[None, :, 2], -np.inf).max(axis=1)
                 t.above_picked_m = min(t.above_picked_m, float((a[over, 2] - top).min()))
             feet = rigs[t.carried].footprints.get(t.gripper)
-            pick = next(
-                x for x in info.layout.plan["actions"] if x["kind"] == "pick" and x["ply"] == t.carried
-            )
+            pick = info.layout.document.action(ActionKind.PICK, t.carried)
             if feet is not None and t.gripper in pads:
-                grip = contact_frame(pick["grips"][0])
+                grip = contact_frame(pick.grips[0])
                 flat = info.layout.ply(t.carried).flat[feet]
                 pad = np.array(bpy.data.objects[pads[t.gripper]].evaluated_get(depsgraph).matrix_world)
                 want = (flat - grip[:3, 3]) @ grip[:3, :3] @ pad[:3, :3].T + pad[:3, 3]

@@ -25,6 +25,7 @@ import numpy as np
 from mathutils import Matrix
 
 from ...core.geometry.surface import TriSurface, bends_towards_normal
+from ...core.model.kinds import ActionKind
 from ...core.motion import cloth as cloth_model
 from ...core.motion.layout import Layout, PlyLayout, contact_frame
 from ...core.motion.timeline import PlyEvents
@@ -100,10 +101,10 @@ def dome_bend(points: np.ndarray, frame: np.ndarray, kappa: float) -> np.ndarray
     return bent @ frame[:3, :3].T + frame[:3, 3]
 
 
-def pad_curvature(drop: dict, frame: np.ndarray, length: float, tool: TriSurface) -> float:
-    """Signed curvature (1/m) a pad bends to at ``drop``: the plan's ``bend_radius_mm``, negative where the
-    mould is concave along the pad (its ends curl towards the normal, :func:`snake_bend`)."""
-    radius = drop.get("bend_radius_mm")
+def pad_curvature(radius: float | None, frame: np.ndarray, length: float, tool: TriSurface) -> float:
+    """Signed curvature (1/m) a pad bends to at its drop ``frame``: 1 / the plan's ``bend_radius_mm``
+    (``radius``; None: flat), negative where the mould is concave along the pad (its ends curl towards
+    the normal, :func:`snake_bend`)."""
     if not radius:
         return 0.0
     concave = bends_towards_normal(tool, frame[:3, 3], frame[:3, 2], frame[:3, 0], length / 2)
@@ -156,16 +157,15 @@ def build_ply(
     """The ply's cloth, its footprints hooked to the grippers. ``tool``: the mould (m), whose side the
     pads curl to (:func:`pad_curvature`); ``tool_object``: its collider, which the pads cannot enter
     (:func:`keep_outside`)."""
-    plan = layout.plan
-    pick = next(a for a in plan["actions"] if a["kind"] == "pick" and a["ply"] == ply.id)
-    place = next(a for a in plan["actions"] if a["kind"] == "place" and a["ply"] == ply.id)
-    grips = {g["gripper"]: contact_frame(g) for g in pick.get("grips") or []}
-    drops = {d["gripper"]: contact_frame(d) for d in place.get("drops") or []}
+    plan = layout.document  # ply_events made sure the ply is picked and placed
+    pick, place = plan.action(ActionKind.PICK, ply.id), plan.action(ActionKind.PLACE, ply.id)
+    grips = {g.gripper: contact_frame(g) for g in pick.grips}
+    drops = {d.gripper: contact_frame(d) for d in place.drops}
     bends = {
-        d["gripper"]: pad_curvature(
-            d, drops[d["gripper"]], gripper_sizes.get(d["gripper"], (0.6, 0.15))[0], tool
+        d.gripper: pad_curvature(
+            d.bend_radius_mm, drops[d.gripper], gripper_sizes.get(d.gripper, (0.6, 0.15))[0], tool
         )
-        for d in place.get("drops") or []
+        for d in place.drops
     }
     mat = material(f"ply_{index % len(COLOURS)}", COLOURS[index % len(COLOURS)])
     ob = mesh_object(f"ply_{ply.id}", ply.flat, ply.faces, coll, mat)

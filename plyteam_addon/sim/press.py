@@ -241,19 +241,19 @@ def add_presses(
 ) -> dict[str, str]:
     """A press for every ply whose drop region on the tool is doubly curved (:func:`needs_press`),
     linked into that ply's collider collection (``plies.assign_colliders`` made it); ply -> press name."""
+    from ...core.model.kinds import ActionKind
     from ...core.motion.layout import contact_frame
     from .cell_scene import outward_faces
 
     tv, tf = outward_faces(layout.tool_vertices, layout.tool_faces)
-    plan = layout.plan
+    plan = layout.document
     reg: dict[str, tuple[PressRegion | None, float]] = {}
     for rig in ply_rigs:
         ply = layout.ply(rig.ply)
-        pick = next(a for a in plan["actions"] if a["kind"] == "pick" and a["ply"] == rig.ply)
-        place = next(a for a in plan["actions"] if a["kind"] == "place" and a["ply"] == rig.ply)
-        grips = np.array([contact_frame(g)[:3, 3] for g in pick.get("grips") or []])
-        drops = [contact_frame(d) for d in place.get("drops") or []]
-        pads = [gripper_sizes.get(d["gripper"], (0.6, 0.15)) for d in place.get("drops") or []]
+        pick, place = plan.action(ActionKind.PICK, rig.ply), plan.action(ActionKind.PLACE, rig.ply)
+        grips = np.array([contact_frame(g)[:3, 3] for g in pick.grips])
+        drops = [contact_frame(d) for d in place.drops]
+        pads = [gripper_sizes.get(d.gripper, (0.6, 0.15)) for d in place.drops]
         if not len(grips) or not drops:
             reg[rig.ply] = (None, ply.thickness_m)
             continue
