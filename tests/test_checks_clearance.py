@@ -5,6 +5,7 @@ reports brackets a dense brute-force sampling)."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -202,3 +203,80 @@ def test_a_tunnelling_cube_is_caught_with_a_fast_far_pair_beside_it():
     assert res.contacts
     t0, t1, _parts = res.contacts[0]
     assert t0 == pytest.approx(0.1, abs=0.021) and t1 == pytest.approx(0.14, abs=0.021)
+
+
+class _Flying:
+    """A 0.1 m cube flying along x at ``speed`` from x = ``start``, claiming the speed bound ``bound``."""
+
+    labels = ("cube",)
+    keys = np.zeros(0)
+
+    def __init__(self, speed: float, start: float, bound: float):
+        self.speed, self.start, self.bound = speed, start, bound
+
+    def poses(self, t):
+        from plyteam.core.checks.clearance.bodies import Poses
+
+        n = len(t)
+        centre = np.zeros((n, 1, 3))
+        centre[:, 0, 0] = self.start + self.speed * np.asarray(t)
+        return Poses(centre, np.broadcast_to(np.eye(3), (n, 1, 3, 3)).copy(), np.full((n, 1, 3), 0.05))
+
+    def speeds(self, a):
+        return np.full((len(a), 1), self.bound)
+
+
+def _wall():
+    from plyteam.core.checks.clearance.bodies import Poses
+    from plyteam.core.checks.clearance.sweep import Fixed
+
+    return Fixed(Poses(np.zeros((1, 1, 3)), np.eye(3)[None, None], np.array([[[0.05, 0.5, 0.5]]])), ("wall",))
+
+
+def test_the_batched_sweep_catches_the_tunnel_and_a_bound_20x_too_low_misses_it():
+    from plyteam.core.checks.clearance.sweep import sweep
+
+    # the tunnelling cube above (5 m/s from x = -0.6 m): touching the wall from 0.1 to 0.14 s
+    res = sweep(_Flying(5.0, -0.6, 5.0), _wall(), 0.0, 1.0)
+    assert res.contacts, "the batched check missed the wall"
+    t0, t1, parts = res.contacts[0]
+    assert t0 == pytest.approx(0.1, abs=0.021) and t1 == pytest.approx(0.14, abs=0.021)
+    assert parts == ["cube/wall"]
+    assert res.min_d == 0.0
+    # the bound claimed 20x too low: the intervals are "proven" over the wall
+    low = sweep(_Flying(5.0, -0.6, 0.25), _wall(), 0.0, 1.0)
+    assert not low.contacts
+
+
+def test_the_batched_sweep_brackets_a_pass_at_a_known_distance():
+    from plyteam.core.checks.clearance.sweep import sweep
+
+    # the cube 0.1 m wide flying at 2 m/s along x, 0.687 m beside the wall's centre plane in y: its face
+    # at y = 0.637, the wall's at 0.5, so 0.137 m at its closest (worked out by hand), while it is over it
+    side = _Flying(2.0, -1.0, 2.0)
+    poses = side.poses
+
+    def shifted(t):
+        p = poses(t)
+        p.centre[:, 0, 1] = 0.687
+        return p
+
+    side.poses = shifted
+    res = sweep(side, _wall(), 0.0, 1.0)
+    assert not res.contacts
+    assert res.min_d == pytest.approx(0.137, abs=1e-3)
+    assert 0.137 - 1e-3 - 1e-9 <= res.lower_bound <= 0.137 + 1e-9
+
+
+def test_the_robots_boxes_at_many_instants_equal_the_one_instant_frames():
+    from plyteam.core.checks.clearance.bodies import RobotBodies, frames_at
+    from plyteam.core.motion.layout import load_layout
+    from plyteam.core.motion.trajectory import trajectories
+
+    plan = Path(__file__).resolve().parent / "data" / "kr210_cell" / "table_handshake.plan.json"
+    layout = load_layout(plan, cloth=False)
+    for traj in trajectories(layout, 24, 20).values():
+        bodies = RobotBodies.of(traj)
+        t = np.append(np.random.default_rng(2).uniform(-1, traj.times[-1] + 1, 40), traj.times[:5])
+        one = np.array([bodies._plan.frames(traj, x) for x in t])
+        assert np.abs(frames_at(bodies, t) - one).max() < 1e-9

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ...motion.kinematics import AXES
 from ...motion.rig import (
     BEAM_HALF_M,
     PAD_M,
@@ -250,3 +251,142 @@ class _FramePlan:
 
 def _count(plan: _FramePlan) -> int:
     return len(plan.links) + len(plan.base) + 1 + len(plan.mast) + sum(len(s) for s in plan.segments)
+
+
+@dataclass(frozen=True, eq=False)
+class Poses:
+    """Boxes at many instants: centres (n, P, 3), axes (n, P, 3, 3) with unit columns, half extents
+    (n, P, 3); a fixed side has n = 1 (it broadcasts)."""
+
+    centre: np.ndarray
+    axes: np.ndarray
+    half: np.ndarray
+
+    @classmethod
+    def of(cls, lo: np.ndarray, hi: np.ndarray, frames: np.ndarray) -> Poses:
+        """Boxes ``lo``..``hi`` (P, 3) in ``frames`` (n, P, 4, 4; a frame may scale its axes)."""
+        cols = frames[..., :3, :3]
+        centre = np.einsum("npij,pj->npi", cols, (lo + hi) / 2) + frames[..., :3, 3]
+        scale = np.linalg.norm(cols, axis=-2)  # (n, P, 3)
+        return cls(centre, cols / scale[..., None, :], (hi - lo) / 2 * scale)
+
+    @property
+    def radius(self) -> np.ndarray:
+        return np.linalg.norm(self.half, axis=-1)
+
+    def boxes(self, n: np.ndarray, p: np.ndarray) -> Boxes:
+        """The boxes (instant n[k], primitive p[k]) as one flat :class:`Boxes`."""
+        n = np.minimum(n, len(self.centre) - 1)  # a fixed side: its one instant
+        return Boxes(self.centre[n, p], self.axes[n, p], self.half[n, p])
+
+
+def _rot(axis: str, q: np.ndarray) -> np.ndarray:
+    """(n, 3, 3) turns about a coordinate axis (``core.motion.kinematics.rot`` for many angles)."""
+    c, s = np.cos(q), np.sin(q)
+    o, z = np.ones_like(q), np.zeros_like(q)
+    if axis == "x":
+        rows = [[o, z, z], [z, c, -s], [z, s, c]]
+    elif axis == "y":
+        rows = [[c, z, s], [z, o, z], [-s, z, c]]
+    else:
+        rows = [[c, -s, z], [s, c, z], [z, z, o]]
+    return np.moveaxis(np.array(rows), (0, 1), (-2, -1))
+
+
+def _rotations(quat: np.ndarray) -> np.ndarray:
+    """(n, 3, 3) of quaternions (n, 4) w, x, y, z, normalised first (``core.motion.rig.rotation_of``)."""
+    w, x, y, z = np.moveaxis(quat / np.linalg.norm(quat, axis=-1, keepdims=True), -1, 0)
+    rows = [
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ]
+    return np.moveaxis(np.array(rows), (0, 1), (-2, -1))
+
+
+def states(traj: Trajectory, t: np.ndarray):
+    """The channels at every instant of ``t`` (n,): :meth:`Trajectory.state` for many instants
+    (linear between keys, held outside them); carriage (n,), q (n, 6), loc, quat, spread, bend."""
+    times = traj.times
+    t = np.asarray(t, float)
+    if len(times) == 1:
+        k, u = np.zeros(len(t), int), np.zeros(len(t))
+    else:
+        k = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2)
+        u = np.clip((t - times[k]) / (times[k + 1] - times[k]), 0.0, 1.0)
+    j = np.minimum(k + 1, len(times) - 1)
+
+    def lerp(a: np.ndarray) -> np.ndarray:
+        uu = u.reshape((-1,) + (1,) * (a.ndim - 1))
+        return (1 - uu) * a[k] + uu * a[j]
+
+    return (
+        lerp(traj.carriage),
+        lerp(traj.q),
+        lerp(traj.loc),
+        lerp(traj.quat),
+        lerp(traj.spread),
+        lerp(traj.bend),
+    )
+
+
+def frames_at(bodies: RobotBodies, t: np.ndarray) -> np.ndarray:
+    """(n, P, 4, 4) every box's frame at every instant of ``t``: :meth:`_FramePlan.frames` with the
+    instants as one more array axis (one numpy call per joint and pad segment, not per instant)."""
+    traj, plan = bodies.traj, bodies._plan
+    carriage, q, loc, quat, spread, bend = states(traj, t)
+    n = len(t)
+    base = np.broadcast_to(traj.robot.base_matrix(0.0), (n, 4, 4)).copy()
+    robot = traj.robot
+    base[:, :3, 3] += np.outer(carriage, robot.axis_dir)
+    pivots = joint_pivots(traj.geom)
+    m = base
+    links = np.empty((n, 6, 4, 4))
+    for i, (axis, p) in enumerate(zip(AXES, pivots, strict=True)):
+        tr = np.zeros((n, 4, 4))
+        r = _rot(axis, q[:, i])
+        tr[:, :3, :3] = r
+        tr[:, :3, 3] = p - r @ p
+        tr[:, 3, 3] = 1.0
+        m = m @ tr
+        links[:, i] = m
+    out = np.empty((n, _count(plan), 4, 4))
+    out[:, plan.links] = links
+    out[:, plan.base] = base[:, None]
+    flange = links[:, 5] @ plan.flange
+    scale = np.ones((n, 4))
+    scale[:, 1] = spread / BEAM_HALF_M
+    out[:, plan.beam] = flange * scale[:, None, :]
+    for g, segs in enumerate(plan.segments):
+        local = np.zeros((n, 4, 4))
+        local[:, :3, :3] = _rotations(quat[:, g])
+        local[:, :3, 3] = loc[:, g]
+        local[:, 3, 3] = 1.0
+        contact = flange @ local
+        out[:, plan.mast[g]] = contact
+        for box, parent, offset, length in segs:
+            if parent < 0:
+                out[:, box] = contact
+                continue
+            a = bend[:, g] * length
+            c, s = np.cos(a), np.sin(a)
+            seg = np.zeros((n, 4, 4))
+            seg[:, 0, 0], seg[:, 0, 2], seg[:, 0, 3] = c, s, offset
+            seg[:, 1, 1] = 1.0
+            seg[:, 2, 0], seg[:, 2, 2] = -s, c
+            seg[:, 3, 3] = 1.0
+            out[:, box] = out[:, parent] @ seg
+    return out
+
+
+def poses_at(bodies: RobotBodies, t: np.ndarray) -> Poses:
+    """Every box of the robot at every instant of ``t`` (world)."""
+    return Poses.of(bodies.lo, bodies.hi, frames_at(bodies, np.asarray(t, float)))
+
+
+def segment_speeds(bodies: RobotBodies, common: bool = True) -> np.ndarray:
+    """(K - 1, P) :meth:`RobotBodies.speeds` of every segment, computed once."""
+    k = max(len(bodies.traj.times) - 1, 0)
+    if k == 0:
+        return np.zeros((0, len(bodies.names)))
+    return np.array([bodies.speeds_cached(i, common) for i in range(k)])
