@@ -280,3 +280,53 @@ def test_the_robots_boxes_at_many_instants_equal_the_one_instant_frames():
         t = np.append(np.random.default_rng(2).uniform(-1, traj.times[-1] + 1, 40), traj.times[:5])
         one = np.array([bodies._plan.frames(traj, x) for x in t])
         assert np.abs(frames_at(bodies, t) - one).max() < 1e-9
+
+
+def test_a_pass_closer_than_the_safety_distance_is_reported_where_it_is_closer():
+    from plyteam.core.checks.clearance.sweep import sweep
+
+    # the pass above (0.137 m at its closest) against a safety distance of 0.2 m: the gap is
+    # sqrt(dx² + 0.137²) with dx = |x| - 0.1 (the two half widths), below 0.2 m while |x| < 0.1 +
+    # sqrt(0.2² - 0.137²) = 0.2457 m, x = -1 + 2t: from t = 0.3771 s to 0.6229 s (by hand)
+    side = _Flying(2.0, -1.0, 2.0)
+    poses = side.poses
+
+    def shifted(t):
+        p = poses(t)
+        p.centre[:, 0, 1] = 0.687
+        return p
+
+    side.poses = shifted
+    res = sweep(side, _wall(), 0.0, 1.0, threshold=0.2)
+    assert len(res.contacts) == 1
+    t0, t1, parts = res.contacts[0]
+    assert t0 == pytest.approx(0.3771, abs=0.021) and t1 == pytest.approx(0.6229, abs=0.021)
+    assert parts == ["cube/wall"]
+    # farther than the safety distance everywhere: nothing
+    assert not sweep(side, _wall(), 0.0, 1.0, threshold=0.13).contacts
+
+
+def test_the_safety_distance_holds_where_the_workspace_model_applies_it():
+    from plyteam.core.checks.clearance.check import safety_windows
+
+    def act(kind, ply, robots, t0, t1, option=0):
+        return {"kind": kind, "ply": ply, "option": option, "robots": robots, "start_s": t0, "end_s": t1}
+
+    plan = {
+        "robots": ["R1", "R2"],
+        "actions": [
+            # a team ply: both robots carry it, then return on their own: no safety distance between them
+            act("pick", "P1", ["R1", "R2"], 0, 5),
+            act("place", "P1", ["R1", "R2"], 5, 20),
+            act("return", "P1", ["R1"], 20, 26),
+            act("return", "P1", ["R2"], 20, 28),
+            # R1 alone on P2 (30-60 s), R2 alone on P3 (50-80 s): both at work from 50 to 60 s
+            act("pick", "P2", ["R1"], 30, 35),
+            act("place", "P2", ["R1"], 35, 52),
+            act("return", "P2", ["R1"], 52, 60),
+            act("pick", "P3", ["R2"], 50, 55),
+            act("place", "P3", ["R2"], 55, 70),
+            act("return", "P3", ["R2"], 70, 80),
+        ],
+    }
+    assert safety_windows(plan, "R1", "R2") == [(50.0, 60.0)]

@@ -15,6 +15,7 @@ extremes and each segment's rate is constant). The report has the shape the veri
 from __future__ import annotations
 
 import json
+import math
 import tempfile
 import time
 from pathlib import Path
@@ -75,6 +76,58 @@ def _sides(
             )
         )
     return pairs
+
+
+def safety_windows(plan: dict[str, Any], a: str, b: str) -> list[tuple[float, float]]:
+    """Where the cell's safety distance holds between robots ``a`` and ``b``: as the workspace model
+    (core.checks.workspace) applies it, while both work on plies of options that leave the other robot
+    out (hold, transport, drape, return); not while one waits at the table, and not between the robots
+    of a team carrying one ply together (or returning from it)."""
+    robots = len(plan.get("robots", ()))
+    team = {
+        (x["ply"], x.get("option"))
+        for x in plan["actions"]
+        if x["kind"] in ("pick", "place") and len(x["robots"]) >= robots
+    }
+
+    def busy(r: str) -> list[tuple[float, float]]:
+        spans: dict[str, list[float]] = {}
+        for x in plan["actions"]:
+            if r in x["robots"] and x.get("ply") is not None and (x["ply"], x.get("option")) not in team:
+                lo, hi = spans.setdefault(x["ply"], [math.inf, -math.inf])
+                spans[x["ply"]] = [min(lo, float(x["start_s"])), max(hi, float(x["end_s"]))]
+        return sorted((lo, hi) for lo, hi in spans.values())
+
+    out = []
+    for x0, x1 in busy(a):
+        for y0, y1 in busy(b):
+            lo, hi = max(x0, y0), min(x1, y1)
+            if hi > lo:
+                out.append((lo, hi))
+    out.sort()
+    merged: list[list[float]] = []
+    for lo, hi in out:
+        if merged and lo <= merged[-1][1]:
+            merged[-1][1] = max(merged[-1][1], hi)
+        else:
+            merged.append([lo, hi])
+    return [(lo, hi) for lo, hi in merged]
+
+
+def _pieces(windows: list[tuple[float, float]], end: float, safety: float, threshold: float):
+    """The range 0..end cut at the windows: (t0, t1, threshold, in a window)."""
+    out, t = [], 0.0
+    for lo, hi in windows:
+        lo, hi = max(lo, 0.0), min(hi, end)
+        if hi <= lo:
+            continue
+        if lo > t:
+            out.append((t, lo, threshold, False))
+        out.append((lo, hi, max(safety, threshold), True))
+        t = hi
+    if t < end or not out:
+        out.append((t, end, threshold, False))
+    return out
 
 
 def limits(layout: Layout, bodies: dict[str, RobotBodies]) -> list[dict[str, Any]]:
@@ -139,20 +192,43 @@ def check_layout(
     end = (1 + int(round(float(layout.plan["makespan_s"]) / spf)) + 6 - 1) * spf  # the scene's last frame
     collisions, self_contacts, clearance = [], [], []
     evaluations = 0
+    safety_m = _safety_m(layout)
+    safety: list[dict[str, Any]] = []
     for between, a, b in _sides(layout, bodies):
-        res = sweep.sweep(a, b, 0.0, end, threshold_m)
-        evaluations += res.evaluations
+        robots = between[1] not in (SELF, "table", "tool")
+        windows = safety_windows(layout.plan, *between) if robots and safety_m > 0 else []
+        pieces = _pieces(windows, end, safety_m, threshold_m)
+        runs = [(sweep.sweep(a, b, t0, t1, thr), t0, t1, thr, win) for t0, t1, thr, win in pieces]
+        res = min((r for r, *_ in runs), key=lambda r: r.min_d)
+        evaluations += sum(r.evaluations for r, *_ in runs)
         clearance.append(
             {
                 "between": list(between),
                 "min_mm": round(1000 * res.min_d, 1),
-                "lower_bound_mm": round(1000 * max(res.lower_bound, 0.0), 1),
+                "lower_bound_mm": round(1000 * max(min(r.lower_bound for r, *_ in runs), 0.0), 1),
                 "time_s": round(res.min_t, 3),
                 "parts": [p for p in res.parts if p],
-                "evaluations": res.evaluations,
+                "evaluations": sum(r.evaluations for r, *_ in runs),
             }
         )
-        for t0, t1, parts in res.contacts:
+        contacts = []
+        for r, _t0, _t1, thr, win in runs:
+            if win and thr > threshold_m:
+                for t0, t1, parts in r.contacts:
+                    safety.append(
+                        {
+                            "between": list(between),
+                            "time_s": [round(t0, 3), round(t1, 3)],
+                            "parts_seen": parts[:12],
+                            "min_mm": round(1000 * r.min_d, 1),
+                            "safety_mm": round(1000 * safety_m, 1),
+                        }
+                    )
+                if r.min_d <= threshold_m:  # touching too, somewhere in these ranges
+                    contacts += r.contacts
+            else:
+                contacts += r.contacts
+        for t0, t1, parts in contacts:
             if between[1] == SELF:
                 self_contacts.append(
                     {"robot": between[0], "time_s": [round(t0, 3), round(t1, 3)], "parts_seen": parts[:12]}
@@ -169,7 +245,7 @@ def check_layout(
     return {
         "schema": SCHEMA,
         "plan": str(layout.plan_path),
-        "method": "conservative advancement on the rig's boxes (docs/safety.md)",
+        "method": "conservative advancement on the rig's boxes, certified per interval (docs/safety.md)",
         "fps": opts.fps,
         "time_scale": opts.time_scale,
         "threshold_mm": round(1000 * threshold_m, 3),
@@ -181,9 +257,22 @@ def check_layout(
         "self_contacts": self_contacts,
         "clearance": clearance,
         "limits": lim,
-        "ok": not collisions and not self_contacts and not lim,
+        "safety_distance_mm": round(1000 * safety_m, 1),
+        #: robot-robot clearance below the cell's safety distance where the workspace model applies it
+        "safety": safety,
+        "ok": not collisions and not self_contacts and not lim and not safety,
         "timings_s": {"total_s": round(time.perf_counter() - t_start, 3)},
     }
+
+
+def _safety_m(layout: Layout) -> float:
+    """The cell's ``safety_distance_mm`` (m)."""
+    from ...inputs.cell import load_cell
+
+    path = layout.document.resolve(layout.plan_path, "cell")
+    if path is None:
+        return 0.0
+    return float(load_cell(path).safety_distance_mm) / 1000
 
 
 def check_plan(
