@@ -39,8 +39,9 @@ def _plan(tmp_path: Path, *flags: str, book: Path = BOOK, no_bpy: bool = False) 
     return load_plan(out), proc.stdout + proc.stderr  # load_plan checks the schema
 
 
-def test_without_bpy_the_default_plan_respects_workspaces_and_says_the_check_did_not_run(tmp_path):
-    doc, console = _plan(tmp_path, book=SAMPLE, no_bpy=True)
+def test_without_bpy_the_blender_check_does_not_run_and_the_plan_says_so(tmp_path):
+    # the Blender motion check asked for on a machine without bpy (the default check runs without it)
+    doc, console = _plan(tmp_path, "--motion-check", "blender", book=SAMPLE, no_bpy=True)
     checks = doc["checks"]
     assert checks["spatial_conflicts"]["workspace_model"] is True  # planned around the arms' workspaces
     assert checks["spatial_conflicts"]["ok"] is True
@@ -120,6 +121,16 @@ def test_the_continuous_motion_check_verifies_without_bpy(tmp_path):
     assert motion["outcome"] == "clean" and motion["verified"] is True, motion
     assert doc["planner"]["verify"]["check"].startswith("conservative advancement")
     assert doc["checks"]["safety"]["verified"] is True
+    assert "NOT VERIFIED" not in console
+
+
+def test_the_default_plan_runs_the_continuous_check_without_bpy(tmp_path):
+    """The default motion check is the continuous one: a plan made without Blender's module is verified,
+    and names the check that ran."""
+    doc, console = _plan(tmp_path, no_bpy=True)
+    motion = doc["checks"]["motion"]
+    assert motion["outcome"] == "clean" and motion["verified"] is True, motion
+    assert doc["planner"]["verify"]["check"].startswith("conservative advancement")
     assert "NOT VERIFIED" not in console
 
 

@@ -36,9 +36,9 @@ class PlanRequest:
     #: the closed loop with the motion check (core.planning.verify)
     verify: bool = True
     verify_iterations: int = DEFAULT_VERIFY_ITERATIONS
-    #: which motion check the loop runs: ``blender`` (the rigs in a Blender child, sampled) or
-    #: ``continuous`` (core.checks.clearance in this process: no bpy, no gap between samples)
-    motion_check: str = "blender"
+    #: which motion check the loop runs: ``continuous`` (core.checks.clearance in this process: no bpy,
+    #: no gap between samples; the default) or ``blender`` (the rigs in a Blender child, sampled)
+    motion_check: str = "continuous"
     #: how to start the motion check's child (the add-on passes Blender's own executable); empty: this
     #: Python with bpy as a module (core.planning.verify.batch_prefix)
     motion_prefix: tuple[str, ...] = ()

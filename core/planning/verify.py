@@ -230,15 +230,28 @@ def motion_child(doc: dict[str, Any], plan_path: Path, prefix: list[str] | None 
 
 def clearance_check(doc: dict[str, Any], plan_path: Path) -> dict[str, Any]:
     """The continuous clearance check in this process, no Blender child (core.checks.clearance;
-    docs/safety.md): the same report keys (``collisions``, ``self_contacts``, ``sample_s``)."""
+    docs/safety.md): the same report keys (``collisions``, ``self_contacts``, ``sample_s``). A clearance
+    between the robots below the cell's safety distance, where the workspace model applies it
+    (``safety``), is a collision to the loop: it is re-planned on the same way."""
     from ..checks.clearance.check import clearance_check as check
 
-    return check(doc, plan_path)
+    report = check(doc, plan_path)
+    report["collisions"] = report["collisions"] + [
+        {
+            "between": s["between"],
+            "time_s": s["time_s"],
+            "parts_seen": s["parts_seen"],
+            "safety_mm": s["safety_mm"],
+        }
+        for s in report.get("safety", [])
+    ]
+    return report
 
 
-#: the checks verify_loop can run, by name (``plyteam plan --motion-check``); ``blender`` is the default
+#: the checks verify_loop can run, by name (``plyteam plan --motion-check``); ``continuous`` is the
+#: default: proven between evaluations, fast enough for the loop, and no bpy needed
 CHECKS: dict[str, Check] = {"blender": motion_child, "continuous": clearance_check}
-DEFAULT_CHECK = "blender"
+DEFAULT_CHECK = "continuous"
 
 
 def _collision_json(m: Mapped) -> dict[str, Any]:

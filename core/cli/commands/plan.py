@@ -62,10 +62,10 @@ def add_model_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--motion-check",
         choices=("blender", "continuous"),
-        default="blender",
-        help="the motion check the loop runs: blender (the rigs in a Blender child, sampled every "
-        "0.21 s; default) or continuous (core.checks.clearance in this process: no bpy, clearance "
-        "proved between evaluations by conservative advancement; docs/safety.md)",
+        default="continuous",
+        help="the motion check the loop runs: continuous (core.checks.clearance in this process: no bpy, "
+        "clearance proved between evaluations; default; docs/safety.md) or blender (the rigs in a "
+        "Blender child, sampled every 0.21 s)",
     )
     p.add_argument(
         "--verify-iterations",
@@ -200,7 +200,7 @@ def request_of(args: argparse.Namespace, **outputs: Any) -> PlanRequest:
         workspace_model=args.workspace_model,
         verify=args.verify,
         verify_iterations=args.verify_iterations,
-        motion_check=getattr(args, "motion_check", "blender"),
+        motion_check=getattr(args, "motion_check", "continuous"),
         two_per_trip=args.two_per_trip,
         plybook_path=args.plybook,
         cell_path=args.cell,
