@@ -121,13 +121,13 @@ def test_options_held_as_a_dataclass_start_the_same_child():
 
 
 def test_quick_is_a_coarse_smoke_test_and_few_plies_keeps_the_calibrated_cloth():
-    """--quick (issue 22): two plies and a cloth 5x coarser in mesh and step (25 x 5 = 125x fewer
-    vertex-steps per process second), 1 s settling, 160x90 at 12 fps, 40x, no render processes; it
+    """--quick (issue 22): two plies and a cloth 6.25x coarser in mesh and 5x in step (6.25^2 x 5 = 195x
+    fewer vertex-steps per process second), 1 s settling, 160x90 at 6 fps, 40x, no render processes; it
     says its cloth is not calibrated. --few-plies is what --quick was: two plies, 320x180, the cloth
     as calibrated (20 mm, 20 ms)."""
     q = SimOptions(quick=True).effective()
-    assert (q.max_plies, q.resolution, q.fps, q.time_scale) == (2, (160, 90), 12, 40.0)
-    assert (q.ply_resolution_mm, q.step_s, q.settle_s, q.workers) == (100.0, 0.1, 1.0, 1)
+    assert (q.max_plies, q.resolution, q.fps, q.time_scale) == (2, (160, 90), 6, 40.0)
+    assert (q.ply_resolution_mm, q.step_s, q.settle_s, q.workers) == (125.0, 0.1, 1.0, 1)
     assert not SimOptions(quick=True).cloth_calibrated and not q.cloth_calibrated
     assert q.effective() == q  # applied twice, the same (the pipeline and the job graph both apply it)
     f = SimOptions(few_plies=True).effective()
@@ -136,9 +136,9 @@ def test_quick_is_a_coarse_smoke_test_and_few_plies_keeps_the_calibrated_cloth()
     assert f.cloth_calibrated and SimOptions().cloth_calibrated
     assert not SimOptions(ply_resolution_mm=40.0).cloth_calibrated
     assert not SimOptions(step_s=0.04).cloth_calibrated and SimOptions(step_s=0.005).cloth_calibrated
-    # a smaller request stays: one ply, 6 fps
-    small = SimOptions(quick=True, max_plies=1, fps=6).effective()
-    assert (small.max_plies, small.fps) == (1, 6)
+    # a smaller request stays: one ply, 4 fps
+    small = SimOptions(quick=True, max_plies=1, fps=4).effective()
+    assert (small.max_plies, small.fps) == (1, 4)
     args = _cli().parse_args(["p.json", "--few-plies"])
     assert sim_options.from_args(args) == SimOptions(few_plies=True)
     assert "--few-plies" in sim_options.child_argv(args)

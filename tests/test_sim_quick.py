@@ -1,7 +1,7 @@
 """``plyteam simulate --quick``: a smoke test of the whole path on a coarse cloth that says so (issue 22).
 
-The numbers are worked out from the options by hand: 12 fps at 40× is 3.33 s of process time a frame,
-in steps of at most 0.1 s: 34 solver steps a frame; the ply remeshed at 100 mm (mean edge near it, not
+The numbers are worked out from the options by hand: 6 fps at 40× is 6.67 s of process time a frame,
+in steps of at most 0.1 s: 67 solver steps a frame; the ply remeshed at 125 mm (mean edge near it, not
 the calibrated 20 mm).
 """
 
@@ -33,8 +33,32 @@ def test_quick_runs_the_path_on_a_coarse_cloth_and_says_it_is_not_calibrated(tmp
     assert r.returncode in (0, 1), r.stderr[-800:]
     assert "the cloth is NOT the calibrated one" in r.stdout
     doc = json.loads((tmp_path / "simulation.json").read_text())
-    assert doc["cloth_calibrated"] is False and doc["fps"] == 12 and doc["time_scale"] == 40.0
+    assert doc["cloth_calibrated"] is False and doc["fps"] == 6 and doc["time_scale"] == 40.0
     cloth = doc["plies"]["P22"]["cloth"]
-    assert cloth["steps_per_frame"] == 34
-    assert 80.0 <= cloth["mean_edge_mm"] <= 120.0, cloth
+    assert cloth["steps_per_frame"] == 67
+    assert 100.0 <= cloth["mean_edge_mm"] <= 150.0, cloth
     assert doc["timings_s"]["render_workers"] == 1 and out.stat().st_size > 0
+
+
+def test_quick_probes_opengl_beside_the_build_and_only_quick_does():
+    """The OpenGL probe (a Blender start of its own) runs in a thread while the scene builds; leaving the
+    block waits for it, so its answer is cached for the render and no probe process outlives the run."""
+    import threading
+
+    from plyteam.core.model.sim_options import SimOptions
+    from plyteam.plyteam_addon.render import video
+    from plyteam.plyteam_addon.sim.pipeline import probe_beside
+
+    video.opengl_available.cache_clear()
+    with probe_beside(SimOptions(few_plies=True), "v.avi"):
+        assert not any(t.name == "opengl-probe" for t in threading.enumerate())
+    assert video.opengl_available.cache_info().currsize == 0  # the calibrated paths probe at the render
+    with probe_beside(SimOptions(quick=True), None):
+        pass
+    assert video.opengl_available.cache_info().currsize == 0  # no video, no probe
+    with probe_beside(SimOptions(quick=True), "v.avi") as probed:
+        assert any(t.name == "opengl-probe" for t in threading.enumerate())
+        probed()
+        assert video.opengl_available.cache_info().currsize == 1
+    assert not any(t.name == "opengl-probe" for t in threading.enumerate())
+    video.opengl_available.cache_clear()

@@ -96,7 +96,7 @@ class SimOptions:
     def effective(self) -> SimOptions:
         """``few_plies``: 320×180, at most 2 plies, the calibrated cloth. ``quick``: a smoke test of the
         whole path, not of the physics: 2 plies, a coarse cloth (remeshed at ``QUICK_PLY_RESOLUTION_MM``,
-        steps of ``QUICK_STEP_S``: 10× fewer vertex-steps than the calibrated 20 mm / 20 ms, whose
+        steps of ``QUICK_STEP_S``: about 35× fewer vertex-steps than the calibrated 20 mm / 20 ms, whose
         constants do not hold there), ``QUICK_SETTLE_S`` of settling, a small video of few frames
         rendered in this process (measured: docs/simulation.md, *Quick path*)."""
         if not (self.quick or self.few_plies):
@@ -133,14 +133,16 @@ class SimOptions:
 #: the cloth's calibration (the defaults of ``SimOptions``; docs/simulation.md, Plies)
 CALIBRATED_PLY_RESOLUTION_MM = 20.0
 CALIBRATED_STEP_S = 0.02
-#: ``--quick``: 5× the edge (25× fewer vertices), 5× the step (stable there: a smoke run of the sample's
-#: first two plies lands them 11-28 mm RMS off, no blow-up); a video of 160×90 at 12 fps, 40× faster
-#: than the process, rendered without farm processes (each costs a Blender start and a .blend)
-QUICK_PLY_RESOLUTION_MM = 100.0
+#: ``--quick``: 6.25× the edge (about 40× fewer vertices), 5× the step (stable there: a smoke run of the
+#: sample's first two plies lands them 17-36 mm RMS off, no blow-up; at 150 mm 19-56 mm, at 200 mm P01
+#: folds, 490 mm off); a video of 160×90 at 6 fps (19 frames on the sample: the render and the per-frame
+#: work halve against 12 fps), 40× faster than the process, rendered without farm processes (each costs
+#: a Blender start and a .blend). Measured: docs/simulation.md, *Quick path*
+QUICK_PLY_RESOLUTION_MM = 125.0
 QUICK_STEP_S = 0.1
 QUICK_SETTLE_S = 1.0
 QUICK_RESOLUTION = (160, 90)
-QUICK_FPS = 12
+QUICK_FPS = 6
 QUICK_TIME_SCALE = 40.0
 
 
@@ -166,8 +168,8 @@ OPTIONS: tuple[Option, ...] = (
     Option(
         "quick",
         "--quick",
-        "a smoke test: two plies, a coarse cloth that is NOT the calibrated one (100 mm, 100 ms steps, "
-        "1 s settling), a 160x90 video at 12 fps, 40x",
+        "a smoke test: two plies, a coarse cloth that is NOT the calibrated one (125 mm, 100 ms steps, "
+        "1 s settling), a 160x90 video at 6 fps, 40x; the plan is checked while Blender starts",
         bool,
     ),
     Option(

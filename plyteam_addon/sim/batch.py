@@ -31,6 +31,12 @@ def add_sim_arguments(p: argparse.ArgumentParser) -> None:
         "--no-checks", action="store_true", help="with --cache-dir: render only (a frame range job)"
     )
     p.add_argument(
+        "--await-plan-check",
+        action="store_true",
+        help="publish the outputs only after reading 'ok' on stdin (plyteam simulate --quick checks the "
+        "plan while this runs)",
+    )
+    p.add_argument(
         "--failed-plies",
         default="",
         metavar="P1,P2",
@@ -121,6 +127,13 @@ def summary_lines(doc: SimulationReport) -> list[str]:
     return lines + uncalibrated_line(doc)
 
 
+def await_plan_check() -> None:
+    """Block until the parent's plan check passed (``ok`` on stdin); anything else, or the parent gone
+    (end of stdin), leaves the transaction and so writes nothing."""
+    if sys.stdin.readline().strip() != "ok":
+        raise PlyteamError("the plan check did not pass; no video written")
+
+
 def run(argv: list[str]) -> int:
     p = argparse.ArgumentParser(prog="plyteam-simulate", description=__doc__)
     p.add_argument("plan")
@@ -158,6 +171,8 @@ def run(argv: list[str]) -> int:
                 cache_dir=args.cache_dir,
                 failed=tuple(p for p in args.failed_plies.split(",") if p),
             )
+            if args.await_plan_check:
+                await_plan_check()
     except PlyteamError as exc:
         print(f"plyteam simulate: error: {exc}", file=sys.stderr)
         return 2

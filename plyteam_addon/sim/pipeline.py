@@ -7,9 +7,11 @@ runs all of it. ``progress`` callbacks receive ``(fraction, message)``.
 
 from __future__ import annotations
 
+import contextlib
 import sys
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -25,7 +27,7 @@ from ...core.model.sim_options import SimOptions
 from ...core.motion.kinematics import ArmGeometry
 from ...core.motion.layout import Layout, load_layout
 from ...core.motion.timeline import ply_events, robot_waypoints
-from ..render import farm
+from ..render import farm, video
 from ..render.video import configure, render_video
 from . import caches, cell_scene, checks, plies, press, rigs
 
@@ -391,6 +393,23 @@ def render_from_caches(
     return str(Path(out_video).resolve())
 
 
+@contextlib.contextmanager
+def probe_beside(options: SimOptions | None, out_video: str | Path | None) -> Iterator[Callable[[], None]]:
+    """``quick``: the OpenGL probe (a Blender start of its own, :func:`video.opengl_available`) runs in
+    a thread while this process builds and bakes, not before the render; yields the wait for it. The
+    thread is joined on the way out in any case, so no probe process outlives the run."""
+    opts = options or SimOptions()
+    if out_video is None or not opts.quick or opts.engine != sim_options.RenderEngine.WORKBENCH:
+        yield lambda: None
+        return
+    probe = threading.Thread(target=video.opengl_available, name="opengl-probe", daemon=True)
+    probe.start()
+    try:
+        yield probe.join
+    finally:
+        probe.join()
+
+
 def simulate(
     plan_path: str | Path,
     *,
@@ -421,31 +440,33 @@ def simulate(
         return lambda f, m: progress(lo + (hi - lo) * f, m)
 
     split = 0.45 if out_video else 0.95
-    if info is None or not info.baked:
-        try:
-            info = build_scene(plan_path, options, stage(0.0, 0.1))
-        except BaseException:
+    with probe_beside(options, out_video) as probed:
+        if info is None or not info.baked:
+            try:
+                info = build_scene(plan_path, options, stage(0.0, 0.1))
+            except BaseException:
+                if built is not None:
+                    built(None)
+                raise
             if built is not None:
-                built(None)
-            raise
-        if built is not None:
-            built(info)
-        if cache_dir is not None:
-            _replay_caches(info, cache_dir, failed)
-        bake(info, stage(0.1, split))
-    doc = run_checks(info)
-    if out_video is not None:
-        render(info, out_video, stage(split, 0.98))
-        doc = replace(doc, video=str(Path(out_video).resolve()), timings_s=_timings(info))
-    if heatmap is not None:
-        from ..render.heatmap import write_heatmap
+                built(info)
+            if cache_dir is not None:
+                _replay_caches(info, cache_dir, failed)
+            bake(info, stage(0.1, split))
+        doc = run_checks(info)
+        if out_video is not None:
+            probed()  # its answer is cached: render's configure does not probe again
+            render(info, out_video, stage(split, 0.98))
+            doc = replace(doc, video=str(Path(out_video).resolve()), timings_s=_timings(info))
+        if heatmap is not None:
+            from ..render.heatmap import write_heatmap
 
-        doc = replace(doc, heatmap=str(write_heatmap(info, doc, heatmap).resolve()))
-    if blend is not None:
-        save_blend(info, blend)
-        doc = replace(doc, blend=str(Path(blend).resolve()))
-    if report is not None:
-        write_report(report, doc)
+            doc = replace(doc, heatmap=str(write_heatmap(info, doc, heatmap).resolve()))
+        if blend is not None:
+            save_blend(info, blend)
+            doc = replace(doc, blend=str(Path(blend).resolve()))
+        if report is not None:
+            write_report(report, doc)
     _note(progress, 1.0, "simulation done" + (" — FLAGGED" if doc.flagged else ""))
     return doc
 

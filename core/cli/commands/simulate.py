@@ -126,21 +126,29 @@ def run(args: argparse.Namespace) -> int:
     if args.out and Path(args.out).suffix.lower() != ".avi":
         raise InputError(f"{args.out}: the video is written as AVI; use a .avi file name")
     check_options(args)
-    verify_plan(args)
-    if getattr(args, "jobs", False) or getattr(args, "scheduler", None):
+    jobs = getattr(args, "jobs", False) or getattr(args, "scheduler", None)
+    beside = (
+        getattr(args, "quick", False) and not jobs
+    )  # the smoke test checks the plan while its child starts Blender
+    if not beside:
+        verify_plan(args)
+    if jobs:
         from .simulate_jobs import run as run_jobs
 
         return run_jobs(args, lambda line: print(line, flush=True))
     # The child runs in its own session: Ctrl-C reaches only this process, which then stops the child
     # (Blender's renderer does not stop on SIGINT) and clears its temporary outputs.
     proc = subprocess.Popen(
-        child_command(args),
+        child_command(args) + (["--await-plan-check"] if beside else []),
+        stdin=subprocess.PIPE if beside else None,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,
         preexec_fn=children.die_with_parent,
     )
+    if beside:
+        check_beside(proc, args)
     report = None
     assert proc.stdout is not None
     try:
@@ -175,6 +183,23 @@ def run(args: argparse.Namespace) -> int:
         print(f"heatmap {Path(args.heatmap).resolve()}")
     assert report is not None  # child_failure: a child that succeeded printed its report
     return 0 if report.ok else 1
+
+
+def check_beside(proc: subprocess.Popen, args: argparse.Namespace) -> None:
+    """``--quick``: the plan check runs here while the child imports Blender and simulates; the child
+    publishes its outputs only once it reads the check's ``ok`` (a plan the check refuses: the child is
+    stopped, nothing is written, the check's one line is the error, as without ``--quick``)."""
+    assert proc.stdin is not None
+    try:
+        verify_plan(args)
+    except BaseException:
+        _stop(proc, (args.out, args.report, args.blend, args.heatmap))
+        raise
+    try:
+        proc.stdin.write("ok\n")
+        proc.stdin.close()
+    except OSError:  # the child already stopped: its own failure is reported below
+        pass
 
 
 def child_failure(code: int, err: str, report: SimulationReport | None) -> PlyteamError | None:
