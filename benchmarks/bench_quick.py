@@ -4,7 +4,9 @@ A smoke test of the whole path (plan check, scene, rigs, cloth, checks, video) t
 20 s on a quiet machine. The machine is shared, so the wall time is printed with the CPU time of the
 command and all its children (``getrusage(RUSAGE_CHILDREN)``) and the load average around the run:
 on a loaded machine the CPU time is the better measure of what the run costs. The plan is the sample's
-traditional one (no planner time). Writes the "quick" section of docs/performance.md.
+traditional one (no planner time). The plan check, which ``--quick`` runs in the parent while the
+Blender child starts, is also timed on its own in this process (``verify_plan``: CPU and wall), so
+the table shows what the overlap hides. Writes the "quick" section of docs/performance.md.
 
     .venv/bin/python benchmarks/bench_quick.py [--runs 3]
 """
@@ -62,6 +64,18 @@ def quick_run(plan: Path, out: Path) -> dict:
     }
 
 
+def check_alone(plan: Path) -> tuple[float, float]:
+    """The parent's plan check of ``plyteam simulate PLAN --quick``, alone: (wall s, CPU s)."""
+    from plyteam.core.cli.commands.simulate import add_arguments, verify_plan
+
+    p = argparse.ArgumentParser()
+    add_arguments(p)
+    args = p.parse_args([str(plan), "--quick"])
+    t0, c0 = time.perf_counter(), time.process_time()
+    verify_plan(args)
+    return time.perf_counter() - t0, time.process_time() - c0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--runs", type=int, default=3)
@@ -74,6 +88,8 @@ def main() -> int:
             check=True,
             capture_output=True,
         )
+        check_wall, check_cpu = check_alone(plan)
+        print(f"plan check alone: {check_wall:.1f} s wall, {check_cpu:.1f} s CPU", flush=True)
         rows = []
         for k in range(args.runs):
             out = Path(d) / f"run{k}"
@@ -91,9 +107,13 @@ def main() -> int:
             "## Quick path (`benchmarks/bench_quick.py`: `plyteam simulate --quick` on the sample)",
             "",
             f"{machine()}. The sample's traditional plan; `--quick`: the first two plies, a coarse cloth "
-            "(100 mm mesh, 100 ms steps, 1 s settling: not the calibrated one), 160×90 at 12 fps, 40×, "
-            f"rendered in the child. Target: ≤ {TARGET_S:.0f} s on a quiet machine; CPU = the command and "
-            "all its children (user + system), the measure that does not depend on the other engineers' load.",
+            "(125 mm mesh, 100 ms steps, 1 s settling: not the calibrated one), 160×90 at 6 fps, 40×, "
+            "rendered in the child; the plan check runs in the parent while the child starts Blender, the "
+            "OpenGL probe in a thread of the child while it builds and bakes. "
+            f"Target: ≤ {TARGET_S:.0f} s on a quiet machine; CPU = the command and "
+            "all its children (user + system), the measure that does not depend on the other engineers' load. "
+            f"The plan check alone (in the benchmark's process, before the runs): {check_wall:.1f} s wall, "
+            f"{check_cpu:.1f} s CPU.",
             "",
             "| run | load | wall s | CPU s | build s | bake s | render s | plies | frames | vertex-steps M | "
             "says not calibrated |",

@@ -1,8 +1,9 @@
 """``plyteam simulate --quick``: a smoke test of the whole path on a coarse cloth that says so (issue 22).
 
 The numbers are worked out from the options by hand: 6 fps at 40× is 6.67 s of process time a frame,
-in steps of at most 0.1 s: 67 solver steps a frame; the ply remeshed at 125 mm (mean edge near it, not
-the calibrated 20 mm).
+in steps of at most 0.1 s: 67 solver steps a frame; the ply remeshed at 125 mm: P22 is a 400 mm square,
+three to four edges a side (the remesher keeps a floor of vertices: 33, mean edge 91 mm), so its mean edge
+lies between 4x the calibrated 20 mm and 1.2x the quick 125 mm.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ def test_quick_runs_the_path_on_a_coarse_cloth_and_says_it_is_not_calibrated(tmp
     assert doc["cloth_calibrated"] is False and doc["fps"] == 6 and doc["time_scale"] == 40.0
     cloth = doc["plies"]["P22"]["cloth"]
     assert cloth["steps_per_frame"] == 67
-    assert 100.0 <= cloth["mean_edge_mm"] <= 150.0, cloth
+    assert 80.0 <= cloth["mean_edge_mm"] <= 150.0, cloth
     assert doc["timings_s"]["render_workers"] == 1 and out.stat().st_size > 0
 
 
