@@ -127,9 +127,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"{args.out}: the video is written as AVI; use a .avi file name")
     check_options(args)
     jobs = getattr(args, "jobs", False) or getattr(args, "scheduler", None)
-    beside = (
-        getattr(args, "quick", False) and not jobs
-    )  # the smoke test checks the plan while its child starts Blender
+    # the smoke test checks the plan while its child starts Blender (check_beside)
+    beside = getattr(args, "quick", False) and not jobs
     if not beside:
         verify_plan(args)
     if jobs:
