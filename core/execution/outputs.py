@@ -21,24 +21,27 @@ ROS_JOINTS = tuple(f"joint_{j.lower()}" for j in JOINTS) + ("joint_e1",)
 def csv_text(times: np.ndarray, axes: np.ndarray, vacuum: dict[str, np.ndarray], warning: str | None) -> str:
     head = [f"# WARNING: {warning}"] if warning else []
     cols = ["t_s", *(f"{j}_deg" for j in JOINTS), "E1_mm", *(f"{g}_vacuum" for g in vacuum)]
-    rows = [",".join(cols)]
-    for i, t in enumerate(times):
-        vals = [f"{t:.3f}", *(f"{v:.4f}" for v in axes[i]), *(str(int(vacuum[g][i])) for g in vacuum)]
-        rows.append(",".join(vals))
-    return "\n".join([*head, *rows]) + "\n"
+    # one %-format a row over plain floats (a 120-ply plan has over a million rows)
+    fmt = ",".join(["%.3f", *["%.4f"] * axes.shape[1], *["%d"] * len(vacuum)])
+    table = np.column_stack([times, axes, *(vacuum[g].astype(float) for g in vacuum)]).tolist()
+    return "\n".join([*head, ",".join(cols), *(fmt % tuple(row) for row in table)]) + "\n"
 
 
 def vacuum_states(
     times: np.ndarray, outputs: list[tuple[float, str, bool]], grippers
 ) -> dict[str, np.ndarray]:
-    """Per gripper: on (1) or off at every sample, from the run's output events."""
+    """Per gripper: on (1) or off at every sample, from the run's output events (the last event at or
+    before a sample holds: one search over the events, not a pass over the samples per event)."""
     out = {}
     for g in grippers:
-        state = np.zeros(len(times), bool)
-        for t, gid, on in sorted(outputs):
-            if gid == g:
-                state[times >= t - 1e-9] = on
-        out[g] = state
+        events = sorted((t, on) for t, gid, on in outputs if gid == g)
+        if not events:
+            out[g] = np.zeros(len(times), bool)
+            continue
+        at = np.array([t for t, _ in events]) - 1e-9
+        on = np.array([v for _, v in events], bool)
+        k = np.searchsorted(at, times, side="right") - 1
+        out[g] = np.where(k >= 0, on[np.maximum(k, 0)], False)
     return out
 
 

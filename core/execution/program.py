@@ -23,6 +23,7 @@ refuses it (``--force`` writes it with the warning).
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 from enum import StrEnum
@@ -185,8 +186,9 @@ def progress_keys(traj: Trajectory, wps: list[Waypoint], key_s: float) -> list[t
 
 def handshakes(times: dict[str, list[float]], robot: str, t: float) -> dict[str, int]:
     """Before a move of ``robot`` starting at plan time ``t``: per other robot, how many of its
-    progress points (``times[r][0]`` is the start, not counted) the plan had reached by then."""
-    return {peer: sum(1 for s in ts[1:] if s <= t + 1e-6) for peer, ts in times.items() if peer != robot}
+    progress points (``times[r][0]`` is the start, not counted) the plan had reached by then (the
+    times are increasing: a bisection, not a count over all points at every key)."""
+    return {peer: bisect.bisect_right(ts, t + 1e-6, lo=1) - 1 for peer, ts in times.items() if peer != robot}
 
 
 def build(
@@ -216,6 +218,8 @@ def build(
                 f"{robot.io.progress_out.max_count}: give it more signals"
             )
         axes = axes_of(traj)
+        moving = np.abs(np.diff(axes, axis=0)).max(axis=1, initial=0.0) >= 1e-6
+        rows = axes.tolist()
         count_at = {k: c for c, (k, _) in enumerate(progress[rid])}
         wps_at = dict(progress[rid])
         points, steps = [], []
@@ -232,14 +236,14 @@ def build(
                         )
                     steps.append(WaitPeer(peer, c))
                     waited[peer] = c
-            if float(np.max(np.abs(axes[k] - axes[k - 1]))) < 1e-6:
+            if not moving[k - 1]:
                 if steps and isinstance(steps[-1], Dwell):  # one WAIT SEC per standstill, not per key
                     steps[-1] = Dwell(round(steps[-1].seconds + (t1 - t0), 6))
                 else:
                     steps.append(Dwell(round(t1 - t0, 6)))
             else:
                 name = f"P{k}"
-                points.append(Point(name, tuple(float(v) for v in axes[k])))
+                points.append(Point(name, tuple(rows[k])))
                 steps.append(Move(name, round(t1 - t0, 6)))
             if k in count_at:
                 here = wps_at[k]
