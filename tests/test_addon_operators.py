@@ -231,3 +231,29 @@ def test_with_workers_the_ui_runs_plyteam_simulate_jobs_as_its_child(settings, t
     outcome = jobs.finish_simulation(bpy.context.scene.plyteam, req, doc)
     assert Path(bpy.context.scene.plyteam.last_blend_path) == req.blend and req.blend.is_file()
     assert json.loads(outcome.report.read_text())["jobs"]["workers"] == 2
+
+
+def test_export_writes_the_plans_programs_beside_it_and_refuses_an_unsafe_plan(addon, tmp_path):
+    """The two-robot table-handshake plan: its motion is beyond the KR 210's limits (R2 swings A1 half
+    a turn mid-transport: tests/test_execution_timing.py), so Export refuses it and writes nothing;
+    with Force it writes every format into ``<plan>.programs`` beside the plan, the KRL readable."""
+    from plyteam.core.execution import parse
+
+    data = Path(__file__).resolve().parent / "data" / "kr210_cell"
+    doc = json.loads((data / "table_handshake.plan.json").read_text())
+    for k in ("cell", "plybook"):
+        doc[k] = str(data / doc[k])
+    plan = tmp_path / "handshake.plan.json"
+    plan.write_text(json.dumps(doc))
+    addon.plan_path = str(plan)
+    out = tmp_path / "handshake.programs"
+    with pytest.raises(
+        RuntimeError, match=r"Export: .*handshake.plan.json: the plan's motion is beyond the arm's limits"
+    ):
+        bpy.ops.plyteam.export()
+    assert not out.exists()
+    assert bpy.ops.plyteam.export(force=True) == {"FINISHED"}
+    names = sorted(p.name for p in out.iterdir())
+    assert names == [f"PLY_{r}.{x}" for r in ("R1", "R2") for x in ("csv", "dat", "src")] + ["rosbag"]
+    progs = parse.read_programs(out)
+    assert sorted(progs) == ["R1", "R2"] and all("NOT FOR A REAL CELL" in p.warning for p in progs.values())

@@ -15,7 +15,7 @@ from plyteam.ui import registration  # noqa: E402
 
 pytestmark = pytest.mark.bpy
 
-OPERATORS = ("plan", "simulate", "plan_and_simulate", "render", "load_simulated")
+OPERATORS = ("plan", "simulate", "plan_and_simulate", "render", "load_simulated", "export")
 PANELS = ("VIEW3D_PT_plyteam", "VIEW3D_PT_plyteam_render", "VIEW3D_PT_plyteam_results")
 
 

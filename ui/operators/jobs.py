@@ -325,3 +325,28 @@ def store_checks(settings, result: dict[str, Any], report: Path, video: Path | N
     settings.last_report_path = str(report)
     if video is not None:
         settings.last_video_path = str(video)
+
+
+def programs_path(plan: Path) -> Path:
+    """Where Export writes a plan's programs: ``<plan>.programs/`` beside it (``x.plan.json`` -> ``x.programs``)."""
+    return plan.with_name(plan.name.removesuffix(".json").removesuffix(".plan") + ".programs")
+
+
+def run_export(settings, progress: ProgressFn, *, force: bool) -> tuple[str, str | None]:
+    """``plyteam export`` of the panel's plan into :func:`programs_path` (every format), in one output
+    transaction: the INFO line (folder and the replay's facts) and the export's warning, if any."""
+    from ...core.base import atomic
+    from ...core.cli.commands.export import FORMATS
+    from ...core.execution.export import export
+
+    plan = plan_path(settings)
+    if not plan.is_file():
+        raise InputError(f"{plan}: no such plan file: run Plan first or choose a plan")
+    out = programs_path(plan)
+    progress(0.1, f"exporting the robot programs of {plan.name}")
+    with atomic.transaction():
+        lines = export(plan, out, FORMATS, force, cell_path(settings))
+    progress(1.0, f"programs written to {out.name}")
+    replay = next((ln for ln in lines if ln.startswith("replay at")), "")
+    warning = next((ln.removeprefix("warning: ") for ln in lines if ln.startswith("warning: ")), None)
+    return f"programs {out}: {replay}", warning

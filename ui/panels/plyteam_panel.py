@@ -1,4 +1,4 @@
-"""The PlyTeam N-panel of the 3D viewport: inputs, planning, render settings, the four buttons, results.
+"""The PlyTeam N-panel of the 3D viewport: inputs, planning, render settings, the buttons, results.
 
 What to show comes from :func:`~..plyteam_addon.properties.planner_facts` / ``check_facts`` (plain
 functions); the panels only lay it out.
@@ -66,6 +66,7 @@ class VIEW3D_PT_plyteam(_PlyteamPanel, bpy.types.Panel):
         col.operator("plyteam.plan_and_simulate", icon="PLAY")
         col.operator("plyteam.render", icon="RENDER_ANIMATION")
         col.operator("plyteam.load_simulated", icon="SCENE_DATA")
+        col.operator("plyteam.export", icon="EXPORT")
 
 
 class VIEW3D_PT_plyteam_render(_PlyteamPanel, bpy.types.Panel):
