@@ -43,6 +43,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="ADDRESS",
         help="run the jobs on this Dask scheduler (tcp://HOST:8786); implies --jobs",
     )
+    p.add_argument(
+        "--program",
+        metavar="DIR",
+        help="replay the robot programs in DIR (plyteam export: the KRL read back, not the plan) and check "
+        "the replay's clearance against the plan's cell; no Blender scene (docs/execution.md)",
+    )
+    p.add_argument(
+        "--override",
+        metavar="R1=50[,R2=80]",
+        help="with --program: a robot's speed override in percent (1..100, default 100)",
+    )
 
 
 def add_sim_options(p: argparse.ArgumentParser, batch: bool = False) -> None:
@@ -121,6 +132,10 @@ def run(args: argparse.Namespace) -> int:
     validation.check_path_text(args.plan, "plan")
     if not Path(args.plan).is_file():
         raise InputError(f"{args.plan}: no such plan file")
+    if getattr(args, "program", None) is not None:
+        return run_program(args)
+    if getattr(args, "override", None) is not None:
+        raise InputError("--override needs --program DIR (it is a speed override of the robot programs)")
     if args.heatmap and Path(args.heatmap).suffix.lower() != ".png":
         raise InputError(f"{args.heatmap}: the heat-map is written as PNG; use a .png file name")
     if args.out and Path(args.out).suffix.lower() != ".avi":
@@ -175,6 +190,25 @@ def run(args: argparse.Namespace) -> int:
         print(f"heatmap {Path(args.heatmap).resolve()}")
     assert report is not None  # child_failure: a child that succeeded printed its report
     return 0 if report.ok else 1
+
+
+def run_program(args: argparse.Namespace) -> int:
+    """``--program DIR``: the programs read back, replayed and checked in this process (core only: the
+    Blender rigs are not animated from a program). Exit 1 on a collision or self contact of the replay."""
+    from ...execution import replayed
+
+    unused = [f for f, v in (("--out", args.out), ("--blend", args.blend), ("--heatmap", args.heatmap)) if v]
+    if unused or getattr(args, "jobs", False) or getattr(args, "scheduler", None):
+        raise InputError(
+            f"--program replays the programs without Blender: {', '.join(unused) or '--jobs'} is not built for it"
+        )
+    validation.check_path_text(args.program, "program folder")
+    outcome = replayed.simulate_program(
+        Path(args.plan), Path(args.program), replayed.parse_override(args.override)
+    )
+    for line in outcome.lines:
+        print(line, flush=True)
+    return 1 if outcome.collisions or outcome.self_contacts else 0
 
 
 def child_failure(code: int, err: str, report: SimulationReport | None) -> PlyteamError | None:

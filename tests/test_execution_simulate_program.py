@@ -1,0 +1,175 @@
+"""``plyteam simulate PLAN --program DIR`` (issue 21): the exported programs read back, replayed with a
+speed override and checked for clearance on the replay's motion; bad program folders in one line.
+
+The plan (tests/data/kr210_cell/table_handshake.plan.json, see tests/test_execution_export.py): K1 by R1,
+K4 by R2 picking after R1 lifted K1 off the shared table; R2 may only leave its park when R1 has
+published its point 5 (clear: R1's ply 1 m towards the tool and 0.5 m up).
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from plyteam.core.base.errors import InputError
+from plyteam.core.execution import parse, replay, replayed
+from plyteam.core.execution.program import Dwell, Move, Point, Program, Publish, WaitPeer
+from plyteam.core.inputs.io_map import RobotIo, SignalRange
+from plyteam.core.robot.catalogue import KR210_R2700_2
+from plyteam.core.robot.model import Track
+
+ROOT = Path(__file__).resolve().parents[1]
+PLAN = ROOT / "tests" / "data" / "kr210_cell" / "table_handshake.plan.json"
+HOME = (0.0, -90.0, 90.0, 0.0, 45.0, 0.0, 0.0)
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "plyteam.core", *args], capture_output=True, text=True, cwd=ROOT.parent
+    )
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("simprog") / "programs"
+    r = _cli("export", str(PLAN), "--out", str(out), "--format", "krl", "--force")  # joint-limit verdicts
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+def _prog(robot: str, steps, points, peers=None) -> Program:
+    return Program(
+        robot,
+        KR210_R2700_2,
+        Track(0.0, 6000.0, 500.0, 1000.0),
+        RobotIo({f"{robot}.G1": 1}, SignalRange(101, 108), peers or {}),
+        HOME,
+        (0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        (0.0, 1.0, 0.0),
+        tuple(points),
+        tuple(steps),
+    )
+
+
+def _axes(a1: float) -> tuple[float, ...]:
+    return (a1, -90.0, 90.0, 0.0, 45.0, 0.0, 0.0)
+
+
+def test_the_replay_maps_wall_time_to_plan_time_through_moves_waits_and_dwells():
+    """By hand: R2 waits for R1's point 1 (R1's 2 s move at 50 %), moves 1 s, dwells 0.5 s, moves 1 s.
+    Plan time: 0 .. 1 (move) .. 1.5 (dwell) .. 2.5 (move); wall time: wait 0..2, then 2..3, 3..3.5, 3.5..4.5."""
+    r1 = _prog("R1", [Move("P1", 2.0), Publish(1)], [Point("P1", _axes(20.0))], {"R2": SignalRange(101, 108)})
+    r2 = _prog(
+        "R2",
+        [WaitPeer("R1", 1), Move("P1", 1.0), Publish(1), Dwell(0.5), Move("P2", 1.0), Publish(2)],
+        [Point("P1", _axes(10.0)), Point("P2", _axes(-10.0))],
+        {"R1": SignalRange(101, 108)},
+    )
+    runs = replay.run({"R1": r1, "R2": r2}, {"R1": 0.5})
+    assert runs["R1"].published[1] == pytest.approx(4.0)  # 2 s at 50 %
+    got = [(a.t, a.plan_t, a.axes[0]) for a in replayed.anchors(r2, runs["R2"])]
+    want = [(0.0, 0.0, 0.0), (4.0, 0.0, 0.0), (5.0, 1.0, 10.0), (5.5, 1.5, 10.0), (6.5, 2.5, -10.0)]
+    assert np.allclose(got, want)
+
+
+def test_overrides_are_parsed_in_percent_and_bad_ones_refused():
+    assert replayed.parse_override("R1=50, R2=80") == {"R1": 0.5, "R2": 0.8}
+    assert replayed.parse_override(None) == {}
+    for bad in ("R1", "R1=fast", "=50"):
+        with pytest.raises(InputError, match="give ROBOT=PERCENT"):
+            replayed.parse_override(bad)
+
+
+@pytest.mark.slow
+def test_r1_at_half_speed_keeps_every_precedence_and_collides_nowhere(exported):
+    out = replayed.simulate_program(PLAN, exported, {"R1": 0.5})
+    r1, r2 = out.runs["R1"], out.runs["R2"]
+    cleared = r1.published[5]
+    # R1's moves take twice as long: its clear point comes well after the plan's 6.74 s
+    assert cleared > 6.74 + 2.0
+    first_motion = next(s.t0 for s in r2.segments if s.profile is not None)
+    assert first_motion >= cleared - 1e-9
+    # every wait of either robot ends no earlier than the peer published what it waited for
+    for r, other in ((r1, r2), (r2, r1)):
+        for _t0, t1, _peer, count in r.waits:
+            assert t1 >= other.published[count] - 1e-9
+    assert out.collisions == 0, out.lines
+    # the plan's own motion (check_plan, keyed at 0.1 s or at the video's frames) has one self contact:
+    # R2's bar against its A1 turret at 17.07..17.70 s; the replay has it where R2 gets there, later by
+    # the time R2 waited for the slowed R1
+    selfs = out.report["self_contacts"]
+    assert [c["between"] for c in selfs] == [["R2", "self"]] and selfs[0]["parts_seen"] == ["R2_beam/R2_A1"]
+    assert selfs[0]["time_s"][0] > 17.07 + 5.0
+    assert out.lines[-1].startswith("verdict COLLISION: 0 collision ranges")
+    # the replay is longer than the plan (R1 at half speed, R2 waiting for it)
+    assert float(out.lines[1].split()[1]) > 33.17
+
+
+@pytest.mark.slow
+def test_the_replayed_joints_are_the_programs(exported):
+    """The trajectory the check runs on moves the arm as the controller model does (not as the plan)."""
+    from plyteam.core.model.sim_options import SimOptions
+    from plyteam.core.motion.kinematics import kuka_of_rig
+    from plyteam.core.motion.layout import load_layout
+    from plyteam.core.motion.timeline import robot_waypoints
+    from plyteam.core.motion.trajectory import Trajectory
+
+    progs = parse.read_programs(exported)
+    runs = replay.run(progs, {"R1": 0.5})
+    end = replay.makespan(runs)
+    lay = load_layout(PLAN, cloth=False)
+    wps = robot_waypoints(lay, SimOptions().settle_s, 0.1)
+    for rb in lay.robots:
+        plan = Trajectory.of(rb, wps[rb.id], 10.0, 1.0)
+        tr, dev = replayed.replayed_trajectory(progs[rb.id], runs[rb.id], plan, rb.id)
+        assert dev < 1e-3  # the .dat's four decimals
+        times, axes = replay.trajectory(progs[rb.id], runs[rb.id], end)
+        q = np.array([kuka_of_rig(tr.state(float(t)).q) for t in times[::25]])
+        assert np.abs(q - axes[::25, :6]).max() < 1e-6
+        e1 = np.array([1000 * tr.state(float(t)).carriage_m for t in times[::25]])
+        assert np.abs(e1 - axes[::25, 6]).max() < 1e-6
+
+
+def _refused(*args: str) -> str:
+    r = _cli("simulate", str(PLAN), *args)
+    assert r.returncode == 2, r.stdout + r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr, r.stderr
+    return r.stderr
+
+
+def test_a_missing_program_folder_is_one_line(tmp_path):
+    assert "no such program folder" in _refused("--program", str(tmp_path / "nope"))
+    assert "no .src programs" in _refused("--program", str(tmp_path))
+
+
+@pytest.mark.slow
+def test_a_bad_program_folder_is_one_line(exported, tmp_path):
+    lonely = tmp_path / "lonely"
+    lonely.mkdir()
+    shutil.copy(exported / "PLY_R1.src", lonely)
+    assert "no PLY_R1.dat beside it" in _refused("--program", str(lonely))
+    # R2's program missing
+    half = tmp_path / "half"
+    half.mkdir()
+    for f in ("PLY_R1.src", "PLY_R1.dat"):
+        shutil.copy(exported / f, half)
+    assert "no program for robot R2 of the plan" in _refused("--program", str(half))
+    # a program written for another cell: its robot is a KR 240, or its rail is another length
+    for old, new, what in (
+        (";PLYTEAM MODEL KR 210 R2700-2", ";PLYTEAM MODEL KR 240 R2900-2", "model"),
+        (";PLYTEAM E1 0 6000 ", ";PLYTEAM E1 0 22869.6 ", "E1 range"),
+    ):
+        other = tmp_path / what.replace(" ", "_")
+        shutil.copytree(exported, other)
+        dat = other / "PLY_R2.dat"
+        text = dat.read_text()
+        assert old in text
+        dat.write_text(text.replace(old, new))
+        err = _refused("--program", str(other))
+        assert f"PLY_R2.dat: the program's {what}" in err and "another cell" in err, err
+    assert "needs --program" in _refused("--override", "R1=50")
+    assert "must be 1..100 %" in _refused("--program", str(exported), "--override", "R1=500")
