@@ -1,0 +1,92 @@
+"""Benchmark of ``plyteam export``'s stages on a generated plan; writes the ``export`` section of
+docs/performance.md.
+
+    .venv/bin/python benchmarks/bench_export.py PLAN CELL
+
+PLAN: e.g. ``plyteam generate --tool plate --plies 120 --seed 1 /tmp/g120`` planned with ``--approach
+traditional --no-verify --no-workspace-model``; CELL: that cell with each robot's ``model`` and ``io``
+from tests/data/kr210_cell/cell.json (the generated cell names no model). Each stage is timed in this
+process, in the export's order; the KRL line budget is lifted so the later stages can be timed too.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "benchmarks"))
+
+from _report import machine, update_section  # noqa: E402
+
+
+def main(plan: Path, cell_path: Path) -> None:
+    from plyteam.core.execution import krl, outputs, parse, program, replay
+    from plyteam.core.inputs.cell import load_cell
+    from plyteam.core.model.sim_options import SimOptions
+    from plyteam.core.motion.layout import load_layout
+    from plyteam.core.motion.timeline import robot_waypoints
+    from plyteam.core.motion.trajectory import Trajectory
+
+    rows, load = [], os.getloadavg()[0]
+    clock = time.perf_counter
+
+    def timed(name, fn):
+        t = clock()
+        out = fn()
+        rows.append((name, clock() - t))
+        print(f"{name}: {rows[-1][1]:.1f} s", flush=True)
+        return out
+
+    layout = timed("layout", lambda: load_layout(plan, cloth=False, cell_path=cell_path))
+    wps = timed("waypoints", lambda: robot_waypoints(layout, SimOptions().settle_s, program.KEY_S))
+    trajs = timed(
+        "trajectories (core/motion rig keys at 0.1 s)",
+        lambda: {r.id: Trajectory.of(r, wps[r.id], 1 / program.KEY_S, 1.0) for r in layout.robots},
+    )
+    cell = load_cell(cell_path)
+    progs = timed("program build", lambda: program.build({r.id: r for r in cell.robots}, trajs, wps, "bench"))
+    timed("limit verdicts", lambda: [v for p in progs.values() for v in program.limit_verdicts(p)])
+    texts = timed(
+        "KRL text", lambda: {r: (krl.write_src(p, "b"), krl.write_dat(p, "b")) for r, p in progs.items()}
+    )
+    lines = max(s.count("\n") for s, _ in texts.values())
+    krl.LINE_BUDGET = 10**9
+    timed("KRL check", lambda: [krl.checked(s, d, progs[r], ("s", "d")) for r, (s, d) in texts.items()])
+    with tempfile.TemporaryDirectory() as tmp:
+        for r, (s, d) in texts.items():
+            (Path(tmp) / f"{krl.module_name(r)}.src").write_text(s)
+            (Path(tmp) / f"{krl.module_name(r)}.dat").write_text(d)
+        read = timed("read back", lambda: parse.read_programs(Path(tmp)))
+        runs = timed("replay", lambda: replay.run(read))
+        end = replay.makespan(runs)
+        samples = timed("12 ms samples", lambda: {r: replay.trajectory(read[r], runs[r], end) for r in read})
+
+        def csv():
+            for r, (t, a) in samples.items():
+                outputs.csv_text(
+                    t, a, outputs.vacuum_states(t, runs[r].outputs, sorted(read[r].io.grippers)), None
+                )
+
+        timed("CSV", csv)
+        timed(
+            "rosbag",
+            lambda: outputs.write_bag(
+                Path(tmp) / "bag", {r: (*samples[r], runs[r].outputs) for r in read}, None
+            ),
+        )
+    total = sum(s for _, s in rows)
+    body = "\n".join(f"| {n} | {s:.1f} |" for n, s in rows)
+    update_section(
+        "export",
+        f"## Export (`benchmarks/bench_export.py`)\n\n{machine()}, load {load:.1f}. Plan {plan.name}: "
+        f"makespan {end:.0f} s, {lines} lines in the longest .src (budget {60_000}).\n\n"
+        f"| stage | s |\n|---|---:|\n{body}\n| total | {total:.1f} |\n",
+    )
+
+
+if __name__ == "__main__":
+    main(Path(sys.argv[1]), Path(sys.argv[2]))
