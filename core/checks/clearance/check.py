@@ -187,12 +187,43 @@ def check_layout(
     t_start = time.perf_counter()
     opts = options or SimOptions()
     trajs = trajectories(layout, opts.fps, opts.time_scale, opts.settle_s)
-    bodies = {r: RobotBodies.of(tr) for r, tr in trajs.items()}
     spf = opts.time_scale / opts.fps
     end = (1 + int(round(float(layout.plan["makespan_s"]) / spf)) + 6 - 1) * spf  # the scene's last frame
+    found = check_trajectories(layout, trajs, end, threshold_m)
+    return {
+        "schema": SCHEMA,
+        "plan": str(layout.plan_path),
+        "method": "conservative advancement on the rig's boxes, certified per interval (docs/safety.md)",
+        "fps": opts.fps,
+        "time_scale": opts.time_scale,
+        "threshold_mm": round(1000 * threshold_m, 3),
+        "min_step_s": MIN_STEP_S,
+        "tolerance_mm": round(1000 * TOLERANCE_M, 3),
+        "sample_s": CONTACT_STEP_S,
+        **found,
+        "ok": not any(found[k] for k in ("collisions", "self_contacts", "limits", "safety")),
+        "timings_s": {"total_s": round(time.perf_counter() - t_start, 3)},
+    }
+
+
+def check_trajectories(
+    layout: Layout,
+    trajs: dict[str, Any],
+    end_s: float,
+    threshold_m: float = 0.0,
+    plan_timed: bool = True,
+) -> dict[str, Any]:
+    """Every pair of the check on these per-robot trajectories (``core.motion.trajectory``) over 0..``end_s``:
+    collisions, self contacts, clearance per pair, limits, safety-distance breaches, evaluations.
+
+    ``plan_timed=False`` (a replay whose times are not the plan's, e.g. under a speed override): the
+    safety distance is not applied, since its windows are read from the plan's times; contacts are.
+    """
+    bodies = {r: RobotBodies.of(tr) for r, tr in trajs.items()}
+    end = end_s
     collisions, self_contacts, clearance = [], [], []
     evaluations = 0
-    safety_m = _safety_m(layout)
+    safety_m = _safety_m(layout) if plan_timed else 0.0
     safety: list[dict[str, Any]] = []
     for between, a, b in _sides(layout, bodies):
         robots = between[1] not in (SELF, "table", "tool")
@@ -241,27 +272,15 @@ def check_layout(
                         "parts_seen": parts[:12],
                     }
                 )
-    lim = limits(layout, bodies)
     return {
-        "schema": SCHEMA,
-        "plan": str(layout.plan_path),
-        "method": "conservative advancement on the rig's boxes, certified per interval (docs/safety.md)",
-        "fps": opts.fps,
-        "time_scale": opts.time_scale,
-        "threshold_mm": round(1000 * threshold_m, 3),
-        "min_step_s": MIN_STEP_S,
-        "tolerance_mm": round(1000 * TOLERANCE_M, 3),
-        "sample_s": CONTACT_STEP_S,
         "evaluations": evaluations,
         "collisions": collisions,
         "self_contacts": self_contacts,
         "clearance": clearance,
-        "limits": lim,
+        "limits": limits(layout, bodies),
         "safety_distance_mm": round(1000 * safety_m, 1),
         #: robot-robot clearance below the cell's safety distance where the workspace model applies it
         "safety": safety,
-        "ok": not collisions and not self_contacts and not lim and not safety,
-        "timings_s": {"total_s": round(time.perf_counter() - t_start, 3)},
     }
 
 
