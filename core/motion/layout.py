@@ -25,6 +25,14 @@ from ..robot.model import ArmModel, Track
 MM = 0.001
 
 
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.cross`` of two 3-vectors, the same products in the same order (so the same bits), without
+    its axis handling, which costs ~30 µs a call: the motion takes several per key."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 @dataclass(frozen=True)
 class GripperLayout:
     id: str  # "R1.G1"
@@ -57,13 +65,24 @@ class RobotLayout:
         """The ids of this robot's grippers: which of a plan action's grippers are its own."""
         return frozenset(g.id for g in self.grippers)
 
+    @cached_property
+    def _base_axes(self) -> np.ndarray:
+        """(3, 3) the base's X (facing), Y (Z × X) and Z (up) as columns: the same for every carriage
+        position, so computed once (Z × X written out: exactly what ``np.cross`` gives)."""
+        x = self.facing / np.linalg.norm(self.facing)
+        return np.array([[x[0], -x[1], 0.0], [x[1], x[0], 0.0], [x[2], 0.0, 1.0]])
+
     def base_matrix(self, carriage_m: float) -> np.ndarray:
         """World pose of the robot base (A1 at the origin, +X = facing) with the carriage at ``carriage_m``."""
-        m = np.eye(4)
-        x = self.facing / np.linalg.norm(self.facing)
-        z = np.array([0.0, 0.0, 1.0])
-        m[:3, 0], m[:3, 1], m[:3, 2] = x, np.cross(z, x), z
-        m[:3, 3] = self.axis_origin + self.axis_dir * carriage_m + z * self.base_height_m
+        return self.base_matrices(np.array([carriage_m], float))[0]
+
+    def base_matrices(self, carriage_m: np.ndarray) -> np.ndarray:
+        """(K, 4, 4) :meth:`base_matrix` at every carriage position of ``carriage_m`` (K,), in one call."""
+        c = np.asarray(carriage_m, float).reshape(-1)
+        m = np.zeros((len(c), 4, 4))
+        m[:, :3, :3] = self._base_axes
+        m[:, 3, 3] = 1.0
+        m[:, :3, 3] = self.axis_origin + self.axis_dir * c[:, None] + np.array([0.0, 0.0, self.base_height_m])
         return m
 
 
@@ -158,7 +177,7 @@ def contact_frame(pose: Pose | Mapping[str, Any]) -> np.ndarray:
         raise InputError(f"gripper {gripper}: direction is parallel to the normal")
     d /= np.linalg.norm(d)
     m = np.eye(4)
-    m[:3, 0], m[:3, 1], m[:3, 2] = d, np.cross(n, d), n
+    m[:3, 0], m[:3, 1], m[:3, 2] = d, cross3(n, d), n
     m[:3, 3] = np.asarray(position, float) * MM
     return m
 

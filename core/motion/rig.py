@@ -19,7 +19,7 @@ import numpy as np
 from ..analysis import arm, arm_model
 from ..robot import ptp
 from .kinematics import ArmGeometry, ik, ik_model
-from .layout import RobotLayout
+from .layout import RobotLayout, cross3
 from .timeline import Waypoint, _blend
 
 STACK_M = arm.STACK_MM / 1000  # flange above the contact faces of the grippers (core.analysis.arm)
@@ -188,7 +188,7 @@ def flange_and_grippers(
     b -= a * float(b @ a)
     b /= np.linalg.norm(b)
     f = np.eye(4)
-    f[:3, 0], f[:3, 1], f[:3, 2] = a, b, np.cross(a, b)
+    f[:3, 0], f[:3, 1], f[:3, 2] = a, b, cross3(a, b)
     f[:3, 3] = pts.mean(axis=0) + STACK_M * nrm
     inv = np.linalg.inv(f)
     for g in used:
@@ -214,7 +214,7 @@ def _carrying_bar(
     b /= np.linalg.norm(b)
     f = np.eye(4)
     y = b if used.index(act) < used.index(pas) else -b
-    f[:3, 0], f[:3, 1], f[:3, 2] = -n, y, np.cross(-n, y)
+    f[:3, 0], f[:3, 1], f[:3, 2] = -n, y, cross3(-n, y)
     f[:3, 3] = wp.contacts[act][:3, 3] + STACK_M * n + 0.5 * float(rel @ b) * b
     inv = np.linalg.inv(f)
     for g in used:
@@ -467,7 +467,10 @@ def frame_seconds(frame_of: Callable[[float], int]) -> float:
 def profiled(robot: RobotLayout, keys: list[RigKey], frame_s: float) -> list[RigKey]:
     """``keys`` with every gap of more than one frame filled, a key a frame, on the synchronised PTP
     from one key to the next (A1..A6 in deg and E1 in mm against the model's speeds): every channel
-    moves by the same share ``s`` of its change, the quaternions as the blend Blender normalises."""
+    moves by the same share ``s`` of its change, the quaternions as the blend Blender normalises.
+
+    A gap's frames are computed in one numpy call per channel (the same operations, elementwise, as
+    one key at a time: the same values to the bit)."""
     assert robot.model is not None and robot.track is not None
     speeds = np.array([j.speed_deg_s for j in robot.model.joints] + [robot.track.speed_mm_s])
     out: list[RigKey] = []
@@ -478,27 +481,47 @@ def profiled(robot: RobotLayout, keys: list[RigKey], frame_s: float) -> list[Rig
             continue
         delta = np.append(np.degrees(b.q - a.q), 1000.0 * (b.carriage_m - a.carriage_m))
         shape = ptp.fitted(delta, speeds, gap * frame_s)
-        for f in range(a.frame + 1, b.frame):
-            s = shape.s((f - a.frame) / gap)
-            c = a.carriage_m + s * (b.carriage_m - a.carriage_m)
-            grippers = {
-                g: (la + s * (b.grippers[g][0] - la), (1 - s) * qa + s * b.grippers[g][1])
-                for g, (la, qa) in a.grippers.items()
-            }
+        frames = np.arange(a.frame + 1, b.frame)
+        s = shares(shape, (frames - a.frame) / gap)
+        c = a.carriage_m + s * (b.carriage_m - a.carriage_m)
+        bases = robot.base_matrices(c)
+        q = a.q + s[:, None] * (b.q - a.q)
+        col = s[:, None]
+        locs = {g: la + col * (b.grippers[g][0] - la) for g, (la, _) in a.grippers.items()}
+        quats = {g: (1 - col) * qa + col * b.grippers[g][1] for g, (_, qa) in a.grippers.items()}
+        spread = a.spread_m + s * (b.spread_m - a.spread_m)
+        bend = {g: v + s * (b.bend[g] - v) for g, v in a.bend.items()}
+        error = max(a.error_m, b.error_m)
+        for i, f in enumerate(frames.tolist()):
             out.append(
                 RigKey(
                     f,
-                    c,
-                    robot.base_matrix(c),
-                    a.q + s * (b.q - a.q),
-                    grippers,
-                    a.spread_m + s * (b.spread_m - a.spread_m),
-                    {g: v + s * (b.bend[g] - v) for g, v in a.bend.items()},
-                    max(a.error_m, b.error_m),
+                    float(c[i]),
+                    bases[i],
+                    q[i],
+                    {g: (locs[g][i], quats[g][i]) for g in a.grippers},
+                    float(spread[i]),
+                    {g: float(bend[g][i]) for g in a.bend},
+                    error,
                     a.label,
                 )
             )
     return [*out, keys[-1]] if keys else []
+
+
+def shares(shape: ptp.Timed, tau: np.ndarray) -> np.ndarray:
+    """:meth:`core.robot.ptp.Timed.s` at every ``tau`` of an array (the same expressions, elementwise,
+    to the bit: the deceleration's square as Python's ``** 2`` (C ``pow``), which differs from numpy's
+    ``x * x`` in the last bit now and then)."""
+    t = np.clip(np.asarray(tau, float), 0.0, 1.0)
+    r = shape.ramp
+    v = 1.0 / (1.0 - r)
+    out = np.where(t < r, 0.5 * v * t * t / r, v * (t - 0.5 * r))
+    tail = t > 1.0 - r
+    if tail.any():
+        sq = np.array([(1.0 - x) ** 2 for x in t[tail].tolist()])
+        out[tail] = 1.0 - 0.5 * v * sq / r
+    return out
 
 
 # --- the boxes the rig's meshes are made of ----------------------------------------------------------
