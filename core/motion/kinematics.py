@@ -122,21 +122,52 @@ def fk(geom: ArmGeometry, q: np.ndarray | list[float]) -> np.ndarray:
     return m @ flange
 
 
+def fk_many(geom: ArmGeometry, q: np.ndarray) -> np.ndarray:
+    """(K, 4, 4) :func:`fk` at every joint vector of ``q`` (K, 6), in one numpy call per joint (the
+    same products as :func:`fk`, batched: equal to it within a few ulps)."""
+    q = np.asarray(q, float).reshape(-1, 6)
+    j = geom.joints_zero()
+    pivots = (j["base"], j["shoulder"], j["elbow"], j["a4"], j["wrist"], j["wrist"])
+    k = len(q)
+    m = np.broadcast_to(np.eye(4), (k, 4, 4))
+    for n, (axis, p) in enumerate(zip(AXES, pivots, strict=True)):
+        c, s = np.cos(q[:, n]), np.sin(q[:, n])
+        r = np.zeros((k, 3, 3))
+        a, b = {"x": (1, 2), "y": (2, 0), "z": (0, 1)}[axis]  # the plane the axis turns
+        r[:, "xyz".index(axis), "xyz".index(axis)] = 1.0
+        r[:, a, a], r[:, a, b], r[:, b, a], r[:, b, b] = c, -s, s, c
+        t = np.zeros((k, 4, 4))
+        t[:, :3, :3] = r
+        t[:, :3, 3] = p - r @ p
+        t[:, 3, 3] = 1.0
+        m = m @ t
+    flange = np.eye(4)
+    flange[:3, 3] = j["flange"]
+    return m @ flange
+
+
 def _wrap_near(a: float, ref: float) -> float:
     return a + 2 * math.pi * round((ref - a) / (2 * math.pi))
 
 
 def ik(
-    geom: ArmGeometry, pose: np.ndarray, previous: np.ndarray | None = None, hold: bool = False
+    geom: ArmGeometry,
+    pose: np.ndarray,
+    previous: np.ndarray | None = None,
+    hold: bool = False,
+    *,
+    error: bool = True,
 ) -> tuple[np.ndarray, float]:
     """Joint angles reaching the flange ``pose`` (4×4, robot frame) and the residual position error (m).
 
     Elbow-up, wrist branch and angle wrapping nearest ``previous`` so interpolated keyframes do not spin.
     Out of reach, the arm stretches toward the target and the error says by how much it falls short.
     With a real model, :func:`ik_model` (``hold``: in ``previous``'s configuration only).
+    ``error=False``: the error is left NaN, for a caller that measures many at once (:func:`fk_many`);
+    it is always ``|fk(q) - pose|`` of the returned ``q``.
     """
     if geom.model is not None:
-        q, err, _refused = ik_model(geom, pose, previous, hold)
+        q, err, _refused = ik_model(geom, pose, previous, hold, error=error)
         return q, err
     prev = np.zeros(6) if previous is None else np.asarray(previous, float)
     r_t, p = pose[:3, :3], pose[:3, 3]
@@ -170,12 +201,20 @@ def ik(
         if best is None or cost < best[0]:
             best = (cost, c)
     q = best[1]
-    err = float(np.linalg.norm(fk(geom, q)[:3, 3] - p))
-    return q, err
+    return q, _error(geom, q, pose) if error else math.nan
+
+
+def _error(geom: ArmGeometry, q: np.ndarray, pose: np.ndarray) -> float:
+    return float(np.linalg.norm(fk(geom, q)[:3, 3] - pose[:3, 3]))
 
 
 def ik_model(
-    geom: ArmGeometry, pose: np.ndarray, previous: np.ndarray | None = None, hold: bool = False
+    geom: ArmGeometry,
+    pose: np.ndarray,
+    previous: np.ndarray | None = None,
+    hold: bool = False,
+    *,
+    error: bool = True,
 ) -> tuple[np.ndarray, float, PoseRefused | None]:
     """The real arm's joint angles (rig, rad) reaching ``pose`` (m, robot frame), the position error (m),
     and why not when no configuration within the ranges reaches it.
@@ -196,9 +235,9 @@ def ik_model(
         q = rig_of_kuka(solve(geom.model, target, kuka_of_rig(prev), keep_config=previous is not None).q)
     except PoseRefused as e:
         if hold and previous is not None:
-            return prev, float(np.linalg.norm(fk(geom, prev)[:3, 3] - pose[:3, 3])), e
+            return prev, _error(geom, prev, pose) if error else math.nan, e
         try:
             q = rig_of_kuka(solve(geom.model, target, kuka_of_rig(prev)).q)
         except PoseRefused as e:
             q, refused = prev, e
-    return q, float(np.linalg.norm(fk(geom, q)[:3, 3] - pose[:3, 3])), refused
+    return q, _error(geom, q, pose) if error else math.nan, refused

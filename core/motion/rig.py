@@ -18,7 +18,7 @@ import numpy as np
 
 from ..analysis import arm, arm_model
 from ..robot import ptp
-from .kinematics import ArmGeometry, ik, ik_model
+from .kinematics import ArmGeometry, fk_many, ik, ik_model
 from .layout import RobotLayout, cross3
 from .timeline import Waypoint, _blend
 
@@ -336,9 +336,12 @@ def rig_poses(robot: RobotLayout, geom: ArmGeometry, keyed: list[tuple[int, Wayp
     holding = False
     turns: dict[int, bool] = {}
     waypoints = [w for _, w in keyed]
-    out = []
-    for i, (frame, wp) in enumerate(keyed):
-        base = robot.base_matrix(wp.carriage_m)
+    if not keyed:
+        return []
+    bases = robot.base_matrices(np.array([wp.carriage_m for wp in waypoints]))
+    solved = []
+    for i, (_frame, wp) in enumerate(keyed):
+        base = bases[i]
         # decided when the grippers first reach out and kept until the arm is empty again: turning the
         # flange mid-carry would slide the pad (A6 and the gripper mount turn about different axes)
         if not holding and wp.contacts:
@@ -350,10 +353,17 @@ def rig_poses(robot: RobotLayout, geom: ArmGeometry, keyed: list[tuple[int, Wayp
         # mid-carry (the same pads held since a carry waypoint, the bar not turning) the arm is moving and
         # cannot change configuration: a pose it reaches only in another one stays off, the error says so
         hold = i > 0 and _mid_carry(keyed[i - 1][1], wp) and turns.get(i - 1, False) == turned
-        q, err = ik(geom, np.linalg.inv(base) @ flange, q_prev, hold)
+        target = np.linalg.inv(base) @ flange
+        q, _ = ik(geom, target, q_prev, hold, error=False)
         q_prev = q
-        out.append(RigPose(frame, wp, base, local, q, err, flange))
-    return out
+        solved.append((local, q, flange, target[:3, 3]))
+    # the IK's position errors of every key at once: |fk(q) - target| (as ik measures one)
+    reached = fk_many(geom, np.array([q for _, q, _, _ in solved]))[:, :3, 3]
+    errors = np.linalg.norm(reached - np.array([p for *_, p in solved]), axis=1)
+    return [
+        RigPose(frame, wp, bases[i], local, q, float(errors[i]), flange)
+        for i, ((frame, wp), (local, q, flange, _)) in enumerate(zip(keyed, solved, strict=True))
+    ]
 
 
 def _mid_carry(a: Waypoint, b: Waypoint) -> bool:
