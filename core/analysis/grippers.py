@@ -9,6 +9,7 @@ Every feasible combination becomes an option, so planners can choose.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from itertools import combinations
 from typing import Any
@@ -458,6 +459,10 @@ def _both(got1: _Reach, got2: _Reach) -> cellfit.Fix | None:
     return cellfit.Fix(tuple(changes))
 
 
+#: records one way that did not work: ``no(reason, fix=None, name=gripper type)`` (:meth:`_Found.refuser`)
+Refuse = Callable[..., None]
+
+
 @dataclass
 class _Found:
     """What the enumeration collects for one ply: the options (numbered in the order found), and for
@@ -467,7 +472,7 @@ class _Found:
     why: list[tuple[str, str]] = field(default_factory=list)
     fixes: list[cellfit.Fix] = field(default_factory=list)
 
-    def refuser(self, gt: GripperType):
+    def refuser(self, gt: GripperType) -> Refuse:
         def no(reason: str, fix: cellfit.Fix | None = None, name: str = gt.name) -> None:
             self.why.append((name, reason))
             if fix is not None and fix.changes:
@@ -552,7 +557,9 @@ def _type_refusal(gt: GripperType, curvature: str, air_permeable: bool) -> str |
     return None
 
 
-def _singles(found: _Found, no, ply: _Ply, gt: GripperType, holders: list[Robot], cell: Cell, cache) -> None:
+def _singles(
+    found: _Found, no: Refuse, ply: _Ply, gt: GripperType, holders: list[Robot], cell: Cell, cache
+) -> None:
     """A short ply: one gripper at its best-covered spot, by each robot that reaches it."""
     pl = single_placement(ply.outline, ply.rect, gt)
     if pl.coverage < gt.min_coverage:
@@ -573,7 +580,7 @@ def _singles(found: _Found, no, ply: _Ply, gt: GripperType, holders: list[Robot]
 
 
 def _held_at_the_rims(
-    found: _Found, no, ply: _Ply, gt: GripperType, holders: list[Robot], cell: Cell
+    found: _Found, no: Refuse, ply: _Ply, gt: GripperType, holders: list[Robot], cell: Cell
 ) -> None:
     """A long ply held at its two rims: two grippers of one robot, or one of each of two robots; and,
     when the cell allows four grippers per ply, two of each (:func:`_team_of_pairs`)."""
@@ -604,13 +611,11 @@ def _held_at_the_rims(
     if bent is None:
         _teams(found, no, ply, gt, holders, cell, rims, span, cache)
     if cell.max_grippers_per_ply >= 4:
-        found.options += _team_of_pairs(
-            ply.outline, ply.rect, gt, holders, ply.smap, ply.tt, cell, len(found.options), no
-        )
+        _team_of_pairs(found, no, ply, gt, holders, cell)
 
 
 def _pairs(
-    found: _Found, no, ply: _Ply, gt: GripperType, holders, cell: Cell, rims, span: float, cache
+    found: _Found, no: Refuse, ply: _Ply, gt: GripperType, holders, cell: Cell, rims, span: float, cache
 ) -> None:
     """Two grippers of one robot at the rims, for each robot that carries two and spans them."""
     for r in holders:
@@ -637,64 +642,71 @@ def _pairs(
 
 
 def _teams(
-    found: _Found, no, ply: _Ply, gt: GripperType, holders, cell: Cell, rims, span: float, cache
+    found: _Found, no: Refuse, ply: _Ply, gt: GripperType, holders, cell: Cell, rims, span: float, cache
 ) -> None:
     """One gripper of each of two robots at the rims, the robots' sides chosen for the shorter reach."""
     for r1, r2 in combinations(holders, 2):
         g1, g2 = r1.grippers_of(gt.name)[0], r2.grippers_of(gt.name)[0]
-        best = None
-        for order in ((0, 1), (1, 0)):
-            poses = [
-                _pose(g1.id, rims[order[0]], gt, ply.smap, ply.tt, cache),
-                _pose(g2.id, rims[order[1]], gt, ply.smap, ply.tt, cache),
+        ways = [
+            [
+                _pose(g1.id, rims[first], gt, ply.smap, ply.tt, cache),
+                _pose(g2.id, rims[second], gt, ply.smap, ply.tt, cache),
             ]
-            got1 = _reach(cell, r1, poses[:1], team=True)
-            got2 = _reach(cell, r2, poses[1:], team=True)
-            if got1.a is None or got2.a is None:
-                bad = got1 if got1.a is None else got2
-                no(f"team {r1.id}+{r2.id}: {bad.reason}", _both(got1, got2))
-                continue
-            a1, a2 = got1.a, got2.a
-            cost = float(
-                np.linalg.norm(poses[0].drop_xyz - r1.shoulder(a1))
-                + np.linalg.norm(poses[1].drop_xyz - r2.shoulder(a2))
-            )
-            if best is None or cost < best[0] - 1e-6:
-                best = (cost, poses, a1, a2)
+            for first, second in ((0, 1), (1, 0))
+        ]
+        best = _closest_way((r1, r2), ways, cell, no, f"team {r1.id}+{r2.id}")
         if best is not None:
-            _c, poses, a1, a2 = best
-            found.add((r1.id, r2.id), (g1.id, g2.id), OptionKind.TEAM, gt, poses, (a1, a2), span)
+            found.add((r1.id, r2.id), (g1.id, g2.id), OptionKind.TEAM, gt, best.poses, best.axes, span)
+
+
+@dataclass(frozen=True)
+class _TeamWay:
+    """The way of laying a team's grippers that :func:`_closest_way` chose: its poses (the first
+    robot's, then the second's) and the two robots' carriage positions."""
+
+    poses: list[_Pose]
+    axes: tuple[float, float]
+
+
+def _closest_way(
+    robots: tuple[Robot, Robot], ways: list[list[_Pose]], cell: Cell, no: Refuse, label: str
+) -> _TeamWay | None:
+    """Of the ways to share a team's poses (each way: the first robot's half, then the second's), the
+    one both robots reach with the least sum of shoulder-to-drop distances, the first of near ties (the
+    shorter reach leaves both arms the most room); each way a robot cannot reach is refused under
+    ``label`` with the cell change that fixes it. None: no way works."""
+    r1, r2 = robots
+    best: tuple[float, _TeamWay] | None = None
+    for poses in ways:
+        half = len(poses) // 2
+        got1 = _reach(cell, r1, poses[:half], team=True)
+        got2 = _reach(cell, r2, poses[half:], team=True)
+        if got1.a is None or got2.a is None:
+            bad = got1 if got1.a is None else got2
+            no(f"{label}: {bad.reason}", _both(got1, got2))
+            continue
+        a1, a2 = got1.a, got2.a
+        arms = [(r1, a1)] * half + [(r2, a2)] * half
+        cost = sum(
+            float(np.linalg.norm(p.drop_xyz - r.shoulder(a))) for p, (r, a) in zip(poses, arms, strict=True)
+        )
+        if best is None or cost < best[0] - 1e-6:
+            best = (cost, _TeamWay(poses, (a1, a2)))
+    return None if best is None else best[1]
 
 
 def _team_of_pairs(
-    outline: Polygon,
-    rect: Rect,
-    gt: GripperType,
-    holders: list[Robot],
-    smap: SurfaceMap,
-    tt: tuple[float, np.ndarray, float],
-    cell: Cell,
-    start: int,
-    no,
-) -> list[GripperOption]:
+    found: _Found, no: Refuse, ply: _Ply, gt: GripperType, holders: list[Robot], cell: Cell
+) -> None:
     """Long plies held by two grippers of each of two robots, spread evenly along the long side
     (kind ``team_pairs``: each robot's two grippers one spacing apart, the robots at either end)."""
-    spots = spread_placements(outline, rect, gt, 4)
+    spots = _four_spots(no, ply, gt)
     if spots is None:
-        no("team of pairs: no room for four grippers along the ply")
-        return []
-    if min(p.coverage for p in spots) < gt.min_coverage:
-        no(f"team of pairs: only {min(p.coverage for p in spots):.0%} of a gripper on the ply")
-        return []
-    bent = bend_refusal(spots, gt, smap)
-    if bent is not None:
-        no(f"team of pairs: {bent}")
-        return []
+        return
     spacing = float(np.linalg.norm(spots[1].center - spots[0].center))
-    out: list[GripperOption] = []
     if 2 * spacing < cell.team_span_min_mm:  # the two robots' pairs, centre to centre
         no(f"team of pairs: pairs {2 * spacing:.0f} mm apart, a team needs {cell.team_span_min_mm:.0f} mm")
-        return out
+        return
     for r1, r2 in combinations(holders, 2):
         g1, g2 = r1.grippers_of(gt.name)[:2], r2.grippers_of(gt.name)[:2]
         if len(g1) < 2 or len(g2) < 2:
@@ -703,37 +715,29 @@ def _team_of_pairs(
         if not all(r.span_min_mm <= spacing <= r.span_max_mm for r in (r1, r2)):
             no(f"team of pairs {r1.id}+{r2.id}: grippers {spacing:.0f} mm apart, outside a robot's span")
             continue
-        best = None
-        for first, second in ((spots[:2], spots[2:]), (spots[2:], spots[:2])):
-            poses = [_pose(g1[k].id, first[k], gt, smap, tt) for k in range(2)] + [
-                _pose(g2[k].id, second[k], gt, smap, tt) for k in range(2)
-            ]
-            got1 = _reach(cell, r1, poses[:2], team=True)
-            got2 = _reach(cell, r2, poses[2:], team=True)
-            if got1.a is None or got2.a is None:
-                bad = got1 if got1.a is None else got2
-                no(f"team of pairs {r1.id}+{r2.id}: {bad.reason}", _both(got1, got2))
-                continue
-            a1, a2 = got1.a, got2.a
-            cost = sum(
-                float(np.linalg.norm(p.drop_xyz - r.shoulder(a)))
-                for p, r, a in zip(poses, (r1, r1, r2, r2), (a1, a1, a2, a2), strict=True)
-            )
-            if best is None or cost < best[0] - 1e-6:
-                best = (cost, poses, a1, a2)
+        ways = [
+            [_pose(g1[k].id, first[k], gt, ply.smap, ply.tt) for k in range(2)]
+            + [_pose(g2[k].id, second[k], gt, ply.smap, ply.tt) for k in range(2)]
+            for first, second in ((spots[:2], spots[2:]), (spots[2:], spots[:2]))
+        ]
+        best = _closest_way((r1, r2), ways, cell, no, f"team of pairs {r1.id}+{r2.id}")
         if best is not None:
-            _c, poses, a1, a2 = best
-            out.append(
-                GripperOption(
-                    start + len(out),
-                    (r1.id, r2.id),
-                    tuple(p.grip["gripper"] for p in poses),
-                    OptionKind.TEAM_PAIRS,
-                    gt.name,
-                    tuple(p.grip for p in poses),
-                    tuple(p.drop for p in poses),
-                    (a1, a2),
-                    spacing,
-                )
-            )
-    return out
+            grippers = tuple(p.grip["gripper"] for p in best.poses)
+            found.add((r1.id, r2.id), grippers, OptionKind.TEAM_PAIRS, gt, best.poses, best.axes, spacing)
+
+
+def _four_spots(no: Refuse, ply: _Ply, gt: GripperType) -> list[Placement] | None:
+    """Four gripper spots spread along the ply's long side, each covered and bendable enough for a
+    gripper, or None (refused through ``no``)."""
+    spots = spread_placements(ply.outline, ply.rect, gt, 4)
+    if spots is None:
+        no("team of pairs: no room for four grippers along the ply")
+        return None
+    if min(p.coverage for p in spots) < gt.min_coverage:
+        no(f"team of pairs: only {min(p.coverage for p in spots):.0%} of a gripper on the ply")
+        return None
+    bent = bend_refusal(spots, gt, ply.smap)
+    if bent is not None:
+        no(f"team of pairs: {bent}")
+        return None
+    return spots
