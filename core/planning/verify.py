@@ -255,111 +255,202 @@ def _collision_json(m: Mapped) -> dict[str, Any]:
     return out
 
 
+Planner = Callable[[Instance], dict[str, Any]]
+Repairer = Callable[[Instance, dict[str, Any]], dict[str, Any]]
+
+
 def verify_loop(
     instance: Instance,
-    plan: Callable[[Instance], dict[str, Any]],
+    plan: Planner,
     plan_path: Path,
     *,
     max_iterations: int = DEFAULT_ITERATIONS,
     check: Check = motion_child,
     escalate: bool = True,
-    sequential: Callable[[Instance], dict[str, Any]] | None = None,
-    repair: Callable[[Instance, dict[str, Any]], dict[str, Any]] | None = None,
+    sequential: Planner | None = None,
+    repair: Repairer | None = None,
 ) -> tuple[dict[str, Any], Instance]:
     """Plan, check, add the colliding phase pairs, re-plan; the last plan document (with
     ``planner.verify``) and the instance with every pair added. ``plan``: the planner for an instance;
     ``check``: the motion check of a plan document (its relative paths resolve from ``plan_path``).
 
-    While it still collides the re-plans escalate, so the loop ends clean within ``max_iterations``
-    whenever the cell can run the plies one at a time without a collision: learnt phase pairs (and
-    whole ply pairs that collided twice, :func:`ply_pairs`); with ``escalate``, from the last re-plan
-    but one (the last if it is the only one) the workspace rule too (core.checks.workspace); and, given
-    ``sequential`` (a planner of plies one after another, the traditional plan: the two robots never
-    work at once) and at least two re-plans, the last re-plan is that plan, checked like any other.
-
-    Given ``repair`` (the instance with the new pairs and a plan document -> the same plan with just
-    what collided delayed, raising :class:`~core.planning.repair.Unrepairable` where it cannot;
-    core.planning.repair), a plan that collided is first repaired
-    rather than re-planned: its options and order stay, so the next check meets the same motions and
-    the gain of the first plan is kept. The ladder above takes over where the repair cannot order the
-    pairs, where an option has to go, and for the last re-plan.
-
-    With two plies per trip (``instance.two_per_trip``) the first plan may carry two plies a trip; it is
-    checked like any other and kept when clean. The phase pairs are not modelled together with trips,
-    so once it collides every re-plan carries one ply per trip (``iterations[].trips`` counts them).
+    While it still collides the re-plans escalate (:func:`_decide`, :func:`_climb`), so the loop ends
+    clean within ``max_iterations`` whenever the cell can run the plies one at a time without a
+    collision: learnt phase pairs (and whole ply pairs that collided twice, :func:`ply_pairs`); with
+    ``escalate``, from the last re-plan but one (the last if it is the only one) the workspace rule too
+    (core.checks.workspace); and, given ``sequential`` (a planner of plies one after another, the
+    traditional plan: the two robots never work at once) and at least two re-plans, the last re-plan is
+    that plan, checked like any other. Given ``repair``, a plan that collided is first repaired rather
+    than re-planned (:func:`_try_repair`). A first plan with two plies per trip is checked like any other
+    (:func:`_next_instance`).
     """
     if max_iterations < 0:
         raise InputError(f"--verify-iterations {max_iterations}: must be 0 or more")
+    rules = _Rules(
+        max_iterations,
+        escalate,
+        sequential is not None,
+        max(1, max_iterations - 1) if sequential is not None else max_iterations,
+    )
     iterations: list[dict[str, Any]] = []
     memory = _Memory()
-    escalated: int | None = None  # the plan from which on the workspace rule was on too
-    serial: int | None = None  # the plan that ran the plies one at a time
-    workspace_from = max(1, max_iterations - 1) if sequential is not None else max_iterations
+    rungs = _Rungs()
     inst = instance
-    repaired: dict[str, Any] | None = None  # the next plan, when it is the last one repaired
-    repair_s = 0.0
+    pending: _Attempt | None = None  # the next plan, when it is the last one repaired
     while True:
         k = len(iterations)
-        t0 = time.perf_counter()
-        one_at_a_time = serial is not None and k >= serial
-        if repaired is not None:
-            doc, repaired = repaired, None
-            plan_s, by_repair = repair_s, True
-        else:
-            doc = (sequential if one_at_a_time and sequential is not None else plan)(inst)
-            plan_s, by_repair = time.perf_counter() - t0, False
-        t1 = time.perf_counter()
-        report = check(doc, plan_path)
-        check_s = time.perf_counter() - t1
-        lesson = _learn(inst, doc, report, memory)
-        iterations.append(
-            _record(
-                k,
-                doc,
-                lesson,
-                len(report.get("self_contacts", [])),
-                one_at_a_time=one_at_a_time,
-                by_repair=by_repair,
-                walls=(plan_s, check_s),
-            )
-        )
-        nxt = k + 1  # the next plan's index = the re-plans made with it
-        # the learnt pairs have not caught up with where the planner moves the next phases: it also keeps
-        # the arms' swept envelopes apart (core.checks.workspace), and at the last re-plan works one ply at a
-        # time
-        last = escalate and not inst.workspace_model and nxt >= workspace_from
-        fallback = serial is None and sequential is not None and max_iterations >= 2
-        # still colliding, with nothing new to learn: the escalation steps left can still separate it
-        ladder = nxt <= max_iterations and (last or fallback)
-        news = lesson.added or lesson.implied
-        if (
-            not lesson.mapped
-            or nxt > max_iterations
-            or not (lesson.bans or (not one_at_a_time and (news or ladder)))
-        ):
-            break  # clean, the cap, or nothing left to try (one ply at a time, only a new ban helps)
-        last_slot = sequential is not None and nxt >= max_iterations  # kept for the one-at-a-time plan
-        if repair is not None and lesson.added and not lesson.bans and not one_at_a_time and not last_slot:
-            t2 = time.perf_counter()
-            kept = replace(inst, phase_conflicts=inst.phase_conflicts + tuple(lesson.added.values()))
-            try:
-                repaired = repair(kept, doc)
-            except Unrepairable as e:
-                iterations[-1]["repair_failed"] = str(e)
-            repair_s = time.perf_counter() - t2
-            if repaired is not None:  # the same plan, what met delayed: no re-plan, no escalation
+        planned = _plan_once(inst, rungs.sequential_at(k), pending, plan, sequential)
+        pending = None
+        report, check_s = _timed_check(check, planned.doc, plan_path)
+        lesson = _learn(inst, planned.doc, report, memory)
+        self_contacts = len(report.get("self_contacts", []))
+        iterations.append(_record(k, planned, lesson, self_contacts, check_s))
+        step = _decide(k + 1, inst, lesson, planned.one_at_a_time, rungs, rules)
+        if step.stop:
+            break
+        if repair is not None and _may_repair(k + 1, lesson, planned.one_at_a_time, rules):
+            fixed = _try_repair(inst, planned.doc, lesson, repair)
+            if fixed.failed is not None:
+                iterations[-1]["repair_failed"] = fixed.failed
+            if fixed.plan is not None:  # the same plan, what met delayed: no re-plan, no escalation
                 iterations[-1]["generalized"] = []
-                inst = kept
+                inst, pending = fixed.kept, fixed.plan
                 continue
         memory.banned += lesson.bans
-        if last:
-            escalated = nxt
-        if fallback and (
-            nxt == max_iterations or not (lesson.added or lesson.bans or lesson.implied or last)
-        ):
-            serial = nxt  # the last re-plan, or nothing left to learn: plies one at a time
-        inst = _next_instance(inst, lesson, workspace=last)
-    return _finish(doc, inst, iterations, report, memory, max_iterations, (escalated, serial)), inst
+        rungs = _climb(k + 1, lesson, step, rungs, rules)
+        inst = _next_instance(inst, lesson, workspace=step.last)
+    steps = (rungs.escalated, rungs.serial)
+    return _finish(planned.doc, inst, iterations, report, memory, max_iterations, steps), inst
+
+
+@dataclass(frozen=True)
+class _Rules:
+    """What the caller fixed for the whole loop: the re-plans allowed, whether to escalate, whether a
+    one-at-a-time planner was given and the re-plan from which on the workspace rule joins (the last but
+    one when the one-at-a-time plan takes the last, else the last)."""
+
+    max_iterations: int
+    escalate: bool
+    sequential: bool
+    workspace_from: int
+
+
+@dataclass(frozen=True)
+class _Rungs:
+    """How far the loop has escalated: the plan from which on the workspace rule was on too, and the
+    plan from which on the plies were planned one at a time (None: not yet)."""
+
+    escalated: int | None = None
+    serial: int | None = None
+
+    def sequential_at(self, k: int) -> bool:
+        """Whether plan ``k`` runs the plies one at a time."""
+        return self.serial is not None and k >= self.serial
+
+
+@dataclass(frozen=True)
+class _Attempt:
+    """A plan of the loop and how it came about: its document, the seconds it took, and whether it was
+    the one-at-a-time plan or a repaired one."""
+
+    doc: dict[str, Any]
+    wall_s: float
+    one_at_a_time: bool = False
+    by_repair: bool = False
+
+
+def _plan_once(
+    inst: Instance, one_at_a_time: bool, pending: _Attempt | None, plan: Planner, sequential: Planner | None
+) -> _Attempt:
+    """This iteration's plan: the repaired one waiting, else a plan of ``inst`` by the one-at-a-time
+    planner once the ladder has reached it, else by ``plan``."""
+    if pending is not None:
+        return replace(pending, one_at_a_time=one_at_a_time, by_repair=True)
+    t0 = time.perf_counter()
+    doc = (sequential if one_at_a_time and sequential is not None else plan)(inst)
+    return _Attempt(doc, time.perf_counter() - t0, one_at_a_time=one_at_a_time)
+
+
+def _timed_check(check: Check, doc: dict[str, Any], plan_path: Path) -> tuple[dict[str, Any], float]:
+    """The motion check's report of ``doc`` and the seconds it took."""
+    t0 = time.perf_counter()
+    report = check(doc, plan_path)
+    return report, time.perf_counter() - t0
+
+
+@dataclass(frozen=True)
+class _Step:
+    """What the loop does after one plan's check: stop, or re-plan with the workspace rule (``last``) and
+    with the one-at-a-time plan still to come (``fallback``)."""
+
+    stop: bool
+    last: bool
+    fallback: bool
+
+
+def _decide(
+    nxt: int, inst: Instance, lesson: _Lesson, one_at_a_time: bool, rungs: _Rungs, rules: _Rules
+) -> _Step:
+    """Whether to re-plan after a checked plan; ``nxt``: the next plan's index (= the re-plans made with
+    it). The loop stops when the plan is clean, at the cap, or when nothing is left to try: the learnt
+    pairs have not caught up with where the planner moves the next phases, but while the workspace rule
+    (it also keeps the arms' swept envelopes apart, core.checks.workspace) or the one-at-a-time plan is
+    still to come, the escalation can separate it; one ply at a time, only a new ban helps."""
+    last = rules.escalate and not inst.workspace_model and nxt >= rules.workspace_from
+    fallback = rungs.serial is None and rules.sequential and rules.max_iterations >= 2
+    ladder = nxt <= rules.max_iterations and (last or fallback)
+    news = lesson.added or lesson.implied
+    stop = (
+        not lesson.mapped
+        or nxt > rules.max_iterations
+        or not (lesson.bans or (not one_at_a_time and (news or ladder)))
+    )
+    return _Step(bool(stop), last, fallback)
+
+
+def _may_repair(nxt: int, lesson: _Lesson, one_at_a_time: bool, rules: _Rules) -> bool:
+    """Whether the collided plan is worth repairing: new pairs to order by, no option to drop (a repair
+    keeps the options), not the one-at-a-time plan, and not the re-plan kept for the one-at-a-time plan."""
+    last_slot = rules.sequential and nxt >= rules.max_iterations
+    return bool(lesson.added) and not lesson.bans and not one_at_a_time and not last_slot
+
+
+@dataclass(frozen=True)
+class _Repair:
+    """A repair of a collided plan: the instance with the new pairs, and the plan repaired under them or,
+    where the pairs cannot be ordered so, None and why."""
+
+    kept: Instance
+    plan: _Attempt | None
+    failed: str | None = None
+
+
+def _try_repair(inst: Instance, doc: dict[str, Any], lesson: _Lesson, repair: Repairer) -> _Repair:
+    """The collided plan repaired under the new pairs rather than re-planned (``repair``: the instance and
+    a plan document -> the same plan with just what collided delayed, raising
+    :class:`~core.planning.repair.Unrepairable` where it cannot; core.planning.repair). Its options and
+    order stay, so the next check meets the same motions and the gain of the first plan is kept; the
+    ladder takes over where the repair cannot order the pairs, where an option has to go, and for the
+    last re-plan."""
+    t0 = time.perf_counter()
+    kept = replace(inst, phase_conflicts=inst.phase_conflicts + tuple(lesson.added.values()))
+    try:
+        fixed = repair(kept, doc)
+    except Unrepairable as e:
+        return _Repair(kept, None, str(e))
+    return _Repair(kept, _Attempt(fixed, time.perf_counter() - t0))
+
+
+def _climb(nxt: int, lesson: _Lesson, step: _Step, rungs: _Rungs, rules: _Rules) -> _Rungs:
+    """The escalation after a plan that collided: the workspace rule from the next plan on when it joins
+    now, and the one-at-a-time plan at the last re-plan or when there is nothing left to learn."""
+    escalated = nxt if step.last else rungs.escalated
+    serial = rungs.serial
+    if step.fallback and (
+        nxt == rules.max_iterations or not (lesson.added or lesson.bans or lesson.implied or step.last)
+    ):
+        serial = nxt
+    return _Rungs(escalated, serial)
 
 
 @dataclass
@@ -415,26 +506,18 @@ def _pairs_json(pairs) -> list[list[str]]:
     return [[p.a, str(p.phase_a), p.b, str(p.phase_b)] for p in pairs]
 
 
-def _record(
-    k: int,
-    doc: dict[str, Any],
-    lesson: _Lesson,
-    self_contacts: int,
-    *,
-    one_at_a_time: bool,
-    by_repair: bool,
-    walls: tuple[float, float],
-) -> dict[str, Any]:
-    """The ``planner.verify.iterations`` entry of one plan."""
+def _record(k: int, planned: _Attempt, lesson: _Lesson, self_contacts: int, check_s: float) -> dict[str, Any]:
+    """The ``planner.verify.iterations`` entry of one plan (``check_s``: its motion check's seconds)."""
+    doc = planned.doc
     return {
         "iteration": k,
         "makespan_s": doc["makespan_s"],
         "approach": doc["approach"],
-        **({"sequential": True} if one_at_a_time else {}),
-        **({"repaired": True} if by_repair else {}),
+        **({"sequential": True} if planned.one_at_a_time else {}),
+        **({"repaired": True} if planned.by_repair else {}),
         "trips": sum(1 for a in doc["actions"] if a.get("from_ply")),
-        "plan_wall_s": round(walls[0], 3),
-        "check_wall_s": round(walls[1], 3),
+        "plan_wall_s": round(planned.wall_s, 3),
+        "check_wall_s": round(check_s, 3),
         "collisions": [_collision_json(m) for m in lesson.mapped],
         # a robot reaching into its own turret, base or carriage: reported, not re-planned on
         "self_contacts": self_contacts,
@@ -446,7 +529,10 @@ def _record(
 
 def _next_instance(inst: Instance, lesson: _Lesson, *, workspace: bool) -> Instance:
     """The instance of the next re-plan: banned options dropped (where the ply keeps another), every
-    new and implied pair added, the workspace rule on when escalating, one ply per trip."""
+    new and implied pair added, the workspace rule on when escalating, one ply per trip. With two plies
+    per trip (``instance.two_per_trip``) the first plan may carry two plies a trip and is kept when clean;
+    the phase pairs are not modelled together with trips, so once it collides every re-plan carries one
+    ply per trip (``iterations[].trips`` counts them)."""
     bans = set(lesson.bans)
     return replace(
         inst,
