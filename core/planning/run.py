@@ -12,7 +12,7 @@ import time
 from dataclasses import dataclass, replace
 from functools import partial
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..base.errors import InputError, PlanningError
 from ..checks.conflicts import summary as spatial_summary
@@ -25,6 +25,9 @@ from .cpsat.certify import certified_bounds
 from .kinds import ENHSP_APPROACHES, Approach, Status
 from .repair import repair
 from .request import UNCHECKED, PlanRequest
+
+if TYPE_CHECKING:
+    from .verify import Check
 
 
 def load_instance(
@@ -110,40 +113,52 @@ def plan(
         instance = replace(instance, workspace_model=True)
     if instance.two_per_trip != req.two_per_trip:
         instance = replace(instance, two_per_trip=req.two_per_trip)
-    approach = Approach(req.approach)
+    facts = _facts_of(instance, req, baseline, lower_bound_s)
+    check, why_not = _motion_check(req, verify_check)
+    if check is not None:
+        doc, final = _verified(instance, req, facts, check, given_baseline=baseline is not None)
+    else:
+        from .verify import NOT_RUN, motion_verdict
+
+        doc, final = _planned(instance, req, facts, given_baseline=baseline is not None), instance
+        doc["checks"]["motion"] = motion_verdict(False, NOT_RUN, None, reason=why_not)
+    doc["checks"]["safety"] = safety_verdict(doc, req)
+    _outputs(doc, final, Approach(req.approach), req)
+    return doc
+
+
+def _facts_of(
+    instance: Instance, req: PlanRequest, baseline: Schedule | None, lower_bound_s: float | None
+) -> _Facts:
+    """What every plan of the request shares: the traditional baseline and the certified bound (the
+    caller's, else computed here once: the loop's extra pairs only remove schedules, so one bound holds
+    for every plan), and where the plan's relative paths point from."""
     base = baseline or solve(Approach.TRADITIONAL, instance)
     bounds = certified_bounds(instance, req.bound_time_s) if lower_bound_s is None else None
     bound = bounds.best_s if bounds is not None else lower_bound_s
     where = Path(req.out if req.out is not None else req.plan_path or Path.cwd() / "plan.json")
-    facts = _Facts(
-        req.engine,
-        base,
-        bound,
-        req.plybook_path,
-        req.cell_path,
-        where,
-        None if bounds is None else bounds.workspace_s,
-    )
+    workspace_s = None if bounds is None else bounds.workspace_s
+    return _Facts(req.engine, base, bound, req.plybook_path, req.cell_path, where, workspace_s)
+
+
+def _motion_check(req: PlanRequest, given: Check | None) -> tuple[Check | None, str]:
+    """The motion check the closed loop runs (``given``: the caller's, else the request's: the
+    continuous check in this process, or the Blender child), or None and why none runs: not asked for,
+    or the Blender child cannot start here (no bpy), found out before the plan is solved."""
+    from .verify import NOT_ASKED, clearance_check, motion_child
+
+    if not req.verify:
+        return None, NOT_ASKED
     continuous = req.motion_check == "continuous"
-    asked = not req.verify or verify_check is not None or continuous
-    unavailable = None if asked else motion_unavailable(req)
-    if req.verify and unavailable is None:
-        from .verify import clearance_check, motion_child
-
-        if verify_check is None and continuous:
-            verify_check = clearance_check
-        check = verify_check or partial(motion_child, prefix=list(req.motion_prefix) or None)
-        doc, final = _verified(instance, req, facts, check, given_baseline=baseline is not None)
-        doc["checks"]["safety"] = safety_verdict(doc, req)
-        _outputs(doc, final, approach, req)
-        return doc
-    doc = _planned(instance, req, facts, given_baseline=baseline is not None)
-    from .verify import NOT_ASKED, NOT_RUN, motion_verdict
-
-    doc["checks"]["motion"] = motion_verdict(False, NOT_RUN, None, reason=unavailable or NOT_ASKED)
-    doc["checks"]["safety"] = safety_verdict(doc, req)
-    _outputs(doc, instance, approach, req)
-    return doc
+    if given is None and not continuous:
+        unavailable = motion_unavailable(req)
+        if unavailable is not None:
+            return None, unavailable
+    if given is not None:
+        return given, ""
+    if continuous:
+        return clearance_check, ""
+    return partial(motion_child, prefix=list(req.motion_prefix) or None), ""
 
 
 def safety_verdict(doc: dict[str, Any], req: PlanRequest) -> dict[str, Any]:
