@@ -58,8 +58,25 @@ def copy_folder(src: Path, dst: Path) -> None:
                 shutil.copyfile(f, tmp)
 
 
+#: how a robot's program is laid out in files: ``auto`` one .src/.dat pair while it is within the KRL
+#: line budget, else one module a trip; ``trip`` always one module a trip; ``none`` never split
+SPLITS = ("auto", "trip", "none")
+
+
+def laid_out(prog: program.Program, plan: dict, name: str, split: str) -> program.Program:
+    """The program split into one module a trip where ``split`` asks for it (docs/execution.md)."""
+    if split == "none" or split == "auto" and len(krl.write_src(prog, name).splitlines()) <= krl.LINE_BUDGET:
+        return prog
+    return program.split(prog, program.trip_starts(plan, prog.robot), krl.module_name(prog.robot))
+
+
 def export(
-    plan_path: Path, out: Path, fmts: tuple[str, ...], force: bool, cell_path: Path | None = None
+    plan_path: Path,
+    out: Path,
+    fmts: tuple[str, ...],
+    force: bool,
+    cell_path: Path | None = None,
+    split: str = "auto",
 ) -> list[str]:
     from ..model.sim_options import SimOptions
     from ..motion.layout import load_layout
@@ -67,6 +84,8 @@ def export(
     from ..motion.trajectory import Trajectory
 
     where = str(plan_path)
+    if split not in SPLITS:
+        raise InputError(f"--split {split!r}: one of {', '.join(SPLITS)}")
     plan = load_plan(plan_path)
     cell = load_cell(cell_path or resolve(plan, plan_path, "cell"))
     check_cell(plan, cell, where)
@@ -86,25 +105,25 @@ def export(
         progs = {rid: dataclasses.replace(p, warning=warning) for rid, p in progs.items()}
     name = str(plan.get("name") or plan_path.stem)
     lines = []
+    before = {rid: len(p.points) for rid, p in progs.items()}
+    progs = {rid: laid_out(program.merged(p), plan, name, split) for rid, p in progs.items()}
     texts = {}
     for rid, p in progs.items():
-        mod = krl.module_name(rid)
-        src, dat = krl.write_src(p, name), krl.write_dat(p, name)
-        krl.checked(src, dat, p, (f"{mod}.src", f"{mod}.dat"))
-        texts[rid] = (mod, src, dat)
+        texts[rid] = krl.files(p, name)
+        krl.checked_files(texts[rid], p)
     # the files are read back and replayed: what is run is what was written
     with tempfile.TemporaryDirectory(prefix="plyteam-export-") as tmp:
-        for mod, src, dat in texts.values():
-            (Path(tmp) / f"{mod}.src").write_text(src, encoding="utf-8")
-            (Path(tmp) / f"{mod}.dat").write_text(dat, encoding="utf-8")
+        for files in texts.values():
+            for fname, text in files.items():
+                (Path(tmp) / fname).write_text(text, encoding="utf-8")
         read = parse.read_programs(Path(tmp))
         runs = replay.run(read)
         end = replay.makespan(runs)
         samples = {rid: replay.trajectory(read[rid], runs[rid], end) for rid in read}
         if "krl" in fmts:
-            for mod, src, dat in texts.values():
-                atomic.write_text(out / f"{mod}.src", src)
-                atomic.write_text(out / f"{mod}.dat", dat)
+            for files in texts.values():
+                for fname, text in files.items():
+                    atomic.write_text(out / fname, text)
         if "csv" in fmts:
             for rid, (times, axes) in samples.items():
                 vac = outputs.vacuum_states(times, runs[rid].outputs, sorted(read[rid].io.grippers))
@@ -123,6 +142,14 @@ def export(
         f"{sum(len(r.waits) for r in runs.values())} handshake waits, joints within {dev:.4f} deg of the "
         f"plan's motion, cycle {program.CYCLE_S * 1000:g} ms, {sum(len(t[0]) for t in samples.values())} samples"
     )
+    for rid, p in progs.items():
+        longest = max(len(t.splitlines()) for t in texts[rid].values())
+        layout_of = f"{len(p.parts)} modules (one a trip)" if p.parts else "one module"
+        lines.append(
+            f"KRL {rid}: {len(p.points)} points ({before[rid]} keys moved, merged within "
+            f"{program.MERGE_TOL:g} deg/mm), {layout_of}, the longest file {longest} lines "
+            f"(budget {krl.LINE_BUDGET})"
+        )
     corner = max(program.corner_deviation(p) for p in progs.values())
     lines.append(
         f"joint limits: {len(verdicts)} segments or points beyond them; a controller rounding the "

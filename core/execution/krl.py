@@ -68,30 +68,18 @@ def _plain(s: Output | Publish) -> str:
     return f"PROGRESS = {s.count}"
 
 
-def write_src(prog: Program, plan_name: str) -> str:
-    """The motion as SPLINE blocks of timed SPTP segments (``TIME_BLOCK``: each segment the plan's
-    time), a block between two handshakes or dwells; the outputs and the progress counter of a point
-    reached inside a block are path triggers at that point (``TRIGGER WHEN PATH = 0``)."""
-    name = module_name(prog.robot)
+def _signals(prog: Program) -> list[str]:
     io = prog.io
-    out = ["&ACCESS RVP", "&REL 1", f"DEF {name}()", *header(prog, plan_name)]
-    out.append(f"SIGNAL PROGRESS $OUT[{io.progress_out.first}] TO $OUT[{io.progress_out.last}]")
+    out = [f"SIGNAL PROGRESS $OUT[{io.progress_out.first}] TO $OUT[{io.progress_out.last}]"]
     for peer, rng in sorted(io.peer_progress_in.items()):
         out.append(f"SIGNAL PEER_{module_name(peer)[4:]} $IN[{rng.first}] TO $IN[{rng.last}]")
-    out += [
-        "$BASE = BASE_CELL",
-        "$TOOL = TOOL_BAR",
-        "FOR I = 1 TO 6",
-        "  $ACC_AXIS[I] = 100",
-        "ENDFOR",
-        "$ACC_EXTAX[1] = 100",
-        "PROGRESS = 0",
-    ]
-    for g, n in sorted(io.grippers.items(), key=lambda x: x[1]):
-        out.append(f"$OUT[{n}] = FALSE ;{g} off")
-    out += ["PLY_VEL(10)", "PTP XHOME", "PLY_VEL(100)"]
+    return out
+
+
+def _body(steps) -> list[str]:
+    """The steps as KRL statements: timed SPLINE blocks between the handshakes and dwells."""
+    out: list[str] = []
     block: list[float] = []
-    steps = prog.steps
     i = 0
     while i < len(steps):
         s = steps[i]
@@ -118,6 +106,39 @@ def write_src(prog: Program, plan_name: str) -> str:
         i += 1
     if block:
         out += [f"  TIME_BLOCK END = {_f(sum(block), 6)}", "ENDSPLINE"]
+    return out
+
+
+def part_steps(prog: Program, k: int):
+    """The steps of part ``k`` of a split program."""
+    end = prog.parts[k + 1].first if k + 1 < len(prog.parts) else len(prog.steps)
+    return prog.steps[prog.parts[k].first : end]
+
+
+def write_src(prog: Program, plan_name: str) -> str:
+    """The motion as SPLINE blocks of timed SPTP segments (``TIME_BLOCK``: each segment the plan's
+    time), a block between two handshakes or dwells; the outputs and the progress counter of a point
+    reached inside a block are path triggers at that point (``TRIGGER WHEN PATH = 0``). A split program
+    (``prog.parts``) calls its modules here instead, in plan order (:func:`write_module_src`)."""
+    name = module_name(prog.robot)
+    io = prog.io
+    out = ["&ACCESS RVP", "&REL 1", f"DEF {name}()", *header(prog, plan_name), *_signals(prog)]
+    out += [
+        "$BASE = BASE_CELL",
+        "$TOOL = TOOL_BAR",
+        "FOR I = 1 TO 6",
+        "  $ACC_AXIS[I] = 100",
+        "ENDFOR",
+        "$ACC_EXTAX[1] = 100",
+        "PROGRESS = 0",
+    ]
+    for g, n in sorted(io.grippers.items(), key=lambda x: x[1]):
+        out.append(f"$OUT[{n}] = FALSE ;{g} off")
+    out += ["PLY_VEL(10)", "PTP XHOME", "PLY_VEL(100)"]
+    if prog.parts:
+        out += [f"{p.name}() ;trip of ply {', '.join(p.plies)}" for p in prog.parts]
+    else:
+        out += _body(prog.steps)
     out += [
         "END",
         "",
@@ -131,6 +152,44 @@ def write_src(prog: Program, plan_name: str) -> str:
         "END",
     ]
     return "\n".join(out) + "\n"
+
+
+def _module_header(prog: Program, k: int, plan_name: str) -> list[str]:
+    p = prog.parts[k]
+    return [
+        *header(prog, plan_name),
+        f";PLYTEAM MODULE OF {module_name(prog.robot)}: trip {k + 1} of {len(prog.parts)}, ply {', '.join(p.plies)}",
+    ]
+
+
+def write_module_src(prog: Program, k: int, plan_name: str) -> str:
+    """Part ``k`` of a split program: its own module (``DEF <name>()``, the file's first DEF: callable
+    from the main program by name), its signals, its blocks, handshakes and outputs; the speed, base and
+    tool are the main program's (set before its calls)."""
+    name = prog.parts[k].name
+    out = ["&ACCESS RVP", "&REL 1", f"DEF {name}()", *_module_header(prog, k, plan_name), *_signals(prog)]
+    out += [*_body(part_steps(prog, k)), "END"]
+    return "\n".join(out) + "\n"
+
+
+def write_module_dat(prog: Program, k: int, plan_name: str) -> str:
+    """The points part ``k`` moves to (and only those)."""
+    name = prog.parts[k].name
+    used = {s.point for s in part_steps(prog, k) if isinstance(s, Move)}
+    out = ["&ACCESS RVP", "&REL 1", f"DEFDAT {name}", *_module_header(prog, k, plan_name)]
+    out += [f"DECL E6AXIS X{p.name}={_axis(p.axes)}" for p in prog.points if p.name in used]
+    out.append("ENDDAT")
+    return "\n".join(out) + "\n"
+
+
+def files(prog: Program, plan_name: str) -> dict[str, str]:
+    """Every file of the robot's program by name: the main ``.src``/``.dat`` and each module's pair."""
+    name = module_name(prog.robot)
+    out = {f"{name}.src": write_src(prog, plan_name), f"{name}.dat": write_dat(prog, plan_name)}
+    for k, p in enumerate(prog.parts):
+        out[f"{p.name}.src"] = write_module_src(prog, k, plan_name)
+        out[f"{p.name}.dat"] = write_module_dat(prog, k, plan_name)
+    return out
 
 
 def write_dat(prog: Program, plan_name: str) -> str:
@@ -148,8 +207,8 @@ def write_dat(prog: Program, plan_name: str) -> str:
     out.append(f"DECL FRAME BASE_CELL={_frame(prog.base)}")
     out.append(f"DECL FRAME TOOL_BAR={_frame(TOOL)}")
     out.append(f"DECL E6AXIS XHOME={_axis(prog.start)}")
-    for p in prog.points:
-        out.append(f"DECL E6AXIS X{p.name}={_axis(p.axes)}")
+    if not prog.parts:  # a split program's points are in its modules' .dat
+        out += [f"DECL E6AXIS X{p.name}={_axis(p.axes)}" for p in prog.points]
     out.append("ENDDAT")
     return "\n".join(out) + "\n"
 
@@ -176,9 +235,13 @@ def _values(body: str) -> dict[str, float]:
     return out
 
 
-def check(src: str, dat: str, model, track, names: tuple[str, str] = ("src", "dat")) -> list[Finding]:
+def check(
+    src: str, dat: str, model, track, names: tuple[str, str] = ("src", "dat"), speed: bool = False
+) -> list[Finding]:
     """Every problem of a generated pair: unbalanced DEF/END (or DEFDAT/ENDDAT), a point used but not
-    declared, a motion before any speed, an axis value outside its range, a file over the line budget."""
+    declared, a motion before any speed, an axis value outside its range, a file over the line budget.
+    ``speed``: a speed is set before the file runs (a module called after the main program's
+    ``PLY_VEL``)."""
     fs, fd = names
     found: list[Finding] = []
     for text, fname, opener, closer in ((src, fs, "DEF ", "END"), (dat, fd, "DEFDAT ", "ENDDAT")):
@@ -220,7 +283,6 @@ def check(src: str, dat: str, model, track, names: tuple[str, str] = ("src", "da
             e1 = vals.get("E1", float("nan"))
             if not track.min_mm - 1e-3 <= e1 <= track.max_mm + 1e-3:
                 found.append(Finding(fd, i, f"{name}: E1 {e1} outside {track.min_mm:g}..{track.max_mm:g} mm"))
-    speed = False
     spline = timed = False
     for i, raw in enumerate(src.splitlines(), 1):
         s = raw.split(";", 1)[0].strip()
@@ -270,7 +332,65 @@ def check(src: str, dat: str, model, track, names: tuple[str, str] = ("src", "da
     return found
 
 
+_CALL = re.compile(r"^(\w+)\(\)$")
+_DEF = re.compile(r"^(GLOBAL )?DEF (\w+)\(")
+
+
+def calls(src: str) -> list[tuple[int, str, bool]]:
+    """The module calls of a ``.src``: (line, module, whether a speed is set before the call)."""
+    out, speed = [], False
+    for i, raw in enumerate(src.splitlines(), 1):
+        s = raw.split(";", 1)[0].strip()
+        if s.startswith("PLY_VEL("):
+            speed = 0 < float(s[8:-1]) <= 100
+        elif (m := _CALL.match(s)) is not None:
+            out.append((i, m.group(1), speed))
+    return out
+
+
+def _callable(src: str, name: str) -> bool:
+    """KSS resolves ``NAME()`` to the module whose file's first DEF is ``NAME`` or to a ``GLOBAL DEF``."""
+    defs = [m.groups() for raw in src.splitlines() if (m := _DEF.match(raw.split(";", 1)[0].strip()))]
+    first = bool(defs) and defs[0][1].upper() == name.upper()
+    return first or any(g and n.upper() == name.upper() for g, n in defs)
+
+
+def check_files(texts: dict[str, str], main: str, model, track) -> list[Finding]:
+    """Every problem of a robot's files (by file name): each pair by :func:`check` (the line budget per
+    file), and the calls of the main program ``main`` (a module name): every called module written,
+    callable by that name, run after a speed; and every module written is called."""
+    found = check(texts[f"{main}.src"], texts[f"{main}.dat"], model, track, (f"{main}.src", f"{main}.dat"))
+    called = {main}
+    for line, name, speed in calls(texts[f"{main}.src"]):
+        fs, fd = f"{name}.src", f"{name}.dat"
+        if fs not in texts or fd not in texts:
+            found.append(Finding(f"{main}.src", line, f"calls {name}() but {fs} or {fd} is not written"))
+            continue
+        if not _callable(texts[fs], name):
+            found.append(
+                Finding(
+                    fs,
+                    1,
+                    f"{name}() is called but {fs} neither starts with DEF {name} nor has GLOBAL DEF {name}",
+                )
+            )
+        if name in called:
+            continue  # a module called twice is checked once
+        called.add(name)
+        found += check(texts[fs], texts[fd], model, track, (fs, fd), speed)
+    for f in sorted(texts):
+        if f.endswith(".src") and f[:-4] not in called:
+            found.append(Finding(f, 1, f"a module {main}.src does not call"))
+    return found
+
+
 def checked(src: str, dat: str, prog: Program, names: tuple[str, str]) -> None:
     found = check(src, dat, prog.model, prog.track, names)
+    if found:
+        raise InputError(f"KRL check failed: {found[0]} ({len(found)} problems)")
+
+
+def checked_files(texts: dict[str, str], prog: Program) -> None:
+    found = check_files(texts, module_name(prog.robot), prog.model, prog.track)
     if found:
         raise InputError(f"KRL check failed: {found[0]} ({len(found)} problems)")

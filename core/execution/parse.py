@@ -16,10 +16,11 @@ from ..base.errors import InputError
 from ..inputs.io_map import RobotIo, SignalRange
 from ..robot.catalogue import model_named
 from ..robot.model import JOINTS, Track
-from .program import Dwell, Move, Output, Point, Program, Publish, WaitPeer
+from .program import Dwell, Move, Output, Part, Point, Program, Publish, WaitPeer
 
 _DECL = re.compile(r"^DECL (E6AXIS|E6POS|FRAME) (\w+)=\{(.*)\}$")
 _SIGNAL = re.compile(r"^SIGNAL (\w+) \$(OUT|IN)\[(\d+)\] TO \$(OUT|IN)\[(\d+)\]$")
+_CALL = re.compile(r"^(\w+)\(\)$")
 _SETUP = {
     "$BASE = BASE_CELL",
     "$TOOL = TOOL_BAR",
@@ -47,15 +48,147 @@ def _action(s: str, grippers: dict[str, int], where: str) -> Output | Publish:
     return Output(n, s.endswith("TRUE"), g)
 
 
+def _points(dat: str) -> tuple[dict[str, tuple], dict[str, tuple]]:
+    """The ``.dat``'s FRAMEs and E6AXIS points by name."""
+    frames: dict[str, tuple] = {}
+    axes: dict[str, tuple] = {}
+    for raw in dat.splitlines():
+        if (m := _DECL.match(raw.strip())) is not None:
+            kind, name, body = m.groups()
+            v = _vals(body)
+            if kind == "FRAME":
+                frames[name] = tuple(v[k] for k in "XYZABC")
+            elif kind == "E6AXIS":
+                axes[name] = (*(v[j] for j in JOINTS), v["E1"])
+    return frames, axes
+
+
+class _Reader:
+    """The statements of a main program and the modules it calls, into one list of steps."""
+
+    def __init__(self, folder: Path, grippers: dict[str, int], peers: dict[str, str]) -> None:
+        self.folder, self.grippers, self.peers = folder, grippers, peers
+        self.steps: list = []
+        self.points: dict[str, tuple] = {}
+        self.parts: list[Part] = []
+        self.signals: dict[str, SignalRange] = {}
+        self.used: dict[str, tuple] = {}  # the points of the modules read so far
+
+    def body(self, src_path: Path, main: bool) -> None:
+        src = src_path.read_text(encoding="utf-8")
+        body = False
+        block: list[tuple[Move, list]] | None = None  # an open SPLINE: its moves with their triggers
+        triggers: list = []
+        total = None
+        grippers, peers, steps = self.grippers, self.peers, self.steps
+        for i, raw in enumerate(src.splitlines(), 1):
+            s = raw.split(";", 1)[0].strip()
+            where = f"{src_path}:{i}"
+            if not s or s.startswith("&"):
+                continue
+            if s.startswith("DEF "):
+                if body:
+                    break  # the local subprogram PLY_VEL
+                body = True
+                continue
+            if s == "END":
+                break
+            if (m := _SIGNAL.match(s)) is not None:
+                name, kind, first, _, last = m.groups()
+                rng = SignalRange(int(first), int(last))
+                if name not in self.signals:
+                    if not main or (name != "PROGRESS" and name[5:] not in peers):
+                        raise InputError(f"{where}: SIGNAL {name} is not the main program's")
+                    self.signals[name] = rng
+                elif self.signals[name] != rng:
+                    raise InputError(
+                        f"{where}: SIGNAL {name} is not the main program's ({self.signals[name]})"
+                    )
+            elif main and (s in _SETUP or s.startswith("$OUT[") and s.endswith("= FALSE") and not steps):
+                continue
+            elif main and s.startswith("PLY_VEL("):
+                if float(s[8:-1]) != 100.0 and steps:
+                    raise InputError(f"{where}: the replay models timed blocks at PLY_VEL(100) only: {s!r}")
+            elif (m := _CALL.match(s)) is not None and block is None:
+                if not main:
+                    raise InputError(
+                        f"{where}: a module calls {m.group(1)}(): the replay follows one level of calls"
+                    )
+                self.call(m.group(1), where)
+            elif s == "SPLINE":
+                block, total = [], None
+            elif s == "TIME_BLOCK START" and block is not None:
+                continue
+            elif s.startswith("TRIGGER WHEN PATH = 0 DELAY = 0 DO ") and block is not None:
+                triggers.append(_action(s[35:].removesuffix(" PRIO = -1").strip(), grippers, where))
+            elif s.startswith("SPTP X") and block is not None:
+                if s[5:] not in self.points:
+                    raise InputError(
+                        f"{where}: {s[5:]} is not declared in {src_path.with_suffix('.dat').name}"
+                    )
+                block.append((Move(s[6:], 0.0), triggers))
+                triggers = []
+            elif s.startswith("TIME_BLOCK PART = ") and block:
+                mv, tr = block[-1]
+                block[-1] = (Move(mv.point, float(s[18:])), tr)
+            elif s.startswith("TIME_BLOCK END = ") and block:
+                total = float(s[17:])
+            elif s == "ENDSPLINE" and block is not None:
+                parts = sum(mv.seconds for mv, _ in block)
+                if total is None or parts <= 0 or triggers:
+                    raise InputError(
+                        f"{where}: a SPLINE block without its TIME_BLOCK END or with a dangling TRIGGER"
+                    )
+                for mv, tr in block:
+                    steps.append(Move(mv.point, mv.seconds * total / parts))
+                    steps.extend(tr)
+                block = None
+            elif block is not None:
+                raise InputError(f"{where}: statement the replay cannot model inside a SPLINE block: {s!r}")
+            elif s.startswith("WAIT SEC "):
+                steps.append(Dwell(float(s[9:])))
+            elif s.startswith("WAIT FOR PEER_"):
+                short, count = s[14:].split(" >= ")
+                steps.append(WaitPeer(peers[short], int(count)))
+            elif s.startswith(("PROGRESS = ", "$OUT[")):
+                steps.append(_action(s, grippers, where))
+            else:
+                raise InputError(f"{where}: statement the replay cannot model: {s!r}")
+        if block is not None:
+            raise InputError(f"{src_path}: SPLINE without ENDSPLINE")
+
+    def call(self, name: str, where: str) -> None:
+        """A module call of the main program: its ``.src``/``.dat`` beside it, read in place."""
+        src, dat = self.folder / f"{name}.src", self.folder / f"{name}.dat"
+        if not src.is_file() or not dat.is_file():
+            missing = src.name if not src.is_file() else dat.name
+            raise InputError(f"{where}: calls {name}() but {missing} is not in {self.folder}")
+        if any(p.name == name for p in self.parts):
+            raise InputError(f"{where}: {name}() is called twice (one module a trip)")
+        text = dat.read_text(encoding="utf-8")
+        plies = next(
+            (
+                ln.rsplit(", ply ", 1)[1].split(", ")
+                for ln in text.splitlines()
+                if ln.startswith(";PLYTEAM MODULE OF")
+            ),
+            [],
+        )
+        _, axes = _points(text)
+        self.points.update(axes)
+        self.parts.append(Part(name, tuple(plies), len(self.steps)))
+        self.body(src, main=False)
+        for n in axes:
+            self.points.pop(n)  # a module's points are its own: the next module cannot move to them
+            self.used[n] = axes[n]
+
+
 def read_program(src_path: Path, dat_path: Path) -> Program:
-    src, dat = src_path.read_text(encoding="utf-8"), dat_path.read_text(encoding="utf-8")
+    dat = dat_path.read_text(encoding="utf-8")
     robot = model = e1 = e1dir = None
     warning = None
     grippers: dict[str, int] = {}
     peers: dict[str, str] = {}
-    frames: dict[str, tuple] = {}
-    axes: dict[str, tuple] = {}
-    carts: dict[str, tuple] = {}
     for i, raw in enumerate(dat.splitlines(), 1):
         s = raw.strip()
         where = f"{dat_path}:{i}"
@@ -76,88 +209,18 @@ def read_program(src_path: Path, dat_path: Path) -> Program:
         elif s.startswith(";PLYTEAM PEER "):
             _, _, short, rid = s.split(" ", 3)
             peers[short] = rid
-        elif (m := _DECL.match(s)) is not None:
-            kind, name, body = m.groups()
-            v = _vals(body)
-            if kind == "FRAME":
-                frames[name] = tuple(v[k] for k in "XYZABC")
-            elif kind == "E6AXIS":
-                axes[name] = (*(v[j] for j in JOINTS), v["E1"])
-            else:
-                carts[name] = (tuple(v[k] for k in "XYZABC"), v["E1"])
     if robot is None or model is None or e1 is None or e1dir is None:
         raise InputError(f"{dat_path}: not a plyteam program (no robot, model or E1 machine-data lines)")
-    points = [Point(name[1:], q) for name, q in axes.items() if name.startswith("XP")]
-    steps: list = []
-    progress = None
-    ins: dict[str, SignalRange] = {}
-    body = False
-    block: list[tuple[Move, list]] | None = None  # an open SPLINE: its moves with their triggers
-    triggers: list = []
-    total = None
-    for i, raw in enumerate(src.splitlines(), 1):
-        s = raw.split(";", 1)[0].strip()
-        where = f"{src_path}:{i}"
-        if not s or s.startswith("&"):
-            continue
-        if s.startswith("DEF "):
-            if body:
-                break  # the local subprogram PLY_VEL
-            body = True
-            continue
-        if s == "END":
-            break
-        if (m := _SIGNAL.match(s)) is not None:
-            name, kind, first, _, last = m.groups()
-            rng = SignalRange(int(first), int(last))
-            if name == "PROGRESS":
-                progress = rng
-            else:
-                ins[peers[name[5:]]] = rng
-        elif s in _SETUP or s.startswith("$OUT[") and s.endswith("= FALSE") and not steps:
-            continue
-        elif s.startswith("PLY_VEL("):
-            if float(s[8:-1]) != 100.0 and steps:
-                raise InputError(f"{where}: the replay models timed blocks at PLY_VEL(100) only: {s!r}")
-        elif s == "SPLINE":
-            block, total = [], None
-        elif s == "TIME_BLOCK START" and block is not None:
-            continue
-        elif s.startswith("TRIGGER WHEN PATH = 0 DELAY = 0 DO ") and block is not None:
-            triggers.append(_action(s[35:].removesuffix(" PRIO = -1").strip(), grippers, where))
-        elif s.startswith("SPTP X") and block is not None:
-            block.append((Move(s[6:], 0.0), triggers))
-            triggers = []
-        elif s.startswith("TIME_BLOCK PART = ") and block:
-            mv, tr = block[-1]
-            block[-1] = (Move(mv.point, float(s[18:])), tr)
-        elif s.startswith("TIME_BLOCK END = ") and block:
-            total = float(s[17:])
-        elif s == "ENDSPLINE" and block is not None:
-            parts = sum(mv.seconds for mv, _ in block)
-            if total is None or parts <= 0 or triggers:
-                raise InputError(
-                    f"{where}: a SPLINE block without its TIME_BLOCK END or with a dangling TRIGGER"
-                )
-            for mv, tr in block:
-                steps.append(Move(mv.point, mv.seconds * total / parts))
-                steps.extend(tr)
-            block = None
-        elif block is not None:
-            raise InputError(f"{where}: statement the replay cannot model inside a SPLINE block: {s!r}")
-        elif s.startswith("WAIT SEC "):
-            steps.append(Dwell(float(s[9:])))
-        elif s.startswith("WAIT FOR PEER_"):
-            short, count = s[14:].split(" >= ")
-            steps.append(WaitPeer(peers[short], int(count)))
-        elif s.startswith(("PROGRESS = ", "$OUT[")):
-            steps.append(_action(s, grippers, where))
-        else:
-            raise InputError(f"{where}: statement the replay cannot model: {s!r}")
+    frames, axes = _points(dat)
+    reader = _Reader(src_path.parent, grippers, peers)
+    reader.points.update(axes)
+    reader.body(src_path, main=True)
+    progress = reader.signals.get("PROGRESS")
     if progress is None:
         raise InputError(f"{src_path}: no SIGNAL PROGRESS declaration")
-    if block is not None:
-        raise InputError(f"{src_path}: SPLINE without ENDSPLINE")
+    ins = {peers[n[5:]]: rng for n, rng in reader.signals.items() if n != "PROGRESS"}
+    every = axes | reader.used
+    points = [Point(name[1:], q) for name, q in every.items() if name.startswith("XP")]
     return Program(
         robot,
         model,
@@ -167,21 +230,30 @@ def read_program(src_path: Path, dat_path: Path) -> Program:
         frames["BASE_CELL"],
         e1dir,
         tuple(points),
-        tuple(steps),
+        tuple(reader.steps),
         warning,
+        tuple(reader.parts),
     )
 
 
 def read_programs(folder: Path) -> dict[str, Program]:
-    """Every ``*.src`` with its ``.dat`` in ``folder``, by robot id."""
+    """Every main program (a ``*.src`` whose ``.dat`` carries the ``;PLYTEAM`` machine data) in ``folder``,
+    with the modules it calls, by robot id; a module no program calls is refused (a stale file)."""
     srcs = sorted(Path(folder).glob("*.src"))
     if not srcs:
         raise InputError(f"{folder}: no .src programs")
-    out = {}
+    out, modules = {}, []
     for s in srcs:
         d = s.with_suffix(".dat")
         if not d.exists():
             raise InputError(f"{s}: no {d.name} beside it")
+        if ";PLYTEAM MODULE OF " in d.read_text(encoding="utf-8"):
+            modules.append(s)
+            continue
         p = read_program(s, d)
         out[p.robot] = p
+    called = {part.name for p in out.values() for part in p.parts}
+    for s in modules:
+        if s.stem not in called:
+            raise InputError(f"{s}: a module no program in {folder} calls (left from another export?)")
     return out

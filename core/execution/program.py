@@ -24,7 +24,9 @@ refuses it (``--force`` writes it with the warning).
 from __future__ import annotations
 
 import bisect
+import dataclasses
 import math
+import re
 from dataclasses import dataclass
 from enum import StrEnum
 
@@ -98,6 +100,16 @@ Step = Move | Dwell | Output | Publish | WaitPeer
 
 
 @dataclass(frozen=True)
+class Part:
+    """A module of a split program (one trip: a pick from the table to the return), ``PLY_...()`` in
+    the robot's main program: the steps from ``first`` to the next part's ``first`` (docs/execution.md)."""
+
+    name: str  # the KRL module (file and DEF) name
+    plies: tuple[str, ...]  # the plies of the trip, for the module's header
+    first: int  # index of its first step in ``Program.steps``
+
+
+@dataclass(frozen=True)
 class Program:
     robot: str
     model: ArmModel
@@ -109,6 +121,7 @@ class Program:
     points: tuple[Point, ...]
     steps: tuple[Step, ...]
     warning: str | None = None  # --force: the plan's motion check was not clean
+    parts: tuple[Part, ...] = ()  # () = one module; else the trips, the first at step 0
 
     def point(self, name: str) -> Point:
         return self.points[self.index[name]]
@@ -362,3 +375,117 @@ def corner_deviation(prog: Program) -> float:
         dv = np.diff(np.vstack([np.zeros(7), v, np.zeros(7)]), axis=0)
         worst = max(worst, float((dv**2 / (8 * accel)).max()))
     return worst
+
+
+# ---------------------------------------------------------------------------------------- fewer points
+
+#: how far (deg on A1..A6, mm on E1) a dropped point may be from the merged segment's straight,
+#: constant-speed line in joint space: 100 x under the replay's 0.01 deg target against the plan
+MERGE_TOL = 1e-3
+
+
+def _span(ts: np.ndarray, qs: np.ndarray, tol: float) -> int:
+    """The last index j such that every point between 0 and j lies within ``tol`` of the line from
+    point 0 to point j at its time (constant speed in joint space): the segments 0..j are one."""
+    j = 1
+    while j + 1 < len(ts):
+        nxt = j + 1
+        u = (ts[1:nxt] - ts[0]) / (ts[nxt] - ts[0])
+        line = qs[0] + u[:, None] * (qs[nxt] - qs[0])
+        if np.abs(qs[1:nxt] - line).max() > tol:
+            break
+        j = nxt
+    return j
+
+
+def merged(prog: Program, tol: float = MERGE_TOL) -> Program:
+    """The program with consecutive moves merged wherever the points between them lie on the joint-space
+    line of the merged segment at their plan times (within ``tol``): the same motion in fewer points.
+    Only moves that follow one another directly merge: a point with an output, a progress count, a
+    dwell or a wait after it is kept, and so is every point where an axis changes its speed."""
+    if prog.parts:
+        raise ValueError("merge before splitting: the parts index the steps")
+    steps: list[Step] = []
+    q = np.asarray(prog.start, float)
+    i = 0
+    src = prog.steps
+    while i < len(src):
+        if not isinstance(src[i], Move):
+            steps.append(src[i])
+            i += 1
+            continue
+        j = i
+        while j < len(src) and isinstance(src[j], Move):
+            j += 1
+        run = src[i:j]  # moves with nothing between them
+        ts = np.concatenate([[0.0], np.cumsum([m.seconds for m in run])])
+        qs = np.vstack([q, [prog.point(m.point).axes for m in run]])
+        a = 0
+        while a < len(run):
+            b = a + _span(ts[a:], qs[a:], tol)
+            steps.append(Move(run[b - 1].point, round(float(ts[b] - ts[a]), 6)))
+            a = b
+        q = qs[-1]
+        i = j
+    used = {s.point for s in steps if isinstance(s, Move)}
+    points = tuple(p for p in prog.points if p.name in used)
+    return dataclasses.replace(prog, points=points, steps=tuple(steps))
+
+
+# ---------------------------------------------------------------------------------------- modules
+
+
+def trip_starts(plan: dict, robot: str) -> list[tuple[float, tuple[str, ...]]]:
+    """The robot's trips in the plan: (start time, the plies picked on the trip). A trip starts at a pick
+    that follows anything but a pick on the robot's lane (a second pick rides on the same trip)."""
+    lane = sorted((a for a in plan["actions"] if robot in a["robots"]), key=lambda a: a["start_s"])
+    trips: list[tuple[float, list[str]]] = []
+    prev = None
+    for a in lane:
+        if a["kind"] == "pick":
+            if prev == "pick" and trips:
+                trips[-1][1].append(a["ply"])
+            else:
+                trips.append((float(a["start_s"]), [a["ply"]]))
+        prev = a["kind"]
+    return [(t, tuple(p)) for t, p in trips]
+
+
+def module_ident(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_]", "_", text).upper()
+
+
+def split(
+    prog: Program, trips: list[tuple[float, tuple[str, ...]]], main: str, key_s: float = KEY_S
+) -> Program:
+    """The program cut into one module per trip, named ``<main>_<first ply>`` (``<main>_T<n>`` where
+    that is no KRL name of 24 characters or is taken). A module starts right after the progress point
+    the plan reaches last before the trip's start (a waypoint is keyed at the nearest key, up to half a
+    key later): each module then starts and ends at a progress point, its waits and dwells inside it.
+    The first module starts at the program's first step, the last one runs to its end (the way home)."""
+    plan_t = 0.0
+    pub_t: list[tuple[float, int]] = []  # (plan time, the step index after it) of each Publish
+    for k, s in enumerate(prog.steps):
+        if isinstance(s, Move | Dwell):
+            plan_t += s.seconds
+        elif isinstance(s, Publish):
+            pub_t.append((plan_t, k + 1))
+    parts: list[Part] = []
+    names: set[str] = set()
+    for n, (t, plies) in enumerate(trips, 1):
+        if not parts:
+            first = 0
+        else:
+            before = [k for pt, k in pub_t if pt <= t + key_s / 2 + 1e-6]
+            first = before[-1] if before else 0
+            if first <= parts[-1].first:  # no progress point between two trip starts: one module
+                parts[-1] = dataclasses.replace(parts[-1], plies=parts[-1].plies + plies)
+                continue
+        name = f"{main}_{module_ident(plies[0])}"
+        if len(name) > 24 or name in names:
+            name = f"{main}_T{n}"
+        if len(name) > 24 or name in names:
+            raise InputError(f"robot {prog.robot}: no KRL module name for trip {n} (ply {plies[0]})")
+        names.add(name)
+        parts.append(Part(name, plies, first))
+    return dataclasses.replace(prog, parts=tuple(parts))

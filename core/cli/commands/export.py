@@ -24,6 +24,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--format", default="krl,rosbag,csv", help="comma-separated: krl, rosbag, csv")
     p.add_argument("--cell", help="cell JSON to export for (default: the plan's)")
     p.add_argument(
+        "--split",
+        default="auto",
+        choices=("auto", "trip", "none"),
+        help="one KRL module a trip: auto (when one file would be over the line budget), trip (always), none",
+    )
+    p.add_argument(
         "--force", action="store_true", help="write even when the plan's motion check is not clean"
     )
 
@@ -43,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
 
     fmts = formats(args.format)
     result = export.export(
-        Path(args.plan), Path(args.out), fmts, args.force, Path(args.cell) if args.cell else None
+        Path(args.plan), Path(args.out), fmts, args.force, Path(args.cell) if args.cell else None, args.split
     )
     for line in result:
         print(line)
