@@ -23,8 +23,11 @@ sys.path.insert(0, str(REPO / "benchmarks"))
 from _report import machine, update_section  # noqa: E402
 
 
-def main(plan: Path, cell_path: Path) -> None:
-    from plyteam.core.execution import krl, outputs, parse, program, replay
+def main(plan: Path, cell_path: Path, keys: Path | None = None) -> None:
+    import json
+    import pickle
+
+    from plyteam.core.execution import export, krl, outputs, parse, program, replay
     from plyteam.core.inputs.cell import load_cell
     from plyteam.core.model.sim_options import SimOptions
     from plyteam.core.motion.layout import load_layout
@@ -41,25 +44,41 @@ def main(plan: Path, cell_path: Path) -> None:
         print(f"{name}: {rows[-1][1]:.1f} s", flush=True)
         return out
 
-    layout = timed("layout", lambda: load_layout(plan, cloth=False, cell_path=cell_path))
-    wps = timed("waypoints", lambda: robot_waypoints(layout, SimOptions().settle_s, program.KEY_S))
-    trajs = timed(
-        "trajectories (core/motion rig keys at 0.1 s)",
-        lambda: {r.id: Trajectory.of(r, wps[r.id], 1 / program.KEY_S, 1.0) for r in layout.robots},
-    )
+    if keys is None:
+        layout = timed("layout", lambda: load_layout(plan, cloth=False, cell_path=cell_path))
+        wps = timed("waypoints", lambda: robot_waypoints(layout, SimOptions().settle_s, program.KEY_S))
+        trajs = timed(
+            "trajectories (core/motion rig keys at 0.1 s)",
+            lambda: {r.id: Trajectory.of(r, wps[r.id], 1 / program.KEY_S, 1.0) for r in layout.robots},
+        )
+    else:
+        with open(keys, "rb") as f:
+            wps, trajs = pickle.load(f)
+        rows.append(("layout, waypoints, trajectories (core/motion: from --keys, not timed)", float("nan")))
+    doc = json.loads(plan.read_text())
     cell = load_cell(cell_path)
     progs = timed("program build", lambda: program.build({r.id: r for r in cell.robots}, trajs, wps, "bench"))
     timed("limit verdicts", lambda: [v for p in progs.values() for v in program.limit_verdicts(p)])
-    texts = timed(
-        "KRL text", lambda: {r: (krl.write_src(p, "b"), krl.write_dat(p, "b")) for r, p in progs.items()}
+    one = {r: len(krl.write_src(p, "b").splitlines()) for r, p in progs.items()}
+    merged = timed("merge straight runs", lambda: {r: program.merged(p) for r, p in progs.items()})
+    one_merged = {r: len(krl.write_src(p, "b").splitlines()) for r, p in merged.items()}
+    progs = timed(
+        "split into trips", lambda: {r: export.laid_out(p, doc, "b", "auto") for r, p in merged.items()}
     )
-    lines = max(s.count("\n") for s, _ in texts.values())
-    krl.LINE_BUDGET = 10**9
-    timed("KRL check", lambda: [krl.checked(s, d, progs[r], ("s", "d")) for r, (s, d) in texts.items()])
+    texts = timed("KRL text", lambda: {r: krl.files(p, "b") for r, p in progs.items()})
+    timed("KRL check", lambda: [krl.checked_files(t, progs[r]) for r, t in texts.items()])
+    facts = []
+    for r, p in progs.items():
+        longest = max(len(t.splitlines()) for t in texts[r].values())
+        facts.append(
+            f"{r}: one .src {one[r]} lines unmerged, {one_merged[r]} merged ({len(merged[r].points)} points); "
+            f"{len(p.parts)} modules, the longest file {longest} lines"
+        )
+        print(facts[-1], flush=True)
     with tempfile.TemporaryDirectory() as tmp:
-        for r, (s, d) in texts.items():
-            (Path(tmp) / f"{krl.module_name(r)}.src").write_text(s)
-            (Path(tmp) / f"{krl.module_name(r)}.dat").write_text(d)
+        for t in texts.values():
+            for name, text in t.items():
+                (Path(tmp) / name).write_text(text)
         read = timed("read back", lambda: parse.read_programs(Path(tmp)))
         runs = timed("replay", lambda: replay.run(read))
         end = replay.makespan(runs)
@@ -78,15 +97,19 @@ def main(plan: Path, cell_path: Path) -> None:
                 Path(tmp) / "bag", {r: (*samples[r], runs[r].outputs) for r in read}, None
             ),
         )
-    total = sum(s for _, s in rows)
+    total = sum(s for _, s in rows if s == s)
     body = "\n".join(f"| {n} | {s:.1f} |" for n, s in rows)
-    update_section(
-        "export",
-        f"## Export (`benchmarks/bench_export.py`)\n\n{machine()}, load {load:.1f}. Plan {plan.name}: "
-        f"makespan {end:.0f} s, {lines} lines in the longest .src (budget {60_000}).\n\n"
-        f"| stage | s |\n|---|---:|\n{body}\n| total | {total:.1f} |\n",
-    )
+    print(f"total {total:.1f} s (timed stages), load {load:.1f}")
+    if os.environ.get("BENCH_WRITE_DOCS"):
+        update_section(
+            "export",
+            f"## Export (`benchmarks/bench_export.py`)\n\n{machine()}, load {load:.1f}. Plan {plan.name}: "
+            f"makespan {end:.0f} s; {'; '.join(facts)} (budget {krl.LINE_BUDGET} a file).\n\n"
+            f"| stage | s |\n|---|---:|\n{body}\n| total (timed) | {total:.1f} |\n",
+        )
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1]), Path(sys.argv[2]))
+    args = sys.argv[1:]
+    k = Path(args[args.index("--keys") + 1]) if "--keys" in args else None
+    main(Path(args[0]), Path(args[1]), k)

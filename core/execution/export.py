@@ -144,7 +144,9 @@ def export(
     )
     for rid, p in progs.items():
         longest = max(len(t.splitlines()) for t in texts[rid].values())
-        layout_of = f"{len(p.parts)} modules (one a trip)" if p.parts else "one module"
+        layout_of = (
+            f"{len(p.parts)} module{'s' * (len(p.parts) != 1)} (one a trip)" if p.parts else "one module"
+        )
         lines.append(
             f"KRL {rid}: {len(p.points)} points ({before[rid]} keys moved, merged within "
             f"{program.MERGE_TOL:g} deg/mm), {layout_of}, the longest file {longest} lines "
