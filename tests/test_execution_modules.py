@@ -212,3 +212,36 @@ def test_a_kinked_run_keeps_its_corner_and_a_speed_change_keeps_its_point():
     steps = [Move("P1", 1.0), Move("P2", 1.0), Publish(1), Move("P3", 1.0), Move("P4", 1.0)]
     kept = program.merged(_prog(steps, pts))
     assert kept.steps == (Move("P2", 2.0), Publish(1), Move("P4", 2.0))
+
+
+@pytest.mark.slow
+def test_the_table_handshake_plan_split_into_trips_replays_as_one_file(tmp_path):
+    """``plyteam export --split trip`` of the two-robot plan (one trip each: K1 by R1, K4 by R2): a main
+    program and one module each, read back through the calls to the same steps and the same replay as
+    the one-file export (the handshake R2 waits on before it leaves its park: R1's point 5)."""
+    import subprocess
+    import sys
+
+    plan = Path(__file__).resolve().parent / "data" / "kr210_cell" / "table_handshake.plan.json"
+    outs = {}
+    for split in ("trip", "none"):
+        outs[split] = tmp_path / split
+        r = subprocess.run(
+            [sys.executable, "-m", "plyteam.core", "export", str(plan), "--out", str(outs[split]), "--force"]
+            + ["--format", "krl", "--split", split],
+            capture_output=True,
+            text=True,
+        )
+        assert r.returncode == 0, r.stderr
+    names = sorted(p.name for p in outs["trip"].iterdir())
+    assert names == [f"PLY_{m}.{x}" for m in ("R1", "R1_K1", "R2", "R2_K4") for x in ("dat", "src")]
+    main = _body((outs["trip"] / "PLY_R2.src").read_text())
+    assert main[main.index("PLY_VEL(100)") + 1 : main.index("PLY_VEL(100)") + 3] == ["PLY_R2_K4()", "END"]
+    assert "WAIT FOR PEER_R1 >= 5" in _body((outs["trip"] / "PLY_R2_K4.src").read_text())
+    split, whole = parse.read_programs(outs["trip"]), parse.read_programs(outs["none"])
+    for rid in ("R1", "R2"):
+        assert split[rid].steps == whole[rid].steps and len(split[rid].parts) == 1
+        assert {p.name: p.axes for p in split[rid].points} == {p.name: p.axes for p in whole[rid].points}
+    a, b = replay.run(split, {"R1": 0.1}), replay.run(whole, {"R1": 0.1})
+    for rid in ("R1", "R2"):
+        assert a[rid].published == b[rid].published and a[rid].waits == b[rid].waits

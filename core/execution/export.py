@@ -107,10 +107,13 @@ def export(
     lines = []
     before = {rid: len(p.points) for rid, p in progs.items()}
     progs = {rid: laid_out(program.merged(p), plan, name, split) for rid, p in progs.items()}
-    texts = {}
+    texts, owner = {}, {}
     for rid, p in progs.items():
         texts[rid] = krl.files(p, name)
         krl.checked_files(texts[rid], p)
+        for fname in texts[rid]:
+            if owner.setdefault(fname.upper(), rid) != rid:  # KSS names are case-insensitive
+                raise InputError(f"{where}: robots {owner[fname.upper()]} and {rid} would both write {fname}")
     # the files are read back and replayed: what is run is what was written
     with tempfile.TemporaryDirectory(prefix="plyteam-export-") as tmp:
         for files in texts.values():
