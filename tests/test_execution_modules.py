@@ -142,6 +142,12 @@ def test_a_missing_module_is_refused_by_the_reader_and_the_checker_in_one_line(t
         str(e.value)
         == f"{tmp_path}/PLY_R1.src:{line}: calls PLY_R1_B() but PLY_R1_B.src is not in {tmp_path}"
     )
+    # a module left from another export (no program calls it) is refused too, naming the file
+    (tmp_path / "PLY_R1_B.src").write_text(files["PLY_R1_B.src"])
+    (tmp_path / "PLY_R1_Z.src").write_text(files["PLY_R1_C.src"])
+    (tmp_path / "PLY_R1_Z.dat").write_text(files["PLY_R1_C.dat"])
+    with pytest.raises(InputError, match=r"PLY_R1_Z.src: a module no program in .* calls"):
+        parse.read_programs(tmp_path)
     del files["PLY_R1_B.src"]
     found = krl.check_files(files, "PLY_R1", prog.model, prog.track)
     assert [str(f) for f in found] == [
