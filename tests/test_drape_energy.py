@@ -34,8 +34,7 @@ from plyteam.core.geometry.surface import TriSurface
 from scipy.integrate import cumulative_trapezoid, solve_ivp
 from scipy.optimize import minimize
 from shapely.geometry import box
-
-from tests.test_drape_trim import cylinder_mesh
+from test_drape_trim import cylinder_mesh  # tests/ is on sys.path (conftest.py)
 
 
 @pytest.fixture(scope="module")
