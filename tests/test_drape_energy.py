@@ -317,7 +317,7 @@ def test_cli_drape_method_energy_writes_nodes_with_shear_and_locking(tmp_path, c
     from plyteam.core.cli.main import main
     from plyteam.core.geometry.meshing import write_obj
 
-    from tests.test_drape_trim import _dxf
+    from test_drape_trim import _dxf
 
     m = trimesh.creation.icosphere(subdivisions=5, radius=300.0)
     faces = np.asarray(m.faces)[m.triangles_center[:, 2] > 0]
