@@ -316,7 +316,6 @@ def test_cli_drape_method_energy_writes_nodes_with_shear_and_locking(tmp_path, c
     a 2 deg locking angle flags the nodes sheared beyond it (their count from the CSV's own shears)."""
     from plyteam.core.cli.main import main
     from plyteam.core.geometry.meshing import write_obj
-
     from test_drape_trim import _dxf
 
     m = trimesh.creation.icosphere(subdivisions=5, radius=300.0)
