@@ -48,10 +48,8 @@ def test_every_simulate_option_reaches_the_batch_child_unchanged(tmp_path):
     child.add_argument("--json", action="store_true")
     got = child.parse_args(cmd[3:])
     for key, value in vars(args).items():
-        if key in (
-            "jobs",
-            "scheduler",
-        ):  # how the parent runs the simulation (simulate_jobs), not the child's
+        # how the parent runs the simulation (simulate_jobs; --program replays without Blender), not the child's
+        if key in ("jobs", "scheduler", "program", "override"):
             assert not hasattr(got, key) and f"--{key}" not in cmd
             continue
         assert getattr(got, key) == (str(plan.resolve()) if key == "plan" else value), key

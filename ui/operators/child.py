@@ -33,6 +33,20 @@ from ...core.model.report import SimulationReport, simulation_from_json
 _PROGRESS = re.compile(r"^\[\s*([0-9.]+)%\]\s*(.*)$")
 
 
+def _wait_group_gone(pgid: int, timeout_s: float) -> None:
+    """Until no process of the group is left: the child's own children (an OpenGL probe, render
+    workers) take a moment to exit after SIGKILL, and are reaped by init, not by us."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(pgid, 0)
+        except ProcessLookupError:
+            return
+        except PermissionError:  # the group id was reused by another user's process
+            return
+        time.sleep(0.05)
+
+
 class SimChild:
     """``command`` started at once in its own session; poll :attr:`progress`, :attr:`done`, :meth:`result`."""
 
@@ -110,6 +124,7 @@ class SimChild:
             with contextlib.suppress(ProcessLookupError):
                 os.killpg(self._proc.pid, signal.SIGKILL)
         self.wait(10)
+        _wait_group_gone(self._proc.pid, 10.0)
 
     def result(self) -> SimulationReport:
         """The simulation report, or the child's own one-line error as a :class:`PlyteamError`."""
