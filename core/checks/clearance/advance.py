@@ -32,6 +32,7 @@ import numpy as np
 FLOOR_M = 0.001
 #: the minimum clearance is bracketed this tightly (m)
 TOLERANCE_M = 0.001
+#: an unproven interval this short with an end in contact is part of the contact range (s)
 CONTACT_STEP_S = 0.02
 BISECT_ROUNDS = 12
 #: pairs an envelope keeps exactly (the others are bounded by one line)
@@ -239,9 +240,14 @@ def _ranges(
     apart."""
     spans = [(s.t, s.t, set(s.touching) or {"/".join(s.parts)}) for s in samples if s.d <= threshold]
     spans += [(a, b, set()) for a, b in flagged]
-    spans.sort(key=lambda x: x[0])
+    return merge_ranges(spans)
+
+
+def merge_ranges(ranges: list[tuple[float, float, set[str]]]) -> list[tuple[float, float, list[str]]]:
+    """Contact time ranges with the part pairs seen in them, merged where less than two contact steps
+    apart (both engines, this one and ``sweep``, report contacts this way)."""
     out: list[list] = []
-    for a, b, parts in spans:
+    for a, b, parts in sorted(ranges, key=lambda x: x[0]):
         if out and a - out[-1][1] <= 2 * CONTACT_STEP_S + 1e-9:
             out[-1][1] = max(out[-1][1], b)
             out[-1][2] |= parts

@@ -27,13 +27,12 @@ from typing import Protocol
 
 import numpy as np
 
+from .advance import CONTACT_STEP_S, merge_ranges
 from .bodies import Poses, RobotBodies, poses_at, segment_speeds
 from .geometry import box_box, box_triangle
 
 #: the clearance's minimum is bracketed this tightly (m)
 TOLERANCE_M = 0.001
-#: an unproven interval this short with an end in contact is part of the contact range (s)
-CONTACT_STEP_S = 0.02
 #: an interval still unproven at this length is reported as a contact (s): 0.02 / 2^6
 MIN_STEP_S = CONTACT_STEP_S / 64
 #: the longest first interval (s): shorter ones are proven in fewer halvings
@@ -452,7 +451,7 @@ def sweep(a: Side, b: Side, t0: float, t1: float, threshold: float = 0.0, tolera
             bracketed.append(float(cert.min()) if len(cert) else math.inf)
     else:
         bracketed += [float(c.min()) for _p, _a, _b, c in kept if len(c)]
-    return Outcome(best[0], best[1], best[2], min(best[0], *bracketed), _merge(ranges), run.evaluations)
+    return Outcome(best[0], best[1], best[2], min(best[0], *bracketed), merge_ranges(ranges), run.evaluations)
 
 
 def _prune(kept, best: float, tolerance: float):
@@ -466,17 +465,3 @@ def _prune(kept, best: float, tolerance: float):
         if below.any():
             out.append((pts, ia[below], ib[below], cert[below]))
     return out, low
-
-
-def _merge(ranges: list[tuple[float, float, set[str]]]) -> list[tuple[float, float, list[str]]]:
-    """Contact time ranges with the part pairs seen in them, merged where less than two contact steps
-    apart."""
-    ranges.sort(key=lambda x: x[0])
-    out: list[list] = []
-    for a, b, parts in ranges:
-        if out and a - out[-1][1] <= 2 * CONTACT_STEP_S + 1e-9:
-            out[-1][1] = max(out[-1][1], b)
-            out[-1][2] |= parts
-        else:
-            out.append([a, b, set(parts)])
-    return [(a, b, sorted(p)) for a, b, p in out]
