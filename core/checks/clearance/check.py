@@ -220,7 +220,6 @@ def check_trajectories(
     safety distance is not applied, since its windows are read from the plan's times; contacts are.
     """
     bodies = {r: RobotBodies.of(tr) for r, tr in trajs.items()}
-    end = end_s
     collisions, self_contacts, clearance = [], [], []
     evaluations = 0
     safety_m = _safety_m(layout) if plan_timed else 0.0
@@ -228,7 +227,7 @@ def check_trajectories(
     for between, a, b in _sides(layout, bodies):
         robots = between[1] not in (SELF, "table", "tool")
         windows = safety_windows(layout.plan, *between) if robots and safety_m > 0 else []
-        pieces = _pieces(windows, end, safety_m, threshold_m)
+        pieces = _pieces(windows, end_s, safety_m, threshold_m)
         runs = [(sweep.sweep(a, b, t0, t1, thr), t0, t1, thr, win) for t0, t1, thr, win in pieces]
         res = min((r for r, *_ in runs), key=lambda r: r.min_d)
         evaluations += sum(r.evaluations for r, *_ in runs)
