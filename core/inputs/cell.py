@@ -261,6 +261,26 @@ def parse_cell(doc: dict[str, Any], where: str, path: Path | None = None) -> Cel
         raise InputError(
             f"{where}: unknown units {validation._show(doc.get('units'))} (cell files are in mm)"
         )
+    types = _gripper_types(doc, where)
+    robots = _robots(doc, types, where, path)
+    table, timing = _table(doc, where), _timing(doc, where)
+    crossing = validation.boolean(doc, "axes_may_cross", where, True)
+    return Cell(
+        name=validation.text(doc, "name", where, path.stem if path else "cell", 200),
+        path=path,
+        robots=robots,
+        gripper_types=types,
+        table=table,
+        timing=timing,
+        safety_distance_mm=_num(doc, "safety_distance_mm", where, 0.0, lo=0.0, hi=10_000.0),
+        axes_may_cross=crossing,
+        team_span_min_mm=_num(doc, "team_span_min_mm", where, 0.0, lo=0.0),
+        max_grippers_per_ply=validation.integer(doc, "max_grippers_per_ply", where, 2, lo=1, hi=4),
+        acceptance=_acceptance(doc, where),
+    )
+
+
+def _gripper_types(doc: dict[str, Any], where: str) -> dict[str, GripperType]:
     types: dict[str, GripperType] = {}
     types_doc = _obj(doc, "gripper_types", where)
     if len(types_doc) > MAX_GRIPPER_TYPES:
@@ -286,72 +306,15 @@ def parse_cell(doc: dict[str, Any], where: str, path: Path | None = None) -> Cel
             min_coverage=_num(td, "min_coverage", w, default=0.4, lo=0.0, hi=1.0, unit=""),
             edge_margin_mm=_num(td, "edge_margin_mm", w, default=20.0, lo=0.0, hi=10_000.0),
         )
+    return types
+
+
+def _robots(
+    doc: dict[str, Any], types: dict[str, GripperType], where: str, path: Path | None
+) -> tuple[Robot, ...]:
+    """Every robot, then what only the whole list can check: unique ids, the I/O peers, gripper ids."""
     robots_doc = validation.array(doc, "robots", where, min_len=1, max_len=MAX_ROBOTS)
-    robots = []
-    for k, rd in enumerate(robots_doc):
-        if not isinstance(rd, dict):
-            raise InputError(f"{where}: robots[{k}] must be an object with a string 'id'")
-        validation.known_keys(rd, ROBOT_KEYS, f"{where}: robot {validation.label(rd, 'id', f'robots[{k}]')}")
-        validation.ident(rd.get("id"), f"{where}: robots[{k}]", "'id'")
-        if rd["id"].lower() in RESERVED_ROBOT_IDS:
-            raise InputError(
-                f"{where}: robots[{k}]: id {rd['id']!r} is reserved for the collision checks "
-                f"({', '.join(RESERVED_ROBOT_IDS)}); name the robot otherwise"
-            )
-        w = f"{where}: robot {rd['id']}"
-        ad = _obj(rd, "axis", w)
-        validation.known_keys(ad, AXIS_KEYS, f"{w} axis")
-        direction = np.asarray(_vec(ad, "direction", 3, f"{w} axis", [1.0, 0.0, 0.0]))
-        if np.linalg.norm(direction) < 1e-9:
-            raise InputError(f"{w} axis: 'direction' must not be zero")
-        direction = direction / np.linalg.norm(direction)
-        axis = LinearAxis(
-            _vec(ad, "origin_mm", 3, f"{w} axis"),
-            tuple(float(x) for x in direction),
-            _num(ad, "min_mm", f"{w} axis", 0.0),
-            _num(ad, "max_mm", f"{w} axis"),
-            _num(ad, "speed_mm_s", f"{w} axis", lo=1.0, hi=L, unit="mm/s"),
-            _num(ad, "accel_mm_s2", f"{w} axis", DEFAULT_TRACK_ACCEL_MM_S2, lo=1.0, hi=L, unit="mm/s2"),
-        )
-        if axis.max_mm < axis.min_mm:
-            raise InputError(f"{w} axis: 'max_mm' is below 'min_mm'")
-        grippers = []
-        for gd in validation.array(rd, "grippers", w, [], max_len=MAX_GRIPPERS):
-            if not isinstance(gd, dict):
-                raise InputError(f"{w}: each gripper must be an object with a string 'id'")
-            validation.known_keys(gd, GRIPPER_KEYS, f"{w}: gripper {validation.label(gd, 'id', '(no id)')}")
-            gid = validation.ident(gd.get("id"), f"{w}: gripper", "'id'")
-            gtype = gd.get("type")
-            if not isinstance(gtype, str) or gtype not in types:
-                raise InputError(f"{w}: gripper {gid} has unknown type {validation._show(gtype)}")
-            grippers.append(
-                Gripper(gid, types[gtype], validation.text(gd, "mount", f"{w}: gripper {gid}", "", 200))
-            )
-        if not grippers:
-            raise InputError(f"{w}: has no grippers")
-        table_axis = _num(rd, "table_axis_mm", w)
-        if not axis.min_mm <= table_axis <= axis.max_mm:
-            raise InputError(
-                f"{w}: 'table_axis_mm' {table_axis:g} lies outside its axis range "
-                f"{axis.min_mm:g}..{axis.max_mm:g} mm"
-            )
-        if _num(rd, "span_max_mm", w, 0.0) < _num(rd, "span_min_mm", w, 0.0):
-            raise InputError(f"{w}: 'span_max_mm' is below 'span_min_mm'")
-        robots.append(
-            Robot(
-                id=rd["id"],
-                axis=axis,
-                table_axis_mm=axis.clamp(table_axis),
-                reach_mm=_num(rd, "reach_mm", w, lo=1.0),
-                base_height_mm=_num(rd, "base_height_mm", w, 0.0),
-                arm_speed_mm_s=_num(rd, "arm_speed_mm_s", w, lo=1.0, hi=L, unit="mm/s"),
-                grippers=tuple(grippers),
-                span_min_mm=_num(rd, "span_min_mm", w, 0.0, lo=0.0),
-                span_max_mm=_num(rd, "span_max_mm", w, 0.0, lo=0.0),
-                base_radius_mm=_num(rd, "base_radius_mm", w, 300.0, positive=True, hi=10_000.0),
-                model=_robot_model(rd["model"], w, path) if "model" in rd else None,
-            )
-        )
+    robots = [_robot(rd, k, types, where, path) for k, rd in enumerate(robots_doc)]
     ids = [r.id for r in robots]
     twice = sorted({i for i in ids if ids.count(i) > 1})
     if twice:
@@ -372,21 +335,102 @@ def parse_cell(doc: dict[str, Any], where: str, path: Path | None = None) -> Cel
                     "(gripper ids must be unique across the cell)"
                 )
             owners[g.id] = r.id
-    td = _obj(doc, "table", where)
-    validation.known_keys(td, TABLE_KEYS, f"{where} table")
-    size = _vec(td, "size_mm", 2, f"{where} table")
-    if min(size) <= 0:
-        raise InputError(f"{where} table: 'size_mm' must be two positive lengths, not {list(size)}")
-    table = Table(
-        _vec(td, "center_mm", 2, f"{where} table"),
-        size,
-        _num(td, "top_mm", f"{where} table"),
-        _num(td, "angle_deg", f"{where} table", 0.0, lo=-360.0, hi=360.0, unit="deg"),
+    return tuple(robots)
+
+
+def _robot(rd: Any, k: int, types: dict[str, GripperType], where: str, path: Path | None) -> Robot:
+    if not isinstance(rd, dict):
+        raise InputError(f"{where}: robots[{k}] must be an object with a string 'id'")
+    validation.known_keys(rd, ROBOT_KEYS, f"{where}: robot {validation.label(rd, 'id', f'robots[{k}]')}")
+    validation.ident(rd.get("id"), f"{where}: robots[{k}]", "'id'")
+    if rd["id"].lower() in RESERVED_ROBOT_IDS:
+        raise InputError(
+            f"{where}: robots[{k}]: id {rd['id']!r} is reserved for the collision checks "
+            f"({', '.join(RESERVED_ROBOT_IDS)}); name the robot otherwise"
+        )
+    w = f"{where}: robot {rd['id']}"
+    axis = _axis(_obj(rd, "axis", w), f"{w} axis")
+    grippers = _grippers(rd, types, w)
+    table_axis = _num(rd, "table_axis_mm", w)
+    if not axis.min_mm <= table_axis <= axis.max_mm:
+        raise InputError(
+            f"{w}: 'table_axis_mm' {table_axis:g} lies outside its axis range "
+            f"{axis.min_mm:g}..{axis.max_mm:g} mm"
+        )
+    if _num(rd, "span_max_mm", w, 0.0) < _num(rd, "span_min_mm", w, 0.0):
+        raise InputError(f"{w}: 'span_max_mm' is below 'span_min_mm'")
+    return Robot(
+        id=rd["id"],
+        axis=axis,
+        table_axis_mm=axis.clamp(table_axis),
+        reach_mm=_num(rd, "reach_mm", w, lo=1.0),
+        base_height_mm=_num(rd, "base_height_mm", w, 0.0),
+        arm_speed_mm_s=_num(rd, "arm_speed_mm_s", w, lo=1.0, hi=L, unit="mm/s"),
+        grippers=grippers,
+        span_min_mm=_num(rd, "span_min_mm", w, 0.0, lo=0.0),
+        span_max_mm=_num(rd, "span_max_mm", w, 0.0, lo=0.0),
+        base_radius_mm=_num(rd, "base_radius_mm", w, 300.0, positive=True, hi=10_000.0),
+        model=_robot_model(rd["model"], w, path) if "model" in rd else None,
     )
+
+
+def _axis(ad: dict[str, Any], w: str) -> LinearAxis:
+    validation.known_keys(ad, AXIS_KEYS, w)
+    direction = np.asarray(_vec(ad, "direction", 3, w, [1.0, 0.0, 0.0]))
+    if np.linalg.norm(direction) < 1e-9:
+        raise InputError(f"{w}: 'direction' must not be zero")
+    direction = direction / np.linalg.norm(direction)
+    axis = LinearAxis(
+        _vec(ad, "origin_mm", 3, w),
+        tuple(float(x) for x in direction),
+        _num(ad, "min_mm", w, 0.0),
+        _num(ad, "max_mm", w),
+        _num(ad, "speed_mm_s", w, lo=1.0, hi=L, unit="mm/s"),
+        _num(ad, "accel_mm_s2", w, DEFAULT_TRACK_ACCEL_MM_S2, lo=1.0, hi=L, unit="mm/s2"),
+    )
+    if axis.max_mm < axis.min_mm:
+        raise InputError(f"{w}: 'max_mm' is below 'min_mm'")
+    return axis
+
+
+def _grippers(rd: dict[str, Any], types: dict[str, GripperType], w: str) -> tuple[Gripper, ...]:
+    grippers = []
+    for gd in validation.array(rd, "grippers", w, [], max_len=MAX_GRIPPERS):
+        if not isinstance(gd, dict):
+            raise InputError(f"{w}: each gripper must be an object with a string 'id'")
+        validation.known_keys(gd, GRIPPER_KEYS, f"{w}: gripper {validation.label(gd, 'id', '(no id)')}")
+        gid = validation.ident(gd.get("id"), f"{w}: gripper", "'id'")
+        gtype = gd.get("type")
+        if not isinstance(gtype, str) or gtype not in types:
+            raise InputError(f"{w}: gripper {gid} has unknown type {validation._show(gtype)}")
+        grippers.append(
+            Gripper(gid, types[gtype], validation.text(gd, "mount", f"{w}: gripper {gid}", "", 200))
+        )
+    if not grippers:
+        raise InputError(f"{w}: has no grippers")
+    return tuple(grippers)
+
+
+def _table(doc: dict[str, Any], where: str) -> Table:
+    td = _obj(doc, "table", where)
+    w = f"{where} table"
+    validation.known_keys(td, TABLE_KEYS, w)
+    size = _vec(td, "size_mm", 2, w)
+    if min(size) <= 0:
+        raise InputError(f"{w}: 'size_mm' must be two positive lengths, not {list(size)}")
+    return Table(
+        _vec(td, "center_mm", 2, w),
+        size,
+        _num(td, "top_mm", w),
+        _num(td, "angle_deg", w, 0.0, lo=-360.0, hi=360.0, unit="deg"),
+    )
+
+
+def _timing(doc: dict[str, Any], where: str) -> Timing:
     tm = _obj(doc, "timing", where)
     w = f"{where} timing"
     validation.known_keys(tm, TIMING_KEYS, w)
-    timing = Timing(
+    return Timing(
         *(
             _num(tm, k, w, d, lo=0.0, hi=MAX_STEP_S, unit="s" if k.endswith("_s") else "s/m2")
             for k, d in (
@@ -399,20 +443,6 @@ def parse_cell(doc: dict[str, Any], where: str, path: Path | None = None) -> Cel
                 ("team_sync_s", 1.0),
             )
         )
-    )
-    crossing = validation.boolean(doc, "axes_may_cross", where, True)
-    return Cell(
-        name=validation.text(doc, "name", where, path.stem if path else "cell", 200),
-        path=path,
-        robots=tuple(robots),
-        gripper_types=types,
-        table=table,
-        timing=timing,
-        safety_distance_mm=_num(doc, "safety_distance_mm", where, 0.0, lo=0.0, hi=10_000.0),
-        axes_may_cross=crossing,
-        team_span_min_mm=_num(doc, "team_span_min_mm", where, 0.0, lo=0.0),
-        max_grippers_per_ply=validation.integer(doc, "max_grippers_per_ply", where, 2, lo=1, hi=4),
-        acceptance=_acceptance(doc, where),
     )
 
 
