@@ -13,7 +13,13 @@ import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-MODULES = ("core/planning/verify.py", "core/analysis/grippers.py", "core/planning/run.py")
+MODULES = (
+    "core/planning/verify.py",
+    "core/analysis/grippers.py",
+    "core/planning/run.py",
+    "core/planning/repair.py",
+    "core/inputs/cell.py",
+)
 MAX_LINES = 65
 
 

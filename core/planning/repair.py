@@ -168,12 +168,38 @@ def repair(instance: Instance, schedule: Schedule) -> Schedule:
         raise Unrepairable("two-ply trips share a drop between places: not modelled by the repair")
     actions = sorted(late_picks(schedule).actions, key=lambda a: (a.start_s, a.end_s))
     start0 = [a.start_s for a in actions]
-    g = _Graph(start0)
     index = {(a.kind, a.ply, a.robots): i for i, a in enumerate(actions)}
     if len(index) != len(actions):
         raise Unrepairable("a ply is handled twice by the same robots")
+    g = _firm(instance, actions, start0)
+    pairs = _kept_apart(instance, actions, index)
+    # two ways to order: keep first what the plan had apart (the least change), or first put in order
+    # what just met, turning round what the plan had apart where that closes a cycle; the shorter wins
+    best: Schedule | None = None
+    why = ""
+    for overlaps_last in (True, False):
+        try:
+            trial = _ordered(g.copy(), pairs, actions, start0, overlaps_last)
+            out = tuple(
+                replace(a, start_s=trial.s[i], end_s=trial.s[i] + a.duration_s) for i, a in enumerate(actions)
+            )
+            repaired = Schedule(schedule.approach, out, planner=dict(schedule.planner)).sorted()
+            problems = check_schedule(instance, repaired) + spatial_violations(instance, repaired)
+            if problems:
+                raise Unrepairable(f"the delayed plan breaks a rule: {problems[0]}")
+        except Unrepairable as e:
+            why = why or str(e)
+            continue
+        if best is None or repaired.makespan_s < best.makespan_s - EPS:
+            best = repaired
+    if best is None:
+        raise Unrepairable(why)
+    return best
 
-    # what the schedule itself is made of: each robot's lane and precedence
+
+def _firm(instance: Instance, actions: list[Action], start0: list[float]) -> _Graph:
+    """What the schedule itself is made of: each robot's lane and the precedence of places."""
+    g = _Graph(start0)
     lanes: dict[str, list[int]] = {}
     for i, a in enumerate(actions):
         for r in a.robots:
@@ -188,8 +214,14 @@ def repair(instance: Instance, schedule: Schedule) -> Schedule:
     for u, v, w in firm:
         if not g.add(u, v, w):
             raise Unrepairable("the plan's own lanes and precedence do not fit together")
+    return g
 
-    # the rules kept apart in the plan's order (pairs of spans: each (start node, offset, end node, offset))
+
+def _kept_apart(
+    instance: Instance, actions: list[Action], index: dict[tuple, int]
+) -> list[tuple[_Span, _Span, float]]:
+    """The rules that keep two spans apart (each a pair of spans and the margin between them)."""
+    place = {a.ply: i for i, a in enumerate(actions) if a.kind is ActionKind.PLACE}
     pairs: list[tuple[_Span, _Span, float]] = []
     # the table holds one ply at a time: picks one after another, in the plan's order unless a pair
     # that met needs a robot's pick moved behind the other's (two holds at the table, the one picked
@@ -239,8 +271,19 @@ def repair(instance: Instance, schedule: Schedule) -> Schedule:
                 0.0,
             )
         )
+    return pairs
 
-    # apart first where the plan had them apart (consistent with it: no cycle), then the overlaps
+
+def _ordered(
+    trial: _Graph,
+    pairs: list[tuple[_Span, _Span, float]],
+    actions: list[Action],
+    start0: list[float],
+    overlaps_last: bool,
+) -> _Graph:
+    """``trial`` with every pair ordered: apart first where the plan had them apart (consistent with it:
+    no cycle), then the overlaps, or the overlaps first (``overlaps_last`` False)."""
+
     def order(x: _Span, y: _Span) -> tuple[_Span, _Span]:
         wx, wy = _when(x, start0), _when(y, start0)
         return (x, y) if (wx[0], wx[1]) <= (wy[0], wy[1]) else (y, x)
@@ -249,40 +292,20 @@ def repair(instance: Instance, schedule: Schedule) -> Schedule:
         (a0, a1), (b0, b1) = _when(x, start0), _when(y, start0)
         return min(a1, b1) - max(a0, b0) > ROUNDING_S
 
-    # two ways to order: keep first what the plan had apart (the least change), or first put in order
-    # what just met, turning round what the plan had apart where that closes a cycle; the shorter wins
-    best: Schedule | None = None
-    why = ""
     durations = [a.duration_s for a in actions]
-    for overlaps_last in (True, False):
-        trial: _Graph | None = g.copy()
-        pairs.sort(key=lambda p: (overlap(p[0], p[1]) == overlaps_last, _when(p[0], start0)[0]))
-        try:
-            for x, y, margin in pairs:
-                first, second = order(x, y)
-                if overlap(x, y):  # what met: whichever order ends sooner (greedy), else the other
-                    trial = _shorter(trial, [(first, second, margin), (second, first, margin)], durations)
-                    if trial is not None:
-                        continue
-                    raise Unrepairable(f"{_name(actions, x)} and {_name(actions, y)} fit in neither order")
-                tries = [(first, second, margin), (first, second, 0.0), (second, first, margin)]
-                if not any(trial.add(u.end, v.start, u.b - v.a + m) for u, v, m in tries):
-                    raise Unrepairable(f"{_name(actions, x)} and {_name(actions, y)} fit in neither order")
-            out = tuple(
-                replace(a, start_s=trial.s[i], end_s=trial.s[i] + a.duration_s) for i, a in enumerate(actions)
-            )
-            repaired = Schedule(schedule.approach, out, planner=dict(schedule.planner)).sorted()
-            problems = check_schedule(instance, repaired) + spatial_violations(instance, repaired)
-            if problems:
-                raise Unrepairable(f"the delayed plan breaks a rule: {problems[0]}")
-        except Unrepairable as e:
-            why = why or str(e)
+    pairs.sort(key=lambda p: (overlap(p[0], p[1]) == overlaps_last, _when(p[0], start0)[0]))
+    for x, y, margin in pairs:
+        first, second = order(x, y)
+        if overlap(x, y):  # what met: whichever order ends sooner (greedy), else the other
+            shorter = _shorter(trial, [(first, second, margin), (second, first, margin)], durations)
+            if shorter is None:
+                raise Unrepairable(f"{_name(actions, x)} and {_name(actions, y)} fit in neither order")
+            trial = shorter
             continue
-        if best is None or repaired.makespan_s < best.makespan_s - EPS:
-            best = repaired
-    if best is None:
-        raise Unrepairable(why)
-    return best
+        tries = [(first, second, margin), (first, second, 0.0), (second, first, margin)]
+        if not any(trial.add(u.end, v.start, u.b - v.a + m) for u, v, m in tries):
+            raise Unrepairable(f"{_name(actions, x)} and {_name(actions, y)} fit in neither order")
+    return trial
 
 
 def _shorter(g: _Graph, orders: list[tuple[_Span, _Span, float]], durations: list[float]) -> _Graph | None:
