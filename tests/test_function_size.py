@@ -5,6 +5,8 @@
 enumeration 71 and ``run.plan`` 56 with the verify branch written twice; each stage is now a function of
 its own (core/planning/verify.py: plan, check, learn, record, decide, repair, climb; core/analysis/
 grippers.py: singles, rim pairs, teams, team of pairs; core/planning/run.py: facts, motion check).
+Also kept short: ``repair`` (130 lines: firm graph, spans kept apart, ordering), ``parse_cell`` (162:
+one function a part of the cell) and CP-SAT's ``solve`` (126: search, checked schedule, record).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ MODULES = (
     "core/planning/run.py",
     "core/planning/repair.py",
     "core/inputs/cell.py",
+    "core/planning/cpsat/search.py",
 )
 MAX_LINES = 65
 

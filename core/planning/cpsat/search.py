@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 
 from ...base.errors import PlanningError
 from ...checks.conflicts import spatial_violations
@@ -21,7 +22,7 @@ from ...model.schedule import Schedule
 from ..bounds import balanced_assignment, compute_bounds, gap, trip_cover
 from ..kinds import Engine, Status
 from .certify import certified_s
-from .jobs import TICKS_PER_S, makespan, model_data, to_schedule
+from .jobs import TICKS_PER_S, ModelData, Timing, makespan, model_data, to_schedule
 from .phase import NUM_WORKERS, PhaseResult, Search, run
 from .warm_start import best_list_schedule
 
@@ -85,9 +86,65 @@ def solve(
         good_enough=target,
         cover=trip_cover(instance),
     )
+    searched = _search(data, len(instance.plies), start_timing, bound_s, target, time_limit_s, t0)
+    schedule, seed_kept, spatial = _checked(instance, data, searched.timing, approach, seed)
+    planner_status = Status.SEED_KEPT if seed_kept else searched.status
+    if gap(schedule.makespan_s, bound_s) == 0.0 and planner_status is not Status.SEED_KEPT:
+        planner_status = Status.OPTIMAL  # the bound is reached: nothing can be shorter
+    g = gap(schedule.makespan_s, bound_s)
+    planner = {
+        "engine": Engine.CP_SAT,
+        "status": planner_status,
+        "wall_s": round(time.perf_counter() - t0, 4),
+        "lower_bound_s": round(bound_s, 6),
+        "gap": None if g is None else round(g, 6),
+        "target_gap": target_gap,
+        "bounds": {
+            **{k: (None if x is None else round(x, 6)) for k, x in bounds.as_dict().items()},
+            "shared_s": None if lower_bound_s is None else round(lower_bound_s, 6),
+            # CP-SAT's certified bound of *this* model (spatial rules, conservative axis model):
+            # valid for schedules obeying that rule set only, hence not the plan's lower_bound_s
+            "cpsat_model_s": None if searched.cp_bound_s is None else round(searched.cp_bound_s, 6),
+        },
+        "time_limit_s": time_limit_s,
+        "num_workers": NUM_WORKERS,
+        "time_resolution_s": 1 / TICKS_PER_S,
+        "warm_start": start_label,
+        "warm_start_makespan_s": round(makespan(start_timing) / TICKS_PER_S, 6),
+        "spatial": _spatial_record(data, len(spatial)),
+        "options_dominated": [f"{p}#{o}" for p, o in data.dominated_options],
+        "validated_by": ["plyteam-spatial-check"],  # check_schedule too; the pipeline lists that one
+    }
+    if planner_status is Status.SEED_KEPT:
+        planner["search_status"] = searched.status
+    if searched.phases:
+        planner["solver"] = [p.record() for p in searched.phases]
+    if seed is not None:
+        planner["seed"] = {"approach": seed.approach, "makespan_s": round(seed.makespan_s, 6)}
+    return Schedule(approach, schedule.actions, planner)
+
+
+@dataclass(frozen=True)
+class _Searched:
+    timing: Timing
+    status: Status
+    cp_bound_s: float | None
+    phases: tuple[PhaseResult, ...]
+
+
+def _search(
+    data: ModelData,
+    n_plies: int,
+    start_timing: Timing,
+    bound_s: float,
+    target: int,
+    time_limit_s: float,
+    t0: float,
+) -> _Searched:
+    """The phases (LNS, then the complete search) from the warm start, until the target or the limit."""
     status, timing, cp_bound_s = Status.FALLBACK_LIST_SCHEDULE, start_timing, None
     phases: list[PhaseResult] = []
-    plan = PHASES if len(instance.plies) >= LNS_FROM_PLIES else ((1.0, Search.COMPLETE),)
+    plan = PHASES if n_plies >= LNS_FROM_PLIES else ((1.0, Search.COMPLETE),)
     if makespan(timing) <= target:
         status = Status.TARGET_GAP
         plan = ()
@@ -110,60 +167,40 @@ def solve(
             status = Status.TARGET_GAP
         if res.status == "OPTIMAL" or res.stopped_at_target:
             break
+    return _Searched(timing, status, cp_bound_s, tuple(phases))
+
+
+def _checked(
+    instance: Instance, data: ModelData, timing: Timing, approach: str, seed: Schedule | None
+) -> tuple[Schedule, bool, list]:
+    """The schedule of ``timing`` (or the seed, where shorter and valid: True), checked independently;
+    with its spatial violations (allowed only where an option crosses unavoidably)."""
     schedule = to_schedule(instance, timing, approach)
-    planner_status = status
+    seed_kept = False
     if (
         seed is not None
         and seed.makespan_s < schedule.makespan_s - 1e-6
         and not check_schedule(instance, seed)
         and not spatial_violations(instance, seed)
     ):
-        schedule, planner_status = Schedule(approach, seed.actions).sorted(), Status.SEED_KEPT
+        schedule, seed_kept = Schedule(approach, seed.actions).sorted(), True
     problems = check_schedule(instance, schedule)
     spatial = spatial_violations(instance, schedule)
     if not data.unavoidable_options:
         problems += spatial
     if problems:  # a bug, never bad input: the model and the checks disagree
         raise PlanningError(f"optimal schedule of {instance.name} failed the check: {problems[0]}")
-    if gap(schedule.makespan_s, bound_s) == 0.0 and planner_status is not Status.SEED_KEPT:
-        planner_status = Status.OPTIMAL  # the bound is reached: nothing can be shorter
-    g = gap(schedule.makespan_s, bound_s)
-    planner = {
-        "engine": Engine.CP_SAT,
-        "status": planner_status,
-        "wall_s": round(time.perf_counter() - t0, 4),
-        "lower_bound_s": round(bound_s, 6),
-        "gap": None if g is None else round(g, 6),
-        "target_gap": target_gap,
-        "bounds": {
-            **{k: (None if x is None else round(x, 6)) for k, x in bounds.as_dict().items()},
-            "shared_s": None if lower_bound_s is None else round(lower_bound_s, 6),
-            # CP-SAT's certified bound of *this* model (spatial rules, conservative axis model):
-            # valid for schedules obeying that rule set only, hence not the plan's lower_bound_s
-            "cpsat_model_s": None if cp_bound_s is None else round(cp_bound_s, 6),
-        },
-        "time_limit_s": time_limit_s,
-        "num_workers": NUM_WORKERS,
-        "time_resolution_s": 1 / TICKS_PER_S,
-        "warm_start": start_label,
-        "warm_start_makespan_s": round(makespan(start_timing) / TICKS_PER_S, 6),
-        "spatial": {
-            "region_pairs": len(data.region_pairs),
-            "axis_pairs": len(data.axis_pairs),
-            "place_cliques": len(data.place_cliques),
-            "workspace_phase_pairs": len(data.phase_pairs),
-            "workspace_groups": len(data.phase_groups),
-            "options_avoided": [f"{p}#{o}" for p, o in data.dropped_options],
-            "options_crossing_unavoidably": [f"{p}#{o}" for p, o in data.unavoidable_options],
-            "violations": len(spatial),
-        },
-        "options_dominated": [f"{p}#{o}" for p, o in data.dominated_options],
-        "validated_by": ["plyteam-spatial-check"],  # check_schedule too; the pipeline lists that one
+    return schedule, seed_kept, spatial
+
+
+def _spatial_record(data: ModelData, violations: int) -> dict:
+    return {
+        "region_pairs": len(data.region_pairs),
+        "axis_pairs": len(data.axis_pairs),
+        "place_cliques": len(data.place_cliques),
+        "workspace_phase_pairs": len(data.phase_pairs),
+        "workspace_groups": len(data.phase_groups),
+        "options_avoided": [f"{p}#{o}" for p, o in data.dropped_options],
+        "options_crossing_unavoidably": [f"{p}#{o}" for p, o in data.unavoidable_options],
+        "violations": violations,
     }
-    if planner_status is Status.SEED_KEPT:
-        planner["search_status"] = status
-    if phases:
-        planner["solver"] = [p.record() for p in phases]
-    if seed is not None:
-        planner["seed"] = {"approach": seed.approach, "makespan_s": round(seed.makespan_s, 6)}
-    return Schedule(approach, schedule.actions, planner)
