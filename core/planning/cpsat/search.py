@@ -62,17 +62,8 @@ def solve(
         raise PlanningError(f"approach optimal runs with engine cp-sat, not {engine!r}")
     t0 = time.perf_counter()
     if not instance.plies:
-        return Schedule(
-            approach,
-            (),
-            {
-                "engine": Engine.CP_SAT,
-                "status": Status.OPTIMAL,
-                "wall_s": 0.0,
-                "lower_bound_s": 0.0,
-                "gap": 0.0,
-            },
-        )
+        record = {"engine": Engine.CP_SAT, "status": Status.OPTIMAL, "wall_s": 0.0, "lower_bound_s": 0.0}
+        return Schedule(approach, (), {**record, "gap": 0.0})
     bounds = compute_bounds(instance)
     bound_s = max(bounds.best_s, lower_bound_s or 0.0)
     target = _target_ticks(bound_s, target_gap)
@@ -99,13 +90,7 @@ def solve(
         "lower_bound_s": round(bound_s, 6),
         "gap": None if g is None else round(g, 6),
         "target_gap": target_gap,
-        "bounds": {
-            **{k: (None if x is None else round(x, 6)) for k, x in bounds.as_dict().items()},
-            "shared_s": None if lower_bound_s is None else round(lower_bound_s, 6),
-            # CP-SAT's certified bound of *this* model (spatial rules, conservative axis model):
-            # valid for schedules obeying that rule set only, hence not the plan's lower_bound_s
-            "cpsat_model_s": None if searched.cp_bound_s is None else round(searched.cp_bound_s, 6),
-        },
+        "bounds": _bounds_record(bounds.as_dict(), lower_bound_s, searched.cp_bound_s),
         "time_limit_s": time_limit_s,
         "num_workers": NUM_WORKERS,
         "time_resolution_s": 1 / TICKS_PER_S,
@@ -191,6 +176,20 @@ def _checked(
     if problems:  # a bug, never bad input: the model and the checks disagree
         raise PlanningError(f"optimal schedule of {instance.name} failed the check: {problems[0]}")
     return schedule, seed_kept, spatial
+
+
+def _rounded(x: float | None) -> float | None:
+    return None if x is None else round(x, 6)
+
+
+def _bounds_record(bounds: dict, shared_s: float | None, cp_bound_s: float | None) -> dict:
+    return {
+        **{k: _rounded(x) for k, x in bounds.items()},
+        "shared_s": _rounded(shared_s),
+        # CP-SAT's certified bound of *this* model (spatial rules, conservative axis model):
+        # valid for schedules obeying that rule set only, hence not the plan's lower_bound_s
+        "cpsat_model_s": _rounded(cp_bound_s),
+    }
 
 
 def _spatial_record(data: ModelData, violations: int) -> dict:
