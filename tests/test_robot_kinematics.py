@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 from plyteam.core.robot import kinematics as k
-from plyteam.core.robot.catalogue import KR210_R2700_2, KR240_R2900_2, MODELS
+from plyteam.core.robot.catalogue import KR210_R2700_2, KR210_R3100_2, KR240_R2900_2, MODELS
 
 DOWN = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])  # flange X pointing down
 
@@ -24,13 +24,14 @@ def pose(r, p):
         # zero pose: arm stretched forward; wrist = (a1 + a2 + d4, 0, d1 + a3), flange d6 further along X
         (KR210_R2700_2, (330 + 1150 + 1220, 0, 645 + 115), (2700 + 215, 0, 760)),
         (KR240_R2900_2, (330 + 1350 + 1220, 0, 645 + 115), (2900 + 240, 0, 760)),
+        (KR210_R3100_2, (330 + 1350 + 1420, 0, 645 + 115), (3100 + 240, 0, 760)),
     ],
 )
 def test_zero_pose_reaches_the_type_names_reach(model, wrist, flange):
     p = k.points(model, np.zeros(6))
     assert np.allclose(p["wrist"], wrist) and np.allclose(p["flange"], flange)
     assert np.allclose(p["R"], np.eye(3))  # flange frame parallel to the base frame at zero
-    reach = {"KR 210 R2700-2": 2700.0, "KR 240 R2900-2": 2900.0}[model.name]  # "R2700": 2700 mm
+    reach = float(model.name.split(" R")[1][:4])  # the type name's nominal reach: "R2700" = 2700 mm
     assert math.hypot(p["wrist"][0], p["wrist"][1]) == pytest.approx(reach)
 
 

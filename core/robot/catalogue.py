@@ -4,7 +4,7 @@ Every figure is KUKA's, read from KUKA's ROS 2 support package ``kuka_robot_desc
 ``kroshu/kuka_robot_descriptions``, package ``kuka_quantec_support``): the joint origins, ranges and speeds
 of ``urdf/<model>_macro.xacro`` and the accelerations of ``config/<model>_joint_limits.yaml``. The
 offsets agree with the dimension drawings' A1→A2 330 mm, A2 height 645 mm, and the nominal reach (wrist
-centre) of the type name: 330 + 1150 + 1220 = 2700 mm, 330 + 1350 + 1220 = 2900 mm.
+centre) of the type name: 330 + 1150 + 1220 = 2700 mm, 330 + 1350 + 1220 = 2900 mm, 330 + 1350 + 1420 = 3100 mm.
 
 Accelerations: KUKA's datasheets publish no joint accelerations (the controller derives them from the
 load model). The figures here are those of KUKA's ROS 2 joint_limits files, whose derivation is not
@@ -70,8 +70,22 @@ KR240_R2900_2 = ArmModel(
     source=_SOURCE.format(stem="kr240_r2900_2"),
 )
 
+KR210_R3100_2 = ArmModel(
+    name="KR 210 R3100-2",
+    # joint origins: A1→A2 0.33 out, 0.645 up; A2→A3 1.35; A3→A4 0.115 up, A4→A5 1.42 along the forearm;
+    # A5→A6 and the flange 0.240: the longest forearm of the family (330 + 1350 + 1420 = 3100 mm)
+    geometry=ArmGeometry(a1=330.0, d1=645.0, a2=1350.0, a3=115.0, d4=1420.0, d6=240.0),
+    joints=_joints(
+        # URDF limit lower/upper: ±3.22886, -2.44346..-0.0872665, -2.09440..2.93215, ±6.10865, ±2.13803
+        ((-185.0, 185.0), (-140.0, -5.0), (-120.0, 168.0), (-350.0, 350.0), (-122.5, 122.5), (-350.0, 350.0)),
+        (1.8326, 1.6406, 1.7453, 2.3726, 2.2460, 3.5933),
+        (1.4647, 0.5173, 1.3139, 6.9234, 7.0213, 7.9141),
+    ),
+    source=_SOURCE.format(stem="kr210_r3100_2"),
+)
+
 MODELS: dict[str, ArmModel] = {
-    m.name: checked(m, f"robot model {m.name}") for m in (KR210_R2700_2, KR240_R2900_2)
+    m.name: checked(m, f"robot model {m.name}") for m in (KR210_R2700_2, KR240_R2900_2, KR210_R3100_2)
 }
 
 #: E1's acceleration when the cell's axis block gives none (mm/s²). KUKA publishes none for its KL tracks;
