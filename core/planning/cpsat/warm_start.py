@@ -256,72 +256,16 @@ def best_list_schedule(
     trip cover's options and pairs), then improved by random priority swaps for up to ``budget_s`` or
     until the makespan is ``good_enough``."""
     inst = data.instance
-    tail = tails(inst)
-    n = len(inst.plies)
-    team = {p: float(all(len(j.robots) > 1 for j in data.jobs[p])) for p in inst.plies}
-    rules: dict[str, dict[str, float]] = {
-        "plybook order": {p: -i for i, p in enumerate(inst.plies)},
-        "longest tail": dict(tail),
-        "teams first": {p: team[p] * 1e9 + tail[p] for p in inst.plies},
-        "teams last": {p: -team[p] * 1e9 + tail[p] for p in inst.plies},
-    }
-    modes = (("serial", None), ("dispatch", 0), ("dispatch 5 s", 5 * TICKS_PER_S))
-    trip_modes = (False, True) if data.trips else (False,)
-    candidates = [
-        _Candidate(
-            list_schedule(data, prio, window=w, trips=tr),
-            prio,
-            w,
-            None,
-            f"list schedule ({name}, {mode}{', two-ply trips' if tr else ''})",
-            tr,
-        )
-        for name, prio in rules.items()
-        for mode, w in modes
-        for tr in trip_modes
-    ]
+    rules = _rules(data)
+    candidates = _rule_candidates(data, rules)
     if seed is not None:
-        picks = sorted(
-            (a for a in seed.actions if a.kind is ActionKind.PICK and a.ply in inst.plies),
-            key=lambda a: a.start_s,
-        )
-        if len(picks) == n:
-            prio = {a.ply: float(n - i) for i, a in enumerate(picks)}
-            opts = {a.ply: a.option for a in picks if a.option is not None}
-            candidates.append(
-                _Candidate(
-                    list_schedule(data, prio, opts), prio, None, None, f"seed {seed.approach} replayed"
-                )
-            )
+        candidates += _seed_candidates(data, seed)
     if balanced is None:
         _, balanced = balanced_assignment(inst)
     if balanced:
-        for name in ("longest tail", "teams last"):
-            for w in (None, 0):
-                candidates.append(
-                    _Candidate(
-                        list_schedule(data, rules[name], balanced, w),
-                        rules[name],
-                        w,
-                        balanced,
-                        f"list schedule ({name}, {'serial' if w is None else 'dispatch'}, balanced options)",
-                    )
-                )
+        candidates += _balanced_candidates(data, rules, balanced)
     if cover is not None and cover.trips and data.trips:
-        planned = {f: s for f, s in cover.trips} | {s: f for f, s in cover.trips}
-        for name in ("longest tail", "teams last", "plybook order"):
-            for mode, w in modes:
-                candidates.append(
-                    _Candidate(
-                        list_schedule(data, rules[name], cover.options, w, True, planned),
-                        rules[name],
-                        w,
-                        cover.options,
-                        f"list schedule ({name}, {mode}, trip cover's options and pairs)",
-                        True,
-                        planned,
-                    )
-                )
+        candidates += _cover_candidates(data, rules, cover)
     # the best candidate of each family (with and without the trip cover's pairs) is improved, the
     # budget split between them: the two search different neighbourhoods (planned pairs or greedy ones)
     families = [[c for c in candidates if (c.planned is not None) == f] for f in (False, True)]
@@ -345,6 +289,90 @@ def best_list_schedule(
         if makespan(better) < makespan(timing):
             timing, label = better, f"{start.label}, improved by {tries} priority swaps"
     return timing, label
+
+
+#: (label, window) of the list schedules: one robot action at a time, or dispatched within a window
+_MODES = (("serial", None), ("dispatch", 0), ("dispatch 5 s", 5 * TICKS_PER_S))
+
+
+def _rules(data: ModelData) -> dict[str, dict[str, float]]:
+    """The priority rules, by name: the plybook's order, the longest tail, teams first or last."""
+    inst = data.instance
+    tail = tails(inst)
+    team = {p: float(all(len(j.robots) > 1 for j in data.jobs[p])) for p in inst.plies}
+    return {
+        "plybook order": {p: -i for i, p in enumerate(inst.plies)},
+        "longest tail": dict(tail),
+        "teams first": {p: team[p] * 1e9 + tail[p] for p in inst.plies},
+        "teams last": {p: -team[p] * 1e9 + tail[p] for p in inst.plies},
+    }
+
+
+def _rule_candidates(data: ModelData, rules: dict[str, dict[str, float]]) -> list[_Candidate]:
+    trip_modes = (False, True) if data.trips else (False,)
+    return [
+        _Candidate(
+            list_schedule(data, prio, window=w, trips=tr),
+            prio,
+            w,
+            None,
+            f"list schedule ({name}, {mode}{', two-ply trips' if tr else ''})",
+            tr,
+        )
+        for name, prio in rules.items()
+        for mode, w in _MODES
+        for tr in trip_modes
+    ]
+
+
+def _seed_candidates(data: ModelData, seed: Schedule) -> list[_Candidate]:
+    """The seed's pick order and options replayed (none if the seed does not pick every ply)."""
+    inst = data.instance
+    n = len(inst.plies)
+    picks = sorted(
+        (a for a in seed.actions if a.kind is ActionKind.PICK and a.ply in inst.plies),
+        key=lambda a: a.start_s,
+    )
+    if len(picks) != n:
+        return []
+    prio = {a.ply: float(n - i) for i, a in enumerate(picks)}
+    opts = {a.ply: a.option for a in picks if a.option is not None}
+    return [_Candidate(list_schedule(data, prio, opts), prio, None, None, f"seed {seed.approach} replayed")]
+
+
+def _balanced_candidates(
+    data: ModelData, rules: dict[str, dict[str, float]], balanced: dict[str, int]
+) -> list[_Candidate]:
+    return [
+        _Candidate(
+            list_schedule(data, rules[name], balanced, w),
+            rules[name],
+            w,
+            balanced,
+            f"list schedule ({name}, {'serial' if w is None else 'dispatch'}, balanced options)",
+        )
+        for name in ("longest tail", "teams last")
+        for w in (None, 0)
+    ]
+
+
+def _cover_candidates(
+    data: ModelData, rules: dict[str, dict[str, float]], cover: TripCover
+) -> list[_Candidate]:
+    planned = {f: s for f, s in cover.trips} | {s: f for f, s in cover.trips}
+    return [
+        _Candidate(
+            list_schedule(data, rules[name], cover.options, w, True, planned),
+            rules[name],
+            w,
+            cover.options,
+            f"list schedule ({name}, {mode}, trip cover's options and pairs)",
+            True,
+            planned,
+        )
+        for name in ("longest tail", "teams last", "plybook order")
+        for mode, w in _MODES
+    ]
 
 
 def _length(c: _Candidate) -> int:
