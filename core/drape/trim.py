@@ -161,54 +161,16 @@ def trim_to_tool(surface: TriSurface, outline: Polygon, net: Net, where: str) ->
     corners_on = np.stack([on[:-1, :-1], on[1:, :-1], on[1:, 1:], on[:-1, 1:]])
     corners_fin = np.stack([finite[:-1, :-1], finite[1:, :-1], finite[1:, 1:], finite[:-1, 1:]])
     n_on = corners_on.sum(axis=0)
-    all_fin = corners_fin.all(axis=0)
     g_outline = affinity.affine_transform(outline, _to_grid(net))
     i_lo, j_lo, i_hi, j_hi = g_outline.bounds
     span = np.zeros(n_on.shape, bool)
     span[
         max(0, int(np.floor(i_lo))) : int(np.ceil(i_hi)), max(0, int(np.floor(j_lo))) : int(np.ceil(j_hi))
     ] = True
-
-    locked = span & (n_on > 0) & ~all_fin
-    if locked.any():
-        ci, cj = np.nonzero(locked)
-        boxes = shapely.box(ci, cj, ci + 1, cj + 1)
-        hit = shapely.area(shapely.intersection(boxes, g_outline)) > 1e-9
-        if hit.any():
-            k = int(np.flatnonzero(hit)[0])
-            u, v = net.uv_of(np.array([[ci[k] + 0.5, cj[k] + 0.5]]))[0]
-            raise InputError(
-                f"{where}: the net locks (cells sheared flat) on the tool near flat point ({u:.0f}, {v:.0f}) "
-                "mm: trimming cuts only at the tool's edge; move the seed or change the fibre direction"
-            )
-
-    pieces: list[Polygon] = []
+    _refuse_locked(net, g_outline, span & (n_on > 0) & ~corners_fin.all(axis=0), where)
     off = span & (n_on == 0)
-    for i in np.flatnonzero(off.any(axis=1)):  # whole cells off the tool, merged into runs along j
-        row = np.concatenate([[False], off[i], [False]]).astype(np.int8)
-        d = np.diff(row)
-        for a, b in zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1), strict=True):
-            pieces.append(shapely.box(i, a, i + 1, b))
-    mixed = span & (n_on > 0) & (n_on < 4)
-    mi, mj = np.nonzero(mixed)
-    cut_cells: list[tuple[int, int, Polygon]] = []
-    if len(mi):
-        idx = np.array([[0, 0], [1, 0], [1, 1], [0, 1]])
-        ni = (mi[:, None] + idx[:, 0]).ravel()
-        nj = (mj[:, None] + idx[:, 1]).ravel()
-        dist = _rim_distance(surface.open_edges(), x[ni, nj], net.step / 10)
-        f = np.where(on[ni, nj], dist, -dist).reshape(-1, 4)
-        for k, (i, j) in enumerate(zip(mi, mj, strict=True)):
-            c = np.array([[i, j], [i + 1, j], [i + 1, j + 1], [i, j + 1]], float)
-            parts = []
-            for tri in ((0, 1, 2), (0, 2, 3)):
-                ring = _negative_part(c[list(tri)], f[k, list(tri)])
-                if len(ring) >= 3 and Polygon(ring).area > 1e-12:
-                    parts.append(Polygon(ring))
-            if parts:
-                cell = shapely.union_all(parts)
-                cut_cells.append((int(i), int(j), cell))
-                pieces.append(cell)
+    cut_cells = _cut_cells(surface, net, on, span & (n_on > 0) & (n_on < 4))
+    pieces = _off_runs(off) + cut_cells
     if not pieces:
         return outline, Trim(0, 0.0, ())
     removed = shapely.union_all(pieces)
@@ -220,9 +182,66 @@ def trim_to_tool(surface: TriSurface, outline: Polygon, net: Net, where: str) ->
     )
     cells = int(np.sum(shapely.area(shapely.intersection(whole, g_outline)) > 1e-9)) if len(whole) else 0
     if cut_cells:
-        part = np.array([c for _i, _j, c in cut_cells], dtype=object)
+        part = np.array(cut_cells, dtype=object)
         cells += int(np.sum(shapely.area(shapely.intersection(part, g_outline)) > 1e-9))
-    kept = _polygons(shapely.make_valid(g_outline.difference(removed)))
+    trimmed = affinity.affine_transform(_one_piece(g_outline.difference(removed), net, where), _to_flat(net))
+    return trimmed, Trim(cells, float(outline.area - trimmed.area), _regions(net, cut))
+
+
+def _refuse_locked(net: Net, g_outline: Polygon, locked: np.ndarray, where: str) -> None:
+    """A cell of the outline with a corner on the tool and one not computed: the net locked there."""
+    if not locked.any():
+        return
+    ci, cj = np.nonzero(locked)
+    boxes = shapely.box(ci, cj, ci + 1, cj + 1)
+    hit = shapely.area(shapely.intersection(boxes, g_outline)) > 1e-9
+    if hit.any():
+        k = int(np.flatnonzero(hit)[0])
+        u, v = net.uv_of(np.array([[ci[k] + 0.5, cj[k] + 0.5]]))[0]
+        raise InputError(
+            f"{where}: the net locks (cells sheared flat) on the tool near flat point ({u:.0f}, {v:.0f}) "
+            "mm: trimming cuts only at the tool's edge; move the seed or change the fibre direction"
+        )
+
+
+def _off_runs(off: np.ndarray) -> list[Polygon]:
+    """Whole cells off the tool (grid units), merged into runs along j."""
+    pieces: list[Polygon] = []
+    for i in np.flatnonzero(off.any(axis=1)):
+        row = np.concatenate([[False], off[i], [False]]).astype(np.int8)
+        d = np.diff(row)
+        for a, b in zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1), strict=True):
+            pieces.append(shapely.box(i, a, i + 1, b))
+    return pieces
+
+
+def _cut_cells(surface: TriSurface, net: Net, on: np.ndarray, mixed: np.ndarray) -> list[Polygon]:
+    """The part off the tool of each cell with corners on and off it: its two triangles cut where the
+    signed distance to the tool's rim (positive on the tool) changes sign."""
+    mi, mj = np.nonzero(mixed)
+    cells: list[Polygon] = []
+    if not len(mi):
+        return cells
+    idx = np.array([[0, 0], [1, 0], [1, 1], [0, 1]])
+    ni = (mi[:, None] + idx[:, 0]).ravel()
+    nj = (mj[:, None] + idx[:, 1]).ravel()
+    dist = _rim_distance(surface.open_edges(), net.xyz[ni, nj], net.step / 10)
+    f = np.where(on[ni, nj], dist, -dist).reshape(-1, 4)
+    for k, (i, j) in enumerate(zip(mi, mj, strict=True)):
+        c = np.array([[i, j], [i + 1, j], [i + 1, j + 1], [i, j + 1]], float)
+        parts = []
+        for tri in ((0, 1, 2), (0, 2, 3)):
+            ring = _negative_part(c[list(tri)], f[k, list(tri)])
+            if len(ring) >= 3 and Polygon(ring).area > 1e-12:
+                parts.append(Polygon(ring))
+        if parts:
+            cells.append(shapely.union_all(parts))
+    return cells
+
+
+def _one_piece(left, net: Net, where: str) -> Polygon:
+    """What is left on the tool (grid units), refused unless it is one piece (slivers aside)."""
+    kept = _polygons(shapely.make_valid(left))
     if not kept:
         raise InputError(
             f"{where}: the ply lies wholly off the tool from this seed (nothing is left to trim)"
@@ -235,7 +254,11 @@ def trim_to_tool(surface: TriSurface, outline: Polygon, net: Net, where: str) ->
             f"{where}: trimming at the tool's edge splits the ply into {1 + len(big)} pieces "
             f"({areas} mm2); a ply is one piece: draw one outline per piece"
         )
-    trimmed = affinity.affine_transform(kept[0], _to_flat(net))
+    return kept[0]
+
+
+def _regions(net: Net, cut) -> tuple[TrimRegion, ...]:
+    """The largest cut regions: area (mm2), a flat point inside and that point on the tool."""
     regions = []
     for p in sorted(_polygons(cut), key=lambda p: -p.area)[:MAX_REGIONS]:
         g = np.asarray(p.representative_point().coords[0])[None]
@@ -246,4 +269,4 @@ def trim_to_tool(surface: TriSurface, outline: Polygon, net: Net, where: str) ->
                 float(p.area * net.step**2), (float(u), float(v)), (float(w[0]), float(w[1]), float(w[2]))
             )
         )
-    return trimmed, Trim(cells, float(outline.area - trimmed.area), tuple(regions))
+    return tuple(regions)
