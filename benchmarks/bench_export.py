@@ -24,11 +24,11 @@ from _report import machine, update_section  # noqa: E402
 
 
 def main(plan: Path, cell_path: Path, keys: Path | None = None) -> None:
-    import json
     import pickle
 
     from plyteam.core.execution import export, krl, outputs, parse, program, replay
     from plyteam.core.inputs.cell import load_cell
+    from plyteam.core.model.plan import read_plan
     from plyteam.core.model.sim_options import SimOptions
     from plyteam.core.motion.layout import load_layout
     from plyteam.core.motion.timeline import robot_waypoints
@@ -55,7 +55,7 @@ def main(plan: Path, cell_path: Path, keys: Path | None = None) -> None:
         with open(keys, "rb") as f:
             wps, trajs = pickle.load(f)
         rows.append(("layout, waypoints, trajectories (core/motion: from --keys, not timed)", float("nan")))
-    doc = json.loads(plan.read_text())
+    doc = read_plan(plan)
     cell = load_cell(cell_path)
     progs = timed("program build", lambda: program.build({r.id: r for r in cell.robots}, trajs, wps, "bench"))
     timed("limit verdicts", lambda: [v for p in progs.values() for v in program.limit_verdicts(p)])

@@ -308,25 +308,24 @@ def test_a_pass_closer_than_the_safety_distance_is_reported_where_it_is_closer()
 
 def test_the_safety_distance_holds_where_the_workspace_model_applies_it():
     from plyteam.core.checks.clearance.check import safety_windows
+    from plyteam.core.model.plan import Plan, PlanAction, Planner
 
     def act(kind, ply, robots, t0, t1, option=0):
-        return {"kind": kind, "ply": ply, "option": option, "robots": robots, "start_s": t0, "end_s": t1}
+        return PlanAction(kind, ply, tuple(robots), (), t0, t1, option)
 
-    plan = {
-        "robots": ["R1", "R2"],
-        "actions": [
-            # a team ply: both robots carry it, then return on their own: no safety distance between them
-            act("pick", "P1", ["R1", "R2"], 0, 5),
-            act("place", "P1", ["R1", "R2"], 5, 20),
-            act("return", "P1", ["R1"], 20, 26),
-            act("return", "P1", ["R2"], 20, 28),
-            # R1 alone on P2 (30-60 s), R2 alone on P3 (50-80 s): both at work from 50 to 60 s
-            act("pick", "P2", ["R1"], 30, 35),
-            act("place", "P2", ["R1"], 35, 52),
-            act("return", "P2", ["R1"], 52, 60),
-            act("pick", "P3", ["R2"], 50, 55),
-            act("place", "P3", ["R2"], 55, 70),
-            act("return", "P3", ["R2"], 70, 80),
-        ],
-    }
+    actions = (
+        # a team ply: both robots carry it, then return on their own: no safety distance between them
+        act("pick", "P1", ["R1", "R2"], 0, 5),
+        act("place", "P1", ["R1", "R2"], 5, 20),
+        act("return", "P1", ["R1"], 20, 26),
+        act("return", "P1", ["R2"], 20, 28),
+        # R1 alone on P2 (30-60 s), R2 alone on P3 (50-80 s): both at work from 50 to 60 s
+        act("pick", "P2", ["R1"], 30, 35),
+        act("place", "P2", ["R1"], 35, 52),
+        act("return", "P2", ["R1"], 52, 60),
+        act("pick", "P3", ["R2"], 50, 55),
+        act("place", "P3", ["R2"], 55, 70),
+        act("return", "P3", ["R2"], 70, 80),
+    )
+    plan = Plan("plyteam.plan/2", "optimal", 80.0, ("R1", "R2"), ("P1", "P2", "P3"), (), actions, Planner())
     assert safety_windows(plan, "R1", "R2") == [(50.0, 60.0)]

@@ -11,6 +11,7 @@ from plyteam.core.base.errors import InputError
 from plyteam.core.execution import krl, parse, program, replay
 from plyteam.core.execution.program import Dwell, Move, Output, Part, Point, Program, Publish
 from plyteam.core.inputs.io_map import RobotIo, SignalRange
+from plyteam.core.model.plan import Plan, PlanAction, Planner
 from plyteam.core.robot.catalogue import KR210_R2700_2
 from plyteam.core.robot.model import Track
 
@@ -59,19 +60,30 @@ def _three_plies() -> Program:
     return _prog(steps, pts)
 
 
+def _act(kind: str, ply: str, robot: str, start_s: float) -> PlanAction:
+    return PlanAction(kind, ply, (robot,), (), start_s, start_s)
+
+
 # the plan's lane of R1: a trip starts at a pick after anything but a pick (B's pick at 2.0 s: after P2,
 # reached at 2.0 s; C's at 4.5 s: after P4)
-PLAN = {
-    "actions": [
-        {"kind": "pick", "ply": "A", "robots": ["R1"], "start_s": 0.0},
-        {"kind": "place", "ply": "A", "robots": ["R1"], "start_s": 0.6},
-        {"kind": "return", "ply": "A", "robots": ["R1"], "start_s": 1.8},
-        {"kind": "pick", "ply": "B", "robots": ["R1"], "start_s": 2.0},
-        {"kind": "place", "ply": "B", "robots": ["R1"], "start_s": 3.6},
-        {"kind": "pick", "ply": "C", "robots": ["R1"], "start_s": 4.5},
-        {"kind": "pick", "ply": "X", "robots": ["R2"], "start_s": 1.0},
-    ]
-}
+PLAN = Plan(
+    "plyteam.plan/2",
+    "traditional",
+    4.5,
+    ("R1", "R2"),
+    ("A", "B", "C", "X"),
+    (),
+    (
+        _act("pick", "A", "R1", 0.0),
+        _act("place", "A", "R1", 0.6),
+        _act("return", "A", "R1", 1.8),
+        _act("pick", "B", "R1", 2.0),
+        _act("place", "B", "R1", 3.6),
+        _act("pick", "C", "R1", 4.5),
+        _act("pick", "X", "R2", 1.0),
+    ),
+    Planner(),
+)
 
 
 def _split() -> Program:

@@ -13,38 +13,40 @@ import numpy as np
 from ..base import atomic
 from ..base.errors import InputError
 from ..inputs.cell import load_cell
-from ..model.plan import load_plan, resolve
+from ..model.kinds import MotionOutcome
+from ..model.plan import Plan, read_plan
 from . import krl, outputs, parse, program, replay
 
 
-def check_cell(plan: dict, cell, where: str) -> None:
+def check_cell(plan: Plan, cell, where: str) -> None:
     """The plan must be of this cell: every robot, and every gripper on the robot the plan gives it."""
-    for rid in plan["robots"]:
+    for rid in plan.robots:
         try:
             cell.robot(rid)
         except KeyError:
             raise InputError(
                 f"{where}: robot {rid} of the plan is not in the cell {cell.path} (a plan from another cell?)"
             ) from None
-    for a in plan["actions"]:
-        for g in a["grippers"]:
+    for a in plan.actions:
+        for g in a.grippers:
             try:
                 owner = cell.robot_of_gripper(g)
             except KeyError:
                 raise InputError(
-                    f"{where}: gripper {g} ({a['kind']} of ply {a['ply']}) is not in the cell {cell.path} (a plan from another cell?)"
+                    f"{where}: gripper {g} ({a.kind} of ply {a.ply}) is not in the cell {cell.path} (a plan from another cell?)"
                 ) from None
-            if owner.id not in a["robots"]:
+            if owner.id not in a.robots:
                 raise InputError(
-                    f"{where}: gripper {g} is on robot {owner.id} in the cell {cell.path}, not on {', '.join(a['robots'])} as in the plan"
+                    f"{where}: gripper {g} is on robot {owner.id} in the cell {cell.path}, not on {', '.join(a.robots)} as in the plan"
                 )
 
 
-def motion_warning(plan: dict, where: str, force: bool) -> str | None:
-    m = (plan.get("checks") or {}).get("motion") or {}
-    if m.get("verified") is True and m.get("outcome") == "clean":
+def motion_warning(plan: Plan, where: str, force: bool) -> str | None:
+    m = plan.checks.motion if plan.checks is not None else None
+    if m is not None and m.verified is True and m.outcome is MotionOutcome.CLEAN:
         return None
-    why = f"the plan's motion check is not clean (checks.motion: outcome {m.get('outcome', 'missing')!r})"
+    outcome = "missing" if m is None else str(m.outcome)
+    why = f"the plan's motion check is not clean (checks.motion: outcome {outcome!r})"
     if not force:
         raise InputError(f"{where}: {why}; plan with --verify, or export with --force")
     return f"NOT FOR A REAL CELL: {why}; exported with --force"
@@ -63,7 +65,7 @@ def copy_folder(src: Path, dst: Path) -> None:
 SPLITS = ("auto", "trip", "none")
 
 
-def laid_out(prog: program.Program, plan: dict, name: str, split: str) -> program.Program:
+def laid_out(prog: program.Program, plan: Plan, name: str, split: str) -> program.Program:
     """The program split into one module a trip where ``split`` asks for it (docs/execution.md)."""
     if split == "none" or split == "auto" and len(krl.write_src(prog, name).splitlines()) <= krl.LINE_BUDGET:
         return prog
@@ -86,8 +88,8 @@ def export(
     where = str(plan_path)
     if split not in SPLITS:
         raise InputError(f"--split {split!r}: one of {', '.join(SPLITS)}")
-    plan = load_plan(plan_path)
-    cell = load_cell(cell_path or resolve(plan, plan_path, "cell"))
+    plan = read_plan(plan_path)
+    cell = load_cell(cell_path or plan.resolve(plan_path, "cell"))
     check_cell(plan, cell, where)
     warning = motion_warning(plan, where, force)
     layout = load_layout(plan_path, cloth=False, cell_path=cell_path)
@@ -103,7 +105,7 @@ def export(
             raise InputError(f"{where}: {why}; re-plan it, or export with --force")
         warning = f"{warning}; {why}" if warning else f"NOT FOR A REAL CELL: {why}; exported with --force"
         progs = {rid: dataclasses.replace(p, warning=warning) for rid, p in progs.items()}
-    name = str(plan.get("name") or plan_path.stem)
+    name = str(plan.name or plan_path.stem)
     lines = []
     before = {rid: len(p.points) for rid, p in progs.items()}
     progs = {rid: laid_out(program.merged(p), plan, name, split) for rid, p in progs.items()}
@@ -137,7 +139,7 @@ def export(
             bag = Path(tmp) / "bag"
             outputs.write_bag(bag, {rid: (*samples[rid], runs[rid].outputs) for rid in read}, warning)
             copy_folder(bag, out / "rosbag")
-    plan_end = float(plan["makespan_s"])
+    plan_end = float(plan.makespan_s)
     dev = deviation(trajs, samples)
     lines.append(f"exported {', '.join(fmts)} for {', '.join(progs)} to {out}")
     lines.append(

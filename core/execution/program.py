@@ -36,6 +36,8 @@ from ..analysis import arm, arm_model
 from ..base.errors import InputError
 from ..inputs.cell import Robot
 from ..inputs.io_map import RobotIo
+from ..model.kinds import ActionKind
+from ..model.plan import Plan
 from ..motion.kinematics import kuka_of_rig
 from ..motion.timeline import Waypoint
 from ..motion.trajectory import Trajectory
@@ -435,19 +437,19 @@ def merged(prog: Program, tol: float = MERGE_TOL) -> Program:
 # ---------------------------------------------------------------------------------------- modules
 
 
-def trip_starts(plan: dict, robot: str) -> list[tuple[float, tuple[str, ...]]]:
+def trip_starts(plan: Plan, robot: str) -> list[tuple[float, tuple[str, ...]]]:
     """The robot's trips in the plan: (start time, the plies picked on the trip). A trip starts at a pick
     that follows anything but a pick on the robot's lane (a second pick rides on the same trip)."""
-    lane = sorted((a for a in plan["actions"] if robot in a["robots"]), key=lambda a: a["start_s"])
+    lane = sorted((a for a in plan.actions if robot in a.robots), key=lambda a: a.start_s)
     trips: list[tuple[float, list[str]]] = []
     prev = None
     for a in lane:
-        if a["kind"] == "pick":
-            if prev == "pick" and trips:
-                trips[-1][1].append(a["ply"])
+        if a.kind is ActionKind.PICK:
+            if prev is ActionKind.PICK and trips:
+                trips[-1][1].append(a.ply)
             else:
-                trips.append((float(a["start_s"]), [a["ply"]]))
-        prev = a["kind"]
+                trips.append((float(a.start_s), [a.ply]))
+        prev = a.kind
     return [(t, tuple(p)) for t, p in trips]
 
 

@@ -22,7 +22,7 @@ import numpy as np
 from ..analysis import arm_model
 from ..base.errors import InputError
 from ..inputs.cell import Cell, load_cell
-from ..model.plan import load_plan, resolve
+from ..model.plan import Plan, read_plan
 from ..motion.kinematics import rig_of_kuka
 from ..motion.trajectory import Trajectory
 from . import export, parse, program, replay
@@ -42,10 +42,10 @@ class Anchor:
     axes: np.ndarray
 
 
-def match_cell(progs: dict[str, program.Program], plan: dict, cell: Cell, folder: Path) -> None:
+def match_cell(progs: dict[str, program.Program], plan: Plan, cell: Cell, folder: Path) -> None:
     """Every robot of the plan has a program, made for this cell's robot: its model, E1, I/O map and
     frames; else one line naming the program and what differs (a program of another cell)."""
-    missing = [rid for rid in plan["robots"] if rid not in progs]
+    missing = [rid for rid in plan.robots if rid not in progs]
     if missing:
         raise InputError(f"{folder}: no program for robot {', '.join(missing)} of the plan")
     for rid, p in progs.items():
@@ -237,11 +237,11 @@ def simulate_program(
     if not folder.is_dir():
         raise InputError(f"{folder}: no such program folder")
     progs = parse.read_programs(folder)
-    plan = load_plan(plan_path)
-    cell = load_cell(cell_path or resolve(plan, plan_path, "cell"))
+    plan = read_plan(plan_path)
+    cell = load_cell(cell_path or plan.resolve(plan_path, "cell"))
     export.check_cell(plan, cell, str(plan_path))
     match_cell(progs, plan, cell, folder)
-    extra = sorted(set(progs) - set(plan["robots"]))
+    extra = sorted(set(progs) - set(plan.robots))
     if extra:
         raise InputError(f"{folder}: a program for robot {', '.join(extra)}, which the plan does not use")
     runs = replay.run(progs, override)
@@ -256,7 +256,7 @@ def simulate_program(
         )
         dev = max(dev, d)
     report = clearance(layout, trajs, end)
-    plan_end = float(plan["makespan_s"])
+    plan_end = float(plan.makespan_s)
     ov = ", ".join(f"{rid} {100 * override.get(rid, 1.0):g} %" for rid in progs)
     lines = [
         f"replayed {', '.join(progs)} from {folder} (override {ov}); the points are the plan's within {dev:.4f} deg",

@@ -93,7 +93,7 @@ def build_scene(
         info.rigs.append(rig)
 
     if opts.robots_only:
-        end_t = float(layout.plan["makespan_s"])
+        end_t = float(layout.document.makespan_s)
         return _finish(info, scene, end_t, t0, progress)
     events = ply_events(layout, settle_s)
     grippers = {g: name for r in info.rigs for g, name in r.grippers.items()}
@@ -121,7 +121,7 @@ def build_scene(
     if opts.press:
         info.presses = press.add_presses(layout, info.ply_rigs, sizes, coll)
 
-    end_t = max(float(layout.plan["makespan_s"]), max(e.settle_until for e in events.values()))
+    end_t = max(float(layout.document.makespan_s), max(e.settle_until for e in events.values()))
     return _finish(info, scene, end_t, t0, progress)
 
 

@@ -23,6 +23,8 @@ from typing import Any
 
 import numpy as np
 
+from ...model.kinds import ActionKind
+from ...model.plan import Plan
 from ...model.sim_options import SimOptions
 from ...motion.kinematics import kuka_of_rig
 from ...motion.layout import Layout, load_layout
@@ -78,24 +80,24 @@ def _sides(
     return pairs
 
 
-def safety_windows(plan: dict[str, Any], a: str, b: str) -> list[tuple[float, float]]:
+def safety_windows(plan: Plan, a: str, b: str) -> list[tuple[float, float]]:
     """Where the cell's safety distance holds between robots ``a`` and ``b``: as the workspace model
     (core.checks.workspace) applies it, while both work on plies of options that leave the other robot
     out (hold, transport, drape, return); not while one waits at the table, and not between the robots
     of a team carrying one ply together (or returning from it)."""
-    robots = len(plan.get("robots", ()))
+    robots = len(plan.robots)
     team = {
-        (x["ply"], x.get("option"))
-        for x in plan["actions"]
-        if x["kind"] in ("pick", "place") and len(x["robots"]) >= robots
+        (x.ply, x.option)
+        for x in plan.actions
+        if x.kind in (ActionKind.PICK, ActionKind.PLACE) and len(x.robots) >= robots
     }
 
     def busy(r: str) -> list[tuple[float, float]]:
         spans: dict[str, list[float]] = {}
-        for x in plan["actions"]:
-            if r in x["robots"] and x.get("ply") is not None and (x["ply"], x.get("option")) not in team:
-                lo, hi = spans.setdefault(x["ply"], [math.inf, -math.inf])
-                spans[x["ply"]] = [min(lo, float(x["start_s"])), max(hi, float(x["end_s"]))]
+        for x in plan.actions:
+            if r in x.robots and x.ply is not None and (x.ply, x.option) not in team:
+                lo, hi = spans.setdefault(x.ply, [math.inf, -math.inf])
+                spans[x.ply] = [min(lo, float(x.start_s)), max(hi, float(x.end_s))]
         return sorted((lo, hi) for lo, hi in spans.values())
 
     out = []
@@ -188,7 +190,7 @@ def check_layout(
     opts = options or SimOptions()
     trajs = trajectories(layout, opts.fps, opts.time_scale, opts.settle_s)
     spf = opts.time_scale / opts.fps
-    end = (1 + int(round(float(layout.plan["makespan_s"]) / spf)) + 6 - 1) * spf  # the scene's last frame
+    end = (1 + int(round(float(layout.document.makespan_s) / spf)) + 6 - 1) * spf  # the scene's last frame
     found = check_trajectories(layout, trajs, end, threshold_m)
     return {
         "schema": SCHEMA,
@@ -226,7 +228,7 @@ def check_trajectories(
     safety: list[dict[str, Any]] = []
     for between, a, b in _sides(layout, bodies):
         robots = between[1] not in (SELF, "table", "tool")
-        windows = safety_windows(layout.plan, *between) if robots and safety_m > 0 else []
+        windows = safety_windows(layout.document, *between) if robots and safety_m > 0 else []
         pieces = _pieces(windows, end_s, safety_m, threshold_m)
         runs = [(sweep.sweep(a, b, t0, t1, thr), t0, t1, thr, win) for t0, t1, thr, win in pieces]
         res = min((r for r, *_ in runs), key=lambda r: r.min_d)

@@ -164,12 +164,12 @@ def plan_graph(
     if not layout.plies:
         raise InputError(f"{plan}: the plan places no plies")
     events = ply_events(layout, opts.settle_s)
-    end_t = max(float(layout.plan["makespan_s"]), max(e.settle_until for e in events.values()))
+    end_t = max(float(layout.document.makespan_s), max(e.settle_until for e in events.values()))
     first = opts.frame_start or 1
     last = opts.frame_end or sim_jobs.frame_of(end_t, opts.fps, opts.time_scale) + 6
     windows = sim_jobs.windows_of(layout, opts.fps, opts.time_scale, opts.settle_s, last)
     touches = sim_jobs.close_pairs({p.id: p.target for p in layout.plies})
-    touches |= {frozenset(p) for p in layout.plan.get("precedence", [])}
+    touches |= {frozenset(p) for p in layout.document.precedence}
     graph = sim_jobs.job_graph(windows, touches, (first, last), render_parts)
     return graph, {w.ply: w for w in windows}, opts
 
