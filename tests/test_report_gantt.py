@@ -64,3 +64,24 @@ def test_the_chart_is_drawn_from_the_typed_plan(tmp_path):
     write_gantt(Plan.from_json(DOC), out)
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 1000
     assert [p.name for p in tmp_path.iterdir()] == ["gantt.png"]  # written atomically, nothing left over
+
+
+def test_plan_trips_pairs_the_two_picks_with_the_place_from_the_first_drop():
+    plan = Plan.from_json(DOC)
+    (first, second, place), *more = plan.trips()
+    assert more == []
+    assert (first.kind, first.ply, first.start_s) == ("pick", "A", 0.0)
+    assert (second.kind, second.ply, second.start_s) == ("pick", "B", 5.0)
+    assert (place.kind, place.ply, place.from_ply, place.end_s) == ("place", "B", "A", 24.0)
+    # a place from the drop of a ply the plan does not pick is no trip
+    orphan = dict(DOC, actions=[a for a in DOC["actions"] if a["ply"] != "A"])
+    assert Plan.from_json(orphan).trips() == []
+
+
+def test_plan_actions_are_schedule_actions_compared_by_identity():
+    from plyteam.core.model.schedule import Action
+
+    a, b = (Plan.from_json(DOC).actions[0] for _ in range(2))
+    assert isinstance(a, Action) and a.duration_s == 5.0
+    assert a == a and a != b and len({a, b}) == 2  # the same fields, two actions (axis is a dict)
+    assert a.schedule_action() == Action("pick", "A", ("R1",), ("R1.G1",), 0.0, 5.0)

@@ -90,6 +90,17 @@ def drape_ply(
             f"{where}: drape 'method' energy chooses the fibre paths itself; it takes no 'trim' or "
             "'seed_curve_mm' (those drape geodesically)"
         )
+    # what both drapers take, of a boundary curve or of a flat outline
+    common = {
+        "seed": seed,
+        "direction": direction,
+        "step": float(step),
+        "seed_uv": seed_uv,
+        "warp_angle_deg": float(angle),
+        "target_vertices": target_vertices,
+        "where": where,
+        "method": method,
+    }
     if "boundary_mm" in d:
         if "trim" in d:
             raise InputError(
@@ -99,18 +110,7 @@ def drape_ply(
             raise InputError(f"{where}: drape takes one of 'outline', 'dxf' or 'boundary_mm'")
         pts = validation.array(d, "boundary_mm", f"{where}: drape", min_len=3)
         curve = np.array([validation.vector({"p": v}, "p", 3, f"{where}: drape 'boundary_mm'") for v in pts])
-        return drape_boundary(
-            surface,
-            frame.points(curve),
-            seed,
-            direction,
-            float(step),
-            seed_uv,
-            float(angle),
-            target_vertices,
-            where,
-            method,
-        )
+        return drape_boundary(surface, frame.points(curve), **common)
     trim = validation.boolean(d, "trim", f"{where}: drape", False)
     curve = None
     if "seed_curve_mm" in d:
@@ -119,17 +119,4 @@ def drape_ply(
             np.array([validation.vector({"p": v}, "p", 3, f"{where}: drape 'seed_curve_mm'") for v in pts])
         )
     outline = flat_outline(d, base, scale, where)
-    return drape_outline(
-        surface,
-        outline,
-        seed,
-        direction,
-        float(step),
-        seed_uv,
-        float(angle),
-        target_vertices,
-        where,
-        trim,
-        curve,
-        method,
-    )
+    return drape_outline(surface, outline, trim=trim, seed_curve=curve, **common)

@@ -128,29 +128,18 @@ class AxisMove:
 
 
 @dataclass(frozen=True, eq=False)
-class PlanAction:
-    """One timed action of the plan; a pick carries its ``grips``, a place its ``drops`` (one per gripper,
-    left out when the instance had no poses) and each its robots' carriage moves (``axis``)."""
+class PlanAction(Action):
+    """One timed action of the plan: the schedule's :class:`Action` (``from_ply``: plyteam.plan/2, places
+    only) with its poses; a pick carries its ``grips``, a place its ``drops`` (one per gripper, left out
+    when the instance had no poses) and each its robots' carriage moves (``axis``). Compared by identity
+    (``axis`` is a dict), as before it derived from Action."""
 
-    kind: ActionKind
-    ply: str | None
-    robots: tuple[str, ...]
-    grippers: tuple[str, ...]
-    start_s: float
-    end_s: float
-    option: int | None = None
-    #: plyteam.plan/2, places only: the place starts at this ply's drop (second ply of a two-ply trip)
-    from_ply: str | None = None
     axis: Mapping[str, AxisMove] = field(default_factory=dict)
     grips: tuple[Grip, ...] = ()
     drops: tuple[Drop, ...] = ()
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "kind", ActionKind(self.kind))
-
-    @property
-    def duration_s(self) -> float:
-        return self.end_s - self.start_s
+    __eq__ = object.__eq__
+    __hash__ = object.__hash__
 
     @property
     def poses(self) -> tuple[Pose, ...]:
@@ -411,6 +400,16 @@ class Plan:
     def lane(self, robot: str) -> list[PlanAction]:
         """``robot``'s actions in time order."""
         return sorted((a for a in self.actions if robot in a.robots), key=lambda a: (a.start_s, a.end_s))
+
+    def trips(self) -> list[tuple[PlanAction, PlanAction, PlanAction]]:
+        """Each two-ply trip as (the first ply's pick, the second ply's pick, the place that starts at the
+        first ply's drop), in the order of the places; a trip whose picks are not in the plan is left out."""
+        picks = {a.ply: a for a in self.of_kind(ActionKind.PICK)}
+        return [
+            (picks[a.from_ply], picks[a.ply], a)
+            for a in self.of_kind(ActionKind.PLACE)
+            if a.from_ply is not None and a.from_ply in picks and a.ply in picks
+        ]
 
     def schedule(self) -> Schedule:
         """The :class:`Schedule` this plan describes (for the independent check)."""

@@ -136,15 +136,10 @@ def carried(doc: Plan | Mapping[str, Any]) -> list[tuple[str, str, str, float, f
 def trips(doc: Plan | Mapping[str, Any]) -> list[tuple[str, str, str, float, float]]:
     """(robot, first ply, second ply, from, to) of each two-ply trip: from the earlier of the two picks
     to the end of the place that starts at the first ply's drop."""
-    plan = _typed(doc)
-    picks = {a.ply: a for a in plan.of_kind(ActionKind.PICK)}
-    out = []
-    for a in plan.of_kind(ActionKind.PLACE):
-        first = a.from_ply
-        if first is None or first not in picks or a.ply not in picks:
-            continue
-        t0 = min(picks[first].start_s, picks[a.ply].start_s)
-        out.append((a.robots[0], first, a.ply, t0, a.end_s))
+    out = [
+        (a.robots[0], a.from_ply, a.ply, min(first.start_s, second.start_s), a.end_s)
+        for first, second, a in _typed(doc).trips()
+    ]
     return sorted(out, key=lambda t: t[3])
 
 

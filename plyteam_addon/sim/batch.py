@@ -134,6 +134,17 @@ def await_plan_check() -> None:
         raise PlyteamError("the plan check did not pass; no video written")
 
 
+def _refused(exc: PlyteamError, where: str = "") -> int:
+    """The child's one line for bad input or a failed stage (the parent passes it on), exit 2."""
+    print(f"plyteam simulate: error: {where}{exc}", file=sys.stderr)
+    return 2
+
+
+def _interrupted(what: str) -> int:
+    print(f"plyteam simulate: interrupted; {what}", file=sys.stderr)
+    return 2
+
+
 def run(argv: list[str]) -> int:
     p = argparse.ArgumentParser(prog="plyteam-simulate", description=__doc__)
     p.add_argument("plan")
@@ -174,11 +185,9 @@ def run(argv: list[str]) -> int:
             if args.await_plan_check:
                 await_plan_check()
     except PlyteamError as exc:
-        print(f"plyteam simulate: error: {exc}", file=sys.stderr)
-        return 2
+        return _refused(exc)
     except KeyboardInterrupt:
-        print("plyteam simulate: interrupted; no video written", file=sys.stderr)
-        return 2
+        return _interrupted("no video written")
     for line in summary_lines(doc):
         print(line)
     if args.json:
@@ -197,11 +206,9 @@ def run_render_job(args: argparse.Namespace) -> int:
         with validation.allowed_paths(args.allow_path), atomic.transaction():
             video = render_from_caches(args.plan, args.out, args.cache_dir, options_from(args))
     except PlyteamError as exc:
-        print(f"plyteam simulate: error: {exc}", file=sys.stderr)
-        return 2
+        return _refused(exc)
     except KeyboardInterrupt:
-        print("plyteam simulate: interrupted; no video written", file=sys.stderr)
-        return 2
+        return _interrupted("no video written")
     print(json.dumps({"video": video}))
     return 0
 
@@ -220,11 +227,9 @@ def run_bake_job(args: argparse.Namespace) -> int:
             path = bake_ply(args.plan, args.bake_ply, args.cache_dir, replayed, options_from(args))
         timings = load(path)[3]
     except PlyteamError as exc:
-        print(f"plyteam simulate: error: ply {args.bake_ply}: {exc}", file=sys.stderr)
-        return 2
+        return _refused(exc, f"ply {args.bake_ply}: ")
     except KeyboardInterrupt:
-        print(f"plyteam simulate: interrupted; ply {args.bake_ply} not baked", file=sys.stderr)
-        return 2
+        return _interrupted(f"ply {args.bake_ply} not baked")
     print(json.dumps({"ply": args.bake_ply, "cache": str(path), "timings_s": timings}))
     return 0
 
@@ -242,8 +247,7 @@ def run_motion(args: argparse.Namespace) -> int:
         if args.report:
             write_report(args.report, doc)
     except PlyteamError as exc:
-        print(f"plyteam simulate: error: {exc}", file=sys.stderr)
-        return 2
+        return _refused(exc)
     n = len(doc.collisions)
     print(f"motion check: {doc.samples} samples every {doc.sample_s:g} s, {n} collision range(s)")
     for c in doc.collisions:

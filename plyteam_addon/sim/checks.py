@@ -127,17 +127,13 @@ class TripSamples:
 def trips_of(info) -> list[TripSamples]:
     """The two-ply trips of the simulated plan: the ply picked first is carried during the second pick."""
     plan = info.layout.document
-    picks = {a.ply: a for a in plan.of_kind(ActionKind.PICK)}
     out = []
-    for a in plan.of_kind(ActionKind.PLACE):
-        first = a.from_ply
-        if first is None or first not in picks or a.ply not in picks:
-            continue
-        carried, picked = sorted((first, a.ply), key=lambda p: picks[p].start_s)
-        window = (info.frame_of(picks[picked].start_s), info.frame_of(picks[picked].end_s))
-        place = plan.action(ActionKind.PLACE, first)
+    for first, second, a in plan.trips():
+        carried, picked = sorted((first, second), key=lambda p: p.start_s)
+        window = (info.frame_of(picked.start_s), info.frame_of(picked.end_s))
+        place = plan.action(ActionKind.PLACE, a.from_ply)
         ride = (info.frame_of(place.start_s), info.frame_of(place.end_s))
-        out.append(TripSamples(carried, picked, picks[carried].grippers[0], window, a.ply, ride))
+        out.append(TripSamples(carried.ply, picked.ply, carried.grippers[0], window, a.ply, ride))
     return out
 
 
