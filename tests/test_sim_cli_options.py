@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from plyteam.core.cli.commands import simulate
 from plyteam.plyteam_addon.sim import batch
@@ -38,6 +39,10 @@ def test_every_simulate_option_reaches_the_batch_child_unchanged(tmp_path):
             "--frame-end",
             "9",
             "--quick",
+            "--program",
+            "progs",
+            "--override",
+            "R1=50",
         ]
     )
     cmd = simulate.child_command(args)
@@ -48,11 +53,13 @@ def test_every_simulate_option_reaches_the_batch_child_unchanged(tmp_path):
     child.add_argument("--json", action="store_true")
     got = child.parse_args(cmd[3:])
     for key, value in vars(args).items():
-        # how the parent runs the simulation (simulate_jobs; --program replays without Blender), not the child's
-        if key in ("jobs", "scheduler", "program", "override"):
-            assert not hasattr(got, key) and f"--{key}" not in cmd
+        # how the parent runs the simulation (simulate_jobs; --no-blender replays without a child), not the child's
+        if key in ("jobs", "scheduler", "no_blender"):
+            assert not hasattr(got, key) and f"--{key.replace('_', '-')}" not in cmd
             continue
-        assert getattr(got, key) == (str(plan.resolve()) if key == "plan" else value), key
+        # the child reads the program folder (core.execution.replay_keys): passed as an absolute path
+        resolved = {"plan": str(plan.resolve()), "program": str((Path.cwd() / "progs").resolve())}
+        assert getattr(got, key) == resolved.get(key, value), key
     assert got.json and got.camera is None  # the batch entry alone also takes a camera location
     opts = batch.options_from(got)
     assert (opts.engine, opts.resolution, opts.fps, opts.max_plies, opts.quick) == (

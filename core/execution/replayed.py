@@ -24,6 +24,7 @@ from ..base.errors import InputError
 from ..inputs.cell import Cell, load_cell
 from ..model.plan import load_plan, resolve
 from ..motion.kinematics import rig_of_kuka
+from ..motion.layout import Layout
 from ..motion.trajectory import Trajectory
 from . import export, parse, program, replay
 
@@ -225,15 +226,29 @@ class Outcome:
     report: dict  # the clearance check's collisions, self_contacts, clearance (per pair) and limits
 
 
-def simulate_program(
-    plan_path: Path, folder: Path, override: dict[str, float], cell_path: Path | None = None
-) -> Outcome:
-    """Read the programs in ``folder`` back, check them against the plan's cell and the plan's motion,
-    replay them with ``override`` and check the replay's clearance."""
-    from ..model.sim_options import SimOptions
-    from ..motion.layout import load_layout
-    from ..motion.timeline import robot_waypoints
+@dataclass(frozen=True)
+class Replayed:
+    """The programs of a folder read back, matched with the plan's cell and replayed with an override:
+    per robot its program, its run (``replay.run``) and the replay's motion as a rig trajectory
+    (``replayed_trajectory``, replay time); shared by the core check (``simulate_program``) and the
+    Blender rigs (``replay_keys``)."""
 
+    folder: Path
+    override: dict[str, float]
+    programs: dict[str, program.Program]
+    runs: dict[str, replay.RobotRun]
+    layout: Layout  # cloth=False, as the export loads it
+    trajectories: dict[str, Trajectory]
+    makespan_s: float
+    plan_makespan_s: float
+    deviation: float  # the program's points against the plan's at the same key (deg or mm)
+
+
+def read_and_run(
+    plan_path: Path, folder: Path, override: dict[str, float], cell_path: Path | None = None
+) -> tuple[dict[str, program.Program], dict[str, replay.RobotRun]]:
+    """The programs in ``folder`` read back, checked against the plan's cell and replayed with
+    ``override``: every bad folder, program of another cell or bad override is one line here."""
     if not folder.is_dir():
         raise InputError(f"{folder}: no such program folder")
     progs = parse.read_programs(folder)
@@ -244,7 +259,19 @@ def simulate_program(
     extra = sorted(set(progs) - set(plan["robots"]))
     if extra:
         raise InputError(f"{folder}: a program for robot {', '.join(extra)}, which the plan does not use")
-    runs = replay.run(progs, override)
+    return progs, replay.run(progs, override)
+
+
+def load_replay(
+    plan_path: Path, folder: Path, override: dict[str, float], cell_path: Path | None = None
+) -> Replayed:
+    """:func:`read_and_run`, then each robot's replayed trajectory against the plan's motion keyed at
+    the programs' ``KEY_S`` (the channels no output drives come from there)."""
+    from ..model.sim_options import SimOptions
+    from ..motion.layout import load_layout
+    from ..motion.timeline import robot_waypoints
+
+    progs, runs = read_and_run(plan_path, folder, override, cell_path)
     end = replay.makespan(runs)
     layout = load_layout(plan_path, cloth=False, cell_path=cell_path)
     wps = robot_waypoints(layout, SimOptions().settle_s, program.KEY_S)
@@ -255,13 +282,30 @@ def simulate_program(
             progs[r.id], runs[r.id], plan_traj, f"{folder}/{program_file(r.id)}"
         )
         dev = max(dev, d)
-    report = clearance(layout, trajs, end)
-    plan_end = float(plan["makespan_s"])
-    ov = ", ".join(f"{rid} {100 * override.get(rid, 1.0):g} %" for rid in progs)
-    lines = [
-        f"replayed {', '.join(progs)} from {folder} (override {ov}); the points are the plan's within {dev:.4f} deg",
+    plan_end = float(layout.plan["makespan_s"])
+    return Replayed(folder, dict(override), progs, runs, layout, trajs, end, plan_end, dev)
+
+
+def summary_lines(rp: Replayed) -> list[str]:
+    """What the replay is: its folder and overrides, the points against the plan's, its makespan."""
+    ov = ", ".join(f"{rid} {100 * rp.override.get(rid, 1.0):g} %" for rid in rp.programs)
+    end, plan_end = rp.makespan_s, rp.plan_makespan_s
+    return [
+        f"replayed {', '.join(rp.programs)} from {rp.folder} (override {ov}); the points are the plan's "
+        f"within {rp.deviation:.4f} deg",
         f"makespan {end:.2f} s (plan {plan_end:.2f} s, {100 * (end / plan_end - 1):+.2f} %)",
     ]
+
+
+def simulate_program(
+    plan_path: Path, folder: Path, override: dict[str, float], cell_path: Path | None = None
+) -> Outcome:
+    """Read the programs in ``folder`` back, check them against the plan's cell and the plan's motion,
+    replay them with ``override`` and check the replay's clearance."""
+    rp = load_replay(plan_path, folder, override, cell_path)
+    runs, end = rp.runs, rp.makespan_s
+    report = clearance(rp.layout, rp.trajectories, end)
+    lines = summary_lines(rp)
     for rid, r in runs.items():
         waited = sum(t1 - t0 for t0, t1, _, _ in r.waits)
         lines.append(f"waits   {rid}: {len(r.waits)} handshakes, {waited:.2f} s blocked")

@@ -222,6 +222,9 @@ class SimulationReport:
     #: plies whose bake job failed (``--jobs``); each is also in ``flagged``
     failed_plies: tuple[FailedPly, ...] = ()
     jobs: JobsRun | None = None
+    #: the robots moved as replayed programs (``--program``): ``core.execution.replay_keys`` summary
+    #: (program folder, override per robot in %, makespan and the plan's, each robot's handshake waits)
+    replay: dict[str, Any] | None = None
 
     @property
     def ok(self) -> bool:
@@ -276,6 +279,8 @@ class SimulationReport:
         doc["cloth_calibrated"] = self.cloth_calibrated
         if self.jobs is not None:
             doc["jobs"] = _jobs_json(self.jobs)
+        if self.replay is not None:
+            doc["replay"] = dict(self.replay)
         return finite(doc)
 
 
@@ -489,6 +494,7 @@ def from_json(doc: Any, source: str = "report") -> Report:
             FailedPly(k, v["reasons"][0]) for k, v in doc["plies"].items() if v["verdict"] == Verdict.FAILED
         ),
         jobs=None if "jobs" not in doc else _jobs(doc["jobs"]),
+        replay=doc.get("replay"),
     )
 
 

@@ -806,7 +806,13 @@ def ply_events(layout: Layout, settle_s: float = 1.0) -> dict[str, PlyEvents]:
             release=q1,
             settle_until=q1 + settle_s,
         )
-    # freeze a ply before any later ply that lands after it starts to descend onto the tool
+    return freeze_before_later(events, settle_s)
+
+
+def freeze_before_later(events: dict[str, PlyEvents], settle_s: float) -> dict[str, PlyEvents]:
+    """Freeze a ply before any later ply that lands after it starts to descend onto the tool (also the
+    replayed programs' events, ``core.execution.replay_keys``)."""
+    events = dict(events)
     ordered = sorted(events.values(), key=lambda e: e.release)
     for i, e in enumerate(ordered):
         later = [o.over for o in ordered[i + 1 :] if o.over > e.release]

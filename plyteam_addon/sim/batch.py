@@ -37,6 +37,13 @@ def add_sim_arguments(p: argparse.ArgumentParser) -> None:
         "plan while this runs)",
     )
     p.add_argument(
+        "--program",
+        metavar="DIR",
+        help="the robots move as the programs in DIR replayed (plyteam export, read back: "
+        "core.execution.replay_keys), not as the plan",
+    )
+    p.add_argument("--override", metavar="R1=50[,R2=80]", help="with --program: speed overrides in percent")
+    p.add_argument(
         "--failed-plies",
         default="",
         metavar="P1,P2",
@@ -99,10 +106,25 @@ def uncalibrated_line(doc: SimulationReport) -> list[str]:
     ]
 
 
+def replay_lines(doc: SimulationReport) -> list[str]:
+    """A replay's run (``--program``): the robots moved as the programs, not as the plan."""
+    r = doc.replay
+    if r is None:
+        return []
+    ov = ", ".join(f"{k} {v:g} %" for k, v in r["override_percent"].items())
+    waits = ", ".join(f"{k} {w['blocked_s']:.2f} s in {w['handshakes']}" for k, w in r["waits"].items())
+    end, plan = r["makespan_s"], r["plan_makespan_s"]
+    return [
+        f"replay of the programs in {r['program']} (override {ov}): makespan {end:.2f} s "
+        f"(plan {plan:.2f} s, {100 * (end / plan - 1):+.2f} %), blocked {waits} handshake waits"
+    ]
+
+
 def summary_lines(doc: SimulationReport) -> list[str]:
     s = doc.summary
     lines = (
         uncalibrated_line(doc)
+        + replay_lines(doc)
         + ply_table(doc)
         + [
             f"plies simulated: {s.plies}, mean deviation RMS {s.deviation_rms_mm_mean} mm, "
@@ -140,6 +162,16 @@ def run(argv: list[str]) -> int:
     add_sim_arguments(p)
     p.add_argument("--json", action="store_true", help="print the report as JSON on the last line")
     args = p.parse_args(argv)
+    if args.program is None and args.override is not None:
+        print("plyteam simulate: error: --override needs --program DIR", file=sys.stderr)
+        return 2
+    if args.program is not None and (args.robots_only or args.bake_ply or args.no_checks or args.cache_dir):
+        print(
+            "plyteam simulate: error: --program replays the programs in the whole simulation only "
+            "(not with --robots-only, --bake-ply, --no-checks or --cache-dir)",
+            file=sys.stderr,
+        )
+        return 2
     if args.robots_only:
         return run_motion(args)
     if args.bake_ply:
@@ -150,6 +182,17 @@ def run(argv: list[str]) -> int:
         from .pipeline import simulate
 
         opts = options_from(args)
+        motion = None
+        if args.program is not None:
+            from pathlib import Path
+
+            from ...core.execution import replay_keys, replayed
+
+            motion = replay_keys.load(
+                Path(args.plan), Path(args.program), replayed.parse_override(args.override)
+            )
+            for line in replayed.summary_lines(motion.replay):
+                print(line, flush=True)
 
         def progress(f: float, msg: str) -> None:
             print(f"[{100 * f:5.1f}%] {msg}", flush=True)
@@ -170,6 +213,7 @@ def run(argv: list[str]) -> int:
                 heatmap=args.heatmap,
                 cache_dir=args.cache_dir,
                 failed=tuple(p for p in args.failed_plies.split(",") if p),
+                replay=motion,
             )
             if args.await_plan_check:
                 await_plan_check()

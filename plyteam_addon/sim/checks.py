@@ -134,9 +134,13 @@ def trips_of(info) -> list[TripSamples]:
         if first is None or first not in picks or a.ply not in picks:
             continue
         carried, picked = sorted((first, a.ply), key=lambda p: picks[p].start_s)
-        window = (info.frame_of(picks[picked].start_s), info.frame_of(picks[picked].end_s))
+        pk = picks[picked]
+        window = (info.frame_of_plan(pk.start_s, pk.robots), info.frame_of_plan(pk.end_s, pk.robots))
         place = plan.action(ActionKind.PLACE, first)
-        ride = (info.frame_of(place.start_s), info.frame_of(place.end_s))
+        ride = (
+            info.frame_of_plan(place.start_s, place.robots),
+            info.frame_of_plan(place.end_s, place.robots),
+        )
         out.append(TripSamples(carried, picked, picks[carried].grippers[0], window, a.ply, ride))
     return out
 

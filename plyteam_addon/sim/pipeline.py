@@ -20,6 +20,7 @@ import numpy as np
 
 from ...core.base import atomic
 from ...core.base.errors import InputError, PlyteamError
+from ...core.execution.replay_keys import ReplayMotion
 from ...core.geometry.surface import TriSurface
 from ...core.model import sim_options
 from ...core.model.report import SimulationReport, write_report
@@ -52,9 +53,17 @@ class SceneInfo:
     sampler: checks.Sampler | None = None
     timings: dict[str, float] = field(default_factory=dict)
     presses: dict[str, str] = field(default_factory=dict)  # ply -> its forming press object
+    #: the robots' motion from replayed programs (``plyteam simulate --program``), else the plan's
+    replay: ReplayMotion | None = None
 
     def frame_of(self, t: float) -> int:
         return 1 + int(round(t * self.options.fps / self.options.time_scale))
+
+    def frame_of_plan(self, t: float, robots: tuple[str, ...]) -> int:
+        """The frame at which ``robots`` reach the plan's time ``t``: the plan's, or the replay's clock."""
+        if self.replay is None:
+            return self.frame_of(t)
+        return self.frame_of(max(self.replay.clocks[r].replay_time(float(t)) for r in robots))
 
 
 def _note(progress: Progress | None, fraction: float, message: str) -> None:
@@ -63,9 +72,16 @@ def _note(progress: Progress | None, fraction: float, message: str) -> None:
 
 
 def build_scene(
-    plan_path: str | Path, options: SimOptions | None = None, progress: Progress | None = None
+    plan_path: str | Path,
+    options: SimOptions | None = None,
+    progress: Progress | None = None,
+    replay: ReplayMotion | None = None,
 ) -> SceneInfo:
-    """Clear the scene and build the cell, rigs with keyframes, and cloth plies from the plan."""
+    """Clear the scene and build the cell, rigs with keyframes, and cloth plies from the plan.
+
+    ``replay`` (``core.execution.replay_keys.load``: programs read back and replayed): the rigs are
+    keyed from it at every frame and the plies grip and release at its gripper outputs; the plan's
+    own motion is not keyed."""
     t0 = time.perf_counter()
     opts = (options or SimOptions()).effective()
     sim_options.check(opts)
@@ -74,7 +90,7 @@ def build_scene(
     if not layout.plies:
         raise InputError(f"{plan_path}: the plan places no plies")
     scene = cell_scene.clear_scene()
-    info = SceneInfo(layout, opts, scene.name, 1, 1, {}, [], [], check_every=opts.check_every)
+    info = SceneInfo(layout, opts, scene.name, 1, 1, {}, [], [], check_every=opts.check_every, replay=replay)
     _note(progress, 0.1, "building the cell")
     info.cell = cell_scene.build_cell(layout, opts.camera_location)
     coll = bpy.data.collections[cell_scene.COLLECTION]
@@ -89,13 +105,19 @@ def build_scene(
             else ArmGeometry.for_reach(robot.reach_m, rigs.STACK_M)
         )
         rig = rigs.build_rig(robot, coll, geom, ROBOT_COLOURS[k % len(ROBOT_COLOURS)])
-        rigs.keyframe_rig(rig, robot, geom, waypoints[robot.id], info.frame_of)
+        if replay is None:
+            rigs.keyframe_rig(rig, robot, geom, waypoints[robot.id], info.frame_of)
+        else:
+            last = info.frame_of(replay.makespan_s) + 1
+            rigs.write_keys(rig, replay.rig_keys(robot, opts.time_scale / opts.fps, last))
         info.rigs.append(rig)
 
+    makespan = float(layout.plan["makespan_s"]) if replay is None else replay.makespan_s
     if opts.robots_only:
-        end_t = float(layout.plan["makespan_s"])
-        return _finish(info, scene, end_t, t0, progress)
+        return _finish(info, scene, makespan, t0, progress)
     events = ply_events(layout, settle_s)
+    if replay is not None:
+        events = replay.ply_events(events, settle_s)
     grippers = {g: name for r in info.rigs for g, name in r.grippers.items()}
     sizes = {g.id: (g.length_m, g.width_m) for r in layout.robots for g in r.grippers}
     tool = TriSurface(layout.tool_vertices, layout.tool_faces)  # the pads curl to its side
@@ -121,7 +143,7 @@ def build_scene(
     if opts.press:
         info.presses = press.add_presses(layout, info.ply_rigs, sizes, coll)
 
-    end_t = max(float(layout.plan["makespan_s"]), max(e.settle_until for e in events.values()))
+    end_t = max(makespan, max(e.settle_until for e in events.values()))
     return _finish(info, scene, end_t, t0, progress)
 
 
@@ -194,7 +216,8 @@ def run_checks(info: SceneInfo) -> SimulationReport:
     """The checks as the typed ``simulation.json`` (bakes first if needed)."""
     if not info.baked:
         bake(info)
-    return replace(checks.report(info, info.sampler), timings_s=_timings(info))
+    replayed = info.replay.summary() if info.replay is not None else None
+    return replace(checks.report(info, info.sampler), timings_s=_timings(info), replay=replayed)
 
 
 def _timings(info: SceneInfo) -> dict[str, float | int | str]:
@@ -423,6 +446,7 @@ def simulate(
     heatmap: str | Path | None = None,
     cache_dir: str | Path | None = None,
     failed: tuple[str, ...] = (),
+    replay: ReplayMotion | None = None,
 ) -> SimulationReport:
     """Build, simulate, check, optionally render/save; returns (and writes) the simulation report.
 
@@ -431,7 +455,8 @@ def simulate(
     reuses its last bake). ``built`` is called right after the build (with None if it failed): the
     build replaces the open file, so the add-on puts its panel settings back there. ``cache_dir``: the
     plies' cloth comes from their bake jobs' caches (``bake_ply``), nothing is simulated; the ``failed``
-    plies (their bake jobs failed, no cache) are left out of the scene and the report.
+    plies (their bake jobs failed, no cache) are left out of the scene and the report. ``replay``: the
+    robots move as the replayed programs do (:func:`build_scene`).
     """
 
     def stage(lo: float, hi: float) -> Progress | None:
@@ -443,7 +468,7 @@ def simulate(
     with probe_beside(options, out_video) as probed:
         if info is None or not info.baked:
             try:
-                info = build_scene(plan_path, options, stage(0.0, 0.1))
+                info = build_scene(plan_path, options, stage(0.0, 0.1), replay)
             except BaseException:
                 if built is not None:
                     built(None)

@@ -145,9 +145,15 @@ def keyframe_rig(
     the pads off their line (21 mm on a 0.25 m descent onto the crown, 0.6 mm linear) and overshot after
     the fast clear move (the sample's P01: a team's pads 11 mm, +0.37 %, apart one frame after it).
     """
+    write_keys(rig, rig_keys(robot, geom, waypoints, frame_of))
+
+
+def write_keys(rig: Rig, keys: list[pure.RigKey]) -> None:
+    """Write ``keys`` (the plan's, :func:`keyframe_rig`, or a replayed program's,
+    ``core.execution.replay_keys``) on the rig's channels, every channel LINEAR."""
     arm = bpy.data.objects[rig.armature]
     beam = bpy.data.objects[rig.beam]
-    for key in rig_keys(robot, geom, waypoints, frame_of):
+    for key in keys:
         frame = key.frame
         beam.scale = (1.0, key.spread_m / rig.beam_half_m, 1.0)
         beam.keyframe_insert("scale", index=1, frame=frame)

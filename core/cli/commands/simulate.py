@@ -46,13 +46,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--program",
         metavar="DIR",
-        help="replay the robot programs in DIR (plyteam export: the KRL read back, not the plan) and check "
-        "the replay's clearance against the plan's cell; no Blender scene (docs/execution.md)",
+        help="the robots move as the programs in DIR replayed (plyteam export: the KRL read back, not "
+        "the plan): the Blender simulation with its checks, or with --no-blender (or without bpy) the "
+        "core clearance check of the replay alone (docs/execution.md)",
     )
     p.add_argument(
         "--override",
         metavar="R1=50[,R2=80]",
         help="with --program: a robot's speed override in percent (1..100, default 100)",
+    )
+    p.add_argument(
+        "--no-blender",
+        action="store_true",
+        help="with --program: the fast check, no scene: the replay's continuous clearance check in this process",
     )
 
 
@@ -92,6 +98,10 @@ def child_command(args: argparse.Namespace) -> list[str]:
         cmd += ["--heatmap", str(args.heatmap)]
     for d in args.allow_path:
         cmd += ["--allow-path", str(Path(d).resolve())]
+    if getattr(args, "program", None) is not None:
+        cmd += ["--program", str(Path(args.program).resolve())]
+        if args.override is not None:
+            cmd += ["--override", args.override]
     return cmd + sim_options.child_argv(args)
 
 
@@ -133,9 +143,14 @@ def run(args: argparse.Namespace) -> int:
     if not Path(args.plan).is_file():
         raise InputError(f"{args.plan}: no such plan file")
     if getattr(args, "program", None) is not None:
-        return run_program(args)
-    if getattr(args, "override", None) is not None:
+        blender = _replay_in_blender(args)
+        if blender is not None:
+            print(f"--program: {blender}; the replay's clearance check alone, no scene", flush=True)
+            return run_program(args)
+    elif getattr(args, "override", None) is not None:
         raise InputError("--override needs --program DIR (it is a speed override of the robot programs)")
+    elif getattr(args, "no_blender", False):
+        raise InputError("--no-blender needs --program DIR (the plan's simulation is the Blender one)")
     if args.heatmap and Path(args.heatmap).suffix.lower() != ".png":
         raise InputError(f"{args.heatmap}: the heat-map is written as PNG; use a .png file name")
     if args.out and Path(args.out).suffix.lower() != ".avi":
@@ -216,15 +231,33 @@ def check_beside(proc: subprocess.Popen, args: argparse.Namespace) -> None:
         pass
 
 
+def _replay_in_blender(args: argparse.Namespace) -> str | None:
+    """Why ``--program`` runs without Blender (None: it runs in the Blender child). The programs are
+    read back and replayed here first, so a bad folder or override is one line before Blender starts."""
+    import importlib.util
+
+    from ...execution import replayed
+
+    if getattr(args, "no_blender", False):
+        return "--no-blender"
+    if importlib.util.find_spec("bpy") is None:
+        return "bpy is not installed"
+    if getattr(args, "jobs", False) or getattr(args, "scheduler", None):
+        raise InputError("--program replays the programs in one simulation child: --jobs is not built for it")
+    validation.check_path_text(args.program, "program folder")
+    replayed.read_and_run(Path(args.plan), Path(args.program), replayed.parse_override(args.override))
+    return None
+
+
 def run_program(args: argparse.Namespace) -> int:
-    """``--program DIR``: the programs read back, replayed and checked in this process (core only: the
-    Blender rigs are not animated from a program). Exit 1 on a collision or self contact of the replay."""
+    """``--program DIR --no-blender`` (or no bpy): the programs read back, replayed and checked in this
+    process, no scene (the fast check). Exit 1 on a collision or self contact of the replay."""
     from ...execution import replayed
 
     unused = [f for f, v in (("--out", args.out), ("--blend", args.blend), ("--heatmap", args.heatmap)) if v]
     if unused or getattr(args, "jobs", False) or getattr(args, "scheduler", None):
         raise InputError(
-            f"--program replays the programs without Blender: {', '.join(unused) or '--jobs'} is not built for it"
+            f"--program without Blender replays no scene: {', '.join(unused) or '--jobs'} is not built for it"
         )
     validation.check_path_text(args.program, "program folder")
     outcome = replayed.simulate_program(
