@@ -152,10 +152,16 @@ def test_r1_at_half_speed_delays_r2_until_its_clear_point_and_the_plies_follow_t
     # R1's moves take twice their seconds (its vacuum dwell does not): by hand, to its clear point
     _, _, published, outputs, _ = walk(progs["R1"], 0.5)
     _, _, full_published, _, _ = walk(progs["R1"], 1.0)
-    first = next(s for s in progs["R2"].steps if isinstance(s, WaitPeer))
-    assert first.peer == "R1" and first.count == 5
-    cleared = published[first.count]
-    assert cleared > full_published[first.count] + 4.0  # 12.29 s against 6.74 s
+    # R2 parks through waits for R1's points 1..5 (each after a dwell) and then a 0.5 s dwell: its first
+    # move comes after R1's clear point (5) plus that dwell
+    steps = progs["R2"].steps
+    first_move = next(i for i, s in enumerate(steps) if isinstance(s, Move))
+    last_wait = max(i for i in range(first_move) if isinstance(steps[i], WaitPeer))
+    wait = steps[last_wait]
+    assert wait.peer == "R1" and wait.count == 5
+    after = sum(s.seconds for s in steps[last_wait:first_move] if isinstance(s, Dwell))
+    cleared = published[wait.count] + after
+    assert published[wait.count] > full_published[wait.count] + 4.0  # 11.2 s against 6.7 s
     bpy.ops.wm.open_mainfile(filepath=str(blend))
     start = rig_axes("R2", 1)
     moving = next(
