@@ -130,9 +130,15 @@ def trips_of(info) -> list[TripSamples]:
     out = []
     for first, second, a in plan.trips():
         carried, picked = sorted((first, second), key=lambda p: p.start_s)
-        window = (info.frame_of(picked.start_s), info.frame_of(picked.end_s))
+        window = (
+            info.frame_of_plan(picked.start_s, picked.robots),
+            info.frame_of_plan(picked.end_s, picked.robots),
+        )
         place = plan.action(ActionKind.PLACE, a.from_ply)
-        ride = (info.frame_of(place.start_s), info.frame_of(place.end_s))
+        ride = (
+            info.frame_of_plan(place.start_s, place.robots),
+            info.frame_of_plan(place.end_s, place.robots),
+        )
         out.append(TripSamples(carried.ply, picked.ply, carried.grippers[0], window, a.ply, ride))
     return out
 
