@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..analysis import arm
-from ..robot.kinematics import PoseRefused, solve
+from ..robot.kinematics import PoseRefused, config_of, configs_of, raw_many, select, solve
 from ..robot.model import ArmModel
 
 #: rig angle = SIGN · KUKA angle + OFFSET (rad): A1, A4, A6 turn the other way (KUKA's axes point down
@@ -241,3 +241,106 @@ def ik_model(
         except PoseRefused as e:
             q, refused = prev, e
     return q, _error(geom, q, pose) if error else math.nan, refused
+
+
+def ik_run(geom: ArmGeometry, poses: np.ndarray, previous: np.ndarray, holds) -> np.ndarray:
+    """(N, 6) :func:`ik` (``error=False``) of every pose of ``poses`` (N, 4, 4, robot frame), each from
+    the one before (the first from ``previous``), ``holds[i]`` the ``hold`` of pose ``i``: the same
+    joints to the bit, with every configuration of every pose solved in one numpy pass
+    (:func:`core.robot.kinematics.raw_many` for a model, :func:`_free_many` without) and only the
+    choice nearest the previous key made one key at a time."""
+    poses = np.asarray(poses, float).reshape(-1, 4, 4)
+    if not len(poses):
+        return np.zeros((0, 6))
+    if geom.model is not None:
+        return _model_run(geom, poses, np.asarray(previous, float), holds)
+    return _free_run(geom, poses, np.asarray(previous, float))
+
+
+def _model_run(geom: ArmGeometry, poses: np.ndarray, previous: np.ndarray, holds) -> np.ndarray:
+    """:func:`ik_model` key after key. The configuration of the previous joints (``keep_config``) is
+    taken as the one their solution was chosen in, and checked for every key at the end by one batched
+    :func:`core.robot.kinematics.configs_of`; where it differs (a joint vector on a configuration's
+    border), the run is solved again by :func:`ik_model` key by key."""
+    model = geom.model
+    assert model is not None
+    targets = poses.copy()
+    targets[:, :3, 3] *= 1000.0
+    raw = raw_many(model, targets)
+    prev = previous
+    want = config_of(model, kuka_of_rig(prev))
+    seen_q, seen_want = [], []
+    out = np.empty((len(poses), 6))
+    for i in range(len(poses)):
+        pk = kuka_of_rig(prev)
+        seen_q.append(pk)
+        seen_want.append(want)
+        items = raw.items(model, i, float(pk[0]), float(pk[3]))
+        sol = select(model, items, pk, want)
+        if sol is None and not holds[i]:
+            sol = select(model, items, pk, None)
+        if sol is not None:
+            prev, want = rig_of_kuka(sol.q), sol.config
+        out[i] = prev
+    if configs_of(model, np.array(seen_q)) != seen_want:
+        prev = previous
+        for i, pose in enumerate(poses):
+            prev = ik_model(geom, pose, prev, bool(holds[i]), error=False)[0]
+            out[i] = prev
+    return out
+
+
+def _free_many(geom: ArmGeometry, poses: np.ndarray) -> dict[str, np.ndarray]:
+    """The unlimited :func:`ik`'s angles of every pose before the choice by the previous joints: A1
+    unwrapped, A2, A3, the wrist's two branches, and where a pose needs the previous joints (the wrist
+    centre on A1, or A5 = 0). The same operations as :func:`ik`, elementwise (bitwise its values)."""
+    from ..robot.kinematics import _hypot, _ry_many, _rz_many
+
+    r_t, p = poses[:, :3, :3], poses[:, :3, 3]
+    w = p - geom.d6 * r_t[:, :, 0]
+    rho = _hypot(w[:, 0], w[:, 1])
+    q1 = np.arctan2(w[:, 1], w[:, 0])
+    r = rho - geom.a1
+    s = w[:, 2] - geom.d1
+    d2 = r * r + s * s
+    sin3 = (geom.l2**2 + geom.l3**2 - d2) / (2 * geom.l2 * geom.l3)
+    q3 = np.arcsin(np.clip(sin3, -1.0, 1.0))
+    a = geom.l2 - geom.l3 * np.sin(q3)
+    b = geom.l3 * np.cos(q3)
+    q2 = np.arctan2(a * r - b * s, a * s + b * r)
+    rw = np.swapaxes(_rz_many(q1) @ _ry_many(q2 + q3), 1, 2) @ r_t  # = Rx(q4) Ry(q5) Rx(q6)
+    q5 = np.arccos(np.clip(rw[:, 0, 0], -1.0, 1.0))
+    q4 = np.arctan2(rw[:, 1, 0], -rw[:, 2, 0])
+    q6 = np.arctan2(rw[:, 0, 1], rw[:, 0, 2])
+    hinted = ~(rho > 1e-9) | (np.abs(np.sin(q5)) < 1e-6)
+    return {"q1": q1, "q2": q2, "q3": q3, "q4": q4, "q5": q5, "q6": q6, "hinted": hinted}
+
+
+def _free_run(geom: ArmGeometry, poses: np.ndarray, previous: np.ndarray) -> np.ndarray:
+    """The unlimited :func:`ik` key after key: a key whose A1 the previous joints unwrap by a turn (its
+    wrist then follows from the unwrapped A1's sine and cosine) or that needs them is solved by
+    :func:`ik` itself."""
+    f = _free_many(geom, poses)
+    cols = {k: v.tolist() for k, v in f.items()}
+    two_pi = 2 * math.pi
+    out = np.empty((len(poses), 6))
+    prev = previous
+    for i in range(len(poses)):
+        q1 = cols["q1"][i]
+        p0, p3, p5 = float(prev[0]), float(prev[3]), float(prev[5])
+        if cols["hinted"][i] or _wrap_near(q1, p0) != q1:
+            prev = ik(geom, poses[i], prev, error=False)[0]
+            out[i] = prev
+            continue
+        q4, q5, q6 = cols["q4"][i], cols["q5"][i], cols["q6"][i]
+        best = None
+        for c4, c5, c6 in ((q4, q5, q6), (q4 + math.pi, -q5, q6 + math.pi)):
+            w4 = c4 + two_pi * round((p3 - c4) / two_pi)
+            w6 = c6 + two_pi * round((p5 - c6) / two_pi)
+            d3, d4, d5 = w4 - p3, c5 - float(prev[4]), w6 - p5
+            cost = d3 * d3 + d4 * d4 + d5 * d5
+            if best is None or cost < best[0]:
+                best = (cost, (q1, cols["q2"][i], cols["q3"][i], w4, c5, w6))
+        prev = np.array(best[1])
+        out[i] = prev
+    return out

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..analysis import arm, arm_model
 from ..robot import ptp
-from .kinematics import ArmGeometry, fk_many, ik, ik_model
+from .kinematics import ArmGeometry, fk_many, ik_model, ik_run
 from .layout import RobotLayout, cross3
 from .timeline import Waypoint, _blend
 
@@ -339,7 +339,7 @@ def rig_poses(robot: RobotLayout, geom: ArmGeometry, keyed: list[tuple[int, Wayp
     if not keyed:
         return []
     bases = robot.base_matrices(np.array([wp.carriage_m for wp in waypoints]))
-    solved = []
+    staged = []
     for i, (_frame, wp) in enumerate(keyed):
         base = bases[i]
         # decided when the grippers first reach out and kept until the arm is empty again: turning the
@@ -353,16 +353,16 @@ def rig_poses(robot: RobotLayout, geom: ArmGeometry, keyed: list[tuple[int, Wayp
         # mid-carry (the same pads held since a carry waypoint, the bar not turning) the arm is moving and
         # cannot change configuration: a pose it reaches only in another one stays off, the error says so
         hold = i > 0 and _mid_carry(keyed[i - 1][1], wp) and turns.get(i - 1, False) == turned
-        target = np.linalg.inv(base) @ flange
-        q, _ = ik(geom, target, q_prev, hold, error=False)
-        q_prev = q
-        solved.append((local, q, flange, target[:3, 3]))
+        staged.append((local, flange, np.linalg.inv(base) @ flange, hold))
+    # every key's IK from the previous key's joints, all configurations of all keys in one numpy pass
+    targets = np.array([t for _, _, t, _ in staged])
+    qs = ik_run(geom, targets, q_prev, [h for *_, h in staged])
     # the IK's position errors of every key at once: |fk(q) - target| (as ik measures one)
-    reached = fk_many(geom, np.array([q for _, q, _, _ in solved]))[:, :3, 3]
-    errors = np.linalg.norm(reached - np.array([p for *_, p in solved]), axis=1)
+    reached = fk_many(geom, qs)[:, :3, 3]
+    errors = np.linalg.norm(reached - targets[:, :3, 3], axis=1)
     return [
-        RigPose(frame, wp, bases[i], local, q, float(errors[i]), flange)
-        for i, ((frame, wp), (local, q, flange, _)) in enumerate(zip(keyed, solved, strict=True))
+        RigPose(frame, wp, bases[i], local, qs[i], float(errors[i]), flange)
+        for i, ((frame, wp), (local, flange, _, _)) in enumerate(zip(keyed, staged, strict=True))
     ]
 
 

@@ -196,6 +196,118 @@ def _raw(model: ArmModel, pose: np.ndarray, q1_hint: float, q4_hint: float):
     return out
 
 
+_CONFIGS = tuple(Config(s, e, w) for s in Shoulder for e in Elbow for w in Wrist)  # _raw's order
+
+
+@dataclass(frozen=True, eq=False)
+class RawMany:
+    """:func:`_raw` of many poses at once: the eight configurations' joints (deg) in :data:`_CONFIGS`'
+    order, per shoulder whether the wrist centre is out of reach (its distance from A2 and the limit),
+    and which poses are singular (the wrist centre on A1, or A5 = 0): those need the previous joints as
+    hints and are solved one at a time by :func:`_raw`."""
+
+    poses: np.ndarray  # (N, 4, 4) mm
+    q: np.ndarray  # (N, 8, 6) deg
+    out_of_reach: np.ndarray  # (N, 2) bool, shoulder front / back
+    reach: np.ndarray  # (N, 2) mm
+    reach_limit: np.ndarray  # (N, 2) mm
+    hinted: np.ndarray  # (N,) bool
+
+    def items(self, model: ArmModel, i: int, q1_hint: float, q4_hint: float) -> list:
+        """Pose ``i``'s candidates exactly as :func:`_raw` lists them (singular poses by :func:`_raw`)."""
+        if self.hinted[i]:
+            return _raw(model, self.poses[i], q1_hint, q4_hint)
+        out: list = []
+        for s, shoulder in enumerate(Shoulder):
+            if self.out_of_reach[i, s]:
+                d, limit = float(self.reach[i, s]), float(self.reach_limit[i, s])
+                out += [_Miss(Config(shoulder, e, Wrist.NOFLIP), "A3", d, limit, "mm") for e in Elbow]
+                continue
+            out += [(_CONFIGS[c], self.q[i, c]) for c in range(4 * s, 4 * s + 4)]
+        return out
+
+
+def _hypot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """``math.hypot`` elementwise (numpy's ``hypot`` rounds differently in the last bit now and then)."""
+    return np.array(list(map(math.hypot, x.tolist(), y.tolist())), float).reshape(np.shape(x))
+
+
+def _rz_many(a: np.ndarray) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    m = np.zeros((len(a), 3, 3))
+    m[:, 0, 0], m[:, 0, 1], m[:, 1, 0], m[:, 1, 1], m[:, 2, 2] = c, -s, s, c, 1.0
+    return m
+
+
+def _ry_many(a: np.ndarray) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    m = np.zeros((len(a), 3, 3))
+    m[:, 0, 0], m[:, 0, 2], m[:, 1, 1], m[:, 2, 0], m[:, 2, 2] = c, s, 1.0, -s, c
+    return m
+
+
+def raw_many(model: ArmModel, poses: np.ndarray) -> RawMany:
+    """:func:`_raw` of every pose of ``poses`` (N, 4, 4, mm) in one numpy pass: the same operations
+    elementwise (numpy's sin, cos, atan2, acos and batched 3×3 products equal the scalar ones to the bit;
+    ``hypot`` is Python's), so each candidate is bitwise :func:`_raw`'s."""
+    g = model.geometry
+    poses = np.asarray(poses, float).reshape(-1, 4, 4)
+    n = len(poses)
+    rot, p = poses[:, :3, :3], poses[:, :3, 3]
+    w = p - g.d6 * rot[:, :, 0]
+    rho = _hypot(w[:, 0], w[:, 1])
+    phi = np.arctan2(w[:, 1], w[:, 0])
+    hinted = ~(rho > _SINGULAR)
+    big_l, beta = g.forearm, _beta(model)
+    a2_sq, l_sq, two_al = g.a2**2, big_l**2, 2 * g.a2 * big_l
+    z = w[:, 2] - g.d1
+    q = np.zeros((n, 8, 6))
+    out_of_reach = np.zeros((n, 2), bool)
+    reach = np.zeros((n, 2))
+    reach_limit = np.zeros((n, 2))
+    for s, (q1, x) in enumerate(((-phi, rho - g.a1), (-(phi + math.pi), -rho - g.a1))):
+        d = _hypot(x, z)
+        c = (d * d - a2_sq - l_sq) / two_al
+        far = (c > 1 + 1e-12) | (c < -1 - 1e-12)
+        out_of_reach[:, s], reach[:, s] = far, d
+        reach_limit[:, s] = np.where(c > 1, g.a2 + big_l, abs(g.a2 - big_l))
+        acos_c = np.arccos(np.clip(c, -1.0, 1.0))
+        r1 = _rz_many(-q1)
+        for e, delta in enumerate((acos_c, -acos_c)):
+            q3 = beta + delta
+            q2 = np.arctan2(-z, x) - np.arctan2(big_l * np.sin(delta), g.a2 + big_l * np.cos(delta))
+            m = np.swapaxes(r1 @ _ry_many(q2 + q3), 1, 2) @ rot  # = Rx(-A4) Ry(A5) Rx(-A6)
+            b = np.arccos(np.clip(m[:, 0, 0], -1.0, 1.0))
+            hinted |= ~far & (np.sin(b) < 1e-9)
+            a, cc = np.arctan2(m[:, 1, 0], -m[:, 2, 0]), np.arctan2(m[:, 0, 1], m[:, 0, 2])
+            for f, (a4, b5, c6) in enumerate(((a, b, cc), (a + math.pi, -b, cc + math.pi))):
+                q[:, 4 * s + 2 * e + f] = np.degrees(np.stack([q1, q2, q3, -a4, b5, -c6], axis=1))
+    return RawMany(poses, q, out_of_reach, reach, reach_limit, hinted)
+
+
+def configs_of(model: ArmModel, q_deg: np.ndarray) -> list[Config]:
+    """:func:`config_of` of every joint vector of ``q_deg`` (N, 6) at once (the same products, batched)."""
+    g = model.geometry
+    q = np.asarray(q_deg, float).reshape(-1, 6)
+    rad = np.radians(q)
+    r1 = _rz_many(-rad[:, 0])
+    shoulder = r1 @ np.array([g.a1, 0.0, g.d1])
+    r2 = r1 @ _ry_many(rad[:, 1])
+    elbow = shoulder + r2 @ np.array([g.a2, 0.0, 0.0])
+    r3 = r2 @ _ry_many(rad[:, 2])
+    wrist = elbow + r3 @ np.array([g.d4, 0.0, g.a3])
+    forward = np.einsum("ni,ni->n", _rz_many(-np.radians(q[:, 0]))[:, :, 0], wrist)
+    up = np.radians(q[:, 2]) - _beta(model) >= 0
+    return [
+        Config(
+            Shoulder.FRONT if fw >= 0 else Shoulder.BACK,
+            Elbow.UP if u else Elbow.DOWN,
+            Wrist.NOFLIP if a5 >= 0 else Wrist.FLIP,
+        )
+        for fw, u, a5 in zip(forward.tolist(), up.tolist(), q[:, 4].tolist(), strict=True)
+    ]
+
+
 def _limited(model: ArmModel, config: Config, q: np.ndarray) -> list[np.ndarray] | _Miss:
     """``q`` with every joint inside its range (A1 in each representation its range holds, the others in
     the one nearest zero), or the first joint that cannot be."""
@@ -252,8 +364,22 @@ def solve(model: ArmModel, pose: np.ndarray, previous=None, keep_config: bool = 
     prev = np.zeros(6) if previous is None else np.asarray(previous, float)
     want = config_of(model, prev) if keep_config and previous is not None else None
     misses: list[_Miss] = []
+    best = select(model, _raw(model, pose, float(prev[0]), float(prev[3])), prev, want, misses)
+    if best is not None:
+        return best
+    raise _refusal(misses, pose)
+
+
+def select(
+    model: ArmModel, items: list, prev: np.ndarray, want: Config | None, misses: list[_Miss] | None = None
+) -> Solution | None:
+    """:func:`solve`'s choice among ``items`` (:func:`_raw`'s, or :meth:`RawMany.items`'): the candidate
+    within the ranges nearest ``prev``, only in configuration ``want`` if given (``keep_config``); None if
+    none, with why in ``misses`` (if given)."""
+    if misses is None:
+        misses = []
     best: tuple[float, float, Solution] | None = None
-    for item in _raw(model, pose, float(prev[0]), float(prev[3])):
+    for item in items:
         if isinstance(item, _Miss):
             if want is None or item.config in (want, Config(want.shoulder, want.elbow, Wrist.NOFLIP)):
                 misses.append(item)
@@ -271,7 +397,7 @@ def solve(model: ArmModel, pose: np.ndarray, previous=None, keep_config: bool = 
                 t = _nearest_turn(model, k, float(v[k]), float(prev[k]))
                 if t is not None:
                     v[k] = t
-            if keep_config and previous is not None:
+            if want is not None:
                 long_way = [k for k in (3, 5) if abs(v[k] - prev[k]) > 180.0 + _TOL_DEG]
                 if long_way:  # this configuration only by unwinding the long way round: its range ran out
                     k = long_way[0]
@@ -281,9 +407,16 @@ def solve(model: ArmModel, pose: np.ndarray, previous=None, keep_config: bool = 
             cost = (travel_s(model, prev, v), float(np.sum((v - prev) ** 2)))
             if best is None or cost < best[:2]:
                 best = (*cost, Solution(v, config))
-    if best is not None:
-        return best[2]
-    raise _refusal(misses, pose)
+    return None if best is None else best[2]
+
+
+def refusal(
+    model: ArmModel, pose: np.ndarray, items: list, prev: np.ndarray, want: Config | None
+) -> PoseRefused:
+    """The :class:`PoseRefused` :func:`solve` raises where :func:`select` finds nothing."""
+    misses: list[_Miss] = []
+    select(model, items, prev, want, misses)
+    return _refusal(misses, pose)
 
 
 def _limit_towards(model: ArmModel, k: int, value: float) -> float:
