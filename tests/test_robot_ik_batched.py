@@ -1,0 +1,164 @@
+"""The batched IK of the rig keys (``core.robot.kinematics.raw_many``, ``core.motion.kinematics.ik_run``)
+against the scalar IK it replaces, kept as the reference, and against forward kinematics."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from plyteam.core.motion import kinematics as mk
+from plyteam.core.robot import kinematics as k
+from plyteam.core.robot.catalogue import KR210_R2700_2
+
+M = KR210_R2700_2
+LO = np.array([j.min_deg for j in M.joints])
+HI = np.array([j.max_deg for j in M.joints])
+
+
+def _random_poses(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Flange poses (mm) of joints drawn 30 % beyond every range, and wrist centres anywhere in a 9 m
+    cube (most out of reach); plus the two singular kinds (A5 = 0, the wrist centre on A1)."""
+    span = HI - LO
+    q = rng.uniform(LO - 0.3 * span, HI + 0.3 * span, size=(n, 6))
+    q[: n // 10, 4] = 0.0  # A5 = 0: only A4 + A6 fixed
+    poses = [k.fk(M, v) for v in q]
+    for _ in range(n // 4):
+        m = k.fk(M, rng.uniform(LO, HI))
+        m[:3, 3] = rng.uniform(-4500, 4500, 3)
+        poses.append(m)
+    g = M.geometry  # then a flange pointing +X from a wrist centre on the A1 axis
+    poses.append(np.array([[1.0, 0, 0, g.d6], [0, 1.0, 0, 0], [0, 0, 1.0, g.d1 + 1000.0], [0, 0, 0, 1]]))
+    return q, np.array(poses)
+
+
+def test_raw_many_lists_every_candidate_of_the_scalar_ik_to_the_bit():
+    rng = np.random.default_rng(7)
+    _, poses = _random_poses(rng, 600)
+    raw = k.raw_many(M, poses)
+    # the pose on A1, and A5 = 0 poses (those whose A5 rounds to below 1e-9 rad) go to the scalar path
+    assert (
+        raw.hinted[-1]
+        and raw.hinted[: len(poses) // 10].any()
+        and not raw.hinted[len(poses) // 10 : -1].any()
+    )
+    assert raw.out_of_reach.any() and not raw.out_of_reach.all()
+    for i, pose in enumerate(poses):
+        hints = (float(rng.uniform(-180, 180)), float(rng.uniform(-180, 180)))
+        ref, got = k._raw(M, pose, *hints), raw.items(M, i, *hints)
+        assert len(ref) == len(got)
+        for a, b in zip(ref, got, strict=True):
+            if isinstance(a, k._Miss):
+                assert a == b
+            else:
+                assert a[0] == b[0] and np.array_equal(a[1], b[1])
+
+
+def test_configs_of_is_config_of():
+    q, _ = _random_poses(np.random.default_rng(3), 400)
+    assert k.configs_of(M, q) == [k.config_of(M, v) for v in q]
+
+
+def test_a_refusal_names_the_joint_as_solve_does():
+    pose = k.fk(M, [0.0, -150.0, 90.0, 0.0, 45.0, 0.0])  # A2 beyond its -140 deg in every configuration
+    raw = k.raw_many(M, pose[None])
+    prev = np.array([0.0, -90.0, 90.0, 0.0, 45.0, 0.0])
+    items = raw.items(M, 0, 0.0, 0.0)
+    assert k.select(M, items, prev, k.config_of(M, prev)) is None
+    with pytest.raises(k.PoseRefused) as e:
+        k.solve(M, pose, prev, keep_config=True)
+    got = k.refusal(M, pose, items, prev, k.config_of(M, prev))
+    assert e.value.joint == got.joint == "A2" and str(got) == str(e.value)
+    assert got.limit == -140.0 and got.value < -140.0  # the configuration that misses by least
+
+
+def _path(rng: np.random.Generator, n: int, step_deg: float, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """A random walk of joint vectors (KUKA deg), bouncing off ``lo``..``hi``."""
+    q = [rng.uniform(0.75 * lo + 0.25 * hi, 0.25 * lo + 0.75 * hi)]
+    for _ in range(n - 1):
+        nxt = q[-1] + rng.normal(0.0, step_deg, 6)
+        q.append(np.where((nxt < lo) | (nxt > hi), q[-1] - (nxt - q[-1]), nxt))
+    return np.array(q)
+
+
+def _metres(m: np.ndarray) -> np.ndarray:
+    out = np.array(m, float)
+    out[:3, 3] /= 1000.0
+    return out
+
+
+def test_model_run_is_the_scalar_ik_key_after_key_and_reaches_each_pose():
+    rng = np.random.default_rng(11)
+    geom = mk.ArmGeometry.of_model(M)
+    span = HI - LO
+    walk = _path(rng, 500, 4.0, LO - 0.15 * span, HI + 0.15 * span)  # runs beyond the ranges too
+    poses = np.array([_metres(k.fk(M, v)) for v in walk])
+    holds = rng.random(len(poses)) < 0.5
+    prev0 = np.array([0.0, 0.3, 0.0, 0.0, 1.2, 0.0])
+    got = mk.ik_run(geom, poses, prev0, holds)
+    prev, refused = prev0, 0
+    for i, pose in enumerate(poses):
+        q, _err, why = mk.ik_model(geom, pose, prev, bool(holds[i]), error=False)
+        assert np.array_equal(got[i], q), i
+        if why is None and not np.array_equal(q, prev):
+            # an independent check of the answer: the real arm's FK puts the flange on the pose
+            reach = k.fk(M, mk.kuka_of_rig(q))
+            assert np.max(np.abs(reach[:3, 3] - 1000.0 * pose[:3, 3])) < 1e-6  # mm: 1e-9 m
+            assert np.max(np.abs(reach[:3, :3] - pose[:3, :3])) < 1e-9
+            assert np.all(mk.kuka_of_rig(q) >= LO - 1e-6) and np.all(mk.kuka_of_rig(q) <= HI + 1e-6)
+        refused += why is not None or (holds[i] and np.array_equal(q, prev))
+        prev = q
+    assert refused > 0  # the walk leaves the ranges: some keys keep the previous joints
+
+
+def test_the_chosen_configuration_is_the_nearest_in_the_previous_ones():
+    """Brute force: every solution of the previous key's configuration, every turn of A1/A4/A6 within
+    its range; the chosen joints need the least travel time of them all."""
+    rng = np.random.default_rng(5)
+    walk = _path(rng, 80, 6.0, LO + 0.05 * (HI - LO), HI - 0.05 * (HI - LO))
+    prev, checked = walk[0], 0
+    for v in walk[1:]:
+        pose = k.fk(M, v)
+        want = k.config_of(M, prev)
+        if k.config_of(M, v) != want:  # the walk crossed into another configuration
+            prev = v
+            continue
+        checked += 1
+        raw = k.raw_many(M, pose[None])
+        chosen = k.select(M, raw.items(M, 0, float(prev[0]), float(prev[3])), prev, want)
+        assert chosen is not None and chosen.config == want
+        cands = []
+        for s in k.solutions(M, pose):
+            if s.config != want:
+                continue
+            for turns in np.ndindex(3, 3, 3):
+                c = s.q.copy()
+                c[[0, 3, 5]] += 360.0 * (np.array(turns) - 1)
+                if (
+                    np.all(c >= LO - 1e-6)
+                    and np.all(c <= HI + 1e-6)
+                    and np.all(np.abs(c - prev)[[3, 5]] <= 180)
+                ):
+                    cands.append(c)
+        best = min(k.travel_s(M, prev, c) for c in cands)
+        assert k.travel_s(M, prev, chosen.q) == pytest.approx(best, abs=1e-12)
+        np.testing.assert_allclose(k.fk(M, chosen.q), pose, atol=1e-9)
+        prev = chosen.q
+    assert checked >= 40
+
+
+def test_free_run_is_the_unlimited_ik_key_after_key():
+    rng = np.random.default_rng(2)
+    geom = mk.ArmGeometry.for_reach(2.6)
+    walk = np.radians(_path(rng, 600, 5.0, np.full(6, -400.0), np.full(6, 400.0)))
+    walk[::37, 4] = 0.0  # A5 = 0
+    poses = mk.fk_many(geom, walk)
+    got = mk.ik_run(geom, poses, np.zeros(6), np.zeros(len(poses), bool))
+    prev, turned = np.zeros(6), 0
+    for i, pose in enumerate(poses):
+        q, _ = mk.ik(geom, pose, prev, error=False)
+        assert np.array_equal(got[i], q), i
+        turned += abs(q[0]) > math.pi
+        np.testing.assert_allclose(mk.fk(geom, q)[:3, 3], pose[:3, 3], atol=1e-9)
+        prev = q
+    assert turned > 0  # A1 unwrapped beyond half a turn: the keys the batch hands back to ik
