@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..analysis import arm_model
-from ..robot.kinematics import PoseRefused, solutions, solve
+from ..robot.kinematics import PoseRefused, config_of, configs_of, raw_many, select, solutions, solve
 from .layout import RobotLayout
 
 #: sampled poses per straight piece of a carried path (the rig keys every frame on it: a configuration
@@ -40,13 +40,33 @@ def holds_one_configuration(robot: RobotLayout, path: list[tuple[float, dict[str
     if model is None or not path:
         return True
     for turned in (False, True):
-        poses = [_local_mm(robot, c, contacts, turned) for c, contacts in path]
+        poses = np.array([_local_mm(robot, c, contacts, turned) for c, contacts in path])
+        raw = raw_many(model, poses[1:])
         for start in solutions(model, poses[0]):
-            prev = start.q
-            try:
-                for pose in poses[1:]:
-                    prev = solve(model, pose, prev, keep_config=True).q
-            except PoseRefused:
-                continue
-            return True
+            if _holds_from(model, poses, raw, start.q):
+                return True
     return False
+
+
+def _holds_from(model, poses: np.ndarray, raw, start: np.ndarray) -> bool:
+    """True if ``solve(..., keep_config=True)`` follows ``poses[1:]`` from ``start`` (every pose's
+    candidates precomputed in ``raw``, the choice key after key). The configuration kept is checked at
+    the end by one batched ``configs_of`` of the joints chosen; on a configuration's border (where it
+    differs) the path is solved again by ``solve`` itself."""
+    prev, want = start, config_of(model, start)
+    seen = [prev]
+    for i in range(len(poses) - 1):
+        sol = select(model, raw.items(model, i, float(prev[0]), float(prev[3])), prev, want)
+        if sol is None:
+            break
+        prev = sol.q
+        seen.append(prev)
+    if configs_of(model, np.array(seen)) == [want] * len(seen):
+        return len(seen) == len(poses)
+    prev = start
+    try:
+        for pose in poses[1:]:
+            prev = solve(model, pose, prev, keep_config=True).q
+    except PoseRefused:
+        return False
+    return True
