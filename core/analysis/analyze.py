@@ -282,7 +282,7 @@ def analyze(plybook: Plybook, cell: Cell, keep_going: bool = False) -> Analysis:
 def _anywhere_fix(cell: Cell, vertices: np.ndarray) -> Fix:
     """The smallest change of one robot that brings every point beyond all robots' reach within its."""
     far = vertices[reach_gaps(vertices, cell) > 0]
-    fixes = [cellfit.anywhere_fix(cell, r, far) for r in cell.robots]
+    fixes = [cellfit.anywhere_fix(cell, r, far) for r in cell.robots if r.model is None]  # no reach to raise
     return min((f for f in fixes if f.changes), key=lambda f: f.size_mm, default=Fix(()))
 
 

@@ -7,6 +7,7 @@ CLI prints one table (``report_table``) before its one-line error.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,6 +15,7 @@ import shapely
 from shapely.geometry import LineString, Polygon
 
 from ..inputs.cell import Cell, Robot, Table
+from . import arm
 from .cellfit import Fix
 
 #: the tool mesh is refined to this edge length before the clash tests, so coarse CAD meshes count
@@ -37,7 +39,7 @@ class PlyProblem:
     def suggestion(self) -> tuple[Fix, ...]:
         """The smallest cell change that fixes this ply's refusals: every needed one and the smallest
         alternative (none when no refusal is a matter of the cell's dimensions)."""
-        best = min(self.alternatives, key=lambda f: f.size_mm) if self.alternatives else None
+        best = min((f for f in self.alternatives if f.changes), key=lambda f: f.size_mm, default=None)
         return self.needed + ((best,) if best is not None else ())
 
     def line(self) -> str:
@@ -179,6 +181,19 @@ def reach_gaps(points: np.ndarray, cell: Cell) -> np.ndarray:
         a, b = r.shoulder(r.axis.min_mm), r.shoulder(r.axis.max_mm)
         ab = b - a
         t = np.clip(((points - a) @ ab) / max(float(ab @ ab), 1e-12), 0.0, 1.0)
-        d = np.linalg.norm(points - (a + t[:, None] * ab), axis=1) - r.reach_mm
+        d = np.linalg.norm(points - (a + t[:, None] * ab), axis=1) - sphere_mm(r)
         gap = np.minimum(gap, d)
     return gap
+
+
+def sphere_mm(robot: Robot) -> float:
+    """The radius (mm) about the base top outside which ``robot`` touches nothing: ``reach_mm`` for a
+    robot sized from it; for a model, the bound of its links (A2's offset from the base top, the wrist
+    centre's reach from A2, the flange, the gripper stack and the farthest slot along the bar), so this
+    quick check never refuses what the model's IK would reach."""
+    m = robot.model
+    if m is None:
+        return robot.reach_mm
+    g, n = m.geometry, len(robot.grippers)
+    slot = arm.slot_offset_mm(n - 1, n) if n else 0.0
+    return float(math.hypot(g.a1, g.d1) + g.wrist_reach + g.d6 + math.hypot(arm.STACK_MM, slot))

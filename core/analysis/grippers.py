@@ -10,7 +10,7 @@ Every feasible combination becomes an option, so planners can choose.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from itertools import combinations
 from typing import Any
 
@@ -23,7 +23,7 @@ from ..drape.sag import Pad
 from ..geometry.measures import FLAT_RADIUS_MM, Rect, SurfaceMap, circle_radius, rotation_2d
 from ..inputs.cell import Cell, GripperType, Robot, Table
 from ..model.kinds import OptionKind
-from . import arm, arm_model, cellfit
+from . import arm, arm_model, cellfit, cellsearch
 
 
 @dataclass(frozen=True)
@@ -362,7 +362,7 @@ class _Reach:
 
     a: float | None
     reason: str | None = None
-    fix: cellfit.Fix | None = None
+    fix: cellfit.Fix | cellsearch.LazyFix | None = None
 
 
 def _reach(cell: Cell, robot: Robot, poses: list[_Pose], team: bool = False) -> _Reach:
@@ -370,6 +370,10 @@ def _reach(cell: Cell, robot: Robot, poses: list[_Pose], team: bool = False) -> 
     says by how much and which cell change fixes it (:mod:`cellfit`)."""
     drops = np.array([p.drop_xyz for p in poses])
     grips = np.array([p.table_xyz for p in poses])
+    dx = robot.axis.direction[0]  # abreast of the drops (LinearAxis.position_of), before the range clamps it
+    wanted = (float(drops[:, 0].mean()) - robot.axis.origin_mm[0]) / dx if abs(dx) > 1e-9 else 0.0
+    if robot.model is not None:
+        return _model_reach_or_fix(cell, robot, poses, team, wanted)
     if not robot.reaches(robot.table_axis_mm, grips):
         dist = cellfit.farthest(robot, robot.table_axis_mm, grips)
         fix = cellfit.table_pick_fix(cell, robot, grips)
@@ -380,8 +384,6 @@ def _reach(cell: Cell, robot: Robot, poses: list[_Pose], team: bool = False) -> 
             f"{robot.table_axis_mm:g}; {fix.text()})",
             fix,
         )
-    dx = robot.axis.direction[0]  # abreast of the drops (LinearAxis.position_of), before the range clamps it
-    wanted = (float(drops[:, 0].mean()) - robot.axis.origin_mm[0]) / dx if abs(dx) > 1e-9 else 0.0
     a = robot.axis.clamp(wanted)
     if not robot.reaches(a, drops):
         dist = cellfit.farthest(robot, a, drops)
@@ -392,19 +394,75 @@ def _reach(cell: Cell, robot: Robot, poses: list[_Pose], team: bool = False) -> 
             f"{dist - robot.reach_mm:.0f} mm short; {fix.text()})",
             fix,
         )
+    far = _far_side(robot, a, poses)
+    if far is not None:
+        return _Reach(None, far)
+    b, why = _beside_pedestal(robot, a, drops, _wrists(robot, poses, team))
+    return _Reach(b, why)
+
+
+def _far_side(robot: Robot, a: float, poses: list[_Pose]) -> str | None:
+    """Why ``robot`` cannot lay a drop facing the far side of the tool (its links would cross the tool:
+    a matter of the tool's shape, which the IK does not see), or None."""
     for p in poses:
         lean = faces_away(robot, a, p.drop_xyz, np.asarray(p.drop["normal"], float))
         if lean is not None:
-            return _Reach(
-                None,
+            return (
                 f"{robot.id} cannot lay it: the drop faces the far side of the tool (normal {lean:.0f}° "
-                f"from vertical away from {robot.id}, more than {FAR_SIDE_DEG:.0f}°)",
+                f"from vertical away from {robot.id}, more than {FAR_SIDE_DEG:.0f}°)"
             )
-    b, why = _beside_pedestal(robot, a, drops, _wrists(robot, poses, team))
-    if b is not None and robot.model is not None:  # the real arm: a configuration within its ranges
-        why = arm_model.refusal(robot, b, [p.grip for p in poses], [p.drop for p in poses], team)
-        return _Reach(None, why) if why else _Reach(b, None)
-    return _Reach(b, why)
+    return None
+
+
+def _model_reach(robot: Robot, poses: list[_Pose], team: bool, wanted: float) -> _Reach:
+    """Where a robot naming a model lays its poses: the model's IK within its joint ranges decides
+    (:func:`arm_model.refusal`, every pose of the motion), not a reach sphere. The far-side rule stays
+    (it is about the tool, which the IK does not see); over its own pedestal the carriage moves along
+    the rail to the nearest position the IK accepts (:func:`arm.carriage_beside`)."""
+    a = robot.axis.clamp(wanted)
+    far = _far_side(robot, a, poses)
+    if far is not None:
+        return _Reach(None, far)
+    grips, drops = [p.grip for p in poses], [p.drop for p in poses]
+    wrists = _wrists(robot, poses, team)
+    if any(not arm.under_shoulder(robot, a, w) for w in wrists):
+        why = arm_model.refusal(robot, a, grips, drops, team)
+        return _Reach(None, why) if why else _Reach(a, None)
+    first = None
+    for b in arm.carriage_beside(robot, a, wrists[0]):
+        why = arm_model.refusal(robot, b, grips, drops, team)
+        if why is None:
+            return _Reach(b, None)
+        first = first or why
+    return _Reach(
+        None,
+        f"{robot.id} cannot lay it: its wrist would sit over its own pedestal, under the shoulder, and no "
+        "carriage position along the rail moves it out" + (f" ({first})" if first else ""),
+    )
+
+
+def _shifted(poses: list[_Pose], shift: np.ndarray) -> list[_Pose]:
+    """The poses with the table moved by ``shift`` (x, y mm): the grips move with it, the drops stay."""
+    if not shift.any():
+        return poses
+    out = []
+    for p in poses:
+        xyz = p.table_xyz + np.array([shift[0], shift[1], 0.0])
+        out.append(replace(p, grip=p.grip | {"position_mm": _vec(xyz, 3)}, table_xyz=xyz))
+    return out
+
+
+def _model_reach_or_fix(cell: Cell, robot: Robot, poses: list[_Pose], team: bool, wanted: float) -> _Reach:
+    """:func:`_model_reach`, and when it refuses, the smallest layout change that the same function
+    accepts (:func:`cellsearch.smallest`, searched only when a suggestion is asked for)."""
+    got = _model_reach(robot, poses, team, wanted)
+    if got.a is not None:
+        return got
+
+    def feasible(r: Robot, shift: np.ndarray) -> bool:
+        return _model_reach(r, _shifted(poses, shift), team, wanted).a is not None
+
+    return _Reach(None, got.reason, cellsearch.LazyFix(lambda: cellsearch.smallest(cell, robot, feasible)))
 
 
 def _wrists(robot: Robot, poses: list[_Pose], team: bool) -> list[np.ndarray]:
@@ -448,15 +506,19 @@ def _beside_pedestal(
     )
 
 
-def _both(got1: _Reach, got2: _Reach) -> cellfit.Fix | None:
-    """A team needs both robots: the fix is both fixes, or None when one of them has none."""
-    changes: list[cellfit.CellChange] = []
-    for g in (got1, got2):
-        if g.a is None:
-            if g.fix is None:
-                return None
-            changes += g.fix.changes
-    return cellfit.Fix(tuple(changes))
+def _both(got1: _Reach, got2: _Reach) -> cellfit.Fix | cellsearch.LazyFix | None:
+    """A team needs both robots: the fix is both fixes, or None when one of them has none (lazy when
+    one of them is: a real arm's search runs only when a suggestion is asked for)."""
+    bad = [g for g in (got1, got2) if g.a is None]
+    if any(g.fix is None for g in bad):
+        return None
+
+    def both() -> cellfit.Fix:
+        return cellfit.Fix(tuple(c for g in bad for c in g.fix.changes))  # type: ignore[union-attr]
+
+    if any(isinstance(g.fix, cellsearch.LazyFix) for g in bad):
+        return cellsearch.LazyFix(both)
+    return both()
 
 
 #: records one way that did not work: ``no(reason, fix=None, name=gripper type)`` (:meth:`_Found.refuser`)
@@ -475,7 +537,7 @@ class _Found:
     def refuser(self, gt: GripperType) -> Refuse:
         def no(reason: str, fix: cellfit.Fix | None = None, name: str = gt.name) -> None:
             self.why.append((name, reason))
-            if fix is not None and fix.changes:
+            if fix is not None and (isinstance(fix, cellsearch.LazyFix) or fix.changes):
                 self.fixes.append(fix)
 
         return no

@@ -359,19 +359,49 @@ def _robot(rd: Any, k: int, types: dict[str, GripperType], where: str, path: Pat
         )
     if _num(rd, "span_max_mm", w, 0.0) < _num(rd, "span_min_mm", w, 0.0):
         raise InputError(f"{w}: 'span_max_mm' is below 'span_min_mm'")
+    model = _robot_model(rd["model"], w, path) if "model" in rd else None
     return Robot(
         id=rd["id"],
         axis=axis,
         table_axis_mm=axis.clamp(table_axis),
-        reach_mm=_num(rd, "reach_mm", w, lo=1.0),
+        reach_mm=_reach(rd, model, w),
         base_height_mm=_num(rd, "base_height_mm", w, 0.0),
         arm_speed_mm_s=_num(rd, "arm_speed_mm_s", w, lo=1.0, hi=L, unit="mm/s"),
         grippers=grippers,
         span_min_mm=_num(rd, "span_min_mm", w, 0.0, lo=0.0),
         span_max_mm=_num(rd, "span_max_mm", w, 0.0, lo=0.0),
         base_radius_mm=_num(rd, "base_radius_mm", w, 300.0, positive=True, hi=10_000.0),
-        model=_robot_model(rd["model"], w, path) if "model" in rd else None,
+        model=model,
     )
+
+
+#: how far a model robot's ``reach_mm`` may lie from its model's reach (the figures are whole mm)
+REACH_TOLERANCE_MM = 0.5
+
+
+def model_reach_mm(model: ArmModel) -> float:
+    """A model's reach (mm): its wrist centre's from the A1 axis in the zero pose, ``a1 + a2 + d4``.
+
+    The figure of the type name and of the datasheet's reach (KR 210 R2700-2: 2700 mm), the one an
+    integrator knows; the analysis does not use it as a sphere (the IK with the joint ranges decides)."""
+    g = model.geometry
+    return g.a1 + g.a2 + g.d4
+
+
+def _reach(rd: dict[str, Any], model: ArmModel | None, w: str) -> float:
+    """``reach_mm``: a robot without a model is sized from it; one with a model has the model's own, so
+    the key may be left out, and one that contradicts the model is refused (the reach stated twice)."""
+    if model is None:
+        return _num(rd, "reach_mm", w, lo=1.0)
+    own = model_reach_mm(model)
+    if "reach_mm" in rd:
+        given = _num(rd, "reach_mm", w, lo=1.0)
+        if abs(given - own) > REACH_TOLERANCE_MM:
+            raise InputError(
+                f"{w}: 'reach_mm' {given:g} contradicts its model {model.name} (reach {own:g} mm: its wrist "
+                "centre at zero, a1 + a2 + d4); leave 'reach_mm' out, the model's reach is used"
+            )
+    return own
 
 
 def _axis(ad: dict[str, Any], w: str) -> LinearAxis:

@@ -11,7 +11,7 @@ from ...analysis.analyze import Analysis, FeasibilityError, analyze
 from ...analysis.table_turn import TurnSource
 from ...base.atomic import write_json
 from ...base.errors import InputError
-from ...inputs.cell import load_cell
+from ...inputs.cell import load_cell, parse_cell
 from ...inputs.plybook import load_plybook, read_json
 from . import COMMANDS
 
@@ -132,17 +132,19 @@ def table(analysis: Analysis) -> str:
     return "\n".join(lines)
 
 
-def suggest_cell(book, cell, cell_path: Path, out_cell: Path | None) -> int:
-    """``--suggest-cell``: the refusals, the fix of each ply and the merged cell diff (exit 0)."""
+#: a cell with real arms: how many rounds of suggest -> apply -> analyse before giving up
+MODEL_ROUNDS = 4
+
+
+def _report(book, cell):
     try:
-        report = analyze(book, cell, keep_going=True).feasibility
+        return analyze(book, cell, keep_going=True).feasibility
     except FeasibilityError as exc:
-        report = exc.report
-    if report.ok:
-        print(f"the cell fits every ply of {book.name}: no change")
-        return 0
-    print(report.table())
-    print()
+        return exc.report
+
+
+def _round(report) -> tuple[list, list[str]]:
+    """Print each refused ply's fix; the merged changes and their conflicts."""
     fixes = []
     for p in report.plies:
         got = p.suggestion()
@@ -151,20 +153,57 @@ def suggest_cell(book, cell, cell_path: Path, out_cell: Path | None) -> int:
             print(f"ply {p.ply_id}: " + "; ".join(f.text() for f in got))
         else:
             print(f"ply {p.ply_id}: no change of the cell's dimensions fixes it (see the reasons above)")
-    changes, conflicts = cellfit.merge(fixes)
+    return cellfit.merge(fixes)
+
+
+def _verified(book, doc, cell_path: Path, changes: list) -> list:
+    """A cell with real arms: one arm's smallest change may cost another ply its option (the IK is no
+    sphere), so the merged changes are applied and the cell analysed again, each round's changes added
+    to the last, until it analyses clean or :data:`MODEL_ROUNDS` are spent (said on the console)."""
+    for k in range(1, MODEL_ROUNDS + 1):
+        report = _report(book, parse_cell(cellfit.apply(doc, changes), f"cell {cell_path}", Path(cell_path)))
+        if report.ok:
+            print(f"the suggested cell analyses clean (round {k})")
+            return changes
+        print(f"round {k}: the suggested cell still refuses {len(report.plies)} ply(ies):")
+        more, _conflicts = _round(report)
+        if not more:
+            break
+        have = {c.label: c for c in changes}
+        for c in more:  # later rounds start from the changed cell: keep the original old value
+            have[c.label] = cellfit.CellChange(
+                c.path, c.label, have[c.label].old if c.label in have else c.old, c.new, c.way
+            )
+        changes = list(have.values())
+    print("the suggested cell does not analyse clean yet: move the layout by hand from here")
+    return changes
+
+
+def suggest_cell(book, cell, cell_path: Path, out_cell: Path | None) -> int:
+    """``--suggest-cell``: the refusals, the fix of each ply and the merged cell diff (exit 0)."""
+    report = _report(book, cell)
+    if report.ok:
+        print(f"the cell fits every ply of {book.name}: no change")
+        return 0
+    print(report.table())
+    print()
+    changes, conflicts = _round(report)
     if report.cell:
         print("the cell/tool clashes above need the layout moved by hand: no change suggested for them")
     print()
     if not changes:
         print("no cell change suggested")
         return 0
+    doc = read_json(cell_path, "cell")
+    if any(r.model is not None for r in cell.robots):
+        changes = _verified(book, doc, cell_path, changes)
     print(f"suggested cell changes ({cell_path}, key: old → new):")
     for c in changes:
         print(f"  {c.label}: {cellfit.show(c.old)} → {cellfit.show(c.new)}")
     for line in conflicts:
         print(f"  conflict: {line}")
     if out_cell is not None:
-        write_json(out_cell, cellfit.apply(read_json(cell_path, "cell"), changes))
+        write_json(out_cell, cellfit.apply(doc, changes))
         print(f"suggested cell written to {out_cell} (analyse again with --cell {out_cell})")
     return 0
 
