@@ -79,8 +79,10 @@ def main() -> None:
         rep = pipeline.run_checks(info)
         bake_s = time.perf_counter() - t1
         [t] = rep["trips"]
-        place = next(a for a in info.layout.plan["actions"] if a.get("from_ply"))
-        grippers = sorted({a["grippers"][0] for a in info.layout.plan["actions"] if a["kind"] == "pick"})
+        place = next(a for a in info.layout.document.to_json()["actions"] if a.get("from_ply"))
+        grippers = sorted(
+            {a["grippers"][0] for a in info.layout.document.to_json()["actions"] if a["kind"] == "pick"}
+        )
         plies = "; ".join(
             f"{p}: {e['deviation_rms_mm']} / {e['deviation_max_mm']}, {e['sag_mm']}, {e['verdict']}"
             for p, e in ((p, rep["plies"][p]) for p in (first, second))

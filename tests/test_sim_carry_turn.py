@@ -112,7 +112,7 @@ def test_a_team_carries_its_ply_as_one_body(tmp_path):
     layout = load_layout(_plan(tmp_path, "samples/semicylinder/plybook.json"), None, None)
     wps = timeline.robot_waypoints(layout, 1.0)
     turned = 0
-    for a in layout.plan["actions"]:
+    for a in layout.document.to_json()["actions"]:
         if a["kind"] != "place" or len(a["robots"]) != 2:
             continue
         at: dict[float, dict[str, np.ndarray]] = {}

@@ -26,7 +26,7 @@ pytestmark = pytest.mark.bpy
 def test_table_handover_of_a_parallel_plan_has_no_robot_collision(tmp_path):
     make_plan(tmp_path / "plan.json", ["P03", "P02"], ["R1", "R2"], parallel=True)
     layout = load_layout(tmp_path / "plan.json")
-    picks = {a["robots"][0]: a for a in layout.plan["actions"] if a["kind"] == "pick"}
+    picks = {a["robots"][0]: a for a in layout.document.to_json()["actions"] if a["kind"] == "pick"}
     assert picks["R2"]["start_s"] == picks["R1"]["end_s"]  # the table is handed over without a gap
     # the waiting robot is parked (home pose) until its own pick starts
     wps = robot_waypoints(layout)["R2"]
@@ -176,7 +176,9 @@ def test_a_team_carries_its_ply_with_its_pads_at_the_flat_distance(tmp_path):
     )
     assert r.returncode == 0, r.stderr
     info = pipeline.build_scene(plan, SimOptions(robots_only=True))
-    pick = next(a for a in info.layout.plan["actions"] if a["kind"] == "pick" and len(a["robots"]) == 2)
+    pick = next(
+        a for a in info.layout.document.to_json()["actions"] if a["kind"] == "pick" and len(a["robots"]) == 2
+    )
     uv = {g["gripper"]: np.asarray(g["uv_mm"], float) / 1000 for g in pick["grips"]}
     a, b = sorted(uv)
     flat = float(np.linalg.norm(uv[a] - uv[b]))

@@ -21,6 +21,7 @@ bpy = pytest.importorskip("bpy")
 
 from plyteam.core.analysis import arm  # noqa: E402
 from plyteam.core.inputs.cell import LinearAxis, Robot  # noqa: E402
+from plyteam.core.model.plan import Plan  # noqa: E402
 from plyteam.core.motion.kinematics import ArmGeometry  # noqa: E402
 from plyteam.core.motion.layout import GripperLayout, Layout, RobotLayout, TableLayout  # noqa: E402
 from plyteam.core.motion.timeline import robot_waypoints  # noqa: E402
@@ -83,7 +84,7 @@ def _layout(carriage_mm: float) -> Layout:
         "precedence": [],
         "planner": {},
     }
-    return Layout("pedestal", plan, Path("pedestal.json"), v, f, table, (robot,), ())
+    return Layout("pedestal", Plan.from_json(plan), Path("pedestal.json"), v, f, table, (robot,), ())
 
 
 def _arm_in_tool(carriage_mm: float) -> list[float]:

@@ -171,7 +171,7 @@ def test_the_second_place_goes_from_the_first_drop_to_its_own_in_the_planned_tim
 def test_a_quick_run_that_leaves_out_the_first_drop_places_from_the_table(tmp_path):
     hand_trip(tmp_path / "trip.json", ("P07", "P08"), "P08")
     layout = load_layout(tmp_path / "trip.json", max_plies=1)  # P07 only: its place was from P08's drop
-    acts = layout.plan["actions"]
+    acts = layout.document.to_json()["actions"]
     assert [(a["kind"], a.get("from_ply")) for a in acts] == [
         ("pick", None),
         ("place", None),

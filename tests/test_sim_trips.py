@@ -42,7 +42,7 @@ def trip(tmp_path_factory):
     info = pipeline.build_scene(tmp / "trip.json", SimOptions(few_plies=True, check_every=1))
     pipeline.bake(info)
     report = pipeline.run_checks(info).to_json()
-    plan = info.layout.plan
+    plan = info.layout.document.to_json()
     act = {(a["kind"], a["ply"]): a for a in plan["actions"]}
     picks = sorted((act[("pick", p)] for p in (first, second)), key=lambda a: a["start_s"])
     a_ply, b_ply = picks[0]["ply"], picks[1]["ply"]  # A is carried while B is picked

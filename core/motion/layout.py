@@ -118,8 +118,8 @@ class TableLayout:
 @dataclass(frozen=True, eq=False)
 class Layout:
     name: str
-    #: the plan's JSON (the Blender layer's readers index it; the motion reads :attr:`document`)
-    plan: dict[str, Any]
+    #: the typed plan (of the plies simulated: ``max_plies`` may leave the later ones out)
+    document: Plan
     plan_path: Path
     tool_vertices: np.ndarray  # (N,3) m
     tool_faces: np.ndarray
@@ -129,11 +129,6 @@ class Layout:
     meta: dict[str, Any] = field(default_factory=dict)
     acceptance: Any = None  # core.inputs.cell.Acceptance: placement tolerance, sag limit, breakaway stretch
     timing: Any = None  # core.inputs.cell.Timing: the phase durations the plan's actions were built from
-
-    @cached_property
-    def document(self) -> Plan:
-        """The typed plan (of :attr:`plan`, read once)."""
-        return Plan.from_json(self.plan)
 
     def robot(self, rid: str) -> RobotLayout:
         for r in self.robots:
@@ -310,7 +305,7 @@ def load_layout(
     )
     return Layout(
         name=plan.name or book.name,
-        plan=plan.to_json(),
+        document=plan,
         plan_path=plan_path,
         tool_vertices=np.asarray(book.tool.vertices, float) * MM,
         tool_faces=np.asarray(book.tool.faces, int),
