@@ -7,13 +7,13 @@ as in KUKA's ROS 2 descriptions, ``joint_e1`` in metres), degrees and millimetre
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 
 from ..base.errors import InputError
 from ..robot.model import JOINTS
+from . import cdr, fixed
 
 ROS_JOINTS = tuple(f"joint_{j.lower()}" for j in JOINTS) + ("joint_e1",)
 
@@ -21,10 +21,11 @@ ROS_JOINTS = tuple(f"joint_{j.lower()}" for j in JOINTS) + ("joint_e1",)
 def csv_text(times: np.ndarray, axes: np.ndarray, vacuum: dict[str, np.ndarray], warning: str | None) -> str:
     head = [f"# WARNING: {warning}"] if warning else []
     cols = ["t_s", *(f"{j}_deg" for j in JOINTS), "E1_mm", *(f"{g}_vacuum" for g in vacuum)]
-    # one %-format a row over plain floats (a 120-ply plan has over a million rows)
-    fmt = ",".join(["%.3f", *["%.4f"] * axes.shape[1], *["%d"] * len(vacuum)])
-    table = np.column_stack([times, axes, *(vacuum[g].astype(float) for g in vacuum)]).tolist()
-    return "\n".join([*head, ",".join(cols), *(fmt % tuple(row) for row in table)]) + "\n"
+    # the same characters as "%.3f", "%.4f" and "%d" a value, formatted a column at a time (1.28 M rows)
+    body = fixed.table(
+        [(times, 3), *((axes[:, j], 4) for j in range(axes.shape[1])), *((vacuum[g], 0) for g in vacuum)]
+    )
+    return "\n".join([*head, ",".join(cols)]) + "\n" + body
 
 
 def vacuum_states(
@@ -45,11 +46,6 @@ def vacuum_states(
     return out
 
 
-def _stamp(t: float):
-    sec = math.floor(t)
-    return sec, int(round((t - sec) * 1e9))
-
-
 def write_bag(
     folder: Path, runs: dict[str, tuple[np.ndarray, np.ndarray, list]], warning: str | None
 ) -> None:
@@ -62,43 +58,18 @@ def write_bag(
     except ImportError:
         raise InputError("--format rosbag needs the 'rosbags' package (pip install 'plyteam[ros]')") from None
     ts = get_typestore(Stores.ROS2_HUMBLE)
-    jt, jtp = (
-        ts.types["trajectory_msgs/msg/JointTrajectory"],
-        ts.types["trajectory_msgs/msg/JointTrajectoryPoint"],
-    )
-    header, stamp, duration = (
-        ts.types["std_msgs/msg/Header"],
-        ts.types["builtin_interfaces/msg/Time"],
-        ts.types["builtin_interfaces/msg/Duration"],
-    )
     boolean, string = ts.types["std_msgs/msg/Bool"], ts.types["std_msgs/msg/String"]
-    empty = np.array([], float)
     with Writer(folder, version=9, storage_plugin=StoragePlugin.MCAP) as w:
         if warning:
             c = w.add_connection("/plyteam/warning", "std_msgs/msg/String", typestore=ts)
             w.write(c, 0, ts.serialize_cdr(string(data=warning), "std_msgs/msg/String"))
         for rid, (times, axes, outputs) in runs.items():
-            pos = np.radians(axes[:, :6])
-            pos = np.hstack([pos, axes[:, 6:7] / 1000.0])
-            points = [
-                jtp(
-                    positions=pos[i].copy(),
-                    velocities=empty,
-                    accelerations=empty,
-                    effort=empty,
-                    time_from_start=duration(*_stamp(float(t))),
-                )
-                for i, t in enumerate(times)
-            ]
-            msg = jt(
-                header=header(stamp=stamp(0, 0), frame_id=f"{rid}_base"),
-                joint_names=list(ROS_JOINTS),
-                points=points,
-            )
+            pos = np.hstack([np.radians(axes[:, :6]), axes[:, 6:7] / 1000.0])
             c = w.add_connection(
                 f"/{rid}/joint_trajectory", "trajectory_msgs/msg/JointTrajectory", typestore=ts
             )
-            w.write(c, 0, ts.serialize_cdr(msg, "trajectory_msgs/msg/JointTrajectory"))
+            # one record array, not a message object a point (cdr.py; equal to rosbags' serializer)
+            w.write(c, 0, cdr.joint_trajectory(f"{rid}_base", ROS_JOINTS, times, pos))
             conns = {}
             for t, g, on in sorted(outputs):
                 if g not in conns:
