@@ -175,9 +175,10 @@ def write_module_src(prog: Program, k: int, plan_name: str) -> str:
 def write_module_dat(prog: Program, k: int, plan_name: str) -> str:
     """The points part ``k`` moves to (and only those)."""
     name = prog.parts[k].name
-    used = {s.point for s in part_steps(prog, k) if isinstance(s, Move)}
+    index = prog.index  # the points in the program's order, found by name (not a pass over all of them)
+    used = sorted({index[s.point] for s in part_steps(prog, k) if isinstance(s, Move)})
     out = ["&ACCESS RVP", "&REL 1", f"DEFDAT {name}", *_module_header(prog, k, plan_name)]
-    out += [f"DECL E6AXIS X{p.name}={_axis(p.axes)}" for p in prog.points if p.name in used]
+    out += [f"DECL E6AXIS X{p.name}={_axis(p.axes)}" for p in (prog.points[i] for i in used)]
     out.append("ENDDAT")
     return "\n".join(out) + "\n"
 
@@ -224,6 +225,16 @@ class Finding:
 
 
 _DECL = re.compile(r"^DECL (E6AXIS|E6POS|FRAME|INT|REAL) (\w+)(?:=\{(.*)\})?$")
+#: a point as :func:`_axis` writes it: the checker and the reader take its seven values from one match
+#: instead of splitting every ``key value`` pair (a 120-ply plan has 81 000 points)
+WRITTEN_E6AXIS = re.compile(
+    r"DECL E6AXIS (\w+)=\{"
+    + ",".join(f"{j} ([^,]+)" for j in (*JOINTS, "E1"))
+    + "".join(f",E{k} 0" for k in range(2, 7))
+    + "\\}"
+)
+_WRITTEN_KEYS = (*JOINTS, "E1")
+_WRITTEN_ZEROS = {f"E{k}": 0.0 for k in range(2, 7)}
 _MOVE = re.compile(r"^(PTP|SPTP) (\w+)$")
 
 
@@ -244,13 +255,13 @@ def check(
     ``PLY_VEL``)."""
     fs, fd = names
     found: list[Finding] = []
-    for text, fname, opener, closer in ((src, fs, "DEF ", "END"), (dat, fd, "DEFDAT ", "ENDDAT")):
-        lines = text.splitlines()
+    # every line without its comment, once: the passes below read these
+    src_code, dat_code = ([raw.split(";", 1)[0].strip() for raw in t.splitlines()] for t in (src, dat))
+    for lines, fname, opener, closer in ((src_code, fs, "DEF ", "END"), (dat_code, fd, "DEFDAT ", "ENDDAT")):
         if len(lines) > LINE_BUDGET:
             found.append(Finding(fname, len(lines), f"{len(lines)} lines, over the budget of {LINE_BUDGET}"))
         depth = 0
-        for i, raw in enumerate(lines, 1):
-            s = raw.split(";", 1)[0].strip()
+        for i, s in enumerate(lines, 1):
             if s.startswith(opener):
                 if depth:
                     found.append(Finding(fname, i, f"{opener.strip()} inside an open {opener.strip()}"))
@@ -262,15 +273,18 @@ def check(
         if depth:
             found.append(Finding(fname, len(lines), f"{opener.strip()} without {closer}"))
     declared: dict[str, tuple[str, dict[str, float]]] = {}
-    for i, raw in enumerate(dat.splitlines(), 1):
-        s = raw.split(";", 1)[0].strip()
-        m = _DECL.match(s)
-        if not m:
-            continue
-        kind, name, body = m.groups()
+    for i, s in enumerate(dat_code, 1):
+        if (w := WRITTEN_E6AXIS.fullmatch(s)) is not None:  # the same kind, name and values as below
+            kind, name = "E6AXIS", w.group(1)
+            vals = dict(zip(_WRITTEN_KEYS, map(float, w.groups()[1:]), strict=True)) | _WRITTEN_ZEROS
+        else:
+            m = _DECL.match(s)
+            if not m:
+                continue
+            kind, name, body = m.groups()
+            vals = _values(body) if body else {}
         if not IDENT.match(name):
             found.append(Finding(fd, i, f"{name} is not a KRL name (at most 24 characters)"))
-        vals = _values(body) if body else {}
         declared[name] = (kind, vals)
         if kind in ("E6AXIS", "E6POS"):
             for j in model.joints if kind == "E6AXIS" else ():
@@ -284,8 +298,7 @@ def check(
             if not track.min_mm - 1e-3 <= e1 <= track.max_mm + 1e-3:
                 found.append(Finding(fd, i, f"{name}: E1 {e1} outside {track.min_mm:g}..{track.max_mm:g} mm"))
     spline = timed = False
-    for i, raw in enumerate(src.splitlines(), 1):
-        s = raw.split(";", 1)[0].strip()
+    for i, s in enumerate(src_code, 1):
         if s.startswith("PLY_VEL("):
             pct = float(s[8:-1])
             speed = 0 < pct <= 100
@@ -350,7 +363,11 @@ def calls(src: str) -> list[tuple[int, str, bool]]:
 
 def _callable(src: str, name: str) -> bool:
     """KSS resolves ``NAME()`` to the module whose file's first DEF is ``NAME`` or to a ``GLOBAL DEF``."""
-    defs = [m.groups() for raw in src.splitlines() if (m := _DEF.match(raw.split(";", 1)[0].strip()))]
+    defs = [
+        m.groups()
+        for raw in src.splitlines()
+        if "DEF" in raw and (m := _DEF.match(raw.split(";", 1)[0].strip()))
+    ]
     first = bool(defs) and defs[0][1].upper() == name.upper()
     return first or any(g and n.upper() == name.upper() for g, n in defs)
 

@@ -16,6 +16,7 @@ from ..base.errors import InputError
 from ..inputs.io_map import RobotIo, SignalRange
 from ..robot.catalogue import model_named
 from ..robot.model import JOINTS, Track
+from .krl import WRITTEN_E6AXIS
 from .program import Dwell, Move, Output, Part, Point, Program, Publish, WaitPeer
 
 _DECL = re.compile(r"^DECL (E6AXIS|E6POS|FRAME) (\w+)=\{(.*)\}$")
@@ -53,7 +54,9 @@ def _points(dat: str) -> tuple[dict[str, tuple], dict[str, tuple]]:
     frames: dict[str, tuple] = {}
     axes: dict[str, tuple] = {}
     for raw in dat.splitlines():
-        if (m := _DECL.match(raw.strip())) is not None:
+        if (w := WRITTEN_E6AXIS.fullmatch(raw.strip())) is not None:  # as krl writes it: one match
+            axes[w.group(1)] = tuple(map(float, w.groups()[1:]))
+        elif (m := _DECL.match(raw.strip())) is not None:
             kind, name, body = m.groups()
             v = _vals(body)
             if kind == "FRAME":
@@ -81,9 +84,22 @@ class _Reader:
         triggers: list = []
         total = None
         grippers, peers, steps = self.grippers, self.peers, self.steps
+        loc = f"{src_path}:"  # the line's place, made only for a message
         for i, raw in enumerate(src.splitlines(), 1):
             s = raw.split(";", 1)[0].strip()
-            where = f"{src_path}:{i}"
+            if block is not None:  # a block's segments and parts first: no branch below takes them
+                if s.startswith("SPTP X"):
+                    if s[5:] not in self.points:
+                        raise InputError(
+                            f"{loc}{i}: {s[5:]} is not declared in {src_path.with_suffix('.dat').name}"
+                        )
+                    block.append((Move(s[6:], 0.0), triggers))
+                    triggers = []
+                    continue
+                if block and s.startswith("TIME_BLOCK PART = "):
+                    mv, tr = block[-1]
+                    block[-1] = (Move(mv.point, float(s[18:])), tr)
+                    continue
             if not s or s.startswith("&"):
                 continue
             if s.startswith("DEF "):
@@ -98,62 +114,52 @@ class _Reader:
                 rng = SignalRange(int(first), int(last))
                 if name not in self.signals:
                     if not main or (name != "PROGRESS" and name[5:] not in peers):
-                        raise InputError(f"{where}: SIGNAL {name} is not the main program's")
+                        raise InputError(f"{loc}{i}: SIGNAL {name} is not the main program's")
                     self.signals[name] = rng
                 elif self.signals[name] != rng:
                     raise InputError(
-                        f"{where}: SIGNAL {name} is not the main program's ({self.signals[name]})"
+                        f"{loc}{i}: SIGNAL {name} is not the main program's ({self.signals[name]})"
                     )
             elif main and (s in _SETUP or s.startswith("$OUT[") and s.endswith("= FALSE") and not steps):
                 continue
             elif main and s.startswith("PLY_VEL("):
                 if float(s[8:-1]) != 100.0 and steps:
-                    raise InputError(f"{where}: the replay models timed blocks at PLY_VEL(100) only: {s!r}")
+                    raise InputError(f"{loc}{i}: the replay models timed blocks at PLY_VEL(100) only: {s!r}")
             elif (m := _CALL.match(s)) is not None and block is None:
                 if not main:
                     raise InputError(
-                        f"{where}: a module calls {m.group(1)}(): the replay follows one level of calls"
+                        f"{loc}{i}: a module calls {m.group(1)}(): the replay follows one level of calls"
                     )
-                self.call(m.group(1), where)
+                self.call(m.group(1), f"{loc}{i}")
             elif s == "SPLINE":
                 block, total = [], None
             elif s == "TIME_BLOCK START" and block is not None:
                 continue
             elif s.startswith("TRIGGER WHEN PATH = 0 DELAY = 0 DO ") and block is not None:
-                triggers.append(_action(s[35:].removesuffix(" PRIO = -1").strip(), grippers, where))
-            elif s.startswith("SPTP X") and block is not None:
-                if s[5:] not in self.points:
-                    raise InputError(
-                        f"{where}: {s[5:]} is not declared in {src_path.with_suffix('.dat').name}"
-                    )
-                block.append((Move(s[6:], 0.0), triggers))
-                triggers = []
-            elif s.startswith("TIME_BLOCK PART = ") and block:
-                mv, tr = block[-1]
-                block[-1] = (Move(mv.point, float(s[18:])), tr)
+                triggers.append(_action(s[35:].removesuffix(" PRIO = -1").strip(), grippers, f"{loc}{i}"))
             elif s.startswith("TIME_BLOCK END = ") and block:
                 total = float(s[17:])
             elif s == "ENDSPLINE" and block is not None:
                 parts = sum(mv.seconds for mv, _ in block)
                 if total is None or parts <= 0 or triggers:
                     raise InputError(
-                        f"{where}: a SPLINE block without its TIME_BLOCK END or with a dangling TRIGGER"
+                        f"{loc}{i}: a SPLINE block without its TIME_BLOCK END or with a dangling TRIGGER"
                     )
                 for mv, tr in block:
                     steps.append(Move(mv.point, mv.seconds * total / parts))
                     steps.extend(tr)
                 block = None
             elif block is not None:
-                raise InputError(f"{where}: statement the replay cannot model inside a SPLINE block: {s!r}")
+                raise InputError(f"{loc}{i}: statement the replay cannot model inside a SPLINE block: {s!r}")
             elif s.startswith("WAIT SEC "):
                 steps.append(Dwell(float(s[9:])))
             elif s.startswith("WAIT FOR PEER_"):
                 short, count = s[14:].split(" >= ")
                 steps.append(WaitPeer(peers[short], int(count)))
             elif s.startswith(("PROGRESS = ", "$OUT[")):
-                steps.append(_action(s, grippers, where))
+                steps.append(_action(s, grippers, f"{loc}{i}"))
             else:
-                raise InputError(f"{where}: statement the replay cannot model: {s!r}")
+                raise InputError(f"{loc}{i}: statement the replay cannot model: {s!r}")
         if block is not None:
             raise InputError(f"{src_path}: SPLINE without ENDSPLINE")
 

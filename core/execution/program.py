@@ -238,9 +238,19 @@ def build(
         points, steps = [], []
         waited = dict.fromkeys(robots, 0)
         on: set[str] = set()
-        for k in range(1, len(traj.times)):
-            t0, t1 = float(traj.times[k - 1]), float(traj.times[k])
-            for peer, c in handshakes(times, rid, t0).items():
+        key_t = traj.times.tolist()
+        # handshakes(times, rid, t) at every key's start at once: a search per peer, not per key
+        counts = {
+            peer: (
+                np.maximum(np.searchsorted(ts, np.asarray(key_t[:-1]) + 1e-6, side="right"), 1) - 1
+            ).tolist()
+            for peer, ts in times.items()
+            if peer != rid
+        }
+        for k in range(1, len(key_t)):
+            t0, t1 = key_t[k - 1], key_t[k]
+            for peer, at in counts.items():
+                c = at[k - 1]
                 if c > waited.get(peer, 0):
                     if peer not in robot.io.peer_progress_in:
                         raise InputError(
@@ -420,9 +430,13 @@ def merged(prog: Program, tol: float = MERGE_TOL) -> Program:
         run = src[i:j]  # moves with nothing between them
         ts = np.concatenate([[0.0], np.cumsum([m.seconds for m in run])])
         qs = np.vstack([q, [prog.point(m.point).axes for m in run]])
+        # the first test of every span at once: a point off the line through its two neighbours ends
+        # a span of one segment there (the same arithmetic as _span's first step)
+        u = (ts[1:-1] - ts[:-2]) / (ts[2:] - ts[:-2])
+        bent = np.abs(qs[1:-1] - (qs[:-2] + u[:, None] * (qs[2:] - qs[:-2]))).max(axis=1, initial=0.0) > tol
         a = 0
         while a < len(run):
-            b = a + _span(ts[a:], qs[a:], tol)
+            b = a + (1 if a < len(bent) and bent[a] else _span(ts[a:], qs[a:], tol))
             steps.append(Move(run[b - 1].point, round(float(ts[b] - ts[a]), 6)))
             a = b
         q = qs[-1]
