@@ -38,10 +38,10 @@ def main(plan: Path, cell_path: Path, keys: Path | None = None) -> None:
     clock = time.perf_counter
 
     def timed(name, fn):
-        t = clock()
+        t, c = clock(), time.process_time()
         out = fn()
-        rows.append((name, clock() - t))
-        print(f"{name}: {rows[-1][1]:.1f} s", flush=True)
+        rows.append((name, clock() - t, time.process_time() - c))
+        print(f"{name}: {rows[-1][1]:.1f} s wall, {rows[-1][2]:.2f} s CPU", flush=True)
         return out
 
     if keys is None:
@@ -54,7 +54,13 @@ def main(plan: Path, cell_path: Path, keys: Path | None = None) -> None:
     else:
         with open(keys, "rb") as f:
             wps, trajs = pickle.load(f)
-        rows.append(("layout, waypoints, trajectories (core/motion: from --keys, not timed)", float("nan")))
+        rows.append(
+            (
+                "layout, waypoints, trajectories (core/motion: from --keys, not timed)",
+                float("nan"),
+                float("nan"),
+            )
+        )
     doc = json.loads(plan.read_text())
     cell = load_cell(cell_path)
     progs = timed("program build", lambda: program.build({r.id: r for r in cell.robots}, trajs, wps, "bench"))
@@ -97,15 +103,16 @@ def main(plan: Path, cell_path: Path, keys: Path | None = None) -> None:
                 Path(tmp) / "bag", {r: (*samples[r], runs[r].outputs) for r in read}, None
             ),
         )
-    total = sum(s for _, s in rows if s == s)
-    body = "\n".join(f"| {n} | {s:.1f} |" for n, s in rows)
-    print(f"total {total:.1f} s (timed stages), load {load:.1f}")
+    total = sum(s for _, s, _ in rows if s == s)
+    cpu = sum(c for _, _, c in rows if c == c)
+    body = "\n".join(f"| {n} | {s:.1f} | {c:.2f} |" for n, s, c in rows)
+    print(f"total {total:.1f} s wall, {cpu:.2f} s CPU (timed stages), load {load:.1f}")
     if os.environ.get("BENCH_WRITE_DOCS"):
         update_section(
             "export",
             f"## Export (`benchmarks/bench_export.py`)\n\n{machine()}, load {load:.1f}. Plan {plan.name}: "
             f"makespan {end:.0f} s; {'; '.join(facts)} (budget {krl.LINE_BUDGET} a file).\n\n"
-            f"| stage | s |\n|---|---:|\n{body}\n| total (timed) | {total:.1f} |\n",
+            f"| stage | wall s | CPU s |\n|---|---:|---:|\n{body}\n| total (timed) | {total:.1f} | {cpu:.2f} |\n",
         )
 
 
