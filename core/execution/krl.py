@@ -40,10 +40,17 @@ def _frame(v) -> str:
     return "{" + ",".join(f"{k} {_f(x)}" for k, x in zip("XYZABC", v, strict=True)) + "}"
 
 
+#: an E6AXIS's seven values, each "%.4f" then cut as :func:`_f` cuts it (trailing zeros, a bare point,
+#: "-0"): one format and two substitutions a point instead of seven calls (81 000 points a 120-ply plan)
+_AXIS_VALUES = ",".join(f"{j} %.4f" for j in (*JOINTS, "E1"))
+_TRAILING_ZEROS = re.compile(r"\.?0+(?=,|$)")
+_MINUS_ZERO = re.compile(r"(?<= )-0(?=,|$)")
+_AXIS_REST = "".join(f",E{k} 0" for k in range(2, 7)) + "}"
+
+
 def _axis(axes) -> str:
-    parts = [f"{j} {_f(a)}" for j, a in zip(JOINTS, axes[:6], strict=True)]
-    parts += [f"E1 {_f(axes[6])}"] + [f"E{k} 0" for k in range(2, 7)]
-    return "{" + ",".join(parts) + "}"
+    text = _AXIS_VALUES % tuple(axes[:7])
+    return "{" + _MINUS_ZERO.sub("0", _TRAILING_ZEROS.sub("", text)) + _AXIS_REST
 
 
 def header(prog: Program, plan_name: str) -> list[str]:

@@ -187,7 +187,8 @@ def axes_of(traj: Trajectory) -> np.ndarray:
 def progress_keys(traj: Trajectory, wps: list[Waypoint], key_s: float) -> list[tuple[int, list[Waypoint]]]:
     """The keys that are waypoints (as the rig keys them: at the frame of their time), each with the
     waypoints keyed there, in time order; the first is the start."""
-    at = {int(round(t / key_s)): k for k, t in enumerate(traj.times)}
+    # the frame of every key at once (np.rint rounds half to even as round does)
+    at = {f: k for k, f in enumerate(np.rint(np.asarray(traj.times) / key_s).astype(np.int64).tolist())}
     out: dict[int, list[Waypoint]] = {}
     for w in wps:
         out.setdefault(at[int(round(w.t / key_s))], []).append(w)
