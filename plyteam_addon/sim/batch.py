@@ -37,6 +37,13 @@ def add_sim_arguments(p: argparse.ArgumentParser) -> None:
         "plan while this runs)",
     )
     p.add_argument(
+        "--program",
+        metavar="DIR",
+        help="the robots move as the programs in DIR replayed (plyteam export, read back: "
+        "core.execution.replay_keys), not as the plan",
+    )
+    p.add_argument("--override", metavar="R1=50[,R2=80]", help="with --program: speed overrides in percent")
+    p.add_argument(
         "--failed-plies",
         default="",
         metavar="P1,P2",
@@ -99,10 +106,25 @@ def uncalibrated_line(doc: SimulationReport) -> list[str]:
     ]
 
 
+def replay_lines(doc: SimulationReport) -> list[str]:
+    """A replay's run (``--program``): the robots moved as the programs, not as the plan."""
+    r = doc.replay
+    if r is None:
+        return []
+    ov = ", ".join(f"{k} {v:g} %" for k, v in r["override_percent"].items())
+    waits = ", ".join(f"{k} {w['blocked_s']:.2f} s in {w['handshakes']}" for k, w in r["waits"].items())
+    end, plan = r["makespan_s"], r["plan_makespan_s"]
+    return [
+        f"replay of the programs in {r['program']} (override {ov}): makespan {end:.2f} s "
+        f"(plan {plan:.2f} s, {100 * (end / plan - 1):+.2f} %), blocked {waits} handshake waits"
+    ]
+
+
 def summary_lines(doc: SimulationReport) -> list[str]:
     s = doc.summary
     lines = (
         uncalibrated_line(doc)
+        + replay_lines(doc)
         + ply_table(doc)
         + [
             f"plies simulated: {s.plies}, mean deviation RMS {s.deviation_rms_mm_mean} mm, "
@@ -134,12 +156,33 @@ def await_plan_check() -> None:
         raise PlyteamError("the plan check did not pass; no video written")
 
 
+def _refused(exc: PlyteamError, where: str = "") -> int:
+    """The child's one line for bad input or a failed stage (the parent passes it on), exit 2."""
+    print(f"plyteam simulate: error: {where}{exc}", file=sys.stderr)
+    return 2
+
+
+def _interrupted(what: str) -> int:
+    print(f"plyteam simulate: interrupted; {what}", file=sys.stderr)
+    return 2
+
+
 def run(argv: list[str]) -> int:
     p = argparse.ArgumentParser(prog="plyteam-simulate", description=__doc__)
     p.add_argument("plan")
     add_sim_arguments(p)
     p.add_argument("--json", action="store_true", help="print the report as JSON on the last line")
     args = p.parse_args(argv)
+    if args.program is None and args.override is not None:
+        print("plyteam simulate: error: --override needs --program DIR", file=sys.stderr)
+        return 2
+    if args.program is not None and (args.robots_only or args.bake_ply or args.no_checks or args.cache_dir):
+        print(
+            "plyteam simulate: error: --program replays the programs in the whole simulation only "
+            "(not with --robots-only, --bake-ply, --no-checks or --cache-dir)",
+            file=sys.stderr,
+        )
+        return 2
     if args.robots_only:
         return run_motion(args)
     if args.bake_ply:
@@ -150,6 +193,17 @@ def run(argv: list[str]) -> int:
         from .pipeline import simulate
 
         opts = options_from(args)
+        motion = None
+        if args.program is not None:
+            from pathlib import Path
+
+            from ...core.execution import replay_keys, replayed
+
+            motion = replay_keys.load(
+                Path(args.plan), Path(args.program), replayed.parse_override(args.override)
+            )
+            for line in replayed.summary_lines(motion.replay):
+                print(line, flush=True)
 
         def progress(f: float, msg: str) -> None:
             print(f"[{100 * f:5.1f}%] {msg}", flush=True)
@@ -170,15 +224,14 @@ def run(argv: list[str]) -> int:
                 heatmap=args.heatmap,
                 cache_dir=args.cache_dir,
                 failed=tuple(p for p in args.failed_plies.split(",") if p),
+                replay=motion,
             )
             if args.await_plan_check:
                 await_plan_check()
     except PlyteamError as exc:
-        print(f"plyteam simulate: error: {exc}", file=sys.stderr)
-        return 2
+        return _refused(exc)
     except KeyboardInterrupt:
-        print("plyteam simulate: interrupted; no video written", file=sys.stderr)
-        return 2
+        return _interrupted("no video written")
     for line in summary_lines(doc):
         print(line)
     if args.json:
@@ -197,11 +250,9 @@ def run_render_job(args: argparse.Namespace) -> int:
         with validation.allowed_paths(args.allow_path), atomic.transaction():
             video = render_from_caches(args.plan, args.out, args.cache_dir, options_from(args))
     except PlyteamError as exc:
-        print(f"plyteam simulate: error: {exc}", file=sys.stderr)
-        return 2
+        return _refused(exc)
     except KeyboardInterrupt:
-        print("plyteam simulate: interrupted; no video written", file=sys.stderr)
-        return 2
+        return _interrupted("no video written")
     print(json.dumps({"video": video}))
     return 0
 
@@ -220,11 +271,9 @@ def run_bake_job(args: argparse.Namespace) -> int:
             path = bake_ply(args.plan, args.bake_ply, args.cache_dir, replayed, options_from(args))
         timings = load(path)[3]
     except PlyteamError as exc:
-        print(f"plyteam simulate: error: ply {args.bake_ply}: {exc}", file=sys.stderr)
-        return 2
+        return _refused(exc, f"ply {args.bake_ply}: ")
     except KeyboardInterrupt:
-        print(f"plyteam simulate: interrupted; ply {args.bake_ply} not baked", file=sys.stderr)
-        return 2
+        return _interrupted(f"ply {args.bake_ply} not baked")
     print(json.dumps({"ply": args.bake_ply, "cache": str(path), "timings_s": timings}))
     return 0
 
@@ -242,8 +291,7 @@ def run_motion(args: argparse.Namespace) -> int:
         if args.report:
             write_report(args.report, doc)
     except PlyteamError as exc:
-        print(f"plyteam simulate: error: {exc}", file=sys.stderr)
-        return 2
+        return _refused(exc)
     n = len(doc.collisions)
     print(f"motion check: {doc.samples} samples every {doc.sample_s:g} s, {n} collision range(s)")
     for c in doc.collisions:
