@@ -263,3 +263,13 @@ def test_the_table_handshake_plan_split_into_trips_replays_as_one_file(tmp_path)
     a, b = replay.run(split, {"R1": 0.1}), replay.run(whole, {"R1": 0.1})
     for rid in ("R1", "R2"):
         assert a[rid].published == b[rid].published and a[rid].waits == b[rid].waits
+
+
+def test_handshake_counts_are_the_progress_points_each_peer_had_reached():
+    """Per peer, the count of its progress points (the first time is its start, not counted) at or before
+    each start time, worked out by hand; a point reached at the very start time counts (within 1 us)."""
+    from plyteam.core.execution.program import handshake_counts
+
+    times = {"R1": [0.0, 2.0, 5.0], "R2": [0.0, 1.0, 4.0, 9.0], "R3": [0.0]}
+    got = handshake_counts(times, "R1", [0.0, 0.5, 1.0, 3.9999995, 8.9, 9.0, 20.0])
+    assert got == {"R2": [0, 0, 1, 2, 2, 3, 3], "R3": [0, 0, 0, 0, 0, 0, 0]}

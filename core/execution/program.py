@@ -10,7 +10,7 @@ SEC``: process time such as the vacuum build-up or the drape, never an ordering)
 The rig keys the timeline's waypoints and, on a carry, every key step between them; the waypoints are
 the program's *progress points*: after each the robot publishes how many it has reached.
 
-Handshakes (:func:`handshakes`): before a move that starts at plan time t a robot waits until every
+Handshakes (:func:`handshake_counts`): before a move that starts at plan time t a robot waits until every
 other robot has reached all its progress points the plan had reached by t. So two motions run at the
 same time only where their plan intervals overlap, whatever the speed override: the team's common
 carry (both robots' waypoints share their times: a rendezvous at every one), the shared table and every
@@ -23,7 +23,6 @@ refuses it (``--force`` writes it with the warning).
 
 from __future__ import annotations
 
-import bisect
 import dataclasses
 import math
 import re
@@ -200,11 +199,16 @@ def progress_keys(traj: Trajectory, wps: list[Waypoint], key_s: float) -> list[t
 # ---------------------------------------------------------------------------------------- program
 
 
-def handshakes(times: dict[str, list[float]], robot: str, t: float) -> dict[str, int]:
-    """Before a move of ``robot`` starting at plan time ``t``: per other robot, how many of its
-    progress points (``times[r][0]`` is the start, not counted) the plan had reached by then (the
-    times are increasing: a bisection, not a count over all points at every key)."""
-    return {peer: bisect.bisect_right(ts, t + 1e-6, lo=1) - 1 for peer, ts in times.items() if peer != robot}
+def handshake_counts(times: dict[str, list[float]], robot: str, starts) -> dict[str, list[int]]:
+    """Before each move of ``robot`` starting at plan times ``starts``: per other robot, how many of its
+    progress points (``times[r][0]`` is the start, not counted) the plan had reached by then (the times
+    are increasing: one search per peer for all the moves, not a count over all points at every key)."""
+    at = np.asarray(starts, float) + 1e-6
+    return {
+        peer: (np.maximum(np.searchsorted(ts, at, side="right"), 1) - 1).tolist()
+        for peer, ts in times.items()
+        if peer != robot
+    }
 
 
 def build(
@@ -242,14 +246,7 @@ def build(
         waited = dict.fromkeys(robots, 0)
         on: set[str] = set()
         key_t = traj.times.tolist()
-        # handshakes(times, rid, t) at every key's start at once: a search per peer, not per key
-        counts = {
-            peer: (
-                np.maximum(np.searchsorted(ts, np.asarray(key_t[:-1]) + 1e-6, side="right"), 1) - 1
-            ).tolist()
-            for peer, ts in times.items()
-            if peer != rid
-        }
+        counts = handshake_counts(times, rid, key_t[:-1])
         for k in range(1, len(key_t)):
             t0, t1 = key_t[k - 1], key_t[k]
             for peer, at in counts.items():
