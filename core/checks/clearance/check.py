@@ -23,14 +23,17 @@ from typing import Any
 
 import numpy as np
 
+from ...inputs.cell import Acceptance
 from ...model.kinds import ActionKind
 from ...model.plan import Plan
 from ...model.sim_options import SimOptions
 from ...motion.kinematics import kuka_of_rig
 from ...motion.layout import Layout, load_layout
+from ...motion.timeline import ply_events
 from ...motion.trajectory import trajectories
 from . import sweep
 from .bodies import ARM, BODY, GRIPPER, Poses, RobotBodies
+from .envelope import Carry, Envelope, carries
 from .sweep import CONTACT_STEP_S, MIN_STEP_S, TOLERANCE_M
 
 SCHEMA = "plyteam.clearance/1"
@@ -52,12 +55,7 @@ def _sides(
     for n, a in enumerate(ids):
         for b in ids[n + 1 :]:
             pairs.append(((a, b), every[a], every[b]))
-    t = layout.table
-    sx, sy = t.size
-    lo = np.array([[t.center[0] - sx / 2, t.center[1] - sy / 2, t.top_m - 0.05]])
-    hi = np.array([[t.center[0] + sx / 2, t.center[1] + sy / 2, t.top_m]])
-    table = sweep.Fixed(Poses.of(lo, hi, np.eye(4)[None, None]), ("",))
-    tool = sweep.Mesh.of(layout.tool_vertices[layout.tool_faces], GROUP_M)
+    table, tool = _statics(layout)
     for r in ids:
         b = bodies[r]
         arm = sweep.Moving(b, np.array([k for k, kind in enumerate(b.kind) if kind == ARM]))
@@ -191,7 +189,7 @@ def check_layout(
     trajs = trajectories(layout, opts.fps, opts.time_scale, opts.settle_s)
     spf = opts.time_scale / opts.fps
     end = (1 + int(round(float(layout.document.makespan_s) / spf)) + 6 - 1) * spf  # the scene's last frame
-    found = check_trajectories(layout, trajs, end, threshold_m)
+    found = check_trajectories(layout, trajs, end, threshold_m, spf=spf, settle_s=opts.settle_s)
     return {
         "schema": SCHEMA,
         "plan": str(layout.plan_path),
@@ -214,6 +212,8 @@ def check_trajectories(
     end_s: float,
     threshold_m: float = 0.0,
     plan_timed: bool = True,
+    spf: float | None = None,
+    settle_s: float = 1.0,
 ) -> dict[str, Any]:
     """Every pair of the check on these per-robot trajectories (``core.motion.trajectory``) over 0..``end_s``:
     collisions, self contacts, clearance per pair, limits, safety-distance breaches, evaluations.
@@ -273,6 +273,11 @@ def check_trajectories(
                         "parts_seen": parts[:12],
                     }
                 )
+    if plan_timed and spf is not None:
+        found = carried_pairs(layout, bodies, spf, settle_s, threshold_m)
+        evaluations += found["evaluations"]
+        clearance += found["clearance"]
+        collisions += found["collisions"]
     return {
         "evaluations": evaluations,
         "collisions": collisions,
@@ -283,6 +288,86 @@ def check_trajectories(
         #: robot-robot clearance below the cell's safety distance where the workspace model applies it
         "safety": safety,
     }
+
+
+def _carried_sides(layout: Layout, bodies: dict[str, RobotBodies], spf: float, settle_s: float):
+    """(name, carrier robot, other, envelope side, other side, t0, t1) of every carried-ply pair: each
+    envelope against every robot that does not carry it (all its boxes) and the table over the carry
+    (lift .. over: its own pick is over, its descent not begun), the tool until the approach to its own
+    drop begins, and against the envelope of a ply
+    carried at the same time by other robots."""
+    events = ply_events(layout, settle_s)
+    sag_m = float((layout.acceptance or Acceptance()).max_sag_mm) / 1000
+    found = carries(events, bodies, spf)
+    envs = [Envelope.of(layout, c, bodies, sag_m) for c in found]
+    table, tool = _statics(layout)
+    out = []
+    for e in envs:
+        c = e.carry
+        for r in sorted(bodies):
+            if r not in c.robots:
+                b = bodies[r]
+                out.append((c.name, c.robots[0], r, e, sweep.Moving(b, np.arange(len(b.names))), c))
+        if c.approach_s > c.start_s:
+            near = Carry(c.ply, c.robots, c.holders, c.grip_s, c.start_s, c.approach_s)
+            out.append((c.name, c.robots[0], "tool", e, tool, near))
+        out.append((c.name, c.robots[0], "table", e, table, c))
+    for i, e in enumerate(envs):
+        for f in envs[i + 1 :]:
+            if set(e.carry.robots) & set(f.carry.robots):
+                continue
+            t0, t1 = max(e.carry.start_s, f.carry.start_s), min(e.carry.end_s, f.carry.end_s)
+            if t1 > t0:
+                span = Carry(e.carry.ply, e.carry.robots, e.carry.holders, e.carry.grip_s, t0, t1)
+                out.append((e.carry.name, e.carry.robots[0], f.carry.name, e, f, span))
+    return out
+
+
+def carried_pairs(
+    layout: Layout, bodies: dict[str, RobotBodies], spf: float, settle_s: float, threshold_m: float = 0.0
+) -> dict[str, Any]:
+    """The carried plies' pairs (:func:`_carried_sides`): clearance per pair, and every contact as a
+    collision between the carrier and what it met (the robots' ids, as the verify loop maps them), with
+    the ply named."""
+    clearance, collisions, evaluations = [], [], 0
+    for name, carrier, other, env, side, span in _carried_sides(layout, bodies, spf, settle_s):
+        res = sweep.sweep(env, side, span.start_s, span.end_s, threshold_m)
+        evaluations += res.evaluations
+        clearance.append(
+            {
+                "between": [name, other],
+                "ply": env.carry.ply,
+                "time_range_s": [round(span.start_s, 3), round(span.end_s, 3)],
+                "allowance_mm": round(1000 * float(env.allowance.max()), 1),
+                "min_mm": round(1000 * res.min_d, 1),
+                "lower_bound_mm": round(1000 * max(res.lower_bound, 0.0), 1),
+                "time_s": round(res.min_t, 3),
+                "parts": [p for p in res.parts if p],
+                "evaluations": res.evaluations,
+            }
+        )
+        hit = other if other in ("tool", "table") or other in bodies else other.split("@", 1)[1].split("+")[0]
+        for t0, t1, parts in res.contacts:
+            collisions.append(
+                {
+                    "between": [carrier, hit],
+                    "ply": env.carry.ply,
+                    "carried": name,
+                    "time_s": [round(t0, 3), round(t1, 3)],
+                    "parts_seen": parts[:12],
+                }
+            )
+    return {"clearance": clearance, "collisions": collisions, "evaluations": evaluations}
+
+
+def _statics(layout: Layout):
+    """The table's top (a box) and the tool (its mesh) as sides."""
+    t = layout.table
+    sx, sy = t.size
+    lo = np.array([[t.center[0] - sx / 2, t.center[1] - sy / 2, t.top_m - 0.05]])
+    hi = np.array([[t.center[0] + sx / 2, t.center[1] + sy / 2, t.top_m]])
+    table = sweep.Fixed(Poses.of(lo, hi, np.eye(4)[None, None]), ("",))
+    return table, sweep.Mesh.of(layout.tool_vertices[layout.tool_faces], GROUP_M)
 
 
 def _safety_m(layout: Layout) -> float:
