@@ -127,3 +127,31 @@ def test_a_team_carry_spans_both_robots_and_grows_by_their_relative_drift():
     apart = {"R1": _bodies(r1), "R2": _bodies(r2, V - 0.01)}
     drift = Envelope.build(flat, 0.0, carry, apart, SAG).drift
     assert 0.1 - 1e-9 <= drift <= 0.1 + 0.0025 + 1e-9
+
+
+def test_the_check_adds_the_carried_plies_pairs_only_when_asked():
+    """On the KR 210 handshake plan (K1 carried by R1, K4 by R2): with ``carried_plies`` each carried ply
+    is paired with the other robot, the tool and the table, over a span inside its own carry (after its
+    pick, before its place ends, to the frame: the events are keyed at the simulation's frames); by default
+    no pair of a ply is checked."""
+    from plyteam.core.checks.clearance.check import check_plan
+    from plyteam.core.model.kinds import ActionKind
+    from plyteam.core.model.plan import read_plan
+    from plyteam.core.model.sim_options import SimOptions
+
+    path = "tests/data/kr210_cell/table_handshake.plan.json"
+    plan = read_plan(path)
+    on = check_plan(path, carried_plies=True)
+    pairs = {tuple(c["between"]): c for c in on["clearance"] if "@" in c["between"][0]}
+    carriers = {p: plan.action(ActionKind.PICK, p).robots[0] for p in ("K1", "K4")}
+    want = {(f"{p}@{r}", x) for p, r in carriers.items() for x in ({"R1", "R2"} - {r}) | {"tool", "table"}}
+    assert set(pairs) == want
+    for (name, _), c in pairs.items():
+        ply = name.split("@")[0]
+        pick, place = plan.action(ActionKind.PICK, ply), plan.action(ActionKind.PLACE, ply)
+        t0, t1 = c["time_range_s"]
+        frame = SimOptions().time_scale / SimOptions().fps
+        assert pick.end_s - frame <= t0 < t1 <= place.end_s + frame
+        assert c["ply"] == ply and c["allowance_mm"] > 0
+    off = check_plan(path)
+    assert not [c for c in off["clearance"] if "@" in c["between"][0]]

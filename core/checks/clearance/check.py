@@ -181,15 +181,21 @@ def limits(layout: Layout, bodies: dict[str, RobotBodies]) -> list[dict[str, Any
 
 
 def check_layout(
-    layout: Layout, options: SimOptions | None = None, threshold_m: float = 0.0
+    layout: Layout, options: SimOptions | None = None, threshold_m: float = 0.0, carried_plies: bool = False
 ) -> dict[str, Any]:
-    """The clearance report of a layout's motion, keyed at the simulation's frames (``options``)."""
+    """The clearance report of a layout's motion, keyed at the simulation's frames (``options``).
+
+    ``carried_plies``: the carried plies' envelopes as bodies too (:mod:`.envelope`). Off by default for
+    now: its allowance (the cell's sag limit, grown by sqrt 2) is generous, and what it does to the verify
+    loop's plans on the samples is not measured yet (docs/safety.md)."""
     t_start = time.perf_counter()
     opts = options or SimOptions()
     trajs = trajectories(layout, opts.fps, opts.time_scale, opts.settle_s)
     spf = opts.time_scale / opts.fps
     end = (1 + int(round(float(layout.document.makespan_s) / spf)) + 6 - 1) * spf  # the scene's last frame
-    found = check_trajectories(layout, trajs, end, threshold_m, spf=spf, settle_s=opts.settle_s)
+    found = check_trajectories(
+        layout, trajs, end, threshold_m, spf=spf if carried_plies else None, settle_s=opts.settle_s
+    )
     return {
         "schema": SCHEMA,
         "plan": str(layout.plan_path),
@@ -381,10 +387,13 @@ def _safety_m(layout: Layout) -> float:
 
 
 def check_plan(
-    plan_path: str | Path, options: SimOptions | None = None, threshold_m: float = 0.0
+    plan_path: str | Path,
+    options: SimOptions | None = None,
+    threshold_m: float = 0.0,
+    carried_plies: bool = False,
 ) -> dict[str, Any]:
     """The clearance report of a plan file."""
-    return check_layout(load_layout(plan_path, cloth=False), options, threshold_m)
+    return check_layout(load_layout(plan_path, cloth=False), options, threshold_m, carried_plies)
 
 
 def clearance_check(doc: dict[str, Any], plan_path: Path) -> dict[str, Any]:
