@@ -212,43 +212,59 @@ def _matching(cache: Path, name: str, version: str, tags: set[Tag]) -> list[Path
     return sorted(out)
 
 
+def _pip_download(
+    specs: list[str], cache: Path, line: PythonLine, platform: Platform
+) -> subprocess.CompletedProcess:
+    """``pip download`` of ``specs`` (``name==version``) for ``line`` on ``platform``, no dependencies."""
+    cmd = [
+        sys.executable,
+        "-m",
+        "pip",
+        "download",
+        "--only-binary=:all:",
+        "--no-deps",
+        "--python-version",
+        "{}.{}".format(*line.version),
+        "--implementation",
+        "cp",
+        "--abi",
+        line.abi,
+        "--abi",
+        "abi3",
+        "--abi",
+        "none",
+        *(a for t in platform.tags for a in ("--platform", t)),
+        "--dest",
+        str(cache),
+        "--disable-pip-version-check",
+        "-q",
+        *specs,
+    ]
+    return subprocess.run(cmd, capture_output=True, text=True)
+
+
 def fetch_wheels(
     reqs: list[tuple[str, str]], cache: Path, line: PythonLine, platform: Platform, *, quiet: bool = False
 ) -> list[Path]:
-    """One wheel per requirement for ``line`` on ``platform`` in ``cache``, downloading what is missing."""
+    """One wheel per requirement for ``line`` on ``platform`` in ``cache``, downloading what is missing.
+
+    The missing wheels are fetched in one ``pip download`` (a pip start costs about 1.5 s, a fresh
+    cache misses about 30 wheels a Python); only when that fails are they fetched one by one, so the
+    error names the requirement that has no wheel."""
     cache.mkdir(parents=True, exist_ok=True)
     tags = supported_tags(line, platform)
+    missing = [(n, v) for n, v in reqs if not _matching(cache, n, v, tags)]
+    if len(missing) > 1:
+        if not quiet:
+            print(f"  downloading {len(missing)} wheels ({line.abi}, {platform.blender})", flush=True)
+        _pip_download([f"{n}=={v}" for n, v in missing], cache, line, platform)
     out = []
     for name, version in reqs:
         have = _matching(cache, name, version, tags)
         if not have:
-            cmd = [
-                sys.executable,
-                "-m",
-                "pip",
-                "download",
-                "--only-binary=:all:",
-                "--no-deps",
-                "--python-version",
-                "{}.{}".format(*line.version),
-                "--implementation",
-                "cp",
-                "--abi",
-                line.abi,
-                "--abi",
-                "abi3",
-                "--abi",
-                "none",
-                *(a for t in platform.tags for a in ("--platform", t)),
-                "--dest",
-                str(cache),
-                "--disable-pip-version-check",
-                "-q",
-                f"{name}=={version}",
-            ]
             if not quiet:
                 print(f"  downloading {name}=={version} ({line.abi}, {platform.blender})", flush=True)
-            run = subprocess.run(cmd, capture_output=True, text=True)
+            run = _pip_download([f"{name}=={version}"], cache, line, platform)
             if run.returncode != 0:
                 last = (run.stderr.strip().splitlines() or ["pip failed"])[-1]
                 raise BuildError(
