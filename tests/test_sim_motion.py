@@ -18,12 +18,18 @@ from plyteam.core.motion.layout import load_layout  # noqa: E402
 from plyteam.core.motion.rig import STACK_M, beam_side_faces_other, flange_and_grippers, turn_beam  # noqa: E402
 from plyteam.core.motion.timeline import Waypoint, robot_waypoints, wrap_roll  # noqa: E402
 from plyteam.plyteam_addon.sim import pipeline  # noqa: E402
+from plyteam.plyteam_addon.sim.motion_check import motion_check  # noqa: E402
 from sim_plans import make_plan  # noqa: E402
 
 pytestmark = pytest.mark.bpy
 
 
 def test_table_handover_of_a_parallel_plan_has_no_robot_collision(tmp_path):
+    """Checked by the motion check (robots only, every frame and 3 sub-frames between), not by a cloth
+    bake: robot collisions are tested on the robot parts alone (plyteam_addon.sim.motion_check), the
+    rigs and timeline are the full simulation's, and its samples are a superset of the full simulation's
+    ``check_every=1`` frames, so a collision the bake would report is found here too. Without the parked
+    wait (the ``park`` waypoint of timeline._pick removed) R2 drifts over the table and this fails."""
     make_plan(tmp_path / "plan.json", ["P03", "P02"], ["R1", "R2"], parallel=True)
     layout = load_layout(tmp_path / "plan.json")
     picks = {a["robots"][0]: a for a in layout.plan["actions"] if a["kind"] == "pick"}
@@ -32,10 +38,9 @@ def test_table_handover_of_a_parallel_plan_has_no_robot_collision(tmp_path):
     wps = robot_waypoints(layout)["R2"]
     park = [w for w in wps if w.t <= picks["R2"]["start_s"]]
     assert park and all(not w.contacts for w in park)
-    info = pipeline.build_scene(tmp_path / "plan.json", SimOptions(few_plies=True, check_every=1))
-    pipeline.bake(info)
-    report = pipeline.run_checks(info).to_json()
-    assert report["collisions"] == [], report["collisions"]
+    report = motion_check(tmp_path / "plan.json", SimOptions(few_plies=True))
+    assert report.substeps == 4 and report.samples > 4 * 40  # > 40 frames: the whole plan is sampled
+    assert report.collisions == (), report.collisions
 
 
 def test_a_single_gripper_keeps_the_idle_grippers_on_its_own_side(tmp_path):
