@@ -23,6 +23,7 @@ from plyteam.core.model.sim_options import SimOptions  # noqa: E402
 from plyteam.core.motion.layout import contact_frame  # noqa: E402
 from plyteam.plyteam_addon.sim import pipeline  # noqa: E402
 from plyteam.plyteam_addon.sim.checks import cloth_coords  # noqa: E402
+from plyteam.plyteam_addon.sim.motion_check import motion_check  # noqa: E402
 from sim_plans import make_plan  # noqa: E402
 
 pytestmark = pytest.mark.bpy
@@ -93,10 +94,13 @@ def test_a_dropped_ply_settles_on_the_tool_near_its_target(p08_simulated):
 
 
 def test_a_deliberately_colliding_plan_is_reported(tmp_path):
+    """The plan as made has no R1 / R2 collision, the same plan with P10 dropped onto P07 at the same time
+    is reported by the full simulation. The first half needs no cloth bake: the motion check (the same
+    rigs, timeline and robot-parts collision test, sampled at every frame and between) finds every
+    collision the simulation's checks would, so its clean result is the stronger statement."""
     doc = make_plan(tmp_path / "ok.json", ["P07", "P10"], ["R1", "R2"])
-    info = pipeline.build_scene(tmp_path / "ok.json", QUICK)
-    pipeline.bake(info)
-    assert not [c for c in pipeline.run_checks(info).to_json()["collisions"] if c["between"] == ["R1", "R2"]]
+    clean = motion_check(tmp_path / "ok.json", QUICK)
+    assert clean.samples > 0 and not [c for c in clean.collisions if c.between == ("R1", "R2")]
     # R2 drops P10 at the same time as R1 drops P07, onto the very same spot
     r1 = {a["kind"]: a for a in doc["actions"] if a["ply"] == "P07"}
     shift = r1["pick"]["start_s"] - next(a for a in doc["actions"] if a["ply"] == "P10")["start_s"]
