@@ -8,6 +8,8 @@ the mesh refined so that no edge is longer than ``edge_mm``.
 
 from __future__ import annotations
 
+import hashlib
+
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -140,3 +142,31 @@ def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     for k in range(3):
         np.add.at(vn, faces[:, k], fn)
     return vn / np.maximum(np.linalg.norm(vn, axis=1, keepdims=True), 1e-12)
+
+
+#: refined working-side surfaces by mesh content (a process loads the same tool again and again: every
+#: plybook load of the sample refines the same mould, about 0.4 s each); a few moulds at a time
+_OUTWARD: dict[tuple[bytes, float], TriSurface] = {}
+_OUTWARD_MAX = 4
+
+
+def outward_surface(vertices: np.ndarray, faces: np.ndarray, edge_mm: float) -> TriSurface:
+    """``TriSurface(*orient_outward(vertices, faces), edge_mm)``, built once per mesh content and shared
+    (its arrays are made read-only, so no caller can change what another one reads)."""
+    v, f = np.ascontiguousarray(vertices, float), np.ascontiguousarray(faces, np.int64)
+    digest = hashlib.sha256()
+    for a in (v, f):
+        digest.update(repr(a.shape).encode())
+        digest.update(a.tobytes())
+    key = (digest.digest(), float(edge_mm))
+    surface = _OUTWARD.get(key)
+    if surface is None:
+        surface = TriSurface(*orient_outward(v, f), edge_mm=edge_mm)
+        for name in ("vertices", "faces", "tri", "area", "normals", "centroids"):
+            getattr(surface, name).setflags(write=False)
+        for a in surface._given:
+            a.setflags(write=False)
+        if len(_OUTWARD) >= _OUTWARD_MAX:
+            _OUTWARD.pop(next(iter(_OUTWARD)))
+        _OUTWARD[key] = surface
+    return surface

@@ -455,9 +455,9 @@ def _lazy_drape_surface(the_tool: Tool) -> Any:
 
     def get() -> Any:
         if not cache:
-            from ..geometry.surface import TriSurface, orient_outward
+            from ..geometry.surface import outward_surface
 
-            cache.append(TriSurface(*orient_outward(the_tool.vertices, the_tool.faces), edge_mm=25.0))
+            cache.append(outward_surface(the_tool.vertices, the_tool.faces, edge_mm=25.0))
         return cache[0]
 
     return get
