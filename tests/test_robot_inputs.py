@@ -124,10 +124,12 @@ def test_a_cell_names_its_models(tmp_path):
     shutil.copy(URDF, folder / "kr210.urdf")
     cell = json.loads((folder / "cell.json").read_text())
     cell["robots"][1]["model"] = {"urdf": "kr210.urdf", "joints": JOINTS, "accelerations_deg_s2": [100] * 6}
+    del cell["robots"][1]["reach_mm"]  # the sample's 2900 would contradict the KR 210's 2700: a model's own
     (folder / "cell.json").write_text(json.dumps(cell))
     c = load_cell(folder / "cell.json")
     assert c.robots[0].model.name == "KR 240 R2900-2"
     assert c.robots[1].model.geometry.a2 == pytest.approx(1150)
+    assert c.robots[0].reach_mm == 2900.0 and c.robots[1].reach_mm == pytest.approx(2700)  # the models' reach
     assert [j.accel_deg_s2 for j in c.robots[1].model.joints] == [100] * 6
     assert c.robots[0].track.speed_mm_s == 500.0 and c.robots[0].track.accel_mm_s2 == 1000.0
     assert load_cell(ROOT / "samples" / "semicylinder" / "cell.json").robots[0].model is None  # as before
