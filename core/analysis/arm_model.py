@@ -197,7 +197,9 @@ def motion(
             e.pose = name
             raise
         q.append(np.append(sol.q, at))
-    legs = [ptp.duration(model, q[k], q[k + 1], track) for k in range(len(q) - 1)]
+    # the time of the trapezoid the rig keys between two poses (core.motion.rig.profiled: one shape s(t)
+    # for every axis), not of per-axis profiles the rig does not play: one source of time
+    legs = [ptp.line_duration(model, q[k], q[k + 1], track) for k in range(len(q) - 1)]
     return Motion(legs[0] + legs[1], legs[2], legs[3] + legs[4], legs[5] + legs[6])
 
 

@@ -110,6 +110,26 @@ def ptp(model: ArmModel, q0, q1, track: Track | None = None) -> Ptp:
     return Ptp(names, profiles, total)
 
 
+def line_duration(model: ArmModel, q0, q1, track: Track | None = None) -> float:
+    """Seconds the rig's PTP from ``q0`` to ``q1`` takes: the shortest :class:`Timed` trapezoid (every axis
+    ``Δ·s(t/T)``, the straight line in joint space, as :func:`fitted` keys it and as KUKA synchronises
+    the ramps) within every axis's speed and acceleration.
+
+    With ``S = max Δ/v`` and ``A = max Δ/a`` over the axes, the ramp share ``r`` must keep the cruise
+    ``Δ/(T(1 - r)) <= v`` and the acceleration ``Δ/(T² r(1 - r)) <= a``: ``T = S + A/S`` where ``A <= S²``
+    (the ramp ``1 - S/T``), else the triangle ``2·sqrt(A)``. It equals :func:`duration` when one axis
+    sets both ``S`` and ``A``, and is longer when one axis is the speed-bound and another the
+    acceleration-bound one (the per-axis profiles of :func:`ptp` then have different shapes)."""
+    names, speeds, accels = _limits(model, track)
+    d = np.abs(np.asarray(q1, float) - np.asarray(q0, float))
+    if d.shape != (len(names),):
+        raise InputError(f"a PTP of {model.name} needs {len(names)} axis values ({', '.join(names)})")
+    s, a = float(np.max(d / speeds)), float(np.max(d / accels))
+    if s == 0.0:
+        return 0.0
+    return s + a / s if a <= s * s else 2.0 * math.sqrt(a)
+
+
 def duration(model: ArmModel, q0, q1, track: Track | None = None) -> float:
     """Seconds a synchronised PTP from ``q0`` to ``q1`` takes (the slowest axis's trapezoid)."""
     return ptp(model, q0, q1, track).duration
