@@ -163,6 +163,9 @@ class Motion:
     lift_s: float  # grip -> lift
     transport_s: float  # lift (carriage at the table) -> over (carriage at the drop) -> drop
     back_s: float  # drop -> retreat -> home (carriage back at the table)
+    #: each PTP's time between consecutive :data:`POSES` (seven legs): the rig's timeline plays every
+    #: leg in the time the planner allowed for it (``core.motion.timeline.model_phases``)
+    legs: tuple[float, ...] = ()
 
 
 def motion(
@@ -200,7 +203,7 @@ def motion(
     # the time of the trapezoid the rig keys between two poses (core.motion.rig.profiled: one shape s(t)
     # for every axis), not of per-axis profiles the rig does not play: one source of time
     legs = [ptp.line_duration(model, q[k], q[k + 1], track) for k in range(len(q) - 1)]
-    return Motion(legs[0] + legs[1], legs[2], legs[3] + legs[4], legs[5] + legs[6])
+    return Motion(legs[0] + legs[1], legs[2], legs[3] + legs[4], legs[5] + legs[6], tuple(legs))
 
 
 def _reaches(robot: Robot, at: float, pads, turned: bool) -> bool:

@@ -59,6 +59,9 @@ class RobotLayout:
     span_max_m: float | None = None  # how far apart the adjustable bar can hold two grippers (None: fixed)
     model: ArmModel | None = None  # the real arm the cell names (core.robot); None: sized from reach_m
     track: Track | None = None  # its linear axis as the model's E1 (speed, acceleration) when it names one
+    #: the cell's robot (core.inputs.cell.Robot) when it names a model: the timeline asks its model the
+    #: same per-leg motion times the planner's durations were built from (core.analysis.arm_model.motion)
+    cell_robot: Any = None
 
     @property
     def gripper_ids(self) -> frozenset[str]:
@@ -275,6 +278,7 @@ def load_layout(
                 span_max_m=r.span_max_mm * MM if r.span_max_mm else None,
                 model=r.model,
                 track=r.track if r.model is not None else None,
+                cell_robot=r if r.model is not None else None,
             )
         )
 

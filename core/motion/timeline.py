@@ -36,6 +36,7 @@ from ..analysis import arm_model
 from ..base.errors import InputError
 from ..model.kinds import ActionKind
 from ..model.plan import Plan, PlanAction
+from ..robot.kinematics import PoseRefused
 from . import carry, reach
 from .layout import Layout, RobotLayout, contact_frame, cross3
 
@@ -80,6 +81,11 @@ class Phases:
     place_contact: float
     return_retreat: float
     return_tuck: float
+    #: a real arm's legs (s; :func:`model_phases`): approach, grip, lift, transport, down onto the drop
+    legs: tuple[float, ...] = ()
+    #: per robot of a real arm (id, drop -> retreat s, retreat -> home s): its return is the retreat and
+    #: one synchronised PTP home, E1 included, as its duration was timed; no tuck stop
+    back: tuple[tuple[str, float, float], ...] = ()
 
 
 def phases(timing, pick_s: float, place_s: float, return_s: float, area_m2: float, team: bool) -> Phases:
@@ -110,10 +116,67 @@ def phases(timing, pick_s: float, place_s: float, return_s: float, area_m2: floa
 DEFAULT_PHASES = Phases(0.3, 0.4, 0.65, 0.6, 0.66, 0.85, 0.25, 0.45)  # a layout without cell timing
 
 
+def _pose_dicts(poses) -> list[dict]:
+    return [
+        {"gripper": p.gripper, "position_mm": p.position_mm, "normal": p.normal, "direction": p.direction}
+        for p in poses
+    ]
+
+
+def _fit(legs: list[float], budget: float) -> list[float]:
+    """``legs`` shrunk in proportion to fit ``budget`` (s) when they do not (a team: the slowest robot of
+    each leg may differ); unchanged when they fit."""
+    total = sum(legs)
+    return [x * budget / total for x in legs] if total > budget > 0 else legs
+
+
+def model_phases(layout: Layout, pick: PlanAction, place: PlanAction, ret_s: float) -> Phases | None:
+    """The phases of a ply whose robots all name a model: each leg as long as the model's PTP between its
+    poses (:func:`core.analysis.arm_model.motion`, the times the planner's durations summed), so the rig
+    plays every leg in the time the planner allowed for it. A team's leg lasts as long as its slower
+    robot's. None when a robot has no model or its poses are refused (the cell's timing split then)."""
+    robots = [layout.robot(rid) for rid in place.robots]
+    if layout.timing is None or any(r.cell_robot is None for r in robots):
+        return None
+    grips, drops = _pose_dicts(pick.grips), _pose_dicts(place.drops)
+    team = len(robots) > 1
+    motions = {}
+    for r in robots:
+        ax = place.axis.get(r.id)
+        at = float(ax.to_mm) if ax is not None else float(r.cell_robot.table_axis_mm)
+        try:
+            motions[r.id] = arm_model.motion(r.cell_robot, at, grips, drops, team)
+        except PoseRefused:
+            return None
+    legs = [max(m.legs[k] for m in motions.values()) for k in range(len(arm_model.POSES) - 1)]
+    pick_s, place_s = float(pick.end_s - pick.start_s), float(place.end_s - place.start_s)
+    vacuum = layout.timing.vacuum_s
+    if pick_s <= vacuum or place_s <= 0:
+        return None
+    approach, grip, lift = _fit(legs[0:3], pick_s - vacuum)
+    transport, down = _fit(legs[3:5], place_s)
+    over, contact = transport / place_s, (transport + down) / place_s
+    base = phases(layout.timing, pick_s, place_s, ret_s, 0.0, team)
+    return Phases(
+        approach / pick_s,
+        (approach + grip) / pick_s,
+        (approach + grip + vacuum) / pick_s,
+        over,
+        over + TOUCH * (contact - over),
+        contact,
+        base.return_retreat,
+        base.return_tuck,
+        (approach, grip, lift, transport, down),
+        tuple((rid, m.legs[5], m.legs[6]) for rid, m in motions.items()),
+    )
+
+
 def action_phases(layout: Layout) -> dict[str, Phases]:
     """Per ply of the plan: the phases of its pick and place (and of the return that follows them)."""
     plan = layout.document
     out: dict[str, Phases] = {}
+    # two plies per trip move through other poses than one ply's motion: the cell's timing split
+    in_trips = {a.ply for trip in plan.trips() for a in trip}
     for ply in plan.plies:
         acts = {
             a.kind: a for a in plan.actions if a.ply == ply and a.kind in (ActionKind.PICK, ActionKind.PLACE)
@@ -124,6 +187,10 @@ def action_phases(layout: Layout) -> dict[str, Phases]:
         pk, pl = acts[ActionKind.PICK], acts[ActionKind.PLACE]
         ret = plan.action(ActionKind.RETURN, ply)
         ret_s = float(ret.end_s - ret.start_s) if ret else 0.0
+        model = None if ply in in_trips else model_phases(layout, pk, pl, ret_s)
+        if model is not None:
+            out[ply] = model
+            continue
         try:
             area = layout.ply(ply).area_m2
         except KeyError:
@@ -319,6 +386,9 @@ class Waypoint:
     passive: tuple[str, ...] = ()
     #: another robot holds the same ply (a team's drop): its pads are beside this robot's
     team: bool = False
+    #: a real arm's leg ending here: the least time (s) from the previous waypoint its PTP needs
+    #: (:func:`on_frames` keeps it when the rig keys whole frames)
+    min_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -413,7 +483,36 @@ def _lane_waypoints(
         else:
             wps += _return(robot, a, p, wps[-1])
     wps.sort(key=lambda w: w.t)
-    return wps
+    return on_frames(wps, frame_s)
+
+
+def on_frames(wps: list[Waypoint], frame_s: float | None) -> list[Waypoint]:
+    """``wps`` (sorted) at the whole frames the rig keys them at, every real arm's leg (``min_s``) kept
+    at least as long as its PTP needs: rounded to frames, a 0.79 s lift became 0.7 s and needed 1.28 x
+    A2's acceleration. A leg that rounding would shorten ends a frame later instead; the next waypoints
+    keep their order, so the delay is taken from the next dwell (the vacuum, the drape, the wait at
+    home). Unchanged without ``frame_s`` or without a real arm's leg."""
+    if frame_s is None or frame_s <= 0 or not any(w.min_s > 0 for w in wps):
+        return wps
+
+    def frames(s: float) -> int:
+        return int(np.ceil(s / frame_s - 1e-9)) if s > 0 else 0
+
+    ks: list[int] = []
+    for i, w in enumerate(wps):
+        k = int(round(w.t / frame_s))
+        if ks:
+            k = max(k, ks[-1] + frames(w.min_s))
+        nxt = wps[i + 1] if i + 1 < len(wps) else None
+        if w.label == "retreat" and w.min_s > 0 and nxt is not None and nxt.label == "home" and nxt.min_s > 0:
+            # home is where the other robot may wait for this one (the plan's handshake): kept at its
+            # frame, the return's legs end there, and what they lack is taken from the drape's hold
+            k = min(k, int(round(nxt.t / frame_s)) - frames(nxt.min_s))
+            short = ks[-1] + frames(w.min_s) - k
+            if short > 0 and len(ks) > 1:
+                ks[-1] = max(ks[-2], ks[-1] - short)
+        ks.append(k)
+    return [replace(w, t=k * frame_s) for w, k in zip(wps, ks, strict=True)]
 
 
 def _pick(robot: RobotLayout, a: PlanAction, p: Phases, path: str) -> list[Waypoint]:
@@ -425,12 +524,13 @@ def _pick(robot: RobotLayout, a: PlanAction, p: Phases, path: str) -> list[Waypo
     flat = dict.fromkeys(grips, 0.0)
     approach = {g: _shift(f, HOVER_M) for g, f in grips.items()}
     lifted = {g: _shift(f, LIFT_M, UP) for g, f in grips.items()}
+    legs = p.legs or (0.0, 0.0, 0.0)
     return [
         Waypoint(t0, frm, label="park"),
-        Waypoint(t0 + p.pick_hover * d, frm, approach, flat, "approach"),
-        Waypoint(t0 + p.pick_contact * d, frm, grips, flat, "grip"),
+        Waypoint(t0 + p.pick_hover * d, frm, approach, flat, "approach", min_s=legs[0]),
+        Waypoint(t0 + p.pick_contact * d, frm, grips, flat, "grip", min_s=legs[1]),
         Waypoint(t0 + p.pick_dwell * d, frm, grips, flat, "vacuum"),
-        Waypoint(t1, to, lifted, flat, "lift"),
+        Waypoint(t1, to, lifted, flat, "lift", min_s=legs[2]),
     ]
 
 
@@ -466,7 +566,10 @@ def _place(
     wps = _transport(robot, a, p, held, over, drops)
     if roll_all:
         wps += _roll_down(t0, d, p, to, {g: roll_all[g] for g in drops})
-    wps.append(Waypoint(t0 + p.place_contact * d, to, drops, bent, "drop", team=len(a.robots) > 1))
+    down = p.legs[4] if p.legs and not roll_all else 0.0  # a real arm's PTP over -> drop
+    wps.append(
+        Waypoint(t0 + p.place_contact * d, to, drops, bent, "drop", team=len(a.robots) > 1, min_s=down)
+    )
     wps.append(Waypoint(t1, to, drops, bent, "release"))
     return wps
 
@@ -550,6 +653,12 @@ def _return(robot: RobotLayout, a: PlanAction, p: Phases, last: Waypoint) -> lis
     retreat = {g: _shift(f, RETREAT_M, UP) for g, f in contacts.items()}
     flat = dict.fromkeys(contacts, 0.0)
     out = []
+    legs = next((b[1:] for b in p.back if b[0] == robot.id), None)
+    if contacts and legs is not None and 0.0 < legs[0] < d:
+        # a real arm: up off the drop in its leg's time, then one synchronised PTP home (E1 included)
+        out.append(Waypoint(t0 + legs[0], frm, retreat, flat, "retreat", last.passive, min_s=legs[0]))
+        out.append(Waypoint(t1, to, label="home", min_s=legs[1]))
+        return out
     if contacts:
         out.append(Waypoint(t0 + p.return_retreat * d, frm, retreat, flat, "retreat", last.passive))
         u = (p.return_tuck - p.return_retreat) / (1 - p.return_retreat)
