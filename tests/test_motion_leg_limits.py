@@ -1,0 +1,121 @@
+"""A real arm's rig keys stay within its model's joint and E1 limits on every point-to-point leg.
+
+A hand-made one-ply plan on the KR 210 cell (R1 picks K1, places it, returns; the action lengths are
+the planner's durations of that option). The check is independent of the code under test: per leg
+(park -> approach, approach -> grip, vacuum -> lift, over -> drop, release -> retreat, retreat ->
+home) the keys' finite differences give each axis's speed per key interval and, from rest to rest,
+the velocity change at every key over the shorter of its two intervals (the sound bound that
+``core.execution.program.limit_verdicts`` applies); both must stay within the model's speed and
+acceleration. Before the timeline took the legs from the model's PTP times, the vacuum -> lift leg
+of this plan needed 1.85 x A2's acceleration and the return stopped at a tuck on its way home.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+from plyteam.core.motion.kinematics import kuka_of_rig
+from plyteam.core.motion.layout import load_layout
+from plyteam.core.motion.timeline import robot_waypoints
+from plyteam.core.motion.trajectory import Trajectory
+
+DATA = Path(__file__).parent / "data" / "kr210_cell"
+KEY_S = 0.1  # the export's key interval
+LEGS = {
+    ("park", "approach"),
+    ("approach", "grip"),
+    ("vacuum", "lift"),
+    ("over", "drop"),
+    ("release", "retreat"),
+    ("retreat", "home"),
+}
+
+
+def _plan(tmp_path: Path) -> Path:
+    axis = {"from_mm": 500.0, "to_mm": 500.0}
+    grip = {
+        "gripper": "R1.G1",
+        "uv_mm": [200.0, 150.0],
+        "angle_deg": 0.0,
+        "position_mm": [-1700.0, 0.0, 900.0],
+        "normal": [0.0, 0.0, 1.0],
+        "direction": [1.0, 0.0, 0.0],
+    }
+    drop = {
+        "gripper": "R1.G1",
+        "uv_mm": [200.0, 150.0],
+        "position_mm": [800.0, -435.015, 1700.549],
+        "normal": [0.0, -0.434966, 0.900447],
+        "direction": [1.0, 0.0, 0.0],
+        "bend_radius_mm": None,
+    }
+    common = {"ply": "K1", "option": 0, "robots": ["R1"], "grippers": ["R1.G1"]}
+    plan = {
+        "schema": "plyteam.plan/2",
+        "name": "kr210-one-ply",
+        "approach": "traditional",
+        "plybook": str(DATA / "plybook.json"),
+        "cell": str(DATA / "cell.json"),
+        "makespan_s": 23.251739,
+        "robots": ["R1", "R2"],
+        "plies": ["K1"],
+        "precedence": [],
+        "assignment": {"K1": 0},
+        "planner": {"engine": "none", "status": "baseline", "wall_s": 0.0},
+        "actions": [
+            {
+                **common,
+                "kind": "pick",
+                "start_s": 0.0,
+                "end_s": 4.743664,
+                "axis": {"R1": axis},
+                "grips": [grip],
+            },
+            {
+                **common,
+                "kind": "place",
+                "start_s": 4.743664,
+                "end_s": 17.294864,
+                "axis": {"R1": {"from_mm": 500.0, "to_mm": 2800.0}},
+                "drops": [drop],
+            },
+            {
+                **common,
+                "kind": "return",
+                "start_s": 17.294864,
+                "end_s": 23.251739,
+                "axis": {"R1": {"from_mm": 2800.0, "to_mm": 500.0}},
+            },
+        ],
+    }
+    path = tmp_path / "one.plan.json"
+    path.write_text(json.dumps(plan))
+    return path
+
+
+def test_every_ptp_leg_within_the_models_speeds_and_accelerations(tmp_path):
+    layout = load_layout(_plan(tmp_path), cloth=False)
+    robot = layout.robot("R1")
+    wps = robot_waypoints(layout, 1.0, KEY_S)["R1"]
+    traj = Trajectory.of(robot, wps, 1.0 / KEY_S, 1.0)
+    axes = np.column_stack([kuka_of_rig(traj.q), 1000.0 * traj.carriage])  # deg, mm
+    speed = np.array([j.speed_deg_s for j in robot.model.joints] + [robot.track.speed_mm_s])
+    accel = np.array([j.accel_deg_s2 for j in robot.model.joints] + [robot.track.accel_mm_s2])
+    checked = set()
+    for a, b in zip(wps, wps[1:], strict=False):
+        if (a.label, b.label) not in LEGS or b.t - a.t < 1e-9:
+            continue
+        keys = (traj.times >= a.t - 1e-6) & (traj.times <= b.t + 1e-6)
+        t, q = traj.times[keys], axes[keys]
+        assert len(t) >= 3, (a.label, b.label)
+        dt = np.diff(t)
+        v = np.diff(q, axis=0) / dt[:, None]
+        assert (np.abs(v) <= speed * (1 + 1e-9)).all(), (a.label, b.label, np.abs(v).max(axis=0) / speed)
+        vv = np.vstack([np.zeros(7), v, np.zeros(7)])  # from rest, to rest
+        window = np.minimum(np.concatenate([[np.inf], dt]), np.concatenate([dt, [np.inf]]))
+        need = np.abs(np.diff(vv, axis=0)) / window[:, None]
+        assert (need <= accel * (1 + 1e-9)).all(), (a.label, b.label, need.max(axis=0) / accel)
+        checked.add((a.label, b.label))
+    assert checked == LEGS  # every leg was found (and the return goes home without a tuck stop)
