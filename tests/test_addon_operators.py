@@ -243,6 +243,8 @@ def test_export_writes_the_plans_programs_beside_it_and_refuses_an_unsafe_plan(a
     doc = json.loads((data / "table_handshake.plan.json").read_text())
     for k in ("cell", "plybook"):
         doc[k] = str(data / doc[k])
+    # as if its motion check were clean (it is not: R2's self contact), so Export gets to the limits
+    doc["checks"]["motion"] = {"verified": True, "outcome": "clean", "collisions": 0}
     plan = tmp_path / "handshake.plan.json"
     plan.write_text(json.dumps(doc))
     addon.plan_path = str(plan)

@@ -214,3 +214,22 @@ def test_force_writes_the_warning_in_every_file(tmp_path):
     for f in files:
         assert "NOT FOR A REAL CELL" in "\n".join(f.read_text().splitlines()[:6]), f.name
     shutil.rmtree(out)
+
+
+@pytest.mark.slow
+def test_the_plans_recorded_motion_check_is_the_continuous_checks():
+    """The plan file's checks.motion says what the continuous check finds on the plan's own motion: clean
+    only with no collision and no self contact (the file once said clean by hand while R2's bar met its
+    A1 turret, scripts/table_handshake_plan.py re-makes it)."""
+    from plyteam.core.checks.clearance.check import check_plan
+
+    doc = json.loads(PLAN.read_text())
+    report = check_plan(PLAN)
+    motion = doc["checks"]["motion"]
+    found = report["collisions"] + report["self_contacts"]
+    assert motion["verified"] is (not found)
+    assert motion["outcome"] == ("unresolved" if found else "clean")
+    assert motion["collisions"] == len(report["collisions"])
+    for c in report["self_contacts"]:
+        assert f"{c['robot']} " in motion["reason"] and "self contact" in motion["reason"]
+        assert f"{c['time_s'][0]:.2f}-{c['time_s'][1]:.2f} s" in motion["reason"]

@@ -4,6 +4,7 @@ written files, the override, and the joint-limit verdicts. Programs built by han
 
 from __future__ import annotations
 
+import json
 import math
 import subprocess
 import sys
@@ -126,9 +127,17 @@ def test_joint_limits_name_robot_axis_and_time():
 
 @pytest.mark.slow
 def test_joint_limits_refuse_the_export(tmp_path):
+    # the plan as if its motion check were clean (it is not: R2's self contact, checks.motion), so that
+    # the export gets to the joint-limit verdicts
+    doc = json.loads(PLAN.read_text())
+    doc["checks"]["motion"] = {"verified": True, "outcome": "clean", "collisions": 0}
+    for k in ("cell", "plybook"):
+        doc[k] = str(PLAN.parent / doc[k])
+    plan = tmp_path / "clean.plan.json"
+    plan.write_text(json.dumps(doc))
     out = tmp_path / "out"
     r = subprocess.run(
-        [sys.executable, "-m", "plyteam.core", "export", str(PLAN), "--out", str(out)],
+        [sys.executable, "-m", "plyteam.core", "export", str(plan), "--out", str(out)],
         capture_output=True,
         text=True,
     )
