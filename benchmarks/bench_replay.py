@@ -25,7 +25,7 @@ Beside the commands' own figures, measured here from the written programs (``par
   team action no robot leaves a point before the other has reached it (the common carry).
 
 A step's output already in WORK/BOOK is reused (its time as first measured, from WORK/BOOK/times.json):
-run one book at a time. ``BENCH_WRITE_DOCS=1`` writes the section from every book found in WORK.
+run one book at a time. ``BENCH_WRITE_DOCS=1`` writes the section from every book found in WORK (and WORK/notes.md after it).
 """
 
 from __future__ import annotations
@@ -313,11 +313,21 @@ def measure(plan_path: Path, folder: Path) -> dict:
                             f"by {rb} starts at {start_b:.2f} s (plan {a['end_s']:.2f} <= {b['start_s']:.2f})"
                         )
     rendezvous = late = 0
+    drift = 0.0
+    points = {rid: {round(x, 3) for x, _ in c[0]} for rid, c in clock.items()}  # each program point
     for a in acts:
         if len(a["robots"]) < 2:
             continue
         lo, hi = snap(a["start_s"]), snap(a["end_s"])
         for p in np.arange(lo, hi + key / 2, key):
+            # between two points a team's robots are not synchronised (docs/execution.md): how far apart
+            at = [
+                float(np.interp(p, [x for s in clock[r][0] for x in s], [x for s in clock[r][1] for x in s]))
+                for r in a["robots"]
+            ]
+            drift = max(drift, max(at) - min(at))
+            if not all(round(p, 3) in points[r] for r in a["robots"]):
+                continue  # the rendezvous is at the points both programs have
             arrive = max(reaches(*clock[r], p) for r in a["robots"])
             depart = min(leaves(*clock[r], p) for r in a["robots"])
             rendezvous += 1
@@ -340,6 +350,7 @@ def measure(plan_path: Path, folder: Path) -> dict:
         "broken": broken,
         "team_points": rendezvous,
         "team_points_broken": late,
+        "team_drift_s": drift,
         "first_broken": first_broken,
         "dependencies": len(pairs),
         "makespan_s": replay.makespan(runs),
@@ -365,7 +376,8 @@ def section(results: list[dict], load: float) -> str:
             f"| {pl['motion']} / {s1.get('verdict', s1.get('error'))} | {s1.get('collisions', '-')} "
             f"| {s1.get('self_contacts', '-')} | {clear(s1):.1f} | {s5.get('makespan_s', float('nan')):.2f} "
             f"| {s5.get('collisions', '-')} ({s5.get('self_contacts', '-')} self) | {clear(s5):.1f} "
-            f"| {o['broken']} of {o['pairs_checked']}; team {o['team_points_broken']} of {o['team_points']} |"
+            f"| {o['broken']} of {o['pairs_checked']}; team points {o['team_points_broken']} of {o['team_points']} "
+            f"(drift between points up to {o.get('team_drift_s', float('nan')):.2f} s) |"
         )
     notes = []
     for r in results:
@@ -387,7 +399,8 @@ def section(results: list[dict], load: float) -> str:
         "the plan's (count in brackets), max over A1..A6. Orderings at R1 50 %, measured from the replayed "
         "segments: for every two actions of different robots that follow one another in the plan "
         "(dependencies, table turns, workspace pairs), the first's end before the second's start; and at "
-        "every 0.1 s point of a team action, no robot leaving before both arrived.\n\n"
+        "every point both programs of a team action have, no robot leaving before both arrived (between "
+        "points the two drift apart: docs/execution.md; the largest drift in brackets).\n\n"
         "| book | plan makespan s | replay 100 % s | joints max dev deg | verdict plan / replay | collisions "
         "| self contacts | min R1-R2 clearance mm (100 %) | R1 50 %: makespan s | collisions | min clearance mm "
         "| orderings broken |\n|---|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---|\n"
@@ -412,14 +425,17 @@ def main(argv: list[str]) -> None:
     for arg in books:
         name, _, extra = arg.partition("=")
         res = run_book(name, work, [a for a in extra.split(",") if a])
-        res["load"] = load
+        before = work / name / "result.json"  # a re-run reuses the steps: keep the load they ran at
+        res["load"] = max(load, json.loads(before.read_text())["load"]) if before.exists() else load
         (work / name / "result.json").write_text(json.dumps(res, indent=1, default=str))
         print(json.dumps({k: res[k] for k in ("sims", "joints", "orderings")}, indent=1, default=str))
     if os.environ.get("BENCH_WRITE_DOCS"):
         found = [json.loads(f.read_text()) for f in sorted(work.glob("*/result.json"))]
         order = {"semicylinder": 0, "dome": 1, "g80": 2}
         found.sort(key=lambda r: order.get(r["book"], 9))
-        update_section("replay", section(found, max(r["load"] for r in found)))
+        notes = work / "notes.md"  # what the figures mean, written by hand after a run
+        extra = "\n" + notes.read_text() if notes.exists() else ""
+        update_section("replay", section(found, max(r["load"] for r in found)) + extra)
 
 
 if __name__ == "__main__":
