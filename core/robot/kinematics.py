@@ -375,10 +375,16 @@ def select(
 ) -> Solution | None:
     """:func:`solve`'s choice among ``items`` (:func:`_raw`'s, or :meth:`RawMany.items`'): the candidate
     within the ranges nearest ``prev``, only in configuration ``want`` if given (``keep_config``); None if
-    none, with why in ``misses`` (if given)."""
+    none, with why in ``misses`` (if given).
+
+    Called once a key: the arithmetic of :func:`_limited`, :func:`_nearest_turn` and :func:`travel_s` on
+    Python floats (the same operations in the same order, so the same bits; the cost's sum of squares
+    left to right, as ``np.sum`` adds six values), not on numpy arrays of six."""
     if misses is None:
         misses = []
-    best: tuple[float, float, Solution] | None = None
+    bounds = _bounds(model)
+    pv = prev.tolist() if isinstance(prev, np.ndarray) else [float(x) for x in prev]
+    best: tuple[float, float, list[float], Config] | None = None
     for item in items:
         if isinstance(item, _Miss):
             if want is None or item.config in (want, Config(want.shoulder, want.elbow, Wrist.NOFLIP)):
@@ -387,27 +393,79 @@ def select(
         config, q = item
         if want is not None and config != want:
             continue
-        lim = _limited(model, config, q)
+        lim = _limited_floats(model, bounds, config, q.tolist() if isinstance(q, np.ndarray) else list(q))
         if isinstance(lim, _Miss):
             misses.append(lim)
             continue
-        for cand in lim:
-            v = cand.copy()
+        for v in lim:
             for k in (0, 3, 5):
-                t = _nearest_turn(model, k, float(v[k]), float(prev[k]))
+                t = _nearest_turn_float(bounds[k], v[k], pv[k])
                 if t is not None:
                     v[k] = t
             if want is not None:
-                long_way = [k for k in (3, 5) if abs(v[k] - prev[k]) > 180.0 + _TOL_DEG]
+                long_way = [k for k in (3, 5) if abs(v[k] - pv[k]) > 180.0 + _TOL_DEG]
                 if long_way:  # this configuration only by unwinding the long way round: its range ran out
                     k = long_way[0]
-                    other = float(v[k]) + (360.0 if v[k] < prev[k] else -360.0)
+                    other = float(v[k]) + (360.0 if v[k] < pv[k] else -360.0)
                     misses.append(_Miss(config, JOINTS[k], other, _limit_towards(model, k, other), "deg"))
                     continue
-            cost = (travel_s(model, prev, v), float(np.sum((v - prev) ** 2)))
-            if best is None or cost < best[:2]:
-                best = (*cost, Solution(v, config))
-    return None if best is None else best[2]
+            d = [a - b for a, b in zip(v, pv, strict=True)]
+            t = max(abs(x) / b[4] for x, b in zip(d, bounds, strict=True))
+            sq = d[0] * d[0]
+            for x in d[1:]:
+                sq += x * x
+            if best is None or (t, sq) < best[:2]:
+                best = (t, sq, v, config)
+    return None if best is None else Solution(np.array(best[2]), best[3])
+
+
+_BOUNDS: dict[int, tuple[ArmModel, tuple[tuple[float, float, float, float, float], ...]]] = {}
+
+
+def _bounds(model: ArmModel) -> tuple[tuple[float, float, float, float, float], ...]:
+    """Per joint (min - tol, max + tol, min, max, speed): :meth:`Joint.holds`' bounds at ``_TOL_DEG``."""
+    got = _BOUNDS.get(id(model))
+    if got is None or got[0] is not model:
+        b = tuple(
+            (j.min_deg - _TOL_DEG, j.max_deg + _TOL_DEG, j.min_deg, j.max_deg, float(j.speed_deg_s))
+            for j in model.joints
+        )
+        got = _BOUNDS[id(model)] = (model, b)
+    return got[1]
+
+
+def _limited_floats(model: ArmModel, bounds, config: Config, q: list[float]) -> list[list[float]] | _Miss:
+    """:func:`_limited` on floats (lists, not arrays; the same values)."""
+    first: list[float] = []
+    rest: list[float] = []
+    for k in range(6):
+        lo_t, hi_t, lo, hi = bounds[k][:4]
+        base = (q[k] + 180.0) % 360.0 - 180.0
+        inside = [
+            r for r in (base + -720.0, base + -360.0, base, base + 360.0, base + 720.0) if lo_t <= r <= hi_t
+        ]
+        if not inside:
+            r = _in_range(model, k, q[k])
+            assert isinstance(r, _Miss)
+            return _Miss(config, r.joint, r.value, r.limit, r.unit)
+        if k == 0:
+            first = [min(max(r, lo), hi) for r in sorted(inside, key=abs)]
+        else:
+            r = min(inside, key=abs)
+            rest.append(min(max(r, lo), hi))
+    return [[a1, *rest] for a1 in first]
+
+
+def _nearest_turn_float(
+    bound: tuple[float, float, float, float, float], value: float, ref: float
+) -> float | None:
+    """:func:`_nearest_turn` on floats."""
+    lo_t, hi_t = bound[0], bound[1]
+    n0 = round((ref - value) / 360.0)
+    inside = [c for c in (value + n * 360.0 for n in range(n0 - 2, n0 + 3)) if lo_t <= c <= hi_t]
+    if not inside:
+        return None
+    return min(inside, key=lambda c: abs(c - ref))
 
 
 def refusal(
