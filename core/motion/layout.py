@@ -33,6 +33,20 @@ def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
+def norm(v: np.ndarray) -> float:
+    """``np.linalg.norm`` of a vector: what it computes (``sqrt(v.dot(v))``, so the same bits) without its
+    argument handling, which costs several µs a call: the motion takes several per key."""
+    return math.sqrt(float(v.dot(v)))
+
+
+def eye4() -> np.ndarray:
+    """A fresh ``np.eye(4)`` (a copy of one, cheaper than building it)."""
+    return _EYE4.copy()
+
+
+_EYE4 = np.eye(4)
+
+
 @dataclass(frozen=True)
 class GripperLayout:
     id: str  # "R1.G1"

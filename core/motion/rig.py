@@ -11,6 +11,7 @@ linear blend of their quaternions, as Blender evaluates them.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -19,7 +20,7 @@ import numpy as np
 from ..analysis import arm, arm_model
 from ..robot import ptp
 from .kinematics import ArmGeometry, fk_many, ik_model, ik_run
-from .layout import RobotLayout, cross3
+from .layout import RobotLayout, cross3, eye4, norm
 from .timeline import Waypoint, _blend
 
 STACK_M = arm.STACK_MM / 1000  # flange above the contact faces of the grippers (core.analysis.arm)
@@ -33,9 +34,25 @@ HOME[:3, 3] /= 1000.0
 
 def slot_matrix(index: int, count: int, raised: bool = False) -> np.ndarray:
     """Gripper contact frame in the flange frame (flange X = approach): length along flange Z."""
+    return _slot(index, count, raised).copy()
+
+
+@functools.cache
+def _slot(index: int, count: int, raised: bool) -> np.ndarray:
     m = np.eye(4)
     m[:3, 0], m[:3, 1], m[:3, 2] = (0, 0, 1), (0, 1, 0), (-1, 0, 0)
     m[:3, 3] = (STACK_M - (IDLE_RAISE_M if raised else 0.0), arm.slot_offset_mm(index, count) / 1000, 0.0)
+    m.flags.writeable = False
+    return m
+
+
+@functools.cache
+def _flange_of_slot(index: int, count: int, turned: bool) -> np.ndarray:
+    """``inv(slot)`` of a used gripper's slot (turned half a turn or not): the same LAPACK inverse of the
+    same matrix each time, so computed once."""
+    slot = _slot(index, count, False) @ _TURN if turned else _slot(index, count, False)
+    m = np.linalg.inv(slot)
+    m.flags.writeable = False
     return m
 
 
@@ -173,21 +190,19 @@ def flange_and_grippers(
         return base @ HOME, local
     if len(used) == 1:
         g = used[0]
-        slot = slot_matrix(ids.index(g), n)
-        if turned:
-            slot = slot @ _TURN
-        local[g] = slot
-        return wp.contacts[g] @ np.linalg.inv(slot), local
+        i = ids.index(g)
+        local[g] = slot_matrix(i, n) @ _TURN if turned else slot_matrix(i, n)
+        return wp.contacts[g] @ _flange_of_slot(i, n, turned), local
     if wp.passive and len(used) == 2:
         return _carrying_bar(wp, used, local)
     pts = np.array([wp.contacts[g][:3, 3] for g in used])
     nrm = np.mean([wp.contacts[g][:3, 2] for g in used], axis=0)
-    nrm /= np.linalg.norm(nrm)
+    nrm /= norm(nrm)
     a = -nrm
     b = pts[-1] - pts[0]
     b -= a * float(b @ a)
-    b /= np.linalg.norm(b)
-    f = np.eye(4)
+    b /= norm(b)
+    f = eye4()
     f[:3, 0], f[:3, 1], f[:3, 2] = a, b, cross3(a, b)
     f[:3, 3] = pts.mean(axis=0) + STACK_M * nrm
     inv = np.linalg.inv(f)
@@ -339,6 +354,7 @@ def rig_poses(robot: RobotLayout, geom: ArmGeometry, keyed: list[tuple[int, Wayp
     if not keyed:
         return []
     bases = robot.base_matrices(np.array([wp.carriage_m for wp in waypoints]))
+    to_base = np.linalg.inv(bases)  # each base's inverse, as np.linalg.inv(base) one at a time
     staged = []
     for i, (_frame, wp) in enumerate(keyed):
         base = bases[i]
@@ -353,7 +369,7 @@ def rig_poses(robot: RobotLayout, geom: ArmGeometry, keyed: list[tuple[int, Wayp
         # mid-carry (the same pads held since a carry waypoint, the bar not turning) the arm is moving and
         # cannot change configuration: a pose it reaches only in another one stays off, the error says so
         hold = i > 0 and _mid_carry(keyed[i - 1][1], wp) and turns.get(i - 1, False) == turned
-        staged.append((local, flange, np.linalg.inv(base) @ flange, hold))
+        staged.append((local, flange, to_base[i] @ flange, hold))
     # every key's IK from the previous key's joints, all configurations of all keys in one numpy pass
     targets = np.array([t for _, _, t, _ in staged])
     qs = ik_run(geom, targets, q_prev, [h for *_, h in staged])
@@ -391,7 +407,7 @@ def quaternion(m: np.ndarray) -> np.ndarray:
         s = 2.0 * np.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1])
         q = [(r[1, 0] - r[0, 1]) / s, (r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, 0.25 * s]
     q = np.array(q)
-    return q / np.linalg.norm(q)
+    return q / norm(q)
 
 
 def rotation_of(q: np.ndarray) -> np.ndarray:

@@ -37,7 +37,7 @@ from ..base.errors import InputError
 from ..model.kinds import ActionKind
 from ..model.plan import Plan, PlanAction
 from . import carry, reach
-from .layout import Layout, RobotLayout, contact_frame, cross3
+from .layout import Layout, RobotLayout, contact_frame, cross3, eye4, norm
 
 # the poses the durations of a real arm are timed between (core.analysis.arm_model): one source
 HOVER_M = arm_model.HOVER_MM / 1000  # approach / hover distance above a contact along its normal
@@ -142,11 +142,11 @@ def action_phases(layout: Layout) -> dict[str, Phases]:
 def _blend(a: np.ndarray, b: np.ndarray, u: float) -> np.ndarray:
     """Frame between ``a`` and ``b``: position linear, normal and length direction blended, re-orthonormalised."""
     n = (1 - u) * a[:3, 2] + u * b[:3, 2]
-    n /= np.linalg.norm(n)
+    n /= norm(n)
     x = (1 - u) * a[:3, 0] + u * b[:3, 0]
     x -= n * float(x @ n)
-    x /= np.linalg.norm(x)
-    m = np.eye(4)
+    x /= norm(x)
+    m = eye4()
     m[:3, 0], m[:3, 1], m[:3, 2] = x, cross3(n, x), n
     m[:3, 3] = (1 - u) * a[:3, 3] + u * b[:3, 3]
     return m
