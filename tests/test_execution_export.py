@@ -57,11 +57,12 @@ def test_r2_waits_for_r1_to_clear_the_table_before_its_first_motion(exported):
     before = [i for i in waits if i < first_move]
     assert before
     # R2's parked dwell is cut where R1 reaches a point (the PTP-timed rig keys R2 on every frame), each
-    # cut a wait for R1's progress so far: the counters rise, and the last one before R2 moves is R1's point 5
-    # (approach, grip, vacuum, lift, clear: R1 has lifted its ply off the table)
+    # cut a wait for R1's progress so far: the counters rise, and the last one before R2 moves is R1's point 6
+    # (approach 1.8 s, grip 2.5, vacuum 4.0, lift 4.8, clear 6.2: R1 has lifted its ply off the table; and
+    # the transport point at 6.7 s, the frame R2's park ends on, reached as R2 sets off)
     counters = [int(lines[i].rsplit(">=", 1)[1]) for i in before]
-    assert counters == sorted(counters) and counters[-1] == 5, counters
-    assert lines[before[-1]] == "WAIT FOR PEER_R1 >= 5"
+    assert counters == sorted(counters) and counters[-1] == 6, counters
+    assert lines[before[-1]] == "WAIT FOR PEER_R1 >= 6"
     # no motion of R2 between its start and that wait: only its parked dwell
     assert not any(s.startswith("SPTP XP") for s in lines[: before[-1]])
 

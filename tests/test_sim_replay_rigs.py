@@ -2,7 +2,8 @@
 keyed from the replayed programs, the plies grip and release at the programs' gripper outputs.
 
 The plan (tests/data/kr210_cell/table_handshake.plan.json): K1 by R1, K4 by R2, which may only leave its
-park once R1 has published its point 5 (clear of the shared table). The expected joints and times are
+park once R1 has published its point 6 (5 is its clear point, off the shared table; 6 the next, at the
+frame R2's park ends on). The expected joints and times are
 worked out here from the files read back (``core.execution.parse``) by walking each program's steps:
 a move is linear in joint space over its seconds / override, a dwell holds for its seconds, and a robot
 that has not yet met a handshake wait has never been held up by one.
@@ -152,13 +153,14 @@ def test_r1_at_half_speed_delays_r2_until_its_clear_point_and_the_plies_follow_t
     # R1's moves take twice their seconds (its vacuum dwell does not): by hand, to its clear point
     _, _, published, outputs, _ = walk(progs["R1"], 0.5)
     _, _, full_published, _, _ = walk(progs["R1"], 1.0)
-    # R2 parks through waits for R1's points 1..5 (each after a dwell) and then a 0.5 s dwell: its first
-    # move comes after R1's clear point (5) plus that dwell
+    # R2 parks through waits for R1's points 1..6 (each after a dwell) and then a 0.5 s dwell: its first
+    # move comes after R1's point 6 (its clear point 5, then the transport point at 6.7 s, the frame R2's
+    # park ends on) plus that dwell
     steps = progs["R2"].steps
     first_move = next(i for i, s in enumerate(steps) if isinstance(s, Move))
     last_wait = max(i for i in range(first_move) if isinstance(steps[i], WaitPeer))
     wait = steps[last_wait]
-    assert wait.peer == "R1" and wait.count == 5
+    assert wait.peer == "R1" and wait.count == 6
     after = sum(s.seconds for s in steps[last_wait:first_move] if isinstance(s, Dwell))
     cleared = published[wait.count] + after
     assert published[wait.count] > full_published[wait.count] + 4.0  # 11.2 s against 6.7 s
