@@ -96,7 +96,9 @@ def export(
     key_s = program.KEY_S
     wps = robot_waypoints(layout, SimOptions().settle_s, key_s)
     trajs = {r.id: Trajectory.of(r, wps[r.id], 1.0 / key_s, 1.0) for r in layout.robots}
-    progs = program.build({r.id: r for r in cell.robots}, trajs, wps, where, warning, key_s)
+    progs = program.build(
+        {r.id: r for r in cell.robots}, trajs, wps, where, warning, key_s, program.team_spans(plan)
+    )
     verdicts = [v for p in progs.values() for v in program.limit_verdicts(p)]
     if verdicts:
         first = min(verdicts, key=lambda v: v.t)

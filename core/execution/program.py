@@ -12,9 +12,12 @@ the program's *progress points*: after each the robot publishes how many it has 
 
 Handshakes (:func:`handshake_counts`): before a move that starts at plan time t a robot waits until every
 other robot has reached all its progress points the plan had reached by t. So two motions run at the
-same time only where their plan intervals overlap, whatever the speed override: the team's common
-carry (both robots' waypoints share their times: a rendezvous at every one), the shared table and every
-phase pair the plan keeps apart (they never overlap in the plan) keep the plan's order.
+same time only where their plan intervals overlap, whatever the speed override: the shared table and
+every phase pair the plan keeps apart (they never overlap in the plan) keep the plan's order. Inside a
+team action (:class:`TeamSpan`) every point of each robot is a progress point (:func:`team_keys`), so a
+robot's move to a common point waits until its partner has reached the previous one: the two advance in
+lock-step, at most one point apart, however different their overrides (a team action of N points adds N
+to the robot's count: ``progress_out`` needs ceil(log2(n + 1)) signals for n progress points in all).
 
 Joint limits (:func:`limit_verdicts`): a segment whose axis speed, or a point whose velocity change,
 is beyond the model's limits cannot be run at the plan's timing; that is the plan's fault and the export
@@ -196,6 +199,50 @@ def progress_keys(traj: Trajectory, wps: list[Waypoint], key_s: float) -> list[t
     return sorted(out.items())
 
 
+# ---------------------------------------------------------------------------------------- teams
+
+
+@dataclass(frozen=True)
+class TeamSpan:
+    """A team action of the plan: ``robots`` hold one ply from ``start_s`` to ``end_s`` (plan seconds)."""
+
+    start_s: float
+    end_s: float
+    robots: frozenset[str]
+
+
+def team_spans(plan: Plan) -> tuple[TeamSpan, ...]:
+    """The plan's actions of more than one robot (a team's pick, place or return)."""
+    return tuple(
+        TeamSpan(float(a.start_s), float(a.end_s), frozenset(a.robots))
+        for a in plan.actions
+        if len(a.robots) > 1
+    )
+
+
+def team_keys(times, moving: np.ndarray, robot: str, teams, key_s: float) -> set[int]:
+    """The keys of ``robot`` inside its team actions (within half a key of the action's ends, as a
+    waypoint is keyed) that become progress points: every key moved into, and the last key of a
+    standstill (a dwell stays one ``WAIT SEC``: the partner need not wait on a robot standing still)."""
+    ts = np.asarray(times, float)
+    out: set[int] = set()
+    for span in teams:
+        if robot not in span.robots:
+            continue
+        inside = np.nonzero((ts >= span.start_s - key_s / 2) & (ts <= span.end_s + key_s / 2 + 1e-9))[0]
+        for k in inside.tolist():
+            if k == 0:
+                continue
+            if moving[k - 1] or k == len(ts) - 1 or moving[k]:
+                out.add(k)
+    return out
+
+
+def bits_for(count: int) -> int:
+    """Signals of a binary counter that counts to ``count``."""
+    return max(1, int(count).bit_length())
+
+
 # ---------------------------------------------------------------------------------------- program
 
 
@@ -218,9 +265,20 @@ def build(
     where: str,
     warning: str | None = None,
     key_s: float = KEY_S,
+    teams: tuple[TeamSpan, ...] = (),
 ) -> dict[str, Program]:
-    """Every robot's :class:`Program` from its trajectory (``robots``: the cell's robots by id)."""
-    progress = {rid: progress_keys(trajs[rid], waypoints[rid], key_s) for rid in trajs}
+    """Every robot's :class:`Program` from its trajectory (``robots``: the cell's robots by id; ``teams``:
+    the plan's team actions, :func:`team_spans`)."""
+    axes_all = {rid: axes_of(traj) for rid, traj in trajs.items()}
+    moving_all = {
+        rid: np.abs(np.diff(a, axis=0)).max(axis=1, initial=0.0) >= 1e-6 for rid, a in axes_all.items()
+    }
+    progress, on_team = {}, {}
+    for rid, traj in trajs.items():
+        at_wps = dict(progress_keys(traj, waypoints[rid], key_s))
+        team = team_keys(traj.times, moving_all[rid], rid, teams, key_s) - set(at_wps)
+        on_team[rid] = len(team)
+        progress[rid] = sorted({**at_wps, **dict.fromkeys(team, [])}.items())
     times = {rid: [float(trajs[rid].times[k]) for k, _ in pk] for rid, pk in progress.items()}
     out = {}
     for rid, traj in trajs.items():
@@ -232,13 +290,15 @@ def build(
         if robot.io is None:
             raise InputError(f"{where}: robot {rid} has no io map in the cell (docs/cell.md, I/O map)")
         n = len(progress[rid]) - 1
-        if n > robot.io.progress_out.max_count:
+        out_range = robot.io.progress_out
+        if n > out_range.max_count:
             raise InputError(
-                f"{where}: robot {rid} has {n} progress points but its progress_out counts to "
-                f"{robot.io.progress_out.max_count}: give it more signals"
+                f"{where}: robot {rid} has {n} progress points ({on_team[rid]} of them inside team "
+                f"actions, one a point) but its progress_out $OUT[{out_range.first}]..$OUT[{out_range.last}] "
+                f"({out_range.bits} signals) counts to {out_range.max_count}: it needs {bits_for(n)} signals"
             )
-        axes = axes_of(traj)
-        moving = np.abs(np.diff(axes, axis=0)).max(axis=1, initial=0.0) >= 1e-6
+        axes = axes_all[rid]
+        moving = moving_all[rid]
         rows = axes.tolist()
         count_at = {k: c for c, (k, _) in enumerate(progress[rid])}
         wps_at = dict(progress[rid])
