@@ -68,6 +68,7 @@ def cell_for_export(src: Path, dst: Path) -> None:
     ids = [r["id"] for r in cell["robots"]]
     for r in cell["robots"]:
         r["model"] = MODEL
+        r.pop("reach_mm", None)  # a model robot's reach is its model's (a contradicting one is refused)
         r["io"] = {
             "grippers": {g["id"]: k + 1 for k, g in enumerate(r["grippers"])},
             "progress_out": [101, 116],
