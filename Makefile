@@ -30,13 +30,13 @@ test: setup
 	$(PY) -m pytest -q -n $(WORKERS) --dist loadgroup --durations=25
 
 # The fast lane: the pure core and the quick checks, no Blender (marker bpy) and nothing marked slow
-# (about 4 s or more each); at most 3 minutes. `make test` stays the whole suite (CI runs it).
+# (about 4 s or more each), on one worker per core; at most 3 minutes. `make test` stays the whole suite (CI runs it).
 FAST := not slow and not bpy
 test-fast: setup
 	@mkdir -p $(BLENDER_USER_RESOURCES)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
-	$(PY) -m pytest -q -m "$(FAST)"
+	$(PY) -m pytest -q -n $(WORKERS) --dist loadgroup -m "$(FAST)"
 
 # The Blender-facing tests (marker bpy) on the LTS lane; the pure core is lane-independent. Tests marked
 # `minutes` (the job-split vs monolithic bake comparison of tests/test_sim_jobs.py: 177 s at a load of 4-7

@@ -129,6 +129,7 @@ def test_a_team_carry_spans_both_robots_and_grows_by_their_relative_drift():
     assert 0.1 - 1e-9 <= drift <= 0.1 + 0.0025 + 1e-9
 
 
+@pytest.mark.slow
 def test_the_check_adds_the_carried_plies_pairs_only_when_asked():
     """On the KR 210 handshake plan (K1 carried by R1, K4 by R2): with ``carried_plies`` each carried ply
     is paired with the other robot, the tool and the table, over a span inside its own carry (after its

@@ -113,6 +113,7 @@ def test_the_default_plan_runs_the_motion_check(tmp_path):
     json.dumps(doc)
 
 
+@pytest.mark.slow
 def test_the_continuous_motion_check_verifies_without_bpy(tmp_path):
     """``--motion-check continuous`` runs core.checks.clearance in the planning process: a machine
     without Blender's module still gets a verified plan, and the plan names the check that ran."""
@@ -124,6 +125,7 @@ def test_the_continuous_motion_check_verifies_without_bpy(tmp_path):
     assert "NOT VERIFIED" not in console
 
 
+@pytest.mark.slow
 def test_the_default_plan_runs_the_continuous_check_without_bpy(tmp_path):
     """The default motion check is the continuous one: a plan made without Blender's module is verified,
     and names the check that ran."""

@@ -56,6 +56,7 @@ def test_every_ply_draped_and_placeable(run):
     assert ["S1", "S2"] in analysis["dependencies"] and ["D2", "S2"] in analysis["dependencies"]
 
 
+@pytest.mark.slow
 def test_plan_places_every_ply_once_in_stacking_order(run):
     analysis, plan = run
     place = {a["ply"]: a for a in plan["actions"] if a["kind"] == "place"}
