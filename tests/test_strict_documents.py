@@ -200,3 +200,14 @@ def test_gripper_id_used_on_two_robots_is_refused(tmp_path):
     path = _cell_with(tmp_path, lambda c: c["robots"][1]["grippers"][0].update(id="R1.G1"))
     with pytest.raises(InputError, match=r"gripper id 'R1.G1' is on robot R1 and on robot R2"):
         load_cell(path)
+
+
+@pytest.mark.parametrize("cls", [[0.0, 0.0, 0.0], {"x": 1}, 3, None])
+def test_a_material_class_that_is_no_name_is_refused_in_one_line(tmp_path, cls):
+    """bench_fuzz found a list or an object as a material's ``class`` raising TypeError (unhashable) where
+    the class was looked up: it is refused as any unknown class is, naming the material."""
+    ply = rect_ply("A", 1, 500, -200, 700, 300)
+    ply["material"] = {**PREPREG, "class": cls}
+    path = write_book(tmp_path / "b", [ply])
+    with pytest.raises(InputError, match=r"material .*: 'class' must be one of"):
+        load_plybook(path)

@@ -296,7 +296,9 @@ def _material(md: Any, materials: dict[str, Any], where: str) -> Material:
     from ..drape.net import LOCKING_ANGLE_DEG
 
     cls = md.get("class", "woven")
-    if cls not in LOCKING_ANGLE_DEG:
+    if (
+        not isinstance(cls, str) or cls not in LOCKING_ANGLE_DEG
+    ):  # a list or object is no class (nor hashable)
         raise InputError(
             f"{where}: material {name}: 'class' must be one of {', '.join(LOCKING_ANGLE_DEG)}, "
             f"not {validation._show(cls)}"
