@@ -297,7 +297,8 @@ def check_trajectories(
 
 
 def _carried_sides(layout: Layout, bodies: dict[str, RobotBodies], spf: float, settle_s: float):
-    """(name, carrier robot, other, envelope side, other side, t0, t1) of every carried-ply pair: each
+    """(name, carrier robot, other, what the other is as a collision's part (a robot id, tool, table: an
+    envelope's carrier), envelope side, other side, span) of every carried-ply pair: each
     envelope against every robot that does not carry it (all its boxes) and the table over the carry
     (lift .. over: its own pick is over, its descent not begun), the tool until the approach to its own
     drop begins, and against the envelope of a ply
@@ -313,11 +314,11 @@ def _carried_sides(layout: Layout, bodies: dict[str, RobotBodies], spf: float, s
         for r in sorted(bodies):
             if r not in c.robots:
                 b = bodies[r]
-                out.append((c.name, c.robots[0], r, e, sweep.Moving(b, np.arange(len(b.names))), c))
+                out.append((c.name, c.robots[0], r, r, e, sweep.Moving(b, np.arange(len(b.names))), c))
         if c.approach_s > c.start_s:
             near = Carry(c.ply, c.robots, c.holders, c.grip_s, c.start_s, c.approach_s)
-            out.append((c.name, c.robots[0], "tool", e, tool, near))
-        out.append((c.name, c.robots[0], "table", e, table, c))
+            out.append((c.name, c.robots[0], "tool", "tool", e, tool, near))
+        out.append((c.name, c.robots[0], "table", "table", e, table, c))
     for i, e in enumerate(envs):
         for f in envs[i + 1 :]:
             if set(e.carry.robots) & set(f.carry.robots):
@@ -325,7 +326,7 @@ def _carried_sides(layout: Layout, bodies: dict[str, RobotBodies], spf: float, s
             t0, t1 = max(e.carry.start_s, f.carry.start_s), min(e.carry.end_s, f.carry.end_s)
             if t1 > t0:
                 span = Carry(e.carry.ply, e.carry.robots, e.carry.holders, e.carry.grip_s, t0, t1)
-                out.append((e.carry.name, e.carry.robots[0], f.carry.name, e, f, span))
+                out.append((e.carry.name, e.carry.robots[0], f.carry.name, f.carry.robots[0], e, f, span))
     return out
 
 
@@ -336,7 +337,7 @@ def carried_pairs(
     collision between the carrier and what it met (the robots' ids, as the verify loop maps them), with
     the ply named."""
     clearance, collisions, evaluations = [], [], 0
-    for name, carrier, other, env, side, span in _carried_sides(layout, bodies, spf, settle_s):
+    for name, carrier, other, hit, env, side, span in _carried_sides(layout, bodies, spf, settle_s):
         res = sweep.sweep(env, side, span.start_s, span.end_s, threshold_m)
         evaluations += res.evaluations
         clearance.append(
@@ -352,7 +353,6 @@ def carried_pairs(
                 "evaluations": res.evaluations,
             }
         )
-        hit = other if other in ("tool", "table") or other in bodies else other.split("@", 1)[1].split("+")[0]
         for t0, t1, parts in res.contacts:
             collisions.append(
                 {
