@@ -13,6 +13,8 @@ import hashlib
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..base.errors import InputError
+
 
 def orient_outward(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Consistently wound copy whose normals point to the working side of the mould.
@@ -32,6 +34,23 @@ def orient_outward(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray,
     return np.asarray(m.vertices, float), np.asarray(m.faces, int)
 
 
+#: the most triangles a refined tool may have (about 0.5 GB of arrays and proximity structures): a mesh
+#: of a few very long triangles would otherwise split 4**10 times each and exhaust the memory
+MAX_REFINED_FACES = 4_000_000
+
+
+def refined_faces(vertices: np.ndarray, faces: np.ndarray, edge_mm: float) -> int:
+    """An upper bound of the triangles ``trimesh.remesh.subdivide_to_size(..., max_edge=edge_mm,
+    max_iter=10)`` makes: a split halves every edge of a face into four, so a face whose longest edge is L
+    needs at most ceil(log2(L / edge_mm)) splits (at most 10) and becomes at most 4 ** that many."""
+    tri = np.asarray(vertices, float)[np.asarray(faces, int)]
+    longest = np.max(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2), axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        splits = np.ceil(np.log2(np.maximum(longest, 1e-300) / edge_mm))
+    splits = np.clip(np.nan_to_num(splits, nan=10.0, posinf=10.0), 0, 10).astype(int)
+    return int(np.sum(4.0**splits))
+
+
 class TriSurface:
     def __init__(self, vertices: np.ndarray, faces: np.ndarray, edge_mm: float | None = None) -> None:
         self._given = (np.asarray(vertices, float), np.asarray(faces, int))  # before refining: its open
@@ -39,6 +58,12 @@ class TriSurface:
         if edge_mm is not None:
             import trimesh
 
+            refined = refined_faces(self._given[0], self._given[1], edge_mm)
+            if refined > MAX_REFINED_FACES:
+                raise InputError(
+                    f"the tool's mesh would refine to about {refined:,} triangles of {edge_mm:g} mm (at most "
+                    f"{MAX_REFINED_FACES:,}): its triangles are too long for its size; mesh it finer"
+                )
             vertices, faces = trimesh.remesh.subdivide_to_size(vertices, faces, max_edge=edge_mm, max_iter=10)
         self.vertices = np.asarray(vertices, float)
         self.faces = np.asarray(faces, int)
