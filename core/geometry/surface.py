@@ -173,6 +173,7 @@ def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
 #: plybook load of the sample refines the same mould, about 0.4 s each); a few moulds at a time
 _OUTWARD: dict[tuple[bytes, float], TriSurface] = {}
 _OUTWARD_MAX = 4
+_OUTWARD_MAX_FACES = 500_000  # the sample's mould refines to about 160 000
 
 
 def outward_surface(vertices: np.ndarray, faces: np.ndarray, edge_mm: float) -> TriSurface:
@@ -191,6 +192,8 @@ def outward_surface(vertices: np.ndarray, faces: np.ndarray, edge_mm: float) -> 
             getattr(surface, name).setflags(write=False)
         for a in surface._given:
             a.setflags(write=False)
+        if len(surface.faces) > _OUTWARD_MAX_FACES:
+            return surface  # a large mould is not kept: four of them would hold gigabytes
         if len(_OUTWARD) >= _OUTWARD_MAX:
             _OUTWARD.pop(next(iter(_OUTWARD)))
         _OUTWARD[key] = surface
