@@ -166,6 +166,9 @@ class Motion:
     #: each PTP's time between consecutive :data:`POSES` (seven legs): the rig's timeline plays every
     #: leg in the time the planner allowed for it (``core.motion.timeline.model_phases``)
     legs: tuple[float, ...] = ()
+    #: a real arm's Cartesian carry from the lift to the hover, per rest-to-rest piece (s), where the
+    #: transport leg is timed as the rig plays it (``core.motion.timeline.carried_motions``)
+    carry: tuple[float, ...] = ()
 
 
 def motion(

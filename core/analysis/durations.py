@@ -11,6 +11,8 @@ import numpy as np
 
 from ..inputs.cell import Cell
 from ..model.instance import Instance, Option, Rail, Region
+from ..motion.layout import robot_layout
+from ..motion.timeline import carried_motions
 from . import arm_model
 from .analyze import Analysis, PlyAnalysis
 from .grippers import GripperOption
@@ -42,11 +44,14 @@ def model_motions(cell: Cell, opt: GripperOption) -> list[arm_model.Motion] | No
     robots = [cell.robot(rid) for rid in opt.robots]
     if any(r.model is None for r in robots):
         return None
-    team = len(opt.robots) > 1
-    return [
-        arm_model.motion(r, a, list(opt.grips), list(opt.drops), team)
-        for r, a in zip(robots, opt.axis_mm, strict=True)
-    ]
+    # the transport leg is the Cartesian carry the rig plays, timed by the joints along it
+    motions = carried_motions(
+        [robot_layout(r) for r in robots],
+        list(opt.grips),
+        list(opt.drops),
+        {r.id: float(a) for r, a in zip(robots, opt.axis_mm, strict=True)},
+    )
+    return [motions[r.id] for r in robots]
 
 
 def option_durations(

@@ -216,6 +216,32 @@ def _table_transform(ply_id: str, grips: Sequence[Grip], where: str) -> dict[str
     return {"angle_deg": math.degrees(a), "offset_mm": t.tolist(), "z_mm": z}
 
 
+def robot_layout(r) -> RobotLayout:
+    """A cell robot (``core.inputs.cell.Robot``) in metres, as the rig moves it."""
+    origin = np.asarray(r.axis.origin_mm, float) * MM
+    facing = arm_model.facing(r)
+    grippers = tuple(
+        GripperLayout(g.id, g.type.kind, g.type.width_mm * MM, g.type.length_mm * MM, g.type.curvature)
+        for g in r.grippers
+    )
+    return RobotLayout(
+        id=r.id,
+        axis_origin=origin,
+        axis_dir=np.asarray(r.axis.direction, float),
+        axis_min_m=r.axis.min_mm * MM,
+        axis_max_m=r.axis.max_mm * MM,
+        table_axis_m=r.table_axis_mm * MM,
+        base_height_m=r.base_height_mm * MM,
+        facing=facing,
+        grippers=grippers,
+        reach_m=r.reach_mm * MM,
+        span_max_m=r.span_max_mm * MM if r.span_max_mm else None,
+        model=r.model,
+        track=r.track if r.model is not None else None,
+        cell_robot=r if r.model is not None else None,
+    )
+
+
 def load_layout(
     plan_path: str | Path,
     max_plies: int | None = None,
@@ -266,30 +292,7 @@ def load_layout(
             r = cell.robot(rid)
         except KeyError:
             raise InputError(f"{where}: robot {rid} is not in the cell {cell_path}") from None
-        origin = np.asarray(r.axis.origin_mm, float) * MM
-        facing = arm_model.facing(r)
-        grippers = tuple(
-            GripperLayout(g.id, g.type.kind, g.type.width_mm * MM, g.type.length_mm * MM, g.type.curvature)
-            for g in r.grippers
-        )
-        robots.append(
-            RobotLayout(
-                id=r.id,
-                axis_origin=origin,
-                axis_dir=np.asarray(r.axis.direction, float),
-                axis_min_m=r.axis.min_mm * MM,
-                axis_max_m=r.axis.max_mm * MM,
-                table_axis_m=r.table_axis_mm * MM,
-                base_height_m=r.base_height_mm * MM,
-                facing=facing,
-                grippers=grippers,
-                reach_m=r.reach_mm * MM,
-                span_max_m=r.span_max_mm * MM if r.span_max_mm else None,
-                model=r.model,
-                track=r.track if r.model is not None else None,
-                cell_robot=r if r.model is not None else None,
-            )
-        )
+        robots.append(robot_layout(r))
 
     plies = []
     for pid in order:

@@ -8,6 +8,8 @@ stop in: the timeline bends its lone carrier's lane only as far as the arm keeps
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 
 from ..analysis import arm_model
@@ -70,3 +72,34 @@ def _holds_from(model, poses: np.ndarray, raw, start: np.ndarray) -> bool:
     except PoseRefused:
         return False
     return True
+
+
+def joints_along(robot: RobotLayout, path: list[tuple[float, dict[str, np.ndarray]]]) -> np.ndarray:
+    """(n, 7) joints A1..A6 (deg) and E1 (mm) of the robot's model along ``path`` ((carriage m,
+    contacts world m)), in one configuration as the rig's IK holds it mid-carry: the first of the bar
+    as it is or turned, and of the configurations at the first pose nearest :data:`arm_model.START_DEG`,
+    that follows the whole path. Where none does, each pose is solved from the previous one (the
+    configuration may change; the rig's error then shows it)."""
+    model = robot.model
+    assert model is not None
+    carriage = np.array([1000.0 * c for c, _ in path])
+    start_ref = np.array(arm_model.START_DEG)
+    for turned in (False, True):
+        poses = np.array([_local_mm(robot, c, contacts, turned) for c, contacts in path])
+        starts = sorted(solutions(model, poses[0]), key=lambda s: float(np.abs(s.q - start_ref).max()))
+        for start in starts:
+            try:
+                qs = [start.q]
+                for pose in poses[1:]:
+                    qs.append(solve(model, pose, qs[-1], keep_config=True).q)
+            except PoseRefused:
+                continue
+            return np.column_stack([np.array(qs), carriage])
+    poses = np.array([_local_mm(robot, c, contacts, False) for c, contacts in path])
+    qs = []
+    prev = arm_model.START_DEG
+    for pose in poses:
+        with contextlib.suppress(PoseRefused):
+            prev = solve(model, pose, prev).q
+        qs.append(np.asarray(prev, float))
+    return np.column_stack([np.array(qs), carriage])

@@ -273,6 +273,8 @@ def carry_keys(
         end = k
         while end < len(carry) and carry[end]:
             end += 1  # the run covers waypoints k..end
+            if timed is not None and waypoints[end].rest:
+                break  # a real arm's carry rests here: the next piece is its own run
         drop = next((w for w in waypoints[end:] if w.label == "drop"), None)
         team = drop is not None and drop.team
         dense.extend(_run_keys(waypoints[k : end + 1], [f for f, _ in out[k : end + 1]], timed, team))
@@ -286,8 +288,11 @@ def _run_keys(
     """The keys of one carry run from its first waypoint up to (not including) its last: at every
     frame, the pose its time share reaches on the run's piecewise straight path."""
     f0, f1 = frames[0], frames[-1]
+    piece = timed is not None and wps[-1].rest  # a real arm's timed carry piece (timeline.carry_times)
     if timed is None or f1 - f0 < 2:
         ease, through = None, True
+    elif piece:
+        ease, through = ptp.CARRY_PROFILE.s, False
     else:
         frame_s, e1_speed = timed
         shape = (
@@ -304,6 +309,8 @@ def _run_keys(
     weights = [
         (fb - fa)
         if ease is None
+        else 1.0
+        if piece
         else max(1000.0 * abs(b.carriage_m - a.carriage_m) / speed, 0.1 * (b.t - a.t))
         for a, b, fa, fb in zip(wps, wps[1:], frames, frames[1:], strict=False)
     ]

@@ -36,6 +36,7 @@ from ..analysis import arm_model
 from ..base.errors import InputError
 from ..model.kinds import ActionKind
 from ..model.plan import Plan, PlanAction
+from ..robot import pathtime, ptp
 from ..robot.kinematics import PoseRefused
 from . import carry, reach
 from .layout import Layout, RobotLayout, contact_frame, cross3, eye4, norm
@@ -86,6 +87,9 @@ class Phases:
     #: per robot of a real arm (id, drop -> retreat s, retreat -> home s): its return is the retreat and
     #: one synchronised PTP home, E1 included, as its duration was timed; no tuck stop
     back: tuple[tuple[str, float, float], ...] = ()
+    #: a real arm's carry (s): each straight piece of its Cartesian path from the lift to the hover
+    #: (:func:`carry_times`), the same for every robot of a team
+    carry: tuple[float, ...] = ()
 
 
 def phases(timing, pick_s: float, place_s: float, return_s: float, area_m2: float, team: bool) -> Phases:
@@ -139,15 +143,14 @@ def model_phases(layout: Layout, pick: PlanAction, place: PlanAction, ret_s: flo
     if layout.timing is None or any(r.cell_robot is None for r in robots):
         return None
     grips, drops = _pose_dicts(pick.grips), _pose_dicts(place.drops)
-    team = len(robots) > 1
-    motions = {}
+    at_mm = {}
     for r in robots:
         ax = place.axis.get(r.id)
-        at = float(ax.to_mm) if ax is not None else float(r.cell_robot.table_axis_mm)
-        try:
-            motions[r.id] = arm_model.motion(r.cell_robot, at, grips, drops, team)
-        except PoseRefused:
-            return None
+        at_mm[r.id] = float(ax.to_mm) if ax is not None else float(r.cell_robot.table_axis_mm)
+    try:
+        motions = carried_motions(robots, grips, drops, at_mm)
+    except PoseRefused:
+        return None
     legs = [max(m.legs[k] for m in motions.values()) for k in range(len(arm_model.POSES) - 1)]
     pick_s, place_s = float(pick.end_s - pick.start_s), float(place.end_s - place.start_s)
     vacuum = layout.timing.vacuum_s
@@ -155,8 +158,10 @@ def model_phases(layout: Layout, pick: PlanAction, place: PlanAction, ret_s: flo
         return None
     approach, grip, lift = _fit(legs[0:3], pick_s - vacuum)
     transport, down = _fit(legs[3:5], place_s)
+    pieces = next(iter(motions.values())).carry
+    carry_s = tuple(x * transport / sum(pieces) for x in pieces) if sum(pieces) > 0 else ()
     over, contact = transport / place_s, (transport + down) / place_s
-    base = phases(layout.timing, pick_s, place_s, ret_s, 0.0, team)
+    base = phases(layout.timing, pick_s, place_s, ret_s, 0.0, len(robots) > 1)
     return Phases(
         approach / pick_s,
         (approach + grip) / pick_s,
@@ -168,7 +173,151 @@ def model_phases(layout: Layout, pick: PlanAction, place: PlanAction, ret_s: flo
         base.return_tuck,
         (approach, grip, lift, transport, down),
         tuple((rid, m.legs[5], m.legs[6]) for rid, m in motions.items()),
+        carry_s,
     )
+
+
+def carried_motions(
+    robots: list[RobotLayout], grips: list[dict], drops: list[dict], at_mm: dict[str, float]
+) -> dict[str, arm_model.Motion]:
+    """Per robot (real arms), :func:`core.analysis.arm_model.motion` with its transport leg (lift ->
+    over) the time of the Cartesian carry the rig plays (:func:`carry_times`), not a PTP's: a team's
+    pieces each as long as its slower robot's, so both arms are at the same share at every instant.
+    The planner's durations (``core.analysis.durations``) and :func:`model_phases` both take them from
+    here: one source of time. Raises :class:`PoseRefused` as ``motion`` does."""
+    team = len(robots) > 1
+    motions = {r.id: arm_model.motion(r.cell_robot, at_mm[r.id], grips, drops, team) for r in robots}
+    pieces = []
+    for r in robots:
+        held, over, mine = carry_frames(r, grips, drops, team)
+        frm, to = float(r.cell_robot.table_axis_mm) / 1000.0, at_mm[r.id] / 1000.0
+        pieces.append(carry_times(r, carry_route(r, held, over, mine, frm, to, not team)))
+    carry_s = tuple(float(x) for x in np.max(np.array(pieces), axis=0))
+    out = {}
+    for rid, m in motions.items():
+        legs = (*m.legs[:3], sum(carry_s), *m.legs[4:])
+        out[rid] = replace(m, transport_s=legs[3] + legs[4], legs=legs, carry=carry_s)
+    return out
+
+
+#: IK samples per segment of a real arm's carry route (:func:`carry_times`)
+CARRY_SAMPLES = 8
+#: the route's waypoints where a real arm's carry rests: the clear point, the top (mid) and the hover
+#: (the path turns a corner at the first two: a constant speed through them steps the joint speeds)
+CARRY_PIECE_ENDS = (1, 1 + TRANSPORT_STEPS // 2, 1 + TRANSPORT_STEPS)
+
+
+def carry_frames(robot: RobotLayout, grips, drops, team: bool):
+    """(held, over, own drops): the world frames (m) a carry goes from and to, as :func:`_place` builds
+    them from the pick's grips and the place's drops (typed poses or their JSON dicts)."""
+    mine = robot.gripper_ids
+    own = {str(_gid(q)): contact_frame(q) for q in drops if _gid(q) in mine}
+    every = {str(_gid(q)): contact_frame(q) for q in drops}
+    roll_all = wrap_roll(every)
+    over = {
+        g: _shift(roll_all[g][0] if roll_all else f, HOVER_M, UP) for g, f in (every if team else own).items()
+    }
+    gripped = {str(_gid(q)): contact_frame(q) for q in grips}
+    if team:
+        held = {g: _shift(gripped[g], LIFT_M, UP) if g in gripped else h for g, h in over.items()}
+    else:
+        held = {g: _shift(f, LIFT_M, UP) for g, f in gripped.items() if g in mine}
+    return held, over, own
+
+
+def _gid(q) -> str:
+    return q["gripper"] if isinstance(q, dict) else q.gripper
+
+
+def _clearing(held: dict[str, np.ndarray], over: dict[str, np.ndarray]):
+    """(top, the clear frames): the transport's height and the first move off the table (see
+    :func:`_transport`)."""
+    top = max(max(f[2, 3] for f in held.values()), max(f[2, 3] for f in over.values())) + CLEAR_M
+    dx = float(np.mean([over[g][0, 3] - held[g][0, 3] for g in over]))
+    shift = np.sign(dx) * min(CLEAR_DX_M, 0.5 * abs(dx))
+    clear = {}
+    for g, h in held.items():
+        c = h.copy()
+        c[0, 3] += shift
+        c[2, 3] = min(top, h[2, 3] + CLEAR_RISE_M)
+        clear[g] = c
+    return top, clear
+
+
+def carry_route(
+    robot: RobotLayout,
+    held: dict[str, np.ndarray],
+    over: dict[str, np.ndarray],
+    drops: dict[str, np.ndarray],
+    frm: float,
+    to: float,
+    alone: bool,
+) -> list[Waypoint]:
+    """A real arm's carry as untimed waypoints (t = 0): held -> clear -> mid (over the tool, bent by
+    the lane) -> over, the path of :func:`_carry_path`. The carriage moves from ``frm`` to ``to`` (m)
+    in proportion to the carried pads' path length, so the route is geometry only and can be timed
+    before the plan exists. The lane: the largest of :data:`LANE_SCALES` the arm follows in one
+    configuration (a lone carrier), none for a team."""
+    flat = dict.fromkeys(drops, 0.0)
+    held = {g: held.get(g, over[g]) for g in over}
+    top, clear = _clearing(held, over)
+    scales = LANE_SCALES if alone else (0.0,)
+    wps: list[Waypoint] = []
+    for scale in scales:
+        bend = -robot.facing * (LANE_M * scale) if alone else np.zeros(3)
+        mid = {}
+        for g, f in over.items():
+            m = f.copy()
+            m[:3, 3] = 0.5 * (clear[g][:3, 3] + f[:3, 3]) + bend
+            m[2, 3] = top
+            mid[g] = m
+        frames = [held, clear] + [
+            carried_path(clear, mid, over, k / TRANSPORT_STEPS) for k in range(1, TRANSPORT_STEPS + 1)
+        ]
+        frames = [{g: f for g, f in fs.items() if g in drops} for fs in frames]
+        centre = np.array([np.mean([f[:3, 3] for f in fs.values()], axis=0) for fs in frames])
+        length = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(centre, axis=0), axis=1))])
+        share = length / length[-1] if length[-1] > 0 else np.linspace(0.0, 1.0, len(frames))
+        labels = ["transport", "clear"] + ["transport"] * (TRANSPORT_STEPS - 1) + ["over"]
+        wps = [
+            Waypoint(0.0, frm + float(u) * (to - frm), fs, flat, lab, rest=k in CARRY_PIECE_ENDS)
+            for k, (fs, u, lab) in enumerate(zip(frames, share, labels, strict=True))
+        ]
+        if robot.model is None or scale == scales[-1] or reach.holds_one_configuration(robot, _sampled(wps)):
+            break
+    return wps
+
+
+def carry_times(robot: RobotLayout, route: list[Waypoint]) -> tuple[float, ...]:
+    """Seconds of each rest-to-rest piece of a real arm's carry ``route`` (split at
+    :data:`CARRY_PIECE_ENDS`): the route sampled :data:`CARRY_SAMPLES` times a segment as the rig keys
+    it (poses blended, carriage linear), solved by the model's IK in one configuration, and timed by
+    :func:`core.robot.pathtime.path_duration` on :data:`core.robot.ptp.CARRY_PROFILE` within every
+    joint's and E1's speed and acceleration."""
+    model, track = robot.model, robot.track
+    assert model is not None and track is not None
+    speeds = [j.speed_deg_s for j in model.joints] + [track.speed_mm_s]
+    accels = [j.accel_deg_s2 for j in model.joints] + [track.accel_mm_s2]
+    samples = _sampled_dense(route, CARRY_SAMPLES)
+    q = reach.joints_along(robot, samples)
+    out = []
+    start = 0
+    for end in CARRY_PIECE_ENDS:
+        lo, hi = start * CARRY_SAMPLES, end * CARRY_SAMPLES
+        out.append(pathtime.path_duration(q[lo : hi + 1], speeds, accels, ptp.CARRY_PROFILE))
+        start = end
+    return tuple(out)
+
+
+def _sampled_dense(wps: list[Waypoint], per: int) -> list[tuple[float, dict[str, np.ndarray]]]:
+    """(carriage m, contacts) along ``wps`` at ``per`` samples a segment, blended as the rig keys."""
+    out = [(wps[0].carriage_m, wps[0].contacts)]
+    for a, b in zip(wps, wps[1:], strict=False):
+        for k in range(1, per + 1):
+            u = k / per
+            c = {g: _blend(a.contacts[g], b.contacts[g], u) for g in b.contacts}
+            out.append((a.carriage_m + u * (b.carriage_m - a.carriage_m), c))
+    return out
 
 
 def action_phases(layout: Layout) -> dict[str, Phases]:
@@ -389,6 +538,9 @@ class Waypoint:
     #: a real arm's leg ending here: the least time (s) from the previous waypoint its PTP needs
     #: (:func:`on_frames` keeps it when the rig keys whole frames)
     min_s: float = 0.0
+    #: a real arm's Cartesian carry comes to rest here (the end of one of its straight pieces,
+    #: :data:`CARRY_PIECE_ENDS`): the rig keys each piece as its own rest-to-rest motion
+    rest: bool = False
 
 
 @dataclass(frozen=True)
@@ -592,18 +744,12 @@ def _transport(
     """
     t0, d = float(a.start_s), float(a.end_s) - float(a.start_s)
     frm, to = _axis(a, robot)
+    if p.carry and robot.model is not None:
+        return _timed_route(carry_route(robot, held, over, drops, frm, to, len(a.robots) == 1), t0, p.carry)
     flat = dict.fromkeys(drops, 0.0)
-    top = max(max(f[2, 3] for f in held.values()), max(f[2, 3] for f in over.values())) + CLEAR_M
     held = {g: held.get(g, over[g]) for g in over}
-    dx = float(np.mean([over[g][0, 3] - held[g][0, 3] for g in over]))
-    shift = np.sign(dx) * min(CLEAR_DX_M, 0.5 * abs(dx))
+    top, clear = _clearing(held, over)
     t_clear = min(CLEAR_S, 0.3 * p.place_over * d)
-    clear = {}
-    for g, h in held.items():
-        c = h.copy()
-        c[0, 3] += shift
-        c[2, 3] = min(top, h[2, 3] + CLEAR_RISE_M)
-        clear[g] = c
     start = Waypoint(t0, frm, {g: f for g, f in held.items() if g in drops}, flat, "transport")
     alone = len(a.robots) == 1
     scales = LANE_SCALES if alone else (0.0,)
@@ -618,6 +764,20 @@ def _transport(
         ):
             break
     return [start, *carry_wps]
+
+
+def _timed_route(route: list[Waypoint], t0: float, pieces: tuple[float, ...]) -> list[Waypoint]:
+    """A real arm's carry route timed from ``t0``: each piece (:data:`CARRY_PIECE_ENDS`) as long as
+    ``pieces`` says, its waypoints evenly spaced in it; every waypoint's ``min_s`` its share, so the
+    frames the rig keys keep each piece at least that long (:func:`on_frames`)."""
+    out = [replace(route[0], t=t0)]
+    start, now = 0, t0
+    for end, dur in zip(CARRY_PIECE_ENDS, pieces, strict=True):
+        n = end - start
+        for k in range(1, n + 1):
+            out.append(replace(route[start + k], t=now + dur * k / n, min_s=dur / n))
+        start, now = end, now + dur
+    return out
 
 
 def _roll_down(
