@@ -60,7 +60,8 @@ def zigzag(d: Path) -> Path:
 def ten_mb_json(d: Path) -> Path:
     path = write_book(d, [rect_ply("A", 1, 500, -200, 700, 300)])
     doc = json.loads(path.read_text())
-    doc["notes"] = [[i, i * 0.5, "x"] for i in range(380_000)]
+    # under ``generator``, the one key a plybook may carry that plyteam does not read: a valid 9 MB book
+    doc["generator"] = {"notes": [[i, i * 0.5, "x"] for i in range(380_000)]}
     path.write_text(json.dumps(doc))
     return path
 
