@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -20,7 +21,7 @@ from _report import machine, update_section
 from plyteam.core.analysis.analyze import analyze
 from plyteam.core.analysis.dependencies import Surface, candidate_pairs
 from plyteam.core.inputs.cell import load_cell
-from plyteam.core.inputs.plybook import load_plybook
+from plyteam.core.inputs.plybook import MAX_FILE_VERTICES, load_plybook
 from plyteam.core.synthetic.books import write_synthetic_plybook
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -173,6 +174,26 @@ def drape_section(repeat: int) -> str:
     )
 
 
+def _obj_vertices(path: Path) -> int:
+    with path.open() as f:
+        return sum(1 for line in f if line.startswith("v "))
+
+
+def synthetic_within_limit(n: int, out: Path, vertices_per_ply: int = 300) -> Path:
+    """The synthetic book of ``n`` plies, its meshes thinned until the plybook's vertex limit admits it.
+
+    The triangulation gives each ply somewhat more vertices than asked, so 500 plies at 300 pass the
+    loader's MAX_FILE_VERTICES (200 000) and would only measure its refusal.
+    """
+    while True:
+        path = write_synthetic_plybook(n, out, seed=0, vertices_per_ply=vertices_per_ply)
+        total = sum(_obj_vertices(m) for m in (out / "meshes").glob("*.obj"))
+        if total <= MAX_FILE_VERTICES:
+            return path
+        vertices_per_ply = int(vertices_per_ply * MAX_FILE_VERTICES / total * 0.99)
+        shutil.rmtree(out)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--sizes", type=int, nargs="*", default=[100, 250, 500])
@@ -188,7 +209,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for n in args.sizes:
             t = time.perf_counter()
-            path = write_synthetic_plybook(n, Path(tmp) / f"s{n}", seed=0)
+            path = synthetic_within_limit(n, Path(tmp) / f"s{n}")
             print(f"wrote synthetic {n} in {time.perf_counter() - t:.1f} s", flush=True)
             rows.append((f"synthetic {n}", measure(path, args.repeat)))
     full, bare = cli_wall(SAMPLE)

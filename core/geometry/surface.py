@@ -3,7 +3,8 @@
 Used to tell which side of a ply the gripper touches (its normals must point away from the mould),
 to catch plies in another frame than the tool, and by the kinematic draping that walks on the tool.
 Closest points are exact (point-triangle) among the faces whose centroids are nearest, on a copy of
-the mesh refined so that no edge is longer than ``edge_mm``.
+the mesh refined so that no edge is longer than ``edge_mm`` (coarser where that would pass
+MAX_REFINED_FACES: see ``refinement_edge``).
 """
 
 from __future__ import annotations
@@ -12,8 +13,6 @@ import hashlib
 
 import numpy as np
 from scipy.spatial import cKDTree
-
-from ..base.errors import InputError
 
 
 def orient_outward(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -34,7 +33,7 @@ def orient_outward(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray,
     return np.asarray(m.vertices, float), np.asarray(m.faces, int)
 
 
-#: the most triangles a refined tool may have (about 0.5 GB of arrays and proximity structures): a mesh
+#: the most triangles the refinement may make (about 0.5 GB of arrays and proximity structures): a mesh
 #: of a few very long triangles would otherwise split 4**10 times each and exhaust the memory
 MAX_REFINED_FACES = 4_000_000
 
@@ -51,6 +50,21 @@ def refined_faces(vertices: np.ndarray, faces: np.ndarray, edge_mm: float) -> in
     return int(np.sum(4.0**splits))
 
 
+def refinement_edge(vertices: np.ndarray, faces: np.ndarray, edge_mm: float) -> float:
+    """``edge_mm``, doubled until the refined mesh stays within MAX_REFINED_FACES triangles.
+
+    Closest points are exact at any refinement (``TriSurface.project``); the refinement only keeps the
+    candidate search narrow. So a tool too large to refine to ``edge_mm`` within the memory budget (an
+    80 m blade mould) is refined more coarsely rather than refused, and a few very long triangles
+    cannot split 4**10 times each.
+    """
+    tri = np.asarray(vertices, float)[np.asarray(faces, int)]
+    longest = float(np.max(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2), initial=0.0))
+    while edge_mm < longest and refined_faces(vertices, faces, edge_mm) > MAX_REFINED_FACES:
+        edge_mm *= 2.0
+    return edge_mm
+
+
 class TriSurface:
     def __init__(self, vertices: np.ndarray, faces: np.ndarray, edge_mm: float | None = None) -> None:
         self._given = (np.asarray(vertices, float), np.asarray(faces, int))  # before refining: its open
@@ -58,13 +72,9 @@ class TriSurface:
         if edge_mm is not None:
             import trimesh
 
-            refined = refined_faces(self._given[0], self._given[1], edge_mm)
-            if refined > MAX_REFINED_FACES:
-                raise InputError(
-                    f"the tool's mesh would refine to about {refined:,} triangles of {edge_mm:g} mm (at most "
-                    f"{MAX_REFINED_FACES:,}): its triangles are too long for its size; mesh it finer"
-                )
+            edge_mm = refinement_edge(self._given[0], self._given[1], edge_mm)
             vertices, faces = trimesh.remesh.subdivide_to_size(vertices, faces, max_edge=edge_mm, max_iter=10)
+        self.edge_mm = edge_mm
         self.vertices = np.asarray(vertices, float)
         self.faces = np.asarray(faces, int)
         self.tri = self.vertices[self.faces]

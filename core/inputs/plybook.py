@@ -205,7 +205,7 @@ def load_plybook(path: str | Path) -> Plybook:
             f"{MAX_OUTLINE_VERTICES} for one plybook (lower 'mesh_vertices')"
         )
     totals = {"outline": 0, "file": 0}
-    drape_surface = _lazy_drape_surface(the_tool, where)
+    drape_surface = _lazy_drape_surface(the_tool)
     for k, pd in enumerate(plies_doc):
         ply = _load_ply(pd, k, base, scale, materials, the_tool.shape, where, frame, drape_surface)
         kind = "file" if "mesh" in pd else "outline"
@@ -451,7 +451,7 @@ def _check_extent(ply: Ply, the_tool: Tool, where: str) -> None:
         )
 
 
-def _lazy_drape_surface(the_tool: Tool, where: str) -> Any:
+def _lazy_drape_surface(the_tool: Tool) -> Any:
     """The tool surface with its working side, refined for draping and side checks, built once."""
     cache: list[Any] = []
 
@@ -459,10 +459,7 @@ def _lazy_drape_surface(the_tool: Tool, where: str) -> Any:
         if not cache:
             from ..geometry.surface import outward_surface
 
-            try:
-                cache.append(outward_surface(the_tool.vertices, the_tool.faces, edge_mm=25.0))
-            except InputError as e:
-                raise InputError(f"{where}: {e}") from None
+            cache.append(outward_surface(the_tool.vertices, the_tool.faces, edge_mm=25.0))
         return cache[0]
 
     return get
