@@ -78,21 +78,21 @@ def main() -> None:
         pipeline.bake(info)
         rep = pipeline.run_checks(info)
         bake_s = time.perf_counter() - t1
-        [t] = rep["trips"]
+        [t] = rep.trips
         place = next(a for a in info.layout.document.to_json()["actions"] if a.get("from_ply"))
         grippers = sorted(
             {a["grippers"][0] for a in info.layout.document.to_json()["actions"] if a["kind"] == "pick"}
         )
         plies = "; ".join(
-            f"{p}: {e['deviation_rms_mm']} / {e['deviation_max_mm']}, {e['sag_mm']}, {e['verdict']}"
-            for p, e in ((p, rep["plies"][p]) for p in (first, second))
+            f"{p}: {e.deviation_rms_mm} / {e.deviation_max_mm}, {e.sag_mm}, {e.verdict.value}"
+            for p, e in ((p, rep.ply(p)) for p in (first, second))
         )
         rows.append(
-            f"| {first} → {second} | {place['robots'][0]}, {' '.join(grippers)} | {t['carried']} / "
-            f"{t['picked']} | {t['carried_above_table_mm']} | {t['carried_above_picked_mm'] or 'never over it'}"
-            f" | {t['carried_pin_offset_mm']} | {t['riding']}: {t['riding_to_tool_mm']} | {plies} | "
-            f"{len(rep['collisions'])} | "
-            f"{max(rep['max_ik_error_mm'].values())} | {bake_s:.0f} |"
+            f"| {first} → {second} | {place['robots'][0]}, {' '.join(grippers)} | {t.carried} / "
+            f"{t.picked} | {t.carried_above_table_mm} | {t.carried_above_picked_mm or 'never over it'}"
+            f" | {t.carried_pin_offset_mm} | {t.riding}: {t.riding_to_tool_mm} | {plies} | "
+            f"{len(rep.collisions)} | "
+            f"{max(rep.max_ik_error_mm.values())} | {bake_s:.0f} |"
         )
         print(rows[-1], flush=True)
     t2 = time.perf_counter()
