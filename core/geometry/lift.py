@@ -11,6 +11,10 @@ cover the vertex (0 on the bare mould), and its mid-plane is lifted by underside
 thickness along the tool normal. A ply running off the edge of a ply below therefore steps down
 over one edge of its mesh (a ramp as long as its mesh spacing), and where plies below overlap each
 other the thickest stack counts.
+
+Speed (issue 23): only the vertices that a lower ply may cover are projected onto it (see
+:class:`Footprint`); the others could only be found uncovered by the exact projection, so the result is
+the same, and a 500-ply plybook no longer spends minutes projecting vertices far off each ply below.
 """
 
 from __future__ import annotations
@@ -26,41 +30,108 @@ from .surface import TriSurface
 COVER_MM = 0.5
 #: vertices per pair used to tell whether the plybook is on the bare mould
 PROBES = 200
+#: bounding boxes closer than this are taken to overlap (mm)
+PAD_MM = 5.0
+#: slack on the footprint bound for rounding (mm), far above float error and far below a mesh spacing
+_SLACK_MM = 1e-3
 
 
-def _bbox_overlap(a: np.ndarray, b: np.ndarray, pad: float = 5.0) -> bool:
-    return bool(np.all(a.min(0) - pad <= b.max(0)) and np.all(b.min(0) - pad <= a.max(0)))
+@dataclasses.dataclass(frozen=True)
+class Footprint:
+    """A ply's surface seen along its mean normal ``m``: the 2D box of its vertices in a plane normal to
+    ``m`` and ``sigma``, the largest sine between a face normal and ``m``.
+
+    Why it is a safe filter: a point ``p`` covered by the ply has its closest point ``q`` on a face with
+    unit normal ``n``, ``p - q = h n + t`` with ``|t| < COVER_MM`` and ``|h| <= |p - q|``. Projected onto
+    the plane, ``|P(p) - P(q)| <= |h| sigma + |t|``, and ``P(q)`` lies in the box. The exact projection's
+    ``|p - q|`` is at most the distance to the nearest face centroid (that face is always a candidate), so
+    a point whose box distance exceeds ``that * sigma + COVER_MM`` cannot be covered.
+    """
+
+    basis: np.ndarray  # (2, 3): two unit vectors normal to m
+    lo: np.ndarray  # (2,)
+    hi: np.ndarray  # (2,)
+    sigma: float
+
+    @staticmethod
+    def of(surf: TriSurface) -> Footprint:
+        m = (surf.normals * surf.area[:, None]).sum(axis=0)
+        m = m / np.linalg.norm(m) if np.linalg.norm(m) > 1e-12 else np.array([0.0, 0.0, 1.0])
+        u = np.cross(m, [1.0, 0.0, 0.0] if abs(m[0]) < 0.9 else [0.0, 1.0, 0.0])
+        u /= np.linalg.norm(u)
+        basis = np.vstack([u, np.cross(m, u)])
+        uv = surf.tri.reshape(-1, 3) @ basis.T
+        sigma = float(np.sqrt(np.maximum(1.0 - (surf.normals @ m) ** 2, 0.0)).max(initial=0.0))
+        return Footprint(
+            basis, uv.min(axis=0, initial=np.inf), uv.max(axis=0, initial=-np.inf), min(sigma, 1.0)
+        )
+
+    def may_cover(self, surf: TriSurface, pts: np.ndarray) -> np.ndarray:
+        """Which ``pts`` the exact projection onto ``surf`` (this footprint's) might find covered."""
+        if not len(surf.centroids):
+            return np.zeros(len(pts), bool)
+        d_ub, _ = surf.tree.query(pts, k=1)
+        uv = pts @ self.basis.T
+        gap = np.linalg.norm(np.maximum(np.maximum(self.lo - uv, uv - self.hi), 0.0), axis=1)
+        return gap <= d_ub * self.sigma + COVER_MM + _SLACK_MM
 
 
-def _covered(surf: TriSurface, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    q, face, h = surf.project(pts)
-    along = np.sqrt(np.maximum(np.einsum("ij,ij->i", pts - q, pts - q) - h * h, 0.0))
-    return along < COVER_MM, q, face, h
+def _covered(
+    surf: TriSurface, fp: Footprint, pts: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The indices of ``pts`` that ``surf`` covers, with their closest points, faces and heights there.
+
+    Only the points the footprint lets through are projected; the projection of a point does not depend
+    on the others projected with it, so these are the exact projection's answers.
+    """
+    near = np.flatnonzero(fp.may_cover(surf, pts))
+    if not len(near):
+        return near, np.zeros((0, 3)), np.zeros(0, int), np.zeros(0)
+    sub = pts[near]
+    q, face, h = surf.project(sub)
+    along = np.sqrt(np.maximum(np.einsum("ij,ij->i", sub - q, sub - q) - h * h, 0.0))
+    cov = along < COVER_MM
+    return near[cov], q[cov], face[cov], h[cov]
 
 
-def is_on_bare_mould(plies: Sequence, surfaces: list[TriSurface]) -> bool:
+def _bboxes(plies: Sequence) -> tuple[np.ndarray, np.ndarray]:
+    return np.array([p.vertices.min(0) for p in plies]), np.array([p.vertices.max(0) for p in plies])
+
+
+def _below(a: int, order: list[int], lo: np.ndarray, hi: np.ndarray) -> list[int]:
+    """The plies before ``order[a]`` in sequence whose boxes (padded) overlap its box, in sequence."""
+    i, earlier = order[a], np.asarray(order[:a], int)
+    if not len(earlier):
+        return []
+    hit = np.all(lo[i] - PAD_MM <= hi[earlier], axis=1) & np.all(lo[earlier] - PAD_MM <= hi[i], axis=1)
+    return [int(j) for j in earlier[hit]]
+
+
+def is_on_bare_mould(
+    plies: Sequence, surfaces: list[TriSurface], footprints: list[Footprint] | None = None
+) -> bool:
     """True when some plies overlap and every overlapping pair coincides (within a quarter thickness).
 
     The offset of a pair is measured both ways (upper over lower, lower over upper) and halved, so
     that the chord sag of each mesh's faces under a convex surface cancels.
     """
+    fps = footprints if footprints is not None else [Footprint.of(s) for s in surfaces]
+    lo, hi = _bboxes(plies)
     seen = False
     order = sorted(range(len(plies)), key=lambda k: plies[k].sequence)
     for a, i in enumerate(order):
-        for j in order[:a]:
+        for j in _below(a, order, lo, hi):
             p, q = plies[i], plies[j]
-            if not _bbox_overlap(p.vertices, q.vertices):
-                continue
             pick = np.unique(np.linspace(0, len(p.vertices) - 1, min(len(p.vertices), PROBES)).astype(int))
-            cov, _q, _f, h = _covered(surfaces[j], p.vertices[pick])
-            if cov.sum() < 3 or np.median(np.abs(h[cov])) > 2.0 * (p.thickness_mm + q.thickness_mm) + 1.0:
+            _c, _q, _f, h = _covered(surfaces[j], fps[j], p.vertices[pick])
+            if len(h) < 3 or np.median(np.abs(h)) > 2.0 * (p.thickness_mm + q.thickness_mm) + 1.0:
                 continue  # not overlapping on the surface
             pick_q = np.unique(np.linspace(0, len(q.vertices) - 1, min(len(q.vertices), PROBES)).astype(int))
-            cov_q, _q2, _f2, h_q = _covered(surfaces[i], q.vertices[pick_q])
-            if cov_q.sum() < 3:
+            _c2, _q2, _f2, h_q = _covered(surfaces[i], fps[i], q.vertices[pick_q])
+            if len(h_q) < 3:
                 continue
             seen = True
-            offset = (float(np.median(h[cov])) - float(np.median(h_q[cov_q]))) / 2
+            offset = (float(np.median(h)) - float(np.median(h_q))) / 2
             if abs(offset) >= 0.25 * min(p.thickness_mm, q.thickness_mm):
                 return False
     return seen
@@ -69,23 +140,23 @@ def is_on_bare_mould(plies: Sequence, surfaces: list[TriSurface]) -> bool:
 def lift_plies(plies: Sequence, tool: TriSurface) -> tuple:
     """The plies lifted by the stack below (see the module rule), as new Ply objects."""
     surfaces = [TriSurface(p.vertices, p.faces) for p in plies]
-    if not is_on_bare_mould(plies, surfaces):
+    fps = [Footprint.of(s) for s in surfaces]
+    if not is_on_bare_mould(plies, surfaces, fps):
         return tuple(plies)
+    lo, hi = _bboxes(plies)
     order = sorted(range(len(plies)), key=lambda k: plies[k].sequence)
     tops: dict[int, np.ndarray] = {}
     out = list(plies)
     for a, i in enumerate(order):
         p = plies[i]
         under = np.zeros(len(p.vertices))
-        for j in order[:a]:
-            if not _bbox_overlap(p.vertices, plies[j].vertices):
+        for j in _below(a, order, lo, hi):
+            cov, q, face, _h = _covered(surfaces[j], fps[j], p.vertices)
+            if not len(cov):
                 continue
-            cov, q, face, _h = _covered(surfaces[j], p.vertices)
-            if not cov.any():
-                continue
-            tri = surfaces[j].vertices[surfaces[j].faces[face[cov]]]
-            w = _barycentric(tri, q[cov])
-            top_j = np.einsum("ij,ij->i", w, tops[j][surfaces[j].faces[face[cov]]])
+            tri = surfaces[j].vertices[surfaces[j].faces[face]]
+            w = _barycentric(tri, q)
+            top_j = np.einsum("ij,ij->i", w, tops[j][surfaces[j].faces[face]])
             under[cov] = np.maximum(under[cov], top_j)
         tops[i] = under + p.thickness_mm
         _q, f, _h = tool.project(p.vertices)
