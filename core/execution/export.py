@@ -67,7 +67,7 @@ SPLITS = ("auto", "trip", "none")
 
 def laid_out(prog: program.Program, plan: Plan, name: str, split: str) -> program.Program:
     """The program split into one module a trip where ``split`` asks for it (docs/execution.md)."""
-    if split == "none" or split == "auto" and len(krl.write_src(prog, name).splitlines()) <= krl.LINE_BUDGET:
+    if split == "none" or split == "auto" and krl.src_line_count(prog, name) <= krl.LINE_BUDGET:
         return prog
     return program.split(prog, program.trip_starts(plan, prog.robot), krl.module_name(prog.robot))
 

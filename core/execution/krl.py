@@ -122,13 +122,9 @@ def part_steps(prog: Program, k: int):
     return prog.steps[prog.parts[k].first : end]
 
 
-def write_src(prog: Program, plan_name: str) -> str:
-    """The motion as SPLINE blocks of timed SPTP segments (``TIME_BLOCK``: each segment the plan's
-    time), a block between two handshakes or dwells; the outputs and the progress counter of a point
-    reached inside a block are path triggers at that point (``TRIGGER WHEN PATH = 0``). A split program
-    (``prog.parts``) calls its modules here instead, in plan order (:func:`write_module_src`)."""
+def _src_head(prog: Program, plan_name: str) -> list[str]:
+    """The main program's lines before its body: the DEF, header, signals, set-up and the way home."""
     name = module_name(prog.robot)
-    io = prog.io
     out = ["&ACCESS RVP", "&REL 1", f"DEF {name}()", *header(prog, plan_name), *_signals(prog)]
     out += [
         "$BASE = BASE_CELL",
@@ -139,26 +135,70 @@ def write_src(prog: Program, plan_name: str) -> str:
         "$ACC_EXTAX[1] = 100",
         "PROGRESS = 0",
     ]
-    for g, n in sorted(io.grippers.items(), key=lambda x: x[1]):
+    for g, n in sorted(prog.io.grippers.items(), key=lambda x: x[1]):
         out.append(f"$OUT[{n}] = FALSE ;{g} off")
     out += ["PLY_VEL(10)", "PTP XHOME", "PLY_VEL(100)"]
+    return out
+
+
+#: the main program's lines after its body: its END and the local speed subprogram
+_SRC_TAIL = (
+    "END",
+    "",
+    "DEF PLY_VEL(PCT:IN)",
+    "DECL REAL PCT",
+    "DECL INT K",
+    "FOR K = 1 TO 6",
+    "  $VEL_AXIS[K] = PCT",
+    "ENDFOR",
+    "$VEL_EXTAX[1] = PCT",
+    "END",
+)
+
+
+def write_src(prog: Program, plan_name: str) -> str:
+    """The motion as SPLINE blocks of timed SPTP segments (``TIME_BLOCK``: each segment the plan's
+    time), a block between two handshakes or dwells; the outputs and the progress counter of a point
+    reached inside a block are path triggers at that point (``TRIGGER WHEN PATH = 0``). A split program
+    (``prog.parts``) calls its modules here instead, in plan order (:func:`write_module_src`)."""
+    out = _src_head(prog, plan_name)
     if prog.parts:
         out += [f"{p.name}() ;trip of ply {', '.join(p.plies)}" for p in prog.parts]
     else:
         out += _body(prog.steps)
-    out += [
-        "END",
-        "",
-        "DEF PLY_VEL(PCT:IN)",
-        "DECL REAL PCT",
-        "DECL INT K",
-        "FOR K = 1 TO 6",
-        "  $VEL_AXIS[K] = PCT",
-        "ENDFOR",
-        "$VEL_EXTAX[1] = PCT",
-        "END",
-    ]
+    out += _SRC_TAIL
     return "\n".join(out) + "\n"
+
+
+def _lines(line: str) -> int:
+    """How many lines ``line`` is in a written file (``str.splitlines``: 1 unless a name breaks it)."""
+    return len((line + "\n").splitlines())
+
+
+def src_line_count(prog: Program, plan_name: str) -> int:
+    """``len(write_src(prog, plan_name).splitlines())`` without writing the body's text: the
+    ``--split auto`` test of a program whose text is then written as modules (50 000 moves a robot)."""
+    n = sum(map(_lines, _src_head(prog, plan_name))) + sum(map(_lines, _SRC_TAIL))
+    if prog.parts:
+        return n + sum(_lines(f"{p.name}() ;trip of ply {', '.join(p.plies)}") for p in prog.parts)
+    # _body's lines, counted: only an output's line carries a name (the gripper's) that could break it
+    block = False
+    for s in prog.steps:
+        if isinstance(s, Move):
+            n += 2 if block else 4  # SPTP, TIME_BLOCK PART (+ SPLINE, TIME_BLOCK START opening a block)
+            block = True
+            continue
+        if isinstance(s, Output | Publish) and block:
+            n += _lines(_trigger(s)) if isinstance(s, Output) else 1
+            continue
+        if block:
+            n += 2  # TIME_BLOCK END, ENDSPLINE
+            block = False
+        if isinstance(s, Output):
+            n += _lines(_plain(s))
+        elif isinstance(s, Dwell | Publish | WaitPeer):
+            n += 1
+    return n + 2 * block
 
 
 def _module_header(prog: Program, k: int, plan_name: str) -> list[str]:
