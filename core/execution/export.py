@@ -92,7 +92,7 @@ def export(
     cell = load_cell(cell_path or plan.resolve(plan_path, "cell"))
     check_cell(plan, cell, where)
     warning = motion_warning(plan, where, force)
-    layout = load_layout(plan_path, cloth=False, cell_path=cell_path)
+    layout = load_layout(plan_path, cloth=False, cell_path=cell_path, plan=plan)
     key_s = program.KEY_S
     wps = robot_waypoints(layout, SimOptions().settle_s, key_s)
     trajs = {r.id: Trajectory.of(r, wps[r.id], 1.0 / key_s, 1.0) for r in layout.robots}

@@ -410,41 +410,124 @@ def motion_runs(prog: Program) -> list[tuple[np.ndarray, np.ndarray]]:
     return runs
 
 
+@dataclass(frozen=True)
+class Blocks:
+    """Every spline block of :func:`motion_runs` in one array, so the limits are tested in one numpy pass
+    (a 120-ply program has some 20 000 blocks): ``t``/``q`` the blocks' points one after the other,
+    ``first`` each block's first row (and ``len(t)`` at the end)."""
+
+    t: np.ndarray  # (N,)
+    q: np.ndarray  # (N, 7)
+    first: np.ndarray  # (B + 1,)
+
+    @classmethod
+    def of(cls, prog: Program) -> Blocks:
+        """The blocks as :func:`motion_runs` cuts and times them (the same sums in the same order)."""
+        index = prog.index
+        rows = np.array([prog.start, *(p.axes for p in prog.points)], float).reshape(-1, 7)
+        t: list[float] = []
+        at: list[int] = []
+        first: list[int] = []
+        now, cur = 0.0, 0  # cur: the row of the axes now (0: the start)
+        run_t, run_at = [now], [cur]
+        for s in prog.steps:
+            if isinstance(s, Move):
+                cur = index[s.point] + 1
+                now += s.seconds
+                run_t.append(now)
+                run_at.append(cur)
+            elif isinstance(s, Dwell | WaitPeer):
+                if len(run_t) > 1:
+                    first.append(len(t))
+                    t += run_t
+                    at += run_at
+                now += s.seconds if isinstance(s, Dwell) else 0.0
+                run_t, run_at = [now], [cur]
+        if len(run_t) > 1:
+            first.append(len(t))
+            t += run_t
+            at += run_at
+        first.append(len(t))
+        return cls(np.array(t, float), rows[np.array(at, np.int64)], np.array(first, np.int64))
+
+    def speeds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Each block's segments (row of the segment's first point, its duration, its axis speeds)."""
+        inner = np.ones(len(self.t) - 1, bool) if len(self.t) else np.zeros(0, bool)
+        inner[self.first[1:-1] - 1] = False  # from one block's last point to the next block's first
+        seg = np.nonzero(inner)[0]
+        dt = self.t[seg + 1] - self.t[seg]
+        return seg, dt, (self.q[seg + 1] - self.q[seg]) / dt[:, None]
+
+    def corners(self, dt: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per point of every block: its velocity change (a block starts and ends at rest) and the
+        shorter of its two segments (as ``np.diff`` of the block's speeds padded with zeros)."""
+        blocks = len(self.first) - 1
+        n = len(self.t)
+        # a block of m points is m + 1 rows here: a zero speed, its m - 1 segments, a zero speed
+        pad = np.arange(n) + np.repeat(np.arange(blocks), np.diff(self.first))  # each point's row
+        vv = np.zeros((n + blocks, 7))
+        win = np.full(n + blocks, np.inf)
+        seg_rows = (
+            np.delete(pad, self.first[1:] - 1) + 1 if n else pad
+        )  # the rows after each point but the last
+        vv[seg_rows] = v
+        win[seg_rows] = dt
+        return np.abs(vv[pad + 1] - vv[pad]), np.minimum(win[pad], win[pad + 1])
+
+
 def limit_verdicts(prog: Program) -> list[LimitVerdict]:
     """Every segment whose axis speed exceeds the model's, and every point whose velocity change the
     axis cannot make within the shorter of its two segments (a block starts and ends at rest: the
     controller stops at a WAIT); the worst axis of each, at its plan time."""
     speed, accel = limits_of(prog)
-    out = []
-    for t, q in motion_runs(prog):
-        dt = np.diff(t)
-        v = np.diff(q, axis=0) / dt[:, None]
-        ratio = np.abs(v) / speed
-        for i in np.nonzero(ratio.max(axis=1) > 1.0 + 1e-9)[0]:
-            j = int(np.argmax(ratio[i]))
-            out.append(LimitVerdict(prog.robot, AXIS_NAMES[j], float(t[i]), "speed", abs(v[i, j]), speed[j]))
-        vv = np.vstack([np.zeros(7), v, np.zeros(7)])
-        window = np.minimum(np.concatenate([[np.inf], dt]), np.concatenate([dt, [np.inf]]))
-        need = np.abs(np.diff(vv, axis=0)) / window[:, None]
-        ar = need / accel
-        for i in np.nonzero(ar.max(axis=1) > 1.0 + 1e-9)[0]:
-            j = int(np.argmax(ar[i]))
-            out.append(
-                LimitVerdict(prog.robot, AXIS_NAMES[j], float(t[i]), "acceleration", need[i, j], accel[j])
+    blocks = Blocks.of(prog)
+    if len(blocks.first) < 2:
+        return []
+    seg, dt, v = blocks.speeds()
+    out = []  # (block, kind, row) order, as one block after the other, speeds first
+    ratio = np.abs(v) / speed
+    for i in np.nonzero(ratio.max(axis=1) > 1.0 + 1e-9)[0].tolist():
+        j = int(np.argmax(ratio[i]))
+        r = int(seg[i])
+        out.append(
+            (
+                r,
+                0,
+                LimitVerdict(prog.robot, AXIS_NAMES[j], float(blocks.t[r]), "speed", abs(v[i, j]), speed[j]),
             )
-    return sorted(out, key=lambda v: v.t)
+        )
+    dv, window = blocks.corners(dt, v)
+    need = dv / window[:, None]
+    ar = need / accel
+    for r in np.nonzero(ar.max(axis=1) > 1.0 + 1e-9)[0].tolist():
+        j = int(np.argmax(ar[r]))
+        out.append(
+            (
+                r,
+                1,
+                LimitVerdict(
+                    prog.robot, AXIS_NAMES[j], float(blocks.t[r]), "acceleration", need[r, j], accel[j]
+                ),
+            )
+        )
+    block_of = np.searchsorted(blocks.first, np.array([r for r, _, _ in out], np.int64), side="right")
+    order = sorted(range(len(out)), key=lambda k: (int(block_of[k]), out[k][1], out[k][0]))
+    return sorted((out[k][2] for k in order), key=lambda v: v.t)
 
 
 def corner_deviation(prog: Program) -> float:
     """The largest joint deviation (deg or mm) of rounding each point's velocity change at the axis's
     full acceleration, |Δv|²/(8a): how far a controller that cannot step its speed leaves the points."""
     _, accel = limits_of(prog)
-    worst = 0.0
-    for t, q in motion_runs(prog):
-        v = np.diff(q, axis=0) / np.diff(t)[:, None]
-        dv = np.diff(np.vstack([np.zeros(7), v, np.zeros(7)]), axis=0)
-        worst = max(worst, float((dv**2 / (8 * accel)).max()))
-    return worst
+    blocks = Blocks.of(prog)
+    if len(blocks.first) < 2:
+        return 0.0
+    _, dt, v = blocks.speeds()
+    dv, _ = blocks.corners(dt, v)
+    # a block's largest (NaN if it has one: the loop over blocks this replaces kept its maximum then)
+    worst = np.maximum.reduceat((dv**2 / (8 * accel)).max(axis=1), blocks.first[:-1])
+    worst = worst[~np.isnan(worst)]
+    return max(0.0, float(worst.max())) if len(worst) else 0.0
 
 
 # ---------------------------------------------------------------------------------------- fewer points

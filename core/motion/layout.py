@@ -223,6 +223,7 @@ def load_layout(
     *,
     cloth: bool = True,
     cell_path: str | Path | None = None,
+    plan: Plan | None = None,
 ) -> Layout:
     """Read and cross-check the plan, its plybook and its cell; convert to metres.
 
@@ -231,6 +232,8 @@ def load_layout(
     ``cloth=False`` (the robots-only motion check) leaves each ply's ``drape`` None: the rigs need no
     material class, so a plybook without one can still be planned with ``--verify``.
     ``cell_path``: this cell instead of the plan's (the export for another cell with the same robots).
+    ``plan``: the plan at ``plan_path`` already read (the export reads it first; validating a 120-ply
+    plan against its schema twice cost a second).
     """
     from ..inputs.cell import load_cell
     from ..inputs.materials import drape_of
@@ -238,7 +241,7 @@ def load_layout(
     from ..model.plan import read_plan
 
     plan_path = Path(plan_path)
-    plan = read_plan(plan_path)
+    plan = read_plan(plan_path) if plan is None else plan
     where = str(plan_path)
     book_path = plan.resolve(plan_path, "plybook")
     if book_path is None:
