@@ -72,7 +72,7 @@ def main() -> int:
 
             base = Path(args.out).parent if args.out else Path(args.plybook).parent
             plan_path = Path(args.plan_out or base / default_plan_name(args.plybook, args.approach))
-            doc = plan_request(
+            plan = plan_request(
                 PlanRequest(
                     approach=args.approach,
                     engine=args.planner_engine,
@@ -84,14 +84,14 @@ def main() -> int:
                     out=plan_path,
                 )
             )
-            safety = doc["checks"]["safety"]
+            safety = plan.checks.safety
             print(
-                f"plan {plan_path}: {args.approach}, makespan {doc['makespan_s']:.1f} s, "
-                f"status {doc['planner']['status']}, "
+                f"plan {plan_path}: {args.approach}, makespan {plan.makespan_s:.1f} s, "
+                f"status {plan.planner.status}, "
                 + (
                     "safety verified"
-                    if safety["verified"]
-                    else "NOT VERIFIED: " + "; ".join(safety["not_verified"])
+                    if safety.verified
+                    else "NOT VERIFIED: " + "; ".join(safety.not_verified)
                 )
             )
         from plyteam.plyteam_addon.sim.pipeline import simulate
@@ -115,7 +115,7 @@ def main() -> int:
         print(line)
     if args.out:
         print(f"video  {Path(args.out).resolve()}")
-    return 1 if doc["flagged"] else 0
+    return 1 if doc.flagged else 0
 
 
 if __name__ == "__main__":

@@ -75,7 +75,7 @@ def test_background_call_plans_in_a_worker_thread(settings, tmp_path):
     call = BackgroundCall(jobs.execute_plan, req)
     assert call.wait(120)
     doc = call.result()
-    assert doc["approach"] == "optimal" and load_plan(req.out)["makespan_s"] == doc["makespan_s"]
+    assert doc.approach == "optimal" and load_plan(req.out)["makespan_s"] == doc.makespan_s
     failing = BackgroundCall(
         jobs.execute_plan,
         jobs.PlanRequest(

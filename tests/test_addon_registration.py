@@ -79,25 +79,25 @@ def test_settings_survive_save_and_reload(addon, tmp_path):
     assert (s.plybook_path, s.approach, s.resolution_x) == (str(tmp_path / "book.json"), "optimal", 320)
 
 
+def _plan(makespan_s: float, planner, **kw):
+    """A plan with no actions: only the facts the panel shows."""
+    from plyteam.core.model.plan import SCHEMA_ID, Plan
+
+    return Plan(SCHEMA_ID, "optimal", makespan_s, ("R1",), ("P1",), (), (), planner, **kw)
+
+
 def test_panel_facts_show_plan_and_checks(addon):
     from plyteam.ui.properties import check_facts, checks_flagged, planner_facts
 
     assert planner_facts(addon) == [] and check_facts(addon) == []
+    from plyteam.core.model.plan import Baseline, Planner
     from plyteam.ui.operators.jobs import store_checks, store_plan
 
-    doc = {
-        "makespan_s": 812.5,
-        "planner": {
-            "engine": "cp-sat",
-            "status": "feasible",
-            "wall_s": 3.25,
-            "lower_bound_s": 790.0,
-            "gap": 0.0277,
-        },
-        "baseline": {"approach": "traditional", "makespan_s": 1300.0, "ratio": 0.625},
-    }
-    from pathlib import Path
-
+    doc = _plan(
+        812.5,
+        Planner("cp-sat", "feasible", 3.25, {"lower_bound_s": 790.0, "gap": 0.0277}),
+        baseline=Baseline("traditional", 1300.0, 0.625),
+    )
     store_plan(addon, doc, Path("/tmp/x.plan.json"))
     rows = dict(planner_facts(addon))
     assert rows["Makespan"] == "812.5 s" and rows["Status"] == "feasible"
@@ -173,7 +173,6 @@ def _draw(panel_name: str) -> list:
 
 
 def test_panels_draw_existing_properties_and_registered_operators(addon):
-    from pathlib import Path
 
     from plyteam.ui.operators.jobs import store_checks, store_plan
 
@@ -197,11 +196,9 @@ def test_panels_draw_existing_properties_and_registered_operators(addon):
         "video_path",
     } <= set(drawn)
     assert ("label", "No plan yet: press Plan") in _draw("VIEW3D_PT_plyteam_results")
-    store_plan(
-        addon,
-        {"makespan_s": 70.0, "planner": {"engine": "enhsp", "status": "satisficing", "wall_s": 1.0}},
-        Path("/tmp/p.plan.json"),
-    )
+    from plyteam.core.model.plan import Planner
+
+    store_plan(addon, _plan(70.0, Planner("enhsp", "satisficing", 1.0)), Path("/tmp/p.plan.json"))
     store_checks(
         addon,
         {

@@ -99,7 +99,7 @@ def test_a_hand_made_plan_is_typed_field_by_field(tmp_path):
     assert plan.planner.engine == "none" and plan.planner.facts == {"order": "plybook order"}
     assert plan.planner.lower_bound_s is None and plan.planner.validated_by == ()
     assert plan.checks.motion.outcome is MotionOutcome.NOT_RUN and plan.checks.other == {"future": {"x": 1}}
-    assert plan.extra == {"requested_approach": "simple"}
+    assert plan.requested_approach == "simple" and plan.extra == {}
     assert plan.resolve(tmp_path / "p.json", "plybook") == (tmp_path / "book" / "plybook.json").resolve()
     assert plan.resolve(tmp_path / "p.json", "cell") is None
     assert plan.lane("R1") == list(plan.actions) and plan.action(ActionKind.PLACE, "A") is place

@@ -265,7 +265,7 @@ def test_a_sample_plan_with_trips_passes_the_plan_verification(tmp_path, capsys)
     parser = ArgumentParser()
     add_arguments(parser)
     args = parser.parse_args([str(out), "--quick"])
-    assert any(a.get("from_ply") for a in verify_plan(args)["actions"])
+    assert any(a.from_ply for a in verify_plan(args).actions)
     off = plan_plybook(book, approach="optimal", time_limit_s=3, out=out, two_per_trip=False)
     assert not any(a.get("from_ply") for a in off["actions"])
     assert off["planner"]["lower_bound_s"] > doc["planner"]["lower_bound_s"]

@@ -193,32 +193,32 @@ def _meets_when_both_work(doc: dict, _path: Path) -> dict:
 
 @pytest.mark.slow
 def test_the_loop_ends_clean_one_ply_at_a_time_where_the_learnt_pairs_never_catch_up(tmp_path):
-    from plyteam.core.model.plan import plan_document
+    from plyteam.core.model.plan import Plan, build_plan
     from plyteam.core.planning.verify import verify_loop
 
     six = Instance("six", ("R1", "R2"), tuple("ABCDEF"), tuple(either(2, 10, 4) for _ in range(6)), ())
 
-    def optimal(inst: Instance) -> dict:
-        return plan_document(inst, solve("optimal", inst, time_limit_s=5), plan_path="plan.json")
+    def optimal(inst: Instance) -> Plan:
+        return build_plan(inst, solve("optimal", inst, time_limit_s=5), plan_path="plan.json")
 
-    def traditional(inst: Instance) -> dict:
-        return plan_document(inst, solve("traditional", inst), plan_path="plan.json")
+    def traditional(inst: Instance) -> Plan:
+        return build_plan(inst, solve("traditional", inst), plan_path="plan.json")
 
     run = dict(max_iterations=2, check=_meets_when_both_work)
     # without the fallback (the loop as it was): two re-plans of learnt pairs still collide
     doc, _ = verify_loop(six, optimal, tmp_path / "plan.json", **run)
-    v = doc["planner"]["verify"]
+    v = doc.planner.verify
     assert v["outcome"] == "iteration-cap" and v["collisions"] > 0 and v["sequential_from_plan"] is None
     # with it: the first re-plan learns and takes the workspace rule, the last one runs the plies one at
     # a time, its check is clean, and the cost is the traditional makespan (6 cycles of 16 s)
     doc, _ = verify_loop(six, optimal, tmp_path / "plan.json", sequential=traditional, **run)
-    v = doc["planner"]["verify"]
+    v = doc.planner.verify
     assert v["outcome"] == "clean" and v["collisions"] == 0
     assert v["workspace_rule_from_plan"] == 1 and v["sequential_from_plan"] == 2
     assert [bool(it.get("sequential")) for it in v["iterations"]] == [False, False, True]
-    assert _meets_when_both_work(doc, tmp_path)["collisions"] == []
-    assert doc["makespan_s"] == pytest.approx(6 * 16, abs=0.02)
-    assert doc["requested_approach"] == "optimal"
+    assert _meets_when_both_work(doc.to_json(), tmp_path)["collisions"] == []
+    assert doc.makespan_s == pytest.approx(6 * 16, abs=0.02)
+    assert doc.requested_approach == "optimal"
 
 
 def verified(inst: Instance, check, iterations: int, tmp_path: Path) -> dict:

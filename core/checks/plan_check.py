@@ -14,7 +14,7 @@ from typing import Any
 
 from ..base.errors import InputError, PlanningError
 from ..model.instance import Instance
-from ..model.plan import Plan, intrinsic_problems
+from ..model.plan import Plan, intrinsic_problems, typed
 from ..planning.run import load_inputs
 from .plan_poses import pose_problems
 from .schedule_check import check_schedule
@@ -33,11 +33,10 @@ def verify(
     plies, not the robots-only motion check) every planned ply's material must give its cloth
     (its ``class``). Raises :class:`InputError` naming the plan and the first broken rule.
 
-    ``doc`` (typed, or its JSON, typed here once) is read through the typed plan; a JSON document is also
-    handed to the pose check for the pose keys the types do not keep.
+    ``doc`` (typed, or its JSON, typed here once) is read through the typed plan only.
     """
     where = f"plan {plan_path}"
-    plan = doc if isinstance(doc, Plan) else Plan.from_json(doc)
+    plan = typed(doc)
     problems = intrinsic_problems(plan)
     if problems:
         raise InputError(
@@ -57,7 +56,7 @@ def verify(
     if extra_r or extra_p:
         what = f"robot {extra_r[0]}" if extra_r else f"ply {extra_p[0]}"
         raise InputError(f"{where}: {what} is not in {book.name} and its cell")
-    problems = pose_problems(plan, plybook, the_cell, None if isinstance(doc, Plan) else doc)
+    problems = pose_problems(plan, plybook, the_cell)
     if problems:
         raise InputError(
             f"{where}: {problems[0]}" + (f" (and {len(problems) - 1} more)" if len(problems) > 1 else "")

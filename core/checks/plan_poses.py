@@ -11,8 +11,7 @@ as valid (a grip far off its ply) or crashing the child (a position of 1e12 mm).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
-from typing import Any
+from collections.abc import Sequence
 
 import numpy as np
 from shapely.geometry import Point
@@ -21,7 +20,7 @@ from ..geometry.measures import FLAT_RADIUS_MM
 from ..inputs.cell import Cell
 from ..inputs.plybook import Plybook
 from ..model.kinds import ActionKind
-from ..model.plan import Drop, Grip, Plan, PlanAction, Pose
+from ..model.plan import Plan, PlanAction, Pose
 
 #: a normal or direction is a unit vector; plans round them to 6 decimals
 UNIT_TOLERANCE = 1e-3
@@ -44,19 +43,14 @@ def _reach_gap_mm(cell: Cell, gripper: str, p: np.ndarray) -> float:
     return float(np.linalg.norm(p - (a0 + t * seg))) - r.reach_mm - gtype.length_mm
 
 
-def _untyped(pose: Pose, raw: Mapping[str, Any] | None) -> tuple[Any, Any]:
-    """(angle_deg, bend_radius_mm) of a pose: the typed pose's where its type has the field (a grip's
-    angle, a drop's bend), else the raw JSON's, which the type does not keep (a drop's angle, a grip's
-    bend: the schema allows them, the simulation must not meet them out of range either)."""
-    raw = raw or {}
-    angle = pose.angle_deg if isinstance(pose, Grip) else raw.get("angle_deg")
-    bend = pose.bend_radius_mm if isinstance(pose, Drop) else raw.get("bend_radius_mm")
-    return angle, bend
+def _angle_and_bend(pose: Pose) -> tuple[float | None, float | None]:
+    """(angle_deg, bend_radius_mm) of a pose: a grip's angle and a drop's bend, and the ones a plan
+    edited by hand may add (a drop's angle, a grip's bend: the schema allows them, the simulation must
+    not meet them out of range either)."""
+    return pose.angle_deg, pose.bend_radius_mm
 
 
-def _pose_problems(
-    pose: Pose, k: int, a: PlanAction, book: Plybook, cell: Cell, raw: Mapping[str, Any] | None
-) -> list[str]:
+def _pose_problems(pose: Pose, k: int, a: PlanAction, book: Plybook, cell: Cell) -> list[str]:
     key = POSES[a.kind]
     where = f"{key}[{k}]"
     g = pose.gripper
@@ -89,7 +83,7 @@ def _pose_problems(
                 f"{where}: 'uv_mm' {list(pose.uv_mm)} lies {gap:.0f} mm outside the flat pattern of ply "
                 f"{a.ply} (more than a pad length, {gtype.length_mm:g} mm)"
             )
-    angle, bend = _untyped(pose, raw)
+    angle, bend = _angle_and_bend(pose)
     if angle is not None and not -360.0 <= angle <= 360.0:
         out.append(f"{where}: 'angle_deg' {angle} is outside -360..360 deg")
     if bend is not None and not 0.0 < bend <= FLAT_RADIUS_MM:
@@ -113,17 +107,13 @@ def _axis_problems(a: PlanAction, cell: Cell) -> list[str]:
     return out
 
 
-def pose_problems(
-    plan: Plan, book: Plybook, cell: Cell, document: Mapping[str, Any] | None = None
-) -> list[str]:
+def pose_problems(plan: Plan, book: Plybook, cell: Cell) -> list[str]:
     """What the simulation would read out of range: per action its axis, grips and drops (first per action).
 
     ``plan`` is schema-valid and passed :func:`core.model.plan.intrinsic_problems` (its plies are the
-    plybook's and its robots the cell's): a pick has one grip and a place one drop per gripper. Its
-    values are read through the typed plan; ``document``, the JSON it was typed from (None: it was made
-    typed), is read only for the pose keys the types do not keep (:func:`_untyped`).
+    plybook's and its robots the cell's): a pick has one grip and a place one drop per gripper; every
+    value is read through the typed plan.
     """
-    raw = None if document is None else document["actions"]
     problems = []
     for k, a in enumerate(plan.actions):
         where = f"actions[{k}] ({a.kind} {a.ply})"
@@ -137,8 +127,7 @@ def pose_problems(
                     f"'{key}' name gripper(s) {', '.join(named) or 'none'}, not one each of the "
                     f"action's grippers {', '.join(a.grippers) or '(none)'}"
                 )
-            raws = (raw[k].get(key) or []) if raw is not None else [None] * len(poses)
-            for j, (pose, r) in enumerate(zip(poses, raws, strict=True)):
-                found += _pose_problems(pose, j, a, book, cell, r)
+            for j, pose in enumerate(poses):
+                found += _pose_problems(pose, j, a, book, cell)
         problems += [f"{where}: {f}" for f in found[:1]]
     return problems

@@ -60,6 +60,9 @@ class Grip:
     position_mm: tuple[float, ...]
     normal: tuple[float, ...]
     direction: tuple[float, ...]
+    #: not written by the planner (a grip on the table is flat); a plan edited by hand may carry one,
+    #: held in range before the simulation (core.checks.plan_poses); None: none given
+    bend_radius_mm: float | None = None
 
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> Grip:
@@ -70,10 +73,11 @@ class Grip:
             _vec(d["position_mm"]),
             _vec(d["normal"]),
             _vec(d["direction"]),
+            d.get("bend_radius_mm"),
         )
 
     def to_json(self) -> dict[str, Any]:
-        return {
+        out: dict[str, Any] = {
             "gripper": self.gripper,
             "uv_mm": list(self.uv_mm),
             "angle_deg": self.angle_deg,
@@ -81,6 +85,9 @@ class Grip:
             "normal": list(self.normal),
             "direction": list(self.direction),
         }
+        if self.bend_radius_mm is not None:
+            out["bend_radius_mm"] = self.bend_radius_mm
+        return out
 
 
 @dataclass(frozen=True)
@@ -93,6 +100,9 @@ class Drop:
     direction: tuple[float, ...]
     uv_mm: tuple[float, ...] | None = None
     bend_radius_mm: float | None = None
+    #: not written by the planner (a drop's direction says it); a plan edited by hand may carry one,
+    #: held in range before the simulation (core.checks.plan_poses); None: none given
+    angle_deg: float | None = None
 
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> Drop:
@@ -104,12 +114,15 @@ class Drop:
             _vec(d["direction"]),
             None if uv is None else _vec(uv),
             d.get("bend_radius_mm"),
+            d.get("angle_deg"),
         )
 
     def to_json(self) -> dict[str, Any]:
         out: dict[str, Any] = {"gripper": self.gripper}
         if self.uv_mm is not None:
             out["uv_mm"] = list(self.uv_mm)
+        if self.angle_deg is not None:
+            out["angle_deg"] = self.angle_deg
         out |= {"position_mm": list(self.position_mm), "normal": list(self.normal)}
         out |= {"direction": list(self.direction), "bend_radius_mm": self.bend_radius_mm}
         return out
@@ -265,25 +278,60 @@ class MotionCheck:
     def __post_init__(self) -> None:
         object.__setattr__(self, "outcome", MotionOutcome(self.outcome))
 
+    def to_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"verified": self.verified, "outcome": str(self.outcome)}
+        out["collisions"] = self.collisions
+        if self.reason is not None:
+            out["reason"] = self.reason
+        return out
+
+
+@dataclass(frozen=True)
+class SafetyCheck:
+    """Whether a cell owner may run the plan: ``verified`` only with the workspace model applied *and*
+    the motion check clean; ``not_verified`` says what is missing, one line each."""
+
+    verified: bool
+    workspace_model: bool
+    motion: bool
+    not_verified: tuple[str, ...] = ()
+
+    @classmethod
+    def from_json(cls, d: Mapping[str, Any]) -> SafetyCheck:
+        return cls(d["verified"], d["workspace_model"], d["motion"], tuple(d["not_verified"]))
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "verified": self.verified,
+            "workspace_model": self.workspace_model,
+            "motion": self.motion,
+            "not_verified": list(self.not_verified),
+        }
+
+
+_CHECK_KEYS = ("schedule", "spatial_conflicts", "motion", "safety")
+
 
 @dataclass(frozen=True, eq=False)
 class Checks:
-    """What the planner checked: the schedule check, the spatial conflicts, the robots' motion; ``other``
-    keeps any further check as it was written."""
+    """What the planner checked: the schedule check, the spatial conflicts, the robots' motion and the
+    safety verdict of both; ``other`` keeps any further check as it was written."""
 
     schedule: str | None = None
     spatial_conflicts: Mapping[str, Any] | None = None
     motion: MotionCheck | None = None
+    safety: SafetyCheck | None = None
     other: Mapping[str, Any] = field(default_factory=dict)
 
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> Checks:
-        m = d.get("motion")
+        m, s = d.get("motion"), d.get("safety")
         motion = (
             None if m is None else MotionCheck(m["verified"], m["outcome"], m["collisions"], m.get("reason"))
         )
-        other = {k: v for k, v in d.items() if k not in ("schedule", "spatial_conflicts", "motion")}
-        return cls(d.get("schedule"), d.get("spatial_conflicts"), motion, other)
+        other = {k: v for k, v in d.items() if k not in _CHECK_KEYS}
+        safety = None if s is None else SafetyCheck.from_json(s)
+        return cls(d.get("schedule"), d.get("spatial_conflicts"), motion, safety, other)
 
     def to_json(self) -> dict[str, Any]:
         out: dict[str, Any] = {}
@@ -292,10 +340,9 @@ class Checks:
         if self.spatial_conflicts is not None:
             out["spatial_conflicts"] = self.spatial_conflicts
         if self.motion is not None:
-            m = self.motion
-            out["motion"] = {"verified": m.verified, "outcome": str(m.outcome), "collisions": m.collisions}
-            if m.reason is not None:
-                out["motion"]["reason"] = m.reason
+            out["motion"] = self.motion.to_json()
+        if self.safety is not None:
+            out["safety"] = self.safety.to_json()
         return out | dict(self.other)
 
 
@@ -315,13 +362,14 @@ _PLAN_KEYS = (
     "planner",
     "baseline",
     "checks",
+    "requested_approach",
 )
 
 
 @dataclass(frozen=True, eq=False)
 class Plan:
     """A plan document. ``plybook`` and ``cell`` are as written (relative to the plan file: :meth:`resolve`);
-    ``extra`` holds top-level keys the types do not name (``requested_approach``), as they came."""
+    ``extra`` holds top-level keys the types do not name, as they came."""
 
     schema: str
     approach: str
@@ -338,6 +386,9 @@ class Plan:
     assignment: Mapping[str, int] | None = None
     baseline: Baseline | None = None
     checks: Checks | None = None
+    #: the approach asked for, when the plan is another's (the verify loop's one-at-a-time fallback, a
+    #: planner that fell back to the traditional plan); None: the plan is the approach asked for
+    requested_approach: str | None = None
     extra: Mapping[str, Any] = field(default_factory=dict)
 
     @classmethod
@@ -359,6 +410,7 @@ class Plan:
             assignment=None if d.get("assignment") is None else dict(d["assignment"]),
             baseline=None if b is None else Baseline(b["approach"], b["makespan_s"], b["ratio"]),
             checks=None if c is None else Checks.from_json(c),
+            requested_approach=d.get("requested_approach"),
             extra={k: v for k, v in d.items() if k not in _PLAN_KEYS},
         )
 
@@ -384,6 +436,8 @@ class Plan:
             out["baseline"] = {"approach": b.approach, "makespan_s": b.makespan_s, "ratio": b.ratio}
         if self.checks is not None:
             out["checks"] = self.checks.to_json()
+        if self.requested_approach is not None:
+            out["requested_approach"] = self.requested_approach
         return out | dict(self.extra)
 
     def resolve(self, plan_path: str | os.PathLike[str], key: str) -> Path | None:
@@ -603,14 +657,20 @@ def _resolve(value: str | None, plan_path: str | os.PathLike[str]) -> Path | Non
     return p if p.is_absolute() else (Path(plan_path).resolve().parent / p).resolve()
 
 
+def typed(doc: Plan | Mapping[str, Any]) -> Plan:
+    """The typed plan of ``doc``: a :class:`Plan` as it is, a schema-valid JSON typed once (for callers
+    that still hold the JSON: the library's keyword form, a motion check's input)."""
+    return doc if isinstance(doc, Plan) else Plan.from_json(doc)
+
+
 def schedule_of(doc: Plan | dict[str, Any]) -> Schedule:
     """The :class:`Schedule` a schema-valid plan (typed, or its JSON) describes (for the independent check)."""
-    return (doc if isinstance(doc, Plan) else Plan.from_json(doc)).schedule()
+    return typed(doc).schedule()
 
 
 def intrinsic_problems(doc: Plan | dict[str, Any]) -> list[str]:
     """Rules a plan must keep on its own: times, one robot lane at a time, each ply picked and placed once."""
-    plan = doc if isinstance(doc, Plan) else Plan.from_json(doc)
+    plan = typed(doc)
     problems: list[str] = []
     robots, plies = set(plan.robots), set(plan.plies)
     picks: dict[str, PlanAction] = {}

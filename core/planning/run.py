@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 from ..base.errors import InputError, PlanningError
 from ..checks.conflicts import summary as spatial_summary
 from ..model.instance import Instance
-from ..model.plan import plan_document, schedule_of, write_plan
+from ..model.plan import Checks, MotionCheck, Plan, SafetyCheck, build_plan, write_plan
 from ..model.schedule import Schedule
 from . import ENGINES, solve
 from .bounds import gap
@@ -78,17 +78,17 @@ def plan_instance(
     verify_check: Any = None,
     **fields: Any,
 ) -> dict[str, Any]:
-    """The keyword form of :func:`plan` for library callers and planner tests: ``fields`` are
-    :class:`~core.planning.request.PlanRequest`'s, with both safety measures off unless asked for
+    """The keyword form of :func:`plan` for library callers, planner tests and benchmarks: ``fields``
+    are :class:`~core.planning.request.PlanRequest`'s, with both safety measures off unless asked for
     (``workspace_model=True``, ``verify=True``); the commands and the add-on build a request, whose
-    defaults are safe."""
+    defaults are safe. Returns the plan's JSON, the document as written (:func:`plan` returns it typed)."""
     return plan(
         instance,
         PlanRequest(**{**UNCHECKED, **fields}),
         baseline=baseline,
         lower_bound_s=lower_bound_s,
         verify_check=verify_check,
-    )
+    ).to_json()
 
 
 def plan(
@@ -98,8 +98,8 @@ def plan(
     baseline: Schedule | None = None,
     lower_bound_s: float | None = None,
     verify_check: Any = None,
-) -> dict[str, Any]:
-    """Plan ``instance`` as ``request`` asks; returns the checked plan document (written to
+) -> Plan:
+    """Plan ``instance`` as ``request`` asks; returns the checked, typed plan (written to
     ``request.out`` if given).
 
     ``baseline``, ``lower_bound_s``: the traditional schedule and the certified bound, when the caller
@@ -118,13 +118,18 @@ def plan(
     if check is not None:
         doc, final = _verified(instance, req, facts, check, given_baseline=baseline is not None)
     else:
-        from .verify import NOT_RUN, motion_verdict
+        from .verify import NOT_RUN, with_motion
 
         doc, final = _planned(instance, req, facts, given_baseline=baseline is not None), instance
-        doc["checks"]["motion"] = motion_verdict(False, NOT_RUN, None, reason=why_not)
-    doc["checks"]["safety"] = safety_verdict(doc, req)
+        doc = with_motion(doc, MotionCheck(False, NOT_RUN, None, reason=why_not))
+    doc = _with_checks(doc, safety=safety_verdict(doc, req))
     _outputs(doc, final, Approach(req.approach), req)
     return doc
+
+
+def _with_checks(doc: Plan, **changes: Any) -> Plan:
+    """``doc`` with some of its checks replaced (``motion``, ``safety``)."""
+    return replace(doc, checks=replace(doc.checks or Checks(), **changes))
 
 
 def _facts_of(
@@ -161,12 +166,14 @@ def _motion_check(req: PlanRequest, given: Check | None) -> tuple[Check | None, 
     return partial(motion_child, prefix=list(req.motion_prefix) or None), ""
 
 
-def safety_verdict(doc: dict[str, Any], req: PlanRequest) -> dict[str, Any]:
+def safety_verdict(doc: Plan, req: PlanRequest) -> SafetyCheck:
     """Whether the plan is one a cell owner may run: the arms' workspaces planned around *and* the
     robots' motion checked clean; else ``not_verified`` says what is missing, one line each."""
-    checks = doc["checks"]
-    workspace = bool(checks.get("spatial_conflicts", {}).get("workspace_model"))
-    motion = checks["motion"]
+    checks = doc.checks or Checks()
+    workspace = bool((checks.spatial_conflicts or {}).get("workspace_model"))
+    motion = checks.motion
+    if motion is None:
+        raise PlanningError(f"{doc.name}: the plan has no motion verdict to judge its safety by")
     missing = []
     if not workspace:
         missing.append(
@@ -175,18 +182,13 @@ def safety_verdict(doc: dict[str, Any], req: PlanRequest) -> dict[str, Any]:
             else "workspace model not applied: the cell or plybook lacks the rails, poses or transport "
             "times it needs"
         )
-    if not motion["verified"]:
+    if not motion.verified:
         missing.append(
-            f"motion check {motion['outcome']}: {motion['reason']}"
-            if motion.get("reason")
-            else f"motion check ended {motion['outcome']}, {motion['collisions']} collision range(s) left"
+            f"motion check {motion.outcome}: {motion.reason}"
+            if motion.reason
+            else f"motion check ended {motion.outcome}, {motion.collisions} collision range(s) left"
         )
-    return {
-        "verified": not missing,
-        "workspace_model": workspace,
-        "motion": motion["verified"],
-        "not_verified": missing,
-    }
+    return SafetyCheck(not missing, workspace, motion.verified, tuple(missing))
 
 
 def motion_unavailable(req: PlanRequest) -> str | None:
@@ -204,8 +206,8 @@ def motion_unavailable(req: PlanRequest) -> str | None:
     return "the motion check needs bpy (the Blender module), which this Python cannot import"
 
 
-def _planned(instance: Instance, req: PlanRequest, facts: _Facts, *, given_baseline: bool) -> dict[str, Any]:
-    """One plan of ``instance`` by the request's approach: solved, checked, as a document."""
+def _planned(instance: Instance, req: PlanRequest, facts: _Facts, *, given_baseline: bool) -> Plan:
+    """One plan of ``instance`` by the request's approach: solved, checked, typed."""
     approach = Approach(req.approach)
     t0 = time.perf_counter()
     if approach is Approach.TRADITIONAL:
@@ -229,25 +231,25 @@ def _planned(instance: Instance, req: PlanRequest, facts: _Facts, *, given_basel
 
 def _verified(
     instance: Instance, req: PlanRequest, facts: _Facts, check: Any, *, given_baseline: bool
-) -> tuple[dict[str, Any], Instance]:
+) -> tuple[Plan, Instance]:
     """The closed loop with the motion check (core.planning.verify): the last plan and its instance.
     Every plan of the loop shares the first one's baseline and bound: the pairs the loop adds only
     remove schedules, so the bound stays valid."""
     from .verify import verify_loop
 
-    def plan_once(inst: Instance) -> dict[str, Any]:
+    def plan_once(inst: Instance) -> Plan:
         return _planned(inst, replace(req, two_per_trip=inst.two_per_trip), facts, given_baseline=True)
 
-    def one_at_a_time(inst: Instance) -> dict[str, Any]:
+    def one_at_a_time(inst: Instance) -> Plan:
         # the fallback: the traditional plan of what is left (banned options dropped), robots never
         # working at once; motion-checked like any other plan
         return _planned(inst, replace(req, approach=Approach.TRADITIONAL), facts, given_baseline=True)
 
-    def repaired(inst: Instance, doc: dict[str, Any]) -> dict[str, Any]:
+    def repaired(inst: Instance, doc: Plan) -> Plan:
         # the collided plan with what met delayed (core.planning.repair; Unrepairable: re-plan)
         t0 = time.perf_counter()
-        fixed = repair(inst, schedule_of(doc))
-        planner = {**fixed.planner, "repaired_from_makespan_s": doc["makespan_s"]}
+        fixed = repair(inst, doc.schedule())
+        planner = {**fixed.planner, "repaired_from_makespan_s": doc.makespan_s}
         fixed = Schedule(fixed.approach, fixed.actions, planner=planner)
         return _document(inst, fixed, Approach(req.approach), time.perf_counter() - t0, facts)
 
@@ -276,11 +278,9 @@ class _Facts:
     workspace_bound_s: float | None = None
 
 
-def _document(
-    instance: Instance, schedule: Schedule, approach: str, wall: float, facts: _Facts
-) -> dict[str, Any]:
-    """The checked plan document of a finished schedule: planner facts, one bound and gap, the
-    independent schedule and spatial checks."""
+def _document(instance: Instance, schedule: Schedule, approach: str, wall: float, facts: _Facts) -> Plan:
+    """The checked plan of a finished schedule: planner facts, one bound and gap, the independent
+    schedule and spatial checks (the motion verdict: not run, until the verify loop gives its own)."""
     planner = dict(schedule.planner)
     planner.setdefault("engine", facts.engine or ENGINES[approach][0])
     planner.setdefault("status", Status.SOLVED)
@@ -295,27 +295,27 @@ def _document(
     planner["validated_by"] = list(
         dict.fromkeys([*planner.get("validated_by", []), "plyteam-schedule-check"])
     )
-    from .verify import NOT_RUN, motion_verdict
+    from .verify import NOT_RUN
 
-    checks: dict[str, Any] = {"schedule": "ok"}
-    checks["spatial_conflicts"] = spatial_summary(instance, schedule)
-    checks["motion"] = motion_verdict(False, NOT_RUN, None)  # the verify loop replaces it
+    checks = Checks(
+        schedule="ok",
+        spatial_conflicts=spatial_summary(instance, schedule),
+        motion=MotionCheck(False, NOT_RUN, None),  # the verify loop replaces it
+    )
     schedule = Schedule(schedule.approach, schedule.actions, planner=planner)
-    doc = plan_document(
+    doc = build_plan(
         instance,
         schedule,
         plan_path=facts.plan_path,
         plybook_path=facts.plybook_path,
         cell_path=facts.cell_path,
         baseline_makespan_s=facts.base.makespan_s,
-        extra={"checks": checks},
     )
-    if schedule.approach != approach:
-        doc["requested_approach"] = approach
-    return doc
+    requested = approach if schedule.approach != approach else None
+    return replace(doc, checks=checks, requested_approach=requested)
 
 
-def _outputs(doc: dict[str, Any], instance: Instance, approach: str, req: PlanRequest) -> None:
+def _outputs(doc: Plan, instance: Instance, approach: str, req: PlanRequest) -> None:
     """The plan file, the PDDL files and the Gantt chart of a finished plan, as asked."""
     if req.out is not None:
         write_plan(req.out, doc)
@@ -330,13 +330,13 @@ def _outputs(doc: dict[str, Any], instance: Instance, approach: str, req: PlanRe
 def plan_plybook(
     plybook_path: str | os.PathLike[str], cell_path: str | os.PathLike[str] | None = None, **fields: Any
 ) -> dict[str, Any]:
-    """Plan a plybook, keyword form (safety off unless asked for, as :func:`plan_instance`)."""
+    """Plan a plybook, keyword form (safety off unless asked for; the plan's JSON, as :func:`plan_instance`)."""
     return plan_request(
         replace(PlanRequest(**UNCHECKED, **fields), plybook_path=plybook_path, cell_path=cell_path)
-    )
+    ).to_json()
 
 
-def plan_request(request: PlanRequest) -> dict[str, Any]:
+def plan_request(request: PlanRequest) -> Plan:
     """Plan the request's plybook (the entry point of the CLI, the add-on and the batch script)."""
     if request.plybook_path is None:
         raise InputError("no plybook to plan: give PLYBOOK.json")

@@ -30,7 +30,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -39,7 +39,8 @@ from ..base import children
 from ..base.errors import InputError, PlyteamError
 from ..checks.workspace import Phase, timed_phases
 from ..model.instance import Instance, PhaseConflict
-from ..model.plan import resolve, schedule_of, validate
+from ..model.kinds import MotionOutcome
+from ..model.plan import Checks, MotionCheck, Plan, resolve, schedule_of, typed, validate
 from .repair import MARGIN_S, Unrepairable
 
 DEFAULT_ITERATIONS = 6
@@ -75,7 +76,7 @@ class Mapped:
 
 
 def map_collision(
-    instance: Instance, doc: dict[str, Any], collision: dict[str, Any], slack_s: float
+    instance: Instance, doc: Plan | Mapping[str, Any], collision: dict[str, Any], slack_s: float
 ) -> Mapped:
     """The phase pairs of the two robots active within ``slack_s`` of the collision's time range."""
     a, b = collision["between"]
@@ -268,8 +269,9 @@ def _collision_json(m: Mapped) -> dict[str, Any]:
     return out
 
 
-Planner = Callable[[Instance], dict[str, Any]]
-Repairer = Callable[[Instance, dict[str, Any]], dict[str, Any]]
+#: a plan of an instance (typed); a repair of a plan that collided under the instance's new pairs
+Planner = Callable[[Instance], Plan]
+Repairer = Callable[[Instance, Plan], Plan]
 
 
 def verify_loop(
@@ -282,10 +284,10 @@ def verify_loop(
     escalate: bool = True,
     sequential: Planner | None = None,
     repair: Repairer | None = None,
-) -> tuple[dict[str, Any], Instance]:
-    """Plan, check, add the colliding phase pairs, re-plan; the last plan document (with
-    ``planner.verify``) and the instance with every pair added. ``plan``: the planner for an instance;
-    ``check``: the motion check of a plan document (its relative paths resolve from ``plan_path``).
+) -> tuple[Plan, Instance]:
+    """Plan, check, add the colliding phase pairs, re-plan; the last plan (with ``planner.verify``) and
+    the instance with every pair added. ``plan``: the planner for an instance; ``check``: the motion
+    check of a plan's JSON (its relative paths resolve from ``plan_path``).
 
     While it still collides the re-plans escalate (:func:`_decide`, :func:`_climb`), so the loop ends
     clean within ``max_iterations`` whenever the cell can run the plies one at a time without a
@@ -366,7 +368,7 @@ class _Attempt:
     """A plan of the loop and how it came about: its document, the seconds it took, and whether it was
     the one-at-a-time plan or a repaired one."""
 
-    doc: dict[str, Any]
+    doc: Plan
     wall_s: float
     one_at_a_time: bool = False
     by_repair: bool = False
@@ -384,10 +386,11 @@ def _plan_once(
     return _Attempt(doc, time.perf_counter() - t0, one_at_a_time=one_at_a_time)
 
 
-def _timed_check(check: Check, doc: dict[str, Any], plan_path: Path) -> tuple[dict[str, Any], float]:
-    """The motion check's report of ``doc`` and the seconds it took."""
+def _timed_check(check: Check, doc: Plan, plan_path: Path) -> tuple[dict[str, Any], float]:
+    """The motion check's report of ``doc`` (given its JSON, as a child process reads it) and the
+    seconds it took."""
     t0 = time.perf_counter()
-    report = check(doc, plan_path)
+    report = check(doc.to_json(), plan_path)
     return report, time.perf_counter() - t0
 
 
@@ -438,7 +441,7 @@ class _Repair:
     failed: str | None = None
 
 
-def _try_repair(inst: Instance, doc: dict[str, Any], lesson: _Lesson, repair: Repairer) -> _Repair:
+def _try_repair(inst: Instance, doc: Plan, lesson: _Lesson, repair: Repairer) -> _Repair:
     """The collided plan repaired under the new pairs rather than re-planned (``repair``: the instance and
     a plan document -> the same plan with just what collided delayed, raising
     :class:`~core.planning.repair.Unrepairable` where it cannot; core.planning.repair). Its options and
@@ -486,7 +489,7 @@ class _Lesson:
     bans: list[tuple[str, int]]
 
 
-def _learn(inst: Instance, doc: dict[str, Any], report: dict[str, Any], memory: _Memory) -> _Lesson:
+def _learn(inst: Instance, doc: Plan, report: dict[str, Any], memory: _Memory) -> _Lesson:
     """Map the report's collisions to phase pairs; remember them in ``memory`` (learnt, met)."""
     slack = FRAME_S + float(report.get("sample_s", FRAME_S / SUBSTEPS))
     mapped = [map_collision(inst, doc, c, slack) for c in report["collisions"]]
@@ -524,11 +527,11 @@ def _record(k: int, planned: _Attempt, lesson: _Lesson, self_contacts: int, chec
     doc = planned.doc
     return {
         "iteration": k,
-        "makespan_s": doc["makespan_s"],
-        "approach": doc["approach"],
+        "makespan_s": doc.makespan_s,
+        "approach": doc.approach,
         **({"sequential": True} if planned.one_at_a_time else {}),
         **({"repaired": True} if planned.by_repair else {}),
-        "trips": sum(1 for a in doc["actions"] if a.get("from_ply")),
+        "trips": sum(1 for a in doc.actions if a.from_ply),
         "plan_wall_s": round(planned.wall_s, 3),
         "check_wall_s": round(check_s, 3),
         "collisions": [_collision_json(m) for m in lesson.mapped],
@@ -561,28 +564,28 @@ def _next_instance(inst: Instance, lesson: _Lesson, *, workspace: bool) -> Insta
 
 
 def _finish(
-    doc: dict[str, Any],
+    doc: Plan,
     inst: Instance,
     iterations: list[dict[str, Any]],
     report: dict[str, Any],
     memory: _Memory,
     max_iterations: int,
     steps: tuple[int | None, int | None],
-) -> dict[str, Any]:
+) -> Plan:
     """The last plan with its ``planner.verify`` record and its ``checks.motion`` verdict."""
     final = iterations[-1]
     collisions = len(final["collisions"])
     if not collisions:
-        outcome = "clean"
+        outcome = MotionOutcome.CLEAN
     elif final["banned_options"] or (
         not final.get("sequential") and (final["added"] or final["generalized"])
     ):
-        outcome = "iteration-cap"  # what this plan's check taught was not tried
+        outcome = MotionOutcome.ITERATION_CAP  # what this plan's check taught was not tried
     else:
-        outcome = "unresolved"  # no timing separates it: one ply at a time collides too
-    if final.get("sequential") and doc["approach"] != iterations[0]["approach"]:
-        doc["requested_approach"] = iterations[0]["approach"]
-    doc["planner"]["verify"] = {
+        outcome = MotionOutcome.UNRESOLVED  # no timing separates it: one ply at a time collides too
+    if final.get("sequential") and doc.approach != iterations[0]["approach"]:
+        doc = replace(doc, requested_approach=iterations[0]["approach"])
+    record = {
         "check": report.get("method")
         or "motion check (robots only, no cloth; plyteam_addon.sim.motion_check)",
         "sample_s": report.get("sample_s"),
@@ -590,7 +593,7 @@ def _finish(
         "outcome": outcome,
         "collisions": collisions,
         "makespan_before_s": iterations[0]["makespan_s"],
-        "makespan_s": doc["makespan_s"],
+        "makespan_s": doc.makespan_s,
         "wall_s": round(sum(it["plan_wall_s"] + it["check_wall_s"] for it in iterations), 3),
         "phase_conflicts": _pairs_json(inst.phase_conflicts),
         "banned_options": [list(b) for b in memory.banned],
@@ -598,38 +601,33 @@ def _finish(
         "sequential_from_plan": steps[1],
         "iterations": iterations,
     }
-    doc.setdefault("checks", {})["motion"] = motion_verdict(outcome == "clean", outcome, collisions)
-    return doc
+    doc = replace(doc, planner=replace(doc.planner, facts={**doc.planner.facts, "verify": record}))
+    return with_motion(doc, MotionCheck(outcome is MotionOutcome.CLEAN, outcome, collisions))
 
 
-def motion_verdict(
-    verified: bool, outcome: str, collisions: int | None, *, reason: str | None = None
-) -> dict[str, Any]:
-    """What a plan says of its robots' motion: ``verified`` only when the motion check ran and ended
-    clean; ``reason``: why it did not run."""
-    out: dict[str, Any] = {"verified": verified, "outcome": outcome, "collisions": collisions}
-    if reason is not None:
-        out["reason"] = reason
-    return out
+def with_motion(doc: Plan, motion: MotionCheck) -> Plan:
+    """``doc`` with its robots' motion verdict (``checks.motion``) replaced: ``verified`` only when the
+    motion check ran and ended clean; its ``reason``: why it did not run."""
+    return replace(doc, checks=replace(doc.checks or Checks(), motion=motion))
 
 
 #: a plan whose motion was not checked: it says so and why, in its JSON and on the console
-NOT_RUN = "not run"
+NOT_RUN = MotionOutcome.NOT_RUN
 #: the reason of a plan made with --no-verify
 NOT_ASKED = "not asked for (--no-verify)"
 
 
-def outcome_line(doc: dict[str, Any]) -> str | None:
+def outcome_line(doc: Plan | Mapping[str, Any]) -> str | None:
     """One line when the loop did not end clean (None: clean or not verified)."""
-    v = doc.get("planner", {}).get("verify")
-    if not v or v["outcome"] == "clean":
+    v = typed(doc).planner.verify
+    if not v or v["outcome"] == MotionOutcome.CLEAN:
         return None
     last = v["iterations"][-1]["collisions"]
     first = last[0]
     what = f"{' / '.join(first['between'])} at {first['time_s'][0]:.1f}-{first['time_s'][1]:.1f} s" + (
         f" ({first['unresolved']})" if first.get("unresolved") else ""
     )
-    if v["outcome"] == "unresolved":
+    if v["outcome"] == MotionOutcome.UNRESOLVED:
         return f"--verify: {v['collisions']} collision(s) re-planning cannot separate remain, first {what}"
     return (
         f"--verify: {v['collisions']} collision(s) remain after {v['max_iterations']} re-plan(s), first {what}; "

@@ -16,6 +16,7 @@ from pathlib import Path
 import bpy
 
 from ...core.base.errors import PlyteamError
+from ...core.model.plan import Plan
 from ...core.model.report import SimulationReport
 from . import jobs
 from .background import BackgroundCall
@@ -54,7 +55,7 @@ class PlyteamOperator:
         doc = jobs.run_plan(settings, progress.part(0.0, self.plan_share))
         return self.after_plan(settings, doc, progress)
 
-    def after_plan(self, settings, doc: dict, progress) -> Outcome:
+    def after_plan(self, settings, plan: Plan, progress) -> Outcome:
         raise NotImplementedError
 
     def _guarded(self, context, body, progress: Progress):
@@ -149,10 +150,10 @@ class PlyteamOperator:
         self._call = None
         settings = jobs.current_settings()
 
-        def planned() -> dict:
-            doc = call.result()
-            jobs.store_plan(settings, doc, req.out)
-            return doc
+        def planned() -> Plan:
+            plan = call.result()
+            jobs.store_plan(settings, plan, req.out)
+            return plan
 
         if self.child_renders is None:  # Plan: done
             self._end_modal(context)

@@ -14,7 +14,7 @@ from typing import Any
 import bpy
 
 from ...core.base.errors import InputError
-from ...core.model.plan import default_plan_name
+from ...core.model.plan import Plan, default_plan_name
 from ...core.model.report import SimulationReport
 from ...core.planning import ENGINES
 from ...core.planning.request import PlanRequest
@@ -93,29 +93,31 @@ def plan_request(settings) -> PlanRequest:
     )
 
 
-def execute_plan(req: PlanRequest) -> dict[str, Any]:
+def execute_plan(req: PlanRequest) -> Plan:
     from ...core.planning.run import plan_request as plan
 
     return plan(req)
 
 
-def run_plan(settings, progress: ProgressFn) -> dict[str, Any]:
+def run_plan(settings, progress: ProgressFn) -> Plan:
     """Plan the plybook with the panel's approach; writes the plan and stores its facts on the scene."""
     req = plan_request(settings)
     progress(0.05, f"planning {Path(req.plybook_path).name} ({req.approach}, {req.engine})")
-    doc = execute_plan(req)
-    store_plan(settings, doc, req.out)
-    progress(1.0, f"plan written, makespan {doc['makespan_s']:.1f} s")
-    return doc
+    plan = execute_plan(req)
+    store_plan(settings, plan, req.out)
+    progress(1.0, f"plan written, makespan {plan.makespan_s:.1f} s")
+    return plan
 
 
-def store_plan(settings, doc: dict[str, Any], path: Path) -> None:
-    planner = dict(doc.get("planner", {}))
-    if doc.get("baseline"):
-        planner["baseline_ratio"] = doc["baseline"].get("ratio")
+def store_plan(settings, plan: Plan, path: Path) -> None:
+    """The plan's facts on the scene for the panel (a scene keeps strings and numbers: the planner's
+    facts as JSON, with the ratio to the traditional plan)."""
+    planner = plan.planner.to_json()
+    if plan.baseline is not None:
+        planner["baseline_ratio"] = plan.baseline.ratio
     settings.has_plan = True
-    settings.makespan_s = float(doc["makespan_s"])
-    settings.planner_status = str(planner.get("status", ""))
+    settings.makespan_s = float(plan.makespan_s)
+    settings.planner_status = str(plan.planner.status or "")
     settings.planner_json = json.dumps(planner, default=str)
     settings.last_plan_path = str(path)
     settings.has_checks = False

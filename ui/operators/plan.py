@@ -15,9 +15,9 @@ class PLYTEAM_OT_plan(PlyteamOperator, bpy.types.Operator):
     title = "Plan"
     plans_first = True
 
-    def after_plan(self, settings, doc, progress):
-        progress(1.0, f"plan written, makespan {doc['makespan_s']:.1f} s")
+    def after_plan(self, settings, plan, progress):
+        progress(1.0, f"plan written, makespan {plan.makespan_s:.1f} s")
         return (
-            f"plan {settings.last_plan_path}: makespan {doc['makespan_s']:.1f} s, "
+            f"plan {settings.last_plan_path}: makespan {plan.makespan_s:.1f} s, "
             f"status {settings.planner_status}"
         ), None

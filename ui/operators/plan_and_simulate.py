@@ -18,28 +18,28 @@ class PLYTEAM_OT_plan_and_simulate(PlyteamOperator, bpy.types.Operator):
     plans_first = True
     plan_share = 0.25
 
-    def after_plan(self, settings, doc, progress):
+    def after_plan(self, settings, plan, progress):
         status = settings.planner_status
         outcome = jobs.run_simulation(settings, progress.part(self.plan_share, 1.0), render=False)
         return (
-            f"plan makespan {doc['makespan_s']:.1f} s ({status}{verified(doc)}); {summary(outcome)}",
+            f"plan makespan {plan.makespan_s:.1f} s ({status}{verified(plan)}); {summary(outcome)}",
             flagged_message(outcome.result),
         )
 
     child_renders = False  # from the UI the simulation runs in the batch child
 
     def after_child(self, outcome):
-        doc = self._plan_doc
+        plan = self._plan_doc
         return (
-            f"plan makespan {doc['makespan_s']:.1f} s ({doc['planner'].get('status')}{verified(doc)}); "
+            f"plan makespan {plan.makespan_s:.1f} s ({plan.planner.status}{verified(plan)}); "
             f"{summary(outcome)}",
             flagged_message(outcome.result),
         )
 
 
-def verified(doc) -> str:
+def verified(plan) -> str:
     """The Verify loop's outcome for the report line (empty when the plan was not verified)."""
-    v = doc.get("planner", {}).get("verify")
+    v = plan.planner.verify
     if not v:
         return ""
     return (

@@ -106,19 +106,20 @@ def run(args: argparse.Namespace) -> int:
             print(f"plyteam compare: {approach} ({engine}) failed: {exc}", file=sys.stderr)
             rows.append({"approach": approach, "engine": engine, "error": str(exc)})
             continue
-        pl, sc = doc["planner"], doc["checks"].get("spatial_conflicts", {})
+        pl, checks = doc.planner, doc.checks
+        sc = checks.spatial_conflicts or {}
         rows.append(
             {
-                "approach": doc["approach"],
-                "engine": pl["engine"],
-                "status": pl["status"],
-                "makespan_s": doc["makespan_s"],
-                "ratio": doc["baseline"]["ratio"],
-                "lower_bound_s": pl.get("lower_bound_s"),
-                "gap": pl.get("gap"),
-                "wall_s": pl["wall_s"],
+                "approach": doc.approach,
+                "engine": pl.engine,
+                "status": pl.status,
+                "makespan_s": doc.makespan_s,
+                "ratio": doc.baseline.ratio,
+                "lower_bound_s": pl.lower_bound_s,
+                "gap": pl.gap,
+                "wall_s": pl.wall_s,
                 "spatial": "ok" if sc.get("ok", True) else f"{len(sc['violations'])} conflicts",
-                "safety": "verified" if doc["checks"]["safety"]["verified"] else "NOT VERIFIED",
+                "safety": "verified" if checks.safety.verified else "NOT VERIFIED",
                 "plan": f"plan_{stem}.json",
             }
         )

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Mapping
 from typing import Any
 
 from ...base.errors import InputError
+from ...model.plan import Checks, Plan, typed
 from ...planning import APPROACHES, ENGINES
 from ...planning.request import DEFAULT_VERIFY_ITERATIONS, PlanRequest
 from ...planning.verify import NOT_RUN
@@ -118,37 +120,40 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--gantt", metavar="PNG", help="also draw a Gantt chart (robots and table)")
 
 
-def summary_lines(doc: dict[str, Any]) -> list[str]:
-    pl = doc["planner"]
+def summary_lines(doc: Plan | Mapping[str, Any]) -> list[str]:
+    """The console summary of a plan (typed, or its JSON)."""
+    plan = typed(doc)
+    pl, checks = plan.planner, plan.checks or Checks()
+    facts = pl.facts
     lines = [
-        f"{doc['name']}: {doc['approach']} plan ({pl['engine']}, {pl['status']}), "
-        f"{len(doc['plies'])} plies, {len(doc['robots'])} robots",
-        f"makespan     {doc['makespan_s']:9.2f} s",
+        f"{plan.name}: {plan.approach} plan ({pl.engine}, {pl.status}), "
+        f"{len(plan.plies)} plies, {len(plan.robots)} robots",
+        f"makespan     {plan.makespan_s:9.2f} s",
     ]
-    base = doc.get("baseline")
+    base = plan.baseline
     if base:
         lines.append(
-            f"traditional  {base['makespan_s']:9.2f} s   ratio {base['ratio']:.3f} "
-            f"({(1 - base['ratio']) * 100:.1f} % shorter)"
-            if base["ratio"] <= 1
-            else f"traditional  {base['makespan_s']:9.2f} s   ratio {base['ratio']:.3f}"
+            f"traditional  {base.makespan_s:9.2f} s   ratio {base.ratio:.3f} "
+            f"({(1 - base.ratio) * 100:.1f} % shorter)"
+            if base.ratio <= 1
+            else f"traditional  {base.makespan_s:9.2f} s   ratio {base.ratio:.3f}"
         )
-    if pl.get("lower_bound_s") is not None:
-        g = pl.get("gap")
+    if pl.lower_bound_s is not None:
+        g = pl.gap
         lines.append(
-            f"lower bound  {pl['lower_bound_s']:9.2f} s   gap {g * 100:.1f} %"
+            f"lower bound  {pl.lower_bound_s:9.2f} s   gap {g * 100:.1f} %"
             if g is not None
-            else f"lower bound  {pl['lower_bound_s']:9.2f} s"
+            else f"lower bound  {pl.lower_bound_s:9.2f} s"
         )
     lines.append(
-        f"planner time {pl['wall_s']:9.2f} s"
+        f"planner time {pl.wall_s:9.2f} s"
         + (
-            f"   ({pl['model_actions']} model actions, plan length {pl.get('plan_length', '-')})"
-            if "model_actions" in pl
+            f"   ({facts['model_actions']} model actions, plan length {facts.get('plan_length', '-')})"
+            if "model_actions" in facts
             else ""
         )
     )
-    sc = doc.get("checks", {}).get("spatial_conflicts")
+    sc = checks.spatial_conflicts
     if sc is not None:
         lines.append(
             "spatial      no conflicts"
@@ -161,7 +166,7 @@ def summary_lines(doc: dict[str, Any]) -> list[str]:
                 f"workspace    {adv['violations']} place(s) where the arms would meet (not planned around: "
                 f"--no-workspace-model): {adv['first'][0]}"
             )
-    v = pl.get("verify")
+    v = pl.verify
     if v:
         its = v["iterations"]
         found = sum(len(it["collisions"]) for it in its)
@@ -170,23 +175,23 @@ def summary_lines(doc: dict[str, Any]) -> list[str]:
             f"{len(v['phase_conflicts'])} phase pair(s) added, {v['collisions']} left; makespan "
             f"{v['makespan_before_s']:.2f} -> {v['makespan_s']:.2f} s ({v['wall_s']:.1f} s)"
         )
-    motion = doc.get("checks", {}).get("motion")
-    if motion is not None and not motion["verified"]:
+    motion = checks.motion
+    if motion is not None and not motion.verified:
         lines.append(
             "motion       NOT VERIFIED: the robots' motion was not checked for collisions"
-            + (f" ({motion['reason']})" if motion.get("reason") else "")
-            if motion["outcome"] == NOT_RUN
-            else f"motion       NOT VERIFIED: the motion check ended {motion['outcome']}, "
-            f"{motion['collisions']} collision range(s) left"
+            + (f" ({motion.reason})" if motion.reason else "")
+            if motion.outcome is NOT_RUN
+            else f"motion       NOT VERIFIED: the motion check ended {motion.outcome}, "
+            f"{motion.collisions} collision range(s) left"
         )
-    safety = doc.get("checks", {}).get("safety")
+    safety = checks.safety
     if safety is not None:
         lines.append(
             "safety       verified: workspace model respected, motion check clean"
-            if safety["verified"]
-            else "safety       NOT VERIFIED: " + "; ".join(safety["not_verified"])
+            if safety.verified
+            else "safety       NOT VERIFIED: " + "; ".join(safety.not_verified)
         )
-    lines.append(f"validated by {', '.join(pl.get('validated_by', []))}")
+    lines.append(f"validated by {', '.join(pl.validated_by)}")
     return lines
 
 

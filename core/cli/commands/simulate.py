@@ -15,12 +15,16 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ...base import children, validation
 from ...base.errors import InputError, PlyteamError
 from ...model import sim_options
 from ...model.report import SimulationReport, simulation_from_json
 from . import COMMANDS
+
+if TYPE_CHECKING:
+    from ...model.plan import Plan
 
 #: Default ceiling of video frames (about 1 h 40 min of Workbench rendering at 0.3 s/frame); a plan
 #: whose video would be longer is refused unless ``--max-frames`` raises it.
@@ -112,30 +116,31 @@ def check_options(args: argparse.Namespace) -> None:
         raise InputError(f"--max-frames {args.max_frames}: must be an integer in 1..10000000")
 
 
-def frames_of(doc: dict, args: argparse.Namespace) -> int:
+def frames_of(plan: Plan, args: argparse.Namespace) -> int:
     """Upper estimate of the video's frames: the plan's span at ``--fps``/``--time-scale`` plus settling."""
     start = args.frame_start or 1
     if args.frame_end is not None:
         return max(0, args.frame_end - start + 1)
-    return int(math.ceil(float(doc["makespan_s"]) * args.fps / args.time_scale)) + 60 - (start - 1)
+    return int(math.ceil(float(plan.makespan_s) * args.fps / args.time_scale)) + 60 - (start - 1)
 
 
-def verify_plan(args: argparse.Namespace) -> dict:
-    """Schema, the independent schedule check against the plan's plybook and cell, and the frame limit."""
+def verify_plan(args: argparse.Namespace) -> Plan:
+    """Schema, the independent schedule check against the plan's plybook and cell, and the frame limit;
+    the typed plan."""
     from ...checks.plan_check import verify
-    from ...model.plan import load_plan
+    from ...model.plan import read_plan
 
-    doc = load_plan(args.plan)
+    plan = read_plan(args.plan)
     with validation.allowed_paths(args.allow_path):
-        verify(doc, args.plan, cloth=True)
-    frames = frames_of(doc, args)
+        verify(plan, args.plan, cloth=True)
+    frames = frames_of(plan, args)
     if frames > args.max_frames:
         raise InputError(
             f"{args.plan}: the video would have about {frames} frames (makespan "
-            f"{float(doc['makespan_s']):.6g} s at {args.fps} fps, time scale {args.time_scale:g}), "
+            f"{float(plan.makespan_s):.6g} s at {args.fps} fps, time scale {args.time_scale:g}), "
             f"over the limit of {args.max_frames}; raise --max-frames, --time-scale or set --frame-end"
         )
-    return doc
+    return plan
 
 
 def run(args: argparse.Namespace) -> int:
