@@ -7,6 +7,7 @@ that was written, key for key and number for number.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -18,10 +19,14 @@ from plyteam.core.model.plan import (
     AxisMove,
     Drop,
     Grip,
+    MotionCheck,
     Plan,
+    SafetyCheck,
     intrinsic_problems,
     read_plan,
     schedule_of,
+    typed,
+    validate,
     write_plan,
 )
 
@@ -132,6 +137,60 @@ def test_a_typed_plan_is_written_validated(tmp_path):
     assert not (tmp_path / "bad.json").exists()
 
 
+#: checks.safety as plyteam plan writes it (core.planning.run.safety_verdict), by hand
+SAFETY = {
+    "verified": False,
+    "workspace_model": True,
+    "motion": False,
+    "not_verified": ["motion check not run: not asked for (--no-verify)"],
+}
+
+
+def test_the_safety_verdict_and_the_requested_approach_are_typed():
+    doc = {**HAND, "checks": {**HAND["checks"], "safety": SAFETY}}
+    plan = Plan.from_json(doc)
+    assert plan.checks.safety == SafetyCheck(
+        False, True, False, ("motion check not run: not asked for (--no-verify)",)
+    )
+    assert plan.checks.other == {"future": {"x": 1}}  # safety is no longer an untyped extra
+    assert plan.requested_approach == "simple"
+    assert _text(plan.to_json()) == _text(doc)
+    # patched typed, as the planner does: the document written is the hand-written one
+    clean = SafetyCheck(True, True, True)
+    made = dataclasses.replace(
+        Plan.from_json(HAND),
+        checks=dataclasses.replace(
+            Plan.from_json(HAND).checks, motion=MotionCheck(True, "clean", 0), safety=clean
+        ),
+    )
+    out = made.to_json()["checks"]
+    assert out["motion"] == {"verified": True, "outcome": "clean", "collisions": 0}
+    assert out["safety"] == {"verified": True, "workspace_model": True, "motion": True, "not_verified": []}
+    assert list(out) == ["schedule", "motion", "safety", "future"]  # the order plyteam plan writes
+    assert typed(doc) is not doc and typed(plan) is plan
+
+
+def test_the_pose_keys_the_planner_does_not_write_are_typed_and_kept():
+    """A drop's angle and a grip's bend (a plan edited by hand): typed, so the pose check reads them
+    from the typed plan, and written back as they came."""
+    doc = json.loads(json.dumps(HAND))
+    doc["actions"][0]["grips"][0]["bend_radius_mm"] = 300.0
+    doc["actions"][1]["drops"][0]["angle_deg"] = 12.5
+    plan = Plan.from_json(doc)
+    assert plan.actions[0].grips[0].bend_radius_mm == 300.0 and plan.actions[1].drops[0].angle_deg == 12.5
+    assert Plan.from_json(HAND).actions[1].drops[0].angle_deg is None
+    assert _text(plan.to_json()) == _text(doc)
+    doc["actions"][1]["drops"][0]["angle_deg"] = "12.5"
+    with pytest.raises(
+        InputError, match=r"invalid plan at actions/1/drops/0/angle_deg: '12.5' is not of type"
+    ):
+        validate(doc, "p.json")
+    doc["actions"][1]["drops"][0]["angle_deg"] = 12.5
+    doc["actions"][0]["grips"][0]["bend_radius_mm"] = [300.0]
+    with pytest.raises(InputError, match=r"invalid plan at actions/0/grips/0/bend_radius_mm"):
+        validate(doc, "p.json")
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("sample", ["semicylinder", "dome", "wingskin"])
 @pytest.mark.parametrize("approach", ["traditional", pytest.param("parallel", marks=pytest.mark.java)])
@@ -167,4 +226,4 @@ def test_every_sample_plan_round_trips(sample, approach, tmp_path):
     for a in (*picks, *places):
         assert sorted(p.gripper for p in a.poses) == sorted(a.grippers)
     assert plan.checks.motion.outcome is MotionOutcome.NOT_RUN and plan.checks.motion.verified is False
-    assert plan.checks.other["safety"]["workspace_model"] is not bool(workspace)
+    assert plan.checks.safety.workspace_model is not bool(workspace)
