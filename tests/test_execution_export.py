@@ -1,10 +1,10 @@
 """plyteam export (issue 21): KRL handshakes, the replay from the written files, the rosbag, bad input.
 
 The plan (tests/data/kr210_cell/table_handshake.plan.json): K1 by R1 and K4 by R2, R2's pick starting
-2 s after R1 lifted K1 off the shared table. By hand: R1's points after its start are approach (1),
-grip (2), vacuum (3), lift (4, the place's start at the same instant merges with it) and clear (5, the
-ply 1 m towards the tool and 0.5 m up, CLEAR_S = 1.5 s into the place): R2 may only leave its park
-when R1 has published 5.
+0.5 s after R1 lifted K1 clear of the shared table. By hand: R1's points after its start are approach
+(1), grip (2), vacuum (3), lift (4, the place's start at the same instant merges with it) and clear (5,
+the ply 1 m towards the tool and 0.5 m up, 2.39 s into the place: the carry timed by the arm's joints,
+docs/robots.md): R2 may only leave its park when R1 has published 5.
 """
 
 from __future__ import annotations
@@ -57,12 +57,12 @@ def test_r2_waits_for_r1_to_clear_the_table_before_its_first_motion(exported):
     before = [i for i in waits if i < first_move]
     assert before
     # R2's parked dwell is cut where R1 reaches a point (the PTP-timed rig keys R2 on every frame), each
-    # cut a wait for R1's progress so far: the counters rise, and the last one before R2 moves is R1's point 6
-    # (approach 1.8 s, grip 2.5, vacuum 4.0, lift 4.8, clear 6.2: R1 has lifted its ply off the table; and
-    # the transport point at 6.7 s, the frame R2's park ends on, reached as R2 sets off)
+    # cut a wait for R1's progress so far: the counters rise, and the last one before R2 moves is R1's point 5
+    # (approach 1.8 s, grip 2.5, vacuum 4.0, lift 4.7, clear 7.1: R1 has lifted its ply clear of the table;
+    # R2's park ends 0.5 s later, before R1's next point, the transport at 7.9 s)
     counters = [int(lines[i].rsplit(">=", 1)[1]) for i in before]
-    assert counters == sorted(counters) and counters[-1] == 6, counters
-    assert lines[before[-1]] == "WAIT FOR PEER_R1 >= 6"
+    assert counters == sorted(counters) and counters[-1] == 5, counters
+    assert lines[before[-1]] == "WAIT FOR PEER_R1 >= 5"
     # no motion of R2 between its start and that wait: only its parked dwell
     assert not any(s.startswith("SPTP XP") for s in lines[: before[-1]])
 
@@ -73,7 +73,7 @@ def test_replay_with_r1_at_10_percent_r2_still_waits(exported):
     runs = replay.run(progs, {"R1": 0.1})
     r1, r2 = runs["R1"], runs["R2"]
     cleared = r1.published[5]
-    assert cleared > 6.74 + 5.0  # R1 at 10 % clears the table long after the plan's 6.74 s
+    assert cleared > 7.13 + 5.0  # R1 at 10 % clears the table long after the plan's 7.13 s
     first_motion = next(s.t0 for s in r2.segments if s.profile is not None or s.lin is not None)
     assert first_motion >= cleared - 1e-9
     # every wait of either robot ends no earlier than the peer published what it waited for

@@ -89,8 +89,8 @@ def test_r1_at_half_speed_keeps_every_precedence_and_collides_nowhere(exported):
     out = replayed.simulate_program(PLAN, exported, {"R1": 0.5})
     r1, r2 = out.runs["R1"], out.runs["R2"]
     cleared = r1.published[5]
-    # R1's moves take twice as long: its clear point comes well after the plan's 6.74 s
-    assert cleared > 6.74 + 2.0
+    # R1's moves take twice as long: its clear point comes well after the plan's 7.13 s
+    assert cleared > 7.13 + 2.0
     first_motion = next(s.t0 for s in r2.segments if s.profile is not None)
     assert first_motion >= cleared - 1e-9
     # every wait of either robot ends no earlier than the peer published what it waited for
@@ -99,14 +99,14 @@ def test_r1_at_half_speed_keeps_every_precedence_and_collides_nowhere(exported):
             assert t1 >= other.published[count] - 1e-9
     assert out.collisions == 0, out.lines
     # the plan's own motion (check_plan, keyed at 0.1 s or at the video's frames) has one self contact:
-    # R2's bar against its A1 turret at 17.07..17.70 s; the replay has it where R2 gets there, later by
+    # R2's bar against its A1 turret at 24.93..25.36 s; the replay has it where R2 gets there, later by
     # the time R2 waited for the slowed R1
     selfs = out.report["self_contacts"]
     assert [c["robot"] for c in selfs] == ["R2"] and selfs[0]["parts_seen"] == ["R2_beam/R2_A1"]
-    assert selfs[0]["time_s"][0] > 17.07 + 5.0
+    assert selfs[0]["time_s"][0] > 24.93 + 5.0
     assert out.lines[-1].startswith("verdict COLLISION: 0 collision ranges")
     # the replay is longer than the plan (R1 at half speed, R2 waiting for it)
-    assert float(out.lines[1].split()[1]) > 33.17
+    assert float(out.lines[1].split()[1]) > 36.60
 
 
 @pytest.mark.slow

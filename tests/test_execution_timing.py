@@ -167,7 +167,7 @@ def test_the_export_replays_the_plans_motion(tmp_path):
     read = parse.read_programs(out)
     runs = replay.run(read)
     end = replay.makespan(runs)
-    assert abs(end / 33.165629 - 1) < 0.01  # the plan's makespan_s
+    assert abs(end / json.loads(PLAN.read_text())["makespan_s"] - 1) < 0.01  # the plan's makespan_s
     lay = load_layout(PLAN, cloth=False)
     wps = robot_waypoints(lay, SimOptions().settle_s, 0.1)
     for rb in lay.robots:

@@ -2,8 +2,8 @@
 keyed from the replayed programs, the plies grip and release at the programs' gripper outputs.
 
 The plan (tests/data/kr210_cell/table_handshake.plan.json): K1 by R1, K4 by R2, which may only leave its
-park once R1 has published its point 6 (5 is its clear point, off the shared table; 6 the next, at the
-frame R2's park ends on). The expected joints and times are
+park once R1 has published its point 5 (its clear point, off the shared table; R2's park ends 0.5 s
+after it). The expected joints and times are
 worked out here from the files read back (``core.execution.parse``) by walking each program's steps:
 a move is linear in joint space over its seconds / override, a dwell holds for its seconds, and a robot
 that has not yet met a handshake wait has never been held up by one.
@@ -117,7 +117,7 @@ def test_at_100_percent_the_rigs_move_as_the_programs_and_lay_the_plies_as_the_p
     assert "replay of the programs in" in out and "replay" not in plan_rep
     bpy.ops.wm.open_mainfile(filepath=str(blend))
     progs = runs["programs"]
-    # R1 leads: until its first wait (its clear point, 6.7 s) the program's plan seconds are the clock
+    # R1 leads: until its first wait (after its clear point, 7.1 s) the program's plan seconds are the clock
     times, axes, _, _, first_wait = walk(progs["R1"], 1.0)
     assert first_wait > 6.0
     checked = 0
@@ -141,7 +141,7 @@ def test_at_100_percent_the_rigs_move_as_the_programs_and_lay_the_plies_as_the_p
         assert v["breakaway"] is plan_rep["plies"][p]["breakaway"] is False, p
         assert v["deviation_rms_mm"] is not None and v["deviation_rms_mm"] < 50.0, (p, v)
     assert rep["summary"]["collisions"] == plan_rep["summary"]["collisions"] == 0
-    # the replay's makespan is the plan's within 1 % (33.20 s against 33.17 s)
+    # the replay's makespan is the plan's within 1 % (the plan's: 36.60 s)
     assert abs(rep["replay"]["makespan_s"] / rep["replay"]["plan_makespan_s"] - 1) < 0.01
 
 
@@ -153,17 +153,16 @@ def test_r1_at_half_speed_delays_r2_until_its_clear_point_and_the_plies_follow_t
     # R1's moves take twice their seconds (its vacuum dwell does not): by hand, to its clear point
     _, _, published, outputs, _ = walk(progs["R1"], 0.5)
     _, _, full_published, _, _ = walk(progs["R1"], 1.0)
-    # R2 parks through waits for R1's points 1..6 (each after a dwell) and then a 0.5 s dwell: its first
-    # move comes after R1's point 6 (its clear point 5, then the transport point at 6.7 s, the frame R2's
-    # park ends on) plus that dwell
+    # R2 parks through waits for R1's points 1..5 (each after a dwell) and then a 0.5 s dwell: its first
+    # move comes after R1's clear point 5 plus that dwell
     steps = progs["R2"].steps
     first_move = next(i for i, s in enumerate(steps) if isinstance(s, Move))
     last_wait = max(i for i in range(first_move) if isinstance(steps[i], WaitPeer))
     wait = steps[last_wait]
-    assert wait.peer == "R1" and wait.count == 6
+    assert wait.peer == "R1" and wait.count == 5
     after = sum(s.seconds for s in steps[last_wait:first_move] if isinstance(s, Dwell))
     cleared = published[wait.count] + after
-    assert published[wait.count] > full_published[wait.count] + 4.0  # 11.2 s against 6.7 s
+    assert published[wait.count] > full_published[wait.count] + 4.0  # 12.8 s against 7.1 s
     bpy.ops.wm.open_mainfile(filepath=str(blend))
     start = rig_axes("R2", 1)
     moving = next(
