@@ -21,7 +21,9 @@ def test_a_reached_target_gap_ends_the_search_before_cp_sat():
 
 def test_without_a_target_the_search_runs_its_phases():
     inst = random_instance(14, 5)
-    p = solve("optimal", inst, time_limit_s=2, target_gap=None).planner
+    # 6 s: the phases get what the model, warm start and bounds leave of the wall-clock limit, which on a
+    # loaded machine was all of 2 s (no phase ran)
+    p = solve("optimal", inst, time_limit_s=6, target_gap=None).planner
     assert p["solver"] and not any(ph["stopped_at_target_gap"] for ph in p["solver"])
     assert p["target_gap"] is None
 
