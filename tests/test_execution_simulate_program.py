@@ -8,6 +8,7 @@ published its point 5 (clear: R1's ply 1 m towards the tool and 0.5 m up).
 
 from __future__ import annotations
 
+import json
 import shutil
 import subprocess
 import sys
@@ -173,3 +174,25 @@ def test_a_bad_program_folder_is_one_line(exported, tmp_path):
         assert f"PLY_R2.dat: the program's {what}" in err and "another cell" in err, err
     assert "needs --program" in _refused("--override", "R1=50")
     assert "must be 1..100 %" in _refused("--program", str(exported), "--override", "R1=500")
+
+
+@pytest.mark.slow
+def test_the_reports_replay_block_is_the_controller_models_run(exported):
+    """``replay_keys.load(...).summary()``: the typed ``Replay`` of the report, against the controller
+    model's run made here on its own (``replay.run`` of the programs read back)."""
+    from plyteam.core.execution import replay_keys
+    from plyteam.core.model import report as rp
+
+    got = replay_keys.load(PLAN, exported, {"R1": 0.5}).summary()
+    assert isinstance(got, rp.Replay)
+    runs = replay.run(parse.read_programs(exported), {"R1": 0.5})
+    assert got.program == str(exported.resolve()) and got.override_percent == {"R1": 50.0, "R2": 100.0}
+    assert got.makespan_s == pytest.approx(replay.makespan(runs), abs=5e-4)
+    assert got.plan_makespan_s == pytest.approx(33.17, abs=0.01)  # the plan's makespan (docs above)
+    for rid, run in runs.items():
+        blocked = sum(t1 - t0 for t0, t1, _peer, _count in run.waits)
+        assert got.waits[rid].handshakes == len(run.waits)
+        assert got.waits[rid].blocked_s == pytest.approx(blocked, abs=5e-4)
+    assert got.waits["R2"].blocked_s > 2.0  # R2 waits for the slowed R1 to clear the table
+    assert got.points_from_plan_deg < 1e-3  # the .dat's four decimals
+    assert rp.Replay.from_json(json.loads(json.dumps(got.to_json()))) == got

@@ -245,3 +245,66 @@ def test_the_schema_refuses_a_broken_jobs_section_naming_where(change, where):
     with pytest.raises(InputError) as err:
         rp.validate(doc, "sim.json")
     assert str(err.value).startswith(f"sim.json: invalid report at {where}"), str(err.value)
+
+
+def _replay_report() -> rp.SimulationReport:
+    """The hand-made report as a ``--program`` run: R1 at half speed, R-2 blocked twice for 7.25 s."""
+    replay = rp.Replay(
+        program="/x/plan.programs",
+        override_percent={"R1": 50.0, "R-2": 100.0},
+        makespan_s=45.5,
+        plan_makespan_s=35.0,
+        waits={"R1": rp.HandshakeWaits(0, 0.0), "R-2": rp.HandshakeWaits(2, 7.25)},
+        points_from_plan_deg=0.00004,
+    )
+    return rp.SimulationReport(**{**_hand_made().__dict__, "replay": replay})
+
+
+def test_a_replay_block_is_typed_dumped_as_it_was_and_read_back_equal():
+    rep = _replay_report()
+    doc = rep.to_json()
+    rp.validate(doc)
+    assert doc["replay"] == {
+        "program": "/x/plan.programs",
+        "override_percent": {"R1": 50.0, "R-2": 100.0},
+        "makespan_s": 45.5,
+        "plan_makespan_s": 35.0,
+        "waits": {"R1": {"handshakes": 0, "blocked_s": 0.0}, "R-2": {"handshakes": 2, "blocked_s": 7.25}},
+        "points_from_plan_deg": 0.00004,
+    }
+    back = rp.simulation_from_json(json.loads(json.dumps(doc)))
+    assert back == rep and back.replay.waits["R-2"] == rp.HandshakeWaits(2, 7.25)
+    assert back.replay.longer_percent == pytest.approx(30.0)  # 45.5 / 35 = 1.3
+    assert (
+        "replay" not in _hand_made().to_json()
+        and rp.simulation_from_json(_hand_made().to_json()).replay is None
+    )
+
+
+def test_the_simulate_summary_line_reads_the_typed_replay():
+    from plyteam.plyteam_addon.sim.batch import replay_lines
+
+    assert replay_lines(_replay_report()) == [
+        "replay of the programs in /x/plan.programs (override R1 50 %, R-2 100 %): makespan 45.50 s "
+        "(plan 35.00 s, +30.00 %), blocked R1 0.00 s in 0, R-2 7.25 s in 2 handshake waits"
+    ]
+    assert replay_lines(_hand_made()) == []
+
+
+@pytest.mark.parametrize(
+    ("change", "where"),
+    [
+        (lambda d: d["replay"]["override_percent"].update(R1=0.0), "replay/override_percent/R1"),
+        (lambda d: d["replay"]["override_percent"].update(R1=150.0), "replay/override_percent/R1"),
+        (lambda d: d["replay"]["waits"]["R-2"].pop("blocked_s"), "replay/waits/R-2"),
+        (lambda d: d["replay"]["waits"]["R-2"].update(handshakes=1.5), "replay/waits/R-2/handshakes"),
+        (lambda d: d["replay"].pop("points_from_plan_deg"), "replay"),
+        (lambda d: d["replay"].update(makespan=1.0), "replay"),  # misspelt key
+    ],
+)
+def test_the_schema_refuses_a_broken_replay_block_naming_where(change, where):
+    doc = copy.deepcopy(_replay_report().to_json())
+    change(doc)
+    with pytest.raises(InputError) as err:
+        rp.validate(doc, "sim.json")
+    assert str(err.value).startswith(f"sim.json: invalid report at {where}"), str(err.value)

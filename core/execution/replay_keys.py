@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from ..base.errors import InputError
+from ..model.report import HandshakeWaits, Replay
 from ..motion.layout import RobotLayout
 from ..motion.rig import RigKey
 from ..motion.timeline import PlyEvents, freeze_before_later
@@ -153,20 +154,20 @@ class ReplayMotion:
             )
         return freeze_before_later(out, settle_s)
 
-    def summary(self) -> dict:
+    def summary(self) -> Replay:
         """The report's ``replay`` block: folder, overrides (%), makespans, each robot's waits."""
         rp = self.replay
-        return {
-            "program": str(Path(rp.folder).resolve()),
-            "override_percent": {rid: round(100 * rp.override.get(rid, 1.0), 3) for rid in rp.programs},
-            "makespan_s": round(rp.makespan_s, 3),
-            "plan_makespan_s": round(rp.plan_makespan_s, 3),
-            "waits": {
-                rid: {"handshakes": len(r.waits), "blocked_s": round(sum(b - a for a, b, _, _ in r.waits), 3)}
+        return Replay(
+            program=str(Path(rp.folder).resolve()),
+            override_percent={rid: round(100 * rp.override.get(rid, 1.0), 3) for rid in rp.programs},
+            makespan_s=round(rp.makespan_s, 3),
+            plan_makespan_s=round(rp.plan_makespan_s, 3),
+            waits={
+                rid: HandshakeWaits(len(r.waits), round(sum(b - a for a, b, _, _ in r.waits), 3))
                 for rid, r in rp.runs.items()
             },
-            "points_from_plan_deg": round(rp.deviation, 6),
-        }
+            points_from_plan_deg=round(rp.deviation, 6),
+        )
 
 
 def load(plan_path: Path, folder: Path, override: dict[str, float]) -> ReplayMotion:

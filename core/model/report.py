@@ -197,6 +197,60 @@ class JobsRun:
 
 
 @dataclass(frozen=True)
+class HandshakeWaits:
+    """How long a replayed robot's program stood at its handshakes (waiting for its peer's progress)."""
+
+    handshakes: int
+    blocked_s: float
+
+
+@dataclass(frozen=True)
+class Replay:
+    """The robots moved as the exported programs replayed (``plyteam simulate --program``), not as the
+    plan: built by ``core.execution.replay_keys.ReplayMotion.summary`` from the controller model's run.
+
+    No closed set here to make an enum of: the keys of ``override_percent`` and ``waits`` are the cell's
+    robot ids."""
+
+    #: the program folder, absolute
+    program: str
+    #: each robot's speed override (``$OV_PRO``), in % (100: full speed)
+    override_percent: dict[str, float]
+    makespan_s: float
+    plan_makespan_s: float
+    waits: dict[str, HandshakeWaits]
+    #: how far (deg) the program's points are from the plan's motion
+    points_from_plan_deg: float
+
+    @property
+    def longer_percent(self) -> float:
+        """How much longer (%) the replay runs than the plan (negative: shorter)."""
+        return 100 * (self.makespan_s / self.plan_makespan_s - 1)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "program": self.program,
+            "override_percent": dict(self.override_percent),
+            "makespan_s": self.makespan_s,
+            "plan_makespan_s": self.plan_makespan_s,
+            "waits": {rid: _plain(w) for rid, w in self.waits.items()},
+            "points_from_plan_deg": self.points_from_plan_deg,
+        }
+
+    @classmethod
+    def from_json(cls, d: dict[str, Any]) -> Replay:
+        """The typed block of a schema-valid report's ``replay`` (the schema holds its keys)."""
+        return cls(
+            d["program"],
+            dict(d["override_percent"]),
+            d["makespan_s"],
+            d["plan_makespan_s"],
+            {rid: HandshakeWaits(w["handshakes"], w["blocked_s"]) for rid, w in d["waits"].items()},
+            d["points_from_plan_deg"],
+        )
+
+
+@dataclass(frozen=True)
 class SimulationReport:
     """``simulation.json``: the plan's plies laid in the cloth simulation, checked; ``flagged`` lists why
     the plan should not be trusted as is."""
@@ -222,9 +276,8 @@ class SimulationReport:
     #: plies whose bake job failed (``--jobs``); each is also in ``flagged``
     failed_plies: tuple[FailedPly, ...] = ()
     jobs: JobsRun | None = None
-    #: the robots moved as replayed programs (``--program``): ``core.execution.replay_keys`` summary
-    #: (program folder, override per robot in %, makespan and the plan's, each robot's handshake waits)
-    replay: dict[str, Any] | None = None
+    #: the robots moved as replayed programs (``--program``)
+    replay: Replay | None = None
 
     @property
     def ok(self) -> bool:
@@ -280,7 +333,7 @@ class SimulationReport:
         if self.jobs is not None:
             doc["jobs"] = _jobs_json(self.jobs)
         if self.replay is not None:
-            doc["replay"] = dict(self.replay)
+            doc["replay"] = self.replay.to_json()
         return finite(doc)
 
 
@@ -494,7 +547,7 @@ def from_json(doc: Any, source: str = "report") -> Report:
             FailedPly(k, v["reasons"][0]) for k, v in doc["plies"].items() if v["verdict"] == Verdict.FAILED
         ),
         jobs=None if "jobs" not in doc else _jobs(doc["jobs"]),
-        replay=doc.get("replay"),
+        replay=None if "replay" not in doc else Replay.from_json(doc["replay"]),
     )
 
 

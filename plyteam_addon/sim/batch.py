@@ -111,12 +111,11 @@ def replay_lines(doc: SimulationReport) -> list[str]:
     r = doc.replay
     if r is None:
         return []
-    ov = ", ".join(f"{k} {v:g} %" for k, v in r["override_percent"].items())
-    waits = ", ".join(f"{k} {w['blocked_s']:.2f} s in {w['handshakes']}" for k, w in r["waits"].items())
-    end, plan = r["makespan_s"], r["plan_makespan_s"]
+    ov = ", ".join(f"{k} {v:g} %" for k, v in r.override_percent.items())
+    waits = ", ".join(f"{k} {w.blocked_s:.2f} s in {w.handshakes}" for k, w in r.waits.items())
     return [
-        f"replay of the programs in {r['program']} (override {ov}): makespan {end:.2f} s "
-        f"(plan {plan:.2f} s, {100 * (end / plan - 1):+.2f} %), blocked {waits} handshake waits"
+        f"replay of the programs in {r.program} (override {ov}): makespan {r.makespan_s:.2f} s "
+        f"(plan {r.plan_makespan_s:.2f} s, {r.longer_percent:+.2f} %), blocked {waits} handshake waits"
     ]
 
 
