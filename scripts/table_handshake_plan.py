@@ -17,7 +17,11 @@ import json
 import subprocess
 import sys
 import tempfile
+from dataclasses import replace
 from pathlib import Path
+
+from plyteam.core.model.kinds import ActionKind, MotionOutcome
+from plyteam.core.model.plan import MotionCheck, Plan, read_plan, validate
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "tests" / "data" / "kr210_cell"
@@ -26,7 +30,7 @@ KEEP = {"K1": "R1", "K4": "R2"}
 GAP_S = 2.0  # R2 picks this long after R1's pick ended
 
 
-def traditional(tmp: Path) -> dict:
+def traditional(tmp: Path) -> Plan:
     out = tmp / "five.plan.json"
     r = subprocess.run(
         [sys.executable, "-m", "plyteam.core", "plan", str(DATA / "plybook.json"), "--approach", "traditional",
@@ -35,83 +39,92 @@ def traditional(tmp: Path) -> dict:
     )  # fmt: skip
     if r.returncode != 0:
         raise SystemExit(r.stderr.strip())
-    return json.loads(out.read_text())
+    return read_plan(out)
 
 
-def two_plies(doc: dict) -> dict:
-    acts = [a for a in doc["actions"] if a["ply"] in KEEP]
-    if any(a["robots"] != [KEEP[a["ply"]]] for a in acts):
+def two_plies(doc: Plan) -> Plan:
+    """K1 and K4 of ``doc`` only, K4's actions moved to start ``GAP_S`` after K1's pick ended."""
+    acts = [a for a in doc.actions if a.ply in KEEP]
+    if any(a.robots != (KEEP[a.ply],) for a in acts):
         raise SystemExit(f"the traditional plan no longer lays K1 by R1 and K4 by R2: {acts}")
-    r1_pick = next(a for a in acts if a["ply"] == "K1" and a["kind"] == "pick")
-    k4_pick = next(a for a in acts if a["ply"] == "K4" and a["kind"] == "pick")
-    shift = r1_pick["end_s"] + GAP_S - k4_pick["start_s"]
-    for a in acts:
-        if a["ply"] == "K4":
-            a["start_s"] = round(a["start_s"] + shift, 6)
-            a["end_s"] = round(a["end_s"] + shift, 6)
-    acts.sort(key=lambda a: (a["start_s"], a["kind"] == "return"))
-    out = dict(doc)
-    out.update(
+    r1_pick = next(a for a in acts if a.ply == "K1" and a.kind is ActionKind.PICK)
+    k4_pick = next(a for a in acts if a.ply == "K4" and a.kind is ActionKind.PICK)
+    shift = r1_pick.end_s + GAP_S - k4_pick.start_s
+    acts = [
+        replace(a, start_s=round(a.start_s + shift, 6), end_s=round(a.end_s + shift, 6))
+        if a.ply == "K4"
+        else a
+        for a in acts
+    ]
+    acts.sort(key=lambda a: (a.start_s, a.kind is ActionKind.RETURN))
+    assert doc.assignment is not None, "a traditional plan names each ply's option"
+    return replace(
+        doc,
         name="kr210-table-handshake",
         plybook="plybook.json",
         cell="cell.json",
-        makespan_s=max(a["end_s"] for a in acts),
-        plies=list(KEEP),
-        precedence=[p for p in doc["precedence"] if set(p) <= set(KEEP)],
-        assignment={p: doc["assignment"][p] for p in KEEP},
-        actions=acts,
+        makespan_s=max(a.end_s for a in acts),
+        plies=tuple(KEEP),
+        precedence=tuple(p for p in doc.precedence if set(p) <= set(KEEP)),
+        assignment={p: doc.assignment[p] for p in KEEP},
+        actions=tuple(acts),
     )
-    return out
 
 
-def motion_check(doc: dict) -> dict:
+def motion_check(doc: Plan) -> MotionCheck:
     from plyteam.core.checks.clearance.check import check_plan
 
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "plan.json"
-        body = doc | {"plybook": str(DATA / "plybook.json"), "cell": str(DATA / "cell.json")}
-        path.write_text(json.dumps(body))
+        body = replace(doc, plybook=str(DATA / "plybook.json"), cell=str(DATA / "cell.json"))
+        path.write_text(json.dumps(body.to_json()))
         report = check_plan(path)
     hits, selfs = report["collisions"], report["self_contacts"]
     if not hits and not selfs:
-        return {"verified": True, "outcome": "clean", "collisions": 0}
+        return MotionCheck(True, MotionOutcome.CLEAN, 0)
     named = [
         f"{c['robot']} {' '.join(c['parts_seen'][:2])} at {c['time_s'][0]:.2f}-{c['time_s'][1]:.2f} s (self contact)"
         for c in selfs
     ] + [f"{' - '.join(c['between'])} at {c['time_s'][0]:.2f}-{c['time_s'][1]:.2f} s" for c in hits]
-    return {
-        "verified": False,
-        "outcome": "unresolved",
-        "collisions": len(hits),
-        "reason": f"the continuous check (core.checks.clearance) finds {'; '.join(named)}: no timing separates it",
-    }
+    return MotionCheck(
+        False,
+        MotionOutcome.UNRESOLVED,
+        len(hits),
+        f"the continuous check (core.checks.clearance) finds {'; '.join(named)}: no timing separates it",
+    )
 
 
 def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         doc = two_plies(traditional(Path(tmp)))
     motion = motion_check(doc)
-    checks = dict(doc["checks"], motion=motion)
-    if "safety" in checks:
-        s = checks["safety"]
-        not_verified = [x for x in s.get("not_verified", []) if not x.startswith("motion")]
-        if not motion["verified"]:
-            not_verified.append(f"motion check: {motion['reason']}")
-        checks["safety"] = dict(
-            s,
-            motion=motion["verified"],
-            verified=bool(motion["verified"] and s["workspace_model"]),
-            not_verified=not_verified,
+    assert doc.checks is not None, "plyteam plan writes its checks"
+    checks = replace(doc.checks, motion=motion)
+    if checks.safety is not None:
+        s = checks.safety
+        not_verified = [x for x in s.not_verified if not x.startswith("motion")]
+        if not motion.verified:
+            not_verified.append(f"motion check: {motion.reason}")
+        checks = replace(
+            checks,
+            safety=replace(
+                s,
+                motion=motion.verified,
+                verified=bool(motion.verified and s.workspace_model),
+                not_verified=tuple(not_verified),
+            ),
         )
-    doc["checks"] = checks
-    doc["comment"] = (
+    comment = (
         "Made by scripts/table_handshake_plan.py: K1 by R1 and K4 by R2 from the traditional plan of this "
         "plybook (--no-workspace-model --no-verify), R2 picking 2 s after R1 lifted K1 off the shared table. "
         "checks.motion is the continuous check's answer on this plan's motion; the export needs --force "
         "(that, and the joint-limit verdicts: tests/test_execution_timing.py)."
     )
-    OUT.write_text(json.dumps(doc, indent=1) + "\n")
-    print(f"wrote {OUT}: makespan {doc['makespan_s']:.2f} s, motion {motion}")
+    doc = replace(doc, checks=checks, extra={**doc.extra, "comment": comment})
+    out = doc.to_json()
+    validate(out, str(OUT))
+    OUT.write_text(json.dumps(out, indent=1) + "\n")
+    print(f"wrote {OUT}: makespan {doc.makespan_s:.2f} s, motion {motion.to_json()}")
 
 
 if __name__ == "__main__":
