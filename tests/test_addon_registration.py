@@ -86,6 +86,24 @@ def _plan(makespan_s: float, planner, **kw):
     return Plan(SCHEMA_ID, "optimal", makespan_s, ("R1",), ("P1",), (), (), planner, **kw)
 
 
+def _report(plies, collisions=(), flagged=()):
+    """A whole simulation report (what ``store_checks`` keeps): ``plies`` as (id, deviation max mm,
+    breakaway reason or None)."""
+    from plyteam.core.inputs.cell import Acceptance
+    from plyteam.core.model import report as rp
+
+    def ply(ply_id, dev_max, breakaway):
+        return rp.PlyResult(
+            ply_id, 0.5, dev_max, None, None, 30, 10.0, 12.0, 0.001, 0.002, breakaway is not None, 0.0, 0,
+            rp.PlyFrames(2, 20, 30), False, reasons=() if breakaway is None else (breakaway,),
+        )  # fmt: skip
+
+    return rp.SimulationReport(
+        "/tmp/x.plan.json", (1, 40), 6, 10.0, 20, {"R1": 0.01}, Acceptance(),
+        tuple(ply(*p) for p in plies), tuple(collisions), (), (), tuple(flagged),
+    )  # fmt: skip
+
+
 def test_panel_facts_show_plan_and_checks(addon):
     from plyteam.ui.properties import check_facts, checks_flagged, planner_facts
 
@@ -102,15 +120,38 @@ def test_panel_facts_show_plan_and_checks(addon):
     rows = dict(planner_facts(addon))
     assert rows["Makespan"] == "812.5 s" and rows["Status"] == "feasible"
     assert rows["Lower bound"] == "790.0 s" and rows["Gap"] == "2.8 %" and rows["vs traditional"] == "62 %"
+    pulled = "breakaway: pads pulled 3.0% apart > 2% (grippers too far apart?)"
     store_checks(
         addon,
-        {"summary": {"collisions": 0, "breakaways": 2, "max_deviation_mm": 1.5}},
+        _report(
+            [("P1", 1.5, pulled), ("P2", 0.75, pulled), ("P3", 1.25, None)],
+            flagged=[f"ply P1: {pulled}", f"ply P2: {pulled}"],
+        ),
         Path("/tmp/x.simulation.json"),
         None,
     )
-    assert checks_flagged(addon) == ["2 breakaways"]
-    assert ("max deviation mm", "1.5") in check_facts(addon)
+    assert checks_flagged(addon) == [f"ply P1: {pulled}", f"ply P2: {pulled}"]
+    # by hand: the largest of 1.5, 0.75, 1.25; two of three plies broke away, none collided
+    facts = check_facts(addon)
+    assert ("deviation max mm", "1.5") in facts
+    assert ("breakaways", "2") in facts and ("collisions", "0") in facts and ("plies failed", "2") in facts
     assert json.loads(addon.checks_json)["summary"]["breakaways"] == 2
+
+
+def test_the_panel_names_stored_checks_that_are_not_a_whole_report(addon):
+    """A .blend saved by an older add-on kept a partial document: one line says so, no facts are made up."""
+    from plyteam.ui.properties import check_facts, checks_flagged
+
+    addon.has_checks = True
+    addon.checks_json = json.dumps({"summary": {"collisions": 0, "breakaways": 2}})
+    (line,) = checks_flagged(addon)
+    assert line.startswith("the stored simulation checks: schema is None") and line.endswith(
+        "run Simulate again"
+    )
+    assert check_facts(addon) == []
+    addon.checks_json = "{not json"
+    (line,) = checks_flagged(addon)
+    assert line.startswith("the stored simulation checks are not JSON")
 
 
 def _error_of(op: str) -> str:
@@ -199,12 +240,15 @@ def test_panels_draw_existing_properties_and_registered_operators(addon):
     from plyteam.core.model.plan import Planner
 
     store_plan(addon, _plan(70.0, Planner("enhsp", "satisficing", 1.0)), Path("/tmp/p.plan.json"))
+    from plyteam.core.model.report import Collision
+
     store_checks(
         addon,
-        {
-            "summary": {"plies": 2, "collisions": 1, "breakaways": 0},
-            "flagged": ["collision R1 / R2 frames 5-9"],
-        },
+        _report(
+            [("P1", 1.0, None), ("P2", 2.0, None)],
+            [Collision(("R1", "R2"), (0.67, 1.33), ("A6/A6",), (5, 9))],
+            ["collision R1 / R2 frames 5-9"],
+        ),
         Path("/tmp/simulation.json"),
         None,
     )

@@ -10,13 +10,17 @@ from __future__ import annotations
 
 import json
 import shutil
+from dataclasses import fields
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
 import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 
+from ..core.base.errors import InputError
 from ..core.model import sim_options
+from ..core.model.report import SimulationReport, simulation_from_json
 from ..core.model.sim_options import RenderEngine
 from ..core.planning import APPROACHES, ENGINES
 
@@ -214,53 +218,40 @@ def planner_facts(settings: PlyteamSettings) -> list[tuple[str, str]]:
     return rows
 
 
-def _flatten(prefix: str, value: Any, out: list[tuple[str, str]]) -> None:
-    if isinstance(value, dict):
-        for k, v in value.items():
-            _flatten(f"{prefix}{k}" if not prefix else f"{prefix} {k}", v, out)
-    else:
-        out.append((prefix.replace("_", " "), _fmt(value)))
+@lru_cache(maxsize=4)
+def stored_report(text: str) -> SimulationReport | str:
+    """The typed report of the JSON kept on the scene (``store_checks``: a whole ``simulation.json``), or
+    the one line why it is not one: a .blend saved by an older add-on, or a hand edit. The panel redraws
+    often; the text is parsed and schema-checked once (cached by its text)."""
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as exc:
+        return f"the stored simulation checks are not JSON ({exc}): run Simulate again"
+    try:
+        return simulation_from_json(doc, "the stored simulation checks")
+    except InputError as exc:
+        return f"{exc}: run Simulate again"
 
 
 def check_facts(settings: PlyteamSettings, limit: int = 12) -> list[tuple[str, str]]:
-    """(label, value) rows of the simulation's summary checks; per-ply detail stays in the report file."""
+    """(label, value) rows of the simulation's summary; per-ply detail stays in the report file."""
     if not settings.has_checks:
         return []
-    checks = _loads(settings.checks_json)
-    summary = checks.get("summary", checks) if isinstance(checks, dict) else {}
-    rows: list[tuple[str, str]] = []
-    for key, value in summary.items():
-        if isinstance(value, list) and value and isinstance(value[0], dict):
-            rows.append((key.replace("_", " "), f"{len(value)}"))
-        elif isinstance(value, dict) and len(value) > 6:
-            continue
-        else:
-            _flatten(key, value, rows)
-    return rows[:limit]
-
-
-def flags(checks: Any) -> list[str]:
-    """Why the simulation should not be trusted as is (collisions, breakaways); empty when all is well.
-
-    The pipeline lists them in ``flagged``; a summary with counts only is read as a fallback.
-    """
-    if not isinstance(checks, dict):
-        return []
-    if isinstance(checks.get("flagged"), list):
-        return [str(f) for f in checks["flagged"]]
-    summary = checks.get("summary", checks)
-    out = []
-    for key in ("collisions", "breakaways"):
-        value = summary.get(key)
-        count = len(value) if isinstance(value, list | tuple | dict) else int(value or 0)
-        if count:
-            out.append(f"{count} {key[:-1] if count == 1 else key}")
-    return out
+    rep = stored_report(settings.checks_json)
+    if isinstance(rep, str):
+        return []  # checks_flagged says why
+    s = rep.summary
+    return [(f.name.replace("_", " "), _fmt(getattr(s, f.name))) for f in fields(s)][:limit]
 
 
 def checks_flagged(settings: PlyteamSettings) -> list[str]:
-    """The flags of the last simulation stored on the scene (the panel shows them as an alert)."""
-    return flags(_loads(settings.checks_json)) if settings.has_checks else []
+    """Why the last simulation stored on the scene should not be trusted as is (the report's
+    ``flagged``: the panel shows them as an alert); the one line why the stored checks cannot be read
+    if they are not a report; empty when all is well."""
+    if not settings.has_checks:
+        return []
+    rep = stored_report(settings.checks_json)
+    return [rep] if isinstance(rep, str) else list(rep.flagged)
 
 
 CLASSES: tuple = (PlyteamSettings,)

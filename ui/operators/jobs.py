@@ -248,7 +248,7 @@ def run_simulation(settings, progress: ProgressFn, *, render: bool) -> SimOutcom
     if fresh and fresh[0] is not None:
         info = fresh[0]
         _last = _Built(info, bpy.data.scenes[info.scene].as_pointer(), plan, plan.stat().st_mtime_ns, options)
-    store_checks(current_settings(), doc.to_json(), report, video if render else None)
+    store_checks(current_settings(), doc, report, video if render else None)
     return SimOutcome(doc, report, video if render else None, reused)
 
 
@@ -299,7 +299,7 @@ def start_simulation(req: SimRequest):
 
 def finish_simulation(settings, req: SimRequest, doc: SimulationReport) -> SimOutcome:
     """Store what the child found on the user's scene (its file and scenes are left as they are)."""
-    store_checks(settings, doc.to_json(), req.report, req.video)
+    store_checks(settings, doc, req.report, req.video)
     settings.last_blend_path = str(req.blend) if req.blend.is_file() else ""
     return SimOutcome(doc, req.report, req.video, False)
 
@@ -320,10 +320,10 @@ def load_simulated(settings) -> str:
     return scene.name
 
 
-def store_checks(settings, result: dict[str, Any], report: Path, video: Path | None) -> None:
+def store_checks(settings, result: SimulationReport, report: Path, video: Path | None) -> None:
     """Keep the report's JSON document (``SimulationReport.to_json``) on the scene for the panel."""
     settings.has_checks = True
-    settings.checks_json = json.dumps(result, default=str)
+    settings.checks_json = json.dumps(result.to_json())
     settings.last_report_path = str(report)
     if video is not None:
         settings.last_video_path = str(video)
