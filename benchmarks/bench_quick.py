@@ -14,7 +14,6 @@ the table shows what the overlap hides. Writes the "quick" section of docs/perfo
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import resource
 import subprocess
@@ -26,6 +25,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _report import machine, update_section  # noqa: E402
+from plyteam.core.model.report import SimulationReport, load_report  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "samples" / "semicylinder" / "plybook.json"
@@ -50,17 +50,23 @@ def quick_run(plan: Path, out: Path) -> dict:
     wall, cpu = time.perf_counter() - t0, _cpu_children() - cpu0
     if proc.returncode not in (0, 1):
         raise SystemExit(f"plyteam simulate --quick failed (exit {proc.returncode}): {proc.stderr[-500:]}")
-    doc = json.loads((out / "simulation.json").read_text(encoding="utf-8"))
+    return {"wall_s": wall, "cpu_s": cpu, "load": (load0 + os.getloadavg()[0]) / 2} | report_facts(
+        out / "simulation.json", proc.stdout
+    )
+
+
+def report_facts(report: Path, stdout: str) -> dict:
+    """What the benchmark keeps of a ``--quick`` run's report (the typed ``simulation.json``)."""
+    doc = load_report(report)
+    if not isinstance(doc, SimulationReport):
+        raise SystemExit(f"{report}: a motion-check report, not the simulation's")
     return {
-        "wall_s": wall,
-        "cpu_s": cpu,
-        "load": (load0 + os.getloadavg()[0]) / 2,
-        "says_uncalibrated": "NOT the calibrated one" in proc.stdout,
-        "calibrated": doc["cloth_calibrated"],
-        "plies": doc["summary"]["plies"],
-        "frames": doc["frames"][1] - doc["frames"][0] + 1,
-        "vertex_steps_M": doc["timings_s"]["cloth_vertex_steps_M"],
-        "timings": doc["timings_s"],
+        "says_uncalibrated": "NOT the calibrated one" in stdout,
+        "calibrated": doc.cloth_calibrated,
+        "plies": doc.summary.plies,
+        "frames": doc.frames[1] - doc.frames[0] + 1,
+        "vertex_steps_M": doc.timings_s["cloth_vertex_steps_M"],
+        "timings": dict(doc.timings_s),
     }
 
 

@@ -26,6 +26,7 @@ os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="plyteam
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _report import machine, update_section  # noqa: E402
+from plyteam.core.model.report import SimulationReport  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 GENERATED_PLIES = 10  # per generated plybook: a full bake of 10 plies takes minutes, not the sample's 12
@@ -126,7 +127,7 @@ def plybook_of(source: Path | str, out: Path) -> Path:
     )
 
 
-def placement(plybook: Path, out: Path, workers: int | None = None) -> tuple[dict, float]:
+def placement(plybook: Path, out: Path, workers: int | None = None) -> tuple[SimulationReport, float]:
     from plyteam.core.model.sim_options import SimOptions
     from plyteam.core.planning.run import plan_plybook
     from plyteam.plyteam_addon.sim import pipeline
@@ -143,22 +144,22 @@ def placement(plybook: Path, out: Path, workers: int | None = None) -> tuple[dic
     return doc, time.perf_counter() - t0
 
 
-def placement_row(name: str, doc: dict, wall: float) -> str:
-    s, t = doc["summary"], doc["timings_s"]
-    rms = [p["deviation_rms_mm"] for p in doc["plies"].values() if p["deviation_rms_mm"] is not None]
-    frames = doc["frames"][1] - doc["frames"][0] + 1
+def placement_row(name: str, doc: SimulationReport, wall: float) -> str:
+    s, t = doc.summary, doc.timings_s
+    rms = [p.deviation_rms_mm for p in doc.plies if p.deviation_rms_mm is not None]
+    frames = doc.frames[1] - doc.frames[0] + 1
     return (
-        f"| {name} | {s['plies']} | {s['deviation_rms_mm_mean']} | {max(rms, default=float('nan')):.1f} | "
-        f"{s['plies_failed']} | {s['max_sag_mm']} | {s['breakaways']} | {s['collisions']} | {frames} | "
+        f"| {name} | {s.plies} | {s.deviation_rms_mm_mean} | {max(rms, default=float('nan')):.1f} | "
+        f"{s.plies_failed} | {s.max_sag_mm} | {s.breakaways} | {s.collisions} | {frames} | "
         f"{t['build_s']:.0f} | {t['bake_s']:.0f} | {t['render_s']:.0f} | {wall:.0f} |"
     )
 
 
-def workload_row(name: str, doc: dict, wall: float) -> str:
+def workload_row(name: str, doc: SimulationReport, wall: float) -> str:
     """Where the time went: scene evaluation (cloth solver) vs checks in the bake, the cloth's workload,
     and the render's worker processes."""
-    t = doc["timings_s"]
-    frames = doc["frames"][1] - doc["frames"][0] + 1
+    t = doc.timings_s
+    frames = doc.frames[1] - doc.frames[0] + 1
     return (
         f"| {name} | {frames} | {t['cloth_frames']:.0f} | {t['cloth_vertex_steps_M']:.0f} | "
         f"{t['bake_scene_eval_s']:.0f} | {t['bake_checks_s']:.0f} | "
