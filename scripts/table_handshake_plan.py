@@ -4,8 +4,9 @@ continuous check's answer on the plan's own motion (not set by hand).
     .venv/bin/python scripts/table_handshake_plan.py
 
 The plan: the traditional plan of tests/data/kr210_cell/plybook.json (``plyteam plan --approach
-traditional --no-workspace-model --no-verify``), K1 (R1) and K4 (R2) kept, R2's actions moved to pick 2 s
-after R1's pick ended (R1 lifted K1 off the shared table): a handshake at the table
+traditional --no-workspace-model --no-verify``), K1 (R1) and K4 (R2) kept, R2's actions moved to pick
+``GAP_S`` after R1 reached its ``clear`` waypoint (the timeline's: K1 lifted clear of the shared table): a
+handshake at the table
 (tests/test_execution_export.py). ``checks.motion``: ``core.checks.clearance.check_plan`` on the result;
 clean only with no collision and no self contact (a self contact is no timing's to separate: outcome
 ``unresolved``, the contacts named in ``reason``).
@@ -27,7 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "tests" / "data" / "kr210_cell"
 OUT = DATA / "table_handshake.plan.json"
 KEEP = {"K1": "R1", "K4": "R2"}
-GAP_S = 2.0  # R2 picks this long after R1's pick ended
+GAP_S = 0.5  # R2 picks this long after R1 cleared the table
 
 
 def traditional(tmp: Path) -> Plan:
@@ -42,23 +43,27 @@ def traditional(tmp: Path) -> Plan:
     return read_plan(out)
 
 
+def r1_cleared_s(doc: Plan) -> float:
+    """When R1's timeline reaches its first ``clear`` waypoint in ``doc`` (K1 lifted clear of the table)."""
+    from plyteam.core.motion.layout import load_layout
+    from plyteam.core.motion.timeline import robot_waypoints
+
+    path = DATA / ".table_handshake.tmp.plan.json"  # the plan's plybook and cell resolve beside it
+    try:
+        path.write_text(json.dumps(doc.to_json()))
+        wps = robot_waypoints(load_layout(path, cloth=False))["R1"]
+    finally:
+        path.unlink(missing_ok=True)
+    return next(w.t for w in wps if w.label == "clear")
+
+
 def two_plies(doc: Plan) -> Plan:
-    """K1 and K4 of ``doc`` only, K4's actions moved to start ``GAP_S`` after K1's pick ended."""
+    """K1 and K4 of ``doc`` only, K4's actions moved to start ``GAP_S`` after R1 cleared the table."""
     acts = [a for a in doc.actions if a.ply in KEEP]
     if any(a.robots != (KEEP[a.ply],) for a in acts):
         raise SystemExit(f"the traditional plan no longer lays K1 by R1 and K4 by R2: {acts}")
-    r1_pick = next(a for a in acts if a.ply == "K1" and a.kind is ActionKind.PICK)
-    k4_pick = next(a for a in acts if a.ply == "K4" and a.kind is ActionKind.PICK)
-    shift = r1_pick.end_s + GAP_S - k4_pick.start_s
-    acts = [
-        replace(a, start_s=round(a.start_s + shift, 6), end_s=round(a.end_s + shift, 6))
-        if a.ply == "K4"
-        else a
-        for a in acts
-    ]
-    acts.sort(key=lambda a: (a.start_s, a.kind is ActionKind.RETURN))
     assert doc.assignment is not None, "a traditional plan names each ply's option"
-    return replace(
+    two = replace(
         doc,
         name="kr210-table-handshake",
         plybook="plybook.json",
@@ -69,6 +74,16 @@ def two_plies(doc: Plan) -> Plan:
         assignment={p: doc.assignment[p] for p in KEEP},
         actions=tuple(acts),
     )
+    k4_pick = next(a for a in acts if a.ply == "K4" and a.kind is ActionKind.PICK)
+    shift = r1_cleared_s(two) + GAP_S - k4_pick.start_s
+    acts = [
+        replace(a, start_s=round(a.start_s + shift, 6), end_s=round(a.end_s + shift, 6))
+        if a.ply == "K4"
+        else a
+        for a in acts
+    ]
+    acts.sort(key=lambda a: (a.start_s, a.kind is ActionKind.RETURN))
+    return replace(two, makespan_s=max(a.end_s for a in acts), actions=tuple(acts))
 
 
 def motion_check(doc: Plan) -> MotionCheck:
@@ -116,7 +131,7 @@ def main() -> None:
         )
     comment = (
         "Made by scripts/table_handshake_plan.py: K1 by R1 and K4 by R2 from the traditional plan of this "
-        "plybook (--no-workspace-model --no-verify), R2 picking 2 s after R1 lifted K1 off the shared table. "
+        "plybook (--no-workspace-model --no-verify), R2 picking 0.5 s after R1 lifted K1 clear of the shared table. "
         "checks.motion is the continuous check's answer on this plan's motion; the export needs --force "
         "(that, and the joint-limit verdicts: tests/test_execution_timing.py)."
     )
