@@ -101,7 +101,9 @@ def main() -> None:
     md = [
         "## Simulation: two plies per trip (`benchmarks/bench_sim_trips.py`)",
         "",
-        f"{machine()}. The sample planned with `--approach optimal --two-per-trip` (default limits): "
+        f"{machine()}. The sample planned with `--approach optimal --two-per-trip` (default limits; the "
+        "library call `plan_plybook`, so with the safety off: no workspace model, no motion check, which is "
+        "what the whole-plan sweep at the end stands in for): "
         f"makespan {doc['makespan_s']:.1f} s, {n} two-ply trips, planned in {plan_s:.1f} s. Each trip "
         "simulated on its own (its actions moved to 0 s; 20 mm cloth, 20 ms steps; collisions every frame):",
         "",
