@@ -216,6 +216,32 @@ def _table_transform(ply_id: str, grips: Sequence[Grip], where: str) -> dict[str
     return {"angle_deg": math.degrees(a), "offset_mm": t.tolist(), "z_mm": z}
 
 
+def robot_layout(r) -> RobotLayout:
+    """A cell robot (``core.inputs.cell.Robot``) in metres, as the rig moves it."""
+    origin = np.asarray(r.axis.origin_mm, float) * MM
+    facing = arm_model.facing(r)
+    grippers = tuple(
+        GripperLayout(g.id, g.type.kind, g.type.width_mm * MM, g.type.length_mm * MM, g.type.curvature)
+        for g in r.grippers
+    )
+    return RobotLayout(
+        id=r.id,
+        axis_origin=origin,
+        axis_dir=np.asarray(r.axis.direction, float),
+        axis_min_m=r.axis.min_mm * MM,
+        axis_max_m=r.axis.max_mm * MM,
+        table_axis_m=r.table_axis_mm * MM,
+        base_height_m=r.base_height_mm * MM,
+        facing=facing,
+        grippers=grippers,
+        reach_m=r.reach_mm * MM,
+        span_max_m=r.span_max_mm * MM if r.span_max_mm else None,
+        model=r.model,
+        track=r.track if r.model is not None else None,
+        cell_robot=r if r.model is not None else None,
+    )
+
+
 def load_layout(
     plan_path: str | Path,
     max_plies: int | None = None,
@@ -223,6 +249,7 @@ def load_layout(
     *,
     cloth: bool = True,
     cell_path: str | Path | None = None,
+    plan: Plan | None = None,
 ) -> Layout:
     """Read and cross-check the plan, its plybook and its cell; convert to metres.
 
@@ -231,6 +258,8 @@ def load_layout(
     ``cloth=False`` (the robots-only motion check) leaves each ply's ``drape`` None: the rigs need no
     material class, so a plybook without one can still be planned with ``--verify``.
     ``cell_path``: this cell instead of the plan's (the export for another cell with the same robots).
+    ``plan``: the plan at ``plan_path`` already read (the export reads it first; validating a 120-ply
+    plan against its schema twice cost a second).
     """
     from ..inputs.cell import load_cell
     from ..inputs.materials import drape_of
@@ -238,7 +267,7 @@ def load_layout(
     from ..model.plan import read_plan
 
     plan_path = Path(plan_path)
-    plan = read_plan(plan_path)
+    plan = read_plan(plan_path) if plan is None else plan
     where = str(plan_path)
     book_path = plan.resolve(plan_path, "plybook")
     if book_path is None:
@@ -266,30 +295,7 @@ def load_layout(
             r = cell.robot(rid)
         except KeyError:
             raise InputError(f"{where}: robot {rid} is not in the cell {cell_path}") from None
-        origin = np.asarray(r.axis.origin_mm, float) * MM
-        facing = arm_model.facing(r)
-        grippers = tuple(
-            GripperLayout(g.id, g.type.kind, g.type.width_mm * MM, g.type.length_mm * MM, g.type.curvature)
-            for g in r.grippers
-        )
-        robots.append(
-            RobotLayout(
-                id=r.id,
-                axis_origin=origin,
-                axis_dir=np.asarray(r.axis.direction, float),
-                axis_min_m=r.axis.min_mm * MM,
-                axis_max_m=r.axis.max_mm * MM,
-                table_axis_m=r.table_axis_mm * MM,
-                base_height_m=r.base_height_mm * MM,
-                facing=facing,
-                grippers=grippers,
-                reach_m=r.reach_mm * MM,
-                span_max_m=r.span_max_mm * MM if r.span_max_mm else None,
-                model=r.model,
-                track=r.track if r.model is not None else None,
-                cell_robot=r if r.model is not None else None,
-            )
-        )
+        robots.append(robot_layout(r))
 
     plies = []
     for pid in order:
