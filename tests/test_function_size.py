@@ -7,6 +7,8 @@ its own (core/planning/verify.py: plan, check, learn, record, decide, repair, cl
 grippers.py: singles, rim pairs, teams, team of pairs; core/planning/run.py: facts, motion check).
 Also kept short: ``repair`` (130 lines: firm graph, spans kept apart, ordering), ``parse_cell`` (162:
 one function a part of the cell) and CP-SAT's ``solve`` (126: search, checked schedule, record).
+Then the longest left: ``load_layout`` (121 lines: read the three files, check the plybook, robots,
+plies, table).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ MODULES = (
     "core/planning/repair.py",
     "core/inputs/cell.py",
     "core/planning/cpsat/search.py",
+    "core/motion/layout.py",
 )
 MAX_LINES = 65
 

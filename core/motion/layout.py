@@ -11,7 +11,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -21,6 +21,10 @@ from ..geometry.measures import rotation_2d
 from ..model.kinds import ActionKind
 from ..model.plan import Grip, Plan, Pose
 from ..robot.model import ArmModel, Track
+
+if TYPE_CHECKING:
+    from ..inputs.cell import Cell, Robot, Table
+    from ..inputs.plybook import Ply, Plybook
 
 MM = 0.001
 
@@ -216,6 +220,135 @@ def _table_transform(ply_id: str, grips: Sequence[Grip], where: str) -> dict[str
     return {"angle_deg": math.degrees(a), "offset_mm": t.tolist(), "z_mm": z}
 
 
+@dataclass(frozen=True, eq=False)
+class _Sources:
+    """The three files a layout is built from, read once: the plan, its plybook and its cell."""
+
+    plan: Plan
+    plan_path: Path
+    book: Plybook
+    book_path: Path
+    cell: Cell
+    cell_path: str | Path
+
+    @property
+    def where(self) -> str:
+        return str(self.plan_path)
+
+
+def _read_sources(plan_path: Path, plan: Plan | None, cell_path: str | Path | None) -> _Sources:
+    """Read the plan (unless given), the plybook it names and the cell (given, the plan's or the
+    plybook's default), each a clear line when it is not named."""
+    from ..inputs.cell import load_cell
+    from ..inputs.plybook import load_plybook
+    from ..model.plan import read_plan
+
+    plan = read_plan(plan_path) if plan is None else plan
+    where = str(plan_path)
+    book_path = plan.resolve(plan_path, "plybook")
+    if book_path is None:
+        raise InputError(f"{where}: the plan names no plybook")
+    book = load_plybook(book_path)
+    cell_path = cell_path or plan.resolve(plan_path, "cell") or book.default_cell
+    if cell_path is None:
+        raise InputError(f"{where}: the plan names no cell file and the plybook has no default cell")
+    return _Sources(plan, plan_path, book, book_path, load_cell(cell_path), cell_path)
+
+
+def _check_book(src: _Sources) -> None:
+    """Every ply of the plan is in the plybook, and the plybook's tool has a mesh."""
+    known = {p.id for p in src.book.plies}
+    missing = [p for p in src.plan.plies if p not in known]
+    if missing:
+        raise InputError(f"{src.where}: plies {', '.join(missing)} are not in the plybook {src.book_path}")
+    if len(src.book.tool.vertices) == 0 or len(src.book.tool.faces) == 0:
+        raise InputError(f"{src.book_path}: the tool has no mesh")
+
+
+def robot_layout(r: Robot) -> RobotLayout:
+    """A cell robot in metres; its model, track and itself kept when it names a
+    model (the timeline asks the model the motion times)."""
+    grippers = tuple(
+        GripperLayout(g.id, g.type.kind, g.type.width_mm * MM, g.type.length_mm * MM, g.type.curvature)
+        for g in r.grippers
+    )
+    return RobotLayout(
+        id=r.id,
+        axis_origin=np.asarray(r.axis.origin_mm, float) * MM,
+        axis_dir=np.asarray(r.axis.direction, float),
+        axis_min_m=r.axis.min_mm * MM,
+        axis_max_m=r.axis.max_mm * MM,
+        table_axis_m=r.table_axis_mm * MM,
+        base_height_m=r.base_height_mm * MM,
+        facing=arm_model.facing(r),
+        grippers=grippers,
+        reach_m=r.reach_mm * MM,
+        span_max_m=r.span_max_mm * MM if r.span_max_mm else None,
+        model=r.model,
+        track=r.track if r.model is not None else None,
+        cell_robot=r if r.model is not None else None,
+    )
+
+
+def _robot_layouts(src: _Sources, plan: Plan) -> tuple[RobotLayout, ...]:
+    """The plan's robots, in its order, each looked up in the cell."""
+    robots = []
+    for rid in plan.robots:
+        try:
+            r = src.cell.robot(rid)
+        except KeyError:
+            raise InputError(f"{src.where}: robot {rid} is not in the cell {src.cell_path}") from None
+        robots.append(robot_layout(r))
+    return tuple(robots)
+
+
+def _ply_layout(
+    src: _Sources, ply: Ply, grips: Sequence[Grip], ply_resolution_mm: float | None, cloth: bool
+) -> PlyLayout:
+    """One plybook ply in metres: draped on the tool, flat on the table where its pick's grips say."""
+    from ..inputs.materials import drape_of
+
+    pid = ply.id
+    tt = _table_transform(pid, grips, src.where)
+    if ply.uv is None or len(ply.uv) != len(ply.vertices):
+        raise InputError(f"{src.book_path}: ply {pid} has no flat pattern (uv) for every vertex")
+    uv, verts, faces = ply.uv, ply.vertices, ply.faces
+    if ply_resolution_mm is not None:
+        uv, verts, faces = resample_ply(uv, verts, faces, ply.outline, ply_resolution_mm)
+    return PlyLayout(
+        id=pid,
+        target=np.asarray(verts, float) * MM,
+        flat=table_pose(uv, tt),
+        faces=np.asarray(faces, int),
+        uv=np.asarray(uv, float) * MM,
+        material=ply.material.name,
+        thickness_m=ply.thickness_mm * MM,
+        air_permeable=bool(ply.material.air_permeable),
+        drape=drape_of(ply.material, f"{src.book_path}: ply {pid}") if cloth else None,
+    )
+
+
+def _ply_layouts(
+    src: _Sources, plan: Plan, ply_resolution_mm: float | None, cloth: bool
+) -> tuple[PlyLayout, ...]:
+    """The plan's plies in the order they are picked."""
+    picks = sorted(plan.of_kind(ActionKind.PICK), key=lambda a: a.start_s)
+    plies = []
+    for pid in [a.ply for a in picks]:
+        pick = next(a for a in picks if a.ply == pid)
+        plies.append(_ply_layout(src, src.book.ply(pid), pick.grips, ply_resolution_mm, cloth))
+    return tuple(plies)
+
+
+def table_layout(t: Table) -> TableLayout:
+    """The cell's table in metres, centred on its top surface."""
+    return TableLayout(
+        center=np.array([t.center_mm[0], t.center_mm[1], t.top_mm]) * MM,
+        size=(t.size_mm[0] * MM, t.size_mm[1] * MM),
+        top_m=t.top_mm * MM,
+    )
+
+
 def load_layout(
     plan_path: str | Path,
     max_plies: int | None = None,
@@ -235,107 +368,24 @@ def load_layout(
     ``plan``: the plan at ``plan_path`` already read (the export reads it first; validating a 120-ply
     plan against its schema twice cost a second).
     """
-    from ..inputs.cell import load_cell
-    from ..inputs.materials import drape_of
-    from ..inputs.plybook import load_plybook
-    from ..model.plan import read_plan
-
     plan_path = Path(plan_path)
-    plan = read_plan(plan_path) if plan is None else plan
-    where = str(plan_path)
-    book_path = plan.resolve(plan_path, "plybook")
-    if book_path is None:
-        raise InputError(f"{where}: the plan names no plybook")
-    book = load_plybook(book_path)
-    cell_path = cell_path or plan.resolve(plan_path, "cell") or book.default_cell
-    if cell_path is None:
-        raise InputError(f"{where}: the plan names no cell file and the plybook has no default cell")
-    cell = load_cell(cell_path)
-
-    known = {p.id for p in book.plies}
-    missing = [p for p in plan.plies if p not in known]
-    if missing:
-        raise InputError(f"{where}: plies {', '.join(missing)} are not in the plybook {book_path}")
-    if len(book.tool.vertices) == 0 or len(book.tool.faces) == 0:
-        raise InputError(f"{book_path}: the tool has no mesh")
-    if max_plies is not None:
-        plan = plan.first_plies(max_plies)
-    picks = sorted(plan.of_kind(ActionKind.PICK), key=lambda a: a.start_s)
-    order = [a.ply for a in picks]
-
-    robots = []
-    for rid in plan.robots:
-        try:
-            r = cell.robot(rid)
-        except KeyError:
-            raise InputError(f"{where}: robot {rid} is not in the cell {cell_path}") from None
-        origin = np.asarray(r.axis.origin_mm, float) * MM
-        facing = arm_model.facing(r)
-        grippers = tuple(
-            GripperLayout(g.id, g.type.kind, g.type.width_mm * MM, g.type.length_mm * MM, g.type.curvature)
-            for g in r.grippers
-        )
-        robots.append(
-            RobotLayout(
-                id=r.id,
-                axis_origin=origin,
-                axis_dir=np.asarray(r.axis.direction, float),
-                axis_min_m=r.axis.min_mm * MM,
-                axis_max_m=r.axis.max_mm * MM,
-                table_axis_m=r.table_axis_mm * MM,
-                base_height_m=r.base_height_mm * MM,
-                facing=facing,
-                grippers=grippers,
-                reach_m=r.reach_mm * MM,
-                span_max_m=r.span_max_mm * MM if r.span_max_mm else None,
-                model=r.model,
-                track=r.track if r.model is not None else None,
-                cell_robot=r if r.model is not None else None,
-            )
-        )
-
-    plies = []
-    for pid in order:
-        ply = book.ply(pid)
-        pick = next(a for a in picks if a.ply == pid)
-        tt = _table_transform(pid, pick.grips, where)
-        if ply.uv is None or len(ply.uv) != len(ply.vertices):
-            raise InputError(f"{book_path}: ply {pid} has no flat pattern (uv) for every vertex")
-        uv, verts, faces = ply.uv, ply.vertices, ply.faces
-        if ply_resolution_mm is not None:
-            uv, verts, faces = resample_ply(uv, verts, faces, ply.outline, ply_resolution_mm)
-        flat = table_pose(uv, tt)
-        plies.append(
-            PlyLayout(
-                id=pid,
-                target=np.asarray(verts, float) * MM,
-                flat=flat,
-                faces=np.asarray(faces, int),
-                uv=np.asarray(uv, float) * MM,
-                material=ply.material.name,
-                thickness_m=ply.thickness_mm * MM,
-                air_permeable=bool(ply.material.air_permeable),
-                drape=drape_of(ply.material, f"{book_path}: ply {pid}") if cloth else None,
-            )
-        )
-    t = cell.table
-    table = TableLayout(
-        center=np.array([t.center_mm[0], t.center_mm[1], t.top_mm]) * MM,
-        size=(t.size_mm[0] * MM, t.size_mm[1] * MM),
-        top_m=t.top_mm * MM,
-    )
+    src = _read_sources(plan_path, plan, cell_path)
+    _check_book(src)
+    plan = src.plan if max_plies is None else src.plan.first_plies(max_plies)
+    robots = _robot_layouts(src, plan)
+    plies = _ply_layouts(src, plan, ply_resolution_mm, cloth)
     return Layout(
-        name=plan.name or book.name,
+        name=plan.name or src.book.name,
         document=plan,
         plan_path=plan_path,
-        tool_vertices=np.asarray(book.tool.vertices, float) * MM,
-        tool_faces=np.asarray(book.tool.faces, int),
-        table=table,
-        robots=tuple(robots),
-        plies=tuple(plies),
-        meta={"plybook": str(book_path), "cell": str(cell_path)},
-        acceptance=cell.acceptance,
-        timing=cell.timing,
+        tool_vertices=np.asarray(src.book.tool.vertices, float) * MM,
+        tool_faces=np.asarray(src.book.tool.faces, int),
+        table=table_layout(src.cell.table),
+        robots=robots,
+        plies=plies,
+        meta={"plybook": str(src.book_path), "cell": str(src.cell_path)},
+        acceptance=src.cell.acceptance,
+        timing=src.cell.timing,
     )
 
 
