@@ -8,7 +8,7 @@ grippers.py: singles, rim pairs, teams, team of pairs; core/planning/run.py: fac
 Also kept short: ``repair`` (130 lines: firm graph, spans kept apart, ordering), ``parse_cell`` (162:
 one function a part of the cell) and CP-SAT's ``solve`` (126: search, checked schedule, record).
 Then the longest left: ``load_layout`` (121 lines: read the three files, check the plybook, robots,
-plies, table).
+plies, table) and ``analyze`` (110: a ply's measures, what blocks it, its analysis, the graph).
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ MODULES = (
     "core/inputs/cell.py",
     "core/planning/cpsat/search.py",
     "core/motion/layout.py",
+    "core/analysis/analyze.py",
 )
 MAX_LINES = 65
 

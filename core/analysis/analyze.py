@@ -17,7 +17,7 @@ from ..drape.sag import predict_carried_sag
 from ..geometry.measures import Curvature, Rect, SurfaceMap, curvature, enclosing_rect
 from ..inputs.cell import Cell
 from ..inputs.materials import DEFAULTS, FROM_PLYBOOK
-from ..inputs.plybook import Material, Plybook
+from ..inputs.plybook import Material, Ply, Plybook, Tool
 from . import cellfit
 from .cellfit import Fix
 from .dependencies import DependencyGraph, Surface, dependencies
@@ -167,6 +167,143 @@ class Analysis:
         }
 
 
+@dataclass(frozen=True, eq=False)
+class _Measures:
+    """A ply's shape as the checks and the report read it: enclosing rectangle, curvature, one line."""
+
+    rect: Rect
+    curvature: Curvature
+    summary: str  # "L x W mm, kind-curved, material" (the feasibility table's row)
+
+    @classmethod
+    def of(cls, ply: Ply) -> _Measures:
+        rect = enclosing_rect(ply.outline)
+        curv = curvature(ply.vertices, ply.faces, ply.boundary_vertices)
+        summary = (
+            f"{rect.length_mm:.0f} x {rect.width_mm:.0f} mm, {curv.kind}-curved, "
+            f"{'air-permeable ' if ply.material.air_permeable else ''}{ply.material.name}"
+        )
+        return cls(rect, curv, summary)
+
+
+@dataclass(frozen=True)
+class _Blocking:
+    """What keeps a ply out whatever its grippers: (kind, reason) lines and the cell fixes they call for."""
+
+    reasons: tuple[tuple[str, str], ...]
+    fixes: tuple[Fix, ...]
+
+    @property
+    def off_table(self) -> bool:
+        """The flat pattern does not fit the table: nothing else is worth checking."""
+        return any(k == "table" for k, _r in self.reasons)
+
+
+def _table_block(rect: Rect, cell: Cell, tool_vertices: np.ndarray) -> _Blocking:
+    """The flat pattern against the table, with the table size that would take it."""
+    if fits_table(rect, cell.table):
+        return _Blocking((), ())
+    fix = cellfit.table_size_fix(rect.length_mm, rect.width_mm, cell.table, tool_vertices)
+    reason = (
+        f"flat pattern {rect.length_mm:.0f} x {rect.width_mm:.0f} mm does not fit the "
+        f"table ({cell.table.size_mm[0]:.0f} x {cell.table.size_mm[1]:.0f} mm; {fix.text()})"
+    )
+    return _Blocking((("table", reason),), (fix,))
+
+
+def _reach_block(ply: Ply, cell: Cell) -> _Blocking:
+    """The draped ply against every robot's reach, with the robot change that would reach it."""
+    far = beyond_reach(ply.vertices, cell)
+    if far is None:
+        return _Blocking((), ())
+    fix = _anywhere_fix(cell, ply.vertices)
+    reason = (
+        f"a point {far[0]:.0f} mm beyond every robot's reach at "
+        f"({far[1][0]:.0f}, {far[1][1]:.0f}, {far[1][2]:.0f}) mm" + (f"; {fix.text()}" if fix.changes else "")
+    )
+    return _Blocking((("reach", reason),), (fix,) if fix.changes else ())
+
+
+def _blocking(ply: Ply, rect: Rect, cell: Cell, tool_vertices: np.ndarray) -> _Blocking:
+    """Table, reach and cell clashes, in that order, all of them (one report lists every problem)."""
+    table, reach = _table_block(rect, cell, tool_vertices), _reach_block(ply, cell)
+    clash = tuple(("cell", c) for c in clashes(f"ply {ply.id}", ply.vertices, cell))
+    return _Blocking(table.reasons + reach.reasons + clash, table.fixes + reach.fixes)
+
+
+def _ply_analysis(
+    ply: Ply,
+    m: _Measures,
+    smap: SurfaceMap,
+    turn: TableTurn,
+    tt: tuple[float, np.ndarray, float],
+    options: list[GripperOption],
+    cell: Cell,
+    tool_fit: ToolFit,
+) -> PlyAnalysis:
+    """A ply with options: its sag-screened options, table pose, fit against the tool and overhang."""
+    c_mm, c_src = bending_length_of(ply.material)
+    options, dropped, all_sag = screen_sag(options, ply.outline, cell, c_mm)
+    on_tool = tool_fit.surface.project(ply.vertices)  # once, for the target's depth and overhang
+    lo = tuple(round(float(x), 3) for x in ply.vertices.min(axis=0))
+    hi = tuple(round(float(x), 3) for x in ply.vertices.max(axis=0))
+    angle, t, z = tt
+    return PlyAnalysis(
+        id=ply.id,
+        sequence=ply.sequence,
+        material=ply.material,
+        thickness_mm=ply.thickness_mm,
+        area_mm2=float(ply.outline.area),
+        draped_area_mm2=float(smap.farea.sum()),
+        perimeter_mm=float(ply.outline.length),
+        rect=m.rect,
+        curvature=m.curvature,
+        bbox_mm=(lo, hi),
+        table_transform={
+            "angle_deg": round(float(angle), 6) + 0.0,
+            "offset_mm": [round(float(x), 3) for x in t],
+            "z_mm": float(z),
+        },
+        table_turn=turn,
+        gripper_options=tuple(options),
+        max_shear_deg=None if ply.shear_deg is None else float(np.nanmax(np.abs(ply.shear_deg))),
+        bending_length_mm=c_mm,
+        bending_length_source=c_src,
+        sag_dropped=tuple(dropped),
+        every_option_sags=all_sag,
+        target_fit=target_fit(tool_fit, ply.vertices, cell.acceptance.inside_tool_mm, on_tool),
+        overhang=overhang(tool_fit.surface, ply.vertices, smap, ply.outline, on_tool),
+    )
+
+
+def _analyze_ply(ply: Ply, cell: Cell, tool: Tool, tool_fit: ToolFit) -> PlyAnalysis | PlyProblem:
+    """One ply: its analysis, or the problem that keeps it out (blocking reasons, or no gripper option)."""
+    m = _Measures.of(ply)
+    blocked = _blocking(ply, m.rect, cell, tool.vertices)
+    if blocked.off_table:
+        return PlyProblem(ply.id, m.summary, blocked.reasons, blocked.fixes)
+    smap = SurfaceMap(ply.vertices, ply.faces, ply.uv, ply.outline)
+    turn = choose_turn(m.rect, ply.uv, ply.vertices, cell, ply.table_turn_deg)
+    tt = table_transform(m.rect, cell.table, turn.deg)
+    options, why, fixes = enumerate_options(
+        ply.id, ply.outline, m.rect, m.curvature.kind, ply.material.air_permeable, smap, cell, tt
+    )
+    if not options or blocked.reasons:
+        reasons = blocked.reasons + tuple(why) or (("cell", "the cell has no grippers"),)
+        return PlyProblem(ply.id, m.summary, reasons, blocked.fixes, tuple(fixes))
+    return _ply_analysis(ply, m, smap, turn, tt, options, cell, tool_fit)
+
+
+def _dependency_graph(plybook: Plybook, kept: set[str]) -> DependencyGraph:
+    """The partial order of the plies analysed (those left out have no place in it)."""
+    surfaces = [
+        Surface(p.id, p.sequence, p.thickness_mm, p.vertices, p.faces, p.uv, p.outline, p.boundary, p.holes)
+        for p in plybook.plies
+        if p.id in kept
+    ]
+    return dependencies(surfaces, plybook.stacking)
+
+
 def analyze(plybook: Plybook, cell: Cell, keep_going: bool = False) -> Analysis:
     """Analyse every ply, enumerate its gripper options and build the dependency matrix.
 
@@ -174,108 +311,17 @@ def analyze(plybook: Plybook, cell: Cell, keep_going: bool = False) -> Analysis:
     problems (``Analysis.feasibility``). Without ``keep_going`` any problem raises one InputError;
     with it, plies without an option are left out and the rest is analysed.
     """
-    results = []
-    problems: list[PlyProblem] = []
     cell_issues = cell_layout(cell) + clashes(
         "the tool", refine(plybook.tool.vertices, plybook.tool.faces), cell
     )
     tool_fit = ToolFit.of(plybook.tool.vertices, plybook.tool.faces, plybook.surface)
-    for ply in plybook.plies:
-        rect = enclosing_rect(ply.outline)
-        curv = curvature(ply.vertices, ply.faces, ply.boundary_vertices)
-        summary = (
-            f"{rect.length_mm:.0f} x {rect.width_mm:.0f} mm, {curv.kind}-curved, "
-            f"{'air-permeable ' if ply.material.air_permeable else ''}{ply.material.name}"
-        )
-        blocking: list[tuple[str, str]] = []
-        needed: list[Fix] = []
-        if not fits_table(rect, cell.table):
-            fix = cellfit.table_size_fix(rect.length_mm, rect.width_mm, cell.table, plybook.tool.vertices)
-            needed.append(fix)
-            blocking.append(
-                (
-                    "table",
-                    f"flat pattern {rect.length_mm:.0f} x {rect.width_mm:.0f} mm does not fit the "
-                    f"table ({cell.table.size_mm[0]:.0f} x {cell.table.size_mm[1]:.0f} mm; {fix.text()})",
-                )
-            )
-        far = beyond_reach(ply.vertices, cell)
-        if far is not None:
-            fix = _anywhere_fix(cell, ply.vertices)
-            needed += [fix] if fix.changes else []
-            blocking.append(
-                (
-                    "reach",
-                    f"a point {far[0]:.0f} mm beyond every robot's reach at "
-                    f"({far[1][0]:.0f}, {far[1][1]:.0f}, {far[1][2]:.0f}) mm"
-                    + (f"; {fix.text()}" if fix.changes else ""),
-                )
-            )
-        blocking += [("cell", c) for c in clashes(f"ply {ply.id}", ply.vertices, cell)]
-        if any(k == "table" for k, _r in blocking):
-            problems.append(PlyProblem(ply.id, summary, tuple(blocking), tuple(needed)))
-            continue
-        smap = SurfaceMap(ply.vertices, ply.faces, ply.uv, ply.outline)
-        turn = choose_turn(rect, ply.uv, ply.vertices, cell, ply.table_turn_deg)
-        tt = table_transform(rect, cell.table, turn.deg)
-        options, why, fixes = enumerate_options(
-            ply.id, ply.outline, rect, curv.kind, ply.material.air_permeable, smap, cell, tt
-        )
-        if not options or blocking:
-            problems.append(
-                PlyProblem(
-                    ply.id,
-                    summary,
-                    tuple(blocking + why) or (("cell", "the cell has no grippers"),),
-                    tuple(needed),
-                    tuple(fixes),
-                )
-            )
-            continue
-        c_mm, c_src = bending_length_of(ply.material)
-        options, dropped, all_sag = screen_sag(options, ply.outline, cell, c_mm)
-        on_tool = tool_fit.surface.project(ply.vertices)  # once, for the target's depth and overhang
-        lo = tuple(round(float(x), 3) for x in ply.vertices.min(axis=0))
-        hi = tuple(round(float(x), 3) for x in ply.vertices.max(axis=0))
-        angle, t, z = tt
-        results.append(
-            PlyAnalysis(
-                id=ply.id,
-                sequence=ply.sequence,
-                material=ply.material,
-                thickness_mm=ply.thickness_mm,
-                area_mm2=float(ply.outline.area),
-                draped_area_mm2=float(smap.farea.sum()),
-                perimeter_mm=float(ply.outline.length),
-                rect=rect,
-                curvature=curv,
-                bbox_mm=(lo, hi),
-                table_transform={
-                    "angle_deg": round(float(angle), 6) + 0.0,
-                    "offset_mm": [round(float(x), 3) for x in t],
-                    "z_mm": float(z),
-                },
-                table_turn=turn,
-                gripper_options=tuple(options),
-                max_shear_deg=None if ply.shear_deg is None else float(np.nanmax(np.abs(ply.shear_deg))),
-                bending_length_mm=c_mm,
-                bending_length_source=c_src,
-                sag_dropped=tuple(dropped),
-                every_option_sags=all_sag,
-                target_fit=target_fit(tool_fit, ply.vertices, cell.acceptance.inside_tool_mm, on_tool),
-                overhang=overhang(tool_fit.surface, ply.vertices, smap, ply.outline, on_tool),
-            )
-        )
+    each = [_analyze_ply(ply, cell, plybook.tool, tool_fit) for ply in plybook.plies]
+    results = [a for a in each if isinstance(a, PlyAnalysis)]
+    problems = [a for a in each if isinstance(a, PlyProblem)]
     feas = Feasibility(tuple(problems), tuple(cell_issues))
     if not feas.ok and (not keep_going or cell_issues or not results):
         raise FeasibilityError(feas, len(plybook.plies))
-    kept = {r.id for r in results}
-    surfaces = [
-        Surface(p.id, p.sequence, p.thickness_mm, p.vertices, p.faces, p.uv, p.outline, p.boundary, p.holes)
-        for p in plybook.plies
-        if p.id in kept
-    ]
-    graph = dependencies(surfaces, plybook.stacking)
+    graph = _dependency_graph(plybook, {r.id for r in results})
     return Analysis(plybook.name, plybook.path, cell, tuple(results), graph, feas)
 
 
