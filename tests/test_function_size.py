@@ -8,7 +8,8 @@ grippers.py: singles, rim pairs, teams, team of pairs; core/planning/run.py: fac
 Also kept short: ``repair`` (130 lines: firm graph, spans kept apart, ordering), ``parse_cell`` (162:
 one function a part of the cell) and CP-SAT's ``solve`` (126: search, checked schedule, record).
 Then the longest left: ``load_layout`` (121 lines: read the three files, check the plybook, robots,
-plies, table) and ``analyze`` (110: a ply's measures, what blocks it, its analysis, the graph).
+plies, table) and ``analyze`` (110: a ply's measures, what blocks it, its analysis, the graph), and
+``simulate_jobs.run`` (170: set up, submit, gather the bakes, checks, renders, record, write).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ MODULES = (
     "core/planning/cpsat/search.py",
     "core/motion/layout.py",
     "core/analysis/analyze.py",
+    "core/cli/commands/simulate_jobs.py",
 )
 MAX_LINES = 65
 

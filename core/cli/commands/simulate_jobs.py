@@ -29,14 +29,21 @@ import sys
 import tempfile
 import time
 import uuid
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 from ...base import atomic, children
 from ...base.errors import InputError, PlyteamError
 from ...model import sim_jobs, sim_options
-from ...model.report import BakeJob, FailedPly, JobsRun, simulation_from_json, write_report
+from ...model.report import (
+    BakeJob,
+    FailedPly,
+    JobsRun,
+    SimulationReport,
+    simulation_from_json,
+    write_report,
+)
 
 #: a job's retries after an error of its own (a killed worker is re-run by Dask without counting here)
 RETRIES = 1
@@ -191,8 +198,32 @@ def _client(workers: int | None, scheduler: str | None):
     return Client(cluster), cluster
 
 
-def run(args, out_print=print) -> int:
-    """``plyteam simulate --jobs``: the graph, the jobs on Dask, the report; the exit code."""
+@dataclass(frozen=True, eq=False)
+class _Setup:
+    """What every job is submitted with: the plan's graph, its estimates and the children's arguments."""
+
+    plan: str  # resolved, the same path on every worker
+    graph: sim_jobs.JobGraph
+    est: dict[str, float]  # job id -> estimated seconds (for the jobs a run did not measure)
+    workers: int
+    argv: list[str]  # the Blender child's options
+    outputs: list[str]  # the checks job's --heatmap / --blend
+
+
+@dataclass(frozen=True, eq=False)
+class _Outcome:
+    """What the jobs returned: bake results by job id, failures by job id, the checks, the render parts."""
+
+    results: dict[str, dict]
+    failed: dict[str, str]
+    checked: dict
+    measured: dict[str, float]  # job id -> measured wall seconds
+    parts: list[dict]
+    wall_s: float
+
+
+def _setup(args, out_print) -> _Setup:
+    """The graph of the plan (read and checked before any job), its estimated critical path printed."""
     from ...model.sim_options import from_args
 
     options = from_args(args)
@@ -203,9 +234,9 @@ def run(args, out_print=print) -> int:
     render_per_frame = 0.3
     est = {j.id: sim_jobs.estimate_s(j, windows, steps, render_per_frame) for j in graph.jobs}
     est_path = sim_jobs.critical_path(graph, est)
-    bakes = graph.of_kind(sim_jobs.JobKind.BAKE)
     out_print(
-        f"jobs: {len(bakes)} bakes, {len(graph.of_kind(sim_jobs.JobKind.RENDER))} render ranges, 1 checks; "
+        f"jobs: {len(graph.of_kind(sim_jobs.JobKind.BAKE))} bakes, "
+        f"{len(graph.of_kind(sim_jobs.JobKind.RENDER))} render ranges, 1 checks; "
         f"critical path (estimated) {est_path.seconds:.0f} s: {' -> '.join(est_path.jobs)}"
     )
     argv = sim_options.child_argv(args)
@@ -216,89 +247,110 @@ def run(args, out_print=print) -> int:
         outputs += ["--heatmap", str(Path(args.heatmap).resolve())]
     if args.blend:
         outputs += ["--blend", str(Path(args.blend).resolve())]
+    return _Setup(plan, graph, est, n, argv, outputs)
 
+
+def _submit(client, s: _Setup, stop: str, futures: dict[str, Any]) -> None:
+    """Every bake and render job into ``futures`` (by job id), each after the jobs it depends on."""
+    for j in s.graph.jobs:
+        if j.kind is sim_jobs.JobKind.BAKE:
+            task, first = bake_task, (s.plan, j.ply, s.argv, stop)
+        elif j.kind is sim_jobs.JobKind.RENDER:
+            task, first = render_task, (s.plan, s.argv, j.frames, stop)
+        else:
+            continue
+        deps = [futures[d] for d in j.deps]
+        futures[j.id] = client.submit(
+            task, *first, *deps, key=f"{j.id}-{stop[-8:]}", retries=RETRIES, pure=False
+        )
+
+
+class _Progress:
+    """The ``[ 12.5%] what`` lines the add-on's child reader shows as its progress."""
+
+    def __init__(self, total: int, out_print) -> None:
+        self.done, self.total, self.out_print = 0, total, out_print
+
+    def __call__(self, what: str) -> None:
+        self.done += 1
+        self.out_print(f"[{100 * self.done / self.total:5.1f}%] {what}")
+
+
+def _gather_bakes(
+    s: _Setup, futures: dict[str, Any], progress: _Progress, out_print
+) -> tuple[dict[str, dict], dict[str, str]]:
+    """The bakes as they finish: results and failures by job id (a failure below fails those above)."""
+    from distributed import as_completed
+
+    results: dict[str, dict] = {}
+    errors: dict[str, BaseException] = {}
+    bake_futures = {futures[j.id]: j for j in s.graph.of_kind(sim_jobs.JobKind.BAKE)}
+    for fut in as_completed(list(bake_futures)):
+        j = bake_futures[fut]
+        if fut.status == "finished":
+            results[j.id] = r = fut.result()
+            out_print(f"[job] bake {j.ply}: {r['timings']['bake_s']:.1f} s cloth, {r['wall_s']:.1f} s in all")
+        else:
+            errors[j.id] = fut.exception()
+        progress(f"bake {j.ply} {'done' if j.id in results else 'FAILED'}")
+    failed = _bake_failures(s.graph, errors)
+    for k, v in failed.items():
+        out_print(f"[job] FAILED {k}: {v}")
+    return results, failed
+
+
+def _run_checks(client, s: _Setup, stop: str, results: dict[str, dict], failed: dict[str, str]) -> dict:
+    """The checks job over the baked plies (the failed ones named); its own failure ends the run."""
+    bakes = s.graph.of_kind(sim_jobs.JobKind.BAKE)
+    good = [results[j.id] for j in bakes if j.id in results]
+    lost = tuple(j.ply or "" for j in bakes if j.id in failed)
+    checks = client.submit(
+        checks_task, s.plan, s.argv, s.outputs, stop, lost, *good, key=f"checks-{stop[-8:]}", pure=False
+    )
+    try:
+        return checks.result()
+    except Exception as exc:  # noqa: BLE001 - the checks job's own failure ends the run (exit 2)
+        raise PlyteamError(f"checks job: {_why(exc)}") from None
+
+
+def _gather_renders(
+    s: _Setup, futures: dict[str, Any], failed: dict[str, str], measured: dict[str, float], progress
+) -> list[dict]:
+    """The render parts in the graph's order: a failed one named in ``failed``, a done one timed in ``measured``."""
+    parts = []
+    for j in s.graph.of_kind(sim_jobs.JobKind.RENDER):
+        try:
+            r = futures[j.id].result()
+        except Exception as exc:  # noqa: BLE001 - a render after a failed bake, or its own failure
+            failed.setdefault(j.id, _why(exc))
+            continue
+        measured[j.id] = r["wall_s"]
+        parts.append(r)
+        progress(f"render of frames {j.frames[0]}-{j.frames[1]} done")
+    return parts
+
+
+def _execute(s: _Setup, args, out_print) -> _Outcome:
+    """The jobs on Dask, to their end; Ctrl-C (or any error) tells every running job to stop."""
     stop = f"plyteam-stop-{uuid.uuid4().hex}"
     client, cluster = _client(args.workers, args.scheduler)
-    from distributed import Event, as_completed
+    from distributed import Event
 
     event = Event(stop, client=client)
     futures: dict[str, Any] = {}
     t0 = time.perf_counter()
     try:
-        for j in graph.jobs:
-            if j.kind is sim_jobs.JobKind.BAKE:
-                deps = [futures[d] for d in j.deps]
-                futures[j.id] = client.submit(
-                    bake_task,
-                    plan,
-                    j.ply,
-                    argv,
-                    stop,
-                    *deps,
-                    key=f"{j.id}-{stop[-8:]}",
-                    retries=RETRIES,
-                    pure=False,
-                )
-            elif j.kind is sim_jobs.JobKind.RENDER:
-                deps = [futures[d] for d in j.deps]
-                futures[j.id] = client.submit(
-                    render_task,
-                    plan,
-                    argv,
-                    j.frames,
-                    stop,
-                    *deps,
-                    key=f"{j.id}-{stop[-8:]}",
-                    retries=RETRIES,
-                    pure=False,
-                )
-        done = 0
-
-        def progress(what: str) -> None:  # the add-on's child reader shows these lines as its progress
-            nonlocal done
-            done += 1
-            out_print(f"[{100 * done / len(graph.jobs):5.1f}%] {what}")
-
-        results: dict[str, dict] = {}
-        errors: dict[str, BaseException] = {}
-        bake_futures = {futures[j.id]: j for j in bakes}
-        for fut in as_completed(list(bake_futures)):
-            j = bake_futures[fut]
-            if fut.status == "finished":
-                results[j.id] = r = fut.result()
-                out_print(
-                    f"[job] bake {j.ply}: {r['timings']['bake_s']:.1f} s cloth, {r['wall_s']:.1f} s in all"
-                )
-            else:
-                errors[j.id] = fut.exception()
-            progress(f"bake {j.ply} {'done' if j.id in results else 'FAILED'}")
-        failed = _bake_failures(graph, errors)
-        for k, v in failed.items():
-            out_print(f"[job] FAILED {k}: {v}")
-        good = [results[j.id] for j in bakes if j.id in results]
-        lost = tuple(j.ply or "" for j in bakes if j.id in failed)
-        checks = client.submit(
-            checks_task, plan, argv, outputs, stop, lost, *good, key=f"checks-{stop[-8:]}", pure=False
-        )
-        try:
-            checked = checks.result()
-        except Exception as exc:  # noqa: BLE001 - the checks job's own failure ends the run (exit 2)
-            raise PlyteamError(f"checks job: {_why(exc)}") from None
+        _submit(client, s, stop, futures)
+        progress = _Progress(len(s.graph.jobs), out_print)
+        results, failed = _gather_bakes(s, futures, progress, out_print)
+        checked = _run_checks(client, s, stop, results, failed)
         progress("checks done")
         for line in checked["lines"]:
             out_print(line)
+        bakes = s.graph.of_kind(sim_jobs.JobKind.BAKE)
         measured = {j.id: results[j.id]["wall_s"] for j in bakes if j.id in results}
         measured["checks"] = checked["wall_s"]
-        parts = []
-        for j in graph.of_kind(sim_jobs.JobKind.RENDER):
-            try:
-                r = futures[j.id].result()
-            except Exception as exc:  # noqa: BLE001 - a render after a failed bake, or its own failure
-                failed.setdefault(j.id, _why(exc))
-                continue
-            measured[j.id] = r["wall_s"]
-            parts.append(r)
-            progress(f"render of frames {j.frames[0]}-{j.frames[1]} done")
+        parts = _gather_renders(s, futures, failed, measured, progress)
         wall = time.perf_counter() - t0
     except KeyboardInterrupt:
         event.set()
@@ -311,54 +363,79 @@ def run(args, out_print=print) -> int:
         client.close()
         if cluster is not None:
             cluster.close()
+    return _Outcome(results, failed, checked, measured, parts, wall)
 
-    full = {j.id: measured.get(j.id, est[j.id]) for j in graph.jobs}
-    path = sim_jobs.critical_path(graph, full)
-    run_ = JobsRun(
-        workers=n if not args.scheduler else None,
+
+def _jobs_run(s: _Setup, o: _Outcome, args) -> tuple[JobsRun, sim_jobs.Path]:
+    """The run's record: the measured critical path (estimates where a job was not measured), the
+    projected makespans, every bake's timings or failure; and that critical path."""
+    full = {j.id: o.measured.get(j.id, s.est[j.id]) for j in s.graph.jobs}
+    path = sim_jobs.critical_path(s.graph, full)
+    return JobsRun(
+        workers=s.workers if not args.scheduler else None,
         scheduler=args.scheduler,
-        wall_s=round(wall, 2),
+        wall_s=round(o.wall_s, 2),
         critical_path_s=round(path.seconds, 2),
         critical_path=tuple(path.jobs),
-        critical_path_measured=all(j in measured for j in path.jobs),
-        projected_s={str(w): round(sim_jobs.simulated_makespan(graph, full, w), 1) for w in (1, 2, 16, 64)},
-        durations_s={k: round(v, 2) for k, v in measured.items()},
+        critical_path_measured=all(j in o.measured for j in path.jobs),
+        projected_s={str(w): round(sim_jobs.simulated_makespan(s.graph, full, w), 1) for w in (1, 2, 16, 64)},
+        durations_s={k: round(v, 2) for k, v in o.measured.items()},
         bakes=tuple(
             BakeJob(
                 j.ply or "",
-                graph.bake_deps(j.ply or ""),
+                s.graph.bake_deps(j.ply or ""),
                 j.frames,
-                results[j.id]["timings"] if j.id in results else None,
-                failed.get(j.id),
+                o.results[j.id]["timings"] if j.id in o.results else None,
+                o.failed.get(j.id),
             )
-            for j in bakes
+            for j in s.graph.of_kind(sim_jobs.JobKind.BAKE)
         ),
-        failed=dict(failed),
+        failed=dict(o.failed),
+    ), path
+
+
+def _report(s: _Setup, o: _Outcome, run_: JobsRun) -> SimulationReport:
+    """The checks job's report with the failed bakes' plies flagged and the run's record."""
+    rep = simulation_from_json(o.checked["doc"], "the checks job's report")
+    bakes = s.graph.of_kind(sim_jobs.JobKind.BAKE)
+    lost_plies = tuple(
+        FailedPly(j.ply or "", f"bake job: {o.failed[j.id]}") for j in bakes if j.id in o.failed
     )
-    rep = simulation_from_json(checked["doc"], "the checks job's report")
-    lost_plies = tuple(FailedPly(j.ply or "", f"bake job: {failed[j.id]}") for j in bakes if j.id in failed)
-    rep = replace(
+    return replace(
         rep,
         failed_plies=lost_plies,
         flagged=rep.flagged + tuple(f"ply {f.ply}: {f.reason}" for f in lost_plies),
         jobs=run_,
     )
+
+
+def _write_outputs(o: _Outcome, rep: SimulationReport, args) -> SimulationReport:
+    """The joined video (every part rendered, no job failed) and the report: both or neither."""
     report = args.report or (str(Path(args.out).with_name("simulation.json")) if args.out else None)
-    with atomic.transaction():  # the video and the report: both or neither
-        if args.out and parts and not failed:
+    with atomic.transaction():
+        if args.out and o.parts and not o.failed:
             with atomic.atomic_path(args.out, suffix=".avi") as tmp:
-                _join(sorted(parts, key=lambda r: r["frames"]), tmp)
+                _join(sorted(o.parts, key=lambda r: r["frames"]), tmp)
             rep = replace(rep, video=str(Path(args.out).resolve()))
         if report:
             write_report(report, rep)
+    return rep
+
+
+def run(args, out_print=print) -> int:
+    """``plyteam simulate --jobs``: the graph, the jobs on Dask, the report; the exit code."""
+    s = _setup(args, out_print)
+    o = _execute(s, args, out_print)
+    run_, path = _jobs_run(s, o, args)
+    rep = _write_outputs(o, _report(s, o, run_), args)
     out_print(
-        f"critical path {path.seconds:.1f} s ({' -> '.join(path.jobs)}), wall {wall:.1f} s on "
+        f"critical path {path.seconds:.1f} s ({' -> '.join(path.jobs)}), wall {o.wall_s:.1f} s on "
         f"{run_.workers or args.scheduler} workers; projected "
-        + ", ".join(f"{w} workers {s} s" for w, s in run_.projected_s.items())
+        + ", ".join(f"{w} workers {t} s" for w, t in run_.projected_s.items())
     )
-    for k, v in failed.items():
+    for k, v in o.failed.items():
         out_print(f"FAILED: {k}: {v}")
-    if failed:
+    if o.failed:
         return 1
     return 0 if rep.ok else 1
 
