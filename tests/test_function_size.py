@@ -9,7 +9,8 @@ Also kept short: ``repair`` (130 lines: firm graph, spans kept apart, ordering),
 one function a part of the cell) and CP-SAT's ``solve`` (126: search, checked schedule, record).
 Then the longest left: ``load_layout`` (121 lines: read the three files, check the plybook, robots,
 plies, table) and ``analyze`` (110: a ply's measures, what blocks it, its analysis, the graph), and
-``simulate_jobs.run`` (170: set up, submit, gather the bakes, checks, renders, record, write).
+``simulate_jobs.run`` (170: set up, submit, gather the bakes, checks, renders, record, write) and
+``build_ply`` (152: poses, mesh, footprints, conform key, hooks, release, cloth, visibility, rig).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ MODULES = (
     "core/motion/layout.py",
     "core/analysis/analyze.py",
     "core/cli/commands/simulate_jobs.py",
+    "plyteam_addon/sim/plies.py",
 )
 MAX_LINES = 65
 

@@ -139,6 +139,209 @@ def is_tacky(ply: PlyLayout) -> bool:
     return ply.drape.tacky if ply.drape is not None else not ply.air_permeable
 
 
+@dataclass(frozen=True)
+class _PlyFrames:
+    """The frames of a ply's events: grip, lift, over the drop, contact, release, freeze, first shown."""
+
+    grip: int
+    lift: int
+    over: int
+    contact: int
+    release: int
+    freeze: int  # the cloth's last simulated frame: two after release at least, settled
+    start: int  # its pick starts (hidden in the video before)
+
+    @classmethod
+    def of(cls, ev: PlyEvents, frame_of) -> _PlyFrames:
+        release = frame_of(ev.release)
+        return cls(
+            grip=frame_of(ev.grip),
+            lift=frame_of(ev.lift),
+            over=frame_of(ev.over),
+            contact=frame_of(ev.contact),
+            release=release,
+            freeze=max(release + 2, frame_of(ev.settle_until)),
+            start=frame_of(ev.pick_start),
+        )
+
+    @property
+    def descent(self) -> int:
+        """The pads start to conform (and keep off the tool) here: the hover, before the contact."""
+        return min(self.over, self.contact - 1)
+
+
+@dataclass(frozen=True, eq=False)
+class _Poses:
+    """Each gripper's contact frame at the grip and at the drop, and its pad's signed curvature there."""
+
+    grips: dict[str, np.ndarray]
+    drops: dict[str, np.ndarray]
+    bends: dict[str, float]
+
+    @classmethod
+    def of(cls, layout: Layout, ply: PlyLayout, gripper_sizes: dict, tool: TriSurface) -> _Poses:
+        plan = layout.document  # ply_events made sure the ply is picked and placed
+        pick, place = plan.action(ActionKind.PICK, ply.id), plan.action(ActionKind.PLACE, ply.id)
+        grips = {g.gripper: contact_frame(g) for g in pick.grips}
+        drops = {d.gripper: contact_frame(d) for d in place.drops}
+        bends = {
+            d.gripper: pad_curvature(
+                d.bend_radius_mm, drops[d.gripper], gripper_sizes.get(d.gripper, (0.6, 0.15))[0], tool
+            )
+            for d in place.drops
+        }
+        return cls(grips, drops, bends)
+
+
+def _ply_object(ply: PlyLayout, coll: bpy.types.Collection, index: int) -> bpy.types.Object:
+    """The ply's mesh flat on the table, smooth, its flat pattern as the UV map."""
+    mat = material(f"ply_{index % len(COLOURS)}", COLOURS[index % len(COLOURS)])
+    ob = mesh_object(f"ply_{ply.id}", ply.flat, ply.faces, coll, mat)
+    me = ob.data
+    for p in me.polygons:
+        p.use_smooth = True
+    if ply.uv is not None:  # the flat pattern as the UV map (remeshed plies keep theirs)
+        layer = me.uv_layers.new(name="flat")
+        loops = np.empty(len(me.loops), int)
+        me.loops.foreach_get("vertex_index", loops)
+        layer.data.foreach_set("uv", ply.uv[loops].ravel())
+    return ob
+
+
+def _footprints(
+    ob: bpy.types.Object, ply: PlyLayout, grips: dict[str, np.ndarray], gripper_sizes: dict
+) -> dict[str, np.ndarray]:
+    """Each grip's footprint (vertex indices) as its own vertex group and in the pin group."""
+    feet: dict[str, np.ndarray] = {}
+    pin = ob.vertex_groups.new(name=PIN)
+    for gid, g in grips.items():
+        length, width = gripper_sizes.get(gid, (0.6, 0.15))
+        idx = footprint(ply.flat, g, length, width)
+        feet[gid] = idx
+        vg = ob.vertex_groups.new(name=f"fp_{gid}")
+        vg.add(idx.tolist(), 1.0, "REPLACE")
+        pin.add(idx.tolist(), 1.0, "REPLACE")
+    return feet
+
+
+def _conform_key(
+    ob: bpy.types.Object, ply: PlyLayout, layout: Layout, feet: dict, poses: _Poses, fr: _PlyFrames
+) -> None:
+    """Shape key: each footprint bent as its gripper bends at the drop (the plan's bend radius; a snake
+    along its length, a conformal pad both ways), expressed where it is at the grip; what the pads do,
+    never where the ply should end up. Keyed 0 -> 1 while descending."""
+    ob.shape_key_add(name="Basis")
+    conform = ob.shape_key_add(name="conform", from_mix=False)
+    co = ply.flat.copy()
+    double = {g.id for r in layout.robots for g in r.grippers if g.curvature == "double"}
+    for gid, idx in feet.items():
+        if gid in poses.grips:
+            bend = dome_bend if gid in double else snake_bend
+            co[idx] = bend(ply.flat[idx], poses.grips[gid], poses.bends.get(gid, 0.0))
+    conform.data.foreach_set("co", co.ravel())
+    for f, v in ((fr.descent, 0.0), (fr.contact, 1.0)):
+        conform.value = v
+        conform.keyframe_insert("value", frame=f)
+
+
+def _hook(
+    ob: bpy.types.Object, ply: PlyLayout, gid: str, gripper: str, poses: _Poses, coll, fr: _PlyFrames
+) -> None:
+    """The footprint's carrier follows the gripper (object ``gripper``) until release, then stays where
+    it was pressed on; the footprint's hook moves it rigidly with the carrier from the grip on."""
+    carrier = bpy.data.objects.new(f"carrier_{ply.id}_{gid}", None)
+    carrier.empty_display_size = 0.02
+    coll.objects.link(carrier)
+    carrier.matrix_world = Matrix((poses.drops.get(gid, poses.grips[gid])).tolist())
+    follow = carrier.constraints.new("COPY_TRANSFORMS")
+    follow.target = bpy.data.objects[gripper]
+    for f, v in ((1, 1.0), (fr.release, 0.0)):
+        follow.influence = v
+        carrier.keyframe_insert(f'constraints["{follow.name}"].influence', frame=f)
+    set_interpolation(carrier, "CONSTANT")
+    hook = ob.modifiers.new(f"hook_{gid}", "HOOK")
+    hook.object = carrier
+    hook.vertex_group = f"fp_{gid}"
+    hook.matrix_inverse = Matrix(np.linalg.inv(poses.grips[gid]).tolist())
+    hook.falloff_type = "NONE"
+    for f, v in ((1, 0.0), (fr.grip, 1.0)):
+        hook.strength = v
+        ob.keyframe_insert(f'modifiers["{hook.name}"].strength', frame=f)
+
+
+def _release(ob: bpy.types.Object, ply: PlyLayout, fr: _PlyFrames) -> None:
+    """The pins let go: at release for dry fabric; prepreg is tacky, its pressed footprints stay stuck
+    to the tool after the vacuum lets go (the carriers no longer follow the grippers)."""
+    mix = ob.modifiers.new("release", "VERTEX_WEIGHT_MIX")
+    mix.vertex_group_a = PIN
+    mix.default_weight_b = 0.0
+    mix.mix_set = "A"
+    mix.mix_mode = "SET"
+    for f, v in ((1, 0.0), (fr.release if not is_tacky(ply) else fr.freeze + 1, 1.0)):
+        mix.mask_constant = v
+        ob.keyframe_insert(f'modifiers["{mix.name}"].mask_constant', frame=f)
+
+
+def _cloth(
+    ob: bpy.types.Object, ply: PlyLayout, fr: _PlyFrames, process_s_per_frame: float, step_s: float
+) -> cloth_model.ClothParams:
+    """The cloth (its material's parameters, pinned by the pin group, simulated from the grip to the
+    freeze frame) and the contact surface the next plies land on."""
+    cloth = ob.modifiers.new("cloth", "CLOTH")
+    s = cloth.settings
+    d = ply.drape
+    params = cloth_model.cloth_params(
+        ply.flat, ply.faces, d.areal_weight_gsm, d.bending_length_mm, d.shear, process_s_per_frame, step_s
+    )
+    cloth_model.apply(s, params)
+    s.vertex_group_mass = PIN
+    s.pin_stiffness = 1.0
+    cs = cloth.collision_settings
+    cs.use_collision = True
+    cs.distance_min = contact.cloth_distance(ply.thickness_m)
+    cs.use_self_collision = False
+    cs.collision_quality = contact.COLLISION_ITERATIONS
+    contact.schedule_passes(ob, fr.over)  # stiffer contact from the hover over the drop on
+    cache = cloth.point_cache
+    cache.frame_start = max(1, fr.grip - 1)
+    cache.frame_end = fr.freeze
+    # laid, the ply is what the next plies land on: its contact surface at its physical thickness
+    n = np.cross(
+        ply.flat[ply.faces[:, 1]] - ply.flat[ply.faces[:, 0]],
+        ply.flat[ply.faces[:, 2]] - ply.flat[ply.faces[:, 0]],
+    )
+    contact.add_contact_surface(
+        ob, contact.PLY_OUTER_M, ply.thickness_m, outward=1.0 if n[:, 2].sum() >= 0 else -1.0
+    )
+    return params
+
+
+def _hidden_until_picked(ob: bpy.types.Object, start_f: int) -> None:
+    """Hidden in the video until it is laid on the table (cloth still evaluates: only render visibility)."""
+    if start_f > 1:
+        ob.hide_render = True
+        ob.keyframe_insert("hide_render", frame=1)
+    ob.hide_render = False
+    ob.keyframe_insert("hide_render", frame=max(start_f, 2) if start_f > 1 else 1)
+
+
+def _rig(
+    ob: bpy.types.Object, ply: PlyLayout, feet: dict, fr: _PlyFrames, params: cloth_model.ClothParams
+) -> PlyRig:
+    """What the checks read of the ply: its frames, footprints, their flat distances, its edges."""
+    rig = PlyRig(
+        ply.id, ob.name, feet, fr.grip, fr.release, fr.contact, fr.freeze, (fr.lift, fr.over), cloth=params
+    )
+    ids = sorted(feet)
+    for i, a in enumerate(ids):
+        for b in ids[i + 1 :]:
+            rig.flat_distance_m[(a, b)] = float(
+                np.linalg.norm(ply.flat[feet[a]].mean(0) - ply.flat[feet[b]].mean(0))
+            )
+    rig.edges = np.array([tuple(e.vertices) for e in ob.data.edges], int)
+    return rig
+
+
 def build_ply(
     layout: Layout,
     ply: PlyLayout,
@@ -156,141 +359,22 @@ def build_ply(
 ) -> PlyRig:
     """The ply's cloth, its footprints hooked to the grippers. ``tool``: the mould (m), whose side the
     pads curl to (:func:`pad_curvature`); ``tool_object``: its collider, which the pads cannot enter
-    (:func:`keep_outside`)."""
-    plan = layout.document  # ply_events made sure the ply is picked and placed
-    pick, place = plan.action(ActionKind.PICK, ply.id), plan.action(ActionKind.PLACE, ply.id)
-    grips = {g.gripper: contact_frame(g) for g in pick.grips}
-    drops = {d.gripper: contact_frame(d) for d in place.drops}
-    bends = {
-        d.gripper: pad_curvature(
-            d.bend_radius_mm, drops[d.gripper], gripper_sizes.get(d.gripper, (0.6, 0.15))[0], tool
-        )
-        for d in place.drops
-    }
-    mat = material(f"ply_{index % len(COLOURS)}", COLOURS[index % len(COLOURS)])
-    ob = mesh_object(f"ply_{ply.id}", ply.flat, ply.faces, coll, mat)
-    me = ob.data
-    for p in me.polygons:
-        p.use_smooth = True
-    if ply.uv is not None:  # the flat pattern as the UV map (remeshed plies keep theirs)
-        layer = me.uv_layers.new(name="flat")
-        loops = np.empty(len(me.loops), int)
-        me.loops.foreach_get("vertex_index", loops)
-        layer.data.foreach_set("uv", ply.uv[loops].ravel())
-
-    feet: dict[str, np.ndarray] = {}
-    pin = ob.vertex_groups.new(name=PIN)
-    for gid, g in grips.items():
-        length, width = gripper_sizes.get(gid, (0.6, 0.15))
-        idx = footprint(ply.flat, g, length, width)
-        feet[gid] = idx
-        vg = ob.vertex_groups.new(name=f"fp_{gid}")
-        vg.add(idx.tolist(), 1.0, "REPLACE")
-        pin.add(idx.tolist(), 1.0, "REPLACE")
-
-    grip_f, lift_f = frame_of(ev.grip), frame_of(ev.lift)
-    over_f, contact_f, release_f = frame_of(ev.over), frame_of(ev.contact), frame_of(ev.release)
-    freeze_f = max(release_f + 2, frame_of(ev.settle_until))
-
-    # shape key: each footprint bent as its gripper bends at the drop (the plan's bend radius; a snake
-    # along its length, a conformal pad both ways),
-    # expressed where it is at the grip; what the pads do, never where the ply should end up
-    ob.shape_key_add(name="Basis")
-    conform = ob.shape_key_add(name="conform", from_mix=False)
-    co = ply.flat.copy()
-    double = {g.id for r in layout.robots for g in r.grippers if g.curvature == "double"}
-    for gid, idx in feet.items():
-        if gid in grips:
-            bend = dome_bend if gid in double else snake_bend
-            co[idx] = bend(ply.flat[idx], grips[gid], bends.get(gid, 0.0))
-    conform.data.foreach_set("co", co.ravel())
-    for f, v in ((min(over_f, contact_f - 1), 0.0), (contact_f, 1.0)):
-        conform.value = v
-        conform.keyframe_insert("value", frame=f)
-
-    tacky = is_tacky(ply)
+    (:func:`keep_outside`). The modifier stack is built in the order the module's docstring lists."""
+    poses = _Poses.of(layout, ply, gripper_sizes, tool)
+    ob = _ply_object(ply, coll, index)
+    feet = _footprints(ob, ply, poses.grips, gripper_sizes)
+    fr = _PlyFrames.of(ev, frame_of)
+    _conform_key(ob, ply, layout, feet, poses, fr)
     for gid in feet:
-        if gid not in gripper_objects:
-            continue
-        # the footprint's carrier follows the gripper until release, then stays where it was pressed on
-        carrier = bpy.data.objects.new(f"carrier_{ply.id}_{gid}", None)
-        carrier.empty_display_size = 0.02
-        coll.objects.link(carrier)
-        carrier.matrix_world = Matrix((drops.get(gid, grips[gid])).tolist())
-        follow = carrier.constraints.new("COPY_TRANSFORMS")
-        follow.target = bpy.data.objects[gripper_objects[gid]]
-        for f, v in ((1, 1.0), (release_f, 0.0)):
-            follow.influence = v
-            carrier.keyframe_insert(f'constraints["{follow.name}"].influence', frame=f)
-        set_interpolation(carrier, "CONSTANT")
-        hook = ob.modifiers.new(f"hook_{gid}", "HOOK")
-        hook.object = carrier
-        hook.vertex_group = f"fp_{gid}"
-        hook.matrix_inverse = Matrix(np.linalg.inv(grips[gid]).tolist())
-        hook.falloff_type = "NONE"
-        for f, v in ((1, 0.0), (grip_f, 1.0)):
-            hook.strength = v
-            ob.keyframe_insert(f'modifiers["{hook.name}"].strength', frame=f)
-    keep_outside(ob, tool_object, 0.5 * ply.thickness_m, min(over_f, contact_f - 1))
-    mix = ob.modifiers.new("release", "VERTEX_WEIGHT_MIX")
-    mix.vertex_group_a = PIN
-    mix.default_weight_b = 0.0
-    mix.mix_set = "A"
-    mix.mix_mode = "SET"
-    # prepreg is tacky: its pressed footprints stay stuck to the tool after the vacuum lets go (the
-    # carriers no longer follow the grippers); dry fabric has no tack and is released completely
-    for f, v in ((1, 0.0), (release_f if not tacky else freeze_f + 1, 1.0)):
-        mix.mask_constant = v
-        ob.keyframe_insert(f'modifiers["{mix.name}"].mask_constant', frame=f)
-
-    cloth = ob.modifiers.new("cloth", "CLOTH")
-    s = cloth.settings
-    d = ply.drape
-    params = cloth_model.cloth_params(
-        ply.flat, ply.faces, d.areal_weight_gsm, d.bending_length_mm, d.shear, process_s_per_frame, step_s
-    )
-    cloth_model.apply(s, params)
-    s.vertex_group_mass = PIN
-    s.pin_stiffness = 1.0
-    cs = cloth.collision_settings
-    cs.use_collision = True
-    cs.distance_min = contact.cloth_distance(ply.thickness_m)
-    cs.use_self_collision = False
-    cs.collision_quality = contact.COLLISION_ITERATIONS
-    contact.schedule_passes(ob, over_f)  # stiffer contact from the hover over the drop on
-    cache = cloth.point_cache
-    cache.frame_start = max(1, grip_f - 1)
-    cache.frame_end = freeze_f
-    # laid, the ply is what the next plies land on: its contact surface at its physical thickness
-    n = np.cross(
-        ply.flat[ply.faces[:, 1]] - ply.flat[ply.faces[:, 0]],
-        ply.flat[ply.faces[:, 2]] - ply.flat[ply.faces[:, 0]],
-    )
-    contact.add_contact_surface(
-        ob, contact.PLY_OUTER_M, ply.thickness_m, outward=1.0 if n[:, 2].sum() >= 0 else -1.0
-    )
-
-    # hidden in the video until it is laid on the table (cloth still evaluates: only render visibility)
-    start_f = frame_of(ev.pick_start)
-    if start_f > 1:
-        ob.hide_render = True
-        ob.keyframe_insert("hide_render", frame=1)
-    ob.hide_render = False
-    ob.keyframe_insert("hide_render", frame=max(start_f, 2) if start_f > 1 else 1)
-
+        if gid in gripper_objects:
+            _hook(ob, ply, gid, gripper_objects[gid], poses, coll, fr)
+    keep_outside(ob, tool_object, 0.5 * ply.thickness_m, fr.descent)
+    _release(ob, ply, fr)
+    params = _cloth(ob, ply, fr, process_s_per_frame, step_s)
+    _hidden_until_picked(ob, fr.start)
     set_interpolation(ob, "CONSTANT")
-    set_interpolation(me.shape_keys, "LINEAR")
-    rig = PlyRig(
-        ply.id, ob.name, feet, grip_f, release_f, contact_f, freeze_f, (lift_f, over_f), cloth=params
-    )
-    ids = sorted(feet)
-    for i, a in enumerate(ids):
-        for b in ids[i + 1 :]:
-            rig.flat_distance_m[(a, b)] = float(
-                np.linalg.norm(ply.flat[feet[a]].mean(0) - ply.flat[feet[b]].mean(0))
-            )
-    rig.edges = np.array([tuple(e.vertices) for e in me.edges], int)
-    return rig
+    set_interpolation(ob.data.shape_keys, "LINEAR")
+    return _rig(ob, ply, feet, fr, params)
 
 
 def landing_window(rig: PlyRig) -> tuple[int, int]:
