@@ -7,6 +7,10 @@ its own (core/planning/verify.py: plan, check, learn, record, decide, repair, cl
 grippers.py: singles, rim pairs, teams, team of pairs; core/planning/run.py: facts, motion check).
 Also kept short: ``repair`` (130 lines: firm graph, spans kept apart, ordering), ``parse_cell`` (162:
 one function a part of the cell) and CP-SAT's ``solve`` (126: search, checked schedule, record).
+Then the longest left: ``load_layout`` (121 lines: read the three files, check the plybook, robots,
+plies, table) and ``analyze`` (110: a ply's measures, what blocks it, its analysis, the graph), and
+``simulate_jobs.run`` (170: set up, submit, gather the bakes, checks, renders, record, write) and
+``build_ply`` (152: poses, mesh, footprints, conform key, hooks, release, cloth, visibility, rig).
 """
 
 from __future__ import annotations
@@ -22,6 +26,10 @@ MODULES = (
     "core/planning/repair.py",
     "core/inputs/cell.py",
     "core/planning/cpsat/search.py",
+    "core/motion/layout.py",
+    "core/analysis/analyze.py",
+    "core/cli/commands/simulate_jobs.py",
+    "plyteam_addon/sim/plies.py",
 )
 MAX_LINES = 65
 
