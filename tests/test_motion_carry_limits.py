@@ -18,6 +18,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+from kr210_poses import DROP, GRIP
 from plyteam.core.inputs.cell import load_cell
 from plyteam.core.motion.kinematics import kuka_of_rig
 from plyteam.core.motion.layout import load_layout, robot_layout
@@ -27,22 +28,6 @@ from plyteam.core.motion.trajectory import Trajectory
 DATA = Path(__file__).parent / "data" / "kr210_cell"
 KEY_S = 0.1  # the export's key interval
 DRAPE_S = 6.0
-GRIP = {
-    "gripper": "R1.G1",
-    "uv_mm": [200.0, 150.0],
-    "angle_deg": 0.0,
-    "position_mm": [-1700.0, 0.0, 900.0],
-    "normal": [0.0, 0.0, 1.0],
-    "direction": [1.0, 0.0, 0.0],
-}
-DROP = {
-    "gripper": "R1.G1",
-    "uv_mm": [200.0, 150.0],
-    "position_mm": [800.0, -435.015, 1700.549],
-    "normal": [0.0, -0.434966, 0.900447],
-    "direction": [1.0, 0.0, 0.0],
-    "bend_radius_mm": None,
-}
 
 
 def _plan(tmp_path: Path) -> Path:

@@ -16,6 +16,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+from kr210_poses import DROP, GRIP
 from plyteam.core.motion.kinematics import kuka_of_rig
 from plyteam.core.motion.layout import load_layout
 from plyteam.core.motion.timeline import robot_waypoints
@@ -35,22 +36,6 @@ LEGS = {
 
 def _plan(tmp_path: Path) -> Path:
     axis = {"from_mm": 500.0, "to_mm": 500.0}
-    grip = {
-        "gripper": "R1.G1",
-        "uv_mm": [200.0, 150.0],
-        "angle_deg": 0.0,
-        "position_mm": [-1700.0, 0.0, 900.0],
-        "normal": [0.0, 0.0, 1.0],
-        "direction": [1.0, 0.0, 0.0],
-    }
-    drop = {
-        "gripper": "R1.G1",
-        "uv_mm": [200.0, 150.0],
-        "position_mm": [800.0, -435.015, 1700.549],
-        "normal": [0.0, -0.434966, 0.900447],
-        "direction": [1.0, 0.0, 0.0],
-        "bend_radius_mm": None,
-    }
     common = {"ply": "K1", "option": 0, "robots": ["R1"], "grippers": ["R1.G1"]}
     plan = {
         "schema": "plyteam.plan/2",
@@ -71,7 +56,7 @@ def _plan(tmp_path: Path) -> Path:
                 "start_s": 0.0,
                 "end_s": 4.743664,
                 "axis": {"R1": axis},
-                "grips": [grip],
+                "grips": [GRIP],
             },
             {
                 **common,
@@ -79,7 +64,7 @@ def _plan(tmp_path: Path) -> Path:
                 "start_s": 4.743664,
                 "end_s": 17.294864,
                 "axis": {"R1": {"from_mm": 500.0, "to_mm": 2800.0}},
-                "drops": [drop],
+                "drops": [DROP],
             },
             {
                 **common,
