@@ -188,7 +188,7 @@ def test_the_reports_replay_block_is_the_controller_models_run(exported):
     runs = replay.run(parse.read_programs(exported), {"R1": 0.5})
     assert got.program == str(exported.resolve()) and got.override_percent == {"R1": 50.0, "R2": 100.0}
     assert got.makespan_s == pytest.approx(replay.makespan(runs), abs=5e-4)
-    assert got.plan_makespan_s == pytest.approx(33.17, abs=0.01)  # the plan's makespan (docs above)
+    assert got.plan_makespan_s == pytest.approx(json.loads(PLAN.read_text())["makespan_s"], abs=5e-4)
     for rid, run in runs.items():
         blocked = sum(t1 - t0 for t0, t1, _peer, _count in run.waits)
         assert got.waits[rid].handshakes == len(run.waits)
