@@ -38,16 +38,23 @@ def orient_outward(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray,
 MAX_REFINED_FACES = 4_000_000
 
 
-def refined_faces(vertices: np.ndarray, faces: np.ndarray, edge_mm: float) -> int:
-    """An upper bound of the triangles ``trimesh.remesh.subdivide_to_size(..., max_edge=edge_mm,
-    max_iter=10)`` makes: a split halves every edge of a face into four, so a face whose longest edge is L
-    needs at most ceil(log2(L / edge_mm)) splits (at most 10) and becomes at most 4 ** that many."""
+def _longest_edges(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     tri = np.asarray(vertices, float)[np.asarray(faces, int)]
-    longest = np.max(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2), axis=1)
+    return np.max(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2), axis=1)
+
+
+def _split_bound(longest: np.ndarray, edge_mm: float) -> int:
     with np.errstate(divide="ignore", invalid="ignore"):
         splits = np.ceil(np.log2(np.maximum(longest, 1e-300) / edge_mm))
     splits = np.clip(np.nan_to_num(splits, nan=10.0, posinf=10.0), 0, 10).astype(int)
     return int(np.sum(4.0**splits))
+
+
+def refined_faces(vertices: np.ndarray, faces: np.ndarray, edge_mm: float) -> int:
+    """An upper bound of the triangles ``trimesh.remesh.subdivide_to_size(..., max_edge=edge_mm,
+    max_iter=10)`` makes: a split halves every edge of a face into four, so a face whose longest edge is L
+    needs at most ceil(log2(L / edge_mm)) splits (at most 10) and becomes at most 4 ** that many."""
+    return _split_bound(_longest_edges(vertices, faces), edge_mm)
 
 
 def refinement_edge(vertices: np.ndarray, faces: np.ndarray, edge_mm: float) -> float:
@@ -58,9 +65,9 @@ def refinement_edge(vertices: np.ndarray, faces: np.ndarray, edge_mm: float) -> 
     80 m blade mould) is refined more coarsely rather than refused, and a few very long triangles
     cannot split 4**10 times each.
     """
-    tri = np.asarray(vertices, float)[np.asarray(faces, int)]
-    longest = float(np.max(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2), initial=0.0))
-    while edge_mm < longest and refined_faces(vertices, faces, edge_mm) > MAX_REFINED_FACES:
+    longest = _longest_edges(vertices, faces)
+    top = float(longest.max(initial=0.0))
+    while edge_mm < top and _split_bound(longest, edge_mm) > MAX_REFINED_FACES:
         edge_mm *= 2.0
     return edge_mm
 

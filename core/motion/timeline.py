@@ -265,12 +265,7 @@ def carry_route(
     wps: list[Waypoint] = []
     for scale in scales:
         bend = -robot.facing * (LANE_M * scale) if alone else np.zeros(3)
-        mid = {}
-        for g, f in over.items():
-            m = f.copy()
-            m[:3, 3] = 0.5 * (clear[g][:3, 3] + f[:3, 3]) + bend
-            m[2, 3] = top
-            mid[g] = m
+        mid = _mid_frames(clear, over, bend, top)
         frames = [held, clear] + [
             carried_path(clear, mid, over, k / TRANSPORT_STEPS) for k in range(1, TRANSPORT_STEPS + 1)
         ]
@@ -298,7 +293,7 @@ def carry_times(robot: RobotLayout, route: list[Waypoint]) -> tuple[float, ...]:
     assert model is not None and track is not None
     speeds = [j.speed_deg_s for j in model.joints] + [track.speed_mm_s]
     accels = [j.accel_deg_s2 for j in model.joints] + [track.accel_mm_s2]
-    samples = _sampled_dense(route, CARRY_SAMPLES)
+    samples = _sampled(route, CARRY_SAMPLES)
     q = reach.joints_along(robot, samples)
     out = []
     start = 0
@@ -307,17 +302,6 @@ def carry_times(robot: RobotLayout, route: list[Waypoint]) -> tuple[float, ...]:
         out.append(pathtime.path_duration(q[lo : hi + 1], speeds, accels, ptp.CARRY_PROFILE))
         start = end
     return tuple(out)
-
-
-def _sampled_dense(wps: list[Waypoint], per: int) -> list[tuple[float, dict[str, np.ndarray]]]:
-    """(carriage m, contacts) along ``wps`` at ``per`` samples a segment, blended as the rig keys."""
-    out = [(wps[0].carriage_m, wps[0].contacts)]
-    for a, b in zip(wps, wps[1:], strict=False):
-        for k in range(1, per + 1):
-            u = k / per
-            c = {g: _blend(a.contacts[g], b.contacts[g], u) for g in b.contacts}
-            out.append((a.carriage_m + u * (b.carriage_m - a.carriage_m), c))
-    return out
 
 
 def action_phases(layout: Layout) -> dict[str, Phases]:
@@ -419,6 +403,19 @@ def wrap_roll(drops: dict[str, np.ndarray], steps: int = ROLL_STEPS) -> dict[str
     return out
 
 
+def _mid_frames(
+    clear: dict[str, np.ndarray], over: dict[str, np.ndarray], lane: np.ndarray, top: float
+) -> dict[str, np.ndarray]:
+    """The transport's middle: halfway from the clear point to the hover, bent by ``lane``, at ``top``."""
+    mid = {}
+    for g, f in over.items():
+        m = f.copy()
+        m[:3, 3] = 0.5 * (clear[g][:3, 3] + f[:3, 3]) + lane
+        m[2, 3] = top
+        mid[g] = m
+    return mid
+
+
 def _carry_path(
     clear: dict[str, np.ndarray],
     over: dict[str, np.ndarray],
@@ -433,12 +430,7 @@ def _carry_path(
     ``top``, bent by ``lane``) -> over; ``timing`` = (start, share of the place to the hover, the place's duration, time to clear)."""
     (t0, share, d, t_clear), (frm, to) = timing, axis
     u_clear = t_clear / (share * d)
-    mid = {}
-    for g, f in over.items():
-        m = f.copy()
-        m[:3, 3] = 0.5 * (clear[g][:3, 3] + f[:3, 3]) + lane
-        m[2, 3] = top
-        mid[g] = m
+    mid = _mid_frames(clear, over, lane, top)
     mine = {g: f for g, f in clear.items() if g in drops}
     out = [Waypoint(t0 + t_clear, frm + u_clear * (to - frm), mine, flat, "clear")]
     # dense waypoints keep the Cartesian path nearly straight; the grippers of one arm, or of a team,
@@ -459,13 +451,15 @@ def _carry_path(
     return out
 
 
-def _sampled(wps: list[Waypoint]) -> list[tuple[float, dict[str, np.ndarray]]]:
-    """(carriage, contacts) along ``wps`` at :data:`reach.SAMPLES_PER_PIECE` per piece, blended as the
-    rig's carry keys are (``core.motion.rig.carry_keys``)."""
+def _sampled(
+    wps: list[Waypoint], per: int = reach.SAMPLES_PER_PIECE
+) -> list[tuple[float, dict[str, np.ndarray]]]:
+    """(carriage, contacts) along ``wps`` at ``per`` samples a piece, blended as the rig's carry keys are
+    (``core.motion.rig.carry_keys``)."""
     out = [(wps[0].carriage_m, wps[0].contacts)]
     for a, b in zip(wps, wps[1:], strict=False):
-        for k in range(1, reach.SAMPLES_PER_PIECE + 1):
-            u = k / reach.SAMPLES_PER_PIECE
+        for k in range(1, per + 1):
+            u = k / per
             c = {g: _blend(a.contacts[g], b.contacts[g], u) for g in b.contacts}
             out.append((a.carriage_m + u * (b.carriage_m - a.carriage_m), c))
     return out
