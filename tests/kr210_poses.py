@@ -1,5 +1,11 @@
 """A hand-made grip and drop of ply K1 in tests/data/kr210_cell that R1 (a KR 210 R2700-2) reaches: the
-grip on the table, the drop on the tool's flank. Shared by the tests that time one-ply plans of that cell."""
+grip on the table, the drop on the tool's flank; and the one-ply plan that lays it. Shared by the tests
+that time one-ply plans of that cell."""
+
+import json
+from pathlib import Path
+
+DATA = Path(__file__).parent / "data" / "kr210_cell"
 
 GRIP = {
     "gripper": "R1.G1",
@@ -17,3 +23,49 @@ DROP = {
     "direction": [1.0, 0.0, 0.0],
     "bend_radius_mm": None,
 }
+
+
+def one_ply_plan(path: Path, name: str, pick_end_s: float, place_end_s: float, return_end_s: float) -> Path:
+    """Write the plan in which R1 picks K1 at E1 500 mm, lays it from E1 2800 mm and returns, its actions
+    ending at the given times; returns ``path``."""
+    common = {"ply": "K1", "option": 0, "robots": ["R1"], "grippers": ["R1.G1"]}
+    plan = {
+        "schema": "plyteam.plan/2",
+        "name": name,
+        "approach": "traditional",
+        "plybook": str(DATA / "plybook.json"),
+        "cell": str(DATA / "cell.json"),
+        "makespan_s": return_end_s,
+        "robots": ["R1", "R2"],
+        "plies": ["K1"],
+        "precedence": [],
+        "assignment": {"K1": 0},
+        "planner": {"engine": "none", "status": "baseline", "wall_s": 0.0},
+        "actions": [
+            {
+                **common,
+                "kind": "pick",
+                "start_s": 0.0,
+                "end_s": pick_end_s,
+                "axis": {"R1": {"from_mm": 500.0, "to_mm": 500.0}},
+                "grips": [GRIP],
+            },
+            {
+                **common,
+                "kind": "place",
+                "start_s": pick_end_s,
+                "end_s": place_end_s,
+                "axis": {"R1": {"from_mm": 500.0, "to_mm": 2800.0}},
+                "drops": [DROP],
+            },
+            {
+                **common,
+                "kind": "return",
+                "start_s": place_end_s,
+                "end_s": return_end_s,
+                "axis": {"R1": {"from_mm": 2800.0, "to_mm": 500.0}},
+            },
+        ],
+    }
+    path.write_text(json.dumps(plan))
+    return path

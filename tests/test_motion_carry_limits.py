@@ -14,11 +14,10 @@ corner and 1.25 x E1's on its ramps.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
-from kr210_poses import DROP, GRIP
+from kr210_poses import DROP, GRIP, one_ply_plan
 from plyteam.core.inputs.cell import load_cell
 from plyteam.core.motion.kinematics import kuka_of_rig
 from plyteam.core.motion.layout import load_layout, robot_layout
@@ -37,48 +36,7 @@ def _plan(tmp_path: Path) -> Path:
     pick = m.approach_s + cell.timing.vacuum_s + m.lift_s
     place = m.transport_s + DRAPE_S
     ret = m.back_s
-    common = {"ply": "K1", "option": 0, "robots": ["R1"], "grippers": ["R1.G1"]}
-    plan = {
-        "schema": "plyteam.plan/2",
-        "name": "kr210-one-carry",
-        "approach": "traditional",
-        "plybook": str(DATA / "plybook.json"),
-        "cell": str(DATA / "cell.json"),
-        "makespan_s": pick + place + ret,
-        "robots": ["R1", "R2"],
-        "plies": ["K1"],
-        "precedence": [],
-        "assignment": {"K1": 0},
-        "planner": {"engine": "none", "status": "baseline", "wall_s": 0.0},
-        "actions": [
-            {
-                **common,
-                "kind": "pick",
-                "start_s": 0.0,
-                "end_s": pick,
-                "axis": {"R1": {"from_mm": 500.0, "to_mm": 500.0}},
-                "grips": [GRIP],
-            },
-            {
-                **common,
-                "kind": "place",
-                "start_s": pick,
-                "end_s": pick + place,
-                "axis": {"R1": {"from_mm": 500.0, "to_mm": 2800.0}},
-                "drops": [DROP],
-            },
-            {
-                **common,
-                "kind": "return",
-                "start_s": pick + place,
-                "end_s": pick + place + ret,
-                "axis": {"R1": {"from_mm": 2800.0, "to_mm": 500.0}},
-            },
-        ],
-    }
-    path = tmp_path / "one.plan.json"
-    path.write_text(json.dumps(plan))
-    return path
+    return one_ply_plan(tmp_path / "one.plan.json", "kr210-one-carry", pick, pick + place, pick + place + ret)
 
 
 def test_carry_keys_within_the_models_speeds_and_accelerations(tmp_path):

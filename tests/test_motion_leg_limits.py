@@ -12,17 +12,15 @@ of this plan needed 1.85 x A2's acceleration and the return stopped at a tuck on
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
-from kr210_poses import DROP, GRIP
+from kr210_poses import one_ply_plan
 from plyteam.core.motion.kinematics import kuka_of_rig
 from plyteam.core.motion.layout import load_layout
 from plyteam.core.motion.timeline import robot_waypoints
 from plyteam.core.motion.trajectory import Trajectory
 
-DATA = Path(__file__).parent / "data" / "kr210_cell"
 KEY_S = 0.1  # the export's key interval
 LEGS = {
     ("park", "approach"),
@@ -35,49 +33,7 @@ LEGS = {
 
 
 def _plan(tmp_path: Path) -> Path:
-    axis = {"from_mm": 500.0, "to_mm": 500.0}
-    common = {"ply": "K1", "option": 0, "robots": ["R1"], "grippers": ["R1.G1"]}
-    plan = {
-        "schema": "plyteam.plan/2",
-        "name": "kr210-one-ply",
-        "approach": "traditional",
-        "plybook": str(DATA / "plybook.json"),
-        "cell": str(DATA / "cell.json"),
-        "makespan_s": 23.251739,
-        "robots": ["R1", "R2"],
-        "plies": ["K1"],
-        "precedence": [],
-        "assignment": {"K1": 0},
-        "planner": {"engine": "none", "status": "baseline", "wall_s": 0.0},
-        "actions": [
-            {
-                **common,
-                "kind": "pick",
-                "start_s": 0.0,
-                "end_s": 4.743664,
-                "axis": {"R1": axis},
-                "grips": [GRIP],
-            },
-            {
-                **common,
-                "kind": "place",
-                "start_s": 4.743664,
-                "end_s": 17.294864,
-                "axis": {"R1": {"from_mm": 500.0, "to_mm": 2800.0}},
-                "drops": [DROP],
-            },
-            {
-                **common,
-                "kind": "return",
-                "start_s": 17.294864,
-                "end_s": 23.251739,
-                "axis": {"R1": {"from_mm": 2800.0, "to_mm": 500.0}},
-            },
-        ],
-    }
-    path = tmp_path / "one.plan.json"
-    path.write_text(json.dumps(plan))
-    return path
+    return one_ply_plan(tmp_path / "one.plan.json", "kr210-one-ply", 4.743664, 17.294864, 23.251739)
 
 
 def test_every_ptp_leg_within_the_models_speeds_and_accelerations(tmp_path):
