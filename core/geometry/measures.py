@@ -112,6 +112,19 @@ def vertex_rings(faces: np.ndarray, n_vertices: int, boundary: np.ndarray) -> np
     return ring
 
 
+def _ring_matrix(edges: np.ndarray, nv: int) -> sparse.csr_matrix:
+    """The 0/1 matrix of "same vertex or joined by an edge" (CSR, sorted indices), built from the sorted
+    unique (row, column) keys at once: scipy's sum of COO matrices and comparison gave the same matrix
+    at several times the cost per ply."""
+    e = np.asarray(edges, np.int64)
+    diag = np.arange(nv, dtype=np.int64)
+    keys = np.unique(np.concatenate([e[:, 0] * nv + e[:, 1], e[:, 1] * nv + e[:, 0], diag * nv + diag]))
+    rows, cols = np.divmod(keys, nv)
+    indptr = np.zeros(nv + 1, np.int64)
+    np.cumsum(np.bincount(rows, minlength=nv), out=indptr[1:])
+    return sparse.csr_matrix((np.ones(len(keys)), cols, indptr), shape=(nv, nv))
+
+
 def curvature(vertices: np.ndarray, faces: np.ndarray, boundary_vertices: np.ndarray) -> Curvature:
     """Classify the draped shape from discrete Gaussian (angle defect) and mean (cotan) curvature."""
     nv = len(vertices)
@@ -143,8 +156,7 @@ def curvature(vertices: np.ndarray, faces: np.ndarray, boundary_vertices: np.nda
     # a per-vertex estimate is noisy on irregular (CAD) meshes, a small patch's total is not
     valid = (ring >= 1).astype(float)
     edges = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    adj = sparse.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(nv, nv))
-    one = ((adj + adj.T + sparse.identity(nv)) > 0).astype(float).tocsr()
+    one = _ring_matrix(edges, nv)
 
     def patch(x: np.ndarray) -> np.ndarray:  # weighted sum over the 2-ring (weights: paths of length 2)
         return one @ (one @ x)

@@ -92,9 +92,8 @@ class TriSurface:
         self.normals = n / (2 * self.area[:, None])
         self.centroids = self.tri.mean(axis=1)
         self.tree = cKDTree(self.centroids)
-        self.radius = (
-            float(np.linalg.norm(self.tri - self.centroids[:, None], axis=2).max()) if len(self.tri) else 0.0
-        )
+        self.face_radius = np.linalg.norm(self.tri - self.centroids[:, None], axis=2).max(axis=1, initial=0.0)
+        self.radius = float(self.face_radius.max()) if len(self.tri) else 0.0
 
     def open_edges(self) -> np.ndarray:
         """The surface's open boundary segments (K, 2, 3), once: edges of one face of the mesh as given,
@@ -117,46 +116,57 @@ class TriSurface:
     def project(self, pts: np.ndarray, k: int = 10) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Closest points on the surface, their face index and the signed height of ``pts`` over it.
 
-        Exact: the true closest face's centroid lies within (best distance + largest centroid-vertex
-        distance) of the point; points whose ``k`` nearest centroids do not cover that ball are redone
-        with all faces in it.
+        Exact: the nearest centroid's face gives an upper bound ``ub`` of the distance, and a face that
+        is as close lies within ``ub`` plus its own centroid-vertex distance of the point; only those
+        faces (a handful a point, where a fixed ``k`` nearest needed dozens) are measured exactly. Of
+        equally close faces the one with the nearest centroid is taken, as a nearest-centroid query
+        orders them. ``k`` is kept for callers; the pruning needs no neighbour count.
         """
+        del k
         pts = np.atleast_2d(np.asarray(pts, float))
-        nf = len(self.centroids)
-        k = min(k, nf)
-        dk, cand = self.tree.query(pts, k=k)
-        dk, cand = dk.reshape(len(pts), k), cand.reshape(len(pts), k)
-        closest, face, dist = self._best(pts, cand)
-        redo = np.flatnonzero(dk[:, -1] < dist + self.radius) if k < nf else np.zeros(0, int)
-        while len(redo) and k < min(nf, 250):  # a wider net for the few that need it, still vectorised
-            k = min(4 * k, nf)
-            dk, cand = self.tree.query(pts[redo], k=k)
-            c, f, d = self._best(pts[redo], cand.reshape(len(redo), k))
-            closest[redo], face[redo], dist[redo] = c, f, d
-            redo = redo[dk.reshape(len(redo), k)[:, -1] < d + self.radius] if k < nf else redo[:0]
-        for r in redo:
-            ball = np.asarray(self.tree.query_ball_point(pts[r], dist[r] + self.radius), int)
-            if len(ball):
-                c, f, d = self._best(pts[r : r + 1], ball[None, :])
-                closest[r], face[r], dist[r] = c[0], f[0], d[0]
+        n = len(pts)
+        _d0, near = self.tree.query(pts, k=1)
+        near = np.asarray(near, np.int64).reshape(n)
+        _q0, d_ub = self._closest(near, np.arange(n), pts)
+        reach = d_ub * (1.0 + 1e-9) + 1e-9  # rounding: never prune a face that ties the bound
+        pi, fi = self._faces_within(pts, (reach + self.radius) * (1.0 + 1e-12))
+        cdist = np.linalg.norm(self.centroids[fi] - pts[pi], axis=1)
+        keep = cdist - self.face_radius[fi] <= reach[pi]
+        pi, fi, cdist = pi[keep], fi[keep], cdist[keep]
+        q, dist = self._closest(fi, pi, pts)
+        order = np.lexsort((fi, cdist, dist, pi))  # per point: least distance, then nearest centroid
+        first = order[np.r_[True, pi[order][1:] != pi[order][:-1]]]
+        closest, face = q[first], fi[first]
         height = np.einsum("ij,ij->i", pts - closest, self.normals[face])
         return closest, face, height
 
-    def _best(self, pts: np.ndarray, cand: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _faces_within(self, pts: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(point, face) pairs of the faces whose centroid lies within ``r`` of each point: fixed-width
+        nearest-centroid queries bounded by ``r``, widened for the points whose ball they do not cover."""
+        nf = len(self.centroids)
+        rows, found = [], []
+        todo, k = np.arange(len(pts)), min(16, nf)
+        while len(todo):
+            d, idx = self.tree.query(pts[todo], k=k, distance_upper_bound=float(r[todo].max()))
+            d, idx = d.reshape(len(todo), k), np.asarray(idx, np.int64).reshape(len(todo), k)
+            full = d[:, -1] <= r[todo] if k < nf else np.zeros(len(todo), bool)
+            hit = d[~full] <= r[todo[~full], None]
+            rows.append(np.repeat(todo[~full], hit.sum(axis=1)))
+            found.append(idx[~full][hit])
+            todo, k = todo[full], min(4 * k, nf)
+        return np.concatenate(rows), np.concatenate(found)
+
+    def _closest(self, faces: np.ndarray, rows: np.ndarray, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Closest points on ``faces`` of ``pts[rows]`` (point-triangle pairs) and their distances."""
         import trimesh
 
-        step = max(1, 200_000 // max(cand.shape[1], 1))  # bounded memory: ~200k point-triangle pairs at once
-        if len(pts) > step:
-            parts = [self._best(pts[i : i + step], cand[i : i + step]) for i in range(0, len(pts), step)]
-            return tuple(np.concatenate(c) for c in zip(*parts, strict=True))  # type: ignore[return-value]
-        n, k = cand.shape
-        q = trimesh.triangles.closest_point(self.tri[cand.ravel()], np.repeat(pts, k, axis=0)).reshape(
-            n, k, 3
-        )
-        dist = np.linalg.norm(q - pts[:, None], axis=2)
-        j = np.argmin(dist, axis=1)
-        rows = np.arange(n)
-        return q[rows, j], cand[rows, j], dist[rows, j]
+        step = 200_000  # bounded memory: ~200k point-triangle pairs at once
+        q = np.empty((len(faces), 3))
+        for i in range(0, len(faces), step):
+            p = pts[rows[i : i + step]]
+            q[i : i + step] = trimesh.triangles.closest_point(self.tri[faces[i : i + step]], p)
+        dist = np.linalg.norm(q - pts[rows], axis=1)
+        return q, dist
 
 
 def bends_towards_normal(
@@ -205,7 +215,7 @@ def outward_surface(vertices: np.ndarray, faces: np.ndarray, edge_mm: float) -> 
     surface = _OUTWARD.get(key)
     if surface is None:
         surface = TriSurface(*orient_outward(v, f), edge_mm=edge_mm)
-        for name in ("vertices", "faces", "tri", "area", "normals", "centroids"):
+        for name in ("vertices", "faces", "tri", "area", "normals", "centroids", "face_radius"):
             getattr(surface, name).setflags(write=False)
         for a in surface._given:
             a.setflags(write=False)
