@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 import trimesh
-
 from plyteam.core.geometry.surface import TriSurface
 
 

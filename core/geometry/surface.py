@@ -125,6 +125,8 @@ class TriSurface:
         del k
         pts = np.atleast_2d(np.asarray(pts, float))
         n = len(pts)
+        if n == 0:
+            return np.zeros((0, 3)), np.zeros(0, np.int64), np.zeros(0)
         _d0, near = self.tree.query(pts, k=1)
         near = np.asarray(near, np.int64).reshape(n)
         _q0, d_ub = self._closest(near, np.arange(n), pts)
