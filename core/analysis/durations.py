@@ -63,22 +63,31 @@ def option_durations(
     approach -> grip, the vacuum, grip -> lift; place = its PTPs lift -> over the drop (E1 from the
     table to the drop) -> drop, then the drape; return = its own PTPs drop -> retreat -> home (E1 back).
     """
+    return _durations(cell, ply, opt, model_motions(cell, opt))
+
+
+def _durations(
+    cell: Cell, ply: PlyAnalysis, opt: GripperOption, motions: list[arm_model.Motion] | None
+) -> tuple[float, float, tuple[float, ...]]:
+    """:func:`option_durations` from the option's model motions (None: the cell's fixed timing)."""
     t = cell.timing
-    motions = model_motions(cell, opt)
     if motions is not None:
         pick = max(m.approach_s for m in motions) + t.vacuum_s + max(m.lift_s for m in motions)
         place = max(m.transport_s for m in motions) + drape_s(cell, ply, len(opt.robots) > 1)
         return round(pick, 6), round(place, 6), tuple(round(m.back_s, 6) for m in motions)
     moves = _robot_moves(cell, opt)
     pick = t.approach_s + t.vacuum_s + t.lift_s
-    place = transport_s(cell, opt) + drape_s(cell, ply, len(opt.robots) > 1)
+    place = _transport_s(cell, opt, motions) + drape_s(cell, ply, len(opt.robots) > 1)
     returns = tuple(axis_s + t.retract_s for axis_s, _arm in moves)
     return round(pick, 6), round(place, 6), tuple(round(r, 6) for r in returns)
 
 
 def transport_s(cell: Cell, opt: GripperOption) -> float:
     """The transport share of the place: the slowest robot's carriage travel or arm move."""
-    motions = model_motions(cell, opt)
+    return _transport_s(cell, opt, model_motions(cell, opt))
+
+
+def _transport_s(cell: Cell, opt: GripperOption, motions: list[arm_model.Motion] | None) -> float:
     if motions is not None:
         return max(m.transport_s for m in motions)
     return max(max(axis_s, arm_s) for axis_s, arm_s in _robot_moves(cell, opt))
@@ -98,7 +107,9 @@ def build_instance(analysis: Analysis) -> Instance:
     for ply in analysis.plies:
         opts = []
         for o in ply.gripper_options:
-            pick, place, ret = option_durations(cell, ply, o)
+            # the carried motions once an option: they time both the place and its transport share
+            motions = model_motions(cell, o)
+            pick, place, ret = _durations(cell, ply, o, motions)
             opts.append(
                 Option(
                     index=o.index,
@@ -112,7 +123,7 @@ def build_instance(analysis: Analysis) -> Instance:
                     gripper_type=o.gripper_type,
                     grips=o.grips,
                     drops=o.drops,
-                    transport_s=round(min(place, transport_s(cell, o)), 6),
+                    transport_s=round(min(place, _transport_s(cell, o, motions)), 6),
                     payload_mm=payload_mm(ply),
                     gripper_robots=tuple(cell.robot_of_gripper(g).id for g in o.grippers),
                 )
