@@ -264,6 +264,8 @@ def test_without_java_the_add_on_says_so_and_cp_sat_still_plans(addon, tmp_path,
     monkeypatch.setenv("PATH", str(tmp_path))  # no java anywhere on PATH
     book = Path(__file__).resolve().parent / "data" / "addon_three_plies" / "plybook.json"
     addon.plybook_path, addon.plan_path = str(book), str(tmp_path / "plan.json")
+    # not about safety: no motion check loop after the plan (test_addon_operators' verify test runs it)
+    addon.verify = False
     addon.approach = "parallel"
     assert "ENHSP needs Java 17+" in java_note("parallel")
     assert "no Java runtime" in _error_of("plan") and not (tmp_path / "plan.json").exists()
