@@ -21,13 +21,14 @@ demo: setup
 	@bash scripts/demo.sh $(SAMPLE) $(OUT)
 
 # Tests run on one worker per core (pytest-xdist; a file's tests stay on one worker: tests/conftest.py).
+# Every test's time lands in build/test-times.xml (JUnit XML): what the groups are balanced on.
 WORKERS ?= $(shell nproc 2>/dev/null || echo 2)
 
 test: setup
 	@mkdir -p $(BLENDER_USER_RESOURCES)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
-	$(PY) -m pytest -q -n $(WORKERS) --dist loadgroup --durations=25
+	$(PY) -m pytest -q -n $(WORKERS) --dist loadgroup --durations=25 --junitxml=build/test-times.xml
 
 # The fast lane: the pure core and the quick checks, no Blender (marker bpy) and nothing marked slow
 # (about 4 s or more each), on one worker per core; at most 3 minutes. `make test` stays the whole suite (CI runs it).
