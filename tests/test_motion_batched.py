@@ -66,3 +66,93 @@ def test_fk_many_by_hand_and_equal_to_fk():
     rng = np.random.default_rng(5)
     q = rng.uniform(-4.0, 4.0, (300, 6))
     assert np.max(np.abs(fk_many(g, q) - np.array([fk(g, v) for v in q]))) <= 1e-12
+
+
+def _frames(rng, k: int) -> np.ndarray:
+    out = np.zeros((k, 4, 4))
+    for i in range(k):
+        r, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        out[i, :3, :3] = r * np.sign(np.linalg.det(r))
+        out[i, :3, 3] = rng.normal(size=3) * rng.uniform(0.01, 10.0)
+        out[i, 3, 3] = 1.0
+    return out
+
+
+def test_blend_many_by_hand_and_equal_to_blend():
+    from plyteam.core.motion.timeline import _blend, _blend_many
+
+    # a quarter turn about X, halfway: the normal (0, 0, 1) -> (0, 1, 0) blends to (0, 1, 1)/sqrt 2, the
+    # length direction stays X, the third axis n × x = (0, 1, -1)/sqrt 2
+    a, b = np.eye(4), np.eye(4)
+    b[:3, :3] = [[1, 0, 0], [0, 0, 1], [0, -1, 0]]
+    b[:3, 3] = [2.0, 4.0, 6.0]
+    half = _blend_many(np.array([a]), np.array([b]), np.array([0.5]))[0]
+    r = math.sqrt(0.5)
+    assert half[:3, 2] == pytest.approx([0.0, r, r], abs=1e-15)
+    assert half[:3, 0] == pytest.approx([1.0, 0.0, 0.0], abs=1e-15)
+    assert half[:3, 1] == pytest.approx([0.0, r, -r], abs=1e-15)
+    assert half[:3, 3] == pytest.approx([1.0, 2.0, 3.0], abs=1e-15)
+    assert half[3].tolist() == [0.0, 0.0, 0.0, 1.0]
+    rng = np.random.default_rng(11)
+    fa, fb = _frames(rng, 3000), _frames(rng, 3000)
+    u = np.concatenate([[0.0, 1.0, 0.5], rng.uniform(0.0, 1.0, 2997)])
+    got = _blend_many(fa, fb, u)
+    assert all(np.array_equal(got[i], _blend(fa[i], fb[i], float(u[i]))) for i in range(len(u)))
+
+
+def test_quaternions_by_hand_and_equal_to_quaternion():
+    from plyteam.core.motion.rig import _hemisphere, quaternion, quaternions
+
+    # identity, half turns about X, Y, Z (each of Shepperd's four branches) and a quarter turn about Z
+    c = math.sqrt(0.5)
+    rots = np.array(
+        [np.eye(3), np.diag([1.0, -1, -1]), np.diag([-1.0, 1, -1]), np.diag([-1.0, -1, 1])]
+        + [np.array([[0.0, -1, 0], [1, 0, 0], [0, 0, 1]])]
+    )
+    want = [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [c, 0, 0, c]]
+    assert quaternions(rots) == pytest.approx(np.array(want, float), abs=1e-15)
+    rng = np.random.default_rng(12)
+    r = _frames(rng, 4000)[:, :3, :3]
+    got = quaternions(r)
+    assert all(np.array_equal(got[i], quaternion(r[i])) for i in range(len(r)))
+    # the hemisphere: the second and third rows face away from the one before them, and are negated
+    kept = _hemisphere(np.array([[1.0, 0, 0, 0], [-0.6, 0.8, 0, 0], [0.6, -0.8, 0, 0], [0, 0, 1, 0]]))
+    assert kept.tolist() == [[1.0, 0, 0, 0], [0.6, -0.8, 0, 0], [0.6, -0.8, 0, 0], [0, 0, 1, 0]]
+
+
+def test_joints_along_equal_to_solving_key_after_key():
+    from plyteam.core.model.sim_options import SimOptions
+    from plyteam.core.motion import reach
+    from plyteam.core.motion.timeline import CARRY_SAMPLES, _sampled, robot_waypoints
+    from plyteam.core.robot.kinematics import PoseRefused, solutions, solve
+
+    layout = load_layout(PLAN, cloth=False)
+    wps = robot_waypoints(layout, SimOptions().settle_s, 0.04)
+    checked = 0
+    for robot in layout.robots:
+        ws = wps[robot.id]
+        start = next(i for i, w in enumerate(ws) if w.label == "clear") - 1
+        end = next(i for i in range(start, len(ws)) if ws[i].label == "over")
+        path = _sampled(ws[start : end + 1], CARRY_SAMPLES)
+        got = reach.joints_along(robot, path)
+        # the definition: the first start (bar as is, then turned; nearest START_DEG) that solve keeps
+        want = None
+        for turned in (False, True):
+            poses = [reach._local_mm(robot, c, contacts, turned) for c, contacts in path]
+            ref = np.array(reach.arm_model.START_DEG)
+            for s in sorted(solutions(robot.model, poses[0]), key=lambda s: float(np.abs(s.q - ref).max())):
+                try:
+                    qs = [s.q]
+                    for pose in poses[1:]:
+                        qs.append(solve(robot.model, pose, qs[-1], keep_config=True).q)
+                except PoseRefused:
+                    continue
+                want = np.array(qs)
+                break
+            if want is not None:
+                break
+        assert want is not None and len(path) > 40
+        assert np.array_equal(got[:, :6], want)
+        assert np.array_equal(got[:, 6], [1000.0 * c for c, _ in path])
+        checked += 1
+    assert checked == 2

@@ -74,6 +74,30 @@ def _holds_from(model, poses: np.ndarray, raw, start: np.ndarray) -> bool:
     return True
 
 
+def _kept_from(model, poses: np.ndarray, raw, start: np.ndarray) -> list[np.ndarray] | None:
+    """The joints ``solve(..., keep_config=True)`` chooses along ``poses[1:]`` from ``start``, key after
+    key (None where it refuses one), with every pose's candidates precomputed in ``raw`` (as
+    :func:`_holds_from`: the configuration kept checked at the end by one batched ``configs_of``, and on
+    a configuration's border the path solved again by ``solve`` itself)."""
+    prev, want = start, config_of(model, start)
+    qs = [prev]
+    for i in range(len(poses) - 1):
+        sol = select(model, raw.items(model, i, float(prev[0]), float(prev[3])), prev, want)
+        if sol is None:
+            break
+        prev = sol.q
+        qs.append(prev)
+    if configs_of(model, np.array(qs)) == [want] * len(qs):
+        return qs if len(qs) == len(poses) else None
+    qs = [start]
+    try:
+        for pose in poses[1:]:
+            qs.append(solve(model, pose, qs[-1], keep_config=True).q)
+    except PoseRefused:
+        return None
+    return qs
+
+
 def joints_along(robot: RobotLayout, path: list[tuple[float, dict[str, np.ndarray]]]) -> np.ndarray:
     """(n, 7) joints A1..A6 (deg) and E1 (mm) of the robot's model along ``path`` ((carriage m,
     contacts world m)), in one configuration as the rig's IK holds it mid-carry: the first of the bar
@@ -87,14 +111,11 @@ def joints_along(robot: RobotLayout, path: list[tuple[float, dict[str, np.ndarra
     for turned in (False, True):
         poses = np.array([_local_mm(robot, c, contacts, turned) for c, contacts in path])
         starts = sorted(solutions(model, poses[0]), key=lambda s: float(np.abs(s.q - start_ref).max()))
+        raw = raw_many(model, poses[1:]) if starts else None
         for start in starts:
-            try:
-                qs = [start.q]
-                for pose in poses[1:]:
-                    qs.append(solve(model, pose, qs[-1], keep_config=True).q)
-            except PoseRefused:
-                continue
-            return np.column_stack([np.array(qs), carriage])
+            qs = _kept_from(model, poses, raw, start.q)
+            if qs is not None:
+                return np.column_stack([np.array(qs), carriage])
     poses = np.array([_local_mm(robot, c, contacts, False) for c, contacts in path])
     qs = []
     prev = arm_model.START_DEG

@@ -21,7 +21,7 @@ from ..analysis import arm, arm_model
 from ..robot import ptp
 from .kinematics import ArmGeometry, fk_many, ik_model, ik_run
 from .layout import RobotLayout, cross3, eye4, norm
-from .timeline import Waypoint, _blend
+from .timeline import Waypoint, _blend_many
 
 STACK_M = arm.STACK_MM / 1000  # flange above the contact faces of the grippers (core.analysis.arm)
 IDLE_RAISE_M = 0.15  # an unused gripper is pulled up this much so it never touches the ply
@@ -318,6 +318,7 @@ def _run_keys(
     out: list[tuple[int, Waypoint]] = [(f0, wps[0])]
     if through:
         out.extend((f, w) for f, w in zip(frames[1:-1], wps[1:-1], strict=True))
+    rows: list[tuple[int, float, int, float]] = []  # (frame, tau, segment, share along it)
     for f in range(f0 + 1, f1):
         if through and f in frames:
             continue
@@ -325,9 +326,23 @@ def _run_keys(
         g = marks[-1] * (tau if ease is None else ease(tau))  # how far along the path
         i = min(int(np.searchsorted(marks, g, side="right")) - 1, len(wps) - 2)
         i = max(i, 0)
-        a, b = wps[i], wps[i + 1]
         u = 0.0 if weights[i] <= 0 else min(max((g - marks[i]) / weights[i], 0.0), 1.0)
-        contacts = {gr: _blend(a.contacts[gr], b.contacts[gr], u) for gr in b.contacts}
+        rows.append((f, tau, i, u))
+    # every frame's pads blended in one pass per gripper (a run holds the same grippers throughout)
+    seg = np.array([r[2] for r in rows], int)
+    us = np.array([r[3] for r in rows], float)
+    blended = (
+        {
+            gr: _blend_many(stack[seg], stack[seg + 1], us)
+            for gr in wps[0].contacts
+            for stack in [np.array([w.contacts[gr] for w in wps])]
+        }
+        if rows
+        else {}
+    )
+    for j, (f, tau, i, u) in enumerate(rows):
+        a, b = wps[i], wps[i + 1]
+        contacts = {gr: blended[gr][j] for gr in b.contacts}
         bend = {gr: (1 - u) * a.bend.get(gr, 0.0) + u * b.bend.get(gr, 0.0) for gr in b.contacts}
         t = wps[0].t + tau * (wps[-1].t - wps[0].t)
         out.append(
@@ -417,6 +432,62 @@ def quaternion(m: np.ndarray) -> np.ndarray:
     return q / norm(q)
 
 
+def quaternions(r: np.ndarray) -> np.ndarray:
+    """(K, 4) :func:`quaternion` of every rotation of ``r`` (K, 3, 3) in one numpy pass: each branch of
+    Shepperd's method on the rotations it is taken for, the same operations elementwise and the norm's
+    squares summed left to right as ``v.dot(v)`` of four values (so each row is bitwise
+    :func:`quaternion`'s)."""
+    r = np.asarray(r, float).reshape(-1, 3, 3)
+    tr = r[:, 0, 0] + r[:, 1, 1] + r[:, 2, 2]
+    q = np.empty((len(r), 4))
+    first = tr > 0
+    second = ~first & (r[:, 0, 0] > r[:, 1, 1]) & (r[:, 0, 0] > r[:, 2, 2])
+    third = ~first & ~second & (r[:, 1, 1] > r[:, 2, 2])
+    fourth = ~first & ~second & ~third
+    # (mask, the diagonal's signs under the root, the column of 0.25 s, the other three's pairs and signs)
+    for mask, diag, big, rest in (
+        (first, None, 0, ((2, 1, 1, 2, -1), (0, 2, 2, 0, -1), (1, 0, 0, 1, -1))),
+        (second, (0, 1, 2), 1, ((2, 1, 1, 2, -1), (0, 1, 1, 0, 1), (0, 2, 2, 0, 1))),
+        (third, (1, 0, 2), 2, ((0, 2, 2, 0, -1), (0, 1, 1, 0, 1), (1, 2, 2, 1, 1))),
+        (fourth, (2, 0, 1), 3, ((1, 0, 0, 1, -1), (0, 2, 2, 0, 1), (1, 2, 2, 1, 1))),
+    ):
+        if not mask.any():
+            continue
+        m = r[mask]
+        if diag is None:
+            s = 2.0 * np.sqrt(tr[mask] + 1.0)
+        else:
+            a, b, c = diag
+            s = 2.0 * np.sqrt(1.0 + m[:, a, a] - m[:, b, b] - m[:, c, c])
+        cols = [c for c in range(4) if c != big]
+        out = np.empty((len(m), 4))
+        out[:, big] = 0.25 * s
+        for col, (i, j, k, h, sign) in zip(cols, rest, strict=True):
+            pair = m[:, i, j] - m[:, k, h] if sign < 0 else m[:, i, j] + m[:, k, h]
+            out[:, col] = pair / s
+        q[mask] = out
+    length = np.sqrt(q[:, 0] * q[:, 0] + q[:, 1] * q[:, 1] + q[:, 2] * q[:, 2] + q[:, 3] * q[:, 3])
+    return q / length[:, None]
+
+
+def _hemisphere(q: np.ndarray) -> np.ndarray:
+    """``q`` (K, 4) with each row negated where its dot with the (kept) row before is negative, so a
+    blend between keys never turns the long way (the dot summed left to right, as ``v.dot(w)``)."""
+    out = q.copy()
+    rows = out.tolist()
+    prev = None
+    for k, row in enumerate(rows):
+        if prev is not None:
+            d = row[0] * prev[0]
+            for a, b in zip(row[1:], prev[1:], strict=True):
+                d += a * b
+            if d < 0:
+                row = [-x for x in row]
+                out[k] = -out[k]
+        prev = row
+    return out
+
+
 def rotation_of(q: np.ndarray) -> np.ndarray:
     """3×3 rotation of the quaternion (w, x, y, z), normalised first (as Blender does for an object)."""
     w, x, y, z = np.asarray(q, float) / np.linalg.norm(q)
@@ -467,19 +538,21 @@ def rig_keys(
     model = geom.model if robot.track is not None else None
     spf = (frame_s if frame_s is not None else frame_seconds(frame_of)) if model is not None else 0.0
     timed = (spf, robot.track.speed_mm_s) if model is not None and robot.track is not None else None
-    quat_prev: dict[str, np.ndarray] = {}
+    poses = rig_poses(robot, geom, carry_keys(waypoints, frame_of, timed))
+    # every key's quaternions of a gripper in one pass, then kept on the previous key's hemisphere
+    quats = (
+        {
+            g.id: _hemisphere(quaternions(np.array([p.local[g.id][:3, :3] for p in poses])))
+            for g in robot.grippers
+        }
+        if poses
+        else {}
+    )
     out: list[RigKey] = []
-    for pose in rig_poses(robot, geom, carry_keys(waypoints, frame_of, timed)):
+    for k, pose in enumerate(poses):
         wp, local = pose.waypoint, pose.local
         spread = max(abs(float(m[1, 3])) for m in local.values()) + BEAM_MARGIN_M
-        grippers = {}
-        for g in robot.grippers:
-            m = local[g.id]
-            qv = quaternion(m)
-            if g.id in quat_prev and float(qv @ quat_prev[g.id]) < 0:
-                qv = -qv
-            quat_prev[g.id] = qv
-            grippers[g.id] = (m[:3, 3].copy(), qv)
+        grippers = {g.id: (local[g.id][:3, 3].copy(), quats[g.id][k]) for g in robot.grippers}
         bend = {g.id: wp.bend.get(g.id, 0.0) if g.kind == "snake" else 0.0 for g in robot.grippers}
         out.append(
             RigKey(

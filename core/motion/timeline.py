@@ -352,6 +352,26 @@ def _blend(a: np.ndarray, b: np.ndarray, u: float) -> np.ndarray:
     return m
 
 
+def _blend_many(a: np.ndarray, b: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """:func:`_blend` of (K, 4, 4) frames ``a`` and ``b`` at (K,) shares ``u``, all in one numpy pass: the
+    same operations elementwise, the dot products summed left to right as ``v.dot(v)`` of three values
+    (so each frame is bitwise :func:`_blend`'s)."""
+    w = (1 - u)[:, None]
+    v = u[:, None]
+    n = w * a[:, :3, 2] + v * b[:, :3, 2]
+    n /= np.sqrt(n[:, 0] * n[:, 0] + n[:, 1] * n[:, 1] + n[:, 2] * n[:, 2])[:, None]
+    x = w * a[:, :3, 0] + v * b[:, :3, 0]
+    x -= n * (x[:, 0] * n[:, 0] + x[:, 1] * n[:, 1] + x[:, 2] * n[:, 2])[:, None]
+    x /= np.sqrt(x[:, 0] * x[:, 0] + x[:, 1] * x[:, 1] + x[:, 2] * x[:, 2])[:, None]
+    m = np.zeros((len(u), 4, 4))
+    m[:, :3, 0], m[:, :3, 2], m[:, 3, 3] = x, n, 1.0
+    m[:, 0, 1] = n[:, 1] * x[:, 2] - n[:, 2] * x[:, 1]
+    m[:, 1, 1] = n[:, 2] * x[:, 0] - n[:, 0] * x[:, 2]
+    m[:, 2, 1] = n[:, 0] * x[:, 1] - n[:, 1] * x[:, 0]
+    m[:, :3, 3] = w * a[:, :3, 3] + v * b[:, :3, 3]
+    return m
+
+
 def _rot_x(beta: float) -> np.ndarray:
     c, s = np.cos(beta), np.sin(beta)
     return np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
@@ -457,11 +477,16 @@ def _sampled(
     """(carriage, contacts) along ``wps`` at ``per`` samples a piece, blended as the rig's carry keys are
     (``core.motion.rig.carry_keys``)."""
     out = [(wps[0].carriage_m, wps[0].contacts)]
+    us = np.array([k / per for k in range(1, per + 1)])
     for a, b in zip(wps, wps[1:], strict=False):
-        for k in range(1, per + 1):
-            u = k / per
-            c = {g: _blend(a.contacts[g], b.contacts[g], u) for g in b.contacts}
-            out.append((a.carriage_m + u * (b.carriage_m - a.carriage_m), c))
+        frames = {
+            g: _blend_many(np.broadcast_to(a.contacts[g], (per, 4, 4)), np.broadcast_to(m, (per, 4, 4)), us)
+            for g, m in b.contacts.items()
+        }
+        for k, u in enumerate(us.tolist()):
+            out.append(
+                (a.carriage_m + u * (b.carriage_m - a.carriage_m), {g: f[k] for g, f in frames.items()})
+            )
     return out
 
 
