@@ -162,3 +162,53 @@ def test_free_run_is_the_unlimited_ik_key_after_key():
         np.testing.assert_allclose(mk.fk(geom, q)[:3, 3], pose[:3, 3], atol=1e-9)
         prev = q
     assert turned > 0  # A1 unwrapped beyond half a turn: the keys the batch hands back to ik
+
+
+def test_float_limits_and_turns_equal_the_array_definitions():
+    """``_limited_floats`` and ``_nearest_turn_float`` (the per-key choice, with their shortcuts for a
+    value already in [-180, 180) or a turn well within 180 of the reference) against ``_limited`` and
+    ``_nearest_turn``, the definitions, at random values and at the ties (±180, ±540, half a turn off)."""
+    rng = np.random.default_rng(21)
+    bounds = k._bounds(M)
+    cfg = k._CONFIGS[0]
+    edges = [-900.0, -540.0, -360.0, -180.0, 0.0, 180.0, 360.0, 540.0, 900.0, 185.0, -185.0, 350.0, -350.0]
+    near = [*np.nextafter(edges, -np.inf), *np.nextafter(edges, np.inf)]
+    values = np.concatenate([rng.uniform(-1000.0, 1000.0, 3000), edges, near])
+    for v in values.tolist():
+        for ref in [*rng.uniform(-400.0, 400.0, 3).tolist(), v + 180.0, v - 180.0, v + 179.0, v - 540.0]:
+            for j in range(6):
+                assert k._nearest_turn_float(bounds[j], v, ref) == k._nearest_turn(M, j, v, ref), (j, v, ref)
+    every_joint_at_an_edge = [np.array([v, -90.0, 90.0, v, 45.0, v]) for v in [*edges, *near]]
+    for q in [*every_joint_at_an_edge, *(rng.choice(values, 6) for _ in range(3000))]:
+        want, got = k._limited(M, cfg, q), k._limited_floats(M, bounds, cfg, q.tolist())
+        if isinstance(want, k._Miss):
+            assert isinstance(got, k._Miss) and (got.joint, got.value, got.limit) == (
+                want.joint,
+                want.value,
+                want.limit,
+            )
+        else:
+            assert [v.tolist() for v in want] == got, q
+
+
+def test_candidates_choose_as_all_items():
+    """``RawMany.candidates`` (the previous configuration's joints only) gives :func:`select` the same
+    choice as every item, for each of the eight configurations wanted, singular poses and ones out of
+    reach included."""
+    rng = np.random.default_rng(23)
+    _, poses = _random_poses(rng, 400)
+    prevs = rng.uniform(LO, HI, size=(len(poses), 6))
+    raw = k.raw_many(M, poses)
+    found = empty = 0
+    for i, prev in enumerate(prevs):
+        hints = float(prev[0]), float(prev[3])
+        for want in k._CONFIGS:
+            a = k.select(M, raw.items(M, i, *hints), prev, want)
+            b = k.select(M, raw.candidates(M, i, *hints, want), prev, want)
+            assert (a is None) == (b is None), (i, want)
+            if a is not None:
+                assert a.config == b.config and np.array_equal(a.q, b.q)
+                found += 1
+            else:
+                empty += 1
+    assert found > 100 and empty > 100

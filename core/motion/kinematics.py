@@ -275,10 +275,9 @@ def _model_run(geom: ArmGeometry, poses: np.ndarray, previous: np.ndarray, holds
         pk = kuka_of_rig(prev)
         seen_q.append(pk)
         seen_want.append(want)
-        items = raw.items(model, i, float(pk[0]), float(pk[3]))
-        sol = select(model, items, pk, want)
+        sol = select(model, raw.candidates(model, i, float(pk[0]), float(pk[3]), want), pk, want)
         if sol is None and not holds[i]:
-            sol = select(model, items, pk, None)
+            sol = select(model, raw.items(model, i, float(pk[0]), float(pk[3])), pk, None)
         if sol is not None:
             prev, want = rig_of_kuka(sol.q), sol.config
         out[i] = prev

@@ -34,6 +34,24 @@ def _local_mm(robot: RobotLayout, carriage_m: float, contacts: dict[str, np.ndar
     return np.linalg.inv(base) @ flange
 
 
+def _locals_mm(
+    robot: RobotLayout, path: list[tuple[float, dict[str, np.ndarray]]], turned: bool
+) -> np.ndarray:
+    """(n, 4, 4) :func:`_local_mm` of every pose of ``path``: the bases built and inverted in one call
+    each (numpy's batched inverse and product are the 4×4 ones, matrix by matrix: the same bits)."""
+    flanges = []
+    for _, contacts in path:
+        mm = {}
+        for g, f in contacts.items():
+            m = np.array(f, float)
+            m[:3, 3] *= 1000.0
+            mm[g] = m
+        flanges.append(arm_model.flange_of(robot, mm, turned and len(mm) == 1))
+    bases = robot.base_matrices(np.array([c for c, _ in path], float))
+    bases[:, :3, 3] *= 1000.0
+    return np.linalg.inv(bases) @ np.array(flanges)
+
+
 def holds_one_configuration(robot: RobotLayout, path: list[tuple[float, dict[str, np.ndarray]]]) -> bool:
     """True if some configuration of the robot's model, started at the path's first pose, reaches every
     pose of ``path`` ((carriage m, contacts world m), in order) without changing, the bar turned or not
@@ -42,7 +60,7 @@ def holds_one_configuration(robot: RobotLayout, path: list[tuple[float, dict[str
     if model is None or not path:
         return True
     for turned in (False, True):
-        poses = np.array([_local_mm(robot, c, contacts, turned) for c, contacts in path])
+        poses = _locals_mm(robot, path, turned)
         raw = raw_many(model, poses[1:])
         for start in solutions(model, poses[0]):
             if _holds_from(model, poses, raw, start.q):
@@ -58,7 +76,7 @@ def _holds_from(model, poses: np.ndarray, raw, start: np.ndarray) -> bool:
     prev, want = start, config_of(model, start)
     seen = [prev]
     for i in range(len(poses) - 1):
-        sol = select(model, raw.items(model, i, float(prev[0]), float(prev[3])), prev, want)
+        sol = select(model, raw.candidates(model, i, float(prev[0]), float(prev[3]), want), prev, want)
         if sol is None:
             break
         prev = sol.q
@@ -82,7 +100,7 @@ def _kept_from(model, poses: np.ndarray, raw, start: np.ndarray) -> list[np.ndar
     prev, want = start, config_of(model, start)
     qs = [prev]
     for i in range(len(poses) - 1):
-        sol = select(model, raw.items(model, i, float(prev[0]), float(prev[3])), prev, want)
+        sol = select(model, raw.candidates(model, i, float(prev[0]), float(prev[3]), want), prev, want)
         if sol is None:
             break
         prev = sol.q
@@ -109,14 +127,14 @@ def joints_along(robot: RobotLayout, path: list[tuple[float, dict[str, np.ndarra
     carriage = np.array([1000.0 * c for c, _ in path])
     start_ref = np.array(arm_model.START_DEG)
     for turned in (False, True):
-        poses = np.array([_local_mm(robot, c, contacts, turned) for c, contacts in path])
+        poses = _locals_mm(robot, path, turned)
         starts = sorted(solutions(model, poses[0]), key=lambda s: float(np.abs(s.q - start_ref).max()))
         raw = raw_many(model, poses[1:]) if starts else None
         for start in starts:
             qs = _kept_from(model, poses, raw, start.q)
             if qs is not None:
                 return np.column_stack([np.array(qs), carriage])
-    poses = np.array([_local_mm(robot, c, contacts, False) for c, contacts in path])
+    poses = _locals_mm(robot, path, False)
     qs = []
     prev = arm_model.START_DEG
     for pose in poses:

@@ -185,13 +185,13 @@ def flange_and_grippers(
     ids = [g.id for g in robot.grippers]
     n = len(ids)
     used = [g for g in ids if g in wp.contacts]
-    local = {g: slot_matrix(i, n, raised=bool(used)) for i, g in enumerate(ids)}
+    local = {g: _slot(i, n, bool(used)) for i, g in enumerate(ids)}  # read-only, only read downstream
     if not used:
         return base @ HOME, local
     if len(used) == 1:
         g = used[0]
         i = ids.index(g)
-        local[g] = slot_matrix(i, n) @ _TURN if turned else slot_matrix(i, n)
+        local[g] = _slot(i, n, False) @ _TURN if turned else _slot(i, n, False)
         return wp.contacts[g] @ _flange_of_slot(i, n, turned), local
     if wp.passive and len(used) == 2:
         return _carrying_bar(wp, used, local)
@@ -391,16 +391,17 @@ def rig_poses(robot: RobotLayout, geom: ArmGeometry, keyed: list[tuple[int, Wayp
         # mid-carry (the same pads held since a carry waypoint, the bar not turning) the arm is moving and
         # cannot change configuration: a pose it reaches only in another one stays off, the error says so
         hold = i > 0 and _mid_carry(keyed[i - 1][1], wp) and turns.get(i - 1, False) == turned
-        staged.append((local, flange, to_base[i] @ flange, hold))
-    # every key's IK from the previous key's joints, all configurations of all keys in one numpy pass
-    targets = np.array([t for _, _, t, _ in staged])
+        staged.append((local, flange, hold))
+    # every key's target in its base frame in one batched product (the 4×4 products, matrix by matrix),
+    # and its IK from the previous key's joints, all configurations of all keys in one numpy pass
+    targets = to_base @ np.array([f for _, f, _ in staged])
     qs = ik_run(geom, targets, q_prev, [h for *_, h in staged])
     # the IK's position errors of every key at once: |fk(q) - target| (as ik measures one)
     reached = fk_many(geom, qs)[:, :3, 3]
     errors = np.linalg.norm(reached - targets[:, :3, 3], axis=1)
     return [
         RigPose(frame, wp, bases[i], local, qs[i], float(errors[i]), flange)
-        for i, ((frame, wp), (local, flange, _, _)) in enumerate(zip(keyed, staged, strict=True))
+        for i, ((frame, wp), (local, flange, _)) in enumerate(zip(keyed, staged, strict=True))
     ]
 
 

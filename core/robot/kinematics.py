@@ -226,6 +226,15 @@ class RawMany:
             out += [(_CONFIGS[c], self.q[i, c]) for c in range(4 * s, 4 * s + 4)]
         return out
 
+    def candidates(self, model: ArmModel, i: int, q1_hint: float, q4_hint: float, want: Config) -> list:
+        """The items of :meth:`items` :func:`select` looks at for configuration ``want`` when the misses
+        are not asked for (its own configuration's joints, none where out of reach): the same choice
+        without building and skipping the other seven."""
+        if self.hinted[i]:
+            return [it for it in _raw(model, self.poses[i], q1_hint, q4_hint) if not isinstance(it, _Miss)]
+        c = _CONFIGS.index(want)
+        return [] if self.out_of_reach[i, c // 4] else [(want, self.q[i, c])]
+
 
 def _hypot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """``math.hypot`` elementwise (numpy's ``hypot`` rounds differently in the last bit now and then)."""
@@ -410,7 +419,11 @@ def select(
                     misses.append(_Miss(config, JOINTS[k], other, _limit_towards(model, k, other), "deg"))
                     continue
             d = [a - b for a, b in zip(v, pv, strict=True)]
-            t = max(abs(x) / b[4] for x, b in zip(d, bounds, strict=True))
+            t = abs(d[0]) / bounds[0][4]
+            for x, b in zip(d[1:], bounds[1:], strict=True):
+                tk = abs(x) / b[4]
+                if tk > t:  # as max() keeps the first of equal values
+                    t = tk
             sq = d[0] * d[0]
             for x in d[1:]:
                 sq += x * x
@@ -441,6 +454,11 @@ def _limited_floats(model: ArmModel, bounds, config: Config, q: list[float]) -> 
     for k in range(6):
         lo_t, hi_t, lo, hi = bounds[k][:4]
         base = (q[k] + 180.0) % 360.0 - 180.0
+        if k and lo_t <= base <= hi_t and base < 180.0:
+            # base in [-180, 180) (``%`` may round up to 360): every other representation is at least 180
+            # from zero and comes after it among equals, so it is the one the list below would pick
+            rest.append(min(max(base, lo), hi))
+            continue
         inside = [
             r for r in (base + -720.0, base + -360.0, base, base + 360.0, base + 720.0) if lo_t <= r <= hi_t
         ]
@@ -462,6 +480,9 @@ def _nearest_turn_float(
     """:func:`_nearest_turn` on floats."""
     lo_t, hi_t = bound[0], bound[1]
     n0 = round((ref - value) / 360.0)
+    c = value + n0 * 360.0
+    if lo_t <= c <= hi_t and abs(c - ref) < 179.0:
+        return c  # every other turn is more than 181 from ref: the nearest of the list below
     inside = [c for c in (value + n * 360.0 for n in range(n0 - 2, n0 + 3)) if lo_t <= c <= hi_t]
     if not inside:
         return None
