@@ -23,6 +23,7 @@ import math
 
 import numpy as np
 
+from ..geometry.vectors import cross3
 from ..inputs.cell import Robot
 
 SHOULDER_FORWARD_MM = 350.0  # A2 in front of the A1 axis
@@ -66,7 +67,7 @@ def single_wrists(
     n = np.asarray(normal, float) / np.linalg.norm(normal)
     d = np.asarray(direction, float)
     d = d - n * float(d @ n)
-    y = np.cross(n, d / np.linalg.norm(d))
+    y = cross3(n, d / np.linalg.norm(d))
     centre = np.asarray(drop_xyz, float) + WRIST_ABOVE_PAD_MM * n
     return [centre - offset_mm * y, centre + offset_mm * y]
 

@@ -67,6 +67,14 @@ class _Chart:
         )
         self.m = np.einsum("mij,mjk,mlk->mil", e_uv, g, e_xyz)  # (M,2,3)
         self.tree = cKDTree(self.c)
+        self.outline = s.outline
+        self._cores: dict[float, Polygon] = {}
+
+    def core(self, touch_mm: float) -> Polygon:
+        """The ply's outline shrunk by ``touch_mm``, once per ply (each ply meets several others)."""
+        if touch_mm not in self._cores:
+            self._cores[touch_mm] = self.outline.buffer(-touch_mm)
+        return self._cores[touch_mm]
 
     def map(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         _d, k = self.tree.query(p)
@@ -113,7 +121,7 @@ def _offset(small: Surface, big: Surface, big_core: Polygon, charts: dict[str, _
     up_uv, up = _chart(charts, big).map(small.vertices)
     on_big = shapely.contains_xy(big_core, up_uv[:, 0], up_uv[:, 1])
     down_uv, down = _chart(charts, small).map(big.vertices)
-    small_core = small.outline.buffer(-TOUCH_MM)
+    small_core = _chart(charts, small).core(TOUCH_MM)
     on_small = (
         shapely.contains_xy(small_core, down_uv[:, 0], down_uv[:, 1]) if not small_core.is_empty else []
     )
@@ -136,7 +144,7 @@ def overlap(
     ring_uv, dist = chart.map(small.vertices[small.boundary])
     holes_uv = [chart.map(small.vertices[h])[0] for h in small.holes]
     poly = shapely.make_valid(Polygon(ring_uv, holes_uv))
-    core = big.outline.buffer(-touch_mm)
+    core = chart.core(touch_mm)
     area = float(core.intersection(poly).area) if not core.is_empty else 0.0
     if area < min_area_mm2:
         return None

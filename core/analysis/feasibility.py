@@ -7,6 +7,7 @@ CLI prints one table (``report_table``) before its one-line error.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass
 
@@ -109,12 +110,32 @@ class Feasibility:
         return "\n".join(lines)
 
 
+#: refined tool points by mesh content and edge: a process analyses the same tool again and again (the
+#: benchmark's repeats, the add-on's re-analyses, a plan after its analysis), about 0.3 s each
+_REFINED: dict[tuple[bytes, float], np.ndarray] = {}
+_REFINED_MAX = 4
+
+
 def refine(vertices: np.ndarray, faces: np.ndarray, edge_mm: float = SAMPLE_EDGE_MM) -> np.ndarray:
-    """Points on the mesh no farther apart than ``edge_mm`` (vertices of a subdivided copy)."""
+    """Points on the mesh no farther apart than ``edge_mm`` (vertices of a subdivided copy), built
+    once per mesh content and shared read-only (no caller can change what another one reads)."""
     import trimesh
 
-    v, _f = trimesh.remesh.subdivide_to_size(vertices, faces, max_edge=edge_mm, max_iter=8)
-    return np.asarray(v)
+    v, f = np.asarray(vertices), np.asarray(faces)
+    digest = hashlib.sha256()
+    for a in (v, f):
+        digest.update(f"{a.dtype.str}{a.shape}".encode())
+        digest.update(np.ascontiguousarray(a).tobytes())
+    key = (digest.digest(), float(edge_mm))
+    points = _REFINED.get(key)
+    if points is None:
+        got, _f = trimesh.remesh.subdivide_to_size(vertices, faces, max_edge=edge_mm, max_iter=8)
+        points = np.asarray(got)
+        points.setflags(write=False)
+        if len(_REFINED) >= _REFINED_MAX:
+            _REFINED.pop(next(iter(_REFINED)))
+        _REFINED[key] = points
+    return points
 
 
 def _rail_path(robot: Robot, radius: float) -> Polygon:

@@ -238,6 +238,11 @@ def _on_ply(
     return (a, b) if np.dot(b - a, d) >= 0 else (b, a)
 
 
+#: drop geometry (:func:`_drop_geometry`) of one ply's footprints by their value (gripper length, centre,
+#: direction), so the bend check and the poses after it compute each footprint's once
+DropCache = dict[tuple[float, bytes, bytes], tuple[np.ndarray, np.ndarray, float | None]]
+
+
 @dataclass(frozen=True)
 class _Pose:
     grip: dict[str, Any]
@@ -254,8 +259,10 @@ def _pose(
     smap: SurfaceMap,
     tt: tuple[float, np.ndarray, float],
     cache: dict[int, _Pose] | None = None,
+    drops: DropCache | None = None,
 ) -> _Pose:
-    """Grip and drop pose of one gripper footprint; geometry is computed once per footprint."""
+    """Grip and drop pose of one gripper footprint; geometry is computed once per footprint (``cache``:
+    the poses by placement; ``drops``: the drop geometry :func:`bend_refusal` found already)."""
     if cache is not None and id(p) in cache:
         base = cache[id(p)]
         return _Pose(
@@ -265,14 +272,19 @@ def _pose(
             base.drop_xyz,
             base.bend,
         )
-    pose = _pose_geometry(gripper, p, gt, smap, tt)
+    pose = _pose_geometry(gripper, p, gt, smap, tt, drops)
     if cache is not None:
         cache[id(p)] = pose
     return pose
 
 
 def _pose_geometry(
-    gripper: str, p: Placement, gt: GripperType, smap: SurfaceMap, tt: tuple[float, np.ndarray, float]
+    gripper: str,
+    p: Placement,
+    gt: GripperType,
+    smap: SurfaceMap,
+    tt: tuple[float, np.ndarray, float],
+    drops: DropCache | None = None,
 ) -> _Pose:
     angle, t, z = tt
     a = np.radians(angle)
@@ -280,7 +292,7 @@ def _pose_geometry(
     d = p.direction / np.linalg.norm(p.direction)
     xy, dxy = rot @ p.center + t, rot @ d
     table_xyz = np.array([xy[0], xy[1], z])
-    pos, n, bend = _drop_geometry(p, gt, smap)
+    pos, n, bend = _drop_geometry(p, gt, smap, drops)
     tan = smap.tangent(p.center[None, :], d)[0]
     tan = tan - np.dot(tan, n) * n
     tan /= np.linalg.norm(tan)
@@ -305,24 +317,34 @@ def _pose_geometry(
 
 
 def _drop_geometry(
-    p: Placement, gt: GripperType, smap: SurfaceMap
+    p: Placement, gt: GripperType, smap: SurfaceMap, drops: DropCache | None = None
 ) -> tuple[np.ndarray, np.ndarray, float | None]:
     """Drop point, normal and the radius (mm) the footprint bends to along its length (None: flat).
 
     The radius is the circle through the ends of the footprint's centre line where it lies on the ply
-    and its centre: what the gripper's own bending must follow, whoever carries it."""
+    and its centre: what the gripper's own bending must follow, whoever carries it. ``drops``: the
+    ply's footprints computed already (``smap`` must be that ply's)."""
+    key = (float(gt.length_mm), p.center.tobytes(), p.direction.tobytes())
+    if drops is not None and key in drops:
+        return drops[key]
     d = p.direction / np.linalg.norm(p.direction)
     ends = _on_ply(smap.outline, p.center, d, gt.length_mm / 2)
     pts, nrm = smap.point(np.array([ends[0], p.center, ends[1]]))
     rad = circle_radius(pts[0], pts[1], pts[2])
-    return pts[1], nrm[1], None if rad > FLAT_RADIUS_MM else rad
+    got = (pts[1], nrm[1], None if rad > FLAT_RADIUS_MM else rad)
+    if drops is not None:
+        drops[key] = got
+    return got
 
 
-def bend_refusal(placements: list[Placement], gt: GripperType, smap: SurfaceMap) -> str | None:
+def bend_refusal(
+    placements: list[Placement], gt: GripperType, smap: SurfaceMap, drops: DropCache | None = None
+) -> str | None:
     """Why these footprints cannot be laid by ``gt`` (one of them must bend tighter than the gripper
     can), or None. A property of the footprints alone, so it holds for every option kind (single,
-    pair, team, team of pairs) and is checked before anything that depends on robots or spans."""
-    bends = [b for b in (_drop_geometry(p, gt, smap)[2] for p in placements) if b is not None]
+    pair, team, team of pairs) and is checked before anything that depends on robots or spans.
+    ``drops``: the ply's drop geometry cache (:data:`DropCache`), filled for the poses after it."""
+    bends = [b for b in (_drop_geometry(p, gt, smap, drops)[2] for p in placements) if b is not None]
     if bends and min(bends) < gt.min_bend_radius_mm:
         return f"must bend to {min(bends):.0f} mm < {gt.min_bend_radius_mm:.0f} mm (the gripper's minimum)"
     return None
@@ -575,6 +597,7 @@ class _Ply:
     rect: Rect
     smap: SurfaceMap
     tt: tuple[float, np.ndarray, float]
+    drops: DropCache = field(default_factory=dict)  # each footprint's drop geometry, once
 
 
 def enumerate_options(
@@ -627,13 +650,13 @@ def _singles(
     if pl.coverage < gt.min_coverage:
         no(f"only {pl.coverage:.0%} of the gripper on the ply (needs {gt.min_coverage:.0%})")
         return
-    bent = bend_refusal([pl], gt, ply.smap)
+    bent = bend_refusal([pl], gt, ply.smap, ply.drops)
     if bent is not None:
         no(bent)
         return
     for r in holders:
         g = r.grippers_of(gt.name)[0]
-        pose = _pose(g.id, pl, gt, ply.smap, ply.tt, cache)
+        pose = _pose(g.id, pl, gt, ply.smap, ply.tt, cache, ply.drops)
         got = _reach(cell, r, [pose])
         if got.a is None:
             no(str(got.reason), got.fix)
@@ -658,7 +681,7 @@ def _held_at_the_rims(
         )
         return
     span = float(np.linalg.norm(rims[1].center - rims[0].center))
-    bent = bend_refusal(list(rims), gt, ply.smap)  # before spans: a long course fails those first
+    bent = bend_refusal(list(rims), gt, ply.smap, ply.drops)  # before spans: a long course fails those first
     if bent is not None:
         no(bent)
     else:
@@ -695,7 +718,7 @@ def _pairs(
                 fix,
             )
             continue
-        poses = [_pose(gs[k].id, rims[k], gt, ply.smap, ply.tt, cache) for k in range(2)]
+        poses = [_pose(gs[k].id, rims[k], gt, ply.smap, ply.tt, cache, ply.drops) for k in range(2)]
         got = _reach(cell, r, poses)
         if got.a is None:
             no(str(got.reason), got.fix)
@@ -711,8 +734,8 @@ def _teams(
         g1, g2 = r1.grippers_of(gt.name)[0], r2.grippers_of(gt.name)[0]
         ways = [
             [
-                _pose(g1.id, rims[first], gt, ply.smap, ply.tt, cache),
-                _pose(g2.id, rims[second], gt, ply.smap, ply.tt, cache),
+                _pose(g1.id, rims[first], gt, ply.smap, ply.tt, cache, ply.drops),
+                _pose(g2.id, rims[second], gt, ply.smap, ply.tt, cache, ply.drops),
             ]
             for first, second in ((0, 1), (1, 0))
         ]
@@ -778,8 +801,8 @@ def _team_of_pairs(
             no(f"team of pairs {r1.id}+{r2.id}: grippers {spacing:.0f} mm apart, outside a robot's span")
             continue
         ways = [
-            [_pose(g1[k].id, first[k], gt, ply.smap, ply.tt) for k in range(2)]
-            + [_pose(g2[k].id, second[k], gt, ply.smap, ply.tt) for k in range(2)]
+            [_pose(g1[k].id, first[k], gt, ply.smap, ply.tt, None, ply.drops) for k in range(2)]
+            + [_pose(g2[k].id, second[k], gt, ply.smap, ply.tt, None, ply.drops) for k in range(2)]
             for first, second in ((spots[:2], spots[2:]), (spots[2:], spots[:2]))
         ]
         best = _closest_way((r1, r2), ways, cell, no, f"team of pairs {r1.id}+{r2.id}")
@@ -798,7 +821,7 @@ def _four_spots(no: Refuse, ply: _Ply, gt: GripperType) -> list[Placement] | Non
     if min(p.coverage for p in spots) < gt.min_coverage:
         no(f"team of pairs: only {min(p.coverage for p in spots):.0%} of a gripper on the ply")
         return None
-    bent = bend_refusal(spots, gt, ply.smap)
+    bent = bend_refusal(spots, gt, ply.smap, ply.drops)
     if bent is not None:
         no(f"team of pairs: {bent}")
         return None

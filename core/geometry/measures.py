@@ -14,6 +14,8 @@ from scipy import sparse
 from scipy.spatial import cKDTree
 from shapely.geometry import Polygon
 
+from .vectors import cross3, cross_rows, norm, row_norms
+
 #: a ply whose largest principal curvature stays below 1/FLAT_RADIUS is flat
 FLAT_RADIUS_MM = 20000.0
 #: a curved ply whose smaller principal curvature exceeds 1/DOUBLE_RADIUS is doubly curved
@@ -91,8 +93,8 @@ def enclosing_rect(poly: Polygon) -> Rect:
 def face_normals(vertices: np.ndarray, faces: np.ndarray, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unit normals oriented by the UV winding (outward by convention) and 3D face areas."""
     p0, p1, p2 = vertices[faces[:, 0]], vertices[faces[:, 1]], vertices[faces[:, 2]]
-    n = np.cross(p1 - p0, p2 - p0)
-    area2 = np.linalg.norm(n, axis=1)
+    n = cross_rows(p1 - p0, p2 - p0)
+    area2 = row_norms(n)
     a, b, c = uv[faces[:, 0]], uv[faces[:, 1]], uv[faces[:, 2]]
     s = np.sign((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
     s[s == 0] = 1.0
@@ -133,11 +135,11 @@ def curvature(vertices: np.ndarray, faces: np.ndarray, boundary_vertices: np.nda
     cot = np.empty((len(faces), 3))
     for k in range(3):
         u, w = p[(k + 1) % 3] - p[k], p[(k + 2) % 3] - p[k]
-        cr = np.linalg.norm(np.cross(u, w), axis=1)
+        cr = row_norms(cross_rows(u, w))
         dt = np.einsum("ij,ij->i", u, w)
         angles[:, k] = np.arctan2(cr, dt)
         cot[:, k] = dt / np.maximum(cr, 1e-12)
-    area = 0.5 * np.linalg.norm(np.cross(p[1] - p[0], p[2] - p[0]), axis=1)
+    area = 0.5 * row_norms(cross_rows(p[1] - p[0], p[2] - p[0]))
     va = np.bincount(faces.ravel(), np.repeat(area / 3.0, 3), minlength=nv)
     angle_sum = np.bincount(faces.ravel(), angles.ravel(), minlength=nv)
     lap = np.zeros((nv, 3))
@@ -242,6 +244,6 @@ class SurfaceMap:
 
 def circle_radius(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
     """Radius of the circle through three points (inf when they are collinear)."""
-    ab, bc, ca = np.linalg.norm(b - a), np.linalg.norm(c - b), np.linalg.norm(a - c)
-    cross = np.linalg.norm(np.cross(b - a, c - a))
+    ab, bc, ca = norm(b - a), norm(c - b), norm(a - c)
+    cross = norm(cross3(b - a, c - a))
     return float("inf") if cross < 1e-9 * max(ab * ca, 1e-12) else float(ab * bc * ca / (2.0 * cross))

@@ -18,6 +18,7 @@ import numpy as np
 from ..analysis import arm_model
 from ..base.errors import InputError
 from ..geometry.measures import rotation_2d
+from ..geometry.vectors import cross3, norm  # noqa: F401  (norm: rig and timeline import it from here)
 from ..model.kinds import ActionKind
 from ..model.plan import Grip, Plan, Pose
 from ..robot.model import ArmModel, Track
@@ -27,20 +28,6 @@ if TYPE_CHECKING:
     from ..inputs.plybook import Ply, Plybook
 
 MM = 0.001
-
-
-def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``np.cross`` of two 3-vectors, the same products in the same order (so the same bits), without
-    its axis handling, which costs ~30 µs a call: the motion takes several per key."""
-    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
-    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
-
-
-def norm(v: np.ndarray) -> float:
-    """``np.linalg.norm`` of a vector: what it computes (``sqrt(v.dot(v))``, so the same bits) without its
-    argument handling, which costs several µs a call: the motion takes several per key."""
-    return math.sqrt(float(v.dot(v)))
 
 
 def eye4() -> np.ndarray:
