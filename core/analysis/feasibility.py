@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import shapely
@@ -141,6 +142,13 @@ def refine(vertices: np.ndarray, faces: np.ndarray, edge_mm: float = SAMPLE_EDGE
 def _rail_path(robot: Robot, radius: float) -> Polygon:
     axis = robot.axis
     a, b = axis.point(axis.min_mm)[:2], axis.point(axis.max_mm)[:2]
+    return _swept(float(a[0]), float(a[1]), float(b[0]), float(b[1]), float(radius))
+
+
+@lru_cache(maxsize=64)
+def _swept(ax: float, ay: float, bx: float, by: float, radius: float) -> Polygon:
+    """The rail from (ax, ay) to (bx, by) swept by a base of ``radius``: once per rail, not per ply."""
+    a, b = np.array([ax, ay]), np.array([bx, by])
     line = LineString([a, b]) if np.linalg.norm(b - a) > 1e-6 else shapely.Point(a)
     return line.buffer(radius)
 

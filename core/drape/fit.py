@@ -25,10 +25,12 @@ RIM_MM = 1e-3
 
 def rim_edges(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """The open boundary edges of a mesh (used by one face), (K, 2, 3): where nothing is behind it."""
-    f = np.asarray(faces, int)
+    f = np.asarray(faces, np.int64)
     e = np.sort(np.vstack([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
-    uniq, count = np.unique(e, axis=0, return_counts=True)
-    return np.asarray(vertices, float)[uniq[count == 1]].reshape(-1, 2, 3)
+    base = int(e.max(initial=-1)) + 1  # one integer per edge, ordered as its (low, high) row: a 1-D
+    keys, count = np.unique(e[:, 0] * base + e[:, 1], return_counts=True)  # unique, not rows (~5x)
+    uniq = np.column_stack(np.divmod(keys[count == 1], max(base, 1)))
+    return np.asarray(vertices, float)[uniq].reshape(-1, 2, 3)
 
 
 def on_rim(points: np.ndarray, rim: np.ndarray, tol: float) -> np.ndarray:
