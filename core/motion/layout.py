@@ -7,7 +7,9 @@ never mix units, and every inconsistency between the three files is reported bef
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -236,11 +238,55 @@ class _Sources:
         return str(self.plan_path)
 
 
+#: the plybooks and cells read in a :func:`reused_sources` block, by (kind, resolved path, mtime, size)
+_REUSED: ContextVar[dict[tuple[str, str, int, int], Any] | None] = ContextVar("plyteam_sources", default=None)
+
+
+@contextmanager
+def reused_sources() -> Iterator[None]:
+    """Within the block each plybook and cell file is read and validated once (its meshes with it) and
+    reused while its path, mtime and size stay the same: the verify loop checks up to seven plans of
+    one plybook and cell, and reading them again cost a second or more per plan. Forgotten on leaving."""
+    token = _REUSED.set({})
+    try:
+        yield
+    finally:
+        _REUSED.reset(token)
+
+
+def _reused(kind: str, path: str | Path, load: Callable[[Any], Any]) -> Any:
+    """``load(path)``, or what it gave in this :func:`reused_sources` block for the same file."""
+    cache = _REUSED.get()
+    if cache is None:
+        return load(path)
+    try:
+        resolved = Path(path).resolve()
+        st = resolved.stat()
+    except (OSError, ValueError):
+        return load(path)  # its own clear line
+    key = (kind, str(resolved), st.st_mtime_ns, st.st_size)
+    if key not in cache:
+        cache[key] = load(path)
+    return cache[key]
+
+
+def read_plybook(path: str | Path) -> Plybook:
+    """:func:`core.inputs.plybook.load_plybook`, reused within :func:`reused_sources`."""
+    from ..inputs.plybook import load_plybook
+
+    return _reused("plybook", path, load_plybook)
+
+
+def read_cell(path: str | Path) -> Cell:
+    """:func:`core.inputs.cell.load_cell`, reused within :func:`reused_sources`."""
+    from ..inputs.cell import load_cell
+
+    return _reused("cell", path, load_cell)
+
+
 def _read_sources(plan_path: Path, plan: Plan | None, cell_path: str | Path | None) -> _Sources:
     """Read the plan (unless given), the plybook it names and the cell (given, the plan's or the
     plybook's default), each a clear line when it is not named."""
-    from ..inputs.cell import load_cell
-    from ..inputs.plybook import load_plybook
     from ..model.plan import read_plan
 
     plan = read_plan(plan_path) if plan is None else plan
@@ -248,11 +294,11 @@ def _read_sources(plan_path: Path, plan: Plan | None, cell_path: str | Path | No
     book_path = plan.resolve(plan_path, "plybook")
     if book_path is None:
         raise InputError(f"{where}: the plan names no plybook")
-    book = load_plybook(book_path)
+    book = read_plybook(book_path)
     cell_path = cell_path or plan.resolve(plan_path, "cell") or book.default_cell
     if cell_path is None:
         raise InputError(f"{where}: the plan names no cell file and the plybook has no default cell")
-    return _Sources(plan, plan_path, book, book_path, load_cell(cell_path), cell_path)
+    return _Sources(plan, plan_path, book, book_path, read_cell(cell_path), cell_path)
 
 
 def _check_book(src: _Sources) -> None:

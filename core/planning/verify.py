@@ -41,6 +41,7 @@ from ..checks.workspace import Phase, timed_phases
 from ..model.instance import Instance, PhaseConflict
 from ..model.kinds import MotionOutcome
 from ..model.plan import Checks, MotionCheck, Plan, resolve, schedule_of, typed, validate
+from ..motion.layout import reused_sources
 from .repair import MARGIN_S, Unrepairable
 
 DEFAULT_ITERATIONS = 6
@@ -312,28 +313,30 @@ def verify_loop(
     rungs = _Rungs()
     inst = instance
     pending: _Attempt | None = None  # the next plan, when it is the last one repaired
-    while True:
-        k = len(iterations)
-        planned = _plan_once(inst, rungs.sequential_at(k), pending, plan, sequential)
-        pending = None
-        report, check_s = _timed_check(check, planned.doc, plan_path)
-        lesson = _learn(inst, planned.doc, report, memory)
-        self_contacts = len(report.get("self_contacts", []))
-        iterations.append(_record(k, planned, lesson, self_contacts, check_s))
-        step = _decide(k + 1, inst, lesson, planned.one_at_a_time, rungs, rules)
-        if step.stop:
-            break
-        if repair is not None and _may_repair(k + 1, lesson, planned.one_at_a_time, rules):
-            fixed = _try_repair(inst, planned.doc, lesson, repair)
-            if fixed.failed is not None:
-                iterations[-1]["repair_failed"] = fixed.failed
-            if fixed.plan is not None:  # the same plan, what met delayed: no re-plan, no escalation
-                iterations[-1]["generalized"] = []
-                inst, pending = fixed.kept, fixed.plan
-                continue
-        memory.banned += lesson.bans
-        rungs = _climb(k + 1, lesson, step, rungs, rules)
-        inst = _next_instance(inst, lesson, workspace=step.last)
+    # every plan of the loop is checked on the same plybook and cell: read once (core.motion.layout)
+    with reused_sources():
+        while True:
+            k = len(iterations)
+            planned = _plan_once(inst, rungs.sequential_at(k), pending, plan, sequential)
+            pending = None
+            report, check_s = _timed_check(check, planned.doc, plan_path)
+            lesson = _learn(inst, planned.doc, report, memory)
+            self_contacts = len(report.get("self_contacts", []))
+            iterations.append(_record(k, planned, lesson, self_contacts, check_s))
+            step = _decide(k + 1, inst, lesson, planned.one_at_a_time, rungs, rules)
+            if step.stop:
+                break
+            if repair is not None and _may_repair(k + 1, lesson, planned.one_at_a_time, rules):
+                fixed = _try_repair(inst, planned.doc, lesson, repair)
+                if fixed.failed is not None:
+                    iterations[-1]["repair_failed"] = fixed.failed
+                if fixed.plan is not None:  # the same plan, what met delayed: no re-plan, no escalation
+                    iterations[-1]["generalized"] = []
+                    inst, pending = fixed.kept, fixed.plan
+                    continue
+            memory.banned += lesson.bans
+            rungs = _climb(k + 1, lesson, step, rungs, rules)
+            inst = _next_instance(inst, lesson, workspace=step.last)
     steps = (rungs.escalated, rungs.serial)
     return _finish(planned.doc, inst, iterations, report, memory, max_iterations, steps), inst
 

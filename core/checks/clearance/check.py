@@ -28,7 +28,7 @@ from ...model.kinds import ActionKind
 from ...model.plan import Plan
 from ...model.sim_options import SimOptions
 from ...motion.kinematics import kuka_of_rig
-from ...motion.layout import Layout, load_layout
+from ...motion.layout import Layout, load_layout, read_cell
 from ...motion.timeline import ply_events
 from ...motion.trajectory import trajectories
 from . import sweep
@@ -378,12 +378,10 @@ def _statics(layout: Layout):
 
 def _safety_m(layout: Layout) -> float:
     """The cell's ``safety_distance_mm`` (m)."""
-    from ...inputs.cell import load_cell
-
     path = layout.document.resolve(layout.plan_path, "cell")
     if path is None:
         return 0.0
-    return float(load_cell(path).safety_distance_mm) / 1000
+    return float(read_cell(path).safety_distance_mm) / 1000
 
 
 def check_plan(

@@ -29,7 +29,7 @@ import numpy as np
 
 from .advance import CONTACT_STEP_S, merge_ranges
 from .bodies import Poses, RobotBodies, poses_at, segment_speeds
-from .geometry import box_box, box_triangle
+from .geometry import box_box, box_triangle, point_box
 
 #: the clearance's minimum is bracketed this tightly (m)
 TOLERANCE_M = 0.001
@@ -122,6 +122,8 @@ class Mesh:
     members: tuple[np.ndarray, ...]
     labels: tuple[str, ...]
     vertex: np.ndarray  # (G, 3) a vertex of each group: its distance from a box's centre is an upper bound
+    centroid: np.ndarray  # (T, 3) each triangle's centroid
+    radius: np.ndarray  # (T,) each triangle's reach from its centroid
     keys: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @classmethod
@@ -138,7 +140,9 @@ class Mesh:
             ]
         )
         vertex = np.array([triangles[m[0], 0] for m in members])
-        return cls(triangles, centres, radii, members, ("",) * len(members), vertex)
+        centroid = triangles.mean(axis=1)
+        radius = np.linalg.norm(triangles - centroid[:, None], axis=2).max(axis=1)
+        return cls(triangles, centres, radii, members, ("",) * len(members), vertex, centroid, radius)
 
     def speeds(self, a: np.ndarray) -> np.ndarray:
         return np.zeros((len(a), len(self.labels)))
@@ -211,15 +215,30 @@ class _Pair:
         starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
         tri = mesh.triangles[idx]
         b = boxes.take(rep)
-        centroid = tri.mean(axis=1)
-        radius = np.linalg.norm(tri - centroid[:, None], axis=2).max(axis=1)
+        centroid, radius = mesh.centroid[idx], mesh.radius[idx]
         local = np.einsum("nij,ni->nj", b.axes, centroid - b.centre)
         low = np.linalg.norm(np.maximum(np.abs(local) - b.half, 0.0), axis=1) - radius
-        high = np.minimum.reduceat(np.linalg.norm(tri[:, 0] - b.centre, axis=1), starts)
+        # upper bounds of the group's distance: first its vertices' distances to the box (no more than
+        # their distances from the box's centre), then the exact distance of its triangle with the least
+        # lower bound; a triangle whose lower bound exceeds either cannot hold the least
+        high = np.minimum.reduceat(point_box(tri, b).min(axis=1), starts)
         need = low <= high[rep] + 1e-12
+        first = np.zeros(len(idx), bool)
+        first[starts + _argmin_at(np.where(need, low, np.inf), starts, sizes)] = True
         d = np.full(len(idx), np.inf)
-        d[need] = box_triangle(b.take(np.nonzero(need)[0]), tri[need])
+        d[first] = box_triangle(b.take(np.nonzero(first)[0]), tri[first])
+        high = np.minimum(high, np.minimum.reduceat(d, starts))
+        rest = need & ~first & (low <= high[rep] + 1e-12)
+        d[rest] = box_triangle(b.take(np.nonzero(rest)[0]), tri[rest])
         return np.minimum.reduceat(d, starts)
+
+
+def _argmin_at(values: np.ndarray, starts: np.ndarray, sizes: np.ndarray) -> np.ndarray:
+    """Per run values[starts[k]:starts[k] + sizes[k]] (consecutive, non-empty), the offset of its least."""
+    best = np.minimum.reduceat(values, starts)
+    rep = np.repeat(np.arange(len(starts)), sizes)
+    at = np.arange(len(values)) - starts[rep]
+    return np.minimum.reduceat(np.where(values == best[rep], at, len(values)), starts)
 
 
 def _cone(da: np.ndarray, db: np.ndarray, v: np.ndarray, span: np.ndarray) -> np.ndarray:
