@@ -134,7 +134,7 @@ def main() -> int:
     ]
     print("\n".join(lines))
     if not args.no_write:
-        update_section("simulation-jobs", lines)
+        update_section("simulation-jobs", "\n".join(lines))
     return 0
 
 
