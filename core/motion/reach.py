@@ -69,27 +69,9 @@ def holds_one_configuration(robot: RobotLayout, path: list[tuple[float, dict[str
 
 
 def _holds_from(model, poses: np.ndarray, raw, start: np.ndarray) -> bool:
-    """True if ``solve(..., keep_config=True)`` follows ``poses[1:]`` from ``start`` (every pose's
-    candidates precomputed in ``raw``, the choice key after key). The configuration kept is checked at
-    the end by one batched ``configs_of`` of the joints chosen; on a configuration's border (where it
-    differs) the path is solved again by ``solve`` itself."""
-    prev, want = start, config_of(model, start)
-    seen = [prev]
-    for i in range(len(poses) - 1):
-        sol = select(model, raw.candidates(model, i, float(prev[0]), float(prev[3]), want), prev, want)
-        if sol is None:
-            break
-        prev = sol.q
-        seen.append(prev)
-    if configs_of(model, np.array(seen)) == [want] * len(seen):
-        return len(seen) == len(poses)
-    prev = start
-    try:
-        for pose in poses[1:]:
-            prev = solve(model, pose, prev, keep_config=True).q
-    except PoseRefused:
-        return False
-    return True
+    """True if ``solve(..., keep_config=True)`` follows ``poses[1:]`` from ``start``
+    (:func:`_kept_from` finds the joints it chooses)."""
+    return _kept_from(model, poses, raw, start) is not None
 
 
 def _kept_from(model, poses: np.ndarray, raw, start: np.ndarray) -> list[np.ndarray] | None:
