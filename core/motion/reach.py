@@ -76,9 +76,9 @@ def _holds_from(model, poses: np.ndarray, raw, start: np.ndarray) -> bool:
 
 def _kept_from(model, poses: np.ndarray, raw, start: np.ndarray) -> list[np.ndarray] | None:
     """The joints ``solve(..., keep_config=True)`` chooses along ``poses[1:]`` from ``start``, key after
-    key (None where it refuses one), with every pose's candidates precomputed in ``raw`` (as
-    :func:`_holds_from`: the configuration kept checked at the end by one batched ``configs_of``, and on
-    a configuration's border the path solved again by ``solve`` itself)."""
+    key (None where it refuses one), with every pose's candidates precomputed in ``raw``: the
+    configuration kept is checked at the end by one batched ``configs_of``, and on a configuration's
+    border (where it differs) the path is solved again by ``solve`` itself."""
     prev, want = start, config_of(model, start)
     qs = [prev]
     for i in range(len(poses) - 1):
