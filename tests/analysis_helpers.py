@@ -45,6 +45,20 @@ def rect_ply(
     }
 
 
+def crown_strip(pid: str, seq: int, x: float, length: float, width: float, offset: float = 0.0) -> dict:
+    """A length (along X) x width (round the arc) rectangle centred on a cylinder's crown, meshed at
+    ~25 mm triangles so that the mesh follows the arc."""
+    return {
+        "id": pid,
+        "sequence": seq,
+        "material": PREPREG,
+        "thickness_mm": 0.25,
+        "outline": [[0, 0], [length, 0], [length, width], [0, width]],
+        "mapping": {"type": "cylinder", "x_mm": x, "arc_mm": -width / 2, "offset_mm": offset},
+        "mesh_vertices": int(length * width / 600),
+    }
+
+
 def write_book(folder: Path, plies: list[dict], cell: dict | None = None, **extra) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     doc = {

@@ -12,26 +12,13 @@ from __future__ import annotations
 import re
 
 import pytest
-from analysis_helpers import PREPREG, write_book
+from analysis_helpers import crown_strip, write_book
 from plyteam.core.analysis.analyze import FeasibilityError, analyze
 from plyteam.core.inputs.cell import load_cell
 from plyteam.core.inputs.plybook import load_plybook
 
 CROWN_Z = 1800.0
 BEND = re.compile(r"must bend to (\d+) mm < 350 mm")
-
-
-def _strip(pid: str, seq: int, x: float, length: float, width: float, offset: float = 0.0) -> dict:
-    """A length (along X) x width (round the arc) rectangle centred on the crown."""
-    return {
-        "id": pid,
-        "sequence": seq,
-        "material": PREPREG,
-        "thickness_mm": 0.25,
-        "outline": [[0, 0], [length, 0], [length, width], [0, width]],
-        "mapping": {"type": "cylinder", "x_mm": x, "arc_mm": -width / 2, "offset_mm": offset},
-        "mesh_vertices": int(length * width / 600),  # ~25 mm triangles: the mesh follows the arc
-    }
 
 
 def _book(tmp_path, radius: float):
@@ -44,9 +31,9 @@ def _book(tmp_path, radius: float):
         }
     }
     plies = [
-        _strip("S", 1, 300, 400, 600),  # long side round the arc: one snake along it
-        _strip("P", 2, 800, 1000, 400, offset=0.25),  # two snakes across: pair or team
-        _strip("T", 3, 500, 3000, 400, offset=0.5),  # beyond a robot's span: team only
+        crown_strip("S", 1, 300, 400, 600),  # long side round the arc: one snake along it
+        crown_strip("P", 2, 800, 1000, 400, offset=0.25),  # two snakes across: pair or team
+        crown_strip("T", 3, 500, 3000, 400, offset=0.5),  # beyond a robot's span: team only
     ]
     path = write_book(tmp_path / f"r{radius:.0f}", plies, tool=tool)
     book = load_plybook(path)

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from analysis_helpers import PREPREG, write_book
+from analysis_helpers import crown_strip, write_book
 from plyteam.core.analysis import feasibility
 from plyteam.core.analysis.analyze import analyze
 from plyteam.core.geometry.measures import SurfaceMap
@@ -14,18 +14,6 @@ from plyteam.core.inputs.cell import load_cell
 from plyteam.core.inputs.plybook import load_plybook
 
 RADIUS = 400.0  # the snakes' minimum bend is 350 mm: every option kind is accepted
-
-
-def _strip(pid: str, seq: int, x: float, length: float, width: float, offset: float) -> dict:
-    return {
-        "id": pid,
-        "sequence": seq,
-        "material": PREPREG,
-        "thickness_mm": 0.25,
-        "outline": [[0, 0], [length, 0], [length, width], [0, width]],
-        "mapping": {"type": "cylinder", "x_mm": x, "arc_mm": -width / 2, "offset_mm": offset},
-        "mesh_vertices": int(length * width / 600),
-    }
 
 
 def test_each_footprint_is_dropped_once(tmp_path, monkeypatch):
@@ -37,7 +25,10 @@ def test_each_footprint_is_dropped_once(tmp_path, monkeypatch):
             "origin_mm": [0, 0, 1400.0],
         }
     }
-    plies = [_strip("S", 1, 300, 400, 600, 0.0), _strip("P", 2, 800, 1000, 400, 0.25)]  # single; pair+team
+    plies = [
+        crown_strip("S", 1, 300, 400, 600, 0.0),
+        crown_strip("P", 2, 800, 1000, 400, 0.25),
+    ]  # single; pair+team
     book = load_plybook(write_book(tmp_path / "b", plies, tool=tool))
     cell = load_cell(book.default_cell)
     queries: list[bytes] = []
