@@ -10,8 +10,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from plyteam.core.geometry.vectors import cross3
 from plyteam.core.motion.kinematics import ArmGeometry, fk, fk_many
-from plyteam.core.motion.layout import cross3, load_layout
+from plyteam.core.motion.layout import load_layout
 from plyteam.core.motion.rig import shares
 from plyteam.core.robot import ptp
 

@@ -4,6 +4,7 @@ the bit; and the motion's cheap ``norm`` / cached slot inverse against numpy's o
 from __future__ import annotations
 
 import numpy as np
+from plyteam.core.geometry import vectors
 from plyteam.core.motion import layout, rig
 from plyteam.core.robot import kinematics as k
 from plyteam.core.robot.catalogue import KR210_R2700_2
@@ -83,7 +84,7 @@ def test_norm_and_eye4_are_numpys_to_the_bit():
     rng = np.random.default_rng(3)
     for _ in range(20000):
         v = rng.normal(size=int(rng.integers(3, 5))) * 10 ** rng.uniform(-4, 4)
-        assert layout.norm(v) == float(np.linalg.norm(v))
+        assert vectors.norm(v) == float(np.linalg.norm(v))
     e = layout.eye4()
     e[0, 1] = 5.0  # a fresh copy each time
     assert np.array_equal(layout.eye4(), np.eye(4))

@@ -20,7 +20,7 @@ import numpy as np
 from ..analysis import arm_model
 from ..base.errors import InputError
 from ..geometry.measures import rotation_2d
-from ..geometry.vectors import cross3, norm  # noqa: F401  (norm: rig and timeline import it from here)
+from ..geometry.vectors import cross3
 from ..model.kinds import ActionKind
 from ..model.plan import Grip, Plan, Pose
 from ..robot.model import ArmModel, Track

@@ -18,9 +18,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..analysis import arm, arm_model
+from ..geometry.vectors import cross3, norm
 from ..robot import ptp
 from .kinematics import ArmGeometry, fk_many, ik_model, ik_run
-from .layout import RobotLayout, cross3, eye4, norm
+from .layout import RobotLayout, eye4
 from .timeline import Waypoint, _blend_many
 
 STACK_M = arm.STACK_MM / 1000  # flange above the contact faces of the grippers (core.analysis.arm)

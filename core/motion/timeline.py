@@ -34,12 +34,13 @@ import numpy as np
 
 from ..analysis import arm_model
 from ..base.errors import InputError
+from ..geometry.vectors import cross3, norm
 from ..model.kinds import ActionKind
 from ..model.plan import Plan, PlanAction
 from ..robot import pathtime, ptp
 from ..robot.kinematics import PoseRefused
 from . import carry, reach
-from .layout import Layout, RobotLayout, contact_frame, cross3, eye4, norm
+from .layout import Layout, RobotLayout, contact_frame, eye4
 
 # the poses the durations of a real arm are timed between (core.analysis.arm_model): one source
 HOVER_M = arm_model.HOVER_MM / 1000  # approach / hover distance above a contact along its normal
