@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import contextvars
 import difflib
+import functools
 import json
 import math
 import os
@@ -386,3 +387,26 @@ def known_keys(d: Mapping[str, Any], known: Collection[str], where: str) -> None
         near = nearest(key, {*known, *NOTE_KEYS}) if isinstance(key, str) else None
         hint = f"did you mean {near!r}?" if near else f"known: {', '.join(sorted(known))}"
         raise InputError(f"{where}: unknown key {_show(key)} ({hint})")
+
+
+@functools.cache
+def _schema_validator(schema_file: Path) -> Any:
+    """The validator of a JSON Schema file, built (and the schema itself checked) once a process: what
+    ``jsonschema.validate`` does again on every call, a second per plan in the verify loop."""
+    import jsonschema
+
+    doc = json.loads(schema_file.read_text(encoding="utf-8"))
+    cls = jsonschema.validators.validator_for(doc)
+    cls.check_schema(doc)
+    return cls(doc)
+
+
+def schema_problem(doc: Any, schema_file: Path) -> str | None:
+    """``doc``'s most relevant violation of the schema in ``schema_file`` (the one ``jsonschema.validate``
+    raises) as ``at <json path>: <message>``, or None when it is valid."""
+    import jsonschema
+
+    exc = jsonschema.exceptions.best_match(_schema_validator(schema_file).iter_errors(doc))
+    if exc is None:
+        return None
+    return f"at {'/'.join(str(p) for p in exc.absolute_path) or '(top level)'}: {exc.message}"

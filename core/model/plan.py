@@ -46,18 +46,6 @@ def schema() -> dict[str, Any]:
     return json.loads(SCHEMA_FILE.read_text(encoding="utf-8"))
 
 
-@cache
-def _validator():
-    """The plan schema's validator, built (and the schema checked) once: what ``jsonschema.validate``
-    does on every call, which cost a second per plan in the verify loop."""
-    import jsonschema
-
-    doc = schema()
-    cls = jsonschema.validators.validator_for(doc)
-    cls.check_schema(doc)
-    return cls(doc)
-
-
 def _vec(v: Iterable[float]) -> tuple[float, ...]:
     return tuple(v)
 
@@ -619,18 +607,15 @@ def build_plan(
 
 def validate(doc: dict[str, Any], source: str = "plan") -> None:
     """Raise :class:`InputError` naming ``source`` if ``doc`` is not a valid plan (version 1 or 2)."""
-    import jsonschema
-
     if not isinstance(doc, dict):
         raise InputError(f"{source}: not a JSON object")
     if doc.get("schema") not in READABLE:
         raise InputError(
             f"{source}: schema is {doc.get('schema')!r}, expected {' or '.join(repr(v) for v in READABLE)}"
         )
-    exc = jsonschema.exceptions.best_match(_validator().iter_errors(doc))  # as jsonschema.validate
-    if exc is not None:
-        where = "/".join(str(p) for p in exc.absolute_path) or "(top level)"
-        raise InputError(f"{source}: invalid plan at {where}: {exc.message}")
+    problem = validation.schema_problem(doc, SCHEMA_FILE)
+    if problem is not None:
+        raise InputError(f"{source}: invalid plan {problem}")
 
 
 def write_plan(path: str | os.PathLike[str], doc: Plan | dict[str, Any]) -> None:

@@ -19,7 +19,7 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
-from ..base import atomic
+from ..base import atomic, validation
 from ..base.errors import InputError
 from ..inputs.cell import Acceptance
 from .kinds import Verdict
@@ -461,17 +461,13 @@ def _trip_json(t: Trip) -> dict[str, Any]:
 
 def validate(doc: Any, source: str = "report") -> None:
     """Raise :class:`InputError` naming ``source`` if ``doc`` is not a valid simulation or motion report."""
-    import jsonschema
-
     if not isinstance(doc, dict):
         raise InputError(f"{source}: not a JSON object")
     if doc.get("schema") not in (SIMULATION, MOTION):
         raise InputError(f"{source}: schema is {doc.get('schema')!r}, expected {SIMULATION!r} or {MOTION!r}")
-    try:
-        jsonschema.validate(doc, schema())
-    except jsonschema.ValidationError as exc:
-        where = "/".join(str(p) for p in exc.absolute_path) or "(top level)"
-        raise InputError(f"{source}: invalid report at {where}: {exc.message}") from None
+    problem = validation.schema_problem(doc, SCHEMA_FILE)
+    if problem is not None:
+        raise InputError(f"{source}: invalid report {problem}")
 
 
 def _collision(d: dict[str, Any]) -> Collision:
