@@ -234,3 +234,14 @@ def test_the_plans_recorded_motion_check_is_the_continuous_checks():
     for c in report["self_contacts"]:
         assert f"{c['robot']} " in motion["reason"] and "self contact" in motion["reason"]
         assert f"{c['time_s'][0]:.2f}-{c['time_s'][1]:.2f} s" in motion["reason"]
+
+
+def test_a_robot_without_a_model_is_refused_before_any_motion_is_computed(tmp_path):
+    doc = _cell_doc()
+    del doc["robots"][0]["model"]  # R1 is then the arm sized from its reach: no real arm to program
+    doc["robots"][0]["reach_mm"] = 2700.0
+    cell = tmp_path / "nomodel.json"
+    cell.write_text(json.dumps(doc))
+    err = _refused(tmp_path, str(PLAN), "--cell", str(cell))
+    assert "robot R1 names no model in the cell" in err and '"model": "KR 210 R2700-2"' in err, err
+    assert "re-plan" in err, err

@@ -4,6 +4,7 @@ read back and replayed before the command succeeds (docs/execution.md)."""
 from __future__ import annotations
 
 import dataclasses
+import json
 import shutil
 import tempfile
 from pathlib import Path
@@ -15,18 +16,30 @@ from ..base.errors import InputError
 from ..inputs.cell import load_cell
 from ..model.kinds import MotionOutcome
 from ..model.plan import Plan, read_plan
+from ..robot.catalogue import MODELS
 from . import krl, outputs, parse, program, replay
 
 
 def check_cell(plan: Plan, cell, where: str) -> None:
-    """The plan must be of this cell: every robot, and every gripper on the robot the plan gives it."""
+    """The plan must be of this cell: every robot, and every gripper on the robot the plan gives it; and
+    every robot must name its real arm and I/O map, checked before any motion is computed."""
     for rid in plan.robots:
         try:
-            cell.robot(rid)
+            robot = cell.robot(rid)
         except KeyError:
             raise InputError(
                 f"{where}: robot {rid} of the plan is not in the cell {cell.path} (a plan from another cell?)"
             ) from None
+        if robot.model is None:
+            names = [json.dumps(k) for k in MODELS]
+            raise InputError(
+                f"{where}: robot {rid} names no model in the cell {cell.path}: a robot program needs the real "
+                f'arm; add "model": {" or ".join(names)} (or a URDF, docs/robots.md) to its entry, and re-plan'
+            )
+        if robot.io is None:
+            raise InputError(
+                f"{where}: robot {rid} has no io map in the cell {cell.path} (docs/cell.md, I/O map)"
+            )
     for a in plan.actions:
         for g in a.grippers:
             try:
