@@ -47,18 +47,21 @@ class Job:
     def tail(self) -> int:
         return max(self.returns)
 
-    def phase(self, phase: Phase, k: int, robot: str, pick_start: int, place_start: int) -> tuple[int, int]:
-        """Segment ``k`` of a phase in ticks for the given pick and place starts. The segments of a robot
-        never overlap; a real pose lies in the envelope of the segment holding its time or is at most one
-        10 ms rounding away from it (core.checks.workspace.MOTION_MARGIN_MM)."""
+    def phase(
+        self, phase: Phase, k: int, robot: str, pick_start: int, place_start: int, wait: int = 0
+    ) -> tuple[int, int]:
+        """Segment ``k`` of a phase in ticks for the given pick and place starts and the ``wait`` of
+        ``robot`` at the tool before its return (the drape lasts until the return starts). The segments
+        of a robot never overlap; a real pose lies in the envelope of the segment holding its time or is
+        at most one 10 ms rounding away from it (core.checks.workspace.MOTION_MARGIN_MM)."""
         if phase is Phase.HOLD:
             return pick_start, place_start
         n = segments(phase)
         if phase is Phase.TRANSPORT:
             return place_start + self.transport * k // n, place_start + self.transport * (k + 1) // n
         if phase is Phase.DRAPE:
-            return place_start + self.transport, place_start + self.place
-        end = place_start + self.place
+            return place_start + self.transport, place_start + self.place + wait
+        end = place_start + self.place + wait
         ret = self.returns[self.robots.index(robot)]
         return end + ret * k // n, end + ret * (k + 1) // n
 
@@ -310,19 +313,28 @@ class Timing:
     returns: bool = True
     #: real duration of the place from ``after``'s drop (seconds)
     place_s: float | None = None
+    #: per robot of the job (its order): ticks it waits at the tool after the place before its return,
+    #: so that the other robot can pass first (the workspace rule's drape lasts until the return starts);
+    #: empty: no robot waits
+    wait: tuple[int, ...] = ()
 
     @property
     def place_end(self) -> int:
         return self.place_start + (self.job.place if self.place is None else self.place)
 
+    def wait_of(self, robot: str) -> int:
+        return self.wait[self.job.robots.index(robot)] if self.wait else 0
+
     def release(self, robot: str) -> int:
         if not self.returns:
             return self.place_end
-        return self.place_end + self.job.returns[self.job.robots.index(robot)]
+        return self.place_end + self.wait_of(robot) + self.job.returns[self.job.robots.index(robot)]
 
     @property
     def end(self) -> int:
-        return self.place_end + (self.job.tail if self.returns else 0)
+        if not self.returns:
+            return self.place_end
+        return max(self.release(r) for r in self.job.robots)
 
 
 Timings = dict[str, Timing]
@@ -343,5 +355,16 @@ def to_schedule(instance: Instance, timing: Timings, approach: str) -> Schedule:
         if t.after is not None and t.place_s is not None:
             place = replace(place, end_s=place.start_s + t.place_s, from_ply=t.after)
             returns = [replace(r, start_s=place.end_s, end_s=place.end_s + r.duration_s) for r in returns]
+        if t.wait:  # a robot that waits at the tool returns at its slot (after the real place's end)
+            returns = [
+                _returning_at(r, (t.place_end + t.wait_of(r.robots[0])) / TICKS_PER_S) for r in returns
+            ]
         actions += [pick, place, *(returns if t.returns else [])]
     return Schedule(approach, tuple(actions)).sorted()
+
+
+def _returning_at(ret: Action, start_s: float) -> Action:
+    """The return moved to ``start_s`` when that is later (a robot that waited at the tool)."""
+    if start_s <= ret.start_s:
+        return ret
+    return replace(ret, start_s=start_s, end_s=start_s + ret.duration_s)

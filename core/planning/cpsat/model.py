@@ -8,6 +8,8 @@ drop) to the end of that robot's return:
 * a robot does one job at a time (NoOverlap of its jobs); a team option occupies both robots;
 * ``place_start(after) >= place_end(before)`` for every dependency pair;
 * spatial rules of :mod:`core.checks.conflicts` (region pairs' places never overlap; carriages never cross);
+* under the workspace rule's phase pairs a robot may wait at the tool after the place (its drape
+  lasts until its return starts), as the rule and the checks allow: one return start per ply and robot;
 * two plies per trip (core.analysis.trips): per candidate pair and order one Boolean; when it holds, both
 picks
   come before both places, the second place starts at the end of the first and lasts the drop-to-drop
@@ -42,6 +44,10 @@ class Vars:
     trip: dict = field(default_factory=dict)  # (pair index, a first?) -> (BoolVar, start var, size var)
     first: dict = field(default_factory=dict)  # ply -> BoolVar: placed first in a trip (no own return)
     hold_size: dict = field(default_factory=dict)  # phase key -> size var of a hold interval
+    #: (ply, robot) -> its return start (only where robots may wait at the tool, :func:`waits`)
+    return_start: dict = field(default_factory=dict)
+    #: phase key -> size var of a drape (or axis motion: (ply, option, robot)) that includes the wait
+    wait_size: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -58,6 +64,14 @@ def _chosen(lits: list, jobs: tuple, attr: str):
     if len(jobs) == 1:
         return getattr(jobs[0], attr)
     return sum(lit * getattr(j, attr) for lit, j in zip(lits, jobs, strict=True))
+
+
+def waits(data: ModelData) -> bool:
+    """Whether a robot may wait at the tool before its return: where phase pairs keep the robots apart
+    (the workspace rule, pairs the motion check learnt), letting the other robot pass first can be
+    shorter than delaying the place, and the rule and the checks accept it (the drape phase lasts until
+    the return starts). Not with two-ply trips (the workspace phases do not model them)."""
+    return bool(data.phase_groups) and not data.trips
 
 
 def build(data: ModelData, horizon: int, lower: int) -> Built:
@@ -150,7 +164,21 @@ class _Builder:
         self.places[ply] = m.new_interval_var(ls, place_size, le, f"placeiv_{ply}")
         m.add(ls >= pe)
         v.derived[ply] = (pe, le, pick_size, place_size)
-        v.ends.append(le + tail_d)
+        dwell = waits(self.data)
+        if dwell:  # each robot's return starts at the place's end or later; the ply ends at the last
+            robots = sorted({r for j in jobs for r in j.robots}, key=self.data.instance.robots.index)
+            for r in robots:
+                rs = m.new_int_var(0, horizon, f"rs_{ply}_{r}")
+                m.add(rs >= le)
+                v.return_start[ply, r] = rs
+            end = m.new_int_var(0, horizon, f"end_{ply}")
+            m.add(end >= le)
+            for lit, job in zip(lits, jobs, strict=True):
+                for r, ret in zip(job.robots, job.returns, strict=True):
+                    m.add(end >= v.return_start[ply, r] + ret).only_enforce_if(lit)
+            v.ends.append(end)
+        else:
+            v.ends.append(le + tail_d)
         for lit, job in zip(lits, jobs, strict=True):
             trips = self.in_trip.get((ply, job.option), [])
             if trips:  # the job of a ply carried with another is the pair's trip interval instead
@@ -164,10 +192,12 @@ class _Builder:
                     min(job.pick + job.place + ret, horizon), horizon, f"jobd_{ply}_{job.option}_{r}"
                 )
                 v.job_size[ply, job.option, r] = size
-                iv = m.new_optional_interval_var(ps, size, le + ret, solo, f"job_{ply}_{job.option}_{r}")
+                back = v.return_start[ply, r] if dwell else le
+                iv = m.new_optional_interval_var(ps, size, back + ret, solo, f"job_{ply}_{job.option}_{r}")
                 self.jobs_of_robot[r].append(iv)
                 self.all_jobs.append(iv)
-        m.add(le + tail_d <= horizon).only_enforce_if(first.Not())
+        if not dwell:
+            m.add(le + tail_d <= horizon).only_enforce_if(first.Not())
 
     def trip_intervals(self) -> None:
         """A trip holds both picks before both places, the second place from the end of the first, and
@@ -220,12 +250,24 @@ class _Builder:
             m.add_no_overlap([self._phase_iv(phase_ivs, k) for k in group])
 
     def _motion_iv(self, motion: dict, ply: str, option: int, robot: str):
-        """A robot's carriage motion of one option: from its place start to the end of its return."""
+        """A robot's carriage motion of one option: from its place start to the end of its return (the
+        carriage stands at the drop while the robot waits there: inside its axis span too)."""
         key = (ply, option, robot)
         if key not in motion:
             v = self.v
             job = next(j for j in self.data.jobs[ply] if j.option == option)
             ret = job.returns[job.robots.index(robot)]
+            if (ply, robot) in v.return_start:
+                size = self.m.new_int_var(job.place + ret, self.horizon, f"moved_{ply}_{option}_{robot}")
+                v.wait_size[key] = size
+                motion[key] = self.m.new_optional_interval_var(
+                    v.place_start[ply],
+                    size,
+                    v.return_start[ply, robot] + ret,
+                    v.use[ply, option],
+                    f"move_{ply}_{option}_{robot}",
+                )
+                return motion[key]
             motion[key] = self.m.new_optional_interval_var(
                 v.place_start[ply],
                 job.place + ret,
@@ -243,10 +285,18 @@ class _Builder:
             job = next(j for j in self.data.jobs[ply] if j.option == option)
             lit, ps, ls = v.use[ply, option], v.pick_start[ply], v.place_start[ply]
             name = f"{phase}_{ply}_{option}_{robot}"
+            rs = v.return_start.get((ply, robot))
             if phase is Phase.HOLD:
                 size = m.new_int_var(job.pick, self.horizon, f"size_{name}")
                 v.hold_size[key] = size
                 phase_ivs[key] = m.new_optional_interval_var(ps, size, ls, lit, name)
+            elif rs is not None and phase is Phase.DRAPE:  # until the return starts: waiting included
+                size = m.new_int_var(job.place - job.transport, self.horizon, f"size_{name}")
+                v.wait_size[key] = size
+                phase_ivs[key] = m.new_optional_interval_var(ls + job.transport, size, rs, lit, name)
+            elif rs is not None and phase is Phase.RETURN:
+                a, b = job.phase(phase, k, robot, 0, -job.place)  # offsets from the return start
+                phase_ivs[key] = m.new_optional_fixed_size_interval_var(rs + a, b - a, lit, name)
             else:
                 a, b = job.phase(phase, k, robot, 0, 0)
                 phase_ivs[key] = m.new_optional_fixed_size_interval_var(ls + a, b - a, lit, name)
@@ -307,7 +357,7 @@ def hint(built: Built, data: ModelData, timing: Timings) -> None:
                 m.add_hint(v.solo[ply, job.option], int(job.option == t.job.option and not in_trip))
             for r, ret in zip(job.robots, job.returns, strict=True):
                 mine = job.option == t.job.option and not in_trip
-                size = t.place_end + ret - t.pick_start if mine else job.pick + job.place + ret
+                size = t.release(r) - t.pick_start if mine else job.pick + job.place + ret
                 m.add_hint(v.job_size[ply, job.option, r], size)
     for (k, a_first), (lit, start, size) in v.trip.items():
         tp = data.trips[k]
@@ -327,4 +377,21 @@ def hint(built: Built, data: ModelData, timing: Timings) -> None:
             if t.job.option == option
             else next(j.pick for j in data.jobs[ply] if j.option == option),
         )
+    back = {}  # (ply, robot) -> its return start in the hint
+    for (ply, r), rs in v.return_start.items():
+        t = timing[ply]
+        back[ply, r] = t.place_end + (t.wait_of(r) if r in t.job.robots else 0)
+        m.add_hint(rs, back[ply, r])
+    if v.return_start:
+        for ply, end in zip(data.instance.plies, v.ends, strict=True):
+            m.add_hint(end, timing[ply].end)
+    for key, size in v.wait_size.items():
+        ply, option, robot = key[:3]
+        job = next(j for j in data.jobs[ply] if j.option == option)
+        ls = timing[ply].place_start
+        if len(key) == 3:  # an axis motion: place start to the end of the return
+            want, least = back[ply, robot] + job.returns[job.robots.index(robot)] - ls, job.place
+        else:  # a drape: the end of the transport to the return start
+            want, least = back[ply, robot] - ls - job.transport, job.place - job.transport
+        m.add_hint(size, max(least, want))
     m.add_hint(v.makespan, makespan(timing))

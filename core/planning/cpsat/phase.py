@@ -102,6 +102,10 @@ def run(
                 else next(j for j in jobs if solver.boolean_value(v.use[ply, j.option]))
             )
             timing[ply] = Timing(job, solver.value(v.pick_start[ply]), solver.value(v.place_start[ply]))
+            if v.return_start:  # the waits at the tool before each robot's return
+                le = timing[ply].place_end
+                wait = tuple(solver.value(v.return_start[ply, r]) - le for r in job.robots)
+                timing[ply] = replace(timing[ply], wait=wait if any(wait) else ())
         for (k, a_first), (lit, _start, _size) in v.trip.items():
             if not solver.boolean_value(lit):
                 continue

@@ -17,6 +17,7 @@ from ...model.kinds import ActionKind
 from ...model.schedule import Schedule
 from ..bounds import TripCover, balanced_assignment, tails
 from .jobs import TICKS_PER_S, Job, ModelData, Timing, Timings, makespan
+from .model import waits
 
 
 def _push(start: int, length: int, busy: Iterable[tuple[int, int]]) -> int:
@@ -60,11 +61,20 @@ def _phase_index(data: ModelData) -> dict[PhaseKey, list[PhaseKey]]:
 
 
 def _times(
-    data: ModelData, done: Timings, job: Job, pick: int, ready: int, index: dict[PhaseKey, list[PhaseKey]]
-) -> tuple[int, int]:
+    data: ModelData,
+    done: Timings,
+    job: Job,
+    pick: int,
+    ready: int,
+    index: dict[PhaseKey, list[PhaseKey]],
+    wait: bool = False,
+) -> tuple[int, int, tuple[int, ...]]:
     """Earliest (pick start, place start) from ``pick`` and ``ready`` that respects every spatial pair
-    with the plies scheduled so far: a conflicting hold delays the pick, any other phase the place."""
+    with the plies scheduled so far, and each robot's wait at the tool: a conflicting hold delays the
+    pick, a conflicting return the return (``wait``: the robot waits at the tool) or else the place, any
+    other phase the place."""
     place = _place_time(data, done, job, ready)
+    waits = dict.fromkeys(job.robots, 0)
     keys = [(job.ply, job.option, r, ph, k) for r in job.robots for ph in Phase for k in range(segments(ph))]
     while True:
         moved = False
@@ -73,19 +83,22 @@ def _times(
                 other = done.get(q)
                 if other is None or other.job.option != oq:
                     continue
-                x, y = other.job.phase(pq, kq, rq, other.pick_start, other.place_start)
-                a, b = job.phase(key[3], key[4], key[2], pick, place)
+                x, y = other.job.phase(pq, kq, rq, other.pick_start, other.place_start, other.wait_of(rq))
+                a, b = job.phase(key[3], key[4], key[2], pick, place, waits[key[2]])
                 if a < y and x < b:
                     if key[3] is Phase.HOLD:
                         pick = y
                         place = max(place, pick + job.pick)
+                    elif key[3] is Phase.RETURN and wait:
+                        waits[key[2]] += y - a
                     else:
                         place += y - a
                     moved = True
         if not moved:
             new = _place_time(data, done, job, place)
             if new == place:
-                return pick, place
+                w = tuple(waits[r] for r in job.robots)
+                return pick, place, w if any(w) else ()
             place = new
 
 
@@ -181,6 +194,9 @@ def list_schedule(
     done: Timings = {}
     waiting = {p: set(data.preds[p]) for p in inst.plies}
     index = _phase_index(data)
+    # where the model lets a robot wait at the tool, a return may wait for the other robot to pass
+    # instead of the place (the axis model's spans would have to grow with the wait: not there)
+    may_wait = (False, True) if waits(data) and not data.axis_pairs else (False,)
 
     def allowed(ply: str) -> list[Job]:
         jobs = data.jobs[ply]
@@ -207,9 +223,11 @@ def list_schedule(
         for job in allowed(ply):
             pick = max(table, *(free[r] for r in job.robots))
             ready = max([pick + job.pick] + [done[b].place_end for b in data.preds[ply]])
-            t = Timing(job, *_times(data, done, job, pick, ready, index))
-            if best is None or (t.end, t.place_end) < (best.end, best.place_end):
-                best = t
+            for wait in may_wait:
+                p, ls, w = _times(data, done, job, pick, ready, index, wait)
+                t = Timing(job, p, ls, wait=w)
+                if best is None or (t.end, t.place_end) < (best.end, best.place_end):
+                    best = t
         assert best is not None
         pair = None
         if planned and ply in planned and data.trips:
