@@ -52,6 +52,23 @@ def motion_warning(plan: Plan, where: str, force: bool) -> str | None:
     return f"NOT FOR A REAL CELL: {why}; exported with --force"
 
 
+def continuous_warning(layout, where: str, force: bool) -> str | None:
+    """The plan's motion, as the simulation keys it, through the continuous check (``core.checks.
+    clearance.verdicts``): a collision, a self contact, a joint range or speed of the rig's keys beyond the
+    arm model, or a clearance below the cell's safety distance refuses the export in one line naming the
+    first finding (``--force``: the warning instead). The plan's ``checks.motion`` counts collisions
+    only, so a plan recorded clean may still fail here."""
+    from ..checks.clearance import verdicts
+
+    found = verdicts.plan_motion(layout)
+    if found.ok:
+        return None
+    why = f"the plan's motion fails the continuous check ({len(found.flags)} findings): {found.flags[0]}"
+    if not force:
+        raise InputError(f"{where}: {why}; re-plan it, or export with --force")
+    return f"NOT FOR A REAL CELL: {why}; exported with --force"
+
+
 def copy_folder(src: Path, dst: Path) -> None:
     """Every file of ``src`` into ``dst`` through the output transaction."""
     for f in sorted(src.rglob("*")):
@@ -93,6 +110,9 @@ def export(
     check_cell(plan, cell, where)
     warning = motion_warning(plan, where, force)
     layout = load_layout(plan_path, cloth=False, cell_path=cell_path, plan=plan)
+    found = continuous_warning(layout, where, force)
+    if found:
+        warning = f"{warning}; {found}" if warning else found
     key_s = program.KEY_S
     wps = robot_waypoints(layout, SimOptions().settle_s, key_s)
     trajs = {r.id: Trajectory.of(r, wps[r.id], 1.0 / key_s, 1.0) for r in layout.robots}

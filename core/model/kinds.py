@@ -44,3 +44,11 @@ class MotionOutcome(StrEnum):
     CLEAN = "clean"
     ITERATION_CAP = "iteration-cap"
     UNRESOLVED = "unresolved"
+
+
+class LimitKind(StrEnum):
+    """What a joint-limit verdict of the keyed motion is about: a key outside the joint's range, or a
+    segment faster than the joint's top speed (``limits[].kind`` of the clearance check)."""
+
+    RANGE = "range"
+    SPEED = "speed"

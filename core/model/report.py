@@ -14,7 +14,7 @@ from __future__ import annotations
 import json
 import math
 import os
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -22,7 +22,7 @@ from typing import Any
 from ..base import atomic, validation
 from ..base.errors import InputError
 from ..inputs.cell import Acceptance
-from .kinds import Verdict
+from .kinds import LimitKind, Verdict
 
 SIMULATION = "plyteam.simulation/1"
 MOTION = "plyteam.motion/1"
@@ -119,11 +119,176 @@ class Collision:
 
 @dataclass(frozen=True)
 class SelfContact:
-    """A robot's forearm, wrist or gripper bar in its own turret, base or carriage (not yet in the verdict)."""
+    """A robot's forearm, wrist or gripper bar in its own turret, base or carriage: fails the verdict."""
 
     robot: str
     time_s: tuple[float, float]
     parts_seen: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class PairClearance:
+    """The least distance between a pair over the whole motion (``core.checks.clearance``): a real
+    instant and its parts, and the certified lower bound that brackets the true minimum."""
+
+    between: tuple[str, str]
+    min_mm: float
+    lower_bound_mm: float
+    time_s: float
+    parts: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class SafetyRange:
+    """The two robots closer than the cell's safety distance where the workspace model applies it."""
+
+    between: tuple[str, str]
+    time_s: tuple[float, float]
+    parts_seen: tuple[str, ...]
+    min_mm: float
+    safety_mm: float
+
+
+@dataclass(frozen=True)
+class LimitViolation:
+    """A key of the rig's motion outside a joint's range, or a segment faster than its top speed: the
+    first one per robot, joint and kind (``time_s``: the key, or the segment's start)."""
+
+    robot: str
+    joint: str
+    kind: LimitKind
+    time_s: float
+    value: float
+    limit: float
+    unit: str
+
+
+@dataclass(frozen=True)
+class ContinuousCheck:
+    """The continuous clearance check of the robots' motion (``core.checks.clearance``, docs/safety.md)
+    and the joint-limit verdicts of the rig's keys; every finding fails the report's verdict.
+
+    ``models``: each robot's arm model (None: the cell names none, so A1..A6 ranges and speeds were not
+    checked, only E1's range: the verdict rests on what was checked, no limit is invented)."""
+
+    method: str
+    safety_distance_mm: float
+    models: dict[str, str | None]
+    clearance: tuple[PairClearance, ...]
+    collisions: tuple[Collision, ...]
+    self_contacts: tuple[SelfContact, ...]
+    limits: tuple[LimitViolation, ...]
+    safety: tuple[SafetyRange, ...]
+    evaluations: int
+
+    @property
+    def ok(self) -> bool:
+        return not self.flags
+
+    @property
+    def unchecked(self) -> tuple[str, ...]:
+        """What was not checked, one line a robot without an arm model."""
+        return tuple(
+            f"{rid}: no arm model in the cell, joints A1..A6 not checked for range or speed (E1's range is)"
+            for rid, m in sorted(self.models.items())
+            if m is None
+        )
+
+    @property
+    def flags(self) -> tuple[str, ...]:
+        """One line a finding, naming the robot(s), joint or parts, and the time."""
+        out = [
+            f"collision {' / '.join(c.between)} at {c.time_s[0]:.2f}-{c.time_s[1]:.2f} s (continuous check: "
+            f"{', '.join(c.parts_seen[:3])})"
+            for c in self.collisions
+        ]
+        out += [
+            f"self contact {c.robot} at {c.time_s[0]:.2f}-{c.time_s[1]:.2f} s (continuous check: "
+            f"{', '.join(c.parts_seen[:3])})"
+            for c in self.self_contacts
+        ]
+        for v in self.limits:
+            what = "beyond its range" if v.kind is LimitKind.RANGE else "faster than its top speed"
+            out.append(
+                f"joint {v.kind} {v.robot} {v.joint} at {v.time_s:.2f} s: {v.value:g} {v.unit}, {what} "
+                f"{v.limit:g} {v.unit}"
+            )
+        out += [
+            f"clearance {' / '.join(s.between)} {s.min_mm:g} mm below the safety distance {s.safety_mm:g} mm "
+            f"at {s.time_s[0]:.2f}-{s.time_s[1]:.2f} s ({', '.join(s.parts_seen[:3])})"
+            for s in self.safety
+        ]
+        return tuple(out)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "method": self.method,
+            "safety_distance_mm": self.safety_distance_mm,
+            "models": dict(self.models),
+            "unchecked": list(self.unchecked),
+            "clearance": [
+                {**_plain(c), "between": list(c.between), "parts": list(c.parts)} for c in self.clearance
+            ],
+            "collisions": [_collision_json(c) for c in self.collisions],
+            "self_contacts": [_self_contact_json(c) for c in self.self_contacts],
+            "limits": [_plain(v) for v in self.limits],
+            "safety": [
+                {
+                    **_plain(r),
+                    "between": list(r.between),
+                    "time_s": list(r.time_s),
+                    "parts_seen": list(r.parts_seen),
+                }
+                for r in self.safety
+            ],
+            "evaluations": self.evaluations,
+            "ok": self.ok,
+        }
+
+    @classmethod
+    def from_json(cls, d: dict[str, Any]) -> ContinuousCheck:
+        """The typed block of a clearance report (``core.checks.clearance.check``'s keys) or of a
+        report's ``continuous``; extra keys (a carried ply's, the check's timings) are not read."""
+        return cls(
+            method=d["method"],
+            safety_distance_mm=float(d["safety_distance_mm"]),
+            models=dict(d["models"]),
+            clearance=tuple(
+                PairClearance(
+                    tuple(c["between"]),  # type: ignore[arg-type]
+                    c["min_mm"],
+                    c["lower_bound_mm"],
+                    c["time_s"],
+                    tuple(c["parts"]),
+                )
+                for c in d["clearance"]
+            ),
+            collisions=tuple(_collision(c) for c in d["collisions"]),
+            self_contacts=tuple(_self_contact(c) for c in d["self_contacts"]),
+            limits=tuple(
+                LimitViolation(
+                    v["robot"],
+                    v["joint"],
+                    LimitKind(v["kind"]),
+                    v["time_s"],
+                    v["value"],
+                    v["limit"],
+                    v["unit"],
+                )
+                for v in d["limits"]
+            ),
+            safety=tuple(
+                SafetyRange(
+                    tuple(r["between"]),  # type: ignore[arg-type]
+                    tuple(r["time_s"]),  # type: ignore[arg-type]
+                    tuple(r["parts_seen"]),
+                    r["min_mm"],
+                    r["safety_mm"],
+                )
+                for r in d["safety"]
+            ),
+            evaluations=int(d["evaluations"]),
+        )
 
 
 @dataclass(frozen=True)
@@ -278,6 +443,8 @@ class SimulationReport:
     jobs: JobsRun | None = None
     #: the robots moved as replayed programs (``--program``)
     replay: Replay | None = None
+    #: the continuous clearance check and joint limits of the motion (its findings are in ``flagged``)
+    continuous: ContinuousCheck | None = None
 
     @property
     def ok(self) -> bool:
@@ -334,6 +501,8 @@ class SimulationReport:
             doc["jobs"] = _jobs_json(self.jobs)
         if self.replay is not None:
             doc["replay"] = self.replay.to_json()
+        if self.continuous is not None:
+            doc["continuous"] = self.continuous.to_json()
         return finite(doc)
 
 
@@ -350,10 +519,27 @@ class MotionReport:
     collisions: tuple[Collision, ...]
     self_contacts: tuple[SelfContact, ...]
     timings_s: Timings = field(default_factory=dict)
+    #: the continuous clearance check and joint limits of the same motion (None: not run)
+    continuous: ContinuousCheck | None = None
+
+    @property
+    def flagged(self) -> tuple[str, ...]:
+        """Why the motion should not be trusted: the sampled collisions and self contacts, and every
+        finding of the continuous check."""
+        out = [
+            f"collision {' / '.join(c.between)} at {c.time_s[0]:.2f}-{c.time_s[1]:.2f} s "
+            f"({', '.join(c.parts_seen[:3])})"
+            for c in self.collisions
+        ]
+        out += [
+            f"self contact {c.robot} at {c.time_s[0]:.2f}-{c.time_s[1]:.2f} s ({', '.join(c.parts_seen[:3])})"
+            for c in self.self_contacts
+        ]
+        return tuple(out) + (self.continuous.flags if self.continuous is not None else ())
 
     @property
     def ok(self) -> bool:
-        return not self.collisions
+        return not self.flagged
 
     def to_json(self) -> dict[str, Any]:
         return finite(
@@ -367,6 +553,8 @@ class MotionReport:
                 "samples": self.samples,
                 "collisions": [_collision_json(c) for c in self.collisions],
                 "self_contacts": [_self_contact_json(c) for c in self.self_contacts],
+                **({} if self.continuous is None else {"continuous": self.continuous.to_json()}),
+                "flagged": list(self.flagged),
                 "ok": self.ok,
                 "timings_s": dict(self.timings_s),
             }
@@ -374,6 +562,12 @@ class MotionReport:
 
 
 Report = SimulationReport | MotionReport
+
+
+def with_continuous(report: SimulationReport, check: ContinuousCheck) -> SimulationReport:
+    """``report`` with the continuous check of its motion: the block, and each finding flagged (so the
+    verdict fails on a collision, a self contact, a joint limit or a clearance below the safety distance)."""
+    return replace(report, continuous=check, flagged=report.flagged + check.flags)
 
 
 def _plain(obj: Any) -> dict[str, Any]:
@@ -520,6 +714,7 @@ def from_json(doc: Any, source: str = "report") -> Report:
             tuple(_collision(c) for c in doc["collisions"]),
             tuple(crash),
             dict(doc.get("timings_s", {})),
+            _continuous(doc),
         )
     return SimulationReport(
         plan=doc["plan"],
@@ -544,7 +739,12 @@ def from_json(doc: Any, source: str = "report") -> Report:
         ),
         jobs=None if "jobs" not in doc else _jobs(doc["jobs"]),
         replay=None if "replay" not in doc else Replay.from_json(doc["replay"]),
+        continuous=_continuous(doc),
     )
+
+
+def _continuous(doc: dict[str, Any]) -> ContinuousCheck | None:
+    return None if "continuous" not in doc else ContinuousCheck.from_json(doc["continuous"])
 
 
 def simulation_from_json(doc: Any, source: str = "report") -> SimulationReport:

@@ -13,7 +13,7 @@ import sys
 from ...core.base.errors import PlyteamError
 from ...core.cli.commands.simulate import add_sim_options
 from ...core.model import sim_options
-from ...core.model.report import SelfContact, SimulationReport, write_report
+from ...core.model.report import ContinuousCheck, SelfContact, SimulationReport, write_report
 from ...core.model.sim_options import SimOptions
 
 
@@ -88,12 +88,28 @@ def ply_table(doc: SimulationReport) -> list[str]:
 
 
 def self_contact_line(c: SelfContact) -> str:
-    """One console line for a self contact (reported, not yet in the verdict: docs/simulation.md)."""
+    """One console line for a self contact (it fails the verdict: docs/simulation.md)."""
     t0, t1 = c.time_s
-    return (
-        f"warning: {c.robot} reaches into its own turret/base at {t0}-{t1} s "
-        f"({', '.join(c.parts_seen[:3])}): not in the verdict yet"
-    )
+    return f"self contact: {c.robot} reaches into its own turret/base at {t0}-{t1} s ({', '.join(c.parts_seen[:3])})"
+
+
+def continuous_lines(c: ContinuousCheck | None) -> list[str]:
+    """The continuous check as console lines: the least clearance per pair and where, the safety
+    distance, what was not checked; its findings are among the FLAGGED lines."""
+    if c is None:
+        return []
+    lines = [
+        f"continuous check ({c.evaluations} evaluations, safety distance {c.safety_distance_mm:g} mm): "
+        f"{len(c.collisions)} collisions, {len(c.self_contacts)} self contacts, {len(c.limits)} joint-limit "
+        f"violations, {len(c.safety)} ranges below the safety distance"
+    ]
+    for p in c.clearance:
+        lines.append(
+            f"clearance {' - '.join(p.between)}: min {p.min_mm:.1f} mm (at least {p.lower_bound_mm:.1f}) at "
+            f"{p.time_s:.2f} s ({', '.join(p.parts[:2])})"
+        )
+    lines += [f"not checked: {u}" for u in c.unchecked]
+    return lines
 
 
 def uncalibrated_line(doc: SimulationReport) -> list[str]:
@@ -142,6 +158,7 @@ def summary_lines(doc: SimulationReport) -> list[str]:
             f"{t.riding_to_tool_mm} mm from the tool at its nearest"
         )
     lines += [self_contact_line(c) for c in doc.self_contacts]
+    lines += continuous_lines(doc.continuous)
     lines += [f"FLAGGED: {f}" for f in doc.flagged]
     if not doc.flagged:
         lines.append("checks: ok")
@@ -298,6 +315,8 @@ def run_motion(args: argparse.Namespace) -> int:
         print(f"collision {' / '.join(c.between)} {a}-{b} s: {', '.join(c.parts_seen[:4])}")
     for c in doc.self_contacts:
         print(self_contact_line(c))
+    for line in continuous_lines(doc.continuous) + [f"FLAGGED: {f}" for f in doc.flagged]:
+        print(line)
     print(json.dumps(doc.to_json()))
     return 0
 

@@ -14,7 +14,10 @@
 - collisions: robot–robot (every part) and robot arm–table/tool (links A1..A6; the pads are meant to
   touch), as BVH overlaps of the evaluated meshes, merged into frame ranges; a robot against itself
   (forearm, wrist and gripper bar against its own turret, base and carriage) is reported apart as
-  ``self_contacts`` and does not yet enter the verdict (docs/simulation.md, Limits);
+  ``self_contacts``, and fails the verdict as a collision does;
+- the continuous check (``core.checks.clearance``, no bpy; the report's ``continuous``): the same boxes
+  and motion proven clear between evaluations, the clearance per pair, the joint ranges and speeds of the
+  rig's keys and the cell's safety distance; each finding is flagged;
 - two plies per trip: while a robot picks the second ply, the carried one's lowest point above the table
   top and above the ply being picked (wherever it is over it), and how far its pinned footprint is from
   where its pad holds it; while it drapes the first, the nearest approach of the ply riding along to the
@@ -449,7 +452,8 @@ def _trip(t: TripSamples) -> Trip:
 
 def report(info, sampler: Sampler) -> SimulationReport:
     """The typed ``simulation.json``: the one place it is built; ``flagged`` lists why the plan should not
-    be trusted as is."""
+    be trusted as is (failing plies, sampled collisions and self contacts; the continuous check's
+    findings join them in ``core.model.report.with_continuous``)."""
     fps, ts = info.options.fps, info.options.time_scale
     acc = info.layout.acceptance or Acceptance()
     to_s = lambda f: round((f - info.frame_start) * ts / fps, 3)  # noqa: E731
@@ -463,6 +467,11 @@ def report(info, sampler: Sampler) -> SimulationReport:
                 Collision(pair, (to_s(a), to_s(b)), tuple(parts_seen(sampler, pair, a, b)), (a, b))
             )
             flags.append(f"collision {' / '.join(pair)} frames {a}-{b} ({to_s(a)}-{to_s(b)} s)")
+    selfs = self_contact_ranges(sampler, to_s, gap)
+    flags += [
+        f"self contact {c.robot} at {c.time_s[0]}-{c.time_s[1]} s ({', '.join(c.parts_seen[:3])})"
+        for c in selfs
+    ]
     trips = []
     for t in sampler.trips or []:
         trips.append(_trip(t))
@@ -491,7 +500,7 @@ def report(info, sampler: Sampler) -> SimulationReport:
         acceptance=acc,
         plies=tuple(plies),
         collisions=tuple(collisions),
-        self_contacts=tuple(self_contact_ranges(sampler, to_s, gap)),
+        self_contacts=tuple(selfs),
         trips=tuple(trips),
         flagged=tuple(flags),
         cloth_calibrated=info.options.cloth_calibrated,

@@ -8,7 +8,9 @@ look at them either (it tests robot parts only), so leaving them out changes no 
 The full simulation tests every ``check_every``-th frame; this check tests every frame and ``substeps``
 - 1 evaluations between frames (``scene.frame_set(frame, subframe=...)`` evaluates the same F-curves).
 Its sample times are a superset of the full simulation's, on the same motion: a collision the full
-simulation reports is found here too. Nothing is rendered.
+simulation reports is found here too. Nothing is rendered. The report also carries the continuous check of
+the same motion (``core.checks.clearance.verdicts``: clearance per pair, joint limits, safety distance),
+and its ``flagged`` / ``ok`` include them and the self contacts.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from pathlib import Path
 
 import bpy
 
+from ...core.checks.clearance import verdicts
 from ...core.model.report import MOTION, Collision, MotionReport
 from ...core.model.sim_options import SimOptions
 from . import checks
@@ -56,6 +59,9 @@ def motion_check(
         for pair, samples in sorted(sampler.collisions.items())
         for a, b in checks.frame_ranges(samples, 1)
     )
+    t_check = time.process_time()
+    continuous = verdicts.plan_motion(info.layout, opts)
+    check_cpu_s = time.process_time() - t_check
     return MotionReport(
         plan=str(Path(plan_path).resolve()),
         fps=opts.fps,
@@ -65,7 +71,12 @@ def motion_check(
         samples=len(times),
         collisions=collisions,
         self_contacts=tuple(checks.self_contact_ranges(sampler, lambda k: round(times[k], 3), 1)),
-        timings_s={"build_s": round(build_s, 3), "total_s": round(time.perf_counter() - t0, 3)},
+        timings_s={
+            "build_s": round(build_s, 3),
+            "continuous_check_cpu_s": round(check_cpu_s, 3),
+            "total_s": round(time.perf_counter() - t0, 3),
+        },
+        continuous=continuous,
     )
 
 

@@ -20,10 +20,11 @@ import numpy as np
 
 from ...core.base import atomic
 from ...core.base.errors import InputError, PlyteamError
+from ...core.checks.clearance import verdicts
 from ...core.execution.replay_keys import ReplayMotion
 from ...core.geometry.surface import TriSurface
 from ...core.model import sim_options
-from ...core.model.report import SimulationReport, write_report
+from ...core.model.report import ContinuousCheck, SimulationReport, with_continuous, write_report
 from ...core.model.sim_options import SimOptions
 from ...core.motion.kinematics import ArmGeometry
 from ...core.motion.layout import Layout, load_layout
@@ -217,7 +218,22 @@ def run_checks(info: SceneInfo) -> SimulationReport:
     if not info.baked:
         bake(info)
     replayed = info.replay.summary() if info.replay is not None else None
-    return replace(checks.report(info, info.sampler), timings_s=_timings(info), replay=replayed)
+    continuous = continuous_check(info)
+    doc = with_continuous(checks.report(info, info.sampler), continuous)
+    return replace(doc, timings_s=_timings(info), replay=replayed)
+
+
+def continuous_check(info: SceneInfo) -> ContinuousCheck:
+    """The continuous clearance check and joint limits of the motion the scene's rigs are keyed with
+    (core, no bpy): the plan's, or the replayed programs'."""
+    t0 = time.process_time()
+    if info.replay is None:
+        found = verdicts.plan_motion(info.layout, info.options)
+    else:
+        rp = info.replay.replay
+        found = verdicts.replayed_motion(rp.layout, rp.trajectories, rp.makespan_s)
+    info.timings["continuous_check_cpu_s"] = time.process_time() - t0
+    return found
 
 
 def _timings(info: SceneInfo) -> dict[str, float | int | str]:

@@ -42,6 +42,7 @@ SELF = "self"
 PROXIMAL_LINKS = ("A1",)
 #: parts that can fold back onto it: forearm A4, wrist A5, A6 (with the bar, masts and pads)
 DISTAL_LINKS = ("A4", "A5", "A6")
+METHOD = "conservative advancement on the rig's boxes, certified per interval (docs/safety.md)"
 #: a fixed mesh's triangles are grouped on a grid of this cell size (m) for the broad phase
 GROUP_M = 0.25
 
@@ -199,7 +200,7 @@ def check_layout(
     return {
         "schema": SCHEMA,
         "plan": str(layout.plan_path),
-        "method": "conservative advancement on the rig's boxes, certified per interval (docs/safety.md)",
+        "method": METHOD,
         "fps": opts.fps,
         "time_scale": opts.time_scale,
         "threshold_mm": round(1000 * threshold_m, 3),
