@@ -198,24 +198,24 @@ class ContinuousCheck:
     def flags(self) -> tuple[str, ...]:
         """One line a finding, naming the robot(s), joint or parts, and the time."""
         out = [
-            f"collision {' / '.join(c.between)} at {c.time_s[0]:.2f}-{c.time_s[1]:.2f} s (continuous check: "
+            f"collision {' / '.join(c.between)} at {_s(c.time_s[0])}-{_s(c.time_s[1])} s (continuous check: "
             f"{', '.join(c.parts_seen[:3])})"
             for c in self.collisions
         ]
         out += [
-            f"self contact {c.robot} at {c.time_s[0]:.2f}-{c.time_s[1]:.2f} s (continuous check: "
+            f"self contact {c.robot} at {_s(c.time_s[0])}-{_s(c.time_s[1])} s (continuous check: "
             f"{', '.join(c.parts_seen[:3])})"
             for c in self.self_contacts
         ]
         for v in self.limits:
             what = "beyond its range" if v.kind is LimitKind.RANGE else "faster than its top speed"
             out.append(
-                f"joint {v.kind} {v.robot} {v.joint} at {v.time_s:.2f} s: {v.value:g} {v.unit}, {what} "
+                f"joint {v.kind} {v.robot} {v.joint} at {_s(v.time_s)} s: {v.value:g} {v.unit}, {what} "
                 f"{v.limit:g} {v.unit}"
             )
         out += [
             f"clearance {' / '.join(s.between)} {s.min_mm:g} mm below the safety distance {s.safety_mm:g} mm "
-            f"at {s.time_s[0]:.2f}-{s.time_s[1]:.2f} s ({', '.join(s.parts_seen[:3])})"
+            f"at {_s(s.time_s[0])}-{_s(s.time_s[1])} s ({', '.join(s.parts_seen[:3])})"
             for s in self.safety
         ]
         return tuple(out)
@@ -527,12 +527,12 @@ class MotionReport:
         """Why the motion should not be trusted: the sampled collisions and self contacts, and every
         finding of the continuous check."""
         out = [
-            f"collision {' / '.join(c.between)} at {c.time_s[0]:.2f}-{c.time_s[1]:.2f} s "
+            f"collision {' / '.join(c.between)} at {_s(c.time_s[0])}-{_s(c.time_s[1])} s "
             f"({', '.join(c.parts_seen[:3])})"
             for c in self.collisions
         ]
         out += [
-            f"self contact {c.robot} at {c.time_s[0]:.2f}-{c.time_s[1]:.2f} s ({', '.join(c.parts_seen[:3])})"
+            f"self contact {c.robot} at {_s(c.time_s[0])}-{_s(c.time_s[1])} s ({', '.join(c.parts_seen[:3])})"
             for c in self.self_contacts
         ]
         return tuple(out) + (self.continuous.flags if self.continuous is not None else ())
@@ -568,6 +568,11 @@ def with_continuous(report: SimulationReport, check: ContinuousCheck) -> Simulat
     """``report`` with the continuous check of its motion: the block, and each finding flagged (so the
     verdict fails on a collision, a self contact, a joint limit or a clearance below the safety distance)."""
     return replace(report, continuous=check, flagged=report.flagged + check.flags)
+
+
+def _s(t: float) -> str:
+    """A time as the checks round it (ms), without float noise: 25.365 stays 25.365."""
+    return str(round(float(t), 3))
 
 
 def _plain(obj: Any) -> dict[str, Any]:
