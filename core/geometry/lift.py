@@ -107,51 +107,77 @@ def _below(a: int, order: list[int], lo: np.ndarray, hi: np.ndarray) -> list[int
     return [int(j) for j in earlier[hit]]
 
 
+def _probes(n: int) -> np.ndarray:
+    """Indices of the ``PROBES`` (or fewer) vertices of an ``n``-vertex ply the bare-mould test uses."""
+    return np.unique(np.linspace(0, n - 1, min(n, PROBES)).astype(int))
+
+
+def _pair_verdict(p, q, s_p: TriSurface, fp_p: Footprint, h: np.ndarray) -> bool | None:
+    """The bare-mould test of one pair, upper ply ``p`` over lower ``q``: None when they do not overlap on
+    the surface, else whether they coincide (within a quarter thickness). ``h``: the heights of ``p``'s
+    probe vertices covered by ``q`` (the probes' answers of :func:`_covered`, in probe order).
+
+    The offset is measured both ways (upper over lower, lower over upper) and halved, so that the chord
+    sag of each mesh's faces under a convex surface cancels.
+    """
+    if len(h) < 3 or np.median(np.abs(h)) > 2.0 * (p.thickness_mm + q.thickness_mm) + 1.0:
+        return None  # not overlapping on the surface
+    _c2, _q2, _f2, h_q = _covered(s_p, fp_p, q.vertices[_probes(len(q.vertices))])
+    if len(h_q) < 3:
+        return None
+    offset = (float(np.median(h)) - float(np.median(h_q))) / 2
+    return abs(offset) < 0.25 * min(p.thickness_mm, q.thickness_mm)
+
+
+def _probe_heights(cov: np.ndarray, h: np.ndarray, probes: np.ndarray) -> np.ndarray:
+    """The heights of the covered ``probes`` out of a projection of every vertex (``cov`` ascending): a
+    point's projection does not depend on the others projected with it, so these equal the probes' own."""
+    return h[np.isin(cov, probes, assume_unique=True)]
+
+
 def is_on_bare_mould(
     plies: Sequence, surfaces: list[TriSurface], footprints: list[Footprint] | None = None
 ) -> bool:
-    """True when some plies overlap and every overlapping pair coincides (within a quarter thickness).
-
-    The offset of a pair is measured both ways (upper over lower, lower over upper) and halved, so
-    that the chord sag of each mesh's faces under a convex surface cancels.
-    """
+    """True when some plies overlap and every overlapping pair coincides (within a quarter thickness)."""
     fps = footprints if footprints is not None else [Footprint.of(s) for s in surfaces]
     lo, hi = _bboxes(plies)
     seen = False
     order = sorted(range(len(plies)), key=lambda k: plies[k].sequence)
     for a, i in enumerate(order):
         for j in _below(a, order, lo, hi):
-            p, q = plies[i], plies[j]
-            pick = np.unique(np.linspace(0, len(p.vertices) - 1, min(len(p.vertices), PROBES)).astype(int))
-            _c, _q, _f, h = _covered(surfaces[j], fps[j], p.vertices[pick])
-            if len(h) < 3 or np.median(np.abs(h)) > 2.0 * (p.thickness_mm + q.thickness_mm) + 1.0:
-                continue  # not overlapping on the surface
-            pick_q = np.unique(np.linspace(0, len(q.vertices) - 1, min(len(q.vertices), PROBES)).astype(int))
-            _c2, _q2, _f2, h_q = _covered(surfaces[i], fps[i], q.vertices[pick_q])
-            if len(h_q) < 3:
-                continue
-            seen = True
-            offset = (float(np.median(h)) - float(np.median(h_q))) / 2
-            if abs(offset) >= 0.25 * min(p.thickness_mm, q.thickness_mm):
+            p = plies[i]
+            _c, _q, _f, h = _covered(surfaces[j], fps[j], p.vertices[_probes(len(p.vertices))])
+            verdict = _pair_verdict(p, plies[j], surfaces[i], fps[i], h)
+            if verdict is False:
                 return False
+            seen = seen or verdict is True
     return seen
 
 
 def lift_plies(plies: Sequence, tool: TriSurface) -> tuple:
-    """The plies lifted by the stack below (see the module rule), as new Ply objects."""
+    """The plies lifted by the stack below (see the module rule), as new Ply objects.
+
+    The bare-mould test (:func:`is_on_bare_mould`) runs inside the lift's own pass: each pair's upper
+    probes are read from the lift's projection of every vertex instead of being projected again, and the
+    plies come back unchanged at the first pair that does not coincide, or when none overlaps.
+    """
     surfaces = [TriSurface(p.vertices, p.faces) for p in plies]
     fps = [Footprint.of(s) for s in surfaces]
-    if not is_on_bare_mould(plies, surfaces, fps):
-        return tuple(plies)
     lo, hi = _bboxes(plies)
     order = sorted(range(len(plies)), key=lambda k: plies[k].sequence)
     tops: dict[int, np.ndarray] = {}
-    out = list(plies)
+    unders: dict[int, np.ndarray] = {}
+    seen = False
     for a, i in enumerate(order):
         p = plies[i]
+        probes = _probes(len(p.vertices))
         under = np.zeros(len(p.vertices))
         for j in _below(a, order, lo, hi):
-            cov, q, face, _h = _covered(surfaces[j], fps[j], p.vertices)
+            cov, q, face, h = _covered(surfaces[j], fps[j], p.vertices)
+            verdict = _pair_verdict(p, plies[j], surfaces[i], fps[i], _probe_heights(cov, h, probes))
+            if verdict is False:
+                return tuple(plies)
+            seen = seen or verdict is True
             if not len(cov):
                 continue
             tri = surfaces[j].vertices[surfaces[j].faces[face]]
@@ -159,9 +185,16 @@ def lift_plies(plies: Sequence, tool: TriSurface) -> tuple:
             top_j = np.einsum("ij,ij->i", w, tops[j][surfaces[j].faces[face]])
             under[cov] = np.maximum(under[cov], top_j)
         tops[i] = under + p.thickness_mm
+        unders[i] = under
+    if not seen:
+        return tuple(plies)
+    out = list(plies)
+    for i, under in unders.items():
+        p = plies[i]
         _q, f, _h = tool.project(p.vertices)
-        lifted = p.vertices + (under + p.thickness_mm / 2)[:, None] * tool.normals[f]
-        out[i] = dataclasses.replace(p, vertices=lifted)
+        out[i] = dataclasses.replace(
+            p, vertices=p.vertices + (under + p.thickness_mm / 2)[:, None] * tool.normals[f]
+        )
     return tuple(out)
 
 
