@@ -36,8 +36,9 @@ def test_the_optimal_approach_reaches_the_brute_force_workspace_optimum(seed):
     inst = random_cell(seed, 4 if seed % 3 else 5)
     opt = brute_force_optimum(inst)
     tol = _rounding_s(len(inst.plies))
-    # the exhaustive optimum is a true lower bound: the search stops once it is within the rounding
-    got = solve(inst, time_limit_s=40, lower_bound_s=opt, target_gap=tol / opt)
+    # the exhaustive optimum is a true lower bound: the search stops once it is within the rounding (15-22 s
+    # of wall for seeds 3 and 7 on a lightly loaded machine; the limit leaves room for a loaded CI run)
+    got = solve(inst, time_limit_s=120, lower_bound_s=opt, target_gap=tol / opt)
     assert check_schedule(inst, got) == []
     assert workspace_violations(inst, got) == [] and spatial_violations(inst, got) == []
     assert got.makespan_s >= opt - 1e-6  # nothing beats the exhaustive optimum
@@ -51,7 +52,7 @@ def test_waiting_at_the_tool_is_what_reaches_the_optimum_of_seed_1():
     55.10 s): the plan waits, and the checks accept the wait."""
     inst = random_cell(1, 4)
     opt = brute_force_optimum(inst)
-    got = solve(inst, time_limit_s=40, lower_bound_s=opt, target_gap=_rounding_s(4) / opt)
+    got = solve(inst, time_limit_s=120, lower_bound_s=opt, target_gap=_rounding_s(4) / opt)
     assert got.makespan_s <= opt + _rounding_s(4)
     assert _waits(got) >= 1
     assert check_schedule(inst, got) == [] and workspace_violations(inst, got) == []

@@ -448,7 +448,11 @@ def sweep(a: Side, b: Side, t0: float, t1: float, threshold: float = 0.0, tolera
             ia, ib = np.arange(len(t) - 1), np.arange(1, len(t))
         ia, ib, cert, contact, unproven = run.refine(pts, ia, ib, threshold, rounds)
         for x, y in contact + unproven:
-            ranges.append((float(pts.t[x]), float(pts.t[y]), run.touching(pts, (x, y))))
+            seen = run.touching(pts, (x, y))
+            if not seen:  # unproven and not touching at its ends: name the nearest parts there
+                _d, _t, (a, b) = run.least(pts, np.array([x, y]))
+                seen = {f"{a}/{b}" if b else a}
+            ranges.append((float(pts.t[x]), float(pts.t[y]), seen))
         # the chunk's least clearance: exact at the ends of its lowest bounded intervals
         order = np.argsort(cert)[:4]
         best = min(best, run.least(pts, np.unique(np.concatenate([ia[order], ib[order]]))))
