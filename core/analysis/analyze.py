@@ -21,7 +21,15 @@ from ..inputs.plybook import Material, Ply, Plybook, Tool
 from . import cellfit
 from .cellfit import Fix
 from .dependencies import DependencyGraph, Surface, dependencies
-from .feasibility import Feasibility, PlyProblem, beyond_reach, cell_layout, clashes, reach_gaps, refine
+from .feasibility import (
+    Feasibility,
+    PlyProblem,
+    beyond_reach,
+    cell_layout,
+    clashes,
+    reach_gaps,
+    tool_clashes,
+)
 from .grippers import GripperOption, enumerate_options, fits_table, option_pads, table_transform
 from .overhang import Overhang, overhang
 from .table_turn import TableTurn, TurnSource, choose_turn
@@ -311,8 +319,8 @@ def analyze(plybook: Plybook, cell: Cell, keep_going: bool = False) -> Analysis:
     problems (``Analysis.feasibility``). Without ``keep_going`` any problem raises one InputError;
     with it, plies without an option are left out and the rest is analysed.
     """
-    cell_issues = cell_layout(cell) + clashes(
-        "the tool", refine(plybook.tool.vertices, plybook.tool.faces), cell
+    cell_issues = cell_layout(cell) + tool_clashes(
+        "the tool", plybook.tool.vertices, plybook.tool.faces, cell
     )
     tool_fit = ToolFit.of(plybook.tool.vertices, plybook.tool.faces, plybook.surface)
     each = [_analyze_ply(ply, cell, plybook.tool, tool_fit) for ply in plybook.plies]

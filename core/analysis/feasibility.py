@@ -164,21 +164,48 @@ def _x_range(points: np.ndarray) -> str:
     return f"x {points[:, 0].min():.0f}..{points[:, 0].max():.0f} mm"
 
 
+def _zones(cell: Cell) -> list[tuple[Polygon, float]]:
+    """Where ``clashes`` looks: each robot's base path below its shoulder, the table block below its top
+    (footprint in x-y, the height a point must be below)."""
+    out = []
+    for r in cell.robots:
+        z0 = float(min(r.axis.point(r.axis.min_mm)[2], r.axis.point(r.axis.max_mm)[2]))
+        out.append((_rail_path(r, r.base_radius_mm), z0 + r.base_height_mm))
+    return out + [(_table_polygon(cell.table), cell.table.top_mm)]
+
+
+def tool_clashes(what: str, vertices: np.ndarray, faces: np.ndarray, cell: Cell) -> list[str]:
+    """``clashes(what, refine(vertices, faces), cell)``, refining only the faces that can clash.
+
+    A refined point lies in its face (midpoints of midpoints), so its height is no lower than the face's
+    lowest vertex and its x-y no farther out than the face's x-y box; a face whose box misses every
+    zone's box, or stands wholly above the zone's height, adds no hit. The hits, and so the lines, are
+    those of the whole refined tool (every vertex is kept); an 80 m mould refines a few faces, not all.
+    """
+    v, f = np.asarray(vertices, float), np.asarray(faces, np.int64)
+    tri = v[f]
+    lo, hi = tri.min(axis=1), tri.max(axis=1)
+    near = np.zeros(len(f), bool)
+    for poly, z_top in _zones(cell):
+        x0, y0, x1, y1 = poly.bounds
+        near |= (lo[:, 2] < z_top) & (lo[:, 0] <= x1) & (hi[:, 0] >= x0) & (lo[:, 1] <= y1) & (hi[:, 1] >= y0)
+    points = refine(v, f[near]) if near.any() else v
+    return clashes(what, points, cell)
+
+
 def clashes(what: str, points: np.ndarray, cell: Cell) -> list[str]:
     """Where ``points`` (world mm) stand in a robot's base path (rail, swept by the base up to the
     shoulder) or inside the table block (floor to top)."""
     out = []
-    for r in cell.robots:
-        path = _rail_path(r, r.base_radius_mm)
-        z0 = float(min(r.axis.point(r.axis.min_mm)[2], r.axis.point(r.axis.max_mm)[2]))
-        low = points[points[:, 2] < z0 + r.base_height_mm]
+    *paths, (table, _top) = _zones(cell)
+    for r, (path, z_top) in zip(cell.robots, paths, strict=True):
+        low = points[points[:, 2] < z_top]
         hit = low[shapely.contains_xy(path, low[:, 0], low[:, 1])] if len(low) else low
         if len(hit):
             out.append(
                 f"{what} stands in {r.id}'s base path (rail {r.axis.origin_mm[1]:+.0f} mm in y, base radius "
-                f"{r.base_radius_mm:.0f} mm, up to z {z0 + r.base_height_mm:.0f} mm) at {_x_range(hit)}"
+                f"{r.base_radius_mm:.0f} mm, up to z {z_top:.0f} mm) at {_x_range(hit)}"
             )
-    table = _table_polygon(cell.table)
     low = points[points[:, 2] < cell.table.top_mm]
     hit = low[shapely.contains_xy(table, low[:, 0], low[:, 1])] if len(low) else low
     if len(hit):
