@@ -38,3 +38,26 @@ def test_project_equals_brute_force(seed: int, edge_mm: float | None) -> None:
     expected_h = np.einsum("ij,ij->i", pts - closest, surf.normals[face])
     np.testing.assert_array_equal(height, expected_h)
     assert np.abs(height).max() > 100.0  # the far points were really off the surface
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_least_per_row_is_lexsorts_first(seed: int) -> None:
+    """The pick of project's candidates (per point the least distance, then the nearest centroid, then
+    the lowest face) against np.lexsort's first of each point, the formulation it replaces: rows in any
+    order, distances tied often (few distinct values), some NaN, and a row of NaNs only."""
+    from plyteam.core.geometry.surface import _least_per_row
+
+    rng = np.random.default_rng(seed)
+    n, m = 300, 2400
+    rows = np.concatenate([np.arange(n), rng.integers(0, n, m - n)])
+    rng.shuffle(rows)
+    face = rng.permutation(10 * m)[:m].astype(np.int64)  # unique per row, as the (point, face) pairs are
+    dist = rng.integers(0, 4, m).astype(float)
+    cdist = rng.integers(0, 3, m).astype(float)
+    dist[rng.random(m) < 0.05] = np.nan
+    dist[rows == 7] = np.nan
+    order = np.lexsort((face, cdist, dist, rows))
+    want = order[np.r_[True, rows[order][1:] != rows[order][:-1]]]
+    got = _least_per_row(rows, dist, cdist, face)
+    assert np.array_equal(got, want)
+    assert np.array_equal(rows[got], np.arange(n))
