@@ -13,7 +13,7 @@ import numpy as np
 
 from ..base.errors import InputError
 from ..drape.fit import TargetFit, ToolFit, target_fit
-from ..drape.sag import predict_carried_sag
+from ..drape.sag import RimSamples, predict_carried_sag
 from ..geometry.measures import Curvature, Rect, SurfaceMap, curvature, enclosing_rect
 from ..inputs.cell import Cell
 from ..inputs.materials import DEFAULTS, FROM_PLYBOOK
@@ -21,7 +21,15 @@ from ..inputs.plybook import Material, Ply, Plybook, Tool
 from . import cellfit
 from .cellfit import Fix
 from .dependencies import DependencyGraph, Surface, dependencies
-from .feasibility import Feasibility, PlyProblem, beyond_reach, cell_layout, clashes, reach_gaps, refine
+from .feasibility import (
+    Feasibility,
+    PlyProblem,
+    beyond_reach,
+    cell_layout,
+    clashes,
+    reach_gaps,
+    tool_clashes,
+)
 from .grippers import GripperOption, enumerate_options, fits_table, option_pads, table_transform
 from .overhang import Overhang, overhang
 from .table_turn import TableTurn, TurnSource, choose_turn
@@ -311,8 +319,8 @@ def analyze(plybook: Plybook, cell: Cell, keep_going: bool = False) -> Analysis:
     problems (``Analysis.feasibility``). Without ``keep_going`` any problem raises one InputError;
     with it, plies without an option are left out and the rest is analysed.
     """
-    cell_issues = cell_layout(cell) + clashes(
-        "the tool", refine(plybook.tool.vertices, plybook.tool.faces), cell
+    cell_issues = cell_layout(cell) + tool_clashes(
+        "the tool", plybook.tool.vertices, plybook.tool.faces, cell
     )
     tool_fit = ToolFit.of(plybook.tool.vertices, plybook.tool.faces, plybook.surface)
     each = [_analyze_ply(ply, cell, plybook.tool, tool_fit) for ply in plybook.plies]
@@ -357,13 +365,14 @@ def screen_sag(
     if bending_length_mm is None:
         return options, [], False
     cache: dict[tuple, float] = {}
+    rim = RimSamples.of(outline)
     rated = []
     for o in options:
         key = (o.gripper_type, tuple((tuple(g["uv_mm"]), g["angle_deg"]) for g in o.grips))
         key += (tuple(tuple(d["position_mm"]) for d in o.drops),)
         if key not in cache:
             pads = option_pads(o, cell.gripper_types[o.gripper_type])
-            cache[key] = predict_carried_sag(outline, pads, bending_length_mm).sag_mm
+            cache[key] = predict_carried_sag(outline, pads, bending_length_mm, rim).sag_mm
         rated.append(replace(o, predicted_sag_mm=cache[key]))
     limit = cell.acceptance.max_sag_mm
     ok = [o for o in rated if o.predicted_sag_mm <= limit]
