@@ -15,7 +15,7 @@ from plyteam.core.analysis.analyze import analyze
 from plyteam.core.analysis.durations import build_instance
 from plyteam.core.cli.commands.analyze import sag_notes
 from plyteam.core.drape.mechanics import cantilever_tip_drop
-from plyteam.core.drape.sag import Pad, RimSamples, carried_chords, predict_carried_sag, sustained_sag
+from plyteam.core.drape.sag import Pad, carried_chords, predict_carried_sag, sustained_sag
 from plyteam.core.inputs.cell import load_cell
 from plyteam.core.inputs.plybook import load_plybook
 from plyteam.core.synthetic.books import cell_document
@@ -139,20 +139,6 @@ def test_two_pads_carried_closer_than_their_flat_distance_sag_as_the_clamped_loo
     assert got.span_sag_mm == pytest.approx(ref, rel=0.03)
     assert got.sag_mm == pytest.approx(ref, rel=0.03)
     assert got.chord_ratio == pytest.approx(0.95, abs=1e-6)
-
-
-def test_cloth_beside_a_sagging_span_hangs_from_it_with_the_rim_sampled_once():
-    """The analysis samples a ply's rim once for all its options (RimSamples): the same loop plus the
-    side's cantilever as the discrete elastica, and the rim given is the one measured (a rim 100 mm
-    wider beside the span hangs further)."""
-    strip = box(0, -100, 1000, 200)
-    pads = [_pad(0, 100, 100, 0.0), _pad(900, 1000, 100, 855.0)]
-    got = predict_carried_sag(strip, pads, 55.0, RimSamples.of(strip))
-    loop = 1e3 * discrete_loop_sag(0.8, 0.755, 0.055)
-    side = 1e3 * discrete_cantilever_drop(0.1, 0.055)
-    assert got.sag_mm == pytest.approx(loop + side, rel=0.04)
-    wider = predict_carried_sag(strip, pads, 55.0, RimSamples.of(box(0, -200, 1000, 200))).sag_mm
-    assert wider == pytest.approx(loop + 1e3 * discrete_cantilever_drop(0.2, 0.055), rel=0.04)
 
 
 def test_a_nearly_taut_span_sags_by_its_slack_a_little_above_the_elastica():

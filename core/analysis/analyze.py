@@ -13,7 +13,7 @@ import numpy as np
 
 from ..base.errors import InputError
 from ..drape.fit import TargetFit, ToolFit, target_fit
-from ..drape.sag import RimSamples, predict_carried_sag
+from ..drape.sag import predict_carried_sag
 from ..geometry.measures import Curvature, Rect, SurfaceMap, curvature, enclosing_rect
 from ..inputs.cell import Cell
 from ..inputs.materials import DEFAULTS, FROM_PLYBOOK
@@ -365,14 +365,13 @@ def screen_sag(
     if bending_length_mm is None:
         return options, [], False
     cache: dict[tuple, float] = {}
-    rim = RimSamples.of(outline)
     rated = []
     for o in options:
         key = (o.gripper_type, tuple((tuple(g["uv_mm"]), g["angle_deg"]) for g in o.grips))
         key += (tuple(tuple(d["position_mm"]) for d in o.drops),)
         if key not in cache:
             pads = option_pads(o, cell.gripper_types[o.gripper_type])
-            cache[key] = predict_carried_sag(outline, pads, bending_length_mm, rim).sag_mm
+            cache[key] = predict_carried_sag(outline, pads, bending_length_mm).sag_mm
         rated.append(replace(o, predicted_sag_mm=cache[key]))
     limit = cell.acceptance.max_sag_mm
     ok = [o for o in rated if o.predicted_sag_mm <= limit]

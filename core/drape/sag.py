@@ -159,32 +159,16 @@ def carried_chords(pads: Sequence[Pad]) -> list[float]:
     return out
 
 
-@dataclass(frozen=True, eq=False)
-class RimSamples:
-    """A ply's outer rim every SAMPLE_MM at most, as coordinates and points: what every option's sag
-    prediction measures against its held area, sampled once per outline rather than once per option."""
-
-    coords: np.ndarray  # (K, 2)
-    points: np.ndarray  # (K,) shapely Points at ``coords``
-
-    @classmethod
-    def of(cls, outline: Polygon) -> RimSamples:
-        coords = np.asarray(shapely.segmentize(outline.exterior, SAMPLE_MM).coords)
-        return cls(coords, shapely.points(coords))
-
-
-def predict_carried_sag(
-    outline: Polygon, pads: Sequence[Pad], bending_length_mm: float, rim: RimSamples | None = None
-) -> CarriedSag:
-    """The largest drop of free cloth below the pads while carried (see the module docstring).
-    ``rim``: ``RimSamples.of(outline)`` when the caller rates several options of one ply."""
+def predict_carried_sag(outline: Polygon, pads: Sequence[Pad], bending_length_mm: float) -> CarriedSag:
+    """The largest drop of free cloth below the pads while carried (see the module docstring)."""
     if not pads:
         raise ValueError("an option holds its ply with at least one pad")
     c = bending_length_mm
     fps = {id(p): held_footprint(outline, p.footprint) for p in pads}
     held = shapely.convex_hull(shapely.union_all(list(fps.values())))
-    rim = RimSamples.of(outline) if rim is None else rim
-    dist = np.asarray(shapely.distance(held, rim.points), float)
+    ring = shapely.segmentize(outline.exterior, SAMPLE_MM)
+    pts = shapely.points(np.asarray(ring.coords))
+    dist = np.asarray(shapely.distance(held, pts), float)
     overhang = float(dist.max()) if dist.size else 0.0
     overhang_sag = tip_drop_mm(overhang, c)
     sag, span_sag, ratio = overhang_sag, 0.0, None
@@ -192,7 +176,7 @@ def predict_carried_sag(
     if len(pads) >= 2 and np.linalg.norm(axis) > 1e-9:  # pads on one spot hold no span
         axis = axis / np.linalg.norm(axis)
         order = sorted(pads, key=lambda p: float(p.center_uv @ axis))
-        along = rim.coords @ axis
+        along = np.asarray(ring.coords) @ axis
         for a, b, chord in zip(order, order[1:], carried_chords(order), strict=False):
             flat = float(np.linalg.norm(b.center_uv - a.center_uv))
             ext = [_extent(fps[id(p)], axis) for p in (a, b)]
@@ -247,7 +231,6 @@ __all__ = [
     "carried_chords",
     "loop_sag_mm",
     "predict_carried_sag",
-    "RimSamples",
     "SUSTAIN_S",
     "sustained_sag",
     "tip_drop_mm",
