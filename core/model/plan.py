@@ -272,17 +272,33 @@ class MotionCheck:
     verified: bool
     outcome: MotionOutcome
     collisions: int | None
-    #: why the check did not run (``--no-verify``, no bpy); None when it ran
+    #: why the check did not run (``--no-verify``, no bpy), or the first self contact or joint-limit
+    #: finding it left (unresolved: its ply has no other option); None when it ran and left none
     reason: str | None = None
+    #: the last plan's self contacts and joint range/speed findings left (None: none left, or not run)
+    self_contacts: int | None = None
+    limits: int | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "outcome", MotionOutcome(self.outcome))
 
+    @classmethod
+    def from_json(cls, m: Mapping[str, Any]) -> MotionCheck:
+        return cls(
+            m["verified"],
+            m["outcome"],
+            m["collisions"],
+            m.get("reason"),
+            m.get("self_contacts"),
+            m.get("limits"),
+        )
+
     def to_json(self) -> dict[str, Any]:
         out: dict[str, Any] = {"verified": self.verified, "outcome": str(self.outcome)}
         out["collisions"] = self.collisions
-        if self.reason is not None:
-            out["reason"] = self.reason
+        for key in ("self_contacts", "limits", "reason"):
+            if getattr(self, key) is not None:
+                out[key] = getattr(self, key)
         return out
 
 
@@ -326,9 +342,7 @@ class Checks:
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> Checks:
         m, s = d.get("motion"), d.get("safety")
-        motion = (
-            None if m is None else MotionCheck(m["verified"], m["outcome"], m["collisions"], m.get("reason"))
-        )
+        motion = None if m is None else MotionCheck.from_json(m)
         other = {k: v for k, v in d.items() if k not in _CHECK_KEYS}
         safety = None if s is None else SafetyCheck.from_json(s)
         return cls(d.get("schedule"), d.get("spatial_conflicts"), motion, safety, other)

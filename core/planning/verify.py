@@ -158,6 +158,91 @@ def _static(
     return Mapped(collision, (), (), f"{why}, handling {ply} with its only option")
 
 
+#: what the motion check reports of one robot's own motion, beside the collisions: ``self_contacts``
+#: (its forearm, wrist or pads in its own turret, base or carriage) and ``limits`` (a joint or E1 outside
+#: its range, or faster than its top speed, at the rig's keys; the continuous check only)
+SELF_CONTACT = "self contact"
+
+
+@dataclass(frozen=True)
+class Finding:
+    """A self contact or a joint range/speed finding of the motion check, mapped to the option whose
+    motion it is in. No timing separates it (the robot's own arm, its own keys): the option is dropped
+    where the ply has another (``ban``), else it is unresolved (``reason``)."""
+
+    kind: str  # SELF_CONTACT, "joint range", "joint speed"
+    line: str  # one line naming the robot, the parts or joint and the time
+    robot: str
+    time_s: tuple[float, float]
+    ply: str | None = None
+    option: int | None = None
+    ban: tuple[str, int] | None = None
+    reason: str = ""
+
+    def to_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "kind": self.kind,
+            "finding": self.line,
+            "robot": self.robot,
+            "time_s": list(self.time_s),
+            "ply": self.ply,
+            "option": self.option,
+        }
+        if self.reason:
+            out["unresolved"] = self.reason
+        return out
+
+
+def _finding_line(kind: str, f: Mapping[str, Any]) -> tuple[str, tuple[float, float]]:
+    """The finding's line (as the simulation's verdict words it, core.model.report) and time range."""
+    if kind == SELF_CONTACT:
+        t0, t1 = (float(x) for x in f["time_s"])
+        parts = ", ".join(list(f.get("parts_seen", []))[:3])
+        return f"self contact {f['robot']} at {t0:.3f}-{t1:.3f} s ({parts})", (t0, t1)
+    t = float(f["time_s"])
+    what = "beyond its range" if f["kind"] == "range" else "faster than its top speed"
+    return (
+        f"joint {f['kind']} {f['robot']} {f['joint']} at {t:.3f} s: {f['value']:g} {f['unit']}, {what} "
+        f"{f['limit']:g} {f['unit']}",
+        (t, t),
+    )
+
+
+def _under_way(schedule, robot: str, window: tuple[float, float], slack_s: float) -> tuple[str, int] | None:
+    """The (ply, option) of ``robot``'s latest action begun within ``window``: first among the actions
+    that hold it (a finding at an action's end belongs to the next one), else within ``slack_s`` of it
+    (keys sit on whole frames: half a frame off the plan's times)."""
+    t0, t1 = window
+    acts = [x for x in schedule.actions if robot in x.robots and x.ply is not None and x.option is not None]
+    for slack in (0.0, slack_s):
+        busy = sorted(
+            (x.start_s, x.ply, x.option) for x in acts if x.start_s <= t1 + slack and x.end_s > t0 - slack
+        )
+        if busy:
+            return busy[-1][1], busy[-1][2]
+    return None
+
+
+def map_finding(
+    instance: Instance, doc: Plan | Mapping[str, Any], kind: str, found: Mapping[str, Any], slack_s: float
+) -> Finding:
+    """A self contact (``kind`` :data:`SELF_CONTACT`, a ``self_contacts`` entry) or a joint finding
+    (``"joint range"`` / ``"joint speed"``, a ``limits`` entry) mapped to the option under way: a
+    property of that option's motion, not of the timing, so the option is dropped where the ply has
+    another; with none, or no ply under way, it is unresolved."""
+    line, window = _finding_line(kind, found)
+    robot = str(found["robot"])
+    held = _under_way(schedule_of(doc), robot, window, slack_s)
+    if held is None:
+        return Finding(kind, line, robot, window, reason=f"{robot} handles no ply then")
+    ply, option = held
+    if len(instance.options_of(ply)) > 1:
+        return Finding(kind, line, robot, window, ply, option, ban=(ply, option))
+    return Finding(
+        kind, line, robot, window, ply, option, reason=f"in {ply}'s option {option}, its only option left"
+    )
+
+
 def generalize(instance: Instance, learnt: list[list[PhaseConflict]]) -> list[PhaseConflict]:
     """Pairs implied by recurring offenders. ``learnt``: the pairs each plan's collisions gave, in order.
     Where one ply's phase (say, R1 holding a wide ply at the shared table) collided with the same kind
@@ -321,8 +406,7 @@ def verify_loop(
             pending = None
             report, check_s = _timed_check(check, planned.doc, plan_path)
             lesson = _learn(inst, planned.doc, report, memory)
-            self_contacts = len(report.get("self_contacts", []))
-            iterations.append(_record(k, planned, lesson, self_contacts, check_s))
+            iterations.append(_record(k, planned, lesson, check_s))
             step = _decide(k + 1, inst, lesson, planned.one_at_a_time, rungs, rules)
             if step.stop:
                 break
@@ -420,8 +504,9 @@ def _decide(
     ladder = nxt <= rules.max_iterations and (last or fallback)
     news = lesson.added or lesson.implied
     stop = (
-        not lesson.mapped
+        not (lesson.mapped or lesson.findings)
         or nxt > rules.max_iterations
+        or lesson.stuck  # a finding of the robot's own motion that no option is left to drop for
         or not (lesson.bans or (not one_at_a_time and (news or ladder)))
     )
     return _Step(bool(stop), last, fallback)
@@ -484,18 +569,28 @@ class _Memory:
 @dataclass(frozen=True)
 class _Lesson:
     """What one plan's motion check taught: its collisions mapped to phases, the new pairs, the pairs
-    they imply (generalised, whole plies) and the options to drop."""
+    they imply (generalised, whole plies), the options to drop, and the self contacts and joint-limit
+    findings mapped to the options whose motion they are in."""
 
     mapped: list[Mapped]
     added: dict[tuple, PhaseConflict]
     implied: dict[tuple, PhaseConflict]
     bans: list[tuple[str, int]]
+    findings: list[Finding] = field(default_factory=list)
+
+    @property
+    def stuck(self) -> bool:
+        """Whether a finding cannot be re-planned away: its ply has no other option (or none is under way)."""
+        return any(f.ban is None for f in self.findings)
 
 
 def _learn(inst: Instance, doc: Plan, report: dict[str, Any], memory: _Memory) -> _Lesson:
-    """Map the report's collisions to phase pairs; remember them in ``memory`` (learnt, met)."""
+    """Map the report's collisions to phase pairs, and its self contacts and joint-limit findings to the
+    options to drop (:func:`map_finding`); remember the pairs in ``memory`` (learnt, met)."""
     slack = FRAME_S + float(report.get("sample_s", FRAME_S / SUBSTEPS))
     mapped = [map_collision(inst, doc, c, slack) for c in report["collisions"]]
+    findings = [map_finding(inst, doc, SELF_CONTACT, c, slack) for c in report.get("self_contacts", [])]
+    findings += [map_finding(inst, doc, f"joint {v['kind']}", v, slack) for v in report.get("limits", [])]
     known = {c.key() for c in inst.phase_conflicts}
     added: dict[tuple, PhaseConflict] = {}
     for m in mapped:
@@ -508,7 +603,9 @@ def _learn(inst: Instance, doc: Plan, report: dict[str, Any], memory: _Memory) -
                 if p.key() not in known:
                     added.setdefault(p.key(), p)
     memory.met.append([p for m in mapped for p in m.pairs])
-    bans = sorted({m.ban for m in mapped if m.ban is not None})
+    bans = sorted(
+        {m.ban for m in mapped if m.ban is not None} | {f.ban for f in findings if f.ban is not None}
+    )
     implied: dict[tuple, PhaseConflict] = {}
     if added:
         memory.learnt.append(list(added.values()))
@@ -518,14 +615,14 @@ def _learn(inst: Instance, doc: Plan, report: dict[str, Any], memory: _Memory) -
     for p in ply_pairs(memory.met):
         if p.key() not in known and p.key() not in added:
             implied.setdefault(p.key(), p)
-    return _Lesson(mapped, added, implied, bans)
+    return _Lesson(mapped, added, implied, bans, findings)
 
 
 def _pairs_json(pairs) -> list[list[str]]:
     return [[p.a, str(p.phase_a), p.b, str(p.phase_b)] for p in pairs]
 
 
-def _record(k: int, planned: _Attempt, lesson: _Lesson, self_contacts: int, check_s: float) -> dict[str, Any]:
+def _record(k: int, planned: _Attempt, lesson: _Lesson, check_s: float) -> dict[str, Any]:
     """The ``planner.verify.iterations`` entry of one plan (``check_s``: its motion check's seconds)."""
     doc = planned.doc
     return {
@@ -538,8 +635,11 @@ def _record(k: int, planned: _Attempt, lesson: _Lesson, self_contacts: int, chec
         "plan_wall_s": round(planned.wall_s, 3),
         "check_wall_s": round(check_s, 3),
         "collisions": [_collision_json(m) for m in lesson.mapped],
-        # a robot reaching into its own turret, base or carriage: reported, not re-planned on
-        "self_contacts": self_contacts,
+        # a robot reaching into its own turret, base or carriage, and joints beyond their range or speed:
+        # the option dropped where the ply has another (``findings``, ``banned_options``)
+        "self_contacts": sum(1 for f in lesson.findings if f.kind == SELF_CONTACT),
+        "limits": sum(1 for f in lesson.findings if f.kind != SELF_CONTACT),
+        "findings": [f.to_json() for f in lesson.findings],
         "added": _pairs_json(lesson.added.values()),
         "generalized": _pairs_json(lesson.implied.values()),
         "banned_options": [list(b) for b in lesson.bans],
@@ -578,8 +678,12 @@ def _finish(
     """The last plan with its ``planner.verify`` record and its ``checks.motion`` verdict."""
     final = iterations[-1]
     collisions = len(final["collisions"])
-    if not collisions:
+    findings = final["findings"]
+    stuck = [f for f in findings if "unresolved" in f]
+    if not collisions and not findings:
         outcome = MotionOutcome.CLEAN
+    elif stuck:
+        outcome = MotionOutcome.UNRESOLVED  # the robot's own motion, and its ply has no other option
     elif final["banned_options"] or (
         not final.get("sequential") and (final["added"] or final["generalized"])
     ):
@@ -595,6 +699,8 @@ def _finish(
         "max_iterations": max_iterations,
         "outcome": outcome,
         "collisions": collisions,
+        "self_contacts": final["self_contacts"],
+        "limits": final["limits"],
         "makespan_before_s": iterations[0]["makespan_s"],
         "makespan_s": doc.makespan_s,
         "wall_s": round(sum(it["plan_wall_s"] + it["check_wall_s"] for it in iterations), 3),
@@ -605,7 +711,21 @@ def _finish(
         "iterations": iterations,
     }
     doc = replace(doc, planner=replace(doc.planner, facts={**doc.planner.facts, "verify": record}))
-    return with_motion(doc, MotionCheck(outcome is MotionOutcome.CLEAN, outcome, collisions))
+    first = (stuck or findings or [None])[0]
+    why = (
+        None
+        if first is None
+        else first["finding"] + (f" ({first['unresolved']})" if "unresolved" in first else "")
+    )
+    motion = MotionCheck(
+        outcome is MotionOutcome.CLEAN,
+        outcome,
+        collisions,
+        reason=why,
+        self_contacts=final["self_contacts"] or None,  # written only when some are left
+        limits=final["limits"] or None,
+    )
+    return with_motion(doc, motion)
 
 
 def with_motion(doc: Plan, motion: MotionCheck) -> Plan:
@@ -625,7 +745,22 @@ def outcome_line(doc: Plan | Mapping[str, Any]) -> str | None:
     v = typed(doc).planner.verify
     if not v or v["outcome"] == MotionOutcome.CLEAN:
         return None
-    last = v["iterations"][-1]["collisions"]
+    final = v["iterations"][-1]
+    last = final["collisions"]
+    findings = final.get("findings", [])
+    stuck = [f for f in findings if "unresolved" in f]
+    if stuck or not last:  # the robot's own motion: self contacts, joints beyond their range or speed
+        first = (stuck or findings)[0]
+        what = first["finding"] + (f" ({first['unresolved']})" if "unresolved" in first else "")
+        if v["outcome"] == MotionOutcome.UNRESOLVED:
+            return (
+                f"--verify: {len(findings)} self contact(s) / joint-limit finding(s) no other option removes "
+                f"remain, first {what}"
+            )
+        return (
+            f"--verify: {len(findings)} self contact(s) / joint-limit finding(s) remain after "
+            f"{v['max_iterations']} re-plan(s), first {what}; raise --verify-iterations"
+        )
     first = last[0]
     what = f"{' / '.join(first['between'])} at {first['time_s'][0]:.1f}-{first['time_s'][1]:.1f} s" + (
         f" ({first['unresolved']})" if first.get("unresolved") else ""

@@ -182,7 +182,14 @@ def summary_lines(doc: Plan | Mapping[str, Any]) -> list[str]:
             + (f" ({motion.reason})" if motion.reason else "")
             if motion.outcome is NOT_RUN
             else f"motion       NOT VERIFIED: the motion check ended {motion.outcome}, "
-            f"{motion.collisions} collision range(s) left"
+            f"{motion.collisions} collision range(s)"
+            + (
+                f", {motion.self_contacts or 0} self contact(s), {motion.limits or 0} joint-limit finding(s)"
+                if motion.self_contacts or motion.limits
+                else ""
+            )
+            + " left"
+            + (f": {motion.reason}" if motion.reason else "")
         )
     safety = checks.safety
     if safety is not None:
