@@ -69,8 +69,9 @@ def continuous_warning(layout, where: str, force: bool) -> str | None:
     """The plan's motion, as the simulation keys it, through the continuous check (``core.checks.
     clearance.verdicts``): a collision, a self contact, a joint range or speed of the rig's keys beyond the
     arm model, or a clearance below the cell's safety distance refuses the export in one line naming the
-    first finding (``--force``: the warning instead). The plan's ``checks.motion`` counts collisions
-    only, so a plan recorded clean may still fail here."""
+    first finding (``--force``: the warning instead). The verify loop acts on the same findings
+    (core.planning.verify), but a plan made with --no-verify, by the Blender check (no joint limits) or
+    by an older plyteam may still fail here."""
     from ..checks.clearance import verdicts
 
     found = verdicts.plan_motion(layout)

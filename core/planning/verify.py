@@ -9,13 +9,16 @@ of two different plies becomes an :class:`~core.model.instance.PhaseConflict`: n
 whichever robots and options (a re-plan cannot dodge it by swapping robots). A phase that collided with
 the same kind of phase of different plies in two plans is kept apart from that kind of phase of every
 ply (:func:`generalize`). An option whose motion collides whatever the timing (a team whose two robots
-meet each other, an arm touching the tool or the table) is dropped where the ply has another option.
+meet each other, an arm touching the tool or the table) is dropped where the ply has another option;
+so is an option whose motion folds the arm onto its own base or turret (a self contact) or drives a
+joint beyond its range or speed (:func:`map_finding`), and where the ply has no other option the loop
+stops ``unresolved`` with the finding named.
 Every planner respects these
 pairs (CP-SAT: NoOverlap; ENHSP: no combined step, the holding/at-tool preconditions and the left shift)
 and the spatial check verifies them. While it still collides the re-plans escalate (:func:`verify_loop`):
 two plies that met in two plans are kept apart whole, the last re-plan but one takes the workspace rule,
 the last plans the plies one at a time (the traditional plan: the robots never work at once). The loop
-stops when the motion check finds no collision or after ``max_iterations`` re-plans; the plan's
+stops when the motion check finds no collision, self contact nor joint finding, or after ``max_iterations`` re-plans; the plan's
 ``planner.verify`` records every iteration.
 
 Extra constraints only remove schedules, so the certified lower bound of the instance without them stays
