@@ -6,7 +6,8 @@ dump of every array they produce, to check that a faster key computation gives t
 
 ``--keys export``: a key every 0.1 s (``plyteam export``'s); ``sim``: SimOptions' fps and time scale.
 The dump holds per robot the trajectory's times, carriage, q, loc, quat, spread, bend and labels and
-every ``RigKey``'s base and error_m; ``--compare`` prints the largest difference of each array (0:
+every ``RigKey``'s base, error_m and q (``rig_keys``, what the Blender rig writes, computed after
+the timing: the trajectory reads ``key_table``); ``--compare`` prints the largest difference of each array (0:
 bitwise equal) and whether the labels are equal.
 """
 
@@ -24,35 +25,25 @@ def run(plan: Path, cell: Path | None, keys: str) -> tuple[dict[str, np.ndarray]
     from plyteam.core.model.sim_options import SimOptions
     from plyteam.core.motion import trajectory
     from plyteam.core.motion.layout import load_layout
+    from plyteam.core.motion.rig import rig_keys
     from plyteam.core.motion.timeline import robot_waypoints
 
     opts = SimOptions()
     fps, scale = (10.0, 1.0) if keys == "export" else (float(opts.fps), opts.time_scale)
     layout = load_layout(plan, cloth=False, cell_path=cell)
-    captured: dict[int, list] = {}
-    real = trajectory.rig_keys
-
-    def capturing(robot, *args, **kwargs):
-        out = real(robot, *args, **kwargs)
-        captured[id(robot)] = out
-        return out
-
-    trajectory.rig_keys = capturing
-    try:
-        c0, w0 = time.process_time(), time.perf_counter()
-        wps = robot_waypoints(layout, opts.settle_s, scale / fps)
-        c1, w1 = time.process_time(), time.perf_counter()
-        trajs = {r.id: trajectory.Trajectory.of(r, wps[r.id], fps, scale) for r in layout.robots}
-        c2, w2 = time.process_time(), time.perf_counter()
-    finally:
-        trajectory.rig_keys = real
+    c0, w0 = time.process_time(), time.perf_counter()
+    wps = robot_waypoints(layout, opts.settle_s, scale / fps)
+    c1, w1 = time.process_time(), time.perf_counter()
+    trajs = {r.id: trajectory.Trajectory.of(r, wps[r.id], fps, scale) for r in layout.robots}
+    c2, w2 = time.process_time(), time.perf_counter()
+    spf = scale / fps
     arrays: dict[str, np.ndarray] = {}
     for r in layout.robots:
         t = trajs[r.id]
         for name in ("times", "carriage", "q", "loc", "quat", "spread", "bend"):
             arrays[f"{r.id}.{name}"] = getattr(t, name)
         arrays[f"{r.id}.labels"] = np.array(t.labels)
-        ks = captured[id(r)]
+        ks = rig_keys(r, trajectory.geometry_of(r), wps[r.id], lambda t: 1 + int(round(t / spf)))
         arrays[f"{r.id}.key_base"] = np.array([k.base for k in ks])
         arrays[f"{r.id}.key_error"] = np.array([k.error_m for k in ks])
         arrays[f"{r.id}.key_q"] = np.array([k.q for k in ks])

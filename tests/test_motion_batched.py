@@ -157,3 +157,52 @@ def test_joints_along_equal_to_solving_key_after_key():
         assert np.array_equal(got[:, 6], [1000.0 * c for c, _ in path])
         checked += 1
     assert checked == 2
+
+
+def test_key_table_is_rig_keys_as_columns_and_the_trajectory_keeps_the_last_key_a_frame():
+    """:func:`core.motion.rig.key_table` (what the trajectory reads) against the keys the Blender rig
+    writes (:func:`core.motion.rig.rig_keys`, a :class:`RigKey` a frame), both robots of the handshake
+    plan at the export's 0.1 s keys and the simulation's: every row to the bit, in the same order; and
+    the trajectory as ``keyframe_insert`` leaves the F-curves, a later key at the same frame replacing
+    an earlier one (written out key by key here)."""
+    from plyteam.core.model.sim_options import SimOptions
+    from plyteam.core.motion.rig import key_table, rig_keys
+    from plyteam.core.motion.timeline import robot_waypoints
+    from plyteam.core.motion.trajectory import Trajectory, geometry_of
+
+    layout = load_layout(PLAN, cloth=False)
+    opts = SimOptions()
+    replaced = 0
+    for fps, scale in ((10.0, 1.0), (float(opts.fps), opts.time_scale)):
+        spf = scale / fps
+        wps = robot_waypoints(layout, opts.settle_s, spf)
+        for robot in layout.robots:
+            ids = [g.id for g in robot.grippers]
+            geom = geometry_of(robot)
+
+            def frame_of(t: float, spf: float = spf) -> int:
+                return 1 + int(round(t / spf))
+
+            keys = rig_keys(robot, geom, wps[robot.id], frame_of)
+            table = key_table(robot, geom, wps[robot.id], frame_of)
+            assert len(keys) > 30 and len(table.frames) == len(keys)
+            assert table.frames.tolist() == [k.frame for k in keys]
+            assert np.array_equal(table.carriage, [k.carriage_m for k in keys])
+            assert np.array_equal(table.q, [k.q for k in keys])
+            assert np.array_equal(table.loc, [[k.grippers[g][0] for g in ids] for k in keys])
+            assert np.array_equal(table.quat, [[k.grippers[g][1] for g in ids] for k in keys])
+            assert np.array_equal(table.spread, [k.spread_m for k in keys])
+            assert np.array_equal(table.bend, [[k.bend[g] for g in ids] for k in keys])
+            assert table.labels == tuple(k.label for k in keys)
+            last: dict[int, int] = {}
+            for i, k in enumerate(keys):
+                last[k.frame] = i
+            kept = [keys[i] for _, i in sorted(last.items())]
+            replaced += len(keys) - len(kept)
+            tr = Trajectory.of(robot, wps[robot.id], fps, scale)
+            assert np.array_equal(tr.times, [(k.frame - 1) * spf for k in kept])
+            assert np.array_equal(tr.q, [k.q for k in kept])
+            assert np.array_equal(tr.carriage, [k.carriage_m for k in kept])
+            assert np.array_equal(tr.quat, [[k.grippers[g][1] for g in ids] for k in kept])
+            assert tr.labels == tuple(k.label for k in kept)
+    assert replaced > 0  # the plan has keys at a keyed frame: the replacement is exercised

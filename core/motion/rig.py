@@ -519,6 +519,40 @@ class RigKey:
     label: str
 
 
+def _posed(
+    robot: RobotLayout,
+    geom: ArmGeometry,
+    waypoints: list[Waypoint],
+    frame_of: Callable[[float], int],
+    frame_s: float | None,
+) -> tuple[float | None, list[RigPose], dict[str, np.ndarray]]:
+    """The seconds a frame when a real arm's PTP fills the gaps (None: no filling), the rig's pose at
+    every keyed waypoint, and per gripper every pose's quaternion kept on the previous one's hemisphere."""
+    model = geom.model if robot.track is not None else None
+    spf = (frame_s if frame_s is not None else frame_seconds(frame_of)) if model is not None else 0.0
+    timed = (spf, robot.track.speed_mm_s) if model is not None and robot.track is not None else None
+    poses = rig_poses(robot, geom, carry_keys(waypoints, frame_of, timed))
+    # every key's quaternions of a gripper in one pass, then kept on the previous key's hemisphere
+    quats = (
+        {
+            g.id: _hemisphere(quaternions(np.array([p.local[g.id][:3, :3] for p in poses])))
+            for g in robot.grippers
+        }
+        if poses
+        else {}
+    )
+    return (spf if model is not None else None), poses, quats
+
+
+def _spread(local: dict[str, np.ndarray]) -> float:
+    """The bar's half-length at a pose: its outermost gripper and the margin."""
+    return max(abs(float(m[1, 3])) for m in local.values()) + BEAM_MARGIN_M
+
+
+def _bend(robot: RobotLayout, wp: Waypoint) -> dict[str, float]:
+    return {g.id: wp.bend.get(g.id, 0.0) if g.kind == "snake" else 0.0 for g in robot.grippers}
+
+
 def rig_keys(
     robot: RobotLayout,
     geom: ArmGeometry,
@@ -537,33 +571,108 @@ def rig_keys(
     needs, the keys still meet the plan's times and the robot programs' verdicts name it
     (``core.execution.program.limit_verdicts``): nothing is stretched silently.
     """
-    model = geom.model if robot.track is not None else None
-    spf = (frame_s if frame_s is not None else frame_seconds(frame_of)) if model is not None else 0.0
-    timed = (spf, robot.track.speed_mm_s) if model is not None and robot.track is not None else None
-    poses = rig_poses(robot, geom, carry_keys(waypoints, frame_of, timed))
-    # every key's quaternions of a gripper in one pass, then kept on the previous key's hemisphere
-    quats = (
-        {
-            g.id: _hemisphere(quaternions(np.array([p.local[g.id][:3, :3] for p in poses])))
-            for g in robot.grippers
-        }
-        if poses
-        else {}
-    )
+    spf, poses, quats = _posed(robot, geom, waypoints, frame_of, frame_s)
     out: list[RigKey] = []
     for k, pose in enumerate(poses):
         wp, local = pose.waypoint, pose.local
-        spread = max(abs(float(m[1, 3])) for m in local.values()) + BEAM_MARGIN_M
         grippers = {g.id: (local[g.id][:3, 3].copy(), quats[g.id][k]) for g in robot.grippers}
-        bend = {g.id: wp.bend.get(g.id, 0.0) if g.kind == "snake" else 0.0 for g in robot.grippers}
         out.append(
             RigKey(
-                pose.frame, wp.carriage_m, pose.base, pose.q, grippers, spread, bend, pose.error_m, wp.label
+                pose.frame,
+                wp.carriage_m,
+                pose.base,
+                pose.q,
+                grippers,
+                _spread(local),
+                _bend(robot, wp),
+                pose.error_m,
+                wp.label,
             )
         )
-    if model is None:
+    if spf is None:
         return out
     return profiled(robot, out, spf)
+
+
+@dataclass(frozen=True, eq=False)
+class KeyTable:
+    """:func:`rig_keys` as columns (the channels a trajectory reads), a row a key in the same order."""
+
+    frames: np.ndarray  # (K,) int
+    carriage: np.ndarray  # (K,) m
+    q: np.ndarray  # (K, 6) rad
+    loc: np.ndarray  # (K, G, 3)
+    quat: np.ndarray  # (K, G, 4)
+    spread: np.ndarray  # (K,)
+    bend: np.ndarray  # (K, G)
+    labels: tuple[str, ...]
+
+
+def key_table(
+    robot: RobotLayout,
+    geom: ArmGeometry,
+    waypoints: list[Waypoint],
+    frame_of: Callable[[float], int],
+    frame_s: float | None = None,
+) -> KeyTable:
+    """:func:`rig_keys`' frames, carriage, joints, grippers, spread, bend and labels, to the bit, without
+    an object a key: a 120-ply export keys ~150 000 frames, and a :class:`RigKey` with its dicts a frame,
+    unpacked into arrays again by the trajectory, cost more than the PTP's arithmetic itself. The gaps
+    are filled by the same :func:`_gap_fill` as :func:`profiled`'s."""
+    spf, poses, quats = _posed(robot, geom, waypoints, frame_of, frame_s)
+    ids = [g.id for g in robot.grippers]
+    n = len(poses)
+    frames = np.array([p.frame for p in poses], np.int64)
+    carriage = np.array([p.waypoint.carriage_m for p in poses], float)
+    q = np.array([p.q for p in poses], float).reshape(n, 6)
+    loc = np.array([[p.local[g][:3, 3] for g in ids] for p in poses], float).reshape(n, len(ids), 3)
+    quat = np.stack([quats[g] for g in ids], axis=1) if n and ids else np.zeros((n, len(ids), 4))
+    spread = np.array([_spread(p.local) for p in poses], float)
+    bend = np.array([list(_bend(robot, p.waypoint).values()) for p in poses], float).reshape(n, len(ids))
+    labels = [p.waypoint.label for p in poses]
+    if spf is None or n < 2:
+        return KeyTable(frames, carriage, q, loc, quat, spread, bend, tuple(labels))
+    assert robot.model is not None and robot.track is not None
+    speeds = _speeds(robot)
+    # each pose's row, then its gap's rows: the order profiled() appends them in
+    blocks: list[tuple] = []
+    sizes = np.ones(n, np.int64)
+    for k in range(n - 1):
+        gap = int(frames[k + 1] - frames[k])
+        if gap < 2:
+            continue
+        fill = _gap_fill(
+            speeds,
+            spf,
+            int(frames[k]),
+            gap,
+            (carriage[k], carriage[k + 1]),
+            (q[k], q[k + 1]),
+            (loc[k], loc[k + 1]),
+            (quat[k], quat[k + 1]),
+            (spread[k], spread[k + 1]),
+            (bend[k], bend[k + 1]),
+        )
+        blocks.append((k, fill))
+        sizes[k] += gap - 1
+    ends = np.cumsum(sizes)
+    total = int(ends[-1])
+    at = ends - sizes  # each pose's row in the table
+    out_f = np.empty(total, np.int64)
+    out_c, out_s = np.empty(total), np.empty(total)
+    out_q, out_loc = np.empty((total, 6)), np.empty((total, len(ids), 3))
+    out_quat, out_bend = np.empty((total, len(ids), 4)), np.empty((total, len(ids)))
+    out_f[at], out_c[at], out_q[at], out_loc[at] = frames, carriage, q, loc
+    out_quat[at], out_s[at], out_bend[at] = quat, spread, bend
+    out_labels = [""] * total
+    for k, i in enumerate(at.tolist()):
+        out_labels[i] = labels[k]
+    for k, (f, c, qq, locs, qs, s, b) in blocks:
+        rows = slice(int(at[k]) + 1, int(at[k]) + len(f) + 1)
+        out_f[rows], out_c[rows], out_q[rows], out_loc[rows] = f, c, qq, locs
+        out_quat[rows], out_s[rows], out_bend[rows] = qs, s, b
+        out_labels[rows] = [labels[k]] * len(f)
+    return KeyTable(out_f, out_c, out_q, out_loc, out_quat, out_s, out_bend, tuple(out_labels))
 
 
 def frame_seconds(frame_of: Callable[[float], int]) -> float:
@@ -572,34 +681,64 @@ def frame_seconds(frame_of: Callable[[float], int]) -> float:
     return big / (frame_of(big) - frame_of(0.0))
 
 
+def _speeds(robot: RobotLayout) -> np.ndarray:
+    assert robot.model is not None and robot.track is not None
+    return np.array([j.speed_deg_s for j in robot.model.joints] + [robot.track.speed_mm_s])
+
+
+def _gap_fill(speeds: np.ndarray, frame_s: float, first: int, gap: int, c, q, loc, quat, spread, bend):
+    """The frames strictly between two keys ``gap`` frames apart (``first`` the first key's frame) on
+    the synchronised PTP from one to the other, and every channel there: each pair ``(a, b)`` the two
+    keys' carriage (m), joints (6,), gripper locations (G, 3), quaternions (G, 4), spread and bends (G,).
+    Every channel moves by the same share ``s`` of its change, the quaternions as the blend Blender
+    normalises; one numpy call a channel for the whole gap."""
+    (ca, cb), (qa, qb), (la, lb), (ua, ub), (sa, sb), (ba, bb) = c, q, loc, quat, spread, bend
+    delta = np.append(np.degrees(qb - qa), 1000.0 * (cb - ca))
+    shape = ptp.fitted(delta, speeds, gap * frame_s)
+    frames = np.arange(first + 1, first + gap)
+    s = shares(shape, (frames - first) / gap)
+    col = s[:, None, None]
+    return (
+        frames,
+        ca + s * (cb - ca),
+        qa + s[:, None] * (qb - qa),
+        la + col * (lb - la),
+        (1 - col) * ua + col * ub,
+        sa + s * (sb - sa),
+        ba + s[:, None] * (bb - ba),
+    )
+
+
 def profiled(robot: RobotLayout, keys: list[RigKey], frame_s: float) -> list[RigKey]:
     """``keys`` with every gap of more than one frame filled, a key a frame, on the synchronised PTP
     from one key to the next (A1..A6 in deg and E1 in mm against the model's speeds): every channel
     moves by the same share ``s`` of its change, the quaternions as the blend Blender normalises.
 
-    A gap's frames are computed in one numpy call per channel (the same operations, elementwise, as
-    one key at a time: the same values to the bit)."""
-    assert robot.model is not None and robot.track is not None
-    speeds = np.array([j.speed_deg_s for j in robot.model.joints] + [robot.track.speed_mm_s])
+    A gap's frames are computed in one numpy call per channel (:func:`_gap_fill`: the same operations,
+    elementwise, as one key at a time: the same values to the bit)."""
+    speeds = _speeds(robot)
     out: list[RigKey] = []
     for a, b in zip(keys, keys[1:], strict=False):
         out.append(a)
         gap = b.frame - a.frame
         if gap < 2:
             continue
-        delta = np.append(np.degrees(b.q - a.q), 1000.0 * (b.carriage_m - a.carriage_m))
-        shape = ptp.fitted(delta, speeds, gap * frame_s)
-        frames = np.arange(a.frame + 1, b.frame)
-        s = shares(shape, (frames - a.frame) / gap)
-        c = a.carriage_m + s * (b.carriage_m - a.carriage_m)
+        ids = list(a.grippers)
+        frames, c, q, locs, quats, spread, bend = _gap_fill(
+            speeds,
+            frame_s,
+            a.frame,
+            gap,
+            (a.carriage_m, b.carriage_m),
+            (a.q, b.q),
+            (_stack([a.grippers[g][0] for g in ids], 3), _stack([b.grippers[g][0] for g in ids], 3)),
+            (_stack([a.grippers[g][1] for g in ids], 4), _stack([b.grippers[g][1] for g in ids], 4)),
+            (a.spread_m, b.spread_m),
+            (np.array([a.bend[g] for g in a.bend], float), np.array([b.bend[g] for g in a.bend], float)),
+        )
         bases = robot.base_matrices(c)
-        q = a.q + s[:, None] * (b.q - a.q)
-        col = s[:, None]
-        locs = {g: la + col * (b.grippers[g][0] - la) for g, (la, _) in a.grippers.items()}
-        quats = {g: (1 - col) * qa + col * b.grippers[g][1] for g, (_, qa) in a.grippers.items()}
-        spread = a.spread_m + s * (b.spread_m - a.spread_m)
-        bend = {g: v + s * (b.bend[g] - v) for g, v in a.bend.items()}
         error = max(a.error_m, b.error_m)
+        names = list(a.bend)
         for i, f in enumerate(frames.tolist()):
             out.append(
                 RigKey(
@@ -607,14 +746,18 @@ def profiled(robot: RobotLayout, keys: list[RigKey], frame_s: float) -> list[Rig
                     float(c[i]),
                     bases[i],
                     q[i],
-                    {g: (locs[g][i], quats[g][i]) for g in a.grippers},
+                    {g: (locs[i, j], quats[i, j]) for j, g in enumerate(ids)},
                     float(spread[i]),
-                    {g: float(bend[g][i]) for g in a.bend},
+                    {g: float(bend[i, j]) for j, g in enumerate(names)},
                     error,
                     a.label,
                 )
             )
     return [*out, keys[-1]] if keys else []
+
+
+def _stack(rows: list[np.ndarray], width: int) -> np.ndarray:
+    return np.array(rows, float).reshape(len(rows), width)
 
 
 def shares(shape: ptp.Timed, tau: np.ndarray) -> np.ndarray:

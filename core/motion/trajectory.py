@@ -30,10 +30,10 @@ from .rig import (
     PadSegment,
     base_boxes,
     beam_box,
+    key_table,
     link_boxes,
     mast_box,
     pad_segments,
-    rig_keys,
     rotation_of,
 )
 from .timeline import Waypoint, robot_waypoints
@@ -85,23 +85,21 @@ class Trajectory:
         per video second (the simulation's options)."""
         geom = geometry_of(robot)
         spf = time_scale / fps
-        keys = rig_keys(robot, geom, waypoints, lambda t: 1 + int(round(t / spf)))
-        last: dict[int, int] = {}
-        for i, k in enumerate(keys):
-            last[k.frame] = i  # keyframe_insert at a keyed frame replaces its value
-        kept = [keys[i] for f, i in sorted(last.items())]
-        ids = [g.id for g in robot.grippers]
+        keys = key_table(robot, geom, waypoints, lambda t: 1 + int(round(t / spf)))
+        # keyframe_insert at a keyed frame replaces its value: per frame the last key, in frame order
+        frames, first_of_reversed = np.unique(keys.frames[::-1], return_index=True)
+        kept = len(keys.frames) - 1 - first_of_reversed
         return cls(
             robot,
             geom,
-            np.array([(k.frame - 1) * spf for k in kept]),
-            np.array([k.carriage_m for k in kept]),
-            np.array([k.q for k in kept]),
-            np.array([[k.grippers[g][0] for g in ids] for k in kept]).reshape(len(kept), len(ids), 3),
-            np.array([[k.grippers[g][1] for g in ids] for k in kept]).reshape(len(kept), len(ids), 4),
-            np.array([k.spread_m for k in kept]),
-            np.array([[k.bend[g] for g in ids] for k in kept]).reshape(len(kept), len(ids)),
-            tuple(k.label for k in kept),
+            np.array([(f - 1) * spf for f in frames.tolist()]),
+            keys.carriage[kept],
+            keys.q[kept],
+            keys.loc[kept],
+            keys.quat[kept],
+            keys.spread[kept],
+            keys.bend[kept],
+            tuple(keys.labels[i] for i in kept.tolist()),
         )
 
     def segment(self, t: float) -> int:
