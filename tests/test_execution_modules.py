@@ -232,6 +232,31 @@ def test_a_kinked_run_keeps_its_corner_and_a_speed_change_keeps_its_point():
     assert kept.steps == (Move("P2", 2.0), Publish(1), Move("P4", 2.0))
 
 
+def test_each_run_of_moves_starts_where_the_last_move_before_it_ended():
+    """Runs of moves split by other steps merge each on its own, the first from HOME and every later
+    one from the last point before it: HOME (A1 0), P1 10, P2 20 | output | P3 30, P4 40 | dwell |
+    P5 50 at 1 s a move, 10 deg/s throughout, merge to P2 (2 s), P4 (2 s) and P5 (1 s); a second run
+    taken from HOME would see 30 deg/s into P3 and keep it. A program without moves is left as it is."""
+    pts = [Point(f"P{k}", _axes(10.0 * k)) for k in range(1, 6)]
+    moves = [Move(p.name, 1.0) for p in pts]
+    steps = [Dwell(0.5), *moves[:2], Output(1, True, "R1.G1"), *moves[2:4], Dwell(2.0), moves[4]]
+    m = program.merged(_prog(steps, pts))
+    assert m.steps == (
+        Dwell(0.5),
+        Move("P2", 2.0),
+        Output(1, True, "R1.G1"),
+        Move("P4", 2.0),
+        Dwell(2.0),
+        Move("P5", 1.0),
+    )
+    assert [p.name for p in m.points] == ["P2", "P4", "P5"]
+    # P3 0.0011 deg off the line P2-P4 (A2) is kept; its run's first point is still P2's
+    off = [*pts[:2], Point("P3", _axes(30.0, -90.0011)), *pts[3:]]
+    m = program.merged(_prog(steps, off))
+    assert m.steps[3:5] == (Move("P3", 1.0), Move("P4", 1.0))
+    assert program.merged(_prog([Dwell(1.0)], [])).steps == (Dwell(1.0),)
+
+
 @pytest.mark.slow
 def test_the_table_handshake_plan_split_into_trips_replays_as_one_file(tmp_path):
     """``plyteam export --split trip`` of the two-robot plan (one trip each: K1 by R1, K4 by R2): a main

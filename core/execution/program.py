@@ -558,32 +558,64 @@ def merged(prog: Program, tol: float = MERGE_TOL) -> Program:
     dwell or a wait after it is kept, and so is every point where an axis changes its speed."""
     if prog.parts:
         raise ValueError("merge before splitting: the parts index the steps")
-    steps: list[Step] = []
-    q = np.asarray(prog.start, float)
-    i = 0
     src = prog.steps
-    while i < len(src):
-        if not isinstance(src[i], Move):
-            steps.append(src[i])
-            i += 1
-            continue
-        j = i
-        while j < len(src) and isinstance(src[j], Move):
-            j += 1
-        run = src[i:j]  # moves with nothing between them
-        ts = np.concatenate([[0.0], np.cumsum([m.seconds for m in run])])
-        qs = np.vstack([q, [prog.point(m.point).axes for m in run]])
-        # the first test of every span at once: a point off the line through its two neighbours ends
-        # a span of one segment there (the same arithmetic as _span's first step)
-        u = (ts[1:-1] - ts[:-2]) / (ts[2:] - ts[:-2])
-        bent = np.abs(qs[1:-1] - (qs[:-2] + u[:, None] * (qs[2:] - qs[:-2]))).max(axis=1, initial=0.0) > tol
+    # the runs of moves with nothing between them, each as (first step, its moves), and every run's
+    # rows laid end to end: the axes before its first move (the home point or the last move's), then
+    # its moves' points, with the times from the run's start (summed left to right, as np.cumsum)
+    runs: list[tuple[int, list[Move]]] = []
+    k = 0
+    while k < len(src):
+        if isinstance(src[k], Move):
+            j = k
+            while j < len(src) and isinstance(src[j], Move):
+                j += 1
+            runs.append((k, list(src[k:j])))
+            k = j
+        else:
+            k += 1
+    index, points_of = prog.index, prog.points
+    rows: list = []
+    times: list[float] = []
+    before = prog.start
+    for _, run in runs:
+        rows.append(before)
+        times.append(0.0)
+        acc = 0.0
+        for m in run:
+            acc += m.seconds
+            times.append(acc)
+            before = points_of[index[m.point]].axes
+            rows.append(before)
+    qs_all = np.array(rows, float).reshape(len(rows), len(prog.start))  # (rows, axes)
+    ts_all = np.array(times, float)
+    # the first test of every span at once: a point off the line through its two neighbours ends a span
+    # of one segment there (the same arithmetic as _span's first step), on every run's inner points
+    firsts = np.cumsum([0] + [len(run) + 1 for _, run in runs])
+    inner = np.concatenate(
+        [np.zeros(0, np.int64)]
+        + [np.arange(f + 1, f + len(run), dtype=np.int64) for f, (_, run) in zip(firsts, runs, strict=False)]
+    )
+    t0, t1, t2 = ts_all[inner - 1], ts_all[inner], ts_all[inner + 1]
+    q0, q1, q2 = qs_all[inner - 1], qs_all[inner], qs_all[inner + 1]
+    u = (t1 - t0) / (t2 - t0)
+    bent_all = (np.abs(q1 - (q0 + u[:, None] * (q2 - q0))).max(axis=1, initial=0.0) > tol).tolist()
+    steps: list[Step] = []
+    i = 0
+    at = 0  # the runs' inner points passed in bent_all
+    for (first, run), f in zip(runs, firsts.tolist(), strict=False):
+        steps.extend(src[i:first])
+        n = len(run)
+        ts, qs = ts_all[f : f + n + 1], qs_all[f : f + n + 1]
+        tl = times[f : f + n + 1]
+        bent = bent_all[at : at + n - 1]
+        at += max(n - 1, 0)
         a = 0
-        while a < len(run):
+        while a < n:
             b = a + (1 if a < len(bent) and bent[a] else _span(ts[a:], qs[a:], tol))
-            steps.append(Move(run[b - 1].point, round(float(ts[b] - ts[a]), 6)))
+            steps.append(Move(run[b - 1].point, round(tl[b] - tl[a], 6)))
             a = b
-        q = qs[-1]
-        i = j
+        i = first + n
+    steps.extend(src[i:])
     used = {s.point for s in steps if isinstance(s, Move)}
     points = tuple(p for p in prog.points if p.name in used)
     return dataclasses.replace(prog, points=points, steps=tuple(steps))
