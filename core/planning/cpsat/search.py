@@ -24,7 +24,7 @@ from ..kinds import Engine, Status
 from .certify import certified_s
 from .jobs import TICKS_PER_S, ModelData, Timing, makespan, model_data, to_schedule
 from .phase import NUM_WORKERS, PhaseResult, Search, run
-from .warm_start import best_list_schedule
+from .warm_start import best_list_schedule, greedy_budget
 
 #: below this many plies one complete search usually proves optimality; above it, a first phase of
 #: large-neighbourhood search improves the warm start quickly and a complete phase closes the bound.
@@ -69,13 +69,9 @@ def solve(
     target = _target_ticks(bound_s, target_gap)
     _, chosen = balanced_assignment(instance)
     data = model_data(instance, spatial=True)
+    tries, cpu_s = greedy_budget(time_limit_s)
     start_timing, start_label = best_list_schedule(
-        data,
-        seed,
-        budget_s=min(1.0, 0.1 * time_limit_s),
-        balanced=chosen,
-        good_enough=target,
-        cover=trip_cover(instance),
+        data, seed, tries, balanced=chosen, good_enough=target, cover=trip_cover(instance), cpu_s=cpu_s
     )
     searched = _search(data, len(instance.plies), start_timing, bound_s, target, time_limit_s, t0)
     schedule, seed_kept, spatial = _checked(instance, data, searched.timing, approach, seed)

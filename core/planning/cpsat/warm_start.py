@@ -28,17 +28,31 @@ class _Candidate:
     planned: dict[str, str] | None = None  # the trip cover's pairs, tried first
 
 
+#: tries of the iterated greedy per second of the time limit (1500 at the default 60 s: about 7 s of CPU
+#: on the sample, 5 ms per decode), and at most this share of the limit in CPU time (large books)
+TRIES_PER_S = 25
+MAX_TRIES = 5000
+CPU_SHARE = 0.25
+
+
+def greedy_budget(time_limit_s: float) -> tuple[int, float]:
+    """(tries, CPU seconds) of the iterated greedy for a search of ``time_limit_s``: a try count, so the
+    warm start is the same on a busy machine as on an idle one, unless the CPU cap cuts it short."""
+    return min(MAX_TRIES, round(TRIES_PER_S * max(0.0, time_limit_s))), CPU_SHARE * max(0.0, time_limit_s)
+
+
 def best_list_schedule(
     data: ModelData,
     seed: Schedule | None = None,
-    budget_s: float = 0.0,
+    tries: int = 0,
     balanced: dict[str, int] | None = None,
     good_enough: int = 0,
     cover: TripCover | None = None,
+    cpu_s: float = float("inf"),
 ) -> tuple[Timings, str]:
     """The best of a few priority rules (and of replaying the seed's pick order and options, and of the
-    trip cover's options and pairs), then improved by random priority swaps for up to ``budget_s`` or
-    until the makespan is ``good_enough``."""
+    trip cover's options and pairs), then improved by the iterated greedy for ``tries`` decodes (split
+    between the families), at most ``cpu_s`` of CPU time, or until the makespan is ``good_enough``."""
     inst = data.instance
     rules = _rules(data)
     dec = decoder(data)
@@ -56,23 +70,24 @@ def best_list_schedule(
     families = [[c for c in candidates if (c.planned is not None) == f] for f in (False, True)]
     starts = sorted((min(f, key=lambda c: makespan(c.timing)) for f in families if f), key=_length)
     timing, label = starts[0].timing, starts[0].label
+    stop = time.process_time() + cpu_s
     for start in starts:
-        if budget_s <= 0 or makespan(timing) <= good_enough:
+        if tries <= 0 or makespan(timing) <= good_enough:
             break
-        better, tries = _perturb(
+        better, done = _perturb(
             dec,
             start.timing,
             start.priority,
-            budget_s / len(starts),
+            stop,
             start.options,
             start.window,
             good_enough,
-            max_tries=1500 // len(starts),
+            max_tries=tries // len(starts),
             trips=start.trips,
             planned=start.planned,
         )
         if makespan(better) < makespan(timing):
-            timing, label = better, f"{start.label}, improved by {tries} priority swaps"
+            timing, label = better, f"{start.label}, improved in {done} tries of the iterated greedy"
     return timing, label
 
 
@@ -174,7 +189,7 @@ def _perturb(
     dec: Decoder,
     timing: Timings,
     prio: dict[str, float],
-    budget_s: float,
+    stop: float,
     options: dict[str, int] | None = None,
     window: int | None = None,
     good_enough: int = 0,
@@ -184,8 +199,8 @@ def _perturb(
 ) -> tuple[Timings, int]:
     """Iterated greedy: swap priorities or switch one ply's option at random; keep what is not worse.
 
-    Options start from the incumbent's own choices. A fixed random seed and a try cap (the time budget
-    or reaching ``good_enough`` only cut it short) keep it reproducible on an idle machine.
+    Options start from the incumbent's own choices. A fixed random seed and a try cap keep it
+    reproducible; the CPU time ``stop`` (``time.process_time``) or reaching ``good_enough`` cut it short.
     """
     data = dec.data
     rng = random.Random(0)
@@ -195,9 +210,8 @@ def _perturb(
         return timing, 0
     best, best_prio = timing, dict(prio)
     best_opts = {p: t.job.option for p, t in timing.items()} if options is None else dict(options)
-    stop = time.perf_counter() + budget_s
     tries = 0
-    while tries < max_tries and time.perf_counter() < stop and makespan(best) > good_enough:
+    while tries < max_tries and time.process_time() < stop and makespan(best) > good_enough:
         tries += 1
         cand, opts = dict(best_prio), dict(best_opts)
         if flexible and rng.random() < 0.3:
