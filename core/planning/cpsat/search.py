@@ -71,7 +71,14 @@ def solve(
     data = model_data(instance, spatial=True)
     tries, cpu_s = greedy_budget(time_limit_s)
     start_timing, start_label = best_list_schedule(
-        data, seed, tries, balanced=chosen, good_enough=target, cover=trip_cover(instance), cpu_s=cpu_s
+        data,
+        seed,
+        tries,
+        balanced=chosen,
+        good_enough=target,
+        cover=trip_cover(instance),
+        cpu_s=cpu_s,
+        wall_s=0.5 * time_limit_s,
     )
     searched = _search(data, len(instance.plies), start_timing, bound_s, target, time_limit_s, t0)
     schedule, seed_kept, spatial = _checked(instance, data, searched.timing, approach, seed)

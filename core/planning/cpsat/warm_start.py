@@ -49,10 +49,12 @@ def best_list_schedule(
     good_enough: int = 0,
     cover: TripCover | None = None,
     cpu_s: float = float("inf"),
+    wall_s: float = float("inf"),
 ) -> tuple[Timings, str]:
     """The best of a few priority rules (and of replaying the seed's pick order and options, and of the
-    trip cover's options and pairs), then improved by the iterated greedy for ``tries`` decodes (split
-    between the families), at most ``cpu_s`` of CPU time, or until the makespan is ``good_enough``."""
+        trip cover's options and pairs), then improved by the iterated greedy for ``tries`` decodes (split
+        between the families), at most ``cpu_s`` of CPU time and ``wall_s`` of wall time (a machine so loaded
+    that the CPU budget would outlast the time limit), or until the makespan is ``good_enough``."""
     inst = data.instance
     rules = _rules(data)
     dec = decoder(data)
@@ -70,7 +72,7 @@ def best_list_schedule(
     families = [[c for c in candidates if (c.planned is not None) == f] for f in (False, True)]
     starts = sorted((min(f, key=lambda c: makespan(c.timing)) for f in families if f), key=_length)
     timing, label = starts[0].timing, starts[0].label
-    stop = time.process_time() + cpu_s
+    stop = (time.process_time() + cpu_s, time.perf_counter() + wall_s)
     for start in starts:
         if tries <= 0 or makespan(timing) <= good_enough:
             break
@@ -189,7 +191,7 @@ def _perturb(
     dec: Decoder,
     timing: Timings,
     prio: dict[str, float],
-    stop: float,
+    stop: tuple[float, float],
     options: dict[str, int] | None = None,
     window: int | None = None,
     good_enough: int = 0,
@@ -200,7 +202,8 @@ def _perturb(
     """Iterated greedy: swap priorities or switch one ply's option at random; keep what is not worse.
 
     Options start from the incumbent's own choices. A fixed random seed and a try cap keep it
-    reproducible; the CPU time ``stop`` (``time.process_time``) or reaching ``good_enough`` cut it short.
+    reproducible; ``stop`` (CPU time, ``time.process_time``, and wall time) or reaching ``good_enough``
+    cut it short.
     """
     data = dec.data
     rng = random.Random(0)
@@ -211,7 +214,12 @@ def _perturb(
     best, best_prio = timing, dict(prio)
     best_opts = {p: t.job.option for p, t in timing.items()} if options is None else dict(options)
     tries = 0
-    while tries < max_tries and time.process_time() < stop and makespan(best) > good_enough:
+    while (
+        tries < max_tries
+        and time.process_time() < stop[0]
+        and time.perf_counter() < stop[1]
+        and makespan(best) > good_enough
+    ):
         tries += 1
         cand, opts = dict(best_prio), dict(best_opts)
         if flexible and rng.random() < 0.3:
