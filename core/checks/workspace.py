@@ -32,6 +32,7 @@ import numpy as np
 from ..model.instance import Instance, Option, Region
 from ..model.kinds import ActionKind
 from ..model.schedule import EPS, Schedule
+from .rig_envelopes import rig_envelopes
 
 ARM_RADIUS_MM = 150.0  # wrist, gripper and link thickness around the straight links
 MOTION_MARGIN_MM = 25.0  # what the links move in the planners' 10 ms rounding of a segment boundary
@@ -119,9 +120,19 @@ def envelope(lk: Links, k: int = 0, n: int = 1) -> Region:
 
 
 def envelopes(instance: Instance) -> dict[PhaseKey, Region]:
-    """Every phase's envelope (empty if the instance lacks the geometry)."""
+    """Every phase segment's envelope (empty if the instance lacks the geometry): the hull of the rig's
+    bodies over the segment where the instance names its plybook and cell (:mod:`.rig_envelopes`), else
+    the box around the straight links."""
     if not modelled(instance):
         return {}
+    rig = rig_envelopes(instance)
+    if rig is not None:
+        return {k: v.hull for k, v in rig.items()}
+    return straight_envelopes(instance)
+
+
+def straight_envelopes(instance: Instance) -> dict[PhaseKey, Region]:
+    """Every phase segment's box around the straight, thickened links (:func:`links`)."""
     out: dict[PhaseKey, Region] = {}
     for ply, opts in zip(instance.plies, instance.options, strict=True):
         for o in opts:
@@ -139,17 +150,21 @@ def phase_conflicts(
     """Phase pairs of different plies and robots whose envelopes are closer than the safety distance.
 
     Options using every robot (teams in a two-robot cell) leave nobody to conflict with and are skipped.
-    ``allowed``: only (ply, option) pairs in it.
+    ``allowed``: only (ply, option) pairs in it. With the rig's bodies (:mod:`.rig_envelopes`) two
+    segments whose hulls come that close conflict only if two of their bodies' boxes do.
     """
-    env = envelopes(instance)
-    if not env:
+    if not modelled(instance):
         return []
+    rig = rig_envelopes(instance)
+    env = {k: v.hull for k, v in rig.items()} if rig is not None else straight_envelopes(instance)
     keys = [
         k
         for k in env
         if (allowed is None or (k[0], k[1]) in allowed)
         and len(instance.option(k[0], k[1]).robots) < len(instance.robots)
     ]
+    if not keys:
+        return []
     lo = np.array([env[k].lo for k in keys])
     hi = np.array([env[k].hi for k in keys])
     robot = np.array([k[2] for k in keys])
@@ -163,8 +178,16 @@ def phase_conflicts(
             continue
         gap = np.maximum(0.0, np.maximum(lo[j], lo[i]) - np.minimum(hi[j], hi[i]))
         dist = np.sqrt((gap * gap).sum(axis=1))
-        out += [(k, keys[m]) for m in j[(dist < d_safe) | (dist <= 0.0)]]
+        near = j[(dist < d_safe) | (dist <= 0.0)]
+        if rig is not None:
+            near = [m for m in near if _close(rig[k].distance(rig[keys[m]])[0], d_safe)]
+        out += [(k, keys[m]) for m in near]
     return out
+
+
+def _close(dist: float, d_safe: float) -> bool:
+    """Two envelopes this far apart (mm) conflict: closer than the safety distance, or touching."""
+    return dist < d_safe or dist <= 0.0
 
 
 def extra_pairs(
@@ -344,10 +367,14 @@ def workspace_violations(instance: Instance, schedule: Schedule) -> list[str]:
     """Where the two robots' arms (with what they carry) come closer than the safety distance.
 
     Independent of the planners: positions come from the schedule's actions and the cell geometry,
-    sampled every :data:`SAMPLE_S` (and at every phase boundary). One line per pair of phases.
+    sampled every :data:`SAMPLE_S` (and at every phase boundary). One line per pair of phases. With the
+    rig's bodies (:mod:`.rig_envelopes`) the arms are those bodies: :func:`_rig_violations`.
     """
     if not modelled(instance):
         return []
+    rig = rig_envelopes(instance)
+    if rig is not None:
+        return _rig_violations(instance, schedule, rig)
     out = []
     for ra, rb in combinations(instance.robots, 2):
         spans_b = _spans(instance, schedule, rb)
@@ -365,5 +392,50 @@ def workspace_violations(instance: Instance, schedule: Schedule) -> list[str]:
                         f"workspace: {ra} {sa.what} while {rb} {sb.what} ({t[bad][0]:.2f}-{t[bad][-1]:.2f}s), "
                         f"arms {max(0.0, gap[k]):.0f} mm apart at {t[k]:.2f}s "
                         f"(safety {instance.safety_distance_mm:.0f} mm)"
+                    )
+    return out
+
+
+def _segments_of(p: TimedPhase) -> list[tuple[int, float, float]]:
+    """A timed phase's segments as the planners cut it: equal shares of its time."""
+    n = segments(p.phase)
+    return [
+        (k, p.start + (p.end - p.start) * k / n, p.start + (p.end - p.start) * (k + 1) / n) for k in range(n)
+    ]
+
+
+def _rig_violations(instance: Instance, schedule: Schedule, rig: dict) -> list[str]:
+    """Where two robots' phase segments overlap in time (beyond the planners' rounding,
+    :data:`ROUNDING_S`) while their rig bodies' swept boxes come closer than the safety distance.
+    The phases are read from the schedule's actions (:func:`timed_phases`), not from any planner's
+    pairs; the boxes hold every position of every body over the segment (:mod:`.rig_envelopes`)."""
+    d_safe = instance.safety_distance_mm
+    out = []
+    for ra, rb in combinations(instance.robots, 2):
+        lanes = {}
+        for r in (ra, rb):
+            option = {a.ply: a.option for a in schedule.lane(r) if a.ply is not None and a.option is not None}
+            lanes[r] = [
+                (p, option[p.ply])
+                for p in timed_phases(instance, schedule, r)
+                if len(instance.option(p.ply, option[p.ply]).robots) < len(instance.robots)
+            ]
+        for x, ox in lanes[ra]:
+            for y, oy in lanes[rb]:
+                if x.ply == y.ply or min(x.end, y.end) - max(x.start, y.start) <= ROUNDING_S:
+                    continue
+                worst = None
+                for i, xs, xe in _segments_of(x):
+                    for j, ys, ye in _segments_of(y):
+                        if min(xe, ye) - max(xs, ys) <= ROUNDING_S:
+                            continue
+                        d, pa, pb = rig[x.ply, ox, ra, x.phase, i].distance(rig[y.ply, oy, rb, y.phase, j])
+                        if _close(d, d_safe) and (worst is None or d < worst[0]):
+                            worst = (d, pa, pb, max(xs, ys), min(xe, ye))
+                if worst is not None:
+                    d, pa, pb, t0, t1 = worst
+                    out.append(
+                        f"workspace: {ra} {x.phase} {x.ply} while {rb} {y.phase} {y.ply} ({t0:.2f}-{t1:.2f}s): "
+                        f"swept {pa} and {pb} {d:.0f} mm apart (safety {d_safe:.0f} mm)"
                     )
     return out
