@@ -99,12 +99,13 @@ def test_straight_links_miss_the_pads_the_rig_shows(book):
     rig = rig_envelopes.rig_envelopes(inst)
     r1, r2 = rig[DRAPES[0]], rig[DRAPES[1]]
     # the pad tips, by hand: R1's +X end at x = 1800, R2's -X end at x = 2200, both at y = 0, z = 900
+    (lo1, hi1), (lo2, hi2) = r1.bodies, r2.bodies  # each rig box's hull over the drape
     tip1 = r1.names.index("R1.G1_s+3")
     tip2 = r2.names.index("R2.G1_s-3")
-    assert r1.hi[tip1][0] >= 1500.0 + PAD_HALF_MM - 1.0
-    assert r2.lo[tip2][0] <= 2500.0 - PAD_HALF_MM + 1.0
-    for box, i in ((r1, tip1), (r2, tip2)):
-        assert box.lo[i][1] <= 0.0 <= box.hi[i][1] and box.lo[i][2] <= 905.0 and box.hi[i][2] >= 900.0
+    assert hi1[tip1][0] >= 1500.0 + PAD_HALF_MM - 1.0
+    assert lo2[tip2][0] <= 2500.0 - PAD_HALF_MM + 1.0
+    for lo, hi, i in ((lo1, hi1, tip1), (lo2, hi2, tip2)):
+        assert lo[i][1] <= 0.0 <= hi[i][1] and lo[i][2] <= 905.0 and hi[i][2] >= 900.0
     d, _a, _b = r1.distance(r2)
     assert d <= 2500.0 - 1500.0 - 2 * PAD_HALF_MM + 1.0  # <= 400 mm < 500
     assert DRAPES in phase_conflicts(inst)

@@ -34,6 +34,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, replace
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -49,31 +50,70 @@ STEP_MM = 20.0
 WIDEN_FRAMES = 1.0
 #: at most this many sub-steps per key interval (a speed bound beyond it grows the boxes instead)
 MAX_SUBSTEPS = 400
+#: one box per rig box holds at most this much of its motion (mm): the union follows the swept volume
+CHUNK_MM = 400.0
 #: the held phases (the gripper boxes carry the ply's reach)
 HELD = ("hold", "transport", "drape")
 
 
 @dataclass(frozen=True, eq=False)
 class PartBoxes:
-    """One robot's envelope over one phase segment: an axis-aligned box per rig box (world mm)."""
+    """One robot's envelope over one phase segment: axis-aligned boxes (world mm), each holding one rig
+    box over a short piece of the segment (:data:`CHUNK_MM` of motion at most), so that the union
+    follows the swept volume instead of one box around it."""
 
-    names: tuple[str, ...]
-    lo: np.ndarray  # (P, 3)
+    names: tuple[str, ...]  # the rig's boxes
+    lo: np.ndarray  # (M, 3)
     hi: np.ndarray
+    body: np.ndarray  # (M,) index into ``names``
 
     @property
     def hull(self) -> Region:
         return Region(tuple(map(float, self.lo.min(axis=0))), tuple(map(float, self.hi.max(axis=0))))
 
-    def distance(self, other: PartBoxes) -> tuple[float, str, str]:
-        """The least distance between a box of this and a box of ``other`` (mm), with their names."""
-        gap = np.maximum(
-            0.0,
-            np.maximum(self.lo[:, None], other.lo[None]) - np.minimum(self.hi[:, None], other.hi[None]),
-        )
-        d = np.sqrt((gap * gap).sum(axis=2))
+    @cached_property
+    def bodies(self) -> tuple[np.ndarray, np.ndarray]:
+        """(P, 3) lo and hi: each rig box's hull over the segment."""
+        lo = np.full((len(self.names), 3), np.inf)
+        hi = -lo
+        np.minimum.at(lo, self.body, self.lo)
+        np.maximum.at(hi, self.body, self.hi)
+        return lo, hi
+
+    def distance(self, other: PartBoxes, below: float = math.inf) -> tuple[float, str, str]:
+        """The least distance between a box of this and a box of ``other`` (mm), with the rig boxes
+        named; exact where it is below ``below``, else a lower bound at least ``below``. A box farther
+        than ``below`` from every rig box's hull of the other side cannot be closer to any of its
+        boxes: those are left out first."""
+        (alo, ahi), (blo, bhi) = self.bodies, other.bodies
+        ok_a, ok_b = np.isfinite(alo[:, 0]), np.isfinite(blo[:, 0])
+        ia = np.nonzero(_gaps(self.lo, self.hi, blo[ok_b], bhi[ok_b]).min(axis=1) < below)[0]
+        ib = np.nonzero(_gaps(other.lo, other.hi, alo[ok_a], ahi[ok_a]).min(axis=1) < below)[0]
+        if not len(ia) or not len(ib):
+            return below, "", ""
+        d = _gaps(self.lo[ia], self.hi[ia], other.lo[ib], other.hi[ib])
         i, j = np.unravel_index(int(np.argmin(d)), d.shape)
-        return float(d[i, j]), self.names[i], other.names[j]
+        return float(d[i, j]), self.names[self.body[ia[i]]], other.names[other.body[ib[j]]]
+
+
+#: (id of one envelope, id of the other, safety distance) -> least distance (envelopes stay in _CACHE)
+_PAIRS: dict[tuple[int, int, float], float] = {}
+
+
+def pair_gap(a: PartBoxes, b: PartBoxes, below: float) -> float:
+    """:meth:`PartBoxes.distance` of two cached envelopes, remembered (every planner, the bound and the
+    repair ask for the same pairs)."""
+    key = (id(a), id(b), below)
+    hit = _PAIRS.get(key)
+    if hit is None:
+        hit = _PAIRS[key] = a.distance(b, below)[0]
+    return hit
+
+
+def _gaps(alo: np.ndarray, ahi: np.ndarray, blo: np.ndarray, bhi: np.ndarray) -> np.ndarray:
+    """(A, B) distances between two sets of axis-aligned boxes."""
+    gap = np.maximum(0.0, np.maximum(alo[:, None], blo[None]) - np.minimum(ahi[:, None], bhi[None]))
+    return np.sqrt((gap * gap).sum(axis=2))
 
 
 def sources(instance: Instance) -> tuple[Path, Path] | None:
@@ -130,36 +170,68 @@ def _aabb(poses, idx: np.ndarray | slice = slice(None)) -> tuple[np.ndarray, np.
     return c - ext, c + ext
 
 
-def swept_boxes(bodies, t0: float, t1: float) -> tuple[np.ndarray, np.ndarray]:
-    """(P, 3) lo and hi (m): a box per body holding every position it takes over the key intervals
-    that meet ``t0``..``t1`` (the whole intervals; held before the first key and after the last)."""
+def swept_boxes(bodies, ranges: list[tuple[float, float]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Boxes (m) that hold every position of every rig box over the time ``ranges`` (held before the
+    first key and after the last): lo, hi (M, 3) and the rig box of each (M,).
+
+    Each key interval met is cut into sub-steps whose speed bound times half a sub-step is at most
+    :data:`STEP_MM` for every box (:meth:`RobotBodies.speeds`: the motion is linear between keys);
+    the boxes at the sub-steps' ends, grown by that, hold the box at every instant between them.
+    Consecutive sub-steps are merged, per rig box, into pieces of at most :data:`CHUNK_MM` of motion."""
     from .clearance.bodies import poses_at
 
     times = bodies.traj.times
     last = len(times) - 1
-    k0 = int(np.clip(np.searchsorted(times, t0, side="right") - 1, 0, last))
-    k1 = int(np.clip(np.searchsorted(times, t1, side="left"), 0, last))
-    if k1 <= k0:  # within one key's hold (before the first, after the last)
-        lo, hi = _aabb(poses_at(bodies, np.array([times[k0]])))
-        return lo[0], hi[0]
+    n_box = len(bodies.names)
     step_m = STEP_MM / 1000
-    lo = np.full((len(bodies.names), 3), np.inf)
-    hi = -lo
-    for k in range(k0, k1):
-        v = bodies.speeds_cached(k)  # (P,) m/s: any point of each box, over this key interval
-        dt = float(times[k + 1] - times[k])
-        vmax = float(v.max())
-        n = (
-            MAX_SUBSTEPS
-            if not math.isfinite(vmax)
-            else int(np.clip(math.ceil(vmax * dt / (2 * step_m)), 1, MAX_SUBSTEPS))
-        )
-        t = np.linspace(times[k], times[k + 1], n + 1)
-        a, b = _aabb(poses_at(bodies, t))
-        grow = (v * dt / n / 2)[:, None]  # what a point moves off both ends' boxes within a sub-step
-        lo = np.minimum(lo, a.min(axis=0) - grow)
-        hi = np.maximum(hi, b.max(axis=0) + grow)
-    return lo, hi
+    per_chunk = max(1, int(CHUNK_MM / (2 * STEP_MM)))
+    los, his, body = [], [], []
+    for t0, t1 in ranges:
+        t0, t1 = max(t0, float(times[0])), min(t1, float(times[-1]))
+        if t1 <= t0 or last == 0:  # a held state: the nearest key's boxes
+            a, b = _aabb(poses_at(bodies, np.array([min(max(t0, times[0]), times[-1])])))
+            los.append(a[0])
+            his.append(b[0])
+            body.append(np.arange(n_box))
+            continue
+        k0 = int(np.clip(np.searchsorted(times, t0, side="right") - 1, 0, last - 1))
+        k1 = int(np.clip(np.searchsorted(times, t1, side="left"), 1, last))
+        for k in range(k0, k1):
+            lo_t, hi_t = max(float(times[k]), t0), min(float(times[k + 1]), t1)
+            if hi_t <= lo_t:
+                continue
+            v = bodies.speeds_cached(k)  # (P,) m/s: any point of each box, over this key interval
+            dt = hi_t - lo_t
+            vmax = float(v.max())
+            n = (
+                MAX_SUBSTEPS
+                if not math.isfinite(vmax)
+                else int(np.clip(math.ceil(vmax * dt / (2 * step_m)), 1, MAX_SUBSTEPS))
+            )
+            a, b = _aabb(poses_at(bodies, np.linspace(lo_t, hi_t, n + 1)))
+            grow = (v * dt / n / 2)[:, None]  # what a point moves off both ends' boxes within a sub-step
+            for c0 in range(0, n, per_chunk):
+                c1 = min(c0 + per_chunk, n)
+                los.append(a[c0 : c1 + 1].min(axis=0) - grow)
+                his.append(b[c0 : c1 + 1].max(axis=0) + grow)
+                body.append(np.arange(n_box))
+    return np.concatenate(los), np.concatenate(his), np.concatenate(body)
+
+
+def _ranges(times: np.ndarray, a: float, b: float, waits: tuple[float, ...], widen: float):
+    """The time ranges a phase segment ``a``..``b`` of the one-ply plan stands for in any plan: widened
+    by ``widen`` (a frame), and the whole key intervals near an instant where a real plan may wait
+    (``waits``: the pick's end, the place's end) that it meets (a wait stretches that interval: the
+    robot passes the same poses more slowly)."""
+    lo, hi = a - widen, b + widen
+    out = [(lo, hi)]
+    for w in waits:
+        for k in range(len(times) - 1):
+            t0, t1 = float(times[k]), float(times[k + 1])
+            near_wait = t1 >= w - widen and t0 <= w + widen
+            if near_wait and t1 >= lo and t0 <= hi:
+                out.append((t0, t1))
+    return out
 
 
 def _compute(instance: Instance, ply: str, opt: Option, book: Path, cell: Path) -> dict[str, dict]:
@@ -179,17 +251,18 @@ def _compute(instance: Instance, ply: str, opt: Option, book: Path, cell: Path) 
     trajs = trajectories(layout, sim.fps, sim.time_scale, sim.settle_s)
     out: dict[str, dict] = {}
     widen = WIDEN_FRAMES * spf
+    waits = (opt.pick_s, opt.pick_s + opt.place_s)
     for robot in opt.robots:
         bodies = RobotBodies.of(trajs[robot])
         gripper = np.array([k == GRIPPER for k in bodies.kind])
         per: dict[tuple[str, int], PartBoxes] = {}
         for (phase, k), (a, b) in _windows(opt, robot, segments).items():
-            lo, hi = swept_boxes(bodies, a - widen, b + widen)
+            lo, hi, body = swept_boxes(bodies, _ranges(bodies.traj.times, a, b, waits, widen))
             lo, hi = lo * 1000, hi * 1000
             if phase in HELD and opt.payload_mm > 0:
-                lo = np.where(gripper[:, None], lo - opt.payload_mm, lo)
-                hi = np.where(gripper[:, None], hi + opt.payload_mm, hi)
-            per[phase, k] = PartBoxes(bodies.names, lo, hi)
+                held = gripper[body][:, None]
+                lo, hi = np.where(held, lo - opt.payload_mm, lo), np.where(held, hi + opt.payload_mm, hi)
+            per[phase, k] = PartBoxes(bodies.names, lo, hi, body)
         out[robot] = per
     return out
 

@@ -32,7 +32,7 @@ import numpy as np
 from ..model.instance import Instance, Option, Region
 from ..model.kinds import ActionKind
 from ..model.schedule import EPS, Schedule
-from .rig_envelopes import rig_envelopes
+from .rig_envelopes import pair_gap, rig_envelopes
 
 ARM_RADIUS_MM = 150.0  # wrist, gripper and link thickness around the straight links
 MOTION_MARGIN_MM = 25.0  # what the links move in the planners' 10 ms rounding of a segment boundary
@@ -180,7 +180,7 @@ def phase_conflicts(
         dist = np.sqrt((gap * gap).sum(axis=1))
         near = j[(dist < d_safe) | (dist <= 0.0)]
         if rig is not None:
-            near = [m for m in near if _close(rig[k].distance(rig[keys[m]])[0], d_safe)]
+            near = [m for m in near if _close(pair_gap(rig[k], rig[keys[m]], d_safe), d_safe)]
         out += [(k, keys[m]) for m in near]
     return out
 
@@ -429,7 +429,9 @@ def _rig_violations(instance: Instance, schedule: Schedule, rig: dict) -> list[s
                     for j, ys, ye in _segments_of(y):
                         if min(xe, ye) - max(xs, ys) <= ROUNDING_S:
                             continue
-                        d, pa, pb = rig[x.ply, ox, ra, x.phase, i].distance(rig[y.ply, oy, rb, y.phase, j])
+                        d, pa, pb = rig[x.ply, ox, ra, x.phase, i].distance(
+                            rig[y.ply, oy, rb, y.phase, j], d_safe
+                        )
                         if _close(d, d_safe) and (worst is None or d < worst[0]):
                             worst = (d, pa, pb, max(xs, ys), min(xe, ye))
                 if worst is not None:
