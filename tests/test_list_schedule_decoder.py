@@ -12,7 +12,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 import pytest
-from plyteam.core.checks.workspace import Phase, PhaseKey, segments
+from plyteam.core.checks.phases import Phase, PhaseKey, segments
 from plyteam.core.planning.cpsat.decoder import _best_trip, _State, decoder, list_schedule
 from plyteam.core.planning.cpsat.jobs import Job, ModelData, Timing, Timings, model_data
 from plyteam.core.planning.cpsat.model import waits

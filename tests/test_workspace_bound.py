@@ -14,7 +14,8 @@ import random
 from itertools import product
 
 import pytest
-from plyteam.core.checks.workspace import Phase, phase_conflicts, segments
+from plyteam.core.checks.phases import Phase, segments
+from plyteam.core.checks.workspace import phase_conflicts
 from plyteam.core.model.instance import Instance, Option, Rail
 from plyteam.core.planning.bounds import lower_bound
 from plyteam.core.planning.cpsat.workspace_bound import TICKS_PER_S, workspace_bound

@@ -18,7 +18,9 @@ from pathlib import Path
 
 import pytest
 from plyteam.core.checks import rig_envelopes
-from plyteam.core.checks.workspace import Phase, phase_conflicts, straight_envelopes, workspace_violations
+from plyteam.core.checks.phases import Phase
+from plyteam.core.checks.rig_envelopes import ENVELOPES_KEY, RIG
+from plyteam.core.checks.workspace import phase_conflicts, straight_envelopes, workspace_violations
 from plyteam.core.model.instance import Instance, Option, Rail
 from plyteam.core.model.schedule import Schedule, cycle_actions
 from plyteam.core.synthetic.books import write_synthetic_plybook
@@ -70,7 +72,9 @@ def book(tmp_path_factory) -> Path:
 def _instance(book: Path, rig: bool) -> Instance:
     a = _option("R1", (-1700.0, -400.0, 900.0), (1500.0, 0.0, 900.0), 3500.0)  # shoulder x = -2000 + 3500
     b = _option("R2", (-1700.0, 400.0, 900.0), (2500.0, 0.0, 900.0), 4500.0)
-    meta = {"plybook": str(book / "plybook.json"), "cell": str(book / "cell.json")} if rig else {}
+    meta = {"plybook": str(book / "plybook.json"), "cell": str(book / "cell.json"), ENVELOPES_KEY: RIG}
+    if not rig:
+        meta.pop(ENVELOPES_KEY)  # names its sources but keeps the default straight links
     return Instance(
         "pads",
         ("R1", "R2"),

@@ -116,8 +116,16 @@ def _gaps(alo: np.ndarray, ahi: np.ndarray, blo: np.ndarray, bhi: np.ndarray) ->
     return np.sqrt((gap * gap).sum(axis=2))
 
 
+#: ``Instance.meta`` key and value that ask for the rig's bodies as the workspace envelopes (opt-in:
+#: ``plyteam plan --workspace-envelopes rig``; their conflict pairs cost minutes of CPU on a 23-ply book)
+ENVELOPES_KEY, RIG = "workspace_envelopes", "rig"
+
+
 def sources(instance: Instance) -> tuple[Path, Path] | None:
-    """The plybook and cell the instance came from, if it names both (the rig needs them)."""
+    """The plybook and cell the instance came from, if it asks for the rig's envelopes and names both
+    (the rig needs them)."""
+    if instance.meta.get(ENVELOPES_KEY) != RIG:
+        return None
     book, cell = instance.meta.get("plybook"), instance.meta.get("cell")
     if not book or not cell:
         return None
@@ -240,7 +248,7 @@ def _compute(instance: Instance, ply: str, opt: Option, book: Path, cell: Path) 
     from ..motion.layout import load_layout
     from ..motion.trajectory import trajectories
     from .clearance.bodies import GRIPPER, RobotBodies
-    from .workspace import segments
+    from .phases import segments
 
     sub, schedule = _one_ply_schedule(instance, ply, opt)
     plan_path = book.parent / f".rig-envelope-{ply}-{opt.index}.json"  # never written: paths resolve here
@@ -278,7 +286,7 @@ def rig_envelopes(instance: Instance) -> dict[tuple, PartBoxes] | None:
     """Every (ply, option, robot, phase, segment)'s envelope from the rig's bodies; None without the
     rig's inputs. Options using every robot (a team in a two-robot cell) have no one to meet: skipped.
     Computed once per (ply, option) and inputs (:data:`_CACHE`)."""
-    from .workspace import Phase
+    from .phases import Phase
 
     src = sources(instance)
     if src is None:

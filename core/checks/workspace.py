@@ -24,7 +24,6 @@ schedule in time and measures the distance between the two robots' links directl
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import StrEnum
 from itertools import combinations
 
 import numpy as np
@@ -32,27 +31,12 @@ import numpy as np
 from ..model.instance import Instance, Option, Region
 from ..model.kinds import ActionKind
 from ..model.schedule import EPS, Schedule
+from .phases import Phase, PhaseKey, segments
 from .rig_envelopes import pair_gap, rig_envelopes
 
 ARM_RADIUS_MM = 150.0  # wrist, gripper and link thickness around the straight links
 MOTION_MARGIN_MM = 25.0  # what the links move in the planners' 10 ms rounding of a segment boundary
-SEGMENTS = 4  # a moving phase (transport, return) is split into this many envelopes along its time
 SAMPLE_S = 0.05  # time step of the independent check
-
-
-class Phase(StrEnum):
-    HOLD = "hold"
-    TRANSPORT = "transport"
-    DRAPE = "drape"
-    RETURN = "return"
-
-
-MOVING = (Phase.TRANSPORT, Phase.RETURN)
-PhaseKey = tuple[str, int, str, Phase, int]  # (ply, option, robot, phase, segment of the phase)
-
-
-def segments(phase: Phase) -> int:
-    return SEGMENTS if phase in MOVING else 1
 
 
 def _points(option: Option, robot: str, which: str) -> np.ndarray:

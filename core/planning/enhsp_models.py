@@ -22,7 +22,8 @@ from functools import cache
 
 from ..base.errors import PlanningError
 from ..checks.conflicts import spatial_violations
-from ..checks.workspace import Phase, planned_pairs
+from ..checks.phases import Phase
+from ..checks.workspace import planned_pairs
 from ..model.instance import Instance, undominated
 from ..model.kinds import ActionKind
 from ..model.schedule import Schedule

@@ -25,8 +25,9 @@ from dataclasses import dataclass, replace
 from itertools import combinations
 
 from ..checks.conflicts import axis_conflicts, regions_conflict, spatial_violations
+from ..checks.phases import Phase
 from ..checks.schedule_check import check_schedule
-from ..checks.workspace import ROUNDING_S, Phase, enforced, phase_conflicts
+from ..checks.workspace import ROUNDING_S, enforced, phase_conflicts
 from ..model.instance import Instance
 from ..model.kinds import ActionKind
 from ..model.schedule import EPS, Action, Schedule

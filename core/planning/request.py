@@ -33,6 +33,9 @@ class PlanRequest:
     target_gap: float | None = DEFAULT_TARGET_GAP
     #: plan around the arms' workspaces (core.checks.workspace); the check then enforces it
     workspace_model: bool = True
+    #: the workspace model's arm: ``links`` (straight thickened links, the default) or ``rig`` (the rig's
+    #: own bodies over each phase, core.checks.rig_envelopes: fewer re-plans, far more CPU)
+    workspace_envelopes: str = "links"
     #: the closed loop with the motion check (core.planning.verify)
     verify: bool = True
     verify_iterations: int = DEFAULT_VERIFY_ITERATIONS
@@ -61,6 +64,8 @@ class PlanRequest:
             raise InputError(f"approach {self.approach} runs with {', '.join(engines)}, not {self.engine!r}")
         if self.verify_iterations < 0:
             raise InputError(f"--verify-iterations {self.verify_iterations}: must be 0 or more")
+        if self.workspace_envelopes not in ("links", "rig"):
+            raise InputError(f"--workspace-envelopes {self.workspace_envelopes!r}: choose links or rig")
         if self.motion_check not in ("blender", "continuous"):
             raise InputError(f"--motion-check {self.motion_check!r}: choose blender or continuous")
 

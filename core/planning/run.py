@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 from ..base.errors import InputError, PlanningError
 from ..checks.conflicts import summary as spatial_summary
+from ..checks.rig_envelopes import ENVELOPES_KEY, RIG
 from ..model.instance import Instance
 from ..model.plan import Checks, MotionCheck, Plan, SafetyCheck, build_plan, write_plan
 from ..model.schedule import Schedule
@@ -111,6 +112,8 @@ def plan(
     req = request
     if req.workspace_model and not instance.workspace_model:
         instance = replace(instance, workspace_model=True)
+    if req.workspace_envelopes == RIG:
+        instance = replace(instance, meta={**instance.meta, ENVELOPES_KEY: RIG})
     if instance.two_per_trip != req.two_per_trip:
         instance = replace(instance, two_per_trip=req.two_per_trip)
     facts = _facts_of(instance, req, baseline, lower_bound_s)

@@ -40,7 +40,8 @@ from typing import Any
 
 from ..base import children
 from ..base.errors import InputError, PlyteamError
-from ..checks.workspace import Phase, timed_phases
+from ..checks.phases import Phase
+from ..checks.workspace import timed_phases
 from ..model.instance import Instance, PhaseConflict
 from ..model.kinds import MotionOutcome
 from ..model.plan import Checks, MotionCheck, Plan, resolve, schedule_of, typed, validate

@@ -33,6 +33,14 @@ def add_model_options(p: argparse.ArgumentParser) -> None:
         help="(the default now; accepted for old scripts, changes nothing)",
     )
     p.add_argument(
+        "--workspace-envelopes",
+        choices=("links", "rig"),
+        default="links",
+        help="the workspace model's arm: links (straight thickened links from the shoulder to the "
+        "gripper points; default) or rig (the rig's own links, bar, masts and pads over each phase: "
+        "what the motion check measures, so fewer re-plans, but minutes of CPU on a 23-ply book)",
+    )
+    p.add_argument(
         "--two-per-trip",
         action="store_true",
         help="optimal: a robot may pick a second single-gripper ply with its free gripper before "
@@ -210,6 +218,7 @@ def request_of(args: argparse.Namespace, **outputs: Any) -> PlanRequest:
         time_limit_s=args.time_limit,
         target_gap=target_gap(args.target_gap),
         workspace_model=args.workspace_model,
+        workspace_envelopes=getattr(args, "workspace_envelopes", "links"),
         verify=args.verify,
         verify_iterations=args.verify_iterations,
         motion_check=getattr(args, "motion_check", "continuous"),

@@ -16,7 +16,7 @@ from collections import defaultdict
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from ...checks.workspace import Phase, PhaseKey, segments
+from ...checks.phases import Phase, PhaseKey, segments
 from .jobs import Job, ModelData, Timing, Timings
 from .model import waits
 

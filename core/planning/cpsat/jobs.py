@@ -14,7 +14,8 @@ from dataclasses import dataclass, replace
 from ...analysis.partial_order import ordered
 from ...analysis.trips import trip_model, trip_pairs
 from ...checks.conflicts import axis_blocked_options, axis_conflicts, region_conflicts
-from ...checks.workspace import Phase, PhaseKey, enforced, planned_pairs, segments
+from ...checks.phases import Phase, PhaseKey, segments
+from ...checks.workspace import enforced, planned_pairs
 from ...model.instance import Instance, Option, undominated
 from ...model.schedule import Action, Schedule, cycle_actions
 from ..bounds import trip_cover

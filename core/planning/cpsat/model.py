@@ -25,7 +25,7 @@ from typing import Any
 
 from ortools.sat.python import cp_model
 
-from ...checks.workspace import Phase, PhaseKey
+from ...checks.phases import Phase, PhaseKey
 from .jobs import ModelData, Timings, makespan
 
 

@@ -32,7 +32,8 @@ from typing import Any
 
 from ortools.sat.python import cp_model
 
-from ...checks.workspace import Phase, PhaseKey, enforced, phase_conflicts, segments
+from ...checks.phases import Phase, PhaseKey, segments
+from ...checks.workspace import enforced, phase_conflicts
 from ...model.instance import Instance, Option
 from .jobs import phase_groups
 from .phase import NUM_WORKERS
