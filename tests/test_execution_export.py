@@ -245,3 +245,28 @@ def test_a_robot_without_a_model_is_refused_before_any_motion_is_computed(tmp_pa
     err = _refused(tmp_path, str(PLAN), "--cell", str(cell))
     assert "robot R1 names no model in the cell" in err and '"model": "KR 210 R2700-2"' in err, err
     assert "re-plan" in err, err
+
+
+def test_the_export_trusts_only_a_clean_record_of_the_same_continuous_check():
+    """A plan its own verify loop checked clean with the continuous check, counting joint-limit
+    findings, is not checked again (minutes and gigabytes at 120 plies); any other record is."""
+    from plyteam.core.checks.clearance.check import METHOD
+    from plyteam.core.execution.export import checked_by_its_loop
+    from plyteam.core.model.plan import Plan
+
+    doc = json.loads(PLAN.read_text())
+    doc["checks"]["motion"] = {"verified": True, "outcome": "clean", "collisions": 0}
+    doc["planner"]["verify"] = {**doc["planner"].get("verify", {}), "check": METHOD, "limits": 0}
+    assert checked_by_its_loop(Plan.from_json(doc))
+    older = {**doc, "planner": {**doc["planner"], "verify": {"check": METHOD}}}  # before the loop saw limits
+    assert not checked_by_its_loop(Plan.from_json(older))
+    sampled = {
+        **doc,
+        "planner": {**doc["planner"], "verify": {"check": "motion check (robots only)", "limits": 0}},
+    }
+    assert not checked_by_its_loop(Plan.from_json(sampled))
+    unclean = {
+        **doc,
+        "checks": {**doc["checks"], "motion": {"verified": False, "outcome": "unresolved", "collisions": 0}},
+    }
+    assert not checked_by_its_loop(Plan.from_json(unclean))

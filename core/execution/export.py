@@ -65,15 +65,34 @@ def motion_warning(plan: Plan, where: str, force: bool) -> str | None:
     return f"NOT FOR A REAL CELL: {why}; exported with --force"
 
 
-def continuous_warning(layout, where: str, force: bool) -> str | None:
+def checked_by_its_loop(plan: Plan) -> bool:
+    """Whether the plan's own verify loop ran this same continuous check on its motion, acting on every
+    finding the export refuses, and ended clean: its record names the continuous check's method and
+    counts joint-limit findings (the loop does since it acts on them), and ``checks.motion`` is clean."""
+    from ..checks.clearance.check import METHOD
+
+    record = plan.planner.verify or {}
+    m = plan.checks.motion if plan.checks is not None else None
+    clean = m is not None and m.verified is True and m.outcome is MotionOutcome.CLEAN
+    return clean and record.get("check") == METHOD and record.get("limits") == 0
+
+
+def continuous_warning(plan: Plan, layout, where: str, force: bool) -> str | None:
     """The plan's motion, as the simulation keys it, through the continuous check (``core.checks.
     clearance.verdicts``): a collision, a self contact, a joint range or speed of the rig's keys beyond the
     arm model, or a clearance below the cell's safety distance refuses the export in one line naming the
     first finding (``--force``: the warning instead). The verify loop acts on the same findings
     (core.planning.verify), but a plan made with --no-verify, by the Blender check (no joint limits) or
-    by an older plyteam may still fail here."""
+    by an older plyteam may still fail here.
+
+    Not run again where it cannot add anything (its CPU and memory grow with the plan's length: minutes
+    and gigabytes at 120 plies): for a plan its own loop checked clean the same way
+    (:func:`checked_by_its_loop`), and under ``--force`` for a plan whose motion check is not clean (its
+    files already carry the warning)."""
     from ..checks.clearance import verdicts
 
+    if checked_by_its_loop(plan) or force and motion_warning(plan, "", True) is not None:
+        return None
     found = verdicts.plan_motion(layout)
     if found.ok:
         return None
@@ -124,7 +143,7 @@ def export(
     check_cell(plan, cell, where)
     warning = motion_warning(plan, where, force)
     layout = load_layout(plan_path, cloth=False, cell_path=cell_path, plan=plan)
-    found = continuous_warning(layout, where, force)
+    found = continuous_warning(plan, layout, where, force)
     if found:
         warning = f"{warning}; {found}" if warning else found
     key_s = program.KEY_S
