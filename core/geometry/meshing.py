@@ -49,13 +49,7 @@ def triangulate_polygon(poly: Polygon, target_vertices: int = 800) -> tuple[np.n
     gx = gx + (np.arange(len(ys))[:, None] % 2) * h / 2  # hexagonal packing: equilateral triangles
     grid = np.column_stack([gx.ravel(), gy.ravel()])
     if len(grid):
-        inner = poly.buffer(-0.45 * h)
-        keep = (
-            shapely.contains_xy(inner, grid[:, 0], grid[:, 1])
-            if not inner.is_empty
-            else np.zeros(len(grid), bool)
-        )
-        grid = grid[keep]
+        grid = grid[_farther_inside(poly, grid, 0.45 * h)]
     pts = np.vstack([boundary_pts, grid])
     tri = Delaunay(pts)
     faces = tri.simplices
@@ -67,6 +61,48 @@ def triangulate_polygon(poly: Polygon, target_vertices: int = 800) -> tuple[np.n
     remap = -np.ones(len(pts), int)
     remap[used] = np.arange(len(used))
     return pts[used], remap[faces]
+
+
+# How far GEOS's buffer may stray from the exact offset, as a share of the distance: it simplifies its input
+# by 1 % of the distance and draws arcs with 16 segments a quadrant (0.12 %); measured at most 0.27 % on
+# random, holed and zig-zag polygons. Grid points this close to the offset are left to the buffer itself.
+_BUFFER_SLACK = 0.05
+
+
+def _farther_inside(poly: Polygon, pts: np.ndarray, r: float) -> np.ndarray:
+    """Which points lie inside ``poly.buffer(-r)`` (the grid's keep-out band along the rim).
+
+    Answered from exact distances to the rings where they are clear of ``r`` by the buffer's slack, so the
+    buffer is built only when a point falls in that band: on a spiky rim (a zig-zag of 5,000 teeth) the
+    buffer's offset curves overlap by the hundred and GEOS takes ~35 s for it, while the distances take
+    milliseconds. Where the buffer is built it decides every point, as before.
+    """
+    inside = shapely.contains_xy(poly, pts[:, 0], pts[:, 1])
+    slack = _BUFFER_SLACK * r
+    dist = np.full(len(pts), np.inf)
+    cand = np.flatnonzero(inside)
+    if len(cand):
+        segs = _ring_segments(poly)
+        tree = shapely.STRtree(segs)
+        (which, _seg), near = tree.query_nearest(
+            shapely.points(pts[cand]), max_distance=r + slack, return_distance=True, all_matches=False
+        )
+        dist[cand[which]] = near
+    if np.any(inside & (np.abs(dist - r) <= slack)):
+        inner = poly.buffer(-r)
+        if inner.is_empty:
+            return np.zeros(len(pts), bool)
+        return shapely.contains_xy(inner, pts[:, 0], pts[:, 1])
+    return inside & (dist > r + slack)
+
+
+def _ring_segments(poly: Polygon) -> np.ndarray:
+    """The edges of the polygon's rings, one shapely LineString each."""
+    ends = []
+    for ring in (poly.exterior, *poly.interiors):
+        c = np.asarray(ring.coords)
+        ends.append(np.stack([c[:-1], c[1:]], axis=1))
+    return shapely.linestrings(np.concatenate(ends))
 
 
 def _ccw(uv: np.ndarray, faces: np.ndarray) -> np.ndarray:
