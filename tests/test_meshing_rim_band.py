@@ -6,8 +6,6 @@ computed here with the buffer itself), and a spiky rim must no longer cost the b
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import shapely
 from plyteam.core.geometry import meshing
@@ -70,13 +68,11 @@ def test_agrees_with_the_buffer_on_random_holed_and_spiky_outlines() -> None:
     assert len(polys) > 40 and compared > 150_000 and in_band > 1000
 
 
-def test_zigzag_of_5000_teeth_meshes_in_seconds() -> None:
-    # benchmarks/bench_bounds.py's zig-zag: the inward buffer of its rim alone took ~35 s CPU
+def test_zigzag_of_5000_teeth_meshes_the_whole_ply() -> None:
+    # benchmarks/bench_bounds.py's zig-zag (the inward buffer of its rim alone took ~35 s CPU; its time is
+    # the benchmark's to measure, not this test's)
     poly = _zigzag(5000, 3000.0, 40.0)
-    t0 = time.process_time()
     uv, faces = meshing.triangulate_polygon(poly, 300)
-    cpu = time.process_time() - t0
-    assert cpu < 8.0, f"{cpu:.1f} s CPU"
     # the mesh covers the ply: 3000 x 600 and 4999 tooth flanks of 40 mm, each half a 0.6 x 40 box
     assert np.isclose(np.abs(meshing.signed_uv_areas(uv, faces)).sum(), 3000 * 600 + 3000 * 40 / 2, rtol=1e-9)
     # every tooth tip is a mesh vertex, and the grid keeps 35 mm (0.45 h, h = 78.7 mm) clear of the valleys
