@@ -65,7 +65,7 @@ def motion_warning(plan: Plan, where: str, force: bool) -> str | None:
     return f"NOT FOR A REAL CELL: {why}; exported with --force"
 
 
-def continuous_warning(layout, where: str, force: bool) -> str | None:
+def continuous_warning(layout, where: str, force: bool, phases: dict | None = None) -> str | None:
     """The plan's motion, as the simulation keys it, through the continuous check (``core.checks.
     clearance.verdicts``): a collision, a self contact, a joint range or speed of the rig's keys beyond the
     arm model, or a clearance below the cell's safety distance refuses the export in one line naming the
@@ -74,7 +74,7 @@ def continuous_warning(layout, where: str, force: bool) -> str | None:
     by an older plyteam may still fail here."""
     from ..checks.clearance import verdicts
 
-    found = verdicts.plan_motion(layout)
+    found = verdicts.plan_motion(layout, phases=phases)
     if found.ok:
         return None
     why = f"the plan's motion fails the continuous check ({len(found.flags)} findings): {found.flags[0]}"
@@ -113,7 +113,7 @@ def export(
 ) -> list[str]:
     from ..model.sim_options import SimOptions
     from ..motion.layout import load_layout
-    from ..motion.timeline import robot_waypoints
+    from ..motion.timeline import action_phases, robot_waypoints
     from ..motion.trajectory import Trajectory
 
     where = str(plan_path)
@@ -124,11 +124,12 @@ def export(
     check_cell(plan, cell, where)
     warning = motion_warning(plan, where, force)
     layout = load_layout(plan_path, cloth=False, cell_path=cell_path, plan=plan)
-    found = continuous_warning(layout, where, force)
+    phases = action_phases(layout)  # the check and the programs key the same plan's phases
+    found = continuous_warning(layout, where, force, phases)
     if found:
         warning = f"{warning}; {found}" if warning else found
     key_s = program.KEY_S
-    wps = robot_waypoints(layout, SimOptions().settle_s, key_s)
+    wps = robot_waypoints(layout, SimOptions().settle_s, key_s, phases)
     trajs = {r.id: Trajectory.of(r, wps[r.id], 1.0 / key_s, 1.0) for r in layout.robots}
     progs = program.build(
         {r.id: r for r in cell.robots}, trajs, wps, where, warning, key_s, program.team_spans(plan)

@@ -604,14 +604,19 @@ def _axis(action: PlanAction, robot: RobotLayout) -> tuple[float, float]:
 
 
 def robot_waypoints(
-    layout: Layout, settle_s: float = 1.0, frame_s: float | None = None
+    layout: Layout,
+    settle_s: float = 1.0,
+    frame_s: float | None = None,
+    phases: dict[str, Phases] | None = None,
 ) -> dict[str, list[Waypoint]]:
     """Waypoints per robot, sorted by time, starting and ending at home by the table.
 
     ``frame_s``: process seconds per video frame; the rig keys whole frames, so the straight steps of a
     two-ply trip's moves near the mould (:func:`_straight`) are kept that far apart (None: no limit).
+    ``phases``: :func:`action_phases` of this layout when the caller has them already (they do not depend
+    on the frame: the export keys the motion twice, for the continuous check and for the programs).
     """
-    ph = action_phases(layout)
+    ph = action_phases(layout) if phases is None else phases
     return {robot.id: _lane_waypoints(layout, robot, ph, frame_s) for robot in layout.robots}
 
 

@@ -214,8 +214,9 @@ def boxes_of(robot: RobotLayout, geom: ArmGeometry) -> list[Box]:
 
 
 def trajectories(
-    layout: Layout, fps: float, time_scale: float, settle_s: float = 1.0
+    layout: Layout, fps: float, time_scale: float, settle_s: float = 1.0, phases: dict | None = None
 ) -> dict[str, Trajectory]:
-    """Every robot's trajectory over the plan, as the simulation at ``fps`` / ``time_scale`` keys it."""
-    waypoints = robot_waypoints(layout, settle_s, time_scale / fps)
+    """Every robot's trajectory over the plan, as the simulation at ``fps`` / ``time_scale`` keys it
+    (``phases``: the layout's ``action_phases`` if already computed)."""
+    waypoints = robot_waypoints(layout, settle_s, time_scale / fps, phases)
     return {r.id: Trajectory.of(r, waypoints[r.id], fps, time_scale) for r in layout.robots}

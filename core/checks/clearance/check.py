@@ -182,16 +182,21 @@ def limits(layout: Layout, bodies: dict[str, RobotBodies]) -> list[dict[str, Any
 
 
 def check_layout(
-    layout: Layout, options: SimOptions | None = None, threshold_m: float = 0.0, carried_plies: bool = False
+    layout: Layout,
+    options: SimOptions | None = None,
+    threshold_m: float = 0.0,
+    carried_plies: bool = False,
+    phases: dict | None = None,
 ) -> dict[str, Any]:
     """The clearance report of a layout's motion, keyed at the simulation's frames (``options``).
 
     ``carried_plies``: the carried plies' envelopes as bodies too (:mod:`.envelope`). Off by default for
     now: its allowance (the cell's sag limit, grown by sqrt 2) is generous, and what it does to the verify
-    loop's plans on the samples is not measured yet (docs/safety.md)."""
+    loop's plans on the samples is not measured yet (docs/safety.md). ``phases``: the layout's
+    ``core.motion.timeline.action_phases`` when the caller computed them already (the export)."""
     t_start = time.perf_counter()
     opts = options or SimOptions()
-    trajs = trajectories(layout, opts.fps, opts.time_scale, opts.settle_s)
+    trajs = trajectories(layout, opts.fps, opts.time_scale, opts.settle_s, phases)
     spf = opts.time_scale / opts.fps
     end = (1 + int(round(float(layout.document.makespan_s) / spf)) + 6 - 1) * spf  # the scene's last frame
     found = check_trajectories(

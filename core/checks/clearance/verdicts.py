@@ -29,9 +29,12 @@ def typed(found: dict[str, Any], layout: Layout) -> ContinuousCheck:
     return ContinuousCheck.from_json({"method": METHOD, **found, "models": models(layout)})
 
 
-def plan_motion(layout: Layout, options: SimOptions | None = None) -> ContinuousCheck:
-    """The plan's motion keyed at the simulation's frames (``options``), as the scene's rigs are."""
-    return typed(check_layout(layout, options), layout)
+def plan_motion(
+    layout: Layout, options: SimOptions | None = None, phases: dict | None = None
+) -> ContinuousCheck:
+    """The plan's motion keyed at the simulation's frames (``options``), as the scene's rigs are
+    (``phases``: the layout's ``action_phases``, computed once by a caller that keys the motion again)."""
+    return typed(check_layout(layout, options, phases=phases), layout)
 
 
 def replayed_motion(layout: Layout, trajs: dict[str, Trajectory], end_s: float) -> ContinuousCheck:
