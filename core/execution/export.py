@@ -144,9 +144,6 @@ def export(
     warning = motion_warning(plan, where, force)
     layout = load_layout(plan_path, cloth=False, cell_path=cell_path, plan=plan)
     phases = action_phases(layout)  # the check and the programs key the same plan's phases
-    found = continuous_warning(plan, layout, where, force, phases)
-    if found:
-        warning = f"{warning}; {found}" if warning else found
     key_s = program.KEY_S
     wps = robot_waypoints(layout, SimOptions().settle_s, key_s, phases)
     trajs = {r.id: Trajectory.of(r, wps[r.id], 1.0 / key_s, 1.0) for r in layout.robots}
@@ -160,6 +157,11 @@ def export(
         if not force:
             raise InputError(f"{where}: {why}; re-plan it, or export with --force")
         warning = f"{warning}; {why}" if warning else f"NOT FOR A REAL CELL: {why}; exported with --force"
+    # after the programs' own limit verdicts: the cheap check refuses first, the sweep of the whole motion last
+    found = continuous_warning(plan, layout, where, force, phases)
+    if found:
+        warning = f"{warning}; {found}" if warning else found
+    if any(p.warning != warning for p in progs.values()):
         progs = {rid: dataclasses.replace(p, warning=warning) for rid, p in progs.items()}
     name = str(plan.name or plan_path.stem)
     lines = []

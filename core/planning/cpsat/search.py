@@ -22,7 +22,7 @@ from ...model.schedule import Schedule
 from ..bounds import balanced_assignment, compute_bounds, gap, trip_cover
 from ..kinds import Engine, Status
 from .certify import certified_s
-from .jobs import TICKS_PER_S, ModelData, Timing, makespan, model_data, to_schedule
+from .jobs import TICKS_PER_S, ModelData, Timing, Timings, makespan, model_data, to_schedule
 from .phase import NUM_WORKERS, PhaseResult, Search, run
 from .warm_start import best_list_schedule, greedy_budget
 
@@ -67,19 +67,8 @@ def solve(
     bounds = compute_bounds(instance)
     bound_s = max(bounds.best_s, lower_bound_s or 0.0)
     target = _target_ticks(bound_s, target_gap)
-    _, chosen = balanced_assignment(instance)
     data = model_data(instance, spatial=True)
-    tries, cpu_s = greedy_budget(time_limit_s)
-    start_timing, start_label = best_list_schedule(
-        data,
-        seed,
-        tries,
-        balanced=chosen,
-        good_enough=target,
-        cover=trip_cover(instance),
-        cpu_s=cpu_s,
-        wall_s=0.5 * time_limit_s,
-    )
+    start_timing, start_label = _warm_start(instance, data, seed, target, time_limit_s)
     searched = _search(data, len(instance.plies), start_timing, bound_s, target, time_limit_s, t0)
     schedule, seed_kept, spatial = _checked(instance, data, searched.timing, approach, seed)
     planner_status = Status.SEED_KEPT if seed_kept else searched.status
@@ -110,6 +99,26 @@ def solve(
     if seed is not None:
         planner["seed"] = {"approach": seed.approach, "makespan_s": round(seed.makespan_s, 6)}
     return Schedule(approach, schedule.actions, planner)
+
+
+def _warm_start(
+    instance: Instance, data: ModelData, seed: Schedule | None, target: int, time_limit_s: float
+) -> tuple[Timings, str]:
+    """The list schedules' best and its label: the balanced assignment, the trip cover and the seed among
+    the candidates, improved by the iterated greedy within its try budget (:func:`greedy_budget`), half
+    the time limit of wall at most."""
+    _, chosen = balanced_assignment(instance)
+    tries, cpu_s = greedy_budget(time_limit_s)
+    return best_list_schedule(
+        data,
+        seed,
+        tries,
+        balanced=chosen,
+        good_enough=target,
+        cover=trip_cover(instance),
+        cpu_s=cpu_s,
+        wall_s=0.5 * time_limit_s,
+    )
 
 
 @dataclass(frozen=True)
