@@ -77,13 +77,12 @@ def checked_by_its_loop(plan: Plan) -> bool:
     return clean and record.get("check") == METHOD and record.get("limits") == 0
 
 
-def continuous_warning(plan: Plan, layout, where: str, force: bool, phases: dict | None = None) -> str | None:
-    """The plan's motion, as the simulation keys it, through the continuous check (``core.checks.
-    clearance.verdicts``): a collision, a self contact, a joint range or speed of the rig's keys beyond the
-    arm model, or a clearance below the cell's safety distance refuses the export in one line naming the
-    first finding (``--force``: the warning instead). The verify loop acts on the same findings
-    (core.planning.verify), but a plan made with --no-verify, by the Blender check (no joint limits) or
-    by an older plyteam may still fail here.
+def continuous_finding(plan: Plan, layout, force: bool, phases: dict | None = None) -> str | None:
+    """Why the plan's motion, as the simulation keys it, fails the continuous check (``core.checks.
+    clearance.verdicts``: a collision, a self contact, a joint range or speed of the rig's keys beyond the
+    arm model, or a clearance below the cell's safety distance), naming the first finding; None: it
+    passes. The verify loop acts on the same findings (core.planning.verify), but a plan made with
+    --no-verify, by the Blender check (no joint limits) or by an older plyteam may still fail here.
 
     Not run again where it cannot add anything (its CPU and memory grow with the plan's length: minutes
     and gigabytes at 120 plies): for a plan its own loop checked clean the same way
@@ -96,10 +95,7 @@ def continuous_warning(plan: Plan, layout, where: str, force: bool, phases: dict
     found = verdicts.plan_motion(layout, phases=phases)
     if found.ok:
         return None
-    why = f"the plan's motion fails the continuous check ({len(found.flags)} findings): {found.flags[0]}"
-    if not force:
-        raise InputError(f"{where}: {why}; re-plan it, or export with --force")
-    return f"NOT FOR A REAL CELL: {why}; exported with --force"
+    return f"the plan's motion fails the continuous check ({len(found.flags)} findings): {found.flags[0]}"
 
 
 def copy_folder(src: Path, dst: Path) -> None:
@@ -151,16 +147,20 @@ def export(
         {r.id: r for r in cell.robots}, trajs, wps, where, warning, key_s, program.team_spans(plan)
     )
     verdicts = [v for p in progs.values() for v in program.limit_verdicts(p)]
+    whys = []
     if verdicts:
         first = min(verdicts, key=lambda v: v.t)
-        why = f"the plan's motion is beyond the arm's limits ({len(verdicts)} segments or points): {first}"
+        whys.append(
+            f"the plan's motion is beyond the arm's limits ({len(verdicts)} segments or points): {first}"
+        )
+    found = continuous_finding(plan, layout, force, phases)
+    if found:
+        whys.append(found)
+    if whys:  # one line naming the programs' first limit verdict and the continuous check's first finding
+        why = "; ".join(whys)
         if not force:
             raise InputError(f"{where}: {why}; re-plan it, or export with --force")
         warning = f"{warning}; {why}" if warning else f"NOT FOR A REAL CELL: {why}; exported with --force"
-    # after the programs' own limit verdicts: the cheap check refuses first, the sweep of the whole motion last
-    found = continuous_warning(plan, layout, where, force, phases)
-    if found:
-        warning = f"{warning}; {found}" if warning else found
     if any(p.warning != warning for p in progs.values()):
         progs = {rid: dataclasses.replace(p, warning=warning) for rid, p in progs.items()}
     name = str(plan.name or plan_path.stem)
