@@ -77,7 +77,7 @@ def checked_by_its_loop(plan: Plan) -> bool:
     return clean and record.get("check") == METHOD and record.get("limits") == 0
 
 
-def continuous_finding(plan: Plan, layout, force: bool, phases: dict | None = None) -> str | None:
+def continuous_finding(plan: Plan, layout, forced_unclean: bool, phases: dict | None = None) -> str | None:
     """Why the plan's motion, as the simulation keys it, fails the continuous check (``core.checks.
     clearance.verdicts``: a collision, a self contact, a joint range or speed of the rig's keys beyond the
     arm model, or a clearance below the cell's safety distance), naming the first finding; None: it
@@ -86,11 +86,11 @@ def continuous_finding(plan: Plan, layout, force: bool, phases: dict | None = No
 
     Not run again where it cannot add anything (its CPU and memory grow with the plan's length: minutes
     and gigabytes at 120 plies): for a plan its own loop checked clean the same way
-    (:func:`checked_by_its_loop`), and under ``--force`` for a plan whose motion check is not clean (its
-    files already carry the warning)."""
+    (:func:`checked_by_its_loop`), and ``forced_unclean``: under ``--force`` for a plan whose motion check
+    is not clean (its files already carry the warning)."""
     from ..checks.clearance import verdicts
 
-    if checked_by_its_loop(plan) or force and motion_warning(plan, "", True) is not None:
+    if checked_by_its_loop(plan) or forced_unclean:
         return None
     found = verdicts.plan_motion(layout, phases=phases)
     if found.ok:
@@ -153,7 +153,7 @@ def export(
         whys.append(
             f"the plan's motion is beyond the arm's limits ({len(verdicts)} segments or points): {first}"
         )
-    found = continuous_finding(plan, layout, force, phases)
+    found = continuous_finding(plan, layout, force and warning is not None, phases)
     if found:
         whys.append(found)
     if whys:  # one line naming the programs' first limit verdict and the continuous check's first finding
