@@ -14,6 +14,7 @@ from plyteam.core.checks.clearance.geometry import (
     Boxes,
     box_box,
     box_triangle,
+    box_triangle_bounds,
     point_triangle,
     segment_segment,
 )
@@ -111,6 +112,25 @@ def test_box_distance_is_the_least_over_dense_surface_samples():
         assert exact <= brute + 1e-9
         if exact > 0:
             assert brute <= exact + 2 * spacing
+
+
+def test_the_cheap_box_triangle_bounds_bracket_the_exact_distance():
+    """The bounds that let the tool's check skip triangles are bounds: lower <= exact <= upper on random
+    boxes and triangles (apart, touching, cutting, slivers), and the lower one is exact for a box over a
+    triangle's interior, where ties between the triangles of a flat tool cost the most."""
+    rng = np.random.default_rng(11)
+    n = 4000
+    q, _r = np.linalg.qr(rng.normal(size=(n, 3, 3)))
+    boxes = Boxes(rng.uniform(-1, 1, (n, 3)), q, rng.uniform(0.01, 0.6, (n, 3)))
+    tri = rng.uniform(-1.5, 1.5, (n, 3, 3)) * rng.uniform(0.05, 1, (n, 1, 1))
+    tri[: n // 10, 2] = tri[: n // 10, 1] + 1e-7  # slivers
+    low, high = box_triangle_bounds(boxes, tri)
+    exact = box_triangle(boxes, tri)
+    assert (low <= exact + 1e-12).all() and (exact <= high + 1e-12).all()
+    assert (exact == 0).sum() > n // 10 and (exact > 0.3).sum() > n // 10
+    flat = np.array([[[-2.0, -2, 0], [2, -2, 0], [0, 2, 0]]])
+    cube = _box((0.1, -0.3, 0.75), (0.25, 0.25, 0.25), _rz(0.4))
+    assert box_triangle_bounds(cube, flat)[0][0] == pytest.approx(0.5) == box_triangle(cube, flat)[0]
 
 
 def _moving_box(speed: float, start: float):

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 from plyteam.core.checks.clearance.geometry import Boxes, box_triangle
-from plyteam.core.checks.clearance.sweep import Fixed, Mesh, _Pair
+from plyteam.core.checks.clearance.sweep import SKIP_M, Fixed, Mesh, _Pair
 from plyteam.core.motion.layout import read_cell, reused_sources
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -43,7 +43,7 @@ def test_a_box_to_tool_group_distance_is_the_brute_force_least_over_its_triangle
     for n, g in enumerate(groups):
         m = mesh.members[g]
         want = box_triangle(boxes.take(np.full(len(m), n)), tri[m]).min()
-        assert got[n] == want, (n, got[n], want)
+        assert abs(got[n] - want) <= SKIP_M, (n, got[n], want)
     assert (got == 0).any() and (got > 0.05).any()  # touching and clear boxes both seen
 
 

@@ -155,6 +155,25 @@ def box_triangle_overlap(b: Boxes, tri: np.ndarray) -> np.ndarray:
     return ~separated
 
 
+def box_triangle_bounds(b: Boxes, tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(N,) lower and upper bounds of the distance between box b[i] and triangle tri[i], from one
+    projection of the vertices into the box's frame. Lower: along each of the box's axes the box's and
+    the triangle's intervals are at least a gap apart, and any two points differ by at least the gaps
+    on three orthogonal axes, so the gaps' norm bounds the distance; the gap along the triangle's normal
+    bounds it too. Upper: the nearest vertex's distance to the box."""
+    local = np.einsum("nij,nki->nkj", b.axes, tri - b.centre[:, None, :])  # (N, 3 vertices, 3 axes)
+    upper = np.linalg.norm(np.maximum(np.abs(local) - b.half[:, None, :], 0.0), axis=-1).min(axis=1)
+    gaps = np.maximum(np.maximum(local.min(axis=1) - b.half, -b.half - local.max(axis=1)), 0.0)
+    normal = np.cross(local[:, 1] - local[:, 0], local[:, 2] - local[:, 0])  # in the box's frame
+    length = np.linalg.norm(normal, axis=1)
+    unit = normal / np.maximum(length, _EPS)[:, None]
+    reach = np.sum(b.half * np.abs(unit), axis=1)
+    along = np.where(
+        length > _EPS, np.maximum(np.abs(np.einsum("ni,ni->n", local[:, 0], unit)) - reach, 0.0), 0.0
+    )
+    return np.maximum(np.linalg.norm(gaps, axis=1), along), upper
+
+
 _TRI_EDGES = np.array([(0, 1), (1, 2), (2, 0)])
 
 

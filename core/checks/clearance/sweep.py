@@ -29,7 +29,7 @@ import numpy as np
 
 from .advance import CONTACT_STEP_S, merge_ranges
 from .bodies import Poses, RobotBodies, poses_at, segment_speeds
-from .geometry import box_box, box_triangle, point_box
+from .geometry import box_box, box_triangle, box_triangle_bounds
 
 #: the clearance's minimum is bracketed this tightly (m)
 TOLERANCE_M = 0.001
@@ -41,6 +41,12 @@ FIRST_STEP_S = 0.5
 CHUNK = 192
 #: rounds of halving for the minimum's bracket
 BRACKET_ROUNDS = 10
+#: a triangle is skipped where its lower bound is within this of the group's best upper bound (m): the
+#: group's distance is then exact to this, and ties (a box above a flat part of the tool) cost nothing
+SKIP_M = 1e-9
+#: rounds of one exact distance per group, least lower bound first, before the rest of a group's
+#: candidates are computed together
+PICK_ROUNDS = 3
 #: exact distances per numpy call (box_box holds 144 edge pairs per box pair)
 EXACT_CHUNK = 20_000
 
@@ -204,9 +210,10 @@ class _Pair:
         return out
 
     def _to_mesh(self, boxes, groups: np.ndarray) -> np.ndarray:
-        """Per (box, group), the least exact distance to the group's triangles; a triangle whose ball
-        lies farther from the box than some triangle's vertex lies from the box's centre cannot hold
-        it, and is skipped."""
+        """Per (box, group), the least exact distance to the group's triangles. Each triangle's cheap
+        bounds (its ball, its intervals on the box's axes and its normal; its nearest vertex) come first:
+        a triangle whose lower bound exceeds some upper bound of the group cannot hold the least and is
+        skipped, so the exact distance is computed for few of them (exact to :data:`SKIP_M`)."""
         mesh = self.b
         members = [mesh.members[g] for g in groups]
         sizes = np.array([len(m) for m in members])
@@ -217,20 +224,27 @@ class _Pair:
         b = boxes.take(rep)
         centroid, radius = mesh.centroid[idx], mesh.radius[idx]
         local = np.einsum("nij,ni->nj", b.axes, centroid - b.centre)
-        low = np.linalg.norm(np.maximum(np.abs(local) - b.half, 0.0), axis=1) - radius
-        # upper bounds of the group's distance: first its vertices' distances to the box (no more than
-        # their distances from the box's centre), then the exact distance of its triangle with the least
-        # lower bound; a triangle whose lower bound exceeds either cannot hold the least
-        high = np.minimum.reduceat(point_box(tri, b).min(axis=1), starts)
-        need = low <= high[rep] + 1e-12
-        first = np.zeros(len(idx), bool)
-        first[starts + _argmin_at(np.where(need, low, np.inf), starts, sizes)] = True
+        ball = np.linalg.norm(np.maximum(np.abs(local) - b.half, 0.0), axis=1) - radius
+        low, vertex = box_triangle_bounds(b, tri)
+        low = np.maximum(low, ball)
+        # the group's upper bound: first its nearest vertex, then the exact distances of its triangles
+        # in the order of their lower bounds, one per group a round; a triangle whose lower bound is not
+        # below the group's best so far cannot hold the least
+        high = np.minimum.reduceat(vertex, starts)
         d = np.full(len(idx), np.inf)
-        d[first] = box_triangle(b.take(np.nonzero(first)[0]), tri[first])
-        high = np.minimum(high, np.minimum.reduceat(d, starts))
-        rest = need & ~first & (low <= high[rep] + 1e-12)
-        d[rest] = box_triangle(b.take(np.nonzero(rest)[0]), tri[rest])
-        return np.minimum.reduceat(d, starts)
+        left = np.ones(len(idx), bool)
+        for _ in range(PICK_ROUNDS):
+            left &= low < high[rep] - SKIP_M
+            if not left.any():
+                break
+            at = starts + _argmin_at(np.where(left, low, np.inf), starts, sizes)
+            pick = at[left[at]]
+            d[pick] = box_triangle(b.take(pick), tri[pick])
+            left[pick] = False
+            high = np.minimum(high, np.minimum.reduceat(d, starts))
+        rest = np.nonzero(left & (low < high[rep] - SKIP_M))[0]
+        d[rest] = box_triangle(b.take(rest), tri[rest])
+        return np.minimum(np.minimum.reduceat(d, starts), high)
 
 
 def _argmin_at(values: np.ndarray, starts: np.ndarray, sizes: np.ndarray) -> np.ndarray:
