@@ -1,7 +1,10 @@
 """Shared test set-up: Blender's user resources in a temp folder, marker skips, scene fixtures.
 
 ``BLENDER_USER_RESOURCES`` is set before any test module imports bpy, so no test touches the user's
-Blender configuration. Tests marked ``bpy`` skip where the bpy module is missing, tests marked ``java``
+Blender configuration: a folder of its own for each test process (under the one ``make`` names, if
+any), because Blender keeps the extensions' unpacked wheels there and a second Blender resetting to
+factory settings (many tests do) removes the wheels of extensions it has not enabled, under the feet of
+the test that installed them on the other worker. Tests marked ``bpy`` skip where the bpy module is missing, tests marked ``java``
 where no Java 17+ runtime runs (ENHSP needs one).
 
 The one-ply plan of the sample (P08 laid by R1 as planned) is simulated once per session
@@ -25,7 +28,10 @@ from typing import Any
 
 import pytest
 
-os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="plyteam-bur-"))
+_shared = os.environ.get("BLENDER_USER_RESOURCES")
+if _shared:
+    Path(_shared).mkdir(parents=True, exist_ok=True)
+os.environ["BLENDER_USER_RESOURCES"] = tempfile.mkdtemp(prefix="plyteam-bur-", dir=_shared or None)
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the helper modules beside the tests
 
 

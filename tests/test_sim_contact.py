@@ -9,11 +9,6 @@ solver margin put every ply 5 mm above the mould and a stack 4 mm per ply above 
 
 from __future__ import annotations
 
-import os
-import tempfile
-
-os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="plyteam-bur-"))
-
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 

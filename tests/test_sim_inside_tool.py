@@ -8,10 +8,6 @@ plane ``z = z_mm`` over ``0..length × ±width/2``), not from the tool mesh the 
 from __future__ import annotations
 
 import json
-import os
-import tempfile
-
-os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="plyteam-bur-"))
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402

@@ -6,11 +6,7 @@ Small strips meshed like plies at the simulation's resolution (20 mm), cloth set
 
 from __future__ import annotations
 
-import os
-import tempfile
 from dataclasses import replace
-
-os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="plyteam-bur-"))
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402

@@ -9,11 +9,6 @@ soup with no shared vertices), not built in the scene's own frame.
 
 from __future__ import annotations
 
-import os
-import tempfile
-
-os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="plyteam-bur-"))
-
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 

@@ -10,11 +10,6 @@ within the press's gap (2.7 mm RMS, 7.3 mm max).
 
 from __future__ import annotations
 
-import os
-import tempfile
-
-os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="plyteam-bur-"))
-
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 

@@ -9,10 +9,6 @@ shared simulation (``p08_simulated`` in conftest.py); the moved and regripped pl
 from __future__ import annotations
 
 import json
-import os
-import tempfile
-
-os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="plyteam-bur-"))
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
