@@ -268,9 +268,7 @@ def test_the_batched_sweep_catches_the_tunnel_and_a_bound_20x_too_low_misses_it(
     assert not low.contacts
 
 
-def test_the_batched_sweep_brackets_a_pass_at_a_known_distance():
-    from plyteam.core.checks.clearance.sweep import sweep
-
+def _passing() -> _Flying:
     # the cube 0.1 m wide flying at 2 m/s along x, 0.687 m beside the wall's centre plane in y: its face
     # at y = 0.637, the wall's at 0.5, so 0.137 m at its closest (worked out by hand), while it is over it
     side = _Flying(2.0, -1.0, 2.0)
@@ -282,7 +280,28 @@ def test_the_batched_sweep_brackets_a_pass_at_a_known_distance():
         return p
 
     side.poses = shifted
-    res = sweep(side, _wall(), 0.0, 1.0)
+    return side
+
+
+def test_the_batched_sweep_brackets_a_pass_at_a_known_distance():
+    from plyteam.core.checks.clearance.sweep import sweep
+
+    res = sweep(_passing(), _wall(), 0.0, 1.0)
+    assert not res.contacts
+    assert res.min_d == pytest.approx(0.137, abs=1e-3)
+    assert 0.137 - 1e-3 - 1e-9 <= res.lower_bound <= 0.137 + 1e-9
+
+
+def test_a_long_motion_bracketed_chunk_by_chunk_keeps_the_same_bracket(monkeypatch):
+    """Past the kept arrays' budget the sweep brackets what it holds against the least clearance so far
+    (which later chunks may still lower): the bracket of the pass stays the hand-worked 0.137 m."""
+    from plyteam.core.checks.clearance import sweep as sweep_module
+
+    side = _passing()
+    monkeypatch.setattr(sweep_module, "FIRST_STEP_S", 0.02)
+    monkeypatch.setattr(sweep_module, "CHUNK", 3)
+    monkeypatch.setattr(sweep_module, "KEPT_BYTES", 1)
+    res = sweep_module.sweep(side, _wall(), 0.0, 1.0)
     assert not res.contacts
     assert res.min_d == pytest.approx(0.137, abs=1e-3)
     assert 0.137 - 1e-3 - 1e-9 <= res.lower_bound <= 0.137 + 1e-9

@@ -47,6 +47,9 @@ SKIP_M = 1e-9
 #: rounds of one exact distance per group, least lower bound first, before the rest of a group's
 #: candidates are computed together
 PICK_ROUNDS = 3
+#: the kept chunks' arrays are bracketed early past this size (bytes): a long plan's motion would
+#: otherwise hold every interval near its least clearance until the end (gigabytes at 120 plies)
+KEPT_BYTES = 200_000_000
 #: exact distances per numpy call (box_box holds 144 edge pairs per box pair)
 EXACT_CHUNK = 20_000
 
@@ -277,6 +280,11 @@ class _Points:
     exact: np.ndarray
     high: np.ndarray  # (n, Pa·Pb) upper bounds
 
+    @property
+    def nbytes(self) -> int:
+        poses = [self.pa] + ([self.pb] if self.pb is not None else [])
+        return self.low.nbytes * 3 + sum(p.centre.nbytes + p.axes.nbytes + p.half.nbytes for p in poses)
+
     def best(self, n: np.ndarray) -> np.ndarray:
         """(len(n), Pa·Pb) the best lower bound known at instants ``n``: exact where computed."""
         e = self.exact[n]
@@ -452,6 +460,7 @@ def sweep(a: Side, b: Side, t0: float, t1: float, threshold: float = 0.0, tolera
     ranges: list[tuple[float, float, set[str]]] = []
     kept: list[tuple[_Points, np.ndarray, np.ndarray, np.ndarray]] = []
     dropped = math.inf  # the least bound of the intervals no longer kept for the bracket
+    bracketed: list[float] = []
     rounds = int(math.ceil(math.log2(FIRST_STEP_S / MIN_STEP_S))) + 2
     for s in range(0, max(len(grid) - 1, 1), CHUNK):
         t = grid[s : s + CHUNK + 1]
@@ -473,32 +482,68 @@ def sweep(a: Side, b: Side, t0: float, t1: float, threshold: float = 0.0, tolera
         kept.append((pts, ia, ib, cert))
         kept, low = _prune(kept, best[0], tolerance)
         dropped = min(dropped, low)
-    bracketed = [dropped]
+        if best[0] <= threshold:  # a contact: nothing to bracket, only the kept bounds count
+            bracketed += [float(c.min()) for _p, _a, _b, c in kept if len(c)]
+            kept = []
+        elif sum(p.nbytes for p, *_ in kept) > KEPT_BYTES:  # a long motion: bracket what is kept now
+            best, more = _bracket(run, kept, best, tolerance)
+            bracketed += more
+            kept = []
     if best[0] > threshold:  # bracket the minimum: halve the intervals bounded too far below it
         kept, low = _prune(kept, best[0], tolerance)
-        bracketed.append(low)
-        for pts, ia, ib, cert in kept:
-            for _round in range(BRACKET_ROUNDS):
-                below = cert < best[0] - tolerance
-                bracketed.append(float(cert[~below].min()) if (~below).any() else math.inf)
-                if not below.any():
-                    break
-                ia, ib, cert, _c, _u = run.refine(pts, ia[below], ib[below], best[0] - tolerance, 1)
-                best = min(best, run.least(pts, np.unique(np.concatenate([ia, ib]))))
-            bracketed.append(float(cert.min()) if len(cert) else math.inf)
+        best, more = _bracket(run, kept, best, tolerance)
+        bracketed += [low, *more]
     else:
         bracketed += [float(c.min()) for _p, _a, _b, c in kept if len(c)]
-    return Outcome(best[0], best[1], best[2], min(best[0], *bracketed), merge_ranges(ranges), run.evaluations)
+    low = min(best[0], dropped, *bracketed)
+    return Outcome(best[0], best[1], best[2], low, merge_ranges(ranges), run.evaluations)
+
+
+def _bracket(run: _Sweep, kept, best, tolerance: float):
+    """Halve the kept intervals bounded more than the tolerance below the least clearance ``best`` (which
+    they may lower); the least clearance and the bounds they end with. Sound against any later, lower
+    least clearance too: a bound proven against a higher target holds all the more."""
+    bracketed = []
+    for pts, ia, ib, cert in kept:
+        for _round in range(BRACKET_ROUNDS):
+            below = cert < best[0] - tolerance
+            bracketed.append(float(cert[~below].min()) if (~below).any() else math.inf)
+            if not below.any():
+                break
+            ia, ib, cert, _c, _u = run.refine(pts, ia[below], ib[below], best[0] - tolerance, 1)
+            best = min(best, run.least(pts, np.unique(np.concatenate([ia, ib]))))
+        bracketed.append(float(cert.min()) if len(cert) else math.inf)
+    return best, bracketed
 
 
 def _prune(kept, best: float, tolerance: float):
     """Only the intervals bounded more than the tolerance below the least clearance are kept for the
-    bracket; the others' least bound is returned (it counts towards the certified lower bound)."""
+    bracket, each chunk with only the instants they end at (a long motion's kept chunks would otherwise
+    hold every instant they evaluated); the others' least bound is returned (it counts towards the
+    certified lower bound)."""
     out, low = [], math.inf
     for pts, ia, ib, cert in kept:
         below = cert < best - tolerance
         if (~below).any():
             low = min(low, float(cert[~below].min()))
         if below.any():
-            out.append((pts, ia[below], ib[below], cert[below]))
+            out.append(_compact(pts, ia[below], ib[below], cert[below]))
     return out, low
+
+
+def _compact(pts: _Points, ia: np.ndarray, ib: np.ndarray, cert: np.ndarray):
+    """The chunk with only the instants intervals ``ia``..``ib`` end at, the intervals renumbered."""
+    used = np.unique(np.concatenate([ia, ib]))
+    if len(used) == len(pts.t):
+        return pts, ia, ib, cert
+    moving_b = pts.pb is not None and len(pts.pb.centre) == len(pts.t)
+    pb = Poses(pts.pb.centre[used], pts.pb.axes[used], pts.pb.half[used]) if moving_b else pts.pb
+    small = _Points(
+        pts.t[used],
+        Poses(pts.pa.centre[used], pts.pa.axes[used], pts.pa.half[used]),
+        pb,
+        pts.low[used],
+        pts.exact[used],
+        pts.high[used],
+    )
+    return small, np.searchsorted(used, ia), np.searchsorted(used, ib), cert
