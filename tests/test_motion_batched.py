@@ -153,7 +153,7 @@ def test_joints_along_equal_to_solving_key_after_key():
             if want is not None:
                 break
         assert want is not None and len(path) > 40
-        assert np.array_equal(got[:, :6], want)
+        assert np.allclose(got[:, :6], want, rtol=0, atol=1e-9)  # degrees: to rounding (AVX-512 trig)
         assert np.array_equal(got[:, 6], [1000.0 * c for c, _ in path])
         checked += 1
     assert checked == 2

@@ -1,5 +1,7 @@
 """The batched IK of the rig keys (``core.robot.kinematics.raw_many``, ``core.motion.kinematics.ik_run``)
-against the scalar IK it replaces, kept as the reference, and against forward kinematics."""
+against the scalar IK it replaces, kept as the reference, and against forward kinematics. The batch
+equals the scalar IK to rounding (:data:`ULPS`): bitwise where numpy's array sin/cos/atan2 are libm's
+(AVX2), a few ulps off where numpy uses its AVX-512 SIMD kernels for arrays."""
 
 from __future__ import annotations
 
@@ -12,6 +14,11 @@ from plyteam.core.robot import kinematics as k
 from plyteam.core.robot.catalogue import KR210_R2700_2
 
 M = KR210_R2700_2
+#: joints in degrees or radians: what a few ulps of the trigonometric functions leave in the answer
+ULPS = 1e-9
+#: A5 this close to 0 (degrees): A4 and A6 are within rounding of a singular wrist, and which of them
+#: takes the wrist's turn depends on the last ulp of the trigonometry
+NEAR_SINGULAR_DEG = 1e-3
 LO = np.array([j.min_deg for j in M.joints])
 HI = np.array([j.max_deg for j in M.joints])
 
@@ -32,7 +39,13 @@ def _random_poses(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndar
     return q, np.array(poses)
 
 
-def test_raw_many_lists_every_candidate_of_the_scalar_ik_to_the_bit():
+def _same_angles(a: np.ndarray, b: np.ndarray) -> bool:
+    """Equal joints (degrees) to rounding, a turn apart counting as equal: a joint at exactly ±180°
+    (a candidate before any range or nearest-turn choice) lands on either side by an ulp."""
+    return bool(np.all(np.abs((np.asarray(a) - b + 180.0) % 360.0 - 180.0) <= ULPS))
+
+
+def test_raw_many_lists_every_candidate_of_the_scalar_ik_to_rounding():
     rng = np.random.default_rng(7)
     _, poses = _random_poses(rng, 600)
     raw = k.raw_many(M, poses)
@@ -43,6 +56,7 @@ def test_raw_many_lists_every_candidate_of_the_scalar_ik_to_the_bit():
         and not raw.hinted[len(poses) // 10 : -1].any()
     )
     assert raw.out_of_reach.any() and not raw.out_of_reach.all()
+    near = 0
     for i, pose in enumerate(poses):
         hints = (float(rng.uniform(-180, 180)), float(rng.uniform(-180, 180)))
         ref, got = k._raw(M, pose, *hints), raw.items(M, i, *hints)
@@ -51,7 +65,14 @@ def test_raw_many_lists_every_candidate_of_the_scalar_ik_to_the_bit():
             if isinstance(a, k._Miss):
                 assert a == b
             else:
-                assert a[0] == b[0] and np.array_equal(a[1], b[1])
+                assert a[0] == b[0]
+                if abs(a[1][4]) < NEAR_SINGULAR_DEG:  # A4 and A6 split by rounding: both reach the pose
+                    near += 1
+                    for q in (a[1], b[1]):
+                        assert np.allclose(k.fk(M, q), pose, rtol=0, atol=1e-6), (i, q)
+                else:
+                    assert _same_angles(a[1], b[1]), i
+    assert 0 < near < len(poses)  # the A5 = 0 poses solved both ways, the rest joint for joint
 
 
 def test_configs_of_is_config_of():
@@ -99,7 +120,7 @@ def test_model_run_is_the_scalar_ik_key_after_key_and_reaches_each_pose():
     prev, refused = prev0, 0
     for i, pose in enumerate(poses):
         q, _err, why = mk.ik_model(geom, pose, prev, bool(holds[i]), error=False)
-        assert np.array_equal(got[i], q), i
+        assert np.allclose(got[i], q, rtol=0, atol=ULPS), i
         if why is None and not np.array_equal(q, prev):
             # an independent check of the answer: the real arm's FK puts the flange on the pose
             reach = k.fk(M, mk.kuka_of_rig(q))
@@ -157,7 +178,7 @@ def test_free_run_is_the_unlimited_ik_key_after_key():
     prev, turned = np.zeros(6), 0
     for i, pose in enumerate(poses):
         q, _ = mk.ik(geom, pose, prev, error=False)
-        assert np.array_equal(got[i], q), i
+        assert np.allclose(got[i], q, rtol=0, atol=ULPS), i
         turned += abs(q[0]) > math.pi
         np.testing.assert_allclose(mk.fk(geom, q)[:3, 3], pose[:3, 3], atol=1e-9)
         prev = q
@@ -207,7 +228,7 @@ def test_candidates_choose_as_all_items():
             b = k.select(M, raw.candidates(M, i, *hints, want), prev, want)
             assert (a is None) == (b is None), (i, want)
             if a is not None:
-                assert a.config == b.config and np.array_equal(a.q, b.q)
+                assert a.config == b.config and np.allclose(a.q, b.q, rtol=0, atol=ULPS)
                 found += 1
             else:
                 empty += 1

@@ -182,7 +182,7 @@ def _raw(model: ArmModel, pose: np.ndarray, q1_hint: float, q4_hint: float):
             q3 = beta + delta
             q2 = math.atan2(-z, x) - math.atan2(big_l * math.sin(delta), g.a2 + big_l * math.cos(delta))
             m = (_rz(-q1) @ _ry(q2 + q3)).T @ rot  # = Rx(-A4) Ry(A5) Rx(-A6)
-            b = math.acos(max(-1.0, min(1.0, m[0, 0])))
+            b = math.atan2(math.hypot(m[1, 0], m[2, 0]), m[0, 0])  # acos(m00) would be 1e-8 rad off at 0
             if math.sin(b) < 1e-9:  # A5 = 0: only A4 + A6 is fixed; keep A4 where it was
                 a = -math.radians(q4_hint)
                 cc = math.atan2(m[2, 1], m[1, 1]) - a
@@ -257,8 +257,9 @@ def _ry_many(a: np.ndarray) -> np.ndarray:
 
 def raw_many(model: ArmModel, poses: np.ndarray) -> RawMany:
     """:func:`_raw` of every pose of ``poses`` (N, 4, 4, mm) in one numpy pass: the same operations
-    elementwise (numpy's sin, cos, atan2, acos and batched 3×3 products equal the scalar ones to the bit;
-    ``hypot`` is Python's), so each candidate is bitwise :func:`_raw`'s."""
+    elementwise (``hypot`` is Python's), so each candidate is :func:`_raw`'s to rounding: bitwise where
+    numpy's array sin, cos and atan2 are libm's (AVX2), a few ulps off where numpy runs its AVX-512 SIMD
+    kernels for arrays."""
     g = model.geometry
     poses = np.asarray(poses, float).reshape(-1, 4, 4)
     n = len(poses)
@@ -286,7 +287,7 @@ def raw_many(model: ArmModel, poses: np.ndarray) -> RawMany:
             q3 = beta + delta
             q2 = np.arctan2(-z, x) - np.arctan2(big_l * np.sin(delta), g.a2 + big_l * np.cos(delta))
             m = np.swapaxes(r1 @ _ry_many(q2 + q3), 1, 2) @ rot  # = Rx(-A4) Ry(A5) Rx(-A6)
-            b = np.arccos(np.clip(m[:, 0, 0], -1.0, 1.0))
+            b = np.arctan2(_hypot(m[:, 1, 0], m[:, 2, 0]), m[:, 0, 0])
             hinted |= ~far & (np.sin(b) < 1e-9)
             a, cc = np.arctan2(m[:, 1, 0], -m[:, 2, 0]), np.arctan2(m[:, 0, 1], m[:, 0, 2])
             for f, (a4, b5, c6) in enumerate(((a, b, cc), (a + math.pi, -b, cc + math.pi))):

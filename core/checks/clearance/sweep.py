@@ -52,6 +52,8 @@ PICK_ROUNDS = 3
 KEPT_BYTES = 200_000_000
 #: exact distances per numpy call (box_box holds 144 edge pairs per box pair)
 EXACT_CHUNK = 20_000
+#: (box, tool group) pairs per call: each opens the group's triangles (dozens) for their bounds
+GROUP_CHUNK = 2_000
 
 
 class Side(Protocol):
@@ -203,8 +205,9 @@ class _Pair:
         """Exact distances of primitive pairs ``p`` (flat index) at instants ``n``."""
         out = np.empty(len(n))
         i, j = np.divmod(p, self.shape[1])
-        for s in range(0, len(n), EXACT_CHUNK):
-            sl = slice(s, s + EXACT_CHUNK)
+        step = GROUP_CHUNK if isinstance(self.b, Mesh) else EXACT_CHUNK
+        for s in range(0, len(n), step):
+            sl = slice(s, s + step)
             boxes = pa.boxes(n[sl], i[sl])
             if isinstance(self.b, Mesh):
                 out[sl] = self._to_mesh(boxes, j[sl])
@@ -242,12 +245,22 @@ class _Pair:
                 break
             at = starts + _argmin_at(np.where(left, low, np.inf), starts, sizes)
             pick = at[left[at]]
-            d[pick] = box_triangle(b.take(pick), tri[pick])
+            d[pick] = _box_triangle(b, tri, pick)
             left[pick] = False
             high = np.minimum(high, np.minimum.reduceat(d, starts))
         rest = np.nonzero(left & (low < high[rep] - SKIP_M))[0]
-        d[rest] = box_triangle(b.take(rest), tri[rest])
+        d[rest] = _box_triangle(b, tri, rest)
         return np.minimum(np.minimum.reduceat(d, starts), high)
+
+
+def _box_triangle(b, tri: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """Exact distances of the box-triangle pairs ``rows``, EXACT_CHUNK at a time: a pair's edge pairs
+    take a few kilobytes of temporaries, and a box near the tool opens dozens of triangles."""
+    out = np.empty(len(rows))
+    for s in range(0, len(rows), EXACT_CHUNK):
+        r = rows[s : s + EXACT_CHUNK]
+        out[s : s + EXACT_CHUNK] = box_triangle(b.take(r), tri[r])
+    return out
 
 
 def _argmin_at(values: np.ndarray, starts: np.ndarray, sizes: np.ndarray) -> np.ndarray:
