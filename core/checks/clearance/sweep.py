@@ -52,6 +52,8 @@ PICK_ROUNDS = 3
 KEPT_BYTES = 200_000_000
 #: exact distances per numpy call (box_box holds 144 edge pairs per box pair)
 EXACT_CHUNK = 20_000
+#: instants whose bounds are computed together
+POINTS_CHUNK = 128
 #: (box, tool group) pairs per call: each opens the group's triangles (dozens) for their bounds
 GROUP_CHUNK = 2_000
 
@@ -160,9 +162,12 @@ class Mesh:
 
 
 def _point_box(p: np.ndarray, centre: np.ndarray, axes: np.ndarray, half: np.ndarray) -> np.ndarray:
-    """Distance of points ``p`` (n, A, B, 3) to boxes (n, A) (0 inside)."""
-    local = np.einsum("naij,nabi->nabj", axes, p - centre[:, :, None, :])
-    return np.linalg.norm(np.maximum(np.abs(local) - half[:, :, None, :], 0.0), axis=-1)
+    """(n, A, B) distances of points ``p`` (n or 1, B, 3) to boxes (n, A) (0 inside): the points into
+    each box's frame as one batched matrix product."""
+    rows = np.swapaxes(axes, -1, -2)  # (n, A, 3, 3): a box's axes as rows
+    local = rows @ np.swapaxes(p, -1, -2)[:, None] - rows @ centre[..., None]  # (n, A, 3, B)
+    out = np.maximum(np.abs(local) - half[..., None], 0.0)
+    return np.sqrt(np.einsum("naib,naib->nab", out, out))
 
 
 @dataclass(frozen=True, eq=False)
@@ -181,17 +186,13 @@ class _Pair:
         mesh: the group's ball against the box)."""
         n = len(pa.centre)
         if isinstance(self.b, Mesh):
-            c = np.broadcast_to(self.b.centres[None, None], (n, pa.centre.shape[1], *self.b.centres.shape))
-            low = _point_box(c, pa.centre, pa.axes, pa.half) - self.b.radii[None, None]
+            low = _point_box(self.b.centres[None], pa.centre, pa.axes, pa.half) - self.b.radii[None, None]
             return np.maximum(low, 0.0).reshape(n, -1)
         cb = np.broadcast_to(pb.centre, (n, *pb.centre.shape[1:]))
         ab = np.broadcast_to(pb.axes, (n, *pb.axes.shape[1:]))
         hb = np.broadcast_to(pb.half, (n, *pb.half.shape[1:]))
-        na, nb = pa.centre.shape[1], cb.shape[1]
-        one = _point_box(np.broadcast_to(cb[:, None], (n, na, nb, 3)), pa.centre, pa.axes, pa.half)
-        one -= np.linalg.norm(hb, axis=-1)[:, None, :]
-        two = _point_box(np.broadcast_to(pa.centre[:, None], (n, nb, na, 3)), cb, ab, hb)
-        two -= pa.radius[:, None, :]
+        one = _point_box(cb, pa.centre, pa.axes, pa.half) - np.linalg.norm(hb, axis=-1)[:, None, :]
+        two = _point_box(pa.centre, cb, ab, hb) - pa.radius[:, None, :]
         return np.maximum(np.maximum(one, np.swapaxes(two, 1, 2)), 0.0).reshape(n, -1)
 
     def upper(self, pa: Poses, pb: Poses | None) -> np.ndarray:
@@ -199,7 +200,8 @@ class _Pair:
         centre to a vertex of the group). With the lower bounds they tell which exact distances can help."""
         n = len(pa.centre)
         other = self.b.vertex[None] if isinstance(self.b, Mesh) else pb.centre
-        return np.linalg.norm(pa.centre[:, :, None] - other[:, None], axis=-1).reshape(n, -1)
+        gap = pa.centre[:, :, None] - other[:, None]
+        return np.sqrt(np.einsum("nabi,nabi->nab", gap, gap)).reshape(n, -1)
 
     def exact(self, pa: Poses, pb: Poses | None, n: np.ndarray, p: np.ndarray) -> np.ndarray:
         """Exact distances of primitive pairs ``p`` (flat index) at instants ``n``."""
@@ -272,13 +274,11 @@ def _argmin_at(values: np.ndarray, starts: np.ndarray, sizes: np.ndarray) -> np.
 
 
 def _cone(da: np.ndarray, db: np.ndarray, v: np.ndarray, span: np.ndarray) -> np.ndarray:
-    """Per pair, the least over the interval of the larger of the two lines from its ends (module doc)."""
-    span = span[:, None]
-    moving = v > 0
-    vv = np.where(moving, v, 1.0)
-    x = np.clip((da - db + vv * span) / (2 * vv), 0.0, span)
-    low = np.maximum(da - vv * x, db - vv * (span - x))
-    return np.where(moving, low, np.maximum(da, db))
+    """Per pair, the least over the interval of the larger of the two lines from its ends (module doc):
+    where they cross inside the interval, their crossing, (da + db - v span) / 2; else the lower end's
+    line at the far end, max(da, db) - v span; the larger of the two is the one that applies."""
+    reach = v * span[:, None]
+    return np.maximum(np.maximum(da, db) - reach, 0.5 * (da + db - reach))
 
 
 @dataclass
@@ -298,10 +298,23 @@ class _Points:
         poses = [self.pa] + ([self.pb] if self.pb is not None else [])
         return self.low.nbytes * 3 + sum(p.centre.nbytes + p.axes.nbytes + p.half.nbytes for p in poses)
 
-    def best(self, n: np.ndarray) -> np.ndarray:
-        """(len(n), Pa·Pb) the best lower bound known at instants ``n``: exact where computed."""
-        e = self.exact[n]
-        return np.where(np.isnan(e), self.low[n], e)
+    def best(self, n: np.ndarray, cols: np.ndarray | None = None) -> np.ndarray:
+        """(len(n), Pa·Pb) the best lower bound known at instants ``n`` (of pairs ``cols``; None: all):
+        exact where computed."""
+        at = n if cols is None else np.ix_(n, cols)
+        e = self.exact[at]
+        return np.where(np.isnan(e), self.low[at], e)
+
+    def upper(self, n: np.ndarray, cols: np.ndarray | None = None) -> np.ndarray:
+        return self.high[n if cols is None else np.ix_(n, cols)]
+
+
+def _rows(p: Poses, start: int) -> Poses:
+    """Instants ``start`` .. + POINTS_CHUNK of ``p`` (a fixed side's one instant as it is)."""
+    if len(p.centre) == 1:
+        return p
+    sl = slice(start, start + POINTS_CHUNK)
+    return Poses(p.centre[sl], p.axes[sl], p.half[sl])
 
 
 def _cat(a: Poses, b: Poses) -> Poses:
@@ -336,8 +349,14 @@ class _Sweep:
         self.evaluations += len(t)
         pa = self.pair.a.poses(t)
         pb = None if isinstance(self.pair.b, Mesh) else (self.fixed_b or self.pair.b.poses(t))
-        low = self.pair.lower(pa, pb)
-        return _Points(t, pa, pb, low, np.full(low.shape, np.nan), self.pair.upper(pa, pb))
+        low, high = np.empty((len(t), np.prod(self.pair.shape))), np.empty((len(t), np.prod(self.pair.shape)))
+        for s in range(0, len(t), POINTS_CHUNK):  # the bounds' temporaries hold 3 floats per pair
+            sa, sb = _rows(pa, s), None if pb is None else _rows(pb, s)
+            low[s : s + POINTS_CHUNK], high[s : s + POINTS_CHUNK] = (
+                self.pair.lower(sa, sb),
+                self.pair.upper(sa, sb),
+            )
+        return _Points(t, pa, pb, low, np.full(low.shape, np.nan), high)
 
     def add(self, pts: _Points, t: np.ndarray) -> np.ndarray:
         """Evaluate ``t`` and append; their indices."""
@@ -369,7 +388,7 @@ class _Sweep:
         """The exact clearance at instants ``n``: exact distances for every pair whose lower bound does not
         exceed the least exact one found (the lowest bounds first)."""
         low = pts.low[n]
-        first = np.argsort(low, axis=1)[:, :4]
+        first = np.argpartition(low, 3, axis=1)[:, :4] if low.shape[1] > 4 else np.argsort(low, axis=1)
         rows = np.repeat(np.arange(len(n)), first.shape[1])
         self.fill(pts, n[rows], first.ravel())
         best = np.nanmin(pts.exact[n], axis=1)
@@ -399,38 +418,42 @@ class _Sweep:
                 out.add(f"{la[i]}/{lb[j]}" if lb[j] else la[i])
         return out
 
-    def refine(self, pts: _Points, ia: np.ndarray, ib: np.ndarray, target, rounds: int):
-        """Halve intervals (ia[k], ib[k]) until each is proven above ``target`` (a float, or a callable
-        giving it), is a contact, or is too short; returns the intervals left with their bounds, and the
-        contact and unproven ones."""
+    def refine(self, pts: _Points, ia: np.ndarray, ib: np.ndarray, target: float, rounds: int):
+        """Halve intervals (ia[k], ib[k]) until each is proven above ``target``, is a contact, or is too
+        short; returns the intervals left with their bounds, and the contact and unproven ones. A pair
+        proven over an interval is proven over its halves, so after each round only the pairs some
+        interval has not proven are followed, each interval keeping the least bound of the others
+        (``floor``): on the tool most of a box's groups are proven in the first round."""
         done_a, done_b, done_l = [], [], []
         contact, unproven = [], []
-        pair = self.pair
+        s, pair = target, self.pair
+        i_all, j_all = np.divmod(np.arange(pts.low.shape[1]), pair.shape[1])
+        cols = None  # all pairs
+        floor = np.full(len(ia), np.inf)
         for _round in range(rounds):
             if not len(ia):
                 break
-            s = target() if callable(target) else target
             span = pts.t[ib] - pts.t[ia]
-            i, j = np.divmod(np.arange(pts.low.shape[1]), pair.shape[1])
-            va, vb = pair.a.speeds(pts.t[ia]), pair.b.speeds(pts.t[ia])
-            v = va[:, i] + vb[:, j]
-            low = _cone(pts.best(ia), pts.best(ib), v, span)
+            i, j = (i_all, j_all) if cols is None else (i_all[cols], j_all[cols])
+            v = pair.a.speeds(pts.t[ia])[:, i] + pair.b.speeds(pts.t[ia])[:, j]
+            low = _cone(pts.best(ia, cols), pts.best(ib, cols), v, span)
             bad = low.min(axis=1) <= s
             # exact distances can prove an interval only where the upper bounds would (and near a
             # contact, where they tell it): else it is halved without them
             hope = np.zeros(len(ia), bool)
             if bad.any():
                 b = np.nonzero(bad)[0]
-                up = _cone(pts.high[ia[b]], pts.high[ib[b]], v[b], span[b]).min(axis=1) > s
+                up = _cone(pts.upper(ia[b], cols), pts.upper(ib[b], cols), v[b], span[b]).min(axis=1) > s
                 hope[b] = up | (span[b] <= CONTACT_STEP_S + 1e-12)
             if hope.any():  # tighten: exact distances at both ends of the pairs that hold the bound down
                 r, p = np.nonzero((low <= s) & hope[:, None])
+                p = p if cols is None else cols[p]
                 self.fill(pts, np.concatenate([ia[r], ib[r]]), np.concatenate([p, p]))
-                low[hope] = _cone(pts.best(ia[hope]), pts.best(ib[hope]), v[hope], span[hope])
-            cert = low.min(axis=1)
+                low[hope] = _cone(pts.best(ia[hope], cols), pts.best(ib[hope], cols), v[hope], span[hope])
+            cert = np.minimum(low.min(axis=1), floor)
             ok = cert > s
             done_a.append(ia[ok]), done_b.append(ib[ok]), done_l.append(cert[ok])
-            ia, ib, span, cert = ia[~ok], ib[~ok], span[~ok], cert[~ok]
+            ia, ib, span, cert, floor, low = ia[~ok], ib[~ok], span[~ok], cert[~ok], floor[~ok], low[~ok]
             if not len(ia):
                 break
             touch = (np.nanmin(pts.exact[ia], axis=1, initial=np.inf) <= self.threshold) | (
@@ -443,17 +466,26 @@ class _Sweep:
             for m in np.nonzero(stop_u)[0]:
                 unproven.append((ia[m], ib[m]))
             keep = ~(stop_c | stop_u)
-            done_a.append(ia[stop_c | stop_u]), done_b.append(ib[stop_c | stop_u])
-            done_l.append(cert[stop_c | stop_u])
-            ia, ib = ia[keep], ib[keep]
+            done_a.append(ia[~keep]), done_b.append(ib[~keep]), done_l.append(cert[~keep])
+            ia, ib, floor, low = ia[keep], ib[keep], floor[keep], low[keep]
+            live = (low <= s).any(axis=0)
+            if not live.all():  # the pairs proven over every interval left: only their least bound stays
+                floor = np.minimum(floor, np.where(live, np.inf, low).min(axis=1))
+                cols = np.nonzero(live)[0] if cols is None else cols[live]
             mid = self.add(pts, 0.5 * (pts.t[ia] + pts.t[ib]))
-            ia, ib = np.concatenate([ia, mid]), np.concatenate([mid, ib])
+            ia, ib, floor = (
+                np.concatenate([ia, mid]),
+                np.concatenate([mid, ib]),
+                np.concatenate([floor, floor]),
+            )
         if len(ia):  # out of rounds: bound them as they are
             span = pts.t[ib] - pts.t[ia]
-            i, j = np.divmod(np.arange(pts.low.shape[1]), pair.shape[1])
+            i, j = (i_all, j_all) if cols is None else (i_all[cols], j_all[cols])
             v = pair.a.speeds(pts.t[ia])[:, i] + pair.b.speeds(pts.t[ia])[:, j]
             done_a.append(ia), done_b.append(ib)
-            done_l.append(_cone(pts.best(ia), pts.best(ib), v, span).min(axis=1))
+            done_l.append(
+                np.minimum(_cone(pts.best(ia, cols), pts.best(ib, cols), v, span).min(axis=1), floor)
+            )
         cat = lambda xs, dt: np.concatenate(xs) if xs else np.zeros(0, dt)  # noqa: E731
         return cat(done_a, int), cat(done_b, int), cat(done_l, float), contact, unproven
 
