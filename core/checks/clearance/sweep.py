@@ -39,6 +39,9 @@ MIN_STEP_S = CONTACT_STEP_S / 64
 FIRST_STEP_S = 0.5
 #: first intervals handled together (bounds the arrays: intervals x pairs)
 CHUNK = 192
+#: ... fewer where the pairs are many (the tool: a box against every group): a chunk's arrays hold its
+#: instants, which halving multiplies near the tool, times the pairs
+CHUNK_PAIRS = 192 * 1024
 #: rounds of halving for the minimum's bracket
 BRACKET_ROUNDS = 10
 #: a triangle is skipped where its lower bound is within this of the group's best upper bound (m): the
@@ -507,8 +510,9 @@ def sweep(a: Side, b: Side, t0: float, t1: float, threshold: float = 0.0, tolera
     dropped = math.inf  # the least bound of the intervals no longer kept for the bracket
     bracketed: list[float] = []
     rounds = int(math.ceil(math.log2(FIRST_STEP_S / MIN_STEP_S))) + 2
-    for s in range(0, max(len(grid) - 1, 1), CHUNK):
-        t = grid[s : s + CHUNK + 1]
+    chunk = int(np.clip(CHUNK_PAIRS // max(1, int(np.prod(run.pair.shape))), 16, CHUNK))
+    for s in range(0, max(len(grid) - 1, 1), chunk):
+        t = grid[s : s + chunk + 1]
         pts = run.points(t)
         if len(t) == 1:
             ia = ib = np.zeros(1, int)
