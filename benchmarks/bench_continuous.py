@@ -62,23 +62,39 @@ def _plans(work: Path, plies: list[int]) -> list[tuple[str, int, Path]]:
     return plans
 
 
-def _check(tree: Path, plan: Path, work: Path) -> dict:
-    """One check in a child with ``tree`` as the package ``plyteam``."""
+def _check(tree: Path, plan: Path, work: Path, limit_gb: float) -> dict:
+    """One check in a child with ``tree`` as the package ``plyteam``, its address space capped at
+    ``limit_gb`` (a check that needs more fails with a MemoryError: the row says so)."""
+    import resource
+
     root = Path(tempfile.mkdtemp(dir=work))
     (root / "plyteam").symlink_to(tree.resolve(), target_is_directory=True)
     env = dict(os.environ, PYTHONPATH=str(root))
+    cap = int(limit_gb * 2**30)
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     run = subprocess.run(
         [sys.executable, "-c", CHILD, str(plan)],
         capture_output=True,
         text=True,
         env=env,
         cwd=root,
-        check=True,
+        preexec_fn=limit,
     )
-    return json.loads(run.stdout.strip().splitlines()[-1])
+    if run.returncode == 0:
+        return json.loads(run.stdout.strip().splitlines()[-1])
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
+    why = "out of memory" if "MemoryError" in run.stderr else run.stderr.strip().splitlines()[-1][:80]
+    return {"failed": f"{why} at the {limit_gb:g} GB address-space cap after {cpu:.0f} s CPU"}
 
 
 def _row(name: str, plies: int, makespan: float, label: str, got: dict, same: str) -> str:
+    if "failed" in got:
+        return f"| {name} | {plies} | {makespan:.0f} | {label} | {got['failed']} | | | | | |"
     rep = got["report"]
     robots = next((c for c in rep["clearance"] if c["between"] == ["R1", "R2"]), None)
     r12 = "-" if robots is None else f"{robots['min_mm']:.1f} / {robots['lower_bound_mm']:.1f}"
@@ -93,6 +109,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--before", type=Path, help="another checkout, measured on the same plans")
     ap.add_argument("--plies", type=int, nargs="*", default=[40, 120])
+    ap.add_argument("--limit-gb", type=float, default=12.0, help="address-space cap of each check (GB)")
     args = ap.parse_args()
     load = os.getloadavg()[0]
     rows = []
@@ -100,12 +117,16 @@ def main() -> None:
         work = Path(tmp)
         for name, plies, plan in _plans(work, args.plies):
             makespan = json.loads(plan.read_text(encoding="utf-8"))["makespan_s"]
-            now = _check(REPO, plan, work)
+            now = _check(REPO, plan, work, args.limit_gb)
             if args.before is not None:
-                old = _check(args.before, plan, work)
-                a, b = (dict(g["report"], evaluations=0) for g in (old, now))
+                old = _check(args.before, plan, work, args.limit_gb)
+                same = ""
+                if "report" in old and "report" in now:
+                    a, b = (dict(g["report"], evaluations=0) for g in (old, now))
+                    same = "yes" if a == b else "NO"
                 rows.append(_row(name, plies, makespan, "before", old, ""))
-                rows.append(_row(name, plies, makespan, "this tree", now, "yes" if a == b else "NO"))
+                rows.append(_row(name, plies, makespan, "this tree", now, same))
+                print(rows[-2], flush=True)
             else:
                 rows.append(_row(name, plies, makespan, "this tree", now, ""))
             print(rows[-1], flush=True)
@@ -123,7 +144,8 @@ def main() -> None:
         "the simulation's verdict and the export) of each plan, in a child process of its own: CPU s of the "
         "check alone, the child's peak RSS (the plan and layout included), the instants evaluated over all "
         "pairs, the robots' least clearance and its certified bound, findings (collisions + self contacts). "
-        "`report equal`: the report of `--before` and of this tree equal but for the instants.\n\n" + table
+        "`report equal`: the report of `--before` and of this tree equal but for the instants. Each check's "
+        f"address space is capped at {args.limit_gb:g} GB.\n\n" + table
     )
     print(md)
     if os.environ.get("BENCH_WRITE_DOCS"):
