@@ -39,6 +39,15 @@ def test_quick_runs_the_path_on_a_coarse_cloth_and_says_it_is_not_calibrated(tmp
     assert cloth["steps_per_frame"] == 67
     assert 80.0 <= cloth["mean_edge_mm"] <= 150.0, cloth
     assert doc["timings_s"]["render_workers"] == 1 and out.stat().st_size > 0
+    # the continuous check ran in the parent, on the scene's own plies and frames (the child's layout)
+    from plyteam.core.checks.clearance import verdicts
+    from plyteam.core.model.sim_options import SimOptions
+    from plyteam.core.motion.layout import load_layout
+
+    opts = SimOptions(quick=True).effective()
+    here = verdicts.plan_motion(load_layout(plan, opts.max_plies, opts.ply_resolution_mm), opts)
+    assert doc["timings_s"]["continuous_check_in"] == "parent"
+    assert doc["continuous"] == json.loads(json.dumps(here.to_json())) and here.evaluations > 0
 
 
 def test_quick_probes_opengl_beside_the_build_and_only_quick_does():

@@ -1,7 +1,8 @@
 """``plyteam simulate --quick`` checks the plan while its Blender child starts (issue 22, item 5).
 
 The child publishes its outputs only once it reads the parent's ``ok``; a plan the check refuses stops
-the child and is refused with the same one line as without ``--quick``, nothing written.
+the child and is refused with the same one line as without ``--quick``, nothing written. The continuous
+check of the robots' motion comes from the parent too, on the next line.
 """
 
 from __future__ import annotations
@@ -11,13 +12,15 @@ import io
 import json
 import subprocess
 import sys
+import types
 from pathlib import Path
 
 import pytest
 from plyteam.core.base import atomic
 from plyteam.core.base.errors import PlyteamError
 from plyteam.core.cli.main import main
-from plyteam.plyteam_addon.sim.batch import await_plan_check
+from plyteam.core.model.report import ContinuousCheck
+from plyteam.plyteam_addon.sim.batch import await_plan_check, parent_continuous
 
 REPO = Path(__file__).resolve().parents[1]
 SAMPLE = REPO / "samples" / "semicylinder" / "plybook.json"
@@ -42,6 +45,32 @@ def test_the_child_publishes_nothing_without_the_checks_ok(tmp_path, monkeypatch
     with pytest.raises(PlyteamError, match="the plan check did not pass; no video written"):
         _publish(tmp_path, stdin, monkeypatch)
     assert list(tmp_path.iterdir()) == []  # not the output, nor its temporary file
+
+
+FOUND = ContinuousCheck("sweep", 500.0, {"R1": None}, (), (), (), (), (), 17)
+
+
+def test_the_child_takes_the_parents_continuous_check_after_its_ok(monkeypatch):
+    line = json.dumps({"continuous": FOUND.to_json(), "cpu_s": 1.25})
+    monkeypatch.setattr(sys, "stdin", io.StringIO(f"ok\n{line}\n"))
+    info = types.SimpleNamespace(timings={})
+    assert parent_continuous(info) == FOUND
+    assert info.timings == {"continuous_check_cpu_s": 1.25, "continuous_check_in": "parent"}
+
+
+@pytest.mark.parametrize(
+    "stdin", ["ok\n", "ok\n{}\n", "ok\nnot json\n"], ids=["parent gone", "no check", "not json"]
+)
+def test_the_child_publishes_nothing_without_the_parents_continuous_check(tmp_path, monkeypatch, stdin):
+    monkeypatch.setattr(sys, "stdin", io.StringIO(stdin))
+    out = tmp_path / "simulation.json"
+    with (
+        pytest.raises(PlyteamError, match="continuous check did not arrive; no video written"),
+        atomic.transaction(),
+    ):
+        atomic.write_json(out, {"ok": True})
+        parent_continuous(types.SimpleNamespace(timings={}))
+    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.bpy

@@ -33,8 +33,9 @@ def add_sim_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--await-plan-check",
         action="store_true",
-        help="publish the outputs only after reading 'ok' on stdin (plyteam simulate --quick checks the "
-        "plan while this runs)",
+        help="publish the outputs only after reading 'ok' on stdin, and (without --program) take the "
+        "continuous check of the robots' motion from the next line (plyteam simulate computes both while "
+        "this runs)",
     )
     p.add_argument(
         "--program",
@@ -172,6 +173,24 @@ def await_plan_check() -> None:
         raise PlyteamError("the plan check did not pass; no video written")
 
 
+def parent_continuous(info) -> ContinuousCheck:
+    """The parent's plan check (:func:`await_plan_check`), then its continuous check of the robots'
+    motion: one JSON line ``{"continuous": <the check>, "cpu_s": <its CPU seconds>}`` on stdin. The parent
+    keys the same plan, plies and options as this scene (``core.cli.commands.simulate.continuous_beside``);
+    a missing or bad line leaves the transaction, nothing written."""
+    await_plan_check()
+    line = sys.stdin.readline()
+    try:
+        doc = json.loads(line)
+        found = ContinuousCheck.from_json(doc["continuous"])
+        cpu = float(doc["cpu_s"])
+    except (ValueError, KeyError, TypeError):
+        raise PlyteamError("the parent's continuous check did not arrive; no video written") from None
+    info.timings["continuous_check_cpu_s"] = cpu
+    info.timings["continuous_check_in"] = "parent"
+    return found
+
+
 def _refused(exc: PlyteamError, where: str = "") -> int:
     """The child's one line for bad input or a failed stage (the parent passes it on), exit 2."""
     print(f"plyteam simulate: error: {where}{exc}", file=sys.stderr)
@@ -241,8 +260,9 @@ def run(argv: list[str]) -> int:
                 cache_dir=args.cache_dir,
                 failed=tuple(p for p in args.failed_plies.split(",") if p),
                 replay=motion,
+                continuous=parent_continuous if args.await_plan_check and motion is None else None,
             )
-            if args.await_plan_check:
+            if args.await_plan_check and motion is not None:
                 await_plan_check()
     except PlyteamError as exc:
         return _refused(exc)

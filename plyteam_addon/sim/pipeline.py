@@ -213,13 +213,15 @@ def cloth_workload(info: SceneInfo) -> dict[str, float]:
     return {"cloth_frames": frames, "cloth_vertex_steps_M": vertex_steps / 1e6}
 
 
-def run_checks(info: SceneInfo) -> SimulationReport:
-    """The checks as the typed ``simulation.json`` (bakes first if needed)."""
+def run_checks(info: SceneInfo, continuous: bool = True) -> SimulationReport:
+    """The checks as the typed ``simulation.json`` (bakes first if needed); ``continuous=False``: without
+    the continuous check of the robots' motion, which the caller merges later (``with_continuous``)."""
     if not info.baked:
         bake(info)
     replayed = info.replay.summary() if info.replay is not None else None
-    continuous = continuous_check(info)
-    doc = with_continuous(checks.report(info, info.sampler), continuous)
+    doc = checks.report(info, info.sampler)
+    if continuous:
+        doc = with_continuous(doc, continuous_check(info))
     return replace(doc, timings_s=_timings(info), replay=replayed)
 
 
@@ -463,6 +465,7 @@ def simulate(
     cache_dir: str | Path | None = None,
     failed: tuple[str, ...] = (),
     replay: ReplayMotion | None = None,
+    continuous: Callable[[SceneInfo], ContinuousCheck] | None = None,
 ) -> SimulationReport:
     """Build, simulate, check, optionally render/save; returns (and writes) the simulation report.
 
@@ -472,7 +475,9 @@ def simulate(
     build replaces the open file, so the add-on puts its panel settings back there. ``cache_dir``: the
     plies' cloth comes from their bake jobs' caches (``bake_ply``), nothing is simulated; the ``failed``
     plies (their bake jobs failed, no cache) are left out of the scene and the report. ``replay``: the
-    robots move as the replayed programs do (:func:`build_scene`).
+    robots move as the replayed programs do (:func:`build_scene`). ``continuous``: the continuous check
+    of the robots' motion computed elsewhere (``plyteam simulate`` runs it in its own process beside this
+    one: it needs no scene), asked for after the render so both run at once; None: computed here.
     """
 
     def stage(lo: float, hi: float) -> Progress | None:
@@ -494,11 +499,14 @@ def simulate(
             if cache_dir is not None:
                 _replay_caches(info, cache_dir, failed)
             bake(info, stage(0.1, split))
-        doc = run_checks(info)
+        doc = run_checks(info, continuous=continuous is None)
         if out_video is not None:
             probed()  # its answer is cached: render's configure does not probe again
             render(info, out_video, stage(split, 0.98))
-            doc = replace(doc, video=str(Path(out_video).resolve()), timings_s=_timings(info))
+            doc = replace(doc, video=str(Path(out_video).resolve()))
+        if continuous is not None:
+            doc = with_continuous(doc, continuous(info))
+        doc = replace(doc, timings_s=_timings(info))
         if heatmap is not None:
             from ..render.heatmap import write_heatmap
 

@@ -9,11 +9,13 @@ on stdout), 2 = bad input.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import shutil
 import subprocess
 import sys
+import threading
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -173,16 +175,26 @@ def run(args: argparse.Namespace) -> int:
     # The child runs in its own session: Ctrl-C reaches only this process, which then stops the child
     # (Blender's renderer does not stop on SIGINT) and clears its temporary outputs.
     proc = subprocess.Popen(
-        child_command(args) + (["--await-plan-check"] if beside else []),
-        stdin=subprocess.PIPE if beside else None,
+        child_command(args) + ["--await-plan-check"],
+        stdin=subprocess.PIPE,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,
         preexec_fn=children.die_with_parent,
     )
-    if beside:
-        check_beside(proc, args)
+    # the checks run in a thread of this process while this one relays the child's lines (so a child
+    # that prints while a long check runs never blocks on a full pipe); a check's failure stops the child
+    failed: list[BaseException] = []
+
+    def checks() -> None:
+        try:
+            check_beside(proc, args, plan_check=beside, continuous=getattr(args, "program", None) is None)
+        except BaseException as exc:
+            failed.append(exc)
+
+    beside_thread = threading.Thread(target=checks, name="plyteam-checks", daemon=True)
+    beside_thread.start()
     report = None
     assert proc.stdout is not None
     try:
@@ -193,9 +205,12 @@ def run(args: argparse.Namespace) -> int:
                 print(line.rstrip(), flush=True)
         err = proc.stderr.read() if proc.stderr else ""
         code = proc.wait()
+        beside_thread.join()
     except BaseException:
         _stop(proc, (args.out, args.report, args.blend, args.heatmap))
         raise
+    if failed:
+        raise failed[0]
     if children.killed_by(code):
         _stop(proc, (args.out, args.report, args.blend, args.heatmap))
         raise PlyteamError(
@@ -219,21 +234,53 @@ def run(args: argparse.Namespace) -> int:
     return 0 if report.ok else 1
 
 
-def check_beside(proc: subprocess.Popen, args: argparse.Namespace) -> None:
-    """``--quick``: the plan check runs here while the child imports Blender and simulates; the child
-    publishes its outputs only once it reads the check's ``ok`` (a plan the check refuses: the child is
-    stopped, nothing is written, the check's one line is the error, as without ``--quick``)."""
+def check_beside(
+    proc: subprocess.Popen, args: argparse.Namespace, plan_check: bool, continuous: bool
+) -> None:
+    """The checks that need no scene run here while the child imports Blender and simulates: the plan
+    check (``plan_check``: ``--quick``; otherwise it ran before the child started), then ``ok`` to the
+    child, which publishes its outputs only once it reads it (a plan the check refuses: the child is
+    stopped, nothing is written, the check's one line is the error, as without ``--quick``); then
+    (``continuous``: not a replay of programs) the continuous check of the robots' motion, which the
+    child merges into its report after its render instead of computing it after its bake."""
     assert proc.stdin is not None
     try:
-        verify_plan(args)
+        if plan_check:
+            verify_plan(args)
+        _tell(proc, "ok")
+        if continuous:
+            _tell(proc, continuous_beside(args))
     except BaseException:
         _stop(proc, (args.out, args.report, args.blend, args.heatmap))
         raise
-    try:
-        proc.stdin.write("ok\n")
+    with contextlib.suppress(OSError):  # the child already stopped: its own failure is reported below
         proc.stdin.close()
-    except OSError:  # the child already stopped: its own failure is reported below
-        pass
+
+
+def _tell(proc: subprocess.Popen, line: str) -> None:
+    """One line to the child; a child already stopped is reported by its exit, below."""
+    assert proc.stdin is not None
+    with contextlib.suppress(OSError):
+        proc.stdin.write(line + "\n")
+        proc.stdin.flush()
+
+
+def continuous_beside(args: argparse.Namespace) -> str:
+    """The continuous clearance check and joint limits of the plan's robot motion as the child's scene
+    keys it (the same plies, ply meshes and frames: the child's effective options; the cloth plays no
+    part in it), as the one JSON line the child reads (``plyteam_addon.sim.batch.parent_continuous``)."""
+    import time
+
+    from ...checks.clearance import verdicts
+    from ...motion.layout import load_layout
+
+    opts = sim_options.from_args(args).effective()
+    cpu = time.process_time()
+    layout = load_layout(args.plan, opts.max_plies, opts.ply_resolution_mm, cloth=False)
+    if not layout.plies:
+        raise InputError(f"{args.plan}: the plan places no plies")
+    found = verdicts.plan_motion(layout, opts)
+    return json.dumps({"continuous": found.to_json(), "cpu_s": round(time.process_time() - cpu, 3)})
 
 
 def _replay_in_blender(args: argparse.Namespace) -> str | None:
