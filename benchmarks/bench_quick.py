@@ -5,8 +5,9 @@ A smoke test of the whole path (plan check, scene, rigs, cloth, checks, video) t
 command and all its children (``getrusage(RUSAGE_CHILDREN)``) and the load average around the run:
 on a loaded machine the CPU time is the better measure of what the run costs. The plan is the sample's
 traditional one (no planner time). The plan check, which ``--quick`` runs in the parent while the
-Blender child starts, is also timed on its own in this process (``verify_plan``: CPU and wall), so
-the table shows what the overlap hides. Writes the "quick" section of docs/performance.md.
+Blender child starts (then the continuous check of the robots' motion, whose CPU the report gives),
+is also timed on its own in this process (``verify_plan``: CPU and wall), so the table shows what the
+overlap hides. Writes the "quick" section of docs/performance.md.
 
     .venv/bin/python benchmarks/bench_quick.py [--runs 3]
 """
@@ -105,7 +106,9 @@ def main() -> int:
             rows.append(
                 f"| {k + 1} | {r['load']:.1f} | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | {t['build_s']:.1f} | "
                 f"{t['bake_s']:.1f} | {t['render_s']:.1f} | {r['plies']} | {r['frames']} | "
-                f"{r['vertex_steps_M']:.2f} | {'yes' if r['says_uncalibrated'] and not r['calibrated'] else 'NO'} |"
+                f"{r['vertex_steps_M']:.2f} | {t.get('continuous_check_cpu_s', float('nan')):.1f} "
+                f"({t.get('continuous_check_in', 'child')}) | "
+                f"{'yes' if r['says_uncalibrated'] and not r['calibrated'] else 'NO'} |"
             )
             print(rows[-1], flush=True)
     md = "\n".join(
@@ -114,16 +117,17 @@ def main() -> int:
             "",
             f"{machine()}. The sample's traditional plan; `--quick`: the first two plies, a coarse cloth "
             "(125 mm mesh, 100 ms steps, 1 s settling: not the calibrated one), 160×90 at 6 fps, 40×, "
-            "rendered in the child; the plan check runs in the parent while the child starts Blender, the "
-            "OpenGL probe in a thread of the child while it builds and bakes. "
+            "rendered in the child; the plan check and then the continuous check of the robots' motion run "
+            "in the parent while the child starts Blender, builds and bakes (the child merges the check after "
+            "its render), the OpenGL probe in a thread of the child while it builds and bakes. "
             f"Target: ≤ {TARGET_S:.0f} s on a quiet machine; CPU = the command and "
             "all its children (user + system), the measure that does not depend on the other engineers' load. "
             f"The plan check alone (in the benchmark's process, before the runs): {check_wall:.1f} s wall, "
             f"{check_cpu:.1f} s CPU.",
             "",
             "| run | load | wall s | CPU s | build s | bake s | render s | plies | frames | vertex-steps M | "
-            "says not calibrated |",
-            "|---|---|---|---|---|---|---|---|---|---|---|",
+            "continuous check CPU s (where) | says not calibrated |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|",
             *rows,
         ]
     )

@@ -16,8 +16,9 @@ import types
 from pathlib import Path
 
 import pytest
-from plyteam.core.base import atomic
+from plyteam.core.base import atomic, validation
 from plyteam.core.base.errors import PlyteamError
+from plyteam.core.cli.commands.simulate import in_thread
 from plyteam.core.cli.main import main
 from plyteam.core.model.report import ContinuousCheck
 from plyteam.plyteam_addon.sim.batch import await_plan_check, parent_continuous
@@ -71,6 +72,19 @@ def test_the_child_publishes_nothing_without_the_parents_continuous_check(tmp_pa
         atomic.write_json(out, {"ok": True})
         parent_continuous(types.SimpleNamespace(timings={}))
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_parents_checks_run_in_a_thread_that_sees_the_allowed_paths(tmp_path):
+    """The checks read the plybook's meshes, which ``--allow-path`` may place outside its folder: the
+    thread runs in the command's context (a new thread would start with the variables' defaults)."""
+    seen = []
+    with validation.allowed_paths([tmp_path]):
+        thread, failed = in_thread(lambda: seen.append(validation._allowed.get()))
+        thread.join()
+    assert seen == [(tmp_path.resolve(),)] and failed == []
+    thread, failed = in_thread(lambda: 1 / 0)
+    thread.join()
+    assert len(failed) == 1 and isinstance(failed[0], ZeroDivisionError)
 
 
 @pytest.mark.bpy

@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import contextvars
 import json
 import math
 import shutil
 import subprocess
 import sys
 import threading
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -185,16 +187,9 @@ def run(args: argparse.Namespace) -> int:
     )
     # the checks run in a thread of this process while this one relays the child's lines (so a child
     # that prints while a long check runs never blocks on a full pipe); a check's failure stops the child
-    failed: list[BaseException] = []
-
-    def checks() -> None:
-        try:
-            check_beside(proc, args, plan_check=beside, continuous=getattr(args, "program", None) is None)
-        except BaseException as exc:
-            failed.append(exc)
-
-    beside_thread = threading.Thread(target=checks, name="plyteam-checks", daemon=True)
-    beside_thread.start()
+    beside_thread, failed = in_thread(
+        lambda: check_beside(proc, args, plan_check=beside, continuous=getattr(args, "program", None) is None)
+    )
     report = None
     assert proc.stdout is not None
     try:
@@ -232,6 +227,24 @@ def run(args: argparse.Namespace) -> int:
         print(f"heatmap {Path(args.heatmap).resolve()}")
     assert report is not None  # child_failure: a child that succeeded printed its report
     return 0 if report.ok else 1
+
+
+def in_thread(fn: Callable[[], None]) -> tuple[threading.Thread, list[BaseException]]:
+    """``fn`` started in a daemon thread that runs in a copy of this context (the ``--allow-path``
+    folders and the output transaction are context variables, which a new thread would not see), and
+    the list its exception lands in."""
+    failed: list[BaseException] = []
+    ctx = contextvars.copy_context()
+
+    def run() -> None:
+        try:
+            ctx.run(fn)
+        except BaseException as exc:
+            failed.append(exc)
+
+    thread = threading.Thread(target=run, name="plyteam-checks", daemon=True)
+    thread.start()
+    return thread, failed
 
 
 def check_beside(
