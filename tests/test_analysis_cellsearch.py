@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import pytest
 from analysis_helpers import rect_ply, write_book
@@ -111,3 +112,32 @@ def test_reach_mm_of_a_model_robot_is_the_models(tmp_path, capsys):
     err_text = capsys.readouterr().err
     assert err_text.count("\n") == 1 and "contradicts its model" in err_text
     assert not (tmp_path / "a.json").exists()
+
+
+@pytest.mark.slow
+def test_suggest_cell_takes_the_way_out_that_fits_every_ply_not_each_plys_smallest(tmp_path, capsys):
+    """The sample on its cell with real KR 210 arms: P01 and P18 (3200 mm long) have no option. Each
+    one's smallest change moves R1's rail 331 mm towards the table for a team grip, which costs other
+    plies theirs; the rims option of one robot needs its bar to spread to the rims' distance instead:
+    3200 - 2 x 20 (edge margin) - 150 (pad width) = 3010 mm, +1 mm margin. That one change fits all 23."""
+    sample = Path(__file__).resolve().parents[1] / "samples" / "semicylinder" / "plybook.json"
+    cell_path = Path(__file__).resolve().parent / "data" / "kr210_cell" / "cell.json"
+    book = load_plybook(sample)
+    with pytest.raises(FeasibilityError) as err:
+        analyze(book, load_cell(cell_path))
+    assert sorted(p.ply_id for p in err.value.report.plies) == ["P01", "P18"]
+    (smallest,) = {f.changes for p in err.value.report.plies for f in p.suggestion()}
+    assert [(c.label, c.new) for c in smallest] == [("robots[R1].axis.origin_mm[1]", -1869.0)]
+    moved = json.loads(cell_path.read_text())
+    moved["robots"][0]["axis"]["origin_mm"][1] = -1869.0
+    (tmp_path / "moved.json").write_text(json.dumps(moved))
+    with pytest.raises(FeasibilityError) as err:  # the plies' smallest change alone does not fit the book
+        analyze(book, load_cell(tmp_path / "moved.json"))
+    out_cell = tmp_path / "fitted.json"
+    args = ["analyze", str(sample), "--cell", str(cell_path), "--suggest-cell", "--out-cell", str(out_cell)]
+    assert main([*args, "--allow-path", str(cell_path.parent)]) == 0
+    text = capsys.readouterr().out
+    assert "the suggested cell analyses clean (round 1)" in text
+    diff = [ln.strip() for ln in text.splitlines() if ln.startswith(("  robots[", "  table"))]
+    assert diff == ["robots[R1].span_max_mm: 1500 → 3011"], text
+    assert len(analyze(book, load_cell(out_cell)).plies) == 23

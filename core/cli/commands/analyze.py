@@ -156,27 +156,62 @@ def _round(report) -> tuple[list, list[str]]:
     return cellfit.merge(fixes)
 
 
-def _verified(book, doc, cell_path: Path, changes: list) -> list:
+def _on_top(changes: list, more: list) -> list:
+    """``more`` made on top of ``changes``: a key changed again keeps its original old value."""
+    have = {c.label: c for c in changes}
+    for c in more:
+        have[c.label] = cellfit.CellChange(
+            c.path, c.label, have[c.label].old if c.label in have else c.old, c.new, c.way
+        )
+    return list(have.values())
+
+
+def _ways_out(report) -> list[list]:
+    """Each refused ply's ways out, every one its reasons name (its needed changes with each of its
+    alternatives, not only the smallest), smallest first."""
+    out: dict[tuple, list] = {}
+    for p in report.plies:
+        for alt in [f for f in p.alternatives if f.changes] or [None]:
+            fixes = list(p.needed) + ([alt] if alt is not None else [])
+            if fixes:
+                changes = cellfit.merge(fixes)[0]
+                out.setdefault(tuple((c.label, str(c.new)) for c in changes), changes)
+    return sorted(out.values(), key=lambda cs: sum(c.size_mm for c in cs))
+
+
+def _verified(book, doc, cell_path: Path, changes: list, report) -> list:
     """A cell with real arms: one arm's smallest change may cost another ply its option (the IK is no
-    sphere), so the merged changes are applied and the cell analysed again, each round's changes added
-    to the last, until it analyses clean or :data:`MODEL_ROUNDS` are spent (said on the console)."""
+    sphere), and the plies' smallest changes may pull one key two ways. So each round tries, on top of
+    the changes kept so far, the refused plies' merged smallest changes and each single way out of each
+    refused ply (every alternative their reasons name: a wider bar may serve where moving the rail for
+    a team breaks other plies), analysing the cell each gives, and keeps the one that leaves the fewest
+    plies refused (then the smallest); until the cell analyses clean, no candidate refuses fewer plies,
+    or :data:`MODEL_ROUNDS` are spent (said on the console)."""
+    kept: list = []
     for k in range(1, MODEL_ROUNDS + 1):
-        report = _report(book, parse_cell(cellfit.apply(doc, changes), f"cell {cell_path}", Path(cell_path)))
+        refused = (len(report.plies), len(report.cell))
+        best = None
+        for more in [changes, *_ways_out(report)]:
+            trial = _on_top(kept, more)
+            got = _report(book, parse_cell(cellfit.apply(doc, trial), f"cell {cell_path}", Path(cell_path)))
+            key = (len(got.plies), len(got.cell), sum(c.size_mm for c in trial))
+            if best is None or key < best[0]:
+                best = (key, trial, got)
+            if got.ok:
+                break
+        assert best is not None
+        if best[0][:2] >= refused:
+            break
+        kept, report = best[1], best[2]
         if report.ok:
             print(f"the suggested cell analyses clean (round {k})")
-            return changes
-        print(f"round {k}: the suggested cell still refuses {len(report.plies)} ply(ies):")
-        more, _conflicts = _round(report)
-        if not more:
+            return kept
+        print(f"round {k}: the best cell found still refuses {len(report.plies)} ply(ies):")
+        changes, _conflicts = _round(report)
+        if not changes and not _ways_out(report):
             break
-        have = {c.label: c for c in changes}
-        for c in more:  # later rounds start from the changed cell: keep the original old value
-            have[c.label] = cellfit.CellChange(
-                c.path, c.label, have[c.label].old if c.label in have else c.old, c.new, c.way
-            )
-        changes = list(have.values())
     print("the suggested cell does not analyse clean yet: move the layout by hand from here")
-    return changes
+    return kept or changes
 
 
 def suggest_cell(book, cell, cell_path: Path, out_cell: Path | None) -> int:
@@ -196,7 +231,7 @@ def suggest_cell(book, cell, cell_path: Path, out_cell: Path | None) -> int:
         return 0
     doc = read_json(cell_path, "cell")
     if any(r.model is not None for r in cell.robots):
-        changes = _verified(book, doc, cell_path, changes)
+        changes = _verified(book, doc, cell_path, changes, report)
     print(f"suggested cell changes ({cell_path}, key: old → new):")
     for c in changes:
         print(f"  {c.label}: {cellfit.show(c.old)} → {cellfit.show(c.new)}")
