@@ -17,6 +17,8 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..base.errors import InputError
 from ..robot.model import JOINTS
 from .program import TOOL, Dwell, Move, Output, Program, Publish, WaitPeer
@@ -293,33 +295,31 @@ def _values(body: str) -> dict[str, float]:
     return out
 
 
-def check(
-    src: str, dat: str, model, track, names: tuple[str, str] = ("src", "dat"), speed: bool = False
-) -> list[Finding]:
-    """Every problem of a generated pair: unbalanced DEF/END (or DEFDAT/ENDDAT), a point used but not
-    declared, a motion before any speed, an axis value outside its range, a file over the line budget.
-    ``speed``: a speed is set before the file runs (a module called after the main program's
-    ``PLY_VEL``)."""
-    fs, fd = names
+def _balance(lines: list[str], fname: str, opener: str, closer: str) -> list[Finding]:
+    """The file over the line budget, and every unbalanced ``opener``/``closer`` (DEF/END, DEFDAT/ENDDAT)."""
+    found = []
+    if len(lines) > LINE_BUDGET:
+        found.append(Finding(fname, len(lines), f"{len(lines)} lines, over the budget of {LINE_BUDGET}"))
+    depth = 0
+    for i, s in [(i, s) for i, s in enumerate(lines, 1) if s == closer or s.startswith(opener)]:
+        if s.startswith(opener):
+            if depth:
+                found.append(Finding(fname, i, f"{opener.strip()} inside an open {opener.strip()}"))
+            depth += 1
+        else:
+            if not depth:
+                found.append(Finding(fname, i, f"{closer} without {opener.strip()}"))
+            depth = max(0, depth - 1)
+    if depth:
+        found.append(Finding(fname, len(lines), f"{opener.strip()} without {closer}"))
+    return found
+
+
+def _declarations(dat_code: list[str], model, track, fd: str) -> tuple[dict[str, str], list[Finding]]:
+    """The kind of every name the ``.dat`` declares and every problem of its declarations (a name that
+    is no KRL name, an axis outside its range), in line order."""
+    declared: dict[str, str] = {}
     found: list[Finding] = []
-    # every line without its comment, once: the passes below read these
-    src_code, dat_code = ([raw.split(";", 1)[0].strip() for raw in t.splitlines()] for t in (src, dat))
-    for lines, fname, opener, closer in ((src_code, fs, "DEF ", "END"), (dat_code, fd, "DEFDAT ", "ENDDAT")):
-        if len(lines) > LINE_BUDGET:
-            found.append(Finding(fname, len(lines), f"{len(lines)} lines, over the budget of {LINE_BUDGET}"))
-        depth = 0
-        for i, s in enumerate(lines, 1):
-            if s.startswith(opener):
-                if depth:
-                    found.append(Finding(fname, i, f"{opener.strip()} inside an open {opener.strip()}"))
-                depth += 1
-            elif s == closer:
-                if not depth:
-                    found.append(Finding(fname, i, f"{closer} without {opener.strip()}"))
-                depth = max(0, depth - 1)
-        if depth:
-            found.append(Finding(fname, len(lines), f"{opener.strip()} without {closer}"))
-    declared: dict[str, tuple[str, dict[str, float]]] = {}
     for i, s in enumerate(dat_code, 1):
         if (w := WRITTEN_E6AXIS.fullmatch(s)) is not None:  # the same kind, name and values as below
             kind, name = "E6AXIS", w.group(1)
@@ -332,7 +332,7 @@ def check(
             vals = _values(body) if body else {}
         if not IDENT.match(name):
             found.append(Finding(fd, i, f"{name} is not a KRL name (at most 24 characters)"))
-        declared[name] = (kind, vals)
+        declared[name] = kind
         if kind in ("E6AXIS", "E6POS"):
             for j in model.joints if kind == "E6AXIS" else ():
                 if not j.holds(vals.get(j.name, float("nan")), 1e-3):
@@ -344,9 +344,61 @@ def check(
             e1 = vals.get("E1", float("nan"))
             if not track.min_mm - 1e-3 <= e1 <= track.max_mm + 1e-3:
                 found.append(Finding(fd, i, f"{name}: E1 {e1} outside {track.min_mm:g}..{track.max_mm:g} mm"))
+    return declared, found
+
+
+def _clean_declarations(dat_code: list[str], model, track) -> dict[str, str] | None:
+    """:func:`_declarations`' kinds where it finds no problem (None: it may find one), its tests on
+    every point :func:`_axis` wrote at once: the same bounds (``Joint.holds`` at 1e-3 and E1's), the
+    same names and values (Python's ``float`` of the same text); its loop runs only on the other lines."""
+    declared: dict[str, str] = {}
+    values: list[float] = []
+    for s in dat_code:
+        if (w := WRITTEN_E6AXIS.fullmatch(s)) is not None:
+            declared[w.group(1)] = "E6AXIS"
+            values += map(float, w.groups()[1:])  # here, as the loop converts them (a bad one raises)
+            if not IDENT.match(w.group(1)):
+                return None
+        elif (m := _DECL.match(s)) is not None:
+            kind, name, body = m.groups()
+            if kind in ("E6AXIS", "E6POS") or not IDENT.match(name):
+                return None
+            if body:
+                _values(body)  # it raises where the loop would
+            declared[name] = kind
+    q = np.array(values, float).reshape(-1, len(_WRITTEN_KEYS))
+    ok = (track.min_mm - 1e-3 <= q[:, -1]) & (q[:, -1] <= track.max_mm + 1e-3)
+    for j in model.joints:
+        if j.name not in _WRITTEN_KEYS[:-1]:
+            return None
+        col = q[:, _WRITTEN_KEYS.index(j.name)]
+        ok &= (j.min_deg - 1e-3 <= col) & (col <= j.max_deg + 1e-3)
+    return declared if bool(ok.all()) else None
+
+
+def _motions(src_code: list[str], fs: str, declared: dict[str, str], speed: bool) -> list[Finding]:
+    """The ``.src``'s motion problems: a motion before any speed, a SPTP outside a SPLINE block (a PTP
+    inside one), a point not declared as an E6AXIS, unbalanced SPLINE blocks and TIME_BLOCKs, a WAIT in a
+    block, a speed outside 0..100 %, a part not positive. A move's line is tested first: no other test
+    takes a line starting ``PTP ``/``SPTP ``."""
+    found: list[Finding] = []
     spline = timed = False
     for i, s in enumerate(src_code, 1):
-        if s.startswith("PLY_VEL("):
+        if s.startswith(("SPTP ", "PTP ")):
+            if (m := _MOVE.match(s)) is None:
+                continue
+            kind, point = m.groups()
+            if not speed:
+                found.append(Finding(fs, i, f"{kind} {point} without a speed set before it"))
+            if (kind == "SPTP") != spline:
+                where = "outside" if kind == "SPTP" else "inside"
+                found.append(Finding(fs, i, f"{kind} {point} {where} a SPLINE block"))
+            if declared.get(point) != "E6AXIS":
+                found.append(Finding(fs, i, f"{kind} {point}: no E6AXIS {point} declared in the .dat"))
+        elif s.startswith("TIME_BLOCK PART = "):
+            if float(s.split("=")[1]) <= 0:
+                found.append(Finding(fs, i, "a TIME_BLOCK PART must be positive"))
+        elif s.startswith("PLY_VEL("):
             pct = float(s[8:-1])
             speed = 0 < pct <= 100
             if not speed:
@@ -363,30 +415,34 @@ def check(
             timed = spline
             if not spline:
                 found.append(Finding(fs, i, "TIME_BLOCK outside a SPLINE block"))
-        elif s.startswith("TIME_BLOCK PART = ") and float(s.split("=")[1]) <= 0:
-            found.append(Finding(fs, i, "a TIME_BLOCK PART must be positive"))
         elif s.startswith("TIME_BLOCK END"):
             timed = False
         elif s.startswith("WAIT") and spline:
             found.append(Finding(fs, i, "WAIT inside a SPLINE block"))
-        m = _MOVE.match(s)
-        if m:
-            kind, point = m.groups()
-            if not speed:
-                found.append(Finding(fs, i, f"{kind} {point} without a speed set before it"))
-            if (kind == "SPTP") != spline:
-                found.append(
-                    Finding(
-                        fs, i, f"{kind} {point} {'outside' if kind == 'SPTP' else 'inside'} a SPLINE block"
-                    )
-                )
-            if point not in declared or declared[point][0] != "E6AXIS":
-                found.append(Finding(fs, i, f"{kind} {point}: no E6AXIS {point} declared in the .dat"))
     if spline:
-        found.append(Finding(fs, len(src.splitlines()), "SPLINE without ENDSPLINE"))
-    for i, raw in enumerate(src.splitlines(), 1):
-        if "WAIT SEC" not in raw:
-            continue
+        found.append(Finding(fs, len(src_code), "SPLINE without ENDSPLINE"))
+    return found
+
+
+def check(
+    src: str, dat: str, model, track, names: tuple[str, str] = ("src", "dat"), speed: bool = False
+) -> list[Finding]:
+    """Every problem of a generated pair: unbalanced DEF/END (or DEFDAT/ENDDAT), a point used but not
+    declared, a motion before any speed, an axis value outside its range, a file over the line budget.
+    ``speed``: a speed is set before the file runs (a module called after the main program's
+    ``PLY_VEL``)."""
+    fs, fd = names
+    # every line without its comment, once: the passes below read these
+    src_lines = src.splitlines()
+    src_code = [raw.split(";", 1)[0].strip() for raw in src_lines]
+    dat_code = [raw.split(";", 1)[0].strip() for raw in dat.splitlines()]
+    found = _balance(src_code, fs, "DEF ", "END") + _balance(dat_code, fd, "DEFDAT ", "ENDDAT")
+    declared = _clean_declarations(dat_code, model, track)
+    if declared is None:
+        declared, problems = _declarations(dat_code, model, track, fd)
+        found += problems
+    found += _motions(src_code, fs, declared, speed)
+    for i, raw in [(i, raw) for i, raw in enumerate(src_lines, 1) if "WAIT SEC" in raw]:
         if float(raw.split("WAIT SEC", 1)[1].split(";")[0]) < 0:
             found.append(Finding(fs, i, "negative WAIT SEC"))
     return found
