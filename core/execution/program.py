@@ -258,6 +258,18 @@ def handshake_counts(times: dict[str, list[float]], robot: str, starts) -> dict[
     }
 
 
+def waits_at(counts: dict[str, list[int]]) -> set[int]:
+    """The keys k (from 1) before whose move :func:`build` waits for some peer: where a peer's count
+    ``counts[peer][k - 1]`` exceeds every earlier one and 0 (the count it last waited for), so the loop
+    over the keys looks at the peers only there."""
+    out: set[int] = set()
+    for at in counts.values():
+        a = np.asarray(at, np.int64)
+        before = np.maximum.accumulate(np.concatenate([[0], a[:-1]])) if len(a) else a
+        out.update((np.flatnonzero(a > before) + 1).tolist())
+    return out
+
+
 def build(
     robots: dict[str, Robot],
     trajs: dict[str, Trajectory],
@@ -307,9 +319,11 @@ def build(
         on: set[str] = set()
         key_t = traj.times.tolist()
         counts = handshake_counts(times, rid, key_t[:-1])
+        wait_at = waits_at(counts)
+        still = (~moving).tolist()
         for k in range(1, len(key_t)):
             t0, t1 = key_t[k - 1], key_t[k]
-            for peer, at in counts.items():
+            for peer, at in counts.items() if k in wait_at else ():
                 c = at[k - 1]
                 if c > waited.get(peer, 0):
                     if peer not in robot.io.peer_progress_in:
@@ -319,7 +333,7 @@ def build(
                         )
                     steps.append(WaitPeer(peer, c))
                     waited[peer] = c
-            if not moving[k - 1]:
+            if still[k - 1]:
                 if steps and isinstance(steps[-1], Dwell):  # one WAIT SEC per standstill, not per key
                     steps[-1] = Dwell(round(steps[-1].seconds + (t1 - t0), 6))
                 else:
@@ -537,10 +551,10 @@ def corner_deviation(prog: Program) -> float:
 MERGE_TOL = 1e-3
 
 
-def _span(ts: np.ndarray, qs: np.ndarray, tol: float) -> int:
+def _span(ts: np.ndarray, qs: np.ndarray, tol: float, j: int = 1) -> int:
     """The last index j such that every point between 0 and j lies within ``tol`` of the line from
-    point 0 to point j at its time (constant speed in joint space): the segments 0..j are one."""
-    j = 1
+    point 0 to point j at its time (constant speed in joint space): the segments 0..j are one (``j``:
+    a span already known to hold, the test starts after it)."""
     while j + 1 < len(ts):
         nxt = j + 1
         u = (ts[1:nxt] - ts[0]) / (ts[nxt] - ts[0])
@@ -549,6 +563,20 @@ def _span(ts: np.ndarray, qs: np.ndarray, tol: float) -> int:
             break
         j = nxt
     return j
+
+
+def _off_line(ts: np.ndarray, qs: np.ndarray, firsts: list[int], sizes: list[int], w: int, tol: float):
+    """Per point ``a`` of every run (rows ``firsts[r]`` to ``firsts[r] + sizes[r]``) that has ``w`` points
+    after it in the run, in order: whether one of the ``w - 1`` points between lies farther than ``tol``
+    from the line from ``a`` to ``a + w`` at its time (:func:`_span`'s test of a span of ``w``, the same
+    arithmetic elementwise and one maximum over all of it)."""
+    a = np.concatenate(
+        [np.zeros(0, np.int64)]
+        + [np.arange(f, f + n - w + 1, dtype=np.int64) for f, n in zip(firsts, sizes, strict=False)]
+    )
+    t0, q0, dt, dq = ts[a], qs[a], ts[a + w] - ts[a], qs[a + w] - qs[a]
+    off = np.stack([np.abs(qs[a + i] - (q0 + ((ts[a + i] - t0) / dt)[:, None] * dq)) for i in range(1, w)])
+    return (off.max(axis=(0, 2), initial=0.0) > tol).tolist()
 
 
 def merged(prog: Program, tol: float = MERGE_TOL) -> Program:
@@ -588,30 +616,29 @@ def merged(prog: Program, tol: float = MERGE_TOL) -> Program:
             rows.append(before)
     qs_all = np.array(rows, float).reshape(len(rows), len(prog.start))  # (rows, axes)
     ts_all = np.array(times, float)
-    # the first test of every span at once: a point off the line through its two neighbours ends a span
-    # of one segment there (the same arithmetic as _span's first step), on every run's inner points
-    firsts = np.cumsum([0] + [len(run) + 1 for _, run in runs])
-    inner = np.concatenate(
-        [np.zeros(0, np.int64)]
-        + [np.arange(f + 1, f + len(run), dtype=np.int64) for f, (_, run) in zip(firsts, runs, strict=False)]
-    )
-    t0, t1, t2 = ts_all[inner - 1], ts_all[inner], ts_all[inner + 1]
-    q0, q1, q2 = qs_all[inner - 1], qs_all[inner], qs_all[inner + 1]
-    u = (t1 - t0) / (t2 - t0)
-    bent_all = (np.abs(q1 - (q0 + u[:, None] * (q2 - q0))).max(axis=1, initial=0.0) > tol).tolist()
+    # the first two tests of every span at once (_span's first two steps): a point off the line through
+    # its two neighbours ends a span of one segment there, two points off the line from a point to the
+    # third after it a span of two, on every run's points that have as many after them in the run
+    firsts = np.cumsum([0] + [len(run) + 1 for _, run in runs]).tolist()
+    sizes = [len(run) for _, run in runs]
+    bent_all, bent3_all = (_off_line(ts_all, qs_all, firsts, sizes, w, tol) for w in (2, 3))
     steps: list[Step] = []
     i = 0
-    at = 0  # the runs' inner points passed in bent_all
-    for (first, run), f in zip(runs, firsts.tolist(), strict=False):
+    at = at3 = 0  # the runs' points passed in bent_all and bent3_all
+    for (first, run), f, n in zip(runs, firsts, sizes, strict=False):
         steps.extend(src[i:first])
-        n = len(run)
         ts, qs = ts_all[f : f + n + 1], qs_all[f : f + n + 1]
         tl = times[f : f + n + 1]
-        bent = bent_all[at : at + n - 1]
-        at += max(n - 1, 0)
+        bent, bent3 = bent_all[at : at + n - 1], bent3_all[at3 : at3 + n - 2]
+        at, at3 = at + max(n - 1, 0), at3 + max(n - 2, 0)
         a = 0
         while a < n:
-            b = a + (1 if a < len(bent) and bent[a] else _span(ts[a:], qs[a:], tol))
+            if a + 1 == n or bent[a]:
+                b = a + 1
+            elif a + 2 == n or bent3[a]:
+                b = a + 2
+            else:
+                b = a + _span(ts[a:], qs[a:], tol, 3)
             steps.append(Move(run[b - 1].point, round(tl[b] - tl[a], 6)))
             a = b
         i = first + n
