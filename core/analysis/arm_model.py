@@ -15,6 +15,7 @@ then with the carriage at the drop *over* (the drop :data:`HOVER_MM` up), *drop*
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -82,6 +83,15 @@ def _slot(index: int, count: int, turned: bool) -> np.ndarray:
     return m @ np.diag([-1.0, -1.0, 1.0, 1.0]) if turned else m
 
 
+@functools.cache
+def _slot_inverse(index: int, count: int, turned: bool) -> np.ndarray:
+    """``inv(_slot(...))``: the same LAPACK inverse of the same matrix each time, so computed once (the
+    timeline asks it at every sampled pose of every carry; read-only, as it is shared)."""
+    m = np.linalg.inv(_slot(index, count, turned))
+    m.flags.writeable = False
+    return m
+
+
 def flange_of(robot: Robot, pads: dict[str, np.ndarray], turned: bool = False) -> np.ndarray:
     """World flange pose (mm) holding the contact frames ``pads`` (gripper id -> 4×4), as the rig does:
     one pad hangs from its slot on the bar; two pads put the bar through both, the flange midway, its
@@ -90,7 +100,7 @@ def flange_of(robot: Robot, pads: dict[str, np.ndarray], turned: bool = False) -
     used = sorted(pads, key=ids.index)
     if len(used) == 1:
         g = used[0]
-        return pads[g] @ np.linalg.inv(_slot(ids.index(g), len(ids), turned))
+        return pads[g] @ _slot_inverse(ids.index(g), len(ids), turned)
     pts = np.array([pads[g][:3, 3] for g in used])
     nrm = np.mean([pads[g][:3, 2] for g in used], axis=0)
     nrm /= np.linalg.norm(nrm)
