@@ -3,7 +3,8 @@
 A 120-ply plan's CSV has 1.28 M rows of nine numbers; one ``%`` a row costs ~10-20 s. Here a column is
 scaled to integers (``|x|·10^d`` rounded half to even, as the correctly rounded ``%`` formatting does)
 and its digits, four at a time from a table, are laid into a character matrix, one row a CSV line,
-whose unused cells (leading digit places, the sign of a positive number) a mask drops. Where the scaled
+whose unused cells (leading digit places, the sign of a positive number) are NUL, dropped from its
+bytes by one ``bytes.translate``. Where the scaled
 float lies within a few ulps of a rounding tie, the float product cannot decide, and that value is
 rounded exactly (``Fraction``): every value gets the characters ``%`` gives it.
 """
@@ -18,6 +19,10 @@ import numpy as np
 CHUNK = 100_000
 #: the four digit characters of 0..9999
 _QUAD = np.frombuffer("".join(f"{k:04d}" for k in range(10_000)).encode(), np.uint32)
+#: the same with the leading zeros NUL (dropped from the text at the end) but the units digit
+_BLANK_QUAD = np.frombuffer(
+    b"".join((f"{k:04d}".encode().lstrip(b"0") or b"0").rjust(4, b"\0") for k in range(10_000)), np.uint32
+)
 _POW10 = 10 ** np.arange(19, dtype=np.int64)
 
 
@@ -31,12 +36,17 @@ def _scaled(x: np.ndarray, d: int) -> np.ndarray:
     return out
 
 
-def _digits(n: np.ndarray, places: int) -> np.ndarray:
-    """(rows, places) digit characters of n (zero-padded, the last ``places`` digits)."""
+def _digits(n: np.ndarray, places: int, blank: bool = False) -> np.ndarray:
+    """(rows, places) digit characters of n (zero-padded, the last ``places`` digits); ``blank``: its
+    leading zeros NUL instead (but the units digit)."""
     quads = -(-places // 4)
     out = np.empty((len(n), quads), np.uint32)  # four characters an item, most significant first
     for q in range(quads):
-        out[:, quads - 1 - q] = _QUAD[(n // _POW10[4 * q]) % 10_000] if q else _QUAD[n % 10_000]
+        part = (n // _POW10[4 * q]) % 10_000 if q else n % 10_000
+        out[:, quads - 1 - q] = _QUAD[part]
+        if blank:  # where nothing is above this quad, its leading zeros (all of a 0 but the units quad)
+            top = n < _POW10[4 * q + 4] if 4 * q + 4 < len(_POW10) else np.ones(len(n), bool)
+            out[top, quads - 1 - q] = _BLANK_QUAD[part[top]] * ((part[top] > 0) | (q == 0))
     return out.view(np.uint8)[:, 4 * quads - places :]
 
 
@@ -64,14 +74,10 @@ def table(columns: list[tuple[np.ndarray, int]]) -> str:
         m = min(rows - a, CHUNK)
         total = sum(1 + w + (1 + d if d else 0) + 1 for d, *_, w in fields)
         chars = np.empty((m, total), np.uint8)
-        mask = np.ones((m, total), bool)
         c = 0
         for k, (d, neg, ip, fp, w) in enumerate(fields):
-            chars[:, c] = ord("-")
-            mask[:, c] = neg
-            chars[:, c + 1 : c + 1 + w] = _digits(ip, w)
-            ndig = np.maximum(1, np.searchsorted(_POW10, ip, side="right"))
-            mask[:, c + 1 : c + 1 + w] = np.arange(w - 1, -1, -1) < ndig[:, None]
+            chars[:, c] = np.where(neg, ord("-"), 0)
+            chars[:, c + 1 : c + 1 + w] = _digits(ip, w, blank=True)
             c += 1 + w
             if d:
                 chars[:, c] = ord(".")
@@ -79,5 +85,5 @@ def table(columns: list[tuple[np.ndarray, int]]) -> str:
                 c += 1 + d
             chars[:, c] = ord("\n") if k == len(fields) - 1 else ord(",")
             c += 1
-        out.append(chars[mask].tobytes())
+        out.append(chars.tobytes().translate(None, b"\0"))  # the unused cells (NUL) dropped
     return b"".join(out).decode("ascii")
