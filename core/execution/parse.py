@@ -80,7 +80,7 @@ class _Reader:
     def body(self, src_path: Path, main: bool) -> None:
         src = src_path.read_text(encoding="utf-8")
         body = False
-        block: list[tuple[Move, list]] | None = None  # an open SPLINE: its moves with their triggers
+        block: list[list] | None = None  # an open SPLINE: its moves' [point, part, triggers after it]
         triggers: list = []
         total = None
         grippers, peers, steps = self.grippers, self.peers, self.steps
@@ -93,12 +93,11 @@ class _Reader:
                         raise InputError(
                             f"{loc}{i}: {s[5:]} is not declared in {src_path.with_suffix('.dat').name}"
                         )
-                    block.append((Move(s[6:], 0.0), triggers))
+                    block.append([s[6:], 0.0, triggers])
                     triggers = []
                     continue
                 if block and s.startswith("TIME_BLOCK PART = "):
-                    mv, tr = block[-1]
-                    block[-1] = (Move(mv.point, float(s[18:])), tr)
+                    block[-1][1] = float(s[18:])
                     continue
             if not s or s.startswith("&"):
                 continue
@@ -109,7 +108,7 @@ class _Reader:
                 continue
             if s == "END":
                 break
-            if (m := _SIGNAL.match(s)) is not None:
+            if s.startswith("SIGNAL ") and (m := _SIGNAL.match(s)) is not None:  # the regex's own start
                 name, kind, first, _, last = m.groups()
                 rng = SignalRange(int(first), int(last))
                 if name not in self.signals:
@@ -125,7 +124,7 @@ class _Reader:
             elif main and s.startswith("PLY_VEL("):
                 if float(s[8:-1]) != 100.0 and steps:
                     raise InputError(f"{loc}{i}: the replay models timed blocks at PLY_VEL(100) only: {s!r}")
-            elif (m := _CALL.match(s)) is not None and block is None:
+            elif block is None and s.endswith("()") and (m := _CALL.match(s)) is not None:
                 if not main:
                     raise InputError(
                         f"{loc}{i}: a module calls {m.group(1)}(): the replay follows one level of calls"
@@ -140,13 +139,13 @@ class _Reader:
             elif s.startswith("TIME_BLOCK END = ") and block:
                 total = float(s[17:])
             elif s == "ENDSPLINE" and block is not None:
-                parts = sum(mv.seconds for mv, _ in block)
+                parts = sum(part for _, part, _ in block)
                 if total is None or parts <= 0 or triggers:
                     raise InputError(
                         f"{loc}{i}: a SPLINE block without its TIME_BLOCK END or with a dangling TRIGGER"
                     )
-                for mv, tr in block:
-                    steps.append(Move(mv.point, mv.seconds * total / parts))
+                for point, part, tr in block:
+                    steps.append(Move(point, part * total / parts))
                     steps.extend(tr)
                 block = None
             elif block is not None:
