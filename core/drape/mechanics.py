@@ -16,7 +16,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import solve_bvp
 
 G = 9.80665  # m/s²
 
@@ -60,6 +59,8 @@ def cantilever(length: float, c: float, n: int = 201) -> Shape:
 
         def bc(u0, u1):
             return np.array([u0[0], u1[1], u0[2], u0[3]])
+
+        from scipy.integrate import solve_bvp  # here: scipy.integrate costs 0.15 s to import
 
         sol = solve_bvp(f, bc, s, guess, tol=1e-6, max_nodes=20000)
         if not sol.success:
@@ -105,6 +106,8 @@ def held_loop(length: float, chord: float, c: float, n: int = 201) -> Shape:
 
         def bc(u0, u1, h):
             return np.array([u0[0], u0[2], u0[3], u1[0], u1[2] - chord / 2])
+
+        from scipy.integrate import solve_bvp  # here: scipy.integrate costs 0.15 s to import
 
         sol = solve_bvp(f, bc, s, guess, p=p / k, tol=1e-6, max_nodes=20000)
         if not sol.success:

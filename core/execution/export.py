@@ -88,10 +88,10 @@ def continuous_finding(plan: Plan, layout, forced_unclean: bool, phases: dict | 
     and gigabytes at 120 plies): for a plan its own loop checked clean the same way
     (:func:`checked_by_its_loop`), and ``forced_unclean``: under ``--force`` for a plan whose motion check
     is not clean (its files already carry the warning)."""
-    from ..checks.clearance import verdicts
-
     if checked_by_its_loop(plan) or forced_unclean:
         return None
+    from ..checks.clearance import verdicts
+
     found = verdicts.plan_motion(layout, phases=phases)
     if found.ok:
         return None
