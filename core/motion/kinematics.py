@@ -43,6 +43,21 @@ def kuka_of_rig(q_rad) -> np.ndarray:
     return np.degrees((np.asarray(q_rad, float) - OFFSET) * SIGN)
 
 
+_SIGN, _OFFSET = SIGN.tolist(), OFFSET.tolist()
+_D2R, _R2D = math.pi / 180.0, 180.0 / math.pi  # numpy's radians and degrees multiply by these
+
+
+def _rig_floats(q_deg: list[float]) -> list[float]:
+    """:func:`rig_of_kuka` on Python floats (the same products and sums: the same bits), for the IK's
+    loop over the keys."""
+    return [s * (x * _D2R) + o for s, x, o in zip(_SIGN, q_deg[:6], _OFFSET, strict=True)]
+
+
+def _kuka_floats(q_rad: list[float]) -> list[float]:
+    """:func:`kuka_of_rig` on Python floats (the same bits)."""
+    return [((x - o) * s) * _R2D for x, o, s in zip(q_rad, _OFFSET, _SIGN, strict=True)]
+
+
 @dataclass(frozen=True)
 class ArmGeometry:
     """Link lengths (m) of the arm; defaults give ≈2.9 m reach like a KR 210 R2900."""
@@ -267,19 +282,19 @@ def _model_run(geom: ArmGeometry, poses: np.ndarray, previous: np.ndarray, holds
     targets = poses.copy()
     targets[:, :3, 3] *= 1000.0
     raw = raw_many(model, targets)
-    prev = previous
-    want = config_of(model, kuka_of_rig(prev))
+    prev = previous.tolist()  # the joints as Python floats from key to key (_rig_floats, _kuka_floats)
+    want = config_of(model, kuka_of_rig(previous))
     seen_q, seen_want = [], []
     out = np.empty((len(poses), 6))
     for i in range(len(poses)):
-        pk = kuka_of_rig(prev)
+        pk = _kuka_floats(prev)
         seen_q.append(pk)
         seen_want.append(want)
-        sol = select(model, raw.candidates(model, i, float(pk[0]), float(pk[3]), want), pk, want)
+        sol = select(model, raw.candidates(model, i, pk[0], pk[3], want), pk, want)
         if sol is None and not holds[i]:
-            sol = select(model, raw.items(model, i, float(pk[0]), float(pk[3])), pk, None)
+            sol = select(model, raw.items(model, i, pk[0], pk[3]), pk, None)
         if sol is not None:
-            prev, want = rig_of_kuka(sol.q), sol.config
+            prev, want = _rig_floats(sol.q.tolist()), sol.config
         out[i] = prev
     if configs_of(model, np.array(seen_q)) != seen_want:
         prev = previous

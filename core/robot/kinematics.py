@@ -394,7 +394,7 @@ def select(
         misses = []
     bounds = _bounds(model)
     pv = prev.tolist() if isinstance(prev, np.ndarray) else [float(x) for x in prev]
-    best: tuple[float, float, list[float], Config] | None = None
+    kept: list[tuple[list[float], Config]] = []  # every candidate in order; ranked only if more than one
     for item in items:
         if isinstance(item, _Miss):
             if want is None or item.config in (want, Config(want.shoulder, want.elbow, Wrist.NOFLIP)):
@@ -419,18 +419,31 @@ def select(
                     other = float(v[k]) + (360.0 if v[k] < pv[k] else -360.0)
                     misses.append(_Miss(config, JOINTS[k], other, _limit_towards(model, k, other), "deg"))
                     continue
-            d = [a - b for a, b in zip(v, pv, strict=True)]
-            t = abs(d[0]) / bounds[0][4]
-            for x, b in zip(d[1:], bounds[1:], strict=True):
-                tk = abs(x) / b[4]
-                if tk > t:  # as max() keeps the first of equal values
-                    t = tk
-            sq = d[0] * d[0]
-            for x in d[1:]:
-                sq += x * x
-            if best is None or (t, sq) < best[:2]:
-                best = (t, sq, v, config)
-    return None if best is None else Solution(np.array(best[2]), best[3])
+            kept.append((v, config))
+    if len(kept) < 2:  # no other to rank it against
+        return Solution(np.array(kept[0][0]), kept[0][1]) if kept else None
+    best: tuple[float, float, list[float], Config] | None = None
+    for v, config in kept:
+        t, sq = _cost(bounds, v, pv)
+        if best is None or (t, sq) < best[:2]:
+            best = (t, sq, v, config)
+    assert best is not None
+    return Solution(np.array(best[2]), best[3])
+
+
+def _cost(bounds, v: list[float], pv: list[float]) -> tuple[float, float]:
+    """:func:`select`'s rank of a candidate: the slowest axis's time at full speed (:func:`travel_s`),
+    then the sum of squares of the joints' changes."""
+    d = [a - b for a, b in zip(v, pv, strict=True)]
+    t = abs(d[0]) / bounds[0][4]
+    for x, b in zip(d[1:], bounds[1:], strict=True):
+        tk = abs(x) / b[4]
+        if tk > t:  # as max() keeps the first of equal values
+            t = tk
+    sq = d[0] * d[0]
+    for x in d[1:]:
+        sq += x * x
+    return t, sq
 
 
 _BOUNDS: dict[int, tuple[ArmModel, tuple[tuple[float, float, float, float, float], ...]]] = {}
