@@ -67,7 +67,7 @@ def joint_trajectory(frame_id: str, joint_names, times: np.ndarray, positions: n
     points["positions"] = positions
     sec, ns = stamps(times)
     points["sec"], points["ns"] = sec, ns
-    raw = points.tobytes()
+    raw = points.view(np.uint8)  # joined below without a copy of its own (46 MB a 120-ply robot)
     if len(times) and n and len(body.buf) % 8 == 0:  # the first point's positions need 4 bytes of padding
-        raw = raw[:4] + b"\x00" * 4 + raw[4:]
-    return ENCAPSULATION + bytes(body.buf) + raw
+        return b"".join([ENCAPSULATION, body.buf, raw[:4], b"\x00" * 4, raw[4:]])
+    return b"".join([ENCAPSULATION, body.buf, raw])

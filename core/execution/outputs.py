@@ -64,7 +64,9 @@ def write_bag(
             c = w.add_connection("/plyteam/warning", "std_msgs/msg/String", typestore=ts)
             w.write(c, 0, ts.serialize_cdr(string(data=warning), "std_msgs/msg/String"))
         for rid, (times, axes, outputs) in runs.items():
-            pos = np.hstack([np.radians(axes[:, :6]), axes[:, 6:7] / 1000.0])
+            pos = np.empty((len(axes), 7))  # radians and metres, written in place (the same values)
+            np.radians(axes[:, :6], out=pos[:, :6])
+            np.divide(axes[:, 6:7], 1000.0, out=pos[:, 6:7])
             c = w.add_connection(
                 f"/{rid}/joint_trajectory", "trajectory_msgs/msg/JointTrajectory", typestore=ts
             )
