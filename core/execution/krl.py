@@ -45,14 +45,23 @@ def _frame(v) -> str:
 #: an E6AXIS's seven values, each "%.4f" then cut as :func:`_f` cuts it (trailing zeros, a bare point,
 #: "-0"): one format and two substitutions a point instead of seven calls (81 000 points a 120-ply plan)
 _AXIS_VALUES = ",".join(f"{j} %.4f" for j in (*JOINTS, "E1"))
-_TRAILING_ZEROS = re.compile(r"\.?0+(?=,|$)")
-_MINUS_ZERO = re.compile(r"(?<= )-0(?=,|$)")
+#: the cuts, on many points' values at once, a line each (``$`` at every line's end: no match spans one)
+_TRAILING_ZEROS = re.compile(r"\.?0+(?=,|$)", re.MULTILINE)
+_MINUS_ZERO = re.compile(r"(?<= )-0(?=,|$)", re.MULTILINE)
 _AXIS_REST = "".join(f",E{k} 0" for k in range(2, 7)) + "}"
 
 
+def _axes(rows) -> list[str]:
+    """:func:`_axis` of every row: the values formatted a point at a time, cut in one pass of each
+    substitution over all of them (a module's few hundred points)."""
+    if not rows:
+        return []
+    text = "\n".join([_AXIS_VALUES % tuple(axes[:7]) for axes in rows])
+    return ["{" + t + _AXIS_REST for t in _MINUS_ZERO.sub("0", _TRAILING_ZEROS.sub("", text)).split("\n")]
+
+
 def _axis(axes) -> str:
-    text = _AXIS_VALUES % tuple(axes[:7])
-    return "{" + _MINUS_ZERO.sub("0", _TRAILING_ZEROS.sub("", text)) + _AXIS_REST
+    return _axes([axes])[0]
 
 
 def header(prog: Program, plan_name: str) -> list[str]:
@@ -227,7 +236,10 @@ def write_module_dat(prog: Program, k: int, plan_name: str) -> str:
     index = prog.index  # the points in the program's order, found by name (not a pass over all of them)
     used = sorted({index[s.point] for s in part_steps(prog, k) if isinstance(s, Move)})
     out = ["&ACCESS RVP", "&REL 1", f"DEFDAT {name}", *_module_header(prog, k, plan_name)]
-    out += [f"DECL E6AXIS X{p.name}={_axis(p.axes)}" for p in (prog.points[i] for i in used)]
+    points = [prog.points[i] for i in used]
+    out += [
+        f"DECL E6AXIS X{p.name}={a}" for p, a in zip(points, _axes([p.axes for p in points]), strict=True)
+    ]
     out.append("ENDDAT")
     return "\n".join(out) + "\n"
 
@@ -258,7 +270,8 @@ def write_dat(prog: Program, plan_name: str) -> str:
     out.append(f"DECL FRAME TOOL_BAR={_frame(TOOL)}")
     out.append(f"DECL E6AXIS XHOME={_axis(prog.start)}")
     if not prog.parts:  # a split program's points are in its modules' .dat
-        out += [f"DECL E6AXIS X{p.name}={_axis(p.axes)}" for p in prog.points]
+        axes = _axes([p.axes for p in prog.points])
+        out += [f"DECL E6AXIS X{p.name}={a}" for p, a in zip(prog.points, axes, strict=True)]
     out.append("ENDDAT")
     return "\n".join(out) + "\n"
 
