@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from ..geometry.vectors import cross3, norm
 from ..inputs.cell import Robot
 from ..robot import ptp
 from ..robot.kinematics import PoseRefused, Solution, solve
@@ -45,7 +46,7 @@ def base_frame(robot: Robot, a: float) -> np.ndarray:
     """World pose (mm) of the robot's base (KUKA ROBROOT: on A1 at the base top) with the carriage at ``a``."""
     m = np.eye(4)
     x, z = facing(robot), np.array([0.0, 0.0, 1.0])
-    m[:3, 0], m[:3, 1], m[:3, 2] = x, np.cross(z, x), z
+    m[:3, 0], m[:3, 1], m[:3, 2] = x, cross3(z, x), z
     m[:3, 3] = robot.shoulder(a)
     return m
 
@@ -62,12 +63,12 @@ def pad_frame(pose: dict[str, Any], lift_mm: float = 0.0, vertical: bool = False
     """World frame (mm) of a gripper's contact face from a grip/drop dict (X = length, Z = normal),
     moved ``lift_mm`` along its normal (``vertical``: straight up)."""
     n = np.asarray(pose["normal"], float)
-    n = n / np.linalg.norm(n)
+    n = n / norm(n)
     d = np.asarray(pose["direction"], float)
     d = d - n * float(d @ n)
-    d = d / np.linalg.norm(d)
+    d = d / norm(d)
     m = np.eye(4)
-    m[:3, 0], m[:3, 1], m[:3, 2] = d, np.cross(n, d), n
+    m[:3, 0], m[:3, 1], m[:3, 2] = d, cross3(n, d), n
     m[:3, 3] = np.asarray(pose["position_mm"], float) + lift_mm * (
         np.array([0.0, 0.0, 1.0]) if vertical else n
     )
@@ -103,12 +104,12 @@ def flange_of(robot: Robot, pads: dict[str, np.ndarray], turned: bool = False) -
         return pads[g] @ _slot_inverse(ids.index(g), len(ids), turned)
     pts = np.array([pads[g][:3, 3] for g in used])
     nrm = np.mean([pads[g][:3, 2] for g in used], axis=0)
-    nrm /= np.linalg.norm(nrm)
+    nrm /= norm(nrm)
     b = pts[-1] - pts[0]
     b -= -nrm * float(b @ -nrm)
-    b /= np.linalg.norm(b)
+    b /= norm(b)
     f = np.eye(4)
-    f[:3, 0], f[:3, 1], f[:3, 2] = -nrm, b, np.cross(-nrm, b)
+    f[:3, 0], f[:3, 1], f[:3, 2] = -nrm, b, cross3(-nrm, b)
     f[:3, 3] = pts.mean(axis=0) + arm.STACK_MM * nrm
     return f
 
