@@ -293,17 +293,17 @@ def _run_keys(
     if timed is None or f1 - f0 < 2:
         ease, through = None, True
     elif piece:
-        ease, through = ptp.CARRY_PROFILE.s, False
+        ease, through = ptp.CARRY_PROFILE, False
     else:
         frame_s, e1_speed = timed
-        shape = (
+        ease = (
             ptp.CARRY_PROFILE
             if team
             else ptp.fitted(
                 [1000.0 * (wps[-1].carriage_m - wps[0].carriage_m)], [e1_speed], (f1 - f0) * frame_s
             )
         )
-        ease, through = shape.s, False
+        through = False
     # the run's path parameter: per segment the time E1 needs at its top speed (at least a tenth of the
     # segment's planned time, for the clear move's lift with E1 still): E1 then follows the trapezoid
     speed = timed[1] if timed is not None else 1.0
@@ -315,42 +315,53 @@ def _run_keys(
         else max(1000.0 * abs(b.carriage_m - a.carriage_m) / speed, 0.1 * (b.t - a.t))
         for a, b, fa, fb in zip(wps, wps[1:], frames, frames[1:], strict=False)
     ]
-    marks = np.concatenate([[0.0], np.cumsum(weights)])
     out: list[tuple[int, Waypoint]] = [(f0, wps[0])]
     if through:
         out.extend((f, w) for f, w in zip(frames[1:-1], wps[1:-1], strict=True))
-    rows: list[tuple[int, float, int, float]] = []  # (frame, tau, segment, share along it)
-    for f in range(f0 + 1, f1):
-        if through and f in frames:
-            continue
-        tau = (f - f0) / (f1 - f0)
-        g = marks[-1] * (tau if ease is None else ease(tau))  # how far along the path
-        i = min(int(np.searchsorted(marks, g, side="right")) - 1, len(wps) - 2)
-        i = max(i, 0)
-        u = 0.0 if weights[i] <= 0 else min(max((g - marks[i]) / weights[i], 0.0), 1.0)
-        rows.append((f, tau, i, u))
+    fs = [f for f in range(f0 + 1, f1) if not (through and f in frames)]
+    if not fs:
+        return sorted(out, key=lambda fw: fw[0])
+    tau, seg, u = _run_shares(np.array(fs), f0, f1, ease, np.array(weights, float), len(wps))
     # every frame's pads blended in one pass per gripper (a run holds the same grippers throughout)
-    seg = np.array([r[2] for r in rows], int)
-    us = np.array([r[3] for r in rows], float)
-    blended = (
-        {
-            gr: _blend_many(stack[seg], stack[seg + 1], us)
-            for gr in wps[0].contacts
-            for stack in [np.array([w.contacts[gr] for w in wps])]
-        }
-        if rows
-        else {}
-    )
-    for j, (f, tau, i, u) in enumerate(rows):
-        a, b = wps[i], wps[i + 1]
-        contacts = {gr: blended[gr][j] for gr in b.contacts}
-        bend = {gr: (1 - u) * a.bend.get(gr, 0.0) + u * b.bend.get(gr, 0.0) for gr in b.contacts}
-        t = wps[0].t + tau * (wps[-1].t - wps[0].t)
-        out.append(
-            (f, Waypoint(t, a.carriage_m + u * (b.carriage_m - a.carriage_m), contacts, bend, a.label))
-        )
+    blended = {
+        gr: _blend_many(st[seg], st[seg + 1], u) for gr in wps[0].contacts for st in [_stack4(wps, gr)]
+    }
+    ts = (wps[0].t + tau * (wps[-1].t - wps[0].t)).tolist()
+    ca = np.array([w.carriage_m for w in wps], float)
+    cs = (ca[seg] + u * (ca[seg + 1] - ca[seg])).tolist()
+    grs = list(wps[0].contacts)
+    bends = {
+        gr: ((1 - u) * bw[seg] + u * bw[seg + 1]).tolist()
+        for gr in grs
+        for bw in [np.array([w.bend.get(gr, 0.0) for w in wps], float)]
+    }
+    for j, (f, i) in enumerate(zip(fs, seg.tolist(), strict=True)):
+        end = wps[i + 1].contacts  # its grippers in its order (a run's waypoints hold the same ones)
+        contacts = {gr: blended[gr][j] for gr in end}
+        bend = {gr: bends[gr][j] for gr in end}
+        out.append((f, Waypoint(ts[j], cs[j], contacts, bend, wps[i].label)))
     out.sort(key=lambda fw: fw[0])
     return out
+
+
+def _stack4(wps: list[Waypoint], gr: str) -> np.ndarray:
+    return np.array([w.contacts[gr] for w in wps])
+
+
+def _run_shares(fs: np.ndarray, f0: int, f1: int, ease: ptp.Timed | None, weights: np.ndarray, n: int):
+    """Per frame ``fs`` of a run (:func:`_run_keys`): its time share, the segment its path share falls
+    in and the share along it, every frame at once with the same operations as one at a time
+    (:func:`shares` is ``Timed.s``; Python's ``min``/``max`` as the same comparisons)."""
+    tau = (fs - f0) / (f1 - f0)
+    marks = np.concatenate([[0.0], np.cumsum(weights)])
+    g = marks[-1] * (tau if ease is None else shares(ease, tau))  # how far along the path
+    seg = np.maximum(np.minimum(np.searchsorted(marks, g, side="right") - 1, n - 2), 0)
+    w = weights[seg]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = (g - marks[seg]) / w
+    x = np.where(x < 0.0, 0.0, x)  # max(x, 0.0)
+    x = np.where(x > 1.0, 1.0, x)  # min(x, 1.0)
+    return tau, seg, np.where(w <= 0, 0.0, x)
 
 
 @dataclass(frozen=True)
@@ -474,19 +485,22 @@ def quaternions(r: np.ndarray) -> np.ndarray:
 
 def _hemisphere(q: np.ndarray) -> np.ndarray:
     """``q`` (K, 4) with each row negated where its dot with the (kept) row before is negative, so a
-    blend between keys never turns the long way (the dot summed left to right, as ``v.dot(w)``)."""
+    blend between keys never turns the long way (the dot summed left to right, as ``v.dot(w)``).
+
+    All rows at once: the dot with the kept row is the dot with the row as given times the kept row's
+    sign (a negated product, a negated sum: exactly), so a row's sign is the product of the signs of the
+    given rows' dots since the last dot that is zero or NaN (that row is kept as it is)."""
     out = q.copy()
-    rows = out.tolist()
-    prev = None
-    for k, row in enumerate(rows):
-        if prev is not None:
-            d = row[0] * prev[0]
-            for a, b in zip(row[1:], prev[1:], strict=True):
-                d += a * b
-            if d < 0:
-                row = [-x for x in row]
-                out[k] = -out[k]
-        prev = row
+    if len(q) < 2:
+        return out
+    a, b = q[1:], q[:-1]
+    dot = a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 2] * b[:, 2] + a[:, 3] * b[:, 3]
+    neg = np.concatenate([[False], dot < 0])
+    kept = np.concatenate([[True], ~(dot < 0) & ~(dot > 0)])  # the first row, and a dot of 0 or NaN
+    count = np.cumsum(neg)
+    last = np.maximum.accumulate(np.where(kept, np.arange(len(q)), 0))
+    flip = (count - count[last]) % 2 == 1
+    out[flip] = -out[flip]
     return out
 
 
