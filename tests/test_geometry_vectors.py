@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from plyteam.core.geometry.vectors import cross3, cross_rows, norm, row_norms
+from plyteam.core.geometry.vectors import cross3, cross_rows, mean_rows, norm, row_norms
 
 
 def _pairs(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -30,6 +30,15 @@ def test_vectors_are_numpys_bits():
         assert np.array_equal(cross3(u, w), np.cross(u, w))
         assert norm(u) == np.linalg.norm(u)
         assert norm(u - w) == np.linalg.norm(u - w)
+
+
+def test_means_are_numpys_bits():
+    a, b = _pairs(500, 11)
+    for k in (1, 2, 3, 4):
+        for i in range(0, len(a) - k, k):
+            rows = [a[i + j] * b[i + j] for j in range(k)]
+            assert np.array_equal(mean_rows(rows), np.mean(rows, axis=0))
+            assert np.array_equal(mean_rows(rows), np.array(rows).mean(axis=0))
 
 
 def test_by_hand():

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from ..geometry.vectors import cross3, norm
+from ..geometry.vectors import cross3, mean_rows, norm
 from ..inputs.cell import Robot
 from ..robot import ptp
 from ..robot.kinematics import PoseRefused, Solution, solve
@@ -102,15 +102,15 @@ def flange_of(robot: Robot, pads: dict[str, np.ndarray], turned: bool = False) -
     if len(used) == 1:
         g = used[0]
         return pads[g] @ _slot_inverse(ids.index(g), len(ids), turned)
-    pts = np.array([pads[g][:3, 3] for g in used])
-    nrm = np.mean([pads[g][:3, 2] for g in used], axis=0)
+    pts = [pads[g][:3, 3] for g in used]
+    nrm = mean_rows([pads[g][:3, 2] for g in used])
     nrm /= norm(nrm)
     b = pts[-1] - pts[0]
     b -= -nrm * float(b @ -nrm)
     b /= norm(b)
     f = np.eye(4)
     f[:3, 0], f[:3, 1], f[:3, 2] = -nrm, b, cross3(-nrm, b)
-    f[:3, 3] = pts.mean(axis=0) + arm.STACK_MM * nrm
+    f[:3, 3] = mean_rows(pts) + arm.STACK_MM * nrm
     return f
 
 

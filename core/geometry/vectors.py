@@ -25,6 +25,15 @@ def norm(v: np.ndarray) -> float:
     return math.sqrt(float(v.dot(v)))
 
 
+def mean_rows(rows) -> np.ndarray:
+    """``np.mean(rows, axis=0)`` of a few vectors: numpy sums axis 0 a row after the other and divides
+    by the count, so this gives the same bits without building the array and the reduction's set-up."""
+    acc = rows[0]
+    for r in rows[1:]:
+        acc = acc + r
+    return acc / len(rows)
+
+
 def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``np.cross`` of two (N, 3) arrays row by row: numpy's ``a1*b2 - a2*b1, ...`` column products."""
     out = np.empty(np.broadcast_shapes(a.shape, b.shape), dtype=np.result_type(a, b, float))

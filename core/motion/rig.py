@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..analysis import arm, arm_model
-from ..geometry.vectors import cross3, norm
+from ..geometry.vectors import cross3, mean_rows, norm
 from ..robot import ptp
 from .kinematics import ArmGeometry, fk_many, ik_model, ik_run
 from .layout import RobotLayout, eye4
@@ -196,8 +196,8 @@ def flange_and_grippers(
         return wp.contacts[g] @ _flange_of_slot(i, n, turned), local
     if wp.passive and len(used) == 2:
         return _carrying_bar(wp, used, local)
-    pts = np.array([wp.contacts[g][:3, 3] for g in used])
-    nrm = np.mean([wp.contacts[g][:3, 2] for g in used], axis=0)
+    pts = [wp.contacts[g][:3, 3] for g in used]
+    nrm = mean_rows([wp.contacts[g][:3, 2] for g in used])
     nrm /= norm(nrm)
     a = -nrm
     b = pts[-1] - pts[0]
@@ -205,7 +205,7 @@ def flange_and_grippers(
     b /= norm(b)
     f = eye4()
     f[:3, 0], f[:3, 1], f[:3, 2] = a, b, cross3(a, b)
-    f[:3, 3] = pts.mean(axis=0) + STACK_M * nrm
+    f[:3, 3] = mean_rows(pts) + STACK_M * nrm
     inv = np.linalg.inv(f)
     for g in used:
         local[g] = inv @ wp.contacts[g]
@@ -563,6 +563,21 @@ def _spread(local: dict[str, np.ndarray]) -> float:
     return max(abs(float(m[1, 3])) for m in local.values()) + BEAM_MARGIN_M
 
 
+def _locs_and_spreads(poses: list[RigPose], ids: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """(K, G, 3) every pose's gripper locations and (K,) :func:`_spread` of each, from one array of the
+    grippers' frames (a pose's ``local`` holds them in ``ids``' order; the largest |y| is numpy's but
+    where a NaN is among them: Python's ``max`` then keeps what it keeps)."""
+    n = len(poses)
+    frames = np.array([[p.local[g] for g in ids] for p in poses], float).reshape(n, len(ids), 4, 4)
+    if not ids:  # _spread refuses a bar without grippers
+        return frames[:, :, :3, 3], np.array([_spread(p.local) for p in poses], float)
+    y = np.abs(frames[:, :, 1, 3])
+    spread = y.max(axis=1) + BEAM_MARGIN_M
+    for k in np.flatnonzero(np.isnan(y).any(axis=1)).tolist():
+        spread[k] = _spread(poses[k].local)
+    return np.ascontiguousarray(frames[:, :, :3, 3]), spread
+
+
 def _bend(robot: RobotLayout, wp: Waypoint) -> dict[str, float]:
     return {g.id: wp.bend.get(g.id, 0.0) if g.kind == "snake" else 0.0 for g in robot.grippers}
 
@@ -639,10 +654,15 @@ def key_table(
     frames = np.array([p.frame for p in poses], np.int64)
     carriage = np.array([p.waypoint.carriage_m for p in poses], float)
     q = np.array([p.q for p in poses], float).reshape(n, 6)
-    loc = np.array([[p.local[g][:3, 3] for g in ids] for p in poses], float).reshape(n, len(ids), 3)
+    loc, spread = _locs_and_spreads(poses, ids)
     quat = np.stack([quats[g] for g in ids], axis=1) if n and ids else np.zeros((n, len(ids), 4))
-    spread = np.array([_spread(p.local) for p in poses], float)
-    bend = np.array([list(_bend(robot, p.waypoint).values()) for p in poses], float).reshape(n, len(ids))
+    bend = np.array(
+        [
+            [p.waypoint.bend.get(g.id, 0.0) for p in poses] if g.kind == "snake" else [0.0] * n
+            for g in robot.grippers
+        ],
+        float,
+    ).T.reshape(n, len(ids))  # _bend's values, a gripper at a time
     labels = [p.waypoint.label for p in poses]
     if spf is None or n < 2:
         return KeyTable(frames, carriage, q, loc, quat, spread, bend, tuple(labels))
@@ -651,14 +671,15 @@ def key_table(
     # each pose's row, then its gap's rows: the order profiled() appends them in
     blocks: list[tuple] = []
     sizes = np.ones(n, np.int64)
+    fr = frames.tolist()
     for k in range(n - 1):
-        gap = int(frames[k + 1] - frames[k])
+        gap = fr[k + 1] - fr[k]
         if gap < 2:
             continue
         fill = _gap_fill(
             speeds,
             spf,
-            int(frames[k]),
+            fr[k],
             gap,
             (carriage[k], carriage[k + 1]),
             (q[k], q[k + 1]),
