@@ -551,17 +551,26 @@ def corner_deviation(prog: Program) -> float:
 MERGE_TOL = 1e-3
 
 
+#: how many ends of a span :func:`_span` tries at once
+SPAN_BATCH = 32
+
+
 def _span(ts: np.ndarray, qs: np.ndarray, tol: float, j: int = 1) -> int:
     """The last index j such that every point between 0 and j lies within ``tol`` of the line from
     point 0 to point j at its time (constant speed in joint space): the segments 0..j are one (``j``:
-    a span already known to hold, the test starts after it)."""
+    a span already known to hold, the test starts after it). The span grows one point at a time and
+    stops at the first end that fails; the next :data:`SPAN_BATCH` ends are tested in one numpy pass
+    (each end's line and deviations the same arithmetic elementwise, its maximum over its own points)."""
     while j + 1 < len(ts):
-        nxt = j + 1
-        u = (ts[1:nxt] - ts[0]) / (ts[nxt] - ts[0])
-        line = qs[0] + u[:, None] * (qs[nxt] - qs[0])
-        if np.abs(qs[1:nxt] - line).max() > tol:
-            break
-        j = nxt
+        ends = np.arange(j + 1, min(j + 1 + SPAN_BATCH, len(ts)))
+        inner = np.arange(1, ends[-1])  # every point some end's line passes
+        u = (ts[inner][None, :] - ts[0]) / (ts[ends] - ts[0])[:, None]
+        line = qs[0] + u[:, :, None] * (qs[ends] - qs[0])[:, None, :]
+        dev = np.where((inner[None, :] < ends[:, None])[:, :, None], np.abs(qs[inner][None] - line), 0.0)
+        off = dev.max(axis=(1, 2)) > tol
+        if off.any():
+            return int(ends[int(np.argmax(off))]) - 1
+        j = int(ends[-1])
     return j
 
 
