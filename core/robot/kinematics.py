@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -212,6 +212,7 @@ class RawMany:
     reach: np.ndarray  # (N, 2) mm
     reach_limit: np.ndarray  # (N, 2) mm
     hinted: np.ndarray  # (N,) bool
+    limits: dict = field(default_factory=dict, repr=False)  # config index -> _limits_of_config's lists
 
     def items(self, model: ArmModel, i: int, q1_hint: float, q4_hint: float) -> list:
         """Pose ``i``'s candidates exactly as :func:`_raw` lists them (singular poses by :func:`_raw`)."""
@@ -233,7 +234,38 @@ class RawMany:
         if self.hinted[i]:
             return [it for it in _raw(model, self.poses[i], q1_hint, q4_hint) if not isinstance(it, _Miss)]
         c = _CONFIGS.index(want)
-        return [] if self.out_of_reach[i, c // 4] else [(want, self.q[i, c])]
+        if self.out_of_reach[i, c // 4]:
+            return []
+        if c not in self.limits:
+            self.limits[c] = _limits_of_config(_bounds(model), self.q[:, c])
+        a1, rest = self.limits[c]
+        if a1[i] is None:
+            return [(want, self.q[i, c])]
+        return [(want, self.q[i, c], [[a1[i], *rest[i]]])]  # _limited_floats' list, made here
+
+
+def _limits_of_config(bounds, q: np.ndarray) -> tuple[list, list]:
+    """:func:`_limited_floats` of every row of ``q`` (N, 6) at once where it takes the short way: A1 with
+    one representation in its range, every other joint's nearest zero in its range (the same wrap, the
+    same bounds, Python's ``%`` being numpy's ``remainder``, ``min``/``max`` the same comparisons); per
+    row A1's value (None: the row is left to :func:`_limited_floats`) and the other five."""
+    base = (q + 180.0) % 360.0 - 180.0
+    short = np.ones(len(q), bool)
+    vals = np.empty(q.shape)
+    for k, (lo_t, hi_t, lo, hi, _) in enumerate(bounds):
+        if k:
+            short &= (lo_t <= base[:, k]) & (base[:, k] <= hi_t) & (base[:, k] < 180.0)
+            v = base[:, k]
+        else:
+            inside = [
+                (lo_t <= r) & (r <= hi_t) for r in (base[:, 0] + d for d in (-720.0, -360.0, 360.0, 720.0))
+            ]
+            short &= (lo_t <= base[:, 0]) & (base[:, 0] <= hi_t) & ~np.any(inside, axis=0)
+            v = base[:, 0]
+        v = np.where(lo > v, lo, v)  # max(v, lo)
+        vals[:, k] = np.where(hi < v, hi, v)  # min(v, hi)
+    a1 = [x if ok else None for x, ok in zip(vals[:, 0].tolist(), short.tolist(), strict=True)]
+    return a1, vals[:, 1:].tolist()
 
 
 def _hypot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -400,10 +432,14 @@ def select(
             if want is None or item.config in (want, Config(want.shoulder, want.elbow, Wrist.NOFLIP)):
                 misses.append(item)
             continue
-        config, q = item
+        config, q, *known = item  # known: :meth:`RawMany.candidates`' _limited_floats
         if want is not None and config != want:
             continue
-        lim = _limited_floats(model, bounds, config, q.tolist() if isinstance(q, np.ndarray) else list(q))
+        lim = (
+            known[0]
+            if known
+            else _limited_floats(model, bounds, config, q.tolist() if isinstance(q, np.ndarray) else list(q))
+        )
         if isinstance(lim, _Miss):
             misses.append(lim)
             continue
