@@ -499,31 +499,24 @@ def limit_verdicts(prog: Program) -> list[LimitVerdict]:
         return []
     seg, dt, v = blocks.speeds()
     out = []  # (block, kind, row) order, as one block after the other, speeds first
+    # each flagged row's worst axis (np.argmax of the row, all rows at once), its need a numpy float
     ratio = np.abs(v) / speed
-    for i in np.nonzero(ratio.max(axis=1) > 1.0 + 1e-9)[0].tolist():
-        j = int(np.argmax(ratio[i]))
-        r = int(seg[i])
-        out.append(
-            (
-                r,
-                0,
-                LimitVerdict(prog.robot, AXIS_NAMES[j], float(blocks.t[r]), "speed", abs(v[i, j]), speed[j]),
-            )
-        )
+    over = np.nonzero(ratio.max(axis=1) > 1.0 + 1e-9)[0]
+    js = np.argmax(ratio[over], axis=1)
+    rows = seg[over]
+    for r, j, t, need_ in zip(
+        rows.tolist(), js.tolist(), blocks.t[rows].tolist(), np.abs(v[over, js]), strict=True
+    ):
+        out.append((r, 0, LimitVerdict(prog.robot, AXIS_NAMES[j], t, "speed", need_, speed[j])))
     dv, window = blocks.corners(dt, v)
     need = dv / window[:, None]
     ar = need / accel
-    for r in np.nonzero(ar.max(axis=1) > 1.0 + 1e-9)[0].tolist():
-        j = int(np.argmax(ar[r]))
-        out.append(
-            (
-                r,
-                1,
-                LimitVerdict(
-                    prog.robot, AXIS_NAMES[j], float(blocks.t[r]), "acceleration", need[r, j], accel[j]
-                ),
-            )
-        )
+    rows = np.nonzero(ar.max(axis=1) > 1.0 + 1e-9)[0]
+    js = np.argmax(ar[rows], axis=1)
+    for r, j, t, need_ in zip(
+        rows.tolist(), js.tolist(), blocks.t[rows].tolist(), need[rows, js], strict=True
+    ):
+        out.append((r, 1, LimitVerdict(prog.robot, AXIS_NAMES[j], t, "acceleration", need_, accel[j])))
     block_of = np.searchsorted(blocks.first, np.array([r for r, _, _ in out], np.int64), side="right")
     order = sorted(range(len(out)), key=lambda k: (int(block_of[k]), out[k][1], out[k][0]))
     return sorted((out[k][2] for k in order), key=lambda v: v.t)
