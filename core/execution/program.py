@@ -258,18 +258,6 @@ def handshake_counts(times: dict[str, list[float]], robot: str, starts) -> dict[
     }
 
 
-def waits_at(counts: dict[str, list[int]]) -> set[int]:
-    """The keys k (from 1) before whose move :func:`build` waits for some peer: where a peer's count
-    ``counts[peer][k - 1]`` exceeds every earlier one and 0 (the count it last waited for), so the loop
-    over the keys looks at the peers only there."""
-    out: set[int] = set()
-    for at in counts.values():
-        a = np.asarray(at, np.int64)
-        before = np.maximum.accumulate(np.concatenate([[0], a[:-1]])) if len(a) else a
-        out.update((np.flatnonzero(a > before) + 1).tolist())
-    return out
-
-
 def build(
     robots: dict[str, Robot],
     trajs: dict[str, Trajectory],
@@ -319,11 +307,9 @@ def build(
         on: set[str] = set()
         key_t = traj.times.tolist()
         counts = handshake_counts(times, rid, key_t[:-1])
-        wait_at = waits_at(counts)
-        still = (~moving).tolist()
         for k in range(1, len(key_t)):
             t0, t1 = key_t[k - 1], key_t[k]
-            for peer, at in counts.items() if k in wait_at else ():
+            for peer, at in counts.items():
                 c = at[k - 1]
                 if c > waited.get(peer, 0):
                     if peer not in robot.io.peer_progress_in:
@@ -333,7 +319,7 @@ def build(
                         )
                     steps.append(WaitPeer(peer, c))
                     waited[peer] = c
-            if still[k - 1]:
+            if not moving[k - 1]:
                 if steps and isinstance(steps[-1], Dwell):  # one WAIT SEC per standstill, not per key
                     steps[-1] = Dwell(round(steps[-1].seconds + (t1 - t0), 6))
                 else:
