@@ -15,12 +15,14 @@ then with the carriage at the drop *over* (the drop :data:`HOVER_MM` up), *drop*
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from ..geometry.vectors import cross3, mean_rows, norm
 from ..inputs.cell import Robot
 from ..robot import ptp
 from ..robot.kinematics import PoseRefused, Solution, solve
@@ -44,7 +46,7 @@ def base_frame(robot: Robot, a: float) -> np.ndarray:
     """World pose (mm) of the robot's base (KUKA ROBROOT: on A1 at the base top) with the carriage at ``a``."""
     m = np.eye(4)
     x, z = facing(robot), np.array([0.0, 0.0, 1.0])
-    m[:3, 0], m[:3, 1], m[:3, 2] = x, np.cross(z, x), z
+    m[:3, 0], m[:3, 1], m[:3, 2] = x, cross3(z, x), z
     m[:3, 3] = robot.shoulder(a)
     return m
 
@@ -61,12 +63,12 @@ def pad_frame(pose: dict[str, Any], lift_mm: float = 0.0, vertical: bool = False
     """World frame (mm) of a gripper's contact face from a grip/drop dict (X = length, Z = normal),
     moved ``lift_mm`` along its normal (``vertical``: straight up)."""
     n = np.asarray(pose["normal"], float)
-    n = n / np.linalg.norm(n)
+    n = n / norm(n)
     d = np.asarray(pose["direction"], float)
     d = d - n * float(d @ n)
-    d = d / np.linalg.norm(d)
+    d = d / norm(d)
     m = np.eye(4)
-    m[:3, 0], m[:3, 1], m[:3, 2] = d, np.cross(n, d), n
+    m[:3, 0], m[:3, 1], m[:3, 2] = d, cross3(n, d), n
     m[:3, 3] = np.asarray(pose["position_mm"], float) + lift_mm * (
         np.array([0.0, 0.0, 1.0]) if vertical else n
     )
@@ -82,6 +84,15 @@ def _slot(index: int, count: int, turned: bool) -> np.ndarray:
     return m @ np.diag([-1.0, -1.0, 1.0, 1.0]) if turned else m
 
 
+@functools.cache
+def _slot_inverse(index: int, count: int, turned: bool) -> np.ndarray:
+    """``inv(_slot(...))``: the same LAPACK inverse of the same matrix each time, so computed once (the
+    timeline asks it at every sampled pose of every carry; read-only, as it is shared)."""
+    m = np.linalg.inv(_slot(index, count, turned))
+    m.flags.writeable = False
+    return m
+
+
 def flange_of(robot: Robot, pads: dict[str, np.ndarray], turned: bool = False) -> np.ndarray:
     """World flange pose (mm) holding the contact frames ``pads`` (gripper id -> 4×4), as the rig does:
     one pad hangs from its slot on the bar; two pads put the bar through both, the flange midway, its
@@ -90,16 +101,16 @@ def flange_of(robot: Robot, pads: dict[str, np.ndarray], turned: bool = False) -
     used = sorted(pads, key=ids.index)
     if len(used) == 1:
         g = used[0]
-        return pads[g] @ np.linalg.inv(_slot(ids.index(g), len(ids), turned))
-    pts = np.array([pads[g][:3, 3] for g in used])
-    nrm = np.mean([pads[g][:3, 2] for g in used], axis=0)
-    nrm /= np.linalg.norm(nrm)
+        return pads[g] @ _slot_inverse(ids.index(g), len(ids), turned)
+    pts = [pads[g][:3, 3] for g in used]
+    nrm = mean_rows([pads[g][:3, 2] for g in used])
+    nrm /= norm(nrm)
     b = pts[-1] - pts[0]
     b -= -nrm * float(b @ -nrm)
-    b /= np.linalg.norm(b)
+    b /= norm(b)
     f = np.eye(4)
-    f[:3, 0], f[:3, 1], f[:3, 2] = -nrm, b, np.cross(-nrm, b)
-    f[:3, 3] = pts.mean(axis=0) + arm.STACK_MM * nrm
+    f[:3, 0], f[:3, 1], f[:3, 2] = -nrm, b, cross3(-nrm, b)
+    f[:3, 3] = mean_rows(pts) + arm.STACK_MM * nrm
     return f
 
 

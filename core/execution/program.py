@@ -485,31 +485,24 @@ def limit_verdicts(prog: Program) -> list[LimitVerdict]:
         return []
     seg, dt, v = blocks.speeds()
     out = []  # (block, kind, row) order, as one block after the other, speeds first
+    # each flagged row's worst axis (np.argmax of the row, all rows at once), its need a numpy float
     ratio = np.abs(v) / speed
-    for i in np.nonzero(ratio.max(axis=1) > 1.0 + 1e-9)[0].tolist():
-        j = int(np.argmax(ratio[i]))
-        r = int(seg[i])
-        out.append(
-            (
-                r,
-                0,
-                LimitVerdict(prog.robot, AXIS_NAMES[j], float(blocks.t[r]), "speed", abs(v[i, j]), speed[j]),
-            )
-        )
+    over = np.nonzero(ratio.max(axis=1) > 1.0 + 1e-9)[0]
+    js = np.argmax(ratio[over], axis=1)
+    rows = seg[over]
+    for r, j, t, need_ in zip(
+        rows.tolist(), js.tolist(), blocks.t[rows].tolist(), np.abs(v[over, js]), strict=True
+    ):
+        out.append((r, 0, LimitVerdict(prog.robot, AXIS_NAMES[j], t, "speed", need_, speed[j])))
     dv, window = blocks.corners(dt, v)
     need = dv / window[:, None]
     ar = need / accel
-    for r in np.nonzero(ar.max(axis=1) > 1.0 + 1e-9)[0].tolist():
-        j = int(np.argmax(ar[r]))
-        out.append(
-            (
-                r,
-                1,
-                LimitVerdict(
-                    prog.robot, AXIS_NAMES[j], float(blocks.t[r]), "acceleration", need[r, j], accel[j]
-                ),
-            )
-        )
+    rows = np.nonzero(ar.max(axis=1) > 1.0 + 1e-9)[0]
+    js = np.argmax(ar[rows], axis=1)
+    for r, j, t, need_ in zip(
+        rows.tolist(), js.tolist(), blocks.t[rows].tolist(), need[rows, js], strict=True
+    ):
+        out.append((r, 1, LimitVerdict(prog.robot, AXIS_NAMES[j], t, "acceleration", need_, accel[j])))
     block_of = np.searchsorted(blocks.first, np.array([r for r, _, _ in out], np.int64), side="right")
     order = sorted(range(len(out)), key=lambda k: (int(block_of[k]), out[k][1], out[k][0]))
     return sorted((out[k][2] for k in order), key=lambda v: v.t)
@@ -537,18 +530,41 @@ def corner_deviation(prog: Program) -> float:
 MERGE_TOL = 1e-3
 
 
-def _span(ts: np.ndarray, qs: np.ndarray, tol: float) -> int:
+#: how many ends of a span :func:`_span` tries at once
+SPAN_BATCH = 32
+
+
+def _span(ts: np.ndarray, qs: np.ndarray, tol: float, j: int = 1) -> int:
     """The last index j such that every point between 0 and j lies within ``tol`` of the line from
-    point 0 to point j at its time (constant speed in joint space): the segments 0..j are one."""
-    j = 1
+    point 0 to point j at its time (constant speed in joint space): the segments 0..j are one (``j``:
+    a span already known to hold, the test starts after it). The span grows one point at a time and
+    stops at the first end that fails; the next :data:`SPAN_BATCH` ends are tested in one numpy pass
+    (each end's line and deviations the same arithmetic elementwise, its maximum over its own points)."""
     while j + 1 < len(ts):
-        nxt = j + 1
-        u = (ts[1:nxt] - ts[0]) / (ts[nxt] - ts[0])
-        line = qs[0] + u[:, None] * (qs[nxt] - qs[0])
-        if np.abs(qs[1:nxt] - line).max() > tol:
-            break
-        j = nxt
+        ends = np.arange(j + 1, min(j + 1 + SPAN_BATCH, len(ts)))
+        inner = np.arange(1, ends[-1])  # every point some end's line passes
+        u = (ts[inner][None, :] - ts[0]) / (ts[ends] - ts[0])[:, None]
+        line = qs[0] + u[:, :, None] * (qs[ends] - qs[0])[:, None, :]
+        dev = np.where((inner[None, :] < ends[:, None])[:, :, None], np.abs(qs[inner][None] - line), 0.0)
+        off = dev.max(axis=(1, 2)) > tol
+        if off.any():
+            return int(ends[int(np.argmax(off))]) - 1
+        j = int(ends[-1])
     return j
+
+
+def _off_line(ts: np.ndarray, qs: np.ndarray, firsts: list[int], sizes: list[int], w: int, tol: float):
+    """Per point ``a`` of every run (rows ``firsts[r]`` to ``firsts[r] + sizes[r]``) that has ``w`` points
+    after it in the run, in order: whether one of the ``w - 1`` points between lies farther than ``tol``
+    from the line from ``a`` to ``a + w`` at its time (:func:`_span`'s test of a span of ``w``, the same
+    arithmetic elementwise and one maximum over all of it)."""
+    a = np.concatenate(
+        [np.zeros(0, np.int64)]
+        + [np.arange(f, f + n - w + 1, dtype=np.int64) for f, n in zip(firsts, sizes, strict=False)]
+    )
+    t0, q0, dt, dq = ts[a], qs[a], ts[a + w] - ts[a], qs[a + w] - qs[a]
+    off = np.stack([np.abs(qs[a + i] - (q0 + ((ts[a + i] - t0) / dt)[:, None] * dq)) for i in range(1, w)])
+    return (off.max(axis=(0, 2), initial=0.0) > tol).tolist()
 
 
 def merged(prog: Program, tol: float = MERGE_TOL) -> Program:
@@ -588,30 +604,29 @@ def merged(prog: Program, tol: float = MERGE_TOL) -> Program:
             rows.append(before)
     qs_all = np.array(rows, float).reshape(len(rows), len(prog.start))  # (rows, axes)
     ts_all = np.array(times, float)
-    # the first test of every span at once: a point off the line through its two neighbours ends a span
-    # of one segment there (the same arithmetic as _span's first step), on every run's inner points
-    firsts = np.cumsum([0] + [len(run) + 1 for _, run in runs])
-    inner = np.concatenate(
-        [np.zeros(0, np.int64)]
-        + [np.arange(f + 1, f + len(run), dtype=np.int64) for f, (_, run) in zip(firsts, runs, strict=False)]
-    )
-    t0, t1, t2 = ts_all[inner - 1], ts_all[inner], ts_all[inner + 1]
-    q0, q1, q2 = qs_all[inner - 1], qs_all[inner], qs_all[inner + 1]
-    u = (t1 - t0) / (t2 - t0)
-    bent_all = (np.abs(q1 - (q0 + u[:, None] * (q2 - q0))).max(axis=1, initial=0.0) > tol).tolist()
+    # the first two tests of every span at once (_span's first two steps): a point off the line through
+    # its two neighbours ends a span of one segment there, two points off the line from a point to the
+    # third after it a span of two, on every run's points that have as many after them in the run
+    firsts = np.cumsum([0] + [len(run) + 1 for _, run in runs]).tolist()
+    sizes = [len(run) for _, run in runs]
+    bent_all, bent3_all = (_off_line(ts_all, qs_all, firsts, sizes, w, tol) for w in (2, 3))
     steps: list[Step] = []
     i = 0
-    at = 0  # the runs' inner points passed in bent_all
-    for (first, run), f in zip(runs, firsts.tolist(), strict=False):
+    at = at3 = 0  # the runs' points passed in bent_all and bent3_all
+    for (first, run), f, n in zip(runs, firsts, sizes, strict=False):
         steps.extend(src[i:first])
-        n = len(run)
         ts, qs = ts_all[f : f + n + 1], qs_all[f : f + n + 1]
         tl = times[f : f + n + 1]
-        bent = bent_all[at : at + n - 1]
-        at += max(n - 1, 0)
+        bent, bent3 = bent_all[at : at + n - 1], bent3_all[at3 : at3 + n - 2]
+        at, at3 = at + max(n - 1, 0), at3 + max(n - 2, 0)
         a = 0
         while a < n:
-            b = a + (1 if a < len(bent) and bent[a] else _span(ts[a:], qs[a:], tol))
+            if a + 1 == n or bent[a]:
+                b = a + 1
+            elif a + 2 == n or bent3[a]:
+                b = a + 2
+            else:
+                b = a + _span(ts[a:], qs[a:], tol, 3)
             steps.append(Move(run[b - 1].point, round(tl[b] - tl[a], 6)))
             a = b
         i = first + n

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..analysis import arm, arm_model
-from ..geometry.vectors import cross3, norm
+from ..geometry.vectors import cross3, mean_rows, norm
 from ..robot import ptp
 from .kinematics import ArmGeometry, fk_many, ik_model, ik_run
 from .layout import RobotLayout, eye4
@@ -196,8 +196,8 @@ def flange_and_grippers(
         return wp.contacts[g] @ _flange_of_slot(i, n, turned), local
     if wp.passive and len(used) == 2:
         return _carrying_bar(wp, used, local)
-    pts = np.array([wp.contacts[g][:3, 3] for g in used])
-    nrm = np.mean([wp.contacts[g][:3, 2] for g in used], axis=0)
+    pts = [wp.contacts[g][:3, 3] for g in used]
+    nrm = mean_rows([wp.contacts[g][:3, 2] for g in used])
     nrm /= norm(nrm)
     a = -nrm
     b = pts[-1] - pts[0]
@@ -205,7 +205,7 @@ def flange_and_grippers(
     b /= norm(b)
     f = eye4()
     f[:3, 0], f[:3, 1], f[:3, 2] = a, b, cross3(a, b)
-    f[:3, 3] = pts.mean(axis=0) + STACK_M * nrm
+    f[:3, 3] = mean_rows(pts) + STACK_M * nrm
     inv = np.linalg.inv(f)
     for g in used:
         local[g] = inv @ wp.contacts[g]
@@ -293,17 +293,17 @@ def _run_keys(
     if timed is None or f1 - f0 < 2:
         ease, through = None, True
     elif piece:
-        ease, through = ptp.CARRY_PROFILE.s, False
+        ease, through = ptp.CARRY_PROFILE, False
     else:
         frame_s, e1_speed = timed
-        shape = (
+        ease = (
             ptp.CARRY_PROFILE
             if team
             else ptp.fitted(
                 [1000.0 * (wps[-1].carriage_m - wps[0].carriage_m)], [e1_speed], (f1 - f0) * frame_s
             )
         )
-        ease, through = shape.s, False
+        through = False
     # the run's path parameter: per segment the time E1 needs at its top speed (at least a tenth of the
     # segment's planned time, for the clear move's lift with E1 still): E1 then follows the trapezoid
     speed = timed[1] if timed is not None else 1.0
@@ -315,42 +315,53 @@ def _run_keys(
         else max(1000.0 * abs(b.carriage_m - a.carriage_m) / speed, 0.1 * (b.t - a.t))
         for a, b, fa, fb in zip(wps, wps[1:], frames, frames[1:], strict=False)
     ]
-    marks = np.concatenate([[0.0], np.cumsum(weights)])
     out: list[tuple[int, Waypoint]] = [(f0, wps[0])]
     if through:
         out.extend((f, w) for f, w in zip(frames[1:-1], wps[1:-1], strict=True))
-    rows: list[tuple[int, float, int, float]] = []  # (frame, tau, segment, share along it)
-    for f in range(f0 + 1, f1):
-        if through and f in frames:
-            continue
-        tau = (f - f0) / (f1 - f0)
-        g = marks[-1] * (tau if ease is None else ease(tau))  # how far along the path
-        i = min(int(np.searchsorted(marks, g, side="right")) - 1, len(wps) - 2)
-        i = max(i, 0)
-        u = 0.0 if weights[i] <= 0 else min(max((g - marks[i]) / weights[i], 0.0), 1.0)
-        rows.append((f, tau, i, u))
+    fs = [f for f in range(f0 + 1, f1) if not (through and f in frames)]
+    if not fs:
+        return sorted(out, key=lambda fw: fw[0])
+    tau, seg, u = _run_shares(np.array(fs), f0, f1, ease, np.array(weights, float), len(wps))
     # every frame's pads blended in one pass per gripper (a run holds the same grippers throughout)
-    seg = np.array([r[2] for r in rows], int)
-    us = np.array([r[3] for r in rows], float)
-    blended = (
-        {
-            gr: _blend_many(stack[seg], stack[seg + 1], us)
-            for gr in wps[0].contacts
-            for stack in [np.array([w.contacts[gr] for w in wps])]
-        }
-        if rows
-        else {}
-    )
-    for j, (f, tau, i, u) in enumerate(rows):
-        a, b = wps[i], wps[i + 1]
-        contacts = {gr: blended[gr][j] for gr in b.contacts}
-        bend = {gr: (1 - u) * a.bend.get(gr, 0.0) + u * b.bend.get(gr, 0.0) for gr in b.contacts}
-        t = wps[0].t + tau * (wps[-1].t - wps[0].t)
-        out.append(
-            (f, Waypoint(t, a.carriage_m + u * (b.carriage_m - a.carriage_m), contacts, bend, a.label))
-        )
+    blended = {
+        gr: _blend_many(st[seg], st[seg + 1], u) for gr in wps[0].contacts for st in [_stack4(wps, gr)]
+    }
+    ts = (wps[0].t + tau * (wps[-1].t - wps[0].t)).tolist()
+    ca = np.array([w.carriage_m for w in wps], float)
+    cs = (ca[seg] + u * (ca[seg + 1] - ca[seg])).tolist()
+    grs = list(wps[0].contacts)
+    bends = {
+        gr: ((1 - u) * bw[seg] + u * bw[seg + 1]).tolist()
+        for gr in grs
+        for bw in [np.array([w.bend.get(gr, 0.0) for w in wps], float)]
+    }
+    for j, (f, i) in enumerate(zip(fs, seg.tolist(), strict=True)):
+        end = wps[i + 1].contacts  # its grippers in its order (a run's waypoints hold the same ones)
+        contacts = {gr: blended[gr][j] for gr in end}
+        bend = {gr: bends[gr][j] for gr in end}
+        out.append((f, Waypoint(ts[j], cs[j], contacts, bend, wps[i].label)))
     out.sort(key=lambda fw: fw[0])
     return out
+
+
+def _stack4(wps: list[Waypoint], gr: str) -> np.ndarray:
+    return np.array([w.contacts[gr] for w in wps])
+
+
+def _run_shares(fs: np.ndarray, f0: int, f1: int, ease: ptp.Timed | None, weights: np.ndarray, n: int):
+    """Per frame ``fs`` of a run (:func:`_run_keys`): its time share, the segment its path share falls
+    in and the share along it, every frame at once with the same operations as one at a time
+    (:func:`shares` is ``Timed.s``; Python's ``min``/``max`` as the same comparisons)."""
+    tau = (fs - f0) / (f1 - f0)
+    marks = np.concatenate([[0.0], np.cumsum(weights)])
+    g = marks[-1] * (tau if ease is None else shares(ease, tau))  # how far along the path
+    seg = np.maximum(np.minimum(np.searchsorted(marks, g, side="right") - 1, n - 2), 0)
+    w = weights[seg]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = (g - marks[seg]) / w
+    x = np.where(x < 0.0, 0.0, x)  # max(x, 0.0)
+    x = np.where(x > 1.0, 1.0, x)  # min(x, 1.0)
+    return tau, seg, np.where(w <= 0, 0.0, x)
 
 
 @dataclass(frozen=True)
@@ -474,19 +485,22 @@ def quaternions(r: np.ndarray) -> np.ndarray:
 
 def _hemisphere(q: np.ndarray) -> np.ndarray:
     """``q`` (K, 4) with each row negated where its dot with the (kept) row before is negative, so a
-    blend between keys never turns the long way (the dot summed left to right, as ``v.dot(w)``)."""
+    blend between keys never turns the long way (the dot summed left to right, as ``v.dot(w)``).
+
+    All rows at once: the dot with the kept row is the dot with the row as given times the kept row's
+    sign (a negated product, a negated sum: exactly), so a row's sign is the product of the signs of the
+    given rows' dots since the last dot that is zero or NaN (that row is kept as it is)."""
     out = q.copy()
-    rows = out.tolist()
-    prev = None
-    for k, row in enumerate(rows):
-        if prev is not None:
-            d = row[0] * prev[0]
-            for a, b in zip(row[1:], prev[1:], strict=True):
-                d += a * b
-            if d < 0:
-                row = [-x for x in row]
-                out[k] = -out[k]
-        prev = row
+    if len(q) < 2:
+        return out
+    a, b = q[1:], q[:-1]
+    dot = a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 2] * b[:, 2] + a[:, 3] * b[:, 3]
+    neg = np.concatenate([[False], dot < 0])
+    kept = np.concatenate([[True], ~(dot < 0) & ~(dot > 0)])  # the first row, and a dot of 0 or NaN
+    count = np.cumsum(neg)
+    last = np.maximum.accumulate(np.where(kept, np.arange(len(q)), 0))
+    flip = (count - count[last]) % 2 == 1
+    out[flip] = -out[flip]
     return out
 
 
@@ -547,6 +561,21 @@ def _posed(
 def _spread(local: dict[str, np.ndarray]) -> float:
     """The bar's half-length at a pose: its outermost gripper and the margin."""
     return max(abs(float(m[1, 3])) for m in local.values()) + BEAM_MARGIN_M
+
+
+def _locs_and_spreads(poses: list[RigPose], ids: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """(K, G, 3) every pose's gripper locations and (K,) :func:`_spread` of each, from one array of the
+    grippers' frames (a pose's ``local`` holds them in ``ids``' order; the largest |y| is numpy's but
+    where a NaN is among them: Python's ``max`` then keeps what it keeps)."""
+    n = len(poses)
+    frames = np.array([[p.local[g] for g in ids] for p in poses], float).reshape(n, len(ids), 4, 4)
+    if not ids:  # _spread refuses a bar without grippers
+        return frames[:, :, :3, 3], np.array([_spread(p.local) for p in poses], float)
+    y = np.abs(frames[:, :, 1, 3])
+    spread = y.max(axis=1) + BEAM_MARGIN_M
+    for k in np.flatnonzero(np.isnan(y).any(axis=1)).tolist():
+        spread[k] = _spread(poses[k].local)
+    return np.ascontiguousarray(frames[:, :, :3, 3]), spread
 
 
 def _bend(robot: RobotLayout, wp: Waypoint) -> dict[str, float]:
@@ -625,10 +654,15 @@ def key_table(
     frames = np.array([p.frame for p in poses], np.int64)
     carriage = np.array([p.waypoint.carriage_m for p in poses], float)
     q = np.array([p.q for p in poses], float).reshape(n, 6)
-    loc = np.array([[p.local[g][:3, 3] for g in ids] for p in poses], float).reshape(n, len(ids), 3)
+    loc, spread = _locs_and_spreads(poses, ids)
     quat = np.stack([quats[g] for g in ids], axis=1) if n and ids else np.zeros((n, len(ids), 4))
-    spread = np.array([_spread(p.local) for p in poses], float)
-    bend = np.array([list(_bend(robot, p.waypoint).values()) for p in poses], float).reshape(n, len(ids))
+    bend = np.array(
+        [
+            [p.waypoint.bend.get(g.id, 0.0) for p in poses] if g.kind == "snake" else [0.0] * n
+            for g in robot.grippers
+        ],
+        float,
+    ).T.reshape(n, len(ids))  # _bend's values, a gripper at a time
     labels = [p.waypoint.label for p in poses]
     if spf is None or n < 2:
         return KeyTable(frames, carriage, q, loc, quat, spread, bend, tuple(labels))
@@ -637,14 +671,15 @@ def key_table(
     # each pose's row, then its gap's rows: the order profiled() appends them in
     blocks: list[tuple] = []
     sizes = np.ones(n, np.int64)
+    fr = frames.tolist()
     for k in range(n - 1):
-        gap = int(frames[k + 1] - frames[k])
+        gap = fr[k + 1] - fr[k]
         if gap < 2:
             continue
         fill = _gap_fill(
             speeds,
             spf,
-            int(frames[k]),
+            fr[k],
             gap,
             (carriage[k], carriage[k + 1]),
             (q[k], q[k + 1]),
