@@ -196,3 +196,35 @@ def test_the_reports_replay_block_is_the_controller_models_run(exported):
     assert got.waits["R2"].blocked_s > 2.0  # R2 waits for the slowed R1 to clear the table
     assert got.points_from_plan_deg < 1e-3  # the .dat's four decimals
     assert rp.Replay.from_json(json.loads(json.dumps(got.to_json()))) == got
+
+
+def _events(ply: str, grip: float, release: float):
+    from plyteam.core.motion.timeline import PlyEvents
+
+    return PlyEvents(
+        ply, ("R1",), ("R1.G1",), grip - 3, grip, grip + 1, grip + 1, grip + 5, grip + 6, release, release + 1
+    )
+
+
+def _motion(switch_times: list[tuple[float, bool]]):
+    """A replay of one gripper on R1 whose clock is the plan's; its outputs at these plan times."""
+    import types
+
+    from plyteam.core.execution.replay_keys import Clock, ReplayMotion, Switch
+
+    robot = types.SimpleNamespace(id="R1", grippers=[types.SimpleNamespace(id="R1.G1")])
+    replay = types.SimpleNamespace(layout=types.SimpleNamespace(robots=[robot]), folder="progs")
+    clock = Clock(np.array([0.0, 100.0]), np.array([0.0, 100.0]))
+    return ReplayMotion(replay, {"R1": clock}, {"R1": [Switch(t, t, "R1.G1", on) for t, on in switch_times]})
+
+
+def test_a_plys_grip_is_its_grippers_output_of_the_same_rank_a_leg_late_or_not():
+    """A real arm's leg that the plan's split makes too short ends a key or two later (0.17 s on the
+    sample's KR 210 cell): A's output 0.15 s after the plan's grip is still A's, B's is B's."""
+    plan = {"A": _events("A", 10.0, 20.0), "B": _events("B", 40.0, 50.0)}
+    got = _motion([(10.15, True), (20.0, False), (40.0, True), (50.15, False)]).ply_events(plan, 1.0)
+    assert (got["A"].grip, got["A"].release, got["B"].grip, got["B"].release) == (10.15, 20.0, 40.0, 50.15)
+    with pytest.raises(InputError, match="no output switching R1.G1 on near plan time 10.00 s .ply A."):
+        _motion([(12.0, True), (20.0, False), (40.0, True), (50.0, False)]).ply_events(plan, 1.0)
+    with pytest.raises(InputError, match="no output switching R1.G1 off near plan time 50.00 s .ply B."):
+        _motion([(10.0, True), (20.0, False), (40.0, True)]).ply_events(plan, 1.0)

@@ -10,7 +10,8 @@ from what it returns instead of from the plan's motion:
   moves it; the channels no output drives (each gripper on the flange, the bar's spread, the snakes'
   bend) the plan's at the *plan time* the robot's program has reached.
 - :meth:`ReplayMotion.ply_events`: each ply's events in replay time. Grip and release are the
-  program's gripper outputs (``$OUT[n] = TRUE`` / ``FALSE``) as the replay fires them; the others (pick
+  program's gripper outputs (``$OUT[n] = TRUE`` / ``FALSE``) as the replay fires them (a gripper's k-th
+  grip of the plan is its program's k-th switching on); the others (pick
   start, lift, over the drop, contact) the plan's, moved to when the replay's robot reaches that plan
   time; each ply frozen as ``timeline.ply_events`` freezes it, on these times.
 
@@ -32,10 +33,13 @@ from ..motion.rig import RigKey
 from ..motion.timeline import PlyEvents, freeze_before_later
 from . import program, replayed
 
-#: how far (s of plan time) a gripper output of the program may be from the plan's grip or release
-#: (the program keys the plan every KEY_S: a waypoint moves to the nearest key, half a key; a merged
-#: point keeps its key)
-OUTPUT_TOL_S = program.KEY_S
+#: how far (s of plan time) a gripper output of the program may be from the plan's grip or release it
+#: is matched to (in order, :meth:`ReplayMotion.ply_events`): the program keys the plan every KEY_S (a
+#: waypoint moves to the nearest key, half a key), and a real arm's leg that the plan's phase split
+#: gives less than its PTP needs ends that many keys later (``timeline.on_frames``: 0.17 s on the
+#: sample's KR 210 cell); a gripper's outputs of one kind are a whole pick-and-place apart, so this
+#: only tells a program of another plan
+OUTPUT_TOL_S = 10 * program.KEY_S
 
 
 @dataclass(frozen=True)
@@ -116,10 +120,12 @@ class ReplayMotion:
             for i, (f, s) in enumerate(zip(range(1, last_frame + 1), states, strict=True))
         ]
 
-    def _output(self, robot: str, gripper: str, on: bool, plan_t: float, ply: str) -> float:
-        """Replay time of ``gripper``'s output nearest the plan's ``plan_t`` (one line if it has none)."""
+    def _output(self, robot: str, gripper: str, on: bool, plan_t: float, ply: str, rank: int) -> float:
+        """Replay time of ``gripper``'s ``rank``-th output of that kind (the ``rank``-th of the plan's
+        grips, or releases, with that gripper), which must lie within :data:`OUTPUT_TOL_S` of the plan's
+        ``plan_t`` (one line if it does not, or if the program has no such output)."""
         cands = [s for s in self.switches[robot] if s.gripper == gripper and s.on == on]
-        best = min(cands, key=lambda s: abs(s.plan_t - plan_t), default=None)
+        best = cands[rank] if rank < len(cands) else None
         if best is None or abs(best.plan_t - plan_t) > OUTPUT_TOL_S + 1e-6:
             what = "on" if on else "off"
             raise InputError(
@@ -133,14 +139,24 @@ class ReplayMotion:
         switched on, release = the first switched off (the program's outputs); the others where the
         latest of the ply's robots reaches them; then frozen as the plan's are."""
         owner = {g.id: r.id for r in self.replay.layout.robots for g in r.grippers}
+        # each gripper's grips and releases in plan order: the k-th is its program's k-th output of the kind
+        rank: dict[tuple[str, bool, str], int] = {}
+        for on in (True, False):
+            for g in {g for ev in plan_events.values() for g in ev.grippers}:
+                times = sorted(
+                    (ev.grip if on else ev.release, p) for p, ev in plan_events.items() if g in ev.grippers
+                )
+                rank.update({(g, on, p): k for k, (_t, p) in enumerate(times)})
         out: dict[str, PlyEvents] = {}
         for ply, ev in plan_events.items():
 
             def when(plan_t: float, ev: PlyEvents = ev) -> float:
                 return max(self.clocks[r].replay_time(plan_t) for r in ev.robots)
 
-            grip = max(self._output(owner[g], g, True, ev.grip, ply) for g in ev.grippers)
-            release = min(self._output(owner[g], g, False, ev.release, ply) for g in ev.grippers)
+            grip = max(self._output(owner[g], g, True, ev.grip, ply, rank[g, True, ply]) for g in ev.grippers)
+            release = min(
+                self._output(owner[g], g, False, ev.release, ply, rank[g, False, ply]) for g in ev.grippers
+            )
             out[ply] = replace(
                 ev,
                 pick_start=when(ev.pick_start),
