@@ -3,10 +3,13 @@ read back and replayed before the command succeeds (docs/execution.md)."""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import gc
 import json
 import shutil
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -118,6 +121,20 @@ def laid_out(prog: program.Program, plan: Plan, name: str, split: str) -> progra
     return program.split(prog, program.trip_starts(plan, prog.robot), krl.module_name(prog.robot))
 
 
+@contextlib.contextmanager
+def young_collections_only() -> Iterator[None]:
+    """The cyclic garbage collector's young generations only, while the block runs: a full collection
+    walks every object alive, and an export holds millions (the keys' arrays, the steps, the points),
+    seven full collections a 120-ply export, 2.5 s of its CPU. Its cycles die young (the young
+    collections take them; the peak memory grows by some 50 MB); the thresholds are restored after."""
+    thresholds = gc.get_threshold()
+    gc.set_threshold(thresholds[0], thresholds[1], 1_000_000)
+    try:
+        yield
+    finally:
+        gc.set_threshold(*thresholds)
+
+
 def export(
     plan_path: Path,
     out: Path,
@@ -125,6 +142,15 @@ def export(
     force: bool,
     cell_path: Path | None = None,
     split: str = "auto",
+) -> list[str]:
+    """Every file of the plan's programs in ``out``, checked, read back and replayed (the module's
+    docstring), and the lines the command prints."""
+    with young_collections_only():
+        return _export(plan_path, out, fmts, force, cell_path, split)
+
+
+def _export(
+    plan_path: Path, out: Path, fmts: tuple[str, ...], force: bool, cell_path: Path | None, split: str
 ) -> list[str]:
     from ..model.sim_options import SimOptions
     from ..motion.layout import load_layout
