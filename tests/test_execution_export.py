@@ -20,6 +20,7 @@ import pytest
 from plyteam.core.base.errors import InputError
 from plyteam.core.execution import krl, parse, replay
 from plyteam.core.inputs.cell import parse_cell
+from plyteam.core.model.plan import read_plan
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "tests" / "data" / "kr210_cell"
@@ -57,14 +58,20 @@ def test_r2_waits_for_r1_to_clear_the_table_before_its_first_motion(exported):
     before = [i for i in waits if i < first_move]
     assert before
     # R2's parked dwell is cut where R1 reaches a point (the PTP-timed rig keys R2 on every frame), each
-    # cut a wait for R1's progress so far: the counters rise, and the last one before R2 moves is R1's point 5
-    # (approach 1.8 s, grip 2.5, vacuum 4.0, lift 4.7, clear 7.1: R1 has lifted its ply clear of the table;
-    # R2's park ends 0.5 s later, before R1's next point, the transport at 7.9 s)
+    # cut a wait for R1's progress so far: the counters rise through R1's points 1..5 (approach 1.8 s,
+    # grip 2.5, vacuum 4.0, lift 4.7, clear 7.1: R1 has lifted its ply clear of the table), and R2 moves
+    # only after the last of them: at least point 5, R1 clear of the table
     counters = [int(lines[i].rsplit(">=", 1)[1]) for i in before]
-    assert counters == sorted(counters) and counters[-1] == 5, counters
-    assert lines[before[-1]] == "WAIT FOR PEER_R1 >= 5"
+    assert counters == sorted(counters) and counters[:5] == [1, 2, 3, 4, 5] and counters[-1] >= 5, counters
+    assert lines[before[-1]] == f"WAIT FOR PEER_R1 >= {counters[-1]}"
     # no motion of R2 between its start and that wait: only its parked dwell
     assert not any(s.startswith("SPTP XP") for s in lines[: before[-1]])
+    # at 100 % the wait costs R2 nothing: R1 publishes that point by the end of R2's park, its pick's start
+    park_end = next(a.start_s for a in read_plan(PLAN).actions if a.robots == ("R2",) and a.kind == "pick")
+    runs = replay.run(parse.read_programs(exported), {})
+    first_motion = next(s.t0 for s in runs["R2"].segments if s.profile is not None or s.lin is not None)
+    assert runs["R1"].published[counters[-1]] <= first_motion + 1e-6
+    assert first_motion == pytest.approx(park_end, abs=0.1)
 
 
 @pytest.mark.slow

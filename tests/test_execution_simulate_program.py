@@ -100,14 +100,14 @@ def test_r1_at_half_speed_keeps_every_precedence_and_collides_nowhere(exported):
             assert t1 >= other.published[count] - 1e-9
     assert out.collisions == 0, out.lines
     # the plan's own motion (check_plan, keyed at 0.1 s or at the video's frames) has one self contact:
-    # R2's bar against its A1 turret at 22.43..22.87 s; the replay has it where R2 gets there, later by
+    # R2's bar against its A1 turret at 21.59..22.11 s; the replay has it where R2 gets there, later by
     # the time R2 waited for the slowed R1
     selfs = out.report["self_contacts"]
     assert [c["robot"] for c in selfs] == ["R2"] and selfs[0]["parts_seen"] == ["R2_beam/R2_A1"]
-    assert selfs[0]["time_s"][0] > 22.43 + 5.0
+    assert selfs[0]["time_s"][0] > 21.59 + 5.0
     assert out.lines[-1].startswith("verdict COLLISION: 0 collision ranges")
     # the replay is longer than the plan (R1 at half speed, R2 waiting for it)
-    assert float(out.lines[1].split()[1]) > 36.60
+    assert float(out.lines[1].split()[1]) > 35.61
 
 
 @pytest.mark.slow

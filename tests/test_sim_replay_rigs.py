@@ -141,7 +141,7 @@ def test_at_100_percent_the_rigs_move_as_the_programs_and_lay_the_plies_as_the_p
         assert v["breakaway"] is plan_rep["plies"][p]["breakaway"] is False, p
         assert v["deviation_rms_mm"] is not None and v["deviation_rms_mm"] < 50.0, (p, v)
     assert rep["summary"]["collisions"] == plan_rep["summary"]["collisions"] == 0
-    # the replay's makespan is the plan's within 1 % (the plan's: 36.60 s)
+    # the replay's makespan is the plan's within 1 % (the plan's: 35.61 s)
     assert abs(rep["replay"]["makespan_s"] / rep["replay"]["plan_makespan_s"] - 1) < 0.01
 
 
@@ -153,7 +153,7 @@ def test_r1_at_half_speed_delays_r2_until_its_clear_point_and_the_plies_follow_t
     # R1's moves take twice their seconds (its vacuum dwell does not): by hand, to its clear point
     _, _, published, outputs, _ = walk(progs["R1"], 0.5)
     _, _, full_published, _, _ = walk(progs["R1"], 1.0)
-    # R2 parks through waits for R1's points 1..5 (each after a dwell) and then a 0.5 s dwell: its first
+    # R2 parks through waits for R1's points 1..5 (each after a dwell) and then a 0.4 s dwell: its first
     # move comes after R1's clear point 5 plus that dwell
     steps = progs["R2"].steps
     first_move = next(i for i, s in enumerate(steps) if isinstance(s, Move))

@@ -192,8 +192,8 @@ def _kr210(k4_options: int) -> Instance:
 @pytest.mark.slow
 def test_the_real_continuous_check_of_the_kr210_handshake_drops_r2s_option_for_k4(tmp_path):
     """The real continuous check (core.checks.clearance, ~10 s CPU, run once and its report reused for
-    the two instances) finds R2's bar on its A1 turret at 22.433-22.865 s, inside R2's place of K4
-    (12.614-28.998 s): K4's option 0 is dropped where it has option 1, else the loop stops unresolved."""
+    the two instances) finds R2's bar on its A1 turret at 21.585-22.109 s, inside R2's place of K4
+    (12.495-28.008 s): K4's option 0 is dropped where it has option 1, else the loop stops unresolved."""
     from plyteam.core.planning.verify import clearance_check
 
     handshake = read_plan(HANDSHAKE)
@@ -210,9 +210,9 @@ def test_the_real_continuous_check_of_the_kr210_handshake_drops_r2s_option_for_k
     assert it0["findings"] == [
         {
             "kind": "self contact",
-            "finding": "self contact R2 at 22.433-22.865 s (R2_beam/R2_A1)",
+            "finding": "self contact R2 at 21.585-22.109 s (R2_beam/R2_A1)",
             "robot": "R2",
-            "time_s": [22.433, 22.865],
+            "time_s": [21.585, 22.109],
             "ply": "K4",
             "option": 0,
         }
@@ -222,6 +222,6 @@ def test_the_real_continuous_check_of_the_kr210_handshake_drops_r2s_option_for_k
     m = doc.checks.motion
     assert str(m.outcome) == "unresolved" and len(doc.planner.verify["iterations"]) == 1
     assert m.reason == (
-        "self contact R2 at 22.433-22.865 s (R2_beam/R2_A1) (in K4's option 0, its only option left)"
+        "self contact R2 at 21.585-22.109 s (R2_beam/R2_A1) (in K4's option 0, its only option left)"
     )
     assert len(reports) == 1

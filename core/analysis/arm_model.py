@@ -93,15 +93,27 @@ def _slot_inverse(index: int, count: int, turned: bool) -> np.ndarray:
     return m
 
 
-def flange_of(robot: Robot, pads: dict[str, np.ndarray], turned: bool = False) -> np.ndarray:
+def _about_normal(share: float) -> np.ndarray:
+    """``share`` of half a turn about the contact normal (the rig's ``_about_normal``)."""
+    c, s = math.cos(math.pi * share), math.sin(math.pi * share)
+    m = np.eye(4)
+    m[:2, :2] = ((c, -s), (s, c))
+    return m
+
+
+def flange_of(robot: Robot, pads: dict[str, np.ndarray], turned: bool | float = False) -> np.ndarray:
     """World flange pose (mm) holding the contact frames ``pads`` (gripper id -> 4×4), as the rig does:
-    one pad hangs from its slot on the bar; two pads put the bar through both, the flange midway, its
-    X against their mean normal."""
+    one pad hangs from its slot on the bar (a share of ``turned`` between 0 and 1: the bar's half turn
+    under way, ``core.motion.timeline.BarTurn``); two pads put the bar through both, the flange
+    midway, its X against their mean normal."""
     ids = [g.id for g in robot.grippers]
     used = sorted(pads, key=ids.index)
     if len(used) == 1:
         g = used[0]
-        return pads[g] @ _slot_inverse(ids.index(g), len(ids), turned)
+        if 0.0 < float(turned) < 1.0:
+            slot = _slot(ids.index(g), len(ids), False) @ _about_normal(float(turned))
+            return pads[g] @ np.linalg.inv(slot)
+        return pads[g] @ _slot_inverse(ids.index(g), len(ids), bool(turned))
     pts = [pads[g][:3, 3] for g in used]
     nrm = mean_rows([pads[g][:3, 2] for g in used])
     nrm /= norm(nrm)
@@ -183,6 +195,8 @@ class Motion:
     #: a real arm's descent onto a wrap and its roll down the flanks (s), where the down leg (over ->
     #: drop) is timed as the rig plays it (``core.motion.timeline.roll_times``); () for another drop
     roll: tuple[float, ...] = ()
+    #: (at the grip, at the drop): one gripper alone hangs turned half a turn on its slot (:func:`turns`)
+    turned: tuple[bool, bool] = (False, False)
 
 
 def motion(
@@ -213,7 +227,14 @@ def motion(
     # the time of the trapezoid the rig keys between two poses (core.motion.rig.profiled: one shape s(t)
     # for every axis), not of per-axis profiles the rig does not play: one source of time
     legs = [ptp.line_duration(model, q[k], q[k + 1], track) for k in range(len(q) - 1)]
-    return Motion(legs[0] + legs[1], legs[2], legs[3] + legs[4], legs[5] + legs[6], tuple(legs))
+    return Motion(
+        legs[0] + legs[1],
+        legs[2],
+        legs[3] + legs[4],
+        legs[5] + legs[6],
+        tuple(legs),
+        turned=(at_grip, at_drop),
+    )
 
 
 def _handled(robot: Robot, seq: list[tuple[float, np.ndarray]]) -> list[np.ndarray]:

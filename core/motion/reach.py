@@ -13,7 +13,7 @@ import contextlib
 import numpy as np
 
 from ..analysis import arm_model
-from ..robot.kinematics import PoseRefused, kept_from, raw_many, solutions, solve
+from ..robot.kinematics import PoseRefused, kept_from, raw_many, reachable_many, solutions, solve
 from .layout import RobotLayout
 
 #: sampled poses per straight piece of a carried path (the rig keys every frame on it: a configuration
@@ -35,18 +35,20 @@ def _local_mm(robot: RobotLayout, carriage_m: float, contacts: dict[str, np.ndar
 
 
 def _locals_mm(
-    robot: RobotLayout, path: list[tuple[float, dict[str, np.ndarray]]], turned: bool
+    robot: RobotLayout, path: list[tuple[float, dict[str, np.ndarray]]], turned: bool | np.ndarray
 ) -> np.ndarray:
     """(n, 4, 4) :func:`_local_mm` of every pose of ``path``: the bases built and inverted in one call
-    each (numpy's batched inverse and product are the 4×4 ones, matrix by matrix: the same bits)."""
+    each (numpy's batched inverse and product are the 4×4 ones, matrix by matrix: the same bits).
+    ``turned``: one gripper's bar turned half a turn, or per pose the share of that turn."""
+    shares = np.broadcast_to(np.asarray(turned, float), (len(path),))
     flanges = []
-    for _, contacts in path:
+    for (_, contacts), share in zip(path, shares.tolist(), strict=True):
         mm = {}
         for g, f in contacts.items():
             m = np.array(f, float)
             m[:3, 3] *= 1000.0
             mm[g] = m
-        flanges.append(arm_model.flange_of(robot, mm, turned and len(mm) == 1))
+        flanges.append(arm_model.flange_of(robot, mm, share if len(mm) == 1 else False))
     bases = robot.base_matrices(np.array([c for c, _ in path], float))
     bases[:, :3, 3] *= 1000.0
     return np.linalg.inv(bases) @ np.array(flanges)
@@ -73,17 +75,29 @@ def _holds_from(model, poses: np.ndarray, raw, start: np.ndarray) -> bool:
     return kept_from(model, poses, raw, start) is not None
 
 
-def joints_along(robot: RobotLayout, path: list[tuple[float, dict[str, np.ndarray]]]) -> np.ndarray:
+def reachable_along(
+    robot: RobotLayout, path: list[tuple[float, dict[str, np.ndarray]]], turned: bool
+) -> np.ndarray:
+    """(n,) whether the robot's model reaches each pose of ``path`` in some configuration, one
+    gripper's bar turned half a turn or not (``kinematics.reachable_many``, one batch)."""
+    assert robot.model is not None
+    return reachable_many(robot.model, _locals_mm(robot, path, turned))
+
+
+def joints_along(
+    robot: RobotLayout, path: list[tuple[float, dict[str, np.ndarray]]], turn: np.ndarray | None = None
+) -> np.ndarray:
     """(n, 7) joints A1..A6 (deg) and E1 (mm) of the robot's model along ``path`` ((carriage m,
     contacts world m)), in one configuration as the rig's IK holds it mid-carry: the first of the bar
-    as it is or turned, and of the configurations at the first pose nearest :data:`arm_model.START_DEG`,
-    that follows the whole path. Where none does, each pose is solved from the previous one (the
-    configuration may change; the rig's error then shows it)."""
+    as it is or turned (``turn``: per pose the share of one gripper's half turn, as the carry turns
+    it), and of the configurations at the first pose nearest :data:`arm_model.START_DEG`, that follows
+    the whole path. Where none does, each pose is solved from the previous one (the configuration may
+    change; the rig's error then shows it)."""
     model = robot.model
     assert model is not None
     carriage = np.array([1000.0 * c for c, _ in path])
     start_ref = np.array(arm_model.START_DEG)
-    for turned in (False, True):
+    for turned in (False, True) if turn is None else (turn,):
         poses = _locals_mm(robot, path, turned)
         starts = sorted(solutions(model, poses[0]), key=lambda s: float(np.abs(s.q - start_ref).max()))
         raw = raw_many(model, poses[1:]) if starts else None
@@ -91,7 +105,7 @@ def joints_along(robot: RobotLayout, path: list[tuple[float, dict[str, np.ndarra
             qs = kept_from(model, poses, raw, start.q)
             if qs is not None:
                 return np.column_stack([np.array(qs), carriage])
-    poses = _locals_mm(robot, path, False)
+    poses = _locals_mm(robot, path, False if turn is None else turn)
     qs = []
     prev = arm_model.START_DEG
     for pose in poses:

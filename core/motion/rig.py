@@ -14,7 +14,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -24,7 +24,7 @@ from ..robot import ptp, topp
 from ..robot.kinematics import reachable_many
 from .kinematics import ArmGeometry, fk_many, ik_model, ik_run, ik_runs
 from .layout import RobotLayout, eye4
-from .timeline import ROLL_LABELS, Waypoint, _blend_many, carry_shape
+from .timeline import ROLL_LABELS, TRANSPORT_STEPS, BarTurn, Waypoint, _blend_many, bar_turn, carry_shape
 
 STACK_M = arm.STACK_MM / 1000  # flange above the contact faces of the grippers (core.analysis.arm)
 IDLE_RAISE_M = 0.15  # an unused gripper is pulled up this much so it never touches the ply
@@ -346,7 +346,8 @@ def carry_keys(
     waypoints: list[Waypoint],
     frame_of: Callable[[float], int],
     timed: tuple[float, float] | None = None,
-    shape_of: Callable[[list[Waypoint]], topp.PathProfile | None] | None = None,
+    shape_of: Callable[[list[Waypoint], int, int], tuple[topp.PathProfile, BarTurn | None] | None]
+    | None = None,
 ) -> list[tuple[int, Waypoint]]:
     """(frame, waypoint) to key: the waypoints, plus one at every whole frame inside a carry segment.
 
@@ -360,6 +361,8 @@ def carry_keys(
     timed by a synchronised trapezoid over the whole run (:func:`core.robot.ptp.fitted` on E1; a team's
     by :data:`core.robot.ptp.CARRY_PROFILE`, the same share for both robots at every instant), so the
     arm does not stop at every through point; the through points are then passed at other instants.
+    ``shape_of(waypoints, k, end)``: a lone real arm's piece ``k..end`` on its time-optimal profile and
+    its bar's turn in path space, if any (:func:`_shapes`).
     """
     out = [(frame_of(w.t), w) for w in waypoints]
     # a real arm's roll of a wrap (touch -> roll steps -> drop) is a run too (timeline.roll_times)
@@ -383,12 +386,13 @@ def carry_keys(
         drop = next((w for w in waypoints[end:] if w.label == "drop"), None)
         team = drop is not None and drop.team
         run = waypoints[k : end + 1]
-        shape = (
-            shape_of(run)
+        shaped = (
+            shape_of(waypoints, k, end)
             if shape_of is not None and timed is not None and run[-1].rest and not team
             else None
         )
-        dense.extend(_run_keys(run, [f for f, _ in out[k : end + 1]], timed, team, shape))
+        shape, turn = shaped if shaped is not None else (None, None)
+        dense.extend(_run_keys(run, [f for f, _ in out[k : end + 1]], timed, team, shape, turn))
         k = end
     return [*dense, out[-1]] if out else []
 
@@ -399,9 +403,11 @@ def _run_keys(
     timed: tuple[float, float] | None,
     team: bool,
     shape: topp.PathProfile | None = None,
+    turn: BarTurn | None = None,
 ) -> list[tuple[int, Waypoint]]:
     """The keys of one carry run from its first waypoint up to (not including) its last: at every
-    frame, the pose its time share reaches on the run's piecewise straight path."""
+    frame, the pose its time share reaches on the run's piecewise straight path (and the share of its
+    bar's half turn there, ``turn``, on a piece keyed on its profile)."""
     f0, f1 = frames[0], frames[-1]
     piece = timed is not None and wps[-1].rest  # a real arm's timed carry piece (timeline.carry_times)
     if timed is None or f1 - f0 < 2:
@@ -430,13 +436,16 @@ def _run_keys(
         else max(1000.0 * abs(b.carriage_m - a.carriage_m) / speed, 0.1 * (b.t - a.t))
         for a, b, fa, fb in zip(wps, wps[1:], frames, frames[1:], strict=False)
     ]
-    out: list[tuple[int, Waypoint]] = [(f0, wps[0])]
+    turn = turn if piece and ease is shape else None
+    first = wps[0] if turn is None else replace(wps[0], turn=float(turn.at(np.zeros(1))[0]))
+    out: list[tuple[int, Waypoint]] = [(f0, first)]
     if through:
         out.extend((f, w) for f, w in zip(frames[1:-1], wps[1:-1], strict=True))
     fs = [f for f in range(f0 + 1, f1) if not (through and f in frames)]
     if not fs:
         return sorted(out, key=lambda fw: fw[0])
-    tau, seg, u = _run_shares(np.array(fs), f0, f1, ease, np.array(weights, float), len(wps))
+    tau, seg, u, along = _run_shares(np.array(fs), f0, f1, ease, np.array(weights, float), len(wps))
+    turns = [None] * len(fs) if turn is None else turn.at(along).tolist()
     # every frame's pads blended in one pass per gripper (a run holds the same grippers throughout)
     blended = {
         gr: _blend_many(st[seg], st[seg + 1], u) for gr in wps[0].contacts for st in [_stack4(wps, gr)]
@@ -454,7 +463,7 @@ def _run_keys(
         end = wps[i + 1].contacts  # its grippers in its order (a run's waypoints hold the same ones)
         contacts = {gr: blended[gr][j] for gr in end}
         bend = {gr: bends[gr][j] for gr in end}
-        out.append((f, Waypoint(ts[j], cs[j], contacts, bend, wps[i].label)))
+        out.append((f, Waypoint(ts[j], cs[j], contacts, bend, wps[i].label, turn=turns[j])))
     out.sort(key=lambda fw: fw[0])
     return out
 
@@ -481,7 +490,7 @@ def _run_shares(
         x = (g - marks[seg]) / w
     x = np.where(x < 0.0, 0.0, x)  # max(x, 0.0)
     x = np.where(x > 1.0, 1.0, x)  # min(x, 1.0)
-    return tau, seg, np.where(w <= 0, 0.0, x)
+    return tau, seg, np.where(w <= 0, 0.0, x), along
 
 
 @dataclass(frozen=True)
@@ -520,6 +529,8 @@ def rig_poses(robot: RobotLayout, geom: ArmGeometry, keyed: list[tuple[int, Wayp
             span = turn_beam(robot, geom, waypoints[i:end])
             if geom.model is not None:
                 span = _timed_turns(robot, geom, waypoints[i:end], span)
+            # a lone arm's carry keyed with its bar's turn in path space (timeline.BarTurn) takes it
+            span = [v if w.turn is None else w.turn for w, v in zip(waypoints[i:end], span, strict=True)]
             turns = dict(zip(range(i, end), span, strict=True))
         holding = bool(wp.contacts)
         turned = turns.get(i, False)
@@ -666,13 +677,49 @@ class RigKey:
 
 
 def _shapes(robot: RobotLayout, geom: ArmGeometry):
-    """A real arm's carry pieces' time-optimal profiles (``timeline.carry_shape``) by run, for a lone
-    robot carrying with two grippers or more; a single gripper's bar may turn half a turn on the way,
-    eased over the piece's time on top of the carry (:func:`_timed_turns`), so that piece keeps the
-    carry profile, as the analysis times it (``timeline.carried_motions``); None for another robot."""
+    """A real arm's carry pieces' time-optimal profiles (``timeline.carry_shape``) by run ``k..end`` of
+    a lone robot's waypoints, as the analysis times them (``timeline.carried_motions``); with one
+    gripper the bar's half turn in the air is part of the path (``timeline.bar_turn``, from the states
+    :func:`turn_beam` gives the grip and the drop), returned with the profile so that the keys take
+    its share at their path positions. None for another robot; a run that is not a piece of a carry
+    route found whole (:func:`_route_of`) keeps the carry profile."""
     if geom.model is None or robot.track is None:
         return None
-    return lambda run: carry_shape(robot, run) if len(run[0].contacts) > 1 else None
+
+    def shape_of(wps: list[Waypoint], k: int, end: int) -> tuple[topp.PathProfile, BarTurn | None] | None:
+        run = wps[k : end + 1]
+        if len(run[0].contacts) > 1:
+            return carry_shape(robot, run), None
+        route = _route_of(wps, k, end)
+        if route is None:
+            return None
+        r0, r1, h0, h1 = route
+        states = turn_beam(robot, geom, wps[h0:h1])
+        turn = bar_turn(robot, wps[r0 : r1 + 1], states[0], states[-1])
+        if turn is None:
+            return None
+        on = turn.on(k - r0, end - r0, r1 - r0)
+        return carry_shape(robot, run, on), on
+
+    return shape_of
+
+
+def _route_of(wps: list[Waypoint], k: int, end: int) -> tuple[int, int, int, int] | None:
+    """(first, last) waypoint of the carry route (``timeline.carry_route``: held, clear, the transport,
+    over) that holds the run ``k..end``, and (first, past the last) of the span holding the same pads,
+    or None where the run lies on no whole route with one gripper throughout."""
+    pads = set(wps[k].contacts)
+    c = next((i for i in range(min(k + 1, len(wps) - 1), 0, -1) if wps[i].label == "clear"), None)
+    if c is None:
+        return None
+    r0, r1 = c - 1, c + TRANSPORT_STEPS
+    if r1 >= len(wps) or wps[r1].label != "over" or not (r0 <= k and end <= r1):
+        return None
+    if any(set(w.contacts) != pads for w in wps[r0 : r1 + 1]):
+        return None
+    h0 = next((i + 1 for i in range(r0, -1, -1) if not wps[i].contacts), 0)
+    h1 = next((i for i in range(r1, len(wps)) if not wps[i].contacts), len(wps))
+    return r0, r1, h0, h1
 
 
 def _posed(

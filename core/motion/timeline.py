@@ -194,10 +194,11 @@ def carried_motions(
     for r in robots:
         held, over, mine = carry_frames(r, grips, drops, team)
         frm, to = float(r.cell_robot.table_axis_mm) / 1000.0, at_mm[r.id] / 1000.0
-        # a lone robot's pair on its time-optimal profile; one gripper alone may have the bar turn half a
-        # turn on the way (arm_model.turns), eased over the carry's time on top of it (rig._timed_turns)
-        alone = not team and len(mine) > 1
-        pieces.append(carry_times(r, carry_route(r, held, over, mine, frm, to, not team), alone))
+        # a lone robot on its time-optimal profile; one gripper alone may have the bar turn half a turn on
+        # the way (arm_model.turns), as part of the path that profile times (bar_turn)
+        route = carry_route(r, held, over, mine, frm, to, not team)
+        turn = bar_turn(r, route, *motions[r.id].turned) if not team and len(mine) == 1 else None
+        pieces.append(carry_times(r, route, not team, turn))
     carry_s = tuple(float(x) for x in np.max(np.array(pieces), axis=0))
     rolls = {r.id: roll_times(r, grips, drops, at_mm[r.id] / 1000.0, team) for r in robots}
     timed = [v[:2] for v in rolls.values() if v is not None]
@@ -355,20 +356,24 @@ def carry_route(
     return wps
 
 
-def carry_times(robot: RobotLayout, route: list[Waypoint], alone: bool = False) -> tuple[float, ...]:
+def carry_times(
+    robot: RobotLayout, route: list[Waypoint], alone: bool = False, turn: BarTurn | None = None
+) -> tuple[float, ...]:
     """Seconds of each rest-to-rest piece of a real arm's carry ``route`` (split at
     :data:`CARRY_PIECE_ENDS`). A team's: the route sampled :data:`CARRY_SAMPLES` times a segment as the
     rig keys it (poses blended, carriage linear), solved by the model's IK in one configuration, and
     timed by :func:`core.robot.pathtime.path_duration` on :data:`core.robot.ptp.CARRY_PROFILE` within
     every joint's and E1's speed and acceleration (both arms keep the same share at every instant). A
     lone robot's (``alone``): the time-optimal profile along it (:func:`carry_shape`), which slows
-    down only where the joints need it (a nearly straight wrist turning A4 and A6 fast)."""
+    down only where the joints need it (a nearly straight wrist turning A4 and A6 fast), with one
+    gripper's half turn of the bar (``turn``, :func:`bar_turn`) part of the path."""
     model, track = robot.model, robot.track
     assert model is not None and track is not None
     if alone:
-        out, start = [], 0
+        out, start, n = [], 0, len(route) - 1
         for end in CARRY_PIECE_ENDS:
-            out.append(carry_shape(robot, route[start : end + 1]).duration)
+            on = None if turn is None else turn.on(start, end, n)
+            out.append(carry_shape(robot, route[start : end + 1], on).duration)
             start = end
         return tuple(out)
     _, speeds, accels = ptp.axis_limits(model, track)
@@ -417,7 +422,7 @@ _SHAPES: dict[tuple, topp.PathProfile] = {}
 SHAPE_CACHE = 4096
 
 
-def carry_shape(robot: RobotLayout, piece: list[Waypoint]) -> topp.PathProfile:
+def carry_shape(robot: RobotLayout, piece: list[Waypoint], turn: BarTurn | None = None) -> topp.PathProfile:
     """:func:`_carry_shape`, computed once per piece (its geometry: the same profile to the bit)."""
     ids = tuple(piece[-1].contacts)
     key = (
@@ -427,34 +432,113 @@ def carry_shape(robot: RobotLayout, piece: list[Waypoint]) -> topp.PathProfile:
         ids,
         np.array([[w.contacts[g] for g in ids] for w in piece], float).tobytes(),
         np.array([w.carriage_m for w in piece], float).tobytes(),
+        turn,
     )
     shape = _SHAPES.get(key)
     if shape is None:
         if len(_SHAPES) >= SHAPE_CACHE:
             _SHAPES.clear()
-        shape = _SHAPES[key] = _carry_shape(robot, piece)
+        shape = _SHAPES[key] = _carry_shape(robot, piece, turn)
     return shape
 
 
-def _carry_shape(robot: RobotLayout, piece: list[Waypoint]) -> topp.PathProfile:
+def _carry_shape(robot: RobotLayout, piece: list[Waypoint], turn: BarTurn | None) -> topp.PathProfile:
     """The time-optimal rest-to-rest profile of a lone real arm along one carry piece (its waypoints
     from rest to rest, :data:`CARRY_PIECE_ENDS`, or a roll): the piece sampled :data:`TOPP_SAMPLES`
     times a segment as the rig keys it and refined where a joint turns fast, the joints by the model's
     IK in one configuration, within :data:`TOPP_MARGIN` of every axis's speed and acceleration
     (:mod:`core.robot.topp`). The analysis times the piece by it and the rig keys the piece on it
-    (``rig.carry_keys``), stretched to the piece's planned time: one source of time."""
+    (``rig.carry_keys``), stretched to the piece's planned time: one source of time. ``turn``: one
+    gripper's bar turning half a turn on the piece, in path space (:func:`bar_turn`)."""
     model, track = robot.model, robot.track
     assert model is not None and track is not None
     _, speeds, accels = ptp.axis_limits(model, track)
     s = np.linspace(0.0, 1.0, (len(piece) - 1) * TOPP_SAMPLES + 1)
-    q = reach.joints_along(robot, _sampled_at(piece, s))
+
+    def joints(s: np.ndarray) -> np.ndarray:
+        return reach.joints_along(robot, _sampled_at(piece, s), None if turn is None else turn.at(s))
+
+    q = joints(s)
     for _ in range(TOPP_REFINE):
         coarse = np.abs(np.diff(q[:, :6], axis=0)).max(axis=1) > TOPP_STEP_DEG
         if not coarse.any():
             break
         s = np.sort(np.concatenate([s, 0.5 * (s[:-1] + s[1:])[coarse]]))
-        q = reach.joints_along(robot, _sampled_at(piece, s))
+        q = joints(s)
     return topp.profile(q, TOPP_MARGIN * speeds, TOPP_MARGIN * accels, s)
+
+
+@dataclass(frozen=True)
+class BarTurn:
+    """One gripper's bar turning half a turn in the air along a lone real arm's carry, in path space:
+    from ``start`` (0: as it hangs at the grip's state, 1: turned), each ramp ``(s0, s1, to)`` eases the
+    share of the turn to ``to`` between the path positions ``s0`` and ``s1`` (0..1 of the route, every
+    segment an equal share, as :func:`_sampled_at`), smoothstep in s: the turn is part of the path the
+    time-optimal profile times (:func:`carry_shape`), so A4 and A6 turn within their limits, and the
+    rig keys each frame's share at its path position (``rig._run_keys``)."""
+
+    start: float
+    ramps: tuple[tuple[float, float, float], ...]
+
+    def at(self, s: np.ndarray) -> np.ndarray:
+        """The share of the half turn at the path positions ``s``."""
+        s = np.asarray(s, float)
+        out = np.full(s.shape, self.start)
+        for s0, s1, to in self.ramps:
+            x = np.clip((s - s0) / (s1 - s0), 0.0, 1.0) if s1 > s0 else (s >= s0).astype(float)
+            eased = x * x * (3.0 - 2.0 * x)  # no speed step at either end
+            out = np.where(s >= s0, out + (to - out) * eased, out)
+        return out
+
+    def on(self, i0: int, i1: int, n: int) -> BarTurn:
+        """The same turn on the piece between the route's waypoints ``i0`` and ``i1`` (of ``n``
+        segments), its positions 0..1 of the piece."""
+        k, shift = n / (i1 - i0), i0 / n
+        return BarTurn(
+            self.start, tuple(((s0 - shift) * k, (s1 - shift) * k, to) for s0, s1, to in self.ramps)
+        )
+
+
+def bar_turn(robot: RobotLayout, route: list[Waypoint], start: bool, goal: bool) -> BarTurn | None:
+    """The half turns of one gripper's bar along a lone real arm's carry ``route`` (held -> clear ->
+    over, :func:`carry_route`), from its state at the grip (``start``, turned or not) into the drop's
+    (``goal``), in the air after the clear move, decided on the route sampled :data:`TOPP_SAMPLES` times
+    a segment (as the rig decided on its keys):
+
+    - *away* from its state where the model stops reaching the path in it but reaches it the other
+      way, the turn ending there and starting at the clear point or the previous turn's end
+      (measured: the sample's P23 on the fitted KR 210 cell, turned at the table, unreachable turned
+      for 3.8 s of the carry);
+    - *into* the drop's state from the first position from which the model reaches the rest of the
+      path in it, ending where the state before stops reaching it, at the hover at the latest (P08:
+      turned as soon as the ply was clear, its flange beyond reach for 17 keys).
+
+    No ramp: the bar keeps its state throughout (the profile is timed in it, not in the first state
+    that follows the path, :func:`core.motion.reach.joints_along`). None: not one gripper of a real
+    arm, or no position from which the drop's state holds to the hover (the rig then turns the bar at
+    once, and the motion check names it). Intermediate angles are not checked here; the check sees
+    them."""
+    if robot.model is None or len(route) < 3 or any(len(w.contacts) != 1 for w in route):
+        return None
+    n = len(route) - 1
+    s = np.linspace(0.0, 1.0, n * TOPP_SAMPLES + 1)
+    path = _sampled_at(route, s)
+    reach_in = {b: reach.reachable_along(robot, path, b) for b in (False, True)}
+    onward = np.logical_and.accumulate(reach_in[goal][::-1])[::-1]
+    clear = TOPP_SAMPLES  # route[1], the clear point
+    ramps: list[tuple[float, float, float]] = []
+    state, last = start, float(s[clear])
+    for j in range(clear + 1, len(s)):
+        if state != goal and bool(onward[j]):
+            u = next((m for m in range(j, len(s)) if not reach_in[state][m]), len(s))
+            end = float(s[u - 1]) if u - 1 > j else min(1.0, float(s[j]) + 1.0 / n)
+            ramps.append((float(s[j]), end, float(goal)))
+            state = goal
+            break
+        if not reach_in[state][j] and reach_in[not state][j]:
+            ramps.append((last, float(s[j]), float(not state)))
+            state, last = not state, float(s[j])
+    return BarTurn(float(start), tuple(ramps)) if state == goal else None
 
 
 def action_phases(layout: Layout) -> dict[str, Phases]:
@@ -713,6 +797,9 @@ class Waypoint:
     #: a real arm's Cartesian carry comes to rest here (the end of one of its straight pieces,
     #: :data:`CARRY_PIECE_ENDS`): the rig keys each piece as its own rest-to-rest motion
     rest: bool = False
+    #: one gripper's bar: the share of its half turn here, keyed at the path position on a lone real
+    #: arm's carry (:class:`BarTurn`, ``rig._run_keys``); None: as the rig decides it (``rig.rig_poses``)
+    turn: float | None = None
 
 
 @dataclass(frozen=True)
