@@ -126,6 +126,59 @@ def flange_of(robot: Robot, pads: dict[str, np.ndarray], turned: bool | float = 
     return f
 
 
+def flanges_of(robot: Robot, pads: dict[str, np.ndarray], turned: bool | np.ndarray = False) -> np.ndarray:
+    """(N, 4, 4) :func:`flange_of` of N poses of the same pads (gripper id -> (N, 4, 4) contact frames)
+    in one numpy pass: the same operations elementwise in the same order (the dots of three summed left
+    to right, as ``v.dot(w)`` of three values; one pad's product is the 4×4 one, matrix by matrix), so
+    each pose's flange is :func:`flange_of`'s to the bit (a carry's sampled path asks hundreds).
+    ``turned``: one pad's bar turned half a turn, or per pose the share of that turn."""
+    ids = [g.id for g in robot.grippers]
+    used = sorted(pads, key=ids.index)
+    if len(used) == 1:
+        g = used[0]
+        i, n = ids.index(g), len(ids)
+        if np.ndim(turned) == 0:
+            return pads[g] @ _slot_inverse(i, n, bool(turned))
+        shares = np.asarray(turned, float)
+        inv = np.where((shares >= 1.0)[:, None, None], _slot_inverse(i, n, True), _slot_inverse(i, n, False))
+        part = (shares > 0.0) & (shares < 1.0)
+        if part.any():
+            slot = _slot(i, n, False)
+            inv[part] = np.linalg.inv(np.array([slot @ _about_normal(x) for x in shares[part].tolist()]))
+        return pads[g] @ inv
+    pts = [pads[g][:, :3, 3] for g in used]
+    nrm = pads[used[0]][:, :3, 2]
+    for g in used[1:]:
+        nrm = nrm + pads[g][:, :3, 2]
+    nrm = nrm / len(used)
+    nrm = nrm / _lengths(nrm)[:, None]
+    a = -nrm
+    b = pts[-1] - pts[0]
+    b = b - a * _dots(b, a)[:, None]
+    b = b / _lengths(b)[:, None]
+    f = np.zeros((len(nrm), 4, 4))
+    f[:, 3, 3] = 1.0
+    f[:, :3, 0], f[:, :3, 1] = a, b
+    f[:, 0, 2] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    f[:, 1, 2] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    f[:, 2, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    mid = pts[0]
+    for p in pts[1:]:
+        mid = mid + p
+    f[:, :3, 3] = mid / len(pts) + arm.STACK_MM * nrm
+    return f
+
+
+def _dots(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row by row ``a[k].dot(b[k])`` of (N, 3) arrays, summed left to right as numpy's dot of three."""
+    return a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 2] * b[:, 2]
+
+
+def _lengths(v: np.ndarray) -> np.ndarray:
+    """Row by row :func:`norm` of an (N, 3) array."""
+    return np.sqrt(_dots(v, v))
+
+
 def joints(robot: Robot, a: float, flange_world: np.ndarray, previous=None) -> Solution:
     """The model's joints reaching ``flange_world`` with the carriage at ``a`` (nearest ``previous``);
     raises :class:`PoseRefused` when no configuration within the ranges does."""

@@ -37,21 +37,30 @@ def _local_mm(robot: RobotLayout, carriage_m: float, contacts: dict[str, np.ndar
 def _locals_mm(
     robot: RobotLayout, path: list[tuple[float, dict[str, np.ndarray]]], turned: bool | np.ndarray
 ) -> np.ndarray:
-    """(n, 4, 4) :func:`_local_mm` of every pose of ``path``: the bases built and inverted in one call
-    each (numpy's batched inverse and product are the 4×4 ones, matrix by matrix: the same bits).
-    ``turned``: one gripper's bar turned half a turn, or per pose the share of that turn."""
+    """(n, 4, 4) :func:`_local_mm` of every pose of ``path``: the flanges, the bases and their inverses
+    in one call each where every pose holds the same pads (numpy's batched inverse and product are the
+    4×4 ones, matrix by matrix, and :func:`arm_model.flanges_of` is :func:`arm_model.flange_of`
+    elementwise: the same bits). ``turned``: one gripper's bar turned half a turn, or per pose the
+    share of that turn."""
+    bases = robot.base_matrices(np.array([c for c, _ in path], float))
+    bases[:, :3, 3] *= 1000.0
+    names = list(path[0][1]) if path else []
+    if path and all(list(contacts) == names for _, contacts in path):
+        pads = {g: np.array([contacts[g] for _, contacts in path], float).reshape(-1, 4, 4) for g in names}
+        for m in pads.values():
+            m[:, :3, 3] *= 1000.0
+        flanges = arm_model.flanges_of(robot, pads, turned if len(pads) == 1 else False)
+        return np.linalg.inv(bases) @ flanges
     shares = np.broadcast_to(np.asarray(turned, float), (len(path),))
-    flanges = []
+    out = []
     for (_, contacts), share in zip(path, shares.tolist(), strict=True):
         mm = {}
         for g, f in contacts.items():
             m = np.array(f, float)
             m[:3, 3] *= 1000.0
             mm[g] = m
-        flanges.append(arm_model.flange_of(robot, mm, share if len(mm) == 1 else False))
-    bases = robot.base_matrices(np.array([c for c, _ in path], float))
-    bases[:, :3, 3] *= 1000.0
-    return np.linalg.inv(bases) @ np.array(flanges)
+        out.append(arm_model.flange_of(robot, mm, share if len(mm) == 1 else False))
+    return np.linalg.inv(bases) @ np.array(out)
 
 
 def holds_one_configuration(robot: RobotLayout, path: list[tuple[float, dict[str, np.ndarray]]]) -> bool:

@@ -18,6 +18,7 @@ which the keys of the rig see no more sharply when the samples are at least as d
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -75,26 +76,71 @@ def _u_range(d1: np.ndarray, d2: np.ndarray, a: np.ndarray, x: float) -> tuple[f
     return lo, hi
 
 
-def _largest_x(d1: np.ndarray, d2: np.ndarray, a: np.ndarray, cap: float, hi_next: float, h: float) -> float:
-    """The largest ``x`` with some ``u`` that keeps every axis's acceleration, ``x <= cap`` and lands the
-    next sample in ``[0, hi_next]``: a linear programme in (x, u), solved at its vertices (every pair of
-    constraint lines, the feasible intersections; (0, 0) is always feasible)."""
-    # rows [cx, cu] . (x, u) <= b
-    rows = [np.column_stack([d2, d1]), np.column_stack([-d2, -d1])]
-    bs = [a, a]
-    rows.append(np.array([[1.0, 0.0], [-1.0, 0.0], [1.0, 2.0 * h], [-1.0, -2.0 * h]]))
-    bs.append(np.array([cap, 0.0, hi_next, 0.0]))
-    m, b = np.vstack(rows), np.concatenate(bs)
-    i, j = np.triu_indices(len(m), 1)
-    det = m[i, 0] * m[j, 1] - m[i, 1] * m[j, 0]
-    ok = np.abs(det) > 1e-15
-    i, j, det = i[ok], j[ok], det[ok]
-    x = (b[i] * m[j, 1] - m[i, 1] * b[j]) / det
-    u = (m[i, 0] * b[j] - b[i] * m[j, 0]) / det
-    slack = m @ np.vstack([x, u]) - b[:, None]
-    tol = 1e-9 * (1.0 + np.abs(b))[:, None]
-    feasible = np.all(slack <= tol, axis=0)
-    return float(max(0.0, x[feasible].max())) if feasible.any() else 0.0
+@functools.cache
+def _pairs(rows: int) -> tuple[np.ndarray, np.ndarray]:
+    """``np.triu_indices(rows, 1)``, made once a size (read-only, shared)."""
+    i, j = np.triu_indices(rows, 1)
+    i.flags.writeable = j.flags.writeable = False
+    return i, j
+
+
+class _Vertices:
+    """The backward pass's linear programme in (x, u) at every sample: the largest ``x`` with some ``u``
+    that keeps every axis's acceleration, ``x <= cap`` and lands the next sample in ``[0, hi_next]``,
+    solved at its vertices (every pair of constraint lines, the feasible intersections; (0, 0) is always
+    feasible). All but the one ``hi_next``-dependent row (``2K + 2``: ``x + 2hu <= hi_next``) is worked
+    out for all samples at once (the rows, the pairs' determinants, the vertices of the other pairs and
+    the products of that row's pairs that do not hold ``hi_next``: elementwise the same operations as
+    one sample at a time, so the same bits; 10 000 samples a 120-ply export); :meth:`largest_x` adds
+    ``hi_next`` and tests the vertices with one sample's product, since each sample needs the answer of
+    the one after it."""
+
+    def __init__(self, d1: np.ndarray, d2: np.ndarray, a: np.ndarray, cap: np.ndarray, h: np.ndarray) -> None:
+        n, k = d1.shape
+        one, zero = np.ones(n), np.zeros(n)
+        self.m = m = np.empty((n, 2 * k + 4, 2))  # rows [cx, cu] . (x, u) <= b, a sample's (2K + 4, 2)
+        m[:, :k, 0], m[:, :k, 1] = d2, d1
+        m[:, k : 2 * k, 0], m[:, k : 2 * k, 1] = -d2, -d1
+        m[:, 2 * k :, 0] = np.column_stack([one, -one, one, -one])
+        m[:, 2 * k :, 1] = np.column_stack([zero, zero, 2.0 * h, -2.0 * h])
+        self.b = b = np.empty((n, 2 * k + 4))
+        b[:, : 2 * k] = np.concatenate([a, a])
+        b[:, 2 * k :] = np.column_stack([cap, zero, zero, zero])  # hi_next (row 2K + 2) set per sample
+        self.row = r = 2 * k + 2
+        i, j = _pairs(2 * k + 4)
+        m0, m1 = m[:, :, 0], m[:, :, 1]
+        det = m0[:, i] * m1[:, j] - m1[:, i] * m0[:, j]
+        self.ok = np.abs(det) > 1e-15
+        with np.errstate(divide="ignore", invalid="ignore"):
+            self.x = (b[:, i] * m1[:, j] - m1[:, i] * b[:, j]) / det
+            self.u = (m0[:, i] * b[:, j] - b[:, i] * m0[:, j]) / det
+        self.tol = 1e-9 * (1.0 + np.abs(b))
+        # the row's pairs: (row, j) with x = (hi b1 - b2) / det, u = (m_r0 b_j - hi m_j0) / det, and
+        # (i, row) with x = (b_i m_r1 - m_i1 hi) / det, u = (m_i0 hi - b_i m_r0) / det; written as
+        # (hi P - Q) / det and (hi R - S) / det (a negated product or difference: exactly)
+        first, second = np.flatnonzero(i == r), np.flatnonzero(j == r)
+        jf, is_ = j[first], i[second]
+        self.pairs = np.concatenate([first, second])
+        self.px = np.concatenate([m1[:, jf], -m1[:, is_]], axis=1)
+        self.qx = np.concatenate([m1[:, [r]] * b[:, jf], -(b[:, is_] * m1[:, [r]])], axis=1)
+        self.pu = np.concatenate([-m0[:, jf], m0[:, is_]], axis=1)
+        self.qu = np.concatenate([-(m0[:, [r]] * b[:, jf]), b[:, is_] * m0[:, [r]]], axis=1)
+        self.det = det[:, self.pairs]
+
+    def largest_x(self, s: int, hi_next: float) -> float:
+        """The largest ``x`` at sample ``s`` (its row of the arrays) for the next one's ``hi_next``."""
+        m, ok, det, pairs = self.m[s], self.ok[s], self.det[s], self.pairs
+        b = self.b[s].copy()
+        b[self.row] = hi_next
+        x, u = self.x[s].copy(), self.u[s].copy()
+        x[pairs] = (hi_next * self.px[s] - self.qx[s]) / det
+        u[pairs] = (hi_next * self.pu[s] - self.qu[s]) / det
+        x, u = x[ok], u[ok]
+        slack = m @ np.array((x, u)) - b[:, None]
+        tol = self.tol[s].copy()
+        tol[self.row] = 1e-9 * (1.0 + abs(hi_next))
+        feasible = (slack <= tol[:, None]).all(axis=0)
+        return float(max(0.0, x[feasible].max())) if feasible.any() else 0.0
 
 
 def profile(q, speeds, accels, s=None) -> PathProfile:
@@ -113,11 +159,18 @@ def profile(q, speeds, accels, s=None) -> PathProfile:
         cap = np.min(np.where(np.abs(d1) > 1e-12, (v / np.abs(d1)) ** 2, np.inf), axis=1)
     cap = np.where(np.isfinite(cap), cap, 1e12)
     hi = np.zeros(n + 1)  # the largest x at each sample from which the path still stops at its end
-    for i in range(n - 1, 0, -1):
-        hi[i] = _largest_x(d1[i], d2[i], a, float(cap[i]), float(hi[i + 1]), float(h[i]))
+    lp = _Vertices(d1[1:n], d2[1:n], a, cap[1:n], h[1:n])  # row i - 1: sample i
+    with np.errstate(divide="ignore", invalid="ignore"):  # a pair without a vertex (det 0) is not used
+        for i in range(n - 1, 0, -1):
+            hi[i] = lp.largest_x(i - 1, float(hi[i + 1]))
     x = np.zeros(n + 1)
+    moving = (np.abs(d1) > 1e-12).all(axis=1)
     for i in range(n - 1):
-        _, uhi = _u_range(d1[i], d2[i], a, x[i])
+        if moving[i]:  # _u_range's top with every axis moving: the same operations on all of them
+            c = d2[i] * x[i]
+            uhi = min(np.inf, float(np.maximum((-a - c) / d1[i], (a - c) / d1[i]).min()))
+        else:
+            _, uhi = _u_range(d1[i], d2[i], a, x[i])
         x[i + 1] = max(0.0, min(hi[i + 1], x[i] + 2.0 * h[i] * uhi))
     rs = np.sqrt(x)
     den = rs[:-1] + rs[1:]
