@@ -7,6 +7,7 @@ import contextlib
 import dataclasses
 import gc
 import json
+import os
 import shutil
 import tempfile
 from collections.abc import Iterator
@@ -102,11 +103,17 @@ def continuous_finding(plan: Plan, layout, forced_unclean: bool, phases: dict | 
 
 
 def copy_folder(src: Path, dst: Path) -> None:
-    """Every file of ``src`` into ``dst`` through the output transaction."""
+    """Every file of ``src`` into ``dst`` through the output transaction, each moved where ``src`` is on
+    the same file system (a rename, not a copy of the 120-ply bag's 100 MB; ``src`` is a scratch folder
+    it empties), else copied; either way the file then reads 0644, as every output does."""
     for f in sorted(src.rglob("*")):
         if f.is_file():
             with atomic.atomic_path(dst / f.relative_to(src)) as tmp:
-                shutil.copyfile(f, tmp)
+                try:
+                    os.replace(f, tmp)
+                except OSError:  # another file system (EXDEV): copied
+                    shutil.copyfile(f, tmp)
+                os.chmod(tmp, 0o644)
 
 
 #: how a robot's program is laid out in files: ``auto`` one .src/.dat pair while it is within the KRL
