@@ -681,8 +681,9 @@ def _shapes(robot: RobotLayout, geom: ArmGeometry):
     a lone robot's waypoints, as the analysis times them (``timeline.carried_motions``); with one
     gripper the bar's half turn in the air is part of the path (``timeline.bar_turn``, from the states
     :func:`turn_beam` gives the grip and the drop), returned with the profile so that the keys take
-    its share at their path positions. None for another robot; a run that is not a piece of a carry
-    route found whole (:func:`_route_of`) keeps the carry profile."""
+    its share at their path positions (where no turn window holds, the profile without the turn, as
+    the analysis has it, and :func:`_timed_turns` turns the bar). None for another robot; a run that is
+    not a piece of a carry route found whole (:func:`_route_of`) keeps the carry profile."""
     if geom.model is None or robot.track is None:
         return None
 
@@ -696,8 +697,8 @@ def _shapes(robot: RobotLayout, geom: ArmGeometry):
         r0, r1, h0, h1 = route
         states = turn_beam(robot, geom, wps[h0:h1])
         turn = bar_turn(robot, wps[r0 : r1 + 1], states[0], states[-1])
-        if turn is None:
-            return None
+        if turn is None:  # as the analysis times it; the bar turns as _timed_turns places it
+            return carry_shape(robot, run), None
         on = turn.on(k - r0, end - r0, r1 - r0)
         return carry_shape(robot, run, on), on
 
