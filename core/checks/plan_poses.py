@@ -16,8 +16,9 @@ from collections.abc import Sequence
 import numpy as np
 from shapely.geometry import Point
 
+from ..analysis import arm
 from ..geometry.measures import FLAT_RADIUS_MM
-from ..inputs.cell import Cell
+from ..inputs.cell import Cell, Robot
 from ..inputs.plybook import Plybook
 from ..model.kinds import ActionKind
 from ..model.plan import Plan, PlanAction, Pose
@@ -33,14 +34,29 @@ def _unit(v: Sequence[float]) -> bool:
     return abs(math.hypot(*v) - 1.0) <= UNIT_TOLERANCE
 
 
+def _pad_reach_mm(robot: Robot, gripper: str) -> float:
+    """The farthest a gripper's pad can lie from its robot's base (mm), a bound by the triangle
+    inequality: the arm sized from ``reach_mm`` and a pad length; a real arm (``model``) from its base
+    top through A2 (``hypot(a1, d1)``), the upper arm, the forearm to the wrist centre, the flange
+    (``d6``), the bar's stack and the pad's slot along the bar, and a pad length (a pad on a slot
+    of a bar spread for a long ply lies that slot's offset beside the flange: measured, the 80-ply
+    plate's S071 on the KR 210 cell, 24 mm beyond the arm-and-pad figure alone)."""
+    ids = [g.id for g in robot.grippers]
+    gtype = robot.grippers[ids.index(gripper)].type
+    if robot.model is None:
+        return robot.reach_mm + gtype.length_mm
+    g = robot.model.geometry
+    slot = abs(arm.slot_offset_mm(ids.index(gripper), len(ids)))
+    return math.hypot(g.a1, g.d1) + g.a2 + g.forearm + g.d6 + arm.STACK_MM + slot + gtype.length_mm
+
+
 def _reach_gap_mm(cell: Cell, gripper: str, p: np.ndarray) -> float:
     """How far ``p`` lies beyond the reach of the gripper's robot from any carriage position (<= 0: reached)."""
     r = cell.robot_of_gripper(gripper)
     a0, a1 = r.shoulder(r.axis.min_mm), r.shoulder(r.axis.max_mm)
     seg = a1 - a0
     t = 0.0 if not seg.any() else float(np.clip(np.dot(p - a0, seg) / np.dot(seg, seg), 0.0, 1.0))
-    gtype = next(g.type for g in r.grippers if g.id == gripper)
-    return float(np.linalg.norm(p - (a0 + t * seg))) - r.reach_mm - gtype.length_mm
+    return float(np.linalg.norm(p - (a0 + t * seg))) - _pad_reach_mm(r, gripper)
 
 
 def _angle_and_bend(pose: Pose) -> tuple[float | None, float | None]:
@@ -72,7 +88,7 @@ def _pose_problems(pose: Pose, k: int, a: PlanAction, book: Plybook, cell: Cell)
     if gap > 0:
         out.append(
             f"{where}: 'position_mm' {[round(x, 1) for x in p.tolist()]} lies {gap:.0f} mm beyond the reach "
-            f"of robot {robot.id} (its arm and a pad length from every carriage position)"
+            f"of robot {robot.id} (its arm, its bar and a pad length from every carriage position)"
         )
     if pose.uv_mm is not None:
         gtype = next(x.type for x in robot.grippers if x.id == g)
