@@ -686,6 +686,7 @@ def _shapes(robot: RobotLayout, geom: ArmGeometry):
     not a piece of a carry route found whole (:func:`_route_of`) keeps the carry profile."""
     if geom.model is None or robot.track is None:
         return None
+    turns: dict[tuple[int, int], BarTurn | None] = {}  # by route: its three pieces share one turn
 
     def shape_of(wps: list[Waypoint], k: int, end: int) -> tuple[topp.PathProfile, BarTurn | None] | None:
         run = wps[k : end + 1]
@@ -695,8 +696,10 @@ def _shapes(robot: RobotLayout, geom: ArmGeometry):
         if route is None:
             return None
         r0, r1, h0, h1 = route
-        states = turn_beam(robot, geom, wps[h0:h1])
-        turn = bar_turn(robot, wps[r0 : r1 + 1], states[0], states[-1])
+        if (r0, r1) not in turns:
+            states = turn_beam(robot, geom, wps[h0:h1])
+            turns[r0, r1] = bar_turn(robot, wps[r0 : r1 + 1], states[0], states[-1])
+        turn = turns[r0, r1]
         if turn is None:  # as the analysis times it; the bar turns as _timed_turns places it
             return carry_shape(robot, run), None
         on = turn.on(k - r0, end - r0, r1 - r0)

@@ -515,9 +515,9 @@ def bar_turn(robot: RobotLayout, route: list[Waypoint], start: bool, goal: bool)
 
     No ramp: the bar keeps its state throughout (the profile is timed in it, not in the first state
     that follows the path, :func:`core.motion.reach.joints_along`). None: not one gripper of a real
-    arm, or no position from which the drop's state holds to the hover (the rig then turns the bar at
-    once, and the motion check names it). Intermediate angles are not checked here; the check sees
-    them."""
+    arm, or no position from which the drop's state holds to the hover (the rig then turns the bar by
+    time, ``rig._timed_turns``, and the motion check names what it cannot reach). Intermediate angles
+    are not checked here; the check sees them."""
     if robot.model is None or len(route) < 3 or any(len(w.contacts) != 1 for w in route):
         return None
     n = len(route) - 1
