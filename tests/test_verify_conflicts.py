@@ -265,3 +265,43 @@ def test_two_plies_that_met_in_two_plans_are_kept_apart_whole():
     phases = ("hold", "transport", "drape", "return")
     assert whole == {("A", x, "B", y) for x in phases for y in phases}
     assert ply_pairs([once, [PhaseConflict("A", "hold", "C", "transport")]]) == []  # another ply
+
+
+def _clean(doc: dict, _path: Path) -> dict:
+    """A stand-in motion check for a cell where nothing ever meets: every plan is clean."""
+    return {"collisions": [], "sample_s": 0.2}
+
+
+@pytest.mark.slow
+def test_a_clean_plan_longer_than_one_ply_at_a_time_gives_way_to_it(tmp_path):
+    """The loop's clean plan is no gain where laying the plies one by one is shorter (the dome on the
+    KR 210 cell: 349.51 s verified against 347.97 s one at a time): that plan, checked like any other,
+    is the answer, recorded as one more iteration; a clean plan shorter than it is kept unchecked again."""
+    from plyteam.core.model.plan import Plan, build_plan
+    from plyteam.core.planning.verify import verify_loop
+
+    six = Instance("six", ("R1", "R2"), tuple("ABCDEF"), tuple(either(2, 10, 4) for _ in range(6)), ())
+
+    def traditional(inst: Instance) -> Plan:
+        return build_plan(inst, solve("traditional", inst), plan_path="plan.json")
+
+    def late(inst: Instance) -> Plan:  # a valid plan, every action 30 s later than one at a time
+        base = solve("traditional", inst)
+        shifted = tuple(replace(a, start_s=a.start_s + 30.0, end_s=a.end_s + 30.0) for a in base.actions)
+        return build_plan(inst, Schedule("parallel", shifted), plan_path="plan.json")
+
+    def optimal(inst: Instance) -> Plan:
+        return build_plan(inst, solve("optimal", inst, time_limit_s=5), plan_path="plan.json")
+
+    run = dict(max_iterations=2, check=_clean, sequential=traditional)
+    doc, _ = verify_loop(six, late, tmp_path / "plan.json", **run)
+    v = doc.planner.verify
+    assert v["outcome"] == "clean" and v["collisions"] == 0
+    # six cycles of 16 s one at a time; the late plan 30 s more
+    assert [it["makespan_s"] for it in v["iterations"]] == pytest.approx([6 * 16 + 30, 6 * 16], abs=0.02)
+    assert [bool(it.get("sequential")) for it in v["iterations"]] == [False, True]
+    assert doc.makespan_s == pytest.approx(6 * 16, abs=0.02) and doc.requested_approach == "parallel"
+    # two robots at once: shorter than one at a time, kept after its one check
+    doc, _ = verify_loop(six, optimal, tmp_path / "plan.json", **run)
+    v = doc.planner.verify
+    assert len(v["iterations"]) == 1 and doc.makespan_s < 6 * 16 - 1.0

@@ -406,8 +406,7 @@ def verify_loop(
     with reused_sources():
         while True:
             k = len(iterations)
-            planned = _plan_once(inst, rungs.sequential_at(k), pending, plan, sequential)
-            pending = None
+            planned, pending = _plan_once(inst, rungs.sequential_at(k), pending, plan, sequential), None
             report, check_s = _timed_check(check, planned.doc, plan_path)
             lesson = _learn(inst, planned.doc, report, memory)
             iterations.append(_record(k, planned, lesson, check_s))
@@ -425,6 +424,7 @@ def verify_loop(
             memory.banned += lesson.bans
             rungs = _climb(k + 1, lesson, step, rungs, rules)
             inst = _next_instance(inst, lesson, workspace=step.last)
+        planned, report = _serial_if_shorter(inst, planned, report, iterations, plan_path, check, sequential)
     steps = (rungs.escalated, rungs.serial)
     return _finish(planned.doc, inst, iterations, report, memory, max_iterations, steps), inst
 
@@ -463,6 +463,36 @@ class _Attempt:
     wall_s: float
     one_at_a_time: bool = False
     by_repair: bool = False
+
+
+def _serial_if_shorter(
+    inst: Instance,
+    planned: _Attempt,
+    report: dict[str, Any],
+    iterations: list[dict[str, Any]],
+    plan_path: Path,
+    check: Check,
+    sequential: Planner | None,
+) -> tuple[_Attempt, dict[str, Any]]:
+    """The loop's clean plan, or the one-at-a-time plan of the same instance where that one is shorter
+    and clean too: the pairs a loop adds can make a parallel plan longer than laying the plies one by
+    one (measured: the dome on the KR 210 cell, 349.51 s verified against 347.97 s one at a time), and a
+    plan that saves nothing over the traditional one is no plan to run. Motion-checked like any other
+    and recorded as one more iteration where it is taken; a shorter one that is not clean is only noted
+    (``iterations[-1]['one_at_a_time_checked']``)."""
+    last = iterations[-1]
+    if sequential is None or planned.one_at_a_time or last["collisions"] or last["findings"]:
+        return planned, report
+    serial = _plan_once(inst, True, None, sequential, sequential)
+    if serial.doc.makespan_s >= planned.doc.makespan_s - 1e-6:
+        return planned, report
+    serial_report, check_s = _timed_check(check, serial.doc, plan_path)
+    lesson = _learn(inst, serial.doc, serial_report, _Memory())
+    if lesson.mapped or lesson.findings:
+        last["one_at_a_time_checked"] = {"makespan_s": serial.doc.makespan_s, "clean": False}
+        return planned, report
+    iterations.append(_record(len(iterations), serial, lesson, check_s))
+    return serial, serial_report
 
 
 def _plan_once(
