@@ -277,6 +277,7 @@ def test_a_clean_plan_longer_than_one_ply_at_a_time_gives_way_to_it(tmp_path):
     """The loop's clean plan is no gain where laying the plies one by one is shorter (the dome on the
     KR 210 cell: 349.51 s verified against 347.97 s one at a time): that plan, checked like any other,
     is the answer, recorded as one more iteration; a clean plan shorter than it is kept unchecked again."""
+    from plyteam.core.cli.commands.plan import summary_lines
     from plyteam.core.model.plan import Plan, build_plan
     from plyteam.core.planning.verify import verify_loop
 
@@ -301,6 +302,9 @@ def test_a_clean_plan_longer_than_one_ply_at_a_time_gives_way_to_it(tmp_path):
     assert [it["makespan_s"] for it in v["iterations"]] == pytest.approx([6 * 16 + 30, 6 * 16], abs=0.02)
     assert [bool(it.get("sequential")) for it in v["iterations"]] == [False, True]
     assert doc.makespan_s == pytest.approx(6 * 16, abs=0.02) and doc.requested_approach == "parallel"
+    assert summary_lines(doc)[0].startswith(
+        "six: traditional plan (none, baseline) (parallel asked), 6 plies"
+    )
     # two robots at once: shorter than one at a time, kept after its one check
     doc, _ = verify_loop(six, optimal, tmp_path / "plan.json", **run)
     v = doc.planner.verify

@@ -133,8 +133,12 @@ def summary_lines(doc: Plan | Mapping[str, Any]) -> list[str]:
     plan = typed(doc)
     pl, checks = plan.planner, plan.checks or Checks()
     facts = pl.facts
+    # a planner's fallback or the verify loop may end on the traditional plan: say what was asked too
+    asked = (
+        f" ({plan.requested_approach} asked)" if plan.requested_approach not in (None, plan.approach) else ""
+    )
     lines = [
-        f"{plan.name}: {plan.approach} plan ({pl.engine}, {pl.status}), "
+        f"{plan.name}: {plan.approach} plan ({pl.engine}, {pl.status}){asked}, "
         f"{len(plan.plies)} plies, {len(plan.robots)} robots",
         f"makespan     {plan.makespan_s:9.2f} s",
     ]
