@@ -245,8 +245,10 @@ def _verified(
 
     def one_at_a_time(inst: Instance) -> Plan:
         # the fallback: the traditional plan of what is left (banned options dropped), robots never
-        # working at once; motion-checked like any other plan
-        return _planned(inst, replace(req, approach=Approach.TRADITIONAL), facts, given_baseline=True)
+        # working at once; motion-checked like any other plan (no engine: the asked one is not its own)
+        return _planned(
+            inst, replace(req, approach=Approach.TRADITIONAL, engine=None), facts, given_baseline=True
+        )
 
     def repaired(inst: Instance, doc: Plan) -> Plan:
         # the collided plan with what met delayed (core.planning.repair; Unrepairable: re-plan)
